@@ -1,0 +1,156 @@
+"""The RTHS loop: one step every Δt, in the order of DESIGN.md.
+
+Per step ``n → n+1`` (``t = (n+1)·Δt``):
+
+1. the ground motion sample ``ü_g(t)`` (inside the partition);
+2. the computational substructure predicts its state at ``t`` (explicit
+   integrator) and
+3. the partition maps it to one target per loading channel
+   (:meth:`Partition.propose`);
+4. compensation and control turn targets into commands and
+5. command-path filters (D/A range) into servo-valve signals
+   (:meth:`LoadingSystem.drive`);
+6. the physical half advances its physics substeps in MuJoCo;
+7. sensors are read through the measurement path (:meth:`LoadingSystem.measure`);
+8. the partition maps the measurements back and the integrator commits
+   (:meth:`Partition.commit`);
+9. the step is recorded and the interlocks see it (a limit, a NaN, a MuJoCo
+   divergence stops the run like a lab interlock, keeping what was recorded).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Callable, Optional, Protocol
+
+import numpy as np
+
+from vlab.record import Record
+from vlab.specimen import DivergenceError, Specimen
+
+
+class Partition(Protocol):
+    """The computational substructure and its interface to the loading channels."""
+
+    channels: tuple[str, ...]
+
+    def propose(self, n: int, targets: np.ndarray) -> None:
+        """Fill ``targets`` (one per channel) for the end of step ``n``."""
+
+    def commit(self, n: int, interface: np.ndarray) -> None:
+        """Take the interface measurements at the end of step ``n``; finish the step."""
+
+    def record(self, n: int, row: np.ndarray) -> None:
+        """Write the hybrid outputs of step ``n`` into a record row."""
+
+
+class LoadingSystem(Protocol):
+    """Compensation, control, actuators and sensors of the physical half."""
+
+    specimen: Specimen
+
+    def drive(self, n: int, t: float, targets: np.ndarray) -> None:
+        """Turn targets into servo-valve commands (or, ideal, exact loads)."""
+
+    def measure(self, n: int) -> np.ndarray:
+        """Read the sensors after the physics step; return the interface measurements."""
+
+    def record(self, n: int, row: np.ndarray) -> None:
+        """Write targets, commands and measurements of step ``n`` into a record row."""
+
+    def check(self, t: float) -> Optional[str]:
+        """Return the reason to stop (a limit exceeded) or None."""
+
+
+@dataclass
+class RunOutcome:
+    """How a run ended.
+
+    Attributes
+    ----------
+    status : str
+        ``"completed"`` or ``"aborted"``.
+    abort_reason : str or None
+        Why and when an interlock stopped the run.
+    steps : int
+        Loop steps completed.
+    wall_s : float
+        Wall time of the loop alone, s.
+    """
+
+    status: str
+    abort_reason: Optional[str]
+    steps: int
+    wall_s: float
+
+
+class HybridTest:
+    """A real-time hybrid test: a partition, a loading system and a record.
+
+    Parameters
+    ----------
+    partition : Partition
+    loading : LoadingSystem
+    dt : float
+        Control step, s.
+    n_steps : int
+        Steps to run.
+    record : Record
+        Preallocated histories, one row per step (row ``n`` = end of step ``n``).
+    """
+
+    def __init__(self, partition: Partition, loading: LoadingSystem, dt: float,
+                 n_steps: int, record: Record):
+        self.partition = partition
+        self.loading = loading
+        self.dt = dt
+        self.n_steps = n_steps
+        self.record = record
+        self.targets = np.zeros(len(partition.channels))
+
+    def run(self, progress: Optional[Callable[[float], None]] = None) -> RunOutcome:
+        """Run every step; stop at the first interlock.
+
+        Parameters
+        ----------
+        progress : callable, optional
+            Called with the completed fraction about every half second of wall time.
+        """
+        partition, loading, specimen = self.partition, self.loading, self.loading.specimen
+        targets, rows, dt = self.targets, self.record.data, self.dt
+        reason = None
+        n_done = 0
+        wall0 = time.perf_counter()
+        next_report = wall0 + 0.5
+        for n in range(self.n_steps):
+            t = (n + 1) * dt
+            partition.propose(n, targets)
+            loading.drive(n, t, targets)
+            try:
+                specimen.advance()
+            except DivergenceError as exc:
+                reason = str(exc)
+                break
+            interface = loading.measure(n)
+            partition.commit(n, interface)
+            row = rows[n]
+            partition.record(n, row)
+            loading.record(n, row)
+            n_done = n + 1
+            reason = loading.check(t)
+            if reason is None and not math.isfinite(targets.sum() + interface.sum()):
+                reason = f"non-finite value in the loop at t={t:.3f} s"
+            if reason is not None:
+                break
+            if progress is not None and (n & 255) == 0:
+                now = time.perf_counter()
+                if now >= next_report:
+                    progress(n_done / self.n_steps)
+                    next_report = now + 0.5
+        wall = time.perf_counter() - wall0
+        self.record.truncate(n_done)
+        if progress is not None:
+            progress(n_done / self.n_steps)
+        return RunOutcome("completed" if reason is None else "aborted", reason, n_done, wall)
