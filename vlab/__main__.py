@@ -1,0 +1,3 @@
+import sys
+from vlab.cli import main
+sys.exit(main())

@@ -1,0 +1,553 @@
+"""jhu-4story: substructure shake-table test with a force-controlled actuator (seed 001).
+
+The whole structure is a 4-storey linear shear building (every storey 70 kg,
+5·10⁴ N/m, 187 N·s/m: first mode 1.48 Hz, 1.75 %). Storey 1 is physical, on a
+small uniaxial shake table; storeys 2–4 are computed. A hydraulic actuator on a
+reaction frame pushes on floor 1 through a load cell with the restoring force
+of the first computational storey; the computed storeys are driven at their
+base by the accelerometer on floor 1.
+
+Hardware is a documented *(choice)* after "realistic values compatible with
+the Johns Hopkins shake table" (LABS.md): a 150 kg platform on a 25 kN table
+actuator (±0.1 m), and a 5 kN force actuator (±0.1 m) whose ram (3 kg) reaches
+the floor through a 5·10⁷ N/m load cell. The oil column of each actuator is
+the stiffness ``4β_eA²/V_t`` in MuJoCo; valves are stepped in Python
+(:mod:`vlab.loading.hydraulics`).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import mujoco
+import numpy as np
+
+from vlab.controllers.base import Compensator, PlantModel
+from vlab.controllers.force_control import (ForceControlDesign, design_force_control,
+                                            mimo_frf)
+from vlab.controllers.linear import PID, DigitalFilter
+from vlab.hybrid.integrators import make_integrator
+from vlab.hybrid.partition import ForceBasedPartition
+from vlab.hybrid.structure import LinearStructure, shear_building
+from vlab.loading.hydraulics import HydraulicActuatorSpec, ServoValve
+from vlab.loading.sensors import Sensor, SensorArray
+from vlab.loading.table import displacement_reference
+from vlab.params import Param, ParamSet
+from vlab.specimen import Specimen
+
+G = 9.80665
+
+PARAMS = (
+    Param("structure.storey_mass", 70.0, "kg", "mass of every floor", minimum=1e-3),
+    Param("structure.storey_stiffness", 5.0e4, "N/m", "stiffness of every storey", minimum=1.0),
+    Param("structure.storey_damping", 187.0, "N·s/m", "storey dashpot of every storey", minimum=0.0),
+    Param("loop.rate_hz", 1000.0, "Hz", "control (loop) rate; 1000, 1024, 2048, 4096 …",
+          minimum=100.0, maximum=20000.0),
+    Param("loop.dt_physics_s", 0.0, "s",
+          "MuJoCo physics step; must divide the control step (0: control step / 5)", minimum=0.0),
+    Param("substructure.integrator", "central-difference", "-",
+          "integrator of the computed storeys",
+          choices=("central-difference", "cr", "kr-alpha", "exact", "rk4")),
+    Param("table.platform_mass", 150.0, "kg", "shake-table platform and ram mass", minimum=1.0),
+    Param("table.kp", 1500.0, "V/m", "table servo-controller proportional gain", minimum=0.0),
+    Param("table.ki", 0.0, "V/(m·s)", "table servo-controller integral gain", minimum=0.0),
+    Param("table.kd", 0.0, "V·s/m", "table servo-controller derivative gain", minimum=0.0),
+    Param("table.dp_gain", 9.0e-5, "V/N", "differential-pressure (oil-column force) feedback "
+          "that damps the oil-column resonance", minimum=0.0),
+    Param("table.dp_highpass_hz", 0.5, "Hz", "high-pass on the differential-pressure feedback",
+          minimum=0.0),
+    Param("table.velocity_feedforward", 0.0, "-",
+          "fraction of the reference velocity fed forward to the table valve (0: PID only)",
+          minimum=0.0, maximum=1.5),
+    Param("table.highpass_hz", 0.1, "Hz", "high-pass of the acceleration-to-displacement "
+          "conversion of the table reference", minimum=0.01, maximum=2.0),
+    Param("table.stroke", 0.1, "m", "table actuator stroke (±)", minimum=1e-3),
+    Param("table.piston_area", 1.2e-3, "m²", "table actuator piston area", minimum=1e-6),
+    Param("table.rated_flow", 1.0e-3, "m³/s", "table servo-valve rated flow", minimum=1e-7),
+    Param("force.piston_area", 2.5e-4, "m²", "force actuator piston area", minimum=1e-6),
+    Param("force.oil_volume", 5.0e-5, "m³", "force actuator chamber volume", minimum=1e-7),
+    Param("force.rated_flow", 2.5e-4, "m³/s", "force actuator servo-valve rated flow", minimum=1e-7),
+    Param("force.stroke", 0.1, "m", "force actuator stroke (±)", minimum=1e-3),
+    Param("force.ram_mass", 3.0, "kg", "force actuator ram mass", minimum=0.01),
+    Param("force.load_cell_stiffness", 5.0e7, "N/m", "load cell stiffness", minimum=1e4),
+    Param("force.crossover_hz", 30.0, "Hz", "wanted gain crossover of the force loop "
+          "(lowered if the margins require it)", minimum=0.5),
+    Param("force.gain_margin_db", 8.0, "dB", "required gain margin of the force loop", minimum=1.0),
+    Param("force.phase_margin_deg", 50.0, "deg", "required phase margin of the force loop",
+          minimum=10.0, maximum=89.0),
+    Param("force.decoupling", True, "-", "use the decoupling controller C_D"),
+    Param("hydraulics.supply_pressure", 21.0e6, "Pa", "supply pressure of both actuators",
+          minimum=1e5),
+    Param("hydraulics.bulk_modulus", 1.4e9, "Pa", "effective bulk modulus of the oil", minimum=1e7),
+    Param("hydraulics.valve_time_constant", 0.002, "s", "servo-valve time constant",
+          minimum=1e-5),
+    Param("sensors.acc_noise", 0.02, "m/s²", "accelerometer noise RMS", minimum=0.0),
+    Param("sensors.force_noise", 0.5, "N", "load-cell noise RMS", minimum=0.0),
+    Param("sensors.lvdt_noise", 2.0e-6, "m", "LVDT noise RMS", minimum=0.0),
+    Param("sensors.adc_bits", 16, "bit", "A/D resolution over each sensor's range",
+          minimum=8, maximum=32),
+)
+
+OUTPUTS = ("floor1.disp", "floor1.abs_acc", "floor2.disp", "floor2.abs_acc", "floor3.disp",
+           "floor3.abs_acc", "floor4.disp", "floor4.abs_acc")
+ACTUATORS = ("table", "force")
+N_STOREYS = 4
+IDENTIFICATION_S = 40.0
+
+
+def whole_structure(p: ParamSet) -> LinearStructure:
+    """The 4-storey shear building of the whole structure."""
+    n = N_STOREYS
+    return shear_building([p["structure.storey_mass"]] * n, [p["structure.storey_stiffness"]] * n,
+                          [p["structure.storey_damping"]] * n)
+
+
+def loop_steps(p: ParamSet) -> tuple[float, float]:
+    """Control step and physics step, s."""
+    dt = 1.0 / p["loop.rate_hz"]
+    dtp = p["loop.dt_physics_s"] or dt / 5
+    return dt, dtp
+
+
+def actuator_specs(p: ParamSet) -> tuple[HydraulicActuatorSpec, HydraulicActuatorSpec]:
+    """Table and force actuators."""
+    common = dict(bulk_modulus_pa=p["hydraulics.bulk_modulus"],
+                  supply_pressure_pa=p["hydraulics.supply_pressure"],
+                  valve_time_constant_s=p["hydraulics.valve_time_constant"])
+    table = HydraulicActuatorSpec(piston_area_m2=p["table.piston_area"], oil_volume_m3=3e-4,
+                                  rated_flow_m3_s=p["table.rated_flow"], leakage_m3_s_pa=2e-12,
+                                  stroke_m=p["table.stroke"], **common)
+    force = HydraulicActuatorSpec(piston_area_m2=p["force.piston_area"],
+                                  oil_volume_m3=p["force.oil_volume"],
+                                  rated_flow_m3_s=p["force.rated_flow"], leakage_m3_s_pa=1e-12,
+                                  stroke_m=p["force.stroke"], **common)
+    return table, force
+
+
+def build_physical(p: ParamSet, ideal: bool = False) -> mujoco.MjSpec:
+    """The MuJoCo model of the physical half, built with MjSpec from the parameters.
+
+    Realistic: table platform (slide joint, rollers' viscous friction), storey 1
+    (slide joint relative to the platform with the storey spring and dashpot),
+    the force actuator's ram on a stiff load-cell joint on floor 1, and the two
+    oil columns. Ideal: storey 1 alone, in the table's frame (the ideal table
+    imposes the ground acceleration exactly, the ideal actuator the force).
+    """
+    spec = mujoco.MjSpec()
+    spec.modelname = "jhu-4story" + ("-ideal" if ideal else "")
+    slide, box = mujoco.mjtJoint.mjJNT_SLIDE, mujoco.mjtGeom.mjGEOM_BOX
+    S, OBJ = mujoco.mjtSensor, mujoco.mjtObj
+    m, k, c = p["structure.storey_mass"], p["structure.storey_stiffness"], p["structure.storey_damping"]
+    world = spec.worldbody
+    world.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[2, 2, 0.1], rgba=[0.85, 0.85, 0.85, 1],
+                   contype=0, conaffinity=0)
+    if ideal:
+        base = world
+    else:
+        base = world.add_body(name="table", pos=[0, 0, 0.06])
+        base.add_joint(name="table", type=slide, axis=[1, 0, 0], damping=200.0)
+        base.add_geom(name="platform", type=box, size=[0.45, 0.35, 0.05], mass=p["table.platform_mass"],
+                      rgba=[0.3, 0.35, 0.45, 1], contype=0, conaffinity=0)
+        base.add_site(name="table_acc")
+        frame = world.add_body(name="reaction_frame", pos=[0.95, 0, 0.55])
+        frame.add_geom(type=box, size=[0.05, 0.3, 0.55], rgba=[0.4, 0.4, 0.4, 1], contype=0,
+                       conaffinity=0, mass=1.0)
+    floor = base.add_body(name="floor1", pos=[0, 0, 0.6])
+    floor.add_joint(name="storey1", type=slide, axis=[1, 0, 0], stiffness=k, damping=c)
+    floor.add_geom(name="floor1_slab", type=box, size=[0.3, 0.3, 0.03], mass=m,
+                   rgba=[0.75, 0.55, 0.3, 1], contype=0, conaffinity=0)
+    for sx in (-0.27, 0.27):
+        for sy in (-0.27, 0.27):
+            floor.add_geom(type=box, size=[0.01, 0.01, 0.27], pos=[sx, sy, -0.3], mass=0.0,
+                           rgba=[0.2, 0.2, 0.2, 1], contype=0, conaffinity=0)
+    floor.add_site(name="floor1_acc")
+    spec.add_sensor(name="floor1_acc", type=S.mjSENS_ACCELEROMETER, objtype=OBJ.mjOBJ_SITE,
+                    objname="floor1_acc")
+    spec.add_sensor(name="floor1_lvdt", type=S.mjSENS_JOINTPOS, objtype=OBJ.mjOBJ_JOINT,
+                    objname="storey1")
+    if ideal:
+        return spec
+    k_lc, m_ram = p["force.load_cell_stiffness"], p["force.ram_mass"]
+    ram = floor.add_body(name="ram", pos=[0.32, 0, 0])
+    ram.add_joint(name="load_cell", type=slide, axis=[1, 0, 0], stiffness=k_lc,
+                  damping=2 * 0.02 * math.sqrt(k_lc * m_ram))
+    ram.add_geom(name="ram", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.025, 0, 0],
+                 fromto=[0.02, 0, 0, 0.58, 0, 0], mass=m_ram, rgba=[0.7, 0.7, 0.75, 1],
+                 contype=0, conaffinity=0)
+    piston = spec.add_tendon(name="force_piston")
+    for joint in ("table", "storey1", "load_cell"):
+        piston.wrap_joint(joint, 1.0)
+    table_act, force_act = actuator_specs(p)
+    table_act.add_to_spec(spec, "table", "table", on_tendon=False)
+    force_act.add_to_spec(spec, "force", "force_piston", on_tendon=True)
+    spec.add_sensor(name="table_lvdt", type=S.mjSENS_JOINTPOS, objtype=OBJ.mjOBJ_JOINT,
+                    objname="table")
+    spec.add_sensor(name="table_acc", type=S.mjSENS_ACCELEROMETER, objtype=OBJ.mjOBJ_SITE,
+                    objname="table_acc")
+    spec.add_sensor(name="table_dp", type=S.mjSENS_ACTUATORFRC, objtype=OBJ.mjOBJ_ACTUATOR,
+                    objname="table")
+    spec.add_sensor(name="load_cell", type=S.mjSENS_JOINTPOS, objtype=OBJ.mjOBJ_JOINT,
+                    objname="load_cell")
+    spec.add_sensor(name="force_lvdt", type=S.mjSENS_TENDONPOS, objtype=OBJ.mjOBJ_TENDON,
+                    objname="force_piston")
+    return spec
+
+
+def table_force_range(p: ParamSet) -> float:
+    """Range of the table's differential-pressure transducer, as force (N)."""
+    return p["table.piston_area"] * p["hydraulics.supply_pressure"]
+
+
+class TableServo:
+    """The table's servo-controller: displacement PID, velocity feed-forward, ΔP stabilisation.
+
+    ``u = PID(x_ref − x) + K_vf·v_ref − K_dp·HP(F_oil)``: the high-passed
+    oil-column force (differential pressure × area) fed back negatively acts
+    like a leakage orifice at high frequency and damps the oil-column
+    resonance, which otherwise limits the displacement loop gain to about
+    2ζ_h·ω_h (METHODS.md, three-variable control: differential-pressure
+    stabilisation).
+    """
+
+    def __init__(self, p: ParamSet, spec: HydraulicActuatorSpec, dt: float):
+        self.pid = PID(p["table.kp"], p["table.ki"], p["table.kd"], dt, limit=spec.voltage_limit_v)
+        self.k_vf = p["table.velocity_feedforward"] / spec.velocity_capacity_m_s * spec.voltage_limit_v
+        self.k_dp = p["table.dp_gain"]
+        import control as ct
+        w = 2 * math.pi * p["table.dp_highpass_hz"]
+        self.dp_filter = DigitalFilter.from_tf(ct.tf([1.0, 0.0], [1.0, w]), dt)
+
+    def step(self, x_ref: float, v_ref: float, x_meas: float, f_oil: float) -> float:
+        """Valve command, V."""
+        return (self.pid.step(x_ref - x_meas) + self.k_vf * v_ref
+                - self.k_dp * self.dp_filter.step(f_oil))
+
+
+def sensors(p: ParamSet, ideal: bool) -> list[Sensor]:
+    """The DAQ channels: floor accelerometer and LVDT, table LVDT and accelerometer, load cell."""
+    q = 2.0 ** -(p["sensors.adc_bits"] - 1)
+    acc_range, force_range, lvdt_range = 5 * G, 5000.0, 0.1
+    out = [Sensor("floor1.acc", "floor1_acc", 0, 1.0, "m/s²", p["sensors.acc_noise"], acc_range * q),
+           Sensor("floor1.lvdt", "floor1_lvdt", 0, 1.0, "m", p["sensors.lvdt_noise"], lvdt_range * q)]
+    if not ideal:
+        out += [Sensor("table.lvdt", "table_lvdt", 0, 1.0, "m", p["sensors.lvdt_noise"], lvdt_range * q),
+                Sensor("table.acc", "table_acc", 0, 1.0, "m/s²", p["sensors.acc_noise"], acc_range * q),
+                Sensor("table.dp_force", "table_dp", 0, 1.0, "N", p["sensors.force_noise"] * 10,
+                       table_force_range(p) * q),
+                Sensor("force.load_cell", "load_cell", 0, p["force.load_cell_stiffness"], "N",
+                       p["sensors.force_noise"], force_range * q)]
+    return out
+
+
+class _Interlocks:
+    """Stroke, velocity and force capacity of every actuator of a specimen."""
+
+    def __init__(self, specimen: Specimen, names, specs):
+        d = specimen.data
+        self.length, self.velocity, self.force = d.actuator_length, d.actuator_velocity, d.actuator_force
+        self.items = [(specimen.actuator_index(nm), nm, s.stroke_m, s.velocity_capacity_m_s,
+                       s.force_capacity_n) for nm, s in zip(names, specs)]
+
+    def check(self, t: float):
+        for i, name, stroke, vel, force in self.items:
+            x, v, f = self.length[i], self.velocity[i], self.force[i]
+            if abs(x) > stroke:
+                return f"actuator '{name}' stroke limit {stroke:g} m exceeded at t={t:.3f} s (x={x:.4g} m)"
+            if abs(v) > vel:
+                return f"actuator '{name}' velocity limit {vel:.3g} m/s exceeded at t={t:.3f} s (v={v:.4g} m/s)"
+            if abs(f) > force:
+                return f"actuator '{name}' force limit {force:.4g} N exceeded at t={t:.3f} s (F={f:.4g} N)"
+        return None
+
+
+class TableForceLoading:
+    """The realistic loading system: table under PID, force actuator under C_f + C_D.
+
+    Parameters
+    ----------
+    p : ParamSet
+    ground_acc : ndarray
+        Target ground acceleration per loop step, m/s² (n_steps + 1 samples).
+    compensator : Compensator
+        On the force channel's command path (target force → force reference).
+    design : ForceControlDesign
+    n_steps : int
+    rng : numpy.random.Generator
+        Sensor noise.
+    """
+
+    def __init__(self, p: ParamSet, ground_acc: np.ndarray, compensator: Compensator,
+                 design: ForceControlDesign, n_steps: int, rng: np.random.Generator):
+        dt, dtp = loop_steps(p)
+        self.dt = dt
+        self.specimen = Specimen(build_physical(p, ideal=False), dt, dtp)
+        self.table_spec, self.force_spec = actuator_specs(p)
+        self.valves = (ServoValve(self.table_spec, dt), ServoValve(self.force_spec, dt))
+        self.sensors = SensorArray(sensors(p, False), self.specimen, n_steps, rng)
+        s = self.sensors
+        self._i_floor_acc, self._i_floor_lvdt = s.index("floor1.acc"), s.index("floor1.lvdt")
+        self._i_table_lvdt, self._i_table_acc = s.index("table.lvdt"), s.index("table.acc")
+        self._i_force = s.index("force.load_cell")
+        self.ground_acc = ground_acc
+        self.disp_ref, self.vel_ref, _ = displacement_reference(ground_acc, dt, p["table.highpass_hz"])
+        self.servo = TableServo(p, self.table_spec, dt)
+        self._i_dp = s.index("table.dp_force")
+        self.dp_meas = 0.0
+        self.cf = DigitalFilter.from_tf(design.cf, dt)
+        self.cd = DigitalFilter.from_tf(design.decoupling, dt) if p["force.decoupling"] else None
+        self.compensator = compensator
+        self.interlocks = _Interlocks(self.specimen, ACTUATORS, (self.table_spec, self.force_spec))
+        self.i_table = self.specimen.actuator_index("table")
+        self.i_force = self.specimen.actuator_index("force")
+        self.interface = np.zeros(1)
+        self.f_meas = 0.0
+        self.x_meas = 0.0
+        self.u = [0.0, 0.0]
+        self.f_command = 0.0
+        self._cols: list[int] = []
+
+    def columns(self) -> list[str]:
+        """Record columns written by this loading system."""
+        return ["table.target", "table.command", "table.measured", "table.disp_measured",
+                "table.acc_true", "force.target", "force.command", "force.measured",
+                "table.valve_v", "force.valve_v", "floor1.acc_measured", "floor1.disp_measured",
+                "table.stroke", "table.velocity", "table.force",
+                "force.stroke", "force.velocity", "force.force"]
+
+    def bind(self, record) -> None:
+        """Look up the record's column indices once."""
+        self._cols = [record.col(c) for c in self.columns()]
+
+    def drive(self, n: int, t: float, targets: np.ndarray) -> None:
+        """Table: PID on the displacement reference; force: compensator, then C_f + C_D."""
+        x_ref = self.disp_ref[n + 1]
+        u_d = self.servo.step(x_ref, self.vel_ref[n + 1], self.x_meas, self.dp_meas)
+        f_c = self.compensator.step(t, targets[1], self.f_meas)
+        self.f_command = f_c
+        u_f = self.cf.step(f_c - self.f_meas)
+        if self.cd is not None:
+            u_f += self.cd.step(u_d)
+        self.u[0], self.u[1] = u_d, u_f
+        ctrl, af = self.specimen.ctrl, self.specimen.actuator_force
+        ctrl[self.i_table] = self.valves[0].flow_rate(u_d, af[self.i_table])
+        ctrl[self.i_force] = self.valves[1].flow_rate(u_f, af[self.i_force])
+        self._targets = targets
+
+    def measure(self, n: int) -> np.ndarray:
+        """Read the DAQ; the interface measurement is floor 1's absolute acceleration."""
+        self.specimen.sense()
+        v = self.sensors.read(n + 1)
+        self.f_meas = v[self._i_force]
+        self.x_meas = v[self._i_table_lvdt]
+        self.dp_meas = v[self._i_dp]
+        self.interface[0] = v[self._i_floor_acc]
+        return self.interface
+
+    def record(self, n: int, row: np.ndarray) -> None:
+        """Targets, commands, measurements and actuator states of step ``n``."""
+        c, v, tv = self._cols, self.sensors.values, self.sensors.true_values
+        d = self.specimen.data
+        it, jf = self.i_table, self.i_force
+        vals = (self.ground_acc[n + 1], self.disp_ref[n + 1], v[self._i_table_acc],
+                v[self._i_table_lvdt], tv[self._i_table_acc], self._targets[1], self.f_command,
+                self.f_meas, self.u[0], self.u[1], v[self._i_floor_acc], v[self._i_floor_lvdt],
+                d.actuator_length[it], d.actuator_velocity[it], d.actuator_force[it],
+                d.actuator_length[jf], d.actuator_velocity[jf], d.actuator_force[jf])
+        for j, x in zip(c, vals):
+            row[j] = x
+
+    def check(self, t: float):
+        """Stroke, velocity and force capacities."""
+        return self.interlocks.check(t)
+
+
+class IdealTableForceLoading:
+    """The ideal loading system: the table imposes ``ü_g`` exactly, the actuator the force.
+
+    The physical storey is simulated in the table's frame: the ground motion acts
+    as the inertial load ``−m·ü_g`` and the interface force is applied exactly,
+    both as their mean over the step (trapezoidal hold: second-order accurate)
+    while the physics advances, and at their end-of-step values when the
+    sensors are read. Sensors are exact and undelayed.
+    """
+
+    def __init__(self, p: ParamSet, ground_acc: np.ndarray, n_steps: int):
+        dt, dtp = loop_steps(p)
+        self.specimen = Specimen(build_physical(p, ideal=True), dt, dtp, integrator="rk4")
+        self.sensors = SensorArray(sensors(p, True), self.specimen, n_steps,
+                                   np.random.default_rng(0), ideal=True)
+        self.mass = p["structure.storey_mass"]
+        self.ground_acc = ground_acc
+        self.qfrc = self.specimen.data.qfrc_applied
+        self.interface = np.zeros(1)
+        self._force = 0.0
+        self._cols: list[int] = []
+
+    def columns(self) -> list[str]:
+        """Record columns written by this loading system."""
+        return ["table.target", "table.command", "table.measured", "table.acc_true",
+                "force.target", "force.command", "force.measured",
+                "floor1.acc_measured", "floor1.disp_measured"]
+
+    def bind(self, record) -> None:
+        """Look up the record's column indices once."""
+        self._cols = [record.col(c) for c in self.columns()]
+
+    def drive(self, n: int, t: float, targets: np.ndarray) -> None:
+        """Apply ``−m·ü_g`` and the target force (means over the step) to the storey."""
+        ag = 0.5 * (self.ground_acc[n] + self.ground_acc[n + 1])
+        f_prev, self._force = self._force, targets[1]
+        self.qfrc[0] = -self.mass * ag + 0.5 * (f_prev + self._force)
+
+    def measure(self, n: int) -> np.ndarray:
+        """Exact absolute acceleration of floor 1 at the end of the step."""
+        self.qfrc[0] = -self.mass * self.ground_acc[n + 1] + self._force
+        self.specimen.sense()
+        v = self.sensors.read(n + 1)
+        self.interface[0] = v[0] + self.ground_acc[n + 1]
+        return self.interface
+
+    def record(self, n: int, row: np.ndarray) -> None:
+        """Targets equal commands equal measurements."""
+        ag = self.ground_acc[n + 1]
+        vals = (ag, ag, ag, ag, self._force, self._force, self._force, self.interface[0],
+                self.sensors.values[1])
+        for j, x in zip(self._cols, vals):
+            row[j] = x
+
+    def check(self, t: float):
+        """An ideal loading system has no limits."""
+        return None
+
+
+def _identification_run(p: ParamSet, duration_s: float, seed: int = 12345):
+    """Drive both valves with independent band-limited noise on the set-up; return the data.
+
+    As in a lab's commissioning: the table under its servo-controller, the
+    force actuator under a low proportional force gain, excitation added to
+    both valve signals; sensors with their noise.
+    """
+    dt, dtp = loop_steps(p)
+    n = int(round(duration_s / dt))
+    rng = np.random.default_rng(seed)
+    table_spec, force_spec = actuator_specs(p)
+    sp = Specimen(build_physical(p), dt, dtp)
+    arr = SensorArray(sensors(p, False), sp, n, rng)
+    i_x, i_f = arr.index("table.lvdt"), arr.index("force.load_cell")
+    valves = (ServoValve(table_spec, dt), ServoValve(force_spec, dt))
+    from scipy import signal
+    b, a = signal.butter(4, min(100.0, 0.4 / dt), fs=1.0 / dt)
+    r = signal.lfilter(b, a, rng.standard_normal((n, 2)), axis=0) * 0.3
+    servo = TableServo(p, table_spec, dt)
+    i_dp = arr.index("table.dp_force")
+    kf = 0.2 / max(force_spec.force_capacity_n, 1.0)
+    u = np.zeros((n, 2))
+    y = np.zeros((n, 2))
+    ctrl, af = sp.ctrl, sp.actuator_force
+    it, jf = sp.actuator_index("table"), sp.actuator_index("force")
+    x_m = f_m = dp = 0.0
+    for k in range(n):
+        u_d = servo.step(0.0, 0.0, x_m, dp) + r[k, 0]
+        u_f = -kf * f_m + r[k, 1]
+        ctrl[it] = valves[0].flow_rate(u_d, af[it])
+        ctrl[jf] = valves[1].flow_rate(u_f, af[jf])
+        sp.advance()
+        sp.sense()
+        vals = arr.read(k + 1)
+        x_m, f_m, dp = vals[i_x], vals[i_f], vals[i_dp]
+        u[k] = u_d, u_f
+        y[k] = x_m, f_m
+    return r, u, y, dt
+
+
+@functools.lru_cache(maxsize=8)
+def _design_cached(items: tuple) -> tuple[ForceControlDesign, tuple]:
+    p = ParamSet(PARAMS, dict(items))
+    r, u, y, dt = _identification_run(p, IDENTIFICATION_S)
+    f, h, coh = mimo_frf(r, u, y, dt, nperseg=int(round(4.096 / dt)))
+    design = design_force_control(f, h, fmax=min(200.0, 0.4 / dt),
+                                  gain_margin_db=p["force.gain_margin_db"],
+                                  phase_margin_deg=p["force.phase_margin_deg"],
+                                  crossover_hz=p["force.crossover_hz"])
+    return design, (f, h, coh)
+
+
+def design(p: ParamSet) -> tuple[ForceControlDesign, tuple]:
+    """Identify ``H_EXP`` on the virtual set-up and design C_f and C_D (cached per parameters).
+
+    Returns
+    -------
+    design : ForceControlDesign
+    identified : tuple
+        ``(freq_hz, H_EXP (nf, 2, 2), coherence (nf, 2))``.
+    """
+    return _design_cached(tuple(sorted(p.values.items())))
+
+
+def force_plant_model(p: ParamSet, dsg: ForceControlDesign) -> PlantModel:
+    """What the force channel's compensator is given: the predicted closed force loop."""
+    dt, _ = loop_steps(p)
+    from vlab.identification import equivalent_delay
+    delay = equivalent_delay(dsg.closed_loop, 0.5, 10.0)
+    return PlantModel(dt=dt, tf=dsg.closed_loop, delay_s=max(delay, 0.0))
+
+
+def assemble(p: ParamSet, ground_acc: np.ndarray, compensator: Compensator, ideal: bool,
+             rng: np.random.Generator):
+    """Partition, loading system and integrator of one run.
+
+    Parameters
+    ----------
+    p : ParamSet
+    ground_acc : ndarray
+        Target ground acceleration at the loop rate, m/s² (n_steps + 1 samples).
+    compensator : Compensator
+        Force-channel compensator (ignored with ``ideal``).
+    ideal : bool
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    (partition, loading, info) : tuple
+        ``info`` holds the design figures for the report.
+    """
+    dt, _ = loop_steps(p)
+    n_steps = len(ground_acc) - 1
+    n_c = N_STOREYS - 1
+    comp = shear_building([p["structure.storey_mass"]] * n_c, [p["structure.storey_stiffness"]] * n_c,
+                          [p["structure.storey_damping"]] * n_c)
+    integrator = make_integrator(p["substructure.integrator"], comp.M, comp.C, comp.K, dt)
+    partition = ForceBasedPartition(comp, integrator, p["structure.storey_stiffness"],
+                                    p["structure.storey_damping"], ground_acc)
+    info: dict = {}
+    if ideal:
+        loading = IdealTableForceLoading(p, ground_acc, n_steps)
+    else:
+        dsg, _ = design(p)
+        plant = force_plant_model(p, dsg)
+        compensator.reset(plant)
+        loading = TableForceLoading(p, ground_acc, compensator, dsg, n_steps, rng)
+        info = {"force_loop": {"gain_margin_db": round(dsg.gain_margin_db, 2),
+                               "phase_margin_deg": round(dsg.phase_margin_deg, 1),
+                               "crossover_hz": round(dsg.crossover_hz, 2),
+                               "predicted_delay_ms": round(plant.delay_s * 1e3, 2),
+                               "plant_fit_error_pct": round(dsg.plant_fit_error_pct, 1),
+                               "decoupling_fit_error_pct": round(dsg.decoupling_fit_error_pct, 1)}}
+    return partition, loading, info
+
+
+def hybrid_outputs(p: ParamSet, record) -> None:
+    """Add the hybrid floors to the record: floor 1 measured, floors 2–4 computed.
+
+    Displacements are relative to the shake table (the structure's base),
+    absolute accelerations are measured (floor 1) or the computed relative
+    acceleration plus the measured base acceleration (floors 2–4).
+    """
+    d1 = record["floor1.disp_measured"]
+    a_base = record["interface.base_acc"]
+    record.add("hybrid.floor1.disp", d1)
+    record.add("hybrid.floor1.abs_acc", record["floor1.acc_measured"])
+    for f in range(2, N_STOREYS + 1):
+        record.add(f"hybrid.floor{f}.disp", d1 + record[f"comp.floor{f}.rel_disp"])
+        record.add(f"hybrid.floor{f}.abs_acc", a_base + record[f"comp.floor{f}.rel_acc"])

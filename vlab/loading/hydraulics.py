@@ -1,0 +1,169 @@
+"""Servo-hydraulic actuator: servo-valve, oil column and natural velocity feedback.
+
+The model is the one of METHODS.md ("Servo-hydraulic actuator model")::
+
+    τ_v ẋ_v = u/u_max − x_v                       (spool, normalised to ±1)
+    Q = Q_max · x_v · sqrt(1 − sign(x_v)·P_L/P_s)  (valve flow, pressure drop)
+    (V_t / 4β_e) Ṗ_L = Q − C_l P_L − A ẋ_p          (load pressure)
+    F = A P_L
+
+It is split between the two halves of the virtual lab so that the fast part is
+integrated by MuJoCo at the physics step:
+
+* Writing ``F = k_h (s − x_p)`` with the oil-column stiffness
+  ``k_h = 4 β_e A² / V_t`` turns the pressure equation into ``ṡ = (Q − C_l P_L)/A``:
+  ``s`` is the piston position the oil volume would give with a rigid
+  specimen. MuJoCo holds ``s`` as the activation of an *integrator* actuator
+  whose force is ``k_h·act − k_h·length`` (affine bias), so the oil column and
+  the natural velocity feedback ``−A ẋ_p`` act at every physics substep on the
+  real motion of the piston.
+* The spool is a first-order lag stepped exactly over one control step with the
+  D/A output held (zero-order hold); the flow, with its pressure-drop and
+  leakage terms evaluated from the oil-column force at the start of the step, is
+  the actuator's ``ctrl`` (the rate of ``s``) for the step. The hold costs the
+  flow half a control step of lag, which is small against a valve time constant
+  of a few milliseconds (documented, tested against the linear closed form).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+
+
+@dataclass(frozen=True)
+class HydraulicActuatorSpec:
+    """Parameters of one servo-hydraulic actuator (SI units).
+
+    Attributes
+    ----------
+    piston_area_m2 : float
+        Effective piston area A, m².
+    oil_volume_m3 : float
+        Total chamber volume V_t including hoses, m³.
+    bulk_modulus_pa : float
+        Effective bulk modulus β_e of the oil, Pa.
+    supply_pressure_pa : float
+        Supply pressure P_s, Pa; the force capacity is ``A·P_s``.
+    rated_flow_m3_s : float
+        Valve flow at full spool opening with no load, m³/s.
+    valve_time_constant_s : float
+        Spool time constant τ_v, s.
+    leakage_m3_s_pa : float
+        Leakage and pressure-flow coefficient K_c + C_l, m³/(s·Pa).
+    stroke_m : float
+        Stroke capacity (±), m.
+    voltage_limit_v : float
+        D/A output range of the servo-controller (±), V.
+    """
+
+    piston_area_m2: float
+    oil_volume_m3: float
+    bulk_modulus_pa: float
+    supply_pressure_pa: float
+    rated_flow_m3_s: float
+    valve_time_constant_s: float
+    leakage_m3_s_pa: float
+    stroke_m: float
+    voltage_limit_v: float = 10.0
+
+    @property
+    def oil_stiffness_n_m(self) -> float:
+        """Oil-column stiffness ``k_h = 4 β_e A² / V_t``, N/m."""
+        return 4.0 * self.bulk_modulus_pa * self.piston_area_m2 ** 2 / self.oil_volume_m3
+
+    @property
+    def force_capacity_n(self) -> float:
+        """Largest force the actuator can hold, ``A·P_s``, N."""
+        return self.piston_area_m2 * self.supply_pressure_pa
+
+    @property
+    def velocity_capacity_m_s(self) -> float:
+        """Piston speed at rated flow, ``Q_max/A``, m/s."""
+        return self.rated_flow_m3_s / self.piston_area_m2
+
+    def add_to_spec(self, spec: mujoco.MjSpec, name: str, target: str, on_tendon: bool) -> None:
+        """Add the oil column of this actuator to a MuJoCo model being built.
+
+        Parameters
+        ----------
+        spec : mujoco.MjSpec
+            The model under construction.
+        name : str
+            Actuator name.
+        target : str
+            The joint or tendon whose length is the piston position x_p.
+        on_tendon : bool
+            ``True`` when ``target`` is a tendon.
+        """
+        k_h = self.oil_stiffness_n_m
+        act = spec.add_actuator(name=name, target=target,
+                                trntype=mujoco.mjtTrn.mjTRN_TENDON if on_tendon
+                                else mujoco.mjtTrn.mjTRN_JOINT)
+        act.dyntype = mujoco.mjtDyn.mjDYN_INTEGRATOR
+        act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        gain = [0.0] * 10
+        gain[0] = k_h
+        act.gainprm = gain
+        bias = [0.0] * 10
+        bias[1] = -k_h
+        act.biasprm = bias
+        act.ctrllimited = False
+
+
+class ServoValve:
+    """The Python-side state of one actuator: spool position and flow.
+
+    Parameters
+    ----------
+    spec : HydraulicActuatorSpec
+        Actuator parameters.
+    dt : float
+        Control step, s (the D/A hold interval).
+    """
+
+    def __init__(self, spec: HydraulicActuatorSpec, dt: float):
+        self.spec = spec
+        self.dt = dt
+        tau = spec.valve_time_constant_s
+        self._decay = math.exp(-dt / tau)
+        # mean of (x_v − x_ss) over the step, per unit initial offset
+        self._mean_factor = tau / dt * (1.0 - self._decay)
+        self._inv_umax = 1.0 / spec.voltage_limit_v
+        self._inv_area = 1.0 / spec.piston_area_m2
+        self._inv_ps = 1.0 / spec.supply_pressure_pa
+        self.spool = 0.0
+
+    def reset(self) -> None:
+        """Close the valve."""
+        self.spool = 0.0
+
+    def flow_rate(self, voltage: float, force: float) -> float:
+        """Advance the spool over one step; return ``ṡ`` for the step, m/s.
+
+        Parameters
+        ----------
+        voltage : float
+            Servo-valve command held over the step, V (clipped to the D/A range).
+        force : float
+            Oil-column force ``A·P_L`` at the start of the step, N.
+        """
+        spec = self.spec
+        umax = spec.voltage_limit_v
+        if voltage > umax:
+            voltage = umax
+        elif voltage < -umax:
+            voltage = -umax
+        x_ss = voltage * self._inv_umax
+        x0 = self.spool
+        x_mean = x_ss + (x0 - x_ss) * self._mean_factor
+        self.spool = x_ss + (x0 - x_ss) * self._decay
+        p_load = force * self._inv_area
+        drop = 1.0 - (p_load if x_mean >= 0.0 else -p_load) * self._inv_ps
+        if drop < 0.0:
+            drop = 0.0
+        q = spec.rated_flow_m3_s * x_mean * math.sqrt(drop) - spec.leakage_m3_s_pa * p_load
+        return q * self._inv_area

@@ -1,0 +1,89 @@
+"""Sensors of the physical half: read from MuJoCo, then through the measurement path.
+
+Each :class:`Sensor` reads one value of ``data.sensordata`` (times a scale, e.g.
+a load cell's stiffness turning its deformation into force) and passes it
+through the measurement-path filters of a data-acquisition channel: additive
+Gaussian noise and quantisation. Noise is drawn for the whole run up front so
+that the loop allocates nothing and a seed reproduces a run exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """One measured channel.
+
+    Attributes
+    ----------
+    name : str
+        Channel name (``table.acc``, ``force.load_cell`` …).
+    mujoco_sensor : str
+        Name of the MuJoCo sensor read.
+    component : int
+        Which value of a vector sensor (0 = x).
+    scale : float
+        Factor from the MuJoCo value to the channel's unit.
+    unit : str
+        Unit of the channel.
+    noise_rms : float
+        Standard deviation of the additive noise, channel unit.
+    resolution : float
+        Quantisation step, channel unit (0: none).
+    """
+
+    name: str
+    mujoco_sensor: str
+    component: int = 0
+    scale: float = 1.0
+    unit: str = ""
+    noise_rms: float = 0.0
+    resolution: float = 0.0
+
+
+class SensorArray:
+    """Reads a set of sensors into a preallocated vector every step.
+
+    Parameters
+    ----------
+    sensors : sequence of Sensor
+    specimen : vlab.specimen.Specimen
+    n_steps : int
+        Number of loop steps of the run (noise is drawn for all of them).
+    rng : numpy.random.Generator
+    ideal : bool
+        Exact, noise-free, unquantised readings.
+    """
+
+    def __init__(self, sensors, specimen, n_steps: int, rng: np.random.Generator, ideal: bool = False):
+        self.sensors = tuple(sensors)
+        self.names = [s.name for s in self.sensors]
+        self._sd = specimen.sensordata
+        self._idx = [specimen.sensor_index(s.mujoco_sensor) + s.component for s in self.sensors]
+        self._scale = [s.scale for s in self.sensors]
+        self._res = [0.0 if ideal else s.resolution for s in self.sensors]
+        sig = np.array([0.0 if ideal else s.noise_rms for s in self.sensors])
+        self._noise = rng.standard_normal((n_steps + 1, len(self.sensors))) * sig
+        self.values = np.zeros(len(self.sensors))
+        self.true_values = np.zeros(len(self.sensors))
+
+    def index(self, name: str) -> int:
+        """Position of channel ``name`` in :attr:`values`."""
+        return self.names.index(name)
+
+    def read(self, n: int) -> np.ndarray:
+        """Read every channel at step ``n``; return :attr:`values` (also fills :attr:`true_values`)."""
+        sd, vals, true = self._sd, self.values, self.true_values
+        noise = self._noise[n]
+        for i, (j, k, q) in enumerate(zip(self._idx, self._scale, self._res)):
+            v = sd[j] * k
+            true[i] = v
+            v += noise[i]
+            if q > 0.0:
+                v = q * round(v / q)
+            vals[i] = v
+        return vals

@@ -1,0 +1,252 @@
+"""One rehearsal: build a preset's test, run it, simulate the reference, report.
+
+This is what ``vlab rehearse`` and :func:`vlab.rehearse` do.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping, Optional
+
+import numpy as np
+
+from vlab import metrics
+from vlab.controllers.base import Compensator
+from vlab.errors import InputError
+from vlab.hybrid.loop import HybridTest
+from vlab.hybrid.reference import simulate_linear
+from vlab.labs import Preset, get_preset
+from vlab.motion import Motion, load_motion
+from vlab.params import ParamSet
+from vlab.record import Record
+
+G = 9.80665
+
+
+@dataclass
+class Tracking:
+    """How well one loading channel followed its target.
+
+    Attributes
+    ----------
+    delay_ms : float
+        Lag of measured behind target maximising their cross-correlation, ms.
+    rms_error_pct, peak_error_pct : float
+        Normalised errors (PRODUCT.md), %.
+    """
+
+    delay_ms: float
+    rms_error_pct: float
+    peak_error_pct: float
+
+
+@dataclass
+class Result:
+    """The outcome of a rehearsal.
+
+    Attributes
+    ----------
+    report : dict
+        Everything written to ``report.json``.
+    record : Record
+        All histories (one row per loop step).
+    status : str
+        ``"completed"`` or ``"aborted"``.
+    abort_reason : str or None
+    tracking : dict[str, Tracking]
+    """
+
+    report: dict
+    record: Record
+    status: str = ""
+    abort_reason: Optional[str] = None
+    tracking: dict = field(default_factory=dict)
+
+    @property
+    def histories(self) -> dict[str, np.ndarray]:
+        """The histories.csv columns as named arrays (SI units)."""
+        return {c: self.record[c] for c in history_columns(self.record)}
+
+    @property
+    def accuracy(self) -> dict:
+        """``report['accuracy']``."""
+        return self.report["accuracy"]
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated seconds per wall second of the hybrid loop."""
+        return self.report["timing"]["real_time_factor"]
+
+
+def history_columns(record: Record) -> list[str]:
+    """The columns of histories.csv, in PRODUCT.md's order, then the extras."""
+    cols = [c for c in record.columns]
+    head = ["time", "ground_acc"]
+    floors = sorted({int(c.split(".")[1][5:]) for c in cols if c.startswith("hybrid.floor")})
+    for i in floors:
+        head += [f"hybrid.floor{i}.disp", f"hybrid.floor{i}.abs_acc",
+                 f"reference.floor{i}.disp", f"reference.floor{i}.abs_acc"]
+    chans = [c[: -len(".target")] for c in cols if c.endswith(".target")]
+    for ch in chans:
+        head += [f"{ch}.target", f"{ch}.command", f"{ch}.measured"]
+    return head + [c for c in cols if c not in head]
+
+
+def make_compensator(preset: Preset, spec: Any) -> Compensator:
+    """A compensator from a name accepted by the preset, or a user's object."""
+    if spec is None:
+        spec = preset.default_compensator
+    if isinstance(spec, str):
+        if spec not in preset.compensators:
+            raise InputError(f"unknown compensator {spec!r} for {preset.id}; accepted: "
+                             f"{', '.join(preset.compensators)}")
+        return preset.compensators[spec]()
+    if not hasattr(spec, "step"):
+        raise InputError(f"compensator {spec!r} has no step(t, target, measured) method")
+    return spec
+
+
+def prepare_motion(preset: Preset, motion: Any, pga_g: Optional[float], time_scale: Optional[float],
+                   duration: Optional[float], seed: Optional[int]) -> Motion:
+    """Load, scale and cut the ground motion of a rehearsal (before resampling)."""
+    if motion is None:
+        mot = load_motion(preset.default_motion, seed)
+        if pga_g is None:
+            pga_g = preset.default_pga_g
+    elif isinstance(motion, Motion):
+        mot = motion
+    else:
+        mot = load_motion(str(motion), seed)
+    if time_scale is not None:
+        if not time_scale > 0:
+            raise InputError(f"--time-scale {time_scale!r}: expected a positive factor")
+        mot = mot.time_scaled(time_scale)
+    if pga_g is not None:
+        if not pga_g > 0:
+            raise InputError(f"--pga {pga_g!r} g: expected a positive acceleration in g")
+        mot = mot.scaled_to_pga(pga_g)
+    if duration is not None:
+        if not duration > 0:
+            raise InputError(f"--duration {duration!r} s: expected a positive number of seconds")
+        mot = mot.truncated(duration)
+    return mot
+
+
+def _track(target: np.ndarray, measured: np.ndarray, dt: float) -> Tracking:
+    return Tracking(delay_ms=1e3 * metrics.delay_by_xcorr(target, measured, dt),
+                    rms_error_pct=metrics.rms_error_pct(measured, target),
+                    peak_error_pct=metrics.peak_error_pct(measured, target))
+
+
+def _accuracy(record: Record, prefix: str, outputs) -> dict:
+    out = {}
+    for name in outputs:
+        h, r = record[f"hybrid.{name}"], record[f"{prefix}.{name}"]
+        out[name] = {"rms_error_pct": round(metrics.rms_error_pct(h, r), 3),
+                     "peak_error_pct": round(metrics.peak_error_pct(h, r), 3)}
+    return out
+
+
+def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float] = None,
+             time_scale: Optional[float] = None, duration: Optional[float] = None,
+             overrides: Optional[Mapping[str, Any]] = None, compensator: Any = None,
+             ideal: bool = False, seed: Optional[int] = None,
+             progress: Optional[Callable[[float], None]] = None) -> Result:
+    """Run one virtual RTHS of a preset and the reference simulation of the whole structure.
+
+    Parameters
+    ----------
+    lab : str
+        Preset id (``vlab labs``).
+    motion : str or Motion, optional
+        Motion spec (``--motion``) or a Motion; default: the preset's.
+    pga_g : float, optional
+        Scale the record to this PGA, g.
+    time_scale : float, optional
+        Similitude time scaling (time multiplied by this factor).
+    duration : float, optional
+        Simulate only the first ``duration`` seconds.
+    overrides : mapping, optional
+        ``{dotted key: value}`` as ``--set``.
+    compensator : str or Compensator, optional
+        Force/actuator channel compensation; default: the preset's.
+    ideal : bool
+        Ideal loading system and exact sensors.
+    seed : int, optional
+        Seed of every random element.
+    progress : callable, optional
+        Called with the completed fraction during the run.
+
+    Returns
+    -------
+    Result
+    """
+    preset = get_preset(lab)
+    p = ParamSet(preset.params, overrides)
+    mod = preset.module
+    dt, dt_phys = mod.loop_steps(p)
+    from vlab.specimen import substeps_per_control_step
+    substeps_per_control_step(dt, dt_phys)
+    mot = prepare_motion(preset, motion, pga_g, time_scale, duration, seed)
+    on_loop = mot.resampled(dt)
+    ground = np.asarray(on_loop.acc, float)  # ground[n] at t = n·dt
+    comp = make_compensator(preset, compensator)
+    rng = np.random.default_rng(seed)
+    t_build = time.perf_counter()
+    partition, loading, info = mod.assemble(p, ground, comp, ideal, rng)
+    build_s = time.perf_counter() - t_build
+    n_steps = len(ground) - 1
+    record = Record(partition.columns() + loading.columns(), n_steps)
+    partition.bind(record)
+    loading.bind(record)
+    outcome = HybridTest(partition, loading, dt, n_steps, record).run(progress)
+    n = outcome.steps
+    t = dt * np.arange(1, n + 1)
+    record.add("time", t)
+    mod.hybrid_outputs(p, record)
+    whole = mod.whole_structure(p)
+    achieved = np.concatenate([[0.0], record["table.acc_true"]])  # the table starts at rest
+    for prefix, acc in (("reference", achieved), ("reference_target", ground[: n + 1])):
+        x, _v, a_abs = simulate_linear(whole, acc, dt)
+        for i in range(whole.M.shape[0]):
+            record.add(f"{prefix}.floor{i + 1}.disp", x[1:, i])
+            record.add(f"{prefix}.floor{i + 1}.abs_acc", a_abs[1:, i])
+    tracking = {}
+    if n > 1:
+        for ch in preset.actuators:
+            tracking[ch] = _track(record[f"{ch}.target"], record[f"{ch}.measured"], dt)
+    peaks = {f"hybrid.{o}": float(np.max(np.abs(record[f'hybrid.{o}']))) if n else 0.0
+             for o in preset.outputs}
+    limits = {}
+    if not ideal:
+        for ch, spec in zip(preset.actuators, mod.actuator_specs(p)):
+            peak = (lambda c: float(np.max(np.abs(record[c]))) if n else 0.0)
+            limits[ch] = {"stroke": [peak(f"{ch}.stroke"), spec.stroke_m],
+                          "velocity": [peak(f"{ch}.velocity"), spec.velocity_capacity_m_s],
+                          "force": [peak(f"{ch}.force"), spec.force_capacity_n]}
+    simulated = n * dt
+    report = {
+        "lab": preset.id,
+        "status": outcome.status,
+        "abort_reason": outcome.abort_reason,
+        "ideal": bool(ideal),
+        "compensator": getattr(comp, "name", type(comp).__name__) if not ideal else None,
+        "seed": seed,
+        "parameters": p.changed(),
+        "motion": {"name": mot.name, "pga_g": float(mot.pga_g), "dt_s": float(mot.dt),
+                   "duration_s": float(mot.duration)},
+        "timing": {"dt_control_s": dt, "dt_physics_s": dt / loading.specimen.nsub,
+                   "simulated_s": simulated, "wall_s": outcome.wall_s,
+                   "real_time_factor": simulated / outcome.wall_s if outcome.wall_s > 0 else 0.0,
+                   "setup_s": build_s},
+        "tracking": {k: {"delay_ms": round(v.delay_ms, 3), "rms_error_pct": round(v.rms_error_pct, 3),
+                         "peak_error_pct": round(v.peak_error_pct, 3)} for k, v in tracking.items()},
+        "accuracy": _accuracy(record, "reference", preset.outputs) if n > 1 else {},
+        "accuracy_vs_target_motion": _accuracy(record, "reference_target", preset.outputs) if n > 1 else {},
+        "peaks": peaks,
+        "limits": limits,
+    }
+    report.update(info)
+    return Result(report=report, record=record, status=outcome.status,
+                  abort_reason=outcome.abort_reason, tracking=tracking)

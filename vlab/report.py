@@ -1,0 +1,83 @@
+"""Writing a rehearsal's results: report.json, histories.csv (.mat), and the printed table."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+
+def write_outputs(result, out_dir, mat: bool = False) -> list[Path]:
+    """Write ``report.json`` and ``histories.csv`` (and ``histories.mat``) into ``out_dir``.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    from vlab.rehearsal import history_columns
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / "report.json", out / "histories.csv"]
+    paths[0].write_text(json.dumps(_jsonable(result.report), indent=2) + "\n")
+    cols = history_columns(result.record)
+    result.record.write_csv(paths[1], cols)
+    if mat:
+        from scipy.io import savemat
+        data = {c.replace(".", "_"): result.record[c] for c in cols}
+        savemat(out / "histories.mat", data, long_field_names=True)
+        paths.append(out / "histories.mat")
+    return paths
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        v = float(obj)
+        return v if np.isfinite(v) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
+
+
+def format_report(report: dict) -> str:
+    """The compact human report printed by ``vlab rehearse``."""
+    t = report["timing"]
+    lines = [f"vlab rehearse {report['lab']}  —  {report['status'].upper()}"
+             + ("  (ideal loading system)" if report.get("ideal") else "")]
+    if report.get("abort_reason"):
+        lines.append(f"  stopped: {report['abort_reason']}")
+    m = report["motion"]
+    lines.append(f"  motion      {m['name']}  PGA {m['pga_g']:.3f} g, {m['duration_s']:.2f} s")
+    lines.append(f"  loop        {1 / t['dt_control_s']:.0f} Hz control, physics step "
+                 f"{t['dt_physics_s'] * 1e3:.3g} ms; simulated {t['simulated_s']:.2f} s in "
+                 f"{t['wall_s']:.2f} s: real-time factor {t['real_time_factor']:.1f}×")
+    if report.get("compensator"):
+        lines.append(f"  compensator {report['compensator']}")
+    if report["tracking"]:
+        lines.append("  tracking    channel      delay ms   RMS err %   peak err %")
+        for name, v in report["tracking"].items():
+            lines.append(f"              {name:<12} {v['delay_ms']:8.2f}  {v['rms_error_pct']:10.2f}"
+                         f"  {v['peak_error_pct']:11.2f}")
+    if report["accuracy"]:
+        tgt = report.get("accuracy_vs_target_motion", {})
+        lines.append("  accuracy    output            RMS err %  peak err %   (vs target-motion ref: RMS %)")
+        for name, v in report["accuracy"].items():
+            extra = f"   {tgt[name]['rms_error_pct']:10.2f}" if name in tgt else ""
+            lines.append(f"              {name:<17} {v['rms_error_pct']:9.2f}  {v['peak_error_pct']:10.2f}{extra}")
+    if report["peaks"]:
+        lines.append("  peaks       " + ", ".join(f"{k} {v:.4g}" for k, v in report["peaks"].items()))
+    if report["limits"]:
+        lines.append("  limits      actuator     stroke m (cap)      velocity m/s (cap)   force N (cap)")
+        for name, v in report["limits"].items():
+            s, vel, f = v["stroke"], v["velocity"], v["force"]
+            lines.append(f"              {name:<12} {s[0]:.4f} ({s[1]:.3g})  {vel[0]:10.4f} ({vel[1]:.3g})"
+                         f"  {f[0]:10.1f} ({f[1]:.4g})")
+    return "\n".join(lines)
