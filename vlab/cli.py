@@ -90,7 +90,7 @@ def _rehearse(args) -> int:
     result = rehearse(args.lab, motion=args.motion, pga_g=args.pga, time_scale=args.time_scale,
                       duration=args.duration, overrides=overrides, compensator=args.compensator,
                       ideal=args.ideal, seed=args.seed, progress=_progress_printer(),
-                      **({"record": args.record} if args.record else {}))
+                      record=args.record)
     print(format_report(result.report))
     if args.out:
         paths = write_outputs(result, args.out, mat=args.mat)

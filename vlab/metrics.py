@@ -23,6 +23,13 @@ def delay_by_xcorr(target: np.ndarray, measured: np.ndarray, dt: float,
     float
         The delay in s (positive when ``measured`` lags), refined below one
         sample by a parabola through the peak and its neighbours.
+
+    Notes
+    -----
+    The correlation at each lag is normalised by the energies of the two
+    overlapping segments (a correlation coefficient per lag): the plain sum
+    shrinks with the lag and pulls the peak of a low-frequency-dominated
+    record, such as an earthquake, towards zero.
     """
     t = np.asarray(target, float) - np.mean(target)
     m = np.asarray(measured, float) - np.mean(measured)
@@ -33,7 +40,13 @@ def delay_by_xcorr(target: np.ndarray, measured: np.ndarray, dt: float,
     xc = np.fft.irfft(np.conj(np.fft.rfft(t, nfft)) * np.fft.rfft(m, nfft), nfft)
     max_lag = max(1, min(n - 1, int(round(max_delay_s / dt))))
     lags = np.arange(-max_lag, max_lag + 1)
-    c = xc[lags % nfft]
+    ct2 = np.concatenate([[0.0], np.cumsum(t * t)])
+    cm2 = np.concatenate([[0.0], np.cumsum(m * m)])
+    pos = np.maximum(lags, 0)
+    neg = np.maximum(-lags, 0)
+    e_t = ct2[n - pos] - ct2[neg]            # target samples overlapping at each lag
+    e_m = cm2[n - neg] - cm2[pos]            # measured samples overlapping
+    c = xc[lags % nfft] / np.sqrt(np.maximum(e_t * e_m, 1e-300))
     i = int(np.argmax(c))
     frac = 0.0
     if 0 < i < len(c) - 1:

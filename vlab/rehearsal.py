@@ -55,6 +55,14 @@ class Result:
         ``"completed"`` or ``"aborted"``.
     abort_reason : str or None
     tracking : dict[str, Tracking]
+    preset : Preset
+        The preset that was run.
+    params : ParamSet
+        Its parameter values.
+    model : mujoco.MjModel
+        The compiled physical half.
+    qpos : ndarray, shape (steps, nq)
+        Joint positions of the physical half after every step (for 3D replay).
     """
 
     report: dict
@@ -62,6 +70,10 @@ class Result:
     status: str = ""
     abort_reason: Optional[str] = None
     tracking: dict = field(default_factory=dict)
+    preset: Optional[Preset] = None
+    params: Optional[ParamSet] = None
+    model: Any = None
+    qpos: Any = None
 
     @property
     def histories(self) -> dict[str, np.ndarray]:
@@ -152,7 +164,8 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
              time_scale: Optional[float] = None, duration: Optional[float] = None,
              overrides: Optional[Mapping[str, Any]] = None, compensator: Any = None,
              ideal: bool = False, seed: Optional[int] = None,
-             progress: Optional[Callable[[float], None]] = None) -> Result:
+             progress: Optional[Callable[[float], None]] = None,
+             record: Optional[str] = None) -> Result:
     """Run one virtual RTHS of a preset and the reference simulation of the whole structure.
 
     Parameters
@@ -177,11 +190,14 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
         Seed of every random element.
     progress : callable, optional
         Called with the completed fraction during the run.
+    record : str or Path, optional
+        Write a rerun recording of both halves to this ``.rrd`` file.
 
     Returns
     -------
     Result
     """
+    record_path = record
     preset = get_preset(lab)
     p = ParamSet(preset.params, overrides)
     mod = preset.module
@@ -197,31 +213,32 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     partition, loading, info = mod.assemble(p, ground, comp, ideal, rng)
     build_s = time.perf_counter() - t_build
     n_steps = len(ground) - 1
-    record = Record(partition.columns() + loading.columns(), n_steps)
-    partition.bind(record)
-    loading.bind(record)
-    outcome = HybridTest(partition, loading, dt, n_steps, record).run(progress)
+    rec = Record(partition.columns() + loading.columns(), n_steps)
+    partition.bind(rec)
+    loading.bind(rec)
+    test = HybridTest(partition, loading, dt, n_steps, rec)
+    outcome = test.run(progress)
     n = outcome.steps
     t = dt * np.arange(1, n + 1)
-    record.add("time", t)
-    mod.hybrid_outputs(p, record)
+    rec.add("time", t)
+    mod.hybrid_outputs(p, rec)
     whole = mod.whole_structure(p)
-    achieved = np.concatenate([[0.0], record["table.acc_true"]])  # the table starts at rest
+    achieved = np.concatenate([[0.0], rec["table.acc_true"]])  # the table starts at rest
     for prefix, acc in (("reference", achieved), ("reference_target", ground[: n + 1])):
         x, _v, a_abs = simulate_linear(whole, acc, dt)
         for i in range(whole.M.shape[0]):
-            record.add(f"{prefix}.floor{i + 1}.disp", x[1:, i])
-            record.add(f"{prefix}.floor{i + 1}.abs_acc", a_abs[1:, i])
+            rec.add(f"{prefix}.floor{i + 1}.disp", x[1:, i])
+            rec.add(f"{prefix}.floor{i + 1}.abs_acc", a_abs[1:, i])
     tracking = {}
     if n > 1:
         for ch in preset.actuators:
-            tracking[ch] = _track(record[f"{ch}.target"], record[f"{ch}.measured"], dt)
-    peaks = {f"hybrid.{o}": float(np.max(np.abs(record[f'hybrid.{o}']))) if n else 0.0
+            tracking[ch] = _track(rec[f"{ch}.target"], rec[f"{ch}.measured"], dt)
+    peaks = {f"hybrid.{o}": float(np.max(np.abs(rec[f'hybrid.{o}']))) if n else 0.0
              for o in preset.outputs}
     limits = {}
     if not ideal:
         for ch, spec in zip(preset.actuators, mod.actuator_specs(p)):
-            peak = (lambda c: float(np.max(np.abs(record[c]))) if n else 0.0)
+            peak = (lambda c: float(np.max(np.abs(rec[c]))) if n else 0.0)
             limits[ch] = {"stroke": [peak(f"{ch}.stroke"), spec.stroke_m],
                           "velocity": [peak(f"{ch}.velocity"), spec.velocity_capacity_m_s],
                           "force": [peak(f"{ch}.force"), spec.force_capacity_n]}
@@ -242,11 +259,19 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
                    "setup_s": build_s},
         "tracking": {k: {"delay_ms": round(v.delay_ms, 3), "rms_error_pct": round(v.rms_error_pct, 3),
                          "peak_error_pct": round(v.peak_error_pct, 3)} for k, v in tracking.items()},
-        "accuracy": _accuracy(record, "reference", preset.outputs) if n > 1 else {},
-        "accuracy_vs_target_motion": _accuracy(record, "reference_target", preset.outputs) if n > 1 else {},
+        "accuracy": _accuracy(rec, "reference", preset.outputs) if n > 1 else {},
+        "accuracy_vs_target_motion": _accuracy(rec, "reference_target", preset.outputs) if n > 1 else {},
         "peaks": peaks,
         "limits": limits,
     }
     report.update(info)
-    return Result(report=report, record=record, status=outcome.status,
-                  abort_reason=outcome.abort_reason, tracking=tracking)
+    result = Result(report=report, record=rec, status=outcome.status,
+                    abort_reason=outcome.abort_reason, tracking=tracking, preset=preset, params=p,
+                    model=loading.specimen.model, qpos=test.qpos)
+    if record_path is not None:
+        from vlab.recording import write_recording
+        t0 = time.perf_counter()
+        write_recording(result, record_path)
+        report["timing"]["record_s"] = time.perf_counter() - t0
+        report["recording"] = str(record_path)
+    return result

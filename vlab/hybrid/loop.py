@@ -109,6 +109,8 @@ class HybridTest:
         self.n_steps = n_steps
         self.record = record
         self.targets = np.zeros(len(partition.channels))
+        #: joint positions of the physical half after every step, for 3D replay (recording)
+        self.qpos = np.zeros((n_steps, loading.specimen.model.nq))
 
     def run(self, progress: Optional[Callable[[float], None]] = None) -> RunOutcome:
         """Run every step; stop at the first interlock.
@@ -119,7 +121,8 @@ class HybridTest:
             Called with the completed fraction about every half second of wall time.
         """
         partition, loading, specimen = self.partition, self.loading, self.loading.specimen
-        targets, rows, dt = self.targets, self.record.data, self.dt
+        targets, rows, dt, qpos = self.targets, self.record.data, self.dt, self.qpos
+        qpos_now = specimen.data.qpos
         reason = None
         n_done = 0
         wall0 = time.perf_counter()
@@ -138,6 +141,7 @@ class HybridTest:
             row = rows[n]
             partition.record(n, row)
             loading.record(n, row)
+            qpos[n] = qpos_now
             n_done = n + 1
             reason = loading.check(t)
             if reason is None and not math.isfinite(targets.sum() + interface.sum()):
@@ -151,6 +155,7 @@ class HybridTest:
                     next_report = now + 0.5
         wall = time.perf_counter() - wall0
         self.record.truncate(n_done)
+        self.qpos = self.qpos[:n_done]
         if progress is not None:
             progress(n_done / self.n_steps)
         return RunOutcome("completed" if reason is None else "aborted", reason, n_done, wall)

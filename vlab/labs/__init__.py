@@ -60,11 +60,7 @@ class Preset:
 
 def _compensators(*lab_specific) -> dict:
     """The library's compensators plus those designed for one lab."""
-    try:
-        from vlab.controllers.library import COMPENSATORS
-    except ImportError:  # TEMPORARY until the library lands
-        from vlab.controllers.base import Compensator
-        COMPENSATORS = {"none": Compensator}
+    from vlab.controllers.library import COMPENSATORS
     out = dict(COMPENSATORS)
     out.update({c.name: c for c in lab_specific})
     return out
@@ -85,7 +81,7 @@ def _jhu() -> Preset:
         outputs=m.OUTPUTS,
         compensators=_compensators(PseudoInverseFeedforward),
         default_compensator="pseudo-inverse",
-        default_motion="synthetic:kanai-tajimi?duration=20&seed=1",
+        default_motion="synthetic:clough-penzien?duration=20&seed=1",
         default_pga_g=0.2,
         module=m,
     )

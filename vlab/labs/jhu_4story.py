@@ -60,7 +60,7 @@ PARAMS = (
     Param("table.velocity_feedforward", 0.0, "-",
           "fraction of the reference velocity fed forward to the table valve (0: PID only)",
           minimum=0.0, maximum=1.5),
-    Param("table.highpass_hz", 0.1, "Hz", "high-pass of the acceleration-to-displacement "
+    Param("table.highpass_hz", 0.5, "Hz", "high-pass of the acceleration-to-displacement "
           "conversion of the table reference", minimum=0.01, maximum=2.0),
     Param("table.stroke", 0.1, "m", "table actuator stroke (±)", minimum=1e-3),
     Param("table.piston_area", 1.2e-3, "m²", "table actuator piston area", minimum=1e-6),
@@ -551,3 +551,48 @@ def hybrid_outputs(p: ParamSet, record) -> None:
     for f in range(2, N_STOREYS + 1):
         record.add(f"hybrid.floor{f}.disp", d1 + record[f"comp.floor{f}.rel_disp"])
         record.add(f"hybrid.floor{f}.abs_acc", a_base + record[f"comp.floor{f}.rel_acc"])
+
+
+def interaction_step_test(p: ParamSet, decoupling: bool, step_m: float = 0.005,
+                          duration_s: float = 1.0) -> tuple[float, np.ndarray]:
+    """Seed 001, Fig. 3: a table displacement step with a zero force reference.
+
+    The force actuator should hold zero force while the table moves the
+    specimen under it; the decoupling controller C_D removes most of the
+    disturbance.
+
+    Parameters
+    ----------
+    p : ParamSet
+    decoupling : bool
+        With or without C_D.
+    step_m : float
+        Table displacement step, m.
+    duration_s : float
+        Length of the test, s.
+
+    Returns
+    -------
+    peak_force : float
+        Largest |load-cell force| after the step, N.
+    force : ndarray
+        The load-cell force history, N.
+    """
+    dt, _ = loop_steps(p)
+    n = int(round(duration_s / dt))
+    q = ParamSet(PARAMS, {**p.values, "force.decoupling": decoupling})
+    dsg, _ = design(p)
+    comp = Compensator()
+    comp.reset(PlantModel(dt=dt))
+    loading = TableForceLoading(q, np.zeros(n + 1), comp, dsg, n, np.random.default_rng(0))
+    start = int(round(0.1 / dt))
+    loading.disp_ref = np.where(np.arange(n + 1) >= start, step_m, 0.0)
+    loading.vel_ref = np.zeros(n + 1)
+    targets = np.zeros(2)
+    force = np.zeros(n)
+    for k in range(n):
+        loading.drive(k, (k + 1) * dt, targets)
+        loading.specimen.advance()
+        loading.measure(k)
+        force[k] = loading.f_meas
+    return float(np.max(np.abs(force[start:]))), force

@@ -1,0 +1,89 @@
+"""jhu-4story against closed forms, the reference simulation and the seed's figures."""
+
+import math
+
+import numpy as np
+import pytest
+
+from vlab.errors import InputError
+from vlab.hybrid.structure import damped_modes
+from vlab.labs import jhu_4story as jhu
+from vlab.params import ParamSet
+from vlab.rehearsal import rehearse
+
+
+def test_whole_structure_first_mode_closed_form():
+    # Uniform shear building: ω_j = 2√(k/m)·sin((2j−1)π/(2(2n+1))); storey dashpots are
+    # stiffness-proportional (C = (c/k)K), so ζ_j = (c/k)·ω_j/2. Seed: 1.48 Hz, 1.75 %.
+    p = ParamSet(jhu.PARAMS)
+    s = jhu.whole_structure(p)
+    f, z = damped_modes(s.M, s.C, s.K)
+    w1 = 2 * math.sqrt(5e4 / 70) * math.sin(math.pi / 18)
+    assert f[0] == pytest.approx(w1 / (2 * math.pi), rel=1e-9)  # |λ|/2π
+    assert z[0] == pytest.approx(187 / 5e4 * w1 / 2, rel=1e-9)
+    assert round(f[0], 2) == 1.48 and round(100 * z[0], 2) == pytest.approx(1.74, abs=0.011)
+
+
+def test_ideal_loading_reproduces_the_reference_within_one_percent():
+    r = rehearse("jhu-4story", ideal=True, seed=3)
+    assert r.status == "completed"
+    for name, acc in r.accuracy.items():
+        assert acc["rms_error_pct"] < 1.0, name
+
+
+def test_ideal_error_converges_with_the_loop_step():
+    # explicit coupling + central difference: second order in Δt (error ratio ≈ 4 per halving)
+    e = [rehearse("jhu-4story", ideal=True, duration=8, overrides={"loop.rate_hz": rate})
+         .accuracy["floor4.abs_acc"]["rms_error_pct"] for rate in (1000, 2000)]
+    assert 2.5 < e[0] / e[1] < 6.0
+
+
+@pytest.mark.parametrize("rate", [1024, 2048, 4096])
+def test_power_of_two_rates_run(rate):
+    r = rehearse("jhu-4story", ideal=True, duration=2, overrides={"loop.rate_hz": rate})
+    assert r.status == "completed"
+    assert r.report["timing"]["dt_control_s"] == pytest.approx(1 / rate)
+    assert r.accuracy["floor4.abs_acc"]["rms_error_pct"] < 1.0
+
+
+def test_physics_step_must_divide_the_control_step():
+    with pytest.raises(InputError, match="does not divide"):
+        rehearse("jhu-4story", ideal=True, duration=1, overrides={"loop.dt_physics_s": 3e-4})
+
+
+@pytest.mark.slow
+def test_realistic_rehearsal_meets_the_seed_figures():
+    comp = rehearse("jhu-4story", seed=1)
+    none = rehearse("jhu-4story", seed=1, compensator="none")
+    assert comp.status == none.status == "completed"
+    d_comp = comp.report["tracking"]["force"]["delay_ms"]
+    d_none = none.report["tracking"]["force"]["delay_ms"]
+    assert abs(d_comp) <= 4.0          # the seed's compensated figure
+    assert d_none > abs(d_comp) + 1.0  # compensation removes a real lag
+    # seed: 13 % against the reference driven by the achieved table motion
+    assert comp.accuracy["floor4.abs_acc"]["rms_error_pct"] <= 13.0
+    assert "floor4.abs_acc" in comp.report["accuracy_vs_target_motion"]
+    assert comp.report["timing"]["real_time_factor"] > 1.0
+
+
+@pytest.mark.slow
+def test_decoupling_controller_reduces_table_force_interaction():
+    # small step: the linear regime in which C_D was identified (see the note on large steps)
+    p = ParamSet(jhu.PARAMS)
+    without, _ = jhu.interaction_step_test(p, decoupling=False, step_m=0.001)
+    with_cd, _ = jhu.interaction_step_test(p, decoupling=True, step_m=0.001)
+    assert without > 20.0
+    assert with_cd < 0.25 * without
+
+
+def test_interlock_stops_and_keeps_histories(tmp_path):
+    from vlab.report import write_outputs
+    r = rehearse("jhu-4story", seed=1, overrides={"table.stroke": 0.004})
+    assert r.status == "aborted"
+    assert "actuator 'table' stroke limit 0.004 m exceeded at t=" in r.abort_reason
+    n = r.record.n
+    assert 0 < n < 20000
+    write_outputs(r, tmp_path)
+    rows = (tmp_path / "histories.csv").read_text().splitlines()
+    assert len(rows) == n + 1
+    assert np.isfinite(r.record["hybrid.floor4.abs_acc"]).all()

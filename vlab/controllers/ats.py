@@ -1,0 +1,332 @@
+"""Adaptive time series (ATS) compensator (Chae, Kazemibidokhti & Ricles 2013).
+
+The command is a combination of the target and its first two derivatives,
+
+    x_c = a0 x_t + a1 ẋ_t + a2 ẍ_t,
+
+whose coefficients are the least-squares fit, on a moving window, of the inverse
+relation of the loading system: past commands against the measured response
+and its derivatives, ``x_c ≈ a0 x_m + a1 ẋ_m + a2 ẍ_m``. With ``a0 ≈ 1`` the
+coefficient ``a1`` is the delay (s) and ``a2`` mostly its square over two.
+
+Published settings (METHODS.md) are the defaults: 1 s window, an update every 16
+samples, start threshold 0.01 in, a0 = 1, a1 = 0.020 s, a2 = a1²/2 initially,
+bounds a0 ∈ [0.9, 1.1], a1 ∈ [0, 0.06] s, a2 ∈ [0, 0.0032] s², rate limits
+[2, 0.05, 0.001]/10 per update, a 6th-order 20 Hz Butterworth on displacement and
+a 4th-order 10 Hz one on force.
+
+:class:`SosFilter` (a Butterworth low-pass stepped by hand) lives here and is
+reused by the other compensators.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import signal
+
+from vlab.controllers.base import Compensator, PlantModel
+from vlab.errors import InputError
+
+__all__ = ["AdaptiveTimeSeries", "SosFilter"]
+
+_INCH = 0.0254
+
+
+class SosFilter:
+    """A Butterworth low-pass as discrete state space, stepped by hand with floats.
+
+    The filter is a cascade of second-order sections, each a two-state discrete
+    state-space block in transposed direct form (``y = b0 u + z1;
+    z1' = b1 u − a1 y + z2; z2' = b2 u − a2 y``). Designed once with
+    :func:`scipy.signal.butter` (bilinear transform with prewarping).
+
+    Parameters
+    ----------
+    order : int
+        Filter order, ≥ 1.
+    cutoff_hz : float
+        −3 dB frequency, Hz; must be below the Nyquist frequency ``0.5/dt``.
+    dt : float
+        Sample interval, s.
+    """
+
+    def __init__(self, order: int, cutoff_hz: float, dt: float) -> None:
+        fs = 1.0 / dt
+        if not (isinstance(order, (int, np.integer)) and order >= 1):
+            raise InputError(f"filter order {order!r} must be an integer >= 1")
+        if not (0 < cutoff_hz < 0.5 * fs):
+            raise InputError(f"filter cutoff {cutoff_hz!r} Hz must be in (0, {0.5 * fs:g}) Hz "
+                             "(below the Nyquist frequency of the loop)")
+        sos = signal.butter(int(order), cutoff_hz, btype="low", fs=fs, output="sos")
+        self._coef = [tuple(float(c) for c in (s[0], s[1], s[2], s[4], s[5])) for s in sos]
+        self._z = [[0.0, 0.0] for _ in self._coef]
+
+    def reset(self, value: float = 0.0) -> None:
+        """Set the states to the steady state of a constant input ``value``.
+
+        Parameters
+        ----------
+        value : float, optional
+            The input that has been applied forever.
+        """
+        u = value
+        for z, (b0, b1, b2, a1, a2) in zip(self._z, self._coef):
+            gain = (b0 + b1 + b2) / (1.0 + a1 + a2)
+            y = gain * u
+            z[1] = b2 * u - a2 * y
+            z[0] = y - b0 * u
+            u = y
+
+    def step(self, u: float) -> float:
+        """Filter one sample.
+
+        Parameters
+        ----------
+        u : float
+            Input sample.
+
+        Returns
+        -------
+        float
+            Output sample.
+        """
+        for z, c in zip(self._z, self._coef):
+            b0, b1, b2, a1, a2 = c
+            y = b0 * u + z[0]
+            z[0] = b1 * u - a1 * y + z[1]
+            z[1] = b2 * u - a2 * y
+            u = y
+        return u
+
+
+def _solve3(g, scale):
+    """Solve the 3×3 normal equations in ``g`` (4×4 Gram, last column the right side).
+
+    Jacobi scaling then Cramer's rule, in floats; returns None when singular.
+    """
+    s0, s1, s2 = scale
+    m00 = g[0, 0] * s0 * s0; m01 = g[0, 1] * s0 * s1; m02 = g[0, 2] * s0 * s2
+    m11 = g[1, 1] * s1 * s1; m12 = g[1, 2] * s1 * s2; m22 = g[2, 2] * s2 * s2
+    r0 = g[0, 3] * s0; r1 = g[1, 3] * s1; r2 = g[2, 3] * s2
+    c00 = m11 * m22 - m12 * m12
+    c01 = m02 * m12 - m01 * m22
+    c02 = m01 * m12 - m02 * m11
+    det = m00 * c00 + m01 * c01 + m02 * c02
+    if not det > 1e-12:     # scaled matrix has a unit diagonal: det ≤ 1
+        return None
+    c11 = m00 * m22 - m02 * m02
+    c12 = m01 * m02 - m00 * m12
+    c22 = m00 * m11 - m01 * m01
+    x0 = (c00 * r0 + c01 * r1 + c02 * r2) / det
+    x1 = (c01 * r0 + c11 * r1 + c12 * r2) / det
+    x2 = (c02 * r0 + c12 * r1 + c22 * r2) / det
+    return float(x0 * s0), float(x1 * s1), float(x2 * s2)
+
+
+class AdaptiveTimeSeries(Compensator):
+    """Adaptive time series compensator, ATS (Chae, Kazemibidokhti & Ricles 2013).
+
+    ``x_c(k) = a0 x_t(k) + a1 ẋ_t(k) + a2 ẍ_t(k)``, with the target derivatives
+    from second-order backward differences of the target. Every
+    ``update_every`` samples, once the measurement has exceeded ``threshold``,
+    ``[a0, a1, a2]`` is re-identified by least squares on the last
+    ``window_s`` of data, ``x_c ≈ a0 x_m + a1 ẋ_m + a2 ẍ_m``, then moved
+    towards the estimate by at most ``rate_limits`` and clipped to ``bounds``.
+
+    The measured displacement is low-pass filtered (Butterworth, ``filter_order``
+    at ``filter_hz``) and differentiated by central differences; the command is
+    passed through the same filter before entering the fit, so that the filter
+    lag cancels out of the relation (a choice: filtering only the measurement
+    would add the filter's ≈ 30 ms group delay at 20 Hz, 6th order, to ``a1``).
+    The window lives in a preallocated ring buffer; its 4×4 Gram matrix is
+    formed by one BLAS product per update and the 3×3 system solved in floats.
+    An update is skipped when the window does not excite the three regressors
+    independently (a single sine makes ``x`` and ``ẍ`` collinear).
+
+    Parameters
+    ----------
+    a0 : float, optional
+        Initial ``a0`` (dimensionless).
+    a1 : float, optional
+        Initial ``a1``, s.
+    a2 : float or None, optional
+        Initial ``a2``, s². None: ``a1**2/2``.
+    window_s : float, optional
+        Length of the moving least-squares window, s.
+    update_every : int, optional
+        Samples between two least-squares updates.
+    threshold : float or None, optional
+        Adaptation starts once ``|x_m|`` has exceeded this, channel units. None:
+        0.01 in = 2.54e-4 m for a displacement channel, 10 N for a force channel
+        (a choice).
+    bounds : sequence of three (low, high) pairs, optional
+        Bounds on ``a0`` (1), ``a1`` (s), ``a2`` (s²).
+    rate_limits : sequence of three floats, optional
+        Largest change per update of ``a0``, ``a1`` (s), ``a2`` (s²).
+    channel : {"displacement", "force"}, optional
+        Chooses the default filter (6th order 20 Hz, or 4th order 10 Hz) and
+        threshold.
+    filter_order : int or None, optional
+        Butterworth order; None: the channel's default.
+    filter_hz : float or None, optional
+        Butterworth cutoff, Hz; None: the channel's default.
+    """
+
+    name = "ats"
+    summary = "Chae et al. (2013) adaptive time series: x_c = a0 x_t + a1 v_t + a2 a_t, least squares online"
+
+    def __init__(self, a0: float = 1.0, a1: float = 0.020, a2: float | None = None,
+                 window_s: float = 1.0, update_every: int = 16,
+                 threshold: float | None = None,
+                 bounds=((0.9, 1.1), (0.0, 0.06), (0.0, 0.0032)),
+                 rate_limits=(0.2, 0.005, 0.0001),
+                 channel: str = "displacement",
+                 filter_order: int | None = None, filter_hz: float | None = None) -> None:
+        if channel not in ("displacement", "force"):
+            raise InputError(f"ats compensator: channel {channel!r} must be 'displacement' or "
+                             "'force'")
+        if a2 is None:
+            a2 = 0.5 * a1 * a1
+        try:
+            bounds = tuple((float(lo), float(hi)) for lo, hi in bounds)
+            rate_limits = tuple(float(r) for r in rate_limits)
+        except (TypeError, ValueError):
+            raise InputError("ats compensator: bounds must be three (low, high) pairs and "
+                             "rate_limits three numbers") from None
+        if len(bounds) != 3 or any(not lo <= hi for lo, hi in bounds):
+            raise InputError(f"ats compensator: bounds {bounds!r} must be three (low, high) "
+                             "pairs with low <= high, for a0 (1), a1 (s), a2 (s^2)")
+        if len(rate_limits) != 3 or any(not (r > 0 and math.isfinite(r)) for r in rate_limits):
+            raise InputError(f"ats compensator: rate_limits {rate_limits!r} must be three "
+                             "positive numbers (a0, a1 in s, a2 in s^2 per update)")
+        if not (math.isfinite(window_s) and window_s > 0):
+            raise InputError(f"ats compensator: window_s {window_s!r} s must be > 0")
+        if isinstance(update_every, bool) or not isinstance(update_every, (int, np.integer)) \
+                or update_every < 1:
+            raise InputError(f"ats compensator: update_every {update_every!r} must be an "
+                             "integer >= 1 (samples)")
+        self.initial = (float(a0), float(a1), float(a2))
+        self.window_s = float(window_s)
+        self.update_every = int(update_every)
+        self.channel = channel
+        self.threshold = (threshold if threshold is not None
+                          else (0.01 * _INCH if channel == "displacement" else 10.0))
+        self.bounds = bounds
+        self.rate_limits = rate_limits
+        self.filter_order = filter_order if filter_order is not None else (6 if channel == "displacement" else 4)
+        self.filter_hz = filter_hz if filter_hz is not None else (20.0 if channel == "displacement" else 10.0)
+        self.a0, self.a1, self.a2 = self.initial
+        self.updates = 0
+
+    def reset(self, plant: PlantModel) -> None:
+        """Build the filters and the ring buffer for ``plant.dt``; restore the initial coefficients.
+
+        Parameters
+        ----------
+        plant : PlantModel
+            Uses ``plant.dt`` only.
+        """
+        super().reset(plant)
+        dt = plant.dt
+        self._fm = SosFilter(self.filter_order, self.filter_hz, dt)
+        self._fc = SosFilter(self.filter_order, self.filter_hz, dt)
+        n = max(8, int(round(self.window_s / dt)))
+        self._n = n
+        # rows: filtered x_m, ẋ_m, ẍ_m, x_c (all at sample k−2), columns: time (ring)
+        self._buf = np.zeros((4, n))
+        self._bufT = self._buf.T
+        self._gram = np.zeros((4, 4))
+        self._idx = 0
+        self._count = 0
+        self._since = 0
+        self._active = False
+        self.a0, self.a1, self.a2 = self.initial
+        self.updates = 0
+        self._inv_dt = 1.0 / dt
+        self._inv_dt2 = 1.0 / (dt * dt)
+        self._xt1 = self._xt2 = self._xt3 = 0.0
+        self._xf1 = self._xf2 = 0.0
+        self._cf1 = 0.0
+        self._last_cmd = 0.0
+        self._started = False
+
+    def _update(self) -> None:
+        g = self._gram
+        np.dot(self._buf, self._bufT, out=g)
+        d0, d1, d2 = g[0, 0], g[1, 1], g[2, 2]
+        if not (d0 > 0 and d1 > 0 and d2 > 0):
+            return
+        sol = _solve3(g, (1.0 / math.sqrt(d0), 1.0 / math.sqrt(d1), 1.0 / math.sqrt(d2)))
+        if sol is None:
+            return
+        (lo0, hi0), (lo1, hi1), (lo2, hi2) = self.bounds
+        r0, r1, r2 = self.rate_limits
+        self.a0 = min(max(self.a0 + min(max(sol[0] - self.a0, -r0), r0), lo0), hi0)
+        self.a1 = min(max(self.a1 + min(max(sol[1] - self.a1, -r1), r1), lo1), hi1)
+        self.a2 = min(max(self.a2 + min(max(sol[2] - self.a2, -r2), r2), lo2), hi2)
+        self.updates += 1
+
+    def step(self, t: float, target: float, measured: float) -> float:
+        """Store the latest (command, measurement) pair, adapt every ``update_every`` samples, command.
+
+        Parameters
+        ----------
+        t : float
+            Time of the step, s (unused).
+        target : float
+            Target due at the end of this step.
+        measured : float
+            Measurement at the end of the previous step (the response to the
+            previous command).
+
+        Returns
+        -------
+        float
+            ``a0 x_t + a1 ẋ_t + a2 ẍ_t``.
+        """
+        if not self._started:
+            self._xt1 = self._xt2 = self._xt3 = target
+            self._fm.reset(measured)
+            self._fc.reset(measured)
+            self._xf1 = self._xf2 = measured
+            self._cf1 = measured
+            self._last_cmd = measured
+            self._started = True
+        else:
+            # the previous command and the measurement it produced
+            xf = self._fm.step(measured)
+            cf = self._fc.step(self._last_cmd)
+            # central differences at the previous filtered sample
+            v = (xf - self._xf2) * 0.5 * self._inv_dt
+            a = (xf - 2.0 * self._xf1 + self._xf2) * self._inv_dt2
+            if self._count >= 2:
+                buf = self._buf
+                i = self._idx
+                buf[0, i] = self._xf1
+                buf[1, i] = v
+                buf[2, i] = a
+                buf[3, i] = self._cf1
+                self._idx = i + 1 if i + 1 < self._n else 0
+            self._count += 1
+            self._xf2 = self._xf1
+            self._xf1 = xf
+            self._cf1 = cf
+            if not self._active and abs(measured) > self.threshold:
+                self._active = True
+            if self._active:
+                self._since += 1
+                if self._since >= self.update_every:
+                    self._since = 0
+                    self._update()
+        xt1, xt2, xt3 = self._xt1, self._xt2, self._xt3
+        # second-order accurate backward differences at the newest target
+        vt = (3.0 * target - 4.0 * xt1 + xt2) * 0.5 * self._inv_dt
+        at = (2.0 * target - 5.0 * xt1 + 4.0 * xt2 - xt3) * self._inv_dt2
+        out = self.a0 * target + self.a1 * vt + self.a2 * at
+        self._xt3 = xt2
+        self._xt2 = xt1
+        self._xt1 = target
+        self._last_cmd = out
+        return out

@@ -1,0 +1,656 @@
+"""Rerun recordings of a rehearsal: both halves of the test side by side.
+
+This is the only module of vlab that imports :mod:`rerun`. A recording is
+written *after* a run (nothing is logged inside the 1 ms loop) into one
+``.rrd`` file through an explicit :class:`rerun.RecordingStream` (no global
+state), with a default blueprint:
+
+* top left, ``physical/``: every geom of the compiled MuJoCo model of the
+  physical half, true scale, posed from the simulated joint positions at
+  :data:`FRAME_RATE_HZ`;
+* top right, ``computational/``: a lumped-mass stick model of the computed
+  floors standing on the interface floor, their displacements relative to the
+  interface floor multiplied by an exaggeration factor chosen so that the peak
+  motion shows as about :data:`EXAGGERATED_SHARE` of a storey height (the
+  factor is in the view title, the labels and ``computational/legend``);
+  the reference (whole-structure) simulation is drawn as a grey ghost;
+* below, ``timeseries/``: target, measured and tracking error, and the command,
+  of every actuator and table; the interface forces; a normalised
+  force–displacement loop of the interface floor; hybrid against reference
+  for every named output of the preset.
+
+Time is the ``sim_time`` duration timeline (seconds of simulated test time).
+:func:`view` opens a recording in the viewer shipped with the rerun wheel.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any, Optional, Sequence
+
+import mujoco
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+#: Name of the timeline that carries the simulated time, s.
+TIMELINE = "sim_time"
+#: Rate of the 3D frames (both halves), Hz. Time series keep every loop step.
+FRAME_RATE_HZ = 100.0
+#: Share of a storey height that the exaggerated peak computed motion fills.
+EXAGGERATED_SHARE = 0.2
+#: Entity roots.
+PHYSICAL, COMPUTATIONAL, TIMESERIES = "physical", "computational", "timeseries"
+
+_APP_ID = "vlab"
+_TARGET = (90, 90, 90, 255)
+_MEASURED = (31, 119, 180, 255)
+_ERROR = (214, 39, 40, 255)
+_COMMAND = (44, 160, 44, 255)
+_HYBRID = (255, 127, 14, 255)
+_REFERENCE = (31, 119, 180, 255)
+_EXTRA = ((148, 103, 189, 255), (140, 86, 75, 255), (227, 119, 194, 255), (23, 190, 207, 255))
+_FLOOR_COLOR = (230, 120, 40, 255)
+_GHOST = (160, 160, 160, 140)
+
+
+# ----------------------------------------------------------------------------------------------
+# Small helpers (pure numpy, reusable by tests)
+# ----------------------------------------------------------------------------------------------
+
+def computed_floors(columns: Sequence[str]) -> list[int]:
+    """Floors of the computational half, from the record's ``comp.floor{i}.rel_disp`` columns.
+
+    Parameters
+    ----------
+    columns : sequence of str
+        Column names of a :class:`vlab.record.Record`.
+
+    Returns
+    -------
+    list of int
+        Sorted floor numbers (1 = lowest mass above the ground).
+    """
+    pat = re.compile(r"^comp\.floor(\d+)\.rel_disp$")
+    return sorted(int(m.group(1)) for c in columns if (m := pat.match(c)))
+
+
+def exaggeration_factor(peak: float, storey_height: float,
+                        share: float = EXAGGERATED_SHARE) -> float:
+    """A round factor that shows a peak displacement as about ``share`` of a storey.
+
+    Parameters
+    ----------
+    peak : float
+        Largest absolute displacement to show, m.
+    storey_height : float
+        Height of a storey in the drawing, m.
+    share : float
+        Wanted ratio of the shown peak to the storey height.
+
+    Returns
+    -------
+    float
+        1, 2 or 5 times a power of ten, at most ``share·storey_height/peak``
+        and never below 1 (a motion that is already visible is not shrunk).
+    """
+    if not (peak > 0 and math.isfinite(peak)):
+        return 1.0
+    raw = share * storey_height / peak
+    if raw <= 1.0:
+        return 1.0
+    exp = math.floor(math.log10(raw))
+    for mant in (5.0, 2.0, 1.0):
+        if mant * 10.0 ** exp <= raw * (1 + 1e-9):
+            return mant * 10.0 ** exp
+    return 10.0 ** exp  # pragma: no cover
+
+
+def _fmt_factor(factor: float) -> str:
+    return f"{factor:g}"
+
+
+def _name(text: Optional[str], fallback: str) -> str:
+    """An entity-path-safe name."""
+    if not text:
+        return fallback
+    return re.sub(r"[^A-Za-z0-9_\-]", "_", text)
+
+
+def _rgba(color) -> np.ndarray:
+    return np.clip(np.round(np.asarray(color, float) * 255.0), 0, 255).astype(np.uint8)
+
+
+def _xyzw(wxyz) -> np.ndarray:
+    q = np.asarray(wxyz, float)
+    return q[..., [1, 2, 3, 0]]
+
+
+def _output_title(out: str) -> str:
+    """A readable title for a named output such as ``floor2.abs_acc``."""
+    m = re.match(r"^floor(\d+)\.(disp|abs_acc)$", out)
+    if m:
+        what = "displacement (m)" if m.group(2) == "disp" else "absolute acceleration (m/s²)"
+        return f"floor {m.group(1)} {what}"
+    unit = "m" if out.endswith("disp") else "m/s²" if out.endswith("acc") else "SI units"
+    return f"{out} ({unit})"
+
+
+def _unit(channel: str, quantity: str) -> str:
+    """Unit hint for a loading channel's target/measured (``quantity='target'``) or command."""
+    if "force" in channel:
+        return "N"
+    if channel.startswith("table"):
+        return "m/s²" if quantity == "target" else "m"
+    return "SI units"
+
+
+# ----------------------------------------------------------------------------------------------
+# Physical half
+# ----------------------------------------------------------------------------------------------
+
+def _geom_archetype(model: Any, g: int):
+    """The rerun archetype drawing MuJoCo geom ``g`` in its own frame, or None."""
+    T = mujoco.mjtGeom
+    gtype = int(model.geom_type[g])
+    size = np.asarray(model.geom_size[g], float)
+    rgba = np.asarray(model.geom_rgba[g], float)
+    matid = int(model.geom_matid[g])
+    if matid >= 0:
+        rgba = np.asarray(model.mat_rgba[matid], float)
+    color = _rgba(rgba)
+    if gtype == T.mjGEOM_PLANE:
+        hx = size[0] if size[0] > 0 else 5.0
+        hy = size[1] if size[1] > 0 else 5.0
+        return rr.Boxes3D(half_sizes=[[hx, hy, 1e-3]], centers=[[0, 0, -1e-3]], colors=[color],
+                          fill_mode="solid")
+    if gtype == T.mjGEOM_BOX:
+        return rr.Boxes3D(half_sizes=[size], colors=[color], fill_mode="solid")
+    if gtype == T.mjGEOM_SPHERE:
+        return rr.Ellipsoids3D(half_sizes=[[size[0]] * 3], colors=[color], fill_mode="solid")
+    if gtype == T.mjGEOM_ELLIPSOID:
+        return rr.Ellipsoids3D(half_sizes=[size], colors=[color], fill_mode="solid")
+    if gtype == T.mjGEOM_CYLINDER:
+        return rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], colors=[color],
+                              fill_mode="solid")
+    if gtype == T.mjGEOM_CAPSULE:  # rerun's capsule runs from z=0 to z=length
+        return rr.Capsules3D(lengths=[2 * size[1]], radii=[size[0]],
+                             translations=[[0, 0, -size[1]]], colors=[color], fill_mode="solid")
+    if gtype == T.mjGEOM_MESH:
+        mid = int(model.geom_dataid[g])
+        if mid < 0:
+            return None
+        v0, nv = int(model.mesh_vertadr[mid]), int(model.mesh_vertnum[mid])
+        f0, nf = int(model.mesh_faceadr[mid]), int(model.mesh_facenum[mid])
+        return rr.Mesh3D(vertex_positions=np.asarray(model.mesh_vert[v0:v0 + nv], np.float32),
+                         triangle_indices=np.asarray(model.mesh_face[f0:f0 + nf], np.uint32),
+                         albedo_factor=color)
+    return None  # height fields and SDFs are not drawn
+
+
+def _body_paths(model: Any) -> list[str]:
+    names = []
+    for b in range(model.nbody):
+        nm = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b)
+        names.append(f"{PHYSICAL}/{_name(nm, f'body{b}')}")
+    return names
+
+
+def _moving_bodies(model: Any) -> np.ndarray:
+    moving = np.zeros(model.nbody, bool)
+    for b in range(1, model.nbody):  # parents come before their children
+        moving[b] = model.body_jntnum[b] > 0 or moving[model.body_parentid[b]]
+    return moving
+
+
+def _scene_bounds(model: Any, data: Any) -> tuple[np.ndarray, float]:
+    """Centre and radius of the non-plane geoms at the current pose."""
+    keep = [g for g in range(model.ngeom) if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_PLANE]
+    if not keep:
+        return np.zeros(3), 1.0
+    lo = np.min([data.geom_xpos[g] - model.geom_rbound[g] for g in keep], axis=0)
+    hi = np.max([data.geom_xpos[g] + model.geom_rbound[g] for g in keep], axis=0)
+    return 0.5 * (lo + hi), max(0.5 * float(np.linalg.norm(hi - lo)), 1e-3)
+
+
+def _log_physical(rec: rr.RecordingStream, model: Any, qpos: np.ndarray, frames: np.ndarray,
+                  t_frames: np.ndarray) -> tuple[np.ndarray, float]:
+    rec.log(PHYSICAL, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    paths = _body_paths(model)
+    for g in range(model.ngeom):
+        arch = _geom_archetype(model, g)
+        if arch is None:
+            continue
+        nm = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g)
+        path = f"{paths[int(model.geom_bodyid[g])]}/{_name(nm, f'geom{g}')}"
+        rec.log(path, rr.Transform3D(translation=model.geom_pos[g],
+                                     quaternion=rr.Quaternion(xyzw=_xyzw(model.geom_quat[g]))),
+                arch, static=True)
+    data = mujoco.MjData(model)
+    moving = _moving_bodies(model)
+    mujoco.mj_kinematics(model, data)
+    bounds = _scene_bounds(model, data)
+    for b in np.flatnonzero(~moving)[1:]:  # fixed bodies: one static pose
+        rec.log(paths[b], rr.Transform3D(translation=data.xpos[b],
+                                         quaternion=rr.Quaternion(xyzw=_xyzw(data.xquat[b]))),
+                static=True)
+    mov = np.flatnonzero(moving)
+    if len(mov) == 0 or len(frames) == 0:
+        return bounds
+    pos = np.empty((len(frames), len(mov), 3))
+    quat = np.empty((len(frames), len(mov), 4))
+    q = np.asarray(qpos, float)
+    for j, n in enumerate(frames):
+        data.qpos[:] = q[n]
+        mujoco.mj_kinematics(model, data)
+        pos[j] = data.xpos[mov]
+        quat[j] = data.xquat[mov]
+    index = [rr.TimeColumn(TIMELINE, duration=t_frames)]
+    for k, b in enumerate(mov):
+        rec.send_columns(paths[b], indexes=index,
+                         columns=rr.Transform3D.columns(translation=pos[:, k],
+                                                        quaternion=_xyzw(quat[:, k])))
+    return bounds
+
+
+# ----------------------------------------------------------------------------------------------
+# Computational half
+# ----------------------------------------------------------------------------------------------
+
+def storey_height(model: Any, floor: int, default: float = 1.0) -> float:
+    """Height of storey ``floor`` in the physical model (body ``floor{floor}`` above its parent).
+
+    Parameters
+    ----------
+    model : mujoco.MjModel or None
+        The compiled physical half.
+    floor : int
+        Floor number.
+    default : float
+        Returned when the model has no such body (or a non-positive offset).
+
+    Returns
+    -------
+    float
+        Height, m.
+    """
+    if model is None or floor < 1:
+        return default
+    b = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"floor{floor}")
+    if b < 0:
+        return default
+    h = float(model.body_pos[b][2])
+    return h if h > 0 else default
+
+
+def _log_computational(rec: rr.RecordingStream, result: Any, frames: np.ndarray,
+                       t_frames: np.ndarray) -> tuple[float, list[int], int]:
+    record = result.record
+    floors = computed_floors(record.columns)
+    base = floors[0] - 1 if floors else 0
+    h = storey_height(result.model, base if base >= 1 else 1)
+    if not floors:
+        return 1.0, floors, base
+    rel = np.column_stack([record[f"comp.floor{i}.rel_disp"] for i in floors])
+    factor = exaggeration_factor(float(np.max(np.abs(rel))) if rel.size else 0.0, h)
+    fac = _fmt_factor(factor)
+    z = np.array([(i - base) * h for i in floors])
+    rec.log(COMPUTATIONAL, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    base_name = f"floor {base}" if base >= 1 else "ground"
+    rec.log(f"{COMPUTATIONAL}/interface_floor",
+            rr.Boxes3D(half_sizes=[[0.5 * h, 0.5 * h, 0.03 * h]], colors=[(120, 150, 200, 255)],
+                       fill_mode="solid",
+                       labels=[f"interface: {base_name} (physical, fixed base of this view)"],
+                       show_labels=True),
+            static=True)
+    rec.log(f"{COMPUTATIONAL}/undeformed",
+            rr.LineStrips3D([[[0, 0, 0], [0, 0, z[-1]]]], colors=[(200, 200, 200, 255)],
+                            radii=[0.004 * h]),
+            static=True)
+    legend = (f"# Computational half\n\nLumped-mass stick model of the computed floors "
+              f"{', '.join(str(i) for i in floors)} standing on the interface {base_name}.\n\n"
+              f"Horizontal displacements relative to the interface floor are drawn "
+              f"**×{fac} exaggerated** (peak ≈ {100 * EXAGGERATED_SHARE:.0f} % of the storey "
+              f"height {h:g} m). Orange: hybrid test; grey: reference simulation of the whole "
+              f"structure.")
+    rec.log(f"{COMPUTATIONAL}/legend", rr.TextDocument(legend, media_type="text/markdown"),
+            static=True)
+    if len(frames) == 0:
+        return factor, floors, base
+    index = [rr.TimeColumn(TIMELINE, duration=t_frames)]
+    nf, k = len(frames), len(floors)
+
+    def send(path: str, x: np.ndarray, color, radius: float, labels=None) -> None:
+        pts = np.zeros((nf, k, 3))
+        pts[:, :, 0] = factor * x[frames]
+        pts[:, :, 2] = z
+        rec.log(path, rr.Points3D.from_fields(radii=[radius], colors=[color],
+                                              labels=labels, show_labels=labels is not None),
+                static=True)
+        rec.send_columns(path, indexes=index,
+                         columns=rr.Points3D.columns(positions=pts.reshape(-1, 3)).partition(
+                             np.full(nf, k)))
+        strips = np.concatenate([np.zeros((nf, 1, 3)), pts], axis=1)
+        rec.log(f"{path}/storeys", rr.LineStrips3D.from_fields(colors=[color], radii=[0.012 * h]),
+                static=True)
+        rec.send_columns(f"{path}/storeys", indexes=index,
+                         columns=rr.LineStrips3D.columns(strips=strips))
+
+    ref_cols = [f"reference.floor{i}.disp" for i in floors]
+    if all(c in record for c in ref_cols):
+        ref = np.column_stack([record[c] for c in ref_cols])
+        bcol = f"reference.floor{base}.disp"
+        if base >= 1 and bcol in record:
+            ref = ref - record[bcol][:, None]
+        send(f"{COMPUTATIONAL}/reference", ref, _GHOST, 0.06 * h)
+    send(f"{COMPUTATIONAL}/hybrid", rel, _FLOOR_COLOR, 0.08 * h,
+         labels=[f"floor {i} (×{fac})" for i in floors])
+    return factor, floors, base
+
+
+# ----------------------------------------------------------------------------------------------
+# Time series
+# ----------------------------------------------------------------------------------------------
+
+def _send_series(rec: rr.RecordingStream, path: str, t: np.ndarray, series: Sequence[np.ndarray],
+                 names: Sequence[str], colors: Sequence) -> None:
+    rec.log(path, rr.SeriesLines(names=list(names), colors=list(colors),
+                                 widths=[1.5] * len(names)), static=True)
+    rec.send_columns(path, indexes=[rr.TimeColumn(TIMELINE, duration=t)],
+                     columns=rr.Scalars.columns(scalars=np.column_stack(series)))
+
+
+def _force_channels(channels: Sequence[str]) -> list[str]:
+    return [ch for ch in channels if "force" in ch]
+
+
+def _log_timeseries(rec: rr.RecordingStream, result: Any, base: int, frames: np.ndarray,
+                    t_frames: np.ndarray) -> dict:
+    """Log every time series; return the view specifications for the blueprint."""
+    record = result.record
+    t = np.asarray(record["time"], float)
+    channels = [ch for ch in (getattr(result.preset, "actuators", None) or ())
+                if f"{ch}.target" in record]
+    if not channels:
+        channels = [c[: -len(".target")] for c in record.columns if c.endswith(".target")]
+    views: dict[str, list] = {"tracking": [], "interface": [], "loop": None, "outputs": []}
+    for ch in channels:
+        tgt, meas = record[f"{ch}.target"], record[f"{ch}.measured"]
+        unit = _unit(ch, "target")
+        path = f"{TIMESERIES}/tracking/{_name(ch, 'channel')}"
+        _send_series(rec, path, t, [tgt, meas, meas - tgt],
+                     ["target", "measured", "error (measured − target)"],
+                     [_TARGET, _MEASURED, _ERROR])
+        views["tracking"].append((path, f"{ch} tracking ({unit})"))
+        if f"{ch}.command" in record:
+            path = f"{TIMESERIES}/command/{_name(ch, 'channel')}"
+            _send_series(rec, path, t, [record[f"{ch}.command"]],
+                         ["command"], [_COMMAND])
+            views["tracking"].append(
+                (path, f"{ch} command ({_unit(ch, 'command')})"))
+    # interface forces: force channels' demand and load cell, and the actuators' oil columns
+    fch = _force_channels(channels)
+    series, names, colors = [], [], []
+    for ch in fch:
+        series += [record[f"{ch}.target"], record[f"{ch}.measured"]]
+        names += [f"{ch} demand (computed storeys)", f"{ch} load cell"]
+        colors += [_TARGET, _MEASURED]
+    extra = [c for c in record.columns if c.endswith(".force") and c[: -len(".force")] in channels]
+    for j, c in enumerate(extra):
+        series.append(record[c])
+        names.append(f"{c[: -len('.force')]} oil column")
+        colors.append(_EXTRA[j % len(_EXTRA)])
+    if series:
+        path = f"{TIMESERIES}/interface/forces"
+        _send_series(rec, path, t, series, names, colors)
+        views["interface"].append((path, "Interface forces between the halves (N)"))
+    # force–displacement loop of the interface floor (normalised axes)
+    dcol = f"hybrid.floor{base}.disp"
+    if fch and dcol in record and len(t) > 1:
+        force, disp = record[f"{fch[0]}.measured"], record[dcol]
+        fmax = float(np.max(np.abs(force))) or 1.0
+        dmax = float(np.max(np.abs(disp))) or 1.0
+        xy = np.column_stack([disp / dmax, -force / fmax])  # 2D views have y downwards
+        root = f"{TIMESERIES}/force_displacement"
+        rec.log(f"{root}/axes", rr.LineStrips2D(
+            [[[-1.1, 0], [1.1, 0]], [[0, -1.1], [0, 1.1]],
+             [[-1, -1], [1, -1], [1, 1], [-1, 1], [-1, -1]]],
+            colors=[(150, 150, 150, 255), (150, 150, 150, 255), (210, 210, 210, 255)],
+            radii=[0.004, 0.004, 0.002]), static=True)
+        rec.log(f"{root}/ticks", rr.Points2D(
+            [[1.0, 0.0], [0.0, -1.0]], radii=[0.01],
+            labels=[f"floor {base} displacement ±{1e3 * dmax:.3g} mm →",
+                    f"↑ {fch[0]} load cell ±{fmax:.4g} N"],
+            show_labels=True, colors=[(90, 90, 90, 255)]), static=True)
+        rec.log(f"{root}/loop", rr.LineStrips2D([xy], colors=[(31, 119, 180, 255)],
+                                                radii=[0.004]), static=True)
+        if len(frames):
+            rec.log(f"{root}/now", rr.Points2D.from_fields(radii=[0.03], colors=[_ERROR],
+                                                          draw_order=[10.0]), static=True)
+            rec.send_columns(f"{root}/now", indexes=[rr.TimeColumn(TIMELINE, duration=t_frames)],
+                             columns=rr.Points2D.columns(positions=xy[frames]))
+        views["loop"] = (root, f"{fch[0]} load cell against floor {base} displacement "
+                               f"(normalised; red dot = now)")
+    # hybrid against reference for every named output
+    outputs = list(getattr(result.preset, "outputs", None) or ())
+    for out in outputs:
+        hc, rc = f"hybrid.{out}", f"reference.{out}"
+        if hc not in record or rc not in record:
+            continue
+        path = f"{TIMESERIES}/hybrid_vs_reference/{_name(out, 'output')}"
+        _send_series(rec, path, t, [record[hc], record[rc]],
+                     ["hybrid", "reference"], [_HYBRID, _REFERENCE])
+        views["outputs"].append((path, _output_title(out)))
+    return views
+
+
+# ----------------------------------------------------------------------------------------------
+# Blueprint and entry points
+# ----------------------------------------------------------------------------------------------
+
+def _ts(path: str, title: str) -> rrb.TimeSeriesView:
+    return rrb.TimeSeriesView(origin=path, name=title,
+                              plot_legend=rrb.PlotLegend(corner="LeftTop", visible=True))
+
+
+def _blueprint(factor: float, views: dict) -> rrb.Blueprint:
+    top = rrb.Horizontal(
+        rrb.Spatial3DView(origin=PHYSICAL, name="Physical half (MuJoCo, true scale)"),
+        rrb.Spatial3DView(origin=COMPUTATIONAL,
+                          name=f"Computational half (×{_fmt_factor(factor)} exaggerated)"),
+    )
+    columns = []
+    if views["tracking"]:
+        columns.append(rrb.Grid(*[_ts(p, n) for p, n in views["tracking"]], grid_columns=2,
+                                name="Loading system: tracking"))
+    mid = [_ts(p, n) for p, n in views["interface"]]
+    if views["loop"] is not None:
+        root, title = views["loop"]
+        mid.append(rrb.Spatial2DView(origin=root, name=title,
+                                     visual_bounds=rrb.VisualBounds2D(x_range=[-1.5, 1.5],
+                                                                      y_range=[-1.25, 1.25])))
+    if mid:
+        columns.append(rrb.Vertical(*mid, name="Interface"))
+    if views["outputs"]:
+        columns.append(rrb.Grid(*[_ts(p, n) for p, n in views["outputs"]], grid_columns=2,
+                                name="Hybrid vs reference"))
+    layout = rrb.Vertical(top, rrb.Horizontal(*columns), row_shares=[0.45, 0.55]) if columns \
+        else top
+    return rrb.Blueprint(layout, rrb.TimePanel(timeline=TIMELINE, expanded=False),
+                         rrb.SelectionPanel(expanded=False), rrb.BlueprintPanel(expanded=False),
+                         collapse_panels=False)
+
+
+def write_recording(result: Any, path: str | os.PathLike,
+                    frame_rate_hz: float = FRAME_RATE_HZ) -> Path:
+    """Write a rerun recording of both halves of a rehearsal to one ``.rrd`` file.
+
+    Parameters
+    ----------
+    result : vlab.rehearsal.Result
+        A finished rehearsal (its ``record``, ``model``, ``qpos`` and ``preset``).
+    path : str or path-like
+        The ``.rrd`` file to write (overwritten).
+    frame_rate_hz : float
+        Rate of the 3D frames, Hz (capped at the loop rate). Time series keep
+        every loop step.
+
+    Returns
+    -------
+    pathlib.Path
+        The written file.
+
+    Notes
+    -----
+    Entities: ``physical/<body>/<geom>`` (MuJoCo geoms as Boxes3D, Cylinders3D,
+    Capsules3D, Ellipsoids3D or Mesh3D, body poses as Transform3D),
+    ``computational/hybrid`` and ``computational/reference`` (stick models,
+    Points3D and LineStrips3D), ``computational/legend`` (TextDocument with the
+    exaggeration factor), ``timeseries/tracking/<channel>``,
+    ``timeseries/command/<channel>``, ``timeseries/interface/forces``,
+    ``timeseries/force_displacement/*`` (Spatial2D loop) and
+    ``timeseries/hybrid_vs_reference/<output>``. Everything temporal is sent in
+    blocks with :func:`rerun.send_columns` on the ``sim_time`` timeline.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    record = result.record
+    t = np.asarray(record["time"], float)
+    n = len(t)
+    dt = float(result.report["timing"]["dt_control_s"]) if result.report else (
+        float(t[1] - t[0]) if n > 1 else 1e-3)
+    stride = max(1, int(round(1.0 / (frame_rate_hz * dt))))
+    frames = np.arange(0, n, stride)
+    if n and frames[-1] != n - 1:
+        frames = np.append(frames, n - 1)
+    t_frames = t[frames] if n else np.zeros(0)
+    lab = getattr(result.preset, "id", "vlab")
+    rec = rr.RecordingStream(_APP_ID, recording_id=f"{lab}-{os.getpid()}-{id(result)}",
+                             send_properties=False)
+    rec.save(path)
+    try:
+        rec.send_recording_name(f"vlab rehearsal of {lab}")
+        if result.model is not None and result.qpos is not None:
+            qpos = np.asarray(result.qpos)
+            _log_physical(rec, result.model, qpos, frames[frames < len(qpos)],
+                          t_frames[frames < len(qpos)])
+        factor, _floors, base = _log_computational(rec, result, frames, t_frames)
+        views = _log_timeseries(rec, result, base, frames, t_frames)
+        rec.send_blueprint(_blueprint(factor, views), make_active=True, make_default=True)
+        rec.flush()
+    finally:
+        rec.disconnect()
+    return path
+
+
+def rerun_executable() -> Optional[str]:
+    """Path of the ``rerun`` viewer/CLI binary shipped with the rerun-sdk wheel.
+
+    Returns
+    -------
+    str or None
+        The bundled binary, else a ``rerun`` found on ``PATH``, else None.
+    """
+    try:
+        import rerun_cli  # the wheel's launcher package
+
+        cand = Path(rerun_cli.__file__).with_name("rerun" + (".exe" if os.name == "nt" else ""))
+        if cand.exists():
+            return str(cand)
+    except ImportError:  # pragma: no cover
+        pass
+    return shutil.which("rerun")
+
+
+def has_display() -> bool:
+    """Whether a native window can be opened (X11/Wayland on Linux; always on macOS/Windows).
+
+    Returns
+    -------
+    bool
+    """
+    if sys.platform.startswith("linux") or "bsd" in sys.platform:
+        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    return True
+
+
+def viewer_command(path: str | os.PathLike, web: bool = False, port: Optional[int] = None) -> list:
+    """The command line that opens a recording in the rerun viewer.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The ``.rrd`` file.
+    web : bool
+        Serve the web viewer on localhost instead of opening a native window.
+    port : int, optional
+        Port of the web viewer (rerun's default, 9090, when None).
+
+    Returns
+    -------
+    list of str
+
+    Raises
+    ------
+    FileNotFoundError
+        If no rerun binary is installed.
+    """
+    exe = rerun_executable()
+    if exe is None:
+        raise FileNotFoundError("the rerun viewer binary was not found (pip install rerun-sdk)")
+    cmd = [exe]
+    if web:
+        cmd.append("--web-viewer")
+        if port is not None:
+            cmd += ["--web-viewer-port", str(int(port))]
+    cmd.append(str(path))
+    return cmd
+
+
+def view(path: str | os.PathLike, web: bool = False, port: Optional[int] = None) -> int:
+    """Open a recording in the rerun viewer and wait until it is closed.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The ``.rrd`` file written by :func:`write_recording` (or ``--record``).
+    web : bool
+        Serve the web viewer on ``http://localhost:<port>`` (no internet
+        needed) instead of a native window; stop it with Ctrl-C.
+    port : int, optional
+        Web viewer port (default 9090).
+
+    Returns
+    -------
+    int
+        0 on success, 2 if the file does not exist, 1 if no viewer or no
+        display is available, otherwise the viewer's exit status.
+    """
+    p = Path(path)
+    if not p.is_file():
+        print(f"vlab view: no such recording {str(p)!r}; expected an .rrd file written by "
+              f"'vlab rehearse --record FILE.rrd'", file=sys.stderr)
+        return 2
+    if not web and not has_display():
+        print("vlab view: no display available (DISPLAY/WAYLAND_DISPLAY unset) for the native "
+              f"viewer; use 'vlab view {p} --web' and open http://localhost:{port or 9090} in a "
+              "browser", file=sys.stderr)
+        return 1
+    try:
+        cmd = viewer_command(p, web=web, port=port)
+    except FileNotFoundError as err:
+        print(f"vlab view: {err}", file=sys.stderr)
+        return 1
+    if web:
+        print(f"vlab view: serving the rerun web viewer on http://localhost:{port or 9090} "
+              "(Ctrl-C to stop)", file=sys.stderr)
+    try:
+        return subprocess.call(cmd)
+    except KeyboardInterrupt:
+        return 0
