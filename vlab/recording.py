@@ -210,12 +210,18 @@ def _moving_bodies(model: Any) -> np.ndarray:
 
 
 def _scene_bounds(model: Any, data: Any) -> tuple[np.ndarray, float]:
-    """Centre and radius of the non-plane geoms at the current pose."""
-    keep = [g for g in range(model.ngeom) if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_PLANE]
-    if not keep:
+    """Centre and half-diagonal of the world bounding box of the non-plane geoms."""
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    for g in range(model.ngeom):
+        if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE:
+            continue
+        rot = np.asarray(data.geom_xmat[g]).reshape(3, 3)
+        aabb = np.asarray(model.geom_aabb[g], float)
+        c = data.geom_xpos[g] + rot @ aabb[:3]
+        half = np.abs(rot) @ aabb[3:]
+        lo, hi = np.minimum(lo, c - half), np.maximum(hi, c + half)
+    if not np.all(np.isfinite(lo)):
         return np.zeros(3), 1.0
-    lo = np.min([data.geom_xpos[g] - model.geom_rbound[g] for g in keep], axis=0)
-    hi = np.max([data.geom_xpos[g] + model.geom_rbound[g] for g in keep], axis=0)
     return 0.5 * (lo + hi), max(0.5 * float(np.linalg.norm(hi - lo)), 1e-3)
 
 
@@ -290,13 +296,13 @@ def storey_height(model: Any, floor: int, default: float = 1.0) -> float:
 
 
 def _log_computational(rec: rr.RecordingStream, result: Any, frames: np.ndarray,
-                       t_frames: np.ndarray) -> tuple[float, list[int], int]:
+                       t_frames: np.ndarray) -> tuple[float, int, Optional[tuple]]:
     record = result.record
     floors = computed_floors(record.columns)
     base = floors[0] - 1 if floors else 0
     h = storey_height(result.model, base if base >= 1 else 1)
     if not floors:
-        return 1.0, floors, base
+        return 1.0, base, None
     rel = np.column_stack([record[f"comp.floor{i}.rel_disp"] for i in floors])
     factor = exaggeration_factor(float(np.max(np.abs(rel))) if rel.size else 0.0, h)
     fac = _fmt_factor(factor)
@@ -321,8 +327,9 @@ def _log_computational(rec: rr.RecordingStream, result: Any, frames: np.ndarray,
               f"structure.")
     rec.log(f"{COMPUTATIONAL}/legend", rr.TextDocument(legend, media_type="text/markdown"),
             static=True)
+    bounds = (np.array([0.0, 0.0, 0.5 * z[-1]]), 0.6 * z[-1] + 0.5 * h)
     if len(frames) == 0:
-        return factor, floors, base
+        return factor, base, bounds
     index = [rr.TimeColumn(TIMELINE, duration=t_frames)]
     nf, k = len(frames), len(floors)
 
@@ -351,7 +358,7 @@ def _log_computational(rec: rr.RecordingStream, result: Any, frames: np.ndarray,
         send(f"{COMPUTATIONAL}/reference", ref, _GHOST, 0.06 * h)
     send(f"{COMPUTATIONAL}/hybrid", rel, _FLOOR_COLOR, 0.08 * h,
          labels=[f"floor {i} (×{fac})" for i in floors])
-    return factor, floors, base
+    return factor, base, bounds
 
 
 # ----------------------------------------------------------------------------------------------
@@ -359,9 +366,11 @@ def _log_computational(rec: rr.RecordingStream, result: Any, frames: np.ndarray,
 # ----------------------------------------------------------------------------------------------
 
 def _send_series(rec: rr.RecordingStream, path: str, t: np.ndarray, series: Sequence[np.ndarray],
-                 names: Sequence[str], colors: Sequence) -> None:
+                 names: Sequence[str], colors: Sequence,
+                 widths: Optional[Sequence[float]] = None) -> None:
     rec.log(path, rr.SeriesLines(names=list(names), colors=list(colors),
-                                 widths=[1.5] * len(names)), static=True)
+                                 widths=list(widths) if widths else [1.5] * len(names)),
+            static=True)
     rec.send_columns(path, indexes=[rr.TimeColumn(TIMELINE, duration=t)],
                      columns=rr.Scalars.columns(scalars=np.column_stack(series)))
 
@@ -386,7 +395,7 @@ def _log_timeseries(rec: rr.RecordingStream, result: Any, base: int, frames: np.
         path = f"{TIMESERIES}/tracking/{_name(ch, 'channel')}"
         _send_series(rec, path, t, [tgt, meas, meas - tgt],
                      ["target", "measured", "error (measured − target)"],
-                     [_TARGET, _MEASURED, _ERROR])
+                     [_TARGET, _MEASURED, _ERROR], [3.0, 1.5, 1.0])
         views["tracking"].append((path, f"{ch} tracking ({unit})"))
         if f"{ch}.command" in record:
             path = f"{TIMESERIES}/command/{_name(ch, 'channel')}"
@@ -424,10 +433,10 @@ def _log_timeseries(rec: rr.RecordingStream, result: Any, base: int, frames: np.
             colors=[(150, 150, 150, 255), (150, 150, 150, 255), (210, 210, 210, 255)],
             radii=[0.004, 0.004, 0.002]), static=True)
         rec.log(f"{root}/ticks", rr.Points2D(
-            [[1.0, 0.0], [0.0, -1.0]], radii=[0.01],
-            labels=[f"floor {base} displacement ±{1e3 * dmax:.3g} mm →",
-                    f"↑ {fch[0]} load cell ±{fmax:.4g} N"],
-            show_labels=True, colors=[(90, 90, 90, 255)]), static=True)
+            [[0.0, 1.2], [0.0, -1.2]], radii=[0.001],
+            labels=[f"→ floor {base} displacement (box edge = ±{1e3 * dmax:.3g} mm)",
+                    f"↑ {fch[0]} load cell (box edge = ±{fmax:.4g} N)"],
+            show_labels=True, colors=[(200, 200, 200, 255)]), static=True)
         rec.log(f"{root}/loop", rr.LineStrips2D([xy], colors=[(31, 119, 180, 255)],
                                                 radii=[0.004]), static=True)
         if len(frames):
@@ -445,7 +454,7 @@ def _log_timeseries(rec: rr.RecordingStream, result: Any, base: int, frames: np.
             continue
         path = f"{TIMESERIES}/hybrid_vs_reference/{_name(out, 'output')}"
         _send_series(rec, path, t, [record[hc], record[rc]],
-                     ["hybrid", "reference"], [_HYBRID, _REFERENCE])
+                     ["hybrid", "reference"], [_HYBRID, _REFERENCE], [3.0, 1.5])
         views["outputs"].append((path, _output_title(out)))
     return views
 
@@ -459,11 +468,24 @@ def _ts(path: str, title: str) -> rrb.TimeSeriesView:
                               plot_legend=rrb.PlotLegend(corner="LeftTop", visible=True))
 
 
-def _blueprint(factor: float, views: dict) -> rrb.Blueprint:
+def _eye(center, radius: float, distance: float = 2.6,
+         toward=(0.35, -1.0, 0.35)) -> rrb.EyeControls3D:
+    """An orbit camera looking at ``center`` from the front (−y), slightly above."""
+    d = np.asarray(toward, float)
+    d /= np.linalg.norm(d)
+    c = np.asarray(center, float)
+    return rrb.EyeControls3D(position=c + distance * radius * d, look_target=c, eye_up=[0, 0, 1])
+
+
+def _blueprint(factor: float, views: dict, physical_bounds, computational_bounds,
+               play_state: Optional[str]) -> rrb.Blueprint:
+    phys = {"eye_controls": _eye(*physical_bounds)} if physical_bounds is not None else {}
+    comp = {"eye_controls": _eye(*computational_bounds, distance=1.7)} \
+        if computational_bounds else {}
     top = rrb.Horizontal(
-        rrb.Spatial3DView(origin=PHYSICAL, name="Physical half (MuJoCo, true scale)"),
+        rrb.Spatial3DView(origin=PHYSICAL, name="Physical half (MuJoCo, true scale)", **phys),
         rrb.Spatial3DView(origin=COMPUTATIONAL,
-                          name=f"Computational half (×{_fmt_factor(factor)} exaggerated)"),
+                          name=f"Computational half (×{_fmt_factor(factor)} exaggerated)", **comp),
     )
     columns = []
     if views["tracking"]:
@@ -473,8 +495,8 @@ def _blueprint(factor: float, views: dict) -> rrb.Blueprint:
     if views["loop"] is not None:
         root, title = views["loop"]
         mid.append(rrb.Spatial2DView(origin=root, name=title,
-                                     visual_bounds=rrb.VisualBounds2D(x_range=[-1.5, 1.5],
-                                                                      y_range=[-1.25, 1.25])))
+                                     visual_bounds=rrb.VisualBounds2D(x_range=[-1.3, 1.3],
+                                                                      y_range=[-1.45, 1.45])))
     if mid:
         columns.append(rrb.Vertical(*mid, name="Interface"))
     if views["outputs"]:
@@ -482,13 +504,14 @@ def _blueprint(factor: float, views: dict) -> rrb.Blueprint:
                                 name="Hybrid vs reference"))
     layout = rrb.Vertical(top, rrb.Horizontal(*columns), row_shares=[0.45, 0.55]) if columns \
         else top
-    return rrb.Blueprint(layout, rrb.TimePanel(timeline=TIMELINE, expanded=False),
-                         rrb.SelectionPanel(expanded=False), rrb.BlueprintPanel(expanded=False),
-                         collapse_panels=False)
+    time_panel = {"play_state": play_state} if play_state else {}
+    return rrb.Blueprint(layout, rrb.TimePanel(timeline=TIMELINE, state="collapsed", **time_panel),
+                         rrb.SelectionPanel(state="collapsed"),
+                         rrb.BlueprintPanel(state="collapsed"))
 
 
-def write_recording(result: Any, path: str | os.PathLike,
-                    frame_rate_hz: float = FRAME_RATE_HZ) -> Path:
+def write_recording(result: Any, path: str | os.PathLike, frame_rate_hz: float = FRAME_RATE_HZ,
+                    play_state: Optional[str] = None) -> Path:
     """Write a rerun recording of both halves of a rehearsal to one ``.rrd`` file.
 
     Parameters
@@ -500,6 +523,9 @@ def write_recording(result: Any, path: str | os.PathLike,
     frame_rate_hz : float
         Rate of the 3D frames, Hz (capped at the loop rate). Time series keep
         every loop step.
+    play_state : {None, "playing", "paused", "following"}
+        How the viewer starts: None lets the viewer choose (it plays from the
+        start); ``"following"`` opens at the end of the run.
 
     Returns
     -------
@@ -531,18 +557,19 @@ def write_recording(result: Any, path: str | os.PathLike,
         frames = np.append(frames, n - 1)
     t_frames = t[frames] if n else np.zeros(0)
     lab = getattr(result.preset, "id", "vlab")
-    rec = rr.RecordingStream(_APP_ID, recording_id=f"{lab}-{os.getpid()}-{id(result)}",
-                             send_properties=False)
+    rec = rr.RecordingStream(_APP_ID, send_properties=False)
     rec.save(path)
     try:
         rec.send_recording_name(f"vlab rehearsal of {lab}")
+        phys_bounds = None
         if result.model is not None and result.qpos is not None:
             qpos = np.asarray(result.qpos)
-            _log_physical(rec, result.model, qpos, frames[frames < len(qpos)],
-                          t_frames[frames < len(qpos)])
-        factor, _floors, base = _log_computational(rec, result, frames, t_frames)
+            ok = frames < len(qpos)
+            phys_bounds = _log_physical(rec, result.model, qpos, frames[ok], t_frames[ok])
+        factor, base, comp_bounds = _log_computational(rec, result, frames, t_frames)
         views = _log_timeseries(rec, result, base, frames, t_frames)
-        rec.send_blueprint(_blueprint(factor, views), make_active=True, make_default=True)
+        rec.send_blueprint(_blueprint(factor, views, phys_bounds, comp_bounds, play_state),
+                           make_active=True, make_default=True)
         rec.flush()
     finally:
         rec.disconnect()

@@ -15,7 +15,6 @@ from vlab import metrics
 from vlab.controllers.base import Compensator
 from vlab.errors import InputError
 from vlab.hybrid.loop import HybridTest
-from vlab.hybrid.reference import simulate_linear
 from vlab.labs import Preset, get_preset
 from vlab.motion import Motion, load_motion
 from vlab.params import ParamSet
@@ -221,14 +220,7 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     n = outcome.steps
     t = dt * np.arange(1, n + 1)
     rec.add("time", t)
-    mod.hybrid_outputs(p, rec)
-    whole = mod.whole_structure(p)
-    achieved = np.concatenate([[0.0], rec["table.acc_true"]])  # the table starts at rest
-    for prefix, acc in (("reference", achieved), ("reference_target", ground[: n + 1])):
-        x, _v, a_abs = simulate_linear(whole, acc, dt)
-        for i in range(whole.M.shape[0]):
-            rec.add(f"{prefix}.floor{i + 1}.disp", x[1:, i])
-            rec.add(f"{prefix}.floor{i + 1}.abs_acc", a_abs[1:, i])
+    mod.outputs(p, rec, ground[: n + 1])
     tracking = {}
     if n > 1:
         for ch in preset.actuators:
@@ -265,6 +257,8 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
         "limits": limits,
     }
     report.update(info)
+    if hasattr(mod, "extra_report") and n > 1:
+        report.update(mod.extra_report(p, rec, ideal))
     result = Result(report=report, record=rec, status=outcome.status,
                     abort_reason=outcome.abort_reason, tracking=tracking, preset=preset, params=p,
                     model=loading.specimen.model, qpos=test.qpos)

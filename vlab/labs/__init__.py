@@ -1,4 +1,31 @@
-"""The preset labs: each one a lab test as data (parameters, hardware, partition)."""
+"""The preset labs: each one a lab test as data (parameters, hardware, partition).
+
+A lab is one module ``vlab/labs/<name>.py`` that provides:
+
+``PARAMS``
+    tuple of :class:`vlab.params.Param` (everything ``--set`` may change);
+``ACTUATORS``, ``OUTPUTS``
+    names of the loading channels and of the outputs compared with the reference;
+``preset() -> Preset``
+    the preset's description (registered below by id);
+``loop_steps(p) -> (dt_control, dt_physics)``;
+``build_physical(p, ideal=False) -> mujoco.MjSpec``
+    the physical half, built with MjSpec (``vlab export-mjcf``);
+``actuator_specs(p)``
+    the :class:`~vlab.loading.hydraulics.HydraulicActuatorSpec` of each channel of
+    ``ACTUATORS`` (capacities for the report's ``limits``);
+``assemble(p, ground_acc, compensator, ideal, rng) -> (partition, loading, info)``
+    a partition and a loading system following the protocols of
+    :mod:`vlab.hybrid.loop` (both also have ``columns()`` and ``bind(record)``; the
+    loading system records ``NAME.target``, ``NAME.command``, ``NAME.measured`` for
+    every channel, and ``NAME.stroke``, ``NAME.velocity``, ``NAME.force`` on a
+    realistic run), plus a dict merged into the report;
+``outputs(p, record, ground_acc)``
+    adds ``hybrid.OUT``, ``reference.OUT`` and ``reference_target.OUT`` columns for
+    every name of ``OUTPUTS`` after the run;
+``extra_report(p, record, ideal) -> dict`` (optional)
+    lab-specific report entries (benchmark criteria …).
+"""
 
 from __future__ import annotations
 
@@ -66,7 +93,8 @@ def _compensators(*lab_specific) -> dict:
     return out
 
 
-def _jhu() -> Preset:
+def jhu_preset() -> Preset:
+    """The jhu-4story preset."""
     from vlab.controllers.force_control import PseudoInverseFeedforward
     from vlab.labs import jhu_4story as m
     return Preset(
@@ -87,7 +115,7 @@ def _jhu() -> Preset:
     )
 
 
-_FACTORIES: dict[str, Callable[[], Preset]] = {"jhu-4story": _jhu}
+_FACTORIES: dict[str, Callable[[], Preset]] = {"jhu-4story": jhu_preset}
 _CACHE: dict[str, Preset] = {}
 PRESET_IDS = tuple(_FACTORIES)
 

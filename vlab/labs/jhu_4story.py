@@ -26,12 +26,15 @@ import numpy as np
 from vlab.controllers.base import Compensator, PlantModel
 from vlab.controllers.force_control import (ForceControlDesign, design_force_control,
                                             mimo_frf)
-from vlab.controllers.linear import PID, DigitalFilter
+from vlab.controllers.linear import DigitalFilter
 from vlab.hybrid.integrators import make_integrator
 from vlab.hybrid.partition import ForceBasedPartition
+from vlab.hybrid.reference import simulate_linear
 from vlab.hybrid.structure import LinearStructure, shear_building
 from vlab.loading.hydraulics import HydraulicActuatorSpec, ServoValve
+from vlab.loading.interlocks import ActuatorInterlocks
 from vlab.loading.sensors import Sensor, SensorArray
+from vlab.loading.servo import TableServo, TableServoSettings
 from vlab.loading.table import displacement_reference
 from vlab.params import Param, ParamSet
 from vlab.specimen import Specimen
@@ -199,29 +202,11 @@ def table_force_range(p: ParamSet) -> float:
     return p["table.piston_area"] * p["hydraulics.supply_pressure"]
 
 
-class TableServo:
-    """The table's servo-controller: displacement PID, velocity feed-forward, ΔP stabilisation.
-
-    ``u = PID(x_ref − x) + K_vf·v_ref − K_dp·HP(F_oil)``: the high-passed
-    oil-column force (differential pressure × area) fed back negatively acts
-    like a leakage orifice at high frequency and damps the oil-column
-    resonance, which otherwise limits the displacement loop gain to about
-    2ζ_h·ω_h (METHODS.md, three-variable control: differential-pressure
-    stabilisation).
-    """
-
-    def __init__(self, p: ParamSet, spec: HydraulicActuatorSpec, dt: float):
-        self.pid = PID(p["table.kp"], p["table.ki"], p["table.kd"], dt, limit=spec.voltage_limit_v)
-        self.k_vf = p["table.velocity_feedforward"] / spec.velocity_capacity_m_s * spec.voltage_limit_v
-        self.k_dp = p["table.dp_gain"]
-        import control as ct
-        w = 2 * math.pi * p["table.dp_highpass_hz"]
-        self.dp_filter = DigitalFilter.from_tf(ct.tf([1.0, 0.0], [1.0, w]), dt)
-
-    def step(self, x_ref: float, v_ref: float, x_meas: float, f_oil: float) -> float:
-        """Valve command, V."""
-        return (self.pid.step(x_ref - x_meas) + self.k_vf * v_ref
-                - self.k_dp * self.dp_filter.step(f_oil))
+def table_servo_settings(p: ParamSet) -> TableServoSettings:
+    """The table servo-controller's gains from the preset parameters."""
+    return TableServoSettings(kp=p["table.kp"], ki=p["table.ki"], kd=p["table.kd"],
+                              velocity_feedforward=p["table.velocity_feedforward"],
+                              dp_gain=p["table.dp_gain"], dp_highpass_hz=p["table.dp_highpass_hz"])
 
 
 def sensors(p: ParamSet, ideal: bool) -> list[Sensor]:
@@ -238,27 +223,6 @@ def sensors(p: ParamSet, ideal: bool) -> list[Sensor]:
                 Sensor("force.load_cell", "load_cell", 0, p["force.load_cell_stiffness"], "N",
                        p["sensors.force_noise"], force_range * q)]
     return out
-
-
-class _Interlocks:
-    """Stroke, velocity and force capacity of every actuator of a specimen."""
-
-    def __init__(self, specimen: Specimen, names, specs):
-        d = specimen.data
-        self.length, self.velocity, self.force = d.actuator_length, d.actuator_velocity, d.actuator_force
-        self.items = [(specimen.actuator_index(nm), nm, s.stroke_m, s.velocity_capacity_m_s,
-                       s.force_capacity_n) for nm, s in zip(names, specs)]
-
-    def check(self, t: float):
-        for i, name, stroke, vel, force in self.items:
-            x, v, f = self.length[i], self.velocity[i], self.force[i]
-            if abs(x) > stroke:
-                return f"actuator '{name}' stroke limit {stroke:g} m exceeded at t={t:.3f} s (x={x:.4g} m)"
-            if abs(v) > vel:
-                return f"actuator '{name}' velocity limit {vel:.3g} m/s exceeded at t={t:.3f} s (v={v:.4g} m/s)"
-            if abs(f) > force:
-                return f"actuator '{name}' force limit {force:.4g} N exceeded at t={t:.3f} s (F={f:.4g} N)"
-        return None
 
 
 class TableForceLoading:
@@ -291,13 +255,13 @@ class TableForceLoading:
         self._i_force = s.index("force.load_cell")
         self.ground_acc = ground_acc
         self.disp_ref, self.vel_ref, _ = displacement_reference(ground_acc, dt, p["table.highpass_hz"])
-        self.servo = TableServo(p, self.table_spec, dt)
+        self.servo = TableServo(table_servo_settings(p), self.table_spec, dt)
         self._i_dp = s.index("table.dp_force")
         self.dp_meas = 0.0
         self.cf = DigitalFilter.from_tf(design.cf, dt)
         self.cd = DigitalFilter.from_tf(design.decoupling, dt) if p["force.decoupling"] else None
         self.compensator = compensator
-        self.interlocks = _Interlocks(self.specimen, ACTUATORS, (self.table_spec, self.force_spec))
+        self.interlocks = ActuatorInterlocks(self.specimen, ACTUATORS, (self.table_spec, self.force_spec))
         self.i_table = self.specimen.actuator_index("table")
         self.i_force = self.specimen.actuator_index("force")
         self.interface = np.zeros(1)
@@ -439,7 +403,7 @@ def _identification_run(p: ParamSet, duration_s: float, seed: int = 12345):
     from scipy import signal
     b, a = signal.butter(4, min(100.0, 0.4 / dt), fs=1.0 / dt)
     r = signal.lfilter(b, a, rng.standard_normal((n, 2)), axis=0) * 0.3
-    servo = TableServo(p, table_spec, dt)
+    servo = TableServo(table_servo_settings(p), table_spec, dt)
     i_dp = arr.index("table.dp_force")
     kf = 0.2 / max(force_spec.force_capacity_n, 1.0)
     u = np.zeros((n, 2))
@@ -537,12 +501,15 @@ def assemble(p: ParamSet, ground_acc: np.ndarray, compensator: Compensator, idea
     return partition, loading, info
 
 
-def hybrid_outputs(p: ParamSet, record) -> None:
-    """Add the hybrid floors to the record: floor 1 measured, floors 2–4 computed.
+def outputs(p: ParamSet, record, ground_acc: np.ndarray) -> None:
+    """Add the named outputs: hybrid, reference and target-motion reference floors.
 
-    Displacements are relative to the shake table (the structure's base),
-    absolute accelerations are measured (floor 1) or the computed relative
-    acceleration plus the measured base acceleration (floors 2–4).
+    Hybrid: floor 1 measured, floors 2–4 computed; displacements relative to the
+    shake table (the structure's base), absolute accelerations measured (floor 1)
+    or the computed relative acceleration plus the measured base acceleration.
+    ``reference``: the whole structure driven by the acceleration the table
+    actually produced (exact linear response); ``reference_target``: driven by
+    the target motion ``ground_acc`` (samples at t = 0 … the last step).
     """
     d1 = record["floor1.disp_measured"]
     a_base = record["interface.base_acc"]
@@ -551,6 +518,14 @@ def hybrid_outputs(p: ParamSet, record) -> None:
     for f in range(2, N_STOREYS + 1):
         record.add(f"hybrid.floor{f}.disp", d1 + record[f"comp.floor{f}.rel_disp"])
         record.add(f"hybrid.floor{f}.abs_acc", a_base + record[f"comp.floor{f}.rel_acc"])
+    whole = whole_structure(p)
+    dt, _ = loop_steps(p)
+    achieved = np.concatenate([[0.0], record["table.acc_true"]])  # the table starts at rest
+    for prefix, acc in (("reference", achieved), ("reference_target", ground_acc)):
+        x, _v, a_abs = simulate_linear(whole, acc, dt)
+        for i in range(N_STOREYS):
+            record.add(f"{prefix}.floor{i + 1}.disp", x[1:, i])
+            record.add(f"{prefix}.floor{i + 1}.abs_acc", a_abs[1:, i])
 
 
 def interaction_step_test(p: ParamSet, decoupling: bool, step_m: float = 0.005,

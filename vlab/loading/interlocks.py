@@ -1,0 +1,42 @@
+"""Actuator interlocks: stroke, velocity and force capacity, checked every step."""
+
+from __future__ import annotations
+
+from typing import Optional, Sequence
+
+from vlab.loading.hydraulics import HydraulicActuatorSpec
+from vlab.specimen import Specimen
+
+
+class ActuatorInterlocks:
+    """Stops a test when an actuator leaves its capacity, like a lab's interlock.
+
+    Parameters
+    ----------
+    specimen : Specimen
+        The physical half; the actuators' piston position, velocity and
+        oil-column force are read from MuJoCo.
+    names : sequence of str
+        MuJoCo actuator names (the loading channels' names).
+    specs : sequence of HydraulicActuatorSpec
+        Their capacities.
+    """
+
+    def __init__(self, specimen: Specimen, names: Sequence[str],
+                 specs: Sequence[HydraulicActuatorSpec]):
+        d = specimen.data
+        self.length, self.velocity, self.force = d.actuator_length, d.actuator_velocity, d.actuator_force
+        self.items = [(specimen.actuator_index(nm), nm, s.stroke_m, s.velocity_capacity_m_s,
+                       s.force_capacity_n) for nm, s in zip(names, specs)]
+
+    def check(self, t: float) -> Optional[str]:
+        """The reason to stop at time ``t`` (s), or None."""
+        for i, name, stroke, vel, force in self.items:
+            x, v, f = self.length[i], self.velocity[i], self.force[i]
+            if abs(x) > stroke:
+                return f"actuator '{name}' stroke limit {stroke:g} m exceeded at t={t:.3f} s (x={x:.4g} m)"
+            if abs(v) > vel:
+                return f"actuator '{name}' velocity limit {vel:.3g} m/s exceeded at t={t:.3f} s (v={v:.4g} m/s)"
+            if abs(f) > force:
+                return f"actuator '{name}' force limit {force:.4g} N exceeded at t={t:.3f} s (F={f:.4g} N)"
+        return None
