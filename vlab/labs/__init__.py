@@ -30,7 +30,7 @@ A lab is one module ``vlab/labs/<name>.py`` that provides:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+import importlib
 
 from vlab.errors import InputError
 from vlab.params import Param
@@ -85,7 +85,7 @@ class Preset:
     module: object
 
 
-def _compensators(*lab_specific) -> dict:
+def compensators_with(*lab_specific) -> dict:
     """The library's compensators plus those designed for one lab."""
     from vlab.controllers.library import COMPENSATORS
     out = dict(COMPENSATORS)
@@ -93,37 +93,18 @@ def _compensators(*lab_specific) -> dict:
     return out
 
 
-def jhu_preset() -> Preset:
-    """The jhu-4story preset."""
-    from vlab.controllers.force_control import PseudoInverseFeedforward
-    from vlab.labs import jhu_4story as m
-    return Preset(
-        id="jhu-4story",
-        title="first storey of a 4-storey shear building on a shake table, force-controlled "
-              "actuator at its top",
-        partition="force",
-        source="seed 001: Stehman & Nakata, 10NCEE 2014",
-        params=m.PARAMS,
-        actuators=m.ACTUATORS,
-        sensors=("floor1.acc", "floor1.lvdt", "table.lvdt", "table.acc", "force.load_cell"),
-        outputs=m.OUTPUTS,
-        compensators=_compensators(PseudoInverseFeedforward),
-        default_compensator="pseudo-inverse",
-        default_motion="synthetic:clough-penzien?duration=20&seed=1",
-        default_pga_g=0.2,
-        module=m,
-    )
-
-
-_FACTORIES: dict[str, Callable[[], Preset]] = {"jhu-4story": jhu_preset}
+#: preset id → the module implementing it (each has a ``preset()`` function)
+_MODULES: dict[str, str] = {
+    "jhu-4story": "vlab.labs.jhu_4story",
+}
 _CACHE: dict[str, Preset] = {}
-PRESET_IDS = tuple(_FACTORIES)
+PRESET_IDS = tuple(_MODULES)
 
 
 def get_preset(lab_id: str) -> Preset:
     """The preset ``lab_id``; raise InputError listing the ids when unknown."""
-    if lab_id not in _FACTORIES:
+    if lab_id not in _MODULES:
         raise InputError(f"unknown lab {lab_id!r}; available: {', '.join(PRESET_IDS)}")
     if lab_id not in _CACHE:
-        _CACHE[lab_id] = _FACTORIES[lab_id]()
+        _CACHE[lab_id] = importlib.import_module(_MODULES[lab_id]).preset()
     return _CACHE[lab_id]

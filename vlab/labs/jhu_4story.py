@@ -571,3 +571,28 @@ def interaction_step_test(p: ParamSet, decoupling: bool, step_m: float = 0.005,
         loading.measure(k)
         force[k] = loading.f_meas
     return float(np.max(np.abs(force[start:]))), force
+
+
+def preset():
+    """The jhu-4story :class:`~vlab.labs.Preset`."""
+    import sys
+
+    from vlab.controllers.force_control import PseudoInverseFeedforward
+    from vlab.labs import Preset, compensators_with
+    m = sys.modules[__name__]
+    return Preset(
+        id="jhu-4story",
+        title="first storey of a 4-storey shear building on a shake table, force-controlled "
+              "actuator at its top",
+        partition="force",
+        source="seed 001: Stehman & Nakata, 10NCEE 2014",
+        params=m.PARAMS,
+        actuators=m.ACTUATORS,
+        sensors=("floor1.acc", "floor1.lvdt", "table.lvdt", "table.acc", "force.load_cell"),
+        outputs=m.OUTPUTS,
+        compensators=compensators_with(PseudoInverseFeedforward),
+        default_compensator="pseudo-inverse",
+        default_motion="synthetic:clough-penzien?duration=20&seed=1",
+        default_pga_g=0.2,
+        module=m,
+    )
