@@ -130,3 +130,48 @@ def test_view_reports_missing_file_and_display(tmp_path, monkeypatch, capsys):
     assert "no display" in capsys.readouterr().err
     cmd = recording.viewer_command(f, web=True, port=9123)
     assert "--web-viewer" in cmd and "9123" in cmd and cmd[-1] == str(f)
+
+
+def _all_geoms_result():
+    """A made-up result whose physical half has one geom of every drawable type."""
+    from types import SimpleNamespace
+
+    import mujoco
+
+    from vlab.record import Record
+
+    spec = mujoco.MjSpec()
+    spec.add_mesh(name="tet", uservert=[0, 0, 0, 0.1, 0, 0, 0, 0.1, 0, 0, 0, 0.1],
+                  userface=[0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3])
+    G = mujoco.mjtGeom
+    spec.worldbody.add_geom(type=G.mjGEOM_PLANE, size=[1, 1, 0.1])
+    body = spec.worldbody.add_body(name="floor1", pos=[0, 0, 0.5])
+    body.add_joint(type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0])
+    for k, (gt, size) in enumerate([(G.mjGEOM_BOX, [0.1, 0.1, 0.1]), (G.mjGEOM_SPHERE, [0.05]),
+                                    (G.mjGEOM_CAPSULE, [0.02, 0.1]),
+                                    (G.mjGEOM_CYLINDER, [0.02, 0.1]),
+                                    (G.mjGEOM_ELLIPSOID, [0.05, 0.03, 0.02])]):
+        body.add_geom(type=gt, size=size + [0] * (3 - len(size)), pos=[0.2 * k, 0, 0], mass=1)
+    body.add_geom(type=G.mjGEOM_MESH, meshname="tet", mass=1)
+    model = spec.compile()
+    n, dt = 500, 1e-3
+    t = dt * np.arange(1, n + 1)
+    cols = ["time", "comp.floor2.rel_disp", "hybrid.floor1.disp", "reference.floor1.disp",
+            "reference.floor2.disp", "act.target", "act.command", "act.measured"]
+    rec = Record(cols, n)
+    for c in cols:
+        rec.data[:, rec.col(c)] = t if c == "time" else 0.01 * np.sin(2 * np.pi * t)
+    preset = SimpleNamespace(id="made-up", actuators=("act",), outputs=("floor1.disp",))
+    return SimpleNamespace(record=rec, model=model, qpos=0.01 * np.sin(t)[:, None],
+                           preset=preset, report={"timing": {"dt_control_s": dt}}), model
+
+
+def test_every_geom_type_is_drawn(tmp_path):
+    result, model = _all_geoms_result()
+    path = recording.write_recording(result, tmp_path / "geoms.rrd")
+    found = set()
+    for ent, batch in _chunks(RrdReader(path)):
+        if ent.startswith("/physical/"):
+            found |= {n.split(":")[0] for n in batch.schema.names if ":" in n}
+    assert {"Boxes3D", "Ellipsoids3D", "Capsules3D", "Cylinders3D", "Mesh3D",
+            "Transform3D"} <= found

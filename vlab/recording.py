@@ -97,8 +97,10 @@ def exaggeration_factor(peak: float, storey_height: float,
     Returns
     -------
     float
-        1, 2 or 5 times a power of ten, at most ``share·storey_height/peak``
-        and never below 1 (a motion that is already visible is not shrunk).
+        1, 1.5, 2, 3, 5 or 7.5 times a power of ten, the largest one at most
+        ``share·storey_height/peak`` (so the peak shows as 2/3 of ``share`` to
+        ``share`` of a storey), and never below 1 (a motion that is already
+        visible is not shrunk).
     """
     if not (peak > 0 and math.isfinite(peak)):
         return 1.0
@@ -106,7 +108,7 @@ def exaggeration_factor(peak: float, storey_height: float,
     if raw <= 1.0:
         return 1.0
     exp = math.floor(math.log10(raw))
-    for mant in (5.0, 2.0, 1.0):
+    for mant in (7.5, 5.0, 3.0, 2.0, 1.5, 1.0):
         if mant * 10.0 ** exp <= raw * (1 + 1e-9):
             return mant * 10.0 ** exp
     return 10.0 ** exp  # pragma: no cover
@@ -304,7 +306,8 @@ def _log_computational(rec: rr.RecordingStream, result: Any, frames: np.ndarray,
     if not floors:
         return 1.0, base, None
     rel = np.column_stack([record[f"comp.floor{i}.rel_disp"] for i in floors])
-    factor = exaggeration_factor(float(np.max(np.abs(rel))) if rel.size else 0.0, h)
+    peak = float(np.max(np.abs(rel))) if rel.size else 0.0
+    factor = exaggeration_factor(peak, h)
     fac = _fmt_factor(factor)
     z = np.array([(i - base) * h for i in floors])
     rec.log(COMPUTATIONAL, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
@@ -322,9 +325,10 @@ def _log_computational(rec: rr.RecordingStream, result: Any, frames: np.ndarray,
     legend = (f"# Computational half\n\nLumped-mass stick model of the computed floors "
               f"{', '.join(str(i) for i in floors)} standing on the interface {base_name}.\n\n"
               f"Horizontal displacements relative to the interface floor are drawn "
-              f"**×{fac} exaggerated** (peak ≈ {100 * EXAGGERATED_SHARE:.0f} % of the storey "
-              f"height {h:g} m). Orange: hybrid test; grey: reference simulation of the whole "
-              f"structure.")
+              f"**×{fac} exaggerated**: the peak, {1e3 * peak:.3g} mm, shows as "
+              f"{100 * factor * peak / h:.0f} % of the storey height {h:g} m. Orange: hybrid "
+              f"test; grey: reference simulation of the whole structure; thin vertical line: "
+              f"undeformed.")
     rec.log(f"{COMPUTATIONAL}/legend", rr.TextDocument(legend, media_type="text/markdown"),
             static=True)
     bounds = (np.array([0.0, 0.0, 0.5 * z[-1]]), 0.6 * z[-1] + 0.5 * h)
@@ -403,21 +407,26 @@ def _log_timeseries(rec: rr.RecordingStream, result: Any, base: int, frames: np.
                          ["command"], [_COMMAND])
             views["tracking"].append(
                 (path, f"{ch} command ({_unit(ch, 'command')})"))
-    # interface forces: force channels' demand and load cell, and the actuators' oil columns
+    # interface forces: what the computed storeys demand of the force-controlled channels and
+    # what their load cells measure, and those actuators' oil-column forces; a lab without a
+    # force-controlled channel shows the oil-column forces of all its actuators instead
     fch = _force_channels(channels)
-    series, names, colors = [], [], []
+    series, names, colors, widths = [], [], [], []
     for ch in fch:
         series += [record[f"{ch}.target"], record[f"{ch}.measured"]]
         names += [f"{ch} demand (computed storeys)", f"{ch} load cell"]
         colors += [_TARGET, _MEASURED]
-    extra = [c for c in record.columns if c.endswith(".force") and c[: -len(".force")] in channels]
+        widths += [3.0, 1.5]
+    owners = fch or channels
+    extra = [c for c in record.columns if c.endswith(".force") and c[: -len(".force")] in owners]
     for j, c in enumerate(extra):
         series.append(record[c])
         names.append(f"{c[: -len('.force')]} oil column")
         colors.append(_EXTRA[j % len(_EXTRA)])
+        widths.append(1.0)
     if series:
         path = f"{TIMESERIES}/interface/forces"
-        _send_series(rec, path, t, series, names, colors)
+        _send_series(rec, path, t, series, names, colors, widths)
         views["interface"].append((path, "Interface forces between the halves (N)"))
     # force–displacement loop of the interface floor (normalised axes)
     dcol = f"hybrid.floor{base}.disp"
@@ -549,8 +558,9 @@ def write_recording(result: Any, path: str | os.PathLike, frame_rate_hz: float =
     record = result.record
     t = np.asarray(record["time"], float)
     n = len(t)
-    dt = float(result.report["timing"]["dt_control_s"]) if result.report else (
+    dt = (result.report or {}).get("timing", {}).get("dt_control_s") or (
         float(t[1] - t[0]) if n > 1 else 1e-3)
+    dt = float(dt)
     stride = max(1, int(round(1.0 / (frame_rate_hz * dt))))
     frames = np.arange(0, n, stride)
     if n and frames[-1] != n - 1:
@@ -633,11 +643,29 @@ def viewer_command(path: str | os.PathLike, web: bool = False, port: Optional[in
         raise FileNotFoundError("the rerun viewer binary was not found (pip install rerun-sdk)")
     cmd = [exe]
     if web:
-        cmd.append("--web-viewer")
+        cmd += ["--web-viewer", "--bind", "127.0.0.1"]
         if port is not None:
             cmd += ["--web-viewer-port", str(int(port))]
     cmd.append(str(path))
     return cmd
+
+
+def web_viewer_url(port: Optional[int] = None, grpc_port: int = 9876) -> str:
+    """The address at which ``rerun --web-viewer`` shows the recording it serves.
+
+    Parameters
+    ----------
+    port : int, optional
+        Web viewer (HTTP) port; rerun's default 9090 when None.
+    grpc_port : int
+        Port of the viewer's gRPC proxy that streams the recording (rerun's default).
+
+    Returns
+    -------
+    str
+    """
+    return (f"http://localhost:{port or 9090}/?url=rerun%2Bhttp%3A%2F%2Flocalhost%3A"
+            f"{grpc_port}%2Fproxy")
 
 
 def view(path: str | os.PathLike, web: bool = False, port: Optional[int] = None) -> int:
@@ -648,8 +676,9 @@ def view(path: str | os.PathLike, web: bool = False, port: Optional[int] = None)
     path : str or path-like
         The ``.rrd`` file written by :func:`write_recording` (or ``--record``).
     web : bool
-        Serve the web viewer on ``http://localhost:<port>`` (no internet
-        needed) instead of a native window; stop it with Ctrl-C.
+        Serve the web viewer on localhost only (``http://localhost:<port>``,
+        see :func:`web_viewer_url`; no internet needed) instead of a native
+        window; stop it with Ctrl-C.
     port : int, optional
         Web viewer port (default 9090).
 
@@ -675,8 +704,8 @@ def view(path: str | os.PathLike, web: bool = False, port: Optional[int] = None)
         print(f"vlab view: {err}", file=sys.stderr)
         return 1
     if web:
-        print(f"vlab view: serving the rerun web viewer on http://localhost:{port or 9090} "
-              "(Ctrl-C to stop)", file=sys.stderr)
+        print(f"vlab view: serving the rerun web viewer on localhost; open "
+              f"{web_viewer_url(port)} in a browser (Ctrl-C to stop)", file=sys.stderr)
     try:
         return subprocess.call(cmd)
     except KeyboardInterrupt:

@@ -81,8 +81,15 @@ class Result:
 
     @property
     def accuracy(self) -> dict:
-        """``report['accuracy']``."""
+        """``report['accuracy']``: ``{output: {"rms_error_pct", "peak_error_pct"}}``."""
         return self.report["accuracy"]
+
+    def __getattr__(self, key: str):
+        # the other report.json entries as attributes: timing, peaks, limits, motion, …
+        report = self.__dict__.get("report") or {}
+        if key in report:
+            return report[key]
+        raise AttributeError(f"Result has no attribute {key!r}; report keys: {', '.join(report)}")
 
     @property
     def real_time_factor(self) -> float:
@@ -104,18 +111,25 @@ def history_columns(record: Record) -> list[str]:
     return head + [c for c in cols if c not in head]
 
 
-def make_compensator(preset: Preset, spec: Any) -> Compensator:
-    """A compensator from a name accepted by the preset, or a user's object."""
+def make_compensators(preset: Preset, spec: Any) -> dict[str, Compensator]:
+    """``{channel: compensator}`` from ``--compensator``/``compensator=``.
+
+    ``spec`` is None (the preset's default on its primary channel), a name, a
+    user controller or python-control model (primary channel), or a dict
+    ``{channel: any of those}``.
+    """
+    from vlab.controllers.user import as_compensator
+    allowed = preset.compensated_channels or preset.actuators[-1:]
     if spec is None:
         spec = preset.default_compensator
-    if isinstance(spec, str):
-        if spec not in preset.compensators:
-            raise InputError(f"unknown compensator {spec!r} for {preset.id}; accepted: "
-                             f"{', '.join(preset.compensators)}")
-        return preset.compensators[spec]()
-    if not hasattr(spec, "step"):
-        raise InputError(f"compensator {spec!r} has no step(t, target, measured) method")
-    return spec
+    items = spec.items() if isinstance(spec, dict) else [(preset.primary_channel, spec)]
+    out = {}
+    for channel, obj in items:
+        if channel not in allowed:
+            raise InputError(f"channel {channel!r} of {preset.id} takes no compensator; "
+                             f"channels that do: {', '.join(allowed)}")
+        out[channel] = as_compensator(obj, channel, preset.compensators)
+    return out
 
 
 def prepare_motion(preset: Preset, motion: Any, pga_g: Optional[float], time_scale: Optional[float],
@@ -182,7 +196,9 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     overrides : mapping, optional
         ``{dotted key: value}`` as ``--set``.
     compensator : str or Compensator, optional
-        Force/actuator channel compensation; default: the preset's.
+        Compensation of the preset's primary channel (a name from ``vlab describe``,
+        a user controller with ``step(t, target, measured)``, or a python-control
+        model), or ``{channel: …}`` for several channels; default: the preset's.
     ideal : bool
         Ideal loading system and exact sensors.
     seed : int, optional
@@ -206,7 +222,8 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     mot = prepare_motion(preset, motion, pga_g, time_scale, duration, seed)
     on_loop = mot.resampled(dt)
     ground = np.asarray(on_loop.acc, float)  # ground[n] at t = n·dt
-    comp = make_compensator(preset, compensator)
+    comps = make_compensators(preset, compensator)
+    comp = comps[preset.primary_channel] if set(comps) == {preset.primary_channel} else comps
     rng = np.random.default_rng(seed)
     t_build = time.perf_counter()
     partition, loading, info = mod.assemble(p, ground, comp, ideal, rng)
@@ -240,7 +257,9 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
         "status": outcome.status,
         "abort_reason": outcome.abort_reason,
         "ideal": bool(ideal),
-        "compensator": getattr(comp, "name", type(comp).__name__) if not ideal else None,
+        "compensator": None if ideal else
+        {ch: getattr(c, "name", type(c).__name__) for ch, c in comps.items()}
+        if isinstance(comp, dict) else getattr(comp, "name", type(comp).__name__),
         "seed": seed,
         "parameters": p.changed(),
         "motion": {"name": mot.name, "pga_g": float(mot.pga_g), "dt_s": float(mot.dt),

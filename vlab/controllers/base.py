@@ -59,9 +59,30 @@ class Compensator:
     summary: str = "no compensation: the command is the target"
 
     def reset(self, plant: PlantModel) -> None:
-        """Prepare for a run at the loop step ``plant.dt``; design from ``plant``."""
+        """Prepare for a run; design from what is known of the channel.
+
+        Parameters
+        ----------
+        plant : PlantModel
+            The loop step ``plant.dt`` (s) and the channel's model and delay.
+        """
         self.dt = plant.dt
 
     def step(self, t: float, target: float, measured: float) -> float:
-        """Return the command for this step (channel units)."""
+        """Return the command for this step.
+
+        Parameters
+        ----------
+        t : float
+            Time at the end of the step, s.
+        target : float
+            What the computational side asks of the channel at ``t`` (m, m/s² or N).
+        measured : float
+            The channel's latest measurement (end of the previous step), same unit.
+
+        Returns
+        -------
+        float
+            The command for the channel's inner controller, same unit.
+        """
         return target

@@ -52,6 +52,8 @@ class DigitalFilter:
         den = np.atleast_1d(np.squeeze(sys.den[0][0])).astype(float)
         if len(num) > len(den):
             raise ValueError("the discrete model is not proper (more zeros than poles)")
+        if not np.any(num):
+            return cls.gain_only(0.0)
         z, p, k = signal.tf2zpk(num, den)
         if len(p) == 0:
             return cls(np.array([[1.0, 0, 0, 1.0, 0, 0]]), gain=float(k))

@@ -27,6 +27,7 @@ from typing import Callable, Optional, Protocol
 
 import numpy as np
 
+from vlab.controllers.user import ControllerError
 from vlab.record import Record
 from vlab.specimen import DivergenceError, Specimen
 
@@ -130,10 +131,10 @@ class HybridTest:
         for n in range(self.n_steps):
             t = (n + 1) * dt
             partition.propose(n, targets)
-            loading.drive(n, t, targets)
             try:
+                loading.drive(n, t, targets)
                 specimen.advance()
-            except DivergenceError as exc:
+            except (DivergenceError, ControllerError) as exc:
                 reason = str(exc)
                 break
             interface = loading.measure(n)
@@ -144,7 +145,7 @@ class HybridTest:
             qpos[n] = qpos_now
             n_done = n + 1
             reason = loading.check(t)
-            if reason is None and not math.isfinite(targets.sum() + interface.sum()):
+            if reason is None and not math.isfinite(targets[0] + targets[-1] + interface[0] + interface[-1]):
                 reason = f"non-finite value in the loop at t={t:.3f} s"
             if reason is not None:
                 break

@@ -66,8 +66,10 @@ class Preset:
     default_pga_g : float
         PGA the default motion is scaled to, g.
     module : object
-        The module implementing ``assemble``, ``whole_structure``, ``build_physical``
-        and ``hybrid_outputs``.
+        The module implementing the lab (see this package's docstring).
+    compensated_channels : tuple of str
+        Channels that take a compensator (``compensator={channel: …}``); the first is
+        the one ``--compensator`` sets. Default: the last actuator.
     """
 
     id: str
@@ -83,6 +85,12 @@ class Preset:
     default_motion: str
     default_pga_g: float
     module: object
+    compensated_channels: tuple[str, ...] = ()
+
+    @property
+    def primary_channel(self) -> str:
+        """The channel that ``--compensator`` sets."""
+        return (self.compensated_channels or self.actuators[-1:])[0]
 
 
 def compensators_with(*lab_specific) -> dict:

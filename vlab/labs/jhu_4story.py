@@ -236,13 +236,16 @@ class TableForceLoading:
     compensator : Compensator
         On the force channel's command path (target force → force reference).
     design : ForceControlDesign
+    table_compensator : Compensator or None
+        On the table's command path (displacement reference → command), if any.
     n_steps : int
     rng : numpy.random.Generator
         Sensor noise.
     """
 
     def __init__(self, p: ParamSet, ground_acc: np.ndarray, compensator: Compensator,
-                 design: ForceControlDesign, n_steps: int, rng: np.random.Generator):
+                 design: ForceControlDesign, n_steps: int, rng: np.random.Generator,
+                 table_compensator: Compensator | None = None):
         dt, dtp = loop_steps(p)
         self.dt = dt
         self.specimen = Specimen(build_physical(p, ideal=False), dt, dtp)
@@ -261,6 +264,8 @@ class TableForceLoading:
         self.cf = DigitalFilter.from_tf(design.cf, dt)
         self.cd = DigitalFilter.from_tf(design.decoupling, dt) if p["force.decoupling"] else None
         self.compensator = compensator
+        self.table_compensator = table_compensator
+        self.x_command = 0.0
         self.interlocks = ActuatorInterlocks(self.specimen, ACTUATORS, (self.table_spec, self.force_spec))
         self.i_table = self.specimen.actuator_index("table")
         self.i_force = self.specimen.actuator_index("force")
@@ -286,6 +291,9 @@ class TableForceLoading:
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
         """Table: PID on the displacement reference; force: compensator, then C_f + C_D."""
         x_ref = self.disp_ref[n + 1]
+        if self.table_compensator is not None:
+            x_ref = self.table_compensator.step(t, x_ref, self.x_meas)
+        self.x_command = x_ref
         u_d = self.servo.step(x_ref, self.vel_ref[n + 1], self.x_meas, self.dp_meas)
         f_c = self.compensator.step(t, targets[1], self.f_meas)
         self.f_command = f_c
@@ -313,7 +321,7 @@ class TableForceLoading:
         c, v, tv = self._cols, self.sensors.values, self.sensors.true_values
         d = self.specimen.data
         it, jf = self.i_table, self.i_force
-        vals = (self.ground_acc[n + 1], self.disp_ref[n + 1], v[self._i_table_acc],
+        vals = (self.ground_acc[n + 1], self.x_command, v[self._i_table_acc],
                 v[self._i_table_lvdt], tv[self._i_table_acc], self._targets[1], self.f_command,
                 self.f_meas, self.u[0], self.u[1], v[self._i_floor_acc], v[self._i_floor_lvdt],
                 d.actuator_length[it], d.actuator_velocity[it], d.actuator_force[it],
@@ -457,7 +465,20 @@ def force_plant_model(p: ParamSet, dsg: ForceControlDesign) -> PlantModel:
     return PlantModel(dt=dt, tf=dsg.closed_loop, delay_s=max(delay, 0.0))
 
 
-def assemble(p: ParamSet, ground_acc: np.ndarray, compensator: Compensator, ideal: bool,
+def table_plant_model(p: ParamSet) -> PlantModel:
+    """The table's displacement loop as its compensator sees it.
+
+    Not identified: the first-order loop of a proportional servo on a valve of
+    velocity gain ``K_v`` (crossover ``ω = k_p·K_v``, delay ``1/ω``).
+    """
+    import control as ct
+    dt, _ = loop_steps(p)
+    table, _ = actuator_specs(p)
+    w = p["table.kp"] * table.velocity_capacity_m_s / table.voltage_limit_v
+    return PlantModel(dt=dt, tf=ct.tf([w], [1.0, w]), delay_s=1.0 / w)
+
+
+def assemble(p: ParamSet, ground_acc: np.ndarray, compensator, ideal: bool,
              rng: np.random.Generator):
     """Partition, loading system and integrator of one run.
 
@@ -466,8 +487,9 @@ def assemble(p: ParamSet, ground_acc: np.ndarray, compensator: Compensator, idea
     p : ParamSet
     ground_acc : ndarray
         Target ground acceleration at the loop rate, m/s² (n_steps + 1 samples).
-    compensator : Compensator
-        Force-channel compensator (ignored with ``ideal``).
+    compensator : Compensator or dict
+        Force-channel compensator, or ``{"force": …, "table": …}`` (ignored with
+        ``ideal``).
     ideal : bool
     rng : numpy.random.Generator
 
@@ -488,10 +510,15 @@ def assemble(p: ParamSet, ground_acc: np.ndarray, compensator: Compensator, idea
     if ideal:
         loading = IdealTableForceLoading(p, ground_acc, n_steps)
     else:
+        comps = compensator if isinstance(compensator, dict) else {"force": compensator}
+        force_comp = comps.get("force") or Compensator()
+        table_comp = comps.get("table")
         dsg, _ = design(p)
         plant = force_plant_model(p, dsg)
-        compensator.reset(plant)
-        loading = TableForceLoading(p, ground_acc, compensator, dsg, n_steps, rng)
+        force_comp.reset(plant)
+        if table_comp is not None:
+            table_comp.reset(table_plant_model(p))
+        loading = TableForceLoading(p, ground_acc, force_comp, dsg, n_steps, rng, table_comp)
         info = {"force_loop": {"gain_margin_db": round(dsg.gain_margin_db, 2),
                                "phase_margin_deg": round(dsg.phase_margin_deg, 1),
                                "crossover_hz": round(dsg.crossover_hz, 2),
@@ -595,4 +622,5 @@ def preset():
         default_motion="synthetic:clough-penzien?duration=20&seed=1",
         default_pga_g=0.2,
         module=m,
+        compensated_channels=("force", "table"),
     )

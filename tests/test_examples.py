@@ -1,0 +1,27 @@
+"""Every example in examples/ runs, and its pytest suite passes through vlab's plugin."""
+
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+EXAMPLES = pathlib.Path(__file__).resolve().parents[1] / "examples"
+SCRIPTS = sorted(p for p in EXAMPLES.glob("*.py") if not p.name.startswith(("test_", "conftest")))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: p.name)
+def test_example_script_runs(script):
+    p = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=900,
+                       cwd=EXAMPLES)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert p.stdout.strip()
+
+
+@pytest.mark.slow
+def test_example_test_suites_pass_through_the_plugin():
+    p = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(EXAMPLES)],
+                       capture_output=True, text=True, timeout=1800, cwd=EXAMPLES)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-2000:]
+    assert " passed" in p.stdout

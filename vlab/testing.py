@@ -1,0 +1,157 @@
+"""Helpers for validating controllers on the virtual lab, headless, in pytest.
+
+The pytest plugin (:mod:`vlab.pytest_plugin`, registered through the
+``pytest11`` entry point when vlab is installed) provides the fixtures
+``vlab_lab`` and ``vlab_motion``; this module provides the checks:
+
+* :func:`check_controller` — conformance of a user controller: it returns a
+  float for float inputs, does not turn a NaN measurement into a NaN command
+  silently (it may raise), is deterministic for a fixed seed, and costs well
+  under the loop's real-time budget per step;
+* :func:`assert_tracking` — a readable assertion on a channel's tracking.
+
+A test then reads::
+
+    def test_my_controller(vlab_lab):
+        result = vlab_lab.rehearse(compensator=MyController(), duration=10, seed=1)
+        assert result.tracking["force"].delay_ms < 2
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Optional
+
+import numpy as np
+
+from vlab.controllers.base import PlantModel
+from vlab.lab import Lab, load_lab
+
+
+@dataclass
+class Conformance:
+    """What :func:`check_controller` measured.
+
+    Attributes
+    ----------
+    channel : str
+        The channel the controller was checked on.
+    step_cost_us : float
+        Median cost of one ``step`` call, µs.
+    budget_us : float
+        The loop's budget per step (the loop step), µs.
+    deterministic : bool
+        Two runs with the same seed gave identical commands.
+    """
+
+    channel: str
+    step_cost_us: float
+    budget_us: float
+    deterministic: bool
+
+
+def _fresh(controller: Any) -> Any:
+    try:
+        return copy.deepcopy(controller)
+    except Exception:  # noqa: BLE001 - a controller that cannot be copied is reused
+        return controller
+
+
+def check_controller(controller: Any, lab: Lab | str = "jhu-4story", channel: Optional[str] = None,
+                     duration: float = 2.0, seed: int = 0,
+                     max_budget_fraction: float = 0.25) -> Conformance:
+    """Check a user controller against the controller protocol; raise AssertionError if it fails.
+
+    Parameters
+    ----------
+    controller : object
+        Has ``step(t, target, measured) -> float`` (and optionally ``reset(plant)``).
+    lab : Lab or str
+        The lab (or preset id) to check it on.
+    channel : str, optional
+        The channel it drives (default: the preset's primary channel).
+    duration : float
+        Length of the two determinism runs, s.
+    seed : int
+        Seed of both runs.
+    max_budget_fraction : float
+        Largest allowed share of the loop step that one ``step`` call may take
+        (the rest of the loop needs the remainder).
+
+    Returns
+    -------
+    Conformance
+    """
+    lab = load_lab(lab) if isinstance(lab, str) else lab
+    channel = channel or lab.preset.primary_channel
+    name = type(controller).__name__
+    dt = 1.0 / lab.params["loop.rate_hz"] if "loop.rate_hz" in lab.params.declared else 1e-3
+    c = _fresh(controller)
+    if hasattr(c, "reset"):
+        c.reset(PlantModel(dt=dt))
+    y = c.step(0.0, 1.0, 0.0)
+    if np.size(y) != 1:
+        raise AssertionError(f"{name}.step returned shape {np.shape(y)}; expected a float")
+    if not math.isfinite(float(np.asarray(y).reshape(()))):
+        raise AssertionError(f"{name}.step(0, 1.0, 0.0) returned {y}; expected a finite float")
+    try:
+        y_nan = c.step(dt, 1.0, float("nan"))
+    except Exception:  # noqa: BLE001 - raising on a NaN measurement is acceptable
+        y_nan = 0.0
+    if not math.isfinite(float(np.asarray(y_nan).reshape(()))):
+        raise AssertionError(f"{name}.step turned a NaN measurement into a NaN command silently; "
+                             f"raise an exception or hold a finite command instead")
+    c = _fresh(controller)
+    if hasattr(c, "reset"):
+        c.reset(PlantModel(dt=dt))
+    rng = np.random.default_rng(seed)
+    x = rng.standard_normal(2000)
+    costs = np.empty(len(x))
+    for k in range(len(x)):
+        t0 = time.perf_counter()
+        c.step(k * dt, float(x[k]), float(0.9 * x[k - 1] if k else 0.0))
+        costs[k] = time.perf_counter() - t0
+    cost = float(np.median(costs))
+    if cost > max_budget_fraction * dt:
+        raise AssertionError(f"{name}.step costs {1e6 * cost:.1f} µs per call, more than "
+                             f"{100 * max_budget_fraction:.0f} % of the {1e6 * dt:.0f} µs loop step")
+    runs = [lab.rehearse(compensator={channel: _fresh(controller)}, duration=duration, seed=seed)
+            for _ in range(2)]
+    a, b = (r.record[f"{channel}.command"] for r in runs)
+    same = a.shape == b.shape and bool(np.array_equal(a, b))
+    if not same:
+        raise AssertionError(f"{name} is not deterministic: two runs with seed {seed} gave "
+                             f"different commands on channel '{channel}'")
+    return Conformance(channel=channel, step_cost_us=1e6 * cost, budget_us=1e6 * dt,
+                       deterministic=same)
+
+
+def assert_tracking(result, channel: str, max_delay_ms: Optional[float] = None,
+                    max_rms_error_pct: Optional[float] = None) -> None:
+    """Assert a channel's tracking, with a message that gives every figure.
+
+    Parameters
+    ----------
+    result : vlab.Result
+    channel : str
+        ``table``, ``force``, ``actuator`` …
+    max_delay_ms : float, optional
+        Largest allowed |delay|, ms.
+    max_rms_error_pct : float, optional
+        Largest allowed RMS tracking error, %.
+    """
+    if result.status != "completed":
+        raise AssertionError(f"the rehearsal did not complete: {result.abort_reason}")
+    tr = result.tracking[channel]
+    problems = []
+    if max_delay_ms is not None and abs(tr.delay_ms) > max_delay_ms:
+        problems.append(f"delay {tr.delay_ms:.2f} ms exceeds {max_delay_ms:g} ms")
+    if max_rms_error_pct is not None and tr.rms_error_pct > max_rms_error_pct:
+        problems.append(f"RMS error {tr.rms_error_pct:.2f} % exceeds {max_rms_error_pct:g} %")
+    if problems:
+        raise AssertionError(f"channel '{channel}': " + "; ".join(problems)
+                             + f" (delay {tr.delay_ms:.2f} ms, RMS error {tr.rms_error_pct:.2f} %, "
+                               f"peak error {tr.peak_error_pct:.2f} %)")
