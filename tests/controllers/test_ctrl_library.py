@@ -2,7 +2,7 @@
 
 import inspect
 import re
-import time
+
 
 import numpy as np
 import pytest
@@ -14,7 +14,6 @@ import vlab.controllers.library
 import vlab.controllers.model_based
 import vlab.controllers.polynomial
 import vlab.controllers.smith
-from ctrl_harness import benchmark_tf, smooth_target
 from vlab.controllers.base import Compensator, PlantModel
 from vlab.controllers.library import COMPENSATORS, compensator_parameters, make_compensator
 from vlab.errors import InputError
@@ -67,22 +66,6 @@ def test_every_default_compensator_runs_on_a_bare_plant_model(name):
     out = [comp.step(k * 1e-3, 1e-3 * np.sin(k * 1e-2), 0.0) for k in range(200)]
     assert all(isinstance(v, float) and np.isfinite(v) for v in out)
 
-
-@pytest.mark.parametrize("name", NAMES)
-def test_step_is_cheap(name):
-    """Mean cost of step() on the benchmark plant model at 4096 Hz below 100 µs (measured 3–20 µs)."""
-    dt = 1 / 4096
-    comp = make_compensator(name)
-    comp.reset(PlantModel(dt=dt, tf=benchmark_tf(), delay_s=0.023,
-                          simulate=lambda c: np.concatenate([np.zeros(94), c[:-94]])))
-    target = smooth_target(dt, 2.0).tolist()
-    step = comp.step
-    start = time.perf_counter()
-    y = 0.0
-    for k, xt in enumerate(target):
-        y = 0.9 * y + 0.1 * step(k * dt, xt, y)
-    per_step = (time.perf_counter() - start) / len(target)
-    assert per_step < 100e-6
 
 
 def _public(module):

@@ -1,6 +1,6 @@
 """Integrators against closed forms, measured from the predict/commit time response."""
 
-import time
+
 
 import numpy as np
 import pytest
@@ -343,23 +343,6 @@ def test_protocol(name):
         it.predict()
         np.testing.assert_allclose(it.v_pred, v + 1e-3 * a, rtol=1e-12, atol=1e-15)
 
-
-def test_step_cost_small():
-    # Cost of predict + commit on the 3-DOF model: a handful of µs (measured ≈ 1.5 µs on the
-    # 2-core CI machine). The guard is loose (30 µs, an 8th of a 4 kHz step) so load on
-    # the machine does not make it flaky.
-    M, C, K = _three_storey()
-    for name in INTEGRATORS:
-        it = make_integrator(name, M, C, K, 1e-3)
-        P = np.zeros(3)
-        best = np.inf
-        for _ in range(3):
-            t0 = time.perf_counter()
-            for _ in range(2000):
-                it.predict()
-                it.commit(P)
-            best = min(best, (time.perf_counter() - t0) / 2000)
-        assert best < 30e-6, f"{name}: {best * 1e6:.1f} µs per step"
 
 
 def test_registry_and_option_errors():

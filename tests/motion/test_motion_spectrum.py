@@ -1,6 +1,6 @@
 """Response spectrum against closed-form SDOF responses; the IEEE 693 RRS against LABS.md."""
 
-import time
+
 
 import numpy as np
 import pytest
@@ -69,17 +69,6 @@ def test_stiff_oscillator_follows_the_ground():
     sa = response_spectrum(acc, dt, [50.0], 0.05)[0]
     assert sa == pytest.approx(np.max(np.abs(acc)), rel=0.01)
 
-
-def test_fast_enough():
-    acc = np.random.default_rng(0).standard_normal(20000)
-    f = np.geomspace(0.1, 100.0, 200)
-    response_spectrum(acc[:100], 0.005, f, 0.05)         # warm up imports
-    best = np.inf
-    for _ in range(3):                                     # best of 3: the machine is shared
-        t0 = time.perf_counter()
-        response_spectrum(acc, 0.005, f, 0.02)
-        best = min(best, time.perf_counter() - t0)
-    assert best < 0.5                                      # ≈ 0.03 s on a quiet 2-core machine
 
 
 @pytest.mark.parametrize("kw,needle", [

@@ -1,0 +1,166 @@
+"""Displacement partition: an MDOF numerical substructure with one physical DOF.
+
+The vRTHS benchmark's partition (Silva et al. 2020; LABS.md, vrths-benchmark):
+the whole structure ``M ẍ + C ẋ + K x = −M ι ü_g`` is split at one DOF ``i``
+into a physical specimen ``(m_e, c_e, k_e)`` and the numerical remainder
+``M_N = M − M_E``, ``C_N = C − C_E``, ``K_N = K − K_E`` (``M_E`` etc. zero but
+for entry ``(i, i)``). The numerical part obeys
+
+    M_N ẍ + C_N ẋ + K_N x = −M ι ü_g − e_i F_exp,
+
+``F_exp`` being the force measured on the specimen while the actuator imposes
+the numerical displacement ``x_i`` on it. The ground motion loads the
+numerical side with the *whole* mass (the specimen sits on a fixed reaction,
+it is not base-excited); the specimen's own inertia reaches the numerical
+side through ``F_exp``.
+
+:class:`DisplacementInterfacePartition` also keeps the energy the ground
+motion has put into the hybrid structure, ``E_in = −∫ ẋᵀ M ι ü_g dt``, for
+the loading system's instability monitor.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vlab.errors import InputError
+from vlab.hybrid.structure import LinearStructure
+
+__all__ = ["split_at_dof", "DisplacementInterfacePartition"]
+
+
+def split_at_dof(whole: LinearStructure, dof: int, m_e: float, c_e: float,
+                 k_e: float) -> LinearStructure:
+    """The numerical substructure left when a specimen is taken out at one DOF.
+
+    Parameters
+    ----------
+    whole : LinearStructure
+        The reference structure (kg, N·s/m, N/m).
+    dof : int
+        Interface DOF, 0-based.
+    m_e, c_e, k_e : float
+        Specimen mass (kg), damping (N·s/m) and stiffness (N/m).
+
+    Returns
+    -------
+    LinearStructure
+        ``M_N, C_N, K_N`` with the specimen's values subtracted at ``(dof, dof)``;
+        same ``iota`` and DOF names.
+
+    Raises
+    ------
+    InputError
+        When ``dof`` is out of range or the remainder is not a valid structure
+        (e.g. a specimen heavier or stiffer than the DOF it replaces).
+    """
+    n = whole.n_dof
+    if not 0 <= int(dof) < n:
+        raise InputError(f"interface dof {dof}; expected 0..{n - 1}")
+    M, C, K = (np.array(a, dtype=float) for a in (whole.M, whole.C, whole.K))
+    M[dof, dof] -= m_e
+    C[dof, dof] -= c_e
+    K[dof, dof] -= k_e
+    return LinearStructure(M, C, K, whole.iota, whole.dof_names)
+
+
+class DisplacementInterfacePartition:
+    """Numerical MDOF substructure imposing one DOF's displacement on a specimen.
+
+    Channel ``channel`` (one loading channel) gets the predicted displacement
+    of DOF ``dof`` as its target; the interface measurement returned by the
+    loading system is the specimen force ``F_exp`` (N), which enters the
+    numerical equation with a minus sign at that DOF.
+
+    Parameters
+    ----------
+    numerical : LinearStructure
+        ``M_N, C_N, K_N`` (see :func:`split_at_dof`).
+    ground_mass : ndarray, shape (n,)
+        ``M ι`` of the *whole* structure, kg: the ground motion's load is
+        ``−M ι ü_g``.
+    integrator : vlab.hybrid.integrators.Integrator
+        Integrator of ``numerical`` at the loop step.
+    ground_acc : ndarray
+        Ground acceleration at every loop step, m/s² (``ground_acc[n]`` at
+        ``t = n·Δt``; one more sample than steps).
+    dof : int
+        Interface DOF, 0-based.
+    channel : str
+        Name of the loading channel (``actuator``).
+
+    Attributes
+    ----------
+    energy_input : float
+        ``−∫ ẋᵀ M ι ü_g dt`` so far, J (trapezoidal in time, over the committed
+        displacement increments).
+    """
+
+    def __init__(self, numerical: LinearStructure, ground_mass: np.ndarray, integrator,
+                 ground_acc: np.ndarray, dof: int = 0, channel: str = "actuator"):
+        n = numerical.n_dof
+        if not 0 <= int(dof) < n:
+            raise InputError(f"interface dof {dof}; expected 0..{n - 1}")
+        self.structure = numerical
+        self.channels = (channel,)
+        self.integrator = integrator
+        self.ground_acc = ground_acc
+        self.dof = int(dof)
+        self._mi = np.asarray(ground_mass, dtype=float).reshape(n)
+        self._mi_list = [float(v) for v in self._mi]
+        self._load = np.zeros(n)
+        self._x_old = np.zeros(n)
+        self.energy_input = 0.0
+        self.force = 0.0
+        self.integrator.reset()
+        self._cols: list[int] = []
+
+    def columns(self) -> list[str]:
+        """Record columns this partition writes.
+
+        ``comp.floor{i}.rel_disp`` / ``rel_acc``: displacement and acceleration
+        of every numerical DOF relative to the ground (the recording draws
+        them as a stick model standing on the ground).
+        """
+        cols = ["ground_acc", "interface.force", "interface.energy_input"]
+        for i in range(self.structure.n_dof):
+            cols += [f"comp.floor{i + 1}.rel_disp", f"comp.floor{i + 1}.rel_acc"]
+        return cols
+
+    def bind(self, record) -> None:
+        """Look up the record's column indices once."""
+        self._cols = [record.col(c) for c in self.columns()]
+
+    def propose(self, n: int, targets: np.ndarray) -> None:
+        """Target of the channel: the predicted displacement of the interface DOF at ``t_{n+1}``."""
+        x = self.integrator.predict()
+        targets[0] = x[self.dof]
+
+    def commit(self, n: int, interface: np.ndarray) -> None:
+        """``interface[0]`` is the measured specimen force at ``t_{n+1}``, N."""
+        f = float(interface[0])
+        self.force = f
+        ag = float(self.ground_acc[n + 1])
+        integ = self.integrator
+        self._x_old[:] = integ.x
+        np.multiply(self._mi, -ag, out=self._load)
+        self._load[self.dof] -= f
+        integ.commit(self._load)
+        # energy input: −Σ m_i ι_i Δx_i · (ü_g,n + ü_g,n+1)/2
+        a_mid = 0.5 * (float(self.ground_acc[n]) + ag)
+        x_new, x_old, mi = integ.x, self._x_old, self._mi_list
+        e = 0.0
+        for i in range(len(mi)):
+            e += mi[i] * (x_new[i] - x_old[i])
+        self.energy_input -= e * a_mid
+
+    def record(self, n: int, row: np.ndarray) -> None:
+        """Ground motion, interface force, energy input and the numerical DOFs."""
+        cols = self._cols
+        row[cols[0]] = self.ground_acc[n + 1]
+        row[cols[1]] = self.force
+        row[cols[2]] = self.energy_input
+        x, a = self.integrator.x, self.integrator.a
+        for i in range(len(x)):
+            row[cols[3 + 2 * i]] = x[i]
+            row[cols[4 + 2 * i]] = a[i]
