@@ -111,6 +111,11 @@ def _export_mjcf(args) -> int:
     return EXIT_OK
 
 
+def _view(args) -> int:
+    from vlab.recording import view
+    return view(args.file, web=args.web)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``vlab``."""
     ap = _Parser(prog="vlab", description="vlab: a virtual laboratory for real-time hybrid "
@@ -151,6 +156,13 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("file", help="output MJCF file (.xml)")
     sp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter")
     sp.set_defaults(func=_export_mjcf)
+    sp = sub.add_parser("view", help="open a recording in the rerun viewer",
+                        description="Open a .rrd recording (from 'vlab rehearse --record') in the "
+                        "rerun viewer shipped with rerun-sdk: native window, or --web to serve the "
+                        "web viewer on localhost.")
+    sp.add_argument("file", metavar="FILE.rrd", help="the recording")
+    sp.add_argument("--web", action="store_true", help="serve the web viewer on localhost instead")
+    sp.set_defaults(func=_view)
     return ap
 
 
