@@ -45,6 +45,7 @@ __all__ = [
     "h1_frf",
     "frequency_response",
     "fit_transfer_function",
+    "fit_common_denominator",
     "fit_delay_model",
     "fit_error_pct",
     "equivalent_delay",
@@ -526,6 +527,78 @@ def _stabilise(den: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     r[bad] = -r[bad].real + 1j * r[bad].imag
     new = np.real(np.poly(r)) * den[0]
     return new, moved
+
+
+def fit_common_denominator(freq_hz: np.ndarray, responses: Sequence[np.ndarray], n_num: int,
+                           n_den: int, weights: Sequence[np.ndarray] | None = None,
+                           max_iter: int = 100, tol: float = 1e-10
+                           ) -> tuple[list[np.ndarray], np.ndarray]:
+    """Fit several responses of one system with shared poles: ``H_k = N_k(s)/D(s)``.
+
+    The outputs of one plant (or one output's response to several inputs) share
+    its poles; fitting them together (Levy's linearisation, then
+    Sanathanan–Koerner iterations, on one stacked least-squares problem) keeps the
+    poles common, so ratios such as ``H_1/H_2 = N_1/N_2`` come out free of the
+    pole-fit error.
+
+    Parameters
+    ----------
+    freq_hz : ndarray
+        Frequencies, Hz.
+    responses : sequence of ndarray
+        Complex responses sampled at ``freq_hz``.
+    n_num, n_den : int
+        Degree of every numerator and of the shared (monic) denominator.
+    weights : sequence of ndarray, optional
+        Weight of each response at each frequency (default: relative, 1/|H_k|²).
+    max_iter : int
+        Largest number of SK iterations.
+    tol : float
+        Relative change of the coefficients that stops the iterations.
+
+    Returns
+    -------
+    (numerators, denominator)
+        Coefficients in s, highest power first (``numpy.polyval`` order).
+    """
+    w = 2 * np.pi * np.asarray(freq_hz, float)
+    hs = [np.asarray(h, complex) for h in responses]
+    if weights is None:
+        weights = [1.0 / np.maximum(np.abs(h), 1e-300) ** 2 for h in hs]
+    w_abs = np.abs(w[w != 0])
+    w0 = float(np.sqrt(w_abs.min() * w_abs.max())) if w_abs.size else 1.0
+    sp = 1j * w / w0
+    vn = sp[:, None] ** np.arange(n_num + 1)[None, :]
+    vd = sp[:, None] ** np.arange(n_den)[None, :]
+    nb = n_num + 1
+    k = len(hs)
+    d_prev = np.ones(sp.size, complex)
+    theta = theta_prev = None
+    for _ in range(max_iter):
+        blocks, rhs = [], []
+        for i, (h, wt) in enumerate(zip(hs, weights)):
+            g = np.sqrt(np.asarray(wt, float)) / np.abs(d_prev)
+            a = np.zeros((sp.size, k * nb + n_den), complex)
+            a[:, i * nb:(i + 1) * nb] = vn
+            a[:, k * nb:] = -h[:, None] * vd
+            blocks.append(a * g[:, None])
+            rhs.append(h * sp ** n_den * g)
+        a = np.vstack(blocks)
+        b = np.concatenate(rhs)
+        ar = np.vstack([a.real, a.imag])
+        br = np.concatenate([b.real, b.imag])
+        scale = np.linalg.norm(ar, axis=0)
+        scale[scale == 0] = 1.0
+        theta = np.linalg.lstsq(ar / scale, br, rcond=None)[0] / scale
+        d_prev = vd @ theta[k * nb:] + sp ** n_den
+        if theta_prev is not None and \
+                np.linalg.norm(theta - theta_prev) < tol * np.linalg.norm(theta):
+            break
+        theta_prev = theta
+    den = np.concatenate([theta[k * nb:], [1.0]]) / w0 ** np.arange(n_den + 1)
+    nums = [theta[i * nb:(i + 1) * nb] / w0 ** np.arange(nb) for i in range(k)]
+    lead = den[-1]
+    return [n[::-1] / lead for n in nums], den[::-1] / lead
 
 
 def fit_transfer_function(frf: FrequencyResponse, n_num: int, n_den: int,

@@ -73,7 +73,7 @@ def test_decoupling_controller_reduces_table_force_interaction():
     without, _ = jhu.interaction_step_test(p, decoupling=False, step_m=0.001)
     with_cd, _ = jhu.interaction_step_test(p, decoupling=True, step_m=0.001)
     assert without > 20.0
-    assert with_cd < 0.25 * without
+    assert with_cd < 0.15 * without  # measured ≈ 0.10 (seed: 0.01 in a linear simulation)
 
 
 def test_interlock_stops_and_keeps_histories(tmp_path):

@@ -149,8 +149,9 @@ class ForceControlDesign:
 def design_force_control(freq_hz: np.ndarray, h_exp: np.ndarray, fmin: float = 0.8,
                          fmax: float = 200.0, gain_margin_db: float = 8.0,
                          phase_margin_deg: float = 50.0, integral_hz: float = 0.0,
-                         crossover_hz: float = 30.0, rolloff_hz: float = 150.0
-                         ) -> ForceControlDesign:
+                         crossover_hz: float = 30.0, rolloff_hz: float = 150.0,
+                         decoupling_order: tuple[int, int] = (3, 4),
+                         decoupling_fmax: float = 100.0) -> ForceControlDesign:
     """Design C_f (loop shaping on Ĥ_fe,uf) and C_D (decoupling) from identified responses.
 
     Parameters
@@ -171,6 +172,10 @@ def design_force_control(freq_hz: np.ndarray, h_exp: np.ndarray, fmin: float = 0
         if the margins require it).
     rolloff_hz : float
         Corner of the poles that make C_f proper, Hz.
+    decoupling_order : (int, int)
+        Numerator and denominator degrees of the fitted ratio ``Ĥ_fe,ud/Ĥ_fe,uf``.
+    decoupling_fmax : float
+        Upper end of the band over which the ratio is fitted, Hz.
 
     Notes
     -----
@@ -222,9 +227,9 @@ def design_force_control(freq_hz: np.ndarray, h_exp: np.ndarray, fmin: float = 0
     loop = k * l0
     closed = FrequencyResponse(f, loop / (1 + loop), ones)
     ratio = FrequencyResponse(f, h_fd / h_ff, ones)
-    ratio_band = f <= min(fmax, 100.0)
+    ratio_band = f <= min(fmax, decoupling_fmax)
     ratio = FrequencyResponse(f[ratio_band], ratio.H[ratio_band], ones[ratio_band])
-    dec = fit_transfer_function(ratio, 3, 4, weight="relative")
+    dec = fit_transfer_function(ratio, *decoupling_order, weight="relative")
     dec_err = fit_error_pct(ratio, dec)
     return ForceControlDesign(cf=cf, decoupling=-dec, closed_loop=closed,
                               gain_margin_db=float(gm), phase_margin_deg=float(pm),

@@ -17,12 +17,14 @@ the stiffness ``4β_eA²/V_t`` in MuJoCo; valves are stepped in Python
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 
 import mujoco
 import numpy as np
 
+from vlab.cache import cached_design
 from vlab.controllers.base import Compensator, PlantModel
 from vlab.controllers.force_control import (ForceControlDesign, design_force_control,
                                             mimo_frf)
@@ -96,7 +98,10 @@ OUTPUTS = ("floor1.disp", "floor1.abs_acc", "floor2.disp", "floor2.abs_acc", "fl
            "floor3.abs_acc", "floor4.disp", "floor4.abs_acc")
 ACTUATORS = ("table", "force")
 N_STOREYS = 4
-IDENTIFICATION_S = 40.0
+IDENTIFICATION_S = 60.0
+#: table P gain during identification, V/m: a low commissioning gain leaves the excitation
+#: its low-frequency power (a stiff loop suppresses it and ill-conditions the MIMO estimate)
+IDENTIFICATION_TABLE_KP = 300.0
 
 
 def whole_structure(p: ParamSet) -> LinearStructure:
@@ -396,9 +401,11 @@ class IdealTableForceLoading:
 def _identification_run(p: ParamSet, duration_s: float, seed: int = 12345):
     """Drive both valves with independent band-limited noise on the set-up; return the data.
 
-    As in a lab's commissioning: the table under its servo-controller, the
-    force actuator under a low proportional force gain, excitation added to
-    both valve signals; sensors with their noise.
+    As in a lab's commissioning: the table under its servo-controller with a
+    low proportional gain (``IDENTIFICATION_TABLE_KP``), the force actuator
+    under a low proportional force gain, excitation added to both valve
+    signals; sensors with their noise. The plant's open-loop responses do not
+    depend on these gains; their estimate's conditioning does.
     """
     dt, dtp = loop_steps(p)
     n = int(round(duration_s / dt))
@@ -411,7 +418,8 @@ def _identification_run(p: ParamSet, duration_s: float, seed: int = 12345):
     from scipy import signal
     b, a = signal.butter(4, min(100.0, 0.4 / dt), fs=1.0 / dt)
     r = signal.lfilter(b, a, rng.standard_normal((n, 2)), axis=0) * 0.3
-    servo = TableServo(table_servo_settings(p), table_spec, dt)
+    servo = TableServo(dataclasses.replace(table_servo_settings(p), kp=IDENTIFICATION_TABLE_KP,
+                                           ki=0.0, kd=0.0), table_spec, dt)
     i_dp = arr.index("table.dp_force")
     kf = 0.2 / max(force_spec.force_capacity_n, 1.0)
     u = np.zeros((n, 2))
@@ -436,17 +444,24 @@ def _identification_run(p: ParamSet, duration_s: float, seed: int = 12345):
 @functools.lru_cache(maxsize=8)
 def _design_cached(items: tuple) -> tuple[ForceControlDesign, tuple]:
     p = ParamSet(PARAMS, dict(items))
+    return cached_design("jhu-4story", items, lambda: _identify_and_design(p))
+
+
+def _identify_and_design(p: ParamSet) -> tuple[ForceControlDesign, tuple]:
     r, u, y, dt = _identification_run(p, IDENTIFICATION_S)
     f, h, coh = mimo_frf(r, u, y, dt, nperseg=int(round(4.096 / dt)))
-    design = design_force_control(f, h, fmax=min(200.0, 0.4 / dt),
-                                  gain_margin_db=p["force.gain_margin_db"],
-                                  phase_margin_deg=p["force.phase_margin_deg"],
-                                  crossover_hz=p["force.crossover_hz"])
-    return design, (f, h, coh)
+    dsg = design_force_control(f, h, fmax=min(200.0, 0.4 / dt),
+                               gain_margin_db=p["force.gain_margin_db"],
+                               phase_margin_deg=p["force.phase_margin_deg"],
+                               crossover_hz=p["force.crossover_hz"])
+    return dsg, (f, h, coh)
 
 
 def design(p: ParamSet) -> tuple[ForceControlDesign, tuple]:
-    """Identify ``H_EXP`` on the virtual set-up and design C_f and C_D (cached per parameters).
+    """Identify ``H_EXP`` on the virtual set-up and design C_f and C_D.
+
+    Deterministic for given parameters (the identification's noise is seeded),
+    so the result is cached in the process and on disk (:mod:`vlab.cache`).
 
     Returns
     -------

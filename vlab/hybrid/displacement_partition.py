@@ -1,0 +1,189 @@
+"""Displacement-based partition of one DOF reproduced by a shake table (seed 003).
+
+The computational substructure is a linear structure standing on the ground;
+one of its DOFs (the *interface DOF*, e.g. the top of a support structure)
+carries a physical specimen. A shake table under the specimen is commanded to
+the interface DOF's **absolute** displacement ``x_g(t) + u_i(t)``, and the
+force the specimen exerts on the interface DOF, measured by a load cell at its
+base, is fed back to the computational side:
+
+    M ü + C u̇ + K u = −M ι ü_g(t) + e_i f(t)
+
+(LABS.md, berkeley-insulator: ``m ü + c u̇ + k u − f = −m ü_g``). ``f``
+includes the specimen's inertial and damping forces, so the specimen's mass
+is *not* part of ``M``.
+
+Per loop step ``n → n+1`` (explicit integrator, no iteration):
+
+1. :meth:`DisplacementPartition.propose` predicts ``u(t_{n+1})`` and asks the
+   table for ``x_g(t_{n+1}) + u_i(t_{n+1})``;
+2. the loading system moves the table and reads the load cell;
+3. :meth:`DisplacementPartition.commit` builds the load with the measured
+   force at ``t_{n+1}`` and finishes the step.
+
+The ground part of the table target is a drift-free displacement
+(:func:`vlab.loading.table.displacement_reference`, a zero-phase high-pass of
+the double integral of ``ü_g``), so the table stays inside its stroke; the
+computational side is driven by ``ü_g`` itself.
+"""
+
+from __future__ import annotations
+
+from typing import Optional
+
+import numpy as np
+
+from vlab.errors import InputError
+from vlab.hybrid.structure import LinearStructure
+from vlab.loading.table import displacement_reference
+
+__all__ = ["DisplacementPartition"]
+
+
+class DisplacementPartition:
+    """A computed structure whose interface DOF is reproduced by a table under a specimen.
+
+    Parameters
+    ----------
+    structure : LinearStructure
+        The computational substructure (kg, N·s/m, N/m), displacements
+        relative to the ground, influence vector ``ι``.
+    integrator : vlab.hybrid.integrators.Integrator
+        Explicit integrator of ``structure`` at the loop step (``predict`` /
+        ``commit``).
+    ground_acc : ndarray
+        Ground acceleration at every loop step, m/s² (``ground_acc[n]`` at
+        ``t = n·Δt``; one more sample than steps).
+    dt : float
+        Loop step, s.
+    interface_dof : int or str, optional
+        The DOF the table reproduces (index or name in ``structure``).
+    highpass_hz : float, optional
+        Corner of the high-pass of the table's ground displacement, Hz.
+    channel : str, optional
+        Name of the table channel (the loading channel of the target).
+
+    Attributes
+    ----------
+    channels : tuple of str
+        ``(channel,)``.
+    target_disp, target_vel, target_acc : float
+        The last table target (m) with its velocity (m/s) and acceleration
+        (m/s², relative part extrapolated) at the end of the step, for a
+        controller's reference generator.
+    force : float
+        The last measured interface force, N.
+    """
+
+    def __init__(self, structure: LinearStructure, integrator, ground_acc: np.ndarray, dt: float,
+                 interface_dof=0, highpass_hz: float = 0.1, channel: str = "table"):
+        if not isinstance(structure, LinearStructure):
+            raise InputError(f"structure must be a LinearStructure, found {type(structure).__name__}")
+        self.structure = structure
+        self.integrator = integrator
+        self.i = structure.dof_index(interface_dof)
+        self.dof_name = structure.dof_names[self.i]
+        self.channels = (str(channel),)
+        ag = np.asarray(ground_acc, float)
+        if ag.ndim != 1 or ag.size < 2 or not np.all(np.isfinite(ag)):
+            raise InputError(f"ground_acc must be a finite 1-D array of ≥ 2 samples (m/s²), found "
+                             f"shape {ag.shape}")
+        self.ground_acc = ag
+        self.dt = float(dt)
+        self.ground_disp, self.ground_vel, self.ground_acc_table = displacement_reference(
+            ag, self.dt, highpass_hz)
+        self._minus_m_iota = -(structure.M @ structure.iota)
+        self._load = np.zeros(structure.n_dof)
+        self.target_disp = self.target_vel = self.target_acc = 0.0
+        self.force = 0.0
+        self._a_prev = 0.0
+        self._cols: list[int] = []
+        self.integrator.reset()
+
+    # ------------------------------------------------------------------ protocol
+    def columns(self) -> list[str]:
+        """Record columns this partition writes."""
+        d = self.dof_name
+        return ["ground_acc", f"comp.{d}.rel_disp", f"comp.{d}.rel_vel", f"comp.{d}.rel_acc",
+                f"comp.{d}.abs_acc", "interface.force", "interface.target_vel",
+                "interface.target_acc"]
+
+    def bind(self, record) -> None:
+        """Look up the record's column indices once."""
+        self._cols = [record.col(c) for c in self.columns()]
+
+    def propose(self, n: int, targets: np.ndarray) -> None:
+        """Table target ``x_g(t_{n+1}) + u_i(t_{n+1})`` from the predicted state."""
+        integ, i = self.integrator, self.i
+        x = integ.predict()
+        a_n = float(integ.a[i])
+        a_hat = 2.0 * a_n - self._a_prev if n > 0 else a_n
+        self.target_disp = float(self.ground_disp[n + 1] + x[i])
+        self.target_vel = float(self.ground_vel[n + 1] + integ.v_pred[i])
+        self.target_acc = float(self.ground_acc_table[n + 1] + a_hat)
+        targets[0] = self.target_disp
+
+    def commit(self, n: int, interface: np.ndarray) -> None:
+        """``interface[0]`` is the measured force of the specimen on the interface DOF, N."""
+        f = float(interface[0])
+        self.force = f
+        np.multiply(self._minus_m_iota, self.ground_acc[n + 1], out=self._load)
+        self._load[self.i] += f
+        self._a_prev = float(self.integrator.a[self.i])
+        self.integrator.commit(self._load)
+
+    def record(self, n: int, row: np.ndarray) -> None:
+        """Ground motion, interface DOF state, measured force, table reference."""
+        c, integ, i = self._cols, self.integrator, self.i
+        ag = self.ground_acc[n + 1]
+        a = integ.a[i]
+        row[c[0]] = ag
+        row[c[1]] = integ.x[i]
+        row[c[2]] = integ.v[i]
+        row[c[3]] = a
+        row[c[4]] = a + ag
+        row[c[5]] = self.force
+        row[c[6]] = self.target_vel
+        row[c[7]] = self.target_acc
+
+    # ------------------------------------------------------------------ ideal table
+    def interface_acceleration(self, n: int) -> tuple[float, float]:
+        """Absolute acceleration of the interface DOF over step ``n → n+1``, m/s².
+
+        What an ideal table reproduces while the step runs: the ground
+        acceleration (piecewise linear: its exact mean over the step) plus the
+        relative acceleration, committed at ``t_n`` and extrapolated linearly
+        to ``t_{n+1}`` (``2a_n − a_{n−1}``, second order; the value at
+        ``t_{n+1}`` is not known before the force is measured).
+
+        Parameters
+        ----------
+        n : int
+            The step being run (after :meth:`propose`).
+
+        Returns
+        -------
+        (mean, end) : tuple of float
+            Mean over the step and value at ``t_{n+1}``.
+        """
+        a_n = float(self.integrator.a[self.i])
+        a_hat = 2.0 * a_n - self._a_prev if n > 0 else a_n
+        ag0, ag1 = self.ground_acc[n], self.ground_acc[n + 1]
+        return 0.5 * (ag0 + ag1) + 0.5 * (a_n + a_hat), float(ag1 + a_hat)
+
+    @staticmethod
+    def explicit_mass_ratio_limit() -> float:
+        """Largest specimen-to-interface mass ratio an ideal table's extrapolation keeps stable.
+
+        The extrapolated acceleration enters the measured force through the
+        specimen's mass ``μ·m``: ``a_{n+1} = −μ(2a_n − a_{n−1}) + …``, whose
+        roots stay inside the unit circle for ``μ < 1/3``.
+        """
+        return 1.0 / 3.0
+
+    def summary(self) -> dict:
+        """Figures of the partition for a report."""
+        s = self.structure
+        out: Optional[dict] = {"interface_dof": self.dof_name, "n_dof": s.n_dof,
+                               "integrator": getattr(self.integrator, "name", "")}
+        return out
