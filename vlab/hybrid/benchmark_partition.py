@@ -14,9 +14,12 @@ numerical side with the *whole* mass (the specimen sits on a fixed reaction,
 it is not base-excited); the specimen's own inertia reaches the numerical
 side through ``F_exp``.
 
-:class:`DisplacementInterfacePartition` also keeps the energy the ground
-motion has put into the hybrid structure, ``E_in = −∫ ẋᵀ M ι ü_g dt``, for
-the loading system's instability monitor.
+:class:`DisplacementInterfacePartition` also keeps two energies of the
+hybrid structure for the loading system's instability monitor: the energy
+the ground motion has put in, ``E_in = −∫ ẋᵀ M ι ü_g dt``, and the energy
+its damping has dissipated, ``E_d = ∫ ẋᵀ C_d ẋ dt`` (``C_d`` the damping of
+the whole structure, numerical plus the specimen's nominal dashpot, on the
+numerical velocities).
 """
 
 from __future__ import annotations
@@ -88,16 +91,22 @@ class DisplacementInterfacePartition:
         Interface DOF, 0-based.
     channel : str
         Name of the loading channel (``actuator``).
+    dissipation : ndarray, shape (n, n), optional
+        Damping matrix ``C_d`` of the energy bookkeeping, N·s/m (default
+        ``C_N``).
 
     Attributes
     ----------
     energy_input : float
         ``−∫ ẋᵀ M ι ü_g dt`` so far, J (trapezoidal in time, over the committed
         displacement increments).
+    energy_dissipated : float
+        ``∫ ẋᵀ C_d ẋ dt`` so far, J (trapezoidal, committed velocities).
     """
 
     def __init__(self, numerical: LinearStructure, ground_mass: np.ndarray, integrator,
-                 ground_acc: np.ndarray, dof: int = 0, channel: str = "actuator"):
+                 ground_acc: np.ndarray, dof: int = 0, channel: str = "actuator",
+                 dissipation: np.ndarray | None = None):
         n = numerical.n_dof
         if not 0 <= int(dof) < n:
             raise InputError(f"interface dof {dof}; expected 0..{n - 1}")
@@ -110,7 +119,13 @@ class DisplacementInterfacePartition:
         self._mi_list = [float(v) for v in self._mi]
         self._load = np.zeros(n)
         self._x_old = np.zeros(n)
+        cd = numerical.C if dissipation is None else np.asarray(dissipation, dtype=float)
+        if cd.shape != (n, n):
+            raise InputError(f"dissipation matrix has shape {cd.shape}; expected ({n}, {n})")
+        self._cd = [[float(v) for v in row] for row in cd]
         self.energy_input = 0.0
+        self.energy_dissipated = 0.0
+        self._power_d = 0.0
         self.force = 0.0
         self.integrator.reset()
         self._cols: list[int] = []
@@ -122,7 +137,8 @@ class DisplacementInterfacePartition:
         of every numerical DOF relative to the ground (the recording draws
         them as a stick model standing on the ground).
         """
-        cols = ["ground_acc", "interface.force", "interface.energy_input"]
+        cols = ["ground_acc", "interface.force", "interface.energy_input",
+                "interface.energy_dissipated"]
         for i in range(self.structure.n_dof):
             cols += [f"comp.floor{i + 1}.rel_disp", f"comp.floor{i + 1}.rel_acc"]
         return cols
@@ -153,6 +169,15 @@ class DisplacementInterfacePartition:
         for i in range(len(mi)):
             e += mi[i] * (x_new[i] - x_old[i])
         self.energy_input -= e * a_mid
+        # dissipation: ∫ vᵀ C_d v dt, trapezoidal
+        v, cd = integ.v, self._cd
+        pw = 0.0
+        for i in range(len(cd)):
+            row, vi = cd[i], v[i]
+            for j in range(len(cd)):
+                pw += vi * row[j] * v[j]
+        self.energy_dissipated += 0.5 * integ.dt * (pw + self._power_d)
+        self._power_d = pw
 
     def record(self, n: int, row: np.ndarray) -> None:
         """Ground motion, interface force, energy input and the numerical DOFs."""
@@ -160,7 +185,8 @@ class DisplacementInterfacePartition:
         row[cols[0]] = self.ground_acc[n + 1]
         row[cols[1]] = self.force
         row[cols[2]] = self.energy_input
+        row[cols[3]] = self.energy_dissipated
         x, a = self.integrator.x, self.integrator.a
         for i in range(len(x)):
-            row[cols[3 + 2 * i]] = x[i]
-            row[cols[4 + 2 * i]] = a[i]
+            row[cols[4 + 2 * i]] = x[i]
+            row[cols[5 + 2 * i]] = a[i]

@@ -239,7 +239,11 @@ class InsulatorDesign:
     hinge_damping : float
         Dashpot of those joints, N·m·s/rad.
     flange_stiffness, flange_damping : float
-        The base flange's rotational spring (N·m/rad) and dashpot (N·m·s/rad).
+        The base flange's rotational spring (N·m/rad, ``inf``: rigid) and
+        dashpot (N·m·s/rad).
+    base_stiffness : float
+        The base hinge: the flange in series with the porcelain's lowest half
+        segment, ``1/(1/k_f + ℓ/(2EI))``, N·m/rad.
     frequency_hz, damping_ratio : float
         First fixed-base mode of the linearised MuJoCo model.
     rod_frequency_hz : float
@@ -260,6 +264,7 @@ class InsulatorDesign:
     hinge_damping: float
     flange_stiffness: float
     flange_damping: float
+    base_stiffness: float = 0.0
     frequency_hz: float = 0.0
     damping_ratio: float = 0.0
     rod_frequency_hz: float = 0.0
@@ -276,8 +281,7 @@ class InsulatorDesign:
         return self.core_radius / self.ei
 
 
-def _add_insulator(spec: mujoco.MjSpec, parent, z0: float, d: InsulatorDesign,
-                   gravity: bool = True) -> None:
+def _add_insulator(spec: mujoco.MjSpec, parent, z0: float, d: InsulatorDesign) -> None:
     """Add flange, porcelain chain, top fitting and the insulator's sensors under ``parent``."""
     cyl, S, OBJ = mujoco.mjtGeom.mjGEOM_CYLINDER, mujoco.mjtSensor, mujoco.mjtObj
     porcelain = [0.55, 0.33, 0.22, 1]
@@ -294,7 +298,7 @@ def _add_insulator(spec: mujoco.MjSpec, parent, z0: float, d: InsulatorDesign,
         flange = i == 0
         body.add_joint(name=f"insulator_h{i + 1}", type=mujoco.mjtJoint.mjJNT_HINGE,
                        axis=[0, 1, 0],
-                       stiffness=d.flange_stiffness if flange else d.hinge_stiffness,
+                       stiffness=d.base_stiffness if flange else d.hinge_stiffness,
                        damping=d.flange_damping if flange else d.hinge_damping)
         body.add_geom(type=cyl, fromto=[0, 0, 0, 0, 0, ell], size=[r_geom, 0, 0],
                       mass=d.segment_mass, rgba=porcelain, contype=0, conaffinity=0)
@@ -398,22 +402,26 @@ def design_insulator(height: float, mass: float, top_mass: float, flange_mass: f
         When the porcelain alone is not stiffer than the wanted frequency.
     """
     n = int(segments)
+    if n < 2:
+        raise InputError(f"insulator.segments={segments!r}: expected at least 2")
     ell = height / n
     r = core_diameter / 2
     ei = youngs_modulus * math.pi * core_diameter ** 4 / 64
     k_h = ei / ell
     proto = InsulatorDesign(height, n, ell, mass / n, top_mass, flange_mass, r, ei, k_h, 0.0,
-                            k_h, 0.0)
+                            math.inf, 0.0)
     M, Kg = _chain_matrices(proto, gravity)
 
-    def K_of(kf):
-        return Kg + np.diag([kf] + [k_h] * (n - 1))
+    def k_base(kf):   # the flange in series with the porcelain's lowest half segment
+        return 2 * k_h if math.isinf(kf) else 1.0 / (1.0 / kf + 0.5 / k_h)
 
-    big = 1e6 * k_h
-    w_rod = _freqs(M, K_of(big))
+    def K_of(kf):
+        return Kg + np.diag([k_base(kf)] + [k_h] * (n - 1))
+
+    w_rod = _freqs(M, K_of(math.inf))
     f_rod = w_rod[0] / (2 * math.pi)
     if frequency_hz is not None:
-        if frequency_hz >= 0.999 * f_rod:
+        if not frequency_hz < 0.999 * f_rod:
             raise InputError(f"insulator.frequency_hz={frequency_hz:g} Hz: the porcelain chain "
                              f"alone (rigid flange) is {f_rod:.3g} Hz; ask for less or stiffen it "
                              "(insulator.core_diameter, insulator.youngs_modulus)")
@@ -421,35 +429,35 @@ def design_insulator(height: float, mass: float, top_mass: float, flange_mass: f
 
         def gap(logk):
             return _freqs(M, K_of(math.exp(logk)))[0] / (2 * math.pi) - frequency_hz
-        lo = math.log(max(1.0, abs(Kg[0, 0]) * 1.001 + 1.0))
+        lo, hi = math.log(k_h) - 2.0, math.log(k_h) + 2.0
         while gap(lo) > 0:
             lo -= 2.0
-        kf = math.exp(brentq(gap, lo, math.log(big), xtol=1e-12, rtol=1e-12))
+        while gap(hi) < 0:
+            hi += 2.0
+        kf = math.exp(brentq(gap, lo, hi, xtol=1e-13, rtol=1e-13))
     else:
-        kf = big if flange_stiffness is None or math.isinf(flange_stiffness) else float(flange_stiffness)
+        kf = math.inf if flange_stiffness is None else float(flange_stiffness)
     K = K_of(kf)
     # rod hinges: stiffness-proportional, ζ at the rod's own first bending frequency
-    beta = 2 * damping_ratio / w_rod[0] if w_rod[0] > 0 else 0.0
-    c_h = beta * k_h
-    w1 = _freqs(M, K)[0]
+    beta = 2 * damping_ratio / w_rod[0]
+    c_h = float(beta * k_h)
+    w = _freqs(M, K)
 
     def zeta_of(cf):
-        C = np.diag([cf] + [c_h] * (n - 1))
-        _f, z = damped_modes(M, C, K)
+        _f, z = damped_modes(M, np.diag([cf] + [c_h] * (n - 1)), K)
         return float(z[0])
     cf = 0.0
-    if damping_ratio > 0:
+    if damping_ratio > 0 and zeta_of(0.0) < damping_ratio:
         from scipy.optimize import brentq
-        hi = 2 * damping_ratio * kf / w1
+        hi = 2 * damping_ratio * k_base(kf) / w[0]
         while zeta_of(hi) < damping_ratio:
             hi *= 2
-        cf = brentq(lambda c: zeta_of(c) - damping_ratio, 0.0, hi, xtol=1e-9 * hi)
-    C = np.diag([cf] + [c_h] * (n - 1))
-    f_d, z = damped_modes(M, C, K)
+        cf = brentq(lambda c: zeta_of(c) - damping_ratio, 0.0, hi, xtol=1e-10 * hi)
+    _f, z = damped_modes(M, np.diag([cf] + [c_h] * (n - 1)), K)
     return InsulatorDesign(height, n, ell, mass / n, top_mass, flange_mass, r, ei, k_h, c_h, kf,
-                           cf, frequency_hz=float(w1 / (2 * math.pi)),
+                           cf, base_stiffness=k_base(kf), frequency_hz=float(w[0] / (2 * math.pi)),
                            damping_ratio=float(z[0]), rod_frequency_hz=float(f_rod),
-                           omega_max=float(_freqs(M, K)[-1]))
+                           omega_max=float(w[-1]))
 
 
 _INSULATOR_KEYS = ("insulator.height", "insulator.mass", "insulator.top_mass",
@@ -564,3 +572,491 @@ def build_conventional(p: ParamSet) -> mujoco.MjSpec:
     spec.add_sensor(name="support_lvdt", type=S.mjSENS_JOINTPOS, objtype=OBJ.mjOBJ_JOINT,
                     objname="support")
     return spec
+
+
+# --------------------------------------------------------------------------------------
+# sensors, table rig and loading systems
+def sensors(p: ParamSet, ideal: bool, specimen: bool = True) -> list[Sensor]:
+    """The DAQ channels.
+
+    Table (realistic only): LVDT, accelerometer, differential pressure as
+    force. Insulator: the base load cell (force of the table on the
+    insulator), the top accelerometer and the two base strain gauges
+    (``strain_a`` on the −x face, ``strain_b`` on the +x face), each
+    ``∓τ_y·c/(EI)`` from the torque at the flange hinge.
+    """
+    q = 2.0 ** -(p["sensors.adc_bits"] - 1)
+    acc_noise, f_noise = p["sensors.acc_noise"], p["sensors.force_noise"]
+    out = []
+    if not ideal:
+        (act,) = actuator_specs(p)
+        out += [Sensor("table.lvdt", "table_lvdt", 0, 1.0, "m", p["sensors.lvdt_noise"],
+                       p["table.stroke"] * q),
+                Sensor("table.acc", "table_acc", 0, 1.0, "m/s²", acc_noise, 5 * G * q),
+                Sensor("table.dp_force", "table_dp", 0, 1.0, "N", 10 * f_noise,
+                       act.force_capacity_n * q)]
+    if specimen:
+        k = insulator_design(p).strain_per_moment
+        out += [Sensor("insulator.load_cell", "load_cell", 0, 1.0, "N", f_noise, 25e3 * q),
+                Sensor("insulator.top_acc", "top_acc", 0, 1.0, "m/s²", acc_noise, 10 * G * q),
+                Sensor("insulator.strain_a", "base_moment", 1, -k, "-", p["sensors.strain_noise"],
+                       2e-3 * q),
+                Sensor("insulator.strain_b", "base_moment", 1, k, "-", p["sensors.strain_noise"],
+                       2e-3 * q)]
+    return out
+
+
+def table_servo_settings(p: ParamSet) -> TableServoSettings:
+    """Gains of the displacement (PID) table controller."""
+    return TableServoSettings(kp=p["table.kp"], ki=p["table.ki"], kd=p["table.kd"],
+                              velocity_feedforward=p["table.velocity_feedforward"],
+                              dp_gain=p["table.dp_gain"], dp_highpass_hz=p["table.dp_highpass_hz"])
+
+
+def tvc_settings(p: ParamSet) -> TVCSettings:
+    """Gains of the three-variable table controller."""
+    (act,) = actuator_specs(p)
+    return TVCSettings.from_actuator(
+        act, kd=p["table.tvc_kd"], kv=p["table.tvc_kv"], ka=p["table.tvc_ka"],
+        velocity_feedforward=p["table.tvc_velocity_feedforward"], lead_s=p["table.tvc_lead_s"],
+        dp_gain=p["table.dp_gain"], dp_highpass_hz=p["table.dp_highpass_hz"],
+        velocity_crossover_hz=p["table.tvc_velocity_crossover_hz"])
+
+
+class TableRig:
+    """The realistic table: platform (with or without the insulator), valve, controller, DAQ.
+
+    Parameters
+    ----------
+    p : ParamSet
+    n_steps : int
+        Loop steps of the run (sensor noise is drawn for all of them).
+    rng : numpy.random.Generator
+    specimen : bool, optional
+        With the insulator (False: the bare table).
+
+    Attributes
+    ----------
+    x_meas, a_meas, dp_meas : float
+        The latest LVDT (m), accelerometer (m/s²) and differential-pressure
+        force (N) readings.
+    u : float
+        The last servo-valve command, V.
+    """
+
+    def __init__(self, p: ParamSet, n_steps: int, rng: np.random.Generator, specimen: bool = True):
+        dt, dtp = loop_steps(p)
+        if specimen:
+            _check_physics_step(p, insulator_design(p))
+        self.dt = dt
+        self.specimen = Specimen(build_physical(p, specimen=specimen), dt, dtp)
+        (self.act_spec,) = actuator_specs(p)
+        self.valve = ServoValve(self.act_spec, dt)
+        self.sensors = SensorArray(sensors(p, False, specimen), self.specimen, n_steps, rng)
+        s = self.sensors
+        self.i_x, self.i_a, self.i_dp = s.index("table.lvdt"), s.index("table.acc"), s.index("table.dp_force")
+        self.i_act = self.specimen.actuator_index("table")
+        self.mode = p["table.control"]
+        self._tvc = self._servo = self._ref = None
+        if self.mode == "tvc":
+            self._tvc = ThreeVariableController(tvc_settings(p), self.act_spec, dt)
+        else:
+            self._servo = TableServo(table_servo_settings(p), self.act_spec, dt)
+            self._ref = ReferenceGenerator(dt)
+        self._ctrl, self._af = self.specimen.ctrl, self.specimen.actuator_force
+        self.x_meas = self.a_meas = self.dp_meas = 0.0
+        self.u = 0.0
+
+    def drive(self, x_cmd: float) -> None:
+        """Servo-valve command for a displacement command due at the end of the step."""
+        if self._tvc is not None:
+            u = self._tvc.step(x_cmd, self.x_meas, self.a_meas, self.dp_meas)
+        else:
+            v_r = self._ref.step(x_cmd)[1]
+            u = self._servo.step(x_cmd, v_r, self.x_meas, self.dp_meas)
+        self.u = u
+        i = self.i_act
+        self._ctrl[i] = self.valve.flow_rate(u, self._af[i])
+
+    def measure(self, k: int) -> np.ndarray:
+        """Refresh the sensors after the physics step; return the DAQ values (sample ``k``)."""
+        self.specimen.sense()
+        v = self.sensors.read(k)
+        self.x_meas, self.a_meas, self.dp_meas = v[self.i_x], v[self.i_a], v[self.i_dp]
+        return v
+
+
+_BARE_CACHE: dict = {}
+_BARE_KEYS = ("table.", "hydraulics.", "loop.", "sensors.")
+
+
+def bare_table_simulate(p: ParamSet, command: np.ndarray, seed: int = 0) -> np.ndarray:
+    """Run the bare table (no specimen) on a displacement command history.
+
+    What the seed did to identify its error function ("RTHS runs conducted on
+    the bare shaking table"); this is ``plant.simulate`` of the table channel.
+    Results are cached per table parameters and command.
+
+    Parameters
+    ----------
+    p : ParamSet
+    command : ndarray
+        Displacement command at every loop step, m (``command[k]`` due at the
+        end of step k).
+    seed : int, optional
+        Seed of the sensor noise.
+
+    Returns
+    -------
+    ndarray
+        The LVDT reading at the end of every step, m.
+    """
+    import hashlib
+    cmd = np.ascontiguousarray(command, float)
+    items = tuple(sorted((k, v) for k, v in p.values.items() if k.startswith(_BARE_KEYS)))
+    key = (items, hashlib.sha1(cmd.tobytes()).hexdigest(), seed)
+    if key in _BARE_CACHE:
+        return _BARE_CACHE[key].copy()
+    n = cmd.size
+    rig = TableRig(p, n, np.random.default_rng(seed), specimen=False)
+    out = np.empty(n)
+    adv = rig.specimen.advance
+    for k in range(n):
+        rig.drive(cmd[k])
+        adv()
+        rig.measure(k + 1)
+        out[k] = rig.x_meas
+    if len(_BARE_CACHE) > 32:
+        _BARE_CACHE.clear()
+    _BARE_CACHE[key] = out
+    return out.copy()
+
+
+def table_plant_model(p: ParamSet) -> PlantModel:
+    """What the table channel's compensator is given: the bare table to run."""
+    dt, _ = loop_steps(p)
+    return PlantModel(dt=dt, simulate=lambda cmd: bare_table_simulate(p, cmd))
+
+
+class TableLoading:
+    """The realistic loading system: compensator, table controller, table, DAQ.
+
+    Parameters
+    ----------
+    p : ParamSet
+    compensator : Compensator
+        On the table's command path (target → command), reset already.
+    n_steps : int
+    rng : numpy.random.Generator
+    """
+
+    def __init__(self, p: ParamSet, compensator: Compensator, n_steps: int,
+                 rng: np.random.Generator):
+        self.rig = TableRig(p, n_steps, rng)
+        self.specimen = self.rig.specimen
+        self.compensator = compensator
+        self.interlocks = ActuatorInterlocks(self.specimen, ACTUATORS, (self.rig.act_spec,))
+        s = self.rig.sensors
+        self._i = [s.index(c) for c in ("insulator.load_cell", "insulator.top_acc",
+                                        "insulator.strain_a", "insulator.strain_b")]
+        self._i_hold = self.specimen.sensor_index("holddown") + 1
+        self.interface = np.zeros(1)
+        self.target = self.command = 0.0
+        self._cols: list[int] = []
+
+    def columns(self) -> list[str]:
+        """Record columns written by this loading system."""
+        return ["table.target", "table.command", "table.measured", "table.acc_measured",
+                "table.acc_true", "table.valve_v", "insulator.load_cell",
+                "insulator.top_acc_measured", "insulator.strain_a", "insulator.strain_b",
+                "insulator.top_acc_true", "insulator.strain_true", "table.holddown_moment",
+                "table.stroke", "table.velocity", "table.force"]
+
+    def bind(self, record) -> None:
+        """Look up the record's column indices once."""
+        self._cols = [record.col(c) for c in self.columns()]
+
+    def drive(self, n: int, t: float, targets: np.ndarray) -> None:
+        """Compensate the table target, then the controller's valve command."""
+        self.target = targets[0]
+        self.command = self.compensator.step(t, self.target, self.rig.x_meas)
+        self.rig.drive(self.command)
+
+    def measure(self, n: int) -> np.ndarray:
+        """Read the DAQ; the interface value is ``f = −(load cell)``, the insulator's force."""
+        v = self.rig.measure(n + 1)
+        self.interface[0] = -v[self._i[0]]
+        return self.interface
+
+    def record(self, n: int, row: np.ndarray) -> None:
+        """Targets, commands, measurements and actuator state of step ``n``."""
+        rig = self.rig
+        v, tv = rig.sensors.values, rig.sensors.true_values
+        d = self.specimen.data
+        i = rig.i_act
+        ilc, itop, isa, isb = self._i
+        vals = (self.target, self.command, rig.x_meas, rig.a_meas, tv[rig.i_a], rig.u, v[ilc],
+                v[itop], v[isa], v[isb], tv[itop], tv[isa], self.specimen.sensordata[self._i_hold],
+                d.actuator_length[i], d.actuator_velocity[i], d.actuator_force[i])
+        for j, x in zip(self._cols, vals):
+            row[j] = x
+
+    def check(self, t: float):
+        """Stroke, velocity and force capacities of the table actuator."""
+        return self.interlocks.check(t)
+
+
+class IdealTableLoading:
+    """The ideal table: it reproduces the support top's acceleration exactly.
+
+    The insulator is simulated in the table's frame (MuJoCo RK4): the table's
+    acceleration ``a`` acts as the apparent gravity ``−a`` along x, its mean
+    over the step while the physics advances and its end value when the
+    sensors are read, which also makes the accelerometers read absolute
+    acceleration. ``a`` is the ground acceleration plus the support's relative
+    acceleration extrapolated over the step
+    (:meth:`DisplacementPartition.interface_acceleration`). Sensors are exact.
+    """
+
+    def __init__(self, p: ParamSet, partition: DisplacementPartition, n_steps: int):
+        dt, dtp = loop_steps(p)
+        d = insulator_design(p)
+        _check_physics_step(p, d)
+        self.specimen = Specimen(build_physical(p, ideal=True), dt, dtp, integrator="rk4")
+        self.sensors = SensorArray(sensors(p, True), self.specimen, n_steps,
+                                   np.random.default_rng(0), ideal=True)
+        s = self.sensors
+        self._i = [s.index(c) for c in ("insulator.load_cell", "insulator.top_acc",
+                                        "insulator.strain_a", "insulator.strain_b")]
+        self.partition = partition
+        self.gravity = self.specimen.model.opt.gravity
+        self.interface = np.zeros(1)
+        self.target = 0.0
+        self._acc_end = 0.0
+        self._cols: list[int] = []
+
+    def columns(self) -> list[str]:
+        """Record columns written by this loading system."""
+        return ["table.target", "table.command", "table.measured", "table.acc_measured",
+                "table.acc_true", "insulator.load_cell", "insulator.top_acc_measured",
+                "insulator.strain_a", "insulator.strain_b"]
+
+    def bind(self, record) -> None:
+        """Look up the record's column indices once."""
+        self._cols = [record.col(c) for c in self.columns()]
+
+    def drive(self, n: int, t: float, targets: np.ndarray) -> None:
+        """Impose the table's mean acceleration over the step."""
+        self.target = targets[0]
+        mean, self._acc_end = self.partition.interface_acceleration(n)
+        self.gravity[0] = -mean
+
+    def measure(self, n: int) -> np.ndarray:
+        """Exact readings at the end of the step; ``f = −(load cell)``."""
+        self.gravity[0] = -self._acc_end
+        self.specimen.sense()
+        v = self.sensors.read(n + 1)
+        self.interface[0] = -v[self._i[0]]
+        return self.interface
+
+    def record(self, n: int, row: np.ndarray) -> None:
+        """Target = command = measured; the imposed acceleration; the insulator's sensors."""
+        v = self.sensors.values
+        a = self._acc_end
+        vals = (self.target, self.target, self.target, a, a, v[self._i[0]], v[self._i[1]],
+                v[self._i[2]], v[self._i[3]])
+        for j, x in zip(self._cols, vals):
+            row[j] = x
+
+    def check(self, t: float):
+        """An ideal loading system has no limits."""
+        return None
+
+
+# --------------------------------------------------------------------------------------
+# the references: virtual conventional test and exact linear model
+def _loop_acc(p: ParamSet, motion) -> np.ndarray:
+    from vlab.motion import Motion
+    dt, _ = loop_steps(p)
+    if isinstance(motion, Motion):
+        return np.asarray(motion.resampled(dt).acc, float)
+    acc = np.asarray(motion, float)
+    if acc.ndim != 1 or acc.size < 2 or not np.all(np.isfinite(acc)):
+        raise InputError(f"ground acceleration: expected a finite 1-D array at the loop step "
+                         f"(m/s²), found shape {acc.shape}")
+    return acc
+
+
+def _cst_sensors(p: ParamSet) -> list[Sensor]:
+    q = 2.0 ** -(p["sensors.adc_bits"] - 1)
+    return [Sensor("support.lvdt", "support_lvdt", 0, 1.0, "m", p["sensors.lvdt_noise"], 0.2 * q),
+            Sensor("support.acc", "support_acc", 0, 1.0, "m/s²", p["sensors.acc_noise"], 5 * G * q),
+            *sensors(p, True)]
+
+
+def conventional_test(p: ParamSet, motion, seed=None, noise: bool = False) -> dict:
+    """The virtual conventional shake-table test (CST) of insulator and physical support.
+
+    The insulator of the RTHS on a MuJoCo support (slide joint with the
+    support's mass, stiffness and damping; :func:`build_conventional`), on an
+    ideal table that reproduces ``motion`` exactly (apparent gravity in the
+    table's frame, MuJoCo RK4 at the physics step, the ground acceleration
+    held at its mean over each loop step).
+
+    Parameters
+    ----------
+    p : ParamSet
+    motion : Motion or ndarray
+        The ground motion; an array is the acceleration at the loop step,
+        m/s², from t = 0.
+    seed : int, optional
+        Seed of the sensor noise (with ``noise``).
+    noise : bool, optional
+        Read the sensors through the DAQ (noise, quantisation).
+
+    Returns
+    -------
+    dict of ndarray
+        ``time`` and the named outputs (:data:`OUTPUTS`) at every loop step
+        from t = 0, plus ``insulator.strain_b`` (the +x gauge) and
+        ``ground_acc``.
+    """
+    dt, dtp = loop_steps(p)
+    acc = _loop_acc(p, motion)
+    n = acc.size - 1
+    _check_physics_step(p, insulator_design(p))
+    sp = Specimen(build_conventional(p), dt, dtp, integrator="rk4")
+    arr = SensorArray(_cst_sensors(p), sp, n, np.random.default_rng(seed), ideal=not noise)
+    out = np.zeros((n + 1, len(arr.sensors)))
+    g = sp.model.opt.gravity
+    g[0] = -acc[0]
+    sp.sense()
+    out[0] = arr.read(0)
+    adv, sense, read = sp.advance, sp.sense, arr.read
+    for k in range(n):
+        g[0] = -0.5 * (acc[k] + acc[k + 1])
+        adv()
+        g[0] = -acc[k + 1]
+        sense()
+        out[k + 1] = read(k + 1)
+    return {"time": dt * np.arange(n + 1), "ground_acc": acc, "support.disp": out[:, 0],
+            "support.abs_acc": out[:, 1], "insulator.top_abs_acc": out[:, 3],
+            "insulator.base_strain": out[:, 4], "insulator.base_force": -out[:, 2],
+            "insulator.strain_b": out[:, 5]}
+
+
+@dataclass(frozen=True)
+class LinearModel:
+    """The linearised conventional test: structure and output maps.
+
+    ``y = Dq·q + Dv·q̇ + Da·q̈ + Dg·ü_g`` for the outputs of :data:`OUTPUTS`
+    (q: support slide, then the insulator hinges).
+
+    Attributes
+    ----------
+    structure : LinearStructure
+        M, C, K of support + insulator, ``ι`` = the support's slide.
+    Dq, Dv, Da : ndarray, shape (n_out, n_dof)
+    Dg : ndarray, shape (n_out,)
+    """
+
+    structure: LinearStructure
+    Dq: np.ndarray
+    Dv: np.ndarray
+    Da: np.ndarray
+    Dg: np.ndarray
+
+
+def _linearise(p: ParamSet) -> LinearModel:
+    model = build_conventional(p).compile()
+    data = mujoco.MjData(model)
+    n = model.nv
+    mujoco.mj_forward(model, data)
+    M = np.zeros((n, n))
+    mujoco.mj_fullM(model, data, M)
+
+    def force(q, v):
+        data.qpos[:], data.qvel[:] = q, v
+        mujoco.mj_forward(model, data)
+        return data.qfrc_passive - data.qfrc_bias
+
+    K, C = np.zeros((n, n)), np.zeros((n, n))
+    z = np.zeros(n)
+    for j in range(n):
+        e = np.zeros(n)
+        e[j] = 1e-7
+        K[:, j] = -(force(e, z) - force(-e, z)) / 2e-7
+        e[j] = 1e-5
+        C[:, j] = -(force(z, e) - force(z, -e)) / 2e-5
+    K, C = 0.5 * (K + K.T), 0.5 * (C + C.T)
+    C[np.abs(C) < 1e-9 * np.max(np.abs(C))] = 0.0
+    iota = np.zeros(n)
+    iota[0] = 1.0
+    structure = LinearStructure(M, C, K, iota=iota,
+                                dof_names=["support"] + [f"hinge{i}" for i in range(1, n)])
+    k_eps = insulator_design(p).strain_per_moment
+    adr = {s: int(model.sensor_adr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, s)])
+           for s in ("support_lvdt", "support_acc", "top_acc", "base_moment", "load_cell")}
+
+    def y(q, v, a, ag):
+        data.qpos[:], data.qvel[:], data.qacc[:] = q, v, a
+        model.opt.gravity[0] = -ag
+        mujoco.mj_inverse(model, data)
+        sd = data.sensordata
+        return np.array([sd[adr["support_lvdt"]], sd[adr["support_acc"]], sd[adr["top_acc"]],
+                         -k_eps * sd[adr["base_moment"] + 1], -sd[adr["load_cell"]]])
+
+    Dq, Dv, Da = (np.zeros((len(OUTPUTS), n)) for _ in range(3))
+    for j in range(n):
+        e = np.zeros(n)
+        e[j] = 1e-7
+        Dq[:, j] = (y(e, z, z, 0) - y(-e, z, z, 0)) / 2e-7
+        e[j] = 1e-5
+        Dv[:, j] = (y(z, e, z, 0) - y(z, -e, z, 0)) / 2e-5
+        e[j] = 1.0
+        Da[:, j] = (y(z, z, e, 0) - y(z, z, -e, 0)) / 2.0
+    Dg = (y(z, z, z, 1.0) - y(z, z, z, -1.0)) / 2.0
+    model.opt.gravity[0] = 0.0
+    return LinearModel(structure, Dq, Dv, Da, Dg)
+
+
+@functools.lru_cache(maxsize=16)
+def _linear_cached(items: tuple) -> LinearModel:
+    return _linearise(ParamSet(PARAMS, dict(items)))
+
+
+def linearised_conventional(p: ParamSet) -> LinearModel:
+    """The linearised MuJoCo conventional test (cached per parameters)."""
+    return _linear_cached(tuple(sorted(p.values.items())))
+
+
+def linear_reference(p: ParamSet, motion) -> dict:
+    """Exact response of the linearised whole model (support + insulator).
+
+    Parameters
+    ----------
+    p : ParamSet
+    motion : Motion or ndarray
+        The ground motion (an array: acceleration at the loop step, m/s²).
+
+    Returns
+    -------
+    dict of ndarray
+        ``time`` and the named outputs at every loop step from t = 0.
+    """
+    dt, _ = loop_steps(p)
+    acc = _loop_acc(p, motion)
+    lin = linearised_conventional(p)
+    x, v, a_abs = simulate_linear(lin.structure, acc, dt)
+    qdd = a_abs - np.outer(acc, lin.structure.iota)
+    y = x @ lin.Dq.T + v @ lin.Dv.T + qdd @ lin.Da.T + np.outer(acc, lin.Dg)
+    out = {"time": dt * np.arange(acc.size)}
+    for i, name in enumerate(OUTPUTS):
+        out[name] = y[:, i]
+    return out
+
+
+def coupled_frequencies(p: ParamSet) -> tuple[np.ndarray, np.ndarray]:
+    """Frequencies (Hz) and damping ratios of the whole (support + insulator) linear model."""
+    s = linearised_conventional(p).structure
+    return damped_modes(s.M, s.C, s.K)

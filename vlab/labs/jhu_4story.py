@@ -326,13 +326,25 @@ class TableForceLoading:
         c, v, tv = self._cols, self.sensors.values, self.sensors.true_values
         d = self.specimen.data
         it, jf = self.i_table, self.i_force
-        vals = (self.ground_acc[n + 1], self.x_command, v[self._i_table_acc],
-                v[self._i_table_lvdt], tv[self._i_table_acc], self._targets[1], self.f_command,
-                self.f_meas, self.u[0], self.u[1], v[self._i_floor_acc], v[self._i_floor_lvdt],
-                d.actuator_length[it], d.actuator_velocity[it], d.actuator_force[it],
-                d.actuator_length[jf], d.actuator_velocity[jf], d.actuator_force[jf])
-        for j, x in zip(c, vals):
-            row[j] = x
+        row[c[0]] = self.ground_acc[n + 1]
+        row[c[1]] = self.x_command
+        row[c[2]] = v[self._i_table_acc]
+        row[c[3]] = v[self._i_table_lvdt]
+        row[c[4]] = tv[self._i_table_acc]
+        row[c[5]] = self._targets[1]
+        row[c[6]] = self.f_command
+        row[c[7]] = self.f_meas
+        row[c[8]] = self.u[0]
+        row[c[9]] = self.u[1]
+        row[c[10]] = v[self._i_floor_acc]
+        row[c[11]] = v[self._i_floor_lvdt]
+        length, velocity, force = d.actuator_length, d.actuator_velocity, d.actuator_force
+        row[c[12]] = length[it]
+        row[c[13]] = velocity[it]
+        row[c[14]] = force[it]
+        row[c[15]] = length[jf]
+        row[c[16]] = velocity[jf]
+        row[c[17]] = force[jf]
 
     def check(self, t: float):
         """Stroke, velocity and force capacities."""

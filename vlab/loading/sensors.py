@@ -9,6 +9,7 @@ that the loop allocates nothing and a seed reproduces a run exactly.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,6 +69,7 @@ class SensorArray:
         self._res = [0.0 if ideal else s.resolution for s in self.sensors]
         sig = np.array([0.0 if ideal else s.noise_rms for s in self.sensors])
         self._noise = rng.standard_normal((n_steps + 1, len(self.sensors))) * sig
+        self._channels = list(zip(self._idx, self._scale, self._res))
         self.values = np.zeros(len(self.sensors))
         self.true_values = np.zeros(len(self.sensors))
 
@@ -79,11 +81,13 @@ class SensorArray:
         """Read every channel at step ``n``; return :attr:`values` (also fills :attr:`true_values`)."""
         sd, vals, true = self._sd, self.values, self.true_values
         noise = self._noise[n]
-        for i, (j, k, q) in enumerate(zip(self._idx, self._scale, self._res)):
+        i = 0
+        for j, k, q in self._channels:
             v = sd[j] * k
             true[i] = v
             v += noise[i]
             if q > 0.0:
-                v = q * round(v / q)
+                v = q * math.floor(v / q + 0.5)
             vals[i] = v
+            i += 1
         return vals
