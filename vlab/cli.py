@@ -181,6 +181,9 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("vlab: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # output piped into a command that stopped reading (head …)
+        sys.stderr.close()
+        return EXIT_OK
 
 
 if __name__ == "__main__":
