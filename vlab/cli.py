@@ -47,6 +47,7 @@ def _describe(args) -> int:
                             **({"choices": list(q.choices)} if q.choices else {})}
                            for q in p.params],
             "actuators": list(p.actuators), "sensors": list(p.sensors), "outputs": list(p.outputs),
+            "output_meanings": dict(getattr(p.module, "OUTPUT_MEANINGS", {})),
             "compensators": {name: getattr(c, "summary", "") for name, c in p.compensators.items()},
             "default_compensator": p.default_compensator,
             "default_motion": p.default_motion, "default_pga_g": p.default_pga_g}, indent=2))
@@ -60,7 +61,13 @@ def _describe(args) -> int:
         print(f"  {q.key:<{w}}  {q.default!s:<20} {q.unit:<8} {q.meaning}{extra}")
     print(f"\nactuators (loading channels): {', '.join(p.actuators)}")
     print(f"sensors: {', '.join(p.sensors)}")
-    print(f"outputs: {', '.join(p.outputs)}")
+    meanings = getattr(p.module, "OUTPUT_MEANINGS", {})
+    if meanings:
+        print("outputs:")
+        for name in p.outputs:
+            print(f"  {name:<24} {meanings.get(name, '')}")
+    else:
+        print(f"outputs: {', '.join(p.outputs)}")
     print("\ncompensators (--compensator NAME):")
     for name, c in p.compensators.items():
         mark = " (default)" if name == p.default_compensator else ""
@@ -111,6 +118,56 @@ def _export_mjcf(args) -> int:
     return EXIT_OK
 
 
+def _identify(args) -> int:
+    from vlab.params import parse_assignments
+    from vlab.planning import identify_lab
+    res = identify_lab(args.lab, args.out or f"identify-{args.lab}",
+                       overrides=parse_assignments(args.set or []), seed=args.seed)
+    if args.json:
+        print(json.dumps(res, indent=2))
+    else:
+        print(f"vlab identify {res['lab']}: channel {res['channel']}")
+        print(f"  equivalent delay {res['equivalent_delay_ms']:.2f} ms (phase slope 0.5–10 Hz), mean "
+              f"phase delay {res['mean_phase_delay_ms']:.2f} ms (0.5–5 Hz), fit error "
+              f"{res['fit_error_pct']:.2f} %")
+        print("  wrote       " + ", ".join(res["files"].values()))
+    return EXIT_OK
+
+
+def _stability(args) -> int:
+    from vlab.params import parse_assignments
+    from vlab.planning import stability_lab
+    res = stability_lab(args.lab, overrides=parse_assignments(args.set or []),
+                        compensator=args.compensator, seed=args.seed, n_samples=args.samples)
+    if args.json:
+        print(json.dumps(res, indent=2))
+        return EXIT_OK
+    print(f"vlab stability {res['lab']}  —  {'STABLE' if res['stable'] else 'UNSTABLE'}  "
+          f"(compensator {res['compensator']})")
+    print(f"  critical delay {res['critical_delay_ms']:.2f} ms at {res['critical_frequency_hz']:.3f} Hz")
+    print(f"  expected delay {res['expected_delay_ms']:.2f} ms; margin {res['margin_ms']:.2f} ms")
+    mc = res.get("monte_carlo")
+    if mc:
+        c = mc["critical_delay_ms"]
+        print(f"  Monte Carlo ({mc['n_samples']} draws): critical {c['mean']:.2f} ± {c['std']:.2f} ms "
+              f"(5–95 %: {c['p5']:.2f}–{c['p95']:.2f}); P(unstable) {mc['probability_unstable']:.2f}")
+    return EXIT_OK
+
+
+def _sweep(args) -> int:
+    from vlab.params import parse_assignments
+    from vlab.sweep import format_sweep, parse_grid, run_sweep
+    grid = parse_grid(args.grid or [])
+    out = args.out or f"sweep-{args.lab}"
+    rows = run_sweep(args.lab, grid, workers=args.workers, out_dir=out, motion=args.motion,
+                     pga_g=args.pga, duration=args.duration,
+                     overrides=parse_assignments(args.set or []), compensator=args.compensator,
+                     seed=args.seed, progress=_progress_printer(), ideal=args.ideal)
+    print(format_sweep(rows, list(grid), lab=args.lab))
+    print(f"  wrote       {out}/results.csv, {out}/sweep.png, {out}/sweep.json")
+    return EXIT_OK if all(r.get("status") == "completed" for r in rows) else EXIT_ABORTED
+
+
 def _view(args) -> int:
     from vlab.recording import view
     return view(args.file, web=args.web)
@@ -156,6 +213,46 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("file", help="output MJCF file (.xml)")
     sp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter")
     sp.set_defaults(func=_export_mjcf)
+    sp = sub.add_parser("identify", help="virtual system identification of the loading system",
+                        description="Drive the loading system with the specimen attached "
+                        "(band-limited white noise), estimate its frequency response (H1), fit a "
+                        "low-order transfer function; write frf.csv, model.json and a Bode plot.")
+    sp.add_argument("lab", help="preset id")
+    sp.add_argument("--out", metavar="DIR", help="where frf.csv, model.json, bode.png go "
+                    "(default identify-LAB)")
+    sp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter")
+    sp.add_argument("--seed", type=int, metavar="N", help="seed of the excitation (and of a drawn plant)")
+    sp.add_argument("--json", action="store_true", help="machine-readable summary")
+    sp.set_defaults(func=_identify)
+    sp = sub.add_parser("stability", help="predicted critical delay and stability margin",
+                        description="The critical pure delay of the planned partition, the "
+                        "expected delay of the loading system with the chosen compensator, the "
+                        "margin, and its spread under the preset's parameter uncertainty.")
+    sp.add_argument("lab", help="preset id")
+    sp.add_argument("--compensator", metavar="NAME", help="planned compensation (default: the preset's)")
+    sp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter")
+    sp.add_argument("--seed", type=int, metavar="N", help="seed of the Monte Carlo (and of a drawn plant)")
+    sp.add_argument("--samples", type=int, default=200, metavar="N",
+                    help="Monte Carlo draws (default 200)")
+    sp.add_argument("--json", action="store_true", help="machine-readable output")
+    sp.set_defaults(func=_stability)
+    sp = sub.add_parser("sweep", help="parametric study over preset parameters (parallel)",
+                        description="Run one rehearsal per combination of the --grid values, in "
+                        "parallel on the local cores; write results.csv (the grid keys, then the "
+                        "preset's scalar metrics), sweep.json and a PNG plot.")
+    sp.add_argument("lab", help="preset id")
+    sp.add_argument("--grid", action="append", required=True, metavar="KEY=V1,V2,...",
+                    help="a parameter and its values (repeatable; keys from 'vlab describe')")
+    sp.add_argument("--workers", type=int, metavar="N", help="parallel processes (default: all cores)")
+    sp.add_argument("--out", metavar="DIR", help="output folder (default sweep-LAB)")
+    sp.add_argument("--motion", metavar="SPEC", help="ground motion (as for rehearse)")
+    sp.add_argument("--pga", type=float, metavar="G", help="scale the record to this PGA, in g")
+    sp.add_argument("--duration", type=float, metavar="T", help="simulate only the first T seconds")
+    sp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter")
+    sp.add_argument("--compensator", metavar="NAME", help="actuator compensation")
+    sp.add_argument("--ideal", action="store_true", help="ideal loading system")
+    sp.add_argument("--seed", type=int, metavar="N", help="seed for every random element")
+    sp.set_defaults(func=_sweep)
     sp = sub.add_parser("view", help="open a recording in the rerun viewer",
                         description="Open a .rrd recording (from 'vlab rehearse --record') in the "
                         "rerun viewer shipped with rerun-sdk: native window, or --web to serve the "

@@ -80,4 +80,8 @@ def format_report(report: dict) -> str:
             s, vel, f = v["stroke"], v["velocity"], v["force"]
             lines.append(f"              {name:<12} {s[0]:.4f} ({s[1]:.3g})  {vel[0]:10.4f} ({vel[1]:.3g})"
                          f"  {f[0]:10.1f} ({f[1]:.4g})")
+    for key, title in (("benchmark", "benchmark  "), ("criteria", "criteria   ")):
+        if report.get(key):
+            lines.append(f"  {title} " + ", ".join(f"{k} {v:.4g}" for k, v in report[key].items()
+                                                    if isinstance(v, (int, float))))
     return "\n".join(lines)

@@ -118,7 +118,8 @@ class DisplacementInterfacePartition:
         self._mi = np.asarray(ground_mass, dtype=float).reshape(n)
         self._mi_list = [float(v) for v in self._mi]
         self._load = np.zeros(n)
-        self._x_old = np.zeros(n)
+        self._x_prev = [0.0] * n
+        self._half_dt = 0.5 * float(integrator.dt)
         cd = numerical.C if dissipation is None else np.asarray(dissipation, dtype=float)
         if cd.shape != (n, n):
             raise InputError(f"dissipation matrix has shape {cd.shape}; expected ({n}, {n})")
@@ -144,43 +145,74 @@ class DisplacementInterfacePartition:
         return cols
 
     def bind(self, record) -> None:
-        """Look up the record's column indices once."""
+        """Look up the record's column indices once.
+
+        Parameters
+        ----------
+        record : vlab.record.Record
+        """
         self._cols = [record.col(c) for c in self.columns()]
 
     def propose(self, n: int, targets: np.ndarray) -> None:
-        """Target of the channel: the predicted displacement of the interface DOF at ``t_{n+1}``."""
+        """Target of the channel: the predicted displacement of the interface DOF at ``t_{n+1}``.
+
+        Parameters
+        ----------
+        n : int
+            Step (0-based).
+        targets : ndarray, shape (1,)
+            Filled with the target displacement, m.
+        """
         x = self.integrator.predict()
         targets[0] = x[self.dof]
 
     def commit(self, n: int, interface: np.ndarray) -> None:
-        """``interface[0]`` is the measured specimen force at ``t_{n+1}``, N."""
+        """Finish the step with the measured specimen force.
+
+        Parameters
+        ----------
+        n : int
+            Step (0-based).
+        interface : ndarray, shape (1,)
+            ``interface[0]``: the specimen force at ``t_{n+1}``, N.
+        """
         f = float(interface[0])
         self.force = f
         ag = float(self.ground_acc[n + 1])
         integ = self.integrator
-        self._x_old[:] = integ.x
         np.multiply(self._mi, -ag, out=self._load)
         self._load[self.dof] -= f
         integ.commit(self._load)
         # energy input: −Σ m_i ι_i Δx_i · (ü_g,n + ü_g,n+1)/2
         a_mid = 0.5 * (float(self.ground_acc[n]) + ag)
-        x_new, x_old, mi = integ.x, self._x_old, self._mi_list
+        x_new, x_old, mi = integ.x.tolist(), self._x_prev, self._mi_list
         e = 0.0
         for i in range(len(mi)):
             e += mi[i] * (x_new[i] - x_old[i])
         self.energy_input -= e * a_mid
+        self._x_prev = x_new
         # dissipation: ∫ vᵀ C_d v dt, trapezoidal
-        v, cd = integ.v, self._cd
+        v, cd = integ.v.tolist(), self._cd
         pw = 0.0
         for i in range(len(cd)):
-            row, vi = cd[i], v[i]
+            row = cd[i]
+            acc = 0.0
             for j in range(len(cd)):
-                pw += vi * row[j] * v[j]
-        self.energy_dissipated += 0.5 * integ.dt * (pw + self._power_d)
+                acc += row[j] * v[j]
+            pw += v[i] * acc
+        self.energy_dissipated += self._half_dt * (pw + self._power_d)
         self._power_d = pw
 
     def record(self, n: int, row: np.ndarray) -> None:
-        """Ground motion, interface force, energy input and the numerical DOFs."""
+        """Ground motion, interface force, energies and the numerical DOFs of a step.
+
+        Parameters
+        ----------
+        n : int
+            Step (0-based).
+        row : ndarray
+            The record row of the step.
+        """
         cols = self._cols
         row[cols[0]] = self.ground_acc[n + 1]
         row[cols[1]] = self.force

@@ -29,8 +29,6 @@ computational side is driven by ``ü_g`` itself.
 
 from __future__ import annotations
 
-from typing import Optional
-
 import numpy as np
 
 from vlab.errors import InputError
@@ -109,11 +107,24 @@ class DisplacementPartition:
                 "interface.target_acc"]
 
     def bind(self, record) -> None:
-        """Look up the record's column indices once."""
+        """Look up the record's column indices once.
+
+        Parameters
+        ----------
+        record : Record
+        """
         self._cols = [record.col(c) for c in self.columns()]
 
     def propose(self, n: int, targets: np.ndarray) -> None:
-        """Table target ``x_g(t_{n+1}) + u_i(t_{n+1})`` from the predicted state."""
+        """Table target ``x_g(t_{n+1}) + u_i(t_{n+1})`` from the predicted state.
+
+        Parameters
+        ----------
+        n : int
+            Step index (``n → n+1``).
+        targets : ndarray
+            Filled with the table's displacement target, m.
+        """
         integ, i = self.integrator, self.i
         x = integ.predict()
         a_n = float(integ.a[i])
@@ -124,7 +135,16 @@ class DisplacementPartition:
         targets[0] = self.target_disp
 
     def commit(self, n: int, interface: np.ndarray) -> None:
-        """``interface[0]`` is the measured force of the specimen on the interface DOF, N."""
+        """Finish the step with the measured interface force.
+
+        Parameters
+        ----------
+        n : int
+            Step index.
+        interface : ndarray
+            ``interface[0]``: the force of the specimen on the interface DOF
+            at ``t_{n+1}``, N (positive along the DOF).
+        """
         f = float(interface[0])
         self.force = f
         np.multiply(self._minus_m_iota, self.ground_acc[n + 1], out=self._load)
@@ -133,7 +153,15 @@ class DisplacementPartition:
         self.integrator.commit(self._load)
 
     def record(self, n: int, row: np.ndarray) -> None:
-        """Ground motion, interface DOF state, measured force, table reference."""
+        """Ground motion, interface DOF state, measured force, table reference.
+
+        Parameters
+        ----------
+        n : int
+            Step index.
+        row : ndarray
+            The record's row of the step.
+        """
         c, integ, i = self._cols, self.integrator, self.i
         ag = self.ground_acc[n + 1]
         a = integ.a[i]
@@ -184,6 +212,5 @@ class DisplacementPartition:
     def summary(self) -> dict:
         """Figures of the partition for a report."""
         s = self.structure
-        out: Optional[dict] = {"interface_dof": self.dof_name, "n_dof": s.n_dof,
-                               "integrator": getattr(self.integrator, "name", "")}
-        return out
+        return {"interface_dof": self.dof_name, "n_dof": s.n_dof,
+                "integrator": getattr(self.integrator, "name", "")}

@@ -104,6 +104,7 @@ def compensators_with(*lab_specific) -> dict:
 #: preset id → the module implementing it (each has a ``preset()`` function)
 _MODULES: dict[str, str] = {
     "jhu-4story": "vlab.labs.jhu_4story",
+    "berkeley-insulator": "vlab.labs.berkeley_insulator",
     "vrths-benchmark": "vlab.labs.vrths_benchmark",
 }
 _CACHE: dict[str, Preset] = {}

@@ -24,7 +24,7 @@ identified in RTHS). The porcelain alone would be about 15 Hz: the base
 connection is what makes a post this flexible. Damping: a dashpot at the
 flange solved for ``insulator.damping_ratio`` in the first mode, the segment
 hinges stiffness-proportional (the same ratio at the rod's own bending
-frequency). Strain gauges on the two faces of the base (±x): ``ε = ±M·c/(E·I)``
+frequency, capped at half-critical damping of the highest chain mode). Strain gauges on the two faces of the base (±x): ``ε = ±M·c/(E·I)``
 with ``M`` the bending moment at the base (a MuJoCo torque sensor at the
 flange hinge) and ``c`` the core radius. Failure strain 800 µε *(choice)*:
 the strain at the base under the 8.9 kN (2000 lbf) rated cantilever load at
@@ -40,7 +40,18 @@ rollers with 2 kN·s/m viscous and 1 kN Coulomb friction, piston area
   its delay is compensated by the feed-forward error compensator identified
   on the bare table (``--compensator feedforward-error``, the default);
 * ``table.control=tvc`` — three-variable control
-  (:class:`vlab.loading.tvc.ThreeVariableController`).
+  (:class:`vlab.loading.tvc.ThreeVariableController`): velocity and
+  acceleration feed-forward from the command, acceleration feedback instead
+  of ΔP feedback to damp the oil column.
+
+What the virtual lab shows: the ΔP feedback of the displacement controller
+makes the table compliant to the insulator's base shear, so the table lags at
+the insulator's frequency (control–structure interaction), and the
+feed-forward error compensator, a velocity lead, overshoots the table's
+acceleration at short periods (seed 003, Fig. 8). The support-top
+acceleration and the peak base strain still match the conventional test
+within a few per cent, the insulator's histories to ≈ 20 % RMS; with TVC to
+≈ 4 %.
 
 The reference is a *virtual conventional shake-table test*
 (:func:`conventional_test`): the same MuJoCo insulator on a physical MuJoCo
@@ -78,7 +89,7 @@ from vlab.loading.sensors import Sensor, SensorArray
 from vlab.loading.servo import TableServo, TableServoSettings
 from vlab.loading.tvc import ReferenceGenerator, ThreeVariableController, TVCSettings
 from vlab.params import Param, ParamSet
-from vlab.specimen import Specimen, substeps_per_control_step
+from vlab.specimen import Specimen
 
 G = 9.80665
 #: default support frequency: k = 9.63 kN/mm with m = 2.63 t (T = 0.104 s)
@@ -94,7 +105,9 @@ PARAMS = (
     Param("loop.rate_hz", 1000.0, "Hz", "control (loop) rate; 1000, 1024, 2048, 4096 …",
           minimum=100.0, maximum=20000.0),
     Param("loop.dt_physics_s", 0.0, "s",
-          "MuJoCo physics step; must divide the control step (0: control step / 5)", minimum=0.0),
+          "MuJoCo physics step; must divide the control step (0: control step / 5 on the table, "
+          "the longest stable RK4 step for the ideal table and the conventional test)",
+          minimum=0.0),
     Param("substructure.integrator", "central-difference", "-",
           "integrator of the support (seed: explicit Newmark)",
           choices=("central-difference", "cr", "kr-alpha", "exact", "rk4")),
@@ -134,17 +147,21 @@ PARAMS = (
     Param("table.kd", 0.0, "V·s/m", "displacement control: derivative gain", minimum=0.0),
     Param("table.velocity_feedforward", 0.0, "-", "displacement control: fraction of the "
           "reference velocity fed forward (0: PID only)", minimum=0.0, maximum=1.5),
-    Param("table.dp_gain", 6.0e-5, "V/N", "differential-pressure feedback (both controllers)",
-          minimum=0.0),
-    Param("table.dp_highpass_hz", 0.5, "Hz", "high-pass of the differential-pressure feedback",
-          minimum=0.0),
+    Param("table.dp_gain", 6.0e-5, "V/N", "displacement control: differential-pressure "
+          "feedback (damps the oil column)", minimum=0.0),
+    Param("table.dp_highpass_hz", 0.5, "Hz", "high-pass of the differential-pressure feedback "
+          "(both controllers)", minimum=0.0),
     Param("table.tvc_kd", 1000.0, "V/m", "TVC displacement gain", minimum=0.0),
-    Param("table.tvc_kv", 5.0, "V·s/m", "TVC velocity gain", minimum=0.0),
-    Param("table.tvc_ka", 0.0, "V·s²/m", "TVC acceleration gain", minimum=0.0),
+    Param("table.tvc_kv", 10.0, "V·s/m", "TVC velocity gain", minimum=0.0),
+    Param("table.tvc_ka", 0.12, "V·s²/m", "TVC acceleration gain (damps the oil column)",
+          minimum=0.0),
     Param("table.tvc_velocity_feedforward", 1.0, "-", "TVC velocity feed-forward, fraction of "
           "the valve's inverse velocity gain", minimum=0.0, maximum=1.5),
-    Param("table.tvc_lead_s", 0.0021, "s", "TVC acceleration feed-forward as a lead time "
-          "(valve time constant + half a step)", minimum=0.0, maximum=0.1),
+    Param("table.tvc_lead_s", 0.0011, "s", "TVC acceleration feed-forward as a lead time "
+          "(valve time constant − half a step, + dp_gain·m/K_vf with ΔP feedback)",
+          minimum=0.0, maximum=0.1),
+    Param("table.tvc_dp_gain", 0.0, "V/N", "TVC differential-pressure feedback (0: the "
+          "acceleration feedback damps the oil column)", minimum=0.0),
     Param("table.tvc_velocity_crossover_hz", 5.0, "Hz", "TVC velocity estimate: LVDT below, "
           "accelerometer above", minimum=0.1),
     Param("hydraulics.supply_pressure", 21.0e6, "Pa", "supply pressure", minimum=1e5),
@@ -175,6 +192,7 @@ OUTPUT_MEANINGS = {
 SENSORS = ("table.lvdt", "table.acc", "table.dp_force", "insulator.load_cell",
            "insulator.top_acc", "insulator.strain_a", "insulator.strain_b")
 
+_NO_SENSORS = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)   # skip sensors on physics substeps
 FLANGE_THICKNESS = 0.03
 PLATFORM_HALF = (0.61, 0.61, 0.075)
 SUPPORT_HEIGHT = 2.4
@@ -184,14 +202,62 @@ HOLDDOWN_ARM = 1.0          # m between the two hold-down beams' lines of action
 # --------------------------------------------------------------------------------------
 # parameters → models
 def loop_steps(p: ParamSet) -> tuple[float, float]:
-    """Control step and physics step, s."""
+    """Control step and physics step of the realistic set-up, s.
+
+    Parameters
+    ----------
+    p : ParamSet
+        The preset's parameter values.
+
+    Returns
+    -------
+    (dt_control, dt_physics) : tuple of float
+    """
     dt = 1.0 / p["loop.rate_hz"]
     dtp = p["loop.dt_physics_s"] or dt / 5
     return dt, dtp
 
 
+def rk4_physics_step(p: ParamSet) -> float:
+    """Physics step of the RK4 models (ideal table, conventional test), s.
+
+    ``loop.dt_physics_s`` when set; otherwise the control step divided by the
+    smallest whole number that keeps MuJoCo's RK4 stable, with margin, for
+    every mode of the linearised conventional test (support + insulator):
+    ``|R(λh)| ≤ 1`` and ``|λh| ≤ 2.5`` with ``R(z) = 1 + z + z²/2 + z³/6 + z⁴/24``.
+
+    Parameters
+    ----------
+    p : ParamSet
+        The preset's parameter values.
+
+    Returns
+    -------
+    float
+    """
+    dt = 1.0 / p["loop.rate_hz"]
+    if p["loop.dt_physics_s"]:
+        return p["loop.dt_physics_s"]
+    s = linearised_conventional(p).structure
+    n = s.n_dof
+    Minv = np.linalg.inv(s.M)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ s.K, -Minv @ s.C]])
+    lam = np.linalg.eigvals(A)
+    for k in range(1, 1000):
+        z = lam * dt / k
+        r = 1 + z + z ** 2 / 2 + z ** 3 / 6 + z ** 4 / 24
+        if np.all(np.abs(r) <= 1.0) and np.all(np.abs(z) <= 2.5):
+            return dt / k
+    return dt / 1000
+
+
 def support_structure(p: ParamSet) -> LinearStructure:
     """The SDOF support structure (computational substructure).
+
+    Parameters
+    ----------
+    p : ParamSet
+        The preset's parameter values.
 
     Returns
     -------
@@ -205,7 +271,19 @@ def support_structure(p: ParamSet) -> LinearStructure:
 
 
 def actuator_specs(p: ParamSet) -> tuple[HydraulicActuatorSpec]:
-    """The table actuator (one channel, ``table``)."""
+    """The table actuator (one channel, ``table``).
+
+    Parameters
+    ----------
+    p : ParamSet
+        The preset's parameter values.
+
+    Returns
+    -------
+    tuple of HydraulicActuatorSpec
+        Area ``force capacity / supply pressure``, rated flow ``velocity
+        capacity × area``.
+    """
     area = p["table.force_capacity"] / p["hydraulics.supply_pressure"]
     return (HydraulicActuatorSpec(
         piston_area_m2=area, oil_volume_m3=p["table.oil_volume"],
@@ -385,7 +463,8 @@ def design_insulator(height: float, mass: float, top_mass: float, flange_mass: f
         stiffness is solved for it. None: use ``flange_stiffness``.
     damping_ratio : float
         First-mode damping ratio (flange dashpot) and the ratio of the rod's
-        own bending mode (hinge dashpots, stiffness-proportional).
+        own bending mode (hinge dashpots, stiffness-proportional, capped at
+        half-critical damping of the highest mode of the chain).
     flange_stiffness : float or None, optional
         Base rotational stiffness, N·m/rad, when ``frequency_hz`` is None
         (``math.inf``: a rigid base, the porcelain alone).
@@ -438,10 +517,12 @@ def design_insulator(height: float, mass: float, top_mass: float, flange_mass: f
     else:
         kf = math.inf if flange_stiffness is None else float(flange_stiffness)
     K = K_of(kf)
-    # rod hinges: stiffness-proportional, ζ at the rod's own first bending frequency
-    beta = 2 * damping_ratio / w_rod[0]
-    c_h = float(beta * k_h)
     w = _freqs(M, K)
+    # rod hinges: stiffness-proportional, ζ at the rod's own first bending frequency, capped
+    # so that the highest mode is at most half-critically damped (an overdamped chain mode
+    # is a fast real pole that an explicit integrator must resolve)
+    beta = min(2 * damping_ratio / w_rod[0], 1.0 / w[-1])
+    c_h = float(beta * k_h)
 
     def zeta_of(cf):
         _f, z = damped_modes(M, np.diag([cf] + [c_h] * (n - 1)), K)
@@ -472,7 +553,17 @@ def _design_cached(values: tuple) -> InsulatorDesign:
 
 
 def insulator_design(p: ParamSet) -> InsulatorDesign:
-    """The insulator model of the preset parameters (cached)."""
+    """The insulator model of the preset parameters (cached, :func:`design_insulator`).
+
+    Parameters
+    ----------
+    p : ParamSet
+        The preset's parameter values.
+
+    Returns
+    -------
+    InsulatorDesign
+    """
     return _design_cached(tuple(p[k] for k in _INSULATOR_KEYS))
 
 
@@ -552,6 +643,15 @@ def build_conventional(p: ParamSet) -> mujoco.MjSpec:
     and damping (the same as the computational substructure's); the insulator
     is the same model as in the RTHS. The model is in the frame of an ideal
     table: the ground acceleration acts through the apparent gravity.
+
+    Parameters
+    ----------
+    p : ParamSet
+        The preset's parameter values.
+
+    Returns
+    -------
+    mujoco.MjSpec
     """
     d = insulator_design(p)
     s = support_structure(p)
@@ -584,6 +684,19 @@ def sensors(p: ParamSet, ideal: bool, specimen: bool = True) -> list[Sensor]:
     insulator), the top accelerometer and the two base strain gauges
     (``strain_a`` on the −x face, ``strain_b`` on the +x face), each
     ``∓τ_y·c/(EI)`` from the torque at the flange hinge.
+
+    Parameters
+    ----------
+    p : ParamSet
+        The preset's parameter values.
+    ideal : bool
+        The ideal loading system's channels (no table channels).
+    specimen : bool, optional
+        Include the insulator's channels (False: the bare table).
+
+    Returns
+    -------
+    list of Sensor
     """
     q = 2.0 ** -(p["sensors.adc_bits"] - 1)
     acc_noise, f_noise = p["sensors.acc_noise"], p["sensors.force_noise"]
@@ -607,19 +720,39 @@ def sensors(p: ParamSet, ideal: bool, specimen: bool = True) -> list[Sensor]:
 
 
 def table_servo_settings(p: ParamSet) -> TableServoSettings:
-    """Gains of the displacement (PID) table controller."""
+    """Gains of the displacement (PID) table controller.
+
+    Parameters
+    ----------
+    p : ParamSet
+        The preset's parameter values.
+
+    Returns
+    -------
+    TableServoSettings
+    """
     return TableServoSettings(kp=p["table.kp"], ki=p["table.ki"], kd=p["table.kd"],
                               velocity_feedforward=p["table.velocity_feedforward"],
                               dp_gain=p["table.dp_gain"], dp_highpass_hz=p["table.dp_highpass_hz"])
 
 
 def tvc_settings(p: ParamSet) -> TVCSettings:
-    """Gains of the three-variable table controller."""
+    """Gains of the three-variable table controller.
+
+    Parameters
+    ----------
+    p : ParamSet
+        The preset's parameter values.
+
+    Returns
+    -------
+    TVCSettings
+    """
     (act,) = actuator_specs(p)
     return TVCSettings.from_actuator(
         act, kd=p["table.tvc_kd"], kv=p["table.tvc_kv"], ka=p["table.tvc_ka"],
         velocity_feedforward=p["table.tvc_velocity_feedforward"], lead_s=p["table.tvc_lead_s"],
-        dp_gain=p["table.dp_gain"], dp_highpass_hz=p["table.dp_highpass_hz"],
+        dp_gain=p["table.tvc_dp_gain"], dp_highpass_hz=p["table.dp_highpass_hz"],
         velocity_crossover_hz=p["table.tvc_velocity_crossover_hz"])
 
 
@@ -664,11 +797,18 @@ class TableRig:
             self._servo = TableServo(table_servo_settings(p), self.act_spec, dt)
             self._ref = ReferenceGenerator(dt)
         self._ctrl, self._af = self.specimen.ctrl, self.specimen.actuator_force
+        self._opt = self.specimen.model.opt
         self.x_meas = self.a_meas = self.dp_meas = 0.0
         self.u = 0.0
 
     def drive(self, x_cmd: float) -> None:
-        """Servo-valve command for a displacement command due at the end of the step."""
+        """Servo-valve command for a displacement command due at the end of the step.
+
+        Parameters
+        ----------
+        x_cmd : float
+            Displacement command, m.
+        """
         if self._tvc is not None:
             u = self._tvc.step(x_cmd, self.x_meas, self.a_meas, self.dp_meas)
         else:
@@ -677,9 +817,17 @@ class TableRig:
         self.u = u
         i = self.i_act
         self._ctrl[i] = self.valve.flow_rate(u, self._af[i])
+        self._opt.disableflags |= _NO_SENSORS      # sensors are read after the step only
 
     def measure(self, k: int) -> np.ndarray:
-        """Refresh the sensors after the physics step; return the DAQ values (sample ``k``)."""
+        """Refresh the sensors after the physics step; return the DAQ values.
+
+        Parameters
+        ----------
+        k : int
+            Sample index of the sensor noise (the end of step ``k − 1``).
+        """
+        self._opt.disableflags &= ~_NO_SENSORS
         self.specimen.sense()
         v = self.sensors.read(k)
         self.x_meas, self.a_meas, self.dp_meas = v[self.i_x], v[self.i_a], v[self.i_dp]
@@ -732,10 +880,52 @@ def bare_table_simulate(p: ParamSet, command: np.ndarray, seed: int = 0) -> np.n
     return out.copy()
 
 
-def table_plant_model(p: ParamSet) -> PlantModel:
-    """What the table channel's compensator is given: the bare table to run."""
+@functools.lru_cache(maxsize=8)
+def _table_identification(items: tuple):
+    from scipy import signal
+
+    from vlab.identification import identify
+    from vlab.loading.table import displacement_reference
+    p = ParamSet(PARAMS, dict(items))
     dt, _ = loop_steps(p)
-    return PlantModel(dt=dt, simulate=lambda cmd: bare_table_simulate(p, cmd))
+    n = int(round(16.384 / dt))
+    rng = np.random.default_rng(7)
+    b, a = signal.butter(4, [0.3, min(40.0, 0.4 / dt)], btype="band", fs=1 / dt)
+    acc = signal.lfilter(b, a, rng.standard_normal(n))
+    acc *= 1.5 / np.std(acc)                       # ≈ 0.15 g RMS: well inside the stroke
+    cmd, _, _ = displacement_reference(acc, dt, 0.3)
+    res = identify(cmd, lambda u: bare_table_simulate(p, u), dt, n_den=2, delay=True,
+                   fmin=0.5, fmax=30.0, nperseg=int(round(4.096 / dt)))
+    return res.model.tf, float(res.equivalent_delay_s)
+
+
+def table_plant_model(p: ParamSet, with_model: bool = True) -> PlantModel:
+    """What the table channel's compensator is given.
+
+    ``simulate`` runs the bare table (:func:`bare_table_simulate`); with
+    ``with_model`` also a model identified on the bare table under the
+    chosen controller (band-limited random motion, ≈ 0.15 g RMS, 0.3–40 Hz):
+    ``tf`` the two-pole rational part of a two-pole-plus-delay fit and
+    ``delay_s`` the equivalent (phase-slope) delay over 0.5–30 Hz (cached per
+    table parameters).
+
+    Parameters
+    ----------
+    p : ParamSet
+    with_model : bool, optional
+        Identify ``tf`` and ``delay_s`` (≈ 1 s); the feed-forward error
+        compensator needs only ``simulate``.
+
+    Returns
+    -------
+    PlantModel
+    """
+    dt, _ = loop_steps(p)
+    tf, delay = None, 0.0
+    if with_model:
+        items = tuple(sorted((k, v) for k, v in p.values.items() if k.startswith(_BARE_KEYS)))
+        tf, delay = _table_identification(items)
+    return PlantModel(dt=dt, tf=tf, delay_s=delay, simulate=lambda cmd: bare_table_simulate(p, cmd))
 
 
 class TableLoading:
@@ -773,36 +963,93 @@ class TableLoading:
                 "table.stroke", "table.velocity", "table.force"]
 
     def bind(self, record) -> None:
-        """Look up the record's column indices once."""
+        """Look up the record's column indices once.
+
+        Parameters
+        ----------
+        record : Record
+        """
         self._cols = [record.col(c) for c in self.columns()]
 
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
-        """Compensate the table target, then the controller's valve command."""
+        """Compensate the table target, then the controller's valve command.
+
+        Parameters
+        ----------
+        n : int
+            Step index.
+        t : float
+            Time at the end of the step, s.
+        targets : ndarray
+            ``[table displacement target]``, m.
+        """
         self.target = targets[0]
         self.command = self.compensator.step(t, self.target, self.rig.x_meas)
         self.rig.drive(self.command)
 
     def measure(self, n: int) -> np.ndarray:
-        """Read the DAQ; the interface value is ``f = −(load cell)``, the insulator's force."""
+        """Read the DAQ; the interface value is ``f = −(load cell)``, the insulator's force.
+
+        Parameters
+        ----------
+        n : int
+            Step index.
+
+        Returns
+        -------
+        ndarray
+            ``[f]``, N.
+        """
         v = self.rig.measure(n + 1)
         self.interface[0] = -v[self._i[0]]
         return self.interface
 
     def record(self, n: int, row: np.ndarray) -> None:
-        """Targets, commands, measurements and actuator state of step ``n``."""
+        """Targets, commands, measurements and actuator state of step ``n``.
+
+        Parameters
+        ----------
+        n : int
+            Step index.
+        row : ndarray
+            The record's row of the step.
+        """
         rig = self.rig
         v, tv = rig.sensors.values, rig.sensors.true_values
         d = self.specimen.data
         i = rig.i_act
         ilc, itop, isa, isb = self._i
-        vals = (self.target, self.command, rig.x_meas, rig.a_meas, tv[rig.i_a], rig.u, v[ilc],
-                v[itop], v[isa], v[isb], tv[itop], tv[isa], self.specimen.sensordata[self._i_hold],
-                d.actuator_length[i], d.actuator_velocity[i], d.actuator_force[i])
-        for j, x in zip(self._cols, vals):
-            row[j] = x
+        c = self._cols
+        row[c[0]] = self.target
+        row[c[1]] = self.command
+        row[c[2]] = rig.x_meas
+        row[c[3]] = rig.a_meas
+        row[c[4]] = tv[rig.i_a]
+        row[c[5]] = rig.u
+        row[c[6]] = v[ilc]
+        row[c[7]] = v[itop]
+        row[c[8]] = v[isa]
+        row[c[9]] = v[isb]
+        row[c[10]] = tv[itop]
+        row[c[11]] = tv[isa]
+        row[c[12]] = self.specimen.sensordata[self._i_hold]
+        row[c[13]] = d.actuator_length[i]
+        row[c[14]] = d.actuator_velocity[i]
+        row[c[15]] = d.actuator_force[i]
 
     def check(self, t: float):
-        """Stroke, velocity and force capacities of the table actuator."""
+        """Stroke, velocity and force capacities of the table actuator.
+
+        Parameters
+        ----------
+        t : float
+            Time, s (for the message).
+
+        Returns
+        -------
+        str or None
+            Why to stop.
+        """
         return self.interlocks.check(t)
 
 
@@ -816,20 +1063,28 @@ class IdealTableLoading:
     acceleration. ``a`` is the ground acceleration plus the support's relative
     acceleration extrapolated over the step
     (:meth:`DisplacementPartition.interface_acceleration`). Sensors are exact.
+
+    Parameters
+    ----------
+    p : ParamSet
+    partition : DisplacementPartition
+        The partition whose interface acceleration the table reproduces.
+    n_steps : int
+        Loop steps of the run.
     """
 
     def __init__(self, p: ParamSet, partition: DisplacementPartition, n_steps: int):
-        dt, dtp = loop_steps(p)
-        d = insulator_design(p)
-        _check_physics_step(p, d)
-        self.specimen = Specimen(build_physical(p, ideal=True), dt, dtp, integrator="rk4")
+        dt, _ = loop_steps(p)
+        self.specimen = Specimen(build_physical(p, ideal=True), dt, rk4_physics_step(p),
+                                 integrator="rk4")
         self.sensors = SensorArray(sensors(p, True), self.specimen, n_steps,
                                    np.random.default_rng(0), ideal=True)
         s = self.sensors
         self._i = [s.index(c) for c in ("insulator.load_cell", "insulator.top_acc",
                                         "insulator.strain_a", "insulator.strain_b")]
         self.partition = partition
-        self.gravity = self.specimen.model.opt.gravity
+        self._opt = self.specimen.model.opt
+        self.gravity = self._opt.gravity
         self.interface = np.zeros(1)
         self.target = 0.0
         self._acc_end = 0.0
@@ -842,34 +1097,79 @@ class IdealTableLoading:
                 "insulator.strain_a", "insulator.strain_b"]
 
     def bind(self, record) -> None:
-        """Look up the record's column indices once."""
+        """Look up the record's column indices once.
+
+        Parameters
+        ----------
+        record : Record
+        """
         self._cols = [record.col(c) for c in self.columns()]
 
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
-        """Impose the table's mean acceleration over the step."""
+        """Impose the table's mean acceleration over the step.
+
+        Parameters
+        ----------
+        n : int
+            Step index.
+        t : float
+            Time at the end of the step, s.
+        targets : ndarray
+            ``[table displacement target]``, m (recorded only).
+        """
         self.target = targets[0]
         mean, self._acc_end = self.partition.interface_acceleration(n)
         self.gravity[0] = -mean
+        self._opt.disableflags |= _NO_SENSORS
 
     def measure(self, n: int) -> np.ndarray:
-        """Exact readings at the end of the step; ``f = −(load cell)``."""
+        """Exact readings at the end of the step; ``f = −(load cell)``.
+
+        Parameters
+        ----------
+        n : int
+            Step index.
+
+        Returns
+        -------
+        ndarray
+            ``[f]``, N.
+        """
         self.gravity[0] = -self._acc_end
+        self._opt.disableflags &= ~_NO_SENSORS
         self.specimen.sense()
         v = self.sensors.read(n + 1)
         self.interface[0] = -v[self._i[0]]
         return self.interface
 
     def record(self, n: int, row: np.ndarray) -> None:
-        """Target = command = measured; the imposed acceleration; the insulator's sensors."""
+        """Target = command = measured; the imposed acceleration; the insulator's sensors.
+
+        Parameters
+        ----------
+        n : int
+            Step index.
+        row : ndarray
+            The record's row of the step.
+        """
         v = self.sensors.values
         a = self._acc_end
-        vals = (self.target, self.target, self.target, a, a, v[self._i[0]], v[self._i[1]],
-                v[self._i[2]], v[self._i[3]])
-        for j, x in zip(self._cols, vals):
-            row[j] = x
+        c, i = self._cols, self._i
+        row[c[0]] = row[c[1]] = row[c[2]] = self.target
+        row[c[3]] = row[c[4]] = a
+        row[c[5]] = v[i[0]]
+        row[c[6]] = v[i[1]]
+        row[c[7]] = v[i[2]]
+        row[c[8]] = v[i[3]]
 
     def check(self, t: float):
-        """An ideal loading system has no limits."""
+        """An ideal loading system has no limits.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        """
         return None
 
 
@@ -921,21 +1221,23 @@ def conventional_test(p: ParamSet, motion, seed=None, noise: bool = False) -> di
         from t = 0, plus ``insulator.strain_b`` (the +x gauge) and
         ``ground_acc``.
     """
-    dt, dtp = loop_steps(p)
+    dt, _ = loop_steps(p)
     acc = _loop_acc(p, motion)
     n = acc.size - 1
-    _check_physics_step(p, insulator_design(p))
-    sp = Specimen(build_conventional(p), dt, dtp, integrator="rk4")
+    sp = Specimen(build_conventional(p), dt, rk4_physics_step(p), integrator="rk4")
     arr = SensorArray(_cst_sensors(p), sp, n, np.random.default_rng(seed), ideal=not noise)
     out = np.zeros((n + 1, len(arr.sensors)))
-    g = sp.model.opt.gravity
+    opt = sp.model.opt
+    g = opt.gravity
     g[0] = -acc[0]
     sp.sense()
     out[0] = arr.read(0)
     adv, sense, read = sp.advance, sp.sense, arr.read
     for k in range(n):
         g[0] = -0.5 * (acc[k] + acc[k + 1])
+        opt.disableflags |= _NO_SENSORS
         adv()
+        opt.disableflags &= ~_NO_SENSORS
         g[0] = -acc[k + 1]
         sense()
         out[k + 1] = read(k + 1)
@@ -1026,7 +1328,22 @@ def _linear_cached(items: tuple) -> LinearModel:
 
 
 def linearised_conventional(p: ParamSet) -> LinearModel:
-    """The linearised MuJoCo conventional test (cached per parameters)."""
+    """The linearised MuJoCo conventional test (cached per parameters).
+
+    ``M`` from MuJoCo's mass matrix, ``K`` and ``C`` by central differences
+    of the passive and bias forces at rest (the weight's P-Δ stiffness
+    included), the output maps by central differences of the sensors under
+    inverse dynamics.
+
+    Parameters
+    ----------
+    p : ParamSet
+        The preset's parameter values.
+
+    Returns
+    -------
+    LinearModel
+    """
     return _linear_cached(tuple(sorted(p.values.items())))
 
 
@@ -1057,6 +1374,482 @@ def linear_reference(p: ParamSet, motion) -> dict:
 
 
 def coupled_frequencies(p: ParamSet) -> tuple[np.ndarray, np.ndarray]:
-    """Frequencies (Hz) and damping ratios of the whole (support + insulator) linear model."""
+    """Frequencies and damping ratios of the whole (support + insulator) linear model.
+
+    Parameters
+    ----------
+    p : ParamSet
+        The preset's parameter values.
+
+    Returns
+    -------
+    (freq_hz, zeta) : tuple of ndarray
+    """
     s = linearised_conventional(p).structure
     return damped_modes(s.M, s.C, s.K)
+
+
+# --------------------------------------------------------------------------------------
+# compensation
+class TableFeedforwardError(FeedforwardError):
+    """Seed 003's feed-forward error compensation, identified on the bare 1.22 m table.
+
+    :class:`~vlab.controllers.feedforward_error.FeedforwardError` with defaults
+    for this table: identification commands up to 0.6 m/s (the RTHS's table
+    velocities with margin; the actuator's capacity is 0.889 m/s) in the
+    0.5–10 Hz band, 6 s each; ``plant.simulate`` runs the bare table
+    (:func:`bare_table_simulate`).
+
+    Parameters
+    ----------
+    v_max : float, optional
+        Peak velocity of the identification commands, m/s.
+    levels : sequence of float, optional
+        Peak velocities of the runs as fractions of ``v_max``.
+    band_hz : (float, float), optional
+        Band of the identification commands, Hz.
+    duration_s : float, optional
+        Length of each run, s.
+    n_bins : int, optional
+        Velocity bins of the lookup table.
+    degree : int or None, optional
+        Odd polynomial instead of the lookup table.
+    seed : int, optional
+        Seed of the identification commands.
+    """
+
+    name = "feedforward-error"
+    summary = ("seed 003: tracking error identified against velocity on the bare table, "
+               "added to the command (Elkhoraibi & Mosalam 2007)")
+
+    def __init__(self, v_max: float = 0.6, levels=(0.25, 0.5, 1.0), band_hz=(0.5, 10.0),
+                 duration_s: float = 6.0, n_bins: int = 20, degree=None, seed: int = 0):
+        super().__init__(v_max=v_max, levels=levels, band_hz=band_hz, duration_s=duration_s,
+                         n_bins=n_bins, degree=degree, seed=seed)
+
+
+# --------------------------------------------------------------------------------------
+# the lab-module protocol
+def assemble(p: ParamSet, ground_acc: np.ndarray, compensator: Compensator, ideal: bool,
+             rng: np.random.Generator):
+    """Partition, loading system and design figures of one run.
+
+    Parameters
+    ----------
+    p : ParamSet
+    ground_acc : ndarray
+        Ground acceleration at the loop rate, m/s² (n_steps + 1 samples).
+    compensator : Compensator
+        Table-channel compensator (ignored with ``ideal``).
+    ideal : bool
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    (partition, loading, info) : tuple
+    """
+    dt, _ = loop_steps(p)
+    n_steps = len(ground_acc) - 1
+    s = support_structure(p)
+    integ = make_integrator(p["substructure.integrator"], s.M, s.C, s.K, dt)
+    partition = DisplacementPartition(s, integ, ground_acc, dt, "support",
+                                      highpass_hz=p["table.highpass_hz"])
+    d = insulator_design(p)
+    (act,) = actuator_specs(p)
+    f_c, z_c = coupled_frequencies(p)
+    info = {"insulator": {"height_m": d.height, "mass_kg": round(d.total_mass, 2),
+                          "frequency_hz": round(d.frequency_hz, 4),
+                          "damping_pct": round(100 * d.damping_ratio, 3),
+                          "porcelain_alone_hz": round(d.rod_frequency_hz, 3),
+                          "flange_stiffness_Nm_rad": round(d.flange_stiffness, 1),
+                          "failure_strain": p["insulator.failure_strain"]},
+            "support": {"mass_kg": float(s.M[0, 0]), "stiffness_N_m": round(float(s.K[0, 0]), 1),
+                        "damping_N_s_m": round(float(s.C[0, 0]), 2),
+                        "frequency_hz": p["support.frequency_hz"],
+                        "f_ss_over_f_ins": round(p["support.frequency_hz"] / d.frequency_hz, 4)},
+            "whole_structure_modes": {"frequency_hz": [round(float(x), 4) for x in f_c[:2]],
+                                      "damping_pct": [round(100 * float(x), 3) for x in z_c[:2]]}}
+    if ideal:
+        ratio = d.total_mass / float(s.M[0, 0])
+        if ratio >= partition.explicit_mass_ratio_limit():
+            raise InputError(f"--ideal: the insulator ({d.total_mass:.4g} kg) is {ratio:.2f} of "
+                             f"the support mass; the ideal table's explicit coupling needs < 1/3 "
+                             "(raise support.mass)")
+        loading = IdealTableLoading(p, partition, n_steps)
+    else:
+        if isinstance(compensator, dict):
+            compensator = compensator["table"]
+        needs_model = not isinstance(compensator, FeedforwardError) and \
+            type(compensator) is not Compensator
+        compensator.reset(table_plant_model(p, with_model=needs_model))
+        loading = TableLoading(p, compensator, n_steps, rng)
+        m_move = p["table.platform_mass"] + d.total_mass
+        info["table"] = {"control": p["table.control"],
+                         "oil_column_hz": round(math.sqrt(act.oil_stiffness_n_m / m_move) / (2 * math.pi), 2),
+                         "valve_velocity_gain_m_s_per_v": round(act.velocity_capacity_m_s / act.voltage_limit_v, 5)}
+        if isinstance(compensator, FeedforwardError) and compensator.poly is None:
+            tv, te = compensator.table_v, compensator.table_e
+            slope = float(te[-1] / tv[-1]) if tv[-1] > 0 else 0.0
+            info["feedforward_error"] = {"v_max_m_s": round(float(tv[-1]), 4),
+                                         "error_at_v_max_mm": round(1e3 * float(te[-1]), 3),
+                                         "equivalent_delay_ms": round(1e3 * slope, 3)}
+    return partition, loading, info
+
+
+def outputs(p: ParamSet, record, ground_acc: np.ndarray) -> None:
+    """Add the named outputs: hybrid, virtual conventional test, exact linear model.
+
+    ``hybrid``: support displacement and absolute acceleration computed,
+    insulator top acceleration, base strain (−x gauge) and base force measured.
+    ``reference``: the virtual conventional shake-table test
+    (:func:`conventional_test`) on the same ground motion.
+    ``reference_target``: the exact response of the linearised whole model
+    (:func:`linear_reference`).
+
+    Parameters
+    ----------
+    p : ParamSet
+        The preset's parameter values.
+    record : Record
+        The run's histories.
+    ground_acc : ndarray
+        Ground acceleration at the loop step from t = 0, m/s².
+    """
+    n = record.n
+    record.add("hybrid.support.disp", record["comp.support.rel_disp"])
+    record.add("hybrid.support.abs_acc", record["comp.support.abs_acc"])
+    record.add("hybrid.insulator.top_abs_acc", record["insulator.top_acc_measured"])
+    record.add("hybrid.insulator.base_strain", record["insulator.strain_a"])
+    record.add("hybrid.insulator.base_force", record["interface.force"])
+    cst = conventional_test(p, ground_acc)
+    lin = linear_reference(p, ground_acc)
+    for name in OUTPUTS:
+        record.add(f"reference.{name}", cst[name][1:n + 1])
+        record.add(f"reference_target.{name}", lin[name][1:n + 1])
+
+
+def identify_sdof(base: np.ndarray, top: np.ndarray, dt: float, lowpass_hz: float = 15.0,
+                  decimate: int = 10) -> tuple[float, float]:
+    """Frequency and damping of the insulator from its base and top accelerations.
+
+    A second-order ARX model ``y_k + a1 y_{k−1} + a2 y_{k−2} = b0 x_k + b1 x_{k−1}
+    + b2 x_{k−2}`` (x base, y top acceleration) fitted by least squares after
+    a zero-phase low-pass (4th-order Butterworth) and decimation, which keep
+    the first mode and drop the higher ones; the frequency and damping are
+    those of its pole pair. Unlike the peak of an H1 transfer-function
+    estimate it does not need the base to be excited at the insulator's
+    frequency (on a support the insulator acts as a tuned mass and notches
+    its own base motion there).
+
+    Parameters
+    ----------
+    base, top : ndarray
+        Base (input) and top (output) absolute accelerations, equal length, m/s².
+    dt : float
+        Sample interval, s.
+    lowpass_hz : float, optional
+        Low-pass corner, Hz.
+    decimate : int, optional
+        Keep every ``decimate``-th sample after the low-pass.
+
+    Returns
+    -------
+    (f_hz, zeta) : tuple of float
+        NaN when the records are too short (< 1 s).
+    """
+    from scipy import signal
+    x, y = np.asarray(base, float), np.asarray(top, float)
+    if len(x) * dt < 1.0 or not np.any(x):
+        return float("nan"), float("nan")
+    bb, aa = signal.butter(4, lowpass_hz, fs=1 / dt)
+    xf = signal.filtfilt(bb, aa, x)[::decimate]
+    yf = signal.filtfilt(bb, aa, y)[::decimate]
+    n = len(xf)
+    A = np.column_stack([-yf[1:n - 1], -yf[:n - 2], xf[2:], xf[1:n - 1], xf[:n - 2]])
+    th, *_ = np.linalg.lstsq(A, yf[2:], rcond=None)
+    poles = np.roots([1.0, th[0], th[1]]).astype(complex)
+    s = np.log(poles) / (dt * decimate)
+    s = s[np.imag(s) > 0]
+    if s.size == 0:
+        return float("nan"), float("nan")
+    wn = float(np.abs(s[0]))
+    return wn / (2 * math.pi), float(-np.real(s[0]) / wn)
+
+
+def free_vibration(p: ParamSet, duration_s: float = 6.0, pulse_s: float = 0.01,
+                   pulse_acc: float = 2.0) -> tuple[float, float, np.ndarray]:
+    """Identify the insulator's frequency and damping from a free-vibration run in MuJoCo.
+
+    The fixed-base insulator model is kicked by a half-sine base-acceleration
+    pulse, then rings freely; the frequency is the number of cycles over the
+    time between the first and last upward zero crossing of the top's
+    displacement relative to the base (after 0.5 s, higher modes gone), the
+    damping the logarithmic decrement of its positive peaks.
+
+    Parameters
+    ----------
+    p : ParamSet
+    duration_s : float, optional
+        Length of the run, s.
+    pulse_s : float, optional
+        Duration of the half-sine pulse, s.
+    pulse_acc : float, optional
+        Its peak acceleration, m/s².
+
+    Returns
+    -------
+    (f_hz, zeta, top_disp) : tuple
+        Frequency (Hz), damping ratio, and the top displacement history (m).
+    """
+    dt, _ = loop_steps(p)
+    sp = Specimen(build_physical(p, ideal=True), dt, rk4_physics_step(p), integrator="rk4")
+    site = mujoco.mj_name2id(sp.model, mujoco.mjtObj.mjOBJ_SITE, "insulator_top")
+    n = int(round(duration_s / dt))
+    x = np.zeros(n)
+    g = sp.model.opt.gravity
+    for k in range(n):
+        t = (k + 0.5) * dt
+        g[0] = -pulse_acc * math.sin(math.pi * t / pulse_s) if t < pulse_s else 0.0
+        sp.advance()
+        x[k] = sp.data.site_xpos[site][0]
+    t = dt * np.arange(1, n + 1)
+    keep = t > 0.5
+    tt, xx = t[keep], x[keep]
+    up = np.flatnonzero((xx[:-1] < 0) & (xx[1:] >= 0))
+    tz = tt[up] - xx[up] * (tt[up + 1] - tt[up]) / (xx[up + 1] - xx[up])
+    f = (len(tz) - 1) / (tz[-1] - tz[0])
+    peaks = np.array([np.max(xx[up[i]:up[i + 1]]) for i in range(len(up) - 1)])
+    zeta = float(np.log(peaks[0] / peaks[-1]) / (2 * math.pi * (len(peaks) - 1)))
+    return float(f), zeta, x
+
+
+def table_spectra(record, dt: float, periods_s=None, damping: float = 0.05) -> dict:
+    """Spectral acceleration of the achieved table motion against its target.
+
+    The target acceleration is the second difference of the table's
+    displacement target (what the table was asked to do); the achieved one is
+    the platform's true acceleration.
+
+    Parameters
+    ----------
+    record : Record
+    dt : float
+        Loop step, s.
+    periods_s : array_like, optional
+        Periods, s (default: 0.02–1 s, 40 values).
+    damping : float, optional
+        Oscillator damping ratio.
+
+    Returns
+    -------
+    dict
+        ``periods_s``, ``sa_target_g``, ``sa_achieved_g``, ``ratio``, and
+        ``short_period_error_pct``: the mean ``|ratio − 1|`` over periods
+        0.03–0.1 s (10–33 Hz), %.
+    """
+    from vlab.motion import response_spectrum
+    per = np.geomspace(0.02, 1.0, 40) if periods_s is None else np.asarray(periods_s, float)
+    x = np.concatenate([[0.0], record["table.target"]])
+    a_t = np.zeros_like(x)
+    a_t[1:-1] = (x[2:] - 2 * x[1:-1] + x[:-2]) / dt ** 2
+    a_m = np.concatenate([[0.0], record["table.acc_true"]])
+    sa_t = response_spectrum(a_t, dt, 1 / per, damping) / G
+    sa_m = response_spectrum(a_m, dt, 1 / per, damping) / G
+    ratio = sa_m / np.maximum(sa_t, 1e-12)
+    short = (per >= 0.03) & (per <= 0.1)
+    return {"periods_s": per, "sa_target_g": sa_t, "sa_achieved_g": sa_m, "ratio": ratio,
+            "short_period_error_pct": float(100 * np.mean(np.abs(ratio[short] - 1)))}
+
+
+def extra_report(p: ParamSet, record, ideal: bool) -> dict:
+    """Insulator frequency (RTHS and CST), peak base strain, table spectra, hold-down.
+
+    The insulator's frequency and damping are identified from each test's
+    records (:func:`identify_sdof`: table or support-top acceleration in,
+    insulator-top acceleration out), as the seed compared 5.13 Hz (RTHS) with
+    4.87 Hz (CST).
+
+    Parameters
+    ----------
+    p : ParamSet
+        The preset's parameter values.
+    record : Record
+        The run's histories, with the outputs.
+    ideal : bool
+        The run had the ideal loading system.
+
+    Returns
+    -------
+    dict
+    """
+    dt, _ = loop_steps(p)
+    d = insulator_design(p)
+    f_rths, z_rths = identify_sdof(record["table.acc_measured"],
+                                   record["hybrid.insulator.top_abs_acc"], dt)
+    f_cst, z_cst = identify_sdof(record["reference.support.abs_acc"],
+                                 record["reference.insulator.top_abs_acc"], dt)
+    eps_h = float(np.max(np.abs(record["hybrid.insulator.base_strain"])))
+    eps_r = float(np.max(np.abs(record["reference.insulator.base_strain"])))
+    fail = p["insulator.failure_strain"]
+    out = {"insulator_frequency_hz": {"design": round(d.frequency_hz, 4),
+                                      "rths": round(f_rths, 4), "cst": round(f_cst, 4),
+                                      "difference_pct": round(100 * (f_rths - f_cst) / f_cst, 3),
+                                      "damping_pct_rths": round(100 * z_rths, 3),
+                                      "damping_pct_cst": round(100 * z_cst, 3)},
+           "base_strain": {"peak_rths": eps_h, "peak_cst": eps_r,
+                           "difference_pct": round(100 * (eps_h - eps_r) / eps_r, 3) if eps_r else 0.0,
+                           "failure_strain": fail, "peak_ratio_rths": round(eps_h / fail, 4),
+                           "peak_ratio_cst": round(eps_r / fail, 4)}}
+    if not ideal:
+        sp = table_spectra(record, dt)
+        out["table_spectrum"] = {"periods_s": [round(float(x), 4) for x in sp["periods_s"]],
+                                 "ratio_achieved_to_target": [round(float(x), 4) for x in sp["ratio"]],
+                                 "short_period_error_pct": round(sp["short_period_error_pct"], 3)}
+        mom = float(np.max(np.abs(record["table.holddown_moment"])))
+        out["holddown"] = {"peak_overturning_moment_Nm": round(mom, 1),
+                           "peak_beam_force_N": round(mom / HOLDDOWN_ARM, 1)}
+        out["stroke_demand_m"] = round(float(np.max(np.abs(record["table.stroke"]))), 5)
+    return out
+
+
+# --------------------------------------------------------------------------------------
+# parametric study hooks (vlab.sweep)
+def sweep_metrics(p: ParamSet, result) -> dict:
+    """Lab metrics of one case of a parametric study.
+
+    Parameters
+    ----------
+    p : ParamSet
+        The preset's parameter values.
+    result : vlab.rehearsal.Result
+        The case's rehearsal.
+
+    Returns
+    -------
+    dict
+        ``f_ss_hz``, ``f_ins_hz``, ``f_ss_over_f_ins``, ``peak_base_strain``
+        (largest of the two gauges, RTHS), ``peak_base_strain_ratio`` (over
+        the failure strain), the same for the conventional test
+        (``cst_peak_base_strain``, ``cst_peak_base_strain_ratio``), peak
+        absolute accelerations of the support top and the insulator top (g),
+        and the table's stroke demand (m).
+    """
+    rec = result.record
+    d = insulator_design(p)
+    fail = p["insulator.failure_strain"]
+    n = rec.n
+    out = {"f_ss_hz": p["support.frequency_hz"], "f_ins_hz": round(d.frequency_hz, 4),
+           "f_ss_over_f_ins": round(p["support.frequency_hz"] / d.frequency_hz, 4)}
+    if n == 0:
+        return out
+    eps = max(float(np.max(np.abs(rec["insulator.strain_a"]))),
+              float(np.max(np.abs(rec["insulator.strain_b"]))))
+    eps_c = float(np.max(np.abs(rec["reference.insulator.base_strain"])))
+    out.update({"peak_base_strain": eps, "peak_base_strain_ratio": eps / fail,
+                "cst_peak_base_strain": eps_c, "cst_peak_base_strain_ratio": eps_c / fail,
+                "peak_support_abs_acc_g": float(np.max(np.abs(rec["hybrid.support.abs_acc"]))) / G,
+                "peak_top_abs_acc_g": float(np.max(np.abs(rec["hybrid.insulator.top_abs_acc"]))) / G})
+    if "table.stroke" in rec:
+        out["stroke_demand_m"] = float(np.max(np.abs(rec["table.stroke"])))
+    return out
+
+
+def sweep_plot(rows: list, path) -> None:
+    """Peak base strain against f_ss/f_ins, one line per support damping ratio (seed 003, Fig. 7).
+
+    Solid: RTHS; dashed: the virtual conventional test; right axis: the
+    strain over the failure strain; top axis: the support frequency.
+
+    Parameters
+    ----------
+    rows : list of dict
+        ``results.csv`` rows (:func:`vlab.sweep.run_sweep`).
+    path : str or Path
+        PNG file to write.
+    """
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    ok = [r for r in rows if r.get("peak_base_strain") not in (None, "")]
+    fig, ax = plt.subplots(figsize=(7.5, 4.8), dpi=120)
+    zkey = "support.damping_ratio"
+    zetas = sorted({float(r.get(zkey, 0.01)) for r in ok})
+    for i, z in enumerate(zetas):
+        sel = sorted((r for r in ok if float(r.get(zkey, 0.01)) == z),
+                     key=lambda r: float(r["f_ss_over_f_ins"]))
+        x = [float(r["f_ss_over_f_ins"]) for r in sel]
+        color = f"C{i}"
+        ax.plot(x, [1e6 * float(r["peak_base_strain"]) for r in sel], "o-", color=color,
+                label=f"RTHS ζ = {100 * z:g} %")
+        if all(r.get("cst_peak_base_strain") not in (None, "") for r in sel):
+            ax.plot(x, [1e6 * float(r["cst_peak_base_strain"]) for r in sel], "--", color=color,
+                    alpha=0.7, label=f"conventional test ζ = {100 * z:g} %")
+    ax.set_xlabel("f_ss / f_ins")
+    ax.set_ylabel("peak base strain (µε)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    if ok:
+        f_ins = float(ok[0]["f_ins_hz"])
+        fail = float(ok[0]["peak_base_strain"]) / float(ok[0]["peak_base_strain_ratio"])
+        top = ax.secondary_xaxis("top", functions=(lambda r: r * f_ins, lambda f: f / f_ins))
+        top.set_xlabel("support frequency f_ss (Hz)")
+        right = ax.secondary_yaxis("right", functions=(lambda e: e * 1e-6 / fail,
+                                                        lambda q: q * fail * 1e6))
+        right.set_ylabel("peak strain / failure strain")
+    fig.suptitle("Peak insulator base strain against the support frequency (seed 003, Fig. 7)",
+                 fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def preset():
+    """The berkeley-insulator :class:`~vlab.labs.Preset`."""
+    import sys
+
+    from vlab.labs import Preset, compensators_with
+    m = sys.modules[__name__]
+    return Preset(
+        id="berkeley-insulator",
+        title="230-kV porcelain insulator post on a 1.22 m shake table, SDOF support structure "
+              "computed",
+        partition="displacement",
+        source="seed 003: Günay, Mosalam & Takhirov, RTHS on a shaking table for IEEE 693",
+        params=m.PARAMS,
+        actuators=m.ACTUATORS,
+        sensors=m.SENSORS,
+        outputs=m.OUTPUTS,
+        compensators=compensators_with(TableFeedforwardError),
+        default_compensator="feedforward-error",
+        default_motion="synthetic:ieee693?level=high&damping=0.02&f_min=1&seed=1",
+        default_pga_g=0.5,
+        module=m,
+    )
+
+
+#: columns ``vlab sweep`` prints
+SWEEP_SUMMARY = ("f_ss_over_f_ins", "peak_base_strain", "peak_base_strain_ratio",
+                 "cst_peak_base_strain", "stroke_demand_m")
+
+#: PGA of a parametric study on the default motion: the High level (0.5 g) on flexible
+#: supports (f_ss ≈ 2 Hz, ζ = 1 %) asks the table for ≈ 1.8 m/s, twice its 0.889 m/s.
+SWEEP_PGA_G = 0.2
+
+
+def sweep_defaults(p: ParamSet) -> dict:
+    """Defaults of a parametric study: the default motion scaled to 0.2 g.
+
+    At 0.2 g the most flexible support of the seed's study (1.9 Hz, 1 %)
+    needs ≈ 0.07 m of stroke and ≈ 0.72 m/s of the table, within its ±127 mm
+    and 889 mm/s; strains scale linearly with the level.
+
+    Parameters
+    ----------
+    p : ParamSet
+        The preset's parameter values.
+
+    Returns
+    -------
+    dict
+    """
+    return {"pga_g": SWEEP_PGA_G}

@@ -9,7 +9,11 @@ velocity and acceleration forward:
 
     u = K_d e_x + K_v e_v + K_a e_a + K_vf v_r + K_af a_r − K_dp HP(ΔP·A)
 
-with ``e = reference − measured``. The pieces:
+with ``e = reference − measured`` compared at the same instant (the end of
+the previous step, when the sensors were read) and the feed-forward terms
+taken at the end of the coming step. (Comparing the coming step's reference
+with the last measurement would add ``K_d·v·Δt`` of unintended velocity
+feed-forward.) The pieces:
 
 * :class:`ReferenceGenerator` — the reference ``x_r, v_r, a_r`` from the
   displacement command stream, by second-order backward differences (no lag
@@ -136,7 +140,18 @@ class ReferenceGenerator:
         self.x = self.v = self.a = 0.0
 
     def step(self, x: float) -> tuple[float, float, float]:
-        """Take the next command; return ``(x_r, v_r, a_r)``."""
+        """Take the next command; return ``(x_r, v_r, a_r)``.
+
+        Parameters
+        ----------
+        x : float
+            Displacement command, m.
+
+        Returns
+        -------
+        (x_r, v_r, a_r) : tuple of float
+            m, m/s, m/s².
+        """
         if self._h is None:
             self._h = [x, x, x]
         h1, h2, h3 = self._h
@@ -175,9 +190,26 @@ class ThreeVariableController:
         self.dp_filter.reset()
         self.v_est = 0.0
         self._x_prev = None
+        self._started = False
 
     def velocity_estimate(self, x_meas: float, a_meas: float) -> float:
-        """Complementary velocity estimate from the LVDT and the accelerometer, m/s."""
+        """Complementary velocity estimate from the LVDT and the accelerometer, m/s.
+
+        ``v̂_k = α(v̂_{k−1} + a_k Δt) + (1 − α)(x_k − x_{k−1})/Δt`` with
+        ``α = exp(−2π f_c Δt)``: the differentiated LVDT below the crossover
+        ``f_c``, the integrated accelerometer above it.
+
+        Parameters
+        ----------
+        x_meas : float
+            LVDT reading, m.
+        a_meas : float
+            Accelerometer reading, m/s².
+
+        Returns
+        -------
+        float
+        """
         if self._x_prev is None:
             self._x_prev = x_meas
         al = self._alpha
@@ -191,7 +223,9 @@ class ThreeVariableController:
         Parameters
         ----------
         x_cmd : float
-            Displacement command due at the end of the step, m.
+            Displacement command due at the end of the step, m (its reference
+        ``x_r, v_r, a_r`` drives the feed-forward; the previous one, due now,
+        is compared with the measurements).
         x_meas : float
             Latest LVDT reading, m.
         a_meas : float
@@ -200,9 +234,14 @@ class ThreeVariableController:
             Latest differential-pressure reading as force, N.
         """
         s = self.settings
-        x_r, v_r, a_r = self.reference.step(x_cmd)
+        ref = self.reference
+        x_0, v_0, a_0 = ref.x, ref.v, ref.a      # the reference at the measurement's instant
+        x_r, v_r, a_r = ref.step(x_cmd)
+        if not self._started:
+            x_0, v_0, a_0 = x_r, 0.0, 0.0
+            self._started = True
         v = self.velocity_estimate(x_meas, a_meas)
-        u = (s.kd * (x_r - x_meas) + s.kv * (v_r - v) + s.ka * (a_r - a_meas)
+        u = (s.kd * (x_0 - x_meas) + s.kv * (v_0 - v) + s.ka * (a_0 - a_meas)
              + s.kvf * v_r + s.kaf * a_r - s.dp_gain * self.dp_filter.step(f_oil))
         lim = self.limit
         return lim if u > lim else (-lim if u < -lim else u)
