@@ -50,7 +50,8 @@ PARAMS = (
     Param("loop.rate_hz", 1000.0, "Hz", "control (loop) rate; 1000, 1024, 2048, 4096 …",
           minimum=100.0, maximum=20000.0),
     Param("loop.dt_physics_s", 0.0, "s",
-          "MuJoCo physics step; must divide the control step (0: control step / 5)", minimum=0.0),
+          "MuJoCo physics step; must divide the control step (0: automatic — control step / 5, "
+          "or one RK4 step per control step for the ideal loading system)", minimum=0.0),
     Param("substructure.integrator", "central-difference", "-",
           "integrator of the computed storeys",
           choices=("central-difference", "cr", "kr-alpha", "exact", "rk4")),
@@ -363,6 +364,8 @@ class IdealTableForceLoading:
 
     def __init__(self, p: ParamSet, ground_acc: np.ndarray, n_steps: int):
         dt, dtp = loop_steps(p)
+        if not p["loop.dt_physics_s"]:
+            dtp = dt  # automatic: one RK4 step per control step (the storey alone: ω·Δt ≈ 0.03)
         self.specimen = Specimen(build_physical(p, ideal=True), dt, dtp, integrator="rk4")
         self.sensors = SensorArray(sensors(p, True), self.specimen, n_steps,
                                    np.random.default_rng(0), ideal=True)
