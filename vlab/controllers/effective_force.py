@@ -2,25 +2,31 @@ r"""Effective force control: a hydraulic force loop with natural-velocity-feedba
 
 Seed 000, "Effective Force Control -- Velocity Feedback" (Dimig et al.; Zhao et
 al.; METHODS.md "Force control of a hydraulic actuator"). Linearised actuator
-(:mod:`vlab.loading.hydraulics`, no pressure drop, leakage neglected): spool
-``τ_v ẋ_v = u/U − x_v``, flow ``Q = Q_max x_v``, oil column
-``ḟ = k_h (Q/A − ẋ_p)`` with ``k_h = 4β_eA²/V_t``. With the valve's velocity
-gain ``g_v = Q_max/(A U)`` (m/s per V) the controller
+(:mod:`vlab.loading.hydraulics`, no pressure drop): spool
+``τ_v ẋ_v = u/U − x_v``, flow ``Q = Q_max x_v − C_l P_L``, oil column
+``ḟ = k_h (Q/A − ẋ_p)`` with ``k_h = 4β_eA²/V_t``, i.e.
+``(s + ω_l) f = k_h g_v u_v − k_h s x_p`` with the valve's velocity gain
+``g_v = Q_max/(A U)`` (m/s per V) and the leakage pole ``ω_l = k_h C_l/A²``.
+The controller
 
-    u = K_p (f_c − f) + κ K_v (ẋ_p + τ_v ẍ_p),   K_p = ω_f / (k_h g_v),   K_v = 1/g_v
+    u = K_p (e + ω_l ∫e dt) + κ K_v (ẋ_p + τ_lead ẍ_p),   e = f_c − f,
+    K_p = ω_f / (k_h g_v),   K_v = 1/g_v
 
-gives, for the valve lag compensated by the acceleration term (exactly so for
-``τ_v ẍ`` through ``1/(1 + τ_v s)``)::
+(the integral's zero cancels the leakage pole, so the static gain is 1) gives::
 
-    f = ω_f/(τ_v s² + s + ω_f) · f_c − (1 − κ) k_h/(τ_v s² + s + ω_f) · s x_p
+    f = ω_f/(τ_v s² + s + ω_f) · f_c − Z(s) · s x_p,
+    Z(s) = k_h s [(1 + τ_v s) − κ (1 + τ_lead s)] / ((s + ω_l)(τ_v s² + s + ω_f))
 
-The second term is the *natural velocity feedback*: through it a force-
-controlled actuator acts on the moving specimen, at low frequency, as the
-dashpot ``c_a = (1 − κ) k_h/ω_f``. Effective-force testing of
-``m ẍ + c ẋ + k x = −m ü_g`` with an uncompensated actuator therefore runs
-``m ẍ + (c + c_a) ẋ + k x = −m ü_g``; commanding the extra ``c_a ẋ`` (κ = 1:
-adding the flow ``A ẋ_p`` that the piston's motion draws) restores it — the
-seed's ``m ẍ + (c + c_a) ẋ + k x = −m ü_g + c_a ẋ``.
+i.e. ``f/f_c = ω_f/(τ_v s² + s + ω_f)`` and ``f = −Z(jω)·ẋ_p`` from the
+specimen's motion (:meth:`EffectiveForceControl.velocity_impedance`). ``Z`` is
+the *natural velocity feedback*: for ``ω_l ≪ ω ≪ ω_f`` a force-controlled
+actuator acts on the moving specimen as the dashpot ``c_a = (1 − κ) k_h/ω_f``
+(plus, for ``κ > 0`` without the lead, the mass ``κ k_h τ_v/ω_f``).
+Effective-force testing of ``m ẍ + c ẋ + k x = −m ü_g`` with an uncompensated
+actuator therefore runs ``m ẍ + (c + c_a) ẋ + k x = −m ü_g``; commanding the
+extra ``c_a ẋ`` (κ = 1: the flow ``A ẋ_p`` that the piston's motion draws,
+with ``τ_lead = τ_v`` from a measured acceleration to get it through the
+spool lag) restores it — the seed's ``m ẍ + (c + c_a) ẋ + k x = −m ü_g + c_a ẋ``.
 """
 
 from __future__ import annotations
@@ -79,11 +85,28 @@ class EffectiveForceControl:
         self.kappa = float(velocity_compensation)
         self.kv = self.kappa / self.g_v
         self.tau_v = spec.valve_time_constant_s if valve_lead else 0.0
+        #: leakage pole ω_l = k_h C_l / A², rad/s (cancelled by the integral's zero)
+        self.omega_leak = self.k_h * spec.leakage_m3_s_pa / spec.piston_area_m2 ** 2
+        self.reset()
+
+    def reset(self) -> None:
+        """Zero the integral of the force error."""
+        self._integral = 0.0
 
     @property
     def natural_velocity_damping(self) -> float:
-        """Apparent low-frequency dashpot ``c_a = (1 − κ) k_h/ω_f`` of the loop, N·s/m."""
+        """Apparent mid-band dashpot ``c_a = (1 − κ) k_h/ω_f`` of the loop, N·s/m."""
         return (1.0 - self.kappa) * self.k_h / self.omega
+
+    def velocity_impedance(self, freq_hz: float) -> complex:
+        """``Z(jω) = −f/ẋ_p`` of the linearised loop (module docstring), N·s/m.
+
+        ``Re Z`` is the apparent dashpot, ``Im Z/ω`` the apparent mass (kg).
+        """
+        s = 2j * math.pi * float(freq_hz)
+        tv = self.spec.valve_time_constant_s
+        return complex(self.k_h * s * ((1 + tv * s) - self.kappa * (1 + self.tau_v * s))
+                       / ((s + self.omega_leak) * (tv * s * s + s + self.omega)))
 
     def closed_loop_tf(self) -> ct.TransferFunction:
         """``f/f_c = ω_f/(τ_v s² + s + ω_f)`` for a still specimen."""
@@ -104,4 +127,7 @@ class EffectiveForceControl:
         acceleration : float
             Piston (floor) acceleration, m/s² (used with ``valve_lead``).
         """
-        return self.kp * (f_command - f_measured) + self.kv * (velocity + self.tau_v * acceleration)
+        e = f_command - f_measured
+        self._integral += self.omega_leak * e * self.dt
+        return (self.kp * (e + self._integral)
+                + self.kv * (velocity + self.tau_v * acceleration))

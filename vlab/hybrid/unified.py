@@ -100,19 +100,43 @@ loop: a neutral delay equation whose difference operator has roots
 equilibrium estimate the fed-back quantity is a restoring force, and its delay
 adds the damping ``α_m k2 τ`` instead.
 
+Coupling of the top
+-------------------
+Two equivalent ways to drive the top substructure (``top_coupling``):
+
+* ``"displacement"`` (the seed's, ``m3 ẍ3 + c3 ẋ3 + k3 x3 = −m3 ü_g + k3 x2 +
+  c3 ẋ2``): in ground-relative coordinates ``q_g = q + ι x2`` the top reads
+  ``M_t q̈_g + C_t q̇_g + K_t q_g = −M_t ι ü_g + K_t ι x2 + C_t ι ẋ2`` (an exact
+  change of variables, since ``ü2 = ü_g + ẍ2``), driven by the displacement
+  ``x2 = x1 + x21`` and velocity of the experimental floor;
+  ``f_t = (K_t ι)ᵀ(q_g − ι x2) + (C_t ι)ᵀ(q̇_g − ι ẋ2)``;
+* ``"acceleration"`` (ForceBasedPartition's): relative coordinates, driven by
+  ``ü2``.
+
 Explicit time stepping
 ----------------------
 At step ``n → n+1`` the targets are needed before the physics runs, but ``ü1``
 and the equilibrium ``ü2`` at ``n+1`` depend on the shear ``f21(n+1)`` that is
-measured only after it. The partition extrapolates the measured shear
-(``force_extrapolation``: order 0 holds ``f21(n)``, order 1 uses
-``2 f21(n) − f21(n−1)``, both exact for their polynomial degree): the
-coupling error is then ``O(Δt²)``, of the order of the central-difference
-integration error. Predicted states ``x_{n+1}``, ``v_{n+1}`` come from the
-integrators' explicit ``predict``; ``ü1`` at ``n+1`` is the base equilibrium
-with them. On commit the base takes the measured shear and the top the
-measured ``ü2 = ẍ21 + ü1`` (as ForceBasedPartition takes the measured
-floor acceleration).
+measured only after it, and the displacement coupling on the drift
+``x21(n+1)``. The partition extrapolates the measured shear and drift by a
+polynomial through their newest samples (``force_extrapolation``: order 1 is
+``2 f21(n) − f21(n−1)``, order 2 ``3 f21(n) − 3 f21(n−1) + f21(n−2)``, or least
+squares over ``history_window`` samples, which lowers the noise gain); the
+drift velocity is the polynomial's slope. The coupling error is then
+``O(Δt²)`` or ``O(Δt³)``, below the central-difference integration error.
+Predicted states ``x_{n+1}``, ``v_{n+1}`` come from the integrators' explicit
+``predict``; ``ü1`` at ``n+1`` is the base equilibrium with them. On commit
+the base takes the measured shear; the top takes the measured drift (its
+velocity from the newest samples), or, with acceleration coupling,
+
+    ü2 = ü_2,meas − ü_T + ü1
+
+the measured absolute floor acceleration moved from the table's target
+motion to the base substructure's (exact when the table tracks; with
+``α_l = 1, α_p = 0`` and no base it is ForceBasedPartition's measured floor
+acceleration). The alternative ``ẍ21,meas + ü1`` would carry the table's
+tracking error in full above the storey's frequency, where the floor mass
+does not follow the table (servo noise, oil-column ripple).
 
 Table displacement
 ------------------
@@ -124,8 +148,14 @@ m_t ü2`` (``m_t = ιᵀM_t ι``), the table acceleration integrates in closed f
     u1 = u_g + x_b,1,   u2 = u1 + x21
 
 — drift-free given a drift-free ground displacement ``u_g`` (computed offline
-from the record, :func:`vlab.loading.table.displacement_reference`); only
-states enter, no online double integration.
+from the record, :func:`vlab.loading.table.displacement_reference`); no
+online double integration. With displacement coupling the bracket is
+``ιᵀM_t q_g + m_t u_g``: a state of the top alone. (With acceleration
+coupling the measured drift and the computed ``x_t`` enter separately and
+must cancel above the top's frequencies, where the top floors stand still;
+through a table with lag they do not: in ub-3story's realistic set-up a
+table carrying top force (``α_p > 0``) diverged within 0.1 s that way — the
+reason the displacement coupling is the default.)
 
 Reduced top models
 ------------------
@@ -447,6 +477,24 @@ def reduce_top(top: LinearStructure, kind: str = "full", n_keep: Optional[int] =
     return ReducedTop(top, red, T, kind, kf, cf, mom, carried, missing)
 
 
+def _ls_weights(order: int, window: int, x: float, deriv: int = 0) -> np.ndarray:
+    """Weights (newest sample first) of a least-squares polynomial's value or slope at ``x``.
+
+    The polynomial of degree ``order`` fitted to the samples at nodes
+    ``0, −1, …, −(window−1)`` (steps), evaluated at ``x`` steps (``deriv=1``:
+    its derivative, per step). ``window = order + 1`` is Lagrange
+    interpolation: ``order 2, x = 1`` gives ``(3, −3, 1)``.
+    """
+    nodes = -np.arange(window, dtype=float)
+    V = np.vander(nodes, order + 1, increasing=True)
+    k = np.arange(order + 1)
+    if deriv == 0:
+        v = x ** k
+    else:
+        v = np.where(k >= 1, k * float(x) ** np.maximum(k - 1, 0), 0.0)
+    return np.linalg.lstsq(V, np.eye(window), rcond=None)[0].T @ v
+
+
 def closed_loop_matrices(partition: ThreeWayPartition, split: LoadSplit,
                          equivalent_mass: Optional[float] = None):
     """The ideal hybrid system as one linear system: base, loaded specimen, top.
@@ -522,9 +570,9 @@ class UnifiedPartition:
 
     Channels: ``table`` (target: the table's absolute acceleration ``ü_T``,
     m/s²) and ``actuator`` (target: the actuator force ``f_a``, N). The
-    interface measurements (``commit``) are ``[ẍ21, f21, x21]``: the
-    specimen floor's acceleration relative to its base (the table), the
-    shear at the specimen's base and the storey drift (m/s², N, m).
+    interface measurements (``commit``) are ``[ü_2, f21, x21]``: the
+    specimen floor's absolute acceleration, the shear at the specimen's base
+    and the storey drift (m/s², N, m).
 
     Parameters
     ----------
@@ -548,10 +596,19 @@ class UnifiedPartition:
         Drift-free ground displacement at every loop step, m; enables the
         table displacement reference :attr:`table_disp`.
     force_extrapolation : int
-        Order (0, 1 or 2) of the extrapolation of the measured shear and drift
-        to the end of the step.
+        Order (0, 1 or 2) of the polynomial through the measured shear and
+        drift that extrapolates them to the end of the step (0 holds the last
+        sample; the drift's velocity uses at least order 1).
+    history_window : int
+        Samples the polynomial is fitted to by least squares
+        (``order + 1`` … 16; ``order + 1`` is the Lagrange extrapolation, more
+        samples lower the noise gain of the drift's velocity).
     virtual_inertia : {"equilibrium", "measured"}
         How ``ü2`` of the virtual inertia is estimated (module docstring).
+    top_coupling : {"displacement", "acceleration"}
+        How the top is driven (module docstring): by the displacement and
+        velocity of the experimental floor (the seed's), or by its absolute
+        acceleration (ForceBasedPartition's).
 
     Attributes
     ----------
@@ -567,7 +624,8 @@ class UnifiedPartition:
     def __init__(self, split: LoadSplit, mass: float, top, top_integrator, ground_acc: np.ndarray,
                  base: Optional[LinearStructure] = None, base_integrator=None,
                  physical_mass: Optional[float] = None, ground_disp: Optional[np.ndarray] = None,
-                 force_extrapolation: int = 1, virtual_inertia: str = "equilibrium"):
+                 force_extrapolation: int = 2, virtual_inertia: str = "equilibrium",
+                 top_coupling: str = "displacement", history_window: int = 3):
         if not isinstance(split, LoadSplit):
             raise InputError(f"split must be a LoadSplit, found {type(split).__name__}")
         if isinstance(top, LinearStructure):
@@ -592,19 +650,44 @@ class UnifiedPartition:
         self.m_total = self.mass + top.missing_mass
         if force_extrapolation not in (0, 1, 2):
             raise InputError(f"force_extrapolation={force_extrapolation!r}: expected 0, 1 or 2")
-        self._w = {0: (1.0, 0.0, 0.0), 1: (2.0, -1.0, 0.0), 2: (3.0, -3.0, 1.0)}[force_extrapolation]
+        order = int(force_extrapolation)
+        vorder = max(order, 1)
+        if not (isinstance(history_window, (int, np.integer))
+                and vorder + 1 <= history_window <= 16):
+            raise InputError(f"history_window={history_window!r}: expected {vorder + 1} … 16 "
+                             "samples")
+        W = int(history_window)
+        dt = float(top_integrator.dt)
+        self.dt = dt
+        # value at n+1 (predict), velocity at n+1 from the history (predict) and from the
+        # history with the newest sample (commit); weights newest first, per second
+        if order == 0:
+            self._w = [1.0] + [0.0] * (W - 1)
+        else:
+            self._w = list(_ls_weights(order, W, 1.0))
+        self._wv_pred = list(_ls_weights(vorder, W, 1.0, 1) / dt)
+        self._wv_now = list(_ls_weights(vorder, W, 0.0, 1) / dt)
         if virtual_inertia not in ("equilibrium", "measured"):
             raise InputError(f"virtual_inertia={virtual_inertia!r}: expected equilibrium or measured")
         self._equilibrium = virtual_inertia == "equilibrium"
+        if top_coupling not in ("displacement", "acceleration"):
+            raise InputError(f"top_coupling={top_coupling!r}: expected displacement or acceleration")
+        self.top_coupling = top_coupling
+        self._disp = top_coupling == "displacement"
         self.ground_acc = np.asarray(ground_acc, float)
         self.ground_disp = None if ground_disp is None else np.asarray(ground_disp, float)
         st = top.structure
+        self._iota_r = np.ascontiguousarray(st.iota)
         self._top_load_vec = -(st.M @ st.iota)
         self._top_load = np.zeros(st.n_dof)
+        self._tmp_load = np.zeros(st.n_dof)
         self._kf = np.ascontiguousarray(top.force_stiffness)
         self._cf = np.ascontiguousarray(top.force_damping)
+        self._kfi = float(self._kf @ self._iota_r)
+        self._cfi = float(self._cf @ self._iota_r)
         self._mom = np.ascontiguousarray(top.momentum)
         self._T = np.ascontiguousarray(top.T)
+        self._tmp = np.zeros(st.n_dof)
         self._xt_full = np.zeros(self._T.shape[0])
         self._at_full = np.zeros(self._T.shape[0])
         if base is not None:
@@ -625,11 +708,12 @@ class UnifiedPartition:
         top_integrator.reset()
         self.table_ground_weight = split.alpha_l + split.alpha_p * top.carried_mass / m_p
         # measured history (newest first) and the step's quantities
-        self._f21 = [0.0, 0.0, 0.0]
-        self._x21 = [0.0, 0.0, 0.0]
+        self._f21 = [0.0] * W
+        self._x21 = [0.0] * W
         self.rel_acc = 0.0
         self.base_acc = 0.0
         self.floor_acc = 0.0
+        self.floor_disp = 0.0
         self.top_force = 0.0
         self.shear_pred = 0.0
         self.table_target = 0.0
@@ -672,15 +756,12 @@ class UnifiedPartition:
             Filled with ``[ü_T, f_a]`` (m/s², N).
         """
         s = self.split
-        w0, w1, w2 = self._w
-        h = self._f21
-        f21 = w0 * h[0] + w1 * h[1] + w2 * h[2]
-        hx = self._x21
-        x21 = w0 * hx[0] + w1 * hx[1] + w2 * hx[2]
+        h, hx = self._f21, self._x21
+        f21 = x21 = 0.0
+        for wj, fj, xj in zip(self._w, h, hx):
+            f21 += wj * fj
+            x21 += wj * xj
         ag = float(self.ground_acc[n + 1])
-        xt = self.top_integrator.predict()
-        vt = self.top_integrator.v_pred
-        ft = float(self._kf @ xt + self._cf @ vt)
         if self.base is not None:
             xb = self.base_integrator.predict()
             vb = self.base_integrator.v_pred
@@ -688,9 +769,18 @@ class UnifiedPartition:
                    - float(self._b_krow @ xb))
             a1 = rel + self._b_iota * ag
             x1 = float(xb[self._bi])
+            v1 = float(vb[self._bi])
         else:
             a1 = ag
-            x1 = 0.0
+            x1 = v1 = 0.0
+        xt = self.top_integrator.predict()
+        vt = self.top_integrator.v_pred
+        ft = float(self._kf @ xt + self._cf @ vt)
+        if self._disp:
+            v21 = 0.0
+            for wj, xj in zip(self._wv_pred, hx):
+                v21 += wj * xj
+            ft -= self._kfi * (x1 + x21) + self._cfi * (v1 + v21)
         if self._equilibrium:
             a2 = (ft - f21) / self.m_total
         else:
@@ -702,35 +792,62 @@ class UnifiedPartition:
         self.shear_pred = f21
         if self.ground_disp is not None:
             # u_T = α_l u1 + (α_p/m^p)(momentumᵀ q + m_r u2), u1 = u_g + x1, u2 = u1 + x21
-            state = (s.alpha_l * x1 + s.alpha_p / m_p
-                     * (float(self._mom @ xt) + self.top.carried_mass * (x1 + x21)))
+            # (displacement coupling: q_g = q + ι_r x2 and the bracket is momentumᵀ q_g + m_r u_g)
+            top_part = float(self._mom @ xt)
+            if not self._disp:
+                top_part += self.top.carried_mass * (x1 + x21)
+            state = s.alpha_l * x1 + s.alpha_p / m_p * top_part
             self.table_disp_state = state
             self.table_disp = self.table_ground_weight * float(self.ground_disp[n + 1]) + state
         targets[0] = self.table_target
         targets[1] = self.force_target
 
     def commit(self, n: int, interface: np.ndarray) -> None:
-        """Finish the step with the measurements ``[ẍ21, f21, x21]`` (m/s², N, m)."""
-        rel_acc, f21, x21 = float(interface[0]), float(interface[1]), float(interface[2])
+        """Finish the step with the measurements ``[ü_2, f21, x21]`` (m/s², N, m)."""
+        floor_acc, f21, x21 = float(interface[0]), float(interface[1]), float(interface[2])
+        rel_acc = floor_acc - self.table_target
         ag = float(self.ground_acc[n + 1])
         if self.base is not None:
             np.multiply(self._base_load_vec, ag, out=self._base_load)
             self._base_load[self._bi] += f21
             self.base_integrator.commit(self._base_load)
-            a1 = float(self.base_integrator.a[self._bi]) + self._b_iota * ag
+            bi = self._bi
+            a1 = float(self.base_integrator.a[bi]) + self._b_iota * ag
+            x1 = float(self.base_integrator.x[bi])
+            v1 = float(self.base_integrator.v[bi])
         else:
             a1 = ag
+            x1 = v1 = 0.0
         a2 = rel_acc + a1
-        np.multiply(self._top_load_vec, a2, out=self._top_load)
-        self.top_integrator.commit(self._top_load)
+        h, hx = self._f21, self._x21
+        if self._disp:
+            wv = self._wv_now
+            v21 = wv[0] * x21
+            for j in range(1, len(wv)):
+                v21 += wv[j] * hx[j - 1]
+            x2, v2 = x1 + x21, v1 + v21
+            load, tmp = self._top_load, self._tmp_load
+            np.multiply(self._top_load_vec, ag, out=load)
+            np.multiply(self._kf, x2, out=tmp)
+            load += tmp
+            np.multiply(self._cf, v2, out=tmp)
+            load += tmp
+            self.top_integrator.commit(load)
+        else:
+            np.multiply(self._top_load_vec, a2, out=self._top_load)
+            self.top_integrator.commit(self._top_load)
         self.base_acc, self.floor_acc, self.rel_acc = a1, a2, rel_acc
-        h = self._f21
-        h[2], h[1], h[0] = h[1], h[0], f21
-        hx = self._x21
-        hx[2], hx[1], hx[0] = hx[1], hx[0], x21
+        self.floor_disp = x1 + x21
+        h.pop()
+        h.insert(0, f21)
+        hx.pop()
+        hx.insert(0, x21)
 
     def record(self, n: int, row: np.ndarray) -> None:
-        """Interface quantities, targets and the computed floors of step ``n``."""
+        """Interface quantities, targets and the computed floors of step ``n``.
+
+        Top floors are written relative to the experimental floor (m, m/s²).
+        """
         c = self._cols
         vals = (self.ground_acc[n + 1], self.base_acc, self.floor_acc, self.top_force,
                 self._f21[0], self.shear_pred, self._x21[0], self.rel_acc, self.table_target,
@@ -738,17 +855,26 @@ class UnifiedPartition:
         for j, v in zip(c, vals):
             row[j] = v
         k = len(vals)
+        ag = float(self.ground_acc[n + 1])
         if self.base is not None:
             bi = self.base_integrator
-            ag = self.ground_acc[n + 1]
             iota = self.base.iota
             for i in range(self.n_base):
                 row[c[k]] = bi.x[i]
                 row[c[k + 1]] = bi.a[i] + iota[i] * ag
                 k += 2
         ti = self.top_integrator
-        np.dot(self._T, ti.x, out=self._xt_full)
-        np.dot(self._T, ti.a, out=self._at_full)
+        tmp = self._tmp
+        if self._disp:
+            np.multiply(self._iota_r, self.floor_disp, out=tmp)
+            np.subtract(ti.x, tmp, out=tmp)
+            np.dot(self._T, tmp, out=self._xt_full)
+            np.multiply(self._iota_r, self.floor_acc - ag, out=tmp)
+            np.subtract(ti.a, tmp, out=tmp)
+            np.dot(self._T, tmp, out=self._at_full)
+        else:
+            np.dot(self._T, ti.x, out=self._xt_full)
+            np.dot(self._T, ti.a, out=self._at_full)
         for i in range(self._T.shape[0]):
             row[c[k]] = self._xt_full[i]
             row[c[k + 1]] = self._at_full[i]
