@@ -238,12 +238,14 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     t = dt * np.arange(1, n + 1)
     rec.add("time", t)
     mod.outputs(p, rec, ground[: n + 1])
+    # a lab whose outputs depend on its parameters (e.g. the number of storeys) lists them
+    outputs = mod.outputs_for(p) if hasattr(mod, "outputs_for") else preset.outputs
     tracking = {}
     if n > 1:
         for ch in preset.actuators:
             tracking[ch] = _track(rec[f"{ch}.target"], rec[f"{ch}.measured"], dt)
     peaks = {f"hybrid.{o}": float(np.max(np.abs(rec[f'hybrid.{o}']))) if n else 0.0
-             for o in preset.outputs}
+             for o in outputs}
     limits = {}
     if not ideal:
         for ch, spec in zip(preset.actuators, mod.actuator_specs(p)):
@@ -270,8 +272,8 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
                    "setup_s": build_s},
         "tracking": {k: {"delay_ms": round(v.delay_ms, 3), "rms_error_pct": round(v.rms_error_pct, 3),
                          "peak_error_pct": round(v.peak_error_pct, 3)} for k, v in tracking.items()},
-        "accuracy": _accuracy(rec, "reference", preset.outputs) if n > 1 else {},
-        "accuracy_vs_target_motion": _accuracy(rec, "reference_target", preset.outputs) if n > 1 else {},
+        "accuracy": _accuracy(rec, "reference", outputs) if n > 1 else {},
+        "accuracy_vs_target_motion": _accuracy(rec, "reference_target", outputs) if n > 1 else {},
         "peaks": peaks,
         "limits": limits,
     }

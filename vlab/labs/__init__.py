@@ -24,7 +24,9 @@ A lab is one module ``vlab/labs/<name>.py`` that provides:
     adds ``hybrid.OUT``, ``reference.OUT`` and ``reference_target.OUT`` columns for
     every name of ``OUTPUTS`` after the run;
 ``extra_report(p, record, ideal) -> dict`` (optional)
-    lab-specific report entries (benchmark criteria …).
+    lab-specific report entries (benchmark criteria …);
+``outputs_for(p) -> tuple`` (optional)
+    the named outputs when they depend on the parameters (default ``OUTPUTS``).
 """
 
 from __future__ import annotations
