@@ -63,3 +63,17 @@ class Record:
             w.writerow(cols)
             block = self.data[: self.n][:, idx]
             fh.writelines(",".join(f"{v:.9g}" for v in row) + "\n" for row in block)
+
+
+class WritesColumns:
+    """Mixin of the loop's partitions and loading systems: ``columns()`` names what the
+    object records; :meth:`bind` looks their indices up once, into ``self._cols``, so that
+    the per-step ``record(n, row)`` writes by integer index."""
+
+    def columns(self) -> list[str]:
+        """Names of the record columns this object writes."""
+        raise NotImplementedError
+
+    def bind(self, record: Record) -> None:
+        """Look up the record's column indices once (outside the loop)."""
+        self._cols = [record.col(c) for c in self.columns()]

@@ -28,6 +28,7 @@ import numpy as np
 
 from vlab.errors import InputError
 from vlab.hybrid.structure import LinearStructure
+from vlab.record import WritesColumns
 
 __all__ = ["split_at_dof", "DisplacementInterfacePartition"]
 
@@ -67,7 +68,7 @@ def split_at_dof(whole: LinearStructure, dof: int, m_e: float, c_e: float,
     return LinearStructure(M, C, K, whole.iota, whole.dof_names)
 
 
-class DisplacementInterfacePartition:
+class DisplacementInterfacePartition(WritesColumns):
     """Numerical MDOF substructure imposing one DOF's displacement on a specimen.
 
     Channel ``channel`` (one loading channel) gets the predicted displacement
@@ -143,15 +144,6 @@ class DisplacementInterfacePartition:
         for i in range(self.structure.n_dof):
             cols += [f"comp.floor{i + 1}.rel_disp", f"comp.floor{i + 1}.rel_acc"]
         return cols
-
-    def bind(self, record) -> None:
-        """Look up the record's column indices once.
-
-        Parameters
-        ----------
-        record : vlab.record.Record
-        """
-        self._cols = [record.col(c) for c in self.columns()]
 
     def propose(self, n: int, targets: np.ndarray) -> None:
         """Target of the channel: the predicted displacement of the interface DOF at ``t_{n+1}``.

@@ -34,11 +34,12 @@ import numpy as np
 from vlab.errors import InputError
 from vlab.hybrid.structure import LinearStructure
 from vlab.loading.table import displacement_reference
+from vlab.record import WritesColumns
 
 __all__ = ["DisplacementPartition"]
 
 
-class DisplacementPartition:
+class DisplacementPartition(WritesColumns):
     """A computed structure whose interface DOF is reproduced by a table under a specimen.
 
     Parameters
@@ -105,15 +106,6 @@ class DisplacementPartition:
         return ["ground_acc", f"comp.{d}.rel_disp", f"comp.{d}.rel_vel", f"comp.{d}.rel_acc",
                 f"comp.{d}.abs_acc", "interface.force", "interface.target_vel",
                 "interface.target_acc"]
-
-    def bind(self, record) -> None:
-        """Look up the record's column indices once.
-
-        Parameters
-        ----------
-        record : Record
-        """
-        self._cols = [record.col(c) for c in self.columns()]
 
     def propose(self, n: int, targets: np.ndarray) -> None:
         """Table target ``x_g(t_{n+1}) + u_i(t_{n+1})`` from the predicted state.

@@ -16,9 +16,10 @@ from __future__ import annotations
 import numpy as np
 
 from vlab.hybrid.structure import LinearStructure
+from vlab.record import WritesColumns
 
 
-class ForceBasedPartition:
+class ForceBasedPartition(WritesColumns):
     """Physical lower storeys on a table, computed upper storeys, a force at the interface.
 
     Parameters
@@ -62,10 +63,6 @@ class ForceBasedPartition:
             f = self.n_phys + 1 + i
             cols += [f"comp.floor{f}.rel_disp", f"comp.floor{f}.rel_acc"]
         return cols
-
-    def bind(self, record) -> None:
-        """Look up the record's column indices once."""
-        self._cols = [record.col(c) for c in self.columns()]
 
     def propose(self, n: int, targets: np.ndarray) -> None:
         """Table target ``ü_g(t)``; force target ``R_c,1`` at ``t`` from the predicted state."""

@@ -179,6 +179,7 @@ import numpy as np
 from vlab.errors import InputError
 from vlab.hybrid.condensation import guyan, modal_reduction
 from vlab.hybrid.structure import LinearStructure, shear_building
+from vlab.record import WritesColumns
 
 __all__ = ["LoadSplit", "SEED_CASES", "ThreeWayPartition", "partition_shear_building",
            "ReducedTop", "reduce_top", "closed_loop_matrices", "UnifiedPartition"]
@@ -565,7 +566,7 @@ def closed_loop_matrices(partition: ThreeWayPartition, split: LoadSplit,
     return Mq, Cq, Kq, b
 
 
-class UnifiedPartition:
+class UnifiedPartition(WritesColumns):
     """The unified partition in the RTHS loop: computed base and top, two loading channels.
 
     Channels: ``table`` (target: the table's absolute acceleration ``ü_T``,
@@ -740,9 +741,6 @@ class UnifiedPartition:
             cols += [f"top.floor{f}.rel_disp", f"top.floor{f}.rel_acc"]
         return cols
 
-    def bind(self, record) -> None:
-        """Look up the record's column indices once."""
-        self._cols = [record.col(c) for c in self.columns()]
 
     # --- the loop ------------------------------------------------------------------------
     def propose(self, n: int, targets: np.ndarray) -> None:

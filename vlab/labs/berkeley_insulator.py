@@ -90,6 +90,7 @@ from vlab.loading.servo import TableServo, TableServoSettings
 from vlab.loading.tvc import ReferenceGenerator, ThreeVariableController, TVCSettings
 from vlab.params import Param, ParamSet
 from vlab.specimen import Specimen
+from vlab.record import WritesColumns
 
 G = 9.80665
 #: default support frequency: k = 9.63 kN/mm with m = 2.63 t (T = 0.104 s)
@@ -928,7 +929,7 @@ def table_plant_model(p: ParamSet, with_model: bool = True) -> PlantModel:
     return PlantModel(dt=dt, tf=tf, delay_s=delay, simulate=lambda cmd: bare_table_simulate(p, cmd))
 
 
-class TableLoading:
+class TableLoading(WritesColumns):
     """The realistic loading system: compensator, table controller, table, DAQ.
 
     Parameters
@@ -961,15 +962,6 @@ class TableLoading:
                 "insulator.top_acc_measured", "insulator.strain_a", "insulator.strain_b",
                 "insulator.top_acc_true", "insulator.strain_true", "table.holddown_moment",
                 "table.stroke", "table.velocity", "table.force"]
-
-    def bind(self, record) -> None:
-        """Look up the record's column indices once.
-
-        Parameters
-        ----------
-        record : Record
-        """
-        self._cols = [record.col(c) for c in self.columns()]
 
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
         """Compensate the table target, then the controller's valve command.
@@ -1053,7 +1045,7 @@ class TableLoading:
         return self.interlocks.check(t)
 
 
-class IdealTableLoading:
+class IdealTableLoading(WritesColumns):
     """The ideal table: it reproduces the support top's acceleration exactly.
 
     The insulator is simulated in the table's frame (MuJoCo RK4): the table's
@@ -1095,15 +1087,6 @@ class IdealTableLoading:
         return ["table.target", "table.command", "table.measured", "table.acc_measured",
                 "table.acc_true", "insulator.load_cell", "insulator.top_acc_measured",
                 "insulator.strain_a", "insulator.strain_b"]
-
-    def bind(self, record) -> None:
-        """Look up the record's column indices once.
-
-        Parameters
-        ----------
-        record : Record
-        """
-        self._cols = [record.col(c) for c in self.columns()]
 
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
         """Impose the table's mean acceleration over the step.

@@ -40,6 +40,7 @@ from vlab.loading.servo import TableServo, TableServoSettings
 from vlab.loading.table import displacement_reference
 from vlab.params import Param, ParamSet
 from vlab.specimen import Specimen
+from vlab.record import WritesColumns
 
 G = 9.80665
 
@@ -231,7 +232,7 @@ def sensors(p: ParamSet, ideal: bool) -> list[Sensor]:
     return out
 
 
-class TableForceLoading:
+class TableForceLoading(WritesColumns):
     """The realistic loading system: table under PID, force actuator under C_f + C_D.
 
     Parameters
@@ -289,10 +290,6 @@ class TableForceLoading:
                 "table.valve_v", "force.valve_v", "floor1.acc_measured", "floor1.disp_measured",
                 "table.stroke", "table.velocity", "table.force",
                 "force.stroke", "force.velocity", "force.force"]
-
-    def bind(self, record) -> None:
-        """Look up the record's column indices once."""
-        self._cols = [record.col(c) for c in self.columns()]
 
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
         """Table: PID on the displacement reference; force: compensator, then C_f + C_D."""
@@ -352,7 +349,7 @@ class TableForceLoading:
         return self.interlocks.check(t)
 
 
-class IdealTableForceLoading:
+class IdealTableForceLoading(WritesColumns):
     """The ideal loading system: the table imposes ``ü_g`` exactly, the actuator the force.
 
     The physical storey is simulated in the table's frame: the ground motion acts
@@ -381,10 +378,6 @@ class IdealTableForceLoading:
         return ["table.target", "table.command", "table.measured", "table.acc_true",
                 "force.target", "force.command", "force.measured",
                 "floor1.acc_measured", "floor1.disp_measured"]
-
-    def bind(self, record) -> None:
-        """Look up the record's column indices once."""
-        self._cols = [record.col(c) for c in self.columns()]
 
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
         """Apply ``−m·ü_g`` and the target force (means over the step) to the storey."""

@@ -72,6 +72,7 @@ from vlab.loading.servo import TableServo, TableServoSettings
 from vlab.loading.table import displacement_reference
 from vlab.params import Param, ParamSet
 from vlab.specimen import Specimen
+from vlab.record import WritesColumns
 
 G = 9.80665
 
@@ -547,7 +548,7 @@ def actuator_plant(p: ParamSet) -> PlantModel:
     return PlantModel(dt=dt, tf=inner_controller(p).closed_loop_tf(), delay_s=tau_a)
 
 
-class TableActuatorLoading:
+class TableActuatorLoading(WritesColumns):
     """The realistic loading system: table in displacement control, actuator in force control.
 
     Parameters
@@ -604,10 +605,6 @@ class TableActuatorLoading:
                 "storey2.drift_measured", "storey2.shear_measured",
                 "table.stroke", "table.velocity", "table.force",
                 "actuator.stroke", "actuator.velocity", "actuator.force"]
-
-    def bind(self, record) -> None:
-        """Look up the record's column indices once."""
-        self._cols = [record.col(c) for c in self.columns()]
 
     def _ground_ahead(self, n: int) -> float:
         g = self.ground_disp
@@ -670,7 +667,7 @@ class TableActuatorLoading:
         return self.interlocks.check(t)
 
 
-class IdealTableActuatorLoading:
+class IdealTableActuatorLoading(WritesColumns):
     """The ideal loading system: table and actuator impose their targets exactly.
 
     The built storey is simulated in the table's frame: the table acceleration
@@ -697,10 +694,6 @@ class IdealTableActuatorLoading:
         return ["table.target", "table.command", "table.measured", "actuator.target",
                 "actuator.command", "actuator.measured", "floor2.acc_measured",
                 "storey2.drift_measured", "storey2.shear_measured"]
-
-    def bind(self, record) -> None:
-        """Look up the record's column indices once."""
-        self._cols = [record.col(c) for c in self.columns()]
 
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
         """Apply ``f_a − m^p ü_T`` (means over the step) to the storey."""

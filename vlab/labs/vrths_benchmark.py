@@ -86,6 +86,7 @@ from vlab.loading.interlocks import ActuatorInterlocks
 from vlab.loading.sensors import Sensor, SensorArray
 from vlab.params import Param, ParamSet
 from vlab.specimen import Specimen
+from vlab.record import WritesColumns
 
 __all__ = [
     "PARAMS", "OUTPUTS", "ACTUATORS", "CASES", "K_REFERENCE",
@@ -695,7 +696,7 @@ _LOADING_COLUMNS = ["actuator.target", "actuator.command", "actuator.measured",
                     "specimen.stiffness", "specimen.damping"]
 
 
-class ServoHydraulicLoading:
+class ServoHydraulicLoading(WritesColumns):
     """The realistic loading system: compensator, servo-controller, valve, MuJoCo, DAQ.
 
     The interface measurement returned to the partition is the load-cell force.
@@ -727,15 +728,6 @@ class ServoHydraulicLoading:
     def columns(self) -> list[str]:
         """Record columns written by this loading system."""
         return list(_LOADING_COLUMNS)
-
-    def bind(self, record) -> None:
-        """Look up the record's column indices once.
-
-        Parameters
-        ----------
-        record : vlab.record.Record
-        """
-        self._cols = [record.col(c) for c in self.columns()]
 
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
         """Compensate the target, then servo-controller and valve.
@@ -804,7 +796,7 @@ class ServoHydraulicLoading:
         return self.interlocks.check(t) or self.monitor.check(t)
 
 
-class DelayedActuatorLoading:
+class DelayedActuatorLoading(WritesColumns):
     """An ideal actuator that imposes the command exactly, a pure delay τ late.
 
     The specimen's displacement at ``t`` is the command at ``t − τ`` (linear
@@ -855,15 +847,6 @@ class DelayedActuatorLoading:
     def columns(self) -> list[str]:
         """Record columns written by this loading system."""
         return list(_LOADING_COLUMNS)
-
-    def bind(self, record) -> None:
-        """Look up the record's column indices once.
-
-        Parameters
-        ----------
-        record : vlab.record.Record
-        """
-        self._cols = [record.col(c) for c in self.columns()]
 
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
         """Store the command due at ``t``; hold the last force while MuJoCo steps.
