@@ -1,0 +1,570 @@
+"""Command laws of MR dampers: passive, clipped-optimal and overdriven clipped-optimal.
+
+Seed 002 compares four ways of commanding the dampers (LABS.md):
+
+* **passive-off** (0 V) and **passive-on** (PON: the maximum operational
+  command, 2.5 V, held);
+* **clipped-optimal** (COC; Dyke et al. 1996): an LQG regulator designed for
+  an ideal actuator gives the desired force ``f_c = −K x̂``; the damper
+  command is the maximum when the damper's measured force ``f`` should grow
+  toward ``f_c`` and zero otherwise, ``v = V_max·H((f_c − f)·f)``;
+* **overdriven clipped-optimal** (ODCOC; Friedman & Dyke 2013): the same
+  decision, but the current is driven past its operating level while it
+  rises (*overdriving*, a command above V_max until the coil current reaches
+  the operating current) and pushed negative while it falls (*backdriving*,
+  a negative command until the coil current has decayed), which speeds up a
+  large damper whose coil is slow.
+
+The regulator (:func:`design_lqg_regulator`) is designed on the linear model of
+the whole structure with the control forces as inputs, a ground acceleration
+modelled as white noise band-limited to 20 Hz (a first-order shaping filter
+in the Kalman filter), the absolute floor accelerations as the regulated and
+the measured outputs, ``R = I`` on the forces in kN and ``Q = q·I`` on the
+accelerations in m/s² (LABS.md: q = 1e5 in Case I; 7e4 COC and 5e4 ODCOC in
+Case II). The control forces are known inputs of the estimator (measured by
+the dampers' load cells). Everything is discrete at the loop step (``dlqr``,
+``dlqe``) and stepped by hand.
+
+Sign conventions: control force ``f_j`` is the force damper ``j`` exerts on
+the structure's DOF given by the positive entry of column ``j`` of ``Γ``;
+``M ẍ + C ẋ + K x = Γ f − M ι ü_g``.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+
+from vlab.errors import InputError
+
+__all__ = ["DAMPER_LAWS", "LQGRegulator", "design_lqg_regulator", "PassiveLaw",
+           "ClippedOptimalLaw", "OverdrivenClippedOptimalLaw", "make_damper_law",
+           "ControlledStructure", "lqr_band_limited_check", "AccelerationPrefilter"]
+
+#: Names accepted by ``damper.control``.
+DAMPER_LAWS = ("passive-on", "clipped-optimal", "overdriven-clipped-optimal", "passive-off")
+
+
+@dataclass(frozen=True)
+class ControlledStructure:
+    """The linear design model of a structure with control forces.
+
+    Attributes
+    ----------
+    M, C, K : ndarray, shape (n, n)
+        Mass (kg), damping (N·s/m) and stiffness (N/m) of the whole structure,
+        control devices removed.
+    iota : ndarray, shape (n,)
+        Ground influence vector.
+    gamma : ndarray, shape (n, nf)
+        Placement of the control forces (force on each DOF per unit force).
+    floors : tuple of int
+        DOFs whose absolute accelerations are measured and regulated.
+    """
+
+    M: np.ndarray
+    C: np.ndarray
+    K: np.ndarray
+    iota: np.ndarray
+    gamma: np.ndarray
+    floors: tuple
+
+    def state_space(self):
+        """Continuous ``ż = A z + B f + E ü_g``, ``y = C_y z + D_y f`` (absolute accelerations).
+
+        Returns
+        -------
+        A, B, E, Cy, Dy : ndarray
+            With ``z = [x, ẋ]`` (m, m/s), ``f`` in N, ``ü_g`` in m/s².
+        """
+        n = self.M.shape[0]
+        minv = np.linalg.inv(self.M)
+        a = np.block([[np.zeros((n, n)), np.eye(n)], [-minv @ self.K, -minv @ self.C]])
+        b = np.vstack([np.zeros((n, self.gamma.shape[1])), minv @ self.gamma])
+        e = np.concatenate([np.zeros(n), -np.asarray(self.iota, float)])[:, None]
+        fl = list(self.floors)
+        cy = a[n:][fl]
+        dy = b[n:][fl]
+        return a, b, e, cy, dy
+
+
+class LQGRegulator:
+    """A discrete LQG regulator stepped by hand: current-estimator Kalman filter + LQR.
+
+    Built by :func:`design_lqg_regulator`. Per loop step :meth:`step` takes the
+    measured absolute accelerations and control forces and returns the desired
+    forces; :meth:`copy` gives an independent regulator with the same design
+    (one for the hybrid run, one for its reference simulation).
+
+    Attributes
+    ----------
+    gain : ndarray, shape (nf, nz)
+        LQR gain on the estimated state (desired force in N = −gain·ẑ).
+    estimator_gain : ndarray, shape (nz, ny)
+        Current-estimator Kalman gain.
+    closed_loop_poles : ndarray
+        Eigenvalues of the regulated loop with the ideal force (|λ| < 1).
+    estimator_poles : ndarray
+        Eigenvalues of the estimator error dynamics.
+    """
+
+    def __init__(self, ad, bd, cy, dy, gain, estimator_gain, dt):
+        self.ad = np.ascontiguousarray(ad)
+        self.bd = np.ascontiguousarray(bd)
+        self.cy = np.ascontiguousarray(cy)
+        self.dy = np.ascontiguousarray(dy)
+        self.gain = np.ascontiguousarray(gain)
+        self.estimator_gain = np.ascontiguousarray(estimator_gain)
+        self.dt = dt
+        nz = ad.shape[0]
+        self.closed_loop_poles = np.linalg.eigvals(ad - bd @ gain)
+        self.estimator_poles = np.linalg.eigvals(ad - estimator_gain @ cy @ ad)
+        self.x = np.zeros(nz)
+        self._xp = np.zeros(nz)
+        self._tmp = np.zeros(nz)
+        self._yhat = np.zeros(cy.shape[0])
+        self._innov = np.zeros(cy.shape[0])
+        self._f_prev = np.zeros(bd.shape[1])
+        self.desired = np.zeros(bd.shape[1])
+        self._started = False
+
+    def reset(self) -> None:
+        """Estimate at rest."""
+        self.x[:] = 0.0
+        self._f_prev[:] = 0.0
+        self.desired[:] = 0.0
+        self._started = False
+
+    def copy(self) -> "LQGRegulator":
+        """An independent regulator with the same design, at rest."""
+        other = copy.deepcopy(self)
+        other.reset()
+        return other
+
+    def step(self, acc_abs: np.ndarray, force: np.ndarray) -> np.ndarray:
+        """One step: time update with the last force, measurement update, LQR.
+
+        Parameters
+        ----------
+        acc_abs : ndarray, shape (ny,)
+            Measured absolute accelerations of the regulated floors now, m/s².
+        force : ndarray, shape (nf,)
+            Measured control forces now, N (held over the coming step).
+
+        Returns
+        -------
+        ndarray, shape (nf,)
+            Desired control forces ``f_c``, N (a view, overwritten next step).
+        """
+        if self._started:
+            np.dot(self.ad, self.x, out=self._xp)
+            np.dot(self.bd, self._f_prev, out=self._tmp)
+            self._xp += self._tmp
+        else:
+            self._xp[:] = 0.0
+            self._started = True
+        np.dot(self.cy, self._xp, out=self._yhat)
+        np.dot(self.dy, force, out=self._innov)
+        self._yhat += self._innov
+        np.subtract(acc_abs, self._yhat, out=self._innov)
+        np.dot(self.estimator_gain, self._innov, out=self.x)
+        self.x += self._xp
+        np.dot(self.gain, self.x, out=self.desired)
+        np.negative(self.desired, out=self.desired)
+        self._f_prev[:] = force
+        return self.desired
+
+
+def design_lqg_regulator(model: ControlledStructure, dt: float, q_acc: float,
+                         r_force: float = 1.0, force_unit_n: float = 1.0e3,
+                         ground_rms: float = 1.0, band_hz: float = 20.0,
+                         sensor_noise: float = 0.05) -> LQGRegulator:
+    """Design the LQG regulator of the clipped-optimal laws.
+
+    Parameters
+    ----------
+    model : ControlledStructure
+        Whole structure, devices removed, with the force placement.
+    dt : float
+        Loop step, s (the regulator runs once per step, zero-order hold).
+    q_acc : float
+        Weight on every squared absolute floor acceleration, per (m/s²)².
+    r_force : float
+        Weight on every squared control force, per ``force_unit_n``².
+    force_unit_n : float
+        Unit of the force in the cost, N (1000: the seed's kN).
+    ground_rms : float
+        RMS of the band-limited white-noise ground acceleration assumed by the
+        Kalman filter, m/s².
+    band_hz : float
+        Band of that noise, Hz (a first-order shaping filter at this corner).
+    sensor_noise : float
+        RMS noise of each acceleration measurement, m/s².
+
+    Returns
+    -------
+    LQGRegulator
+
+    Raises
+    ------
+    InputError
+        For a non-positive weight or step.
+    """
+    for label, v in (("dt", dt), ("q_acc", q_acc), ("r_force", r_force),
+                     ("ground_rms", ground_rms), ("band_hz", band_hz),
+                     ("sensor_noise", sensor_noise), ("force_unit_n", force_unit_n)):
+        if not (math.isfinite(v) and v > 0):
+            raise InputError(f"damper regulator: {label}={v!r} must be a finite number > 0")
+    a, b, e, cy, dy = model.state_space()
+    nz, nf = a.shape[0], b.shape[1]
+    ny = cy.shape[0]
+    # regulator on the structure (forces in force units), ZOH
+    bu = b * force_unit_n
+    sysd = ct.c2d(ct.ss(a, np.hstack([bu, e]), cy, np.hstack([dy * force_unit_n, np.zeros((ny, 1))])),
+                  dt, method="zoh")
+    ad = np.asarray(sysd.A)
+    bd_u = np.asarray(sysd.B)[:, :nf]
+    ed = np.asarray(sysd.B)[:, nf:]
+    du = dy * force_unit_n
+    q = q_acc * np.eye(ny)
+    qz = cy.T @ q @ cy
+    nzf = cy.T @ q @ du
+    rr = r_force * np.eye(nf) + du.T @ q @ du
+    k_u, _, _ = ct.dlqr(ad, bd_u, 0.5 * (qz + qz.T), 0.5 * (rr + rr.T), nzf)
+    gain = np.asarray(k_u) * force_unit_n            # desired force in N
+    # Kalman filter: structure + first-order shaping filter of the ground noise
+    wc = 2.0 * math.pi * band_hz
+    ph = math.exp(-wc * dt)
+    a_aug = np.block([[ad, ed], [np.zeros((1, nz)), np.array([[ph]])]])
+    g_aug = np.zeros((nz + 1, 1))
+    g_aug[nz, 0] = 1.0
+    c_aug = np.hstack([cy, np.zeros((ny, 1))])
+    qn = np.array([[ground_rms ** 2 * (1.0 - ph * ph)]])     # stationary RMS = ground_rms
+    rn = sensor_noise ** 2 * np.eye(ny)
+    _, p_cov, _ = ct.dlqe(a_aug, g_aug, c_aug, qn, rn)
+    m_gain = p_cov @ c_aug.T @ np.linalg.inv(c_aug @ p_cov @ c_aug.T + rn)
+    b_aug = np.vstack([bd_u / force_unit_n, np.zeros((1, nf))])
+    k_aug = np.hstack([gain, np.zeros((nf, 1))])
+    reg = LQGRegulator(a_aug, b_aug, c_aug, dy, k_aug, m_gain, dt)
+    if np.max(np.abs(reg.closed_loop_poles)) >= 1.0 or np.max(np.abs(reg.estimator_poles)) >= 1.0:
+        raise InputError("damper regulator: the LQG design is not stable; check q_acc and the model")
+    return reg
+
+
+class AccelerationPrefilter:
+    """Second-order Butterworth low-pass on a vector of acceleration measurements.
+
+    What a damper controller's data acquisition does before the estimator:
+    only the band the regulator was designed for (20 Hz) is passed on.
+
+    Parameters
+    ----------
+    n : int
+        Number of channels.
+    cutoff_hz : float
+        Corner frequency, Hz (0: no filtering).
+    dt : float
+        Sample interval, s.
+    """
+
+    def __init__(self, n: int, cutoff_hz: float, dt: float) -> None:
+        from scipy import signal
+        self.n, self.cutoff_hz, self.dt = int(n), float(cutoff_hz), float(dt)
+        self.active = cutoff_hz > 0
+        if self.active:
+            if not cutoff_hz < 0.5 / dt:
+                raise InputError(f"acceleration prefilter: cutoff {cutoff_hz!r} Hz must be below "
+                                 f"the Nyquist frequency {0.5 / dt:g} Hz")
+            b, a = signal.butter(2, cutoff_hz, fs=1.0 / dt)
+            self._b, self._a = [float(v) for v in b], [float(v) for v in a]
+        self._s1 = np.zeros(self.n)
+        self._s2 = np.zeros(self.n)
+        self.out = np.zeros(self.n)
+        self._tmp = np.zeros(self.n)
+
+    def reset(self) -> None:
+        """Zero state."""
+        self._s1[:] = 0.0
+        self._s2[:] = 0.0
+
+    def copy(self) -> "AccelerationPrefilter":
+        """A new filter with the same design, at rest."""
+        return AccelerationPrefilter(self.n, self.cutoff_hz, self.dt)
+
+    def step(self, x: np.ndarray) -> np.ndarray:
+        """Filter one sample vector; returns :attr:`out` (a view, overwritten next step)."""
+        if not self.active:
+            self.out[:] = x
+            return self.out
+        b0, b1, b2 = self._b
+        _, a1, a2 = self._a
+        y, s1, s2, tmp = self.out, self._s1, self._s2, self._tmp
+        np.multiply(x, b0, out=y)
+        y += s1
+        np.multiply(x, b1, out=s1)
+        np.multiply(y, a1, out=tmp)
+        s1 -= tmp
+        s1 += s2
+        np.multiply(x, b2, out=s2)
+        np.multiply(y, a2, out=tmp)
+        s2 -= tmp
+        return y
+
+
+class PassiveLaw:
+    """A constant command (passive-on: the maximum operational voltage; passive-off: 0 V).
+
+    Parameters
+    ----------
+    volts : float
+        Command held on every damper, V.
+    name : str
+        ``passive-on`` or ``passive-off``.
+    """
+
+    regulator = None
+
+    def __init__(self, volts: float, name: str = "passive-on") -> None:
+        self.volts = float(volts)
+        self.name = name
+
+    def reset(self) -> None:
+        """Nothing to reset."""
+
+    def copy(self) -> "PassiveLaw":
+        """An independent law (the same constant)."""
+        return PassiveLaw(self.volts, self.name)
+
+    def step(self, acc_abs, force, current, out: np.ndarray) -> np.ndarray:
+        """Fill ``out`` (one command per damper, V) and return it."""
+        out[:] = self.volts
+        return out
+
+    @property
+    def desired(self):
+        """No desired force: None."""
+        return None
+
+
+class ClippedOptimalLaw:
+    """Clipped-optimal control: ``v = V_max·H((f_c − f)·f)`` (Dyke et al. 1996).
+
+    Parameters
+    ----------
+    regulator : LQGRegulator
+        Gives the desired forces ``f_c``.
+    v_max : float
+        Maximum operational command, V.
+    """
+
+    name = "clipped-optimal"
+
+    def __init__(self, regulator: LQGRegulator, v_max: float,
+                 prefilter: AccelerationPrefilter | None = None) -> None:
+        self.regulator = regulator
+        self.v_max = float(v_max)
+        self.prefilter = prefilter
+
+    def reset(self) -> None:
+        """Regulator (and prefilter) at rest."""
+        self.regulator.reset()
+        if self.prefilter is not None:
+            self.prefilter.reset()
+
+    def copy(self) -> "ClippedOptimalLaw":
+        """An independent law with the same regulator design."""
+        return type(self)(self.regulator.copy(), self.v_max,
+                          None if self.prefilter is None else self.prefilter.copy())
+
+    def _desired(self, acc_abs, force) -> np.ndarray:
+        if self.prefilter is not None:
+            acc_abs = self.prefilter.step(acc_abs)
+        return self.regulator.step(acc_abs, force)
+
+    @property
+    def desired(self) -> np.ndarray:
+        """The last desired forces, N."""
+        return self.regulator.desired
+
+    def step(self, acc_abs, force, current, out: np.ndarray) -> np.ndarray:
+        """Commands (V) from the measured accelerations (m/s²), forces (N), currents (A)."""
+        fc = self._desired(acc_abs, force)
+        for j in range(out.shape[0]):
+            f = force[j]
+            out[j] = self.v_max if (fc[j] - f) * f > 0.0 else 0.0
+        return out
+
+
+class OverdrivenClippedOptimalLaw(ClippedOptimalLaw):
+    """Clipped-optimal decision with overdriving and backdriving of the current (Friedman & Dyke 2013).
+
+    When the force should grow, the command is ``v_overdrive`` while the coil
+    current is below ``on_fraction·i_on`` (``i_on``: the operating current of
+    ``v_max``) and ``v_max`` after; when it should fall, ``v_backdrive``
+    (negative) while the coil current is above ``off_fraction·i_on``, then
+    zero. The switch-over fractions *(choice, 0.5)* stop the overdriving and
+    backdriving early enough that the current driver's own lag does not carry
+    the coil current past its target: with the default driver and coil the
+    current reaches 90 % of a step in ≈ 30 ms instead of ≈ 110 ms, with under
+    3 % overshoot and under 0.1 A of negative undershoot.
+
+    Parameters
+    ----------
+    regulator : LQGRegulator
+    v_max : float
+        Maximum operational command, V.
+    v_overdrive : float
+        Overdriving command, V (> v_max).
+    v_backdrive : float
+        Backdriving command, V (< 0).
+    i_on : float
+        Operating current reached with ``v_max``, A.
+    on_fraction, off_fraction : float
+        Overdriving stops at ``on_fraction·i_on``, backdriving at
+        ``off_fraction·i_on``.
+    prefilter : AccelerationPrefilter, optional
+        Low-pass on the accelerations before the regulator.
+    """
+
+    name = "overdriven-clipped-optimal"
+
+    def __init__(self, regulator: LQGRegulator, v_max: float, v_overdrive: float,
+                 v_backdrive: float, i_on: float, on_fraction: float = 0.5,
+                 off_fraction: float = 0.5,
+                 prefilter: AccelerationPrefilter | None = None) -> None:
+        super().__init__(regulator, v_max, prefilter)
+        if not v_overdrive >= v_max:
+            raise InputError(f"overdriven clipped-optimal: v_overdrive {v_overdrive!r} V must be "
+                             f">= v_max {v_max!r} V")
+        if not v_backdrive <= 0:
+            raise InputError(f"overdriven clipped-optimal: v_backdrive {v_backdrive!r} V must be <= 0")
+        self.v_overdrive = float(v_overdrive)
+        self.v_backdrive = float(v_backdrive)
+        for label, v in (("on_fraction", on_fraction), ("off_fraction", off_fraction)):
+            if not 0.0 <= v <= 1.0:
+                raise InputError(f"overdriven clipped-optimal: {label} {v!r} must lie in [0, 1]")
+        self.i_on = float(i_on)
+        self.on_fraction = float(on_fraction)
+        self.off_fraction = float(off_fraction)
+
+    def copy(self) -> "OverdrivenClippedOptimalLaw":
+        """An independent law with the same regulator design."""
+        return type(self)(self.regulator.copy(), self.v_max, self.v_overdrive, self.v_backdrive,
+                          self.i_on, self.on_fraction, self.off_fraction,
+                          None if self.prefilter is None else self.prefilter.copy())
+
+    def step(self, acc_abs, force, current, out: np.ndarray) -> np.ndarray:
+        """Commands (V) from the measured accelerations (m/s²), forces (N), currents (A)."""
+        fc = self._desired(acc_abs, force)
+        i_up = self.on_fraction * self.i_on
+        i_down = self.off_fraction * self.i_on
+        for j in range(out.shape[0]):
+            f = force[j]
+            i = current[j]
+            if (fc[j] - f) * f > 0.0:
+                out[j] = self.v_overdrive if i < i_up else self.v_max
+            else:
+                out[j] = self.v_backdrive if i > i_down else 0.0
+        return out
+
+
+def make_damper_law(name: str, regulator: LQGRegulator | None, v_max: float,
+                    v_overdrive: float = 7.5, v_backdrive: float = -7.5,
+                    i_on: float | None = None, on_fraction: float = 0.5,
+                    off_fraction: float = 0.5,
+                    prefilter: AccelerationPrefilter | None = None):
+    """The damper law ``name`` (one of :data:`DAMPER_LAWS`).
+
+    Parameters
+    ----------
+    name : str
+    regulator : LQGRegulator or None
+        Needed by the clipped-optimal laws.
+    v_max, v_overdrive, v_backdrive : float
+        Commands, V.
+    i_on : float, optional
+        Operating current of ODCOC, A (default ``v_max`` × 1 A/V).
+    on_fraction, off_fraction : float
+        ODCOC switch-over currents as fractions of ``i_on``.
+    prefilter : AccelerationPrefilter, optional
+        Low-pass on the accelerations before the regulator (clipped-optimal laws).
+
+    Returns
+    -------
+    PassiveLaw, ClippedOptimalLaw or OverdrivenClippedOptimalLaw
+    """
+    if name == "passive-on":
+        return PassiveLaw(v_max, name)
+    if name == "passive-off":
+        return PassiveLaw(0.0, name)
+    if name not in DAMPER_LAWS:
+        raise InputError(f"damper.control={name!r}: expected one of {', '.join(DAMPER_LAWS)}")
+    if regulator is None:
+        raise InputError(f"damper law {name!r} needs an LQG regulator")
+    if name == "clipped-optimal":
+        return ClippedOptimalLaw(regulator, v_max, prefilter)
+    return OverdrivenClippedOptimalLaw(regulator, v_max, v_overdrive, v_backdrive,
+                                       v_max if i_on is None else i_on, on_fraction, off_fraction,
+                                       prefilter)
+
+
+def lqr_band_limited_check(model: ControlledStructure, regulator: LQGRegulator,
+                           duration_s: float = 30.0, rms: float = 1.0, band_hz: float = 20.0,
+                           seed: int = 0) -> dict:
+    """The regulator with ideal actuators under a band-limited white-noise ground motion.
+
+    The seed chose its weights by simulating the design with a 20-Hz
+    band-limited white noise; this is that check: RMS absolute floor
+    accelerations with the LQG-controlled ideal forces, against uncontrolled.
+
+    Parameters
+    ----------
+    model : ControlledStructure
+    regulator : LQGRegulator
+        Designed for ``model`` (its copy is used).
+    duration_s : float
+        Length of the noise, s.
+    rms : float
+        RMS of the ground acceleration, m/s².
+    band_hz : float
+        Band of the noise, Hz.
+    seed : int
+        Noise seed.
+
+    Returns
+    -------
+    dict
+        ``{"rms_acc_ratio": max RMS acceleration controlled / uncontrolled,
+        "peak_force_n": largest ideal force}``.
+    """
+    from vlab.identification import band_limited_noise
+    dt = regulator.dt
+    n = int(round(duration_s / dt))
+    ug = band_limited_noise(n, dt, band_hz, rms=rms, seed=seed)
+    a, b, e, cy, dy = model.state_space()
+    nf = b.shape[1]
+    sysd = ct.c2d(ct.ss(a, np.hstack([b, e]), cy, np.hstack([dy, np.zeros((cy.shape[0], 1))])), dt)
+    ad, bd = np.asarray(sysd.A), np.asarray(sysd.B)
+    reg = regulator.copy()
+    z = np.zeros(a.shape[0])
+    zu = np.zeros(a.shape[0])
+    f = np.zeros(nf)
+    acc_c = np.zeros((n, cy.shape[0]))
+    acc_u = np.zeros((n, cy.shape[0]))
+    fmax = 0.0
+    for k in range(n):
+        y = cy @ z + dy @ f
+        acc_c[k] = y
+        acc_u[k] = cy @ zu
+        f = reg.step(y, f).copy()
+        fmax = max(fmax, float(np.max(np.abs(f))))
+        z = ad @ z + bd @ np.concatenate([f, [ug[k]]])
+        zu = ad @ zu + bd[:, nf:] @ [ug[k]]
+    r_c = np.sqrt(np.mean(acc_c ** 2, axis=0)).max()
+    r_u = np.sqrt(np.mean(acc_u ** 2, axis=0)).max()
+    return {"rms_acc_ratio": float(r_c / r_u), "peak_force_n": fmax}
+

@@ -1,0 +1,121 @@
+"""A displacement partition with several actuators on one physical substructure (seed 002).
+
+The whole structure ``M ẍ + C ẋ + K x = −M ι ü_g`` is split as in the seed's
+eqs. (2)–(4): ``M = M_a + M_p`` and so on, the physical part tested in the
+lab on a fixed base. The computational substructure integrates::
+
+    M_a ẍ + C_a ẋ + K_a x = −(M_a + M_p) ι ü_g − F_M
+
+where ``F_M`` are the forces measured by the actuators' load cells on the
+interface DOFs: the physical substructure's restoring, damping and inertia
+forces (``M_p ẍ + C_p ẋ + K_p x``) including those of any device in it. The
+ground acceleration acts on the *total* mass because the physical specimen
+does not feel it (no shake table). Every step the integrator predicts the
+interface displacements, the actuators impose them, and the measured forces
+close the step (explicit, as in the seed's RK4 state-space block).
+
+An ideal loading system can instead measure only the specimen's restoring
+and damping forces (its floors are then kinematically driven); the
+partition then carries the interface inertia ``M_p`` itself (pass
+``computational`` with ``M_a + M_p``): the two splittings are the same whole
+structure.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from vlab.errors import InputError
+from vlab.hybrid.structure import LinearStructure
+
+__all__ = ["MultiActuatorPartition"]
+
+
+class MultiActuatorPartition:
+    """Computed structure, several displacement-controlled actuators, measured forces back.
+
+    Parameters
+    ----------
+    computational : LinearStructure
+        The computational substructure over the DOFs of the whole structure's
+        floors (``M`` the computed mass on each).
+    integrator : vlab.hybrid.integrators.Integrator
+        Integrator of ``computational`` at the loop step.
+    interface_dofs : sequence of int
+        DOF of ``computational`` driven by each actuator channel.
+    channels : sequence of str
+        Channel names, one per interface DOF (``act1`` …).
+    ground_mass : ndarray, shape (n,)
+        ``(M_a + M_p) ι``: the mass on which the ground acceleration acts, kg.
+    ground_acc : ndarray
+        Ground acceleration at every loop step, m/s² (``ground_acc[n]`` at
+        ``t = n·Δt``; one more sample than steps).
+    floor_names : sequence of str, optional
+        Names of the DOFs in the record (default ``floor1`` …).
+    """
+
+    def __init__(self, computational: LinearStructure, integrator, interface_dofs: Sequence[int],
+                 channels: Sequence[str], ground_mass: np.ndarray, ground_acc: np.ndarray,
+                 floor_names: Sequence[str] | None = None) -> None:
+        n = computational.n_dof
+        self.structure = computational
+        self.integrator = integrator
+        self.iface = np.asarray(interface_dofs, int)
+        if len(channels) != self.iface.size:
+            raise InputError(f"one channel name per interface DOF: {len(channels)} names for "
+                             f"{self.iface.size} DOFs")
+        if np.any(self.iface < 0) or np.any(self.iface >= n):
+            raise InputError(f"interface DOFs {self.iface.tolist()} outside 0..{n - 1}")
+        self.channels = tuple(channels)
+        gm = np.asarray(ground_mass, float).reshape(-1)
+        if gm.shape != (n,):
+            raise InputError(f"ground_mass must have {n} entries, found {gm.shape}")
+        self._minus_gm = -gm
+        self.ground_acc = ground_acc
+        self.names = tuple(floor_names) if floor_names is not None else tuple(
+            f"floor{i + 1}" for i in range(n))
+        self._load = np.zeros(n)
+        self.interface_force = np.zeros(self.iface.size)
+        self.integrator.reset()
+        self._cols: list[int] = []
+
+    def columns(self) -> list[str]:
+        """Record columns written by the partition."""
+        cols = ["ground_acc"]
+        for nm in self.names:
+            cols += [f"comp.{nm}.disp", f"comp.{nm}.vel", f"comp.{nm}.rel_acc"]
+        cols += [f"{ch}.interface_force" for ch in self.channels]
+        return cols
+
+    def bind(self, record) -> None:
+        """Look up the record's column indices once."""
+        self._cols = [record.col(c) for c in self.columns()]
+
+    def propose(self, n: int, targets: np.ndarray) -> None:
+        """Interface displacements at the end of step ``n`` from the explicit prediction."""
+        x = self.integrator.predict()
+        targets[:] = x[self.iface]
+
+    def commit(self, n: int, interface: np.ndarray) -> None:
+        """``interface``: the measured forces on the interface DOFs (N); finish the step."""
+        load = self._load
+        np.multiply(self._minus_gm, self.ground_acc[n + 1], out=load)
+        self.interface_force[:] = interface
+        load[self.iface] -= interface
+        self.integrator.commit(load)
+
+    def record(self, n: int, row: np.ndarray) -> None:
+        """Ground motion, computed floors, interface forces."""
+        cols = self._cols
+        row[cols[0]] = self.ground_acc[n + 1]
+        x, v, a = self.integrator.x, self.integrator.v, self.integrator.a
+        j = 1
+        for i in range(len(x)):
+            row[cols[j]] = x[i]
+            row[cols[j + 1]] = v[i]
+            row[cols[j + 2]] = a[i]
+            j += 3
+        for k in range(self.iface.size):
+            row[cols[j + k]] = self.interface_force[k]
