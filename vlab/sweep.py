@@ -112,6 +112,7 @@ def flatten_report(report: Mapping) -> dict:
         ``.peak_error_pct``, ``peaks.NAME``, ``tracking.CH.delay_ms`` /
         ``.rms_error_pct`` / ``.peak_error_pct``, ``limits.CH.stroke`` /
         ``.velocity`` / ``.force`` (the peaks; capacities are in sweep.json),
+        ``benchmark.J…`` / ``criteria.J…`` where the lab reports them,
         ``real_time_factor``, ``wall_s``.
     """
     row: dict = {"status": report.get("status"), "abort_reason": report.get("abort_reason") or ""}
@@ -126,6 +127,10 @@ def flatten_report(report: Mapping) -> dict:
     for ch, v in report.get("limits", {}).items():
         for k, x in v.items():
             row[f"limits.{ch}.{k}"] = x[0] if isinstance(x, (list, tuple)) else x
+    for key in ("benchmark", "criteria"):  # lab evaluation criteria (vRTHS J1–J9, Lehigh J1–J8)
+        for k, x in (report.get(key) or {}).items():
+            if isinstance(x, (int, float)):
+                row[f"{key}.{k}"] = x
     t = report.get("timing", {})
     row["real_time_factor"] = t.get("real_time_factor")
     row["wall_s"] = t.get("wall_s")
