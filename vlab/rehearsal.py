@@ -19,6 +19,7 @@ from vlab.labs import Preset, get_preset
 from vlab.motion import Motion, load_motion
 from vlab.params import ParamSet
 from vlab.record import Record
+from vlab.specimen import substeps_per_control_step
 
 G = 9.80665
 
@@ -212,12 +213,10 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     -------
     Result
     """
-    record_path = record
     preset = get_preset(lab)
     p = ParamSet(preset.params, overrides)
     mod = preset.module
     dt, dt_phys = mod.loop_steps(p)
-    from vlab.specimen import substeps_per_control_step
     substeps_per_control_step(dt, dt_phys)
     mot = prepare_motion(preset, motion, pga_g, time_scale, duration, seed)
     on_loop = mot.resampled(dt)
@@ -244,24 +243,23 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     if n > 1:
         for ch in preset.actuators:
             tracking[ch] = _track(rec[f"{ch}.target"], rec[f"{ch}.measured"], dt)
-    peaks = {f"hybrid.{o}": float(np.max(np.abs(rec[f'hybrid.{o}']))) if n else 0.0
-             for o in outputs}
+    def peak(column: str) -> float:
+        return float(np.max(np.abs(rec[column]))) if n else 0.0
+
     limits = {}
     if not ideal:
         for ch, spec in zip(preset.actuators, mod.actuator_specs(p)):
-            peak = (lambda c: float(np.max(np.abs(rec[c]))) if n else 0.0)
             limits[ch] = {"stroke": [peak(f"{ch}.stroke"), spec.stroke_m],
                           "velocity": [peak(f"{ch}.velocity"), spec.velocity_capacity_m_s],
                           "force": [peak(f"{ch}.force"), spec.force_capacity_n]}
+    names = {ch: getattr(c, "name", type(c).__name__) for ch, c in comps.items()}
     simulated = n * dt
     report = {
         "lab": preset.id,
         "status": outcome.status,
         "abort_reason": outcome.abort_reason,
         "ideal": bool(ideal),
-        "compensator": None if ideal else
-        {ch: getattr(c, "name", type(c).__name__) for ch, c in comps.items()}
-        if isinstance(comp, dict) else getattr(comp, "name", type(comp).__name__),
+        "compensator": None if ideal else names if isinstance(comp, dict) else names[preset.primary_channel],
         "seed": seed,
         "parameters": p.changed(),
         "motion": {"name": mot.name, "pga_g": float(mot.pga_g), "dt_s": float(mot.dt),
@@ -274,7 +272,7 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
                          "peak_error_pct": round(v.peak_error_pct, 3)} for k, v in tracking.items()},
         "accuracy": _accuracy(rec, "reference", outputs) if n > 1 else {},
         "accuracy_vs_target_motion": _accuracy(rec, "reference_target", outputs) if n > 1 else {},
-        "peaks": peaks,
+        "peaks": {f"hybrid.{o}": peak(f"hybrid.{o}") for o in outputs},
         "limits": limits,
     }
     report.update(info)
@@ -283,10 +281,10 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     result = Result(report=report, record=rec, status=outcome.status,
                     abort_reason=outcome.abort_reason, tracking=tracking, preset=preset, params=p,
                     model=loading.specimen.model, qpos=test.qpos)
-    if record_path is not None:
+    if record is not None:
         from vlab.recording import write_recording
         t0 = time.perf_counter()
-        write_recording(result, record_path)
+        write_recording(result, record)
         report["timing"]["record_s"] = time.perf_counter() - t0
-        report["recording"] = str(record_path)
+        report["recording"] = str(record)
     return result
