@@ -135,3 +135,17 @@ def parse_assignments(items: Iterable[str]) -> dict[str, str]:
             raise InputError(f"--set {item!r}: expected KEY=VALUE, e.g. --set loop.rate_hz=2048")
         out[key.strip()] = value.strip()
     return out
+
+
+def loop_steps(p: ParamSet, substeps: int = 5) -> tuple[float, float]:
+    """Control step and physics step, s, from ``loop.rate_hz`` and ``loop.dt_physics_s``.
+
+    Parameters
+    ----------
+    p : ParamSet
+        A preset's values (declaring both keys).
+    substeps : int
+        Physics steps per control step when ``loop.dt_physics_s`` is 0 (automatic).
+    """
+    dt = 1.0 / p["loop.rate_hz"]
+    return dt, p["loop.dt_physics_s"] or dt / substeps

@@ -38,6 +38,7 @@ from vlab.loading.interlocks import ActuatorInterlocks
 from vlab.loading.sensors import Sensor, SensorArray
 from vlab.loading.servo import TableServo, TableServoSettings
 from vlab.loading.table import displacement_reference
+from vlab import params
 from vlab.params import Param, ParamSet
 from vlab.specimen import Specimen
 from vlab.record import WritesColumns
@@ -114,25 +115,14 @@ def whole_structure(p: ParamSet) -> LinearStructure:
 
 
 def loop_steps(p: ParamSet) -> tuple[float, float]:
-    """Control step and physics step, s."""
-    dt = 1.0 / p["loop.rate_hz"]
-    dtp = p["loop.dt_physics_s"] or dt / 5
-    return dt, dtp
+    """Control step and physics step (automatic: five substeps), s."""
+    return params.loop_steps(p, 5)
 
 
 def actuator_specs(p: ParamSet) -> tuple[HydraulicActuatorSpec, HydraulicActuatorSpec]:
     """Table and force actuators."""
-    common = dict(bulk_modulus_pa=p["hydraulics.bulk_modulus"],
-                  supply_pressure_pa=p["hydraulics.supply_pressure"],
-                  valve_time_constant_s=p["hydraulics.valve_time_constant"])
-    table = HydraulicActuatorSpec(piston_area_m2=p["table.piston_area"], oil_volume_m3=3e-4,
-                                  rated_flow_m3_s=p["table.rated_flow"], leakage_m3_s_pa=2e-12,
-                                  stroke_m=p["table.stroke"], **common)
-    force = HydraulicActuatorSpec(piston_area_m2=p["force.piston_area"],
-                                  oil_volume_m3=p["force.oil_volume"],
-                                  rated_flow_m3_s=p["force.rated_flow"], leakage_m3_s_pa=1e-12,
-                                  stroke_m=p["force.stroke"], **common)
-    return table, force
+    return (HydraulicActuatorSpec.from_params(p, "table", 2e-12, oil_volume_m3=3e-4),
+            HydraulicActuatorSpec.from_params(p, "force", 1e-12))
 
 
 def build_physical(p: ParamSet, ideal: bool = False) -> mujoco.MjSpec:

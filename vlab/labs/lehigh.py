@@ -124,6 +124,7 @@ from vlab.loading.hydraulics import HydraulicActuatorSpec, ServoValve
 from vlab.loading.interlocks import ActuatorInterlocks
 from vlab.loading.sensors import Sensor, SensorArray
 from vlab.loading.servo import TableServo, TableServoSettings
+from vlab import params
 from vlab.params import Param, ParamSet
 from vlab.specimen import DivergenceError, Specimen
 
@@ -448,9 +449,8 @@ class LehighLab:
 
     # ---------------------------------------------------------------- protocol
     def loop_steps(self, p: ParamSet) -> tuple[float, float]:
-        """Control step and physics step, s."""
-        dt = 1.0 / p["loop.rate_hz"]
-        return dt, p["loop.dt_physics_s"] or dt / 8
+        """Control step and physics step (automatic: eight substeps), s."""
+        return params.loop_steps(p, 8)
 
     def actuator_specs(self, p: ParamSet) -> tuple:
         """The three actuators (identical)."""

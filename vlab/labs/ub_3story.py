@@ -70,6 +70,7 @@ from vlab.loading.interlocks import ActuatorInterlocks
 from vlab.loading.sensors import Sensor, SensorArray
 from vlab.loading.servo import TableServo, TableServoSettings
 from vlab.loading.table import displacement_reference
+from vlab import params
 from vlab.params import Param, ParamSet
 from vlab.specimen import Specimen
 from vlab.record import WritesColumns
@@ -224,24 +225,14 @@ def built_mass(p: ParamSet) -> float:
 
 
 def loop_steps(p: ParamSet) -> tuple[float, float]:
-    """Control step and physics step, s."""
-    dt = 1.0 / p["loop.rate_hz"]
-    return dt, p["loop.dt_physics_s"] or dt / 5
+    """Control step and physics step (automatic: five substeps), s."""
+    return params.loop_steps(p, 5)
 
 
 def actuator_specs(p: ParamSet) -> tuple[HydraulicActuatorSpec, HydraulicActuatorSpec]:
     """Table and actuator hydraulics."""
-    common = dict(bulk_modulus_pa=p["hydraulics.bulk_modulus"],
-                  supply_pressure_pa=p["hydraulics.supply_pressure"],
-                  valve_time_constant_s=p["hydraulics.valve_time_constant"])
-    table = HydraulicActuatorSpec(piston_area_m2=p["table.piston_area"], oil_volume_m3=3e-4,
-                                  rated_flow_m3_s=p["table.rated_flow"], leakage_m3_s_pa=2e-12,
-                                  stroke_m=p["table.stroke"], **common)
-    act = HydraulicActuatorSpec(piston_area_m2=p["actuator.piston_area"],
-                                oil_volume_m3=p["actuator.oil_volume"],
-                                rated_flow_m3_s=p["actuator.rated_flow"], leakage_m3_s_pa=1e-12,
-                                stroke_m=p["actuator.stroke"], **common)
-    return table, act
+    return (HydraulicActuatorSpec.from_params(p, "table", 2e-12, oil_volume_m3=3e-4),
+            HydraulicActuatorSpec.from_params(p, "actuator", 1e-12))
 
 
 def coupling_stiffness(p: ParamSet) -> float:

@@ -69,6 +69,35 @@ class HydraulicActuatorSpec:
     stroke_m: float
     voltage_limit_v: float = 10.0
 
+    @classmethod
+    def from_params(cls, p, prefix: str, leakage_m3_s_pa: float,
+                    oil_volume_m3: float | None = None) -> "HydraulicActuatorSpec":
+        """An actuator from a preset's parameters.
+
+        Reads ``PREFIX.piston_area``, ``PREFIX.rated_flow``, ``PREFIX.stroke`` (and
+        ``PREFIX.oil_volume`` unless ``oil_volume_m3`` is given) and the shared
+        ``hydraulics.bulk_modulus``, ``hydraulics.supply_pressure``,
+        ``hydraulics.valve_time_constant``.
+
+        Parameters
+        ----------
+        p : vlab.params.ParamSet
+            The preset's parameter values.
+        prefix : str
+            The actuator's key prefix (``table``, ``force`` …).
+        leakage_m3_s_pa : float
+            Leakage coefficient, m³/(s·Pa).
+        oil_volume_m3 : float, optional
+            Chamber volume, m³, when it is not a parameter.
+        """
+        return cls(piston_area_m2=p[f"{prefix}.piston_area"],
+                   oil_volume_m3=p[f"{prefix}.oil_volume"] if oil_volume_m3 is None else oil_volume_m3,
+                   bulk_modulus_pa=p["hydraulics.bulk_modulus"],
+                   supply_pressure_pa=p["hydraulics.supply_pressure"],
+                   rated_flow_m3_s=p[f"{prefix}.rated_flow"],
+                   valve_time_constant_s=p["hydraulics.valve_time_constant"],
+                   leakage_m3_s_pa=leakage_m3_s_pa, stroke_m=p[f"{prefix}.stroke"])
+
     @property
     def oil_stiffness_n_m(self) -> float:
         """Oil-column stiffness ``k_h = 4 β_e A² / V_t``, N/m."""
