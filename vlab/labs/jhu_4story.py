@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import math
 
 import mujoco
 import numpy as np
@@ -33,7 +32,8 @@ from vlab.hybrid.integrators import make_integrator
 from vlab.hybrid.partition import ForceBasedPartition
 from vlab.hybrid.reference import simulate_linear
 from vlab.hybrid.structure import LinearStructure, shear_building
-from vlab.loading.hydraulics import HydraulicActuatorSpec, ServoValve
+from vlab.loading.hydraulics import (HydraulicActuatorSpec, ServoValve,
+                                     add_ram_through_load_cell)
 from vlab.loading.interlocks import ActuatorInterlocks
 from vlab.loading.sensors import Sensor, SensorArray
 from vlab.loading.servo import TableServo, TableServoSettings
@@ -168,19 +168,11 @@ def build_physical(p: ParamSet, ideal: bool = False) -> mujoco.MjSpec:
                     objname="storey1")
     if ideal:
         return spec
-    k_lc, m_ram = p["force.load_cell_stiffness"], p["force.ram_mass"]
-    ram = floor.add_body(name="ram", pos=[0.32, 0, 0])
-    ram.add_joint(name="load_cell", type=slide, axis=[1, 0, 0], stiffness=k_lc,
-                  damping=2 * 0.02 * math.sqrt(k_lc * m_ram))
-    ram.add_geom(name="ram", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.025, 0, 0],
-                 fromto=[0.02, 0, 0, 0.58, 0, 0], mass=m_ram, rgba=[0.7, 0.7, 0.75, 1],
-                 contype=0, conaffinity=0)
-    piston = spec.add_tendon(name="force_piston")
-    for joint in ("table", "storey1", "load_cell"):
-        piston.wrap_joint(joint, 1.0)
     table_act, force_act = actuator_specs(p)
     table_act.add_to_spec(spec, "table", "table", on_tendon=False)
-    force_act.add_to_spec(spec, "force", "force_piston", on_tendon=True)
+    add_ram_through_load_cell(spec, floor, force_act, "force", ("table", "storey1"),
+                              p["force.load_cell_stiffness"], p["force.ram_mass"],
+                              x=0.32, length=0.58, radius=0.025)
     spec.add_sensor(name="table_lvdt", type=S.mjSENS_JOINTPOS, objtype=OBJ.mjOBJ_JOINT,
                     objname="table")
     spec.add_sensor(name="table_acc", type=S.mjSENS_ACCELEROMETER, objtype=OBJ.mjOBJ_SITE,

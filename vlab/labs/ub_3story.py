@@ -65,7 +65,8 @@ from vlab.hybrid.reference import simulate_linear
 from vlab.hybrid.structure import LinearStructure
 from vlab.hybrid.unified import (LoadSplit, ThreeWayPartition, UnifiedPartition,
                                  partition_shear_building, reduce_top)
-from vlab.loading.hydraulics import HydraulicActuatorSpec, ServoValve
+from vlab.loading.hydraulics import (HydraulicActuatorSpec, ServoValve,
+                                     add_ram_through_load_cell)
 from vlab.loading.interlocks import ActuatorInterlocks
 from vlab.loading.sensors import Sensor, SensorArray
 from vlab.loading.servo import TableServo, TableServoSettings
@@ -297,19 +298,11 @@ def build_physical(p: ParamSet, ideal: bool = False) -> mujoco.MjSpec:
                     objname="columns")
     if ideal:
         return spec
-    k_c, m_ram = coupling_stiffness(p), p["actuator.ram_mass"]
-    ram = floor.add_body(name="ram", pos=[0.27, 0, 0])
-    ram.add_joint(name="load_cell", type=slide, axis=[1, 0, 0], stiffness=k_c,
-                  damping=2 * 0.02 * math.sqrt(k_c * m_ram))
-    ram.add_geom(name="ram", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.02, 0, 0],
-                 fromto=[0.02, 0, 0, 0.52, 0, 0], mass=m_ram, rgba=[0.7, 0.7, 0.75, 1],
-                 contype=0, conaffinity=0)
-    piston = spec.add_tendon(name="actuator_piston")
-    for joint in ("table", "storey2", "load_cell"):
-        piston.wrap_joint(joint, 1.0)
     table_act, act = actuator_specs(p)
     table_act.add_to_spec(spec, "table", "table", on_tendon=False)
-    act.add_to_spec(spec, "actuator", "actuator_piston", on_tendon=True)
+    add_ram_through_load_cell(spec, floor, act, "actuator", ("table", "storey2"),
+                              coupling_stiffness(p), p["actuator.ram_mass"],
+                              x=0.27, length=0.52, radius=0.02)
     for name, typ, ot, on in (("table_lvdt", S.mjSENS_JOINTPOS, OBJ.mjOBJ_JOINT, "table"),
                               ("table_acc", S.mjSENS_ACCELEROMETER, OBJ.mjOBJ_SITE, "table_acc"),
                               ("table_dp", S.mjSENS_ACTUATORFRC, OBJ.mjOBJ_ACTUATOR, "table"),

@@ -143,6 +143,49 @@ class HydraulicActuatorSpec:
         act.ctrllimited = False
 
 
+def add_ram_through_load_cell(spec: mujoco.MjSpec, floor, actuator: HydraulicActuatorSpec,
+                              name: str, chain: tuple[str, ...], load_cell_stiffness: float,
+                              ram_mass: float, x: float, length: float, radius: float) -> None:
+    """A force actuator on a reaction frame pushing on ``floor`` through a load cell.
+
+    The ram is a body on a stiff slide joint ``load_cell`` (2 % damped) under
+    ``floor``; its absolute position — the slide joints ``chain`` from the
+    ground up to ``floor``, plus the load cell — is the tendon ``NAME_piston``,
+    on which the actuator's oil column acts (:meth:`HydraulicActuatorSpec.add_to_spec`).
+    The load-cell force is ``load_cell_stiffness`` times the joint's position.
+
+    Parameters
+    ----------
+    spec : mujoco.MjSpec
+        The model under construction.
+    floor : mujoco.MjsBody
+        The body the ram pushes on.
+    actuator : HydraulicActuatorSpec
+        The actuator's hydraulics.
+    name : str
+        Actuator name (the tendon is ``NAME_piston``).
+    chain : tuple of str
+        Slide joints from the ground to ``floor``.
+    load_cell_stiffness : float
+        N/m.
+    ram_mass : float
+        kg.
+    x, length, radius : float
+        Where the ram starts on the floor, its length and radius, m (drawing only).
+    """
+    ram = floor.add_body(name="ram", pos=[x, 0, 0])
+    ram.add_joint(name="load_cell", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0],
+                  stiffness=load_cell_stiffness,
+                  damping=2 * 0.02 * math.sqrt(load_cell_stiffness * ram_mass))
+    ram.add_geom(name="ram", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[radius, 0, 0],
+                 fromto=[0.02, 0, 0, length, 0, 0], mass=ram_mass, rgba=[0.7, 0.7, 0.75, 1],
+                 contype=0, conaffinity=0)
+    piston = spec.add_tendon(name=f"{name}_piston")
+    for joint in (*chain, "load_cell"):
+        piston.wrap_joint(joint, 1.0)
+    actuator.add_to_spec(spec, name, f"{name}_piston", on_tendon=True)
+
+
 class ServoValve:
     """The Python-side state of one actuator: spool position and flow.
 
