@@ -118,6 +118,39 @@ def loop_delay_figures(target: np.ndarray, measured: np.ndarray, dt: float, f_hz
             "mean_phase_delay_s": mean, "xcorr_delay_s": delay_by_xcorr(u, y, dt)}
 
 
+def delay_verdict(tau_cr_s: float, f_cr_hz: float, figures: Mapping[str, float],
+                  loop: str = "loop") -> dict:
+    """The stability keys every ``stability`` hook reports, from the critical delay and the
+    delay figures of the compensated loop (:func:`loop_delay_figures`).
+
+    Parameters
+    ----------
+    tau_cr_s : float
+        Critical pure delay of the partition, s.
+    f_cr_hz : float
+        Its crossing frequency, Hz.
+    figures : mapping
+        :func:`loop_delay_figures` of the compensated loop; the expected delay is its
+        phase delay at the critical frequency.
+    loop : str
+        What the loop is called in ``expected_delay_definition``.
+    """
+    expected = figures["phase_delay_at_critical_s"]
+    return {
+        "critical_delay_ms": 1e3 * tau_cr_s,
+        "critical_frequency_hz": f_cr_hz,
+        "expected_delay_ms": 1e3 * expected,
+        "expected_delay_definition": f"phase delay of the compensated {loop} at the critical "
+                                     "frequency, measured on the virtual set-up",
+        "expected_delay_xcorr_ms": 1e3 * figures["xcorr_delay_s"],
+        "expected_mean_phase_delay_ms": 1e3 * figures["mean_phase_delay_s"],
+        "loop_gain_at_critical": figures["gain_at_critical"],
+        "stable": bool(expected < tau_cr_s),
+        "margin_ms": 1e3 * (tau_cr_s - expected),
+        "delay_ratio": expected / tau_cr_s if tau_cr_s > 0 else float("inf"),
+    }
+
+
 def compensator_factory(preset, spec: Any = None):
     """A callable making the compensator ``spec`` of a preset's primary channel.
 
@@ -489,7 +522,6 @@ def jhu_stability(p, compensator=None, seed: Optional[int] = None,
     target = ident.band_limited_noise(n, dt, 15.0, rms=JHU_FORCE_RMS_N, f_lo=0.3, seed=s)
     measured = _jhu_force_loop_run(p, target, None if name == "none" else comp, s + 1)
     fig = loop_delay_figures(target, measured, dt, f_cr, skip_s=2.0)
-    expected = fig["phase_delay_at_critical_s"]
     ident_res = jhu_identify(p, None)
     gf = ident_res["model"]
     with warnings.catch_warnings(record=True) as caught:
@@ -505,17 +537,7 @@ def jhu_stability(p, compensator=None, seed: Optional[int] = None,
                     "storeys driven by floor 1's acceleration; pure delay on the interface "
                     "force (vlab.stability.critical_delay_interface, callable impedance)",
         "compensator": name,
-        "critical_delay_ms": 1e3 * tau,
-        "critical_frequency_hz": f_cr,
-        "expected_delay_ms": 1e3 * expected,
-        "expected_delay_definition": "phase delay of the compensated force loop at the "
-                                     "critical frequency, measured on the virtual set-up",
-        "expected_delay_xcorr_ms": 1e3 * fig["xcorr_delay_s"],
-        "expected_mean_phase_delay_ms": 1e3 * fig["mean_phase_delay_s"],
-        "loop_gain_at_critical": fig["gain_at_critical"],
-        "stable": bool(expected < tau),
-        "margin_ms": 1e3 * (tau - expected),
-        "delay_ratio": expected / tau if tau > 0 else float("inf"),
+        **delay_verdict(tau, f_cr, fig, "force loop"),
         "delay_margin_with_plant_ms": 0.0 if unstable0 else 1e3 * extra,
         "stable_with_plant_model": not unstable0,
         "plant_model": "closed force loop identified on the virtual set-up (uncompensated)",

@@ -1421,7 +1421,8 @@ def stability(p: ParamSet, compensator=None, seed: int | None = None,
 
     from vlab.identification import phase_delay
     from vlab.labs import get_preset
-    from vlab.planning import compensator_factory, loop_delay_figures, summarise_samples
+    from vlab.planning import (compensator_factory, delay_verdict, loop_delay_figures,
+                               summarise_samples)
     from vlab.stability import critical_delay_interface, impedance
 
     preset = get_preset("vrths-benchmark")
@@ -1442,7 +1443,6 @@ def stability(p: ParamSet, compensator=None, seed: int | None = None,
     target = _loop_target(dt, 16.0, 3)
     measured = compensated_loop(p, pp, comp, target)
     fig = loop_delay_figures(target, measured, dt, f_cr, skip_s=4.0)
-    expected = fig["phase_delay_at_critical_s"]
     out = {
         "lab": "vrths-benchmark",
         "analysis": "displacement partition, one interface DOF (DOF 1): critical pure delay of "
@@ -1451,17 +1451,7 @@ def stability(p: ParamSet, compensator=None, seed: int | None = None,
         "case": int(p["case"]),
         "compensator": name,
         "actuator_model": p["actuator.model"],
-        "critical_delay_ms": 1e3 * tau,
-        "critical_frequency_hz": f_cr,
-        "expected_delay_ms": 1e3 * expected,
-        "expected_delay_definition": "phase delay of the compensated loop at the critical "
-                                     "frequency, measured on the virtual set-up",
-        "expected_delay_xcorr_ms": 1e3 * fig["xcorr_delay_s"],
-        "expected_mean_phase_delay_ms": 1e3 * fig["mean_phase_delay_s"],
-        "loop_gain_at_critical": fig["gain_at_critical"],
-        "stable": bool(expected < tau),
-        "margin_ms": 1e3 * (tau - expected),
-        "delay_ratio": expected / tau if tau > 0 else float("inf"),
+        **delay_verdict(tau, f_cr, fig),
         "plant": {"sampled": pp != nom, **pp.as_dict()},
     }
     if name == "none" and not pure:
