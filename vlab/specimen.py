@@ -60,8 +60,10 @@ class Specimen:
         Physics step, s; must divide ``dt_control``.
     integrator : str
         ``"implicitfast"`` (default: stable with the stiff oil columns and the
-        actuators' velocity feedback; first order) or ``"rk4"`` (fourth order,
-        for models of springs and dashpots alone, e.g. an ideal loading system).
+        actuators' velocity feedback; first order), ``"rk4"`` (fourth order,
+        for models of springs and dashpots alone, e.g. an ideal loading system) or
+        ``"euler"`` (semi-implicit Euler, exact in the damping of multi-joint
+        tendons, which the implicit integrators only approximate).
     """
 
     def __init__(self, spec: mujoco.MjSpec, dt_control: float, dt_physics: float,
@@ -69,7 +71,8 @@ class Specimen:
         self.nsub = substeps_per_control_step(dt_control, dt_physics)
         spec.option.timestep = dt_control / self.nsub
         spec.option.integrator = {"implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
-                                  "rk4": mujoco.mjtIntegrator.mjINT_RK4}[integrator]
+                                  "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+                                  "euler": mujoco.mjtIntegrator.mjINT_EULER}[integrator]
         self.spec = spec
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)

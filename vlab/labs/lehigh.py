@@ -797,9 +797,7 @@ class DamperSpecimen(Specimen):
 
     def __init__(self, spec: mujoco.MjSpec, dt_control: float, dt_physics: float, dampers,
                  attach, prescribed=None):
-        super().__init__(spec, dt_control, dt_physics, integrator="implicitfast")
-        self.model.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
-        spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
+        super().__init__(spec, dt_control, dt_physics, integrator="euler")
         self.dampers = list(dampers)
         self.attach = [(int(u), int(lo)) for u, lo in attach]
         self.h = dt_control / self.nsub
