@@ -16,11 +16,13 @@ from vlab.identification import (
     bode_plot,
     equivalent_delay,
     fit_delay_model,
+    fit_discrete_transfer_function,
     fit_error_pct,
     fit_transfer_function,
     frequency_response,
     h1_frf,
     identify,
+    periodic_frf,
     phase_delay,
 )
 
@@ -212,6 +214,70 @@ def test_unstable_fit_is_reflected_with_warning():
     # Magnitude is kept by the reflection.
     np.testing.assert_allclose(frequency_response(model, frf.freq_hz).magnitude,
                                frf.magnitude, rtol=1e-8)
+
+
+def _closed_loop_experiment(r, plants, gains):
+    """y = Σ G_i u_i (discrete state space), u_i = r_i − k_i·y of the previous sample."""
+    ss = [ct.tf2ss(g) for g in plants]
+    mats = [(np.asarray(s.A), np.asarray(s.B)[:, 0], np.asarray(s.C)[0], float(s.D[0, 0]))
+            for s in ss]
+    x = [np.zeros(s.nstates) for s in ss]
+    n = len(r)
+    u = np.zeros((n, len(plants)))
+    y = np.zeros((n, 1))
+    y_prev = 0.0
+    for k in range(n):
+        u[k] = r[k] - np.asarray(gains) * y_prev
+        out = 0.0
+        for i, (a, b, c, d) in enumerate(mats):
+            out += c @ x[i] + d * u[k, i]
+            x[i] = a @ x[i] + b * u[k, i]
+        y[k] = y_prev = out
+    return u, y
+
+
+def test_periodic_frf_is_exact_for_a_plant_in_closed_loop():
+    # With periodic excitation and the transient periods skipped, the DFT of every
+    # later period is exact (no leakage), and using the measured inputs removes the
+    # feedback: the estimate equals G(e^{jωΔt}) to the decay of the transient.
+    g1 = ct.c2d(G_TRUE, DT, "zoh")
+    g2 = ct.c2d(ct.tf([30.0], [1, 30.0]), DT, "zoh")
+    period, n_per = 2048, 5
+    runs = []
+    for j in range(2):
+        r = np.zeros((period * n_per, 2))
+        r[:, j] = np.tile(band_limited_noise(period, DT, 300.0, seed=j), n_per)
+        runs.append(_closed_loop_experiment(r, (g1, g2), (0.3, 0.1)))
+    # the closed loop's slowest mode (≈ 8 Hz, ≈ 5 %) decays by e^(−ζω·t) ≈ 6e-3 per period
+    f, h = periodic_frf([u for u, _ in runs], [y for _, y in runs], period, DT, skip=2)
+    assert f[0] == pytest.approx(1 / (period * DT)) and h.shape == (len(f), 1, 2)
+    band = f <= 300.0
+    for i, g in enumerate((g1, g2)):
+        exact = ct.frequency_response(g, 2 * np.pi * f[band]).complex.ravel()
+        assert rel_err(h[band, 0, i], exact).max() < 1e-3
+    with pytest.raises(InputError, match="experiments"):
+        periodic_frf([runs[0][0]], [runs[0][1]], period, DT)
+    with pytest.raises(InputError, match="no period"):
+        periodic_frf([u for u, _ in runs], [y for _, y in runs], period, DT, skip=n_per)
+
+
+def test_discrete_fit_recovers_a_sampled_model_and_reflects_unstable_poles():
+    gz = ct.c2d(G_TRUE, DT, "zoh")
+    f = np.linspace(0.2, 450.0, 400)
+    frf = frequency_response(gz, f)
+    model = fit_discrete_transfer_function(frf, DT, 2, 2)
+    assert model.dt == DT
+    np.testing.assert_allclose(np.sort_complex(model.poles()), np.sort_complex(gz.poles()),
+                               rtol=1e-8)
+    assert fit_error_pct(frf, model) < 1e-6
+    unstable = ct.tf([0.05], [1.0, -1.9, 1.0201], DT)  # 0.05 z⁻²/(1 − 1.9 z⁻¹ + 1.0201 z⁻²): |p| = 1.01
+    with pytest.warns(RuntimeWarning, match="reflected"):
+        reflected = fit_discrete_transfer_function(frequency_response(unstable, f), DT, 2, 2)
+    np.testing.assert_allclose(np.abs(reflected.poles()), 1 / 1.01, rtol=1e-8)
+    np.testing.assert_allclose(frequency_response(reflected, f).magnitude,
+                               frequency_response(unstable, f).magnitude, rtol=1e-7)
+    with pytest.raises(InputError, match="Nyquist"):
+        fit_discrete_transfer_function(frf, 0.01, 2, 2)
 
 
 def test_identify_end_to_end():

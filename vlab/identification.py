@@ -10,6 +10,12 @@ hybrid test, and to check afterwards what the loop actually did:
   estimate (Levy's linearised least squares, then Sanathanan–Koerner
   iterations, on a scaled frequency axis), returned as a stable
   :class:`control.TransferFunction`;
+* :func:`mimo_frf` — the closed-loop MIMO estimate from independent
+  random excitations (joint input-output method);
+* :func:`periodic_frf` — the leakage-free MIMO estimate from periodic
+  excitation over one or more experiments;
+* :func:`fit_discrete_transfer_function` — the same kind of fit in ``z⁻¹``
+  for responses between sampled signals;
 * :func:`fit_delay_model` — a low-order rational model times a pure delay;
 * :func:`equivalent_delay` and :func:`phase_delay` — the delay read from the
   phase of a measured or modelled response;
@@ -45,7 +51,9 @@ __all__ = [
     "h1_frf",
     "frequency_response",
     "fit_transfer_function",
-    "fit_common_denominator",
+    "mimo_frf",
+    "periodic_frf",
+    "fit_discrete_transfer_function",
     "fit_delay_model",
     "fit_error_pct",
     "equivalent_delay",
@@ -306,18 +314,21 @@ def _band_mask(f: np.ndarray, fmin: float | None, fmax: float | None) -> np.ndar
     return sel
 
 
-def _tf_coeffs(tf: control.TransferFunction) -> tuple[np.ndarray, np.ndarray]:
+def _tf_coeffs(tf: control.TransferFunction, discrete_ok: bool = False
+               ) -> tuple[np.ndarray, np.ndarray]:
     if tf.ninputs != 1 or tf.noutputs != 1:
         raise InputError(f"a SISO transfer function is required; got {tf.noutputs}x{tf.ninputs}")
-    if not control.isctime(tf, strict=False):
+    if not (discrete_ok or control.isctime(tf, strict=False)):
         raise InputError(f"a continuous-time transfer function is required; got dt={tf.dt}")
     return (np.atleast_1d(np.asarray(tf.num[0][0], float)),
             np.atleast_1d(np.asarray(tf.den[0][0], float)))
 
 
 def _tf_eval(tf: control.TransferFunction, s: np.ndarray) -> np.ndarray:
-    num, den = _tf_coeffs(tf)
-    return np.polyval(num, s) / np.polyval(den, s)
+    """Response at ``s`` (a discrete model: at ``z = e^{s·dt}``)."""
+    num, den = _tf_coeffs(tf, discrete_ok=True)
+    x = s if control.isctime(tf, strict=False) else np.exp(s * tf.dt)
+    return np.polyval(num, x) / np.polyval(den, x)
 
 
 def _evaluate(model, freq_hz: np.ndarray) -> np.ndarray:
@@ -447,7 +458,8 @@ def frequency_response(model, freq_hz: np.ndarray) -> FrequencyResponse:
     Parameters
     ----------
     model : control.TransferFunction, control.StateSpace, DelayModel or callable
-        SISO continuous-time model, or any callable of complex ``s`` (rad/s).
+        SISO model (continuous, or discrete: evaluated at z = e^{jωΔt}), or any callable
+        of complex ``s`` (rad/s).
     freq_hz : array_like
         Frequencies, Hz.
 
@@ -529,28 +541,132 @@ def _stabilise(den: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return new, moved
 
 
-def fit_common_denominator(freq_hz: np.ndarray, responses: Sequence[np.ndarray], n_num: int,
-                           n_den: int, weights: Sequence[np.ndarray] | None = None,
-                           max_iter: int = 100, tol: float = 1e-10
-                           ) -> tuple[list[np.ndarray], np.ndarray]:
-    """Fit several responses of one system with shared poles: ``H_k = N_k(s)/D(s)``.
+def mimo_frf(excitations: np.ndarray, inputs: np.ndarray, outputs: np.ndarray, dt: float,
+             nperseg: int = 4096) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Closed-loop MIMO frequency response ``Y = H U`` from independent excitations.
 
-    The outputs of one plant (or one output's response to several inputs) share
-    its poles; fitting them together (Levy's linearisation, then
-    Sanathanan–Koerner iterations, on one stacked least-squares problem) keeps the
-    poles common, so ratios such as ``H_1/H_2 = N_1/N_2`` come out free of the
-    pole-fit error.
+    With feedback loops closed during the test, the plant inputs ``U`` are
+    correlated with the noise; the excitations ``R`` (added to the inputs,
+    mutually independent) are not, so ``H = S_ry·S_ru⁻¹`` per frequency is
+    unbiased (the joint input-output method).
 
     Parameters
     ----------
+    excitations : ndarray, shape (n, nr)
+    inputs : ndarray, shape (n, nu), nu == nr
+    outputs : ndarray, shape (n, ny)
+    dt : float
+        Sample interval, s.
+
+    Returns
+    -------
     freq_hz : ndarray
-        Frequencies, Hz.
-    responses : sequence of ndarray
-        Complex responses sampled at ``freq_hz``.
+    H : ndarray, shape (nf, ny, nu), complex
+    coherence : ndarray, shape (nf, ny)
+        Multiple coherence of each output with all the excitations.
+    """
+    fs = 1.0 / dt
+    nr = excitations.shape[1]
+    f, _ = signal.csd(excitations[:, 0], excitations[:, 0], fs=fs, nperseg=nperseg)
+    s_rr = np.zeros((len(f), nr, nr), complex)
+    s_ru = np.zeros((len(f), nr, inputs.shape[1]), complex)
+    s_ry = np.zeros((len(f), nr, outputs.shape[1]), complex)
+    for i in range(nr):
+        for j in range(nr):
+            s_rr[:, i, j] = signal.csd(excitations[:, i], excitations[:, j], fs=fs, nperseg=nperseg)[1]
+        for j in range(inputs.shape[1]):
+            s_ru[:, i, j] = signal.csd(excitations[:, i], inputs[:, j], fs=fs, nperseg=nperseg)[1]
+        for j in range(outputs.shape[1]):
+            s_ry[:, i, j] = signal.csd(excitations[:, i], outputs[:, j], fs=fs, nperseg=nperseg)[1]
+    h_t = np.linalg.solve(s_ru, s_ry)
+    coh = np.zeros((len(f), outputs.shape[1]))
+    for j in range(outputs.shape[1]):
+        s_yy = signal.welch(outputs[:, j], fs=fs, nperseg=nperseg)[1]
+        v = s_ry[:, :, j]
+        explained = np.real(np.einsum("fi,fij,fj->f", np.conj(v), np.linalg.inv(s_rr), v))
+        coh[:, j] = np.clip(explained / np.maximum(s_yy, 1e-300), 0.0, 1.0)
+    return f, np.transpose(h_t, (0, 2, 1)), coh
+
+
+def periodic_frf(inputs: Sequence[np.ndarray], outputs: Sequence[np.ndarray], period: int,
+                 dt: float, skip: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """MIMO frequency response from periodic excitation, one or more experiments.
+
+    Each experiment repeats one excitation period; after ``skip`` periods
+    (the transient) the responses are periodic too, so the DFT of each later
+    period is exact at the excited frequencies — no window and no leakage,
+    which a Welch estimate of a lightly damped or slowly decaying system
+    suffers from. The periods are averaged (noise falls as 1/√periods) and,
+    per frequency, ``H = Y U⁺`` over the experiments (least squares when there
+    are more experiments than inputs). The inputs are the measured plant
+    inputs, so loops closed during the test do not bias the estimate
+    (Pintelon & Schoukens, *System Identification*, ch. 2 and 7).
+
+    Parameters
+    ----------
+    inputs : sequence of ndarray, each shape (n, nu)
+        Plant inputs of every experiment (at least ``nu`` experiments whose
+        excitations differ).
+    outputs : sequence of ndarray, each shape (n, ny)
+        Plant outputs of every experiment.
+    period : int
+        Samples per excitation period.
+    dt : float
+        Sample interval, s.
+    skip : int
+        Leading periods dropped as transient.
+
+    Returns
+    -------
+    freq_hz : ndarray
+        The DFT frequencies of one period without DC, Hz.
+    H : ndarray, shape (nf, ny, nu), complex
+    """
+    if len(inputs) != len(outputs) or not inputs:
+        raise InputError(f"{len(inputs)} input and {len(outputs)} output records; give one of "
+                         "each per experiment")
+    nu = np.atleast_2d(inputs[0].T).shape[0]
+    if len(inputs) < nu:
+        raise InputError(f"{len(inputs)} experiments for {nu} inputs; need at least {nu}")
+
+    def spectrum(x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, float).reshape(len(x), -1)
+        n_per = len(x) // period - skip
+        if n_per < 1:
+            raise InputError(f"a record of {len(x)} samples holds no period of {period} "
+                             f"samples after the {skip} skipped")
+        x = x[skip * period:(skip + n_per) * period]
+        return np.fft.rfft(x.reshape(n_per, period, -1), axis=1).mean(axis=0)[1:]
+
+    u = np.stack([spectrum(x) for x in inputs], axis=-1)   # (nf, nu, n_exp)
+    y = np.stack([spectrum(x) for x in outputs], axis=-1)  # (nf, ny, n_exp)
+    h = y @ np.linalg.pinv(u)
+    return np.fft.rfftfreq(period, dt)[1:], h
+
+
+def fit_discrete_transfer_function(frf: FrequencyResponse, dt: float, n_num: int, n_den: int,
+                                   weight="relative", max_iter: int = 50,
+                                   tol: float = 1e-10) -> control.TransferFunction:
+    """Discrete-time rational fit ``B(z⁻¹)/A(z⁻¹)`` of a response sampled at ``dt``.
+
+    For a response measured between sampled signals (a digital controller's
+    output and a sampled sensor), a model in ``z`` holds the zero-order holds,
+    the computation delays and the aliasing exactly, up to Nyquist, where a
+    continuous model discretised afterwards does not. Levy's linearisation
+    (``Σ w |B − H A|²``, ``A`` monic), then Sanathanan–Koerner iterations
+    (each equation divided by ``|A_prev|``) towards the output error
+    ``Σ w |B/A − H|²``.
+
+    Parameters
+    ----------
+    frf : FrequencyResponse
+        Single-output response; frequencies below Nyquist.
+    dt : float
+        Sample interval of the model, s.
     n_num, n_den : int
-        Degree of every numerator and of the shared (monic) denominator.
-    weights : sequence of ndarray, optional
-        Weight of each response at each frequency (default: relative, 1/|H_k|²).
+        Degrees in ``z⁻¹`` of ``B`` (``b0 … b_m``) and ``A`` (``1, a1 … a_n``).
+    weight : {'coherence', 'relative', 'none'} or array_like
+        As in :func:`fit_transfer_function`.
     max_iter : int
         Largest number of SK iterations.
     tol : float
@@ -558,47 +674,57 @@ def fit_common_denominator(freq_hz: np.ndarray, responses: Sequence[np.ndarray],
 
     Returns
     -------
-    (numerators, denominator)
-        Coefficients in s, highest power first (``numpy.polyval`` order).
+    control.TransferFunction
+        Discrete (``dt``). Poles outside the unit circle are reflected
+        (``p → 1/p̄``: same magnitude response) and a :class:`RuntimeWarning`
+        says so.
     """
-    w = 2 * np.pi * np.asarray(freq_hz, float)
-    hs = [np.asarray(h, complex) for h in responses]
-    if weights is None:
-        weights = [1.0 / np.maximum(np.abs(h), 1e-300) ** 2 for h in hs]
-    w_abs = np.abs(w[w != 0])
-    w0 = float(np.sqrt(w_abs.min() * w_abs.max())) if w_abs.size else 1.0
-    sp = 1j * w / w0
-    vn = sp[:, None] ** np.arange(n_num + 1)[None, :]
-    vd = sp[:, None] ** np.arange(n_den)[None, :]
-    nb = n_num + 1
-    k = len(hs)
-    d_prev = np.ones(sp.size, complex)
+    frf = _siso(frf)
+    if n_num < 0 or n_den < 0 or int(n_num) != n_num or int(n_den) != n_den:
+        raise InputError(f"n_num={n_num}, n_den={n_den}; both must be integers >= 0")
+    if not dt > 0 or np.any(frf.freq_hz >= 0.5 / dt):
+        raise InputError(f"dt={dt} s: the response must lie below Nyquist ({0.5 / dt:g} Hz)")
+    n_num, n_den = int(n_num), int(n_den)
+    wt = _weights(frf, weight)
+    keep = wt > 0
+    if 2 * int(keep.sum()) < n_num + 1 + n_den:
+        raise InputError(f"{int(keep.sum())} usable frequencies for {n_num + 1 + n_den} "
+                         "coefficients; widen the band or lower the orders")
+    h = frf.H[keep]
+    zinv = np.exp(-2j * np.pi * frf.freq_hz[keep] * dt)
+    vb = zinv[:, None] ** np.arange(n_num + 1)[None, :]
+    va = zinv[:, None] ** np.arange(1, n_den + 1)[None, :]
+    m0 = np.hstack([vb, -h[:, None] * va])
+    sq = np.sqrt(wt[keep])
+    a_prev = np.ones(h.size, complex)
     theta = theta_prev = None
     for _ in range(max_iter):
-        blocks, rhs = [], []
-        for i, (h, wt) in enumerate(zip(hs, weights)):
-            g = np.sqrt(np.asarray(wt, float)) / np.abs(d_prev)
-            a = np.zeros((sp.size, k * nb + n_den), complex)
-            a[:, i * nb:(i + 1) * nb] = vn
-            a[:, k * nb:] = -h[:, None] * vd
-            blocks.append(a * g[:, None])
-            rhs.append(h * sp ** n_den * g)
-        a = np.vstack(blocks)
-        b = np.concatenate(rhs)
-        ar = np.vstack([a.real, a.imag])
-        br = np.concatenate([b.real, b.imag])
-        scale = np.linalg.norm(ar, axis=0)
+        g = sq / np.abs(a_prev)
+        m = np.vstack([(m0 * g[:, None]).real, (m0 * g[:, None]).imag])
+        rhs = np.concatenate([(h * g).real, (h * g).imag])
+        scale = np.linalg.norm(m, axis=0)
         scale[scale == 0] = 1.0
-        theta = np.linalg.lstsq(ar / scale, br, rcond=None)[0] / scale
-        d_prev = vd @ theta[k * nb:] + sp ** n_den
+        theta = np.linalg.lstsq(m / scale, rhs, rcond=None)[0] / scale
+        a_prev = 1.0 + va @ theta[n_num + 1:]
         if theta_prev is not None and \
                 np.linalg.norm(theta - theta_prev) < tol * np.linalg.norm(theta):
             break
         theta_prev = theta
-    den = np.concatenate([theta[k * nb:], [1.0]]) / w0 ** np.arange(n_den + 1)
-    nums = [theta[i * nb:(i + 1) * nb] / w0 ** np.arange(nb) for i in range(k)]
-    lead = den[-1]
-    return [n[::-1] / lead for n in nums], den[::-1] / lead
+    b = theta[:n_num + 1].copy()
+    b[np.abs(b) < 1e-12 * np.abs(b).max()] = 0.0  # round-off where the response has none
+    a = np.concatenate([[1.0], theta[n_num + 1:]])
+    poles = np.roots(a)
+    outside = np.abs(poles) > 1.0
+    if np.any(outside):
+        warnings.warn(f"fit_discrete_transfer_function: {int(outside.sum())} pole(s) outside the "
+                      "unit circle reflected inside (magnitude kept, phase changed); consider "
+                      "other orders or another band", RuntimeWarning, stacklevel=2)
+        g = np.prod(np.abs(poles[outside]))  # |z − p| = |p|·|z − 1/p̄| on the unit circle
+        poles[outside] = 1.0 / np.conj(poles[outside])
+        a = np.real(np.poly(poles)) * g
+    n = max(n_num, n_den)  # polynomials in z⁻¹ → powers of z, highest first
+    return control.tf(np.concatenate([b, np.zeros(n - n_num)]),
+                      np.concatenate([a, np.zeros(n - n_den)]), dt)
 
 
 def fit_transfer_function(frf: FrequencyResponse, n_num: int, n_den: int,

@@ -67,13 +67,19 @@ def test_realistic_rehearsal_meets_the_seed_figures():
 
 
 @pytest.mark.slow
-def test_decoupling_controller_reduces_table_force_interaction():
-    # small step: the linear regime in which C_D was identified (see the note on large steps)
+def test_decoupling_controller_removes_99_percent_of_the_table_force_interaction():
+    # Seed 001, Fig. 3: a table displacement step, zero force reference; 425 N → 4 N.
+    # 5 mm: the table actuator reaches half its supply pressure (its valve's square-root
+    # law matters) and the interaction (≈ 190 N) stands well above the load cell's noise
+    # (0.5 N RMS; the measured peak has a floor of ≈ 1.6 N).
     p = ParamSet(jhu.PARAMS)
-    without, _ = jhu.interaction_step_test(p, decoupling=False, step_m=0.001)
-    with_cd, _ = jhu.interaction_step_test(p, decoupling=True, step_m=0.001)
-    assert without > 20.0
-    assert with_cd < 0.15 * without  # measured ≈ 0.10 (seed: 0.01 in a linear simulation)
+    without = jhu.interaction_step_test(p, decoupling=False, step_m=0.005)
+    with_cd = jhu.interaction_step_test(p, decoupling=True, step_m=0.005)
+    assert without.peak_measured_n > 150.0
+    assert with_cd.peak_physical_n < 0.005 * without.peak_physical_n   # measured: 0.34 %
+    assert with_cd.peak_measured_n < 0.01 * without.peak_measured_n    # measured: 0.87 %
+    # the force settles back to zero (C_f's integral action through the valve)
+    assert np.abs(without.physical_n[-100:]).max() < 0.02 * without.peak_physical_n
 
 
 def test_interlock_stops_and_keeps_histories(tmp_path):

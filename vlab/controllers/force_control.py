@@ -4,80 +4,42 @@ Seed 001 (Stehman & Nakata 2014), Fig. 2: the experimental set-up is a 2-input
 (table valve ``u_d``, force valve ``u_f``) 2-output (table displacement
 ``x_g,e``, load-cell force ``f_e``) system ``H_EXP``. Three pieces are designed
 here, each from responses *identified* on the virtual set-up
-(:func:`identify_h_exp`):
+(:mod:`vlab.labs.jhu_4story`):
 
 * ``C_f``, a loop-shaped force controller on ``H_fe,uf``: the identified
   anti-resonance of the specimen (lightly damped zeros) and the oil-column
   resonance (lightly damped poles) are inverted, so that the shaped loop is
   close to the valve's integrator, then a gain is chosen for the requested
   gain and phase margins, checked on the *measured* response;
-* ``C_D = −(H_fe,ud / H_fe,uf)·PID``, the decoupling controller: since the PID's
-  output is the table valve signal ``u_d``, ``C_D`` is applied as
-  ``−(Ĥ_fe,ud/Ĥ_fe,uf)`` to ``u_d`` — the same signal path, with the ratio
-  fitted directly to the ratio of the identified responses;
+* ``C_D = −(H_fe,ud / H_fe,uf)·PID``, the decoupling controller
+  (:class:`DecouplingController`): since the PID's output is the table valve
+  signal ``u_d``, ``C_D`` acts on ``u_d``. The table valve's own known physics
+  — the spool lag and the square-root flow law under the measured load
+  pressure — is factored out of ``H_fe,ud``: ``C_D`` computes the valve's
+  flow ``q̂(u_d, P_L)`` and applies the identified linear ratio
+  ``−Ĥ_fe,q/Ĥ_fe,uf`` to it. The flow law matters: a 5 mm table step loads
+  the table actuator to half its supply pressure, where its valve delivers
+  about 30 % less flow than a linear valve would; even the exact
+  small-signal ratio, applied to ``u_d``, then removes only 45 % of the
+  interaction force, this decoupler 99.7 %;
 * a feed-forward delay compensator, the pseudo-inverse of the closed force
   loop (:class:`PseudoInverseFeedforward`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import control as ct
 import numpy as np
-from scipy import signal
 
 from vlab.controllers.base import Compensator, PlantModel
 from vlab.controllers.linear import DigitalFilter
-from vlab.identification import (FrequencyResponse, fit_delay_model, fit_error_pct,
+from vlab.identification import (FrequencyResponse, fit_delay_model,
+                                 fit_discrete_transfer_function, fit_error_pct,
                                  fit_transfer_function)
-
-
-def mimo_frf(excitations: np.ndarray, inputs: np.ndarray, outputs: np.ndarray, dt: float,
-             nperseg: int = 4096) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Closed-loop MIMO frequency response ``Y = H U`` from independent excitations.
-
-    With feedback loops closed during the test, the plant inputs ``U`` are
-    correlated with the noise; the excitations ``R`` (added to the inputs,
-    mutually independent) are not, so ``H = S_ry·S_ru⁻¹`` per frequency is
-    unbiased (the joint input-output method).
-
-    Parameters
-    ----------
-    excitations : ndarray, shape (n, nr)
-    inputs : ndarray, shape (n, nu), nu == nr
-    outputs : ndarray, shape (n, ny)
-    dt : float
-        Sample interval, s.
-
-    Returns
-    -------
-    freq_hz : ndarray
-    H : ndarray, shape (nf, ny, nu), complex
-    coherence : ndarray, shape (nf, ny)
-        Multiple coherence of each output with all the excitations.
-    """
-    fs = 1.0 / dt
-    nr = excitations.shape[1]
-    f, _ = signal.csd(excitations[:, 0], excitations[:, 0], fs=fs, nperseg=nperseg)
-    s_rr = np.zeros((len(f), nr, nr), complex)
-    s_ru = np.zeros((len(f), nr, inputs.shape[1]), complex)
-    s_ry = np.zeros((len(f), nr, outputs.shape[1]), complex)
-    for i in range(nr):
-        for j in range(nr):
-            s_rr[:, i, j] = signal.csd(excitations[:, i], excitations[:, j], fs=fs, nperseg=nperseg)[1]
-        for j in range(inputs.shape[1]):
-            s_ru[:, i, j] = signal.csd(excitations[:, i], inputs[:, j], fs=fs, nperseg=nperseg)[1]
-        for j in range(outputs.shape[1]):
-            s_ry[:, i, j] = signal.csd(excitations[:, i], outputs[:, j], fs=fs, nperseg=nperseg)[1]
-    h_t = np.linalg.solve(s_ru, s_ry)
-    coh = np.zeros((len(f), outputs.shape[1]))
-    for j in range(outputs.shape[1]):
-        s_yy = signal.welch(outputs[:, j], fs=fs, nperseg=nperseg)[1]
-        v = s_ry[:, :, j]
-        explained = np.real(np.einsum("fi,fij,fj->f", np.conj(v), np.linalg.inv(s_rr), v))
-        coh[:, j] = np.clip(explained / np.maximum(s_yy, 1e-300), 0.0, 1.0)
-    return f, np.transpose(h_t, (0, 2, 1)), coh
+from vlab.loading.hydraulics import HydraulicActuatorSpec, ServoValve
 
 
 def _quadratic(w: float, zeta: float) -> np.ndarray:
@@ -127,13 +89,17 @@ class ForceControlDesign:
     cf : control.TransferFunction
         Force controller C_f, V/N (continuous).
     decoupling : control.TransferFunction
-        ``−Ĥ_fe,ud/Ĥ_fe,uf``, applied to the table valve signal, V/V.
+        ``−Ĥ_fe,q/Ĥ_fe,uf``, discrete, applied to the table valve's modelled flow
+        (:class:`DecouplingController`), V/(m/s).
     closed_loop : FrequencyResponse
         Predicted force loop ``T = C_f H/(1 + C_f H)`` on the measured ``H_fe,uf``.
     gain_margin_db, phase_margin_deg, crossover_hz : float
         Margins of the force loop, from the measured response.
-    plant_fit_error_pct, decoupling_fit_error_pct : float
-        Relative fit errors of the identified models.
+    plant_fit_error_pct : float
+        Relative misfit of the force-plant model, %.
+    decoupling_fit_error_pct : float
+        Misfit of the decoupler's ratio weighted as it is fitted (by the force
+        an error leaves), %.
     """
 
     cf: ct.TransferFunction
@@ -146,12 +112,12 @@ class ForceControlDesign:
     decoupling_fit_error_pct: float
 
 
-def design_force_control(freq_hz: np.ndarray, h_exp: np.ndarray, fmin: float = 0.8,
-                         fmax: float = 200.0, gain_margin_db: float = 8.0,
-                         phase_margin_deg: float = 50.0, integral_hz: float = 0.0,
+def design_force_control(freq_hz: np.ndarray, h_exp: np.ndarray, flow_ratio: np.ndarray,
+                         dt: float, fmin: float = 0.8, fmax: float = 200.0,
+                         gain_margin_db: float = 8.0, phase_margin_deg: float = 50.0,
                          crossover_hz: float = 30.0, rolloff_hz: float = 150.0,
-                         decoupling_order: tuple[int, int] = (3, 4),
-                         decoupling_fmax: float = 100.0) -> ForceControlDesign:
+                         decoupling_order: tuple[int, int] = (4, 4),
+                         decoupling_fmax: float = 150.0) -> ForceControlDesign:
     """Design C_f (loop shaping on Ĥ_fe,uf) and C_D (decoupling) from identified responses.
 
     Parameters
@@ -160,20 +126,24 @@ def design_force_control(freq_hz: np.ndarray, h_exp: np.ndarray, fmin: float = 0
         Frequencies of ``h_exp``, Hz.
     h_exp : ndarray, shape (nf, 2, 2)
         ``[[H_xg,ud, H_xg,uf], [H_fe,ud, H_fe,uf]]`` identified on the set-up.
+    flow_ratio : ndarray, shape (nf,)
+        ``Ĥ_fe,q/Ĥ_fe,uf``: the force per table-valve flow ``q̂`` (the rate of
+        the table's oil-column piston position, m/s, :func:`table_flow_model`)
+        over the force per force-valve volt, identified with ``(q̂, u_f)`` as
+        the inputs, V/(m/s).
+    dt : float
+        Loop step, s (the decoupler is a discrete model at this step).
     fmin, fmax : float
-        Band trusted for fits and margins, Hz.
+        Band trusted for the force-loop fit and margins, Hz.
     gain_margin_db, phase_margin_deg : float
         Required margins of the force loop.
-    integral_hz : float
-        Corner of an integral action added to C_f, Hz (0: none — the valve already
-        integrates, so the loop is of type 1 without it).
     crossover_hz : float
         Wanted gain crossover of the force loop, Hz (the gain is lowered further
         if the margins require it).
     rolloff_hz : float
         Corner of the poles that make C_f proper, Hz.
     decoupling_order : (int, int)
-        Numerator and denominator degrees of the fitted ratio ``Ĥ_fe,ud/Ĥ_fe,uf``.
+        Degrees in ``z⁻¹`` of the numerator and denominator of the fitted ratio.
     decoupling_fmax : float
         Upper end of the band over which the ratio is fitted, Hz.
 
@@ -181,11 +151,15 @@ def design_force_control(freq_hz: np.ndarray, h_exp: np.ndarray, fmin: float = 0
     -----
     Beyond ``fmax`` the response is not known, so the loop must have rolled off
     there: ``|L(fmax)|`` is held below the gain margin as well.
+
+    The ratio is fitted in ``z`` (the decoupler runs between sampled signals)
+    with the weight ``|Ĥ_fe,uf·S|²``, ``S = 1/(1 + C_f Ĥ_fe,uf)``: a ratio
+    error ``ΔR`` leaves the force ``S·Ĥ_fe,uf·ΔR·q̂`` in the closed force
+    loop, so the fit minimises the force the decoupler fails to remove.
     """
     band = (freq_hz >= fmin) & (freq_hz <= fmax)
     f = freq_hz[band]
     h_ff = h_exp[band, 1, 1]
-    h_fd = h_exp[band, 1, 0]
     ones = np.ones(len(f))
     plant = fit_delay_model(FrequencyResponse(f, h_ff, ones), 4, n_num=2, weight="relative",
                             delay_bounds=(0.0, 0.01))
@@ -226,15 +200,61 @@ def design_force_control(freq_hz: np.ndarray, h_exp: np.ndarray, fmin: float = 0
     cf = k * shaping
     loop = k * l0
     closed = FrequencyResponse(f, loop / (1 + loop), ones)
-    ratio = FrequencyResponse(f, h_fd / h_ff, ones)
-    ratio_band = f <= min(fmax, decoupling_fmax)
-    ratio = FrequencyResponse(f[ratio_band], ratio.H[ratio_band], ones[ratio_band])
-    dec = fit_transfer_function(ratio, *decoupling_order, weight="relative")
-    dec_err = fit_error_pct(ratio, dec)
+    in_band = freq_hz <= decoupling_fmax
+    fd = freq_hz[in_band]
+    h_ffd = h_exp[in_band, 1, 1]
+    sensitivity = 1.0 / (1.0 + ct.frequency_response(cf, 2 * np.pi * fd).complex.ravel() * h_ffd)
+    ratio = FrequencyResponse(fd, flow_ratio[in_band], np.ones(len(fd)))
+    weight = np.abs(h_ffd * sensitivity) ** 2
+    dec = fit_discrete_transfer_function(ratio, dt, *decoupling_order, weight=weight)
+    dec_err = fit_error_pct(ratio, dec, weight=weight)
     return ForceControlDesign(cf=cf, decoupling=-dec, closed_loop=closed,
                               gain_margin_db=float(gm), phase_margin_deg=float(pm),
                               crossover_hz=float(fc), plant_fit_error_pct=float(plant_err),
                               decoupling_fit_error_pct=float(dec_err))
+
+
+def table_flow_model(table: HydraulicActuatorSpec, dt: float) -> ServoValve:
+    """The decoupler's model of the table valve: spool lag and square-root flow law.
+
+    The valve's datasheet physics (rated flow, spool time constant, supply
+    pressure, piston area) stepped exactly as the valve is; the leakage is
+    left out — it is a property of the actuator's oil column, which the
+    identified ratio holds. ``flow_rate(u_d, F_oil)`` gives ``q̂``, m/s.
+    """
+    return ServoValve(dataclasses.replace(table, leakage_m3_s_pa=0.0), dt)
+
+
+class DecouplingController:
+    """``C_D``: the force-valve signal that cancels the table's push on the specimen.
+
+    ``u_C = −(Ĥ_fe,q/Ĥ_fe,uf)·q̂(u_d, F_oil)`` — the table valve's flow
+    modelled from the PID output ``u_d`` and the measured table oil-column
+    force ``F_oil`` (differential pressure × area), through the identified
+    discrete ratio.
+
+    Parameters
+    ----------
+    decoupling : control.TransferFunction
+        ``−Ĥ_fe,q/Ĥ_fe,uf``, discrete at ``dt`` (:class:`ForceControlDesign`).
+    table : HydraulicActuatorSpec
+        The table actuator.
+    dt : float
+        Loop step, s.
+    """
+
+    def __init__(self, decoupling: ct.TransferFunction, table: HydraulicActuatorSpec, dt: float):
+        self.filter = DigitalFilter.from_tf(decoupling, dt)
+        self.valve = table_flow_model(table, dt)
+
+    def reset(self) -> None:
+        """Zero the filter and close the modelled spool."""
+        self.filter.reset()
+        self.valve.reset()
+
+    def step(self, u_d: float, table_oil_force: float) -> float:
+        """Force-valve signal, V, from the table valve signal (V) and oil-column force (N)."""
+        return self.filter.step(self.valve.flow_rate(u_d, table_oil_force))
 
 
 class PseudoInverseFeedforward(Compensator):

@@ -19,14 +19,15 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
 from vlab.cache import cached_design
 from vlab.controllers.base import Compensator, PlantModel
-from vlab.controllers.force_control import (ForceControlDesign, design_force_control,
-                                            mimo_frf)
+from vlab.controllers.force_control import (DecouplingController, ForceControlDesign,
+                                            design_force_control, table_flow_model)
 from vlab.controllers.linear import DigitalFilter
 from vlab.hybrid.integrators import make_integrator
 from vlab.hybrid.partition import ForceBasedPartition
@@ -38,7 +39,7 @@ from vlab.loading.interlocks import ActuatorInterlocks
 from vlab.loading.sensors import Sensor, SensorArray
 from vlab.loading.servo import TableServo, TableServoSettings
 from vlab.loading.table import displacement_reference
-from vlab import params
+from vlab import identification, params
 from vlab.params import Param, ParamSet
 from vlab.specimen import Specimen
 from vlab.record import WritesColumns
@@ -101,7 +102,15 @@ OUTPUTS = ("floor1.disp", "floor1.abs_acc", "floor2.disp", "floor2.abs_acc", "fl
            "floor3.abs_acc", "floor4.disp", "floor4.abs_acc")
 ACTUATORS = ("table", "force")
 N_STOREYS = 4
-IDENTIFICATION_S = 60.0
+#: identification: one excitation period, s, and the periods averaged after a transient one
+IDENTIFICATION_PERIOD_S = 8.192
+IDENTIFICATION_PERIODS = 10
+#: the commissioning experiments: (valve excited — 0 table, 1 force —, excitation RMS, V).
+#: The force loop is designed on the first and the last; the decoupler on the first two:
+#: the force stays near zero in the second, as it does where the decoupler works (at 0.2 V
+#: the force valve's square-root law biases Ĥ_fe,uf by several per cent, which C_f
+#: tolerates and C_D does not; at 0.01 V the anti-resonance is lost in the load-cell noise)
+IDENTIFICATION_EXPERIMENTS = ((0, 0.3), (1, 0.01), (1, 0.2))
 #: table P gain during identification, V/m: a low commissioning gain leaves the excitation
 #: its low-frequency power (a stiff loop suppresses it and ill-conditions the MIMO estimate)
 IDENTIFICATION_TABLE_KP = 300.0
@@ -251,7 +260,8 @@ class TableForceLoading(WritesColumns):
         self._i_dp = s.index("table.dp_force")
         self.dp_meas = 0.0
         self.cf = DigitalFilter.from_tf(design.cf, dt)
-        self.cd = DigitalFilter.from_tf(design.decoupling, dt) if p["force.decoupling"] else None
+        self.cd = (DecouplingController(design.decoupling, self.table_spec, dt)
+                   if p["force.decoupling"] else None)
         self.compensator = compensator
         self.table_compensator = table_compensator
         self.x_command = 0.0
@@ -284,7 +294,7 @@ class TableForceLoading(WritesColumns):
         self.f_command = f_c
         u_f = self.cf.step(f_c - self.f_meas)
         if self.cd is not None:
-            u_f += self.cd.step(u_d)
+            u_f += self.cd.step(u_d, self.dp_meas)
         self.u[0], self.u[1] = u_d, u_f
         ctrl, af = self.specimen.ctrl, self.specimen.actuator_force
         ctrl[self.i_table] = self.valves[0].flow_rate(u_d, af[self.i_table])
@@ -388,47 +398,60 @@ class IdealTableForceLoading(WritesColumns):
         return None
 
 
-def _identification_run(p: ParamSet, duration_s: float, seed: int = 12345):
-    """Drive both valves with independent band-limited noise on the set-up; return the data.
+def _identification_experiment(p: ParamSet, excited: int, rms_v: float, period: int,
+                                seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """One commissioning experiment: a periodic excitation on one valve; return the records.
 
     As in a lab's commissioning: the table under its servo-controller with a
     low proportional gain (``IDENTIFICATION_TABLE_KP``), the force actuator
-    under a low proportional force gain, excitation added to both valve
-    signals; sensors with their noise. The plant's open-loop responses do not
-    depend on these gains; their estimate's conditioning does.
+    under a low proportional force gain, a flat-spectrum periodic excitation
+    (``IDENTIFICATION_PERIODS`` + 1 periods) added to the valve signal
+    ``excited`` (0: table, 1: force) with the RMS ``rms_v`` (V); sensors with
+    their noise. The plant's
+    open-loop responses do not depend on these gains; their estimate's
+    conditioning does.
+
+    Returns
+    -------
+    inputs : ndarray, shape (n, 3)
+        Table valve signal u_d (V), its modelled flow q̂ (m/s,
+        :func:`~vlab.controllers.force_control.table_flow_model`), force valve
+        signal u_f (V).
+    outputs : ndarray, shape (n, 2)
+        Table LVDT (m) and load cell (N).
     """
     dt, dtp = loop_steps(p)
-    n = int(round(duration_s / dt))
-    rng = np.random.default_rng(seed)
+    n = period * (IDENTIFICATION_PERIODS + 1)
     table_spec, force_spec = actuator_specs(p)
     sp = Specimen(build_physical(p), dt, dtp)
-    arr = SensorArray(sensors(p, False), sp, n, rng)
-    i_x, i_f = arr.index("table.lvdt"), arr.index("force.load_cell")
+    arr = SensorArray(sensors(p, False), sp, n, np.random.default_rng(seed))
+    i_x, i_f, i_dp = arr.index("table.lvdt"), arr.index("force.load_cell"), arr.index("table.dp_force")
     valves = (ServoValve(table_spec, dt), ServoValve(force_spec, dt))
-    from scipy import signal
-    b, a = signal.butter(4, min(100.0, 0.4 / dt), fs=1.0 / dt)
-    r = signal.lfilter(b, a, rng.standard_normal((n, 2)), axis=0) * 0.3
+    flow_model = table_flow_model(table_spec, dt)
+    excitation = np.zeros((n, 2))
+    excitation[:, excited] = np.tile(
+        identification.band_limited_noise(period, dt, min(200.0, 0.4 / dt), rms_v, seed=seed),
+        IDENTIFICATION_PERIODS + 1)
     servo = TableServo(dataclasses.replace(table_servo_settings(p), kp=IDENTIFICATION_TABLE_KP,
                                            ki=0.0, kd=0.0), table_spec, dt)
-    i_dp = arr.index("table.dp_force")
     kf = 0.2 / max(force_spec.force_capacity_n, 1.0)
-    u = np.zeros((n, 2))
+    u = np.zeros((n, 3))
     y = np.zeros((n, 2))
     ctrl, af = sp.ctrl, sp.actuator_force
     it, jf = sp.actuator_index("table"), sp.actuator_index("force")
     x_m = f_m = dp = 0.0
     for k in range(n):
-        u_d = servo.step(0.0, 0.0, x_m, dp) + r[k, 0]
-        u_f = -kf * f_m + r[k, 1]
+        u_d = servo.step(0.0, 0.0, x_m, dp) + excitation[k, 0]
+        u_f = -kf * f_m + excitation[k, 1]
+        u[k] = u_d, flow_model.flow_rate(u_d, dp), u_f
         ctrl[it] = valves[0].flow_rate(u_d, af[it])
         ctrl[jf] = valves[1].flow_rate(u_f, af[jf])
         sp.advance()
         sp.sense()
         vals = arr.read(k + 1)
         x_m, f_m, dp = vals[i_x], vals[i_f], vals[i_dp]
-        u[k] = u_d, u_f
         y[k] = x_m, f_m
-    return r, u, y, dt
+    return u, y
 
 
 @functools.lru_cache(maxsize=8)
@@ -438,13 +461,20 @@ def _design_cached(items: tuple) -> tuple[ForceControlDesign, tuple]:
 
 
 def _identify_and_design(p: ParamSet) -> tuple[ForceControlDesign, tuple]:
-    r, u, y, dt = _identification_run(p, IDENTIFICATION_S)
-    f, h, coh = mimo_frf(r, u, y, dt, nperseg=int(round(4.096 / dt)))
-    dsg = design_force_control(f, h, fmax=min(200.0, 0.4 / dt),
+    dt, _ = loop_steps(p)
+    period = int(round(IDENTIFICATION_PERIOD_S / dt))
+    table, small, large = [_identification_experiment(p, excited, rms, period, seed=12345 + i)
+                           for i, (excited, rms) in enumerate(IDENTIFICATION_EXPERIMENTS)]
+    f, h_exp = identification.periodic_frf([table[0][:, [0, 2]], large[0][:, [0, 2]]],
+                                           [table[1], large[1]], period, dt)
+    _, h_flow = identification.periodic_frf([table[0][:, [1, 2]], small[0][:, [1, 2]]],
+                                            [table[1][:, [1]], small[1][:, [1]]], period, dt)
+    flow_ratio = h_flow[:, 0, 0] / h_flow[:, 0, 1]
+    dsg = design_force_control(f, h_exp, flow_ratio, dt, fmax=min(200.0, 0.4 / dt),
                                gain_margin_db=p["force.gain_margin_db"],
                                phase_margin_deg=p["force.phase_margin_deg"],
                                crossover_hz=p["force.crossover_hz"])
-    return dsg, (f, h, coh)
+    return dsg, (f, h_exp, flow_ratio)
 
 
 def design(p: ParamSet) -> tuple[ForceControlDesign, tuple]:
@@ -457,7 +487,7 @@ def design(p: ParamSet) -> tuple[ForceControlDesign, tuple]:
     -------
     design : ForceControlDesign
     identified : tuple
-        ``(freq_hz, H_EXP (nf, 2, 2), coherence (nf, 2))``.
+        ``(freq_hz, H_EXP (nf, 2, 2), Ĥ_fe,q/Ĥ_fe,uf (nf,))``.
     """
     return _design_cached(tuple(sorted(p.values.items())))
 
@@ -560,13 +590,22 @@ def outputs(p: ParamSet, record, ground_acc: np.ndarray) -> None:
             record.add(f"{prefix}.floor{i + 1}.abs_acc", a_abs[1:, i])
 
 
+class InteractionStep(NamedTuple):
+    """Result of :func:`interaction_step_test` (forces after the step, N)."""
+
+    peak_measured_n: float
+    peak_physical_n: float
+    measured_n: np.ndarray
+    physical_n: np.ndarray
+
+
 def interaction_step_test(p: ParamSet, decoupling: bool, step_m: float = 0.005,
-                          duration_s: float = 1.0) -> tuple[float, np.ndarray]:
+                          duration_s: float = 1.0) -> InteractionStep:
     """Seed 001, Fig. 3: a table displacement step with a zero force reference.
 
     The force actuator should hold zero force while the table moves the
     specimen under it; the decoupling controller C_D removes most of the
-    disturbance.
+    disturbance. The step is taken at t = 0.1 s.
 
     Parameters
     ----------
@@ -580,10 +619,10 @@ def interaction_step_test(p: ParamSet, decoupling: bool, step_m: float = 0.005,
 
     Returns
     -------
-    peak_force : float
-        Largest |load-cell force| after the step, N.
-    force : ndarray
-        The load-cell force history, N.
+    InteractionStep
+        The load-cell force as measured (with the sensor's noise: its peak
+        has a floor of about three noise RMS) and the physical force in the
+        load cell, from the step on, with their peaks.
     """
     dt, _ = loop_steps(p)
     n = int(round(duration_s / dt))
@@ -596,13 +635,17 @@ def interaction_step_test(p: ParamSet, decoupling: bool, step_m: float = 0.005,
     loading.disp_ref = np.where(np.arange(n + 1) >= start, step_m, 0.0)
     loading.vel_ref = np.zeros(n + 1)
     targets = np.zeros(2)
-    force = np.zeros(n)
+    measured, physical = np.zeros(n), np.zeros(n)
+    i_cell = loading.sensors.index("force.load_cell")
     for k in range(n):
         loading.drive(k, (k + 1) * dt, targets)
         loading.specimen.advance()
         loading.measure(k)
-        force[k] = loading.f_meas
-    return float(np.max(np.abs(force[start:]))), force
+        measured[k] = loading.f_meas
+        physical[k] = loading.sensors.true_values[i_cell]
+    measured, physical = measured[start:], physical[start:]
+    return InteractionStep(float(np.max(np.abs(measured))), float(np.max(np.abs(physical))),
+                           measured, physical)
 
 
 def preset():

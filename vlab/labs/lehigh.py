@@ -1467,7 +1467,7 @@ def servo_identification_run(lab: LehighLab, p: ParamSet, command_v: float | Non
 
 @functools.lru_cache(maxsize=8)
 def _servo_identification(lab: LehighLab, items: tuple, command_v: float):
-    from vlab.controllers.force_control import mimo_frf
+    from vlab.identification import mimo_frf
     p = ParamSet(lab.PARAMS, dict(items))
     u, d, dt = servo_identification_run(lab, p, command_v)
     skip = int(round(1.0 / dt))
