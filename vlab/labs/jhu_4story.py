@@ -407,9 +407,8 @@ def _identification_experiment(p: ParamSet, excited: int, rms_v: float, period: 
     under a low proportional force gain, a flat-spectrum periodic excitation
     (``IDENTIFICATION_PERIODS`` + 1 periods) added to the valve signal
     ``excited`` (0: table, 1: force) with the RMS ``rms_v`` (V); sensors with
-    their noise. The plant's
-    open-loop responses do not depend on these gains; their estimate's
-    conditioning does.
+    their noise. The plant's open-loop responses do not depend on these
+    gains; their estimate's conditioning does.
 
     Returns
     -------
