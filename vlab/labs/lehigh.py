@@ -961,6 +961,15 @@ class _DamperChannels:
             yield sp.damper_velocity[j]
 
 
+def _servo_loops(lab: LehighLab, p: ParamSet, dt: float):
+    """The three actuators' specs, valves and inner servo-loops (P + differential pressure)."""
+    specs = lab.actuator_specs(p)
+    settings = TableServoSettings(kp=p["servo.kp"], dp_gain=p["servo.dp_gain"],
+                                  dp_highpass_hz=p["servo.dp_highpass_hz"])
+    return (specs, [ServoValve(s, dt) for s in specs],
+            [TableServo(settings, s, dt) for s in specs])
+
+
 class DBFLoading:
     """Three servo-hydraulic actuators on the DBF, their control, and the dampers.
 
@@ -980,11 +989,7 @@ class DBFLoading:
         self.sensors = SensorArray(lab.sensors(p, False), self.specimen, n_steps, rng)
         self.i_lvdt = [self.sensors.index(f"act{i}.lvdt") for i in range(1, 4)]
         self.i_lc = [self.sensors.index(f"act{i}.load_cell") for i in range(1, 4)]
-        self.specs = lab.actuator_specs(p)
-        self.valves = [ServoValve(s, dt) for s in self.specs]
-        st = TableServoSettings(kp=p["servo.kp"], dp_gain=p["servo.dp_gain"],
-                                dp_highpass_hz=p["servo.dp_highpass_hz"])
-        self.servos = [TableServo(st, s, dt) for s in self.specs]
+        self.specs, self.valves, self.servos = _servo_loops(lab, p, dt)
         self.i_act = [self.specimen.actuator_index(a) for a in ACTUATORS]
         self.interlocks = ActuatorInterlocks(self.specimen, ACTUATORS, self.specs)
         self.controller = controller
@@ -1338,11 +1343,7 @@ def bracing_stiffness_test(lab: LehighLab, p: ParamSet, duration_s: float = 6.0,
     rng = np.random.default_rng(seed)
     sp = _make_specimen(lab, p, ideal=False)
     arr = SensorArray(lab.sensors(p, False), sp, n, rng)
-    specs = lab.actuator_specs(p)
-    valves = [ServoValve(s, dt) for s in specs]
-    st = TableServoSettings(kp=p["servo.kp"], dp_gain=p["servo.dp_gain"],
-                            dp_highpass_hz=p["servo.dp_highpass_hz"])
-    servos = [TableServo(st, s, dt) for s in specs]
+    _, valves, servos = _servo_loops(lab, p, dt)
     ia = [sp.actuator_index(a) for a in ACTUATORS]
     il = [arr.index(f"act{i}.lvdt") for i in range(1, 4)]
     ilc = [arr.index(f"act{i}.load_cell") for i in range(1, 4)]
@@ -1433,11 +1434,7 @@ def servo_identification_run(lab: LehighLab, p: ParamSet, command_v: float | Non
     rng = np.random.default_rng(seed)
     sp = _make_specimen(lab, p, ideal=False)
     arr = SensorArray(lab.sensors(p, False), sp, n, rng)
-    specs = lab.actuator_specs(p)
-    valves = [ServoValve(s, dt) for s in specs]
-    st = TableServoSettings(kp=p["servo.kp"], dp_gain=p["servo.dp_gain"],
-                            dp_highpass_hz=p["servo.dp_highpass_hz"])
-    servos = [TableServo(st, s, dt) for s in specs]
+    _, valves, servos = _servo_loops(lab, p, dt)
     ia = [sp.actuator_index(a) for a in ACTUATORS]
     il = [arr.index(f"act{i}.lvdt") for i in range(1, 4)]
     ilc = [arr.index(f"act{i}.load_cell") for i in range(1, 4)]
