@@ -625,7 +625,7 @@ def periodic_frf(inputs: Sequence[np.ndarray], outputs: Sequence[np.ndarray], pe
     if len(inputs) != len(outputs) or not inputs:
         raise InputError(f"{len(inputs)} input and {len(outputs)} output records; give one of "
                          "each per experiment")
-    nu = np.atleast_2d(inputs[0].T).shape[0]
+    nu = np.asarray(inputs[0]).reshape(len(inputs[0]), -1).shape[1]
     if len(inputs) < nu:
         raise InputError(f"{len(inputs)} experiments for {nu} inputs; need at least {nu}")
 

@@ -635,13 +635,13 @@ def interaction_step_test(p: ParamSet, decoupling: bool, step_m: float = 0.005,
     loading.vel_ref = np.zeros(n + 1)
     targets = np.zeros(2)
     measured, physical = np.zeros(n), np.zeros(n)
-    i_cell = loading.sensors.index("force.load_cell")
+    true_values, i_cell = loading.sensors.true_values, loading._i_force
     for k in range(n):
         loading.drive(k, (k + 1) * dt, targets)
         loading.specimen.advance()
         loading.measure(k)
         measured[k] = loading.f_meas
-        physical[k] = loading.sensors.true_values[i_cell]
+        physical[k] = true_values[i_cell]
     measured, physical = measured[start:], physical[start:]
     return InteractionStep(float(np.max(np.abs(measured))), float(np.max(np.abs(physical))),
                            measured, physical)
