@@ -8,11 +8,14 @@ The public API:
 - :func:`load_motion` and :class:`Motion` for ground motions;
 - :class:`Compensator` and :class:`PlantModel`, the controller protocol (any object with
   ``step(t, target, measured) -> float`` works; see :mod:`vlab.controllers.user`);
+  :class:`MimoPlantModel`, what a MIMO controller (one with ``channels``,
+  ``step(t, targets, measured) -> array``) is reset with (:mod:`vlab.controllers.mimo`);
 - :class:`InputError` (bad input) and :class:`ControllerError` (a user controller failed);
 - :mod:`vlab.testing`, helpers and pytest fixtures for validating controllers.
 """
 
 from vlab.controllers.base import Compensator, PlantModel
+from vlab.controllers.mimo import MimoPlantModel
 from vlab.controllers.user import ControllerError
 from vlab.errors import InputError
 from vlab.lab import Lab, load_lab
@@ -20,6 +23,6 @@ from vlab.labs import PRESET_IDS
 from vlab.motion import Motion, load_motion
 from vlab.rehearsal import Result, Tracking, rehearse
 
-__all__ = ["Compensator", "ControllerError", "InputError", "Lab", "Motion", "PRESET_IDS",
+__all__ = ["Compensator", "ControllerError", "InputError", "Lab", "MimoPlantModel", "Motion", "PRESET_IDS",
            "PlantModel", "Result", "Tracking", "load_lab", "load_motion", "rehearse"]
 __version__ = "0.1.0"

@@ -201,7 +201,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--duration", type=float, metavar="T", help="simulate only the first T seconds")
     sp.add_argument("--set", action="append", metavar="KEY=VALUE",
                     help="override a preset parameter (repeatable; keys from 'vlab describe')")
-    sp.add_argument("--compensator", metavar="NAME", help="actuator compensation (see 'vlab describe')")
+    sp.add_argument("--compensator", metavar="NAME", help="actuator compensation: a name from "
+                    "'vlab describe', or MODULE:NAME, your own controller class on the Python path "
+                    "(instantiated without arguments; a class with a 'channels' tuple is MIMO)")
     sp.add_argument("--ideal", action="store_true", help="ideal loading system and exact sensors")
     sp.add_argument("--out", metavar="DIR", help="write report.json and histories.csv there")
     sp.add_argument("--mat", action="store_true", help="also write histories.mat (with --out)")
@@ -229,7 +231,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "expected delay of the loading system with the chosen compensator, the "
                         "margin, and its spread under the preset's parameter uncertainty.")
     sp.add_argument("lab", help="preset id")
-    sp.add_argument("--compensator", metavar="NAME", help="planned compensation (default: the preset's)")
+    sp.add_argument("--compensator", metavar="NAME", help="planned compensation: a name or "
+                    "MODULE:NAME (default: the preset's)")
     sp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter")
     sp.add_argument("--seed", type=int, metavar="N", help="seed of the Monte Carlo (and of a drawn plant)")
     sp.add_argument("--samples", type=int, default=200, metavar="N",
@@ -249,7 +252,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--pga", type=float, metavar="G", help="scale the record to this PGA, in g")
     sp.add_argument("--duration", type=float, metavar="T", help="simulate only the first T seconds")
     sp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter")
-    sp.add_argument("--compensator", metavar="NAME", help="actuator compensation")
+    sp.add_argument("--compensator", metavar="NAME", help="actuator compensation: a name or MODULE:NAME")
     sp.add_argument("--ideal", action="store_true", help="ideal loading system")
     sp.add_argument("--seed", type=int, metavar="N", help="seed for every random element")
     sp.set_defaults(func=_sweep)

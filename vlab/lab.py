@@ -44,6 +44,25 @@ class Lab:
         """Loading channels (tables and actuators), as named in reports."""
         return self.preset.actuators
 
+    @property
+    def mimo_channels(self) -> tuple[str, ...]:
+        """Channels one MIMO controller drives together (empty: one channel at a time)."""
+        return self.preset.mimo_channels
+
+    def plant_model(self):
+        """The identified model of the MIMO channels, as a MIMO controller's ``reset`` gets it.
+
+        Returns
+        -------
+        vlab.controllers.mimo.MimoPlantModel
+        """
+        from vlab.errors import InputError
+        mod = self.preset.module
+        if not self.mimo_channels or not hasattr(mod, "plant_model"):
+            raise InputError(f"lab {self.id} drives its channels one at a time; it has no MIMO "
+                             f"plant model")
+        return mod.plant_model(self.params)
+
     def with_params(self, **overrides: Any) -> "Lab":
         """A copy with more parameters changed (keys with dots passed as ``**{"a.b": v}``)."""
         return Lab(self.preset, {**self.params.changed(), **overrides})

@@ -169,8 +169,8 @@ def compensator_factory(preset, spec: Any = None):
     from vlab.controllers.user import as_compensator
     obj = preset.default_compensator if spec is None else spec
     channel = preset.primary_channel
-    as_compensator(obj, channel, preset.compensators)     # validate now
-    return lambda: as_compensator(obj, channel, preset.compensators)
+    as_compensator(obj, channel, preset.compensators, preset.mimo_channels)     # validate now
+    return lambda: as_compensator(obj, channel, preset.compensators, preset.mimo_channels)
 
 
 def _tf_lists(tf) -> tuple[list, list]:

@@ -9,6 +9,10 @@ vlab_lab
         def test_x(vlab_lab): ...
 
     A ``(id, {key: value})`` pair sets parameters too.
+vlab_plant
+    The identified MIMO plant model of ``vlab_lab``'s channels (default
+    ``lehigh-3story``), as a MIMO controller's ``reset(plant)`` receives it:
+    design a controller from it in a test, then rehearse it.
 vlab_motion
     A :class:`vlab.Motion`: the preset's default motion at its default PGA, or a
     spec string given by indirect parametrisation.
@@ -27,6 +31,13 @@ def vlab_lab(request):
     if isinstance(param, tuple):
         return load_lab(param[0], param[1])
     return load_lab(param)
+
+
+@pytest.fixture
+def vlab_plant(request):
+    """The MIMO plant model of a lab's channels (default ``lehigh-3story``); parametrise over ids."""
+    from vlab import load_lab
+    return load_lab(getattr(request, "param", "lehigh-3story")).plant_model()
 
 
 @pytest.fixture

@@ -129,7 +129,7 @@ def make_compensators(preset: Preset, spec: Any) -> dict[str, Compensator]:
         if channel not in allowed:
             raise InputError(f"channel {channel!r} of {preset.id} takes no compensator; "
                              f"channels that do: {', '.join(allowed)}")
-        out[channel] = as_compensator(obj, channel, preset.compensators)
+        out[channel] = as_compensator(obj, channel, preset.compensators, preset.mimo_channels)
     return out
 
 

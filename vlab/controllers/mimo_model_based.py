@@ -234,6 +234,9 @@ class MimoModelBased:
     coupled : bool
         Identify and compensate the coupling through the specimen (False:
         independent SISO designs on the diagonal, see :class:`DiagonalModelBased`).
+    channels : tuple of str, optional
+        The channels it drives (the MIMO protocol of :mod:`vlab.controllers.mimo`);
+        default: those of the plant model given to :meth:`reset`.
     """
 
     name = "mimo-model-based"
@@ -243,7 +246,8 @@ class MimoModelBased:
     def __init__(self, ff_order: int = 3, fit_hz: float = 25.0, fmin_hz: float = 0.5,
                  feedback: bool = True, q_error: float = 3.0, q_integral: float = 3.0e3,
                  r_input: float = 1.0, process_noise: float = 3.0e-5,
-                 sensor_noise: float = 2.0e-5, coupled: bool | None = None) -> None:
+                 sensor_noise: float = 2.0e-5, coupled: bool | None = None,
+                 channels: tuple | None = None) -> None:
         if isinstance(ff_order, bool) or not isinstance(ff_order, (int, np.integer)) \
                 or not 1 <= ff_order <= 5:
             raise InputError(f"{self.name}: ff_order {ff_order!r} must be an integer 1..5")
@@ -267,6 +271,7 @@ class MimoModelBased:
             self.coupled = bool(coupled)
         self.model: MatrixAllPoleModel | None = None
         self.dt = None
+        self.channels = tuple(channels) if channels is not None else None
 
     coupled = True
 
@@ -348,10 +353,29 @@ class MimoModelBased:
         self._uff = np.zeros(m)
         self._ufb = np.zeros(m)
         self._prev = np.zeros(m)
-        self.reset()
+        self._out = np.zeros(m)
+        self._restart()
 
-    def reset(self) -> None:
-        """Start a run: histories and model states primed at the first target."""
+    def reset(self, plant=None) -> None:
+        """Start a run: design on the plant's measured FRF, then prime at the first target.
+
+        Parameters
+        ----------
+        plant : MimoPlantModel, optional
+            The channels' measured frequency response (``plant.frf``) and loop
+            step (the MIMO protocol); without it, the last design is kept.
+        """
+        if plant is not None:
+            if plant.frf is None:
+                raise InputError(f"{self.name}: needs the measured frequency response of the "
+                                 f"channels (plant.frf)")
+            if self.channels is None:
+                self.channels = tuple(plant.channels)
+            f, h, coh = plant.frf
+            self.design(f, h, plant.dt, coh)
+        self._restart()
+
+    def _restart(self) -> None:
         if self.model is None:
             raise InputError(f"{self.name}: call design() with an identified FRF first")
         self._started = False
@@ -365,7 +389,8 @@ class MimoModelBased:
         self._started = True
 
     # -------------------------------------------------------------------- loop
-    def step(self, t: float, target: np.ndarray, measured: np.ndarray, out: np.ndarray) -> np.ndarray:
+    def step(self, t: float, target: np.ndarray, measured: np.ndarray,
+             out: np.ndarray | None = None) -> np.ndarray:
         """Commands for this step.
 
         Parameters
@@ -376,14 +401,17 @@ class MimoModelBased:
             Targets due at the end of this step, m.
         measured : ndarray, shape (ny,)
             Measurements at the end of the previous step, m.
-        out : ndarray, shape (ny,)
-            Filled with the commands, m, and returned.
+        out : ndarray, shape (ny,), optional
+            Filled with the commands, m, and returned (default: an array the
+            controller owns, overwritten at the next step).
 
         Returns
         -------
         ndarray
             ``out``.
         """
+        if out is None:
+            out = self._out
         if not self._started:
             self._prime(target)
         h = self._hist

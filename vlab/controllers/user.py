@@ -26,7 +26,10 @@ the channel and the time; the loop stops the test with that reason.
 
 from __future__ import annotations
 
+import importlib
 import math
+import os
+import sys
 import time
 
 import control as ct
@@ -155,23 +158,103 @@ class GuardedController(Compensator):
         return y
 
 
-def as_compensator(obj, channel: str, names: dict) -> Compensator:
-    """A compensator for ``channel`` from a name, a python-control model or a user object.
+def load_controller(spec: str):
+    """The controller named by an import path ``MODULE:NAME`` (``--compensator MODULE:NAME``).
+
+    The module is looked up on the Python path, then in the current directory.
+    A class is instantiated without arguments; any other object (an instance,
+    a python-control model) is used as it is.
+
+    Parameters
+    ----------
+    spec : str
+        ``package.module:Name`` (``Name`` may be dotted: ``module:Outer.Inner``).
+
+    Returns
+    -------
+    object
+    """
+    module_name, _, attr = spec.partition(":")
+    if not module_name or not attr:
+        raise InputError(f"--compensator {spec!r}: expected MODULE:NAME (a module on the Python "
+                         f"path and a class or object in it)")
+    try:
+        try:
+            obj = importlib.import_module(module_name)
+        except ModuleNotFoundError as exc:
+            # as `python -m` would: a module in the current directory
+            if exc.name != module_name.split(".")[0] or os.getcwd() in sys.path:
+                raise
+            sys.path.append(os.getcwd())
+            obj = importlib.import_module(module_name)
+    except Exception as exc:  # noqa: BLE001 - any import failure is the user's input
+        raise InputError(f"--compensator {spec!r}: module {module_name!r} does not import "
+                         f"({type(exc).__name__}: {exc})") from None
+    for part in attr.split("."):
+        if not hasattr(obj, part):
+            raise InputError(f"--compensator {spec!r}: {module_name!r} has no {attr!r}")
+        obj = getattr(obj, part)
+    if isinstance(obj, type):
+        try:
+            obj = obj()
+        except Exception as exc:  # noqa: BLE001 - reported to the user, named
+            raise InputError(f"--compensator {spec!r}: {attr}() could not be created without "
+                             f"arguments ({type(exc).__name__}: {exc})") from None
+    return obj
+
+
+def as_compensator(obj, channel: str, names: dict, mimo_channels: tuple = ()):
+    """A compensator for ``channel`` from a name, an import path, a python-control model or a user object.
 
     Parameters
     ----------
     obj : str, Compensator, control.TransferFunction, control.StateSpace or object
+        A name of ``names``, ``MODULE:NAME`` (:func:`load_controller`), a
+        python-control model, a SISO controller (``step(t, target, measured)``)
+        or a MIMO controller (``channels``, see :mod:`vlab.controllers.mimo`).
     channel : str
         The loading channel, for messages.
     names : dict
         ``{name: factory}`` of the compensators the preset accepts.
+    mimo_channels : tuple of str
+        The channels the lab lets one MIMO controller drive together (empty:
+        the lab drives its channels one at a time).
+
+    Returns
+    -------
+    object
+        A SISO compensator, or for a MIMO controller over ``mimo_channels`` the
+        MIMO controller (guarded when it is the user's).
     """
+    from vlab.controllers.mimo import MimoOnOneChannel, as_mimo_controller, is_mimo
     if isinstance(obj, str):
-        if obj not in names:
-            raise InputError(f"unknown compensator {obj!r}; accepted: {', '.join(names)}")
-        return names[obj]()
+        if ":" in obj:
+            obj = load_controller(obj)
+        elif obj not in names:
+            raise InputError(f"unknown compensator {obj!r}; accepted: {', '.join(names)} "
+                             f"or MODULE:NAME")
+        else:
+            return names[obj]()
     if isinstance(obj, (ct.TransferFunction, ct.StateSpace)):
-        return GuardedController(LinearController(obj), channel)
+        if obj.noutputs == 1:
+            return GuardedController(LinearController(obj), channel)
+        if not mimo_channels:
+            raise InputError(f"a python-control model with {obj.noutputs} outputs is a MIMO "
+                             f"controller, but this lab drives its channels one at a time: a "
+                             f"controller here must have 1 output and 1 or 2 inputs "
+                             f"(target[, measured])")
+        return as_mimo_controller(obj, mimo_channels)
+    if is_mimo(obj):
+        if mimo_channels and len(obj.channels) > 1:
+            if set(obj.channels) != set(mimo_channels):
+                raise InputError(f"MIMO controller channels {obj.channels!r}: this lab's MIMO "
+                                 f"controller drives all of {', '.join(mimo_channels)}")
+            return as_mimo_controller(obj, mimo_channels)
+        if obj.channels != (channel,):
+            allowed = f"all of {', '.join(mimo_channels)}" if mimo_channels else f"('{channel}',)"
+            raise InputError(f"MIMO controller channels {obj.channels!r}: here it may drive "
+                             f"{allowed}")
+        return MimoOnOneChannel(as_mimo_controller(obj, (channel,)))
     if isinstance(obj, Compensator) and type(obj).__module__.startswith("vlab.controllers"):
         return obj
     if not callable(getattr(obj, "step", None)):

@@ -72,6 +72,10 @@ class Preset:
     compensated_channels : tuple of str
         Channels that take a compensator (``compensator={channel: …}``); the first is
         the one ``--compensator`` sets. Default: the last actuator.
+    mimo_channels : tuple of str
+        Channels one MIMO controller drives together (``--compensator`` then takes
+        a controller with ``channels``, :mod:`vlab.controllers.mimo`); empty when
+        the lab drives each channel on its own.
     """
 
     id: str
@@ -88,6 +92,7 @@ class Preset:
     default_pga_g: float
     module: object
     compensated_channels: tuple[str, ...] = ()
+    mimo_channels: tuple[str, ...] = ()
 
     @property
     def primary_channel(self) -> str:

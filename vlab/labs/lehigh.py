@@ -111,6 +111,7 @@ import mujoco
 import numpy as np
 
 from vlab.controllers.base import PlantModel
+from vlab.controllers.mimo import BoundController, MimoPlantModel, is_mimo, named_state_space
 from vlab.controllers.mimo_model_based import DiagonalModelBased, MimoModelBased
 from vlab.devices.damper_control import (DAMPER_LAWS, AccelerationPrefilter, ControlledStructure,
                                          design_lqg_regulator, make_damper_law)
@@ -580,6 +581,12 @@ class LehighLab:
         """``(freq_hz, G_du (nf, 3, 3), coherence (nf, 3))`` identified on the set-up (cached)."""
         return _servo_identification(self, _hardware_items(p), identification_damper_command(p))
 
+    def plant_model(self, p: ParamSet) -> MimoPlantModel:
+        """The identified model of the three actuators that a MIMO controller's ``reset`` gets."""
+        dt, _ = self.loop_steps(p)
+        f, h, coh = self.servo_identification(p)
+        return mimo_plant(p, f, h, coh, dt)
+
     def damper_law(self, p: ParamSet):
         """The damper command law of ``damper.control``, designed on the nominal-mass model."""
         name = p["damper.control"]
@@ -615,10 +622,12 @@ class LehighLab:
         ground_acc : ndarray
             Ground acceleration at the loop rate, m/s², before the lab's
             intensity and time scaling (n_steps + 1 samples).
-        compensator : MimoModelBased or Compensator
-            Actuator control. A :class:`MimoModelBased` is designed on the
-            identified MIMO model; a SISO compensator of the library is
-            copied once per actuator and given its diagonal channel.
+        compensator : MIMO controller or Compensator
+            Actuator control. A MIMO controller (``channels``: vlab's
+            :class:`MimoModelBased` or a user's, :mod:`vlab.controllers.mimo`)
+            is reset with the identified MIMO model of the actuators
+            (:func:`mimo_plant`); a SISO compensator of the library is copied
+            once per actuator and given its diagonal channel.
         ideal : bool
         rng : numpy.random.Generator
 
@@ -720,12 +729,14 @@ class LehighLab:
         sensors = tuple([f"act{i}.lvdt" for i in range(1, 4)] + [f"act{i}.load_cell" for i in range(1, 4)]
                         + [f"damper{j}.{q}" for j in range(1, nd + 1) for q in ("lvdt", "load_cell",
                                                                                  "current")])
-        comps = compensators_with(MimoModelBased, DiagonalModelBased)
+        comps = compensators_with(BoundController(MimoModelBased, ACTUATORS),
+                                  BoundController(DiagonalModelBased, ACTUATORS))
         return Preset(id=self.case.id, title=self.case.title, partition="displacement",
                       source="seed 002: Friedman et al., J. Struct. Eng. 141(6) 04014150, 2015",
                       params=self.PARAMS, actuators=ACTUATORS, sensors=sensors, outputs=self.OUTPUTS,
                       compensators=comps, default_compensator="mimo-model-based",
-                      default_motion=EL_CENTRO_STANDIN, default_pga_g=0.3, module=module)
+                      default_motion=EL_CENTRO_STANDIN, default_pga_g=0.3, module=module,
+                      mimo_channels=ACTUATORS)
 
 
 def evaluation_criteria(x: np.ndarray, acc: np.ndarray, force: np.ndarray, x_unc: np.ndarray,
@@ -1143,54 +1154,101 @@ class IdealDBFLoading:
 # ----------------------------------------------------------------------------------------
 # actuator control
 class _ControllerSet:
-    """The actuator controller of a run: one MIMO object, or one SISO compensator per channel."""
+    """The actuator controller of a run: one MIMO controller, or one SISO compensator per channel.
+
+    A MIMO controller (the public protocol of :mod:`vlab.controllers.mimo`, vlab's
+    own model-based controllers included) gets the targets and measurements in
+    the order of its ``channels``; its commands are put back in actuator order.
+    """
 
     def __init__(self, mimo=None, siso=None):
         self.mimo = mimo
         self.siso = siso
+        if mimo is not None:
+            order = [ACTUATORS.index(c) for c in mimo.channels]
+            self._order = np.array(order) if order != list(range(len(ACTUATORS))) else None
+            self._t = np.zeros(len(order))
+            self._m = np.zeros(len(order))
 
     def step(self, t: float, targets: np.ndarray, measured: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Commands of the three actuators, m."""
         if self.mimo is not None:
-            return self.mimo.step(t, targets, measured, out)
+            if self._order is None:
+                out[:] = self.mimo.step(t, targets, measured)
+            else:
+                np.take(targets, self._order, out=self._t)
+                np.take(measured, self._order, out=self._m)
+                out[self._order] = self.mimo.step(t, self._t, self._m)
+            return out
         for i, c in enumerate(self.siso):
             out[i] = c.step(t, targets[i], measured[i])
         return out
 
     def describe(self) -> dict:
         """What the report says about the actuator control."""
-        if self.mimo is not None:
-            m = self.mimo
+        m = self.mimo
+        if isinstance(m, MimoModelBased):
             return {"name": m.name, "coupled": bool(m.coupled), "model_order": m.model.order,
                     "fit_error_pct": round(m.fit_error_pct, 2),
                     "model_poles_hz": sorted({round(abs(z) / (2 * math.pi), 2) for z in m.model.poles()})}
+        if m is not None:
+            return {"name": m.name, "coupled": True, "channels": list(m.channels)}
         return {"name": getattr(self.siso[0], "name", type(self.siso[0]).__name__), "coupled": False}
 
 
+def _channel_delays(f, h, coh, dt, fmax) -> list:
+    """Each actuator's diagonal response (hold and indexing removed) and equivalent delay, s."""
+    from vlab.identification import FrequencyResponse, equivalent_delay
+    out = []
+    for i in range(len(ACTUATORS)):
+        frf = FrequencyResponse(f, h[:, i, i] * np.exp(-1j * np.pi * f * dt), coh[:, i])
+        out.append((frf, max(equivalent_delay(frf, 0.5, min(10.0, fmax)), 0.0)))
+    return out
+
+
+def mimo_plant(p: ParamSet, f, h, coh, dt) -> MimoPlantModel:
+    """The identified model of the three actuators that a MIMO controller's ``reset`` receives.
+
+    ``ss``: the matrix all-pole model (order ``tracking.ff_order``, fitted over
+    0.5 Hz – ``tracking.fit_hz`` with the coupling) of the measured command →
+    LVDT response, as a python-control model named after the actuators.
+    """
+    from vlab.controllers.mimo_model_based import fit_matrix_all_pole
+    fmax = min(float(p["tracking.fit_hz"]), 0.4 / dt)
+    h_c = np.asarray(h, complex) * np.exp(-1j * np.pi * f * dt)[:, None, None]
+    try:
+        model = fit_matrix_all_pole(f, h_c, int(p["tracking.ff_order"]), 0.5, fmax, coh, coupled=True)
+        a, b, c = model.state_space()
+        ss = named_state_space(a, b, c, np.zeros((len(ACTUATORS),) * 2), ACTUATORS)
+    except InputError:
+        ss = None
+    delays = np.array([d for _, d in _channel_delays(f, h, coh, dt, fmax)])
+    return MimoPlantModel(dt=dt, channels=ACTUATORS, ss=ss, delay_s=delays, frf=(f, h, coh))
+
+
 def _configure_compensators(lab, p, compensator, f, h, coh, dt) -> _ControllerSet:
-    if isinstance(compensator, MimoModelBased):
-        compensator.ff_order = int(p["tracking.ff_order"])
-        compensator.fit_hz = float(p["tracking.fit_hz"])
-        compensator.feedback = bool(p["tracking.feedback"])
-        compensator.q_error = float(p["tracking.q_error"])
-        compensator.q_integral = float(p["tracking.q_integral"])
-        compensator.design(f, h, dt, coh)
+    if is_mimo(compensator):
+        if isinstance(compensator, MimoModelBased):     # vlab's own: tuned by tracking.*
+            compensator.ff_order = int(p["tracking.ff_order"])
+            compensator.fit_hz = float(p["tracking.fit_hz"])
+            compensator.feedback = bool(p["tracking.feedback"])
+            compensator.q_error = float(p["tracking.q_error"])
+            compensator.q_integral = float(p["tracking.q_integral"])
+        compensator.reset(mimo_plant(p, f, h, coh, dt))
         return _ControllerSet(mimo=compensator)
     if not hasattr(compensator, "step"):
         raise InputError(f"compensator {compensator!r} has no step() method")
     import copy
-    from vlab.identification import FrequencyResponse, fit_transfer_function, equivalent_delay
+    from vlab.identification import fit_transfer_function
     comps = []
     fmax = min(float(p["tracking.fit_hz"]), 0.4 / dt)
-    for i in range(3):
-        frf = FrequencyResponse(f, h[:, i, i] * np.exp(-1j * np.pi * f * dt), coh[:, i])
+    for frf, delay in _channel_delays(f, h, coh, dt, fmax):
         try:
             tf = fit_transfer_function(frf, 0, 3, fmin=0.5, fmax=fmax)
         except InputError:
             tf = None
-        delay = equivalent_delay(frf, 0.5, min(10.0, fmax))
         c = copy.deepcopy(compensator)
-        c.reset(PlantModel(dt=dt, tf=tf, delay_s=max(delay, 0.0)))
+        c.reset(PlantModel(dt=dt, tf=tf, delay_s=delay))
         comps.append(c)
     return _ControllerSet(siso=comps)
 

@@ -20,6 +20,7 @@ actuator_specs = _LAB.actuator_specs
 assemble = _LAB.assemble
 outputs = _LAB.outputs
 extra_report = _LAB.extra_report
+plant_model = _LAB.plant_model
 
 
 def preset():
