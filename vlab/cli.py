@@ -50,7 +50,8 @@ def _describe(args) -> int:
             "output_meanings": dict(getattr(p.module, "OUTPUT_MEANINGS", {})),
             "compensators": {name: getattr(c, "summary", "") for name, c in p.compensators.items()},
             "default_compensator": p.default_compensator,
-            "default_motion": p.default_motion, "default_pga_g": p.default_pga_g}, indent=2))
+            "default_motion": p.default_motion, "default_pga_g": p.default_pga_g,
+            **_serve_keys(p)}, indent=2))
         return EXIT_OK
     print(f"{p.id}: {p.title}\n  partition: {p.partition}; source: {p.source}")
     print(f"  default motion: {p.default_motion} scaled to {p.default_pga_g} g")
@@ -73,6 +74,23 @@ def _describe(args) -> int:
         mark = " (default)" if name == p.default_compensator else ""
         print(f"  {name:<18} {getattr(c, 'summary', '')}{mark}")
     return EXIT_OK
+
+
+def _serve_keys(preset) -> dict:
+    from vlab.serve.interface import describe_keys
+    return describe_keys(preset)
+
+
+def _serve(args) -> int:
+    from vlab.params import parse_assignments
+    from vlab.serve import serve_lab
+    from vlab.serve.server import install_signal_handlers
+    install_signal_handlers()
+    return serve_lab(args.lab, host=args.host, port=args.port, ideal=args.ideal,
+                     compensator=args.compensator, overrides=parse_assignments(args.set or []),
+                     seed=args.seed, out=args.out, record=args.record,
+                     idle_timeout=args.idle_timeout, keep_serving=args.keep_serving,
+                     max_duration_s=args.max_duration)
 
 
 def _progress_printer():
@@ -253,6 +271,27 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--ideal", action="store_true", help="ideal loading system")
     sp.add_argument("--seed", type=int, metavar="N", help="seed for every random element")
     sp.set_defaults(func=_sweep)
+    sp = sub.add_parser("serve", help="serve a lab's physical half to OpenSees (genericClient)",
+                        description="The lab's physical half as an OpenSees / OpenFresco "
+                        "experimental site: a genericClient element (one node per interface DOF, "
+                        "-dof 1 each, see 'vlab describe LAB --json') drives the loading system.")
+    sp.add_argument("lab", help="preset id (a lab with a displacement partition)")
+    sp.add_argument("--host", default="127.0.0.1", help="address to listen on (default loopback)")
+    sp.add_argument("--port", type=int, default=8090, help="TCP port (default 8090; 0: any free port)")
+    sp.add_argument("--ideal", action="store_true", help="ideal loading system and exact sensors")
+    sp.add_argument("--compensator", metavar="NAME", help="actuator compensation (see 'vlab describe')")
+    sp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter")
+    sp.add_argument("--seed", type=int, metavar="N", help="seed for every random element")
+    sp.add_argument("--out", metavar="DIR", help="where report.json and histories.csv go "
+                    "(default serve-LAB)")
+    sp.add_argument("--record", metavar="FILE.rrd", help="write a rerun recording of the test")
+    sp.add_argument("--idle-timeout", type=float, default=30.0, metavar="S",
+                    help="abort a test whose client is silent this long (default 30 s)")
+    sp.add_argument("--keep-serving", action="store_true", help="serve the next client after a "
+                    "test (outputs in OUT/test-NNN)")
+    sp.add_argument("--max-duration", type=float, metavar="S", help="longest test the site is "
+                    "built for (default 300 s)")
+    sp.set_defaults(func=_serve)
     sp = sub.add_parser("view", help="open a recording in the rerun viewer",
                         description="Open a .rrd recording (from 'vlab rehearse --record') in the "
                         "rerun viewer shipped with rerun-sdk: native window, or --web to serve the "

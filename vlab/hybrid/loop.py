@@ -121,14 +121,38 @@ class HybridTest:
         progress : callable, optional
             Called with the completed fraction about every half second of wall time.
         """
+        wall0 = time.perf_counter()
+        n_done, reason = self.run_steps(0, self.n_steps, progress)
+        wall = time.perf_counter() - wall0
+        self.record.truncate(n_done)
+        self.qpos = self.qpos[:n_done]
+        if progress is not None:
+            progress(n_done / self.n_steps)
+        return RunOutcome("completed" if reason is None else "aborted", reason, n_done, wall)
+
+    def run_steps(self, start: int, stop: int,
+                  progress: Optional[Callable[[float], None]] = None) -> tuple[int, Optional[str]]:
+        """Run steps ``start`` … ``stop − 1`` (one interval of a longer test); stop at an interlock.
+
+        Parameters
+        ----------
+        start, stop : int
+            First step and one past the last (``stop ≤ n_steps``).
+        progress : callable, optional
+            Called with the completed fraction about every half second of wall time.
+
+        Returns
+        -------
+        (n_done, reason) : tuple
+            Steps completed since the test began, and why it stopped (None: it did not).
+        """
         partition, loading, specimen = self.partition, self.loading, self.loading.specimen
         targets, rows, dt, qpos = self.targets, self.record.data, self.dt, self.qpos
         qpos_now = specimen.data.qpos
         reason = None
-        n_done = 0
-        wall0 = time.perf_counter()
-        next_report = wall0 + 0.5
-        for n in range(self.n_steps):
+        n_done = start
+        next_report = time.perf_counter() + 0.5
+        for n in range(start, stop):
             t = (n + 1) * dt
             partition.propose(n, targets)
             try:
@@ -154,9 +178,4 @@ class HybridTest:
                 if now >= next_report:
                     progress(n_done / self.n_steps)
                     next_report = now + 0.5
-        wall = time.perf_counter() - wall0
-        self.record.truncate(n_done)
-        self.qpos = self.qpos[:n_done]
-        if progress is not None:
-            progress(n_done / self.n_steps)
-        return RunOutcome("completed" if reason is None else "aborted", reason, n_done, wall)
+        return n_done, reason

@@ -1,0 +1,72 @@
+"""``vlab serve``: a lab's physical half as an OpenSees / OpenFresco experimental site.
+
+* :mod:`vlab.serve.protocol` — the genericClient message framing (bounded, validated);
+* :mod:`vlab.serve.interface` — what a client needs to model the rest of a lab
+  (``vlab describe --json``) and what the site answers for;
+* :mod:`vlab.serve.site` — the experimental site: commissioning, the loading
+  system at the loop rate across each client interval, interlocks, sensors;
+* :mod:`vlab.serve.server` — the socket loop (idle timeout, refused handshakes,
+  keep-serving, signals).
+"""
+
+from __future__ import annotations
+
+__all__ = ["serve_lab"]
+
+
+def serve_lab(lab: str, host: str = "127.0.0.1", port: int = 8090, ideal: bool = False,
+              compensator=None, overrides=None, seed=None, out=None, record=None,
+              idle_timeout: float = 30.0, keep_serving: bool = False,
+              max_duration_s: float | None = None, log=None) -> int:
+    """Commission a lab's site and serve it (what ``vlab serve`` does); return the exit code.
+
+    Parameters
+    ----------
+    lab : str
+        Preset id.
+    host, port : str, int
+        Where to listen (loopback by default; port 0: any free port, logged).
+    ideal : bool
+        Ideal loading system and exact sensors.
+    compensator : str, optional
+        Compensation of the lab's primary channel (default: the lab's).
+    overrides : mapping, optional
+        ``{dotted key: value}`` as ``--set``.
+    seed : int, optional
+        Seed of every random element.
+    out : str, optional
+        Output folder (default ``serve-LAB``).
+    record : str, optional
+        Write a rerun recording of each test to this ``.rrd`` file.
+    idle_timeout : float
+        Seconds a client may stay silent, s.
+    keep_serving : bool
+        Serve the next client after a test (outputs in ``OUT/test-NNN``).
+    max_duration_s : float, optional
+        Longest test the site is built for, s.
+    log : callable, optional
+        Takes each log line (default: stderr).
+
+    Returns
+    -------
+    int
+        0 completed, 3 aborted, 130/143 interrupted by SIGINT/SIGTERM.
+    """
+    from vlab.errors import InputError
+    from vlab.serve.server import SiteServer
+    from vlab.serve.site import DEFAULT_MAX_DURATION_S, ExperimentalSite
+    if not (idle_timeout > 0):
+        raise InputError(f"--idle-timeout {idle_timeout!r} s: expected a positive number of seconds")
+    if not 0 <= int(port) <= 65535:
+        raise InputError(f"--port {port!r}: expected 0..65535")
+    maxd = DEFAULT_MAX_DURATION_S if max_duration_s is None else max_duration_s
+    # commission once up front: a bad lab or parameter fails before anything listens
+    first = [ExperimentalSite(lab, overrides, compensator, ideal, seed, maxd)]
+
+    def make_site():
+        return first.pop() if first else ExperimentalSite(lab, overrides, compensator, ideal,
+                                                          seed, maxd)
+    server = SiteServer(make_site, host, port, out or f"serve-{lab}", record, idle_timeout,
+                        keep_serving, log)
+    server.bind()
+    return server.serve()

@@ -1,0 +1,441 @@
+"""The experimental site: the physical half of a lab, driven by a remote numerical model.
+
+The site owns what ``vlab rehearse`` owns on the physical side — the lab's
+commissioning (identification, compensator design: the lab's ``assemble``),
+its loading system and compensator, its sensors and interlocks — and runs
+them at the lab's loop rate through :meth:`HybridTest.run_steps
+<vlab.hybrid.loop.HybridTest.run_steps>`, the same loop body as a rehearsal.
+The computational half is the client's: it sends trial displacements of the
+interface DOFs (relative to the ground) at its own time step.
+
+Interval handling
+-----------------
+A trial at a new time ``t_{k+1}`` opens an interval; it runs when the client
+first needs the physical state (``getForce`` or ``commitState``, or the next
+new-time trial), over the loop steps ``n`` with ``t_k < (n+1)Δt ≤ t_{k+1}``
+(times rounded to the loop step). The target on the interval is the
+quadratic through the last two trials and the new one (linear on the first
+interval): it starts at the last trial and ends at the new one, and its
+curvature is the trials' second difference, so an ideal loading system reads
+the specimen's inertia force. A trial at the same time corrects the current
+one: before the interval ran it replaces its end; after, it becomes the
+start of the next interval (the physical state never reverts). A trial at an
+earlier time stops the test.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any, Optional, Mapping
+
+import numpy as np
+
+from vlab.errors import InputError
+from vlab.hybrid.loop import HybridTest
+from vlab.labs import get_preset
+from vlab.params import ParamSet
+from vlab.record import Record, WritesColumns
+from vlab.rehearsal import make_compensators, _track
+from vlab.serve.interface import site_interface
+from vlab.specimen import substeps_per_control_step
+
+__all__ = ["TrialPath", "ExperimentalSite", "DEFAULT_MAX_DURATION_S"]
+
+#: longest test a site is built for (sensor noise and histories are preallocated), s
+DEFAULT_MAX_DURATION_S = 300.0
+
+
+class TrialPath(WritesColumns):
+    """The partition of a served test: the loading targets follow the client's trials.
+
+    Parameters
+    ----------
+    dofs : sequence of str
+        Interface DOF names.
+    channels : sequence of str
+        The lab's loading channels (one per interface DOF).
+    dt : float
+        Loop step, s.
+    ideal_inertia : ndarray, shape (n, n)
+        Mass added to the measured forces (see :mod:`vlab.serve.interface`), kg.
+    state : object, optional
+        The lab partition's integrator, whose ``x, v, a, v_pred`` the lab's loading system
+        may read; the interface entries are kept on the target path.
+    state_index : sequence of int, optional
+        The interface DOFs' positions in ``state``.
+    """
+
+    def __init__(self, dofs, channels, dt: float, ideal_inertia: np.ndarray, state=None,
+                 state_index=None):
+        n = len(dofs)
+        self.dofs = tuple(dofs)
+        self.channels = tuple(channels)
+        self.dt = float(dt)
+        self.n = n
+        self.t0 = 0.0
+        self.x0 = np.zeros(n)       # path: x0 + s·(t − t0) + c·(t − t0)(t − t1)
+        self.slope = np.zeros(n)
+        self.curv = np.zeros(n)
+        self.t1 = 0.0
+        self.inertia = np.asarray(ideal_inertia, float)
+        self.has_inertia = bool(np.any(self.inertia))
+        self.measured = np.zeros(n)
+        self.force = np.zeros(n)     # answered to the client
+        self.target = np.zeros(n)
+        self.vel = np.zeros(n)
+        self.acc = np.zeros(n)
+        self._state = state
+        self._idx = np.asarray(state_index if state_index is not None else range(n), int)
+        self._cols: list[int] = []
+
+    def set_interval(self, t0: float, x0: np.ndarray, t1: float, x1: np.ndarray,
+                     t_prev: Optional[float], x_prev: Optional[np.ndarray]) -> None:
+        """The target path of the interval ``t0 → t1``.
+
+        Parameters
+        ----------
+        t0, t1 : float
+            Start and end times, s (``t1 > t0``).
+        x0, x1 : ndarray
+            Trials at ``t0`` and ``t1``, m.
+        t_prev : float or None
+            Time of the trial before ``t0`` (None: first interval, linear path).
+        x_prev : ndarray or None
+            That trial, m.
+        """
+        self.t0, self.t1 = t0, t1
+        self.x0[:] = x0
+        np.subtract(x1, x0, out=self.slope)
+        self.slope /= (t1 - t0)
+        if t_prev is None:
+            self.curv[:] = 0.0
+        else:
+            s0 = (x0 - x_prev) / (t0 - t_prev)
+            self.curv[:] = (self.slope - s0) / (t1 - t_prev)
+
+    def _eval(self, t: float, x: np.ndarray, v: np.ndarray) -> None:
+        a, b = t - self.t0, t - self.t1
+        np.multiply(self.curv, a * b, out=x)
+        x += self.x0
+        x += self.slope * a
+        np.multiply(self.curv, a + b, out=v)
+        v += self.slope
+
+    # -------------------------------------------------------------- partition protocol
+    def columns(self) -> list[str]:
+        """Record columns of the served interface."""
+        cols = []
+        for d in self.dofs:
+            cols += [f"trial.{d}.disp", f"trial.{d}.vel", f"interface.{d}.force"]
+        return cols
+
+    def propose(self, n: int, targets: np.ndarray) -> None:
+        """Targets on the path at the end of step ``n``.
+
+        Parameters
+        ----------
+        n : int
+            Step.
+        targets : ndarray
+            Filled with the interface displacements, m.
+        """
+        t = (n + 1) * self.dt
+        st = self._state
+        if st is not None:          # the path at the start of the step, for the loading system
+            i = self._idx
+            self._eval(t - self.dt, self.target, self.vel)
+            st.x[i] = self.target
+            st.v[i] = self.vel
+            st.a[i] = 2.0 * self.curv
+        self._eval(t, self.target, self.vel)
+        if st is not None:
+            st.v_pred[self._idx] = self.vel
+        targets[:] = self.target
+
+    def commit(self, n: int, interface: np.ndarray) -> None:
+        """Keep the measured interface forces of step ``n`` (N).
+
+        Parameters
+        ----------
+        n : int
+            Step.
+        interface : ndarray
+            Measured forces on the interface DOFs, N (resisting sign).
+        """
+        self.measured[:] = interface
+        if self.has_inertia:
+            np.dot(self.inertia, 2.0 * self.curv, out=self.force)
+            self.force += interface
+        else:
+            self.force[:] = interface
+
+    def record(self, n: int, row: np.ndarray) -> None:
+        """Trial path and the answered forces of step ``n``.
+
+        Parameters
+        ----------
+        n : int
+            Step.
+        row : ndarray
+            The record row.
+        """
+        c = self._cols
+        for i in range(self.n):
+            row[c[3 * i]] = self.target[i]
+            row[c[3 * i + 1]] = self.vel[i]
+            row[c[3 * i + 2]] = self.force[i]
+
+
+class ExperimentalSite:
+    """One served test of a lab: commissioning, then intervals driven by the client's trials.
+
+    Parameters
+    ----------
+    lab : str
+        Preset id.
+    overrides : mapping, optional
+        ``{dotted key: value}`` as ``--set``.
+    compensator : str, optional
+        ``--compensator`` (default: the lab's).
+    ideal : bool
+        Ideal loading system and exact sensors.
+    seed : int, optional
+        Seed of every random element.
+    max_duration_s : float
+        Longest test, s (histories and sensor noise are preallocated for it).
+    """
+
+    def __init__(self, lab: str, overrides: Optional[Mapping[str, Any]] = None,
+                 compensator: Any = None, ideal: bool = False, seed: Optional[int] = None,
+                 max_duration_s: float = DEFAULT_MAX_DURATION_S):
+        t_build = time.perf_counter()
+        preset = get_preset(lab)
+        p = ParamSet(preset.params, overrides)
+        self.preset, self.p, self.ideal, self.seed = preset, p, bool(ideal), seed
+        self.interface = iface = site_interface(preset, p)
+        _check_damper_law(preset, p)
+        mod = preset.module
+        dt, dt_phys = mod.loop_steps(p)
+        substeps_per_control_step(dt, dt_phys)
+        if not (max_duration_s > 0 and math.isfinite(max_duration_s)):
+            raise InputError(f"maximum duration {max_duration_s!r} s: expected a positive number")
+        self.dt = dt
+        self.n_max = int(math.ceil(max_duration_s / dt))
+        comps = make_compensators(preset, compensator)
+        comp = comps[preset.primary_channel] if set(comps) == {preset.primary_channel} else comps
+        self.compensator_names = {ch: getattr(c, "name", type(c).__name__) for ch, c in comps.items()}
+        rng = np.random.default_rng(seed)
+        # the client applies the ground motion: the site's loading system sees none
+        lab_partition, loading, info = mod.assemble(p, np.zeros(self.n_max + 1), comp, ideal, rng)
+        self.info = info
+        self.monitor_note = _without_energy_monitor(lab_partition)
+        integ = getattr(lab_partition, "integrator", None)
+        self.path = TrialPath(iface.dofs, preset.actuators, dt, iface.ideal_inertia, integ,
+                              iface.interface_index)
+        self.loading = loading
+        self.record = Record(self.path.columns() + loading.columns(), self.n_max)
+        self.path.bind(self.record)
+        loading.bind(self.record)
+        self.test = HybridTest(self.path, loading, dt, self.n_max, self.record)
+        self.setup_s = time.perf_counter() - t_build
+        n = len(iface.dofs)
+        self.n = n
+        self.stiffness = np.asarray(iface.specimen_stiffness, float)
+        # trials: (t_prev, x_prev) → (t_a, x_a) → (t_b, x_b) pending end
+        self._t_prev: Optional[float] = None
+        self._x_prev = np.zeros(n)
+        self._t_a = 0.0
+        self._x_a = np.zeros(n)
+        self._t_b = 0.0
+        self._x_b = np.zeros(n)
+        self._pending = False
+        self._eps = 1e-6 * dt
+        self.n_done = 0
+        self.intervals = 0
+        self.corrections = 0
+        self.empty_intervals = 0
+        self.loop_wall_s = 0.0
+        self.status = "running"
+        self.abort_reason: Optional[str] = None
+
+    # ------------------------------------------------------------------ client actions
+    @property
+    def stopped(self) -> bool:
+        """True once an interlock (or a bad trial) has stopped the physical test."""
+        return self.abort_reason is not None
+
+    @property
+    def time(self) -> float:
+        """Test time reached by the physical half, s."""
+        return self.n_done * self.dt
+
+    def trial(self, disp: np.ndarray, t: float) -> None:
+        """A setTrialResponse: trial interface displacements (m) at time ``t`` (s).
+
+        Parameters
+        ----------
+        disp : ndarray, shape (n,)
+            Displacements relative to the ground, m.
+        t : float
+            The client's time, s.
+        """
+        if self.stopped:
+            return
+        if not (math.isfinite(t) and np.all(np.isfinite(disp))):
+            self._stop(f"non-finite trial from the client at t={self._t_b:.4f} s "
+                       f"(time {t!r}, displacements {np.asarray(disp).tolist()})")
+            return
+        if t > self._t_b + self._eps:
+            if self._pending:
+                self._run_interval()
+                if self.stopped:
+                    return
+            if self._t_b > 0.0 or self._t_prev is not None or self.intervals:
+                self._t_prev, self._x_prev[:] = self._t_a, self._x_a
+            self._t_a, self._x_a[:] = self._t_b, self._x_b
+            self._t_b, self._x_b[:] = t, disp
+            self._pending = True
+        elif t >= self._t_b - self._eps:
+            self._x_b[:] = disp
+            if not self._pending:
+                self.corrections += 1
+        else:
+            self._stop(f"trial at t={t:.6g} s is earlier than the last one at t={self._t_b:.6g} s; "
+                       f"the physical state cannot revert")
+
+    def force(self) -> np.ndarray:
+        """getForce: the interface forces at the end of the current interval, N."""
+        if self._pending and not self.stopped:
+            self._run_interval()
+        return self.path.force
+
+    def commit(self) -> None:
+        """commitState: the current interval is done."""
+        if self._pending and not self.stopped:
+            self._run_interval()
+
+    def _run_interval(self) -> None:
+        self._pending = False
+        t_a, t_b = self._t_a, self._t_b
+        n1 = int(round(t_b / self.dt))
+        if n1 > self.n_max:
+            self._stop(f"the client's time {t_b:.4f} s is past the longest test the site was "
+                       f"built for ({self.n_max * self.dt:g} s, --max-duration)")
+            return
+        self.intervals += 1
+        self.path.set_interval(t_a, self._x_a, t_b, self._x_b, self._t_prev,
+                               self._x_prev if self._t_prev is not None else None)
+        if n1 <= self.n_done:
+            self.empty_intervals += 1
+            return
+        w0 = time.perf_counter()
+        self.n_done, reason = self.test.run_steps(self.n_done, n1)
+        self.loop_wall_s += time.perf_counter() - w0
+        if reason is not None:
+            self._stop(reason)
+
+    def _stop(self, reason: str) -> None:
+        self.abort_reason = reason
+        self.status = "aborted"
+
+    # ------------------------------------------------------------------ results
+    def finish(self, status: str, reason: Optional[str] = None):
+        """End the test; return the :class:`~vlab.rehearsal.Result` (report, record).
+
+        Parameters
+        ----------
+        status : str
+            ``completed``, ``aborted`` or ``interrupted`` (an interlock already
+            recorded keeps ``aborted`` and its reason).
+        reason : str, optional
+            Why the test ended early.
+        """
+        from vlab.rehearsal import Result
+        if self.abort_reason is not None:
+            status, reason = "aborted", self.abort_reason
+        self.status, self.abort_reason = status, reason
+        n = self.n_done
+        rec = self.record
+        rec.truncate(n)
+        rec.add("time", self.dt * np.arange(1, n + 1))
+        preset, p = self.preset, self.p
+        tracking = {}
+        if n > 1:
+            for ch in preset.actuators:
+                tracking[ch] = _track(rec[f"{ch}.target"], rec[f"{ch}.measured"], self.dt)
+
+        def peak(column: str) -> float:
+            return float(np.max(np.abs(rec[column]))) if n and column in rec else 0.0
+
+        limits = {}
+        if not self.ideal:
+            for ch, spec in zip(preset.actuators, preset.module.actuator_specs(p)):
+                limits[ch] = {"stroke": [peak(f"{ch}.stroke"), spec.stroke_m],
+                              "velocity": [peak(f"{ch}.velocity"), spec.velocity_capacity_m_s],
+                              "force": [peak(f"{ch}.force"), spec.force_capacity_n]}
+        names = self.compensator_names
+        simulated = n * self.dt
+        wall = self.loop_wall_s
+        report = {
+            "lab": preset.id, "status": status, "abort_reason": reason, "ideal": self.ideal,
+            "compensator": None if self.ideal else (names[preset.primary_channel]
+                                                    if set(names) == {preset.primary_channel}
+                                                    else names),
+            "seed": self.seed, "parameters": p.changed(),
+            "interface": {"dofs": list(self.interface.dofs), "channels": list(preset.actuators),
+                          "stiffness_answered": self.stiffness.tolist(),
+                          "ideal_inertia_added_kg": np.diag(self.interface.ideal_inertia).tolist()},
+            "timing": {"dt_control_s": self.dt, "dt_physics_s": self.dt / self.loading.specimen.nsub,
+                       "simulated_s": simulated, "wall_s": wall,
+                       "real_time_factor": simulated / wall if wall > 0 else 0.0,
+                       "setup_s": self.setup_s},
+            "intervals": {"count": self.intervals, "corrections": self.corrections,
+                          "without_loop_steps": self.empty_intervals, "loop_steps": n},
+            "tracking": {k: {"delay_ms": round(v.delay_ms, 3), "rms_error_pct": round(v.rms_error_pct, 3),
+                             "peak_error_pct": round(v.peak_error_pct, 3)} for k, v in tracking.items()},
+            "peaks": {f"trial.{d}.disp": peak(f"trial.{d}.disp") for d in self.interface.dofs}
+            | {f"interface.{d}.force": peak(f"interface.{d}.force") for d in self.interface.dofs},
+            "limits": limits,
+            "accuracy": {},
+        }
+        if self.monitor_note:
+            report["instability_monitor"] = self.monitor_note
+        report.update(self.info)
+        return Result(report=report, record=rec, status=status, abort_reason=reason,
+                      tracking=tracking, preset=preset, params=p,
+                      model=self.loading.specimen.model, qpos=self.test.qpos[:n])
+
+    def history_columns(self) -> list[str]:
+        """Columns of histories.csv: time, the channels, the served interface, the rest."""
+        cols = list(self.record.columns)
+        head = ["time"]
+        for ch in self.preset.actuators:
+            head += [c for c in (f"{ch}.target", f"{ch}.command", f"{ch}.measured") if c in cols]
+        head += self.path.columns()
+        return head + [c for c in cols if c not in head]
+
+
+def _check_damper_law(preset, p: ParamSet) -> None:
+    """Refuse a damper law that needs the absolute floor accelerations (not on the wire)."""
+    if "damper.control" not in {q.key for q in preset.params}:
+        return
+    law = p["damper.control"]
+    if law not in ("passive-on", "passive-off"):
+        raise InputError(f"damper.control={law!r}: {preset.id}'s damper law needs the absolute "
+                         f"floor accelerations of the numerical substructure, which the "
+                         f"genericClient protocol does not carry; served, use passive-on or "
+                         f"passive-off (--set damper.control=passive-on)")
+
+
+def _without_energy_monitor(partition) -> Optional[str]:
+    """Switch off an energy-balance instability monitor that reads the lab's own partition.
+
+    Its dissipated energy is the numerical substructure's, which stays in the
+    client: the lab partition is not run here, so it would read zero.
+    """
+    if hasattr(partition, "energy_dissipated"):
+        partition.energy_dissipated = math.inf
+        return ("off: the energy-balance monitor needs the numerical substructure's dissipated "
+                "energy, which stays in the client")
+    return None
