@@ -1,0 +1,153 @@
+"""``vlab serve`` over a real socket: refused handshakes, dead and silent clients, interlocks,
+signals, random bytes."""
+
+import json
+import signal
+import struct
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+from tests.serve.conftest import Client
+from vlab.serve.protocol import handshake_message
+
+LAB = ("vrths-benchmark", "--ideal")
+
+
+def _report(server):
+    return json.loads((server.out / "report.json").read_text())
+
+
+def _steps(client, k0, k1, dt=1e-3, amp=1e-3):
+    for k in range(k0, k1):
+        client.trial([amp * np.sin(20 * k * dt)], k * dt)
+        f = client.get(10)
+        client.send(5)
+    return f
+
+
+def test_wrong_handshake_refused_then_the_next_client_served(served):
+    s = served(*LAB)
+    bad = Client(s.port, n=2)                       # two DOFs: the lab has one
+    assert bad.closed_by_server()
+    bad.close()
+    early = Client(s.port, handshake=False)         # gone before a whole handshake
+    early.sock.sendall(b"\x01\x00")
+    early.close()
+    good = Client(s.port)
+    k = good.get(12)
+    assert k[0] == 1190000.0 and not k[1:].any()
+    f = _steps(good, 1, 50)
+    assert f[0] != 0.0 and not f[1:].any()
+    good.send(99)
+    good.close()
+    assert s.wait() == 0
+    assert "refused" in s.log and "no test" in s.log
+    rep = _report(s)
+    assert rep["status"] == "completed" and rep["intervals"]["count"] == 49
+    assert rep["exchange"]["messages"]["getForce"] == 49
+    hist = (s.out / "histories.csv").read_text().splitlines()
+    assert hist[0].startswith("time,actuator.target") and len(hist) == 1 + round(0.049 * 4096)
+
+
+def test_client_killed_mid_test_aborts_with_exit_3(served):
+    s = served(*LAB)
+    script = textwrap.dedent(f"""
+        import sys, time
+        sys.path.insert(0, {str(__import__('pathlib').Path(__file__).parents[2])!r})
+        from tests.serve.conftest import Client
+        c = Client({s.port})
+        for k in range(1, 20):
+            c.trial([1e-4 * k], 1e-3 * k); c.get(10); c.send(5)
+        print("ready", flush=True)
+        time.sleep(60)
+    """)
+    cl = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    try:
+        assert cl.stdout.readline().strip() == "ready"
+        cl.send_signal(signal.SIGKILL)
+    finally:
+        cl.kill()
+        cl.wait(10)
+    assert s.wait() == 3
+    rep = _report(s)
+    assert rep["status"] == "aborted" and "disconnected" in rep["abort_reason"]
+    assert rep["intervals"]["count"] == 19
+    assert "disconnected mid-test" in s.log
+
+
+def test_silent_client_hits_the_idle_timeout(served):
+    s = served(*LAB, "--idle-timeout", "0.5")
+    c = Client(s.port)
+    _steps(c, 1, 5)
+    assert s.wait(30) == 3
+    rep = _report(s)
+    assert rep["status"] == "aborted" and "idle timeout" in rep["abort_reason"]
+    c.close()
+
+
+def test_interlock_mid_test_answers_until_the_client_ends(served):
+    s = served(*LAB, "--set", "actuator.stroke=0.001")
+    c = Client(s.port)
+    for k in range(1, 40):
+        c.trial([1e-4 * k], 1e-3 * k)
+        f = c.get(10)
+        c.send(5)
+    assert s.wait_for("interlock at t=")
+    assert (s.out / "report.json").exists()
+    again = c.get(10)                     # still answered, the force held at the stop
+    assert again[0] == f[0]
+    c.send(99)
+    c.close()
+    assert s.wait() == 3
+    rep = _report(s)
+    assert rep["status"] == "aborted" and "stroke" in rep["abort_reason"]
+
+
+def test_sigterm_while_serving_writes_an_interrupted_report(served):
+    s = served(*LAB)
+    c = Client(s.port)
+    _steps(c, 1, 10)
+    c.get(10)                              # all messages processed before the signal
+    s.proc.send_signal(signal.SIGTERM)
+    assert s.wait() == 143
+    rep = _report(s)
+    assert rep["status"] == "interrupted" and "SIGTERM" in rep["abort_reason"]
+    assert rep["intervals"]["count"] == 9
+    c.close()
+
+
+_payload = st.one_of(
+    st.binary(max_size=600),                                        # no valid handshake
+    st.binary(max_size=3000).map(lambda b: handshake_message(1) + b),  # garbage after one
+    st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=40).map(
+        lambda v: handshake_message(1) + np.asarray([3.0] + v + [0.0] * 256)[:256].tobytes()),
+)
+
+
+def test_random_bytes_never_crash_the_server(served, tmp_path):
+    s = served(*LAB, "--keep-serving", "--idle-timeout", "0.3")
+
+    @settings(max_examples=30, deadline=None, suppress_health_check=list(HealthCheck))
+    @given(_payload)
+    def hit(data):
+        c = Client(s.port, handshake=False)
+        try:
+            c.sock.sendall(data)
+        except OSError:
+            pass
+        c.close()
+        assert s.proc.poll() is None, s.log
+
+    hit()
+    good = Client(s.port)
+    _steps(good, 1, 5)
+    good.send(99)
+    good.close()
+    assert s.wait_for("ended the test (DIE)")
+    s.proc.send_signal(signal.SIGINT)
+    assert s.wait() == 130
+    assert "Traceback" not in s.log

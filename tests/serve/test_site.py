@@ -1,0 +1,123 @@
+"""The experimental site's interval handling, checked against closed forms (no sockets)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from vlab.errors import InputError
+from vlab.labs import get_preset
+from vlab.labs import vrths_benchmark as vb
+from vlab.params import ParamSet
+from vlab.serve.interface import describe_keys
+from vlab.serve.site import ExperimentalSite
+
+
+@pytest.fixture(scope="module")
+def plant():
+    return vb.nominal_plant(ParamSet(get_preset("vrths-benchmark").params, None))
+
+
+def _site(**kw):
+    return ExperimentalSite("vrths-benchmark", ideal=True, max_duration_s=2.0, **kw)
+
+
+def test_ideal_force_on_a_quadratic_path_is_the_specimens_closed_form(plant):
+    # client step 1 ms, lab loop 1/4096 s: 4.096 loop steps per interval (not a whole number)
+    site = _site()
+    A, dt_c, dt = 3.0, 1e-3, site.dt
+    for k in range(1, 60):
+        t = k * dt_c
+        site.trial(np.array([A * t * t]), t)
+        f = site.force()[0]
+        if k >= 3:   # from the third interval on the path is the motion's own quadratic
+            ts = round(t / dt) * dt          # the interval ends on the loop step nearest t
+            exact = plant.k_e * A * ts * ts + plant.c_e * 2 * A * ts + plant.m_e * 2 * A
+            assert f == pytest.approx(exact, rel=1e-6), k
+        site.trial(np.array([A * t * t]), t)     # the same trial again: a correction
+        site.commit()
+    assert site.n_done == round(59 * dt_c / dt)
+    assert site.intervals == 59 and site.corrections == 59
+
+
+def test_a_correction_after_the_interval_ran_starts_the_next_one_and_nothing_reverts():
+    site = _site()
+    site.trial(np.array([1e-3]), 1e-3)
+    site.force()
+    rows_before = site.record.data[: site.n_done].copy()
+    n1 = site.n_done
+    site.trial(np.array([2e-3]), 1e-3)          # same time: corrects, physical state kept
+    assert site.n_done == n1 and site.corrections == 1
+    site.trial(np.array([2e-3]), 2e-3)
+    site.commit()
+    np.testing.assert_array_equal(site.record.data[:n1], rows_before)
+    first = site.record.data[n1, site.record.col("trial.floor1.disp")]
+    # the next interval's path starts at the corrected trial (2 mm), not the first (1 mm)
+    assert abs(first - 2e-3) < abs(first - 1e-3)
+
+
+def test_a_correction_before_the_interval_ran_replaces_its_end():
+    site = _site()
+    t = 4 * site.dt
+    site.trial(np.array([5e-3]), t)
+    site.trial(np.array([1e-3]), t)
+    site.commit()
+    assert site.n_done == 4
+    assert site.record.data[3, site.record.col("trial.floor1.disp")] == pytest.approx(1e-3)
+
+
+def test_a_trial_earlier_than_the_last_stops_the_test():
+    site = _site()
+    site.trial(np.array([1e-4]), 2e-3)
+    site.commit()
+    site.trial(np.array([1e-4]), 1e-3)
+    assert site.stopped and "cannot revert" in site.abort_reason
+    r = site.finish("completed").report
+    assert r["status"] == "aborted"
+
+
+def test_non_finite_trial_and_a_time_past_the_capacity_stop_the_test():
+    site = _site()
+    site.trial(np.array([math.nan]), 1e-3)
+    assert site.stopped and "non-finite" in site.abort_reason
+    site = _site()
+    site.trial(np.array([0.0]), 10.0)
+    site.force()
+    assert site.stopped and "longest test" in site.abort_reason
+
+
+def test_an_interlock_stops_the_site_and_holds_the_force():
+    site = _site(overrides={"actuator.stroke": 0.001})
+    for k in range(1, 40):
+        site.trial(np.array([1e-4 * k]), 1e-3 * k)
+        f = site.force().copy()
+        site.commit()
+        if site.stopped:
+            break
+    assert "stroke" in site.abort_reason
+    site.trial(np.array([0.0]), 1.0)          # ignored once stopped
+    np.testing.assert_array_equal(site.force(), f)
+    rep = site.finish("completed").report
+    assert rep["status"] == "aborted" and "stroke" in rep["abort_reason"]
+
+
+def test_labs_that_cannot_be_served_say_why():
+    with pytest.raises(InputError, match="absolute motion"):
+        ExperimentalSite("berkeley-insulator")
+    with pytest.raises(InputError, match="force-based"):
+        ExperimentalSite("jhu-4story")
+    with pytest.raises(InputError, match="passive-on"):
+        ExperimentalSite("lehigh-3story", ideal=True)
+
+
+def test_describe_keys_split_the_benchmark_structure_exactly():
+    p = ParamSet(get_preset("vrths-benchmark").params, None)
+    d = describe_keys(get_preset("vrths-benchmark"))
+    assert d["interface"] == ["floor1"]
+    sub, spec = d["substructure"], d["specimen"]
+    whole = vb.whole_structure(p)
+    for key, full in (("mass", whole.M), ("damping", whole.C), ("stiffness", whole.K)):
+        total = np.array(sub[key])
+        total[0, 0] += spec[key][0][0]
+        np.testing.assert_allclose(total, full, rtol=1e-12, atol=1e-9)
+    assert sub["ground_influence"] == [1.0, 1.0, 1.0]
