@@ -9,6 +9,7 @@ import sys
 import textwrap
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from tests.serve.conftest import Client
@@ -29,8 +30,8 @@ def _steps(client, k0, k1, dt=1e-3, amp=1e-3):
     return f
 
 
-def test_wrong_handshake_refused_then_the_next_client_served(served):
-    s = served(*LAB)
+def test_wrong_handshake_refused_then_the_next_client_served(threaded):
+    s = threaded()
     bad = Client(s.port, n=2)                       # two DOFs: the lab has one
     assert bad.closed_by_server()
     bad.close()
@@ -53,15 +54,21 @@ def test_wrong_handshake_refused_then_the_next_client_served(served):
     assert hist[0].startswith("time,actuator.target") and len(hist) == 1 + round(0.049 * 4096)
 
 
-def test_client_killed_mid_test_aborts_with_exit_3(served):
-    s = served(*LAB)
+def test_client_killed_mid_test_aborts_with_exit_3(threaded):
+    s = threaded()
     script = textwrap.dedent(f"""
-        import sys, time
-        sys.path.insert(0, {str(__import__('pathlib').Path(__file__).parents[2])!r})
-        from tests.serve.conftest import Client
-        c = Client({s.port})
+        import socket, struct, time
+        c = socket.create_connection(("127.0.0.1", {s.port}))
+        c.sendall(struct.pack("<11i", 1, 1, 1, 0, 1, 0, 0, 0, 1, 0, 256))
+        def msg(*v):
+            c.sendall(struct.pack("<256d", *(list(v) + [0.0] * (256 - len(v)))))
         for k in range(1, 20):
-            c.trial([1e-4 * k], 1e-3 * k); c.get(10); c.send(5)
+            msg(3, 1e-4 * k, 0, 0, 1e-3 * k)
+            msg(10)
+            got = 0
+            while got < 2048:
+                got += len(c.recv(2048 - got))
+            msg(5)
         print("ready", flush=True)
         time.sleep(60)
     """)
@@ -79,8 +86,20 @@ def test_client_killed_mid_test_aborts_with_exit_3(served):
     assert "disconnected mid-test" in s.log
 
 
-def test_silent_client_hits_the_idle_timeout(served):
-    s = served(*LAB, "--idle-timeout", "0.5")
+@pytest.mark.slow
+def test_sigint_mid_test_exit_130(served):
+    s = served(*LAB)
+    c = Client(s.port)
+    _steps(c, 1, 5)
+    s.proc.send_signal(signal.SIGINT)
+    assert s.wait() == 130
+    assert _report(s)["status"] == "interrupted"
+    assert (s.out / "histories.csv").exists()
+    c.close()
+
+
+def test_silent_client_hits_the_idle_timeout(threaded):
+    s = threaded(idle_timeout=0.5)
     c = Client(s.port)
     _steps(c, 1, 5)
     assert s.wait(30) == 3
@@ -89,8 +108,8 @@ def test_silent_client_hits_the_idle_timeout(served):
     c.close()
 
 
-def test_interlock_mid_test_answers_until_the_client_ends(served):
-    s = served(*LAB, "--set", "actuator.stroke=0.001")
+def test_interlock_mid_test_answers_until_the_client_ends(threaded):
+    s = threaded(overrides={"actuator.stroke": 0.001})
     c = Client(s.port)
     for k in range(1, 40):
         c.trial([1e-4 * k], 1e-3 * k)
@@ -107,6 +126,7 @@ def test_interlock_mid_test_answers_until_the_client_ends(served):
     assert rep["status"] == "aborted" and "stroke" in rep["abort_reason"]
 
 
+@pytest.mark.slow
 def test_sigterm_while_serving_writes_an_interrupted_report(served):
     s = served(*LAB)
     c = Client(s.port)
@@ -128,8 +148,9 @@ _payload = st.one_of(
 )
 
 
-def test_random_bytes_never_crash_the_server(served, tmp_path):
-    s = served(*LAB, "--keep-serving", "--idle-timeout", "0.3")
+@pytest.mark.slow
+def test_random_bytes_never_crash_the_server(threaded):
+    s = threaded(keep_serving=True, idle_timeout=0.3)
 
     @settings(max_examples=30, deadline=None, suppress_health_check=list(HealthCheck))
     @given(_payload)
@@ -140,7 +161,7 @@ def test_random_bytes_never_crash_the_server(served, tmp_path):
         except OSError:
             pass
         c.close()
-        assert s.proc.poll() is None, s.log
+        assert s.thread.is_alive(), s.log
 
     hit()
     good = Client(s.port)
@@ -148,6 +169,6 @@ def test_random_bytes_never_crash_the_server(served, tmp_path):
     good.send(99)
     good.close()
     assert s.wait_for("ended the test (DIE)")
-    s.proc.send_signal(signal.SIGINT)
-    assert s.wait() == 130
-    assert "Traceback" not in s.log
+    assert s.thread.is_alive() and s.code is None
+    s.stop()
+    assert s.code == 0

@@ -176,6 +176,17 @@ class SiteServer:
         self._exchange: Optional[_Exchange] = None
         self._sock: Optional[socket.socket] = None
         self._written = False
+        self._closing = False
+
+    def shutdown(self) -> None:
+        """Stop listening (from another thread); :meth:`serve` returns between tests."""
+        self._closing = True
+        if self._sock is not None:
+            try:
+                self._sock.shutdown(socket.SHUT_RDWR)
+            except OSError:
+                pass
+            self._sock.close()
 
     # -------------------------------------------------------------------- outputs
     def _out_dir(self) -> Path:
@@ -228,7 +239,12 @@ class SiteServer:
                      f"{self.site.n} DOF(s) ({', '.join(self.site.interface.dofs)}); "
                      f"idle timeout {self.idle_timeout:g} s")
             while True:
-                conn, addr = self._sock.accept()
+                try:
+                    conn, addr = self._sock.accept()
+                except OSError:
+                    if self._closing:
+                        return code
+                    raise
                 status = self._connection(conn, f"{addr[0]}:{addr[1]}")
                 if status is None:
                     continue
