@@ -133,21 +133,21 @@ def run_analysis(desc: dict, ground_acc: np.ndarray, dt: float, port: int,
     -------
     dict
         ``disp`` (steps, n_dof) relative displacements after every step, m;
-        ``wall_s`` of the analysis; ``steps``.
+        ``wall_s`` and ``cpu_s`` (this process) of the analysis; ``steps``.
     """
     ops = build_model(desc, ground_acc, dt, port, host, integrator)
     n = np.asarray(desc["substructure"]["mass"]).shape[0]
     steps = len(ground_acc) - 1
     disp = np.zeros((steps, n))
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for k in range(steps):
         if ops.analyze(1, float(dt)) != 0:
             raise RuntimeError(f"OpenSees analysis failed at step {k + 1}")
         for i in range(n):
             disp[k, i] = ops.nodeDisp(i + 1, 1)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     ops.wipe()          # the genericClient's destructor sends DIE
-    return {"disp": disp, "wall_s": wall, "steps": steps}
+    return {"disp": disp, "wall_s": wall, "cpu_s": cpu, "steps": steps}
 
 
 def main(argv=None) -> int:

@@ -122,6 +122,7 @@ class _Exchange:
         self.step_wall = []      # s, between commitStates
         self._last_commit = None
         self.started = time.perf_counter()
+        self.cpu0 = time.process_time()
 
     def summary(self) -> dict:
         def stats(x):
@@ -133,6 +134,7 @@ class _Exchange:
         return {"messages": dict(self.counts), "latency_ms": stats(self.latency),
                 "step_wall_ms": stats(self.step_wall),
                 "connection_wall_s": time.perf_counter() - self.started,
+                "connection_cpu_s": time.process_time() - self.cpu0,
                 "latency_note": "server side, from a get-request's last byte received to its "
                                 "reply sent (includes running the interval for getForce); "
                                 "step_wall: between consecutive commitStates"}

@@ -1,0 +1,102 @@
+"""OpenSees (openseespy genericClient) drives served labs: the hybrid response against truth.
+
+The OpenSees client runs in a subprocess (with a timeout), the site in a thread of the test.
+Short motions here (2 s); the full figures are measured with examples/opensees_vrths.py.
+"""
+
+import json
+import subprocess
+import sys
+import threading
+
+import numpy as np
+import pytest
+
+from vlab import metrics
+from vlab.hybrid.reference import simulate_linear
+from vlab.labs import get_preset
+from vlab.labs import vrths_benchmark as vb
+from vlab.labs.lehigh import LEHIGH_3STORY
+from vlab.motion import load_motion
+from vlab.params import ParamSet
+from vlab.rehearsal import prepare_motion, rehearse
+from vlab.serve.interface import describe_keys
+from vlab.serve.server import SiteServer
+from vlab.serve.site import ExperimentalSite
+
+pytestmark = pytest.mark.slow
+
+
+def _drive(tmp_path, lab, overrides, ideal, ground, dt, integrator="NewmarkExplicit"):
+    """Serve ``lab`` in a thread, run the OpenSees model in a subprocess; (disp, report)."""
+    import openseespy.opensees  # noqa: F401  (the test extra; fails loudly when missing)
+    preset = get_preset(lab)
+    desc = describe_keys(preset, ParamSet(preset.params, overrides))
+    (tmp_path / "describe.json").write_text(json.dumps(desc))
+    np.save(tmp_path / "ground.npy", ground)
+    out = tmp_path / "out"
+    server = SiteServer(lambda: ExperimentalSite(lab, overrides, None, ideal, None, 10.0),
+                        "127.0.0.1", 0, out, None, 60.0, False, log=lambda line: None)
+    port = server.bind()
+    codes = []
+    th = threading.Thread(target=lambda: codes.append(server.serve()), daemon=True)
+    th.start()
+    try:
+        p = subprocess.run([sys.executable, "-m", "vlab.serve.opensees_client",
+                            str(tmp_path / "describe.json"), str(tmp_path / "ground.npy"), repr(dt),
+                            str(port), str(tmp_path / "disp.npy"), "--integrator", integrator],
+                           capture_output=True, text=True, timeout=900)
+        assert p.returncode == 0, p.stderr[-2000:]
+        th.join(120)
+    finally:
+        server.shutdown()
+    assert codes == [0]
+    return np.load(tmp_path / "disp.npy"), json.loads((out / "report.json").read_text())
+
+
+def _benchmark_motion(dt, duration=2.0):
+    preset = get_preset("vrths-benchmark")
+    mot = load_motion(preset.default_motion).scaled_to_pga(preset.default_pga_g)
+    return np.asarray(mot.truncated(duration).resampled(dt).acc, float)
+
+
+@pytest.mark.parametrize("integrator", ["NewmarkExplicit", "AlphaOS"])
+def test_opensees_on_the_ideal_benchmark_matches_the_whole_structure(tmp_path, integrator):
+    dt = 1.0 / 1024
+    ag = _benchmark_motion(dt)
+    disp, rep = _drive(tmp_path, "vrths-benchmark", None, True, ag, dt, integrator)
+    x, _, _ = simulate_linear(vb.whole_structure(ParamSet(get_preset("vrths-benchmark").params,
+                                                          None)), ag, dt)
+    for i in range(3):       # exact response of the whole benchmark structure (Case 1)
+        assert metrics.rms_error_pct(disp[:, i], x[1:, i]) < 1.0, i
+    assert rep["intervals"]["count"] == len(ag) - 1
+    assert rep["intervals"]["loop_steps"] == 4 * (len(ag) - 1)     # lab at 4096 Hz
+    msgs = rep["exchange"]["messages"]
+    assert msgs["getForce"] >= len(ag) - 1, msgs
+
+
+def test_opensees_on_the_realistic_benchmark_with_the_default_compensator(tmp_path):
+    dt = 1.0 / 1024
+    ag = _benchmark_motion(dt)
+    disp, rep = _drive(tmp_path, "vrths-benchmark", None, False, ag, dt)
+    x, _, _ = simulate_linear(vb.whole_structure(ParamSet(get_preset("vrths-benchmark").params,
+                                                          None)), ag, dt)
+    assert rep["compensator"] == "ats" and rep["status"] == "completed"
+    assert metrics.rms_error_pct(disp[:, 0], x[1:, 0]) < 10.0
+    assert rep["limits"]["actuator"]["stroke"][0] > 0
+
+
+def test_opensees_on_the_ideal_lehigh_3story_matches_rehearse(tmp_path):
+    sets = {"damper.control": "passive-on"}
+    res = rehearse("lehigh-3story", duration=2.0, overrides=sets, ideal=True)
+    preset = get_preset("lehigh-3story")
+    p = ParamSet(preset.params, sets)
+    dt, _ = LEHIGH_3STORY.loop_steps(p)
+    mot = prepare_motion(preset, None, None, None, 2.0, None).resampled(dt)
+    ag = LEHIGH_3STORY.applied_ground(p, np.asarray(mot.acc, float), dt)   # same motion
+    disp, rep = _drive(tmp_path, "lehigh-3story", sets, True, ag, dt)
+    n = min(len(disp), res.record.n)
+    for i in range(3):
+        h = res.record[f"hybrid.floor{i + 1}.disp"][:n]
+        assert metrics.rms_error_pct(disp[:n, i], h) < 3.0, i
+    assert rep["damper_control"] == "passive-on"
