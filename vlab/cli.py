@@ -84,8 +84,6 @@ def _serve_keys(preset) -> dict:
 def _serve(args) -> int:
     from vlab.params import parse_assignments
     from vlab.serve import serve_lab
-    from vlab.serve.server import install_signal_handlers
-    install_signal_handlers()
     return serve_lab(args.lab, host=args.host, port=args.port, ideal=args.ideal,
                      compensator=args.compensator, overrides=parse_assignments(args.set or []),
                      seed=args.seed, out=args.out, record=args.record,

@@ -37,12 +37,13 @@ class _Logged:
 class Threaded(_Logged):
     """A :class:`SiteServer` on a free loopback port, serving in a thread."""
 
-    def __init__(self, tmp_path, overrides=None, ideal=True, idle_timeout=30.0, keep_serving=False):
+    def __init__(self, tmp_path, overrides=None, ideal=True, idle_timeout=30.0, keep_serving=False,
+                 record=None):
         self.out = tmp_path / "out"
         self.lines = []
         self.code = None
         make = lambda: ExperimentalSite("vrths-benchmark", overrides, None, ideal, None, 5.0)  # noqa: E731
-        self.server = SiteServer(make, "127.0.0.1", 0, self.out, None, idle_timeout, keep_serving,
+        self.server = SiteServer(make, "127.0.0.1", 0, self.out, record, idle_timeout, keep_serving,
                                  log=lambda line: self.lines.append(line + "\n"))
         self.port = self.server.bind()
         self.thread = threading.Thread(target=self._run, daemon=True)

@@ -54,6 +54,18 @@ def test_wrong_handshake_refused_then_the_next_client_served(threaded):
     assert hist[0].startswith("time,actuator.target") and len(hist) == 1 + round(0.049 * 4096)
 
 
+@pytest.mark.slow
+def test_record_writes_a_rerun_recording(threaded, tmp_path):
+    rrd = tmp_path / "served.rrd"
+    s = threaded(record=str(rrd))
+    c = Client(s.port)
+    _steps(c, 1, 30)
+    c.send(99)
+    c.close()
+    assert s.wait() == 0
+    assert rrd.stat().st_size > 1000 and _report(s)["recording"] == str(rrd)
+
+
 def test_client_killed_mid_test_aborts_with_exit_3(threaded):
     s = threaded()
     script = textwrap.dedent(f"""

@@ -38,7 +38,8 @@ import numpy as np
 from vlab.serve import protocol as wire
 from vlab.serve.site import ExperimentalSite
 
-__all__ = ["SiteServer", "Interrupted", "install_signal_handlers", "write_served_outputs"]
+__all__ = ["SiteServer", "Interrupted", "install_signal_handlers", "restore_signal_handlers",
+           "write_served_outputs"]
 
 EXIT_OK, EXIT_ABORTED = 0, 3
 
@@ -56,12 +57,36 @@ class Interrupted(BaseException):
         return 128 + self.signum
 
 
-def install_signal_handlers() -> None:
-    """Make SIGINT and SIGTERM raise :class:`Interrupted` in the main thread."""
+def install_signal_handlers() -> Optional[dict]:
+    """Make SIGINT and SIGTERM raise :class:`Interrupted` (main thread only).
+
+    Returns
+    -------
+    dict or None
+        The previous handlers (for :func:`restore_signal_handlers`); None off the main thread.
+    """
+    import threading
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
     def handler(signum, frame):
         raise Interrupted(signum)
-    signal.signal(signal.SIGINT, handler)
-    signal.signal(signal.SIGTERM, handler)
+    old = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    for s in old:
+        signal.signal(s, handler)
+    return old
+
+
+def restore_signal_handlers(old: Optional[dict]) -> None:
+    """Put back the handlers :func:`install_signal_handlers` replaced.
+
+    Parameters
+    ----------
+    old : dict or None
+        Its return value.
+    """
+    for s, h in (old or {}).items():
+        signal.signal(s, h)
 
 
 def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
@@ -235,6 +260,7 @@ class SiteServer:
         if self._sock is None:
             self.bind()
         code = EXIT_OK
+        handlers = install_signal_handlers()
         try:
             self._new_site()
             self.log(f"listening on {self.host}:{self.port} for a genericClient element with "
@@ -263,6 +289,7 @@ class SiteServer:
                 self._write("interrupted", f"{name} at t={t:.4f} s")
             return sig.exit_code
         finally:
+            restore_signal_handlers(handlers)
             if self._sock is not None:
                 self._sock.close()
 

@@ -356,8 +356,9 @@ class ExperimentalSite:
             status, reason = "aborted", self.abort_reason
         self.status, self.abort_reason = status, reason
         n = self.n_done
-        rec = self.record
-        rec.truncate(n)
+        rec = Record(self.record.columns, 0)      # the rows run, not the preallocated test
+        rec.data = self.record.data[:n].copy()
+        rec.n = n
         rec.add("time", self.dt * np.arange(1, n + 1))
         preset, p = self.preset, self.p
         tracking = {}
@@ -408,7 +409,7 @@ class ExperimentalSite:
 
     def history_columns(self) -> list[str]:
         """Columns of histories.csv: time, the channels, the served interface, the rest."""
-        cols = list(self.record.columns)
+        cols = list(self.record.columns) + ["time"]
         head = ["time"]
         for ch in self.preset.actuators:
             head += [c for c in (f"{ch}.target", f"{ch}.command", f"{ch}.measured") if c in cols]
