@@ -50,6 +50,9 @@ class SiteInterface:
         The specimen at the interface, kg, N·s/m, N/m.
     ideal_inertia : ndarray, shape (n, n)
         Mass an ideal loading system leaves out of its forces, kg.
+    loading_reads_state : bool
+        The lab's loading system reads its partition's integrator state (kept on
+        the target path by the site).
     stiffness_source : str
         Where the specimen stiffness comes from.
     notes : tuple of str
@@ -69,6 +72,7 @@ class SiteInterface:
     ideal_inertia: np.ndarray
     stiffness_source: str = "nominal"
     notes: tuple = ()
+    loading_reads_state: bool = False
 
 
 def _vrths(p) -> SiteInterface:
@@ -105,6 +109,7 @@ def _lehigh(lab):
             specimen_stiffness=0.5 * (k_cond + k_cond.T),
             ideal_inertia=np.eye(N_DBF_FLOORS) * p["dbf.floor_mass"],
             stiffness_source="nominal frame and bracing, bracing DOFs condensed (dampers removed)",
+            loading_reads_state=True,
             notes=("specimen.mass lumps each bracing's mass on the floor it rides on; the MR "
                    "dampers' forces come through the measured forces only",))
     return build

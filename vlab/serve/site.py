@@ -49,6 +49,10 @@ DEFAULT_MAX_DURATION_S = 300.0
 class TrialPath(WritesColumns):
     """The partition of a served test: the loading targets follow the client's trials.
 
+    The path of an interval ``t0 → t1`` is ``x0 + s·(t − t0) + c·(t − t0)(t − t1)``
+    per DOF (Python floats: a served lab has a few interface DOFs, and this runs
+    at every loop step).
+
     Parameters
     ----------
     dofs : sequence of str
@@ -60,8 +64,8 @@ class TrialPath(WritesColumns):
     ideal_inertia : ndarray, shape (n, n)
         Mass added to the measured forces (see :mod:`vlab.serve.interface`), kg.
     state : object, optional
-        The lab partition's integrator, whose ``x, v, a, v_pred`` the lab's loading system
-        may read; the interface entries are kept on the target path.
+        The lab partition's integrator, when the lab's loading system reads its
+        ``x, v, a, v_pred``: the interface entries are kept on the target path.
     state_index : sequence of int, optional
         The interface DOFs' positions in ``state``.
     """
@@ -73,24 +77,22 @@ class TrialPath(WritesColumns):
         self.channels = tuple(channels)
         self.dt = float(dt)
         self.n = n
-        self.t0 = 0.0
-        self.x0 = np.zeros(n)       # path: x0 + s·(t − t0) + c·(t − t0)(t − t1)
-        self.slope = np.zeros(n)
-        self.curv = np.zeros(n)
-        self.t1 = 0.0
+        self.t0 = self.t1 = 0.0
+        self.x0 = [0.0] * n
+        self.slope = [0.0] * n
+        self.curv = [0.0] * n
         self.inertia = np.asarray(ideal_inertia, float)
         self.has_inertia = bool(np.any(self.inertia))
         self.measured = np.zeros(n)
         self.force = np.zeros(n)     # answered to the client
-        self.target = np.zeros(n)
-        self.vel = np.zeros(n)
-        self.acc = np.zeros(n)
+        self.target = [0.0] * n
+        self.vel = [0.0] * n
+        self._acc = np.zeros(n)
         self._state = state
-        self._idx = np.asarray(state_index if state_index is not None else range(n), int)
+        self._idx = [int(i) for i in (state_index if state_index is not None else range(n))]
         self._cols: list[int] = []
 
-    def set_interval(self, t0: float, x0: np.ndarray, t1: float, x1: np.ndarray,
-                     t_prev: Optional[float], x_prev: Optional[np.ndarray]) -> None:
+    def set_interval(self, t0: float, x0, t1: float, x1, t_prev: Optional[float], x_prev) -> None:
         """The target path of the interval ``t0 → t1``.
 
         Parameters
@@ -104,23 +106,15 @@ class TrialPath(WritesColumns):
         x_prev : ndarray or None
             That trial, m.
         """
-        self.t0, self.t1 = t0, t1
-        self.x0[:] = x0
-        np.subtract(x1, x0, out=self.slope)
-        self.slope /= (t1 - t0)
-        if t_prev is None:
-            self.curv[:] = 0.0
-        else:
-            s0 = (x0 - x_prev) / (t0 - t_prev)
-            self.curv[:] = (self.slope - s0) / (t1 - t_prev)
-
-    def _eval(self, t: float, x: np.ndarray, v: np.ndarray) -> None:
-        a, b = t - self.t0, t - self.t1
-        np.multiply(self.curv, a * b, out=x)
-        x += self.x0
-        x += self.slope * a
-        np.multiply(self.curv, a + b, out=v)
-        v += self.slope
+        self.t0, self.t1 = float(t0), float(t1)
+        for i in range(self.n):
+            a0, a1 = float(x0[i]), float(x1[i])
+            s1 = (a1 - a0) / (t1 - t0)
+            self.x0[i] = a0
+            self.slope[i] = s1
+            self.curv[i] = 0.0 if t_prev is None else \
+                (s1 - (a0 - float(x_prev[i])) / (t0 - t_prev)) / (t1 - t_prev)
+            self._acc[i] = 2.0 * self.curv[i]
 
     # -------------------------------------------------------------- partition protocol
     def columns(self) -> list[str]:
@@ -141,17 +135,25 @@ class TrialPath(WritesColumns):
             Filled with the interface displacements, m.
         """
         t = (n + 1) * self.dt
+        a, b = t - self.t0, t - self.t1
+        ab, apb = a * b, a + b
+        x0, sl, cv, tgt, vel = self.x0, self.slope, self.curv, self.target, self.vel
         st = self._state
         if st is not None:          # the path at the start of the step, for the loading system
-            i = self._idx
-            self._eval(t - self.dt, self.target, self.vel)
-            st.x[i] = self.target
-            st.v[i] = self.vel
-            st.a[i] = 2.0 * self.curv
-        self._eval(t, self.target, self.vel)
+            a0 = a - self.dt
+            b0 = b - self.dt
+            for i, j in enumerate(self._idx):
+                st.x[j] = x0[i] + sl[i] * a0 + cv[i] * a0 * b0
+                st.v[j] = sl[i] + cv[i] * (a0 + b0)
+                st.a[j] = 2.0 * cv[i]
+        for i in range(self.n):
+            x = x0[i] + sl[i] * a + cv[i] * ab
+            tgt[i] = x
+            vel[i] = sl[i] + cv[i] * apb
+            targets[i] = x
         if st is not None:
-            st.v_pred[self._idx] = self.vel
-        targets[:] = self.target
+            for i, j in enumerate(self._idx):
+                st.v_pred[j] = vel[i]
 
     def commit(self, n: int, interface: np.ndarray) -> None:
         """Keep the measured interface forces of step ``n`` (N).
@@ -165,7 +167,7 @@ class TrialPath(WritesColumns):
         """
         self.measured[:] = interface
         if self.has_inertia:
-            np.dot(self.inertia, 2.0 * self.curv, out=self.force)
+            np.dot(self.inertia, self._acc, out=self.force)
             self.force += interface
         else:
             self.force[:] = interface
@@ -180,11 +182,11 @@ class TrialPath(WritesColumns):
         row : ndarray
             The record row.
         """
-        c = self._cols
+        c, f = self._cols, self.force
         for i in range(self.n):
             row[c[3 * i]] = self.target[i]
             row[c[3 * i + 1]] = self.vel[i]
-            row[c[3 * i + 2]] = self.force[i]
+            row[c[3 * i + 2]] = f[i]
 
 
 class ExperimentalSite:
@@ -230,7 +232,7 @@ class ExperimentalSite:
         lab_partition, loading, info = mod.assemble(p, np.zeros(self.n_max + 1), comp, ideal, rng)
         self.info = info
         self.monitor_note = _without_energy_monitor(lab_partition)
-        integ = getattr(lab_partition, "integrator", None)
+        integ = getattr(lab_partition, "integrator", None) if iface.loading_reads_state else None
         self.path = TrialPath(iface.dofs, preset.actuators, dt, iface.ideal_inertia, integ,
                               iface.interface_index)
         self.loading = loading
@@ -282,7 +284,7 @@ class ExperimentalSite:
         """
         if self.stopped:
             return
-        if not (math.isfinite(t) and np.all(np.isfinite(disp))):
+        if not (math.isfinite(t) and all(math.isfinite(v) for v in disp)):
             self._stop(f"non-finite trial from the client at t={self._t_b:.4f} s "
                        f"(time {t!r}, displacements {np.asarray(disp).tolist()})")
             return
