@@ -266,6 +266,9 @@ class SiteServer:
             self.log(f"listening on {self.host}:{self.port} for a genericClient element with "
                      f"{self.site.n} DOF(s) ({', '.join(self.site.interface.dofs)}); "
                      f"idle timeout {self.idle_timeout:g} s")
+            if not self.host.startswith("127.") and self.host not in ("localhost", "::1"):
+                self.log(f"warning: {self.host} is not loopback: whoever reaches this port "
+                         f"drives the specimen")
             while True:
                 try:
                     conn, addr = self._sock.accept()
