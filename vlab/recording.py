@@ -227,8 +227,8 @@ def _scene_bounds(model: Any, data: Any) -> tuple[np.ndarray, float]:
     return 0.5 * (lo + hi), max(0.5 * float(np.linalg.norm(hi - lo)), 1e-3)
 
 
-def _log_physical(rec: rr.RecordingStream, model: Any, qpos: np.ndarray, frames: np.ndarray,
-                  t_frames: np.ndarray) -> tuple[np.ndarray, float]:
+def _log_physical_static(rec: rr.RecordingStream, model: Any) -> tuple[list, np.ndarray, tuple]:
+    """Log the geoms and fixed bodies of the physical half; return body paths, moving bodies, bounds."""
     rec.log(PHYSICAL, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     paths = _body_paths(model)
     for g in range(model.ngeom):
@@ -248,14 +248,19 @@ def _log_physical(rec: rr.RecordingStream, model: Any, qpos: np.ndarray, frames:
         rec.log(paths[b], rr.Transform3D(translation=data.xpos[b],
                                          quaternion=rr.Quaternion(xyzw=_xyzw(data.xquat[b]))),
                 static=True)
-    mov = np.flatnonzero(moving)
+    return paths, np.flatnonzero(moving), bounds
+
+
+def _send_physical_frames(rec: rr.RecordingStream, model: Any, data: Any, paths: list,
+                          mov: np.ndarray, qpos: np.ndarray, frames: np.ndarray,
+                          t_frames: np.ndarray) -> None:
+    """Send the poses of the moving bodies at the given frames (rows of ``qpos``)."""
     if len(mov) == 0 or len(frames) == 0:
-        return bounds
+        return
     pos = np.empty((len(frames), len(mov), 3))
     quat = np.empty((len(frames), len(mov), 4))
-    q = np.asarray(qpos, float)
     for j, n in enumerate(frames):
-        data.qpos[:] = q[n]
+        data.qpos[:] = qpos[n]
         mujoco.mj_kinematics(model, data)
         pos[j] = data.xpos[mov]
         quat[j] = data.xquat[mov]
@@ -264,7 +269,6 @@ def _log_physical(rec: rr.RecordingStream, model: Any, qpos: np.ndarray, frames:
         rec.send_columns(paths[b], indexes=index,
                          columns=rr.Transform3D.columns(translation=pos[:, k],
                                                         quaternion=_xyzw(quat[:, k])))
-    return bounds
 
 
 # ----------------------------------------------------------------------------------------------
@@ -297,72 +301,34 @@ def storey_height(model: Any, floor: int, default: float = 1.0) -> float:
     return h if h > 0 else default
 
 
-def _log_computational(rec: rr.RecordingStream, result: Any, frames: np.ndarray,
-                       t_frames: np.ndarray) -> tuple[float, int, Optional[tuple]]:
-    record = result.record
-    floors = computed_floors(record.columns)
-    base = floors[0] - 1 if floors else 0
-    h = storey_height(result.model, base if base >= 1 else 1)
-    if not floors:
-        return 1.0, base, None
-    rel = np.column_stack([record[f"comp.floor{i}.rel_disp"] for i in floors])
-    peak = float(np.max(np.abs(rel))) if rel.size else 0.0
-    factor = exaggeration_factor(peak, h)
-    fac = _fmt_factor(factor)
-    z = np.array([(i - base) * h for i in floors])
-    rec.log(COMPUTATIONAL, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-    base_name = f"floor {base}" if base >= 1 else "ground"
-    rec.log(f"{COMPUTATIONAL}/interface_floor",
-            rr.Boxes3D(half_sizes=[[0.5 * h, 0.5 * h, 0.03 * h]], colors=[(120, 150, 200, 255)],
-                       fill_mode="solid",
-                       labels=[f"interface: {base_name} (physical, fixed base of this view)"],
-                       show_labels=True),
+def _stick_points(x: np.ndarray, factor: float, z: np.ndarray) -> np.ndarray:
+    """Points of a stick model: exaggerated displacements ``x`` (frames × floors) at heights ``z``."""
+    pts = np.zeros((len(x), len(z), 3))
+    pts[:, :, 0] = factor * x
+    pts[:, :, 2] = z
+    return pts
+
+
+def _log_stick_style(rec: rr.RecordingStream, path: str, color, radius: float, h: float,
+                     labels=None) -> None:
+    rec.log(path, rr.Points3D.from_fields(radii=[radius], colors=[color], labels=labels,
+                                          show_labels=labels is not None), static=True)
+    rec.log(f"{path}/storeys", rr.LineStrips3D.from_fields(colors=[color], radii=[0.012 * h]),
             static=True)
-    rec.log(f"{COMPUTATIONAL}/undeformed",
-            rr.LineStrips3D([[[0, 0, 0], [0, 0, z[-1]]]], colors=[(200, 200, 200, 255)],
-                            radii=[0.004 * h]),
-            static=True)
-    legend = (f"# Computational half\n\nLumped-mass stick model of the computed floors "
-              f"{', '.join(str(i) for i in floors)} standing on the interface {base_name}.\n\n"
-              f"Horizontal displacements relative to the interface floor are drawn "
-              f"**×{fac} exaggerated**: the peak, {1e3 * peak:.3g} mm, shows as "
-              f"{100 * factor * peak / h:.0f} % of the storey height {h:g} m. Orange: hybrid "
-              f"test; grey: reference simulation of the whole structure; thin vertical line: "
-              f"undeformed.")
-    rec.log(f"{COMPUTATIONAL}/legend", rr.TextDocument(legend, media_type="text/markdown"),
-            static=True)
-    bounds = (np.array([0.0, 0.0, 0.5 * z[-1]]), 0.6 * z[-1] + 0.5 * h)
-    if len(frames) == 0:
-        return factor, base, bounds
+
+
+def _send_stick(rec: rr.RecordingStream, path: str, pts: np.ndarray,
+                t_frames: np.ndarray) -> None:
+    nf, k = pts.shape[:2]
+    if nf == 0:
+        return
     index = [rr.TimeColumn(TIMELINE, duration=t_frames)]
-    nf, k = len(frames), len(floors)
-
-    def send(path: str, x: np.ndarray, color, radius: float, labels=None) -> None:
-        pts = np.zeros((nf, k, 3))
-        pts[:, :, 0] = factor * x[frames]
-        pts[:, :, 2] = z
-        rec.log(path, rr.Points3D.from_fields(radii=[radius], colors=[color],
-                                              labels=labels, show_labels=labels is not None),
-                static=True)
-        rec.send_columns(path, indexes=index,
-                         columns=rr.Points3D.columns(positions=pts.reshape(-1, 3)).partition(
-                             np.full(nf, k)))
-        strips = np.concatenate([np.zeros((nf, 1, 3)), pts], axis=1)
-        rec.log(f"{path}/storeys", rr.LineStrips3D.from_fields(colors=[color], radii=[0.012 * h]),
-                static=True)
-        rec.send_columns(f"{path}/storeys", indexes=index,
-                         columns=rr.LineStrips3D.columns(strips=strips))
-
-    ref_cols = [f"reference.floor{i}.disp" for i in floors]
-    if all(c in record for c in ref_cols):
-        ref = np.column_stack([record[c] for c in ref_cols])
-        bcol = f"reference.floor{base}.disp"
-        if base >= 1 and bcol in record:
-            ref = ref - record[bcol][:, None]
-        send(f"{COMPUTATIONAL}/reference", ref, _GHOST, 0.06 * h)
-    send(f"{COMPUTATIONAL}/hybrid", rel, _FLOOR_COLOR, 0.08 * h,
-         labels=[f"floor {i} (×{fac})" for i in floors])
-    return factor, base, bounds
+    rec.send_columns(path, indexes=index,
+                     columns=rr.Points3D.columns(positions=pts.reshape(-1, 3)).partition(
+                         np.full(nf, k)))
+    strips = np.concatenate([np.zeros((nf, 1, 3)), pts], axis=1)
+    rec.send_columns(f"{path}/storeys", indexes=index,
+                     columns=rr.LineStrips3D.columns(strips=strips))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -383,54 +349,263 @@ def _force_channels(channels: Sequence[str]) -> list[str]:
     return [ch for ch in channels if "force" in ch]
 
 
-def _log_timeseries(rec: rr.RecordingStream, result: Any, base: int, frames: np.ndarray,
-                    t_frames: np.ndarray) -> dict:
-    """Log every time series; return the view specifications for the blueprint."""
-    record = result.record
-    t = np.asarray(record["time"], float)
-    channels = [ch for ch in (getattr(result.preset, "actuators", None) or ())
-                if f"{ch}.target" in record]
-    if not channels:
-        channels = [c[: -len(".target")] for c in record.columns if c.endswith(".target")]
-    views: dict[str, list] = {"tracking": [], "interface": [], "loop": None, "outputs": []}
-    for ch in channels:
-        tgt, meas = record[f"{ch}.target"], record[f"{ch}.measured"]
-        unit = _unit(ch, "target")
-        path = f"{TIMESERIES}/tracking/{_name(ch, 'channel')}"
-        _send_series(rec, path, t, [tgt, meas, meas - tgt],
-                     ["target", "measured", "error (measured − target)"],
-                     [_TARGET, _MEASURED, _ERROR], [3.0, 1.5, 1.0])
-        views["tracking"].append((path, f"{ch} tracking ({unit})"))
-        if f"{ch}.command" in record:
-            path = f"{TIMESERIES}/command/{_name(ch, 'channel')}"
-            _send_series(rec, path, t, [record[f"{ch}.command"]],
-                         ["command"], [_COMMAND])
-            views["tracking"].append(
-                (path, f"{ch} command ({_unit(ch, 'command')})"))
-    # interface forces: what the computed storeys demand of the force-controlled channels and
-    # what their load cells measure, and those actuators' oil-column forces; a lab without a
-    # force-controlled channel shows the oil-column forces of all its actuators instead
-    fch = _force_channels(channels)
-    series, names, colors, widths = [], [], [], []
-    for ch in fch:
-        series += [record[f"{ch}.target"], record[f"{ch}.measured"]]
-        names += [f"{ch} demand (computed storeys)", f"{ch} load cell"]
-        colors += [_TARGET, _MEASURED]
-        widths += [3.0, 1.5]
-    owners = fch or channels
-    extra = [c for c in record.columns if c.endswith(".force") and c[: -len(".force")] in owners]
-    for j, c in enumerate(extra):
-        series.append(record[c])
-        names.append(f"{c[: -len('.force')]} oil column")
-        colors.append(_EXTRA[j % len(_EXTRA)])
-        widths.append(1.0)
-    if series:
-        path = f"{TIMESERIES}/interface/forces"
-        _send_series(rec, path, t, series, names, colors, widths)
-        views["interface"].append((path, "Interface forces between the halves (N)"))
-    # force–displacement loop of the interface floor (normalised axes)
-    dcol = f"hybrid.floor{base}.disp"
-    if fch and dcol in record and len(t) > 1:
+# ----------------------------------------------------------------------------------------------
+# The writer: before the run, rows as they come, after the run
+# ----------------------------------------------------------------------------------------------
+
+class RecordingWriter:
+    """Logs a rehearsal into a :class:`rerun.RecordingStream` in three parts.
+
+    :meth:`begin` logs what is known before the run (the geoms of the physical
+    half, the styles of the time series, a first blueprint); :meth:`send_rows`
+    sends the loop's rows ``a..b`` as blocks (time series of every row, 3D frames
+    at the frame rate); :meth:`finish` adds what exists only after the run (the
+    reference simulation, the hybrid outputs, the force–displacement loop, the
+    exaggeration legend) and the final blueprint. :func:`write_recording` does
+    the three at once after a run; :class:`vlab.live.LiveStream` calls
+    :meth:`send_rows` from a second thread during the run. Either way the
+    recording has the same entities on the same ``sim_time`` instants.
+
+    Parameters
+    ----------
+    rec : rerun.RecordingStream
+        Where to log (its sinks: a file, a viewer, or both).
+    columns : sequence of str
+        Columns of the rehearsal's :class:`vlab.record.Record` as the loop writes them.
+    preset : vlab.labs.Preset or None
+        Its ``actuators`` and ``outputs`` choose the plots.
+    model : mujoco.MjModel or None
+        The compiled physical half (None: no physical view).
+    dt : float
+        Control step, s (row ``n`` is at ``(n + 1)·dt``).
+    frame_rate_hz : float
+        Rate of the 3D frames, Hz (capped at the loop rate).
+    """
+
+    def __init__(self, rec: rr.RecordingStream, columns: Sequence[str], preset: Any, model: Any,
+                 dt: float, frame_rate_hz: float = FRAME_RATE_HZ):
+        self.rec, self.preset, self.model, self.dt = rec, preset, model, float(dt)
+        self.columns = list(columns)
+        self.stride = max(1, int(round(1.0 / (frame_rate_hz * self.dt))))
+        col = {c: i for i, c in enumerate(self.columns)}
+        # time series known before the run: (path, [(i, j)], names, colors, widths); a term
+        # (i, j) is column i minus column j (j < 0: nothing subtracted)
+        channels = [ch for ch in (getattr(preset, "actuators", None) or ())
+                    if f"{ch}.target" in col]
+        if not channels:
+            channels = [c[: -len(".target")] for c in self.columns if c.endswith(".target")]
+        self.channels = channels
+        self.series: list[tuple] = []
+        self.views: dict[str, Any] = {"tracking": [], "interface": [], "loop": None,
+                                      "outputs": []}
+        for ch in channels:
+            it, im = col[f"{ch}.target"], col[f"{ch}.measured"]
+            path = f"{TIMESERIES}/tracking/{_name(ch, 'channel')}"
+            self.series.append((path, [(it, -1), (im, -1), (im, it)],
+                                ["target", "measured", "error (measured − target)"],
+                                [_TARGET, _MEASURED, _ERROR], [3.0, 1.5, 1.0]))
+            self.views["tracking"].append((path, f"{ch} tracking ({_unit(ch, 'target')})"))
+            if f"{ch}.command" in col:
+                path = f"{TIMESERIES}/command/{_name(ch, 'channel')}"
+                self.series.append((path, [(col[f"{ch}.command"], -1)], ["command"],
+                                    [_COMMAND], [1.5]))
+                self.views["tracking"].append((path, f"{ch} command ({_unit(ch, 'command')})"))
+        # interface forces: what the computed storeys demand of the force-controlled channels
+        # and what their load cells measure, and those actuators' oil-column forces; a lab
+        # without a force-controlled channel shows the oil-column forces of all its actuators
+        self.fch = _force_channels(channels)
+        terms, names, colors, widths = [], [], [], []
+        for ch in self.fch:
+            terms += [(col[f"{ch}.target"], -1), (col[f"{ch}.measured"], -1)]
+            names += [f"{ch} demand (computed storeys)", f"{ch} load cell"]
+            colors += [_TARGET, _MEASURED]
+            widths += [3.0, 1.5]
+        owners = self.fch or channels
+        extra = [c for c in self.columns if c.endswith(".force") and c[: -len(".force")] in owners]
+        for j, c in enumerate(extra):
+            terms.append((col[c], -1))
+            names.append(f"{c[: -len('.force')]} oil column")
+            colors.append(_EXTRA[j % len(_EXTRA)])
+            widths.append(1.0)
+        if terms:
+            path = f"{TIMESERIES}/interface/forces"
+            self.series.append((path, terms, names, colors, widths))
+            self.views["interface"].append((path, "Interface forces between the halves (N)"))
+        # computational half: the computed floors standing on the interface floor
+        self.floors = computed_floors(self.columns)
+        self.base = self.floors[0] - 1 if self.floors else 0
+        self.h = storey_height(model, self.base if self.base >= 1 else 1)
+        self.rel_idx = [col[f"comp.floor{i}.rel_disp"] for i in self.floors]
+        self.z = np.array([(i - self.base) * self.h for i in self.floors])
+        self.peak = 0.0
+        self.factor: Optional[float] = None
+        self._factors_used: set = set()
+        self._phys = None
+        self._phys_bounds = None
+        self._comp_bounds = None
+        self._frames: list[np.ndarray] = []
+
+    # -- before the run ------------------------------------------------------------------------
+    def begin(self, live: bool = False) -> None:
+        """Log the static content; with ``live``, also a first blueprint of what streams live.
+
+        Parameters
+        ----------
+        live : bool
+            Send a blueprint of the views that fill during the run (the final one
+            comes with :meth:`finish`).
+        """
+        rec = self.rec
+        if self.model is not None:
+            paths, mov, self._phys_bounds = _log_physical_static(rec, self.model)
+            self._phys = (paths, mov, mujoco.MjData(self.model))
+        for path, _terms, names, colors, widths in self.series:
+            rec.log(path, rr.SeriesLines(names=list(names), colors=list(colors),
+                                         widths=list(widths)), static=True)
+        if self.floors:
+            h, z = self.h, self.z
+            base_name = f"floor {self.base}" if self.base >= 1 else "ground"
+            rec.log(COMPUTATIONAL, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+            rec.log(f"{COMPUTATIONAL}/interface_floor",
+                    rr.Boxes3D(half_sizes=[[0.5 * h, 0.5 * h, 0.03 * h]],
+                               colors=[(120, 150, 200, 255)], fill_mode="solid",
+                               labels=[f"interface: {base_name} (physical, fixed base of this "
+                                       f"view)"], show_labels=True),
+                    static=True)
+            rec.log(f"{COMPUTATIONAL}/undeformed",
+                    rr.LineStrips3D([[[0, 0, 0], [0, 0, z[-1]]]], colors=[(200, 200, 200, 255)],
+                                    radii=[0.004 * h]),
+                    static=True)
+            self._comp_bounds = (np.array([0.0, 0.0, 0.5 * z[-1]]), 0.6 * z[-1] + 0.5 * h)
+        if live:
+            rec.send_blueprint(self._blueprint(None, None), make_active=True, make_default=False)
+
+    # -- rows of the run -----------------------------------------------------------------------
+    def send_rows(self, data: np.ndarray, qpos: Optional[np.ndarray], t: np.ndarray, a: int,
+                  b: int) -> None:
+        """Send rows ``a..b-1`` of the loop's record: every row of the time series, 3D frames.
+
+        Parameters
+        ----------
+        data : ndarray, shape (rows, columns)
+            The record's table (``Record.data``; the loop's columns first).
+        qpos : ndarray or None
+            Joint positions of the physical half after every step.
+        t : ndarray
+            Simulated time of rows ``a..b-1``, s.
+        a, b : int
+            First row and one past the last row to send.
+        """
+        if b <= a:
+            return
+        rec = self.rec
+        block = data[a:b]
+        index = [rr.TimeColumn(TIMELINE, duration=t)]
+        for path, terms, *_ in self.series:
+            values = np.column_stack([block[:, i] - block[:, j] if j >= 0 else block[:, i]
+                                      for i, j in terms])
+            rec.send_columns(path, indexes=index, columns=rr.Scalars.columns(scalars=values))
+        if self.rel_idx:
+            self.peak = max(self.peak, float(np.max(np.abs(block[:, self.rel_idx]))))
+        first = -(-a // self.stride) * self.stride
+        frames = np.arange(first, b, self.stride)
+        self._send_frames(data, qpos, frames, t[frames - a] if len(frames) else t[:0])
+
+    def _set_factor(self) -> float:
+        factor = exaggeration_factor(self.peak, self.h)
+        if factor != self.factor:
+            self.factor = factor
+            _log_stick_style(self.rec, f"{COMPUTATIONAL}/hybrid", _FLOOR_COLOR, 0.08 * self.h,
+                             self.h, labels=[f"floor {i} (×{_fmt_factor(factor)})"
+                                             for i in self.floors])
+        return factor
+
+    def _send_frames(self, data, qpos, frames: np.ndarray, t_frames: np.ndarray) -> None:
+        if len(frames) == 0:
+            return
+        self._frames.append(frames)
+        if self._phys is not None and qpos is not None:
+            ok = frames < len(qpos)
+            paths, mov, mjdata = self._phys
+            _send_physical_frames(self.rec, self.model, mjdata, paths, mov, np.asarray(qpos),
+                                  frames[ok], t_frames[ok])
+        if self.floors:
+            factor = self._set_factor()
+            self._factors_used.add(factor)
+            _send_stick(self.rec, f"{COMPUTATIONAL}/hybrid",
+                        _stick_points(data[frames][:, self.rel_idx], factor, self.z), t_frames)
+
+    # -- after the run -------------------------------------------------------------------------
+    def finish(self, result: Any, t: np.ndarray, play_state: Optional[str] = None) -> None:
+        """Add what exists only after the run and the final blueprint.
+
+        Parameters
+        ----------
+        result : vlab.rehearsal.Result
+            The finished rehearsal (its record now has the outputs and the reference).
+        t : ndarray
+            Simulated time of every row, s.
+        play_state : {None, "playing", "paused", "following"}
+            How the viewer starts (None: the viewer's choice).
+        """
+        rec, record = self.rec, result.record
+        n = len(t)
+        sent = np.concatenate(self._frames) if self._frames else np.zeros(0, int)
+        if self.rel_idx and n:
+            self.peak = float(np.max(np.abs(record.data[:n][:, self.rel_idx])))
+        if n and (len(sent) == 0 or sent[-1] != n - 1):  # the last row is always a frame
+            last = np.array([n - 1])
+            self._send_frames(record.data, result.qpos, last, t[last])
+            sent = np.append(sent, n - 1)
+        frames, t_frames = sent, t[sent] if n else np.zeros(0)
+        factor = self._set_factor() if self.floors else 1.0
+        if self.floors:
+            h, z, floors, base = self.h, self.z, self.floors, self.base
+            rel = record.data[:n][:, self.rel_idx]
+            if len(self._factors_used - {factor}):
+                # frames sent live with an earlier (larger) factor: send them again with the final
+                # one (at equal times the viewer shows the later data)
+                _send_stick(rec, f"{COMPUTATIONAL}/hybrid", _stick_points(rel[frames], factor, z),
+                            t_frames)
+            fac = _fmt_factor(factor)
+            base_name = f"floor {base}" if base >= 1 else "ground"
+            peak = self.peak
+            legend = (f"# Computational half\n\nLumped-mass stick model of the computed floors "
+                      f"{', '.join(str(i) for i in floors)} standing on the interface "
+                      f"{base_name}.\n\nHorizontal displacements relative to the interface floor "
+                      f"are drawn **×{fac} exaggerated**: the peak, {1e3 * peak:.3g} mm, shows as "
+                      f"{100 * factor * peak / h:.0f} % of the storey height {h:g} m. Orange: "
+                      f"hybrid test; grey: reference simulation of the whole structure; thin "
+                      f"vertical line: undeformed.")
+            rec.log(f"{COMPUTATIONAL}/legend", rr.TextDocument(legend, media_type="text/markdown"),
+                    static=True)
+            ref_cols = [f"reference.floor{i}.disp" for i in floors]
+            if all(c in record for c in ref_cols) and len(frames):
+                ref = np.column_stack([record[c] for c in ref_cols])
+                bcol = f"reference.floor{base}.disp"
+                if base >= 1 and bcol in record:
+                    ref = ref - record[bcol][:, None]
+                _log_stick_style(rec, f"{COMPUTATIONAL}/reference", _GHOST, 0.06 * h, h)
+                _send_stick(rec, f"{COMPUTATIONAL}/reference",
+                            _stick_points(ref[frames], factor, z), t_frames)
+        self._log_loop(record, t, frames, t_frames)
+        for out in list(getattr(result.preset, "outputs", None) or ()):
+            hc, rc = f"hybrid.{out}", f"reference.{out}"
+            if hc not in record or rc not in record:
+                continue
+            path = f"{TIMESERIES}/hybrid_vs_reference/{_name(out, 'output')}"
+            _send_series(rec, path, t, [record[hc], record[rc]],
+                         ["hybrid", "reference"], [_HYBRID, _REFERENCE], [3.0, 1.5])
+            self.views["outputs"].append((path, _output_title(out)))
+        rec.send_blueprint(self._blueprint(factor, play_state), make_active=True,
+                           make_default=True)
+
+    def _log_loop(self, record, t, frames, t_frames) -> None:
+        """The force–displacement loop of the interface floor (normalised axes)."""
+        rec, fch, base = self.rec, self.fch, self.base
+        dcol = f"hybrid.floor{base}.disp"
+        if not (fch and dcol in record and len(t) > 1):
+            return
         force, disp = record[f"{fch[0]}.measured"], record[dcol]
         fmax = float(np.max(np.abs(force))) or 1.0
         dmax = float(np.max(np.abs(disp))) or 1.0
@@ -453,19 +628,11 @@ def _log_timeseries(rec: rr.RecordingStream, result: Any, base: int, frames: np.
                                                           draw_order=[10.0]), static=True)
             rec.send_columns(f"{root}/now", indexes=[rr.TimeColumn(TIMELINE, duration=t_frames)],
                              columns=rr.Points2D.columns(positions=xy[frames]))
-        views["loop"] = (root, f"{fch[0]} load cell against floor {base} displacement "
-                               f"(normalised; red dot = now)")
-    # hybrid against reference for every named output
-    outputs = list(getattr(result.preset, "outputs", None) or ())
-    for out in outputs:
-        hc, rc = f"hybrid.{out}", f"reference.{out}"
-        if hc not in record or rc not in record:
-            continue
-        path = f"{TIMESERIES}/hybrid_vs_reference/{_name(out, 'output')}"
-        _send_series(rec, path, t, [record[hc], record[rc]],
-                     ["hybrid", "reference"], [_HYBRID, _REFERENCE], [3.0, 1.5])
-        views["outputs"].append((path, _output_title(out)))
-    return views
+        self.views["loop"] = (root, f"{fch[0]} load cell against floor {base} displacement "
+                                    f"(normalised; red dot = now)")
+
+    def _blueprint(self, factor: Optional[float], play_state: Optional[str]) -> rrb.Blueprint:
+        return _blueprint(factor, self.views, self._phys_bounds, self._comp_bounds, play_state)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -486,7 +653,7 @@ def _eye(center, radius: float, distance: float = 2.6,
     return rrb.EyeControls3D(position=c + distance * radius * d, look_target=c, eye_up=[0, 0, 1])
 
 
-def _blueprint(factor: float, views: dict, physical_bounds, computational_bounds,
+def _blueprint(factor: Optional[float], views: dict, physical_bounds, computational_bounds,
                play_state: Optional[str]) -> rrb.Blueprint:
     phys = {"eye_controls": _eye(*physical_bounds)} if physical_bounds is not None else {}
     comp = {"eye_controls": _eye(*computational_bounds, distance=1.7)} \
@@ -494,7 +661,9 @@ def _blueprint(factor: float, views: dict, physical_bounds, computational_bounds
     top = rrb.Horizontal(
         rrb.Spatial3DView(origin=PHYSICAL, name="Physical half (MuJoCo, true scale)", **phys),
         rrb.Spatial3DView(origin=COMPUTATIONAL,
-                          name=f"Computational half (×{_fmt_factor(factor)} exaggerated)", **comp),
+                          name=f"Computational half (×{_fmt_factor(factor)} exaggerated)"
+                          if factor is not None else
+                          "Computational half (live; exaggeration in the labels)", **comp),
     )
     columns = []
     if views["tracking"]:
@@ -560,26 +729,17 @@ def write_recording(result: Any, path: str | os.PathLike, frame_rate_hz: float =
     n = len(t)
     dt = (result.report or {}).get("timing", {}).get("dt_control_s") or (
         float(t[1] - t[0]) if n > 1 else 1e-3)
-    dt = float(dt)
-    stride = max(1, int(round(1.0 / (frame_rate_hz * dt))))
-    frames = np.arange(0, n, stride)
-    if n and frames[-1] != n - 1:
-        frames = np.append(frames, n - 1)
-    t_frames = t[frames] if n else np.zeros(0)
     lab = getattr(result.preset, "id", "vlab")
     rec = rr.RecordingStream(_APP_ID, send_properties=False)
     rec.save(path)
     try:
         rec.send_recording_name(f"vlab rehearsal of {lab}")
-        phys_bounds = None
-        if result.model is not None and result.qpos is not None:
-            qpos = np.asarray(result.qpos)
-            ok = frames < len(qpos)
-            phys_bounds = _log_physical(rec, result.model, qpos, frames[ok], t_frames[ok])
-        factor, base, comp_bounds = _log_computational(rec, result, frames, t_frames)
-        views = _log_timeseries(rec, result, base, frames, t_frames)
-        rec.send_blueprint(_blueprint(factor, views, phys_bounds, comp_bounds, play_state),
-                           make_active=True, make_default=True)
+        model = result.model if result.qpos is not None else None
+        writer = RecordingWriter(rec, record.columns, result.preset, model, float(dt),
+                                 frame_rate_hz)
+        writer.begin()
+        writer.send_rows(record.data, result.qpos, t, 0, n)
+        writer.finish(result, t, play_state)
         rec.flush()
     finally:
         rec.disconnect()
