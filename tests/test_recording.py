@@ -128,8 +128,6 @@ def test_view_reports_missing_file_and_display(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(recording.sys, "platform", "linux")
     assert recording.view(f) == 1
     assert "no display" in capsys.readouterr().err
-    cmd = recording.viewer_command(f, web=True, port=9123)
-    assert "--web-viewer" in cmd and "9123" in cmd and cmd[-1] == str(f)
 
 
 def _all_geoms_result():

@@ -94,14 +94,23 @@ def _rehearse(args) -> int:
     from vlab.rehearsal import rehearse
     from vlab.report import format_report, write_outputs
     overrides = parse_assignments(args.set or [])
+    live = None
+    if args.live:
+        from vlab.live import LiveStream
+        live = LiveStream(args.live, port=args.live_port)
+        print(f"vlab rehearse: streaming live to the {args.live} viewer: {live.url}", flush=True)
     result = rehearse(args.lab, motion=args.motion, pga_g=args.pga, time_scale=args.time_scale,
                       duration=args.duration, overrides=overrides, compensator=args.compensator,
                       ideal=args.ideal, seed=args.seed, progress=_progress_printer(),
-                      record=args.record)
+                      record=args.record, live=live)
     print(format_report(result.report))
     if args.out:
         paths = write_outputs(result, args.out, mat=args.mat)
         print("  wrote       " + ", ".join(str(p) for p in paths))
+    if live is not None and live.web is not None:
+        print(f"vlab rehearse: the run is over; the web viewer keeps serving it at {live.url} "
+              f"(Ctrl-C to stop)", flush=True)
+        live.wait()
     return EXIT_OK if result.status == "completed" else EXIT_ABORTED
 
 
@@ -170,7 +179,7 @@ def _sweep(args) -> int:
 
 def _view(args) -> int:
     from vlab.recording import view
-    return view(args.file, web=args.web)
+    return view(args.file, web=args.web, port=args.port)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -207,6 +216,11 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--mat", action="store_true", help="also write histories.mat (with --out)")
     sp.add_argument("--record", metavar="FILE.rrd", help="write a rerun recording of both halves")
     sp.add_argument("--seed", type=int, metavar="N", help="seed for every random element")
+    sp.add_argument("--live", nargs="?", const="native", choices=("native", "web"),
+                    help="watch the run while it runs: the native rerun viewer (default) or "
+                    "'web', the web viewer on localhost (its address is printed)")
+    sp.add_argument("--live-port", type=int, metavar="N", help="HTTP port of --live web "
+                    "(default: a free one)")
     sp.set_defaults(func=_rehearse)
     sp = sub.add_parser("export-mjcf", help="write the MuJoCo model of the physical half")
     sp.add_argument("lab", help="preset id")
@@ -259,6 +273,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "web viewer on localhost.")
     sp.add_argument("file", metavar="FILE.rrd", help="the recording")
     sp.add_argument("--web", action="store_true", help="serve the web viewer on localhost instead")
+    sp.add_argument("--port", type=int, metavar="N", help="HTTP port of the web viewer (default: "
+                    "a free one; the data port is always a free one)")
     sp.set_defaults(func=_view)
     return ap
 

@@ -777,57 +777,6 @@ def has_display() -> bool:
     return True
 
 
-def viewer_command(path: str | os.PathLike, web: bool = False, port: Optional[int] = None) -> list:
-    """The command line that opens a recording in the rerun viewer.
-
-    Parameters
-    ----------
-    path : str or path-like
-        The ``.rrd`` file.
-    web : bool
-        Serve the web viewer on localhost instead of opening a native window.
-    port : int, optional
-        Port of the web viewer (rerun's default, 9090, when None).
-
-    Returns
-    -------
-    list of str
-
-    Raises
-    ------
-    FileNotFoundError
-        If no rerun binary is installed.
-    """
-    exe = rerun_executable()
-    if exe is None:
-        raise FileNotFoundError("the rerun viewer binary was not found (pip install rerun-sdk)")
-    cmd = [exe]
-    if web:
-        cmd += ["--web-viewer", "--bind", "127.0.0.1"]
-        if port is not None:
-            cmd += ["--web-viewer-port", str(int(port))]
-    cmd.append(str(path))
-    return cmd
-
-
-def web_viewer_url(port: Optional[int] = None, grpc_port: int = 9876) -> str:
-    """The address at which ``rerun --web-viewer`` shows the recording it serves.
-
-    Parameters
-    ----------
-    port : int, optional
-        Web viewer (HTTP) port; rerun's default 9090 when None.
-    grpc_port : int
-        Port of the viewer's gRPC proxy that streams the recording (rerun's default).
-
-    Returns
-    -------
-    str
-    """
-    return (f"http://localhost:{port or 9090}/?url=rerun%2Bhttp%3A%2F%2Flocalhost%3A"
-            f"{grpc_port}%2Fproxy")
-
-
 def view(path: str | os.PathLike, web: bool = False, port: Optional[int] = None) -> int:
     """Open a recording in the rerun viewer and wait until it is closed.
 
@@ -836,17 +785,23 @@ def view(path: str | os.PathLike, web: bool = False, port: Optional[int] = None)
     path : str or path-like
         The ``.rrd`` file written by :func:`write_recording` (or ``--record``).
     web : bool
-        Serve the web viewer on localhost only (``http://localhost:<port>``,
-        see :func:`web_viewer_url`; no internet needed) instead of a native
-        window; stop it with Ctrl-C.
+        Serve the web viewer on localhost only instead of a native window (see
+        :class:`vlab.live.WebViewer`; no internet needed); its address is
+        printed on one line; stop it with Ctrl-C.
     port : int, optional
-        Web viewer port (default 9090).
+        Web viewer (HTTP) port (default: a free one). The data (gRPC) port is
+        always a free one, so several viewers run at once.
 
     Returns
     -------
     int
         0 on success, 2 if the file does not exist, 1 if no viewer or no
         display is available, otherwise the viewer's exit status.
+
+    Raises
+    ------
+    vlab.errors.InputError
+        If ``port`` is out of range or taken.
     """
     p = Path(path)
     if not p.is_file():
@@ -855,18 +810,21 @@ def view(path: str | os.PathLike, web: bool = False, port: Optional[int] = None)
         return 2
     if not web and not has_display():
         print("vlab view: no display available (DISPLAY/WAYLAND_DISPLAY unset) for the native "
-              f"viewer; use 'vlab view {p} --web' and open http://localhost:{port or 9090} in a "
-              "browser", file=sys.stderr)
+              f"viewer; use 'vlab view {p} --web' and open the printed address in a browser",
+              file=sys.stderr)
         return 1
-    try:
-        cmd = viewer_command(p, web=web, port=port)
-    except FileNotFoundError as err:
-        print(f"vlab view: {err}", file=sys.stderr)
+    exe = rerun_executable()
+    if exe is None:
+        print("vlab view: the rerun viewer binary was not found (pip install rerun-sdk)",
+              file=sys.stderr)
         return 1
     if web:
-        print(f"vlab view: serving the rerun web viewer on localhost; open "
-              f"{web_viewer_url(port)} in a browser (Ctrl-C to stop)", file=sys.stderr)
+        from vlab.live import WebViewer, check_port
+        viewer = WebViewer(p, port=check_port(port))
+        print(f"vlab view: web viewer of {p} (data on port {viewer.grpc_port}; Ctrl-C to stop): "
+              f"{viewer.url}", flush=True)
+        return viewer.wait()
     try:
-        return subprocess.call(cmd)
+        return subprocess.call([exe, str(p)])
     except KeyboardInterrupt:
         return 0

@@ -179,7 +179,7 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
              overrides: Optional[Mapping[str, Any]] = None, compensator: Any = None,
              ideal: bool = False, seed: Optional[int] = None,
              progress: Optional[Callable[[float], None]] = None,
-             record: Optional[str] = None) -> Result:
+             record: Optional[str] = None, live: Any = None) -> Result:
     """Run one virtual RTHS of a preset and the reference simulation of the whole structure.
 
     Parameters
@@ -208,6 +208,9 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
         Called with the completed fraction during the run.
     record : str or Path, optional
         Write a rerun recording of both halves to this ``.rrd`` file.
+    live : {"native", "web"} or vlab.live.LiveStream, optional
+        Stream the run to a rerun viewer while it runs (the same content lands
+        in ``record``); see :mod:`vlab.live`.
 
     Returns
     -------
@@ -232,6 +235,11 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     partition.bind(rec)
     loading.bind(rec)
     test = HybridTest(partition, loading, dt, n_steps, rec)
+    stream = None
+    if live is not None:
+        from vlab.live import LiveStream
+        stream = live if isinstance(live, LiveStream) else LiveStream(live)
+        stream.attach(test, preset, record)
     outcome = test.run(progress)
     n = outcome.steps
     t = dt * np.arange(1, n + 1)
@@ -281,7 +289,13 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     result = Result(report=report, record=rec, status=outcome.status,
                     abort_reason=outcome.abort_reason, tracking=tracking, preset=preset, params=p,
                     model=loading.specimen.model, qpos=test.qpos)
-    if record is not None:
+    if stream is not None:
+        t0 = time.perf_counter()
+        stream.finish(result)
+        report["timing"]["live_finish_s"] = time.perf_counter() - t0
+        if record is not None:
+            report["recording"] = str(record)
+    elif record is not None:
         from vlab.recording import write_recording
         t0 = time.perf_counter()
         write_recording(result, record)

@@ -112,6 +112,8 @@ class HybridTest:
         self.targets = np.zeros(len(partition.channels))
         #: joint positions of the physical half after every step, for 3D replay (recording)
         self.qpos = np.zeros((n_steps, loading.specimen.model.nq))
+        #: rows of ``record`` (and ``qpos``) written so far; read by a live stream's thread
+        self.steps_done = 0
 
     def run(self, progress: Optional[Callable[[float], None]] = None) -> RunOutcome:
         """Run every step; stop at the first interlock.
@@ -144,6 +146,7 @@ class HybridTest:
             loading.record(n, row)
             qpos[n] = qpos_now
             n_done = n + 1
+            self.steps_done = n_done
             reason = loading.check(t)
             if reason is None and not math.isfinite(targets[0] + targets[-1] + interface[0] + interface[-1]):
                 reason = f"non-finite value in the loop at t={t:.3f} s"
