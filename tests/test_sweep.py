@@ -72,7 +72,9 @@ def test_parallel_sweep_writes_results_and_plot(tmp_path):
     assert [(r["support.damping_ratio"], r["support.frequency_hz"]) for r in rows] == \
         [(0.01, 4.0), (0.01, 6.0), (0.05, 4.0), (0.05, 6.0)]       # grid order, parsed values
     assert all(r["status"] == "completed" for r in rows)
-    assert seen == sorted(seen) and seen[-1] == 1.0 and len(seen) == 4
+    done = [p.done for p in seen]
+    assert done == sorted(done) and done[-1] == 4 and seen[-1].total == 4
+    assert all(p.failed == 0 and 0 <= p.running <= 2 for p in seen)
     for r in rows:
         assert r["peak_base_strain_ratio"] == pytest.approx(r["peak_base_strain"] / 8e-4)
         assert r["f_ss_over_f_ins"] == pytest.approx(r["support.frequency_hz"] / 5.13, rel=1e-3)

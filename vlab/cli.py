@@ -14,6 +14,7 @@ import time
 from vlab.errors import InputError
 
 EXIT_OK, EXIT_INPUT, EXIT_ABORTED = 0, 2, 3
+EXIT_SWEEP_FAILED = 10      # vlab sweep: 10 + the number of cases that failed (at most 110)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -155,16 +156,27 @@ def _stability(args) -> int:
 
 
 def _sweep(args) -> int:
+    from vlab.cases import terminal_progress
     from vlab.params import parse_assignments
     from vlab.sweep import format_sweep, parse_grid, run_sweep
     grid = parse_grid(args.grid or [])
     out = args.out or f"sweep-{args.lab}"
-    rows = run_sweep(args.lab, grid, workers=args.workers, out_dir=out, motion=args.motion,
-                     pga_g=args.pga, duration=args.duration,
-                     overrides=parse_assignments(args.set or []), compensator=args.compensator,
-                     seed=args.seed, progress=_progress_printer(), ideal=args.ideal)
+    try:
+        rows = run_sweep(args.lab, grid, workers=args.workers, out_dir=out, motion=args.motion,
+                         pga_g=args.pga, duration=args.duration,
+                         overrides=parse_assignments(args.set or []),
+                         compensator=args.compensator, seed=args.seed,
+                         progress=terminal_progress(), ideal=args.ideal,
+                         scheduler=args.scheduler, resume=args.resume)
+    except KeyboardInterrupt:
+        print(f"\nvlab sweep: interrupted; the finished cases are in {out}/results.csv "
+              "(finish with --resume)", file=sys.stderr)
+        return 130
     print(format_sweep(rows, list(grid), lab=args.lab))
     print(f"  wrote       {out}/results.csv, {out}/sweep.png, {out}/sweep.json")
+    failed = sum(1 for r in rows if r.get("status") == "error")
+    if failed:
+        return EXIT_SWEEP_FAILED + min(failed, 100)
     return EXIT_OK if all(r.get("status") == "completed" for r in rows) else EXIT_ABORTED
 
 
@@ -238,8 +250,13 @@ def build_parser() -> argparse.ArgumentParser:
     sp.set_defaults(func=_stability)
     sp = sub.add_parser("sweep", help="parametric study over preset parameters (parallel)",
                         description="Run one rehearsal per combination of the --grid values, in "
-                        "parallel on the local cores; write results.csv (the grid keys, then the "
-                        "preset's scalar metrics), sweep.json and a PNG plot.")
+                        "parallel on the local cores or on a Dask cluster (--scheduler); append "
+                        "each finished case to results.csv at once (the grid keys, then the "
+                        "preset's scalar metrics); write sweep.json and a PNG plot.",
+                        epilog="Exit status: 0 every case completed; 3 some stopped by an "
+                        "interlock, none failed; 10+N: N cases failed with an error (rows with "
+                        "status 'error'; 110 for 100 or more); 2 bad input; 130 interrupted "
+                        "(finished cases kept: rerun with --resume).")
     sp.add_argument("lab", help="preset id")
     sp.add_argument("--grid", action="append", required=True, metavar="KEY=V1,V2,...",
                     help="a parameter and its values (repeatable; keys from 'vlab describe')")
@@ -251,7 +268,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter")
     sp.add_argument("--compensator", metavar="NAME", help="actuator compensation")
     sp.add_argument("--ideal", action="store_true", help="ideal loading system")
-    sp.add_argument("--seed", type=int, metavar="N", help="seed for every random element")
+    sp.add_argument("--seed", type=int, metavar="N", help="seed for every random element (the "
+                    "same in every case; results do not depend on where cases run)")
+    sp.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run the cases on this "
+                    "Dask scheduler's workers ('dask scheduler', 'dask worker'; vlab[cluster])")
+    sp.add_argument("--resume", action="store_true", help="keep the cases already in "
+                    "OUT/results.csv, run the others (and those that failed)")
     sp.set_defaults(func=_sweep)
     sp = sub.add_parser("view", help="open a recording in the rerun viewer",
                         description="Open a .rrd recording (from 'vlab rehearse --record') in the "

@@ -3,10 +3,17 @@
 :func:`run_sweep` expands a grid ``{dotted key: [values]}`` into its cartesian
 product (the first key varies slowest), validates every case like ``--set``
 before anything runs, and runs each case as one
-:func:`vlab.rehearsal.rehearse` call in a
-:class:`concurrent.futures.ProcessPoolExecutor` on all local cores. The ground
-motion is loaded, scaled and cut once, in the calling process, and handed to
-every case.
+:func:`vlab.rehearsal.rehearse` call through :func:`vlab.cases.run_cases`:
+in local processes on all cores, or on the workers of a Dask distributed
+cluster (``scheduler="tcp://HOST:PORT"``), with the same rows either way. The
+ground motion is loaded, scaled and cut once, in the calling process, and
+handed to every case.
+
+Every finished case is appended to ``results.csv`` at once (one write, then
+fsync: never a half row); a case that fails is a row with status ``error``
+and its error, not a crashed sweep; Ctrl-C keeps every finished case, and
+``resume=True`` (``--resume``) runs only the cases not yet in
+``results.csv`` (and those that failed), identified by their grid values.
 
 Each case becomes one row of scalars: the grid values, the run's status, its
 accuracy, peaks, tracking and limits flattened (``accuracy.OUT.rms_error_pct``,
@@ -31,19 +38,19 @@ receives ``results.csv`` (one row per case), ``sweep.png`` and
 from __future__ import annotations
 
 import csv
+import io
 import itertools
 import json
 import math
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any, Callable, Mapping, Optional, Sequence
 
 from vlab.errors import InputError
 
 __all__ = ["parse_grid", "expand_grid", "flatten_report", "run_sweep", "generic_plot",
-           "write_results", "format_sweep"]
+           "write_results", "format_sweep", "ResultsFile", "TIMING_COLUMNS"]
 
 
 def parse_grid(items: Sequence[str]) -> dict[str, list[str]]:
@@ -137,9 +144,18 @@ def flatten_report(report: Mapping) -> dict:
     return row
 
 
+#: columns that measure the run, not the case: they differ from run to run of the same case
+TIMING_COLUMNS = ("real_time_factor", "wall_s", "case_wall_s")
+
+
 def _run_case(lab: str, case: dict, overrides: dict, motion, compensator, ideal: bool,
               seed) -> dict:
-    """One case, in a worker process: rehearse, then the row of scalars."""
+    """One case, in a worker process: rehearse, then the row of scalars.
+
+    Pure: the row depends on the arguments only (every case runs with the
+    sweep's seed), so a case may run twice — a lost cluster worker's case is
+    run again elsewhere — with the same row.
+    """
     from vlab.rehearsal import rehearse
     t0 = time.perf_counter()
     row: dict = dict(case)
@@ -157,12 +173,23 @@ def _run_case(lab: str, case: dict, overrides: dict, motion, compensator, ideal:
     return row
 
 
+def _case_row(args: tuple) -> dict:
+    """The function :func:`vlab.cases.run_cases` runs: one case's arguments → its row."""
+    return _run_case(*args)
+
+
 def run_sweep(lab: str, grid: Mapping[str, Sequence[Any]], workers: Optional[int] = None,
               out_dir=None, motion: Any = None, pga_g: Optional[float] = None,
               duration: Optional[float] = None, overrides: Optional[Mapping[str, Any]] = None,
               compensator: Any = None, seed: Optional[int] = None,
-              progress: Optional[Callable[[float], None]] = None, ideal: bool = False) -> list[dict]:
+              progress: Optional[Callable[[Any], None]] = None, ideal: bool = False,
+              scheduler: Optional[str] = None, resume: bool = False) -> list[dict]:
     """Run a parametric study of a preset over a grid of its parameters.
+
+    Every case runs with the same ``seed`` (the same noise in every case, so
+    the cases differ by their parameters only); its row never depends on the
+    order the cases run in or on where they run, so a sweep gives the same
+    rows in this process, in local processes and on a cluster.
 
     Parameters
     ----------
@@ -172,10 +199,11 @@ def run_sweep(lab: str, grid: Mapping[str, Sequence[Any]], workers: Optional[int
         ``{dotted key: [values]}`` (text or Python values, validated like
         ``--set``); every combination is one case.
     workers : int, optional
-        Parallel processes (default: every local core; 1 runs in this
-        process).
+        Parallel local processes (default: every local core; 1 runs in this
+        process). Ignored with ``scheduler``.
     out_dir : str or Path, optional
-        Write ``results.csv``, ``sweep.png`` and ``sweep.json`` there.
+        Write ``results.csv`` (each finished case appended at once),
+        ``sweep.png`` and ``sweep.json`` there.
     motion : str or Motion, optional
         Motion spec or Motion (default: the preset's, at its default PGA
         unless ``pga_g`` or the lab's ``sweep_defaults`` say otherwise).
@@ -190,25 +218,43 @@ def run_sweep(lab: str, grid: Mapping[str, Sequence[Any]], workers: Optional[int
         Compensator name (as ``--compensator``), or ``{channel: name}``, for
         every case.
     seed : int, optional
-        Seed of every case (and of a synthetic motion).
+        Seed of every case (and of a synthetic motion). Without it the
+        sensor noise differs from run to run.
     progress : callable, optional
-        Called with the completed fraction after every case.
+        Called with a :class:`vlab.cases.Progress` (cases done / running /
+        failed, elapsed time, ETA) after every case and about every second.
     ideal : bool, optional
         Ideal loading system in every case.
+    scheduler : str, optional
+        ``tcp://HOST:PORT`` of a running Dask scheduler: run the cases on its
+        workers (:func:`vlab.cases.run_cases`).
+    resume : bool, optional
+        Keep the cases already in ``out_dir/results.csv`` (identified by
+        their grid values; rows with status ``error`` are run again) and run
+        only the others. The sweep's other settings must be those of
+        ``out_dir/sweep.json``.
 
     Returns
     -------
     list of dict
         One row per case, in grid order: the grid values, then the
         flattened report (:func:`flatten_report`), then the lab's metrics.
+        A case that failed has status ``error`` and its error in
+        ``abort_reason``. Rows kept by ``resume`` hold the values read back
+        from ``results.csv`` (9 significant digits).
 
     Raises
     ------
     InputError
         For an unknown preset, grid key or compensator, a bad value, an
-        empty grid, a key both in the grid and in ``overrides``, or a bad
-        motion — before any case runs.
+        empty grid, a key both in the grid and in ``overrides``, a bad
+        motion, a bad scheduler address, or ``resume`` of a different sweep
+        — before any case runs.
+    KeyboardInterrupt
+        On Ctrl-C, after ``results.csv`` holds every case finished so far
+        and ``sweep.json`` says ``"status": "interrupted"``.
     """
+    from vlab.cases import run_cases
     from vlab.labs import get_preset
     from vlab.params import ParamSet
     from vlab.rehearsal import make_compensators, prepare_motion
@@ -228,55 +274,245 @@ def run_sweep(lab: str, grid: Mapping[str, Sequence[Any]], workers: Optional[int
         raise InputError("sweep: compensator must be a name (see 'vlab describe') or "
                          "{channel: name}")
     make_compensators(preset, compensator)             # checks the names
+    if scheduler is not None:
+        from vlab.cluster import check_address
+        check_address(scheduler)
+    if workers is not None and int(workers) < 1:
+        raise InputError(f"sweep: workers {workers!r}: expected at least 1")
+    if resume and out_dir is None:
+        raise InputError("sweep: --resume needs the --out folder of the sweep to resume")
     mod = preset.module
     if motion is None and pga_g is None and hasattr(mod, "sweep_defaults"):
         pga_g = mod.sweep_defaults(ParamSet(preset.params, overrides)).get("pga_g")
     mot = prepare_motion(preset, motion, pga_g, None, duration, seed)
+    keys = list(grid)
+    request = {"lab": lab, "grid_keys": keys,
+               "motion": motion if motion is None or isinstance(motion, str)
+               else getattr(motion, "name", str(motion)),
+               "pga_g": pga_g, "duration_s": duration,
+               "overrides": {k: str(v) for k, v in overrides.items()},
+               "compensator": compensator, "ideal": bool(ideal), "seed": seed}
+    path = Path(out_dir) if out_dir is not None else None
+    table = None
+    if path is not None:
+        path.mkdir(parents=True, exist_ok=True)
+        if resume:
+            _check_resume(path, request)
+        table = ResultsFile(path / "results.csv", keys, resume=resume)
+    kept = {} if table is None else table.finished()
+    todo = [i for i, c in enumerate(parsed) if _case_key(c, keys) not in kept]
     n = len(parsed)
     workers = (os.cpu_count() or 1) if workers is None else int(workers)
-    if workers < 1:
-        raise InputError(f"sweep: workers {workers!r}: expected at least 1")
-    workers = min(workers, n)
-    rows: list[Optional[dict]] = [None] * n
+    workers = max(1, min(workers, len(todo) or 1))
+    meta = {"lab": lab, "status": "running",
+            "grid": {k: list(dict.fromkeys(c[k] for c in parsed)) for k in grid},
+            "cases": n, "resumed": n - len(todo), "ran": 0,
+            "scheduler": scheduler, "workers": None if scheduler else workers,
+            "motion": {"name": mot.name, "scaled_to_pga_g": pga_g if pga_g is not None
+                       else (preset.default_pga_g if motion is None else None),
+                       "pga_g": float(mot.pga_g), "dt_s": float(mot.dt),
+                       "duration_s": float(mot.duration)},
+            "overrides": request["overrides"], "compensator": compensator,
+            "ideal": bool(ideal), "seed": seed, "request": request}
+    if path is not None:
+        _write_json(path / "sweep.json", meta)
+    args = [(lab, parsed[i], overrides, mot, compensator, ideal, seed) for i in todo]
+    new_rows: dict[int, dict] = {}
+
+    def on_done(outcome) -> None:
+        i = todo[outcome.index]
+        row = outcome.value if outcome.ok else {
+            **parsed[i], "status": "error", "abort_reason": outcome.error}
+        new_rows[i] = row
+        if table is not None:
+            table.append(row)
+
     t0 = time.perf_counter()
-    args = [(lab, case, overrides, mot, compensator, ideal, seed) for case in parsed]
-    done = 0
-    if workers == 1:
-        for i, a in enumerate(args):
-            rows[i] = _run_case(*a)
-            done += 1
-            if progress is not None:
-                progress(done / n)
-    else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = {pool.submit(_run_case, *a): i for i, a in enumerate(args)}
-            for fut in as_completed(futures):
-                rows[futures[fut]] = fut.result()
-                done += 1
-                if progress is not None:
-                    progress(done / n)
+    try:
+        run_cases(_case_row, args, scheduler=scheduler, workers=workers, on_done=on_done,
+                  progress=progress, label=f"vlab-sweep-{lab}")
+    except KeyboardInterrupt:
+        if path is not None:
+            meta.update(status="interrupted", ran=len(new_rows),
+                        wall_s=round(time.perf_counter() - t0, 3),
+                        finished=len(new_rows) + n - len(todo))
+            _write_json(path / "sweep.json", meta)
+        raise
     wall = time.perf_counter() - t0
-    out = [r for r in rows if r is not None]
-    if out_dir is not None:
-        path = Path(out_dir)
-        path.mkdir(parents=True, exist_ok=True)
-        write_results(out, path / "results.csv", list(grid))
+    out = [new_rows[i] if i in new_rows else kept[_case_key(c, keys)]
+           for i, c in enumerate(parsed)]
+    if path is not None:
+        table.rewrite(out)                             # grid order, once all are in
         plot = getattr(mod, "sweep_plot", None)
         if plot is not None:
             plot(out, path / "sweep.png")
         else:
-            generic_plot(out, path / "sweep.png", list(grid), preset.outputs)
-        meta = {"lab": lab, "grid": {k: list(dict.fromkeys(c[k] for c in parsed)) for k in grid},
-                "cases": n, "workers": workers, "wall_s": round(wall, 3),
-                "motion": {"name": mot.name, "scaled_to_pga_g": pga_g if pga_g is not None
-                           else (preset.default_pga_g if motion is None else None),
-                           "pga_g": float(mot.pga_g), "dt_s": float(mot.dt),
-                           "duration_s": float(mot.duration)},
-                "overrides": {k: str(v) for k, v in overrides.items()},
-                "compensator": compensator, "ideal": bool(ideal), "seed": seed,
-                "completed": sum(1 for r in out if r.get("status") == "completed")}
-        (path / "sweep.json").write_text(json.dumps(meta, indent=2, default=str) + "\n")
+            generic_plot(out, path / "sweep.png", keys, preset.outputs)
+        meta.update(status="finished", ran=len(new_rows), wall_s=round(wall, 3),
+                    completed=sum(1 for r in out if r.get("status") == "completed"),
+                    failed=sum(1 for r in out if r.get("status") == "error"))
+        _write_json(path / "sweep.json", meta)
     return out
+
+
+def _write_json(path: Path, obj) -> None:
+    _atomic_write(path, (json.dumps(obj, indent=2, default=str) + "\n").encode())
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    """Write a whole file so that a reader sees the old or the new one, never a part."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def _check_resume(path: Path, request: Mapping) -> None:
+    """Refuse to resume a folder whose sweep had other settings than this one."""
+    meta_path, csv_path = path / "sweep.json", path / "results.csv"
+    if not csv_path.exists():
+        return                                          # nothing finished yet: run it all
+    if not meta_path.exists():
+        raise InputError(f"--resume: {meta_path} is missing, so {csv_path} cannot be "
+                         "checked to come from the same sweep; use another --out")
+    try:
+        before = json.loads(meta_path.read_text()).get("request")
+    except json.JSONDecodeError as exc:
+        raise InputError(f"--resume: {meta_path} is not valid JSON ({exc})") from None
+    if not isinstance(before, dict):
+        raise InputError(f"--resume: {meta_path} does not record the sweep's settings "
+                         "(written by an older vlab); use another --out")
+    now = json.loads(json.dumps(request, default=str))
+    for k, v in now.items():
+        if before.get(k) != v:
+            raise InputError(f"--resume: {k} is {v!r} now but {before.get(k)!r} in the sweep "
+                             f"in {path}; resume with the same settings, or use another --out")
+
+
+def _case_key(case: Mapping, keys: Sequence[str]) -> tuple:
+    """A case's identity: its grid values as results.csv writes them."""
+    return tuple(_fmt(case.get(k)) for k in keys)
+
+
+def _parse_cell(text: str):
+    if text == "":
+        return None
+    try:
+        x = float(text)
+    except ValueError:
+        return text
+    return x if math.isfinite(x) else text
+
+
+class ResultsFile:
+    """``results.csv`` written one finished case at a time, never with a half row.
+
+    A row is appended with one ``write`` of the whole encoded line, then
+    flushed to disk (``fsync``), so a crash or Ctrl-C leaves only whole rows.
+    When a row brings columns the header lacks, or replaces an earlier row of
+    the same case (a case that failed, run again by ``--resume``), the whole
+    file is rewritten atomically (temporary file, then rename).
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file.
+    grid_keys : sequence of str
+        The grid's keys (the first columns, the identity of a case).
+    resume : bool
+        Keep the rows already in the file (a partial last line, which
+        vlab never writes, is dropped); otherwise start it afresh.
+
+    Raises
+    ------
+    InputError
+        When resuming a file whose first columns are not ``grid_keys``.
+    """
+
+    def __init__(self, path, grid_keys: Sequence[str], resume: bool = False):
+        self.path = Path(path)
+        self.keys = list(grid_keys)
+        self.columns: list[str] = list(grid_keys)
+        self.rows: list[dict] = []
+        if resume and self.path.exists():
+            self._load()
+        self.rewrite(self.rows)
+
+    def _load(self) -> None:
+        text = self.path.read_text()
+        if text and not text.endswith("\n"):
+            text = text[: text.rfind("\n") + 1]       # a half line: never written by vlab
+        table = list(csv.reader(io.StringIO(text)))
+        if not table:
+            return
+        head = table[0]
+        if head[: len(self.keys)] != self.keys:
+            raise InputError(f"--resume: {self.path} has the grid keys "
+                             f"{', '.join(head[: len(self.keys)])}, not {', '.join(self.keys)}")
+        self.columns = list(head)
+        for cells in table[1:]:
+            if len(cells) == len(head):
+                self.rows.append({h: _parse_cell(c) for h, c in zip(head, cells)})
+
+    def finished(self) -> dict[tuple, dict]:
+        """The rows of cases that need not run again (all but status ``error``), by case key.
+
+        Returns
+        -------
+        dict
+            ``{case key: row}``.
+        """
+        return {_case_key(r, self.keys): r for r in self.rows if r.get("status") != "error"}
+
+    def _line(self, row: Mapping) -> bytes:
+        buf = io.StringIO()
+        csv.writer(buf).writerow([_fmt(row.get(c)) for c in self.columns])
+        return buf.getvalue().encode()
+
+    def append(self, row: Mapping) -> None:
+        """Add one finished case to the file, on disk before this returns.
+
+        Parameters
+        ----------
+        row : mapping
+        """
+        key = _case_key(row, self.keys)
+        same = [i for i, r in enumerate(self.rows) if _case_key(r, self.keys) == key]
+        new_cols = [k for k in row if k not in self.columns]
+        if same or new_cols:
+            self.columns += new_cols
+            self.rows = [r for i, r in enumerate(self.rows) if i not in same] + [dict(row)]
+            self.rewrite(self.rows)
+            return
+        self.rows.append(dict(row))
+        data = self._line(row)
+        fd = os.open(self.path, os.O_WRONLY | os.O_APPEND)
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[os.write(fd, view):]
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+    def rewrite(self, rows: Sequence[Mapping]) -> None:
+        """Replace the file atomically by ``rows`` (and the rows of other cases it holds).
+
+        Parameters
+        ----------
+        rows : sequence of mapping
+            Written first, in this order; rows already in the file for cases
+            not among them (e.g. outside a narrowed grid) follow.
+        """
+        keys = {_case_key(r, self.keys) for r in rows}
+        rest = [r for r in self.rows if _case_key(r, self.keys) not in keys]
+        self.rows = [dict(r) for r in rows] + rest
+        self.columns = _columns(self.rows, self.columns)
+        data = b"".join([self._line(dict(zip(self.columns, self.columns)))]
+                        + [self._line(r) for r in self.rows])
+        _atomic_write(self.path, data)
 
 
 def _columns(rows: Sequence[Mapping], first: Sequence[str]) -> list[str]:
