@@ -247,3 +247,27 @@ def test_a_lost_worker_loses_no_case(cluster, reference, tmp_path):
     assert killed and killed[0] < 6, "w2 was never killed while it ran a case"
     assert len(rows) == 6 and all(r["status"] == "completed" for r in rows)
     assert values(tmp_path / "results.csv") == reference
+
+
+# ---------------------------------------------------------------------------
+# The Monte Carlo of `vlab stability` on the same engine
+# ---------------------------------------------------------------------------
+STABILITY = dict(compensator="polynomial", n_samples=30, seed=2,
+                 overrides={"actuator.model": "pure-delay", "actuator.delay_ms": 8.0})
+
+
+@pytest.mark.slow
+def test_stability_monte_carlo_on_the_cluster_equals_local(cluster):
+    """10 time-domain draws (one case each) and 20 cheap ones (one chunk): same figures."""
+    from vlab.planning import stability_lab
+    local = stability_lab("vrths-benchmark", **STABILITY)
+    remote = stability_lab("vrths-benchmark", scheduler=cluster.address, **STABILITY)
+    assert remote == local
+    mc = local["monte_carlo"]
+    assert mc["n_samples"] == 30 and mc["n_expected"] == 10
+    assert mc["expected_delay_ms"]["n_finite"] == 10
+
+
+def test_stability_scheduler_address_is_checked(capsys):
+    assert main(["stability", "vrths-benchmark", "--scheduler", "nowhere"]) == 2
+    assert "expected tcp://HOST:PORT" in capsys.readouterr().err

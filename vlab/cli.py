@@ -139,7 +139,8 @@ def _stability(args) -> int:
     from vlab.params import parse_assignments
     from vlab.planning import stability_lab
     res = stability_lab(args.lab, overrides=parse_assignments(args.set or []),
-                        compensator=args.compensator, seed=args.seed, n_samples=args.samples)
+                        compensator=args.compensator, seed=args.seed, n_samples=args.samples,
+                        scheduler=args.scheduler)
     if args.json:
         print(json.dumps(res, indent=2))
         return EXIT_OK
@@ -246,6 +247,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--seed", type=int, metavar="N", help="seed of the Monte Carlo (and of a drawn plant)")
     sp.add_argument("--samples", type=int, default=200, metavar="N",
                     help="Monte Carlo draws (default 200)")
+    sp.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run the Monte Carlo "
+                    "draws on this Dask scheduler's workers (vlab[cluster])")
     sp.add_argument("--json", action="store_true", help="machine-readable output")
     sp.set_defaults(func=_stability)
     sp = sub.add_parser("sweep", help="parametric study over preset parameters (parallel)",

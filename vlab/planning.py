@@ -300,7 +300,7 @@ def identify_lab(lab_id: str, out_dir, overrides: Optional[Mapping[str, Any]] = 
 
 def stability_lab(lab_id: str, overrides: Optional[Mapping[str, Any]] = None,
                   compensator: Any = None, seed: Optional[int] = None,
-                  n_samples: int = 200) -> dict:
+                  n_samples: int = 200, scheduler: Optional[str] = None) -> dict:
     """Predicted stability of a preset's partition with its loading system.
 
     Parameters
@@ -315,6 +315,9 @@ def stability_lab(lab_id: str, overrides: Optional[Mapping[str, Any]] = None,
         Seed of the Monte Carlo draws (and of a drawn plant, as ``rehearse --seed``).
     n_samples : int
         Monte Carlo draws under the preset's parameter uncertainty (≥ 2).
+    scheduler : str, optional
+        ``tcp://HOST:PORT`` of a Dask scheduler: the Monte Carlo draws run
+        on its workers (:func:`vlab.cases.run_cases`), with the same figures.
 
     Returns
     -------
@@ -341,7 +344,10 @@ def stability_lab(lab_id: str, overrides: Optional[Mapping[str, Any]] = None,
         raise InputError(f"lab {lab_id!r} has no stability prediction yet; available for: "
                          + ", ".join(_stability_labs()))
     p = ParamSet(preset.params, overrides)
-    return hook(p, compensator, seed, int(n_samples))
+    if scheduler is None:
+        return hook(p, compensator, seed, int(n_samples))
+    from vlab.cluster import check_address
+    return hook(p, compensator, seed, int(n_samples), scheduler=check_address(scheduler))
 
 
 def _identifiable() -> list[str]:
@@ -478,7 +484,7 @@ def jhu_interface_impedance(p):
 
 
 def jhu_stability(p, compensator=None, seed: Optional[int] = None,
-                  n_samples: int = 200) -> dict:
+                  n_samples: int = 200, scheduler: Optional[str] = None) -> dict:
     """Delay stability of jhu-4story's force-based partition (module docstring).
 
     Critical delay of ``D_p + e^{−sτ} Q = 0`` (an ideal force actuator with a
@@ -499,6 +505,8 @@ def jhu_stability(p, compensator=None, seed: Optional[int] = None,
     n_samples : int
         Unused: the preset declares no parameter uncertainty (``monte_carlo``
         is None).
+    scheduler : str, optional
+        Unused: there is no Monte Carlo to distribute.
 
     Returns
     -------

@@ -1064,12 +1064,19 @@ def plant_model(p: ParamSet, pp: PlantParameters | None = None) -> PlantModel:
     pp = pp or nominal_plant(p)
     ident = identified_plant(p, pp)
     dt, _ = loop_steps(p)
+    return PlantModel(dt=dt, tf=ident.tf, delay_s=ident.delay_s,
+                      simulate=_BareSetupRun(p, pp))
 
-    def simulate(command: np.ndarray) -> np.ndarray:
-        setup = ServoHydraulicSetup(p, pp, len(command), np.random.default_rng(7))
+
+class _BareSetupRun:
+    """``PlantModel.simulate`` of the set-up: a run of the bare set-up (picklable, for workers)."""
+
+    def __init__(self, p: ParamSet, pp: PlantParameters):
+        self.p, self.pp = p, pp
+
+    def __call__(self, command: np.ndarray) -> np.ndarray:
+        setup = ServoHydraulicSetup(self.p, self.pp, len(command), np.random.default_rng(7))
         return setup.run(np.asarray(command, float))[0]
-
-    return PlantModel(dt=dt, tf=ident.tf, delay_s=ident.delay_s, simulate=simulate)
 
 
 # ---------------------------------------------------------------------------
@@ -1380,8 +1387,59 @@ def compensated_loop(p: ParamSet, pp: PlantParameters, compensator: Compensator,
     return out
 
 
+#: cheap Monte Carlo draws (critical delay, closed-form expected delay) evaluated per case
+MONTE_CARLO_CHUNK = 25
+
+
+def monte_carlo_case(case: tuple) -> list[tuple[float, float, float]]:
+    """Evaluate Monte Carlo draws of :func:`stability`: one case of :func:`vlab.cases.run_cases`.
+
+    Pure: the figures depend on the draws only (they are drawn, in order,
+    from the seed before any case runs).
+
+    Parameters
+    ----------
+    case : tuple
+        ``(p, compensator, draws, mode, model)``: the ParamSet, the
+        compensator spec, a list of :class:`PlantParameters`, and what the
+        expected delay of each draw is — ``"plant"`` the phase delay of its
+        closed form (uncompensated), ``"pure"`` the pure delay parameter,
+        ``"time"`` a time-domain run of the compensator (designed from
+        ``model``) on its closed form, ``"critical"`` not evaluated (NaN).
+
+    Returns
+    -------
+    list of tuple
+        ``(critical delay s, critical frequency Hz, expected delay s)`` per draw.
+    """
+    from vlab.identification import phase_delay
+    from vlab.labs import get_preset
+    from vlab.planning import compensator_factory, loop_delay_figures
+    from vlab.stability import critical_delay_interface
+    p, compensator, draws, mode, model = case
+    num = numerical_structure(p)
+    dt, _ = loop_steps(p)
+    out = []
+    for d in draws:
+        tau, fc = critical_delay_interface(num.M, num.C, num.K, DOF, (d.m_e, d.c_e, d.k_e),
+                                           n_grid=4000)
+        if mode == "plant":
+            expected = phase_delay(plant_tf(d), fc)
+        elif mode == "pure":
+            expected = p["actuator.delay_ms"] * 1e-3
+        elif mode == "time":
+            make = compensator_factory(get_preset("vrths-benchmark"), compensator)
+            tgt = _loop_target(dt, 12.0, 5)
+            y = compensated_loop(p, d, make(), tgt, model, closed_form=True)
+            expected = loop_delay_figures(tgt, y, dt, fc, skip_s=4.0)["phase_delay_at_critical_s"]
+        else:
+            expected = float("nan")
+        out.append((float(tau), float(fc), float(expected)))
+    return out
+
+
 def stability(p: ParamSet, compensator=None, seed: int | None = None,
-              n_samples: int = 200) -> dict:
+              n_samples: int = 200, scheduler: str | None = None) -> dict:
     """Predicted stability of the planned test (``vlab stability vrths-benchmark``).
 
     Single-interface analysis (:func:`vlab.stability.critical_delay_interface`):
@@ -1411,6 +1469,9 @@ def stability(p: ParamSet, compensator=None, seed: int | None = None,
         the Monte Carlo is seeded by it; nominal plant and seed 0 otherwise.
     n_samples : int
         Monte Carlo draws (≥ 2).
+    scheduler : str, optional
+        ``tcp://HOST:PORT`` of a Dask scheduler: evaluate the draws on its
+        workers (:func:`monte_carlo_case`); the figures are the same.
 
     Returns
     -------
@@ -1465,27 +1526,32 @@ def stability(p: ParamSet, compensator=None, seed: int | None = None,
         unstable0 = any("unstable root" in str(w.message) for w in caught)
         out["delay_margin_with_plant_ms"] = 0.0 if unstable0 else 1e3 * extra
         out["stable_with_plant_model"] = not unstable0
-    # Monte Carlo under the published uncertainty
+    # Monte Carlo under the published uncertainty: the draws here, in order, from the seed;
+    # their evaluation as independent cases (vlab.cases: local processes or a Dask cluster)
     rng = np.random.default_rng([0 if seed is None else int(seed), 1])
     draws = [draw_plant(p, rng) for _ in range(int(n_samples))]
-    crit = np.array([tau_cr(d, 4000) for d in draws])
-    if name == "none" and not pure:
-        exp_ = np.array([phase_delay(plant_tf(d), fc) for d, (_, fc) in zip(draws, crit)])
-        paired = np.arange(len(draws))
-    elif pure and name == "none":
-        exp_ = np.full(len(draws), p["actuator.delay_ms"] * 1e-3)
-        paired = np.arange(len(draws))
+    if name == "none":
+        mode, m = ("pure" if pure else "plant"), len(draws)
     else:
-        m = min(len(draws), 10)
-        model = None if pure else plant_model(p, pp)
-        tgt = _loop_target(dt, 12.0, 5)
-        exp_ = []
-        for d, (_, fc) in zip(draws[:m], crit[:m]):
-            y = compensated_loop(p, d, make(), tgt, model, closed_form=True)
-            exp_.append(loop_delay_figures(tgt, y, dt, fc, skip_s=4.0)
-                        ["phase_delay_at_critical_s"])
-        exp_ = np.array(exp_)
-        paired = np.arange(m)
+        mode, m = "time", min(len(draws), 10)
+    model = None if pure or mode != "time" else plant_model(p, pp)
+    cases = [(p, compensator, [d], mode, model) for d in draws[:m]] if mode == "time" else []
+    rest = draws[len(cases):]
+    chunk = MONTE_CARLO_CHUNK
+    cases += [(p, compensator, rest[i:i + chunk], "critical" if mode == "time" else mode, None)
+              for i in range(0, len(rest), chunk)]
+    from vlab.cases import run_cases
+    outcomes = run_cases(monte_carlo_case, cases, scheduler=scheduler,
+                         workers=1 if scheduler is None and mode != "time" else None,
+                         label="vlab-stability-draws")
+    failed = [o.error for o in outcomes if not o.ok]
+    if failed:
+        raise RuntimeError(f"{len(failed)} of {len(cases)} Monte Carlo cases failed; the "
+                           f"first: {failed[0]}")
+    per_draw = np.array([row for o in outcomes for row in o.value])
+    crit = per_draw[:, :2]
+    exp_ = per_draw[:m, 2]
+    paired = np.arange(m)
     out["monte_carlo"] = {
         "n_samples": len(draws), "seed": 0 if seed is None else int(seed),
         "parameters": {"a3": [nom.a3, p["uncertainty.a3_std"]],
