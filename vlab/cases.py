@@ -18,7 +18,9 @@ cases again elsewhere — with the same result.
 
 A case whose function raises is an outcome with its error (``"Type:
 message"``), not a crashed run; so is a case that killed the workers it ran
-on (Dask's ``KilledWorker``) or whose local worker process died. Ctrl-C
+on (Dask's ``KilledWorker``), whose local worker process died, or that could
+not run because the scheduler was lost (after the client's reconnection
+time-out, 20 s by default). Ctrl-C
 (:class:`KeyboardInterrupt`) cancels the cases not yet finished, stops the
 local worker processes, and propagates: every case handed to the callback
 before it is kept by the caller.
@@ -235,7 +237,10 @@ def run_cases(fn: Callable[[Any], Any], cases: Sequence[Any], *,
                               time.perf_counter() - t0))
 
     if scheduler is not None:
-        from vlab.cluster import connect
+        from vlab.cluster import check_address, connect
+        if n == 0:
+            check_address(scheduler)
+            return []
         client = connect(scheduler)
         try:
             _run_on_dask(client, fn, cases, finish, tell, label)
@@ -329,8 +334,11 @@ def _run_on_dask(client, fn, cases, finish, tell, label: str) -> None:
                     value, error = fut.result()
                 else:               # "error" (KilledWorker …) or "cancelled" (scheduler gone)
                     exc = fut.exception() if fut.status == "error" else None
-                    value, error = None, (_error_text(exc) if exc is not None
-                                          else f"the case was {fut.status} by the cluster")
+                    lost = getattr(client, "status", "running") != "running"
+                    value, error = None, (
+                        _error_text(exc) if exc is not None
+                        else "not run: the connection to the Dask scheduler was lost" if lost
+                        else f"not run: the cluster reported the case {fut.status}")
                 finish(i, value, error, max(0, min(running, len(pending))))
             if not done:
                 tell(running)
