@@ -93,6 +93,21 @@ def test_local_cases_failing_case_is_an_outcome(workers):
     assert sorted(o.index for o in seen) == [0, 1, 2]
 
 
+def test_ctrl_c_stops_the_local_worker_processes():
+    import multiprocessing
+    seen = []
+
+    def ctrl_c_once_both_run(p):
+        seen.append(p)
+        if p.running == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_cases(time.sleep, [30.0] * 4, workers=2, progress=ctrl_c_once_both_run)
+    assert seen[-1].running == 2 and seen[-1].done == 0
+    assert multiprocessing.active_children() == []         # running cases stopped, not awaited
+
+
 def test_scheduler_address_is_checked():
     for bad in ("localhost", "tcp://host", "http://a:1", "tcp://a:99999", ""):
         with pytest.raises(InputError, match="expected tcp://HOST:PORT"):
