@@ -260,7 +260,9 @@ def test_a_lost_worker_loses_no_case(cluster, reference, tmp_path):
         if cluster.alive_workers() != ["w1", "w2"]:
             cluster.add_worker(f"w{len(cluster.workers) + 1}")   # leave two for other tests
     assert killed and killed[0] < 6, "w2 was never killed while it ran a case"
-    assert len(rows) == 6 and all(r["status"] == "completed" for r in rows)
+    assert len(rows) == 6
+    assert all(r["status"] == "completed" for r in rows), \
+        [(r["status"], r["abort_reason"]) for r in rows]
     assert values(tmp_path / "results.csv") == reference
 
 

@@ -326,7 +326,11 @@ def _run_on_dask(client, fn, cases, finish, tell, label: str) -> None:
                     done.append(arrived.get_nowait())
             except queue.Empty:
                 pass
-            done = [f for f in done if f in pending]
+            # "lost" is not an end: the result was on a worker that died, Dask computes it
+            # again (its callback has fired, so the end is found by looking)
+            done = set(f for f in done if f in pending) | set(
+                f for f in pending if f.status in _FINAL)
+            done = [f for f in done if f.status in _FINAL]
             running = _running_dask(client, pending)
             for fut in done:
                 i = pending.pop(fut)
@@ -338,7 +342,7 @@ def _run_on_dask(client, fn, cases, finish, tell, label: str) -> None:
                     value, error = None, (
                         _error_text(exc) if exc is not None
                         else "not run: the connection to the Dask scheduler was lost" if lost
-                        else f"not run: the cluster reported the case {fut.status}")
+                        else "not run: the cluster cancelled the case")
                 finish(i, value, error, max(0, min(running, len(pending))))
             if not done:
                 tell(running)
@@ -349,6 +353,9 @@ def _run_on_dask(client, fn, cases, finish, tell, label: str) -> None:
             except Exception:  # noqa: BLE001 - the scheduler may be gone already
                 pass
         raise
+
+
+_FINAL = ("finished", "error", "cancelled")
 
 
 def _running_dask(client, pending) -> int:

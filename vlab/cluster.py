@@ -159,8 +159,13 @@ class LoopbackCluster:
         self._logs.append(log)
         env = {**os.environ, "MPLBACKEND": "Agg", "OMP_NUM_THREADS": "1",
                "DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
+        # a process group of its own: a Ctrl-C at the terminal reaches the client, not the
+        # cluster; the same session (so the same CPU-scheduler autogroup) as the caller, so
+        # that timings compare with local runs
+        group = ({"process_group": 0} if sys.version_info >= (3, 11)
+                 else {"start_new_session": True})
         return subprocess.Popen(_dask_command() + args, stdout=log, stderr=subprocess.STDOUT,
-                                stdin=subprocess.DEVNULL, env=env, start_new_session=True)
+                                stdin=subprocess.DEVNULL, env=env, **group)
 
     def start(self, timeout_s: float = 120.0) -> None:
         """Start the scheduler and the workers; return when every worker is connected.
