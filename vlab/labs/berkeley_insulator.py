@@ -88,6 +88,7 @@ from vlab.loading.interlocks import ActuatorInterlocks
 from vlab.loading.sensors import Sensor, SensorArray
 from vlab.loading.servo import TableServo, TableServoSettings
 from vlab.loading.tvc import ReferenceGenerator, ThreeVariableController, TVCSettings
+from vlab import mjcf
 from vlab.params import Param, ParamSet
 from vlab.specimen import Specimen
 from vlab.record import WritesColumns
@@ -175,7 +176,14 @@ PARAMS = (
     Param("sensors.strain_noise", 1.0e-6, "-", "strain-gauge noise RMS", minimum=0.0),
     Param("sensors.adc_bits", 16, "bit", "A/D resolution over each sensor's range",
           minimum=8, maximum=32),
+    Param("specimen.file", "", "-", "MJCF of the table with the insulator (empty: vlab/assets/"
+          "berkeley-insulator.xml); what it says is the specimen"),
+    Param("specimen.rig_file", "", "-", "MJCF of the conventional-test rig (empty: vlab/assets/"
+          "berkeley-insulator-cst.xml)"),
 )
+#: the shipped specimen files (vlab/assets/): the table with the insulator, the conventional rig
+SPECIMEN_FILE = "berkeley-insulator.xml"
+RIG_FILE = "berkeley-insulator-cst.xml"
 
 ACTUATORS = ("table",)
 OUTPUTS = ("support.disp", "support.abs_acc", "insulator.top_abs_acc", "insulator.base_strain",
@@ -577,7 +585,35 @@ def _check_physics_step(p: ParamSet, d: InsulatorDesign) -> None:
 
 
 def build_physical(p: ParamSet, ideal: bool = False, specimen: bool = True) -> mujoco.MjSpec:
-    """The MuJoCo model of the physical half, built with MjSpec from the parameters.
+    """The MuJoCo model of the physical half: the specimen file, edited by ``--set``.
+
+    Realistic: the file (``specimen.file``, default ``vlab/assets/berkeley-insulator.xml``)
+    with what the parameters change written into it; the ideal model and the
+    bare table take the file's values of their elements
+    (:func:`vlab.mjcf.specimen_model`).
+
+    Parameters
+    ----------
+    p : ParamSet
+        The preset's parameter values.
+    ideal : bool, optional
+        The ideal loading system's model.
+    specimen : bool, optional
+        False: the bare table (for the feed-forward error identification).
+
+    Returns
+    -------
+    mujoco.MjSpec
+    """
+    p0 = ParamSet(PARAMS)
+    return mjcf.specimen_model(design_physical, p, p0, mjcf.specimen_file(p, SPECIMEN_FILE),
+                               variant=(ideal, specimen), shipped_variant=(False, True),
+                               option=(loop_steps(p)[1], "implicitfast"),
+                               default_option=(loop_steps(p0)[1], "implicitfast"))
+
+
+def design_physical(p: ParamSet, ideal: bool = False, specimen: bool = True) -> mujoco.MjSpec:
+    """The design of the physical half, built with MjSpec from the parameters.
 
     Realistic: the table platform on a slide joint (roller friction; the slide
     joint is the hold-down: it takes the overturning moment, reported by a
@@ -638,6 +674,28 @@ def build_physical(p: ParamSet, ideal: bool = False, specimen: bool = True) -> m
 
 
 def build_conventional(p: ParamSet) -> mujoco.MjSpec:
+    """The conventional-test rig: the rig file, edited by ``--set``.
+
+    The file is ``specimen.rig_file`` (default
+    ``vlab/assets/berkeley-insulator-cst.xml``); see :func:`design_conventional`.
+
+    Parameters
+    ----------
+    p : ParamSet
+        The preset's parameter values.
+
+    Returns
+    -------
+    mujoco.MjSpec
+    """
+    p0 = ParamSet(PARAMS)
+    # the rig's RK4 step follows from its own linearisation (rk4_physics_step), so the
+    # file's <option> is what the viewer uses and the test sets the step it derives
+    return mjcf.specimen_model(design_conventional, p, p0,
+                               mjcf.specimen_file(p, RIG_FILE, "specimen.rig_file"))
+
+
+def design_conventional(p: ParamSet) -> mujoco.MjSpec:
     """The virtual conventional shake-table test: insulator on a physical SDOF support.
 
     The support is a body on a slide joint with the support's mass, stiffness

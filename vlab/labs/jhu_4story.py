@@ -39,7 +39,7 @@ from vlab.loading.interlocks import ActuatorInterlocks
 from vlab.loading.sensors import Sensor, SensorArray
 from vlab.loading.servo import TableServo, TableServoSettings
 from vlab.loading.table import displacement_reference
-from vlab import identification, params
+from vlab import identification, mjcf, params
 from vlab.params import Param, ParamSet
 from vlab.specimen import Specimen
 from vlab.record import WritesColumns
@@ -96,7 +96,11 @@ PARAMS = (
     Param("sensors.lvdt_noise", 2.0e-6, "m", "LVDT noise RMS", minimum=0.0),
     Param("sensors.adc_bits", 16, "bit", "A/D resolution over each sensor's range",
           minimum=8, maximum=32),
+    Param("specimen.file", "", "-", "MJCF of the physical half (empty: vlab/assets/"
+          "jhu-4story.xml); what it says is the specimen"),
 )
+#: the shipped specimen file (vlab/assets/)
+SPECIMEN_FILE = "jhu-4story.xml"
 
 OUTPUTS = ("floor1.disp", "floor1.abs_acc", "floor2.disp", "floor2.abs_acc", "floor3.disp",
            "floor3.abs_acc", "floor4.disp", "floor4.abs_acc")
@@ -135,13 +139,44 @@ def actuator_specs(p: ParamSet) -> tuple[HydraulicActuatorSpec, HydraulicActuato
 
 
 def build_physical(p: ParamSet, ideal: bool = False) -> mujoco.MjSpec:
-    """The MuJoCo model of the physical half, built with MjSpec from the parameters.
+    """The MuJoCo model of the physical half: the specimen file, edited by ``--set``.
+
+    The realistic model is the file (``specimen.file``, default
+    ``vlab/assets/jhu-4story.xml``) with what the parameters change written
+    into it; the ideal one is storey 1 alone in the table's frame, with the
+    file's values of its elements (:func:`vlab.mjcf.specimen_model`).
+
+    Parameters
+    ----------
+    p : ParamSet
+    ideal : bool
+        The ideal loading system's model.
+    """
+    p0 = ParamSet(PARAMS)
+    return mjcf.specimen_model(design_physical, p, p0, mjcf.specimen_file(p, SPECIMEN_FILE),
+                               variant=(ideal,), shipped_variant=(False,),
+                               option=(loop_steps(p)[1], "implicitfast"),
+                               default_option=(loop_steps(p0)[1], "implicitfast"))
+
+
+def design_physical(p: ParamSet, ideal: bool = False) -> mujoco.MjSpec:
+    """The design of the physical half, built with MjSpec from the parameters.
+
+    How the parameters map to the model (``vlab/assets/jhu-4story.xml`` was
+    generated from it at the defaults; :func:`build_physical` applies the
+    parameters' changes to the file).
 
     Realistic: table platform (slide joint, rollers' viscous friction), storey 1
     (slide joint relative to the platform with the storey spring and dashpot),
     the force actuator's ram on a stiff load-cell joint on floor 1, and the two
     oil columns. Ideal: storey 1 alone, in the table's frame (the ideal table
     imposes the ground acceleration exactly, the ideal actuator the force).
+
+    Parameters
+    ----------
+    p : ParamSet
+    ideal : bool
+        The ideal loading system's model.
     """
     spec = mujoco.MjSpec()
     spec.modelname = "jhu-4story" + ("-ideal" if ideal else "")

@@ -124,7 +124,7 @@ from vlab.loading.hydraulics import HydraulicActuatorSpec, ServoValve
 from vlab.loading.interlocks import ActuatorInterlocks
 from vlab.loading.sensors import Sensor, SensorArray
 from vlab.loading.servo import TableServo, TableServoSettings
-from vlab import params
+from vlab import mjcf, params
 from vlab.params import Param, ParamSet
 from vlab.specimen import DivergenceError, Specimen
 
@@ -355,7 +355,9 @@ class LehighLab:
 
     def __init__(self, case: Case) -> None:
         self.case = case
-        self.PARAMS = _params(case)
+        self.PARAMS = _params(case) + (
+            Param("specimen.file", "", "-", f"MJCF of the physical half (empty: vlab/assets/"
+                  f"{case.id}.xml); what it says is the specimen"),)
         self.ACTUATORS = ACTUATORS
         nd = len(case.damper_floors)
         self.OUTPUTS = tuple([f"floor{i}.{q}" for i in range(1, case.n_floors + 1)
@@ -464,6 +466,27 @@ class LehighLab:
         return (spec, spec, spec)
 
     def build_physical(self, p: ParamSet, ideal: bool = False) -> mujoco.MjSpec:
+        """The physical half: the specimen file, edited by ``--set``.
+
+        Realistic: the file (``specimen.file``, default ``vlab/assets/<case>.xml``)
+        with what the parameters change written into it; ideal: the design
+        without the actuators with the file's values of its elements
+        (:func:`vlab.mjcf.specimen_model`).
+
+        Parameters
+        ----------
+        p : ParamSet
+        ideal : bool
+            Without the actuators (the ideal loading system).
+        """
+        p0 = ParamSet(self.PARAMS)
+        return mjcf.specimen_model(self.design_physical, p, p0,
+                                   mjcf.specimen_file(p, f"{self.case.id}.xml"),
+                                   variant=(ideal,), shipped_variant=(False,),
+                                   option=(self.loop_steps(p)[1], "euler"),
+                                   default_option=(self.loop_steps(p0)[1], "euler"))
+
+    def design_physical(self, p: ParamSet, ideal: bool = False) -> mujoco.MjSpec:
         """The DBF, its bracings and (realistic) the three actuators, built with MjSpec.
 
         Every floor and bracing DOF is a slide joint of its own body on the

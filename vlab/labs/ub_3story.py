@@ -55,6 +55,7 @@ from typing import Mapping, Optional, Sequence
 import mujoco
 import numpy as np
 
+from vlab import mjcf
 from vlab.controllers.base import Compensator, PlantModel
 from vlab.controllers.cross_compensation import CrossCompensation
 from vlab.controllers.effective_force import EffectiveForceControl
@@ -169,7 +170,11 @@ PARAMS = (
     Param("sensors.velocity_noise", 1.0e-4, "m/s", "velocity transducer noise RMS", minimum=0.0),
     Param("sensors.adc_bits", 16, "bit", "A/D resolution over each sensor's range",
           minimum=8, maximum=32),
+    Param("specimen.file", "", "-", "MJCF of the physical half (empty: vlab/assets/ub-3story.xml); "
+          "what it says is the specimen"),
 )
+#: the shipped specimen file (vlab/assets/)
+SPECIMEN_FILE = "ub-3story.xml"
 
 ACTUATORS = ("table", "actuator")
 N_BASE = 1
@@ -244,13 +249,41 @@ def coupling_stiffness(p: ParamSet) -> float:
 
 
 def build_physical(p: ParamSet, ideal: bool = False) -> mujoco.MjSpec:
-    """The MuJoCo model of the physical half, built with MjSpec from the parameters.
+    """The MuJoCo model of the physical half: the specimen file, edited by ``--set``.
+
+    Realistic: the file (``specimen.file``, default ``vlab/assets/ub-3story.xml``)
+    with what the parameters change written into it; ideal: the storey alone
+    with the file's values of its elements (:func:`vlab.mjcf.specimen_model`).
+
+    Parameters
+    ----------
+    p : ParamSet
+    ideal : bool
+        The ideal loading system's model.
+    """
+    p0 = ParamSet(PARAMS)
+    return mjcf.specimen_model(design_physical, p, p0, mjcf.specimen_file(p, SPECIMEN_FILE),
+                               variant=(ideal,), shipped_variant=(False,),
+                               option=(loop_steps(p)[1], "implicitfast"),
+                               default_option=(loop_steps(p0)[1], "implicitfast"))
+
+
+def design_physical(p: ParamSet, ideal: bool = False) -> mujoco.MjSpec:
+    """The design of the physical half, built with MjSpec from the parameters.
+
+    ``vlab/assets/ub-3story.xml`` was generated from it at the defaults.
 
     Realistic: table platform (slide joint, rollers' viscous friction), the
     specimen's floor on its storey (slide joint relative to the platform; the
     columns are a spring-dashpot "actuator" whose force is the measured shear),
     the actuator's ram on the load-cell (or series-spring) joint on the floor,
     and the two oil columns. Ideal: the storey alone, in the table's frame.
+
+    Parameters
+    ----------
+    p : ParamSet
+    ideal : bool
+        The storey alone.
     """
     spec = mujoco.MjSpec()
     spec.modelname = "ub-3story" + ("-ideal" if ideal else "")

@@ -84,6 +84,7 @@ from vlab.hybrid.structure import LinearStructure
 from vlab.loading.hydraulics import HydraulicActuatorSpec
 from vlab.loading.interlocks import ActuatorInterlocks
 from vlab.loading.sensors import Sensor, SensorArray
+from vlab import mjcf
 from vlab.params import Param, ParamSet
 from vlab.specimen import Specimen
 from vlab.record import WritesColumns
@@ -166,7 +167,11 @@ PARAMS = (
           "which it never trips", minimum=0.0),
     Param("interlock.hold_s", 0.5, "s", "instability interlock: how long the energy condition "
           "must hold", minimum=0.0),
+    Param("specimen.file", "", "-", "MJCF of the physical half (empty: vlab/assets/"
+          "vrths-benchmark.xml); what it says is the specimen"),
 )
+#: the shipped specimen file (vlab/assets/)
+SPECIMEN_FILE = "vrths-benchmark.xml"
 
 OUTPUTS = ("floor1.disp", "floor1.abs_acc", "floor2.disp", "floor2.abs_acc", "floor3.disp",
            "floor3.abs_acc")
@@ -381,7 +386,31 @@ def servo_gain(p: ParamSet, pp: PlantParameters) -> float:
 
 def build_physical(p: ParamSet, ideal: bool = False, plant: PlantParameters | None = None
                    ) -> mujoco.MjSpec:
-    """The MuJoCo model of the physical half, built with MjSpec.
+    """The MuJoCo model of the physical half: the specimen file, edited by ``--set``.
+
+    Realistic: the file (``specimen.file``, default ``vlab/assets/vrths-benchmark.xml``)
+    with what the parameters (and a drawn plant) change written into it; ideal:
+    the specimen alone with the file's values of its elements
+    (:func:`vlab.mjcf.specimen_model`).
+
+    Parameters
+    ----------
+    p : ParamSet
+    ideal : bool
+        The specimen alone (an ideal or pure-delay actuator imposes its motion).
+    plant : PlantParameters, optional
+        Drawn plant (default: nominal).
+    """
+    p0 = ParamSet(PARAMS)
+    return mjcf.specimen_model(design_physical, p, p0, mjcf.specimen_file(p, SPECIMEN_FILE),
+                               variant=(ideal,), shipped_variant=(False,), extra=(plant,),
+                               option=(loop_steps(p)[1], "implicitfast"),
+                               default_option=(loop_steps(p0)[1], "implicitfast"))
+
+
+def design_physical(p: ParamSet, ideal: bool = False, plant: PlantParameters | None = None
+                    ) -> mujoco.MjSpec:
+    """The design of the physical half, built with MjSpec (``vlab/assets/vrths-benchmark.xml``).
 
     A reaction wall, the actuator's cylinder, the specimen (one body on a slide
     joint with the spring ``k_e`` and dashpot ``c_e``, mass ``m_e``, the rod

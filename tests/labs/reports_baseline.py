@@ -1,0 +1,52 @@
+"""The recorded preset reports that the specimen-as-data rebuild must reproduce.
+
+``python tests/labs/reports_baseline.py`` wrote
+``tests/labs/data/reports_before_assets.json`` from the code *before* the
+specimens moved to ``vlab/assets/`` (commit recorded in the file); the test
+``test_reports_unchanged.py`` reruns the same cases and compares.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+
+#: (preset, ideal) cases: default command, fixed seed, a short duration
+DURATION_S = 3.0
+SEED = 7
+CASES = [(lab, ideal) for lab in ("jhu-4story", "vrths-benchmark", "berkeley-insulator",
+                                  "ub-3story", "lehigh-3story", "lehigh-9story")
+         for ideal in (False, True)]
+#: report entries that must not change (timing and wall-clock entries excluded)
+COMPARED = ("status", "abort_reason", "tracking", "accuracy", "accuracy_vs_target_motion",
+            "peaks", "limits")
+IGNORED = ("timing", "parameters", "lab", "seed", "ideal", "compensator", "motion", "recording")
+FIXTURE = Path(__file__).parent / "data" / "reports_before_assets.json"
+
+
+def case_key(lab: str, ideal: bool) -> str:
+    """The fixture's key of one case."""
+    return f"{lab}{' --ideal' if ideal else ''}"
+
+
+def run_case(lab: str, ideal: bool) -> dict:
+    """The report entries compared for one case (everything but timing and echoes)."""
+    from vlab.rehearsal import rehearse
+    report = rehearse(lab, duration=DURATION_S, seed=SEED, ideal=ideal).report
+    return {k: v for k, v in report.items() if k not in IGNORED}
+
+
+def main() -> None:
+    """Record every case into the fixture."""
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
+                            check=True).stdout.strip()
+    out = {"commit": commit, "duration_s": DURATION_S, "seed": SEED, "cases": {}}
+    for lab, ideal in CASES:
+        out["cases"][case_key(lab, ideal)] = run_case(lab, ideal)
+        print(case_key(lab, ideal), "done", flush=True)
+    FIXTURE.write_text(json.dumps(out, indent=1, sort_keys=True) + "\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,180 @@
+"""Write the first version of ``vlab/assets/*.xml`` from the labs' design functions.
+
+``python tools/generate_assets.py [--check]`` — the specimen files were
+generated once with this tool from the MjSpec design at the default
+parameters, with full double precision (``MjSpec.to_xml`` prints six digits;
+the numbers are restored from the exact values of the design) and with the
+lab's own physics step in ``<option>``. From then on the files are the
+specimens; the tool stays as the record of how they were made, and
+``--check`` reports whether a file still compiles to its design's model.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from vlab import mjcf  # noqa: E402
+from vlab.params import ParamSet  # noqa: E402
+
+_COMMON = ["Opens in MuJoCo's viewer as it is: python -m mujoco.viewer --mjcf FILE.",
+           "The oil columns are integrator actuators (ctrl = piston-rate command, m/s, set by",
+           "vlab's servo-valve model); joint positions are relative to the parent body.",
+           "Units SI. What this file says is the specimen: vlab's --set parameters edit it",
+           "through MjSpec, attribute by attribute, and nothing else overrides it."]
+
+
+def asset_designs() -> dict:
+    """``{file name: (design(), (dt_physics, integrator), comment lines)}`` of every asset."""
+    from vlab.labs import berkeley_insulator as bi, jhu_4story as jhu, ub_3story as ub
+    from vlab.labs import vrths_benchmark as vr
+    from vlab.labs.lehigh import LEHIGH_3STORY, LEHIGH_9STORY
+    pj, pu, pv, pb = (ParamSet(m.PARAMS) for m in (jhu, ub, vr, bi))
+    out = {
+        "jhu-4story.xml": (lambda: jhu.design_physical(pj), (jhu.loop_steps(pj)[1], "implicitfast"), [
+            "jhu-4story (seed 001): storey 1 of a 4-storey shear building on a uniaxial",
+            "shake table, with a force actuator on a reaction frame pushing on floor 1",
+            "through a load cell. Storey: joint 'storey1' (stiffness N/m, damping N.s/m),",
+            "slab 'floor1_slab' (mass kg). Table: joint 'table', platform mass; actuators",
+            "'table' (joint) and 'force' (tendon 'force_piston' = table + storey + load cell).",
+            "Physics step: the lab's 1 kHz loop with five substeps."]),
+        "ub-3story.xml": (lambda: ub.design_physical(pu), (ub.loop_steps(pu)[1], "implicitfast"), [
+            "ub-3story (seed 004): storey 2 of a 3-storey frame on a shake table, an actuator",
+            "on a reaction frame at floor 2 through a load cell (or series spring). The",
+            "columns are the spring-dashpot actuator 'columns' (biasprm = 0 -k -c), whose",
+            "force is the measured storey shear; slab 'floor2_slab'."]),
+        "vrths-benchmark.xml": (lambda: vr.design_physical(pv), (vr.loop_steps(pv)[1], "implicitfast"), [
+            "vrths-benchmark (seed 003): the benchmark's physical specimen — mass, spring",
+            "and dashpot on joint 'specimen' — driven by the servo-hydraulic actuator",
+            "'actuator' from a reaction wall; sensors 'lvdt' and 'load_cell'."]),
+        "berkeley-insulator.xml": (lambda: bi.design_physical(pb),
+                                   (bi.loop_steps(pb)[1], "implicitfast"), [
+            "berkeley-insulator (seed 005): the porcelain post insulator on the 1.22 m",
+            "shake table: platform on joint 'table' (roller damping, friction), its actuator",
+            "'table', the load cell, flange and the insulator's chain of hinged segments."]),
+        "berkeley-insulator-cst.xml": (lambda: bi.design_conventional(pb),
+                                       lambda: (bi.rk4_physics_step(pb), "rk4"), [
+            "berkeley-insulator, conventional-test rig: the same insulator on a physical",
+            "single-degree-of-freedom support (joint 'support'), in the frame of an ideal",
+            "table (the ground acceleration acts through the apparent gravity)."]),
+    }
+    for lab in (LEHIGH_3STORY, LEHIGH_9STORY):
+        p = ParamSet(lab.PARAMS)
+        out[f"{lab.case.id}.xml"] = (
+            (lambda lab=lab, p=p: lab.design_physical(p)), (lab.loop_steps(p)[1], "euler"), [
+                f"{lab.case.id} (seed 002): the Lehigh damped braced frame — three floors",
+                "(joints 'floorN'), the frame's condensed stiffness and the DBF damping as",
+                "fixed tendons along their eigenvectors, the bracings (joints 'braceN',",
+                "tendons 'braceN_spring'), two MR dampers (stroke tendons 'damperN_stroke';",
+                "their forces are applied by vlab's damper model) and three actuators",
+                "'act1'..'act3' on the floors from the reaction wall."])
+    return out
+
+_NUMBER = re.compile(r"-?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+
+
+def _exact_values(spec: mujoco.MjSpec, model: mujoco.MjModel) -> dict[str, float]:
+    """``{6-digit text: exact value}`` of every number in the spec and its compiled model."""
+    values: set[float] = set()
+    for el in mjcf.element_map(spec).values():
+        for v in mjcf._attributes(el).values():
+            if isinstance(v, np.ndarray) and v.dtype.kind == "f":
+                values.update(float(x) for x in v.ravel())
+            elif isinstance(v, float):
+                values.add(v)
+    values.add(float(spec.option.timestep))
+    for name in dir(model):
+        arr = getattr(model, name, None)
+        if isinstance(arr, np.ndarray) and arr.dtype.kind == "f" and arr.size < 100000:
+            values.update(float(x) for x in arr.ravel())
+    table: dict[str, float] = {}
+    clash: set[str] = set()
+    for v in values:
+        if not np.isfinite(v):
+            continue
+        for text, exact in ((f"{v:g}", v), (f"{-v:g}", -v)):
+            if text in table and table[text] != exact:
+                clash.add(text)
+            table[text] = exact
+    for text in clash:
+        del table[text]
+    return table
+
+
+def full_precision_xml(spec: mujoco.MjSpec) -> str:
+    """``spec.to_xml()`` with every six-digit number replaced by its exact value."""
+    model = spec.compile()
+    xml = spec.to_xml()
+    table = _exact_values(spec, model)
+
+    def exact(match: re.Match) -> str:
+        text = match.group(0)
+        v = table.get(text)
+        return text if v is None or float(text) == v else repr(v)
+
+    def attrs(match: re.Match) -> str:
+        return match.group(1) + _NUMBER.sub(exact, match.group(2)) + '"'
+
+    return re.sub(r'(\s[a-z_]+=")([-0-9.eE+ ]+)"', attrs, xml)
+
+
+def header(lines: list[str]) -> str:
+    """An XML comment block."""
+    body = "\n".join(f"  {ln}" if ln else "" for ln in lines)
+    return f"<!--\n{body}\n-->\n"
+
+
+def main() -> int:
+    """Write (or ``--check``) every asset."""
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--check", action="store_true", help="compare instead of writing")
+    args = ap.parse_args()
+    bad = 0
+    mjcf.ASSET_DIR.mkdir(exist_ok=True)
+    for name, (design, option, comment) in asset_designs().items():
+        spec = design()
+        path = mjcf.asset_path(name)
+        if callable(option):  # derived from the file's own model (the rig's RK4 step)
+            if not path.exists():
+                path.write_text(full_precision_xml(spec))
+            option = option()
+        mjcf.set_option(spec, *option)
+        if args.check:
+            same = models_equal(spec.compile(), mjcf.load_spec(path).compile())
+            print(f"{name}: {'same as its design' if same else 'DIFFERS from its design'}")
+            bad += not same
+            continue
+        xml = full_precision_xml(spec)
+        first, rest = xml.split("\n", 1)
+        path.write_text(first + "\n" + header(comment + [""] + _COMMON) + rest)
+        print(f"wrote {path}")
+    return 1 if bad else 0
+
+
+def models_equal(a: mujoco.MjModel, b: mujoco.MjModel, rtol: float = 1e-12,
+                 atol: float = 1e-15) -> bool:
+    """Whether two compiled models have the same numbers (every float and int array)."""
+    for name in dir(a):
+        x = getattr(a, name, None)
+        if not isinstance(x, np.ndarray) or name.startswith("name") or name in ("names", "text_data"):
+            continue
+        y = getattr(b, name)
+        if x.shape != y.shape:
+            return False
+        if x.dtype.kind == "f":
+            if not np.allclose(x, y, rtol=rtol, atol=atol, equal_nan=True):
+                return False
+        elif x.dtype.kind in "iu" and not np.array_equal(x, y):
+            return False
+    return True
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,74 @@
+<mujoco model="ub-3story">
+<!--
+  ub-3story (seed 004): storey 2 of a 3-storey frame on a shake table, an actuator
+  on a reaction frame at floor 2 through a load cell (or series spring). The
+  columns are the spring-dashpot actuator 'columns' (biasprm = 0 -k -c), whose
+  force is the measured storey shear; slab 'floor2_slab'.
+
+  Opens in MuJoCo's viewer as it is: python -m mujoco.viewer --mjcf FILE.
+  The oil columns are integrator actuators (ctrl = piston-rate command, m/s, set by
+  vlab's servo-valve model); joint positions are relative to the parent body.
+  Units SI. What this file says is the specimen: vlab's --set parameters edit it
+  through MjSpec, attribute by attribute, and nothing else overrides it.
+-->
+  <compiler angle="radian"/>
+
+  <option timestep="0.0002" integrator="implicitfast"/>
+
+  <worldbody>
+    <geom size="2 2 0.1" type="plane" contype="0" conaffinity="0" rgba="0.85 0.85 0.85 1"/>
+    <body name="table" pos="0 0 0.06">
+      <joint name="table" type="slide" damping="100" axis="1 0 0"/>
+      <geom name="platform" size="0.4 0.3 0.05" type="box" contype="0" conaffinity="0" rgba="0.3 0.3499999940395355 0.44999998807907104 1" mass="100"/>
+      <site name="table_acc"/>
+      <body name="floor2" pos="0 0 0.55">
+        <joint name="storey2" type="slide" axis="1 0 0"/>
+        <geom name="floor2_slab" size="0.25 0.25 0.03" type="box" contype="0" conaffinity="0" rgba="0.75 0.55 0.3 1" mass="50"/>
+        <geom size="0.01 0.01 0.25" pos="-0.22 -0.22 -0.27" type="box" contype="0" conaffinity="0" rgba="0.20000000298023224 0.20000000298023224 0.20000000298023224 1" mass="0"/>
+        <geom size="0.01 0.01 0.25" pos="-0.22 0.22 -0.27" type="box" contype="0" conaffinity="0" rgba="0.20000000298023224 0.20000000298023224 0.20000000298023224 1" mass="0"/>
+        <geom size="0.01 0.01 0.25" pos="0.22 -0.22 -0.27" type="box" contype="0" conaffinity="0" rgba="0.20000000298023224 0.20000000298023224 0.20000000298023224 1" mass="0"/>
+        <geom size="0.01 0.01 0.25" pos="0.22 0.22 -0.27" type="box" contype="0" conaffinity="0" rgba="0.20000000298023224 0.20000000298023224 0.20000000298023224 1" mass="0"/>
+        <site name="floor2_acc"/>
+        <body name="ram" pos="0.27 0 0">
+          <joint name="load_cell" type="slide" stiffness="20000" damping="8" axis="1 0 0"/>
+          <geom name="ram" size="0.02 0.25" pos="0.27 0 0" quat="0.707107 0 -0.707107 0" type="cylinder" contype="0" conaffinity="0" rgba="0.699999988079071 0.699999988079071 0.75 1" mass="2"/>
+        </body>
+      </body>
+    </body>
+    <body name="reaction_frame" pos="0.85 0 0.5">
+      <geom size="0.05 0.3 0.5" type="box" contype="0" conaffinity="0" rgba="0.4 0.4 0.4 1" mass="1"/>
+    </body>
+  </worldbody>
+
+  <tendon>
+    <fixed name="actuator_piston" springlength="0">
+      <joint joint="table" coef="1"/>
+      <joint joint="storey2" coef="1"/>
+      <joint joint="load_cell" coef="1"/>
+    </fixed>
+  </tendon>
+
+  <actuator>
+    <general name="columns" joint="storey2" ctrllimited="false" biastype="affine" gainprm="0" biasprm="0 -50000 -350"/>
+    <general name="table" joint="table" ctrllimited="false" dyntype="integrator" biastype="affine" gainprm="26880000" biasprm="0 -26880000"/>
+    <general name="actuator" tendon="actuator_piston" ctrllimited="false" dyntype="integrator" biastype="affine" gainprm="2519999.9999999995" biasprm="0 -2519999.9999999995"/>
+  </actuator>
+
+  <sensor>
+    <accelerometer site="floor2_acc" name="floor2_acc"/>
+    <jointpos joint="storey2" name="storey2_lvdt"/>
+
+    <actuatorfrc actuator="columns" name="storey2_shear"/>
+    <jointpos joint="table" name="table_lvdt"/>
+    <accelerometer site="table_acc" name="table_acc"/>
+
+    <actuatorfrc actuator="table" name="table_dp"/>
+    <jointpos joint="load_cell" name="load_cell"/>
+
+    <tendonpos tendon="actuator_piston" name="actuator_lvdt"/>
+
+    <tendonvel tendon="actuator_piston" name="actuator_vel"/>
+
+    <actuatorfrc actuator="actuator" name="actuator_dp"/>
+  </sensor>
+</mujoco>
