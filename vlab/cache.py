@@ -39,6 +39,20 @@ def cache_dir() -> Path | None:
     return Path(where) if where else Path.home() / ".cache" / "vlab"
 
 
+def _specimen_digests(key: Any) -> tuple:
+    """Content hashes of the specimen files a parameter key names (``specimen.*file``)."""
+    out = []
+    if isinstance(key, tuple):
+        for item in key:
+            if (isinstance(item, tuple) and len(item) == 2 and isinstance(item[0], str)
+                    and item[0].startswith("specimen.") and item[1]):
+                try:
+                    out.append(hashlib.sha256(Path(item[1]).read_bytes()).hexdigest())
+                except OSError:
+                    out.append("unreadable")
+    return tuple(out)
+
+
 def cached_design(kind: str, key: Any, compute: Callable[[], Any]) -> Any:
     """``compute()``, or its cached value for ``(kind, key, vlab source)``.
 
@@ -54,7 +68,8 @@ def cached_design(kind: str, key: Any, compute: Callable[[], Any]) -> Any:
     folder = cache_dir()
     if folder is None:
         return compute()
-    digest = hashlib.sha256(repr((kind, key, source_digest())).encode()).hexdigest()[:24]
+    digest = hashlib.sha256(repr((kind, key, _specimen_digests(key), source_digest())
+                                 ).encode()).hexdigest()[:24]
     path = folder / f"{kind}-{digest}.pkl"
     try:
         with open(path, "rb") as fh:

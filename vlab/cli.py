@@ -118,6 +118,13 @@ def _export_mjcf(args) -> int:
     return EXIT_OK
 
 
+def _init_lab(args) -> int:
+    from vlab.labfile import init_lab
+    paths = init_lab(args.preset, args.dir)
+    print(f"wrote {', '.join(str(p) for p in paths)} (rehearse it with: vlab rehearse {paths[0]})")
+    return EXIT_OK
+
+
 def _identify(args) -> int:
     from vlab.params import parse_assignments
     from vlab.planning import identify_lab
@@ -213,6 +220,13 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("file", help="output MJCF file (.xml)")
     sp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter")
     sp.set_defaults(func=_export_mjcf)
+    sp = sub.add_parser("init-lab", help="write a lab file (TOML) and its specimen files from a preset",
+                        description="Write DIR/<preset>.toml, every parameter with its value, and "
+                        "copies of the preset's specimen MJCF files; rehearsing the lab file gives "
+                        "the preset's report. Any LAB argument may be such a .toml file.")
+    sp.add_argument("--from", dest="preset", required=True, metavar="PRESET", help="preset id")
+    sp.add_argument("dir", metavar="DIR", help="folder to write (created; files are not overwritten)")
+    sp.set_defaults(func=_init_lab)
     sp = sub.add_parser("identify", help="virtual system identification of the loading system",
                         description="Drive the loading system with the specimen attached "
                         "(band-limited white noise), estimate its frequency response (H1), fit a "

@@ -117,7 +117,14 @@ PRESET_IDS = tuple(_MODULES)
 
 
 def get_preset(lab_id: str) -> Preset:
-    """The preset ``lab_id``; raise InputError listing the ids when unknown."""
+    """The preset ``lab_id``, or the lab a lab file (``*.toml``) describes.
+
+    Raise InputError listing the ids when unknown (:mod:`vlab.labfile` for the
+    errors of a lab file).
+    """
+    from vlab.labfile import is_lab_file, load_lab_file
+    if is_lab_file(lab_id):
+        return load_lab_file(lab_id)
     if lab_id not in _MODULES:
         raise InputError(f"unknown lab {lab_id!r}; available: {', '.join(PRESET_IDS)}")
     if lab_id not in _CACHE:

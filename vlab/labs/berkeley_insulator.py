@@ -184,6 +184,7 @@ PARAMS = (
 #: the shipped specimen files (vlab/assets/): the table with the insulator, the conventional rig
 SPECIMEN_FILE = "berkeley-insulator.xml"
 RIG_FILE = "berkeley-insulator-cst.xml"
+SPECIMEN_FILES = {"specimen.file": SPECIMEN_FILE, "specimen.rig_file": RIG_FILE}
 
 ACTUATORS = ("table",)
 OUTPUTS = ("support.disp", "support.abs_acc", "insulator.top_abs_acc", "insulator.base_strain",

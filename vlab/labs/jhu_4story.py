@@ -120,11 +120,41 @@ IDENTIFICATION_EXPERIMENTS = ((0, 0.3), (1, 0.01), (1, 0.2))
 IDENTIFICATION_TABLE_KP = 300.0
 
 
+def physical_storey(p: ParamSet) -> tuple[float, float, float]:
+    """Mass (kg), stiffness (N/m) and damping (N·s/m) of storey 1, read from the specimen.
+
+    From the compiled model of the storey (the specimen file with the
+    parameters' edits, :func:`build_physical`): the joint-space mass of the
+    ``storey1`` DOF (``mj_fullM``), its joint stiffness and its damping.
+
+    Parameters
+    ----------
+    p : ParamSet
+    """
+    model = build_physical(p, ideal=True).compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+    j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "storey1")
+    dof = int(model.jnt_dofadr[j])
+    return float(full[dof, dof]), float(model.jnt_stiffness[j]), float(model.dof_damping[dof])
+
+
 def whole_structure(p: ParamSet) -> LinearStructure:
-    """The 4-storey shear building of the whole structure."""
+    """The 4-storey shear building of the whole structure.
+
+    Storey 1 as the specimen file says (:func:`physical_storey`), storeys 2–4
+    from the parameters (the computed substructure).
+
+    Parameters
+    ----------
+    p : ParamSet
+    """
     n = N_STOREYS
-    return shear_building([p["structure.storey_mass"]] * n, [p["structure.storey_stiffness"]] * n,
-                          [p["structure.storey_damping"]] * n)
+    m1, k1, c1 = physical_storey(p)
+    m, k, c = p["structure.storey_mass"], p["structure.storey_stiffness"], p["structure.storey_damping"]
+    return shear_building([m1] + [m] * (n - 1), [k1] + [k] * (n - 1), [c1] + [c] * (n - 1))
 
 
 def loop_steps(p: ParamSet) -> tuple[float, float]:
@@ -393,7 +423,7 @@ class IdealTableForceLoading(WritesColumns):
         self.specimen = Specimen(build_physical(p, ideal=True), dt, dtp, integrator="rk4")
         self.sensors = SensorArray(sensors(p, True), self.specimen, n_steps,
                                    np.random.default_rng(0), ideal=True)
-        self.mass = p["structure.storey_mass"]
+        self.mass = physical_storey(p)[0]
         self.ground_acc = ground_acc
         self.qfrc = self.specimen.data.qfrc_applied
         self.interface = np.zeros(1)

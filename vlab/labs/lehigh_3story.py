@@ -14,6 +14,8 @@ PARAMS = _LAB.PARAMS
 ACTUATORS = _LAB.ACTUATORS
 OUTPUTS = _LAB.OUTPUTS
 LAB = _LAB
+#: the shipped specimen file (vlab/assets/)
+SPECIMEN_FILE = "lehigh-3story.xml"
 loop_steps = _LAB.loop_steps
 build_physical = _LAB.build_physical
 actuator_specs = _LAB.actuator_specs

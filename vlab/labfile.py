@@ -1,0 +1,299 @@
+"""Lab files: a test described in TOML, run wherever a command takes ``LAB``.
+
+A lab file names the kind of test (a preset's; a generic kind that needs no
+Python is not yet available), its specimen file(s) — MJCF,
+paths relative to the lab file — its default motion and compensation, and
+the values of the kind's parameters, grouped in tables by their prefix::
+
+    [lab]
+    kind = "jhu-4story"             # a preset id
+    name = "my-test"                # default: the file's stem
+    title = "…"
+
+    [specimen]
+    file = "jhu-4story.xml"         # the physical half (MJCF)
+
+    [motion]
+    default = "synthetic:clough-penzien?duration=20&seed=1"
+    pga_g = 0.2
+
+    [compensation]
+    default = "pseudo-inverse"
+
+    [parameters.structure]          # = --set structure.storey_mass=70 …
+    storey_mass = 70.0
+
+``vlab init-lab --from PRESET DIR`` writes one (every parameter with its
+value, unit and meaning) and copies of the preset's specimen files.
+Errors name the file, the key, the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import shutil
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from vlab.errors import InputError
+from vlab.params import Param
+
+#: top-level tables of a lab file, and the keys each may hold
+_TABLES = {"lab": {"kind", "name", "title", "source"},
+           "specimen": {"file", "rig_file"},
+           "motion": {"default", "pga_g"},
+           "compensation": {"default"},
+           "parameters": None, "substructure": None, "actuator": None, "partition": None,
+           "limits": None, "outputs": None}
+#: lab-file keys of [specimen] → the kind's parameter holding the path
+_SPECIMEN_KEYS = {"file": "specimen.file", "rig_file": "specimen.rig_file"}
+
+
+def is_lab_file(lab: Any) -> bool:
+    """Whether a ``LAB`` argument is a lab file path (``*.toml``).
+
+    Parameters
+    ----------
+    lab : str or Path
+        The argument.
+    """
+    return str(lab).lower().endswith(".toml")
+
+
+def _fail(path: Path, what: str) -> InputError:
+    return InputError(f"lab file {str(path)!r}: {what}")
+
+
+def read_toml(path: str | Path) -> dict:
+    """Parse a lab file; InputError naming the file and the TOML error.
+
+    Parameters
+    ----------
+    path : str or Path
+        The lab file.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"lab file {str(path)!r} does not exist (a .toml lab file, or a "
+                         f"preset id from 'vlab labs')")
+    try:
+        return tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise _fail(path, f"is not valid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise _fail(path, "is not a text file (expected TOML)") from None
+
+
+def _table(path: Path, doc: dict, name: str) -> dict:
+    value = doc.get(name, {})
+    if not isinstance(value, dict):
+        raise _fail(path, f"{name} = {value!r}: expected a table [{name}]")
+    allowed = _TABLES.get(name)
+    if allowed is not None:
+        for key in value:
+            if key not in allowed:
+                raise _fail(path, f"[{name}] {key}: unknown key; allowed: {', '.join(sorted(allowed))}")
+    return value
+
+
+def _string(path: Path, table: str, key: str, value: Any) -> str:
+    if not isinstance(value, str) or not value.strip():
+        raise _fail(path, f"[{table}] {key} = {value!r}: expected a non-empty string")
+    return value
+
+
+def flatten_parameters(path: Path, table: dict, prefix: str = "") -> dict[str, Any]:
+    """``{dotted key: value}`` from nested ``[parameters.X]`` tables.
+
+    Parameters
+    ----------
+    path : Path
+        The lab file (for messages).
+    table : dict
+        The ``[parameters]`` table.
+    prefix : str
+        Dotted prefix of ``table``.
+    """
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        full = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(flatten_parameters(path, value, full + "."))
+        else:
+            out[full] = value
+    return out
+
+
+def _parse_param(path: Path, param: Param, value: Any) -> Any:
+    table, _, key = param.key.rpartition(".")
+    if isinstance(value, (list, dict)) or (param.kind is not bool and isinstance(value, bool)):
+        raise _fail(path, f"[parameters.{table}] {key} = {value!r}: expected "
+                          f"{'true or false' if param.kind is bool else param.kind.__name__} "
+                          f"({param.unit})")
+    try:
+        return param.parse(value)
+    except InputError as exc:
+        raise _fail(path, f"[parameters.{table}] {key}: {exc}") from None
+
+
+def load_lab_file(path: str | Path):
+    """The :class:`~vlab.labs.Preset` a lab file describes.
+
+    A lab file of a preset's kind is that preset with the file's parameter
+    values as its defaults, its specimen files, default motion and
+    compensation.
+
+    Parameters
+    ----------
+    path : str or Path
+        The lab file.
+
+    Returns
+    -------
+    Preset
+    """
+    from vlab.labs import PRESET_IDS, get_preset
+    path = Path(path)
+    doc = read_toml(path)
+    for name in doc:
+        if name not in _TABLES:
+            raise _fail(path, f"[{name}]: unknown table; allowed: {', '.join(_TABLES)}")
+    lab = _table(path, doc, "lab")
+    if "kind" not in lab:
+        raise _fail(path, f"[lab] kind is missing; allowed: {', '.join(PRESET_IDS)}")
+    kind = _string(path, "lab", "kind", lab["kind"])
+    if kind not in PRESET_IDS:
+        raise _fail(path, f"[lab] kind = {kind!r}: unknown; allowed: {', '.join(PRESET_IDS)} "
+                          f"(the generic kind \"displacement\" is not available yet)")
+    for name in ("substructure", "actuator", "partition", "limits", "outputs"):
+        if name in doc:
+            raise _fail(path, f"[{name}]: a {kind} lab sets these in [parameters.*] "
+                              f"(see 'vlab describe {kind}')")
+    base = get_preset(kind)
+    values = flatten_parameters(path, _table(path, doc, "parameters"))
+    declared = {q.key: q for q in base.params}
+    specimen = _table(path, doc, "specimen")
+    for key, value in specimen.items():
+        pkey = _SPECIMEN_KEYS[key]
+        if pkey not in declared:
+            raise _fail(path, f"[specimen] {key}: {kind} has no such specimen file; allowed: "
+                              f"{', '.join(k for k, v in _SPECIMEN_KEYS.items() if v in declared)}")
+        f = (path.parent / _string(path, "specimen", key, value)).resolve()
+        if not f.is_file():
+            raise _fail(path, f"[specimen] {key} = {value!r}: no such file ({f})")
+        values[pkey] = str(f)
+    params = []
+    for q in base.params:
+        if q.key in values:
+            value = values.pop(q.key)
+            if not q.key.startswith("specimen."):  # paths were checked above
+                value = _parse_param(path, q, value)
+            q = dataclasses.replace(q, default=value)
+        params.append(q)
+    if values:
+        key = sorted(values)[0]
+        table, _, k = key.rpartition(".")
+        raise _fail(path, f"[parameters{'.' + table if table else ''}] {k}: not a parameter of "
+                          f"{kind}; see 'vlab describe {kind}' for the keys")
+    motion = _table(path, doc, "motion")
+    pga = motion.get("pga_g", base.default_pga_g)
+    if isinstance(pga, bool) or not isinstance(pga, (int, float)) or not pga > 0:
+        raise _fail(path, f"[motion] pga_g = {pga!r}: expected a positive acceleration in g")
+    default_motion = _string(path, "motion", "default", motion.get("default", base.default_motion))
+    comp = _table(path, doc, "compensation").get("default", base.default_compensator)
+    if comp not in base.compensators:
+        raise _fail(path, f"[compensation] default = {comp!r}: unknown; allowed: "
+                          f"{', '.join(base.compensators)}")
+    return dataclasses.replace(
+        base, id=_string(path, "lab", "name", lab.get("name", path.stem)),
+        title=_string(path, "lab", "title", lab.get("title", base.title)),
+        source=f"lab file {path} ({kind}; {base.source})", params=tuple(params),
+        default_motion=default_motion, default_pga_g=float(pga), default_compensator=comp)
+
+
+def specimen_files(preset) -> dict[str, str]:
+    """``{parameter key: shipped asset name}`` of the specimen files a preset uses.
+
+    Parameters
+    ----------
+    preset : Preset
+    """
+    mod = preset.module
+    files = dict(getattr(mod, "SPECIMEN_FILES", {}))
+    if not files and getattr(mod, "SPECIMEN_FILE", None):
+        files["specimen.file"] = mod.SPECIMEN_FILE
+    return files
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    return json.dumps(str(v), ensure_ascii=False)
+
+
+def init_lab(preset_id: str, out_dir: str | Path) -> list[Path]:
+    """Write ``DIR/<preset>.toml`` and copies of the preset's specimen files.
+
+    Rehearsing the written file gives the preset's report.
+
+    Parameters
+    ----------
+    preset_id : str
+        A preset id (``vlab labs``).
+    out_dir : str or Path
+        The folder (created if needed; existing files are not overwritten).
+
+    Returns
+    -------
+    list of Path
+        The files written, the lab file first.
+    """
+    from vlab import mjcf
+    from vlab.labs import get_preset
+    if is_lab_file(preset_id):
+        raise InputError(f"--from {preset_id!r}: expected a preset id (see 'vlab labs')")
+    preset = get_preset(preset_id)
+    out = Path(out_dir)
+    files = specimen_files(preset)
+    lab_path = out / f"{preset.id}.toml"
+    targets = [lab_path] + [out / name for name in files.values()]
+    for t in targets:
+        if t.exists():
+            raise InputError(f"init-lab: {str(t)!r} exists; choose an empty folder")
+    out.mkdir(parents=True, exist_ok=True)
+    lines = [f"# {preset.id}: {preset.title}",
+             f"# source: {preset.source}",
+             "# Written by 'vlab init-lab'. Rehearse it with 'vlab rehearse THIS_FILE'. The MJCF",
+             "# files beside it are the specimen: edit them (e.g. a joint's stiffness) and both",
+             "# the physical half and the reference simulation follow.", "",
+             "[lab]", f"kind = {_toml_value(preset.id)}", f"name = {_toml_value(preset.id)}",
+             f"title = {_toml_value(preset.title)}", "", "[specimen]"]
+    inverse = {v: k for k, v in _SPECIMEN_KEYS.items()}
+    for key, name in files.items():
+        lines.append(f"{inverse[key]} = {_toml_value(name)}")
+    lines += ["", "[motion]", f"default = {_toml_value(preset.default_motion)}",
+              f"pga_g = {_toml_value(preset.default_pga_g)}", "", "[compensation]",
+              f"default = {_toml_value(preset.default_compensator)}  # "
+              f"{', '.join(preset.compensators)}"]
+    groups: dict[str, list[Param]] = {}
+    for q in preset.params:
+        if q.key.startswith("specimen."):
+            continue
+        groups.setdefault(q.key.rpartition(".")[0], []).append(q)
+    for group, qs in groups.items():
+        lines += ["", f"[parameters.{group}]"]
+        for q in qs:
+            note = f"{q.unit}; {q.meaning}" if q.unit != "-" else q.meaning
+            if q.choices:
+                note += f" [{'|'.join(q.choices)}]"
+            lines.append(f"{q.key.rpartition('.')[2]} = {_toml_value(q.default)}  # {note}")
+    tmp = lab_path.with_suffix(".toml.tmp")
+    tmp.write_text("\n".join(lines) + "\n")
+    tmp.replace(lab_path)
+    for name in files.values():
+        shutil.copyfile(mjcf.asset_path(name), out / name)
+    return targets
