@@ -1,0 +1,153 @@
+"""Lab files: init-lab, rehearsing one equals the preset, an edited specimen, bad files."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import numpy as np
+import pytest
+from scipy import linalg, signal
+
+from vlab.cli import main
+from vlab.labfile import init_lab, load_lab_file
+from vlab.rehearsal import rehearse
+
+import reports_baseline as rb
+
+FIXTURE = json.loads(rb.FIXTURE.read_text())["cases"]
+
+
+def test_init_lab_writes_lab_file_and_specimen_copies(tmp_path):
+    paths = init_lab("berkeley-insulator", tmp_path / "b")
+    assert [p.name for p in paths] == ["berkeley-insulator.toml", "berkeley-insulator.xml",
+                                      "berkeley-insulator-cst.xml"]
+    preset = load_lab_file(paths[0])
+    values = {q.key: q.default for q in preset.params}
+    assert values["specimen.rig_file"] == str(paths[2].resolve())
+    with pytest.raises(Exception, match="exists"):
+        init_lab("berkeley-insulator", tmp_path / "b")
+
+
+def test_lab_file_rehearses_as_the_preset_ideal(tmp_path):
+    paths = init_lab("jhu-4story", tmp_path / "jhu")
+    got = json.loads(json.dumps(rb.run_case(str(paths[0]), True)))
+    want = FIXTURE["jhu-4story --ideal"]
+    for key in ("tracking", "accuracy", "peaks"):
+        assert got[key] == want[key]
+
+
+@pytest.mark.slow
+def test_lab_file_rehearses_as_the_preset_realistic(tmp_path):
+    # a new specimen file path: the commissioning identification runs again on the copy
+    paths = init_lab("jhu-4story", tmp_path / "jhu")
+    got = json.loads(json.dumps(rb.run_case(str(paths[0]), False)))
+    want = FIXTURE["jhu-4story"]
+    for key in ("tracking", "accuracy", "peaks", "force_loop"):
+        assert got[key] == want[key]
+
+
+def _exact_shear_building(m, k, c, ground, dt):
+    """Relative floor displacements of a shear building under a sampled ground motion.
+
+    Independent of vlab: M ü + C u̇ + K u = −M 1 ü_g as a state space, exact for
+    a ground acceleration linear between samples (scipy's lsim, first-order hold).
+    """
+    n = len(m)
+    K = np.zeros((n, n))
+    C = np.zeros((n, n))
+    for i in range(n):
+        K[i, i] += k[i]
+        C[i, i] += c[i]
+        if i + 1 < n:
+            K[i, i] += k[i + 1]
+            K[i, i + 1] = K[i + 1, i] = -k[i + 1]
+            C[i, i] += c[i + 1]
+            C[i, i + 1] = C[i + 1, i] = -c[i + 1]
+    Minv = np.diag(1.0 / np.asarray(m, float))
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ C]])
+    B = np.concatenate([np.zeros(n), -np.ones(n)])[:, None]
+    Cout = np.hstack([np.eye(n), np.zeros((n, n))])
+    t = dt * np.arange(len(ground))
+    _, y, _ = signal.lsim((A, B, Cout, np.zeros((n, 1))), ground, t)
+    return y, K
+
+
+def test_doubled_storey_stiffness_in_the_copied_mjcf(tmp_path):
+    paths = init_lab("jhu-4story", tmp_path / "jhu")
+    xml = paths[1]
+    text = xml.read_text()
+    edited, count = re.subn(r'(<joint name="storey1"[^>]*stiffness=")50000(")', r"\g<1>100000\2", text)
+    assert count == 1
+    xml.write_text(edited)
+    res = rehearse(str(paths[0]), duration=4.0, seed=3, ideal=True)
+    rec = res.record
+    dt = res.report["timing"]["dt_control_s"]
+    ground = np.concatenate([[0.0], rec["ground_acc"]])
+    m, k, c = [70.0] * 4, [1e5, 5e4, 5e4, 5e4], [187.0] * 4
+    exact, K = _exact_shear_building(m, k, c, ground, dt)
+    errors = {}
+    for i in range(4):
+        want = exact[1:, i]
+        for half in ("hybrid", "reference"):
+            got = rec[f"{half}.floor{i + 1}.disp"]
+            errors[(half, i + 1)] = 100 * np.sqrt(np.mean((got - want) ** 2)) / np.max(np.abs(want))
+    print({f"{h}.floor{i}": round(e, 4) for (h, i), e in errors.items()})
+    assert max(errors.values()) < 1.0
+    # and the edit is what changed the response: the shipped storey is ~10 % off this truth
+    ref = rehearse("jhu-4story", duration=4.0, seed=3, ideal=True).record["reference.floor1.disp"]
+    assert 100 * np.sqrt(np.mean((ref - exact[1:, 0]) ** 2)) / np.max(np.abs(exact[1:, 0])) > 5.0
+    # the first mode of the edited structure, for the record
+    w2 = linalg.eigvalsh(K, np.diag(m))
+    print("f1 =", np.sqrt(w2[0]) / (2 * np.pi), "Hz")
+
+
+@pytest.mark.parametrize("content,message", [
+    ("[lab\nkind = 1", "is not valid TOML"),
+    ("[lab]\nname = 'x'\n", r"\[lab\] kind is missing; allowed: jhu-4story"),
+    ("[lab]\nkind = 'jhu-5story'\n", r"\[lab\] kind = 'jhu-5story': unknown; allowed: jhu-4story"),
+    ("[lab]\nkind = 'jhu-4story'\n[parameters.structure]\nstorey_mass = 'heavy'\n",
+     r"\[parameters.structure\] storey_mass: structure.storey_mass='heavy': expected a number in kg"),
+    ("[lab]\nkind = 'jhu-4story'\n[parameters.structure]\nstorey_mass = -1.0\n",
+     r"storey_mass=-1.0 kg: allowed range is \[0.001, inf\] kg"),
+    ("[lab]\nkind = 'jhu-4story'\n[parameters.structure]\nstorey_masses = 70.0\n",
+     r"\[parameters.structure\] storey_masses: not a parameter of jhu-4story"),
+    ("[lab]\nkind = 'jhu-4story'\n[specimen]\nfile = 'missing.xml'\n",
+     r"\[specimen\] file = 'missing.xml': no such file"),
+    ("[lab]\nkind = 'jhu-4story'\n[specimen]\nrig_file = 'x.xml'\n",
+     r"\[specimen\] rig_file: jhu-4story has no such specimen file; allowed: file"),
+    ("[lab]\nkind = 'jhu-4story'\n[motion]\npga_g = -0.2\n",
+     r"\[motion\] pga_g = -0.2: expected a positive acceleration in g"),
+    ("[lab]\nkind = 'jhu-4story'\n[compensation]\ndefault = 'magic'\n",
+     r"\[compensation\] default = 'magic': unknown; allowed: none"),
+    ("[lab]\nkind = 'jhu-4story'\ncolour = 'red'\n", r"\[lab\] colour: unknown key; allowed: kind"),
+    ("[labs]\nkind = 'jhu-4story'\n", r"\[labs\]: unknown table; allowed: lab"),
+    ("[lab]\nkind = 'jhu-4story'\n[parameters.force]\ndecoupling = 3\n",
+     r"force.decoupling=3: expected true or false"),
+])
+def test_malformed_lab_files_exit_2_with_one_line(tmp_path, capsys, content, message):
+    f = tmp_path / "bad.toml"
+    f.write_text(content)
+    assert main(["rehearse", str(f), "--ideal", "--duration", "0.1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert str(f) in err and re.search(message, err), err
+
+
+def test_specimen_file_that_is_not_mjcf(tmp_path, capsys):
+    (tmp_path / "spec.xml").write_text("<mujoco><worldbody><body><joint type='spiral'/></body>"
+                                       "</worldbody></mujoco>")
+    f = tmp_path / "lab.toml"
+    f.write_text("[lab]\nkind = 'jhu-4story'\n[specimen]\nfile = 'spec.xml'\n")
+    assert main(["rehearse", str(f), "--ideal", "--duration", "0.1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "spec.xml" in err and "is not a valid MJCF model" in err and len(err.splitlines()) == 1
+
+
+def test_edited_timestep_is_reported_not_overridden(tmp_path, capsys):
+    paths = init_lab("jhu-4story", tmp_path / "jhu")
+    xml = paths[1]
+    xml.write_text(xml.read_text().replace('timestep="0.0002"', 'timestep="0.0001"'))
+    assert main(["rehearse", str(paths[0]), "--duration", "0.1"]) == 2
+    err = capsys.readouterr().err
+    assert "timestep=0.0001" in err and "loop.dt_physics_s=0.0001" in err
