@@ -1,12 +1,12 @@
 """Lab files: a test described in TOML, run wherever a command takes ``LAB``.
 
-A lab file names the kind of test (a preset's; a generic kind that needs no
-Python is not yet available), its specimen file(s) — MJCF,
+A lab file names the kind of test (a preset's, or the generic ``displacement``
+kind of :mod:`vlab.labs.generic_displacement`, which needs no Python), its specimen file(s) — MJCF,
 paths relative to the lab file — its default motion and compensation, and
 the values of the kind's parameters, grouped in tables by their prefix::
 
     [lab]
-    kind = "jhu-4story"             # a preset id
+    kind = "jhu-4story"             # a preset id, or "displacement"
     name = "my-test"                # default: the file's stem
     title = "…"
 
@@ -157,16 +157,20 @@ def load_lab_file(path: str | Path):
     from vlab.labs import PRESET_IDS, get_preset
     path = Path(path)
     doc = read_toml(path)
+    lab = doc.get("lab", {})
+    if isinstance(lab, dict) and lab.get("kind") == "displacement":
+        from vlab.labs.generic_displacement import preset_from_lab_file
+        return preset_from_lab_file(path, doc)
     for name in doc:
         if name not in _TABLES:
             raise _fail(path, f"[{name}]: unknown table; allowed: {', '.join(_TABLES)}")
     lab = _table(path, doc, "lab")
     if "kind" not in lab:
-        raise _fail(path, f"[lab] kind is missing; allowed: {', '.join(PRESET_IDS)}")
+        raise _fail(path, f"[lab] kind is missing; allowed: {', '.join(PRESET_IDS)}, displacement")
     kind = _string(path, "lab", "kind", lab["kind"])
     if kind not in PRESET_IDS:
-        raise _fail(path, f"[lab] kind = {kind!r}: unknown; allowed: {', '.join(PRESET_IDS)} "
-                          f"(the generic kind \"displacement\" is not available yet)")
+        raise _fail(path, f"[lab] kind = {kind!r}: unknown; allowed: {', '.join(PRESET_IDS)}, "
+                          f"displacement")
     for name in ("substructure", "actuator", "partition", "limits", "outputs"):
         if name in doc:
             raise _fail(path, f"[{name}]: a {kind} lab sets these in [parameters.*] "
