@@ -120,6 +120,8 @@ def full_precision_xml(spec: mujoco.MjSpec) -> str:
         return text if v is None or float(text) == v else repr(v)
 
     def attrs(match: re.Match) -> str:
+        if match.group(1).strip() == 'rgba="':  # colours are single precision: keep them short
+            return match.group(0)
         return match.group(1) + _NUMBER.sub(exact, match.group(2)) + '"'
 
     return re.sub(r'(\s[a-z_]+=")([-0-9.eE+ ]+)"', attrs, xml)

@@ -22,10 +22,10 @@ import vlab
 
 @functools.lru_cache(maxsize=1)
 def source_digest() -> str:
-    """A hash of every source file of the vlab package."""
+    """A hash of every source file of the vlab package and of its specimen files."""
     h = hashlib.sha256()
     root = Path(vlab.__file__).parent
-    for f in sorted(root.rglob("*.py")):
+    for f in sorted([*root.rglob("*.py"), *root.glob("assets/*.xml")]):
         h.update(f.relative_to(root).as_posix().encode())
         h.update(f.read_bytes())
     return h.hexdigest()

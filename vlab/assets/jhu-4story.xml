@@ -18,7 +18,7 @@
   <option timestep="0.0002" integrator="implicitfast"/>
 
   <worldbody>
-    <geom size="2 2 0.1" type="plane" contype="0" conaffinity="0" rgba="0.8500000238418579 0.8500000238418579 0.8500000238418579 1"/>
+    <geom size="2 2 0.1" type="plane" contype="0" conaffinity="0" rgba="0.85 0.85 0.85 1"/>
     <body name="table" pos="0 0 0.06">
       <joint name="table" type="slide" damping="200" axis="1 0 0"/>
       <geom name="platform" size="0.45 0.35 0.05" type="box" contype="0" conaffinity="0" rgba="0.3 0.35 0.45 1" mass="150"/>
@@ -26,19 +26,19 @@
       <body name="floor1" pos="0 0 0.6">
         <joint name="storey1" type="slide" stiffness="50000" damping="187" axis="1 0 0"/>
         <geom name="floor1_slab" size="0.3 0.3 0.03" type="box" contype="0" conaffinity="0" rgba="0.75 0.55 0.3 1" mass="70"/>
-        <geom size="0.01 0.01 0.27" pos="-0.27 -0.27 -0.3" type="box" contype="0" conaffinity="0" rgba="0.20000000298023224 0.20000000298023224 0.20000000298023224 1" mass="0"/>
-        <geom size="0.01 0.01 0.27" pos="-0.27 0.27 -0.3" type="box" contype="0" conaffinity="0" rgba="0.20000000298023224 0.20000000298023224 0.20000000298023224 1" mass="0"/>
-        <geom size="0.01 0.01 0.27" pos="0.27 -0.27 -0.3" type="box" contype="0" conaffinity="0" rgba="0.20000000298023224 0.20000000298023224 0.20000000298023224 1" mass="0"/>
-        <geom size="0.01 0.01 0.27" pos="0.27 0.27 -0.3" type="box" contype="0" conaffinity="0" rgba="0.20000000298023224 0.20000000298023224 0.20000000298023224 1" mass="0"/>
+        <geom size="0.01 0.01 0.27" pos="-0.27 -0.27 -0.3" type="box" contype="0" conaffinity="0" rgba="0.2 0.2 0.2 1" mass="0"/>
+        <geom size="0.01 0.01 0.27" pos="-0.27 0.27 -0.3" type="box" contype="0" conaffinity="0" rgba="0.2 0.2 0.2 1" mass="0"/>
+        <geom size="0.01 0.01 0.27" pos="0.27 -0.27 -0.3" type="box" contype="0" conaffinity="0" rgba="0.2 0.2 0.2 1" mass="0"/>
+        <geom size="0.01 0.01 0.27" pos="0.27 0.27 -0.3" type="box" contype="0" conaffinity="0" rgba="0.2 0.2 0.2 1" mass="0"/>
         <site name="floor1_acc"/>
         <body name="ram" pos="0.32 0 0">
           <joint name="load_cell" type="slide" stiffness="50000000" damping="489.8979485566356" axis="1 0 0"/>
-          <geom name="ram" size="0.025 0.27999999999999997" pos="0.3 0 0" quat="0.707107 0 -0.707107 0" type="cylinder" contype="0" conaffinity="0" rgba="0.699999988079071 0.699999988079071 0.75 1" mass="3"/>
+          <geom name="ram" size="0.025 0.27999999999999997" pos="0.3 0 0" quat="0.707107 0 -0.707107 0" type="cylinder" contype="0" conaffinity="0" rgba="0.7 0.7 0.75 1" mass="3"/>
         </body>
       </body>
     </body>
     <body name="reaction_frame" pos="0.95 0 0.55">
-      <geom size="0.05 0.3 0.55" type="box" contype="0" conaffinity="0" rgba="0.4000000059604645 0.4000000059604645 0.4000000059604645 1" mass="1"/>
+      <geom size="0.05 0.3 0.55" type="box" contype="0" conaffinity="0" rgba="0.4 0.4 0.4 1" mass="1"/>
     </body>
   </worldbody>
 

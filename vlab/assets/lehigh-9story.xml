@@ -18,46 +18,46 @@
   <option timestep="0.0001220703125"/>
 
   <worldbody>
-    <geom size="8 4 0.1" type="plane" contype="0" conaffinity="0" rgba="0.8500000238418579 0.8500000238418579 0.8500000238418579 1"/>
-    <geom name="reaction_wall" size="0.5 1.5 5" pos="-4.5 0 5" type="box" contype="0" conaffinity="0" rgba="0.550000011920929 0.550000011920929 0.5 1"/>
+    <geom size="8 4 0.1" type="plane" contype="0" conaffinity="0" rgba="0.85 0.85 0.85 1"/>
+    <geom name="reaction_wall" size="0.5 1.5 5" pos="-4.5 0 5" type="box" contype="0" conaffinity="0" rgba="0.55 0.55 0.5 1"/>
     <geom size="0.3 0.4 0.05" pos="-2.285 0 0.05" type="box" contype="0" conaffinity="0" rgba="0.3 0.3 0.3 1"/>
     <geom size="0.3 0.4 0.05" pos="2.285 0 0.05" type="box" contype="0" conaffinity="0" rgba="0.3 0.3 0.3 1"/>
     <body name="floor1" pos="0 0 2.7933333333333334">
       <joint name="floor1" type="slide" axis="1 0 0"/>
-      <geom name="beam1" size="2.435 0.15 0.13" type="box" contype="0" conaffinity="0" rgba="0.25 0.4 0.6499999761581421 1" mass="3150"/>
+      <geom name="beam1" size="2.435 0.15 0.13" type="box" contype="0" conaffinity="0" rgba="0.25 0.4 0.65 1" mass="3150"/>
       <geom size="0.1 0.1 1.3966666666666667" pos="-2.285 0 -1.3966666666666667" type="box" contype="0" conaffinity="0" rgba="0.2 0.3 0.5 1" mass="0"/>
       <geom size="0.1 0.1 1.3966666666666667" pos="2.285 0 -1.3966666666666667" type="box" contype="0" conaffinity="0" rgba="0.2 0.3 0.5 1" mass="0"/>
-      <geom size="0.18 0.7825" pos="-3.2175000000000002 0 0" quat="0.707107 0 -0.707107 0" type="cylinder" contype="0" conaffinity="0" rgba="0.699999988079071 0.699999988079071 0.75 1" mass="0"/>
+      <geom size="0.18 0.7825" pos="-3.2175000000000002 0 0" quat="0.707107 0 -0.707107 0" type="cylinder" contype="0" conaffinity="0" rgba="0.7 0.7 0.75 1" mass="0"/>
       <site name="floor1_acc"/>
     </body>
     <body name="floor2" pos="0 0 5.586666666666667">
       <joint name="floor2" type="slide" axis="1 0 0"/>
-      <geom name="beam2" size="2.435 0.15 0.13" type="box" contype="0" conaffinity="0" rgba="0.25 0.4 0.6499999761581421 1" mass="3150"/>
+      <geom name="beam2" size="2.435 0.15 0.13" type="box" contype="0" conaffinity="0" rgba="0.25 0.4 0.65 1" mass="3150"/>
       <geom size="0.1 0.1 1.3966666666666667" pos="-2.285 0 -1.3966666666666667" type="box" contype="0" conaffinity="0" rgba="0.2 0.3 0.5 1" mass="0"/>
       <geom size="0.1 0.1 1.3966666666666667" pos="2.285 0 -1.3966666666666667" type="box" contype="0" conaffinity="0" rgba="0.2 0.3 0.5 1" mass="0"/>
-      <geom size="0.18 0.7825" pos="-3.2175000000000002 0 0" quat="0.707107 0 -0.707107 0" type="cylinder" contype="0" conaffinity="0" rgba="0.699999988079071 0.699999988079071 0.75 1" mass="0"/>
+      <geom size="0.18 0.7825" pos="-3.2175000000000002 0 0" quat="0.707107 0 -0.707107 0" type="cylinder" contype="0" conaffinity="0" rgba="0.7 0.7 0.75 1" mass="0"/>
       <site name="floor2_acc"/>
     </body>
     <body name="floor3" pos="0 0 8.38">
       <joint name="floor3" type="slide" axis="1 0 0"/>
-      <geom name="beam3" size="2.435 0.15 0.13" type="box" contype="0" conaffinity="0" rgba="0.25 0.4 0.6499999761581421 1" mass="3150"/>
+      <geom name="beam3" size="2.435 0.15 0.13" type="box" contype="0" conaffinity="0" rgba="0.25 0.4 0.65 1" mass="3150"/>
       <geom size="0.1 0.1 1.3966666666666667" pos="-2.285 0 -1.3966666666666667" type="box" contype="0" conaffinity="0" rgba="0.2 0.3 0.5 1" mass="0"/>
       <geom size="0.1 0.1 1.3966666666666667" pos="2.285 0 -1.3966666666666667" type="box" contype="0" conaffinity="0" rgba="0.2 0.3 0.5 1" mass="0"/>
-      <geom size="0.18 0.7825" pos="-3.2175000000000002 0 0" quat="0.707107 0 -0.707107 0" type="cylinder" contype="0" conaffinity="0" rgba="0.699999988079071 0.699999988079071 0.75 1" mass="0"/>
+      <geom size="0.18 0.7825" pos="-3.2175000000000002 0 0" quat="0.707107 0 -0.707107 0" type="cylinder" contype="0" conaffinity="0" rgba="0.7 0.7 0.75 1" mass="0"/>
       <site name="floor3_acc"/>
     </body>
     <body name="brace1" pos="0 0 0.45">
       <joint name="brace1" type="slide" axis="1 0 0"/>
-      <geom size="0.25 0.2 0.12" type="box" contype="0" conaffinity="0" rgba="0.800000011920929 0.5 0.2 1" mass="300"/>
-      <geom size="0.06 1.5203675085686064" pos="-1.0425 0 1.1066666666666667" quat="0.36885350495742397 0 0.9294875426172335 0" type="capsule" contype="0" conaffinity="0" rgba="0.6000000238418579 0.6000000238418579 0.2 1" mass="0"/>
-      <geom size="0.06 1.5203675085686064" pos="1.0425 0 1.1066666666666667" quat="0.36885350495742397 0 -0.9294875426172335 0" type="capsule" contype="0" conaffinity="0" rgba="0.6000000238418579 0.6000000238418579 0.2 1" mass="0"/>
+      <geom size="0.25 0.2 0.12" type="box" contype="0" conaffinity="0" rgba="0.8 0.5 0.2 1" mass="300"/>
+      <geom size="0.06 1.5203675085686064" pos="-1.0425 0 1.1066666666666667" quat="0.36885350495742397 0 0.9294875426172335 0" type="capsule" contype="0" conaffinity="0" rgba="0.6 0.6 0.2 1" mass="0"/>
+      <geom size="0.06 1.5203675085686064" pos="1.0425 0 1.1066666666666667" quat="0.36885350495742397 0 -0.9294875426172335 0" type="capsule" contype="0" conaffinity="0" rgba="0.6 0.6 0.2 1" mass="0"/>
       <geom name="damper1" size="0.12 0.675" pos="-0.925 0 0" quat="0.707107 0 -0.707107 0" type="cylinder" contype="0" conaffinity="0" rgba="0.75 0.2 0.2 1" mass="0"/>
     </body>
     <body name="brace2" pos="0 0 3.2433333333333336">
       <joint name="brace2" type="slide" axis="1 0 0"/>
-      <geom size="0.25 0.2 0.12" type="box" contype="0" conaffinity="0" rgba="0.800000011920929 0.5 0.2 1" mass="300"/>
-      <geom size="0.06 1.5203675085686064" pos="-1.0425 0 1.1066666666666667" quat="0.36885350495742397 0 0.9294875426172335 0" type="capsule" contype="0" conaffinity="0" rgba="0.6000000238418579 0.6000000238418579 0.2 1" mass="0"/>
-      <geom size="0.06 1.5203675085686064" pos="1.0425 0 1.1066666666666667" quat="0.36885350495742397 0 -0.9294875426172335 0" type="capsule" contype="0" conaffinity="0" rgba="0.6000000238418579 0.6000000238418579 0.2 1" mass="0"/>
+      <geom size="0.25 0.2 0.12" type="box" contype="0" conaffinity="0" rgba="0.8 0.5 0.2 1" mass="300"/>
+      <geom size="0.06 1.5203675085686064" pos="-1.0425 0 1.1066666666666667" quat="0.36885350495742397 0 0.9294875426172335 0" type="capsule" contype="0" conaffinity="0" rgba="0.6 0.6 0.2 1" mass="0"/>
+      <geom size="0.06 1.5203675085686064" pos="1.0425 0 1.1066666666666667" quat="0.36885350495742397 0 -0.9294875426172335 0" type="capsule" contype="0" conaffinity="0" rgba="0.6 0.6 0.2 1" mass="0"/>
       <geom name="damper2" size="0.12 0.675" pos="-0.925 0 0" quat="0.707107 0 -0.707107 0" type="cylinder" contype="0" conaffinity="0" rgba="0.75 0.2 0.2 1" mass="0"/>
     </body>
   </worldbody>

@@ -19,19 +19,19 @@
     <geom size="2 2 0.1" type="plane" contype="0" conaffinity="0" rgba="0.85 0.85 0.85 1"/>
     <body name="table" pos="0 0 0.06">
       <joint name="table" type="slide" damping="100" axis="1 0 0"/>
-      <geom name="platform" size="0.4 0.3 0.05" type="box" contype="0" conaffinity="0" rgba="0.3 0.3499999940395355 0.44999998807907104 1" mass="100"/>
+      <geom name="platform" size="0.4 0.3 0.05" type="box" contype="0" conaffinity="0" rgba="0.3 0.35 0.45 1" mass="100"/>
       <site name="table_acc"/>
       <body name="floor2" pos="0 0 0.55">
         <joint name="storey2" type="slide" axis="1 0 0"/>
         <geom name="floor2_slab" size="0.25 0.25 0.03" type="box" contype="0" conaffinity="0" rgba="0.75 0.55 0.3 1" mass="50"/>
-        <geom size="0.01 0.01 0.25" pos="-0.22 -0.22 -0.27" type="box" contype="0" conaffinity="0" rgba="0.20000000298023224 0.20000000298023224 0.20000000298023224 1" mass="0"/>
-        <geom size="0.01 0.01 0.25" pos="-0.22 0.22 -0.27" type="box" contype="0" conaffinity="0" rgba="0.20000000298023224 0.20000000298023224 0.20000000298023224 1" mass="0"/>
-        <geom size="0.01 0.01 0.25" pos="0.22 -0.22 -0.27" type="box" contype="0" conaffinity="0" rgba="0.20000000298023224 0.20000000298023224 0.20000000298023224 1" mass="0"/>
-        <geom size="0.01 0.01 0.25" pos="0.22 0.22 -0.27" type="box" contype="0" conaffinity="0" rgba="0.20000000298023224 0.20000000298023224 0.20000000298023224 1" mass="0"/>
+        <geom size="0.01 0.01 0.25" pos="-0.22 -0.22 -0.27" type="box" contype="0" conaffinity="0" rgba="0.2 0.2 0.2 1" mass="0"/>
+        <geom size="0.01 0.01 0.25" pos="-0.22 0.22 -0.27" type="box" contype="0" conaffinity="0" rgba="0.2 0.2 0.2 1" mass="0"/>
+        <geom size="0.01 0.01 0.25" pos="0.22 -0.22 -0.27" type="box" contype="0" conaffinity="0" rgba="0.2 0.2 0.2 1" mass="0"/>
+        <geom size="0.01 0.01 0.25" pos="0.22 0.22 -0.27" type="box" contype="0" conaffinity="0" rgba="0.2 0.2 0.2 1" mass="0"/>
         <site name="floor2_acc"/>
         <body name="ram" pos="0.27 0 0">
           <joint name="load_cell" type="slide" stiffness="20000" damping="8" axis="1 0 0"/>
-          <geom name="ram" size="0.02 0.25" pos="0.27 0 0" quat="0.707107 0 -0.707107 0" type="cylinder" contype="0" conaffinity="0" rgba="0.699999988079071 0.699999988079071 0.75 1" mass="2"/>
+          <geom name="ram" size="0.02 0.25" pos="0.27 0 0" quat="0.707107 0 -0.707107 0" type="cylinder" contype="0" conaffinity="0" rgba="0.7 0.7 0.75 1" mass="2"/>
         </body>
       </body>
     </body>

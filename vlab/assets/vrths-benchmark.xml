@@ -15,7 +15,7 @@
   <option timestep="6.103515625e-05" integrator="implicitfast"/>
 
   <worldbody>
-    <geom size="1.5 1 0.1" type="plane" contype="0" conaffinity="0" rgba="0.8500000238418579 0.8500000238418579 0.8500000238418579 1"/>
+    <geom size="1.5 1 0.1" type="plane" contype="0" conaffinity="0" rgba="0.85 0.85 0.85 1"/>
     <geom name="reaction_wall" size="0.05 0.3 0.35" pos="-0.75 0 0.35" type="box" contype="0" conaffinity="0" rgba="0.4 0.4 0.4 1"/>
     <geom name="specimen_support" size="0.05 0.3 0.35" pos="0.55 0 0.35" type="box" contype="0" conaffinity="0" rgba="0.4 0.4 0.4 1"/>
     <geom name="cylinder" size="0.06 0.2" pos="-0.5 0 0.3" quat="0.707107 0 -0.707107 0" type="cylinder" contype="0" conaffinity="0" rgba="0.25 0.35 0.55 1"/>
@@ -23,7 +23,7 @@
       <joint name="specimen" type="slide" stiffness="1190000" damping="114.22086714782024" axis="1 0 0"/>
       <geom name="specimen_block" size="0.08 0.08 0.08" type="box" contype="0" conaffinity="0" rgba="0.75 0.55 0.3 1" mass="29.13"/>
       <geom name="rod" size="0.015 0.16" pos="-0.24000000000000002 0 0" quat="0.707107 0 -0.707107 0" type="cylinder" contype="0" conaffinity="0" rgba="0.7 0.7 0.75 1" mass="0"/>
-      <geom name="spring" size="0.02 0.21" pos="0.29 0 0" quat="0.707107 0 -0.707107 0" type="cylinder" contype="0" conaffinity="0" rgba="0.2 0.6000000238418579 0.3 1" mass="0"/>
+      <geom name="spring" size="0.02 0.21" pos="0.29 0 0" quat="0.707107 0 -0.707107 0" type="cylinder" contype="0" conaffinity="0" rgba="0.2 0.6 0.3 1" mass="0"/>
     </body>
   </worldbody>
 
