@@ -22,10 +22,10 @@ import vlab
 
 @functools.lru_cache(maxsize=1)
 def source_digest() -> str:
-    """A hash of every source file of the vlab package."""
+    """A hash of every source file of the vlab package and of its specimen files."""
     h = hashlib.sha256()
     root = Path(vlab.__file__).parent
-    for f in sorted(root.rglob("*.py")):
+    for f in sorted([*root.rglob("*.py"), *root.glob("assets/*.xml")]):
         h.update(f.relative_to(root).as_posix().encode())
         h.update(f.read_bytes())
     return h.hexdigest()
@@ -37,6 +37,20 @@ def cache_dir() -> Path | None:
     if where.lower() in ("off", "0", "no", "false"):
         return None
     return Path(where) if where else Path.home() / ".cache" / "vlab"
+
+
+def _specimen_digests(key: Any) -> tuple:
+    """Content hashes of the specimen files a parameter key names (``specimen.*file``)."""
+    out = []
+    if isinstance(key, tuple):
+        for item in key:
+            if (isinstance(item, tuple) and len(item) == 2 and isinstance(item[0], str)
+                    and item[0].startswith("specimen.") and item[1]):
+                try:
+                    out.append(hashlib.sha256(Path(item[1]).read_bytes()).hexdigest())
+                except OSError:
+                    out.append("unreadable")
+    return tuple(out)
 
 
 def cached_design(kind: str, key: Any, compute: Callable[[], Any]) -> Any:
@@ -54,7 +68,8 @@ def cached_design(kind: str, key: Any, compute: Callable[[], Any]) -> Any:
     folder = cache_dir()
     if folder is None:
         return compute()
-    digest = hashlib.sha256(repr((kind, key, source_digest())).encode()).hexdigest()[:24]
+    digest = hashlib.sha256(repr((kind, key, _specimen_digests(key), source_digest())
+                                 ).encode()).hexdigest()[:24]
     path = folder / f"{kind}-{digest}.pkl"
     try:
         with open(path, "rb") as fh:

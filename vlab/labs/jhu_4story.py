@@ -39,7 +39,7 @@ from vlab.loading.interlocks import ActuatorInterlocks
 from vlab.loading.sensors import Sensor, SensorArray
 from vlab.loading.servo import TableServo, TableServoSettings
 from vlab.loading.table import displacement_reference
-from vlab import identification, params
+from vlab import identification, mjcf, params
 from vlab.params import Param, ParamSet
 from vlab.specimen import Specimen
 from vlab.record import WritesColumns
@@ -96,7 +96,11 @@ PARAMS = (
     Param("sensors.lvdt_noise", 2.0e-6, "m", "LVDT noise RMS", minimum=0.0),
     Param("sensors.adc_bits", 16, "bit", "A/D resolution over each sensor's range",
           minimum=8, maximum=32),
+    Param("specimen.file", "", "-", "MJCF of the physical half (empty: vlab/assets/"
+          "jhu-4story.xml); what it says is the specimen"),
 )
+#: the shipped specimen file (vlab/assets/)
+SPECIMEN_FILE = "jhu-4story.xml"
 
 OUTPUTS = ("floor1.disp", "floor1.abs_acc", "floor2.disp", "floor2.abs_acc", "floor3.disp",
            "floor3.abs_acc", "floor4.disp", "floor4.abs_acc")
@@ -116,11 +120,41 @@ IDENTIFICATION_EXPERIMENTS = ((0, 0.3), (1, 0.01), (1, 0.2))
 IDENTIFICATION_TABLE_KP = 300.0
 
 
+def physical_storey(p: ParamSet) -> tuple[float, float, float]:
+    """Mass (kg), stiffness (N/m) and damping (N·s/m) of storey 1, read from the specimen.
+
+    From the compiled model of the storey (the specimen file with the
+    parameters' edits, :func:`build_physical`): the joint-space mass of the
+    ``storey1`` DOF (``mj_fullM``), its joint stiffness and its damping.
+
+    Parameters
+    ----------
+    p : ParamSet
+    """
+    model = build_physical(p, ideal=True).compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+    j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "storey1")
+    dof = int(model.jnt_dofadr[j])
+    return float(full[dof, dof]), float(model.jnt_stiffness[j]), float(model.dof_damping[dof])
+
+
 def whole_structure(p: ParamSet) -> LinearStructure:
-    """The 4-storey shear building of the whole structure."""
+    """The 4-storey shear building of the whole structure.
+
+    Storey 1 as the specimen file says (:func:`physical_storey`), storeys 2–4
+    from the parameters (the computed substructure).
+
+    Parameters
+    ----------
+    p : ParamSet
+    """
     n = N_STOREYS
-    return shear_building([p["structure.storey_mass"]] * n, [p["structure.storey_stiffness"]] * n,
-                          [p["structure.storey_damping"]] * n)
+    m1, k1, c1 = physical_storey(p)
+    m, k, c = p["structure.storey_mass"], p["structure.storey_stiffness"], p["structure.storey_damping"]
+    return shear_building([m1] + [m] * (n - 1), [k1] + [k] * (n - 1), [c1] + [c] * (n - 1))
 
 
 def loop_steps(p: ParamSet) -> tuple[float, float]:
@@ -135,13 +169,44 @@ def actuator_specs(p: ParamSet) -> tuple[HydraulicActuatorSpec, HydraulicActuato
 
 
 def build_physical(p: ParamSet, ideal: bool = False) -> mujoco.MjSpec:
-    """The MuJoCo model of the physical half, built with MjSpec from the parameters.
+    """The MuJoCo model of the physical half: the specimen file, edited by ``--set``.
+
+    The realistic model is the file (``specimen.file``, default
+    ``vlab/assets/jhu-4story.xml``) with what the parameters change written
+    into it; the ideal one is storey 1 alone in the table's frame, with the
+    file's values of its elements (:func:`vlab.mjcf.specimen_model`).
+
+    Parameters
+    ----------
+    p : ParamSet
+    ideal : bool
+        The ideal loading system's model.
+    """
+    p0 = ParamSet(PARAMS)
+    return mjcf.specimen_model(design_physical, p, p0, mjcf.specimen_file(p, SPECIMEN_FILE),
+                               variant=(ideal,), shipped_variant=(False,),
+                               option=(loop_steps(p)[1], "implicitfast"),
+                               default_option=(loop_steps(p0)[1], "implicitfast"))
+
+
+def design_physical(p: ParamSet, ideal: bool = False) -> mujoco.MjSpec:
+    """The design of the physical half, built with MjSpec from the parameters.
+
+    How the parameters map to the model (``vlab/assets/jhu-4story.xml`` was
+    generated from it at the defaults; :func:`build_physical` applies the
+    parameters' changes to the file).
 
     Realistic: table platform (slide joint, rollers' viscous friction), storey 1
     (slide joint relative to the platform with the storey spring and dashpot),
     the force actuator's ram on a stiff load-cell joint on floor 1, and the two
     oil columns. Ideal: storey 1 alone, in the table's frame (the ideal table
     imposes the ground acceleration exactly, the ideal actuator the force).
+
+    Parameters
+    ----------
+    p : ParamSet
+    ideal : bool
+        The ideal loading system's model.
     """
     spec = mujoco.MjSpec()
     spec.modelname = "jhu-4story" + ("-ideal" if ideal else "")
@@ -358,7 +423,7 @@ class IdealTableForceLoading(WritesColumns):
         self.specimen = Specimen(build_physical(p, ideal=True), dt, dtp, integrator="rk4")
         self.sensors = SensorArray(sensors(p, True), self.specimen, n_steps,
                                    np.random.default_rng(0), ideal=True)
-        self.mass = p["structure.storey_mass"]
+        self.mass = physical_storey(p)[0]
         self.ground_acc = ground_acc
         self.qfrc = self.specimen.data.qfrc_applied
         self.interface = np.zeros(1)
