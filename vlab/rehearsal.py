@@ -174,6 +174,10 @@ def _accuracy(record: Record, prefix: str, outputs) -> dict:
     return out
 
 
+#: the seed of a rehearsal given none (sensor noise, synthetic motions): reports are reproducible
+DEFAULT_SEED = 0
+
+
 def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float] = None,
              time_scale: Optional[float] = None, duration: Optional[float] = None,
              overrides: Optional[Mapping[str, Any]] = None, compensator: Any = None,
@@ -203,7 +207,8 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     ideal : bool
         Ideal loading system and exact sensors.
     seed : int, optional
-        Seed of every random element.
+        Seed of every random element; None: :data:`DEFAULT_SEED` (the same
+        command gives the same report).
     progress : callable, optional
         Called with the completed fraction during the run.
     record : str or Path, optional
@@ -214,6 +219,7 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     Result
     """
     preset = get_preset(lab)
+    seed = DEFAULT_SEED if seed is None else int(seed)
     p = ParamSet(preset.params, overrides)
     mod = preset.module
     dt, dt_phys = mod.loop_steps(p)

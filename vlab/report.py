@@ -59,6 +59,8 @@ def format_report(report: dict) -> str:
     lines.append(f"  loop        {1 / t['dt_control_s']:.0f} Hz control, physics step "
                  f"{t['dt_physics_s'] * 1e3:.3g} ms; simulated {t['simulated_s']:.2f} s in "
                  f"{t['wall_s']:.2f} s: real-time factor {t['real_time_factor']:.1f}×")
+    if report.get("seed") is not None:
+        lines.append(f"  seed        {report['seed']}  (every random element; --seed N changes it)")
     if report.get("compensator"):
         lines.append(f"  compensator {report['compensator']}")
     if report["tracking"]:

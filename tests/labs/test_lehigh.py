@@ -74,7 +74,7 @@ def test_case_one_frequencies_are_near_the_seeds_frame_frequencies():
 
 
 def test_nine_storey_dbf_holds_over_90pct_of_the_first_three_storeys():
-    p = ParamSet(L9.PARAMS)
+    p = ParamSet(L9.PARAMS, {"structure.model": "shear-idealisation"})
     _, _, ka = L9.analytical(p)
     k_storey_a = -np.diag(ka, 1)[:3]                                 # analytical storey springs 2..4
     k_storey_a = np.concatenate([[ka[0, 0] - k_storey_a[0]], k_storey_a[:2]])

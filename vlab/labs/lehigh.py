@@ -34,8 +34,12 @@ Data and how the garbled parts of the seed were resolved *(choices)*
   removed). The seed's printed ``C_DBF`` is not used.
 * **Case I** (3-storey prototype, one damper on floor 1): the analytical
   masses 98.1, 98.1, 70.8 t and K, C of LABS.md (first entry of K 8.0e4).
-* **Case II** (9-storey benchmark, dampers on floors 1 and 2): the seed's
-  K and C are garbled; vlab uses a shear idealisation. Storeys 4–9 keep the
+* **Case II** (9-storey benchmark, dampers on floors 1 and 2): by default
+  (``structure.model=seed-matrices``) the seed's analytical K and C as
+  printed — see :mod:`vlab.labs.lehigh_benchmark9` (whole structure
+  0.484 Hz, a soft first storey; the seed's "0.95 Hz" is out of reach of
+  its own upper storeys). ``structure.model=shear-idealisation`` is vlab's
+  earlier model: Storeys 4–9 keep the
   seed's legible storey stiffnesses (its tridiagonal entries: 3.9e4, 3.8e4,
   3.1e4, 2.5e4, 2.0e4, 1.9e4 kN/m); storeys 1–3 get analytical storey springs
   of 8 % of the frame's equivalent storey stiffnesses (storey shear over
@@ -120,6 +124,7 @@ from vlab.hybrid.integrators import make_integrator
 from vlab.hybrid.multi_actuator_partition import MultiActuatorPartition
 from vlab.hybrid.reference import foh_propagators, simulate_linear
 from vlab.hybrid.structure import LinearStructure, modal_damping
+from vlab.labs import lehigh_benchmark9 as benchmark9
 from vlab.loading.hydraulics import HydraulicActuatorSpec, ServoValve
 from vlab.loading.interlocks import ActuatorInterlocks
 from vlab.loading.sensors import Sensor, SensorArray
@@ -188,7 +193,11 @@ CASE_9STORY = Case("lehigh-9story", "3-storey damped braced frame with MR damper
 
 
 def _params(case: Case) -> tuple:
-    return (
+    model = (Param("structure.model", "seed-matrices", "-", "analytical 9-storey benchmark: the "
+                   "seed's printed K and C (vlab.labs.lehigh_benchmark9) or vlab's earlier shear "
+                   "idealisation", choices=("seed-matrices", "shear-idealisation")),) \
+        if case.n_floors == 9 else ()
+    return model + (
         Param("structure.mass_factor", 1.0, "-", "factor on the analytical floor masses (robustness "
               "study; the damper controller keeps its nominal design)", minimum=0.2, maximum=5.0),
         Param("structure.storey_height", 8.38 / 3, "m", "storey height for drift ratios", minimum=0.1),
@@ -405,6 +414,8 @@ class LehighLab:
         mf = p["structure.mass_factor"] if mass_factor is None else mass_factor
         if self.case.n_floors == 3:
             return np.diag(CASE1_MASS * mf), CASE1_C.copy(), CASE1_K.copy()
+        if p["structure.model"] == "seed-matrices":
+            return benchmark9.mass() * mf, benchmark9.damping(), benchmark9.stiffness()
         ks = frame_storey_stiffness(K_FRAME) * (1.0 - CASE2_DBF_SHARE) / CASE2_DBF_SHARE
         k_a = _chain(np.concatenate([ks, CASE2_UPPER_K]))
         whole_m = np.diag(CASE2_MASS)
