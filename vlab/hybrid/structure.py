@@ -113,6 +113,10 @@ class LinearStructure:
         omitted.
     dof_names : sequence of str, optional
         One unique name per DOF; ``"dof1"``, ``"dof2"``, … when omitted.
+    supported : bool
+        False for a computational substructure whose stiffness the physical
+        part completes (seed 002's 9-storey benchmark less its DBF): K then
+        need only be symmetric.
 
     Raises
     ------
@@ -127,6 +131,7 @@ class LinearStructure:
     K: np.ndarray
     iota: Optional[np.ndarray] = None
     dof_names: Optional[Sequence[str]] = None
+    supported: bool = True
 
     def __post_init__(self) -> None:
         M = _as_matrix("M", self.M, "kg")
@@ -139,7 +144,8 @@ class LinearStructure:
         _check_symmetric("C", C, "N·s/m")
         _check_symmetric("K", K, "N/m")
         _check_positive_definite("M", M, "kg")
-        _check_positive_definite("K", K, "N/m")
+        if self.supported:
+            _check_positive_definite("K", K, "N/m")
         _check_positive_semidefinite("C", C, "N·s/m")
         if self.iota is None:
             iota = np.ones(n)

@@ -650,7 +650,8 @@ class LehighLab:
         m_comp = ma.copy()
         if ideal:
             m_comp[:N_DBF_FLOORS, :N_DBF_FLOORS] += np.eye(N_DBF_FLOORS) * mp
-        comp = LinearStructure(m_comp, ca, ka, np.ones(nf), tuple(f"floor{i + 1}" for i in range(nf)))
+        comp = LinearStructure(m_comp, ca, ka, np.ones(nf), tuple(f"floor{i + 1}" for i in range(nf)),
+                               supported=not (nf == 9 and p["structure.model"] == "seed-matrices"))
         name = p["substructure.integrator"]
         opts = {"hold": "linear"} if name == "exact-linear" else {}
         integ = make_integrator("exact" if name == "exact-linear" else name, comp.M, comp.C, comp.K,
