@@ -1,6 +1,7 @@
 """Seed 002's tables from vlab: J1–J8 of PON / COC / ODCOC per FEMA P695 far-field record.
 
-    python examples/lehigh_seed_tables.py                        # 9-storey, far-field 1a–22a, numerical
+    python examples/lehigh_seed_tables.py                        # a quick look: record 1a, first 6 s
+    python examples/lehigh_seed_tables.py --all --out t.json     # 9-storey, far-field 1a–22a, numerical
     python examples/lehigh_seed_tables.py --records 1a 4a --rths # and RTHS runs of those records
     python examples/lehigh_seed_tables.py --lab lehigh-3story    # Case I (50 %, time × √0.6)
     python examples/lehigh_seed_tables.py --mass 0.8 1.0 1.2     # Table 4: ODCOC robustness
@@ -21,6 +22,8 @@ from vlab.labs import lehigh_seed_tables as st
 
 
 def _save(path, data):
+    if not path:
+        return
     d = os.path.dirname(os.path.abspath(path))
     with tempfile.NamedTemporaryFile("w", dir=d, delete=False, suffix=".tmp") as f:
         json.dump(data, f, indent=1)
@@ -30,15 +33,20 @@ def _save(path, data):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--lab", default="lehigh-9story", choices=("lehigh-3story", "lehigh-9story"))
-    ap.add_argument("--records", nargs="*", default=[f"{i}a" for i in range(1, 23)],
+    ap.add_argument("--records", nargs="*", default=["1a"],
                     help="far-field record IDs with component (1a … 22b) or full motion specs")
+    ap.add_argument("--all", action="store_true", help="the 22 far-field records 1a … 22a")
     ap.add_argument("--intensity", type=float, help="motion.intensity (default: the lab's)")
     ap.add_argument("--duration", type=float, help="seconds of each record")
     ap.add_argument("--mass", type=float, nargs="*", help="structure.mass_factor values (Table 4)")
     ap.add_argument("--rths", action="store_true", help="also run the RTHS (PON, COC, ODCOC)")
     ap.add_argument("--seed", type=int, help="rehearsal seed of the RTHS runs")
-    ap.add_argument("--out", default="lehigh_seed_tables.json")
+    ap.add_argument("--out", help="write the results (JSON) here as they come")
     a = ap.parse_args(argv)
+    if a.all:
+        a.records = [f"{i}a" for i in range(1, 23)]
+    elif a.duration is None and a.records == ["1a"]:
+        a.duration = 6.0
     ov = {} if a.intensity is None else {"motion.intensity": a.intensity}
     data = {"lab": a.lab, "overrides": ov, "duration": a.duration, "numerical": {}, "rths": {},
             "mass": {}}
