@@ -23,6 +23,10 @@ COMPARED = ("status", "abort_reason", "tracking", "accuracy", "accuracy_vs_targe
             "peaks", "limits")
 IGNORED = ("timing", "parameters", "lab", "seed", "ideal", "compensator", "motion", "recording")
 FIXTURE = Path(__file__).parent / "data" / "reports_before_assets.json"
+#: parameters that select the model the fixture was recorded with: lehigh-9story's analytical
+#: building became the seed's printed matrices later (issue 19); the fixture checks the
+#: specimen move on the model it was recorded with
+RECORDED_WITH = {"lehigh-9story": {"structure.model": "shear-idealisation"}}
 
 
 def case_key(lab: str, ideal: bool) -> str:
@@ -33,7 +37,8 @@ def case_key(lab: str, ideal: bool) -> str:
 def run_case(lab: str, ideal: bool) -> dict:
     """The report entries compared for one case (everything but timing and echoes)."""
     from vlab.rehearsal import rehearse
-    report = rehearse(lab, duration=DURATION_S, seed=SEED, ideal=ideal).report
+    report = rehearse(lab, duration=DURATION_S, seed=SEED, ideal=ideal,
+                      overrides=RECORDED_WITH.get(lab)).report
     return {k: v for k, v in report.items() if k not in IGNORED}
 
 

@@ -3,7 +3,9 @@
 vlab's own MIMO controllers and a user's come in the same way; the reports of
 the built-in controllers are those recorded before the door existed
 (``data/lehigh_controllers_before_mimo_door.json``: 3 s, seed 1, full-precision
-sums of every command, measurement and displacement history).
+sums of every command, measurement and displacement history). lehigh-9story runs
+on the analytical model the fixture was recorded with (its earlier shear
+idealisation; the seed's printed matrices became the default afterwards).
 """
 
 import json
@@ -21,8 +23,12 @@ ACT = ("act1", "act2", "act3")
 pytestmark = pytest.mark.slow
 
 
+RECORDED_WITH = {"lehigh-9story": {"structure.model": "shear-idealisation"}}
+
+
 def run(lab, compensator, duration=3.0):
-    return rehearse(lab, compensator=compensator, duration=duration, seed=1)
+    return rehearse(lab, compensator=compensator, duration=duration, seed=1,
+                    overrides=RECORDED_WITH.get(lab))
 
 
 @pytest.mark.parametrize("case", sorted(BEFORE))
