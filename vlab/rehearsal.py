@@ -133,17 +133,86 @@ def make_compensators(preset: Preset, spec: Any) -> dict[str, Compensator]:
     return out
 
 
+#: lab parameters that scale the lab's own default motion (lehigh: intensity 15 %/50 %, time √0.6)
+LAB_MOTION_FACTORS = ("motion.intensity", "motion.time_scale")
+
+
+def lab_motion_factors(preset: Preset, motion: Any, pga_g: Optional[float],
+                       time_scale: Optional[float],
+                       overrides: Optional[Mapping[str, Any]] = None) -> tuple[float, float]:
+    """The lab's own default intensity and time factors that apply to this test's motion.
+
+    A lab's ``motion.intensity`` and ``motion.time_scale`` defaults belong to its
+    default motion: they apply when no motion is given, and not to a motion the
+    user gives, nor once ``--pga`` / ``--time-scale`` say what the test applies.
+    A factor set explicitly (``overrides``) is not one of these: the lab
+    applies it, on top of any motion.
+
+    Parameters
+    ----------
+    preset : Preset
+    motion : str, Motion or None
+        The motion asked for (None: the preset's default).
+    pga_g, time_scale : float or None
+        ``--pga`` (g) and ``--time-scale`` as given.
+    overrides : mapping, optional
+        ``--set`` values.
+
+    Returns
+    -------
+    (intensity, time_scale) : tuple of float
+        Factors on the acceleration and on the time axis (1 when they do not apply).
+    """
+    declared = {q.key: q.default for q in preset.params}
+    given = overrides or {}
+    default = motion is None and pga_g is None and "motion.intensity" not in given
+    intensity = declared.get("motion.intensity", 1.0) if default else 1.0
+    default_t = motion is None and time_scale is None and "motion.time_scale" not in given
+    scale = declared.get("motion.time_scale", 1.0) if default_t else 1.0
+    return float(intensity), float(scale)
+
+
+def neutral_lab_factors(preset: Preset, overrides: Optional[Mapping[str, Any]]) -> dict:
+    """``overrides`` with the lab's motion factors set to 1 unless given explicitly.
+
+    The factors of the default motion are folded into the motion itself
+    (:func:`prepare_motion`), so the lab must not apply them again; a factor
+    set with ``--set`` stays and the lab applies it on top.
+
+    Parameters
+    ----------
+    preset : Preset
+    overrides : mapping or None
+        ``{dotted key: value}`` as ``--set``.
+    """
+    out = dict(overrides or {})
+    declared = {q.key for q in preset.params}
+    for key in LAB_MOTION_FACTORS:
+        if key in declared and key not in out:
+            out[key] = 1.0
+    return out
+
+
 def prepare_motion(preset: Preset, motion: Any, pga_g: Optional[float], time_scale: Optional[float],
-                   duration: Optional[float], seed: Optional[int]) -> Motion:
-    """Load, scale and cut the ground motion of a rehearsal (before resampling)."""
+                   duration: Optional[float], seed: Optional[int],
+                   overrides: Optional[Mapping[str, Any]] = None) -> Motion:
+    """Load, scale and cut the ground motion of a rehearsal (before resampling).
+
+    The result is the motion the test applies: ``--pga`` and ``--time-scale``
+    as given, or, for the preset's default motion, its default PGA and the
+    lab's own intensity and time factors (:func:`lab_motion_factors`).
+    """
+    intensity, lab_time_scale = lab_motion_factors(preset, motion, pga_g, time_scale, overrides)
     if motion is None:
         mot = load_motion(preset.default_motion, seed)
         if pga_g is None:
-            pga_g = preset.default_pga_g
+            pga_g = preset.default_pga_g * intensity
     elif isinstance(motion, Motion):
         mot = motion
     else:
         mot = load_motion(str(motion), seed)
+    if time_scale is None and lab_time_scale != 1.0:
+        time_scale = lab_time_scale
     if time_scale is not None:
         if not time_scale > 0:
             raise InputError(f"--time-scale {time_scale!r}: expected a positive factor")
@@ -157,6 +226,52 @@ def prepare_motion(preset: Preset, motion: Any, pga_g: Optional[float], time_sca
             raise InputError(f"--duration {duration!r} s: expected a positive number of seconds")
         mot = mot.truncated(duration)
     return mot
+
+
+def loop_motion(preset: Preset, motion: Any, pga_g: Optional[float], time_scale: Optional[float],
+                duration: Optional[float], seed: Optional[int], dt: float,
+                overrides: Optional[Mapping[str, Any]] = None) -> tuple[Motion, Motion]:
+    """The applied motion and the same motion at the loop step, peak as asked.
+
+    The record is scaled, resampled to the loop step, scaled again on the
+    loop grid when ``--pga`` is given (resampling moves the peak by up to a
+    per cent), then cut: the loop sees the PGA that is asked for.
+
+    Parameters
+    ----------
+    preset : Preset
+    motion : str, Motion or None
+    pga_g, time_scale, duration : float or None
+        As ``--pga`` (g), ``--time-scale``, ``--duration`` (s).
+    seed : int or None
+    dt : float
+        Loop step, s.
+    overrides : mapping, optional
+        ``--set`` values (an explicit lab motion factor is the lab's to apply).
+
+    Returns
+    -------
+    (motion, on_loop) : tuple of Motion
+        The applied record at its own step, and at the loop step.
+    """
+    mot = prepare_motion(preset, motion, pga_g, time_scale, None, seed, overrides)
+    on_loop = mot.resampled(dt)
+    if pga_g is not None and on_loop.pga > 0:
+        on_loop = on_loop.scaled_to_pga(mot.pga_g)
+    if duration is not None:
+        if not duration > 0:
+            raise InputError(f"--duration {duration!r} s: expected a positive number of seconds")
+        mot, on_loop = mot.truncated(duration), on_loop.truncated(duration)
+    return mot, on_loop
+
+
+def _applied_motion(preset, p, motion, pga_g, time_scale, overrides, mot: Motion,
+                    on_loop: Motion) -> dict:
+    intensity, lab_ts = lab_motion_factors(preset, motion, pga_g, time_scale, overrides)
+    extra_i, extra_ts = (float(p[k]) if k in p.declared else 1.0 for k in LAB_MOTION_FACTORS)
+    return {"name": mot.name, "pga_g": float(on_loop.pga_g) * extra_i, "dt_s": float(mot.dt),
+            "duration_s": float(mot.duration), "intensity": intensity * extra_i,
+            "time_scale": (time_scale if time_scale is not None else lab_ts) * extra_ts}
 
 
 def _track(target: np.ndarray, measured: np.ndarray, dt: float) -> Tracking:
@@ -214,12 +329,12 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     Result
     """
     preset = get_preset(lab)
-    p = ParamSet(preset.params, overrides)
+    p = ParamSet(preset.params, neutral_lab_factors(preset, overrides))
+    explicit = ParamSet(preset.params, overrides).changed()
     mod = preset.module
     dt, dt_phys = mod.loop_steps(p)
     substeps_per_control_step(dt, dt_phys)
-    mot = prepare_motion(preset, motion, pga_g, time_scale, duration, seed)
-    on_loop = mot.resampled(dt)
+    mot, on_loop = loop_motion(preset, motion, pga_g, time_scale, duration, seed, dt, overrides)
     ground = np.asarray(on_loop.acc, float)  # ground[n] at t = n·dt
     comps = make_compensators(preset, compensator)
     comp = comps[preset.primary_channel] if set(comps) == {preset.primary_channel} else comps
@@ -261,9 +376,8 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
         "ideal": bool(ideal),
         "compensator": None if ideal else names if isinstance(comp, dict) else names[preset.primary_channel],
         "seed": seed,
-        "parameters": p.changed(),
-        "motion": {"name": mot.name, "pga_g": float(mot.pga_g), "dt_s": float(mot.dt),
-                   "duration_s": float(mot.duration)},
+        "parameters": explicit,
+        "motion": _applied_motion(preset, p, motion, pga_g, time_scale, overrides, mot, on_loop),
         "timing": {"dt_control_s": dt, "dt_physics_s": dt / loading.specimen.nsub,
                    "simulated_s": simulated, "wall_s": outcome.wall_s,
                    "real_time_factor": simulated / outcome.wall_s if outcome.wall_s > 0 else 0.0,
@@ -276,6 +390,9 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
         "limits": limits,
     }
     report.update(info)
+    if "applied_motion" in report:          # the lab's own record of its factors: as applied
+        report["applied_motion"].update({k: report["motion"][k] for k in
+                                         ("intensity", "time_scale", "pga_g")})
     if hasattr(mod, "extra_report") and n > 1:
         report.update(mod.extra_report(p, rec, ideal))
     result = Result(report=report, record=rec, status=outcome.status,

@@ -48,9 +48,14 @@ Data and how the garbled parts of the seed were resolved *(choices)*
 * **Units.** The seed's kN, m, t are converted to N, m, kg here.
 * **Scaling.** The physical and analytical matrices are combined as the
   seed's eqs. (2)–(4) do (both at the specimen's scale); the 3-storey case
-  scales the motion's time by √0.6 (``motion.time_scale``), and the records'
+  scales the default motion's time by √0.6 (``motion.time_scale``), and its
   intensity is scaled by ``motion.intensity`` (50 % 3-storey, 15 %
-  9-storey) so the drift stays under the frame's 1 % limit (23 mm).
+  9-storey) so the drift stays under the frame's 1 % limit (23 mm,
+  ``limits.drift``: an interlock in the rehearsal, like the actuators'
+  capacities). Both factors belong to the default motion: a ``--motion`` is
+  applied as given, ``--pga``/``--time-scale`` are what the test applies
+  (``vlab plan`` says how far a record may be scaled); set explicitly with
+  ``--set`` they apply on top of any motion.
 * **Motions.** El Centro 1940 and the SAC records are not redistributable;
   the default motion is a documented synthetic stand-in (Clough–Penzien
   filtered noise, 30 s, scaled to El Centro's nominal 0.3 g before the
@@ -121,7 +126,7 @@ from vlab.hybrid.multi_actuator_partition import MultiActuatorPartition
 from vlab.hybrid.reference import foh_propagators, simulate_linear
 from vlab.hybrid.structure import LinearStructure, modal_damping
 from vlab.loading.hydraulics import HydraulicActuatorSpec, ServoValve
-from vlab.loading.interlocks import ActuatorInterlocks
+from vlab.loading.interlocks import ActuatorInterlocks, StoreyDriftInterlock
 from vlab.loading.sensors import Sensor, SensorArray
 from vlab.loading.servo import TableServo, TableServoSettings
 from vlab import params
@@ -192,11 +197,12 @@ def _params(case: Case) -> tuple:
         Param("structure.mass_factor", 1.0, "-", "factor on the analytical floor masses (robustness "
               "study; the damper controller keeps its nominal design)", minimum=0.2, maximum=5.0),
         Param("structure.storey_height", 8.38 / 3, "m", "storey height for drift ratios", minimum=0.1),
-        Param("motion.intensity", case.intensity, "-", "factor on the ground acceleration (seed: "
-              "50 % 3-storey, 15 % 9-storey)", minimum=0.0, maximum=10.0),
-        Param("motion.time_scale", case.time_scale, "-", "similitude time scale applied to the motion "
-              "(√0.6 for the 60 % specimen in the 3-storey case; 1 when --time-scale is used)",
-              minimum=0.1, maximum=10.0),
+        Param("motion.intensity", case.intensity, "-", "factor on the default motion's ground "
+              "acceleration (seed: 50 % 3-storey, 15 % 9-storey); not applied to --motion or with "
+              "--pga (the PGA the test applies) unless set here", minimum=0.0, maximum=10.0),
+        Param("motion.time_scale", case.time_scale, "-", "similitude time scale of the default "
+              "motion (√0.6 for the 60 % specimen in the 3-storey case); --motion and "
+              "--time-scale replace it unless set here", minimum=0.1, maximum=10.0),
         Param("loop.rate_hz", 1024.0, "Hz", "control (loop) rate", minimum=256.0, maximum=8192.0),
         Param("loop.dt_physics_s", 0.0, "s", "MuJoCo physics step; must divide the control step "
               "(0: control step / 8)", minimum=0.0),
@@ -240,6 +246,8 @@ def _params(case: Case) -> tuple:
         Param("actuator.rated_flow", 0.0667, "m³/s", "servo-valve rated flow", minimum=1e-5),
         Param("actuator.stroke", 0.25, "m", "actuator stroke (±)", minimum=0.01),
         Param("actuator.valve_time_constant", 0.004, "s", "servo-valve time constant", minimum=1e-4),
+        Param("limits.drift", 0.023, "m", "interstorey drift limit of the DBF frame (seed: 1 % of "
+              "the storey height, 23 mm); an interlock stops the test beyond it", minimum=1e-4),
         Param("hydraulics.supply_pressure", 20.7e6, "Pa", "supply pressure", minimum=1e5),
         Param("hydraulics.bulk_modulus", 1.4e9, "Pa", "effective bulk modulus of the oil",
               minimum=1e7),
@@ -705,7 +713,7 @@ class LehighLab:
         drift = np.diff(np.column_stack([np.zeros(record.n), cols("hybrid", "disp")]), axis=1)
         peak = float(np.max(np.abs(drift))) if record.n else 0.0
         out["drift"] = {"peak_m": round(peak, 5), "peak_pct_of_storey_height": round(100 * peak / h, 3),
-                        "limit_m": 0.023, "within_limit": bool(peak <= 0.023)}
+                        "limit_m": p["limits.drift"], "within_limit": bool(peak <= p["limits.drift"])}
         out["damper"] = {f"damper{j}": {
             "peak_force_kN": round(float(np.max(np.abs(record[f"hybrid.damper{j}.force"]))) / KN, 2),
             "peak_current_a": round(float(np.max(np.abs(record[f"damper{j}.current"]))), 3)}
@@ -992,6 +1000,8 @@ class DBFLoading:
         self.specs, self.valves, self.servos = _servo_loops(lab, p, dt)
         self.i_act = [self.specimen.actuator_index(a) for a in ACTUATORS]
         self.interlocks = ActuatorInterlocks(self.specimen, ACTUATORS, self.specs)
+        self.drift_interlock = StoreyDriftInterlock(
+            self.specimen, [f"floor{i}" for i in range(1, N_DBF_FLOORS + 1)], p["limits.drift"])
         self.controller = controller
         self.dampers = _DamperChannels(lab, p, self.specimen, law, n_steps, rng, ideal=False)
         self.integ = partition.integrator
@@ -1057,8 +1067,8 @@ class DBFLoading:
             j += 1
 
     def check(self, t: float):
-        """Actuator stroke, velocity and force capacities."""
-        return self.interlocks.check(t)
+        """Actuator stroke, velocity and force capacities; the frame's drift limit."""
+        return self.interlocks.check(t) or self.drift_interlock.check(t)
 
 
 class IdealDBFLoading:

@@ -40,3 +40,43 @@ class ActuatorInterlocks:
             if abs(f) > force:
                 return f"actuator '{name}' force limit {force:.4g} N exceeded at t={t:.3f} s (F={f:.4g} N)"
         return None
+
+
+class StoreyDriftInterlock:
+    """Stops a test when a storey of the physical specimen drifts beyond its limit.
+
+    The specimen's own limit (e.g. Lehigh's frames: 1 % of the storey height,
+    23 mm), checked every step like the actuators' capacities: storey ``i``'s
+    drift is floor ``i``'s displacement less floor ``i − 1``'s (floor 0: the
+    strong floor), read from MuJoCo's joint positions.
+
+    Parameters
+    ----------
+    specimen : Specimen
+        The physical half.
+    joints : sequence of str
+        Slide joints of the floors, bottom up (displacements relative to the ground).
+    limit_m : float
+        Largest allowed interstorey drift (±), m.
+    """
+
+    def __init__(self, specimen: Specimen, joints: Sequence[str], limit_m: float):
+        import mujoco
+        m = specimen.model
+        self.qpos = specimen.data.qpos
+        self.adr = [int(m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)])
+                    for j in joints]
+        self.limit = float(limit_m)
+
+    def check(self, t: float) -> Optional[str]:
+        """The reason to stop at time ``t`` (s), or None."""
+        below = 0.0
+        q, lim = self.qpos, self.limit
+        for i, a in enumerate(self.adr):
+            x = q[a]
+            d = x - below
+            if d > lim or d < -lim:
+                return (f"specimen storey {i + 1} drift limit {lim:g} m exceeded at t={t:.3f} s "
+                        f"(drift={d:.4g} m)")
+            below = x
+        return None
