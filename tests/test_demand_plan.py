@@ -37,7 +37,7 @@ def test_search_finds_the_scale_where_the_governing_ratio_reaches_one():
     s, d, runs = max_safe_scale(demands, demands(1.0), nonlinear=True)
     exact = 0.5 ** (1 / 3)
     assert exact * (1 - 0.006) <= s <= exact and worst(d).ratio <= 1.0
-    assert worst(d).name == "a.stroke" and runs <= 12
+    assert worst(d).name == "a.stroke" and runs <= 6
 
 
 # ------------------------------------------------------------------ berkeley-insulator

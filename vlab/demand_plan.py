@@ -243,10 +243,12 @@ def max_safe_scale(demands: Callable[[float], list[Demand]], at_one: list[Demand
                    ) -> tuple[float, list[Demand], int]:
     """The largest factor on the motion that keeps every demand within its capacity.
 
-    Proportional steps ``s ← s / r(s)`` (exact for a linear demand), kept
-    inside the bracket of safe and unsafe scales found so far and replaced by
-    bisection when they leave it, until the bracket is within ``rel_tol``; the
-    answer is the bracket's safe end.
+    Secant steps on ``log r(s)`` against ``log s`` (a proportional step
+    ``s / r(s)`` from the first point; exact for a linear or power-law
+    demand), nudged by ``rel_tol/2`` so that the crossing is bracketed at
+    once, kept inside the bracket of safe and unsafe scales found so far and
+    replaced by bisection when they leave it, until the bracket is within
+    ``rel_tol``; the answer is the bracket's safe end.
 
     Parameters
     ----------
@@ -268,26 +270,37 @@ def max_safe_scale(demands: Callable[[float], list[Demand]], at_one: list[Demand
     r1 = worst(at_one).ratio
     if not r1 > 0:
         return math.inf, at_one, 0
-    lo, lo_d = (1.0, at_one) if r1 <= 1.0 else (0.0, None)
-    hi = 1.0 if r1 > 1.0 else math.inf
-    s, r = 1.0, r1
+    lo, lo_d, r_lo = (1.0, at_one, r1) if r1 <= 1.0 else (0.0, None, 0.0)
+    hi, r_hi = (1.0, r1) if r1 > 1.0 else (math.inf, math.inf)
+    last = [(1.0, r1)]
     runs = 0
     limit = max_runs if nonlinear else 200
     while runs < limit and not (hi < math.inf and lo > 0 and hi - lo <= rel_tol * lo):
-        guess = s / r
-        if hi < math.inf and lo > 0 and not lo < guess < hi:
-            guess = 0.5 * (lo + hi)
-        if guess == s:        # the proportional step lands on itself: probe just above
-            guess = s * (1.0 + 0.5 * rel_tol)
-        s = guess
-        d = demands(s)
+        bracketed = hi < math.inf and lo > 0
+        (s_a, r_a), (s_b, r_b) = ((lo, r_lo), (hi, r_hi)) if bracketed else \
+            (last[-2] if len(last) > 1 else (0.0, 0.0), last[-1])
+        # secant on log r against log s (exact for a power law; proportional with one point)
+        slope = 1.0
+        if s_a > 0 and r_a > 0 and s_a != s_b and r_a != r_b:
+            slope = min(max(math.log(r_b / r_a) / math.log(s_b / s_a), 0.2), 5.0)
+        guess = s_b * (1.0 / r_b) ** (1.0 / slope)
+        # nudged by rel_tol/2 towards the side not yet found, or the wider part of the bracket,
+        # so that the crossing is bracketed at once instead of approached from one side
+        if not bracketed:
+            guess *= 1.0 + 0.5 * rel_tol if hi == math.inf else 1.0 - 0.5 * rel_tol
+        else:
+            guess *= 1.0 - 0.5 * rel_tol if guess - lo > hi - guess else 1.0 + 0.5 * rel_tol
+            if not lo < guess < hi:
+                guess = 0.5 * (lo + hi)
+        d = demands(guess)
         r = worst(d).ratio
         runs += 1
+        last.append((guess, r))
         if r <= 1.0:
-            if s > lo:
-                lo, lo_d = s, d
-        elif s < hi:
-            hi = s
+            if guess > lo:
+                lo, lo_d, r_lo = guess, d, r
+        elif guess < hi:
+            hi, r_hi = guess, r
     if lo_d is None:
         lo_d = demands(lo) if lo > 0 else at_one
     return lo, lo_d, runs
