@@ -457,7 +457,7 @@ def plan(lab: str, motion: Any = None, pga_g: Optional[float] = None,
         "demands_at_max_safe_scale": {d.name: [d.peak, d.capacity] for d in at_safe},
         "first_exceedance": _first_exceedance(at_one, dt),
         "search": {"nonlinear": nonlinear,
-                   "method": ("proportional steps and bisection on the nonlinear reference"
+                   "method": ("secant steps and bisection on the nonlinear reference"
                               if nonlinear else "linear responses scaled (derived demands "
                               "re-evaluated per scale)"),
                    "reference_runs": 1 + (runs if nonlinear else 0),
