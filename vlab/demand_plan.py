@@ -27,8 +27,8 @@ the largest ratio. ``max_safe_scale`` is the largest factor on the given
 (applied) motion that keeps every ratio ≤ 1: the responses of a linear lab
 scale with the motion, but the derived demands do not all do (Coulomb
 friction, the valve's pressure drop), and a nonlinear lab's response does not
-(MR dampers): the scale is *searched* — proportional steps then bisection on
-the ratio of the governing limit, each step one reference simulation
+(MR dampers): the scale is *searched* — secant steps on the log of the
+largest ratio, then bisection, each step one reference simulation
 (:func:`max_safe_scale`) — to 0.5 % on the scale.
 
 The stability margin of the partition with the lab's compensator comes from
