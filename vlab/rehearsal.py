@@ -233,9 +233,10 @@ def loop_motion(preset: Preset, motion: Any, pga_g: Optional[float], time_scale:
                 overrides: Optional[Mapping[str, Any]] = None) -> tuple[Motion, Motion]:
     """The applied motion and the same motion at the loop step, peak as asked.
 
-    The record is scaled, resampled to the loop step, scaled again on the
-    loop grid when ``--pga`` is given (resampling moves the peak by up to a
-    per cent), then cut: the loop sees the PGA that is asked for.
+    With ``--pga``, the whole record is scaled, resampled to the loop step,
+    scaled again on the loop grid (resampling moves the peak by up to a per
+    cent), then cut: the loop sees the PGA that is asked for. Without it, the
+    record is cut, then resampled.
 
     Parameters
     ----------
@@ -254,9 +255,12 @@ def loop_motion(preset: Preset, motion: Any, pga_g: Optional[float], time_scale:
     (motion, on_loop) : tuple of Motion
         The applied record at its own step, and at the loop step.
     """
+    if pga_g is None:
+        mot = prepare_motion(preset, motion, pga_g, time_scale, duration, seed, overrides)
+        return mot, mot.resampled(dt)
     mot = prepare_motion(preset, motion, pga_g, time_scale, None, seed, overrides)
     on_loop = mot.resampled(dt)
-    if pga_g is not None and on_loop.pga > 0:
+    if on_loop.pga > 0:
         on_loop = on_loop.scaled_to_pga(mot.pga_g)
     if duration is not None:
         if not duration > 0:

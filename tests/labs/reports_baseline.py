@@ -9,6 +9,7 @@ specimens moved to ``vlab/assets/`` (commit recorded in the file); the test
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 from pathlib import Path
 
@@ -26,7 +27,11 @@ FIXTURE = Path(__file__).parent / "data" / "reports_before_assets.json"
 #: parameters that select the model the fixture was recorded with: lehigh-9story's analytical
 #: building became the seed's printed matrices later (issue 19); the fixture checks the
 #: specimen move on the model it was recorded with
-RECORDED_WITH = {"lehigh-9story": {"structure.model": "shear-idealisation"}}
+RECORDED_WITH = {"lehigh-9story": {"structure.model": "shear-idealisation"},
+                 # the lab's own time factor of its default motion is since applied to the
+                 # record before resampling (issue 16); given explicitly, the lab applies it on
+                 # the loop grid as it did when the fixture was recorded
+                 "lehigh-3story": {"motion.time_scale": math.sqrt(0.6)}}
 
 
 def case_key(lab: str, ideal: bool) -> str:

@@ -9,6 +9,7 @@ idealisation; the seed's printed matrices became the default afterwards).
 """
 
 import json
+import math
 import pathlib
 
 import control as ct
@@ -23,7 +24,10 @@ ACT = ("act1", "act2", "act3")
 pytestmark = pytest.mark.slow
 
 
-RECORDED_WITH = {"lehigh-9story": {"structure.model": "shear-idealisation"}}
+# as in reports_baseline.py: the 9-storey's earlier analytical model, and the 3-storey's time
+# factor given explicitly (applied by the lab on the loop grid, as when recorded)
+RECORDED_WITH = {"lehigh-9story": {"structure.model": "shear-idealisation"},
+                 "lehigh-3story": {"motion.time_scale": math.sqrt(0.6)}}
 
 
 def run(lab, compensator, duration=3.0):
