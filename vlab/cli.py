@@ -93,15 +93,19 @@ def _rehearse(args) -> int:
     from vlab.params import parse_assignments
     from vlab.rehearsal import rehearse
     from vlab.report import format_report, write_outputs
+    from vlab.interrupt import stop_on_signals
     overrides = parse_assignments(args.set or [])
-    result = rehearse(args.lab, motion=args.motion, pga_g=args.pga, time_scale=args.time_scale,
-                      duration=args.duration, overrides=overrides, compensator=args.compensator,
-                      ideal=args.ideal, seed=args.seed, progress=_progress_printer(),
-                      record=args.record)
-    print(format_report(result.report))
-    if args.out:
-        paths = write_outputs(result, args.out, mat=args.mat)
-        print("  wrote       " + ", ".join(str(p) for p in paths))
+    with stop_on_signals() as stop:  # Ctrl-C/SIGTERM: finish the step, write what was done
+        result = rehearse(args.lab, motion=args.motion, pga_g=args.pga, time_scale=args.time_scale,
+                          duration=args.duration, overrides=overrides, compensator=args.compensator,
+                          ideal=args.ideal, seed=args.seed, progress=_progress_printer(),
+                          record=args.record, faults=args.fault)
+        print(format_report(result.report))
+        if args.out:
+            paths = write_outputs(result, args.out, mat=args.mat)
+            print("  wrote       " + ", ".join(str(p) for p in paths))
+    if stop.requested:
+        return stop.exit_status
     return EXIT_OK if result.status == "completed" else EXIT_ABORTED
 
 
@@ -207,6 +211,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--mat", action="store_true", help="also write histories.mat (with --out)")
     sp.add_argument("--record", metavar="FILE.rrd", help="write a rerun recording of both halves")
     sp.add_argument("--seed", type=int, metavar="N", help="seed for every random element")
+    sp.add_argument("--fault", action="append", metavar="KIND[:CHANNEL]@T",
+                    help="inject a lab fault at T s (repeatable): sensor-stuck, sensor-dropout, "
+                    "valve-stuck, supply-loss; CHANNEL a sensor or loading channel (see 'vlab "
+                    "describe'). Ctrl-C/SIGTERM stop at a step and write what was done (exit "
+                    "130/143). Histories take 8 B x rate x (columns+joints+sensors) per simulated "
+                    "second (0.4-1.6 MB/s for the presets; budget 4 GiB, runs up to 3600 s)")
     sp.set_defaults(func=_rehearse)
     sp = sub.add_parser("export-mjcf", help="write the MuJoCo model of the physical half")
     sp.add_argument("lab", help="preset id")

@@ -39,6 +39,8 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from vlab.atomic import atomic_path
+
 #: Name of the timeline that carries the simulated time, s.
 TIMELINE = "sim_time"
 #: Rate of the 3D frames (both halves), Hz. Time series keep every loop step.
@@ -568,7 +570,13 @@ def write_recording(result: Any, path: str | os.PathLike, frame_rate_hz: float =
     t_frames = t[frames] if n else np.zeros(0)
     lab = getattr(result.preset, "id", "vlab")
     rec = rr.RecordingStream(_APP_ID, send_properties=False)
-    rec.save(path)
+    with atomic_path(path) as tmp:  # a kill mid-write never leaves a truncated .rrd
+        _write_stream(rec, tmp, result, lab, frames, t_frames, play_state)
+    return path
+
+
+def _write_stream(rec, tmp, result, lab, frames, t_frames, play_state) -> None:
+    rec.save(tmp)
     try:
         rec.send_recording_name(f"vlab rehearsal of {lab}")
         phys_bounds = None
@@ -583,7 +591,6 @@ def write_recording(result: Any, path: str | os.PathLike, frame_rate_hz: float =
         rec.flush()
     finally:
         rec.disconnect()
-    return path
 
 
 def rerun_executable() -> Optional[str]:

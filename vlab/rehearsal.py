@@ -179,7 +179,7 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
              overrides: Optional[Mapping[str, Any]] = None, compensator: Any = None,
              ideal: bool = False, seed: Optional[int] = None,
              progress: Optional[Callable[[float], None]] = None,
-             record: Optional[str] = None) -> Result:
+             record: Optional[str] = None, faults: Any = None) -> Result:
     """Run one virtual RTHS of a preset and the reference simulation of the whole structure.
 
     Parameters
@@ -208,17 +208,25 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
         Called with the completed fraction during the run.
     record : str or Path, optional
         Write a rerun recording of both halves to this ``.rrd`` file.
+    faults : str or sequence of str, optional
+        Lab faults ``KIND[:CHANNEL]@T`` to inject (``--fault``, :mod:`vlab.faults`).
 
     Returns
     -------
     Result
     """
+    from vlab import bounds, guards
     preset = get_preset(lab)
+    seed = bounds.check_seed(seed)
+    fault_list = guards.parse_faults(faults, ideal)
+    if duration is not None and duration > 0:
+        bounds.check_duration(duration, "--duration")
     p = ParamSet(preset.params, overrides)
     mod = preset.module
     dt, dt_phys = mod.loop_steps(p)
     substeps_per_control_step(dt, dt_phys)
     mot = prepare_motion(preset, motion, pga_g, time_scale, duration, seed)
+    guards.check_size(preset, mot.duration, dt)
     on_loop = mot.resampled(dt)
     ground = np.asarray(on_loop.acc, float)  # ground[n] at t = n·dt
     comps = make_compensators(preset, compensator)
@@ -228,11 +236,14 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     partition, loading, info = mod.assemble(p, ground, comp, ideal, rng)
     build_s = time.perf_counter() - t_build
     n_steps = len(ground) - 1
-    rec = Record(partition.columns() + loading.columns(), n_steps)
+    cols = partition.columns() + loading.columns()
+    guards.check_history(cols, loading, n_steps, dt)
+    rec = Record(cols, n_steps)
     partition.bind(rec)
     loading.bind(rec)
-    test = HybridTest(partition, loading, dt, n_steps, rec)
-    outcome = test.run(progress)
+    schedule, watch = guards.arm(preset, loading, mod, p, dt, fault_list, ideal)
+    test = HybridTest(partition, loading, dt, n_steps, rec, faults=schedule, watchdogs=watch)
+    outcome = guards.attributed(test.run(progress), schedule, dt)
     n = outcome.steps
     t = dt * np.arange(1, n + 1)
     rec.add("time", t)
@@ -276,6 +287,7 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
         "limits": limits,
     }
     report.update(info)
+    report.update(guards.report_entries(outcome, schedule, dt))
     if hasattr(mod, "extra_report") and n > 1:
         report.update(mod.extra_report(p, rec, ideal))
     result = Result(report=report, record=rec, status=outcome.status,

@@ -7,9 +7,15 @@ from pathlib import Path
 
 import numpy as np
 
+from vlab import atomic
+from vlab.atomic import atomic_path
+
 
 def write_outputs(result, out_dir, mat: bool = False) -> list[Path]:
     """Write ``report.json`` and ``histories.csv`` (and ``histories.mat``) into ``out_dir``.
+
+    Each file is written atomically (:mod:`vlab.atomic`): a kill leaves the old
+    file or the new one, never a truncated one.
 
     Returns
     -------
@@ -21,14 +27,17 @@ def write_outputs(result, out_dir, mat: bool = False) -> list[Path]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / "report.json", out / "histories.csv"]
-    paths[0].write_text(json.dumps(_jsonable(result.report), indent=2) + "\n")
+    # histories first, the report last: a report on disk always has its histories beside it
     cols = history_columns(result.record)
-    result.record.write_csv(paths[1], cols)
+    with atomic_path(paths[1]) as tmp:
+        result.record.write_csv(tmp, cols)
     if mat:
         from scipy.io import savemat
         data = {c.replace(".", "_"): result.record[c] for c in cols}
-        savemat(out / "histories.mat", data, long_field_names=True)
+        with atomic_path(out / "histories.mat") as tmp:
+            savemat(tmp, data, long_field_names=True)
         paths.append(out / "histories.mat")
+    atomic.write_text(paths[0], json.dumps(_jsonable(result.report), indent=2) + "\n")
     return paths
 
 

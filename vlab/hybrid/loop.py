@@ -28,8 +28,10 @@ from typing import Callable, Optional, Protocol
 import numpy as np
 
 from vlab.controllers.user import ControllerError
+from vlab.interrupt import STOP
 from vlab.record import Record
 from vlab.specimen import DivergenceError, Specimen
+from vlab.watchdogs import CHECK_EVERY
 
 
 class Partition(Protocol):
@@ -72,7 +74,8 @@ class RunOutcome:
     Attributes
     ----------
     status : str
-        ``"completed"`` or ``"aborted"``.
+        ``"completed"``, ``"aborted"`` or ``"interrupted"`` (SIGINT/SIGTERM,
+        :mod:`vlab.interrupt`).
     abort_reason : str or None
         Why and when an interlock stopped the run.
     steps : int
@@ -100,21 +103,31 @@ class HybridTest:
         Steps to run.
     record : Record
         Preallocated histories, one row per step (row ``n`` = end of step ``n``).
+    faults : vlab.faults.FaultSchedule, optional
+        Lab faults to inject (installed on the physical half when they hit).
+    watchdogs : vlab.watchdogs.Watchdogs, optional
+        Checked every :data:`vlab.watchdogs.CHECK_EVERY` steps.
     """
 
     def __init__(self, partition: Partition, loading: LoadingSystem, dt: float,
-                 n_steps: int, record: Record):
+                 n_steps: int, record: Record, faults=None, watchdogs=None):
         self.partition = partition
         self.loading = loading
         self.dt = dt
         self.n_steps = n_steps
         self.record = record
+        self.faults = faults
+        self.watchdogs = watchdogs
         self.targets = np.zeros(len(partition.channels))
         #: joint positions of the physical half after every step, for 3D replay (recording)
         self.qpos = np.zeros((n_steps, loading.specimen.model.nq))
 
     def run(self, progress: Optional[Callable[[float], None]] = None) -> RunOutcome:
-        """Run every step; stop at the first interlock.
+        """Run every step; stop at the first interlock, watchdog or stop signal.
+
+        A stop request (:data:`vlab.interrupt.STOP`, set by SIGINT/SIGTERM inside
+        :func:`vlab.interrupt.stop_on_signals`) ends the run at the next step
+        boundary with status ``"interrupted"``, every finished step kept.
 
         Parameters
         ----------
@@ -125,10 +138,16 @@ class HybridTest:
         targets, rows, dt, qpos = self.targets, self.record.data, self.dt, self.qpos
         qpos_now = specimen.data.qpos
         reason = None
+        stop = STOP
+        faults, watch = self.faults, self.watchdogs
+        next_fault = faults.next_step if faults is not None else -1
+        watch_mask = CHECK_EVERY - 1 if watch is not None else -1
         n_done = 0
         wall0 = time.perf_counter()
         next_report = wall0 + 0.5
         for n in range(self.n_steps):
+            if n == next_fault:
+                next_fault = faults.fire(n)
             t = (n + 1) * dt
             partition.propose(n, targets)
             try:
@@ -147,7 +166,11 @@ class HybridTest:
             reason = loading.check(t)
             if reason is None and not math.isfinite(targets[0] + targets[-1] + interface[0] + interface[-1]):
                 reason = f"non-finite value in the loop at t={t:.3f} s"
+            if reason is None and (n & watch_mask) == watch_mask:
+                reason = watch.check(t)
             if reason is not None:
+                break
+            if stop.requested:
                 break
             if progress is not None and (n & 255) == 0:
                 now = time.perf_counter()
@@ -159,4 +182,9 @@ class HybridTest:
         self.qpos = self.qpos[:n_done]
         if progress is not None:
             progress(n_done / self.n_steps)
-        return RunOutcome("completed" if reason is None else "aborted", reason, n_done, wall)
+        if reason is not None:
+            return RunOutcome("aborted", reason, n_done, wall)
+        if stop.requested and n_done < self.n_steps:
+            return RunOutcome("interrupted", f"interrupted by {stop.signal_name} at "
+                              f"t={n_done * dt:.3f} s", n_done, wall)
+        return RunOutcome("completed", None, n_done, wall)

@@ -43,6 +43,8 @@ def _read_lines(path, what: str) -> list[str]:
     if os.path.isdir(p):
         raise InputError(f"{what} {p!r}: is a directory, expected a file")
     try:
+        from vlab.bounds import check_file_size
+        check_file_size(p, what)
         with open(p, "rb") as fh:
             raw = fh.read()
     except OSError as exc:

@@ -81,6 +81,8 @@ def _grid(duration, dt) -> tuple[float, float, int]:
     h = _num(dt, "time step dt", "s", low=0.0, low_open=True)
     if h >= T:
         raise InputError(f"time step dt {dt!r} s: expected less than the duration {T:g} s")
+    from vlab.bounds import check_samples
+    check_samples(T / h + 1, f"a synthetic motion of {T:g} s at dt={h:g} s")
     n = int(np.floor(T / h + 1e-9)) + 1
     return T, h, n
 

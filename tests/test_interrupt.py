@@ -1,0 +1,154 @@
+"""Ctrl-C and SIGTERM during a rehearsal keep what was done (PRODUCT.md, "Faults and interruption").
+
+A real ``vlab rehearse lehigh-9story`` runs as a subprocess; its stderr is a
+pseudo-terminal so that it prints its progress bar, and the signal is sent once
+the bar shows the run past 5 s of simulated time.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import pty
+import re
+import select
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from vlab import atomic
+from vlab.interrupt import STOP, stop_on_signals
+
+DURATION_S = 30.0
+SIGNAL_AT_S = 5.0
+
+
+def _start(out_dir):
+    master, slave = pty.openpty()
+    proc = subprocess.Popen([sys.executable, "-m", "vlab", "rehearse", "lehigh-9story", "--duration",
+                             str(DURATION_S), "--seed", "1", "--out", str(out_dir)],
+                            stdout=subprocess.PIPE, stderr=slave, stdin=subprocess.DEVNULL)
+    os.close(slave)
+    return proc, master
+
+
+def _signal_when_past(proc, master, signum, t_sim, timeout_s=900.0):
+    """Read the progress bar until it passes ``t_sim`` s of simulated time, then signal."""
+    buf, deadline = "", time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise AssertionError(f"the rehearsal ended before the signal: {buf[-500:]!r}")
+        ready, _, _ = select.select([master], [], [], 1.0)
+        if ready:
+            try:
+                buf += os.read(master, 4096).decode(errors="replace")
+            except OSError:
+                pass
+            shown = re.findall(r"(\d+\.\d) %", buf)
+            if shown and float(shown[-1]) / 100 * DURATION_S >= t_sim:
+                proc.send_signal(signum)
+                return
+    proc.kill()
+    raise AssertionError(f"no progress past {t_sim} s within {timeout_s} s: {buf[-300:]!r}")
+
+
+def _drain(proc, master):
+    out, _ = proc.communicate(timeout=900)
+    try:
+        while select.select([master], [], [], 0.1)[0]:
+            if not os.read(master, 4096):
+                break
+    except OSError:
+        pass
+    os.close(master)
+    return out.decode()
+
+
+@pytest.mark.slow
+def test_sigint_and_sigterm_write_the_report_and_every_step_reached(tmp_path):
+    runs = {}
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        out = tmp_path / signal.Signals(signum).name
+        runs[signum] = (out, *_start(out))
+    try:
+        for signum, (out, proc, master) in runs.items():
+            _signal_when_past(proc, master, signum, SIGNAL_AT_S)
+        for signum, (out, proc, master) in runs.items():
+            stdout = _drain(proc, master)
+            assert proc.returncode == 128 + signum, stdout
+            report = json.loads((out / "report.json").read_text())
+            assert report["status"] == "interrupted"
+            stop = report["interrupted"]
+            assert stop["signal"] == signal.Signals(signum).name
+            assert SIGNAL_AT_S <= stop["at_s"] < DURATION_S
+            assert report["timing"]["simulated_s"] == pytest.approx(stop["at_s"])
+            assert "interrupted by" in report["abort_reason"]
+            with open(out / "histories.csv") as fh:
+                rows = list(csv.reader(fh))
+            t = np.array([float(r[0]) for r in rows[1:]])
+            dt = report["timing"]["dt_control_s"]
+            # every step up to the stop, none missing, none after it
+            assert len(t) == stop["steps"]
+            np.testing.assert_allclose(t, dt * np.arange(1, len(t) + 1), rtol=0, atol=1e-9)
+            assert t[-1] == pytest.approx(stop["at_s"])
+            assert all(len(r) == len(rows[0]) for r in rows)
+            assert "INTERRUPTED" in stdout
+    finally:
+        for _, proc, _ in runs.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+
+
+def test_a_signal_mid_run_stops_at_a_step_and_keeps_every_row(tmp_path):
+    """In-process: SIGINT from the progress callback once the run is under way."""
+    from vlab.rehearsal import rehearse
+    from vlab.report import write_outputs
+
+    def progress(frac):
+        if 0 < frac < 1:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    with stop_on_signals() as stop:
+        r = rehearse("vrths-benchmark", duration=2.0, seed=1, progress=progress)
+        write_outputs(r, tmp_path)
+    assert stop.exit_status == 130
+    assert r.status == "interrupted" and r.report["interrupted"]["signal"] == "SIGINT"
+    n = r.report["interrupted"]["steps"]
+    dt = r.report["timing"]["dt_control_s"]
+    assert 0 < n < round(2.0 / dt) and r.record.n == n
+    with open(tmp_path / "histories.csv") as fh:
+        rows = list(csv.reader(fh))
+    t = np.array([float(x[0]) for x in rows[1:]])
+    np.testing.assert_allclose(t, dt * np.arange(1, n + 1), rtol=0, atol=1e-9)
+    assert json.loads((tmp_path / "report.json").read_text())["status"] == "interrupted"
+    STOP.clear()
+
+
+def test_stop_on_signals_turns_sigint_into_a_request_and_restores_the_handler():
+    before = signal.getsignal(signal.SIGINT)
+    with stop_on_signals() as stop:
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.01)
+        assert stop.requested and stop.exit_status == 130 and stop.signal_name == "SIGINT"
+    assert signal.getsignal(signal.SIGINT) is before
+    STOP.clear()
+
+
+def test_atomic_write_keeps_the_old_file_when_the_writer_fails(tmp_path):
+    target = tmp_path / "report.json"
+    atomic.write_text(target, "old")
+    with pytest.raises(RuntimeError):
+        with atomic.atomic_path(target) as tmp:
+            tmp.write_text("half a new fi")
+            raise RuntimeError("killed")
+    assert target.read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir()] == ["report.json"]
+    atomic.append_text(tmp_path / "results.csv", "1,2\n", header="a,b\n")
+    atomic.append_text(tmp_path / "results.csv", "3,4\n", header="a,b\n")
+    assert (tmp_path / "results.csv").read_text() == "a,b\n1,2\n3,4\n"

@@ -1,0 +1,137 @@
+"""The watchdogs a real lab's controller runs beside the actuator interlocks.
+
+Checked by the RTHS loop every :data:`CHECK_EVERY` control steps (the cost is
+one vector comparison per check, a fraction of a microsecond per step):
+
+* **stale sensor** — a noisy channel whose reading has not changed, bit for
+  bit, over :data:`STALE_CHECKS` consecutive checks delivers no new samples
+  (a dropped-out transducer, a lost DAQ link): the test stops. Only channels
+  whose noise is at least :data:`STALE_MIN_NOISE_OVER_RESOLUTION` times their
+  quantisation step are watched (two samples of a live one are then equal with
+  a probability below 0.3, so all 16 checks of the window with one below
+  1.5e-9); exact or coarse channels cannot be told apart from a quiet signal
+  and are not watched;
+* **non-finite sensor** — a reading that is NaN or infinite stops the test;
+* **command saturation** — a servo-valve held fully open (commanded spool at
+  ≥ :data:`SATURATION_SPOOL` of its travel) for :data:`SATURATION_HOLD_S`
+  seconds without a break means the loop has lost control of its actuator
+  (an integrator winding up against a stuck valve, a frozen feedback): the
+  test stops.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Optional, Sequence
+
+import numpy as np
+
+from vlab.loading.sensors import SensorArray
+
+#: control steps between two watchdog checks
+CHECK_EVERY = 8
+#: consecutive unchanged checks that make a channel stale (128 control steps)
+STALE_CHECKS = 16
+#: a channel is watched for staleness when noise_rms ≥ this × resolution
+STALE_MIN_NOISE_OVER_RESOLUTION = 1.0
+#: |commanded spool| (fraction of full opening) counted as saturated
+SATURATION_SPOOL = 0.98
+#: how long a saturated valve command is tolerated, s
+SATURATION_HOLD_S = 0.5
+
+_KINDS = (("load_cell", "load cell"), ("lvdt", "displacement transducer (LVDT)"),
+          ("acc", "accelerometer"), ("dp_force", "differential-pressure cell"),
+          ("velocity", "velocity transducer"), ("strain", "strain gauge"),
+          ("shear", "shear load cell"))
+
+
+def describe_sensor(name: str) -> str:
+    """``"load cell 'force.load_cell'"`` — the kind of transducer and its channel name.
+
+    Parameters
+    ----------
+    name : str
+        Sensor channel name.
+    """
+    last = name.rsplit(".", 1)[-1]
+    for key, kind in _KINDS:
+        if last.startswith(key) or last.endswith(key):
+            return f"{kind} '{name}'"
+    return f"sensor '{name}'"
+
+
+def spool_attribute(valve) -> Optional[str]:
+    """Name of a valve object's normalised spool position (``spool`` or ``x``), or None.
+
+    Parameters
+    ----------
+    valve : object
+        A :class:`~vlab.loading.hydraulics.ServoValve` or a lab's own valve model.
+    """
+    for attr in ("spool", "x"):
+        if isinstance(getattr(valve, attr, None), float):
+            return attr
+    return None
+
+
+class Watchdogs:
+    """Stale and non-finite sensors, saturated valve commands.
+
+    Parameters
+    ----------
+    arrays : sequence of SensorArray
+        The lab's measured channels.
+    valves : sequence of (str, object)
+        ``(channel, valve)``: each servo-valve with its loading channel's name.
+    dt : float
+        Control step, s.
+    """
+
+    def __init__(self, arrays: Sequence[SensorArray], valves: Sequence[tuple], dt: float):
+        self.arrays = []
+        for arr in arrays:
+            watched = [i for i, s in enumerate(arr.sensors)
+                       if s.noise_rms > 0.0 and s.noise_rms >= STALE_MIN_NOISE_OVER_RESOLUTION * s.resolution
+                       and arr._noise.shape[0] > 0 and float(np.max(np.abs(arr._noise[:, i]), initial=0.0)) > 0.0]
+            if watched:
+                self.arrays.append((arr, watched, [math.nan] * len(watched), [0] * len(watched)))
+        self.valves = [(ch, v, spool_attribute(v)) for ch, v in valves]
+        self.valves = [(ch, v, a) for ch, v, a in self.valves if a is not None]
+        self.sat_checks = [0] * len(self.valves)
+        self.sat_limit = max(1, int(math.ceil(SATURATION_HOLD_S / (CHECK_EVERY * dt))))
+        self.dt = dt
+
+    def check(self, t: float) -> Optional[str]:
+        """The reason to stop at time ``t`` (s), or None.
+
+        Parameters
+        ----------
+        t : float
+            Time at the end of the step just done, s.
+        """
+        for arr, idx, last, same in self.arrays:
+            vals = arr.values.tolist()  # plain floats: cheaper than numpy on a few channels
+            if not math.isfinite(sum(vals)):
+                bad = [arr.names[i] for i, v in enumerate(vals) if not math.isfinite(v)]
+                return (f"watchdog: {describe_sensor(bad[0])} reads a non-finite value "
+                        f"at t={t:.3f} s")
+            for k, i in enumerate(idx):
+                v = vals[i]
+                if v == last[k]:
+                    same[k] += 1
+                    if same[k] >= STALE_CHECKS:
+                        held = STALE_CHECKS * CHECK_EVERY * self.dt
+                        return (f"watchdog: {describe_sensor(arr.names[i])} delivered no new sample "
+                                f"for {1e3 * held:.0f} ms (stale at {v:.6g}) at t={t:.3f} s")
+                else:
+                    same[k] = 0
+                    last[k] = v
+        for k, (ch, valve, attr) in enumerate(self.valves):
+            if abs(getattr(valve, attr)) >= SATURATION_SPOOL:
+                self.sat_checks[k] += 1
+                if self.sat_checks[k] >= self.sat_limit:
+                    return (f"watchdog: actuator '{ch}' servo-valve command saturated (spool fully "
+                            f"open) for {SATURATION_HOLD_S:g} s at t={t:.3f} s")
+            else:
+                self.sat_checks[k] = 0
+        return None
