@@ -110,6 +110,7 @@ def _rehearse(args) -> int:
     from vlab.params import parse_assignments
     from vlab.rehearsal import rehearse
     from vlab.report import format_report, write_outputs
+    from vlab.interrupt import stop_on_signals
     overrides = parse_assignments(args.set or [])
     _plan_warning(args, overrides)
     live = None
@@ -117,14 +118,17 @@ def _rehearse(args) -> int:
         from vlab.live import LiveStream
         live = LiveStream(args.live, port=args.live_port)
         print(f"vlab rehearse: streaming live to the {args.live} viewer: {live.url}", flush=True)
-    result = rehearse(args.lab, motion=args.motion, pga_g=args.pga, time_scale=args.time_scale,
-                      duration=args.duration, overrides=overrides, compensator=args.compensator,
-                      ideal=args.ideal, seed=args.seed, progress=_progress_printer(),
-                      record=args.record, live=live)
-    print(format_report(result.report))
-    if args.out:
-        paths = write_outputs(result, args.out, mat=args.mat)
-        print("  wrote       " + ", ".join(str(p) for p in paths))
+    with stop_on_signals() as stop:  # Ctrl-C/SIGTERM: finish the step, write what was done
+        result = rehearse(args.lab, motion=args.motion, pga_g=args.pga, time_scale=args.time_scale,
+                          duration=args.duration, overrides=overrides, compensator=args.compensator,
+                          ideal=args.ideal, seed=args.seed, progress=_progress_printer(),
+                          record=args.record, live=live, faults=args.fault)
+        print(format_report(result.report))
+        if args.out:
+            paths = write_outputs(result, args.out, mat=args.mat)
+            print("  wrote       " + ", ".join(str(p) for p in paths))
+    if stop.requested:
+        return stop.exit_status
     if live is not None and live.web is not None:
         print(f"vlab rehearse: the run is over; the web viewer keeps serving it at {live.url} "
               f"(Ctrl-C to stop)", flush=True)
@@ -289,6 +293,12 @@ def build_parser() -> argparse.ArgumentParser:
                     "'web', the web viewer on localhost (its address is printed)")
     sp.add_argument("--live-port", type=int, metavar="N", help="HTTP port of --live web "
                     "(default: a free one)")
+    sp.add_argument("--fault", action="append", metavar="KIND[:CHANNEL]@T",
+                    help="inject a lab fault at T s (repeatable): sensor-stuck, sensor-dropout, "
+                    "valve-stuck, supply-loss; CHANNEL a sensor or loading channel (see 'vlab "
+                    "describe'). Ctrl-C/SIGTERM stop at a step and write what was done (exit "
+                    "130/143). Histories take 8 B x rate x (columns+joints+sensors) per simulated "
+                    "second (0.4-1.6 MB/s for the presets; budget 4 GiB, runs up to 3600 s)")
     sp.set_defaults(func=_rehearse)
     sp = sub.add_parser("plan", help="predicted demand on every limit and the largest safe scale",
                         description="From the reference simulation with the device models and "

@@ -302,7 +302,7 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
              overrides: Optional[Mapping[str, Any]] = None, compensator: Any = None,
              ideal: bool = False, seed: Optional[int] = None,
              progress: Optional[Callable[[float], None]] = None,
-             record: Optional[str] = None, live: Any = None) -> Result:
+             record: Optional[str] = None, live: Any = None, faults: Any = None) -> Result:
     """Run one virtual RTHS of a preset and the reference simulation of the whole structure.
 
     Parameters
@@ -335,19 +335,26 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     live : {"native", "web"} or vlab.live.LiveStream, optional
         Stream the run to a rerun viewer while it runs (the same content lands
         in ``record``); see :mod:`vlab.live`.
+    faults : str or sequence of str, optional
+        Lab faults ``KIND[:CHANNEL]@T`` to inject (``--fault``, :mod:`vlab.faults`).
 
     Returns
     -------
     Result
     """
+    from vlab import bounds, guards
     preset = get_preset(lab)
-    seed = DEFAULT_SEED if seed is None else int(seed)
+    seed = bounds.check_seed(DEFAULT_SEED if seed is None else seed)
+    fault_list = guards.parse_faults(faults, ideal)
+    if duration is not None and duration > 0:
+        bounds.check_duration(duration, "--duration")
     p = ParamSet(preset.params, neutral_lab_factors(preset, overrides))
     explicit = ParamSet(preset.params, overrides).changed()
     mod = preset.module
     dt, dt_phys = mod.loop_steps(p)
     substeps_per_control_step(dt, dt_phys)
     mot, on_loop = loop_motion(preset, motion, pga_g, time_scale, duration, seed, dt, overrides)
+    guards.check_size(preset, mot.duration, dt)
     ground = np.asarray(on_loop.acc, float)  # ground[n] at t = n·dt
     comps = make_compensators(preset, compensator)
     comp = comps[preset.primary_channel] if set(comps) == {preset.primary_channel} else comps
@@ -356,16 +363,19 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     partition, loading, info = mod.assemble(p, ground, comp, ideal, rng)
     build_s = time.perf_counter() - t_build
     n_steps = len(ground) - 1
-    rec = Record(partition.columns() + loading.columns(), n_steps)
+    cols = partition.columns() + loading.columns()
+    guards.check_history(cols, loading, n_steps, dt)
+    rec = Record(cols, n_steps)
     partition.bind(rec)
     loading.bind(rec)
-    test = HybridTest(partition, loading, dt, n_steps, rec)
+    schedule, watch = guards.arm(preset, loading, mod, p, dt, fault_list, ideal)
+    test = HybridTest(partition, loading, dt, n_steps, rec, faults=schedule, watchdogs=watch)
     stream = None
     if live is not None:
         from vlab.live import LiveStream
         stream = live if isinstance(live, LiveStream) else LiveStream(live)
         stream.attach(test, preset, record)
-    outcome = test.run(progress)
+    outcome = guards.attributed(test.run(progress), schedule, dt)
     n = outcome.steps
     t = dt * np.arange(1, n + 1)
     rec.add("time", t)
@@ -411,6 +421,7 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     if "applied_motion" in report:          # the lab's own record of its factors: as applied
         report["applied_motion"].update({k: report["motion"][k] for k in
                                          ("intensity", "time_scale", "pga_g")})
+    report.update(guards.report_entries(outcome, schedule, dt))
     if hasattr(mod, "extra_report") and n > 1:
         report.update(mod.extra_report(p, rec, ideal))
     result = Result(report=report, record=rec, status=outcome.status,
