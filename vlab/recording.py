@@ -734,23 +734,19 @@ def write_recording(result: Any, path: str | os.PathLike, frame_rate_hz: float =
     lab = getattr(result.preset, "id", "vlab")
     rec = rr.RecordingStream(_APP_ID, send_properties=False)
     with atomic_path(path) as tmp:  # a kill mid-write never leaves a truncated .rrd
-        _write_stream(rec, tmp, result, lab, frames, t_frames, play_state)
+        rec.save(tmp)
+        try:
+            rec.send_recording_name(f"vlab rehearsal of {lab}")
+            model = result.model if result.qpos is not None else None
+            writer = RecordingWriter(rec, record.columns, result.preset, model, float(dt),
+                                     frame_rate_hz)
+            writer.begin()
+            writer.send_rows(record.data, result.qpos, t, 0, n)
+            writer.finish(result, t, play_state)
+            rec.flush()
+        finally:
+            rec.disconnect()
     return path
-
-
-def _write_stream(rec, tmp, result, lab, frames, t_frames, play_state) -> None:
-    rec.save(tmp)
-    try:
-        rec.send_recording_name(f"vlab rehearsal of {lab}")
-        model = result.model if result.qpos is not None else None
-        writer = RecordingWriter(rec, record.columns, result.preset, model, float(dt),
-                                 frame_rate_hz)
-        writer.begin()
-        writer.send_rows(record.data, result.qpos, t, 0, n)
-        writer.finish(result, t, play_state)
-        rec.flush()
-    finally:
-        rec.disconnect()
 
 
 def rerun_executable() -> Optional[str]:

@@ -295,6 +295,9 @@ def _accuracy(record: Record, prefix: str, outputs) -> dict:
 
 #: the seed of a rehearsal given none (sensor noise, synthetic motions): reports are reproducible
 DEFAULT_SEED = 0
+#: a lab's plant-uncertainty switch: its ``auto`` draws an uncertain plant only when the user gives
+#: a seed (the default seed keeps the nominal plant)
+UNCERTAINTY_MODE = "uncertainty.mode"
 
 
 def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float] = None,
@@ -344,11 +347,16 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     """
     from vlab import bounds, guards
     preset = get_preset(lab)
+    seed_given = seed is not None
     seed = bounds.check_seed(DEFAULT_SEED if seed is None else seed)
     fault_list = guards.parse_faults(faults, ideal)
     if duration is not None and duration > 0:
         bounds.check_duration(duration, "--duration")
-    p = ParamSet(preset.params, neutral_lab_factors(preset, overrides))
+    lab_values = neutral_lab_factors(preset, overrides)
+    if not seed_given and UNCERTAINTY_MODE in {q.key for q in preset.params} \
+            and lab_values.get(UNCERTAINTY_MODE, "auto") == "auto":
+        lab_values[UNCERTAINTY_MODE] = "nominal"     # "auto": drawn only from a seed one gives
+    p = ParamSet(preset.params, lab_values)
     explicit = ParamSet(preset.params, overrides).changed()
     mod = preset.module
     dt, dt_phys = mod.loop_steps(p)

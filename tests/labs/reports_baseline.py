@@ -22,7 +22,8 @@ CASES = [(lab, ideal) for lab in ("jhu-4story", "vrths-benchmark", "berkeley-ins
 #: report entries that must not change (timing and wall-clock entries excluded)
 COMPARED = ("status", "abort_reason", "tracking", "accuracy", "accuracy_vs_target_motion",
             "peaks", "limits")
-IGNORED = ("timing", "parameters", "lab", "seed", "ideal", "compensator", "motion", "recording")
+IGNORED = ("timing", "parameters", "lab", "seed", "ideal", "compensator", "motion", "recording",
+           "faults", "applied_motion")
 FIXTURE = Path(__file__).parent / "data" / "reports_before_assets.json"
 #: parameters that select the model the fixture was recorded with: lehigh-9story's analytical
 #: building became the seed's printed matrices later (issue 19); the fixture checks the

@@ -24,10 +24,11 @@ ACT = ("act1", "act2", "act3")
 pytestmark = pytest.mark.slow
 
 
-# as in reports_baseline.py: the 9-storey's earlier analytical model, and the 3-storey's time
-# factor given explicitly (applied by the lab on the loop grid, as when recorded)
-RECORDED_WITH = {"lehigh-9story": {"structure.model": "shear-idealisation"},
-                 "lehigh-3story": {"motion.time_scale": math.sqrt(0.6)}}
+# as in reports_baseline.py: the 9-storey's earlier analytical model, the 3-storey's time factor
+# given explicitly (applied by the lab on the loop grid, as when recorded), and the storey-drift
+# interlock (added later) out of reach
+RECORDED_WITH = {"lehigh-9story": {"structure.model": "shear-idealisation", "limits.drift": 1.0},
+                 "lehigh-3story": {"motion.time_scale": math.sqrt(0.6), "limits.drift": 1.0}}
 
 
 def run(lab, compensator, duration=3.0):

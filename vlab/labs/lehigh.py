@@ -637,7 +637,8 @@ class LehighLab:
             reg = _regulator(self, _hardware_items(p), name, p["damper.q_coc"] if
                              name == "clipped-optimal" else p["damper.q_odcoc"],
                              p["damper.design_model"], p["damper.design_ground_rms"],
-                             p["damper.design_sensor_noise"]).copy()
+                             p["damper.design_sensor_noise"],
+                             p["structure.model"] if "structure.model" in p.declared else None).copy()
         dt, _ = self.loop_steps(p)
         pre = AccelerationPrefilter(self.case.n_floors, p["damper.acc_filter_hz"], dt)
         return make_damper_law(name, reg, p["damper.v_max"], p["damper.v_overdrive"],
@@ -1577,8 +1578,12 @@ def _servo_identification(lab: LehighLab, items: tuple, command_v: float):
 
 @functools.lru_cache(maxsize=32)
 def _regulator(lab: LehighLab, items: tuple, law: str, q: float, design: str, ground_rms: float,
-               sensor_noise: float):
-    p = ParamSet(lab.PARAMS, dict(items))
+               sensor_noise: float, structure_model: str | None = None):
+    # the regulator is designed on the whole structure: its analytical model is part of the key
+    values = dict(items)
+    if structure_model is not None:
+        values["structure.model"] = structure_model
+    p = ParamSet(lab.PARAMS, values)
     dt, _ = lab.loop_steps(p)
     if design == "identified":
         ident = _identification(lab, items)
