@@ -255,10 +255,13 @@ def loop_motion(preset: Preset, motion: Any, pga_g: Optional[float], time_scale:
     (motion, on_loop) : tuple of Motion
         The applied record at its own step, and at the loop step.
     """
+    from vlab import guards
     if pga_g is None:
         mot = prepare_motion(preset, motion, pga_g, time_scale, duration, seed, overrides)
+        guards.check_size(preset, mot.duration, dt)        # before resampling: bounded memory
         return mot, mot.resampled(dt)
     mot = prepare_motion(preset, motion, pga_g, time_scale, None, seed, overrides)
+    guards.check_size(preset, mot.duration, dt)
     on_loop = mot.resampled(dt)
     if on_loop.pga > 0:
         on_loop = on_loop.scaled_to_pga(mot.pga_g)
@@ -362,7 +365,6 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     dt, dt_phys = mod.loop_steps(p)
     substeps_per_control_step(dt, dt_phys)
     mot, on_loop = loop_motion(preset, motion, pga_g, time_scale, duration, seed, dt, overrides)
-    guards.check_size(preset, mot.duration, dt)
     ground = np.asarray(on_loop.acc, float)  # ground[n] at t = n·dt
     comps = make_compensators(preset, compensator)
     comp = comps[preset.primary_channel] if set(comps) == {preset.primary_channel} else comps

@@ -19,7 +19,7 @@ from vlab.labs import vrths_benchmark as vb
 from vlab.labs.lehigh import LEHIGH_3STORY
 from vlab.motion import load_motion
 from vlab.params import ParamSet
-from vlab.rehearsal import prepare_motion, rehearse
+from vlab.rehearsal import loop_motion, rehearse
 from vlab.serve.interface import describe_keys
 from vlab.serve.server import SiteServer
 from vlab.serve.site import ExperimentalSite
@@ -92,8 +92,9 @@ def test_opensees_on_the_ideal_lehigh_3story_matches_rehearse(tmp_path):
     preset = get_preset("lehigh-3story")
     p = ParamSet(preset.params, sets)
     dt, _ = LEHIGH_3STORY.loop_steps(p)
-    mot = prepare_motion(preset, None, None, None, 2.0, None).resampled(dt)
-    ag = LEHIGH_3STORY.applied_ground(p, np.asarray(mot.acc, float), dt)   # same motion
+    # the motion the rehearsal applied: the lab's default factors are folded into it
+    _, on_loop = loop_motion(preset, None, None, None, 2.0, None, dt, sets)
+    ag = np.asarray(on_loop.acc, float)
     disp, rep = _drive(tmp_path, "lehigh-3story", sets, True, ag, dt)
     n = min(len(disp), res.record.n)
     for i in range(3):
