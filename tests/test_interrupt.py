@@ -94,7 +94,8 @@ def test_sigint_and_sigterm_write_the_report_and_every_step_reached(tmp_path):
             dt = report["timing"]["dt_control_s"]
             # every step up to the stop, none missing, none after it
             assert len(t) == stop["steps"]
-            np.testing.assert_allclose(t, dt * np.arange(1, len(t) + 1), rtol=0, atol=1e-9)
+            # histories.csv keeps 9 significant digits: every step's time to that precision
+            np.testing.assert_allclose(t, dt * np.arange(1, len(t) + 1), rtol=1e-8, atol=0)
             assert t[-1] == pytest.approx(stop["at_s"])
             assert all(len(r) == len(rows[0]) for r in rows)
             assert "INTERRUPTED" in stdout

@@ -51,7 +51,8 @@ def test_fixture_covers_every_preset():
 @pytest.mark.slow
 @pytest.mark.parametrize("lab,ideal", rb.CASES, ids=[rb.case_key(*c) for c in rb.CASES])
 def test_report_unchanged(lab, ideal):
-    want = FIXTURE["cases"][rb.case_key(lab, ideal)]
+    want = {k: v for k, v in FIXTURE["cases"][rb.case_key(lab, ideal)].items()
+            if k not in rb.IGNORED}               # entries since ignored (echoes of the input)
     got = json.loads(json.dumps(rb.run_case(lab, ideal)))  # as report.json holds it
     errors: list = []
     _compare(rb.case_key(lab, ideal), want, got, errors)
