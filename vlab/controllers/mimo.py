@@ -35,6 +35,7 @@ import control as ct
 import numpy as np
 
 from vlab.controllers.base import Compensator, PlantModel
+from vlab.controllers.user import StepBudget
 from vlab.errors import InputError
 
 
@@ -144,7 +145,7 @@ class LinearMimoController:
         return self._y
 
 
-class GuardedMimoController:
+class GuardedMimoController(StepBudget):
     """Runs a user's MIMO controller and reports its faults clearly.
 
     Parameters
@@ -200,15 +201,7 @@ class GuardedMimoController:
         except Exception as exc:  # noqa: BLE001 - reported to the user, named
             raise self._fail(t, f"raised {type(exc).__name__}: {exc}") from exc
         cost = time.perf_counter() - t0
-        self.max_step_s = max(self.max_step_s, cost)
-        if cost > self.budget_s:
-            self._over += 1
-            if self._over >= self.overrun_steps:
-                raise self._fail(t, f"overran the real-time budget of the loop "
-                                    f"({1e3 * self.budget_s:.3f} ms per step) {self._over} steps in "
-                                    f"a row (last step took {1e3 * cost:.3f} ms)")
-        else:
-            self._over = 0
+        self._charge(t, cost)
         try:
             arr = np.asarray(y, dtype=float)
         except (TypeError, ValueError):

@@ -90,7 +90,28 @@ class LinearController(Compensator):
         return y
 
 
-class GuardedController(Compensator):
+class StepBudget:
+    """What both guards share: consecutive steps over the loop's real-time budget stop the test.
+
+    The guard sets ``budget_s`` (the loop step, s), ``overrun_steps``, ``_over``,
+    ``max_step_s`` and provides ``_fail(t, what)``.
+    """
+
+    def _charge(self, t: float, cost: float) -> None:
+        """Count one step that took ``cost`` s; raise after ``overrun_steps`` over budget in a row."""
+        if cost > self.max_step_s:
+            self.max_step_s = cost
+        if cost > self.budget_s:
+            self._over += 1
+            if self._over >= self.overrun_steps:
+                raise self._fail(t, f"overran the real-time budget of the loop "
+                                    f"({1e3 * self.budget_s:.3f} ms per step) {self._over} steps in "
+                                    f"a row (last step took {1e3 * cost:.3f} ms)")
+        else:
+            self._over = 0
+
+
+class GuardedController(StepBudget, Compensator):
     """Runs a user controller and reports its faults clearly.
 
     Parameters
@@ -136,16 +157,7 @@ class GuardedController(Compensator):
         except Exception as exc:  # noqa: BLE001 - reported to the user, named
             raise self._fail(t, f"raised {type(exc).__name__}: {exc}") from exc
         cost = time.perf_counter() - t0
-        if cost > self.max_step_s:
-            self.max_step_s = cost
-        if cost > self.budget_s:
-            self._over += 1
-            if self._over >= self.overrun_steps:
-                raise self._fail(t, f"overran the real-time budget of the loop "
-                                    f"({1e3 * self.budget_s:.3f} ms per step) {self._over} steps in "
-                                    f"a row (last step took {1e3 * cost:.3f} ms)")
-        else:
-            self._over = 0
+        self._charge(t, cost)
         if not isinstance(y, float):
             if np.ndim(y) != 0 and np.size(y) != 1:
                 raise self._fail(t, f"returned shape {np.shape(y)}; expected a float")
