@@ -25,7 +25,7 @@ def damper_at(current):
     d = MRDamper()
     d.set_command(current)
     d.current = d.driver_current = current
-    d._refresh()
+    d.refresh()
     return d
 
 

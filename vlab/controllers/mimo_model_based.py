@@ -50,6 +50,7 @@ from scipy import linalg
 
 from vlab.controllers.polynomial import lagrange_weights
 from vlab.errors import InputError
+from vlab.jit import matvec, njit
 
 __all__ = ["fit_matrix_all_pole", "MatrixAllPoleModel", "MimoModelBased", "DiagonalModelBased"]
 
@@ -202,6 +203,43 @@ def _as_balanced(a: np.ndarray, b: np.ndarray, c: np.ndarray):
     t, ti = np.diag(scale), np.diag(1.0 / scale)
     return ti @ a @ t, ti @ b, c @ t
 
+
+
+@njit
+def _step(hist, target, measured, out, ffw, uff, ad, bd, cd, gain_m, gain_k, dx, q, xref, prev,
+          ym, innov, tmp, tmp2, aug, ufb, dt, feedback) -> None:
+    """One step of :class:`MimoModelBased` on its arrays (the feed-forward, then the LQG)."""
+    for k in range(hist.shape[0] - 1, 0, -1):
+        hist[k] = hist[k - 1]
+    hist[0] = target
+    matvec(ffw, hist.reshape(-1), uff)
+    out[:] = uff
+    if feedback:
+        matvec(cd, xref, ym)
+        matvec(cd, dx, innov)
+        for i in range(ym.shape[0]):
+            innov[i] = measured[i] - (ym[i] + innov[i])
+        matvec(gain_m, innov, tmp)
+        nx = dx.shape[0]
+        for i in range(nx):
+            dx[i] += tmp[i]
+        for i in range(q.shape[0]):
+            q[i] += dt * (prev[i] - measured[i])
+        aug[:nx] = dx
+        aug[nx:] = q
+        matvec(gain_k, aug, ufb)
+        for i in range(ufb.shape[0]):
+            ufb[i] = -ufb[i]
+            out[i] += ufb[i]
+        matvec(ad, dx, tmp)
+        matvec(bd, ufb, tmp2)
+        for i in range(nx):
+            dx[i] = tmp[i] + tmp2[i]
+    matvec(ad, xref, tmp)
+    matvec(bd, uff, tmp2)
+    for i in range(xref.shape[0]):
+        xref[i] = tmp[i] + tmp2[i]
+    prev[:] = target
 
 class MimoModelBased:
     """Inverse-model feed-forward + LQG feedback for coupled actuators (Phillips & Spencer 2013).
@@ -414,34 +452,9 @@ class MimoModelBased:
             out = self._out
         if not self._started:
             self._prime(target)
-        h = self._hist
-        h[1:] = h[:-1]
-        h[0] = target
-        np.dot(self._ffw, h.reshape(-1), out=self._uff)
-        out[:] = self._uff
-        ad, bd, cd = self._ad, self._bd, self._cd
-        if self.feedback:
-            dx = self._dx
-            np.dot(cd, self._xref, out=self._ym)
-            np.dot(cd, dx, out=self._innov)
-            self._ym += self._innov
-            np.subtract(measured, self._ym, out=self._innov)
-            np.dot(self._M, self._innov, out=self._tmp)
-            dx += self._tmp
-            self._q += self.dt * (self._prev - measured)
-            aug = self._aug
-            aug[:self._nx] = dx
-            aug[self._nx:] = self._q
-            np.dot(self._K, aug, out=self._ufb)
-            np.negative(self._ufb, out=self._ufb)
-            out += self._ufb
-            np.dot(ad, dx, out=self._tmp)
-            np.dot(bd, self._ufb, out=self._tmp2)
-            np.add(self._tmp, self._tmp2, out=dx)
-        np.dot(ad, self._xref, out=self._tmp)
-        np.dot(bd, self._uff, out=self._tmp2)
-        np.add(self._tmp, self._tmp2, out=self._xref)
-        self._prev[:] = target
+        _step(self._hist, target, measured, out, self._ffw, self._uff, self._ad, self._bd,
+              self._cd, self._M, self._K, self._dx, self._q, self._xref, self._prev, self._ym,
+              self._innov, self._tmp, self._tmp2, self._aug, self._ufb, self.dt, self.feedback)
         return out
 
 

@@ -40,6 +40,7 @@ import control as ct
 import numpy as np
 
 from vlab.errors import InputError
+from vlab.jit import matvec, njit
 
 __all__ = ["DAMPER_LAWS", "LQGRegulator", "design_lqg_regulator", "PassiveLaw",
            "ClippedOptimalLaw", "OverdrivenClippedOptimalLaw", "make_damper_law",
@@ -90,6 +91,44 @@ class ControlledStructure:
         cy = a[n:][fl]
         dy = b[n:][fl]
         return a, b, e, cy, dy
+
+
+
+@njit
+def _lqg_step(ad, bd, cy, dy, estimator_gain, gain, x, xp, tmp, yhat, innov, f_prev, desired,
+              started, acc_abs, force) -> bool:
+    """One step of :class:`LQGRegulator` on its arrays; returns ``started`` (True)."""
+    if started:
+        matvec(ad, x, xp)
+        matvec(bd, f_prev, tmp)
+        for i in range(xp.shape[0]):
+            xp[i] += tmp[i]
+    else:
+        xp[:] = 0.0
+    matvec(cy, xp, yhat)
+    matvec(dy, force, innov)
+    for i in range(yhat.shape[0]):
+        innov[i] = acc_abs[i] - (yhat[i] + innov[i])
+    matvec(estimator_gain, innov, x)
+    for i in range(x.shape[0]):
+        x[i] += xp[i]
+    matvec(gain, x, desired)
+    for i in range(desired.shape[0]):
+        desired[i] = -desired[i]
+    f_prev[:] = force
+    return True
+
+
+@njit
+def _biquad_step(coef, x, y, s1, s2) -> None:
+    """Second-order sections in transposed direct form II, one per channel."""
+    b0, b1, b2, a1, a2 = coef[0], coef[1], coef[2], coef[3], coef[4]
+    for i in range(x.shape[0]):
+        xi = x[i]
+        yi = xi * b0 + s1[i]
+        s1[i] = xi * b1 - yi * a1 + s2[i]
+        s2[i] = xi * b2 - yi * a2
+        y[i] = yi
 
 
 class LQGRegulator:
@@ -160,22 +199,10 @@ class LQGRegulator:
         ndarray, shape (nf,)
             Desired control forces ``f_c``, N (a view, overwritten next step).
         """
-        if self._started:
-            np.dot(self.ad, self.x, out=self._xp)
-            np.dot(self.bd, self._f_prev, out=self._tmp)
-            self._xp += self._tmp
-        else:
-            self._xp[:] = 0.0
-            self._started = True
-        np.dot(self.cy, self._xp, out=self._yhat)
-        np.dot(self.dy, force, out=self._innov)
-        self._yhat += self._innov
-        np.subtract(acc_abs, self._yhat, out=self._innov)
-        np.dot(self.estimator_gain, self._innov, out=self.x)
-        self.x += self._xp
-        np.dot(self.gain, self.x, out=self.desired)
-        np.negative(self.desired, out=self.desired)
-        self._f_prev[:] = force
+        self._started = _lqg_step(self.ad, self.bd, self.cy, self.dy, self.estimator_gain,
+                                  self.gain, self.x, self._xp, self._tmp, self._yhat,
+                                  self._innov, self._f_prev, self.desired, self._started,
+                                  acc_abs, force)
         return self.desired
 
 
@@ -281,6 +308,7 @@ class AccelerationPrefilter:
                                  f"the Nyquist frequency {0.5 / dt:g} Hz")
             b, a = signal.butter(2, cutoff_hz, fs=1.0 / dt)
             self._b, self._a = [float(v) for v in b], [float(v) for v in a]
+            self._coef = np.array([self._b[0], self._b[1], self._b[2], self._a[1], self._a[2]])
         self._s1 = np.zeros(self.n)
         self._s2 = np.zeros(self.n)
         self.out = np.zeros(self.n)
@@ -300,18 +328,8 @@ class AccelerationPrefilter:
         if not self.active:
             self.out[:] = x
             return self.out
-        b0, b1, b2 = self._b
-        _, a1, a2 = self._a
-        y, s1, s2, tmp = self.out, self._s1, self._s2, self._tmp
-        np.multiply(x, b0, out=y)
-        y += s1
-        np.multiply(x, b1, out=s1)
-        np.multiply(y, a1, out=tmp)
-        s1 -= tmp
-        s1 += s2
-        np.multiply(x, b2, out=s2)
-        np.multiply(y, a2, out=tmp)
-        s2 -= tmp
+        _biquad_step(self._coef, x, self.out, self._s1, self._s2)
+        y = self.out
         return y
 
 

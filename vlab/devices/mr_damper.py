@@ -69,6 +69,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vlab.errors import InputError
+from vlab.jit import njit
 
 __all__ = ["SpencerParameters", "CurrentDriver", "MRDamper", "bouc_wen_increment",
            "simulate_prescribed"]
@@ -229,6 +230,24 @@ class CurrentDriver:
         return self.inductance(current_a) / self.resistance_ohm
 
 
+# ------------------------------------------------------------------ kernels
+# Plain functions on floats and the damper's state/constant arrays, compiled by
+# vlab.jit (numba) when available: the same source serves MRDamper's methods
+# and the compiled substep loop of Lehigh's frame (vlab.devices.damper_frame).
+
+# state vector of one damper (MRDamper.state)
+Z, U, CURRENT, DRIVER_CURRENT, COMMAND_V, I_CMD = 0, 1, 2, 3, 4, 5
+ALPHA, C0, C1, DEN, TAU_C, I_REFRESHED, DECAY_H, E_DRIVER = 6, 7, 8, 9, 10, 11, 12, 13
+N_STATE = 14
+
+# constant vector of one damper (MRDamper.const)
+(K_A, K_BETA, K_GAMMA, K_R_LOAD, K_K_LOAD, K_K0, K_K1, K_X0, K_TAU_D, K_EXACT, K_N,
+ K_ALPHA_A, K_ALPHA_B, K_ALPHA_C, K_ALPHA_D, K_C0_A, K_C0_B, K_C0_C, K_C0_D, K_C1_A, K_C1_B,
+ K_L0, K_LS, K_I_SAT, K_R_COIL, K_GAIN, K_I_MAX) = range(27)
+N_CONST = 27
+
+
+@njit
 def _riccati(z: float, s: float, a: float, b: float) -> float:
     """Solve ``dz/ds = a − b z²`` over ``s`` from ``z`` (a > 0), no sign change of ``z·s`` assumed."""
     if b > 0.0:
@@ -245,6 +264,7 @@ def _riccati(z: float, s: float, a: float, b: float) -> float:
     return r * math.tan(math.sqrt(-a * b) * s + math.atan(z / r))
 
 
+@njit
 def _distance_to_zero(zabs: float, a: float, b: float) -> float:
     """Stroke ``|s|`` that brings ``|z|`` to 0 under ``dz/ds = a − b z²`` moving against ``z``."""
     if b > 0.0:
@@ -257,6 +277,7 @@ def _distance_to_zero(zabs: float, a: float, b: float) -> float:
     return math.atan(zabs / r) / math.sqrt(-a * b)
 
 
+@njit
 def bouc_wen_increment(z: float, du: float, a: float, beta: float, gamma: float) -> float:
     """Exact Bouc–Wen variable after an internal stroke increment ``du`` (exponent n = 2).
 
@@ -290,25 +311,124 @@ def bouc_wen_increment(z: float, du: float, a: float, beta: float, gamma: float)
     return _riccati(z, du, a, beta + gamma)
 
 
-def _bouc_wen_rk4(z: float, du: float, p: SpencerParameters) -> float:
+@njit
+def _dz_du(z: float, sg: float, a: float, beta: float, gamma: float, n: float) -> float:
+    az = abs(z)
+    return a - gamma * sg * z * az ** (n - 1.0) - beta * az ** n
+
+
+@njit
+def _bouc_wen_rk4(z: float, du: float, c: np.ndarray) -> float:
     """``dz/du`` for a general exponent n, by RK4 sub-steps small against the relaxation length."""
-    relax = p.a ** (1.0 - 1.0 / p.n) * (p.beta + abs(p.gamma)) ** (1.0 / p.n) * p.n
+    n, a, beta, gamma = c[K_N], c[K_A], c[K_BETA], c[K_GAMMA]
+    relax = a ** (1.0 - 1.0 / n) * (beta + abs(gamma)) ** (1.0 / n) * n
     m = max(1, int(math.ceil(abs(du) * relax / 0.2)))
     h = du / m
     sg = 1.0 if du > 0 else -1.0
-    n, a, beta, gamma = p.n, p.a, p.beta, p.gamma
-
-    def f(zz: float) -> float:
-        az = abs(zz)
-        return a - gamma * sg * zz * az ** (n - 1.0) - beta * az ** n
-
     for _ in range(m):
-        k1 = f(z)
-        k2 = f(z + 0.5 * h * k1)
-        k3 = f(z + 0.5 * h * k2)
-        k4 = f(z + h * k3)
+        k1 = _dz_du(z, sg, a, beta, gamma, n)
+        k2 = _dz_du(z + 0.5 * h * k1, sg, a, beta, gamma, n)
+        k3 = _dz_du(z + 0.5 * h * k2, sg, a, beta, gamma, n)
+        k4 = _dz_du(z + h * k3, sg, a, beta, gamma, n)
         z += h * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
     return z
+
+
+@njit
+def damper_refresh(s: np.ndarray, c: np.ndarray) -> None:
+    """Current-dependent parameters at the present coil current (skipped if it has not moved)."""
+    i = abs(s[CURRENT])
+    if abs(i - s[I_REFRESHED]) <= 1e-9:
+        return
+    s[I_REFRESHED] = i
+    s[ALPHA] = c[K_ALPHA_A] * math.exp(c[K_ALPHA_B] * i) + c[K_ALPHA_C] * math.exp(c[K_ALPHA_D] * i)
+    s[C0] = c[K_C0_A] * math.exp(c[K_C0_B] * i) + c[K_C0_C] * math.exp(c[K_C0_D] * i)
+    s[C1] = c[K_C1_A] * math.sqrt(i) + c[K_C1_B]
+    s[DEN] = s[C0] + s[C1]
+    r = i / c[K_I_SAT]
+    s[TAU_C] = (c[K_L0] + c[K_LS] / (1.0 + r * r)) / c[K_R_COIL]
+
+
+@njit
+def damper_force(s: np.ndarray, c: np.ndarray, x: float, v: float) -> float:
+    """Damper force for stroke ``x`` (m) and velocity ``v`` (m/s) in state ``s``, N."""
+    return (s[C1] * (s[ALPHA] * s[Z] + s[C0] * v + c[K_K0] * s[U]) / s[DEN]
+            + c[K_K1] * (x - c[K_X0]))
+
+
+@njit
+def _advance_current(s: np.ndarray, c: np.ndarray, h: float) -> None:
+    """Exact update of the two lags in series with the command held (coil τ frozen)."""
+    td = c[K_TAU_D]
+    if h != s[DECAY_H]:
+        s[DECAY_H] = h
+        s[E_DRIVER] = math.exp(-h / td)
+    tc, ed = s[TAU_C], s[E_DRIVER]
+    u = s[I_CMD]
+    p0, i0 = s[DRIVER_CURRENT], s[CURRENT]
+    if abs(p0 - u) < 1e-12 and abs(i0 - u) < 1e-12:
+        s[DRIVER_CURRENT] = u      # settled
+        s[CURRENT] = u
+        return
+    ec = math.exp(-h / tc)
+    s[DRIVER_CURRENT] = u + (p0 - u) * ed
+    if abs(td - tc) > 1e-9 * td:
+        s[CURRENT] = u + (i0 - u) * ec + (p0 - u) * td / (td - tc) * (ed - ec)
+    else:
+        s[CURRENT] = u + (i0 - u) * ec + (p0 - u) * (h / td) * ec
+
+
+@njit
+def damper_advance(s: np.ndarray, c: np.ndarray, v0: float, v1: float, h: float) -> None:
+    """Move ``z``, ``u`` and the currents of state ``s`` over a step of ``h`` seconds.
+
+    Parameters
+    ----------
+    s, c : ndarray
+        The damper's state and constants (:attr:`MRDamper.state`, :attr:`MRDamper.const`).
+    v0, v1 : float
+        Stroke velocity at the start and at the end of the step, m/s (linear in between).
+    h : float
+        Step, s.
+    """
+    vbar = 0.5 * (v0 + v1)
+    a, beta, gamma = c[K_A], c[K_BETA], c[K_GAMMA]
+    alpha, den, c1, k0 = s[ALPHA], s[DEN], s[C1], c[K_K0]
+    z0, u0 = s[Z], s[U]
+    du_p = h * (c1 * vbar - alpha * z0 - k0 * u0) / den
+    if c[K_EXACT] != 0.0:
+        r, k = c[K_R_LOAD], c[K_K_LOAD]
+        if z0 * du_p >= 0.0:                       # loading branch, inlined
+            q = z0 / r
+            q = _EDGE if q > _EDGE else (-_EDGE if q < -_EDGE else q)
+            z_p = r * math.tanh(k * du_p + math.atanh(q))
+        else:
+            z_p = bouc_wen_increment(z0, du_p, a, beta, gamma)
+        du = h * (c1 * vbar - alpha * 0.5 * (z0 + z_p) - k0 * (u0 + 0.5 * du_p)) / den
+        if z0 * du >= 0.0:
+            q = z0 / r
+            q = _EDGE if q > _EDGE else (-_EDGE if q < -_EDGE else q)
+            s[Z] = r * math.tanh(k * du + math.atanh(q))
+        else:
+            s[Z] = bouc_wen_increment(z0, du, a, beta, gamma)
+    else:
+        z_p = _bouc_wen_rk4(z0, du_p, c)
+        du = h * (c1 * vbar - alpha * 0.5 * (z0 + z_p) - k0 * (u0 + 0.5 * du_p)) / den
+        s[Z] = _bouc_wen_rk4(z0, du, c)
+    s[U] = u0 + du
+    u = s[I_CMD]
+    if s[CURRENT] != u or s[DRIVER_CURRENT] != u:
+        _advance_current(s, c, h)
+        damper_refresh(s, c)
+
+
+def _state_property(index: int, doc: str) -> property:
+    def get(self):
+        return float(self.state[index])
+
+    def put(self, value):
+        self.state[index] = value
+    return property(get, put, doc=doc)
 
 
 class MRDamper:
@@ -317,7 +437,9 @@ class MRDamper:
     The caller gives the stroke ``x`` (relative displacement of the damper's
     two ends, m) and its velocity; :meth:`force` returns the damper force
     (N, positive in the direction of positive stroke: it resists a positive
-    velocity), :meth:`advance` moves the internal states over a step.
+    velocity), :meth:`advance` moves the internal states over a step. The
+    state lives in one array (:attr:`state`) that the compiled kernels
+    (:func:`damper_force`, :func:`damper_advance`) update in place.
 
     Parameters
     ----------
@@ -328,87 +450,90 @@ class MRDamper:
 
     Attributes
     ----------
-    z : float
-        Bouc–Wen variable.
-    u : float
-        Internal stroke ``x − y``, m.
-    current : float
-        Coil current i, A.
-    driver_current : float
-        PWM driver output I_PWM, A.
-    command_v : float
-        Command held on the driver, V.
+    state : ndarray, shape (N_STATE,)
+        ``z``, ``u``, currents, command and the current-dependent parameters.
+    const : ndarray, shape (N_CONST,)
+        The parameters, in the layout the kernels read.
     """
+
+    z = _state_property(Z, "Bouc–Wen variable.")
+    u = _state_property(U, "Internal stroke ``x − y``, m.")
+    current = _state_property(CURRENT, "Coil current i, A.")
+    driver_current = _state_property(DRIVER_CURRENT, "PWM driver output I_PWM, A.")
+    command_v = _state_property(COMMAND_V, "Command held on the driver, V.")
+    alpha = _state_property(ALPHA, "α at the present current, N.")
+    c0 = _state_property(C0, "c0 at the present current, N·s/m.")
+    c1 = _state_property(C1, "c1 at the present current, N·s/m.")
 
     def __init__(self, params: SpencerParameters | None = None,
                  driver: CurrentDriver | None = None) -> None:
         self.params = params if params is not None else SpencerParameters()
         self.driver = driver if driver is not None else CurrentDriver()
-        p = self.params
-        self._exact = p.n == 2.0
-        self._a, self._beta, self._gamma = p.a, p.beta, p.gamma
+        p, d = self.params, self.driver
+        c = np.zeros(N_CONST)
+        c[K_A], c[K_BETA], c[K_GAMMA], c[K_N] = p.a, p.beta, p.gamma, p.n
         # loading branch b = β + γ > 0: z = r·tanh(k·s + atanh(z/r))
-        self._r_load = math.sqrt(p.a / (p.beta + p.gamma))
-        self._k_load = math.sqrt(p.a * (p.beta + p.gamma))
-        self._k0, self._k1, self._x0 = p.k0, p.k1, p.x0
-        self._tau_d = self.driver.time_constant_s
-        self._decay_h = -1.0
-        self._ed = 0.0
+        c[K_R_LOAD] = math.sqrt(p.a / (p.beta + p.gamma))
+        c[K_K_LOAD] = math.sqrt(p.a * (p.beta + p.gamma))
+        c[K_K0], c[K_K1], c[K_X0] = p.k0, p.k1, p.x0
+        c[K_EXACT] = 1.0 if p.n == 2.0 else 0.0
+        c[K_ALPHA_A], c[K_ALPHA_B], c[K_ALPHA_C], c[K_ALPHA_D] = p.alpha_a, p.alpha_b, p.alpha_c, p.alpha_d
+        c[K_C0_A], c[K_C0_B], c[K_C0_C], c[K_C0_D] = p.c0_a, p.c0_b, p.c0_c, p.c0_d
+        c[K_C1_A], c[K_C1_B] = p.c1_a, p.c1_b
+        c[K_TAU_D], c[K_GAIN], c[K_I_MAX] = d.time_constant_s, d.gain_a_per_v, d.max_current_a
+        c[K_L0], c[K_LS], c[K_I_SAT], c[K_R_COIL] = (d.inductance_h, d.saturable_inductance_h,
+                                                     d.saturation_current_a, d.resistance_ohm)
+        self.const = c
+        self.state = np.zeros(N_STATE)
         self.reset()
 
     # ----------------------------------------------------------------- state
     def reset(self) -> None:
         """At rest: no hysteretic force, no current, internal stroke zero."""
-        self.z = 0.0
-        self.u = 0.0
-        self.current = 0.0
-        self.driver_current = 0.0
-        self.command_v = 0.0
-        self._i_cmd = 0.0
-        self._i_refreshed = -1.0
-        self._refresh()
+        s = self.state
+        s[:] = 0.0
+        s[I_REFRESHED] = -1.0
+        s[DECAY_H] = -1.0
+        damper_refresh(s, self.const)
 
-    def get_state(self) -> tuple:
-        """The complete state (internal variables, currents, command), for :meth:`set_state`."""
-        return (self.z, self.u, self.current, self.driver_current, self.command_v, self._i_cmd,
-                self.alpha, self.c0, self.c1, self._den, self._tau_c, self._i_refreshed)
+    def bind_state(self, row: np.ndarray) -> None:
+        """Keep the state in ``row`` from now on (a row of a frame's state matrix), values kept.
 
-    def set_state(self, state: tuple) -> None:
+        Parameters
+        ----------
+        row : ndarray, shape (N_STATE,)
+            A writable view the state is copied into and then lives in.
+        """
+        row[:] = self.state
+        self.state = row
+
+    def get_state(self) -> np.ndarray:
+        """A copy of the complete state, for :meth:`set_state`."""
+        return self.state.copy()
+
+    def set_state(self, state: np.ndarray) -> None:
         """Restore a state saved by :meth:`get_state`."""
-        (self.z, self.u, self.current, self.driver_current, self.command_v, self._i_cmd,
-         self.alpha, self.c0, self.c1, self._den, self._tau_c, self._i_refreshed) = state
+        self.state[:] = state
 
-    def _refresh(self) -> None:
-        """Current-dependent parameters at the present coil current (skipped if it has not moved)."""
-        i = abs(self.current)
-        if abs(i - self._i_refreshed) <= 1e-9:
-            return
-        self._i_refreshed = i
-        p, d = self.params, self.driver
-        exp = math.exp
-        self.alpha = p.alpha_a * exp(p.alpha_b * i) + p.alpha_c * exp(p.alpha_d * i)
-        self.c0 = p.c0_a * exp(p.c0_b * i) + p.c0_c * exp(p.c0_d * i)
-        self.c1 = p.c1_a * math.sqrt(i) + p.c1_b
-        self._den = self.c0 + self.c1
-        r = i / d.saturation_current_a
-        self._tau_c = (d.inductance_h + d.saturable_inductance_h / (1.0 + r * r)) / d.resistance_ohm
+    def refresh(self) -> None:
+        """Recompute α, c0, c1 and the coil time constant after :attr:`current` was set by hand."""
+        damper_refresh(self.state, self.const)
 
     def set_command(self, volts: float) -> None:
         """Hold a command on the current driver, V (its output is limited to ±max current)."""
-        d = self.driver
-        i_cmd = volts * d.gain_a_per_v
-        if i_cmd > d.max_current_a:
-            i_cmd = d.max_current_a
-        elif i_cmd < -d.max_current_a:
-            i_cmd = -d.max_current_a
-        self.command_v = float(volts)
-        self._i_cmd = i_cmd
+        s, c = self.state, self.const
+        i_cmd = volts * c[K_GAIN]
+        if i_cmd > c[K_I_MAX]:
+            i_cmd = c[K_I_MAX]
+        elif i_cmd < -c[K_I_MAX]:
+            i_cmd = -c[K_I_MAX]
+        s[COMMAND_V] = volts
+        s[I_CMD] = i_cmd
 
     # ----------------------------------------------------------------- model
     def force(self, x: float, v: float) -> float:
         """Damper force for stroke ``x`` (m) and velocity ``v`` (m/s) in the current state, N."""
-        return (self.c1 * (self.alpha * self.z + self.c0 * v + self._k0 * self.u) / self._den
-                + self._k1 * (x - self._x0))
+        return damper_force(self.state, self.const, x, v)
 
     def advance(self, v0: float, v1: float, h: float) -> None:
         """Move ``z``, ``u`` and the currents over a step of ``h`` seconds.
@@ -421,57 +546,12 @@ class MRDamper:
         h : float
             Step, s.
         """
-        vbar = 0.5 * (v0 + v1)
-        a, beta, gamma = self._a, self._beta, self._gamma
-        alpha, den, c1, k0 = self.alpha, self._den, self.c1, self._k0
-        z0, u0 = self.z, self.u
-        du_p = h * (c1 * vbar - alpha * z0 - k0 * u0) / den
-        if self._exact:
-            r, k = self._r_load, self._k_load
-            if z0 * du_p >= 0.0:                       # loading branch, inlined
-                q = z0 / r
-                q = _EDGE if q > _EDGE else (-_EDGE if q < -_EDGE else q)
-                z_p = r * math.tanh(k * du_p + math.atanh(q))
-            else:
-                z_p = bouc_wen_increment(z0, du_p, a, beta, gamma)
-            du = h * (c1 * vbar - alpha * 0.5 * (z0 + z_p) - k0 * (u0 + 0.5 * du_p)) / den
-            if z0 * du >= 0.0:
-                q = z0 / r
-                q = _EDGE if q > _EDGE else (-_EDGE if q < -_EDGE else q)
-                self.z = r * math.tanh(k * du + math.atanh(q))
-            else:
-                self.z = bouc_wen_increment(z0, du, a, beta, gamma)
-        else:
-            z_p = _bouc_wen_rk4(z0, du_p, self.params)
-            du = h * (c1 * vbar - alpha * 0.5 * (z0 + z_p) - k0 * (u0 + 0.5 * du_p)) / den
-            self.z = _bouc_wen_rk4(z0, du, self.params)
-        self.u = u0 + du
-        u = self._i_cmd
-        if self.current != u or self.driver_current != u:
-            self._advance_current(h)
-            self._refresh()
-
-    def _advance_current(self, h: float) -> None:
-        """Exact update of the two lags in series with the command held (coil τ frozen)."""
-        if h != self._decay_h:
-            self._decay_h = h
-            self._ed = math.exp(-h / self._tau_d)
-        td, tc, ed = self._tau_d, self._tau_c, self._ed
-        u = self._i_cmd
-        p0, i0 = self.driver_current, self.current
-        if abs(p0 - u) < 1e-12 and abs(i0 - u) < 1e-12:
-            self.driver_current = self.current = u      # settled
-            return
-        ec = math.exp(-h / tc)
-        self.driver_current = u + (p0 - u) * ed
-        if abs(td - tc) > 1e-9 * td:
-            self.current = u + (i0 - u) * ec + (p0 - u) * td / (td - tc) * (ed - ec)
-        else:
-            self.current = u + (i0 - u) * ec + (p0 - u) * (h / td) * ec
+        damper_advance(self.state, self.const, v0, v1, h)
 
     def internal_velocity(self, v: float) -> float:
         """``ẏ`` for a stroke velocity ``v`` in the current state, m/s."""
-        return (self.alpha * self.z + self.c0 * v + self._k0 * self.u) / self._den
+        s = self.state
+        return (s[ALPHA] * s[Z] + s[C0] * v + self.const[K_K0] * s[U]) / s[DEN]
 
 
 def simulate_prescribed(damper: MRDamper, t: np.ndarray, x: np.ndarray, v: np.ndarray,

@@ -100,9 +100,10 @@ law on exact measurements — integrated in Python at a quarter of the loop
 step; the uncontrolled structure (dampers removed) gives the denominators of
 J1–J3 and J5–J7 (:func:`evaluation_criteria`).
 
-The MR damper (:mod:`vlab.devices.mr_damper`) is integrated in Python at
-every physics substep and applied to MuJoCo as a generalised force: the
-specimen steps MuJoCo one substep at a time (:class:`DamperSpecimen`).
+The MR damper (:mod:`vlab.devices.mr_damper`) is integrated at every physics
+substep and applied to MuJoCo as a generalised force: the specimen steps
+MuJoCo one substep at a time, all substeps of a control step in one compiled
+call (:class:`DamperSpecimen`, :mod:`vlab.devices.damper_frame`).
 MuJoCo uses its semi-implicit Euler integrator here: its implicit
 integrators approximate the velocity derivative of multi-joint tendon
 dampers (used for the DBF's coupled damping matrix) and do not conserve
@@ -124,7 +125,9 @@ from vlab.controllers.mimo import BoundController, MimoPlantModel, is_mimo, name
 from vlab.controllers.mimo_model_based import DiagonalModelBased, MimoModelBased
 from vlab.devices.damper_control import (DAMPER_LAWS, AccelerationPrefilter, ControlledStructure,
                                          design_lqg_regulator, make_damper_law)
-from vlab.devices.mr_damper import CurrentDriver, MRDamper, SpencerParameters
+from vlab import jit
+from vlab.devices.damper_frame import frame_forces, frame_kinematics, frame_substeps
+from vlab.devices.mr_damper import N_STATE, CurrentDriver, MRDamper, SpencerParameters
 from vlab.errors import InputError
 from vlab.hybrid.integrators import make_integrator
 from vlab.hybrid.multi_actuator_partition import MultiActuatorPartition
@@ -827,7 +830,7 @@ def evaluation_criteria(x: np.ndarray, acc: np.ndarray, force: np.ndarray, x_unc
 # ----------------------------------------------------------------------------------------
 # the specimen with dampers
 class DamperSpecimen(Specimen):
-    """The DBF in MuJoCo with its MR dampers integrated in Python at every physics substep.
+    """The DBF in MuJoCo with its MR dampers integrated at every physics substep (compiled).
 
     Each substep: the damper forces from the present strokes, velocities and
     damper states are applied as generalised forces (on the bracing DOF and,
@@ -872,6 +875,20 @@ class DamperSpecimen(Specimen):
             npd = len(self.prescribed)
             self.path = np.zeros((4, npd))
         self._vel_before = np.zeros(nd)
+        # the arrays of the compiled substep loop (vlab.devices.damper_frame)
+        self._states = np.zeros((nd, N_STATE))
+        for j, dmp in enumerate(self.dampers):
+            dmp.bind_state(self._states[j])
+        self._consts = np.array([dmp.const for dmp in self.dampers]).reshape(nd, -1)
+        self._up = np.array([u for u, _ in self.attach], dtype=np.int64)
+        self._lo = np.array([lo for _, lo in self.attach], dtype=np.int64)
+        if self.prescribed is None:
+            self._presc, self._kp, self._kv = (np.zeros(0, np.int64), np.zeros((self.nsub, 4)),
+                                               np.zeros((self.nsub, 4)))
+            self.path = np.zeros((4, 0))
+        else:
+            self._presc, self._kp, self._kv = np.array(self.prescribed, np.int64), self._hp, self._hv
+        self._m, self._d = jit.address(self.model), jit.address(self.data)
 
     def reset(self) -> None:
         """At rest, dampers at rest."""
@@ -885,48 +902,25 @@ class DamperSpecimen(Specimen):
         path[0], path[1], path[2], path[3] = x0, v0, x1, v1
 
     def _kinematics(self) -> None:
-        qp, qv = self.qpos, self.qvel
-        for j, (up, lo) in enumerate(self.attach):
-            if lo >= 0:
-                self.damper_stroke[j] = qp[up] - qp[lo]
-                self.damper_velocity[j] = qv[up] - qv[lo]
-            else:
-                self.damper_stroke[j] = qp[up]
-                self.damper_velocity[j] = qv[up]
+        frame_kinematics(self.qpos, self.qvel, self._up, self._lo, self.damper_stroke,
+                         self.damper_velocity)
 
     def apply_damper_forces(self) -> None:
         """Damper forces of the present state into ``qfrc_applied``."""
-        self._kinematics()
-        q = self.qfrc
-        q[:] = 0.0
-        for j, (up, lo) in enumerate(self.attach):
-            f = self.dampers[j].force(self.damper_stroke[j], self.damper_velocity[j])
-            self.damper_force[j] = f
-            q[up] -= f
-            if lo >= 0:
-                q[lo] += f
+        frame_forces(self.qpos, self.qvel, self.qfrc, self._up, self._lo, self._states,
+                     self._consts, self.damper_stroke, self.damper_velocity, self.damper_force)
 
     def advance(self) -> None:
-        """One control step of substeps: dampers, MuJoCo, dampers' internal states."""
-        m, d = self.model, self.data
+        """One control step of substeps: dampers, MuJoCo, dampers' internal states.
+
+        All substeps run in one compiled call (:func:`vlab.devices.damper_frame.frame_substeps`).
+        """
+        d = self.data
         before = self._warning[self._badqacc].number
-        h = self.h
-        vb = self._vel_before
-        presc = self.prescribed
-        for k in range(self.nsub):
-            self.apply_damper_forces()
-            vb[:] = self.damper_velocity
-            mujoco.mj_step(m, d)
-            if presc is not None:
-                cp, cv, path = self._hp[k], self._hv[k], self.path
-                dtc = h * self.nsub
-                for i, dof in enumerate(presc):
-                    x0, v0, x1, v1 = path[0, i], path[1, i], path[2, i], path[3, i]
-                    self.qpos[dof] = cp[0] * x0 + cp[1] * dtc * v0 + cp[2] * x1 + cp[3] * dtc * v1
-                    self.qvel[dof] = (cv[0] * x0 + cv[1] * dtc * v0 + cv[2] * x1 + cv[3] * dtc * v1) / dtc
-            self._kinematics()
-            for j, dmp in enumerate(self.dampers):
-                dmp.advance(vb[j], self.damper_velocity[j], h)
+        frame_substeps(self._m, self._d, self.nsub, self.h, self.qpos, self.qvel, self.qfrc,
+                       self._up, self._lo, self._states, self._consts, self.damper_stroke,
+                       self.damper_velocity, self.damper_force, self._vel_before, self._presc,
+                       self._kp, self._kv, self.path)
         if self._warning[self._badqacc].number != before or not math.isfinite(d.qpos[0] + d.qvel[0]):
             raise DivergenceError(f"MuJoCo reported an unstable simulation at t={d.time:.3f} s")
 
