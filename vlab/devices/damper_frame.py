@@ -21,9 +21,10 @@ from __future__ import annotations
 import numpy as np
 
 from vlab.devices.mr_damper import damper_advance, damper_force
+from vlab.jit import matvec as _matvec
 from vlab.jit import mj_step, njit
 
-__all__ = ["frame_kinematics", "frame_forces", "frame_substeps"]
+__all__ = ["frame_kinematics", "frame_forces", "frame_substeps", "linear_frame_substeps"]
 
 
 @njit
@@ -117,3 +118,85 @@ def frame_substeps(m, d, nsub: int, h: float, qpos: np.ndarray, qvel: np.ndarray
         frame_kinematics(qpos, qvel, up, lo, stroke, velocity)
         for j in range(up.size):
             damper_advance(states[j], consts[j], velocity_before[j], velocity[j], h)
+
+
+@njit
+def linear_frame_substeps(z: np.ndarray, phi: np.ndarray, g0: np.ndarray, g1: np.ndarray,
+                          sx: np.ndarray, sv: np.ndarray, states: np.ndarray, consts: np.ndarray,
+                          fd: np.ndarray, ga: float, gb: float, substeps: int, h: float,
+                          work: np.ndarray, saved: np.ndarray) -> None:
+    """One loop step of a *linear* structure with MR dampers, propagated exactly per substep.
+
+    The structure's state ``z = [x; v]`` is propagated over each substep by
+    first-order-hold propagators (``z ← Φ z + Γ0 u0 + Γ1 u1``, inputs
+    ``u = [ü_g; −F_d]``); the damper forces at the end of a substep come from a
+    predictor–corrector: predict with the forces held, advance the dampers on
+    the predicted stroke velocities, correct with the end forces, and
+    re-advance the dampers (from their saved states) on the corrected path.
+
+    Parameters
+    ----------
+    z : ndarray, shape (2·n_dof,)
+        State, updated in place.
+    phi, g0, g1 : ndarray
+        Propagators of one substep (:func:`vlab.hybrid.reference.foh_propagators`).
+    sx, sv : ndarray, shape (n_dampers, 2·n_dof)
+        Damper strokes and stroke velocities from the state.
+    states, consts : ndarray, shape (n_dampers, ·)
+        The dampers' states (updated) and constants.
+    fd : ndarray, shape (n_dampers,)
+        Damper forces F_d at the start (in) and at the end of the step (out), N.
+    ga, gb : float
+        Ground acceleration at the start and end of the loop step, m/s².
+    substeps : int
+        Substeps per loop step.
+    h : float
+        Substep, s.
+    work : ndarray, shape (8, max(2·n_dof, 1 + n_dampers))
+        Scratch.
+    saved : ndarray, shape (n_dampers, N_STATE)
+        Scratch for the dampers' states.
+    """
+    nz, nd = z.shape[0], fd.shape[0]
+    u0, u1, free, z_pred = work[0, :1 + nd], work[1, :1 + nd], work[2, :nz], work[3, :nz]
+    v_start, v_end, tmp, f_end = work[4, :nd], work[5, :nd], work[6, :nz], work[7, :nd]
+    for s in range(substeps):
+        _matvec(sv, z, v_start)
+        u0[0] = ga + (gb - ga) * s / substeps
+        u1[0] = ga + (gb - ga) * (s + 1) / substeps
+        for j in range(nd):
+            u0[1 + j] = -fd[j]
+            u1[1 + j] = -fd[j]
+        _matvec(phi, z, free)
+        _matvec(g0, u0, tmp)
+        for i in range(nz):
+            free[i] += tmp[i]
+        _matvec(g1, u1, tmp)
+        for i in range(nz):
+            z_pred[i] = free[i] + tmp[i]
+        _matvec(sv, z_pred, v_end)
+        for j in range(nd):
+            saved[j] = states[j]
+            damper_advance(states[j], consts[j], v_start[j], v_end[j], h)
+        _damper_forces(sx, sv, z_pred, states, consts, f_end)
+        for j in range(nd):
+            u1[1 + j] = -f_end[j]
+        _matvec(g1, u1, tmp)
+        for i in range(nz):
+            z[i] = free[i] + tmp[i]
+        _matvec(sv, z, v_end)
+        for j in range(nd):
+            states[j] = saved[j]
+            damper_advance(states[j], consts[j], v_start[j], v_end[j], h)
+        _damper_forces(sx, sv, z, states, consts, fd)
+
+
+@njit
+def _damper_forces(sx, sv, z, states, consts, out) -> None:
+    for j in range(out.shape[0]):
+        x = 0.0
+        v = 0.0
+        for i in range(z.shape[0]):
+            x += sx[j, i] * z[i]
+            v += sv[j, i] * z[i]
+        out[j] = damper_force(states[j], consts[j], x, v)

@@ -126,7 +126,8 @@ from vlab.controllers.mimo_model_based import DiagonalModelBased, MimoModelBased
 from vlab.devices.damper_control import (DAMPER_LAWS, AccelerationPrefilter, ControlledStructure,
                                          design_lqg_regulator, make_damper_law)
 from vlab import jit
-from vlab.devices.damper_frame import frame_forces, frame_kinematics, frame_substeps
+from vlab.devices.damper_frame import (frame_forces, frame_kinematics, frame_substeps,
+                                       linear_frame_substeps)
 from vlab.devices.mr_damper import N_STATE, CurrentDriver, MRDamper, SpencerParameters
 from vlab.errors import InputError
 from vlab.hybrid.integrators import make_integrator
@@ -1648,21 +1649,20 @@ def simulate_reference(lab: LehighLab, p: ParamSet, ground_acc: np.ndarray, dt: 
     out_i = np.zeros((n + 1, nd))
     out_c = np.zeros((n + 1, nd))
     fd = np.zeros(nd)            # damper forces F_d
-    u0 = np.zeros(1 + nd)
-    u1 = np.zeros(1 + nd)
     volts = np.zeros(nd)
     cur = np.zeros(nd)
     acc_rows = (minv @ np.hstack([-w.K, -w.C]))[:nf]
     acc_f = (minv @ w.gamma)[:nf]
     ctrl = np.zeros(nd)
-    f_end = np.zeros(nd)
-    saved = [None] * nd
-
-    def forces(zz, out):
-        xs, vs = sx @ zz, sv @ zz
-        for j in range(nd):
-            out[j] = dampers[j].force(xs[j], vs[j])
-        return vs
+    # the dampers' states as rows of one matrix, for the compiled substeps
+    states = np.zeros((nd, N_STATE))
+    for j, dmp in enumerate(dampers):
+        dmp.bind_state(states[j])
+    consts = np.array([dmp.const for dmp in dampers]).reshape(nd, -1)
+    sx, sv = np.ascontiguousarray(sx), np.ascontiguousarray(sv)
+    phi, g0, g1 = (np.ascontiguousarray(m) for m in (phi, g0, g1))
+    work = np.zeros((8, max(2 * ndof, 1 + nd)))
+    saved = np.zeros((nd, N_STATE))
 
     for k in range(n + 1):
         np.negative(fd, out=ctrl)
@@ -1678,27 +1678,8 @@ def simulate_reference(lab: LehighLab, p: ParamSet, ground_acc: np.ndarray, dt: 
         for j, dmp in enumerate(dampers):
             dmp.set_command(volts[j])
         out_c[k] = volts
-        ga, gb = ground_acc[k], ground_acc[k + 1]
-        for s in range(substeps):
-            v_start = sv @ z
-            u0[0] = ga + (gb - ga) * s / substeps
-            u0[1:] = -fd
-            u1[0] = ga + (gb - ga) * (s + 1) / substeps
-            u1[1:] = -fd
-            free = phi @ z + g0 @ u0
-            z_pred = free + g1 @ u1
-            v_pred = sv @ z_pred
-            for j in range(nd):
-                saved[j] = dampers[j].get_state()
-                dampers[j].advance(v_start[j], v_pred[j], h)
-            forces(z_pred, f_end)
-            u1[1:] = -f_end
-            z = free + g1 @ u1
-            v_new = sv @ z
-            for j in range(nd):
-                dampers[j].set_state(saved[j])
-                dampers[j].advance(v_start[j], v_new[j], h)
-            forces(z, fd)
+        linear_frame_substeps(z, phi, g0, g1, sx, sv, states, consts, fd, float(ground_acc[k]),
+                              float(ground_acc[k + 1]), substeps, h, work, saved)
     return {"x": out_x, "v": out_v, "abs_acc": out_a, "damper_force": out_f, "current": out_i,
             "command": out_c}
 

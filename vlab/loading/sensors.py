@@ -14,6 +14,38 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vlab.jit import njit
+
+
+@njit
+def read_channels(sensordata: np.ndarray, index: np.ndarray, scale: np.ndarray,
+                  resolution: np.ndarray, noise: np.ndarray, n: int, true: np.ndarray,
+                  values: np.ndarray) -> None:
+    """The measurement path of every channel: scale, add noise, quantise (a kernel).
+
+    Parameters
+    ----------
+    sensordata : ndarray
+        MuJoCo's ``data.sensordata``.
+    index, scale, resolution : ndarray
+        Per channel: position in ``sensordata``, factor to the channel unit,
+        quantisation step (0: none).
+    noise : ndarray, shape (n_steps + 1, n_channels)
+        The run's noise samples, channel unit.
+    n : int
+        The step (row of ``noise``).
+    true, values : ndarray
+        Filled with the exact and the measured value of each channel.
+    """
+    for i in range(index.size):
+        v = sensordata[index[i]] * scale[i]
+        true[i] = v
+        v += noise[n, i]
+        q = resolution[i]
+        if q > 0.0:
+            v = q * math.floor(v / q + 0.5)
+        values[i] = v
+
 
 @dataclass(frozen=True)
 class Sensor:
@@ -64,12 +96,12 @@ class SensorArray:
         self.sensors = tuple(sensors)
         self.names = [s.name for s in self.sensors]
         self._sd = specimen.sensordata
-        self._idx = [specimen.sensor_index(s.mujoco_sensor) + s.component for s in self.sensors]
-        self._scale = [s.scale for s in self.sensors]
-        self._res = [0.0 if ideal else s.resolution for s in self.sensors]
+        self._idx = np.array([specimen.sensor_index(s.mujoco_sensor) + s.component
+                              for s in self.sensors], dtype=np.int64)
+        self._scale = np.array([s.scale for s in self.sensors], dtype=float)
+        self._res = np.array([0.0 if ideal else s.resolution for s in self.sensors], dtype=float)
         sig = np.array([0.0 if ideal else s.noise_rms for s in self.sensors])
         self._noise = rng.standard_normal((n_steps + 1, len(self.sensors))) * sig
-        self._channels = list(zip(self._idx, self._scale, self._res))
         self.values = np.zeros(len(self.sensors))
         self.true_values = np.zeros(len(self.sensors))
 
@@ -79,15 +111,6 @@ class SensorArray:
 
     def read(self, n: int) -> np.ndarray:
         """Read every channel at step ``n``; return :attr:`values` (also fills :attr:`true_values`)."""
-        sd, vals, true = self._sd, self.values, self.true_values
-        noise = self._noise[n]
-        i = 0
-        for j, k, q in self._channels:
-            v = sd[j] * k
-            true[i] = v
-            v += noise[i]
-            if q > 0.0:
-                v = q * math.floor(v / q + 0.5)
-            vals[i] = v
-            i += 1
-        return vals
+        read_channels(self._sd, self._idx, self._scale, self._res, self._noise, n,
+                      self.true_values, self.values)
+        return self.values
