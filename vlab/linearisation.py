@@ -1,0 +1,103 @@
+"""The linear model of a MuJoCo specimen at rest: its M, C and K on chosen joints.
+
+The reference simulation of a lab is assembled from the same specimen file as
+its physical half (PRODUCT.md, "Labs as data"): an edited joint stiffness, a
+tendon's damping or a body's mass changes both. :func:`linearise` reads them
+from the compiled model:
+
+* ``M`` — the joint-space inertia (``mj_fullM``) at the reference configuration;
+* ``K`` and ``C`` — minus the derivatives of the passive forces
+  (``qfrc_passive``: joint and tendon springs and dampers) with respect to the
+  joint positions and velocities, by central differences. On slide joints and
+  fixed tendons the springs and dampers are linear, so the differences are
+  exact to rounding (tests: a chained shear building against its closed-form
+  matrices); elsewhere they are the tangent to O(step²).
+
+The joints may be chained (each joint's position relative to its parent
+body, as in a shear building whose storeys stand on each other); ``transform``
+maps those joint coordinates ``q`` to the structure's DOFs ``x = T q`` (for a
+chain, ``T`` is lower triangular of ones), and the matrices are returned in
+``x``: ``T⁻ᵀ M T⁻¹`` and likewise.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from vlab.errors import InputError
+
+__all__ = ["linearise", "chain_transform"]
+
+
+def chain_transform(n: int) -> np.ndarray:
+    """``T`` of a chain of ``n`` joints: absolute DOF ``i`` is the sum of joints ``0 … i``.
+
+    Parameters
+    ----------
+    n : int
+        Joints in the chain, from the ground up.
+    """
+    return np.tril(np.ones((n, n)))
+
+
+def linearise(model: mujoco.MjModel, joints, transform: np.ndarray | None = None,
+              step: float = 1e-3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mass, damping and stiffness of the specimen on ``joints``, at rest.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The compiled specimen (other joints are held at their reference positions).
+    joints : sequence of str
+        Names of one-DOF joints (slide or hinge).
+    transform : ndarray, shape (n, n), optional
+        ``x = T q`` from the joint coordinates to the DOFs wanted (default: identity).
+    step : float
+        Central-difference step, in the joints' units (m or rad; m/s or rad/s).
+
+    Returns
+    -------
+    M, C, K : ndarray, shape (n, n)
+        kg, N·s/m and N/m for slide joints (in the DOFs of ``transform``).
+
+    Raises
+    ------
+    InputError
+        For a joint the model does not have, or one that is not a slide or hinge joint.
+    """
+    dofs = []
+    for name in joints:
+        j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if j < 0:
+            raise InputError(f"the specimen has no joint {name!r}")
+        if int(model.jnt_type[j]) not in (int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE)):
+            raise InputError(f"joint {name!r} is not a slide or hinge joint (one DOF)")
+        dofs.append((int(model.jnt_qposadr[j]), int(model.jnt_dofadr[j])))
+    data = mujoco.MjData(model)
+    mujoco.mj_resetData(model, data)
+    mujoco.mj_forward(model, data)
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+    dof_index = [d for _, d in dofs]
+    mass = full[np.ix_(dof_index, dof_index)]
+
+    def passive() -> np.ndarray:
+        mujoco.mj_forward(model, data)
+        return data.qfrc_passive[dof_index].copy()
+
+    n = len(dofs)
+    stiffness, damping = np.zeros((n, n)), np.zeros((n, n))
+    for col, (qadr, dadr) in enumerate(dofs):
+        for arr, index, out in ((data.qpos, qadr, stiffness), (data.qvel, dadr, damping)):
+            ref = arr[index]
+            arr[index] = ref + step
+            plus = passive()
+            arr[index] = ref - step
+            minus = passive()
+            arr[index] = ref
+            out[:, col] = -(plus - minus) / (2.0 * step)
+    if transform is not None:
+        t_inv = np.linalg.inv(np.asarray(transform, float))
+        mass, damping, stiffness = (t_inv.T @ a @ t_inv for a in (mass, damping, stiffness))
+    return tuple(0.5 * (a + a.T) for a in (mass, damping, stiffness))
