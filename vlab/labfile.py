@@ -127,15 +127,16 @@ def flatten_parameters(path: Path, table: dict, prefix: str = "") -> dict[str, A
 
 
 def _parse_param(path: Path, param: Param, value: Any) -> Any:
-    table, _, key = param.key.rpartition(".")
+    group, _, key = param.key.rpartition(".")
+    table = f"parameters.{group}" if group else "parameters"
     if isinstance(value, (list, dict)) or (param.kind is not bool and isinstance(value, bool)):
-        raise _fail(path, f"[parameters.{table}] {key} = {value!r}: expected "
+        raise _fail(path, f"[{table}] {key} = {value!r}: expected "
                           f"{'true or false' if param.kind is bool else param.kind.__name__} "
                           f"({param.unit})")
     try:
         return param.parse(value)
     except InputError as exc:
-        raise _fail(path, f"[parameters.{table}] {key}: {exc}") from None
+        raise _fail(path, f"[{table}] {key}: {exc}") from None
 
 
 def load_lab_file(path: str | Path):
@@ -288,8 +289,9 @@ def init_lab(preset_id: str, out_dir: str | Path) -> list[Path]:
         if q.key.startswith("specimen."):
             continue
         groups.setdefault(q.key.rpartition(".")[0], []).append(q)
-    for group, qs in groups.items():
-        lines += ["", f"[parameters.{group}]"]
+    # ungrouped keys (e.g. vrths-benchmark's ``case``) in [parameters] itself, before its subtables
+    for group, qs in sorted(groups.items(), key=lambda item: item[0] != ""):
+        lines += ["", f"[parameters.{group}]" if group else "[parameters]"]
         for q in qs:
             note = f"{q.unit}; {q.meaning}" if q.unit != "-" else q.meaning
             if q.choices:

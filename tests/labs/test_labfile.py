@@ -151,3 +151,56 @@ def test_edited_timestep_is_reported_not_overridden(tmp_path, capsys):
     assert main(["rehearse", str(paths[0]), "--duration", "0.1"]) == 2
     err = capsys.readouterr().err
     assert "timestep=0.0001" in err and "loop.dt_physics_s=0.0001" in err
+
+
+def _exact_linear(M, C, K, iota, ground, dt):
+    """Relative displacements of M ü + C u̇ + K u = −M ι ü_g (scipy's lsim, first-order hold)."""
+    n = M.shape[0]
+    Minv = np.linalg.inv(M)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ C]])
+    B = np.concatenate([np.zeros(n), -np.asarray(iota, float)])[:, None]
+    Cout = np.hstack([np.eye(n), np.zeros((n, n))])
+    t = dt * np.arange(len(ground))
+    return signal.lsim((A, B, Cout, np.zeros((n, 1))), ground, t)[1]
+
+
+def test_doubled_specimen_stiffness_in_the_copied_vrths_mjcf(tmp_path):
+    """vrths-benchmark: the reference is assembled from the specimen file, as the physical half."""
+    from vlab.labs import vrths_benchmark as vb
+    from vlab.params import ParamSet
+    paths = init_lab("vrths-benchmark", tmp_path / "vrths")
+    text = paths[1].read_text()
+    edited, count = re.subn(r'(<joint name="specimen"[^>]*stiffness=")1190000(")', r"\g<1>2380000\2",
+                            text)
+    assert count == 1
+    paths[1].write_text(edited)
+    res = rehearse(str(paths[0]), duration=4.0, seed=3, ideal=True)
+    rec = res.record
+    dt = res.report["timing"]["dt_control_s"]
+    ground = np.concatenate([[0.0], rec["ground_acc"]])
+    whole = vb.whole_structure(ParamSet(vb.PARAMS))       # the shipped benchmark structure …
+    K = np.array(whole.K, float)
+    K[0, 0] += 1190e3                                       # … with the edit: k_e doubled
+    exact = _exact_linear(np.asarray(whole.M, float), np.asarray(whole.C, float), K,
+                          np.asarray(whole.iota, float), ground, dt)
+    errors = {}
+    for i in range(3):
+        want = exact[1:, i]
+        for half in ("hybrid", "reference"):
+            got = rec[f"{half}.floor{i + 1}.disp"]
+            errors[(half, i + 1)] = 100 * np.sqrt(np.mean((got - want) ** 2)) / np.max(np.abs(want))
+    print({f"{h}.floor{i}": round(e, 4) for (h, i), e in errors.items()})
+    assert max(errors.values()) < 1.0
+    assert rec["specimen.stiffness"][0] == pytest.approx(2380e3, rel=1e-12)
+
+
+@pytest.mark.parametrize("preset", ["jhu-4story", "ub-3story", "vrths-benchmark",
+                                    "berkeley-insulator", "lehigh-3story", "lehigh-9story"])
+def test_init_lab_of_every_preset_reads_back_as_its_defaults(tmp_path, preset):
+    """Ungrouped parameters (vrths' ``case``, ub's ``alpha_m``) go in [parameters] itself."""
+    from vlab.labs import get_preset
+    paths = init_lab(preset, tmp_path / "lab")
+    lab = load_lab_file(paths[0])
+    got = {q.key: q.default for q in lab.params if not q.key.startswith("specimen.")}
+    want = {q.key: q.default for q in get_preset(preset).params if not q.key.startswith("specimen.")}
+    assert got == want

@@ -81,6 +81,7 @@ from vlab.hybrid.benchmark_partition import DisplacementInterfacePartition, spli
 from vlab.hybrid.integrators import make_integrator
 from vlab.hybrid.reference import simulate_linear
 from vlab.hybrid.structure import LinearStructure
+from vlab.linearisation import linearise
 from vlab.loading.hydraulics import HydraulicActuatorSpec
 from vlab.loading.interlocks import ActuatorInterlocks
 from vlab.loading.sensors import Sensor, SensorArray
@@ -557,6 +558,7 @@ class ServoHydraulicSetup:
         self.plant = pp
         self.spec = _hydraulic_spec(p, pp)
         self.specimen = Specimen(build_physical(p, False, pp), dt, dtp)
+        self.m_e, self.c_e, self.k_e = built_specimen(self.specimen.model)
         bits = int(p["daq.bits"])
         stroke, fcap = p["actuator.stroke"], self.spec.force_capacity_n
         sensors = (Sensor("actuator.lvdt", "lvdt", unit="m", noise_rms=p["sensors.lvdt_noise"],
@@ -722,7 +724,7 @@ class InstabilityMonitor:
 _LOADING_COLUMNS = ["actuator.target", "actuator.command", "actuator.measured",
                     "actuator.force_measured", "actuator.valve_v", "actuator.stroke",
                     "actuator.velocity", "actuator.force", "interface.spurious_energy",
-                    "specimen.stiffness", "specimen.damping"]
+                    "specimen.stiffness", "specimen.damping", "specimen.mass"]
 
 
 class ServoHydraulicLoading(WritesColumns):
@@ -810,7 +812,7 @@ class ServoHydraulicLoading(WritesColumns):
         i = s.i_act
         vals = (self.target, self.x_c, s.x_meas, s.f_meas, s.u, d.actuator_length[i],
                 d.actuator_velocity[i], d.actuator_force[i], self.monitor.spurious,
-                s.plant.k_e, s.plant.c_e)
+                s.k_e, s.c_e, s.m_e)
         for j, x in zip(self._cols, vals):
             row[j] = x
 
@@ -857,6 +859,7 @@ class DelayedActuatorLoading(WritesColumns):
         self.dt = dt
         # the imposed motion overwrites the state every step: one physics step suffices
         self.specimen = Specimen(build_physical(p, True, pp), dt, dt)
+        self.m_e, self.c_e, self.k_e = built_specimen(self.specimen.model)
         self._m, self._d = self.specimen.model, self.specimen.data
         self.compensator = compensator
         self.monitor = monitor
@@ -956,7 +959,7 @@ class DelayedActuatorLoading(WritesColumns):
         """
         es = self.monitor.spurious if self.monitor is not None else 0.0
         vals = (self.target, self.x_c, self.x_meas, self.f_meas, 0.0, self.x, self.v, self.f, es,
-                self.plant.k_e, self.plant.c_e)
+                self.k_e, self.c_e, self.m_e)
         for j, x in zip(self._cols, vals):
             row[j] = x
 
@@ -1179,26 +1182,44 @@ def assemble(p: ParamSet, ground_acc: np.ndarray, compensator: Compensator, idea
     return partition, loading, info
 
 
-def tested_structure(p: ParamSet, k_e: float | None = None, c_e: float | None = None
-                     ) -> LinearStructure:
+def built_specimen(model: mujoco.MjModel) -> tuple[float, float, float]:
+    """Mass (kg), damping (N·s/m) and stiffness (N/m) of the specimen as built.
+
+    Read from the compiled physical half (the specimen file with the
+    parameters' edits and, under uncertainty, the drawn plant): the joint-space
+    mass, damping and stiffness of joint ``specimen``
+    (:func:`vlab.linearisation.linearise`; the oil column is an actuator, not
+    part of the specimen).
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+    """
+    m, c, k = linearise(model, ["specimen"])
+    return float(m[0, 0]), float(c[0, 0]), float(k[0, 0])
+
+
+def tested_structure(p: ParamSet, k_e: float | None = None, c_e: float | None = None,
+                     m_e: float | None = None) -> LinearStructure:
     """The structure a run actually tests: the numerical part plus the specimen built.
 
     ``M_N, C_N, K_N`` (planned with the nominal specimen) with the physical
-    specimen's ``c_e, k_e`` added back at DOF 1 — the reference structure
+    specimen's ``m_e, c_e, k_e`` added back at DOF 1 — the reference structure
     itself when the specimen is nominal.
 
     Parameters
     ----------
     p : ParamSet
-    k_e, c_e : float, optional
-        The specimen's stiffness (N/m) and damping (N·s/m); nominal when omitted.
+    k_e, c_e, m_e : float, optional
+        The specimen's stiffness (N/m), damping (N·s/m) and mass (kg); nominal when omitted.
     """
     nom = nominal_plant(p)
     num = numerical_structure(p)
     k_e = nom.k_e if k_e is None else float(k_e)
     c_e = nom.c_e if c_e is None else float(c_e)
+    m_e = nom.m_e if m_e is None else float(m_e)
     M, C, K = (np.array(a, dtype=float) for a in (num.M, num.C, num.K))
-    M[DOF, DOF] += nom.m_e
+    M[DOF, DOF] += m_e
     C[DOF, DOF] += c_e
     K[DOF, DOF] += k_e
     return LinearStructure(M, C, K, num.iota, num.dof_names)
@@ -1229,8 +1250,8 @@ def outputs(p: ParamSet, record, ground_acc: np.ndarray) -> None:
         record.add(f"hybrid.floor{i}.disp", record[f"comp.floor{i}.rel_disp"])
         record.add(f"hybrid.floor{i}.abs_acc", record[f"comp.floor{i}.rel_acc"] + ag)
     dt, _ = loop_steps(p)
-    ke, ce = record["specimen.stiffness"], record["specimen.damping"]
-    structure = (tested_structure(p, ke[0], ce[0]) if len(ke) else whole_structure(p))
+    ke, ce, me = record["specimen.stiffness"], record["specimen.damping"], record["specimen.mass"]
+    structure = (tested_structure(p, ke[0], ce[0], me[0]) if len(ke) else whole_structure(p))
     x, _v, a_abs = simulate_linear(structure, ground_acc, dt)
     for prefix in ("reference", "reference_target"):
         for i in range(N_DOF):
