@@ -204,3 +204,33 @@ def test_init_lab_of_every_preset_reads_back_as_its_defaults(tmp_path, preset):
     got = {q.key: q.default for q in lab.params if not q.key.startswith("specimen.")}
     want = {q.key: q.default for q in get_preset(preset).params if not q.key.startswith("specimen.")}
     assert got == want
+
+
+@pytest.mark.slow
+def test_stiffer_bracing_in_the_copied_lehigh_mjcf_changes_both_halves(tmp_path):
+    """lehigh-3story: the DBF of the reference is linearised from the specimen file."""
+    from vlab.labs.lehigh_3story import LAB
+    from vlab.params import ParamSet
+    paths = init_lab("lehigh-3story", tmp_path / "l3")
+    text = paths[1].read_text()
+    edited, count = re.subn(r'(<fixed name="brace1_spring" stiffness=")48600000(")',
+                            r"\g<1>72900000\2", text)
+    assert count == 1
+    paths[1].write_text(edited)
+    lab = load_lab_file(paths[0])
+    p = ParamSet(lab.params)
+    shipped = LAB.whole(ParamSet(LAB.PARAMS)).K
+    dk = LAB.whole(p).K - shipped                 # the bracing couples floor 1 and its DOF
+    brace = LAB.case.n_floors                       # first bracing DOF after the floors
+    assert dk[0, 0] == pytest.approx(24.3e6, rel=1e-9)
+    assert dk[brace, brace] == pytest.approx(24.3e6, rel=1e-9)
+    assert dk[0, brace] == pytest.approx(-24.3e6, rel=1e-9)
+    assert np.abs(dk).sum() == pytest.approx(4 * 24.3e6, rel=1e-9)
+    over = {"damper.control": "passive-on", "substructure.integrator": "exact-linear"}
+    r = rehearse(str(paths[0]), ideal=True, duration=4, seed=2, overrides=over)
+    assert r.status == "completed"
+    for name in ("floor1.disp", "floor2.disp", "floor3.disp", "damper1.force"):
+        assert r.accuracy[name]["rms_error_pct"] < 0.5, name
+    ref = rehearse("lehigh-3story", ideal=True, duration=4, seed=2, overrides=over).record
+    d_ref = ref["reference.damper1.force"] - r.record["reference.damper1.force"]
+    assert np.sqrt(np.mean(d_ref ** 2)) > 0.01 * np.max(np.abs(ref["reference.damper1.force"]))

@@ -134,6 +134,7 @@ from vlab.hybrid.integrators import make_integrator
 from vlab.hybrid.multi_actuator_partition import MultiActuatorPartition
 from vlab.hybrid.reference import foh_propagators, simulate_linear
 from vlab.hybrid.structure import LinearStructure, modal_damping
+from vlab.linearisation import linearise
 from vlab.labs import lehigh_benchmark9 as benchmark9
 from vlab.loading.hydraulics import HydraulicActuatorSpec, ServoValve
 from vlab.loading.interlocks import ActuatorInterlocks, StoreyDriftInterlock
@@ -419,6 +420,24 @@ class LehighLab:
         c = modal_damping(m, k, p["dbf.damping_ratio"])
         return m, c, k
 
+    def specimen_matrices(self, p: ParamSet):
+        """M, C, K of the physical DBF as the specimen file says (floors, then bracing DOFs).
+
+        Linearised from the compiled specimen (:func:`vlab.linearisation.linearise`:
+        the joint-space mass, and the joints' and fixed tendons' springs and
+        dampers), so that an edit of the file changes the reference with the
+        physical half. For the shipped file it equals :meth:`dbf_matrices` to
+        rounding (tests).
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        model = self.build_physical(p, ideal=True).compile()
+        joints = ([f"floor{i}" for i in range(1, N_DBF_FLOORS + 1)]
+                  + [f"brace{fl}" for fl in self.case.damper_floors])
+        return linearise(model, joints)
+
     def brace_stiffness(self, p: ParamSet) -> np.ndarray:
         """Bracing stiffness of each damper's bracing, N/m."""
         allk = (p["dbf.brace1_stiffness"], p["dbf.brace2_stiffness"])
@@ -442,11 +461,18 @@ class LehighLab:
 
     def whole(self, p: ParamSet, mass_factor: float | None = None,
               k_frame: np.ndarray | None = None, k_brace: np.ndarray | None = None) -> WholeStructure:
-        """The whole structure (analytical + DBF), dampers removed."""
+        """The whole structure (analytical + DBF), dampers removed.
+
+        The DBF is the specimen file's (:meth:`specimen_matrices`) unless a frame
+        or bracing stiffness is given (a model the lab identified).
+        """
         nf, nd = self.case.n_floors, self.n_dampers
         n = nf + nd
         ma, ca, ka = self.analytical(p, mass_factor)
-        mp, cp, kp = self.dbf_matrices(p, k_frame, k_brace)
+        if k_frame is None and k_brace is None:
+            mp, cp, kp = self.specimen_matrices(p)
+        else:
+            mp, cp, kp = self.dbf_matrices(p, k_frame, k_brace)
         idx = list(range(N_DBF_FLOORS)) + [nf + j for j in range(nd)]
         mm, cc, kk = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
         mm[:nf, :nf], cc[:nf, :nf], kk[:nf, :nf] = ma, ca, ka
@@ -621,11 +647,11 @@ class LehighLab:
     # ------------------------------------------------------------- identification
     def identification(self, p: ParamSet) -> dict:
         """Frame stiffness, bracing stiffnesses and the MIMO servo model (cached per hardware)."""
-        return _identification(self, _hardware_items(p))
+        return _identification(self, _hardware_items(self, p))
 
     def servo_identification(self, p: ParamSet):
         """``(freq_hz, G_du (nf, 3, 3), coherence (nf, 3))`` identified on the set-up (cached)."""
-        return _servo_identification(self, _hardware_items(p), identification_damper_command(p))
+        return _servo_identification(self, _hardware_items(self, p), identification_damper_command(p))
 
     def plant_model(self, p: ParamSet) -> MimoPlantModel:
         """The identified model of the three actuators that a MIMO controller's ``reset`` gets."""
@@ -638,7 +664,7 @@ class LehighLab:
         name = p["damper.control"]
         reg = None
         if name in ("clipped-optimal", "overdriven-clipped-optimal"):
-            reg = _regulator(self, _hardware_items(p), name, p["damper.q_coc"] if
+            reg = _regulator(self, _hardware_items(self, p), name, p["damper.q_coc"] if
                              name == "clipped-optimal" else p["damper.q_odcoc"],
                              p["damper.design_model"], p["damper.design_ground_rms"],
                              p["damper.design_sensor_noise"],
@@ -1315,8 +1341,23 @@ def identification_damper_command(p: ParamSet) -> float:
     return p["damper.v_max"] if state == "on" else 0.0
 
 
-def _hardware_items(p: ParamSet) -> tuple:
-    return tuple(sorted((k, v) for k, v in p.values.items() if k.startswith(_HARDWARE_PREFIXES)))
+def _hardware_items(lab: LehighLab, p: ParamSet) -> tuple:
+    """The parameters the commissioning depends on, and the specimen file's content.
+
+    The file's digest (last item, ``"#specimen.digest"``) keys the cached
+    identifications and regulator designs: an edited specimen file is a new
+    specimen. :func:`_params_of` turns the items back into parameters.
+    """
+    items = tuple(sorted((k, v) for k, v in p.values.items()
+                         if k.startswith(_HARDWARE_PREFIXES) or k == "specimen.file"))
+    path = mjcf.specimen_file(p, f"{lab.case.id}.xml")
+    return items + (("#specimen.digest", mjcf.file_digest(path)),)
+
+
+def _params_of(lab: LehighLab, items: tuple, **more) -> ParamSet:
+    values = {k: v for k, v in items if not k.startswith("#")}
+    values.update(more)
+    return ParamSet(lab.PARAMS, values)
 
 
 def flexibility_test(lab: LehighLab, p: ParamSet, floor: int, amplitude_n: float = 300.0e3,
@@ -1491,7 +1532,7 @@ def bracing_stiffness_test(lab: LehighLab, p: ParamSet, duration_s: float = 6.0,
 
 @functools.lru_cache(maxsize=8)
 def _identification(lab: LehighLab, items: tuple) -> dict:
-    p = ParamSet(lab.PARAMS, dict(items))
+    p = _params_of(lab, items)
     frame = identify_frame_stiffness(lab, p)
     brace = bracing_stiffness_test(lab, p)
     summary = {
@@ -1564,7 +1605,7 @@ def servo_identification_run(lab: LehighLab, p: ParamSet, command_v: float | Non
 @functools.lru_cache(maxsize=8)
 def _servo_identification(lab: LehighLab, items: tuple, command_v: float):
     from vlab.identification import mimo_frf
-    p = ParamSet(lab.PARAMS, dict(items))
+    p = _params_of(lab, items)
     u, d, dt = servo_identification_run(lab, p, command_v)
     skip = int(round(1.0 / dt))
     nper = 1 << int(round(math.log2(2.0 / dt)))
@@ -1575,10 +1616,8 @@ def _servo_identification(lab: LehighLab, items: tuple, command_v: float):
 def _regulator(lab: LehighLab, items: tuple, law: str, q: float, design: str, ground_rms: float,
                sensor_noise: float, structure_model: str | None = None):
     # the regulator is designed on the whole structure: its analytical model is part of the key
-    values = dict(items)
-    if structure_model is not None:
-        values["structure.model"] = structure_model
-    p = ParamSet(lab.PARAMS, values)
+    extra = {} if structure_model is None else {"structure.model": structure_model}
+    p = _params_of(lab, items, **extra)
     dt, _ = lab.loop_steps(p)
     if design == "identified":
         ident = _identification(lab, items)
