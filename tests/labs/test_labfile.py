@@ -234,3 +234,23 @@ def test_stiffer_bracing_in_the_copied_lehigh_mjcf_changes_both_halves(tmp_path)
     ref = rehearse("lehigh-3story", ideal=True, duration=4, seed=2, overrides=over).record
     d_ref = ref["reference.damper1.force"] - r.record["reference.damper1.force"]
     assert np.sqrt(np.mean(d_ref ** 2)) > 0.01 * np.max(np.abs(ref["reference.damper1.force"]))
+
+
+@pytest.mark.slow
+def test_softer_insulator_in_the_copied_berkeley_mjcf_changes_both_halves(tmp_path):
+    """berkeley-insulator: the conventional-test rig (the reference) takes the specimen file's insulator."""
+    paths = init_lab("berkeley-insulator", tmp_path / "b")
+    text = paths[1].read_text()
+    # every hinge of the insulator 36 % softer: its fixed-base frequency falls by about 20 %
+    edited, count = re.subn(r'(<joint name="insulator_h\d" stiffness=")([0-9.e+]+)(")',
+                            lambda m: f"{m[1]}{0.64 * float(m[2])!r}{m[3]}", text)
+    assert count == 5
+    paths[1].write_text(edited)
+    shipped = rehearse("berkeley-insulator", ideal=True, duration=4, seed=1).report
+    r = rehearse(str(paths[0]), ideal=True, duration=4, seed=1)
+    f = r.report["insulator_frequency_hz"]
+    f0 = shipped["insulator_frequency_hz"]
+    assert f["rths"] == pytest.approx(f["cst"], rel=1e-3)          # both halves alike
+    assert 0.75 < f["rths"] / f0["rths"] < 0.85                      # and the edit is what moved
+    for name, acc in r.report["accuracy_vs_target_motion"].items():
+        assert acc["rms_error_pct"] < 1.0, name

@@ -679,6 +679,9 @@ def build_conventional(p: ParamSet) -> mujoco.MjSpec:
 
     The file is ``specimen.rig_file`` (default
     ``vlab/assets/berkeley-insulator-cst.xml``); see :func:`design_conventional`.
+    Its insulator follows the specimen file (``specimen.file``): what that file
+    changes from the shipped one is written into the rig's elements of the
+    same name, so an edited insulator changes the RTHS and its reference alike.
 
     Parameters
     ----------
@@ -692,8 +695,13 @@ def build_conventional(p: ParamSet) -> mujoco.MjSpec:
     p0 = ParamSet(PARAMS)
     # the rig's RK4 step follows from its own linearisation (rk4_physics_step), so the
     # file's <option> is what the viewer uses and the test sets the step it derives
-    return mjcf.specimen_model(design_conventional, p, p0,
-                               mjcf.specimen_file(p, RIG_FILE, "specimen.rig_file"))
+    rig = mjcf.specimen_model(design_conventional, p, p0,
+                              mjcf.specimen_file(p, RIG_FILE, "specimen.rig_file"))
+    # the insulator is the specimen file's: its edits (against the shipped file) carry over
+    # to the rig's elements of the same name (the table, which the rig lacks, is skipped)
+    specimen = mjcf.specimen_file(p, SPECIMEN_FILE)
+    changes = mjcf.edits(mjcf.load_spec(mjcf.asset_path(SPECIMEN_FILE)), mjcf.load_spec(specimen))
+    return mjcf.apply_edits(rig, changes, str(specimen), strict=False)
 
 
 def design_conventional(p: ParamSet) -> mujoco.MjSpec:
@@ -1365,7 +1373,8 @@ def _linearise(p: ParamSet) -> LinearModel:
 
 
 @functools.lru_cache(maxsize=16)
-def _linear_cached(items: tuple) -> LinearModel:
+def _linear_cached(items: tuple, files: tuple) -> LinearModel:
+    # ``files``: the specimen and rig files' digests (an edited file is a new model)
     return _linearise(ParamSet(PARAMS, dict(items)))
 
 
@@ -1386,7 +1395,9 @@ def linearised_conventional(p: ParamSet) -> LinearModel:
     -------
     LinearModel
     """
-    return _linear_cached(tuple(sorted(p.values.items())))
+    files = (mjcf.file_digest(mjcf.specimen_file(p, SPECIMEN_FILE)),
+             mjcf.file_digest(mjcf.specimen_file(p, RIG_FILE, "specimen.rig_file")))
+    return _linear_cached(tuple(sorted(p.values.items())), files)
 
 
 def linear_reference(p: ParamSet, motion) -> dict:
