@@ -254,3 +254,25 @@ def test_softer_insulator_in_the_copied_berkeley_mjcf_changes_both_halves(tmp_pa
     assert 0.75 < f["rths"] / f0["rths"] < 0.85                      # and the edit is what moved
     for name, acc in r.report["accuracy_vs_target_motion"].items():
         assert acc["rms_error_pct"] < 1.0, name
+
+
+def test_stiffer_storey_in_the_copied_ub_mjcf_changes_both_halves(tmp_path):
+    """ub-3story: the built storey's columns (spring and dashpot) are the reference's storey 2."""
+    from vlab.labs import ub_3story as ub
+    paths = init_lab("ub-3story", tmp_path / "ub")
+    text = paths[1].read_text()
+    edited, count = re.subn(r'(name="columns"[^>]*biasprm="0 )-50000( -350")', r"\g<1>-100000\2", text)
+    assert count == 1
+    paths[1].write_text(edited)
+    lab = load_lab_file(paths[0])
+    from vlab.params import ParamSet
+    k = ub.whole_structure(ParamSet(lab.params)).K
+    # the closed form: storeys of 5e4, 1e5, 5e4 N/m
+    np.testing.assert_allclose(k, [[1.5e5, -1e5, 0], [-1e5, 1.5e5, -5e4], [0, -5e4, 5e4]])
+    r = rehearse(str(paths[0]), ideal=True, seed=3, duration=6)
+    assert r.status == "completed"
+    for name, acc in r.accuracy.items():
+        assert acc["rms_error_pct"] < 1.0, name
+    shipped = rehearse("ub-3story", ideal=True, seed=3, duration=6).record["reference.floor2.disp"]
+    edited_ref = r.record["reference.floor2.disp"]
+    assert np.sqrt(np.mean((shipped - edited_ref) ** 2)) > 0.05 * np.max(np.abs(shipped))

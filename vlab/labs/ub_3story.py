@@ -56,6 +56,7 @@ import mujoco
 import numpy as np
 
 from vlab import mjcf
+from vlab.errors import InputError
 from vlab.controllers.base import Compensator, PlantModel
 from vlab.controllers.cross_compensation import CrossCompensation
 from vlab.controllers.effective_force import EffectiveForceControl
@@ -211,9 +212,37 @@ def three_way(p: ParamSet) -> ThreeWayPartition:
                                     [p["structure.storey_damping"]] * n, N_BASE + 1)
 
 
+def experimental_storey(p: ParamSet) -> tuple[float, float]:
+    """Stiffness (N/m) and damping (N·s/m) of the built storey, as the specimen file says.
+
+    The storey's columns are the spring–dashpot actuator ``columns`` of the
+    specimen (``biasprm = 0 −k −c``), read from the compiled model with the
+    parameters' edits.
+
+    Parameters
+    ----------
+    p : ParamSet
+    """
+    model = build_physical(p, ideal=True).compile()
+    a = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, "columns")
+    if a < 0:
+        raise InputError("the ub-3story specimen file has no actuator 'columns' (the storey's "
+                         "spring and dashpot)")
+    bias = model.actuator_biasprm[a]
+    return float(-bias[1]), float(-bias[2])
+
+
 def whole_structure(p: ParamSet) -> LinearStructure:
-    """The whole shear building (the reference)."""
-    return three_way(p).whole
+    """The whole shear building (the reference), its storey 2 as built in the specimen file.
+
+    Parameters
+    ----------
+    p : ParamSet
+    """
+    n = n_floors(p)
+    k, c = [p["structure.storey_stiffness"]] * n, [p["structure.storey_damping"]] * n
+    k[N_BASE], c[N_BASE] = experimental_storey(p)
+    return partition_shear_building([p["structure.storey_mass"]] * n, k, c, N_BASE + 1).whole
 
 
 def top_model(p: ParamSet):
