@@ -1,6 +1,8 @@
 """The preset labs: each one a lab test as data (parameters, hardware, partition).
 
-A lab is one module ``vlab/labs/<name>.py`` that provides:
+A lab is a module ``vlab/labs/<name>.py`` or a package ``vlab/labs/<name>/`` (one
+concern per module: ``parameters``, ``specimen``, ``loading``, ``commissioning``,
+``structure``, ``analysis`` …, its ``__init__`` re-exporting the protocol) that provides:
 
 ``PARAMS``
     tuple of :class:`vlab.params.Param` (everything ``--set`` may change);

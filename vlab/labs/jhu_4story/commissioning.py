@@ -1,0 +1,153 @@
+"""Commissioning jhu-4story.
+
+Identifying ``H_EXP`` on the virtual set-up and designing C_f and C_D.
+"""
+
+from __future__ import annotations
+
+
+import dataclasses
+import functools
+
+import numpy as np
+
+
+from vlab.cache import cached_design
+from vlab.controllers.base import PlantModel
+from vlab.controllers.force_control import (ForceControlDesign, design_force_control, table_flow_model)
+from vlab.loading.hydraulics import ServoValve
+from vlab.loading.sensors import SensorArray
+from vlab.loading.servo import TableServo
+from vlab import identification
+from vlab.params import ParamSet
+from vlab.specimen import Specimen
+
+from .parameters import PARAMS, actuator_specs, loop_steps
+from .specimen import build_physical, sensors, table_servo_settings
+
+#: identification: one excitation period, s, and the periods averaged after a transient one
+IDENTIFICATION_PERIOD_S = 8.192
+IDENTIFICATION_PERIODS = 10
+#: the commissioning experiments: (valve excited — 0 table, 1 force —, excitation RMS, V).
+#: The force loop is designed on the first and the last; the decoupler on the first two:
+#: the force stays near zero in the second, as it does where the decoupler works (at 0.2 V
+#: the force valve's square-root law biases Ĥ_fe,uf by several per cent, which C_f
+#: tolerates and C_D does not; at 0.01 V the anti-resonance is lost in the load-cell noise)
+IDENTIFICATION_EXPERIMENTS = ((0, 0.3), (1, 0.01), (1, 0.2))
+#: table P gain during identification, V/m: a low commissioning gain leaves the excitation
+#: its low-frequency power (a stiff loop suppresses it and ill-conditions the MIMO estimate)
+IDENTIFICATION_TABLE_KP = 300.0
+
+
+def _identification_experiment(p: ParamSet, excited: int, rms_v: float, period: int,
+                                seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """One commissioning experiment: a periodic excitation on one valve; return the records.
+
+    As in a lab's commissioning: the table under its servo-controller with a
+    low proportional gain (``IDENTIFICATION_TABLE_KP``), the force actuator
+    under a low proportional force gain, a flat-spectrum periodic excitation
+    (``IDENTIFICATION_PERIODS`` + 1 periods) added to the valve signal
+    ``excited`` (0: table, 1: force) with the RMS ``rms_v`` (V); sensors with
+    their noise. The plant's open-loop responses do not depend on these
+    gains; their estimate's conditioning does.
+
+    Returns
+    -------
+    inputs : ndarray, shape (n, 3)
+        Table valve signal u_d (V), its modelled flow q̂ (m/s,
+        :func:`~vlab.controllers.force_control.table_flow_model`), force valve
+        signal u_f (V).
+    outputs : ndarray, shape (n, 2)
+        Table LVDT (m) and load cell (N).
+    """
+    dt, dtp = loop_steps(p)
+    n = period * (IDENTIFICATION_PERIODS + 1)
+    table_spec, force_spec = actuator_specs(p)
+    sp = Specimen(build_physical(p), dt, dtp)
+    arr = SensorArray(sensors(p, False), sp, n, np.random.default_rng(seed))
+    i_x, i_f, i_dp = arr.index("table.lvdt"), arr.index("force.load_cell"), arr.index("table.dp_force")
+    valves = (ServoValve(table_spec, dt), ServoValve(force_spec, dt))
+    flow_model = table_flow_model(table_spec, dt)
+    excitation = np.zeros((n, 2))
+    excitation[:, excited] = np.tile(
+        identification.band_limited_noise(period, dt, min(200.0, 0.4 / dt), rms_v, seed=seed),
+        IDENTIFICATION_PERIODS + 1)
+    servo = TableServo(dataclasses.replace(table_servo_settings(p), kp=IDENTIFICATION_TABLE_KP,
+                                           ki=0.0, kd=0.0), table_spec, dt)
+    kf = 0.2 / max(force_spec.force_capacity_n, 1.0)
+    u = np.zeros((n, 3))
+    y = np.zeros((n, 2))
+    ctrl, af = sp.ctrl, sp.actuator_force
+    it, jf = sp.actuator_index("table"), sp.actuator_index("force")
+    x_m = f_m = dp = 0.0
+    for k in range(n):
+        u_d = servo.step(0.0, 0.0, x_m, dp) + excitation[k, 0]
+        u_f = -kf * f_m + excitation[k, 1]
+        u[k] = u_d, flow_model.flow_rate(u_d, dp), u_f
+        ctrl[it] = valves[0].flow_rate(u_d, af[it])
+        ctrl[jf] = valves[1].flow_rate(u_f, af[jf])
+        sp.advance()
+        sp.sense()
+        vals = arr.read(k + 1)
+        x_m, f_m, dp = vals[i_x], vals[i_f], vals[i_dp]
+        y[k] = x_m, f_m
+    return u, y
+
+
+@functools.lru_cache(maxsize=8)
+def _design_cached(items: tuple) -> tuple[ForceControlDesign, tuple]:
+    p = ParamSet(PARAMS, dict(items))
+    return cached_design("jhu-4story", items, lambda: _identify_and_design(p))
+
+
+def _identify_and_design(p: ParamSet) -> tuple[ForceControlDesign, tuple]:
+    dt, _ = loop_steps(p)
+    period = int(round(IDENTIFICATION_PERIOD_S / dt))
+    table, small, large = [_identification_experiment(p, excited, rms, period, seed=12345 + i)
+                           for i, (excited, rms) in enumerate(IDENTIFICATION_EXPERIMENTS)]
+    f, h_exp = identification.periodic_frf([table[0][:, [0, 2]], large[0][:, [0, 2]]],
+                                           [table[1], large[1]], period, dt)
+    _, h_flow = identification.periodic_frf([table[0][:, [1, 2]], small[0][:, [1, 2]]],
+                                            [table[1][:, [1]], small[1][:, [1]]], period, dt)
+    flow_ratio = h_flow[:, 0, 0] / h_flow[:, 0, 1]
+    dsg = design_force_control(f, h_exp, flow_ratio, dt, fmax=min(200.0, 0.4 / dt),
+                               gain_margin_db=p["force.gain_margin_db"],
+                               phase_margin_deg=p["force.phase_margin_deg"],
+                               crossover_hz=p["force.crossover_hz"])
+    return dsg, (f, h_exp, flow_ratio)
+
+
+def design(p: ParamSet) -> tuple[ForceControlDesign, tuple]:
+    """Identify ``H_EXP`` on the virtual set-up and design C_f and C_D.
+
+    Deterministic for given parameters (the identification's noise is seeded),
+    so the result is cached in the process and on disk (:mod:`vlab.cache`).
+
+    Returns
+    -------
+    design : ForceControlDesign
+    identified : tuple
+        ``(freq_hz, H_EXP (nf, 2, 2), Ĥ_fe,q/Ĥ_fe,uf (nf,))``.
+    """
+    return _design_cached(tuple(sorted(p.values.items())))
+
+
+def force_plant_model(p: ParamSet, dsg: ForceControlDesign) -> PlantModel:
+    """What the force channel's compensator is given: the predicted closed force loop."""
+    dt, _ = loop_steps(p)
+    from vlab.identification import equivalent_delay
+    delay = equivalent_delay(dsg.closed_loop, 0.5, 10.0)
+    return PlantModel(dt=dt, tf=dsg.closed_loop, delay_s=max(delay, 0.0))
+
+
+def table_plant_model(p: ParamSet) -> PlantModel:
+    """The table's displacement loop as its compensator sees it.
+
+    Not identified: the first-order loop of a proportional servo on a valve of
+    velocity gain ``K_v`` (crossover ``ω = k_p·K_v``, delay ``1/ω``).
+    """
+    import control as ct
+    dt, _ = loop_steps(p)
+    table, _ = actuator_specs(p)
+    w = p["table.kp"] * table.velocity_capacity_m_s / table.voltage_limit_v
+    return PlantModel(dt=dt, tf=ct.tf([w], [1.0, w]), delay_s=1.0 / w)
