@@ -1,0 +1,129 @@
+"""The benchmark's uncertain plant.
+
+Its parameters, nominal values, random draws and transfer function.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from vlab.params import ParamSet
+
+
+@dataclass(frozen=True)
+class PlantParameters:
+    """The benchmark plant's parameters (one draw or the nominal set).
+
+    Attributes
+    ----------
+    gain : float
+        Reference gain of the servo-controller, –.
+    a1b0 : float
+        Servo-valve gain a1·β0, N/(s·m) per metre of error (``q`` in N/s).
+    a2 : float
+        Natural velocity feedback, N/m (the oil-column stiffness).
+    a3 : float
+        Actuator pole (leakage), 1/s.
+    b1, b2 : float
+        Servo-valve denominator ``s² + β1 s + β2``, 1/s and 1/s².
+    m_e, c_e, k_e : float
+        Specimen mass (kg), damping (N·s/m), stiffness (N/m).
+    """
+
+    gain: float
+    a1b0: float
+    a2: float
+    a3: float
+    b1: float
+    b2: float
+    m_e: float
+    c_e: float
+    k_e: float
+
+    def as_dict(self) -> dict:
+        """The values by name (for reports)."""
+        return {k: float(getattr(self, k)) for k in
+                ("gain", "a1b0", "a2", "a3", "b1", "b2", "m_e", "c_e", "k_e")}
+
+
+def nominal_plant(p: ParamSet) -> PlantParameters:
+    """The nominal plant of the parameters.
+
+    Parameters
+    ----------
+    p : ParamSet
+        The lab's parameters.
+    """
+    m, k, z = p["specimen.mass"], p["specimen.stiffness"], p["specimen.damping_ratio"]
+    return PlantParameters(p["plant.gain"], p["plant.a1b0"], p["plant.a2"], p["plant.a3"],
+                           p["plant.b1"], p["plant.b2"], m, 2 * z * math.sqrt(k * m), k)
+
+
+def _seed_given(rng: np.random.Generator) -> bool:
+    """Whether ``rng`` was made from a user's integer seed (not from OS entropy).
+
+    ``default_rng(None)`` draws 128 bits of entropy; a seed typed by a user is
+    far below 2⁶⁴. (``assemble`` receives the generator, not the seed.)
+    """
+    ss = getattr(rng.bit_generator, "seed_seq", None)
+    ent = getattr(ss, "entropy", None)
+    return isinstance(ent, (int, np.integer)) and 0 <= int(ent) < 2 ** 64
+
+
+def draw_plant(p: ParamSet, rng: np.random.Generator) -> PlantParameters:
+    """One plant drawn from the published uncertainty (normal; a3 kept ≥ 0).
+
+    Parameters
+    ----------
+    p : ParamSet
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    PlantParameters
+        ``a3, β1, β2, k_e`` drawn in this order; ``c_e`` follows ``k_e`` at
+        the nominal damping ratio.
+    """
+    nom = nominal_plant(p)
+    a3 = max(0.0, nom.a3 + p["uncertainty.a3_std"] * rng.standard_normal())
+    b1 = max(0.0, nom.b1 + p["uncertainty.b1_std"] * rng.standard_normal())
+    b2 = max(1.0, nom.b2 + p["uncertainty.b2_std"] * rng.standard_normal())
+    ke = max(1.0, nom.k_e + p["uncertainty.ke_std"] * rng.standard_normal())
+    ce = 2 * p["specimen.damping_ratio"] * math.sqrt(ke * nom.m_e)
+    return replace(nom, a3=float(a3), b1=float(b1), b2=float(b2), k_e=float(ke), c_e=float(ce))
+
+
+def plant_tf(pp: PlantParameters):
+    """The benchmark's closed form ``G(s)`` (command → measured displacement).
+
+    Parameters
+    ----------
+    pp : PlantParameters
+
+    Returns
+    -------
+    control.TransferFunction
+        ``gain·feedback(Gs·feedback(Ga·Gest, a2·s), 1)``, expanded: all-pole,
+        fifth order.
+    """
+    import control as ct
+    # den = (s² + β1 s + β2)[(s + a3)(m s² + c s + k) + a2 s] + a1β0
+    dv = np.array([1.0, pp.b1, pp.b2])
+    da = np.polymul([1.0, pp.a3], [pp.m_e, pp.c_e, pp.k_e]) + np.array([0.0, 0.0, pp.a2, 0.0])
+    den = np.polyadd(np.polymul(dv, da), [pp.a1b0])
+    return ct.tf([pp.gain * pp.a1b0], den)
+
+
+def _plant_for_run(p: ParamSet, rng: np.random.Generator) -> tuple[PlantParameters, bool]:
+    mode = p["uncertainty.mode"]
+    sampled = mode == "sampled" or (mode == "auto" and _seed_given(rng))
+    return (draw_plant(p, rng) if sampled else nominal_plant(p)), sampled
+
+
+def _plant_for_seed(p: ParamSet, seed: int | None) -> PlantParameters:
+    """The plant ``rehearse --seed seed`` builds (its generator's first draws)."""
+    return _plant_for_run(p, np.random.default_rng(seed))[0] if seed is not None or \
+        p["uncertainty.mode"] == "sampled" else nominal_plant(p)
