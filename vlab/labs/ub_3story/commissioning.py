@@ -1,0 +1,156 @@
+"""Commissioning ub-3story.
+
+The channels' delays identified on the virtual set-up, the plant the compensators are
+given, and the lab's Smith predictor.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from vlab.controllers.base import PlantModel
+from vlab.controllers.series_spring import SeriesSpringForceControl
+from vlab.controllers.smith import SmithPredictor
+from vlab.loading.hydraulics import ServoValve
+from vlab.loading.sensors import SensorArray
+from vlab.loading.servo import TableServo
+from vlab.params import ParamSet
+from vlab.specimen import Specimen
+
+from .parameters import PARAMS, actuator_specs, loop_steps
+from .specimen import build_physical, sensors
+from .loading import (inner_controller, table_closed_loop_tf, table_feedforward,
+                      table_servo_settings)
+
+
+def model_delays(p: ParamSet) -> tuple[float, float]:
+    """Equivalent delays (phase slope, 0.5–10 Hz) of the table and actuator loop models, s."""
+    from vlab.identification import equivalent_delay
+    return (equivalent_delay(table_closed_loop_tf(p), 0.5, 10.0),
+            equivalent_delay(inner_controller(p).closed_loop_tf(), 0.5, 10.0))
+
+
+IDENTIFICATION_S = 8.0
+
+
+def _identification_run(p: ParamSet, duration_s: float, seed: int = 2024):
+    """Commissioning: band-limited noise on both channels' references, specimen in place.
+
+    The table follows a random displacement reference (0.3–12 Hz, 1 mm RMS)
+    and the actuator a random force reference (0.3–12 Hz, 20 N RMS) through
+    its inner loop, at the same time and independently; sensors with noise.
+
+    Returns
+    -------
+    (x_ref, x_meas, f_ref, f_meas, dt) : tuple
+    """
+    from scipy import signal
+    dt, dtp = loop_steps(p)
+    n = int(round(duration_s / dt))
+    rng = np.random.default_rng(seed)
+    sos = signal.butter(4, [0.3, 12.0], btype="bandpass", fs=1.0 / dt, output="sos")
+    r = signal.sosfiltfilt(sos, rng.standard_normal((n + 1, 2)), axis=0)
+    r /= np.std(r, axis=0)
+    ramp = np.minimum(1.0, np.arange(n + 1) * dt / 0.5)[:, None]
+    r *= ramp * np.array([1e-3, 20.0])
+    sp = Specimen(build_physical(p), dt, dtp)
+    arr = SensorArray(sensors(p, False), sp, n, rng)
+    i = {nm: arr.index(nm) for nm in arr.names}
+    table_spec, act_spec = actuator_specs(p)
+    valves = (ServoValve(table_spec, dt), ServoValve(act_spec, dt))
+    servo = TableServo(table_servo_settings(p), table_spec, dt)
+    feed = table_feedforward(p)
+    inner = inner_controller(p)
+    series = isinstance(inner, SeriesSpringForceControl)
+    ctrl, af = sp.ctrl, sp.actuator_force
+    it, ja = sp.actuator_index("table"), sp.actuator_index("actuator")
+    v = np.zeros(len(arr.names))
+    xm, fm = np.zeros(n), np.zeros(n)
+    for k in range(n):
+        u_t = servo.step(r[k + 1, 0], feed(r[k + 1, 0]), v[i["table.lvdt"]],
+                         v[i["table.dp_force"]])
+        if series:
+            u_a = inner.step(r[k + 1, 1], v[i["table.lvdt"]] + v[i["storey2.lvdt"]],
+                             v[i["actuator.lvdt"]], v[i["floor2.acc"]], v[i["actuator.dp_force"]])
+        else:
+            u_a = inner.step(r[k + 1, 1], v[i["actuator.load_cell"]], v[i["actuator.velocity"]],
+                             v[i["floor2.acc"]])
+        ctrl[it] = valves[0].flow_rate(u_t, af[it])
+        ctrl[ja] = valves[1].flow_rate(u_a, af[ja])
+        sp.advance()
+        sp.sense()
+        v = arr.read(k + 1).copy()
+        xm[k], fm[k] = v[i["table.lvdt"]], v[i["actuator.load_cell"]]
+    return r[1:, 0], xm, r[1:, 1], fm, dt
+
+
+@functools.lru_cache(maxsize=16)
+def _identified(items: tuple) -> dict:
+    from vlab.identification import equivalent_delay, h1_frf
+    p = ParamSet(PARAMS, dict(items))
+    xr, xm, fr, fm, dt = _identification_run(p, IDENTIFICATION_S)
+    nper = int(round(2.048 / dt))
+    out = {}
+    for name, u, y in (("table", xr, xm), ("actuator", fr, fm)):
+        frf = h1_frf(u, y, dt, nperseg=nper, fmax=20.0)
+        sel = (frf.freq_hz >= 0.5) & (frf.freq_hz <= 10.0)
+        out[name] = {"delay_s": float(equivalent_delay(frf, 0.5, 10.0)),
+                     "gain": float(np.mean(np.abs(frf.H[sel])))}
+    return out
+
+
+def identify_channels(p: ParamSet) -> dict:
+    """Identified delay (phase slope 0.5–10 Hz, s) and mean gain of each channel (cached).
+
+    From a commissioning run on the virtual set-up (:func:`_identification_run`):
+    ``{"table": {"delay_s", "gain"}, "actuator": {"delay_s", "gain"}}``. Only
+    the parameters of the hardware and its control matter; the splitting
+    coefficients are dropped from the cache key.
+    """
+    keep = {k: v for k, v in p.values.items() if not k.startswith(("alpha_", "unified.", "cross."))
+            and k not in ("structure.top_storeys", "structure.top_model",
+                          "structure.top_reduced_dofs", "substructure.integrator")}
+    if p["specimen.mass_fraction"] == 0.0:
+        keep["specimen.mass_fraction"] = 1.0 - p["alpha_m"]
+    return _identified(tuple(sorted(keep.items())))
+
+
+def channel_delays(p: ParamSet) -> tuple[float, float]:
+    """Identified delays of the table and the actuator, s (≥ 0)."""
+    ident = identify_channels(p)
+    return max(0.0, ident["table"]["delay_s"]), max(0.0, ident["actuator"]["delay_s"])
+
+
+def actuator_plant(p: ParamSet) -> PlantModel:
+    """What the actuator channel's compensator is given: its loop model and identified delay."""
+    dt, _ = loop_steps(p)
+    _, tau_a = channel_delays(p)
+    return PlantModel(dt=dt, tf=inner_controller(p).closed_loop_tf(), delay_s=tau_a)
+
+
+class UnifiedSmith(SmithPredictor):
+    """The Smith predictor with defaults for this lab's actuator loop.
+
+    The loop model's poles are its delay-free part ``G0`` (``split_hz`` above
+    them); a model with zeros (the series-spring loop's feed-forward zero
+    cancels most of its lag) is replaced by the identified delay alone
+    (``G0 = 1/(1 + T s)`` with ``T`` half of it).
+    """
+
+    name = "smith"
+    summary = ("Smith predictor around the actuator's loop (delay-free model G0 = the loop's "
+               "lag, PI at 60 Hz)")
+
+    def __init__(self, bandwidth_hz: float = 60.0, kp=None, ki=None, delay_s=None, lag_s=None,
+                 split_hz: float = 200.0) -> None:
+        super().__init__(bandwidth_hz, kp, ki, delay_s, lag_s, split_hz)
+
+    def reset(self, plant: PlantModel) -> None:
+        """Design from ``plant`` (its tf only when it has no zeros)."""
+        tf = plant.tf
+        if tf is not None and np.atleast_1d(tf.zeros()).size:
+            plant = PlantModel(dt=plant.dt, tf=None, delay_s=plant.delay_s,
+                               simulate=plant.simulate)
+        super().reset(plant)
