@@ -18,7 +18,7 @@ import os
 import sys
 import tempfile
 
-from vlab.labs import lehigh_seed_tables as st
+from vlab.labs.lehigh import seed_tables as st
 
 
 def _save(path, data):

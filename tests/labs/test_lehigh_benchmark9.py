@@ -1,11 +1,11 @@
-"""The 9-storey benchmark of seed 002's Case II (vlab.labs.lehigh_benchmark9) against eigen analysis
+"""The 9-storey benchmark of seed 002's Case II (vlab.labs.lehigh.benchmark9) against eigen analysis
 done here with numpy alone, the seed's printed figures and the benchmark's published frequencies."""
 
 import numpy as np
 import pytest
 
 from vlab.hybrid.reference import simulate_linear
-from vlab.labs import lehigh_benchmark9 as b9
+from vlab.labs.lehigh import benchmark9 as b9
 from vlab.labs.lehigh import K_FRAME, LEHIGH_9STORY
 from vlab.motion import load_motion
 from vlab.params import ParamSet

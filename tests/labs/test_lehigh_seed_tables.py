@@ -1,10 +1,10 @@
-"""Seed 002's evaluation through vlab.labs.lehigh_seed_tables: applied intensity, and Case II's
+"""Seed 002's evaluation through vlab.labs.lehigh.seed_tables: applied intensity, and Case II's
 criteria on the El Centro stand-in against the seed's Table 3 (El Centro, 15 %)."""
 
 import numpy as np
 import pytest
 
-from vlab.labs import lehigh_seed_tables as st
+from vlab.labs.lehigh import seed_tables as st
 from vlab.labs.lehigh import EL_CENTRO_STANDIN, G
 from vlab.motion import load_motion
 

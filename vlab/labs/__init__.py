@@ -113,8 +113,8 @@ def compensators_with(*lab_specific) -> dict:
 #: preset id → the module implementing it (each has a ``preset()`` function)
 _MODULES: dict[str, str] = {
     "jhu-4story": "vlab.labs.jhu_4story",
-    "lehigh-3story": "vlab.labs.lehigh_3story",
-    "lehigh-9story": "vlab.labs.lehigh_9story",
+    "lehigh-3story": "vlab.labs.lehigh.three_story",
+    "lehigh-9story": "vlab.labs.lehigh.nine_story",
     "ub-3story": "vlab.labs.ub_3story",
     "berkeley-insulator": "vlab.labs.berkeley_insulator",
     "vrths-benchmark": "vlab.labs.vrths_benchmark",

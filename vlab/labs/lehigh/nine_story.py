@@ -1,6 +1,6 @@
-"""lehigh-3story: the Lehigh DBF with one MR damper in the 3-storey prototype (seed 002, Case I).
+"""lehigh-9story: the Lehigh DBF with two MR dampers in the 9-storey benchmark (seed 002, Case II).
 
-A thin module binding :class:`vlab.labs.lehigh.LehighLab` to Case I for the
+A thin module binding :class:`vlab.labs.lehigh.lab.LehighLab` to Case II for the
 preset registry; the lab itself is documented in :mod:`vlab.labs.lehigh`.
 """
 
@@ -8,14 +8,14 @@ from __future__ import annotations
 
 import sys
 
-from vlab.labs.lehigh import LEHIGH_3STORY as _LAB
+from .lab import LEHIGH_9STORY as _LAB
 
 PARAMS = _LAB.PARAMS
 ACTUATORS = _LAB.ACTUATORS
 OUTPUTS = _LAB.OUTPUTS
 LAB = _LAB
 #: the shipped specimen file (vlab/assets/)
-SPECIMEN_FILE = "lehigh-3story.xml"
+SPECIMEN_FILE = "lehigh-9story.xml"
 loop_steps = _LAB.loop_steps
 build_physical = _LAB.build_physical
 actuator_specs = _LAB.actuator_specs
@@ -26,5 +26,5 @@ plant_model = _LAB.plant_model
 
 
 def preset():
-    """The lehigh-3story :class:`~vlab.labs.Preset`."""
+    """The lehigh-9story :class:`~vlab.labs.Preset`."""
     return _LAB.preset(sys.modules[__name__])

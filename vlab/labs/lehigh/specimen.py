@@ -1,0 +1,170 @@
+"""The physical half of the Lehigh labs.
+
+The DBF with its MR dampers in MuJoCo, stepped with the damper laws.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+
+from vlab.params import ParamSet
+from vlab.specimen import DivergenceError, Specimen
+
+from .parameters import N_DBF_FLOORS
+
+if TYPE_CHECKING:
+    from .lab import LehighLab
+
+
+class DamperSpecimen(Specimen):
+    """The DBF in MuJoCo with its MR dampers integrated in Python at every physics substep.
+
+    Each substep: the damper forces from the present strokes, velocities and
+    damper states are applied as generalised forces (on the bracing DOF and,
+    reversed, on the floor below), MuJoCo takes one step, and every damper
+    advances its internal states with the stroke velocity at both ends of the
+    substep (:meth:`MRDamper.advance`). With ``prescribed`` floors (the ideal
+    loading system) the floor joints follow a cubic Hermite path between the
+    start and end states of the control step given by :meth:`set_path`.
+
+    Parameters
+    ----------
+    spec : mujoco.MjSpec
+    dt_control, dt_physics : float
+        s.
+    dampers : sequence of MRDamper
+    attach : sequence of (int, int)
+        For each damper: the dof of its bracing joint and of the floor below
+        (−1: the strong floor).
+    prescribed : sequence of int, optional
+        Dofs driven kinematically (ideal loading).
+    """
+
+    def __init__(self, spec: mujoco.MjSpec, dt_control: float, dt_physics: float, dampers,
+                 attach, prescribed=None):
+        super().__init__(spec, dt_control, dt_physics, integrator="euler")
+        self.dampers = list(dampers)
+        self.attach = [(int(u), int(lo)) for u, lo in attach]
+        self.h = dt_control / self.nsub
+        self.qpos, self.qvel = self.data.qpos, self.data.qvel
+        self.qfrc = self.data.qfrc_applied
+        nd = len(self.dampers)
+        self.damper_force = np.zeros(nd)
+        self.damper_stroke = np.zeros(nd)
+        self.damper_velocity = np.zeros(nd)
+        self.prescribed = None if prescribed is None else [int(i) for i in prescribed]
+        if self.prescribed is not None:
+            th = np.arange(1, self.nsub + 1) / self.nsub
+            self._hp = np.column_stack([2 * th ** 3 - 3 * th ** 2 + 1, th ** 3 - 2 * th ** 2 + th,
+                                        -2 * th ** 3 + 3 * th ** 2, th ** 3 - th ** 2])
+            self._hv = np.column_stack([6 * th ** 2 - 6 * th, 3 * th ** 2 - 4 * th + 1,
+                                        -6 * th ** 2 + 6 * th, 3 * th ** 2 - 2 * th])
+            npd = len(self.prescribed)
+            self.path = np.zeros((4, npd))
+        self._vel_before = np.zeros(nd)
+
+    def reset(self) -> None:
+        """At rest, dampers at rest."""
+        super().reset()
+        for d in getattr(self, "dampers", []):
+            d.reset()
+
+    def set_path(self, x0, v0, x1, v1) -> None:
+        """Start and end positions (m) and velocities (m/s) of the prescribed dofs for the next step."""
+        path = self.path
+        path[0], path[1], path[2], path[3] = x0, v0, x1, v1
+
+    def _kinematics(self) -> None:
+        qp, qv = self.qpos, self.qvel
+        for j, (up, lo) in enumerate(self.attach):
+            if lo >= 0:
+                self.damper_stroke[j] = qp[up] - qp[lo]
+                self.damper_velocity[j] = qv[up] - qv[lo]
+            else:
+                self.damper_stroke[j] = qp[up]
+                self.damper_velocity[j] = qv[up]
+
+    def apply_damper_forces(self) -> None:
+        """Damper forces of the present state into ``qfrc_applied``."""
+        self._kinematics()
+        q = self.qfrc
+        q[:] = 0.0
+        for j, (up, lo) in enumerate(self.attach):
+            f = self.dampers[j].force(self.damper_stroke[j], self.damper_velocity[j])
+            self.damper_force[j] = f
+            q[up] -= f
+            if lo >= 0:
+                q[lo] += f
+
+    def advance(self) -> None:
+        """One control step of substeps: dampers, MuJoCo, dampers' internal states."""
+        m, d = self.model, self.data
+        before = self._warning[self._badqacc].number
+        h = self.h
+        vb = self._vel_before
+        presc = self.prescribed
+        for k in range(self.nsub):
+            self.apply_damper_forces()
+            vb[:] = self.damper_velocity
+            mujoco.mj_step(m, d)
+            if presc is not None:
+                cp, cv, path = self._hp[k], self._hv[k], self.path
+                dtc = h * self.nsub
+                for i, dof in enumerate(presc):
+                    x0, v0, x1, v1 = path[0, i], path[1, i], path[2, i], path[3, i]
+                    self.qpos[dof] = cp[0] * x0 + cp[1] * dtc * v0 + cp[2] * x1 + cp[3] * dtc * v1
+                    self.qvel[dof] = (cv[0] * x0 + cv[1] * dtc * v0 + cv[2] * x1 + cv[3] * dtc * v1) / dtc
+            self._kinematics()
+            for j, dmp in enumerate(self.dampers):
+                dmp.advance(vb[j], self.damper_velocity[j], h)
+        if self._warning[self._badqacc].number != before or not math.isfinite(d.qpos[0] + d.qvel[0]):
+            raise DivergenceError(f"MuJoCo reported an unstable simulation at t={d.time:.3f} s")
+
+    def sense(self) -> None:
+        """Damper forces at the end state, then ``mj_forward`` (sensors, passive forces)."""
+        self.apply_damper_forces()
+        mujoco.mj_forward(self.model, self.data)
+
+
+def _dofs(model: mujoco.MjModel, names) -> list[int]:
+    return [int(model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, nm)]) for nm in names]
+
+
+def _make_specimen(lab: LehighLab, p: ParamSet, ideal: bool, dt: float | None = None,
+                   dtp: float | None = None, kinematic: bool | None = None) -> DamperSpecimen:
+    """The DBF specimen; ``ideal`` omits the actuators, ``kinematic`` (default: ``ideal``)
+    drives the floors along a prescribed path."""
+    dtc, dtph = lab.loop_steps(p)
+    dt = dtc if dt is None else dt
+    dtp = dtph if dtp is None else dtp
+    spec = lab.build_physical(p, ideal=ideal)
+    dampers = [lab.damper(p) for _ in lab.case.damper_floors]
+    model = spec.compile()
+    attach = []
+    for fl in lab.case.damper_floors:
+        up = _dofs(model, [f"brace{fl}"])[0]
+        lo = _dofs(model, [f"floor{fl - 1}"])[0] if fl > 1 else -1
+        attach.append((up, lo))
+    floors = _dofs(model, [f"floor{i}" for i in range(1, N_DBF_FLOORS + 1)])
+    kinematic = ideal if kinematic is None else kinematic
+    sp = DamperSpecimen(spec, dt, dtp, dampers, attach, prescribed=floors if kinematic else None)
+    sp.floor_dofs = floors
+    return sp
+
+
+def _advance_with_extra(sp: DamperSpecimen, dof: int, force: float) -> None:
+    """Advance one step with an extra generalised force on ``dof`` (added at every substep)."""
+    m, d = sp.model, sp.data
+    vb = sp._vel_before
+    for _ in range(sp.nsub):
+        sp.apply_damper_forces()
+        d.qfrc_applied[dof] += force
+        vb[:] = sp.damper_velocity
+        mujoco.mj_step(m, d)
+        sp._kinematics()
+        for j, dmp in enumerate(sp.dampers):
+            dmp.advance(vb[j], sp.damper_velocity[j], sp.h)
