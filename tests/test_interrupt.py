@@ -126,7 +126,8 @@ def test_a_signal_mid_run_stops_at_a_step_and_keeps_every_row(tmp_path):
     with open(tmp_path / "histories.csv") as fh:
         rows = list(csv.reader(fh))
     t = np.array([float(x[0]) for x in rows[1:]])
-    np.testing.assert_allclose(t, dt * np.arange(1, n + 1), rtol=0, atol=1e-9)
+    # histories.csv keeps 9 significant digits: 5e-9 of absolute error from t = 1 s on
+    np.testing.assert_allclose(t, dt * np.arange(1, n + 1), rtol=6e-9, atol=1e-12)
     assert json.loads((tmp_path / "report.json").read_text())["status"] == "interrupted"
     STOP.clear()
 
