@@ -47,6 +47,17 @@ def test_lab_file_rehearses_as_the_preset_realistic(tmp_path):
         assert got[key] == want[key]
 
 
+def _exact_linear(M, C, K, iota, ground, dt):
+    """Relative displacements of M ü + C u̇ + K u = −M ι ü_g (scipy's lsim, first-order hold)."""
+    n = M.shape[0]
+    Minv = np.linalg.inv(M)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ C]])
+    B = np.concatenate([np.zeros(n), -np.asarray(iota, float)])[:, None]
+    Cout = np.hstack([np.eye(n), np.zeros((n, n))])
+    t = dt * np.arange(len(ground))
+    return signal.lsim((A, B, Cout, np.zeros((n, 1))), ground, t)[1]
+
+
 def _exact_shear_building(m, k, c, ground, dt):
     """Relative floor displacements of a shear building under a sampled ground motion.
 
@@ -64,13 +75,7 @@ def _exact_shear_building(m, k, c, ground, dt):
             K[i, i + 1] = K[i + 1, i] = -k[i + 1]
             C[i, i] += c[i + 1]
             C[i, i + 1] = C[i + 1, i] = -c[i + 1]
-    Minv = np.diag(1.0 / np.asarray(m, float))
-    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ C]])
-    B = np.concatenate([np.zeros(n), -np.ones(n)])[:, None]
-    Cout = np.hstack([np.eye(n), np.zeros((n, n))])
-    t = dt * np.arange(len(ground))
-    _, y, _ = signal.lsim((A, B, Cout, np.zeros((n, 1))), ground, t)
-    return y, K
+    return _exact_linear(np.diag(np.asarray(m, float)), C, K, np.ones(n), ground, dt), K
 
 
 def test_doubled_storey_stiffness_in_the_copied_mjcf(tmp_path):
@@ -151,17 +156,6 @@ def test_edited_timestep_is_reported_not_overridden(tmp_path, capsys):
     assert main(["rehearse", str(paths[0]), "--duration", "0.1"]) == 2
     err = capsys.readouterr().err
     assert "timestep=0.0001" in err and "loop.dt_physics_s=0.0001" in err
-
-
-def _exact_linear(M, C, K, iota, ground, dt):
-    """Relative displacements of M ü + C u̇ + K u = −M ι ü_g (scipy's lsim, first-order hold)."""
-    n = M.shape[0]
-    Minv = np.linalg.inv(M)
-    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ C]])
-    B = np.concatenate([np.zeros(n), -np.asarray(iota, float)])[:, None]
-    Cout = np.hstack([np.eye(n), np.zeros((n, n))])
-    t = dt * np.arange(len(ground))
-    return signal.lsim((A, B, Cout, np.zeros((n, 1))), ground, t)[1]
 
 
 def test_doubled_specimen_stiffness_in_the_copied_vrths_mjcf(tmp_path):
