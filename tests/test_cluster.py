@@ -32,7 +32,7 @@ GRID = {"support.damping_ratio": ["0.01", "0.05"], "support.frequency_hz": ["3",
 # than the short case itself; a Kanai-Tajimi record (the default IEEE 693 one takes seconds to
 # synthesise)
 MOTION = "synthetic:kanai-tajimi?duration=2&seed=1"
-SETTINGS = dict(motion=MOTION, duration=0.5, seed=1, compensator="none")
+SETTINGS = dict(motion=MOTION, duration=1.0, seed=1, compensator="none")
 CLI_GRID = [f"--grid={k}={','.join(v)}" for k, v in GRID.items()]
 
 
@@ -213,7 +213,7 @@ def test_interrupted_cluster_sweep_resumes_on_the_cluster(cluster, reference, tm
 def test_interrupted_sweep_keeps_its_rows_and_resume_completes_it(reference, tmp_path):
     """Ctrl-C (SIGINT) to a running `vlab sweep`, then `--resume` of the same folder."""
     out = tmp_path / "s"
-    cmd = [sys.executable, "-m", "vlab", "sweep", LAB, *CLI_GRID, "--duration", "0.5",
+    cmd = [sys.executable, "-m", "vlab", "sweep", LAB, *CLI_GRID, "--duration", "1.0",
            "--seed", "1", "--compensator", "none", "--motion", MOTION, "--workers", "1",
            "--out", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,

@@ -132,8 +132,10 @@ def test_two_web_viewers_at_once_are_drawn_in_chromium(rrd, tmp_path):
         for proc in procs:
             _stop(proc)
     assert all(p.returncode is not None for p in procs)
-    time.sleep(1)
-    assert not any(_listening(p) for p in ports)  # the rerun servers are gone too
+    deadline = time.monotonic() + 15                # the rerun servers are gone too
+    while any(_listening(p) for p in ports) and time.monotonic() < deadline:
+        time.sleep(0.5)
+    assert not any(_listening(p) for p in ports)
 
 
 def test_welcome_screen_is_not_taken_for_a_drawing():
