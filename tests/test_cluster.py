@@ -216,8 +216,11 @@ def test_interrupted_sweep_keeps_its_rows_and_resume_completes_it(reference, tmp
     cmd = [sys.executable, "-m", "vlab", "sweep", LAB, *CLI_GRID, "--duration", "1.0",
            "--seed", "1", "--compensator", "none", "--motion", MOTION, "--workers", "1",
            "--out", str(out)]
+    # SIGINT at its default, as from a terminal (a test run started in the background of a
+    # non-interactive shell ignores SIGINT, and its children would inherit that)
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            env={**os.environ, "MPLBACKEND": "Agg"})
+                            env={**os.environ, "MPLBACKEND": "Agg"},
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         deadline = time.monotonic() + 300
         while time.monotonic() < deadline and proc.poll() is None:

@@ -58,9 +58,12 @@ def is_drawn(counts: dict) -> bool:
 
 
 def _start_view(rrd: Path, port: int) -> tuple[subprocess.Popen, str]:
+    # SIGINT at its default, as from a terminal (a test run started in the background of a
+    # non-interactive shell ignores SIGINT, and its children would inherit that): _stop sends it
     proc = subprocess.Popen([sys.executable, "-m", "vlab", "view", str(rrd), "--web",
                              "--port", str(port)], stdout=subprocess.PIPE, text=True, cwd=ROOT,
-                            env=dict(os.environ, PYTHONPATH=str(ROOT)))
+                            env=dict(os.environ, PYTHONPATH=str(ROOT)),
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     line = proc.stdout.readline()
     assert "http://127.0.0.1:" in line, line
     return proc, line.strip().rsplit(" ", 1)[-1]
