@@ -37,6 +37,7 @@ from vlab.hybrid.benchmark_partition import DisplacementInterfacePartition
 from vlab.hybrid.integrators import INTEGRATORS, make_integrator
 from vlab.hybrid.reference import simulate_linear
 from vlab.hybrid.structure import LinearStructure, shear_building
+from vlab.linearisation import linearise
 from vlab.loading.hydraulics import HydraulicActuatorSpec, ServoValve
 from vlab.loading.interlocks import ActuatorInterlocks
 from vlab.loading.sensors import Sensor, SensorArray
@@ -281,14 +282,8 @@ class GenericDisplacementLab:
         ----------
         p : ParamSet
         """
-        model = self.build_physical(p).compile()
-        data = mujoco.MjData(model)
-        mujoco.mj_forward(model, data)
-        full = np.zeros((model.nv, model.nv))
-        mujoco.mj_fullM(model, data, full)
-        j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, self.joint)
-        dof = int(model.jnt_dofadr[j])
-        return float(full[dof, dof]), float(model.dof_damping[dof]), float(model.jnt_stiffness[j])
+        m, c, k = linearise(self.build_physical(p).compile(), [self.joint])
+        return float(m[0, 0]), float(c[0, 0]), float(k[0, 0])
 
     def whole_structure(self, p: ParamSet) -> LinearStructure:
         """Numerical substructure plus the specimen at its DOF (the reference structure).

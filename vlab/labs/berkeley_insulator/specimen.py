@@ -7,6 +7,7 @@ sensors.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import mujoco
 
@@ -163,8 +164,10 @@ def build_conventional(p: ParamSet) -> mujoco.MjSpec:
                               mjcf.specimen_file(p, RIG_FILE, "specimen.rig_file"))
     # the insulator is the specimen file's: its edits (against the shipped file) carry over
     # to the rig's elements of the same name (the table, which the rig lacks, is skipped)
-    specimen = mjcf.specimen_file(p, SPECIMEN_FILE)
-    changes = mjcf.edits(mjcf.load_spec(mjcf.asset_path(SPECIMEN_FILE)), mjcf.load_spec(specimen))
+    specimen, shipped = mjcf.specimen_file(p, SPECIMEN_FILE), mjcf.asset_path(SPECIMEN_FILE)
+    if Path(specimen).resolve() == Path(shipped).resolve():
+        return rig                          # the shipped insulator: nothing to carry over
+    changes = mjcf.edits(mjcf.load_spec(shipped), mjcf.load_spec(specimen))
     return mjcf.apply_edits(rig, changes, str(specimen), strict=False)
 
 

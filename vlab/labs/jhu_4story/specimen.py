@@ -7,8 +7,8 @@ from __future__ import annotations
 
 
 import mujoco
-import numpy as np
 
+from vlab.linearisation import linearise
 from vlab.loading.hydraulics import add_ram_through_load_cell
 from vlab.loading.sensors import Sensor
 from vlab.loading.servo import TableServoSettings
@@ -22,21 +22,15 @@ def physical_storey(p: ParamSet) -> tuple[float, float, float]:
     """Mass (kg), stiffness (N/m) and damping (N·s/m) of storey 1, read from the specimen.
 
     From the compiled model of the storey (the specimen file with the
-    parameters' edits, :func:`build_physical`): the joint-space mass of the
-    ``storey1`` DOF (``mj_fullM``), its joint stiffness and its damping.
+    parameters' edits, :func:`build_physical`): the joint-space mass, stiffness
+    and damping of the ``storey1`` DOF (:func:`vlab.linearisation.linearise`).
 
     Parameters
     ----------
     p : ParamSet
     """
-    model = build_physical(p, ideal=True).compile()
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    full = np.zeros((model.nv, model.nv))
-    mujoco.mj_fullM(model, data, full)
-    j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "storey1")
-    dof = int(model.jnt_dofadr[j])
-    return float(full[dof, dof]), float(model.jnt_stiffness[j]), float(model.dof_damping[dof])
+    m, c, k = linearise(build_physical(p, ideal=True).compile(), ["storey1"])
+    return float(m[0, 0]), float(k[0, 0]), float(c[0, 0])
 
 
 def build_physical(p: ParamSet, ideal: bool = False) -> mujoco.MjSpec:
