@@ -117,21 +117,10 @@ def test_controller_kernels_compiled_equal_plain_python():
 _REPORT = """
 import json, sys
 from vlab.rehearsal import rehearse
+from vlab.sweep import TIMING_COLUMNS, flatten_report
 r = rehearse("lehigh-3story", seed=4, duration=0.6)
-json.dump({"tracking": r.report["tracking"], "accuracy": r.report["accuracy"],
-           "criteria": r.report.get("criteria")}, sys.stdout)
+json.dump({k: v for k, v in flatten_report(r.report).items() if k not in TIMING_COLUMNS}, sys.stdout)
 """
-
-
-def _numbers(obj, prefix=""):
-    if isinstance(obj, dict):
-        for k, v in obj.items():
-            yield from _numbers(v, f"{prefix}.{k}")
-    elif isinstance(obj, list):
-        for i, v in enumerate(obj):
-            yield from _numbers(v, f"{prefix}[{i}]")
-    elif isinstance(obj, (int, float)) and not isinstance(obj, bool):
-        yield prefix, float(obj)
 
 
 @needs_numba
@@ -143,8 +132,11 @@ def test_lehigh_rehearsal_compiled_equals_the_plain_python_loop():
         env = dict(os.environ, VLAB_JIT=flag)
         out = subprocess.run([sys.executable, "-c", _REPORT], env=env, capture_output=True,
                              text=True, timeout=600, check=True)
-        runs[flag] = dict(_numbers(json.loads(out.stdout)))
+        runs[flag] = json.loads(out.stdout)
     assert runs["1"].keys() == runs["0"].keys() and len(runs["1"]) > 10
     for key, v in runs["1"].items():
         ref = runs["0"][key]
-        assert abs(v - ref) <= 1e-9 * max(abs(ref), 1e-12), (key, v, ref)
+        if isinstance(ref, str):
+            assert v == ref, key
+        else:
+            assert abs(v - ref) <= 1e-9 * max(abs(ref), 1e-12), (key, v, ref)
