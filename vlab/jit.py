@@ -19,12 +19,14 @@ Python it is the bindings' ``mujoco.mj_step``.
 
 from __future__ import annotations
 
+import ctypes
 import glob
 import os
 
 import mujoco
+import numpy as np
 
-__all__ = ["ENABLED", "njit", "mj_step", "address", "matvec"]
+__all__ = ["ENABLED", "njit", "mj_step", "mj_forward", "address", "int_view", "matvec"]
 
 
 def _numba():
@@ -46,8 +48,8 @@ def _mujoco_library() -> str | None:
     return found[0] if found else None
 
 
-def _bind_mj_step():
-    """MuJoCo's ``mj_step`` as an external function of compiled code, or None."""
+def _bind(name: str):
+    """MuJoCo's ``name(m, d)`` as an external function of compiled code, or None."""
     lib = _mujoco_library()
     if _NUMBA is None or lib is None:
         return None
@@ -55,10 +57,11 @@ def _bind_mj_step():
     from numba import types
     llvm.load_library_permanently(lib)
     # pointers passed as machine integers (same calling convention on 64-bit ABIs)
-    return types.ExternalFunction("mj_step", types.void(types.intp, types.intp))
+    return types.ExternalFunction(name, types.void(types.intp, types.intp))
 
 
-_MJ_STEP = _bind_mj_step()
+_MJ_STEP = _bind("mj_step")
+_MJ_FORWARD = _bind("mj_forward")
 #: True when the kernels are compiled (numba present, MuJoCo's library found, VLAB_JIT not 0)
 ENABLED = _MJ_STEP is not None
 
@@ -79,6 +82,20 @@ def address(obj):
 
 #: ``mj_step(m, d)`` on :func:`address` values: MuJoCo's C function in compiled kernels
 mj_step = _MJ_STEP if ENABLED else mujoco.mj_step
+#: ``mj_forward(m, d)`` on :func:`address` values, likewise
+mj_forward = _MJ_FORWARD if ENABLED else mujoco.mj_forward
+
+
+def int_view(address: int, count: int) -> np.ndarray:
+    """``count`` C ints at ``address`` as a NumPy array (no copy; the owner must outlive it).
+
+    Parameters
+    ----------
+    address : int
+        Memory address, e.g. inside an ``MjData``.
+    count : int
+    """
+    return np.ctypeslib.as_array((ctypes.c_int * count).from_address(address))
 
 
 def njit(fn):

@@ -15,6 +15,8 @@ import math
 import mujoco
 import numpy as np
 
+from vlab import jit
+from vlab.jit import mj_forward, mj_step
 from vlab.errors import InputError
 
 
@@ -83,6 +85,9 @@ class Specimen:
         self._badqacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
         self._warning = self.data.warning
         self.reset()
+        #: what the compiled kernels take for this specimen (:func:`advance_kernel`)
+        self.kernel = (jit.address(self.model), jit.address(self.data), self.nsub,
+                       _badqacc_counter(self.data), self.data.qpos, self.data.qvel)
 
     def reset(self) -> None:
         """Put the model at rest at its reference configuration."""
@@ -106,7 +111,7 @@ class Specimen:
         before = self._warning[self._badqacc].number
         mujoco.mj_step(m, d, self.nsub)
         if self._warning[self._badqacc].number != before or not math.isfinite(d.qpos[0] + d.qvel[0]):
-            raise DivergenceError(f"MuJoCo reported an unstable simulation at t={d.time:.3f} s")
+            raise DivergenceError(self.divergence_message())
 
     def sense(self) -> None:
         """Recompute accelerations and sensors at the current state and inputs.
@@ -115,6 +120,10 @@ class Specimen:
         substep; this makes them those of the end of the control step.
         """
         mujoco.mj_forward(self.model, self.data)
+
+    def divergence_message(self) -> str:
+        """Why :meth:`advance` stopped (the text of its :class:`DivergenceError`)."""
+        return f"MuJoCo reported an unstable simulation at t={self.data.time:.3f} s"
 
     def sensor_index(self, name: str) -> int:
         """Index of the first value of sensor ``name`` in ``data.sensordata``."""
@@ -138,3 +147,41 @@ class Specimen:
         """A copy of (qpos, qvel, act), for tests."""
         d = self.data
         return np.concatenate([d.qpos, d.qvel, d.act])
+
+
+def _badqacc_counter(data: mujoco.MjData) -> np.ndarray:
+    """``data.warning[mjWARN_BADQACC].number`` as a one-element int array (a view), for kernels.
+
+    ``mjData.warning`` follows ``solver_fwdinv[2]`` in the C struct (mjdata.h);
+    the bindings expose the latter as an array view, which gives the address.
+    Checked with a sentinel; a zero array (never bumped) if the layout differs.
+    """
+    k = int(mujoco.mjtWarning.mjWARN_BADQACC)
+    view = jit.int_view(data.solver_fwdinv.ctypes.data + data.solver_fwdinv.nbytes + 8 * k + 4, 1)
+    saved = data.warning[k].number
+    data.warning[k].number = 0x5A17
+    ok = int(view[0]) == 0x5A17
+    data.warning[k].number = saved
+    return view if ok else np.zeros(1, dtype=np.intc)
+
+
+@jit.njit
+def advance_kernel(specimen) -> bool:
+    """:meth:`Specimen.advance` in compiled code: ``nsub`` MuJoCo steps; False if it diverged.
+
+    Parameters
+    ----------
+    specimen : tuple
+        :attr:`Specimen.kernel`.
+    """
+    m, d, nsub, badqacc, qpos, qvel = specimen
+    before = badqacc[0]
+    for _ in range(nsub):
+        mj_step(m, d)
+    return badqacc[0] == before and math.isfinite(qpos[0] + qvel[0])
+
+
+@jit.njit
+def sense_kernel(specimen) -> None:
+    """:meth:`Specimen.sense` in compiled code (``mj_forward``)."""
+    mj_forward(specimen[0], specimen[1])

@@ -26,6 +26,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from vlab.jit import njit
 from vlab.loading.sensors import SensorArray
 
 #: control steps between two watchdog checks
@@ -94,12 +95,25 @@ class Watchdogs:
                        if s.noise_rms > 0.0 and s.noise_rms >= STALE_MIN_NOISE_OVER_RESOLUTION * s.resolution
                        and arr._noise.shape[0] > 0 and float(np.max(np.abs(arr._noise[:, i]), initial=0.0)) > 0.0]
             if watched:
-                self.arrays.append((arr, watched, [math.nan] * len(watched), [0] * len(watched)))
+                self.arrays.append((arr, watched))
         self.valves = [(ch, v, spool_attribute(v)) for ch, v in valves]
         self.valves = [(ch, v, a) for ch, v, a in self.valves if a is not None]
-        self.sat_checks = [0] * len(self.valves)
         self.sat_limit = max(1, int(math.ceil(SATURATION_HOLD_S / (CHECK_EVERY * dt))))
         self.dt = dt
+        # the watched channels as (array, channel) rows, their last reading and unchanged count
+        self._channels = np.array([(a, i) for a, (_, idx) in enumerate(self.arrays) for i in idx],
+                                  dtype=np.int64).reshape(-1, 2)
+        self._last = np.full(len(self._channels), math.nan)
+        self._same = np.zeros(len(self._channels), dtype=np.int64)
+        self._sat = np.zeros(len(self.valves), dtype=np.int64)
+        # one spool array per valve (element 0: the spool), when every valve keeps it in one
+        spools = [getattr(v, "spool_state", None) for _, v, _ in self.valves]
+        self.compiled = all(isinstance(a, np.ndarray) for a in spools)
+        #: what :func:`watchdogs_check` takes (when :attr:`compiled`)
+        self.kernel = (tuple(arr.values for arr, _ in self.arrays) or (np.zeros(0),),
+                       self._channels, self._last, self._same,
+                       tuple(spools) if spools and self.compiled else (np.zeros(1),),
+                       self._sat if spools else np.zeros(0, dtype=np.int64), self.sat_limit)
 
     def check(self, t: float) -> Optional[str]:
         """The reason to stop at time ``t`` (s), or None.
@@ -109,29 +123,83 @@ class Watchdogs:
         t : float
             Time at the end of the step just done, s.
         """
-        for arr, idx, last, same in self.arrays:
-            vals = arr.values.tolist()  # plain floats: cheaper than numpy on a few channels
-            if not math.isfinite(sum(vals)):
-                bad = [arr.names[i] for i, v in enumerate(vals) if not math.isfinite(v)]
-                return (f"watchdog: {describe_sensor(bad[0])} reads a non-finite value "
-                        f"at t={t:.3f} s")
-            for k, i in enumerate(idx):
-                v = vals[i]
-                if v == last[k]:
-                    same[k] += 1
-                    if same[k] >= STALE_CHECKS:
-                        held = STALE_CHECKS * CHECK_EVERY * self.dt
-                        return (f"watchdog: {describe_sensor(arr.names[i])} delivered no new sample "
-                                f"for {1e3 * held:.0f} ms (stale at {v:.6g}) at t={t:.3f} s")
-                else:
-                    same[k] = 0
-                    last[k] = v
+        if self.compiled:
+            return self.reason(watchdogs_check(self.kernel), t)
+        code = watchdogs_check(self.kernel[:4] + ((np.zeros(1),), np.zeros(0, dtype=np.int64),
+                                                  self.sat_limit))
+        if code:
+            return self.reason(code, t)
         for k, (ch, valve, attr) in enumerate(self.valves):
             if abs(getattr(valve, attr)) >= SATURATION_SPOOL:
-                self.sat_checks[k] += 1
-                if self.sat_checks[k] >= self.sat_limit:
-                    return (f"watchdog: actuator '{ch}' servo-valve command saturated (spool fully "
-                            f"open) for {SATURATION_HOLD_S:g} s at t={t:.3f} s")
+                self._sat[k] += 1
+                if self._sat[k] >= self.sat_limit:
+                    return self.reason(_SATURATED * _CODE + k, t)
             else:
-                self.sat_checks[k] = 0
+                self._sat[k] = 0
         return None
+
+    def reason(self, code: int, t: float) -> Optional[str]:
+        """The message of a :func:`watchdogs_check` code (0: None) at time ``t``, s."""
+        kind, k = divmod(int(code), _CODE)
+        if kind == _NON_FINITE:
+            arr = self.arrays[k][0]
+            bad = [arr.names[i] for i, v in enumerate(arr.values.tolist()) if not math.isfinite(v)]
+            return f"watchdog: {describe_sensor(bad[0])} reads a non-finite value at t={t:.3f} s"
+        if kind == _STALE:
+            a, i = self._channels[k]
+            arr = self.arrays[a][0]
+            held = STALE_CHECKS * CHECK_EVERY * self.dt
+            return (f"watchdog: {describe_sensor(arr.names[i])} delivered no new sample "
+                    f"for {1e3 * held:.0f} ms (stale at {arr.values[i]:.6g}) at t={t:.3f} s")
+        if kind == _SATURATED:
+            return (f"watchdog: actuator '{self.valves[k][0]}' servo-valve command saturated (spool fully "
+                    f"open) for {SATURATION_HOLD_S:g} s at t={t:.3f} s")
+        return None
+
+
+_CODE = 1_000_000
+_NON_FINITE, _STALE, _SATURATED = 1, 2, 3
+
+
+@njit
+def watchdogs_check(watchdogs) -> int:
+    """One watchdog check (a kernel): 0, or which watchdog fired (:meth:`Watchdogs.reason`).
+
+    The sensor arrays in order, each first for a non-finite reading, then its
+    watched channels for staleness; then the valves for saturation. Counters
+    advance as in a lab controller's check.
+
+    Parameters
+    ----------
+    watchdogs : tuple
+        :attr:`Watchdogs.kernel`.
+    """
+    values, channels, last, same, spools, sat, sat_limit = watchdogs
+    k = 0
+    for a in range(len(values)):
+        if k >= channels.shape[0] or channels[k, 0] != a:
+            continue
+        vals = values[a]
+        total = 0.0
+        for v in vals:
+            total += v
+        if not math.isfinite(total):
+            return _NON_FINITE * _CODE + a
+        while k < channels.shape[0] and channels[k, 0] == a:
+            v = vals[channels[k, 1]]
+            if v == last[k]:
+                same[k] += 1
+                if same[k] >= STALE_CHECKS:
+                    return _STALE * _CODE + k
+            else:
+                same[k] = 0
+                last[k] = v
+            k += 1
+    for j in range(sat.size):
+        if abs(spools[j][0]) >= SATURATION_SPOOL:
+            sat[j] += 1
+            if sat[j] >= sat_limit:
+                return _SATURATED * _CODE + j
+        else:
+            sat[j] = 0
+    return 0

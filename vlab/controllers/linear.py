@@ -12,6 +12,8 @@ import control as ct
 import numpy as np
 from scipy import signal
 
+from vlab.jit import njit
+
 
 class DigitalFilter:
     """A discrete SISO transfer function as second-order sections.
@@ -28,7 +30,9 @@ class DigitalFilter:
         sos = np.atleast_2d(np.asarray(sos, float))
         self.sections = [tuple(float(v) for v in row) for row in sos]
         self.gain = float(gain)
-        self.reset()
+        self._state = np.zeros((len(self.sections), 2))
+        #: what :func:`filter_step` takes: sections, their states, the gain
+        self.kernel = (np.ascontiguousarray(sos), self._state, np.array([self.gain]))
 
     @classmethod
     def from_tf(cls, tf, dt: float, method: str = "tustin") -> "DigitalFilter":
@@ -66,17 +70,11 @@ class DigitalFilter:
 
     def reset(self) -> None:
         """Zero the internal state."""
-        self._state = [[0.0, 0.0] for _ in self.sections]
+        self._state[:] = 0.0
 
     def step(self, u: float) -> float:
         """Filter one sample (transposed direct form II per section)."""
-        x = u
-        for (b0, b1, b2, _a0, a1, a2), s in zip(self.sections, self._state):
-            y = b0 * x + s[0]
-            s[0] = b1 * x - a1 * y + s[1]
-            s[1] = b2 * x - a2 * y
-            x = y
-        return x * self.gain
+        return filter_step(self.kernel, u)
 
     def dc_gain(self) -> float:
         """Static gain of the filter."""
@@ -84,6 +82,49 @@ class DigitalFilter:
         for b0, b1, b2, _a0, a1, a2 in self.sections:
             g *= (b0 + b1 + b2) / (1.0 + a1 + a2)
         return g
+
+
+@njit
+def filter_step(filt, u: float) -> float:
+    """One sample through a :class:`DigitalFilter` (a kernel; transposed direct form II).
+
+    Parameters
+    ----------
+    filt : tuple
+        :attr:`DigitalFilter.kernel`; its section states are advanced.
+    u : float
+        Input sample.
+    """
+    sos, state, gain = filt
+    x = u
+    for k in range(sos.shape[0]):
+        y = sos[k, 0] * x + state[k, 0]
+        state[k, 0] = sos[k, 1] * x - sos[k, 4] * y + state[k, 1]
+        state[k, 1] = sos[k, 2] * x - sos[k, 5] * y
+        x = y
+    return x * gain[0]
+
+
+@njit
+def pid_step(pid, error: float) -> float:
+    """One sample of a :class:`PID` (a kernel).
+
+    Parameters
+    ----------
+    pid : tuple
+        :attr:`PID.kernel`; its state is advanced.
+    error : float
+    """
+    c, s = pid
+    kp, ki, kd, dt, limit, a = c[0], c[1], c[2], c[3], c[4], c[5]
+    s[1] = a * s[1] + (1.0 - a) * (error - s[2]) / dt
+    s[2] = error
+    i_new = s[0] + ki * error * dt
+    u = kp * error + i_new + kd * s[1]
+    if -limit < u < limit:
+        s[0] = i_new
+        return u
+    return limit if u > 0 else -limit
 
 
 class PID:
@@ -110,24 +151,17 @@ class PID:
         self.kp, self.ki, self.kd, self.dt, self.limit = kp, ki, kd, dt, limit
         a = np.exp(-2 * np.pi * derivative_filter_hz * dt)
         self._a = float(a)
-        self.reset()
+        self._state = np.zeros(3)      # integrator, filtered derivative, previous error
+        #: what :func:`pid_step` takes: [kp, ki, kd, dt, limit, filter pole] and the state
+        self.kernel = (np.array([kp, ki, kd, dt, limit, self._a], dtype=float), self._state)
 
     def reset(self) -> None:
         """Zero the integrator and the derivative filter."""
-        self._i = 0.0
-        self._d = 0.0
-        self._e_prev = 0.0
+        self._state[:] = 0.0
 
     def step(self, error: float) -> float:
         """Return the output for this error sample."""
-        self._d = self._a * self._d + (1.0 - self._a) * (error - self._e_prev) / self.dt
-        self._e_prev = error
-        i_new = self._i + self.ki * error * self.dt
-        u = self.kp * error + i_new + self.kd * self._d
-        if -self.limit < u < self.limit:
-            self._i = i_new
-            return u
-        return self.limit if u > 0 else -self.limit
+        return pid_step(self.kernel, error)
 
     def tf(self) -> ct.TransferFunction:
         """The continuous transfer function this PID approximates (for design checks)."""

@@ -40,6 +40,7 @@ import numpy as np
 import scipy.linalg
 
 from vlab.errors import InputError
+from vlab.jit import matvec, njit
 
 __all__ = [
     "Integrator",
@@ -50,7 +51,39 @@ __all__ = [
     "RK4",
     "INTEGRATORS",
     "make_integrator",
+    "integrator_predict",
+    "integrator_commit",
 ]
+
+
+@njit
+def integrator_predict(integ) -> None:
+    """:meth:`Integrator.predict` in compiled code: fill the prediction (x₁, v₁) from the state.
+
+    Parameters
+    ----------
+    integ : tuple
+        :attr:`Integrator.kernel`; its prediction block ``[x₁ | v₁]`` is filled.
+    """
+    Gp, _Gc, _e, s, pred, _load, _snew = integ
+    matvec(Gp, s, pred)
+
+
+@njit
+def integrator_commit(integ, load) -> None:
+    """:meth:`Integrator.commit` in compiled code, after :func:`integrator_predict`.
+
+    Parameters
+    ----------
+    integ : tuple
+        :attr:`Integrator.kernel`; its state is advanced.
+    load : ndarray
+        The load P_{n+1} on every DOF, N.
+    """
+    _Gp, Gc, e, s, _pred, held, snew = integ
+    held[:] = load
+    matvec(Gc, e, snew)
+    s[:] = snew
 
 
 class _Lin:
@@ -230,6 +263,8 @@ class Integrator:
         self.v_pred = self._pred[n:]
         self._extra_views = {k: self._e[(3 + i) * n : (4 + i) * n] for i, k in enumerate(self._extra)}
         self._predicted = False
+        #: what :func:`integrator_predict` and :func:`integrator_commit` take
+        self.kernel = (self._Gp, self._Gc, self._e, self._s, self._pred, self._load, self._snew)
 
     # --- the loop ------------------------------------------------------------------------
     def reset(self, x0=None, v0=None, load0=None) -> None:

@@ -16,6 +16,16 @@ Per step ``n → n+1`` (``t = (n+1)·Δt``):
    (:meth:`Partition.commit`);
 9. the step is recorded and the interlocks see it (a limit, a NaN, a MuJoCo
    divergence stops the run like a lab interlock, keeping what was recorded).
+
+Compiled steps: a loading system whose every part has a compiled kernel
+offers :meth:`LoadingSystem.compiled_steps` — the same nine steps, for a
+block of steps, in one compiled call (``vlab/jit.py``). The loop then runs
+blocks of up to :data:`BLOCK` steps and does between them what needs Python:
+watchdogs, progress, the stop signal, the reasons of a stop. The state lives in
+the same arrays either way, so the two paths give the same histories (to
+rounding; tested), and the loop falls back to the plain steps for a
+configuration without kernels (a user's controller, a non-default part) and
+from the first lab fault on (faults change the physical half from Python).
 """
 
 from __future__ import annotations
@@ -32,6 +42,12 @@ from vlab.interrupt import STOP
 from vlab.record import Record
 from vlab.specimen import DivergenceError, Specimen
 from vlab.watchdogs import CHECK_EVERY
+
+#: what a block of compiled steps returns besides the steps done (:meth:`LoadingSystem.compiled_steps`)
+STEP_OK, STEP_LIMIT, STEP_NONFINITE, STEP_DIVERGED = 0, 1, 2, 3
+#: most steps in one compiled call (progress, watchdogs and the stop signal are seen between calls)
+BLOCK = 256
+assert CHECK_EVERY % BLOCK == 0 or BLOCK % CHECK_EVERY == 0
 
 
 class Partition(Protocol):
@@ -65,6 +81,17 @@ class LoadingSystem(Protocol):
 
     def check(self, t: float) -> Optional[str]:
         """Return the reason to stop (a limit exceeded) or None."""
+
+    # optional:
+    # def compiled_steps(self, partition, rows, qpos) -> Optional[Callable[[int, int], tuple[int, int]]]:
+    #     """Steps ``start … stop − 1`` in one compiled call, or None for this configuration.
+    #
+    #     The callable runs the steps (record rows and ``qpos`` filled) and returns
+    #     ``(n_done, status)``: :data:`STEP_OK` (``n_done == stop``), or the first
+    #     stop — :data:`STEP_LIMIT` (step ``n_done − 1`` recorded; :meth:`check`
+    #     says why), :data:`STEP_NONFINITE` (recorded) or :data:`STEP_DIVERGED`
+    #     (step ``n_done`` not recorded).
+    #     """
 
 
 @dataclass
@@ -123,6 +150,7 @@ class HybridTest:
         self.qpos = np.zeros((n_steps, loading.specimen.model.nq))
         #: rows of ``record`` (and ``qpos``) written so far; read by a live stream's thread
         self.steps_done = 0
+        self._compiled = None       # built on the first run_steps: False when unavailable
 
     def run(self, progress: Optional[Callable[[float], None]] = None) -> RunOutcome:
         """Run every step; stop at the first interlock, watchdog or stop signal.
@@ -166,6 +194,54 @@ class HybridTest:
         (n_done, reason) : tuple
             Steps completed since the test began, and why it stopped (None: it did not).
         """
+        if self._compiled is None:
+            build = getattr(self.loading, "compiled_steps", None)
+            self._compiled = (build(self.partition, self.record.data, self.qpos)
+                              if build is not None else None) or False
+        if self._compiled:
+            faults = self.faults
+            end = min(stop, faults.next_step) if faults is not None and faults.next_step >= 0 else stop
+            n_done, reason, go_on = self._run_compiled(start, end, progress)
+            if not go_on or n_done == stop:
+                return n_done, reason
+            start = n_done
+        return self._run_plain(start, stop, progress)
+
+    def _run_compiled(self, start: int, stop: int, progress) -> tuple[int, Optional[str], bool]:
+        """Compiled blocks for steps ``start … stop − 1``; (n_done, reason, whether to go on)."""
+        run, watch, dt = self._compiled, self.watchdogs, self.dt
+        n = start
+        next_report = time.perf_counter() + 0.5
+        while n < stop:
+            end = min(stop, (n // BLOCK + 1) * BLOCK)
+            if watch is not None:
+                end = min(end, (n // CHECK_EVERY + 1) * CHECK_EVERY)
+            n_done, status = run(n, end)
+            self.steps_done = n_done
+            t = n_done * dt
+            if status == STEP_LIMIT:
+                return n_done, self.loading.check(t) or f"interlock at t={t:.3f} s", False
+            if status == STEP_NONFINITE:
+                return n_done, f"non-finite value in the loop at t={t:.3f} s", False
+            if status == STEP_DIVERGED:
+                return n_done, self.loading.specimen.divergence_message(), False
+            n = n_done
+            if watch is not None and n % CHECK_EVERY == 0:
+                reason = watch.check(t)
+                if reason is not None:
+                    return n, reason, False
+            if STOP.requested:
+                return n, None, False
+            if progress is not None:
+                now = time.perf_counter()
+                if now >= next_report:
+                    progress(n / self.n_steps)
+                    next_report = now + 0.5
+        return n, None, True
+
+    def _run_plain(self, start: int, stop: int,
+                   progress: Optional[Callable[[float], None]] = None) -> tuple[int, Optional[str]]:
+        """The steps one by one in Python (see :meth:`run_steps`)."""
         partition, loading, specimen = self.partition, self.loading, self.loading.specimen
         targets, rows, dt, qpos = self.targets, self.record.data, self.dt, self.qpos
         qpos_now = specimen.data.qpos

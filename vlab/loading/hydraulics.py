@@ -31,6 +31,9 @@ import math
 from dataclasses import dataclass
 
 import mujoco
+import numpy as np
+
+from vlab.jit import njit
 
 
 @dataclass(frozen=True)
@@ -189,6 +192,9 @@ def add_ram_through_load_cell(spec: mujoco.MjSpec, floor, actuator: HydraulicAct
 class ServoValve:
     """The Python-side state of one actuator: spool position and flow.
 
+    The arithmetic is the kernel :func:`servo_valve_flow`; :attr:`kernel` is
+    what it takes (coefficients and the spool state, in arrays).
+
     Parameters
     ----------
     spec : HydraulicActuatorSpec
@@ -201,17 +207,30 @@ class ServoValve:
         self.spec = spec
         self.dt = dt
         tau = spec.valve_time_constant_s
-        self._decay = math.exp(-dt / tau)
-        # mean of (x_v − x_ss) over the step, per unit initial offset
-        self._mean_factor = tau / dt * (1.0 - self._decay)
-        self._inv_umax = 1.0 / spec.voltage_limit_v
-        self._inv_area = 1.0 / spec.piston_area_m2
-        self._inv_ps = 1.0 / spec.supply_pressure_pa
-        self.spool = 0.0
+        decay = math.exp(-dt / tau)
+        # [D/A limit V, 1/limit, mean of (x_v − x_ss) over the step per unit offset, decay,
+        #  1/area, 1/supply pressure, rated flow m³/s, leakage m³/(s·Pa)]
+        self._coef = np.array([spec.voltage_limit_v, 1.0 / spec.voltage_limit_v,
+                               tau / dt * (1.0 - decay), decay, 1.0 / spec.piston_area_m2,
+                               1.0 / spec.supply_pressure_pa, spec.rated_flow_m3_s,
+                               spec.leakage_m3_s_pa])
+        #: the spool position (element 0) as an array, for compiled kernels (watchdogs)
+        self.spool_state = self._state = np.zeros(1)
+        #: what :func:`servo_valve_flow` takes
+        self.kernel = (self._coef, self._state)
+
+    @property
+    def spool(self) -> float:
+        """Spool position, fraction of full opening."""
+        return float(self._state[0])
+
+    @spool.setter
+    def spool(self, value: float) -> None:
+        self._state[0] = value
 
     def reset(self) -> None:
         """Close the valve."""
-        self.spool = 0.0
+        self._state[0] = 0.0
 
     def flow_rate(self, voltage: float, force: float) -> float:
         """Advance the spool over one step; return ``ṡ`` for the step, m/s.
@@ -223,19 +242,40 @@ class ServoValve:
         force : float
             Oil-column force ``A·P_L`` at the start of the step, N.
         """
-        spec = self.spec
-        umax = spec.voltage_limit_v
-        if voltage > umax:
-            voltage = umax
-        elif voltage < -umax:
-            voltage = -umax
-        x_ss = voltage * self._inv_umax
-        x0 = self.spool
-        x_mean = x_ss + (x0 - x_ss) * self._mean_factor
-        self.spool = x_ss + (x0 - x_ss) * self._decay
-        p_load = force * self._inv_area
-        drop = 1.0 - (p_load if x_mean >= 0.0 else -p_load) * self._inv_ps
-        if drop < 0.0:
-            drop = 0.0
-        q = spec.rated_flow_m3_s * x_mean * math.sqrt(drop) - spec.leakage_m3_s_pa * p_load
-        return q * self._inv_area
+        return servo_valve_flow(self.kernel, voltage, force)
+
+
+@njit
+def servo_valve_flow(valve, voltage: float, force: float) -> float:
+    """One step of a servo-valve (a kernel): the spool's first-order lag, then the flow.
+
+    Parameters
+    ----------
+    valve : tuple
+        :attr:`ServoValve.kernel`; its spool state is advanced.
+    voltage : float
+        Command held over the step, V (clipped to the D/A range).
+    force : float
+        Oil-column force ``A·P_L`` at the start of the step, N.
+
+    Returns
+    -------
+    float
+        Piston velocity the mean flow over the step drives, m/s.
+    """
+    c, state = valve
+    umax = c[0]
+    if voltage > umax:
+        voltage = umax
+    elif voltage < -umax:
+        voltage = -umax
+    x_ss = voltage * c[1]
+    x0 = state[0]
+    x_mean = x_ss + (x0 - x_ss) * c[2]
+    state[0] = x_ss + (x0 - x_ss) * c[3]
+    p_load = force * c[4]
+    drop = 1.0 - (p_load if x_mean >= 0.0 else -p_load) * c[5]
+    if drop < 0.0:
+        drop = 0.0
+    q = c[6] * x_mean * math.sqrt(drop) - c[7] * p_load
+    return q * c[4]

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from typing import Optional, Sequence
 
+import numpy as np
+
+from vlab.jit import njit
 from vlab.loading.hydraulics import HydraulicActuatorSpec
 from vlab.specimen import Specimen
 
@@ -28,6 +31,10 @@ class ActuatorInterlocks:
         self.length, self.velocity, self.force = d.actuator_length, d.actuator_velocity, d.actuator_force
         self.items = [(specimen.actuator_index(nm), nm, s.stroke_m, s.velocity_capacity_m_s,
                        s.force_capacity_n) for nm, s in zip(names, specs)]
+        #: what :func:`actuators_within` takes
+        self.kernel = (np.array([it[0] for it in self.items], dtype=np.int64),
+                       np.array([it[2:] for it in self.items], dtype=float).reshape(-1, 3),
+                       self.length, self.velocity, self.force)
 
     def check(self, t: float) -> Optional[str]:
         """The reason to stop at time ``t`` (s), or None."""
@@ -40,6 +47,26 @@ class ActuatorInterlocks:
             if abs(f) > force:
                 return f"actuator '{name}' force limit {force:.4g} N exceeded at t={t:.3f} s (F={f:.4g} N)"
         return None
+
+
+@njit
+def actuators_within(interlocks) -> bool:
+    """True while every actuator is within stroke, velocity and force (a kernel).
+
+    :meth:`ActuatorInterlocks.check` gives the reason when this is False.
+
+    Parameters
+    ----------
+    interlocks : tuple
+        :attr:`ActuatorInterlocks.kernel`.
+    """
+    index, limits, length, velocity, force = interlocks
+    for k in range(index.size):
+        i = index[k]
+        if abs(length[i]) > limits[k, 0] or abs(velocity[i]) > limits[k, 1] \
+                or abs(force[i]) > limits[k, 2]:
+            return False
+    return True
 
 
 class StoreyDriftInterlock:
@@ -67,6 +94,8 @@ class StoreyDriftInterlock:
         self.adr = [int(m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)])
                     for j in joints]
         self.limit = float(limit_m)
+        #: what :func:`drifts_within` takes
+        self.kernel = (np.array(self.adr, dtype=np.int64), self.limit, self.qpos)
 
     def check(self, t: float) -> Optional[str]:
         """The reason to stop at time ``t`` (s), or None."""
@@ -80,3 +109,23 @@ class StoreyDriftInterlock:
                         f"(drift={d:.4g} m)")
             below = x
         return None
+
+
+@njit
+def drifts_within(interlock) -> bool:
+    """True while every storey is within its drift limit (a kernel; see :class:`StoreyDriftInterlock`).
+
+    Parameters
+    ----------
+    interlock : tuple
+        :attr:`StoreyDriftInterlock.kernel`.
+    """
+    adr, lim, q = interlock
+    below = 0.0
+    for i in range(adr.size):
+        x = q[adr[i]]
+        d = x - below
+        if d > lim or d < -lim:
+            return False
+        below = x
+    return True

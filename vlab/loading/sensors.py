@@ -47,6 +47,20 @@ def read_channels(sensordata: np.ndarray, index: np.ndarray, scale: np.ndarray,
         values[i] = v
 
 
+@njit
+def sensors_read(sensors, n: int) -> None:
+    """:meth:`SensorArray.read` in compiled code: fill its values and true values at step ``n``.
+
+    Parameters
+    ----------
+    sensors : tuple
+        :attr:`SensorArray.kernel`.
+    n : int
+    """
+    sd, index, scale, resolution, noise, true, values = sensors
+    read_channels(sd, index, scale, resolution, noise, n, true, values)
+
+
 @dataclass(frozen=True)
 class Sensor:
     """One measured channel.
@@ -104,6 +118,9 @@ class SensorArray:
         self._noise = rng.standard_normal((n_steps + 1, len(self.sensors))) * sig
         self.values = np.zeros(len(self.sensors))
         self.true_values = np.zeros(len(self.sensors))
+        #: what :func:`sensors_read` takes
+        self.kernel = (self._sd, self._idx, self._scale, self._res, self._noise,
+                       self.true_values, self.values)
 
     def index(self, name: str) -> int:
         """Position of channel ``name`` in :attr:`values`."""

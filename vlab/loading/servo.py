@@ -19,7 +19,10 @@ from dataclasses import dataclass
 
 import control as ct
 
-from vlab.controllers.linear import PID, DigitalFilter
+import numpy as np
+
+from vlab.controllers.linear import PID, DigitalFilter, filter_step, pid_step
+from vlab.jit import njit
 from vlab.loading.hydraulics import HydraulicActuatorSpec
 
 
@@ -69,8 +72,29 @@ class TableServo:
         self.k_dp = settings.dp_gain
         w = 2 * math.pi * settings.dp_highpass_hz
         self.dp_filter = DigitalFilter.from_tf(ct.tf([1.0, 0.0], [1.0, w]), dt)
+        #: what :func:`table_servo_step` takes
+        self.kernel = (self.pid.kernel, self.dp_filter.kernel, np.array([self.k_vf, self.k_dp]))
 
     def step(self, x_ref: float, v_ref: float, x_meas: float, f_oil: float) -> float:
         """Valve command, V, from the reference, its velocity and the measurements."""
-        return (self.pid.step(x_ref - x_meas) + self.k_vf * v_ref
-                - self.k_dp * self.dp_filter.step(f_oil))
+        return table_servo_step(self.kernel, x_ref, v_ref, x_meas, f_oil)
+
+
+@njit
+def table_servo_step(servo, x_ref: float, v_ref: float, x_meas: float, f_oil: float) -> float:
+    """One step of a :class:`TableServo` (a kernel): valve command, V.
+
+    Parameters
+    ----------
+    servo : tuple
+        :attr:`TableServo.kernel`.
+    x_ref, v_ref : float
+        Displacement reference (m) and its velocity (m/s).
+    x_meas : float
+        Measured displacement, m.
+    f_oil : float
+        Measured oil-column force, N.
+    """
+    pid, dp_filter, c = servo
+    return (pid_step(pid, x_ref - x_meas) + c[0] * v_ref
+            - c[1] * filter_step(dp_filter, f_oil))
