@@ -419,7 +419,7 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
         "timing": {"dt_control_s": dt, "dt_physics_s": dt / loading.specimen.nsub,
                    "simulated_s": simulated, "wall_s": outcome.wall_s,
                    "real_time_factor": simulated / outcome.wall_s if outcome.wall_s > 0 else 0.0,
-                   "setup_s": build_s},
+                   "setup_s": build_s, "compiled_steps": outcome.compiled_steps},
         "tracking": {k: {"delay_ms": round(v.delay_ms, 3), "rms_error_pct": round(v.rms_error_pct, 3),
                          "peak_error_pct": round(v.peak_error_pct, 3)} for k, v in tracking.items()},
         "accuracy": _accuracy(rec, "reference", outputs) if n > 1 else {},

@@ -114,6 +114,8 @@ class Watchdogs:
                        self._channels, self._last, self._same,
                        tuple(spools) if spools and self.compiled else (np.zeros(1),),
                        self._sat if spools else np.zeros(0, dtype=np.int64), self.sat_limit)
+        #: the code of the watchdog that fired in compiled steps (:meth:`reason`)
+        self.fired = np.zeros(1, dtype=np.int64)
 
     def check(self, t: float) -> Optional[str]:
         """The reason to stop at time ``t`` (s), or None.
@@ -155,6 +157,50 @@ class Watchdogs:
             return (f"watchdog: actuator '{self.valves[k][0]}' servo-valve command saturated (spool fully "
                     f"open) for {SATURATION_HOLD_S:g} s at t={t:.3f} s")
         return None
+
+
+def watchdogs_kernel(watchdogs: Optional[Watchdogs]):
+    """What :func:`watchdogs_step` takes for ``watchdogs`` (None: an inert one), or None.
+
+    None when a valve of ``watchdogs`` keeps its spool outside an array (its
+    loading system cannot run compiled steps with these watchdogs).
+
+    Parameters
+    ----------
+    watchdogs : Watchdogs or None
+    """
+    if watchdogs is None:
+        inert = ((np.zeros(0),), np.zeros((0, 2), dtype=np.int64), np.zeros(0),
+                 np.zeros(0, dtype=np.int64), (np.zeros(1),), np.zeros(0, dtype=np.int64), 1)
+        return inert, -1, np.zeros(1, dtype=np.int64)
+    if not watchdogs.compiled:
+        return None
+    return watchdogs.kernel, CHECK_EVERY - 1, watchdogs.fired
+
+
+@njit
+def watchdogs_step(watchdogs, n: int) -> bool:
+    """The watchdogs after step ``n`` in compiled steps: False when one fired (a kernel).
+
+    They are checked after the steps with ``n % CHECK_EVERY == CHECK_EVERY − 1``,
+    as in the plain loop; the code of the one that fired goes to
+    :attr:`Watchdogs.fired` (the loop returns ``STEP_WATCHDOG``).
+
+    Parameters
+    ----------
+    watchdogs : tuple
+        :func:`watchdogs_kernel`.
+    n : int
+        The step just done.
+    """
+    kernel, mask, fired = watchdogs
+    if (n & mask) != mask:
+        return True
+    code = watchdogs_check(kernel)
+    if code:
+        fired[0] = code
+        return False
+    return True
 
 
 _CODE = 1_000_000

@@ -31,12 +31,14 @@ from the first lab fault on (faults change the physical half from Python).
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import dataclass
 from typing import Callable, Optional, Protocol
 
 import numpy as np
 
+from vlab import jit
 from vlab.controllers.user import ControllerError
 from vlab.interrupt import STOP
 from vlab.record import Record
@@ -44,11 +46,12 @@ from vlab.specimen import DivergenceError, Specimen
 from vlab.watchdogs import CHECK_EVERY
 
 #: what a block of compiled steps returns besides the steps done (:meth:`LoadingSystem.compiled_steps`)
-STEP_OK, STEP_LIMIT, STEP_NONFINITE, STEP_DIVERGED = 0, 1, 2, 3
+STEP_OK, STEP_LIMIT, STEP_NONFINITE, STEP_DIVERGED, STEP_WATCHDOG = 0, 1, 2, 3, 4
+#: use a loading system's compiled steps when it offers them (``VLAB_COMPILED_STEPS=0``: never;
+#: tests switch it to compare the two paths)
+COMPILED_STEPS = os.environ.get("VLAB_COMPILED_STEPS", "1").strip().lower() not in ("0", "false", "no", "off")
 #: most steps in one compiled call (progress, watchdogs and the stop signal are seen between calls)
 BLOCK = 256
-assert CHECK_EVERY % BLOCK == 0 or BLOCK % CHECK_EVERY == 0
-
 
 class Partition(Protocol):
     """The computational substructure and its interface to the loading channels."""
@@ -83,9 +86,13 @@ class LoadingSystem(Protocol):
         """Return the reason to stop (a limit exceeded) or None."""
 
     # optional:
-    # def compiled_steps(self, partition, rows, qpos) -> Optional[Callable[[int, int], tuple[int, int]]]:
+    # def compiled_steps(self, partition, rows, qpos, watchdogs) -> Optional[Callable[[int, int], tuple[int, int]]]:
     #     """Steps ``start … stop − 1`` in one compiled call, or None for this configuration.
     #
+    #     ``rows`` is the record's data, ``qpos`` the loop's joint-position history,
+    #     ``watchdogs`` a :class:`vlab.watchdogs.Watchdogs` (checked in the kernel every
+    #     :data:`CHECK_EVERY` steps, after step n with ``n % CHECK_EVERY == CHECK_EVERY − 1``,
+    #     :func:`vlab.watchdogs.watchdogs_check`) or None.
     #     The callable runs the steps (record rows and ``qpos`` filled) and returns
     #     ``(n_done, status)``: :data:`STEP_OK` (``n_done == stop``), or the first
     #     stop — :data:`STEP_LIMIT` (step ``n_done − 1`` recorded; :meth:`check`
@@ -109,12 +116,15 @@ class RunOutcome:
         Loop steps completed.
     wall_s : float
         Wall time of the loop alone, s.
+    compiled_steps : int
+        How many of the steps ran as compiled blocks (the rest one by one in Python).
     """
 
     status: str
     abort_reason: Optional[str]
     steps: int
     wall_s: float
+    compiled_steps: int = 0
 
 
 class HybridTest:
@@ -151,6 +161,8 @@ class HybridTest:
         #: rows of ``record`` (and ``qpos``) written so far; read by a live stream's thread
         self.steps_done = 0
         self._compiled = None       # built on the first run_steps: False when unavailable
+        #: steps run as compiled blocks so far
+        self.compiled_steps = 0
 
     def run(self, progress: Optional[Callable[[float], None]] = None) -> RunOutcome:
         """Run every step; stop at the first interlock, watchdog or stop signal.
@@ -171,12 +183,13 @@ class HybridTest:
         self.qpos = self.qpos[:n_done]
         if progress is not None:
             progress(n_done / self.n_steps)
+        compiled = self.compiled_steps
         if reason is not None:
-            return RunOutcome("aborted", reason, n_done, wall)
+            return RunOutcome("aborted", reason, n_done, wall, compiled)
         if STOP.requested and n_done < self.n_steps:
             return RunOutcome("interrupted", f"interrupted by {STOP.signal_name} at "
-                              f"t={n_done * self.dt:.3f} s", n_done, wall)
-        return RunOutcome("completed", None, n_done, wall)
+                              f"t={n_done * self.dt:.3f} s", n_done, wall, compiled)
+        return RunOutcome("completed", None, n_done, wall, compiled)
 
     def run_steps(self, start: int, stop: int,
                   progress: Optional[Callable[[float], None]] = None) -> tuple[int, Optional[str]]:
@@ -195,8 +208,8 @@ class HybridTest:
             Steps completed since the test began, and why it stopped (None: it did not).
         """
         if self._compiled is None:
-            build = getattr(self.loading, "compiled_steps", None)
-            self._compiled = (build(self.partition, self.record.data, self.qpos)
+            build = getattr(self.loading, "compiled_steps", None) if COMPILED_STEPS and jit.ENABLED else None
+            self._compiled = (build(self.partition, self.record.data, self.qpos, self.watchdogs)
                               if build is not None else None) or False
         if self._compiled:
             faults = self.faults
@@ -214,9 +227,8 @@ class HybridTest:
         next_report = time.perf_counter() + 0.5
         while n < stop:
             end = min(stop, (n // BLOCK + 1) * BLOCK)
-            if watch is not None:
-                end = min(end, (n // CHECK_EVERY + 1) * CHECK_EVERY)
             n_done, status = run(n, end)
+            self.compiled_steps += n_done - n
             self.steps_done = n_done
             t = n_done * dt
             if status == STEP_LIMIT:
@@ -225,11 +237,9 @@ class HybridTest:
                 return n_done, f"non-finite value in the loop at t={t:.3f} s", False
             if status == STEP_DIVERGED:
                 return n_done, self.loading.specimen.divergence_message(), False
+            if status == STEP_WATCHDOG:
+                return n_done, watch.reason(watch.fired[0], t), False
             n = n_done
-            if watch is not None and n % CHECK_EVERY == 0:
-                reason = watch.check(t)
-                if reason is not None:
-                    return n, reason, False
             if STOP.requested:
                 return n, None, False
             if progress is not None:
