@@ -28,6 +28,7 @@ from scipy import signal
 
 from vlab.controllers.base import Compensator, PlantModel
 from vlab.errors import InputError
+from vlab.jit import njit
 
 __all__ = ["AdaptiveTimeSeries", "SosFilter"]
 
@@ -40,7 +41,9 @@ class SosFilter:
     The filter is a cascade of second-order sections, each a two-state discrete
     state-space block in transposed direct form (``y = b0 u + z1;
     z1' = b1 u − a1 y + z2; z2' = b2 u − a2 y``). Designed once with
-    :func:`scipy.signal.butter` (bilinear transform with prewarping).
+    :func:`scipy.signal.butter` (bilinear transform with prewarping). The
+    arithmetic is the kernels :func:`sos_step` and :func:`sos_reset`;
+    :attr:`kernel` is what they take.
 
     Parameters
     ----------
@@ -60,8 +63,11 @@ class SosFilter:
             raise InputError(f"filter cutoff {cutoff_hz!r} Hz must be in (0, {0.5 * fs:g}) Hz "
                              "(below the Nyquist frequency of the loop)")
         sos = signal.butter(int(order), cutoff_hz, btype="low", fs=fs, output="sos")
-        self._coef = [tuple(float(c) for c in (s[0], s[1], s[2], s[4], s[5])) for s in sos]
-        self._z = [[0.0, 0.0] for _ in self._coef]
+        # per section: b0, b1, b2, a1, a2 (a0 = 1)
+        self._coef = np.array([[float(c) for c in (s[0], s[1], s[2], s[4], s[5])] for s in sos])
+        self._z = np.zeros((len(sos), 2))
+        #: what :func:`sos_step` and :func:`sos_reset` take: (coefficients, states)
+        self.kernel = (self._coef, self._z)
 
     def reset(self, value: float = 0.0) -> None:
         """Set the states to the steady state of a constant input ``value``.
@@ -71,13 +77,7 @@ class SosFilter:
         value : float, optional
             The input that has been applied forever.
         """
-        u = value
-        for z, (b0, b1, b2, a1, a2) in zip(self._z, self._coef):
-            gain = (b0 + b1 + b2) / (1.0 + a1 + a2)
-            y = gain * u
-            z[1] = b2 * u - a2 * y
-            z[0] = y - b0 * u
-            u = y
+        sos_reset(self.kernel, float(value))
 
     def step(self, u: float) -> float:
         """Filter one sample.
@@ -92,21 +92,64 @@ class SosFilter:
         float
             Output sample.
         """
-        for z, c in zip(self._z, self._coef):
-            b0, b1, b2, a1, a2 = c
-            y = b0 * u + z[0]
-            z[0] = b1 * u - a1 * y + z[1]
-            z[1] = b2 * u - a2 * y
-            u = y
-        return u
+        return sos_step(self.kernel, float(u))
 
 
-def _solve3(g, scale):
+@njit
+def sos_reset(sos, value: float) -> None:
+    """:meth:`SosFilter.reset` (a kernel): the states of a constant input applied forever.
+
+    Parameters
+    ----------
+    sos : tuple
+        :attr:`SosFilter.kernel`; its states are set.
+    value : float
+        The input.
+    """
+    coef, z = sos
+    u = value
+    for k in range(coef.shape[0]):
+        b0, b1, b2, a1, a2 = coef[k, 0], coef[k, 1], coef[k, 2], coef[k, 3], coef[k, 4]
+        gain = (b0 + b1 + b2) / (1.0 + a1 + a2)
+        y = gain * u
+        z[k, 1] = b2 * u - a2 * y
+        z[k, 0] = y - b0 * u
+        u = y
+
+
+@njit
+def sos_step(sos, u: float) -> float:
+    """:meth:`SosFilter.step` (a kernel): one sample through every section.
+
+    Parameters
+    ----------
+    sos : tuple
+        :attr:`SosFilter.kernel`; its states advance.
+    u : float
+        Input sample.
+
+    Returns
+    -------
+    float
+        Output sample.
+    """
+    coef, z = sos
+    for k in range(coef.shape[0]):
+        b0, b1, b2, a1, a2 = coef[k, 0], coef[k, 1], coef[k, 2], coef[k, 3], coef[k, 4]
+        y = b0 * u + z[k, 0]
+        z[k, 0] = b1 * u - a1 * y + z[k, 1]
+        z[k, 1] = b2 * u - a2 * y
+        u = y
+    return u
+
+
+@njit
+def _solve3(g, s0: float, s1: float, s2: float):
     """Solve the 3×3 normal equations in ``g`` (4×4 Gram, last column the right side).
 
-    Jacobi scaling then Cramer's rule, in floats; returns None when singular.
+    Jacobi scaling ``s0, s1, s2`` then Cramer's rule, in floats; returns
+    ``(solved, x0, x1, x2)``, ``solved`` False when singular.
     """
-    s0, s1, s2 = scale
     m00 = g[0, 0] * s0 * s0; m01 = g[0, 1] * s0 * s1; m02 = g[0, 2] * s0 * s2
     m11 = g[1, 1] * s1 * s1; m12 = g[1, 2] * s1 * s2; m22 = g[2, 2] * s2 * s2
     r0 = g[0, 3] * s0; r1 = g[1, 3] * s1; r2 = g[2, 3] * s2
@@ -115,14 +158,120 @@ def _solve3(g, scale):
     c02 = m01 * m12 - m02 * m11
     det = m00 * c00 + m01 * c01 + m02 * c02
     if not det > 1e-12:     # scaled matrix has a unit diagonal: det ≤ 1
-        return None
+        return False, 0.0, 0.0, 0.0
     c11 = m00 * m22 - m02 * m02
     c12 = m01 * m02 - m00 * m12
     c22 = m00 * m11 - m01 * m01
     x0 = (c00 * r0 + c01 * r1 + c02 * r2) / det
     x1 = (c01 * r0 + c11 * r1 + c12 * r2) / det
     x2 = (c02 * r0 + c12 * r1 + c22 * r2) / det
-    return float(x0 * s0), float(x1 * s1), float(x2 * s2)
+    return True, x0 * s0, x1 * s1, x2 * s2
+
+
+# ATS state in arrays (AdaptiveTimeSeries.kernel): floats, ints, parameters
+_A0, _A1, _A2, _XT1, _XT2, _XT3, _XF1, _XF2, _CF1, _LAST_CMD = range(10)
+_IDX, _COUNT, _SINCE, _ACTIVE, _STARTED, _UPDATES = range(6)
+_INV_DT, _INV_DT2, _THRESHOLD, _BOUNDS, _RATES = 0, 1, 2, 3, 9
+
+
+@njit
+def _clip(x: float, lo: float, hi: float) -> float:
+    return min(max(x, lo), hi)
+
+
+@njit
+def ats_update(ats) -> None:
+    """One least-squares update of ATS's coefficients on the window (a kernel).
+
+    The Gram matrix of the ring buffer by one matrix product, the 3×3 solve,
+    then the rate limits and bounds; skipped when the window does not excite
+    the three regressors independently.
+
+    Parameters
+    ----------
+    ats : tuple
+        :attr:`AdaptiveTimeSeries.kernel`; its coefficients are updated.
+    """
+    _fm, _fc, buf, buf_t, g, par, f, ints, _every = ats
+    np.dot(buf, buf_t, g)
+    d0, d1, d2 = g[0, 0], g[1, 1], g[2, 2]
+    if not (d0 > 0 and d1 > 0 and d2 > 0):
+        return
+    ok, x0, x1, x2 = _solve3(g, 1.0 / math.sqrt(d0), 1.0 / math.sqrt(d1), 1.0 / math.sqrt(d2))
+    if not ok:
+        return
+    b, r = _BOUNDS, _RATES
+    f[_A0] = _clip(f[_A0] + _clip(x0 - f[_A0], -par[r], par[r]), par[b], par[b + 1])
+    f[_A1] = _clip(f[_A1] + _clip(x1 - f[_A1], -par[r + 1], par[r + 1]), par[b + 2], par[b + 3])
+    f[_A2] = _clip(f[_A2] + _clip(x2 - f[_A2], -par[r + 2], par[r + 2]), par[b + 4], par[b + 5])
+    ints[_UPDATES] += 1
+
+
+@njit
+def ats_step(ats, target: float, measured: float) -> float:
+    """:meth:`AdaptiveTimeSeries.step` (a kernel): store, adapt every few samples, command.
+
+    Parameters
+    ----------
+    ats : tuple
+        :attr:`AdaptiveTimeSeries.kernel`; its state advances.
+    target : float
+        Target due at the end of this step.
+    measured : float
+        Measurement at the end of the previous step.
+
+    Returns
+    -------
+    float
+        ``a0 x_t + a1 ẋ_t + a2 ẍ_t``.
+    """
+    fm, fc, buf, _buf_t, _g, par, f, ints, every = ats
+    if ints[_STARTED] == 0:
+        f[_XT1] = target
+        f[_XT2] = target
+        f[_XT3] = target
+        sos_reset(fm, measured)
+        sos_reset(fc, measured)
+        f[_XF1] = measured
+        f[_XF2] = measured
+        f[_CF1] = measured
+        f[_LAST_CMD] = measured
+        ints[_STARTED] = 1
+    else:
+        # the previous command and the measurement it produced
+        xf = sos_step(fm, measured)
+        cf = sos_step(fc, f[_LAST_CMD])
+        # central differences at the previous filtered sample
+        v = (xf - f[_XF2]) * 0.5 * par[_INV_DT]
+        a = (xf - 2.0 * f[_XF1] + f[_XF2]) * par[_INV_DT2]
+        if ints[_COUNT] >= 2:
+            i = ints[_IDX]
+            buf[0, i] = f[_XF1]
+            buf[1, i] = v
+            buf[2, i] = a
+            buf[3, i] = f[_CF1]
+            ints[_IDX] = i + 1 if i + 1 < buf.shape[1] else 0
+        ints[_COUNT] += 1
+        f[_XF2] = f[_XF1]
+        f[_XF1] = xf
+        f[_CF1] = cf
+        if ints[_ACTIVE] == 0 and abs(measured) > par[_THRESHOLD]:
+            ints[_ACTIVE] = 1
+        if ints[_ACTIVE] != 0:
+            ints[_SINCE] += 1
+            if ints[_SINCE] >= every:
+                ints[_SINCE] = 0
+                ats_update(ats)
+    xt1, xt2, xt3 = f[_XT1], f[_XT2], f[_XT3]
+    # second-order accurate backward differences at the newest target
+    vt = (3.0 * target - 4.0 * xt1 + xt2) * 0.5 * par[_INV_DT]
+    at = (2.0 * target - 5.0 * xt1 + 4.0 * xt2 - xt3) * par[_INV_DT2]
+    out = f[_A0] * target + f[_A1] * vt + f[_A2] * at
+    f[_XT3] = xt2
+    f[_XT2] = xt1
+    f[_XT1] = target
+    f[_LAST_CMD] = out
+    return out
 
 
 class AdaptiveTimeSeries(Compensator):
@@ -217,8 +366,31 @@ class AdaptiveTimeSeries(Compensator):
         self.rate_limits = rate_limits
         self.filter_order = filter_order if filter_order is not None else (6 if channel == "displacement" else 4)
         self.filter_hz = filter_hz if filter_hz is not None else (20.0 if channel == "displacement" else 10.0)
-        self.a0, self.a1, self.a2 = self.initial
-        self.updates = 0
+        self._f = np.zeros(10)
+        self._ints = np.zeros(6, dtype=np.int64)
+        self._f[_A0:_A2 + 1] = self.initial
+        #: what :func:`ats_step` takes (built by :meth:`reset`)
+        self.kernel = None
+
+    @property
+    def a0(self) -> float:
+        """Coefficient of the target (1)."""
+        return float(self._f[_A0])
+
+    @property
+    def a1(self) -> float:
+        """Coefficient of the target velocity, s."""
+        return float(self._f[_A1])
+
+    @property
+    def a2(self) -> float:
+        """Coefficient of the target acceleration, s²."""
+        return float(self._f[_A2])
+
+    @property
+    def updates(self) -> int:
+        """Least-squares updates applied so far."""
+        return int(self._ints[_UPDATES])
 
     def reset(self, plant: PlantModel) -> None:
         """Build the filters and the ring buffer for ``plant.dt``; restore the initial coefficients.
@@ -238,35 +410,18 @@ class AdaptiveTimeSeries(Compensator):
         self._buf = np.zeros((4, n))
         self._bufT = self._buf.T
         self._gram = np.zeros((4, 4))
-        self._idx = 0
-        self._count = 0
-        self._since = 0
-        self._active = False
-        self.a0, self.a1, self.a2 = self.initial
-        self.updates = 0
-        self._inv_dt = 1.0 / dt
-        self._inv_dt2 = 1.0 / (dt * dt)
-        self._xt1 = self._xt2 = self._xt3 = 0.0
-        self._xf1 = self._xf2 = 0.0
-        self._cf1 = 0.0
-        self._last_cmd = 0.0
-        self._started = False
-
-    def _update(self) -> None:
-        g = self._gram
-        np.dot(self._buf, self._bufT, out=g)
-        d0, d1, d2 = g[0, 0], g[1, 1], g[2, 2]
-        if not (d0 > 0 and d1 > 0 and d2 > 0):
-            return
-        sol = _solve3(g, (1.0 / math.sqrt(d0), 1.0 / math.sqrt(d1), 1.0 / math.sqrt(d2)))
-        if sol is None:
-            return
-        (lo0, hi0), (lo1, hi1), (lo2, hi2) = self.bounds
-        r0, r1, r2 = self.rate_limits
-        self.a0 = min(max(self.a0 + min(max(sol[0] - self.a0, -r0), r0), lo0), hi0)
-        self.a1 = min(max(self.a1 + min(max(sol[1] - self.a1, -r1), r1), lo1), hi1)
-        self.a2 = min(max(self.a2 + min(max(sol[2] - self.a2, -r2), r2), lo2), hi2)
-        self.updates += 1
+        self._f[:] = 0.0
+        self._f[_A0:_A2 + 1] = self.initial
+        self._ints[:] = 0
+        par = np.zeros(12)
+        par[_INV_DT] = 1.0 / dt
+        par[_INV_DT2] = 1.0 / (dt * dt)
+        par[_THRESHOLD] = self.threshold
+        par[_BOUNDS:_BOUNDS + 6] = [v for pair in self.bounds for v in pair]
+        par[_RATES:_RATES + 3] = self.rate_limits
+        self._par = par
+        self.kernel = (self._fm.kernel, self._fc.kernel, self._buf, self._bufT, self._gram,
+                       par, self._f, self._ints, self.update_every)
 
     def step(self, t: float, target: float, measured: float) -> float:
         """Store the latest (command, measurement) pair, adapt every ``update_every`` samples, command.
@@ -286,47 +441,4 @@ class AdaptiveTimeSeries(Compensator):
         float
             ``a0 x_t + a1 ẋ_t + a2 ẍ_t``.
         """
-        if not self._started:
-            self._xt1 = self._xt2 = self._xt3 = target
-            self._fm.reset(measured)
-            self._fc.reset(measured)
-            self._xf1 = self._xf2 = measured
-            self._cf1 = measured
-            self._last_cmd = measured
-            self._started = True
-        else:
-            # the previous command and the measurement it produced
-            xf = self._fm.step(measured)
-            cf = self._fc.step(self._last_cmd)
-            # central differences at the previous filtered sample
-            v = (xf - self._xf2) * 0.5 * self._inv_dt
-            a = (xf - 2.0 * self._xf1 + self._xf2) * self._inv_dt2
-            if self._count >= 2:
-                buf = self._buf
-                i = self._idx
-                buf[0, i] = self._xf1
-                buf[1, i] = v
-                buf[2, i] = a
-                buf[3, i] = self._cf1
-                self._idx = i + 1 if i + 1 < self._n else 0
-            self._count += 1
-            self._xf2 = self._xf1
-            self._xf1 = xf
-            self._cf1 = cf
-            if not self._active and abs(measured) > self.threshold:
-                self._active = True
-            if self._active:
-                self._since += 1
-                if self._since >= self.update_every:
-                    self._since = 0
-                    self._update()
-        xt1, xt2, xt3 = self._xt1, self._xt2, self._xt3
-        # second-order accurate backward differences at the newest target
-        vt = (3.0 * target - 4.0 * xt1 + xt2) * 0.5 * self._inv_dt
-        at = (2.0 * target - 5.0 * xt1 + 4.0 * xt2 - xt3) * self._inv_dt2
-        out = self.a0 * target + self.a1 * vt + self.a2 * at
-        self._xt3 = xt2
-        self._xt2 = xt1
-        self._xt1 = target
-        self._last_cmd = out
-        return out
+        return ats_step(self.kernel, float(target), float(measured))

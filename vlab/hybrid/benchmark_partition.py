@@ -27,10 +27,13 @@ from __future__ import annotations
 import numpy as np
 
 from vlab.errors import InputError
+from vlab.hybrid.integrators import integrator_commit, integrator_predict
 from vlab.hybrid.structure import LinearStructure
+from vlab.jit import njit
 from vlab.record import WritesColumns
 
-__all__ = ["split_at_dof", "DisplacementInterfacePartition"]
+__all__ = ["split_at_dof", "DisplacementInterfacePartition", "interface_propose", "interface_commit",
+           "interface_record"]
 
 
 def split_at_dof(whole: LinearStructure, dof: int, m_e: float, c_e: float,
@@ -116,21 +119,58 @@ class DisplacementInterfacePartition(WritesColumns):
         self.integrator = integrator
         self.ground_acc = ground_acc
         self.dof = int(dof)
-        self._mi = np.asarray(ground_mass, dtype=float).reshape(n)
-        self._mi_list = [float(v) for v in self._mi]
+        self._mi = np.ascontiguousarray(np.asarray(ground_mass, dtype=float).reshape(n))
         self._load = np.zeros(n)
-        self._x_prev = [0.0] * n
+        self._x_prev = np.zeros(n)
         self._half_dt = 0.5 * float(integrator.dt)
         cd = numerical.C if dissipation is None else np.asarray(dissipation, dtype=float)
         if cd.shape != (n, n):
             raise InputError(f"dissipation matrix has shape {cd.shape}; expected ({n}, {n})")
-        self._cd = [[float(v) for v in row] for row in cd]
-        self.energy_input = 0.0
-        self.energy_dissipated = 0.0
-        self._power_d = 0.0
-        self.force = 0.0
+        self._cd = np.ascontiguousarray(cd, dtype=float)
+        #: [energy_input J, energy_dissipated J, last dissipated power W, interface force N]
+        self.energy_state = np.zeros(4)
         self.integrator.reset()
         self._cols: list[int] = []
+        self._col_index = np.zeros(4 + 2 * n, dtype=np.int64)     # set by bind
+        integ = self.integrator
+        #: what :func:`interface_load`, :func:`interface_energies` and
+        #: :func:`interface_record` take (with the integrator's kernel and views)
+        self.kernel = (integ.kernel, np.ascontiguousarray(ground_acc, dtype=float), self._mi,
+                       self._load, self._x_prev, self._cd, self.energy_state, self.dof,
+                       self._half_dt, integ.x, integ.v, integ.a, integ.x_pred, self._col_index)
+
+    @property
+    def energy_input(self) -> float:
+        """``−∫ ẋᵀ M ι ü_g dt`` so far, J."""
+        return float(self.energy_state[0])
+
+    @energy_input.setter
+    def energy_input(self, value: float) -> None:
+        self.energy_state[0] = value
+
+    @property
+    def energy_dissipated(self) -> float:
+        """``∫ ẋᵀ C_d ẋ dt`` so far, J."""
+        return float(self.energy_state[1])
+
+    @energy_dissipated.setter
+    def energy_dissipated(self, value: float) -> None:
+        self.energy_state[1] = value
+
+    @property
+    def force(self) -> float:
+        """The interface force of the last step, N."""
+        return float(self.energy_state[3])
+
+    def bind(self, record) -> None:
+        """Look up the record's column indices once (outside the loop).
+
+        Parameters
+        ----------
+        record : vlab.record.Record
+        """
+        super().bind(record)
+        self._col_index[:] = self._cols
 
     def columns(self) -> list[str]:
         """Record columns this partition writes.
@@ -168,32 +208,9 @@ class DisplacementInterfacePartition(WritesColumns):
         interface : ndarray, shape (1,)
             ``interface[0]``: the specimen force at ``t_{n+1}``, N.
         """
-        f = float(interface[0])
-        self.force = f
-        ag = float(self.ground_acc[n + 1])
-        integ = self.integrator
-        np.multiply(self._mi, -ag, out=self._load)
-        self._load[self.dof] -= f
-        integ.commit(self._load)
-        # energy input: −Σ m_i ι_i Δx_i · (ü_g,n + ü_g,n+1)/2
-        a_mid = 0.5 * (float(self.ground_acc[n]) + ag)
-        x_new, x_old, mi = integ.x.tolist(), self._x_prev, self._mi_list
-        e = 0.0
-        for i in range(len(mi)):
-            e += mi[i] * (x_new[i] - x_old[i])
-        self.energy_input -= e * a_mid
-        self._x_prev = x_new
-        # dissipation: ∫ vᵀ C_d v dt, trapezoidal
-        v, cd = integ.v.tolist(), self._cd
-        pw = 0.0
-        for i in range(len(cd)):
-            row = cd[i]
-            acc = 0.0
-            for j in range(len(cd)):
-                acc += row[j] * v[j]
-            pw += v[i] * acc
-        self.energy_dissipated += self._half_dt * (pw + self._power_d)
-        self._power_d = pw
+        interface_load(self.kernel, n, float(interface[0]))
+        self.integrator.commit(self._load)
+        interface_energies(self.kernel, n)
 
     def record(self, n: int, row: np.ndarray) -> None:
         """Ground motion, interface force, energies and the numerical DOFs of a step.
@@ -205,12 +222,113 @@ class DisplacementInterfacePartition(WritesColumns):
         row : ndarray
             The record row of the step.
         """
-        cols = self._cols
-        row[cols[0]] = self.ground_acc[n + 1]
-        row[cols[1]] = self.force
-        row[cols[2]] = self.energy_input
-        row[cols[3]] = self.energy_dissipated
-        x, a = self.integrator.x, self.integrator.a
-        for i in range(len(x)):
-            row[cols[4 + 2 * i]] = x[i]
-            row[cols[5 + 2 * i]] = a[i]
+        interface_record(self.kernel, n, row)
+
+
+@njit
+def interface_load(partition, n: int, force: float) -> None:
+    """The load of step ``n``'s commit (a kernel): ``−M ι ü_g(t_{n+1}) − e_i F_exp``.
+
+    Parameters
+    ----------
+    partition : tuple
+        :attr:`DisplacementInterfacePartition.kernel`; its load vector is filled.
+    n : int
+        Step (0-based).
+    force : float
+        The measured specimen force at ``t_{n+1}``, N.
+    """
+    ground_acc, mi, load, state, dof = partition[1], partition[2], partition[3], partition[6], partition[7]
+    state[3] = force
+    ag = ground_acc[n + 1]
+    for i in range(mi.size):
+        load[i] = mi[i] * -ag
+    load[dof] -= force
+
+
+@njit
+def interface_energies(partition, n: int) -> None:
+    """The energies after step ``n``'s commit (a kernel): input and dissipation, trapezoidal.
+
+    Parameters
+    ----------
+    partition : tuple
+        :attr:`DisplacementInterfacePartition.kernel`; its energies advance.
+    n : int
+        Step (0-based).
+    """
+    (_integ, ground_acc, mi, _load, x_old, cd, state, _dof, half_dt, x, v, _a, _pred,
+     _cols) = partition
+    ag = ground_acc[n + 1]
+    # energy input: −Σ m_i ι_i Δx_i · (ü_g,n + ü_g,n+1)/2
+    a_mid = 0.5 * (ground_acc[n] + ag)
+    e = 0.0
+    for i in range(mi.size):
+        e += mi[i] * (x[i] - x_old[i])
+    state[0] -= e * a_mid
+    x_old[:] = x
+    # dissipation: ∫ vᵀ C_d v dt, trapezoidal
+    pw = 0.0
+    for i in range(cd.shape[0]):
+        acc = 0.0
+        for j in range(cd.shape[0]):
+            acc += cd[i, j] * v[j]
+        pw += v[i] * acc
+    state[1] += half_dt * (pw + state[2])
+    state[2] = pw
+
+
+@njit
+def interface_propose(partition, targets) -> None:
+    """:meth:`DisplacementInterfacePartition.propose` in compiled steps: predict, the interface DOF.
+
+    Parameters
+    ----------
+    partition : tuple
+        :attr:`DisplacementInterfacePartition.kernel`.
+    targets : ndarray, shape (1,)
+        Filled with the target displacement, m.
+    """
+    integrator_predict(partition[0])
+    targets[0] = partition[12][partition[7]]
+
+
+@njit
+def interface_commit(partition, n: int, force: float) -> None:
+    """:meth:`DisplacementInterfacePartition.commit` in compiled steps (after :func:`interface_propose`).
+
+    Parameters
+    ----------
+    partition : tuple
+        :attr:`DisplacementInterfacePartition.kernel`.
+    n : int
+        Step (0-based).
+    force : float
+        The measured specimen force at ``t_{n+1}``, N.
+    """
+    interface_load(partition, n, force)
+    integrator_commit(partition[0], partition[3])
+    interface_energies(partition, n)
+
+
+@njit
+def interface_record(partition, n: int, row) -> None:
+    """:meth:`DisplacementInterfacePartition.record` (a kernel): the step's columns into ``row``.
+
+    Parameters
+    ----------
+    partition : tuple
+        :attr:`DisplacementInterfacePartition.kernel`.
+    n : int
+        Step (0-based).
+    row : ndarray
+        The record row of the step.
+    """
+    ground_acc, state, x, a, cols = partition[1], partition[6], partition[9], partition[11], partition[13]
+    row[cols[0]] = ground_acc[n + 1]
+    row[cols[1]] = state[3]
+    row[cols[2]] = state[0]
+    row[cols[3]] = state[1]
+    for i in range(x.size):
+        row[cols[4 + 2 * i]] = x[i]
+        row[cols[5 + 2 * i]] = a[i]

@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 
 from vlab.controllers.base import Compensator
+from vlab.jit import njit
 from vlab.hybrid.benchmark_partition import DisplacementInterfacePartition
 from vlab.loading.interlocks import ActuatorInterlocks
 from vlab.params import ParamSet
@@ -17,7 +18,7 @@ from vlab.record import WritesColumns
 
 from .parameters import ACTUATORS, loop_steps
 from .plant import PlantParameters
-from .specimen import ServoHydraulicSetup, build_physical, built_specimen
+from .specimen import ServoHydraulicSetup, build_physical, built_specimen, setup_read
 
 
 class InstabilityMonitor:
@@ -57,11 +58,17 @@ class InstabilityMonitor:
         self.floor = float(floor)
         self.hold = float(hold_s)
         self.partition = partition
-        self.spurious = 0.0
-        self._since = -1.0
-        self._x_m = 0.0
-        self._x_d = 0.0
-        self._f = 0.0
+        # [E_s J, since s (−1: condition not holding), last x_m m, last x_d m, last F_m N]
+        self._state = np.array([0.0, -1.0, 0.0, 0.0, 0.0])
+        #: what :func:`monitor_update` and :func:`monitor_within` take (the partition's
+        #: energies: ``energy_state[1]`` is the dissipated energy)
+        self.kernel = (np.array([self.ratio, self.floor, self.hold]), self._state,
+                       partition.energy_state)
+
+    @property
+    def spurious(self) -> float:
+        """``E_s``, the energy the interface has injected so far, J."""
+        return float(self._state[0])
 
     def update(self, x_d: float, x_m: float, f_m: float) -> None:
         """Add one step's work of the measured force on the tracking error.
@@ -75,8 +82,7 @@ class InstabilityMonitor:
         f_m : float
             Measured force, N.
         """
-        self.spurious += 0.5 * (f_m + self._f) * ((x_m - self._x_m) - (x_d - self._x_d))
-        self._x_m, self._x_d, self._f = x_m, x_d, f_m
+        monitor_update(self.kernel, float(x_d), float(x_m), float(f_m))
 
     def check(self, t: float):
         """The reason to stop, or None.
@@ -86,21 +92,61 @@ class InstabilityMonitor:
         t : float
             Time of the step, s.
         """
-        if self.ratio <= 0.0:
+        if monitor_within(self.kernel, float(t)):
             return None
-        es = self.spurious
+        es, since = self.spurious, float(self._state[1])
         e_d = self.partition.energy_dissipated
-        if es > self.floor and es > self.ratio * e_d:
-            if self._since < 0.0:
-                self._since = t
-            elif t - self._since >= self.hold:
-                return (f"instability: the interface has injected more energy than "
-                        f"{self.ratio:g} × what the structure's damping dissipates since "
-                        f"t={self._since:.3f} s ({es:.3g} J against {e_d:.3g} J; negative net "
-                        f"damping: the loop's delay exceeds its critical delay) at t={t:.3f} s")
-        else:
-            self._since = -1.0
-        return None
+        return (f"instability: the interface has injected more energy than "
+                f"{self.ratio:g} × what the structure's damping dissipates since "
+                f"t={since:.3f} s ({es:.3g} J against {e_d:.3g} J; negative net "
+                f"damping: the loop's delay exceeds its critical delay) at t={t:.3f} s")
+
+
+@njit
+def monitor_update(monitor, x_d: float, x_m: float, f_m: float) -> None:
+    """:meth:`InstabilityMonitor.update` (a kernel): the step's work of F_m on the tracking error.
+
+    Parameters
+    ----------
+    monitor : tuple
+        :attr:`InstabilityMonitor.kernel`.
+    x_d, x_m : float
+        Target and measured displacement, m.
+    f_m : float
+        Measured force, N.
+    """
+    st = monitor[1]
+    st[0] += 0.5 * (f_m + st[4]) * ((x_m - st[2]) - (x_d - st[3]))
+    st[2] = x_m
+    st[3] = x_d
+    st[4] = f_m
+
+
+@njit
+def monitor_within(monitor, t: float) -> bool:
+    """:meth:`InstabilityMonitor.check` (a kernel): False once it trips (the hold has run out).
+
+    Parameters
+    ----------
+    monitor : tuple
+        :attr:`InstabilityMonitor.kernel`; the start of the condition is kept.
+    t : float
+        Time of the step, s.
+    """
+    par, st, energy = monitor
+    ratio, floor, hold = par[0], par[1], par[2]
+    if ratio <= 0.0:
+        return True
+    es = st[0]
+    e_d = energy[1]
+    if es > floor and es > ratio * e_d:
+        if st[1] < 0.0:
+            st[1] = t
+        elif t - st[1] >= hold:
+            return False
+    else:
+        st[1] = -1.0
+    return True
 
 
 _LOADING_COLUMNS = ["actuator.target", "actuator.command", "actuator.measured",
@@ -134,9 +180,25 @@ class ServoHydraulicLoading(WritesColumns):
         self.monitor = monitor
         self.interlocks = ActuatorInterlocks(self.specimen, ACTUATORS, (self.setup.spec,))
         self.interface = np.zeros(1)
-        self.target = 0.0
-        self.x_c = 0.0
+        # [target m, command m] of the last step
+        self._io = np.zeros(2)
         self._cols: list[int] = []
+        self._col_index = np.zeros(len(_LOADING_COLUMNS), dtype=np.int64)   # set by bind
+        s, d = self.setup, self.specimen.data
+        #: what :func:`servo_hydraulic_measure` and :func:`servo_hydraulic_record` take
+        self.kernel = (s.kernel, monitor.kernel, self._io, self.interface, self._col_index,
+                       np.array([s.k_e, s.c_e, s.m_e]), d.actuator_length, d.actuator_velocity,
+                       d.actuator_force, s.i_act)
+
+    @property
+    def target(self) -> float:
+        """Target displacement of the last step, m."""
+        return float(self._io[0])
+
+    @property
+    def x_c(self) -> float:
+        """Command displacement of the last step (after compensation), m."""
+        return float(self._io[1])
 
     def columns(self) -> list[str]:
         """Record columns written by this loading system."""
@@ -155,9 +217,10 @@ class ServoHydraulicLoading(WritesColumns):
             ``targets[0]``: the displacement due at ``t``, m.
         """
         x_t = float(targets[0])
-        self.target = x_t
+        io = self._io
+        io[0] = x_t
         s = self.setup
-        self.x_c = x_c = self.compensator.step(t, x_t, s.x_meas)
+        io[1] = x_c = self.compensator.step(t, x_t, s.x_meas)
         s.command(x_c)
 
     def measure(self, n: int) -> np.ndarray:
@@ -175,9 +238,20 @@ class ServoHydraulicLoading(WritesColumns):
         """
         s = self.setup
         s.read(n)
-        self.monitor.update(self.target, s.x_meas, s.f_meas)
-        self.interface[0] = s.f_meas
+        x_meas, f_meas = s.x_meas, s.f_meas
+        self.monitor.update(self.target, x_meas, f_meas)
+        self.interface[0] = f_meas
         return self.interface
+
+    def bind(self, record) -> None:
+        """Look up the record's column indices once (outside the loop).
+
+        Parameters
+        ----------
+        record : vlab.record.Record
+        """
+        super().bind(record)
+        self._col_index[:] = self._cols
 
     def record(self, n: int, row: np.ndarray) -> None:
         """Targets, commands, measurements and actuator states of a step.
@@ -189,14 +263,7 @@ class ServoHydraulicLoading(WritesColumns):
         row : ndarray
             The record row of the step.
         """
-        s = self.setup
-        d = s.specimen.data
-        i = s.i_act
-        vals = (self.target, self.x_c, s.x_meas, s.f_meas, s.u, d.actuator_length[i],
-                d.actuator_velocity[i], d.actuator_force[i], self.monitor.spurious,
-                s.k_e, s.c_e, s.m_e)
-        for j, x in zip(self._cols, vals):
-            row[j] = x
+        servo_hydraulic_record(self.kernel, row)
 
     def check(self, t: float):
         """Stroke, velocity and force capacities, then the instability monitor.
@@ -207,6 +274,75 @@ class ServoHydraulicLoading(WritesColumns):
             Time of the step, s.
         """
         return self.interlocks.check(t) or self.monitor.check(t)
+
+    def compiled_steps(self, partition, rows, qpos, watchdogs):
+        """Steps ``start … stop − 1`` in one compiled call, or None (:mod:`vlab.hybrid.loop`).
+
+        Compiled for this lab's own partition with a matrix integrator (every
+        built-in one), the default compensator ``ats`` and watchdogs whose
+        valves keep their spool in an array; None otherwise (the loop then runs
+        the plain steps).
+
+        Parameters
+        ----------
+        partition : DisplacementInterfacePartition
+        rows : ndarray
+            The record's data, one row per step.
+        qpos : ndarray
+            The loop's joint-position history, one row per step.
+        watchdogs : vlab.watchdogs.Watchdogs or None
+        """
+        from .compiled import steps_for
+        return steps_for(self, partition, rows, qpos, watchdogs)
+
+
+@njit
+def servo_hydraulic_measure(loading, n: int) -> None:
+    """:meth:`ServoHydraulicLoading.measure` in compiled steps: the DAQ, the monitor, the interface force.
+
+    The Python method calls the parts' Python methods instead (a lab fault may
+    replace one of them; the loop runs plain steps from the first fault on).
+
+    Parameters
+    ----------
+    loading : tuple
+        :attr:`ServoHydraulicLoading.kernel`.
+    n : int
+        Step (0-based).
+    """
+    setup, monitor, io, interface = loading[0], loading[1], loading[2], loading[3]
+    setup_read(setup, n)
+    meas = setup[1]
+    monitor_update(monitor, io[0], meas[0], meas[1])
+    interface[0] = meas[1]
+
+
+@njit
+def servo_hydraulic_record(loading, row) -> None:
+    """:meth:`ServoHydraulicLoading.record` (a kernel): the step's loading columns into ``row``.
+
+    Parameters
+    ----------
+    loading : tuple
+        :attr:`ServoHydraulicLoading.kernel`.
+    row : ndarray
+        The record row of the step.
+    """
+    (setup, monitor, io, _interface, cols, specimen, length, velocity, force,
+     i) = loading
+    meas = setup[1]
+    row[cols[0]] = io[0]
+    row[cols[1]] = io[1]
+    row[cols[2]] = meas[0]
+    row[cols[3]] = meas[1]
+    row[cols[4]] = meas[2]
+    row[cols[5]] = length[i]
+    row[cols[6]] = velocity[i]
+    row[cols[7]] = force[i]
+    row[cols[8]] = monitor[1][0]
+    row[cols[9]] = specimen[0]
+    row[cols[10]] = specimen[1]
+    row[cols[11]] = specimen[2]
 
 
 class DelayedActuatorLoading(WritesColumns):

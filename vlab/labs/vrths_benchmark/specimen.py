@@ -13,10 +13,11 @@ from scipy import linalg
 
 from vlab.linearisation import linearise
 from vlab.loading.hydraulics import HydraulicActuatorSpec
-from vlab.loading.sensors import Sensor, SensorArray
+from vlab.loading.sensors import Sensor, SensorArray, sensors_read
 from vlab import mjcf
 from vlab.params import ParamSet
-from vlab.specimen import Specimen
+from vlab.jit import njit
+from vlab.specimen import Specimen, sense_kernel
 
 from .parameters import PARAMS, SPECIMEN_FILE, loop_steps
 from .plant import PlantParameters, nominal_plant
@@ -144,6 +145,8 @@ class BenchmarkServoValve:
     hold, matrix exponential computed once). :meth:`rate` returns ``ṡ`` for
     the step: ``v_max·x̄_v`` (times ``√(1 − sign(x̄_v)·P_L/P_s)`` with the
     orifice law) ``− (a3/a2)·F``, ``x̄_v`` the spool's mean over the step.
+    The arithmetic is the kernel :func:`benchmark_valve_rate`; :attr:`kernel`
+    is what it takes (coefficients and the spool state, in arrays).
 
     Parameters
     ----------
@@ -168,19 +171,41 @@ class BenchmarkServoValve:
         a[1, 0], a[1, 1], a[1, 3] = -pp.b2, -pp.b1, pp.b2 / u_max
         a[2, 0] = 1.0
         e = linalg.expm(a * dt)
-        self._p = [[float(e[i, j]) for j in range(2)] for i in range(2)]
-        self._g = [float(e[0, 3]), float(e[1, 3])]
-        self._m = [float(e[2, 0]) / dt, float(e[2, 1]) / dt, float(e[2, 3]) / dt]
         self.v_max = float(v_max)
         self.leak = float(pp.a3 / pp.a2)
         self.inv_cap = 1.0 / float(force_capacity)
         self.orifice = bool(orifice)
-        self.x = 0.0
-        self.xd = 0.0
+        # [transition p00 p01 p10 p11, input g0 g1, step mean m0 m1 m2, v_max, a3/a2, 1/(A·P_s),
+        #  orifice law (1) or linear (0)]
+        self._coef = np.array([e[0, 0], e[0, 1], e[1, 0], e[1, 1], e[0, 3], e[1, 3],
+                               e[2, 0] / dt, e[2, 1] / dt, e[2, 3] / dt, self.v_max, self.leak,
+                               self.inv_cap, 1.0 if self.orifice else 0.0], dtype=float)
+        #: spool position (element 0, for the watchdogs) and its rate, 1/s
+        self.spool_state = self._state = np.zeros(2)
+        #: what :func:`benchmark_valve_rate` takes
+        self.kernel = (self._coef, self._state)
+
+    @property
+    def x(self) -> float:
+        """Spool position, fraction of full opening."""
+        return float(self._state[0])
+
+    @x.setter
+    def x(self, value: float) -> None:
+        self._state[0] = value
+
+    @property
+    def xd(self) -> float:
+        """Spool velocity, fraction of full opening per s."""
+        return float(self._state[1])
+
+    @xd.setter
+    def xd(self, value: float) -> None:
+        self._state[1] = value
 
     def reset(self) -> None:
         """Spool centred, at rest."""
-        self.x = self.xd = 0.0
+        self._state[:] = 0.0
 
     def rate(self, u: float, force: float) -> float:
         """Advance the spool over one step under ``u`` (V); return ``ṡ`` for the step, m/s.
@@ -192,18 +217,38 @@ class BenchmarkServoValve:
         force : float
             Oil-column force at the start of the step, N.
         """
-        x, xd = self.x, self.xd
-        m = self._m
-        mean = m[0] * x + m[1] * xd + m[2] * u
-        p, g = self._p, self._g
-        self.x = p[0][0] * x + p[0][1] * xd + g[0] * u
-        self.xd = p[1][0] * x + p[1][1] * xd + g[1] * u
-        q = self.v_max * mean
-        if self.orifice:
-            r = force * self.inv_cap
-            drop = 1.0 - (r if mean >= 0.0 else -r)
-            q *= math.sqrt(drop) if drop > 0.0 else 0.0
-        return q - self.leak * force
+        return benchmark_valve_rate(self.kernel, float(u), float(force))
+
+
+@njit
+def benchmark_valve_rate(valve, u: float, force: float) -> float:
+    """:meth:`BenchmarkServoValve.rate` (a kernel): the spool over one step, then the flow.
+
+    Parameters
+    ----------
+    valve : tuple
+        :attr:`BenchmarkServoValve.kernel`; its spool state is advanced.
+    u : float
+        D/A output held over the step, V.
+    force : float
+        Oil-column force at the start of the step, N.
+
+    Returns
+    -------
+    float
+        ``ṡ`` for the step, m/s.
+    """
+    c, state = valve
+    x, xd = state[0], state[1]
+    mean = c[6] * x + c[7] * xd + c[8] * u
+    state[0] = c[0] * x + c[1] * xd + c[4] * u
+    state[1] = c[2] * x + c[3] * xd + c[5] * u
+    q = c[9] * mean
+    if c[12] != 0.0:
+        r = force * c[11]
+        drop = 1.0 - (r if mean >= 0.0 else -r)
+        q *= math.sqrt(drop) if drop > 0.0 else 0.0
+    return q - c[10] * force
 
 
 def built_specimen(model: mujoco.MjModel) -> tuple[float, float, float]:
@@ -268,9 +313,27 @@ class ServoHydraulicSetup:
         self.i_act = self.specimen.actuator_index("actuator")
         self._ctrl = self.specimen.ctrl
         self._af = self.specimen.actuator_force
-        self.x_meas = 0.0
-        self.f_meas = 0.0
-        self.u = 0.0
+        # the DAQ's last readings and output: [x_meas m, f_meas N, u V]
+        self._io = np.zeros(3)
+        #: what :func:`setup_command` and :func:`setup_read` take
+        self.kernel = (np.array([self.kp, self.gain, self.u_max, self.u_res]), self._io,
+                       self.valve.kernel, self._ctrl, self._af, self.i_act,
+                       self.specimen.kernel, self.sensors.kernel)
+
+    @property
+    def x_meas(self) -> float:
+        """Last LVDT reading, m."""
+        return float(self._io[0])
+
+    @property
+    def f_meas(self) -> float:
+        """Last load-cell reading, N."""
+        return float(self._io[1])
+
+    @property
+    def u(self) -> float:
+        """Last D/A output to the servo-valve, V."""
+        return float(self._io[2])
 
     def command(self, x_c: float) -> None:
         """Servo-controller, D/A and valve for one step.
@@ -280,17 +343,7 @@ class ServoHydraulicSetup:
         x_c : float
             Command displacement due at the end of the step, m.
         """
-        u = self.kp * (self.gain * x_c - self.x_meas)
-        lim = self.u_max
-        if u > lim:
-            u = lim
-        elif u < -lim:
-            u = -lim
-        q = self.u_res
-        u = q * round(u / q)
-        self.u = u
-        i = self.i_act
-        self._ctrl[i] = self.valve.rate(u, self._af[i])
+        setup_command(self.kernel, float(x_c))
 
     def read(self, n: int) -> None:
         """Sample the sensors at the end of a step (after ``specimen.advance()``).
@@ -301,9 +354,10 @@ class ServoHydraulicSetup:
             The step (0-based); the noise sample ``n + 1`` is used.
         """
         self.specimen.sense()
-        v = self.sensors.read(n + 1)
-        self.x_meas = v[0]
-        self.f_meas = v[1]
+        v = self.sensors.read(n + 1)    # the Python method: a sensor fault replaces it
+        io = self._io
+        io[0] = v[0]
+        io[1] = v[1]
 
     def run(self, command: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Drive the set-up open loop (no numerical substructure) by a command history.
@@ -329,3 +383,50 @@ class ServoHydraulicSetup:
             xm[k] = self.x_meas
             fm[k] = self.f_meas
         return xm, fm
+
+
+@njit
+def setup_command(setup, x_c: float) -> None:
+    """:meth:`ServoHydraulicSetup.command` (a kernel): servo-controller, D/A, valve, oil-column rate.
+
+    ``u = K_p (gain·x_c − x_m)``, saturated to the D/A range and quantised
+    (round half to even, as Python's ``round``); the valve's ``ṡ`` goes to
+    MuJoCo's ``ctrl``.
+
+    Parameters
+    ----------
+    setup : tuple
+        :attr:`ServoHydraulicSetup.kernel`.
+    x_c : float
+        Command displacement due at the end of the step, m.
+    """
+    par, io, valve, ctrl, af, i, _specimen, _sensors = setup
+    u = par[0] * (par[1] * x_c - io[0])
+    lim = par[2]
+    if u > lim:
+        u = lim
+    elif u < -lim:
+        u = -lim
+    q = par[3]
+    u = q * (np.rint(u / q) + 0.0)
+    io[2] = u
+    ctrl[i] = benchmark_valve_rate(valve, u, af[i])
+
+
+@njit
+def setup_read(setup, n: int) -> None:
+    """:meth:`ServoHydraulicSetup.read` in compiled steps: ``mj_forward``, then the LVDT and the load cell.
+
+    Parameters
+    ----------
+    setup : tuple
+        :attr:`ServoHydraulicSetup.kernel`.
+    n : int
+        The step (0-based); the noise sample ``n + 1`` is used.
+    """
+    _par, io, _valve, _ctrl, _af, _i, specimen, sensors = setup
+    sense_kernel(specimen)
+    sensors_read(sensors, n + 1)
+    values = sensors[6]
+    io[0] = values[0]
+    io[1] = values[1]

@@ -1,0 +1,127 @@
+"""vrths-benchmark's compiled steps (``vlab/labs/vrths_benchmark/compiled.py``) against its plain loop.
+
+The default rehearsal (ATS, central difference, servo-hydraulic actuator), a run
+stopped by a capacity interlock and one stopped by the instability monitor:
+every report number, history sample and joint position equal to 1e-9 relative
+whether the steps run as compiled blocks or one by one through the Python
+methods (tests/compiled_harness.py). The lab's kernels themselves are also run
+compiled and interpreted (``py_func``) on the same inputs.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tests.compiled_harness import assert_same_run, run_both
+from vlab import jit
+from vlab.controllers.ats import AdaptiveTimeSeries, ats_step
+from vlab.controllers.base import PlantModel
+from vlab.labs.vrths_benchmark.specimen import benchmark_valve_rate, setup_command
+from vlab.rehearsal import rehearse
+
+LAB = "vrths-benchmark"
+needs_numba = pytest.mark.skipif(not jit.ENABLED, reason="numba not installed or VLAB_JIT=0")
+
+
+@needs_numba
+def test_default_rehearsal_compiled_equals_plain(monkeypatch):
+    compiled, plain = run_both(monkeypatch, LAB, seed=1, duration=1.0)
+    assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == 4096
+    assert compiled.status == plain.status == "completed"
+    assert_same_run(compiled, plain)
+
+
+@needs_numba
+def test_stroke_interlock_stops_both_paths_at_the_same_step(monkeypatch):
+    compiled, plain = run_both(monkeypatch, LAB, seed=1, duration=1.2,
+                               overrides={"actuator.stroke": 0.0005})
+    assert compiled.status == plain.status == "aborted"
+    assert compiled.abort_reason == plain.abort_reason
+    assert compiled.abort_reason.startswith("actuator 'actuator' stroke limit 0.0005 m exceeded")
+    assert 0 < compiled.record.n < 4915                     # stopped before the end
+    # the last recorded stroke is the one beyond the limit (the interlock sees the step recorded)
+    assert abs(compiled.record["actuator.stroke"][-1]) > 0.0005
+    assert np.max(np.abs(compiled.record["actuator.stroke"][:-1])) <= 0.0005
+    assert_same_run(compiled, plain)
+
+
+@needs_numba
+def test_instability_monitor_stops_both_paths_at_the_same_step(monkeypatch):
+    ov = {"interlock.energy_ratio": 0.001, "interlock.hold_s": 0.01,
+          "interlock.energy_floor": 1e-6}
+    compiled, plain = run_both(monkeypatch, LAB, seed=1, duration=0.5, overrides=ov)
+    assert compiled.status == plain.status == "aborted"
+    assert compiled.abort_reason == plain.abort_reason
+    assert compiled.abort_reason.startswith("instability")
+    assert_same_run(compiled, plain)
+
+
+@needs_numba
+def test_a_fault_switches_to_plain_steps_with_the_state_the_blocks_left(monkeypatch):
+    """Compiled blocks up to the fault's step, then plain steps on the same arrays: same run."""
+    compiled, plain = run_both(monkeypatch, LAB, seed=1, duration=0.6,
+                               faults=["sensor-dropout@0.3"])
+    assert compiled.report["timing"]["compiled_steps"] == round(0.3 * 4096)
+    assert compiled.status == plain.status == "aborted" and "watchdog" in compiled.abort_reason
+    assert compiled.abort_reason == plain.abort_reason
+    assert_same_run(compiled, plain)
+
+
+@needs_numba
+def test_orifice_law_and_another_integrator_compiled_equal_plain(monkeypatch):
+    ov = {"hydraulics.flow_law": "orifice", "substructure.integrator": "cr"}
+    compiled, plain = run_both(monkeypatch, LAB, seed=2, duration=0.4, overrides=ov)
+    assert_same_run(compiled, plain)
+
+
+def test_other_compensators_the_pure_delay_actuator_and_ideal_run_the_plain_steps():
+    r = rehearse(LAB, seed=1, duration=0.1, compensator="model-based")
+    assert r.report["timing"]["compiled_steps"] == 0 and r.status == "completed"
+    r = rehearse(LAB, seed=1, duration=0.1, compensator="none",
+                 overrides={"actuator.model": "pure-delay", "actuator.delay_ms": 1.0})
+    assert r.report["timing"]["compiled_steps"] == 0 and r.status == "completed"
+    r = rehearse(LAB, seed=1, duration=0.1, ideal=True)
+    assert r.report["timing"]["compiled_steps"] == 0 and r.status == "completed"
+
+
+@needs_numba
+def test_ats_kernel_compiled_equals_plain_python():
+    """ATS on a 30-sample pure delay: the compiled and the interpreted kernel adapt alike."""
+    dt, delay = 1 / 4096, 30
+    outs, comps = [], []
+    for kernel in (ats_step, ats_step.py_func):
+        comp = AdaptiveTimeSeries()
+        comp.reset(PlantModel(dt=dt))
+        hist = np.zeros(3000 + delay)
+        out = np.zeros(3000)
+        for k in range(3000):
+            t = (k + 1) * dt
+            target = 2e-3 * math.sin(2 * math.pi * 1.3 * t) + 1e-3 * math.sin(2 * math.pi * 4.1 * t)
+            out[k] = hist[k + delay] = kernel(comp.kernel, target, hist[k])
+        outs.append(out)
+        comps.append(comp)
+    assert comps[0].updates == comps[1].updates > 100
+    assert comps[0].a1 == pytest.approx(delay * dt, rel=0.05)     # it identified the delay
+    assert np.allclose(outs[0], outs[1], rtol=1e-12, atol=1e-12 * np.max(np.abs(outs[1])))
+
+
+@needs_numba
+def test_servo_controller_quantises_half_steps_to_even_like_python_round():
+    """The D/A rounds u/q = k + ½ to the even k, as the plain ``q·round(u/q)`` did."""
+    valve = (np.array([1.0, 0.0, 0.0, 1.0, 0.1, 0.0, 0.5, 0.0, 0.2, 1.0, 0.0, 0.0, 0.0]), np.zeros(2))
+    for kernel in (setup_command, setup_command.py_func):
+        for x_c, want in ((0.25, 0.0), (0.75, 1.0), (-0.25, 0.0), (-0.75, -1.0), (1.25, 1.0),
+                          (9.0, 3.0)):       # 3.0: the D/A range
+            io, ctrl, af = np.zeros(3), np.zeros(1), np.zeros(1)
+            par = np.array([1.0, 1.0, 3.0, 0.5])    # K_p, gain, u_max V, D/A step V
+            kernel((par, io, valve, ctrl, af, 0, None, None), x_c)
+            assert io[2] == want == 0.5 * round(min(x_c, 3.0) / 0.5)
+            assert math.copysign(1.0, io[2]) == math.copysign(1.0, want)   # no −0.0
+    c = np.array([0.9, 1e-4, -50.0, 0.8, 1e-3, 2.0, 0.95, 5e-5, 5e-4, 0.5, 1e-7, 1e-4, 1.0])
+    for u, f in ((1.0, 2000.0), (-2.0, 8000.0), (0.5, -12000.0)):
+        a, b = (c, np.array([0.2, -3.0])), (c, np.array([0.2, -3.0]))
+        assert benchmark_valve_rate(a, u, f) == benchmark_valve_rate.py_func(b, u, f)
+        assert np.array_equal(a[1], b[1])

@@ -1,0 +1,156 @@
+"""vrths-benchmark's whole RTHS step as one compiled block (compiled steps, :mod:`vlab.hybrid.loop`).
+
+The default configuration — the lab's partition with a built-in integrator,
+the ``ats`` compensator, the servo-hydraulic actuator (linear or orifice flow
+law) — runs up to :data:`vlab.hybrid.loop.BLOCK` steps in one call of
+:func:`steps`, made of the kernels the Python methods call one by one:
+
+========================  ==========================================================
+part                      kernel (module)
+========================  ==========================================================
+partition, integrator     ``interface_propose`` / ``interface_commit`` /
+                          ``interface_record`` (:mod:`vlab.hybrid.benchmark_partition`)
+compensator (ATS)         ``ats_step`` (:mod:`vlab.controllers.ats`)
+servo-controller, valve   ``setup_command`` (:mod:`.specimen`)
+MuJoCo                    ``advance_kernel`` (:mod:`vlab.specimen`)
+DAQ, energy monitor       ``servo_hydraulic_measure`` / ``servo_hydraulic_record`` /
+                          ``monitor_within`` (:mod:`.loading`)
+interlocks, watchdogs     ``actuators_within`` (:mod:`vlab.loading.interlocks`),
+                          ``watchdogs_step`` (:mod:`vlab.watchdogs`)
+========================  ==========================================================
+
+Every other configuration (another compensator, a user's controller, the
+pure-delay or ideal actuator) runs the plain steps.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from vlab.controllers.ats import AdaptiveTimeSeries, ats_step
+from vlab.hybrid.benchmark_partition import (DisplacementInterfacePartition, interface_commit,
+                                             interface_propose, interface_record)
+from vlab.hybrid.integrators import Integrator
+from vlab.hybrid.loop import STEP_DIVERGED, STEP_LIMIT, STEP_NONFINITE, STEP_OK, STEP_WATCHDOG
+from vlab.jit import njit
+from vlab.loading.interlocks import actuators_within
+from vlab.specimen import advance_kernel
+from vlab.watchdogs import watchdogs_kernel, watchdogs_step
+
+from .loading import monitor_within, servo_hydraulic_measure, servo_hydraulic_record
+from .specimen import BenchmarkServoValve, setup_command
+
+
+@njit
+def steps(start: int, stop: int, partition, compensator, loading, interlocks, watchdogs,
+          targets, dt: float, rows, qpos):
+    """Steps ``start … stop − 1`` of the servo-hydraulic test with ATS (a kernel).
+
+    The nine steps of :mod:`vlab.hybrid.loop` in the order of its plain loop.
+
+    Parameters
+    ----------
+    start, stop : int
+        First step and one past the last.
+    partition : tuple
+        :attr:`DisplacementInterfacePartition.kernel`.
+    compensator : tuple
+        :attr:`vlab.controllers.ats.AdaptiveTimeSeries.kernel`.
+    loading : tuple
+        :attr:`ServoHydraulicLoading.kernel` (set-up, valve, specimen, sensors, monitor).
+    interlocks : tuple
+        :attr:`vlab.loading.interlocks.ActuatorInterlocks.kernel`.
+    watchdogs : tuple
+        :func:`vlab.watchdogs.watchdogs_kernel`.
+    targets : ndarray, shape (1,)
+        The channel's target (work array).
+    dt : float
+        Control step, s.
+    rows : ndarray
+        The record's data, one row per step.
+    qpos : ndarray
+        Joint positions of the physical half, one row per step.
+
+    Returns
+    -------
+    (n_done, status) : tuple of int
+        As :meth:`ServoHydraulicLoading.compiled_steps` promises.
+    """
+    setup, monitor, io, interface = loading[0], loading[1], loading[2], loading[3]
+    measured = setup[1]
+    specimen = setup[6]
+    qpos_now = specimen[4]
+    for n in range(start, stop):
+        t = (n + 1) * dt
+        # 1–3: the numerical substructure predicts; the interface DOF is the target
+        interface_propose(partition, targets)
+        # 4–5: compensation (ATS), servo-controller, D/A, servo-valve
+        x_t = targets[0]
+        io[0] = x_t
+        x_c = ats_step(compensator, x_t, measured[0])
+        io[1] = x_c
+        setup_command(setup, x_c)
+        # 6: physics
+        if not advance_kernel(specimen):
+            return n, STEP_DIVERGED
+        # 7: sensors and the energy monitor; 8: commit with the load-cell force
+        servo_hydraulic_measure(loading, n)
+        interface_commit(partition, n, interface[0])
+        # 9: record, interlocks
+        row = rows[n]
+        interface_record(partition, n, row)
+        servo_hydraulic_record(loading, row)
+        qpos[n, :] = qpos_now
+        if not (actuators_within(interlocks) and monitor_within(monitor, t)):
+            return n + 1, STEP_LIMIT
+        if not math.isfinite(targets[0] + targets[-1] + interface[0] + interface[-1]):
+            return n + 1, STEP_NONFINITE
+        if not watchdogs_step(watchdogs, n):
+            return n + 1, STEP_WATCHDOG
+    return stop, STEP_OK
+
+
+def steps_for(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
+    """The compiled steps of ``loading`` (a :class:`ServoHydraulicLoading`), or None.
+
+    None unless the partition is this lab's with a built-in (matrix) integrator,
+    the compensator is ``ats`` itself (not a subclass or a user's controller),
+    the valve is the benchmark's and the watchdogs can be compiled.
+
+    Parameters
+    ----------
+    loading : ServoHydraulicLoading
+    partition : object
+        The loop's partition.
+    rows : ndarray
+        The record's data.
+    qpos : ndarray
+        The loop's joint-position history.
+    watchdogs : vlab.watchdogs.Watchdogs or None
+    """
+    comp = loading.compensator
+    if type(comp) is not AdaptiveTimeSeries or comp.kernel is None:
+        return None
+    if type(partition) is not DisplacementInterfacePartition:
+        return None
+    integ = partition.integrator
+    if not isinstance(integ, Integrator) or type(integ).predict is not Integrator.predict \
+            or type(integ).commit is not Integrator.commit:
+        return None
+    if type(loading.setup.valve) is not BenchmarkServoValve \
+            or loading.monitor.kernel[2] is not partition.energy_state:
+        return None
+    if not (isinstance(rows, np.ndarray) and rows.ndim == 2 and rows.dtype == np.float64):
+        return None
+    wd = watchdogs_kernel(watchdogs)
+    if wd is None:
+        return None
+    args = (partition.kernel, comp.kernel, loading.kernel, loading.interlocks.kernel, wd,
+            np.zeros(1), float(loading.setup.dt), rows, qpos)
+
+    def run(start: int, stop: int) -> tuple[int, int]:
+        return steps(start, stop, *args)
+
+    return run
