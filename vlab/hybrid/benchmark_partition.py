@@ -266,7 +266,8 @@ def interface_energies(partition, n: int) -> None:
     for i in range(mi.size):
         e += mi[i] * (x[i] - x_old[i])
     state[0] -= e * a_mid
-    x_old[:] = x
+    for i in range(mi.size):     # (a loop: cheaper than a slice copy in compiled code)
+        x_old[i] = x[i]
     # dissipation: ∫ vᵀ C_d v dt, trapezoidal
     pw = 0.0
     for i in range(cd.shape[0]):

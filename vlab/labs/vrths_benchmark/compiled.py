@@ -102,7 +102,8 @@ def steps(start: int, stop: int, partition, compensator, loading, interlocks, wa
         row = rows[n]
         interface_record(partition, n, row)
         servo_hydraulic_record(loading, row)
-        qpos[n, :] = qpos_now
+        for j in range(qpos_now.size):
+            qpos[n, j] = qpos_now[j]
         if not (actuators_within(interlocks) and monitor_within(monitor, t)):
             return n + 1, STEP_LIMIT
         if not math.isfinite(targets[0] + targets[-1] + interface[0] + interface[-1]):
