@@ -179,21 +179,79 @@ def _clip(x: float, lo: float, hi: float) -> float:
     return min(max(x, lo), hi)
 
 
+#: window samples per block of the Gram matrix's partial sums (:func:`ats_update`)
+GRAM_BLOCK = 16
+
+
+@njit
+def _gram(buf, part, dirty, g) -> None:
+    """The 4×4 Gram matrix ``buf bufᵀ`` of the window, summed block by block.
+
+    The window's samples fall in blocks of :data:`GRAM_BLOCK`; each block keeps
+    the ten sums of products of its own samples (``part``), recomputed when a
+    sample of it was replaced (``dirty``), and the Gram matrix is the sum of the
+    blocks' in block order — the same sums as one product over the whole
+    window, added in another order, without reading the whole window again at
+    every update.
+    """
+    n = buf.shape[1]
+    for b in range(part.shape[0]):
+        if dirty[b] == 0:
+            continue
+        dirty[b] = 0
+        s00 = s01 = s02 = s03 = s11 = s12 = s13 = s22 = s23 = s33 = 0.0
+        for k in range(b * GRAM_BLOCK, min(n, (b + 1) * GRAM_BLOCK)):
+            x0, x1, x2, x3 = buf[0, k], buf[1, k], buf[2, k], buf[3, k]
+            s00 += x0 * x0
+            s01 += x0 * x1
+            s02 += x0 * x2
+            s03 += x0 * x3
+            s11 += x1 * x1
+            s12 += x1 * x2
+            s13 += x1 * x3
+            s22 += x2 * x2
+            s23 += x2 * x3
+            s33 += x3 * x3
+        p = part[b]
+        p[0], p[1], p[2], p[3], p[4] = s00, s01, s02, s03, s11
+        p[5], p[6], p[7], p[8], p[9] = s12, s13, s22, s23, s33
+    s00 = s01 = s02 = s03 = s11 = s12 = s13 = s22 = s23 = s33 = 0.0
+    for b in range(part.shape[0]):
+        p = part[b]
+        s00 += p[0]
+        s01 += p[1]
+        s02 += p[2]
+        s03 += p[3]
+        s11 += p[4]
+        s12 += p[5]
+        s13 += p[6]
+        s22 += p[7]
+        s23 += p[8]
+        s33 += p[9]
+    g[0, 0], g[1, 1], g[2, 2], g[3, 3] = s00, s11, s22, s33
+    g[0, 1] = g[1, 0] = s01
+    g[0, 2] = g[2, 0] = s02
+    g[0, 3] = g[3, 0] = s03
+    g[1, 2] = g[2, 1] = s12
+    g[1, 3] = g[3, 1] = s13
+    g[2, 3] = g[3, 2] = s23
+
+
 @njit
 def ats_update(ats) -> None:
     """One least-squares update of ATS's coefficients on the window (a kernel).
 
-    The Gram matrix of the ring buffer by one matrix product, the 3×3 solve,
-    then the rate limits and bounds; skipped when the window does not excite
-    the three regressors independently.
+    The Gram matrix of the ring buffer (:func:`_gram`), the 3×3 solve, then
+    the rate limits and bounds; skipped when the window does not excite the
+    three regressors independently.
 
     Parameters
     ----------
     ats : tuple
         :attr:`AdaptiveTimeSeries.kernel`; its coefficients are updated.
     """
-    _fm, _fc, buf, buf_t, g, par, f, ints, _every = ats
-    np.dot(buf, buf_t, g)
+    _fm, _fc, buf, part, dirty, g, par, f, ints, _every = ats
+    _gram(buf, part, dirty, g)
     d0, d1, d2 = g[0, 0], g[1, 1], g[2, 2]
     if not (d0 > 0 and d1 > 0 and d2 > 0):
         return
@@ -225,7 +283,7 @@ def ats_step(ats, target: float, measured: float) -> float:
     float
         ``a0 x_t + a1 ẋ_t + a2 ẍ_t``.
     """
-    fm, fc, buf, _buf_t, _g, par, f, ints, every = ats
+    fm, fc, buf, _part, dirty, _g, par, f, ints, every = ats
     if ints[_STARTED] == 0:
         f[_XT1] = target
         f[_XT2] = target
@@ -250,6 +308,7 @@ def ats_step(ats, target: float, measured: float) -> float:
             buf[1, i] = v
             buf[2, i] = a
             buf[3, i] = f[_CF1]
+            dirty[i // GRAM_BLOCK] = 1
             ints[_IDX] = i + 1 if i + 1 < buf.shape[1] else 0
         ints[_COUNT] += 1
         f[_XF2] = f[_XF1]
@@ -290,7 +349,8 @@ class AdaptiveTimeSeries(Compensator):
     lag cancels out of the relation (a choice: filtering only the measurement
     would add the filter's ≈ 30 ms group delay at 20 Hz, 6th order, to ``a1``).
     The window lives in a preallocated ring buffer; its 4×4 Gram matrix is
-    formed by one BLAS product per update and the 3×3 system solved in floats.
+    summed from partial sums over blocks of samples (only the blocks with new
+    samples are recomputed) and the 3×3 system solved in floats.
     An update is skipped when the window does not excite the three regressors
     independently (a single sine makes ``x`` and ``ẍ`` collinear).
 
@@ -408,7 +468,10 @@ class AdaptiveTimeSeries(Compensator):
         self._n = n
         # rows: filtered x_m, ẋ_m, ẍ_m, x_c (all at sample k−2), columns: time (ring)
         self._buf = np.zeros((4, n))
-        self._bufT = self._buf.T
+        # the window's Gram matrix by blocks of samples: partial sums, blocks changed since
+        blocks = -(-n // GRAM_BLOCK)
+        self._part = np.zeros((blocks, 10))
+        self._dirty = np.ones(blocks, dtype=np.int64)
         self._gram = np.zeros((4, 4))
         self._f[:] = 0.0
         self._f[_A0:_A2 + 1] = self.initial
@@ -420,8 +483,8 @@ class AdaptiveTimeSeries(Compensator):
         par[_BOUNDS:_BOUNDS + 6] = [v for pair in self.bounds for v in pair]
         par[_RATES:_RATES + 3] = self.rate_limits
         self._par = par
-        self.kernel = (self._fm.kernel, self._fc.kernel, self._buf, self._bufT, self._gram,
-                       par, self._f, self._ints, self.update_every)
+        self.kernel = (self._fm.kernel, self._fc.kernel, self._buf, self._part, self._dirty,
+                       self._gram, par, self._f, self._ints, self.update_every)
 
     def step(self, t: float, target: float, measured: float) -> float:
         """Store the latest (command, measurement) pair, adapt every ``update_every`` samples, command.
