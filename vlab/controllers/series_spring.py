@@ -53,11 +53,12 @@ import control as ct
 import numpy as np
 
 from vlab.controllers.effective_force import valve_velocity_gain
-from vlab.controllers.linear import DigitalFilter
+from vlab.controllers.linear import DigitalFilter, filter_step
 from vlab.errors import InputError
+from vlab.jit import njit
 from vlab.loading.hydraulics import HydraulicActuatorSpec
 
-__all__ = ["SeriesSpringForceControl"]
+__all__ = ["SeriesSpringForceControl", "series_spring_step"]
 
 
 class SeriesSpringForceControl:
@@ -123,17 +124,28 @@ class SeriesSpringForceControl:
             w = 2.0 * math.pi * float(feedforward_filter_hz)
             self._lp = DigitalFilter.from_tf(ct.tf([w * w], [1.0, math.sqrt(2.0) * w, w * w]),
                                              self.dt)
+        # [k_s, K_d, explicit feed-forward gain, Δt, K_acc, K_dp, extrapolate, low-pass on]
+        coef = np.array([self.k_s, self.kd, self.kff, self.dt, self.k_acc, self.k_dp,
+                         float(self.extrapolate), float(self._lp is not None)])
+        # [previous filtered command, its presence, previous specimen displacement, its
+        #  presence, the last command x_c]
+        self._state = np.zeros(5)
+        lp = self._lp if self._lp is not None else DigitalFilter.gain_only(1.0)
+        #: what :func:`series_spring_step` takes
+        self.kernel = (coef, self._state, lp.kernel, self._hp.kernel)
         self.reset()
+
+    @property
+    def x_command(self) -> float:
+        """The last piston displacement command ``x_c``, m."""
+        return float(self._state[4])
 
     def reset(self) -> None:
         """Forget the previous command."""
-        self._x_prev = None
-        self._xs_prev = None
-        self.x_command = 0.0
-        if getattr(self, "_lp", None) is not None:
+        self._state[:] = 0.0
+        if self._lp is not None:
             self._lp.reset()
-        if getattr(self, "_hp", None) is not None:
-            self._hp.reset()
+        self._hp.reset()
 
     def closed_loop_tf(self) -> ct.TransferFunction:
         """``x_p/x_c = f/f_c`` for a still specimen, ``(κ_ff s F(s) + ω_d)/(τ_v s² + s + ω_d)``.
@@ -165,20 +177,47 @@ class SeriesSpringForceControl:
         f_oil : float
             Measured oil-column force (differential pressure × area), N.
         """
-        xs = x_specimen
-        if self.extrapolate and self._xs_prev is not None:
-            xs = 2.0 * x_specimen - self._xs_prev
-        self._xs_prev = x_specimen
-        xc = xs + f_command / self.k_s
-        self.x_command = xc
-        if self._lp is not None:      # (the specimen starts at rest: zero initial state)
-            xf = self._lp.step(xc)
-        else:
-            xf = xc
-        xp = self._x_prev if self._x_prev is not None else xf
-        self._x_prev = xf
-        u = (self.kd * (xc - x_piston) + self.kff * (xf - xp) / self.dt
-             + self.k_acc * acceleration)
-        if self.k_dp:
-            u -= self.k_dp * self._hp.step(f_oil)
-        return u
+        return series_spring_step(self.kernel, f_command, x_specimen, x_piston, acceleration,
+                                  f_oil)
+
+
+@njit
+def series_spring_step(control, f_command: float, x_specimen: float, x_piston: float,
+                       acceleration: float, f_oil: float) -> float:
+    """One step of :class:`SeriesSpringForceControl` (a kernel): the valve command, V.
+
+    Parameters
+    ----------
+    control : tuple
+        :attr:`SeriesSpringForceControl.kernel`; its state and filters are advanced.
+    f_command : float
+        Force wanted, N.
+    x_specimen : float
+        Measured displacement of the attachment point, m.
+    x_piston : float
+        Measured piston displacement, m.
+    acceleration : float
+        Measured acceleration of the attachment point, m/s².
+    f_oil : float
+        Measured oil-column force, N.
+    """
+    c, state, lp, hp = control
+    k_s, kd, kff, dt, k_acc, k_dp = c[0], c[1], c[2], c[3], c[4], c[5]
+    xs = x_specimen
+    if c[6] != 0.0 and state[3] != 0.0:         # extrapolate, once a sample is known
+        xs = 2.0 * x_specimen - state[2]
+    state[2] = x_specimen
+    state[3] = 1.0
+    xc = xs + f_command / k_s
+    state[4] = xc
+    if c[7] != 0.0:               # (the specimen starts at rest: zero initial state)
+        xf = filter_step(lp, xc)
+    else:
+        xf = xc
+    xp = state[0] if state[1] != 0.0 else xf
+    state[0] = xf
+    state[1] = 1.0
+    u = kd * (xc - x_piston) + kff * (xf - xp) / dt + k_acc * acceleration
+    if k_dp != 0.0:
+        u -= k_dp * filter_step(hp, f_oil)
+    return u

@@ -178,11 +178,14 @@ import numpy as np
 
 from vlab.errors import InputError
 from vlab.hybrid.condensation import guyan, modal_reduction
+from vlab.hybrid.integrators import integrator_commit, integrator_predict
 from vlab.hybrid.structure import LinearStructure, shear_building
+from vlab.jit import matvec, njit
 from vlab.record import WritesColumns
 
 __all__ = ["LoadSplit", "SEED_CASES", "ThreeWayPartition", "partition_shear_building",
-           "ReducedTop", "reduce_top", "closed_loop_matrices", "UnifiedPartition"]
+           "ReducedTop", "reduce_top", "closed_loop_matrices", "UnifiedPartition",
+           "unified_propose", "unified_commit", "unified_record"]
 
 
 def _finite(name: str, value) -> float:
@@ -662,12 +665,14 @@ class UnifiedPartition(WritesColumns):
         self.dt = dt
         # value at n+1 (predict), velocity at n+1 from the history (predict) and from the
         # history with the newest sample (commit); weights newest first, per second
+        weights = np.zeros((3, W))
         if order == 0:
-            self._w = [1.0] + [0.0] * (W - 1)
+            weights[0, 0] = 1.0
         else:
-            self._w = list(_ls_weights(order, W, 1.0))
-        self._wv_pred = list(_ls_weights(vorder, W, 1.0, 1) / dt)
-        self._wv_now = list(_ls_weights(vorder, W, 0.0, 1) / dt)
+            weights[0] = _ls_weights(order, W, 1.0)
+        weights[1] = _ls_weights(vorder, W, 1.0, 1) / dt
+        weights[2] = _ls_weights(vorder, W, 0.0, 1) / dt
+        self._weights = weights
         if virtual_inertia not in ("equilibrium", "measured"):
             raise InputError(f"virtual_inertia={virtual_inertia!r}: expected equilibrium or measured")
         self._equilibrium = virtual_inertia == "equilibrium"
@@ -675,53 +680,85 @@ class UnifiedPartition(WritesColumns):
             raise InputError(f"top_coupling={top_coupling!r}: expected displacement or acceleration")
         self.top_coupling = top_coupling
         self._disp = top_coupling == "displacement"
-        self.ground_acc = np.asarray(ground_acc, float)
-        self.ground_disp = None if ground_disp is None else np.asarray(ground_disp, float)
+        self.ground_acc = np.ascontiguousarray(ground_acc, dtype=float)
+        self.ground_disp = None if ground_disp is None else np.ascontiguousarray(ground_disp,
+                                                                                 dtype=float)
         st = top.structure
-        self._iota_r = np.ascontiguousarray(st.iota)
+        self._iota_r = np.ascontiguousarray(st.iota, dtype=float)
         self._top_load_vec = -(st.M @ st.iota)
         self._top_load = np.zeros(st.n_dof)
-        self._tmp_load = np.zeros(st.n_dof)
-        self._kf = np.ascontiguousarray(top.force_stiffness)
-        self._cf = np.ascontiguousarray(top.force_damping)
+        self._kf = np.ascontiguousarray(top.force_stiffness, dtype=float)
+        self._cf = np.ascontiguousarray(top.force_damping, dtype=float)
         self._kfi = float(self._kf @ self._iota_r)
         self._cfi = float(self._cf @ self._iota_r)
-        self._mom = np.ascontiguousarray(top.momentum)
-        self._T = np.ascontiguousarray(top.T)
+        self._mom = np.ascontiguousarray(top.momentum, dtype=float)
+        self._T = np.ascontiguousarray(top.T, dtype=float)
         self._tmp = np.zeros(st.n_dof)
         self._xt_full = np.zeros(self._T.shape[0])
         self._at_full = np.zeros(self._T.shape[0])
+        b_minv_ii = b_grow = b_iota = 0.0
+        b_krow = b_crow = base_load_vec = base_iota = np.zeros(0)
+        bi = 0
         if base is not None:
-            i = base.n_dof - 1
-            self._bi = i
+            bi = base.n_dof - 1
             Minv = np.linalg.inv(base.M)
-            self._b_minv_ii = float(Minv[i, i])
-            self._b_krow = Minv[i] @ base.K
-            self._b_crow = Minv[i] @ base.C
-            self._b_grow = float(Minv[i] @ (-(base.M @ base.iota)))
-            self._b_iota = float(base.iota[i])
-            self._base_load_vec = -(base.M @ base.iota)
-            self._base_load = np.zeros(base.n_dof)
+            b_minv_ii = float(Minv[bi, bi])
+            b_krow = np.ascontiguousarray(Minv[bi] @ base.K)
+            b_crow = np.ascontiguousarray(Minv[bi] @ base.C)
+            b_grow = float(Minv[bi] @ (-(base.M @ base.iota)))
+            b_iota = float(base.iota[bi])
+            base_load_vec = -(base.M @ base.iota)
+            base_iota = np.ascontiguousarray(base.iota, dtype=float)
             self.n_base = base.n_dof
             base_integrator.reset()
         else:
             self.n_base = 0
+        self._bi = bi
+        self._base_load = np.zeros(self.n_base)
         top_integrator.reset()
         self.table_ground_weight = split.alpha_l + split.alpha_p * top.carried_mass / m_p
-        # measured history (newest first) and the step's quantities
-        self._f21 = [0.0] * W
-        self._x21 = [0.0] * W
-        self.rel_acc = 0.0
-        self.base_acc = 0.0
-        self.floor_acc = 0.0
-        self.floor_disp = 0.0
-        self.top_force = 0.0
-        self.shear_pred = 0.0
-        self.table_target = 0.0
-        self.force_target = 0.0
-        self.table_disp = 0.0
-        self.table_disp_state = 0.0
+        #: measured history, newest first: row 0 the shear f21 (N), row 1 the drift x21 (m)
+        self._history = np.zeros((2, W))
+        self._f21, self._x21 = self._history[0], self._history[1]
+        #: the step's quantities, in the order of :data:`_SIGNALS`
+        self._signals = np.zeros(len(_SIGNALS))
+        coef = np.array([self.m_p, self.m_v, self.m_total, split.alpha_l, split.alpha_p,
+                         self.table_ground_weight, self._kfi, self._cfi, top.carried_mass,
+                         b_grow, b_minv_ii, b_iota])
+        flags = np.array([base is not None, self._disp, self._equilibrium,
+                          ground_disp is not None, bi, self.n_base], dtype=np.int64)
+        no_integrator = (np.zeros((0, 0)), np.zeros((0, 0))) + (np.zeros(0),) * 5
+        #: what :func:`unified_propose`, :func:`unified_commit` and :func:`unified_record` take
+        self.kernel = (coef, flags, self._weights, self._history, self._signals, self.ground_acc,
+                       self.ground_disp if ground_disp is not None else np.zeros(1),
+                       self._kf, self._cf, self._mom, self._T, self._iota_r,
+                       self._top_load_vec, self._top_load, self._tmp, self._xt_full,
+                       self._at_full, top_integrator.kernel,
+                       b_krow, b_crow, base_load_vec, self._base_load, base_iota,
+                       base_integrator.kernel if base is not None else no_integrator)
         self._cols: list[int] = []
+        self._record_columns = np.zeros(0, dtype=np.int64)
+
+    rel_acc = property(lambda self: float(self._signals[_REL_ACC]),
+                       doc="Measured relative acceleration of the specimen's floor, m/s².")
+    base_acc = property(lambda self: float(self._signals[_BASE_ACC]),
+                        doc="Absolute acceleration ``ü1`` under the specimen, m/s².")
+    floor_acc = property(lambda self: float(self._signals[_FLOOR_ACC]),
+                         doc="Absolute acceleration ``ü2`` of the specimen's floor, m/s².")
+    floor_disp = property(lambda self: float(self._signals[_FLOOR_DISP]),
+                          doc="Displacement ``x2`` of the specimen's floor, m.")
+    top_force = property(lambda self: float(self._signals[_TOP_FORCE]),
+                         doc="Top force ``f_t`` of the step's targets, N.")
+    shear_pred = property(lambda self: float(self._signals[_SHEAR_PRED]),
+                          doc="Extrapolated shear ``f21`` of the step's targets, N.")
+    table_target = property(lambda self: float(self._signals[_TABLE_TARGET]),
+                            doc="Table acceleration target ``ü_T``, m/s².")
+    force_target = property(lambda self: float(self._signals[_FORCE_TARGET]),
+                            doc="Actuator force target ``f_a``, N.")
+    table_disp = property(lambda self: float(self._signals[_TABLE_DISP]),
+                          doc="Table displacement reference, m.")
+    table_disp_state = property(lambda self: float(self._signals[_TABLE_DISP_STATE]),
+                                doc="Part of the table reference not from the ground, m.")
 
     # --- record layout --------------------------------------------------------------------
     def floor_names(self) -> tuple[list[int], int, list[int]]:
@@ -741,8 +778,17 @@ class UnifiedPartition(WritesColumns):
             cols += [f"top.floor{f}.rel_disp", f"top.floor{f}.rel_acc"]
         return cols
 
+    def bind(self, record) -> None:
+        """Look up the record's columns once (:class:`~vlab.record.WritesColumns`).
 
-    # --- the loop ------------------------------------------------------------------------
+        Parameters
+        ----------
+        record : vlab.record.Record
+        """
+        super().bind(record)
+        self._record_columns = np.array(self._cols, dtype=np.int64)
+
+    # --- the loop (the arithmetic is in the kernels below) ---------------------------------
     def propose(self, n: int, targets: np.ndarray) -> None:
         """Targets for the end of step ``n``: table acceleration and actuator force.
 
@@ -753,127 +799,230 @@ class UnifiedPartition(WritesColumns):
         targets : ndarray, shape (2,)
             Filled with ``[ü_T, f_a]`` (m/s², N).
         """
-        s = self.split
-        h, hx = self._f21, self._x21
-        f21 = x21 = 0.0
-        for wj, fj, xj in zip(self._w, h, hx):
-            f21 += wj * fj
-            x21 += wj * xj
-        ag = float(self.ground_acc[n + 1])
-        if self.base is not None:
-            xb = self.base_integrator.predict()
-            vb = self.base_integrator.v_pred
-            rel = (self._b_grow * ag + self._b_minv_ii * f21 - float(self._b_crow @ vb)
-                   - float(self._b_krow @ xb))
-            a1 = rel + self._b_iota * ag
-            x1 = float(xb[self._bi])
-            v1 = float(vb[self._bi])
-        else:
-            a1 = ag
-            x1 = v1 = 0.0
-        xt = self.top_integrator.predict()
-        vt = self.top_integrator.v_pred
-        ft = float(self._kf @ xt + self._cf @ vt)
-        if self._disp:
-            v21 = 0.0
-            for wj, xj in zip(self._wv_pred, hx):
-                v21 += wj * xj
-            ft -= self._kfi * (x1 + x21) + self._cfi * (v1 + v21)
-        if self._equilibrium:
-            a2 = (ft - f21) / self.m_total
-        else:
-            a2 = self.rel_acc + a1
-        m_p = self.m_p
-        self.table_target = s.table_acceleration(a1, ft, m_p)
-        self.force_target = s.actuator_force(a1, a2, ft, m_p, self.m_v)
-        self.top_force = ft
-        self.shear_pred = f21
-        if self.ground_disp is not None:
-            # u_T = α_l u1 + (α_p/m^p)(momentumᵀ q + m_r u2), u1 = u_g + x1, u2 = u1 + x21
-            # (displacement coupling: q_g = q + ι_r x2 and the bracket is momentumᵀ q_g + m_r u_g)
-            top_part = float(self._mom @ xt)
-            if not self._disp:
-                top_part += self.top.carried_mass * (x1 + x21)
-            state = s.alpha_l * x1 + s.alpha_p / m_p * top_part
-            self.table_disp_state = state
-            self.table_disp = self.table_ground_weight * float(self.ground_disp[n + 1]) + state
-        targets[0] = self.table_target
-        targets[1] = self.force_target
+        unified_propose(self.kernel, n, targets)
 
     def commit(self, n: int, interface: np.ndarray) -> None:
-        """Finish the step with the measurements ``[ü_2, f21, x21]`` (m/s², N, m)."""
-        floor_acc, f21, x21 = float(interface[0]), float(interface[1]), float(interface[2])
-        rel_acc = floor_acc - self.table_target
-        ag = float(self.ground_acc[n + 1])
-        if self.base is not None:
-            np.multiply(self._base_load_vec, ag, out=self._base_load)
-            self._base_load[self._bi] += f21
-            self.base_integrator.commit(self._base_load)
-            bi = self._bi
-            a1 = float(self.base_integrator.a[bi]) + self._b_iota * ag
-            x1 = float(self.base_integrator.x[bi])
-            v1 = float(self.base_integrator.v[bi])
-        else:
-            a1 = ag
-            x1 = v1 = 0.0
-        a2 = rel_acc + a1
-        h, hx = self._f21, self._x21
-        if self._disp:
-            wv = self._wv_now
-            v21 = wv[0] * x21
-            for j in range(1, len(wv)):
-                v21 += wv[j] * hx[j - 1]
-            x2, v2 = x1 + x21, v1 + v21
-            load, tmp = self._top_load, self._tmp_load
-            np.multiply(self._top_load_vec, ag, out=load)
-            np.multiply(self._kf, x2, out=tmp)
-            load += tmp
-            np.multiply(self._cf, v2, out=tmp)
-            load += tmp
-            self.top_integrator.commit(load)
-        else:
-            np.multiply(self._top_load_vec, a2, out=self._top_load)
-            self.top_integrator.commit(self._top_load)
-        self.base_acc, self.floor_acc, self.rel_acc = a1, a2, rel_acc
-        self.floor_disp = x1 + x21
-        h.pop()
-        h.insert(0, f21)
-        hx.pop()
-        hx.insert(0, x21)
+        """Finish the step with the measurements ``[ü_2, f21, x21]`` (m/s², N, m).
+
+        Parameters
+        ----------
+        n : int
+            Step index.
+        interface : ndarray, shape (3,)
+        """
+        unified_commit(self.kernel, n, np.asarray(interface, dtype=float))
 
     def record(self, n: int, row: np.ndarray) -> None:
         """Interface quantities, targets and the computed floors of step ``n``.
 
         Top floors are written relative to the experimental floor (m, m/s²).
+
+        Parameters
+        ----------
+        n : int
+            Step index.
+        row : ndarray
+            The record's row of step ``n``.
         """
-        c = self._cols
-        vals = (self.ground_acc[n + 1], self.base_acc, self.floor_acc, self.top_force,
-                self._f21[0], self.shear_pred, self._x21[0], self.rel_acc, self.table_target,
-                self.force_target, self.table_disp)
-        for j, v in zip(c, vals):
-            row[j] = v
-        k = len(vals)
-        ag = float(self.ground_acc[n + 1])
-        if self.base is not None:
-            bi = self.base_integrator
-            iota = self.base.iota
-            for i in range(self.n_base):
-                row[c[k]] = bi.x[i]
-                row[c[k + 1]] = bi.a[i] + iota[i] * ag
-                k += 2
-        ti = self.top_integrator
-        tmp = self._tmp
-        if self._disp:
-            np.multiply(self._iota_r, self.floor_disp, out=tmp)
-            np.subtract(ti.x, tmp, out=tmp)
-            np.dot(self._T, tmp, out=self._xt_full)
-            np.multiply(self._iota_r, self.floor_acc - ag, out=tmp)
-            np.subtract(ti.a, tmp, out=tmp)
-            np.dot(self._T, tmp, out=self._at_full)
-        else:
-            np.dot(self._T, ti.x, out=self._xt_full)
-            np.dot(self._T, ti.a, out=self._at_full)
-        for i in range(self._T.shape[0]):
-            row[c[k]] = self._xt_full[i]
-            row[c[k + 1]] = self._at_full[i]
+        unified_record(self.kernel, self._record_columns, n, row)
+
+
+#: the step's quantities of :class:`UnifiedPartition` (its ``_signals``), in order
+_SIGNALS = ("rel_acc", "base_acc", "floor_acc", "floor_disp", "top_force", "shear_pred",
+            "table_target", "force_target", "table_disp", "table_disp_state")
+(_REL_ACC, _BASE_ACC, _FLOOR_ACC, _FLOOR_DISP, _TOP_FORCE, _SHEAR_PRED, _TABLE_TARGET,
+ _FORCE_TARGET, _TABLE_DISP, _TABLE_DISP_STATE) = range(len(_SIGNALS))
+#: index of the table displacement reference in the partition's signals (for compiled steps)
+TABLE_DISP = _TABLE_DISP
+
+
+@njit
+def unified_propose(partition, n: int, targets) -> None:
+    """:meth:`UnifiedPartition.propose` (a kernel): targets ``[ü_T, f_a]`` for the end of step ``n``.
+
+    Extrapolated shear and drift, the integrators' predictions, the top force,
+    the load split and the table's displacement reference.
+
+    Parameters
+    ----------
+    partition : tuple
+        :attr:`UnifiedPartition.kernel`; its signals and integrator predictions are updated.
+    n : int
+        Step index.
+    targets : ndarray, shape (2,)
+        Filled (m/s², N).
+    """
+    (coef, flags, weights, history, sig, ground_acc, ground_disp, kf, cf, mom, _T, _iota_r,
+     _top_load_vec, _top_load, _tmp, _xt_full, _at_full, top_int,
+     b_krow, b_crow, _base_load_vec, _base_load, _base_iota, base_int) = partition
+    m_p, m_v, m_total, alpha_l, alpha_p = coef[0], coef[1], coef[2], coef[3], coef[4]
+    h, hx = history[0], history[1]
+    f21 = 0.0
+    x21 = 0.0
+    for j in range(h.size):
+        f21 += weights[0, j] * h[j]
+        x21 += weights[0, j] * hx[j]
+    ag = ground_acc[n + 1]
+    if flags[0]:                                  # the base: its equilibrium at n+1
+        integrator_predict(base_int)
+        nb, bi = flags[5], flags[4]
+        pred = base_int[4]
+        rel = coef[9] * ag + coef[10] * f21 - _dot(b_crow, pred, nb) - _dot(b_krow, pred, 0)
+        a1 = rel + coef[11] * ag
+        x1 = pred[bi]
+        v1 = pred[nb + bi]
+    else:
+        a1 = ag
+        x1 = 0.0
+        v1 = 0.0
+    integrator_predict(top_int)
+    pt = top_int[4]
+    nt = kf.size
+    ft = _dot(kf, pt, 0) + _dot(cf, pt, nt)
+    if flags[1]:                                  # displacement coupling
+        v21 = 0.0
+        for j in range(hx.size):
+            v21 += weights[1, j] * hx[j]
+        ft -= coef[6] * (x1 + x21) + coef[7] * (v1 + v21)
+    if flags[2]:                                  # equilibrium estimate of ü2
+        a2 = (ft - f21) / m_total
+    else:
+        a2 = sig[_REL_ACC] + a1
+    table_target = alpha_l * a1 - alpha_p * ft / m_p
+    force_target = (-(1.0 - alpha_l) * m_p * a1 - m_v * a2 + (1.0 - alpha_p) * ft)
+    sig[_TABLE_TARGET] = table_target
+    sig[_FORCE_TARGET] = force_target
+    sig[_TOP_FORCE] = ft
+    sig[_SHEAR_PRED] = f21
+    if flags[3]:                                  # the table's displacement reference
+        top_part = _dot(mom, pt, 0)
+        if not flags[1]:
+            top_part += coef[8] * (x1 + x21)
+        state = alpha_l * x1 + alpha_p / m_p * top_part
+        sig[_TABLE_DISP_STATE] = state
+        sig[_TABLE_DISP] = coef[5] * ground_disp[n + 1] + state
+    targets[0] = table_target
+    targets[1] = force_target
+
+
+@njit
+def unified_commit(partition, n: int, interface) -> None:
+    """:meth:`UnifiedPartition.commit` (a kernel): the integrators take the measurements.
+
+    Parameters
+    ----------
+    partition : tuple
+        :attr:`UnifiedPartition.kernel`; integrators, signals and history advanced.
+    n : int
+        Step index.
+    interface : ndarray, shape (3,)
+        ``[ü_2, f21, x21]`` measured (m/s², N, m).
+    """
+    (coef, flags, weights, history, sig, ground_acc, _ground_disp, kf, cf, _mom, _T, _iota_r,
+     top_load_vec, top_load, _tmp, _xt_full, _at_full, top_int,
+     _b_krow, _b_crow, base_load_vec, base_load, _base_iota, base_int) = partition
+    floor_acc, f21, x21 = interface[0], interface[1], interface[2]
+    rel_acc = floor_acc - sig[_TABLE_TARGET]
+    ag = ground_acc[n + 1]
+    if flags[0]:
+        nb, bi = flags[5], flags[4]
+        for i in range(nb):
+            base_load[i] = base_load_vec[i] * ag
+        base_load[bi] += f21
+        integrator_commit(base_int, base_load)
+        state = base_int[2]                     # [x | v | a …]
+        a1 = state[2 * nb + bi] + coef[11] * ag
+        x1 = state[bi]
+        v1 = state[nb + bi]
+    else:
+        a1 = ag
+        x1 = 0.0
+        v1 = 0.0
+    a2 = rel_acc + a1
+    h, hx = history[0], history[1]
+    if flags[1]:
+        v21 = weights[2, 0] * x21
+        for j in range(1, hx.size):
+            v21 += weights[2, j] * hx[j - 1]
+        x2 = x1 + x21
+        v2 = v1 + v21
+        for i in range(top_load.size):
+            top_load[i] = top_load_vec[i] * ag + kf[i] * x2 + cf[i] * v2
+    else:
+        for i in range(top_load.size):
+            top_load[i] = top_load_vec[i] * a2
+    integrator_commit(top_int, top_load)
+    sig[_BASE_ACC] = a1
+    sig[_FLOOR_ACC] = a2
+    sig[_REL_ACC] = rel_acc
+    sig[_FLOOR_DISP] = x1 + x21
+    for j in range(h.size - 1, 0, -1):
+        h[j] = h[j - 1]
+        hx[j] = hx[j - 1]
+    h[0] = f21
+    hx[0] = x21
+
+
+@njit
+def unified_record(partition, cols, n: int, row) -> None:
+    """:meth:`UnifiedPartition.record` (a kernel): interface, targets and computed floors.
+
+    Parameters
+    ----------
+    partition : tuple
+        :attr:`UnifiedPartition.kernel`.
+    cols : ndarray of int
+        The record columns of :meth:`UnifiedPartition.columns`.
+    n : int
+        Step index.
+    row : ndarray
+        The record's row of step ``n``.
+    """
+    (_coef, flags, _weights, history, sig, ground_acc, _ground_disp, _kf, _cf, _mom, T, iota_r,
+     _top_load_vec, _top_load, tmp, xt_full, at_full, top_int,
+     _b_krow, _b_crow, _base_load_vec, _base_load, base_iota, base_int) = partition
+    ag = ground_acc[n + 1]
+    row[cols[0]] = ag
+    row[cols[1]] = sig[_BASE_ACC]
+    row[cols[2]] = sig[_FLOOR_ACC]
+    row[cols[3]] = sig[_TOP_FORCE]
+    row[cols[4]] = history[0, 0]
+    row[cols[5]] = sig[_SHEAR_PRED]
+    row[cols[6]] = history[1, 0]
+    row[cols[7]] = sig[_REL_ACC]
+    row[cols[8]] = sig[_TABLE_TARGET]
+    row[cols[9]] = sig[_FORCE_TARGET]
+    row[cols[10]] = sig[_TABLE_DISP]
+    k = 11
+    if flags[0]:
+        nb = flags[5]
+        state = base_int[2]
+        for i in range(nb):
+            row[cols[k]] = state[i]
+            row[cols[k + 1]] = state[2 * nb + i] + base_iota[i] * ag
             k += 2
+    state = top_int[2]
+    nt = iota_r.size
+    if flags[1]:                                  # q_g back to relative to floor 2
+        for i in range(nt):
+            tmp[i] = state[i] - iota_r[i] * sig[_FLOOR_DISP]
+        matvec(T, tmp, xt_full)
+        for i in range(nt):
+            tmp[i] = state[2 * nt + i] - iota_r[i] * (sig[_FLOOR_ACC] - ag)
+        matvec(T, tmp, at_full)
+    else:
+        matvec(T, state[:nt], xt_full)
+        matvec(T, state[2 * nt:3 * nt], at_full)
+    for i in range(T.shape[0]):
+        row[cols[k]] = xt_full[i]
+        row[cols[k + 1]] = at_full[i]
+        k += 2
+
+
+@njit
+def _dot(a, b, offset: int) -> float:
+    """``a · b[offset : offset + a.size]``, summed in index order (a kernel helper)."""
+    acc = 0.0
+    for i in range(a.size):
+        acc += a[i] * b[offset + i]
+    return acc

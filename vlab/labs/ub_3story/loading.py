@@ -23,6 +23,9 @@ from vlab.params import ParamSet
 from vlab.specimen import Specimen
 from vlab.record import WritesColumns
 
+from .kernels import (ACTUATOR_TARGET, CHANNELS, F_COMMAND, SIGNALS, TABLE_TARGET, U_ACTUATOR,
+                      U_TABLE, X_REF, drive_actuator, drive_table, measure_interface, record_row,
+                      series_spring_command, table_feedforward_step)
 from .parameters import ACTUATORS, actuator_specs, loop_steps
 from .specimen import build_physical, built_mass, sensors
 
@@ -78,17 +81,19 @@ class TableFeedforward:
     def __init__(self, dt: float, lead_s: float):
         self.dt = float(dt)
         self.lead = float(lead_s)
-        self._x = None
-        self._v = 0.0
+        #: what :func:`~.kernels.table_feedforward_step` takes: ``[Δt, τ_lead]`` and the
+        #: state ``[previous reference, whether there is one, previous velocity]``
+        self.kernel = (np.array([self.dt, self.lead]), np.zeros(3))
 
     def __call__(self, x_ref: float) -> float:
-        """The velocity to feed forward for this step's reference, m/s."""
-        if self._x is None:
-            self._x = x_ref
-        v = (x_ref - self._x) / self.dt
-        a = (v - self._v) / self.dt
-        self._x, self._v = x_ref, v
-        return v + self.lead * a
+        """The velocity to feed forward for this step's reference, m/s.
+
+        Parameters
+        ----------
+        x_ref : float
+            This step's displacement reference, m.
+        """
+        return table_feedforward_step(self.kernel, x_ref)
 
 
 def table_feedforward(p: ParamSet) -> TableFeedforward:
@@ -156,11 +161,24 @@ class TableActuatorLoading(WritesColumns):
         self.i_act = self.specimen.actuator_index("actuator")
         self.interface = np.zeros(3)
         self.vals = s.values
-        self.x_ref = 0.0
-        self.f_command = 0.0
-        self.u = [0.0, 0.0]
-        self._targets = np.zeros(2)
+        #: the step's signals, in the order of :data:`.kernels.SIGNALS`
+        self.signals = np.zeros(len(SIGNALS))
         self._cols: list[int] = []
+        self._record_columns = np.zeros(0, dtype=np.int64)
+        d = self.specimen.data
+        idx = np.array([s.index(name) for name in CHANNELS] + [self.i_table, self.i_act],
+                       dtype=np.int64)
+        #: what the kernels of :mod:`.kernels` take
+        self.kernel = (self.servo.kernel, self.feed.kernel, self.valves[0].kernel,
+                       self.valves[1].kernel, s.kernel, idx, self.signals, d.ctrl,
+                       d.actuator_force, d.actuator_length, d.actuator_velocity, self.interface)
+
+    x_ref = property(lambda self: float(self.signals[X_REF]),
+                     doc="The table's displacement reference of the step, m.")
+    f_command = property(lambda self: float(self.signals[F_COMMAND]),
+                         doc="The actuator's force command of the step, N.")
+    u = property(lambda self: (float(self.signals[U_TABLE]), float(self.signals[U_ACTUATOR])),
+                 doc="The valve commands of the step (table, actuator), V.")
 
     def columns(self) -> list[str]:
         """Record columns written by this loading system."""
@@ -185,47 +203,51 @@ class TableActuatorLoading(WritesColumns):
                      + self.cross.table_step(part.table_disp_state))
         else:
             x_ref = part.table_disp
-        self.x_ref = x_ref
-        u_t = self.servo.step(x_ref, self.feed(x_ref), v[i["table.lvdt"]],
-                              v[i["table.dp_force"]])
+        drive_table(self.kernel, x_ref)
         f_meas = v[i["actuator.load_cell"]]
         f_c = self.compensator.step(t, targets[1], f_meas)
-        self.f_command = f_c
+        sig = self.signals
+        sig[F_COMMAND], sig[TABLE_TARGET], sig[ACTUATOR_TARGET] = f_c, targets[0], targets[1]
         if self.series:
-            x_floor = v[i["table.lvdt"]] + v[i["storey2.lvdt"]]
-            u_a = self.inner.step(f_c, x_floor, v[i["actuator.lvdt"]], v[i["floor2.acc"]],
-                                  v[i["actuator.dp_force"]])
+            u_a = series_spring_command(self.kernel, self.inner.kernel, f_c)
         else:
             u_a = self.inner.step(f_c, f_meas, v[i["actuator.velocity"]], v[i["floor2.acc"]])
-        self.u[0], self.u[1] = u_t, u_a
-        ctrl, af = self.specimen.ctrl, self.specimen.actuator_force
-        ctrl[self.i_table] = self.valves[0].flow_rate(u_t, af[self.i_table])
-        ctrl[self.i_act] = self.valves[1].flow_rate(u_a, af[self.i_act])
-        self._targets[0], self._targets[1] = targets[0], targets[1]
+        drive_actuator(self.kernel, u_a)
 
     def measure(self, n: int) -> np.ndarray:
         """Read the DAQ; interface: ``[floor acceleration, shear, drift]``."""
         self.specimen.sense()
-        v = self.sensors.read(n + 1)
-        i = self._i
-        self.interface[0] = v[i["floor2.acc"]]
-        self.interface[1] = v[i["storey2.shear"]]
-        self.interface[2] = v[i["storey2.lvdt"]]
+        measure_interface(self.kernel, n)
         return self.interface
 
     def record(self, n: int, row: np.ndarray) -> None:
         """Targets, commands, measurements and actuator states of step ``n``."""
-        c, v, tv, i = self._cols, self.vals, self.sensors.true_values, self._i
-        d = self.specimen.data
-        it, ja = self.i_table, self.i_act
-        vals = (self._targets[0], self.x_ref, v[i["table.acc"]], v[i["table.lvdt"]],
-                tv[i["table.acc"]], self._targets[1], self.f_command, v[i["actuator.load_cell"]],
-                self.u[0], self.u[1], v[i["floor2.acc"]], v[i["storey2.lvdt"]],
-                v[i["storey2.shear"]], d.actuator_length[it], d.actuator_velocity[it],
-                d.actuator_force[it], d.actuator_length[ja], d.actuator_velocity[ja],
-                d.actuator_force[ja])
-        for j, x in zip(c, vals):
-            row[j] = x
+        record_row(self.kernel, self._record_columns, row)
+
+    def bind(self, record) -> None:
+        """Look up the record's columns once (:class:`~vlab.record.WritesColumns`).
+
+        Parameters
+        ----------
+        record : vlab.record.Record
+        """
+        super().bind(record)
+        self._record_columns = np.array(self._cols, dtype=np.int64)
+
+    def compiled_steps(self, partition, rows, qpos, watchdogs):
+        """Compiled blocks of steps (:mod:`.compiled`), or None for a configuration without kernels.
+
+        Parameters
+        ----------
+        partition : UnifiedPartition
+        rows : ndarray
+            The record's data.
+        qpos : ndarray
+            The loop's joint-position history.
+        watchdogs : vlab.watchdogs.Watchdogs or None
+        """
+        from .compiled import block
+        return block(self, partition, rows, qpos, watchdogs)
 
     def check(self, t: float):
         """Stroke, velocity and force capacities."""

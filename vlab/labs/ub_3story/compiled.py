@@ -1,0 +1,89 @@
+"""ub-3story's RTHS step in compiled blocks (the nine steps of :mod:`vlab.hybrid.loop`).
+
+Compiled: the realistic loading system with the series-spring inner loop, no
+compensator (``--compensator none``, the preset's default) and the unified
+partition with any of its options (every integrator shares one kernel). Any
+other configuration — another compensator, cross-compensation of the table,
+the force or effective-force inner loop, the ideal loading system — runs the
+plain loop (:func:`block` returns None).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from vlab.controllers.base import Compensator
+from vlab.controllers.series_spring import SeriesSpringForceControl
+from vlab.hybrid.loop import STEP_DIVERGED, STEP_LIMIT, STEP_NONFINITE, STEP_OK, STEP_WATCHDOG
+from vlab.hybrid.unified import (TABLE_DISP, UnifiedPartition, unified_commit, unified_propose,
+                                 unified_record)
+from vlab.jit import njit
+from vlab.loading.interlocks import actuators_within
+from vlab.specimen import advance_kernel, sense_kernel
+from vlab.watchdogs import watchdogs_kernel, watchdogs_step
+
+from .kernels import (ACTUATOR_TARGET, F_COMMAND, TABLE_TARGET, drive_actuator, drive_table,
+                      measure_interface, record_row, series_spring_command)
+
+
+def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
+    """``run(start, stop) -> (n_done, status)`` for :class:`~.loading.TableActuatorLoading`, or None.
+
+    Parameters
+    ----------
+    loading : TableActuatorLoading
+    partition : UnifiedPartition
+    rows : ndarray
+        The record's data.
+    qpos : ndarray
+        The loop's joint-position history.
+    watchdogs : vlab.watchdogs.Watchdogs or None
+    """
+    wd = watchdogs_kernel(watchdogs)
+    if (type(loading.compensator) is not Compensator or loading.cross is not None
+            or type(loading.inner) is not SeriesSpringForceControl or wd is None
+            or type(partition) is not UnifiedPartition or partition.ground_disp is None):
+        return None
+    specimen, lk, pk, inner = (loading.specimen.kernel, loading.kernel, partition.kernel,
+                               loading.inner.kernel)
+    lcols, pcols = loading._record_columns, partition._record_columns
+    interlocks, targets = loading.interlocks.kernel, np.zeros(2)
+
+    def run(start: int, stop: int) -> tuple[int, int]:
+        return steps(start, stop, specimen, pk, pcols, lk, lcols, inner, interlocks, wd,
+                     targets, rows, qpos)
+    return run
+
+
+@njit
+def steps(start, stop, specimen, partition, pcols, loading, lcols, inner, interlocks,
+          watchdogs, targets, rows, qpos):
+    """Steps ``start … stop − 1`` of the test; ``(n_done, status)`` (:mod:`vlab.hybrid.loop`)."""
+    part_signals, signals, interface = partition[4], loading[6], loading[11]
+    data_qpos = specimen[4]
+    for n in range(start, stop):
+        unified_propose(partition, n, targets)                       # 2–3 targets
+        drive_table(loading, part_signals[TABLE_DISP])               # 4–5 table servo-valve
+        f_command = targets[1]                                       # 4 no compensator
+        signals[F_COMMAND] = f_command
+        signals[TABLE_TARGET] = targets[0]
+        signals[ACTUATOR_TARGET] = targets[1]
+        drive_actuator(loading, series_spring_command(loading, inner, f_command))
+        if not advance_kernel(specimen):                             # 6 physics
+            return n, STEP_DIVERGED
+        sense_kernel(specimen)                                       # 7 sensors
+        measure_interface(loading, n)
+        unified_commit(partition, n, interface)                      # 8 commit
+        row = rows[n]                                                # 9 record, interlocks
+        unified_record(partition, pcols, n, row)
+        record_row(loading, lcols, row)
+        qpos[n, :] = data_qpos
+        if not actuators_within(interlocks):
+            return n + 1, STEP_LIMIT
+        if not math.isfinite(targets[0] + targets[-1] + interface[0] + interface[-1]):
+            return n + 1, STEP_NONFINITE
+        if not watchdogs_step(watchdogs, n):
+            return n + 1, STEP_WATCHDOG
+    return stop, STEP_OK
