@@ -380,6 +380,9 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     loading.bind(rec)
     schedule, watch = guards.arm(preset, loading, mod, p, dt, fault_list, ideal)
     test = HybridTest(partition, loading, dt, n_steps, rec, faults=schedule, watchdogs=watch)
+    t_prepare = time.perf_counter()
+    test.prepare()          # the compiled steps, if any: compiled or loaded from the cache
+    build_s += time.perf_counter() - t_prepare
     stream = None
     if live is not None:
         from vlab.live import LiveStream

@@ -247,6 +247,11 @@ class DecouplingController:
         self.filter = DigitalFilter.from_tf(decoupling, dt)
         self.valve = table_flow_model(table, dt)
 
+    @classmethod
+    def inert(cls, table: HydraulicActuatorSpec, dt: float) -> "DecouplingController":
+        """A zero decoupler (its kernels stand in when decoupling is off)."""
+        return cls(ct.tf([0.0], [1.0], dt), table, dt)
+
     def reset(self) -> None:
         """Zero the filter and close the modelled spool."""
         self.filter.reset()

@@ -176,6 +176,7 @@ class HybridTest:
         progress : callable, optional
             Called with the completed fraction about every half second of wall time.
         """
+        self.prepare()
         wall0 = time.perf_counter()
         n_done, reason = self.run_steps(0, self.n_steps, progress)
         wall = time.perf_counter() - wall0
@@ -207,10 +208,7 @@ class HybridTest:
         (n_done, reason) : tuple
             Steps completed since the test began, and why it stopped (None: it did not).
         """
-        if self._compiled is None:
-            build = getattr(self.loading, "compiled_steps", None) if COMPILED_STEPS and jit.ENABLED else None
-            self._compiled = (build(self.partition, self.record.data, self.qpos, self.watchdogs)
-                              if build is not None else None) or False
+        self.prepare()
         if self._compiled:
             faults = self.faults
             end = min(stop, faults.next_step) if faults is not None and faults.next_step >= 0 else stop
@@ -219,6 +217,21 @@ class HybridTest:
                 return n_done, reason
             start = n_done
         return self._run_plain(start, stop, progress)
+
+    def prepare(self) -> None:
+        """Build (and compile, or load from numba's cache) the compiled steps, once.
+
+        Done before the loop's clock starts; a loading system without them, a
+        configuration they do not cover, ``COMPILED_STEPS`` off or the kernels
+        not compiled leave the plain steps.
+        """
+        if self._compiled is not None:
+            return
+        build = getattr(self.loading, "compiled_steps", None) if COMPILED_STEPS and jit.ENABLED else None
+        run = build(self.partition, self.record.data, self.qpos, self.watchdogs) if build else None
+        if run is not None:
+            run(0, 0)           # no step: compiles or loads the block
+        self._compiled = run or False
 
     def _run_compiled(self, start: int, stop: int, progress) -> tuple[int, Optional[str], bool]:
         """Compiled blocks for steps ``start … stop − 1``; (n_done, reason, whether to go on)."""

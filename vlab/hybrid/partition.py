@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from vlab.hybrid.integrators import integrator_commit, integrator_predict
 from vlab.hybrid.structure import LinearStructure
+from vlab.jit import njit
 from vlab.record import WritesColumns
 
 
@@ -51,10 +53,22 @@ class ForceBasedPartition(WritesColumns):
         self._minus_m_iota = -(computational.M @ computational.iota)
         self._load = np.zeros(len(computational.iota))
         self.n_phys = n_physical_floors
-        self.base_acc = 0.0
-        self.force_target = 0.0
+        self.signals = np.zeros(2)       # base acceleration (m/s²), force target (N)
         self.integrator.reset()
         self._cols: list[int] = []
+        self._record_columns = np.zeros(0, dtype=np.int64)
+        #: what the kernels below take
+        self.kernel = (integrator.kernel, np.array([self.k, self.c]), self._minus_m_iota,
+                       self._load, ground_acc, self.signals, integrator.x, integrator.a)
+
+    base_acc = property(lambda self: float(self.signals[0]),
+                        doc="Measured absolute acceleration of the interface floor, m/s².")
+    force_target = property(lambda self: float(self.signals[1]), doc="Interface force target, N.")
+
+    def bind(self, record) -> None:
+        """Look up the record's columns once (:class:`~vlab.record.WritesColumns`)."""
+        super().bind(record)
+        self._record_columns = np.array(self._cols, dtype=np.int64)
 
     def columns(self) -> list[str]:
         """Record columns this partition writes."""
@@ -66,25 +80,79 @@ class ForceBasedPartition(WritesColumns):
 
     def propose(self, n: int, targets: np.ndarray) -> None:
         """Table target ``ü_g(t)``; force target ``R_c,1`` at ``t`` from the predicted state."""
-        x = self.integrator.predict()
-        v = self.integrator.v_pred
-        self.force_target = self.k * x[0] + self.c * v[0]
-        targets[0] = self.ground_acc[n + 1]
-        targets[1] = self.force_target
+        self.integrator.predict()
+        force_targets(self.kernel, n, targets)
 
     def commit(self, n: int, interface: np.ndarray) -> None:
         """``interface[0]`` is the measured absolute acceleration of the interface floor."""
-        a = float(interface[0])
-        self.base_acc = a
-        np.multiply(self._minus_m_iota, a, out=self._load)
+        base_load(self.kernel, interface)
         self.integrator.commit(self._load)
 
     def record(self, n: int, row: np.ndarray) -> None:
         """Ground motion, base input of the computed part, its floors."""
-        cols = self._cols
-        row[cols[0]] = self.ground_acc[n + 1]
-        row[cols[1]] = self.base_acc
-        x, a = self.integrator.x, self.integrator.a
-        for i in range(len(x)):
-            row[cols[2 + 2 * i]] = x[i]
-            row[cols[3 + 2 * i]] = a[i]
+        force_partition_record(self.kernel, self._record_columns, n, row)
+
+
+@njit
+def force_targets(partition, n: int, targets) -> None:
+    """Table target ``ü_g(t)`` and force target ``R_c,1`` from the integrator's prediction.
+
+    Parameters
+    ----------
+    partition : tuple
+        :attr:`ForceBasedPartition.kernel` (its integrator has predicted step ``n``).
+    n : int
+    targets : ndarray
+        Filled: [table acceleration m/s², force N].
+    """
+    integ, kc, _m_iota, _load, ground, sig, _x, _a = partition
+    pred = integ[4]
+    nd = pred.size // 2
+    sig[1] = kc[0] * pred[0] + kc[1] * pred[nd]
+    targets[0] = ground[n + 1]
+    targets[1] = sig[1]
+
+
+@njit
+def base_load(partition, interface) -> None:
+    """The load ``−M ι ü_g,c`` of the measured interface acceleration ``interface[0]`` (m/s²)."""
+    _integ, _kc, m_iota, load, _ground, sig, _x, _a = partition
+    a = interface[0]
+    sig[0] = a
+    for i in range(load.size):
+        load[i] = m_iota[i] * a
+
+
+@njit
+def force_partition_step(partition, n: int, targets) -> None:
+    """:meth:`ForceBasedPartition.propose` in compiled code."""
+    integrator_predict(partition[0])
+    force_targets(partition, n, targets)
+
+
+@njit
+def force_partition_commit(partition, interface) -> None:
+    """:meth:`ForceBasedPartition.commit` in compiled code."""
+    base_load(partition, interface)
+    integrator_commit(partition[0], partition[3])
+
+
+@njit
+def force_partition_record(partition, cols, n: int, row) -> None:
+    """:meth:`ForceBasedPartition.record` in compiled code.
+
+    Parameters
+    ----------
+    partition : tuple
+        :attr:`ForceBasedPartition.kernel`.
+    cols : ndarray of int
+        Its record columns.
+    n : int
+    row : ndarray
+    """
+    _integ, _kc, _m_iota, _load, ground, sig, x, a = partition
+    row[cols[0]] = ground[n + 1]
+    row[cols[1]] = sig[0]
+    for i in range(x.size):
+        row[cols[2 + 2 * i]] = x[i]
+        row[cols[3 + 2 * i]] = a[i]

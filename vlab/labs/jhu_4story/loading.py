@@ -22,6 +22,8 @@ from vlab.params import ParamSet
 from vlab.specimen import Specimen
 from vlab.record import WritesColumns
 
+from .kernels import drive_valves, record_row, take_measurements
+
 from .parameters import ACTUATORS, PARAMS, actuator_specs, loop_steps
 from .specimen import build_physical, physical_storey, sensors, table_servo_settings
 from .commissioning import design
@@ -62,22 +64,33 @@ class TableForceLoading(WritesColumns):
         self.disp_ref, self.vel_ref, _ = displacement_reference(ground_acc, dt, p["table.highpass_hz"])
         self.servo = TableServo(table_servo_settings(p), self.table_spec, dt)
         self._i_dp = s.index("table.dp_force")
-        self.dp_meas = 0.0
         self.cf = DigitalFilter.from_tf(design.cf, dt)
         self.cd = (DecouplingController(design.decoupling, self.table_spec, dt)
                    if p["force.decoupling"] else None)
         self.compensator = compensator
         self.table_compensator = table_compensator
-        self.x_command = 0.0
         self.interlocks = ActuatorInterlocks(self.specimen, ACTUATORS, (self.table_spec, self.force_spec))
         self.i_table = self.specimen.actuator_index("table")
         self.i_force = self.specimen.actuator_index("force")
         self.interface = np.zeros(1)
-        self.f_meas = 0.0
-        self.x_meas = 0.0
-        self.u = [0.0, 0.0]
-        self.f_command = 0.0
+        #: the step's signals: x_meas, f_meas, dp_meas (m, N, N), x_command (m), f_command (N),
+        #: u_d, u_f (V), the force target (N)
+        self.signals = np.zeros(8)
         self._cols: list[int] = []
+        cd = self.cd or DecouplingController.inert(self.table_spec, dt)
+        d = self.specimen.data
+        #: what the kernels of :mod:`.compiled` take (the columns are added by :meth:`bind`)
+        self.kernel = (self.servo.kernel, self.valves[0].kernel, self.valves[1].kernel,
+                       self.cf.kernel, cd.filter.kernel, cd.valve.kernel, self.cd is not None,
+                       self.sensors.kernel,
+                       np.array([self._i_force, self._i_table_lvdt, self._i_dp, self._i_floor_acc,
+                                 self._i_table_acc, self._i_floor_lvdt, self.i_table, self.i_force]),
+                       self.disp_ref, self.vel_ref, self.ground_acc, self.signals,
+                       d.ctrl, d.actuator_length, d.actuator_velocity, d.actuator_force,
+                       self.interface)
+
+    x_meas = property(lambda self: float(self.signals[0]), doc="Table LVDT at the last step, m.")
+    f_meas = property(lambda self: float(self.signals[1]), doc="Load cell at the last step, N.")
 
     def columns(self) -> list[str]:
         """Record columns written by this loading system."""
@@ -91,54 +104,30 @@ class TableForceLoading(WritesColumns):
         """Table: PID on the displacement reference; force: compensator, then C_f + C_D."""
         x_ref = self.disp_ref[n + 1]
         if self.table_compensator is not None:
-            x_ref = self.table_compensator.step(t, x_ref, self.x_meas)
-        self.x_command = x_ref
-        u_d = self.servo.step(x_ref, self.vel_ref[n + 1], self.x_meas, self.dp_meas)
-        f_c = self.compensator.step(t, targets[1], self.f_meas)
-        self.f_command = f_c
-        u_f = self.cf.step(f_c - self.f_meas)
-        if self.cd is not None:
-            u_f += self.cd.step(u_d, self.dp_meas)
-        self.u[0], self.u[1] = u_d, u_f
-        ctrl, af = self.specimen.ctrl, self.specimen.actuator_force
-        ctrl[self.i_table] = self.valves[0].flow_rate(u_d, af[self.i_table])
-        ctrl[self.i_force] = self.valves[1].flow_rate(u_f, af[self.i_force])
-        self._targets = targets
+            x_ref = self.table_compensator.step(t, x_ref, self.signals[0])
+        f_c = self.compensator.step(t, targets[1], self.signals[1])
+        drive_valves(self.kernel, n, x_ref, f_c, targets)
 
     def measure(self, n: int) -> np.ndarray:
         """Read the DAQ; the interface measurement is floor 1's absolute acceleration."""
         self.specimen.sense()
-        v = self.sensors.read(n + 1)
-        self.f_meas = v[self._i_force]
-        self.x_meas = v[self._i_table_lvdt]
-        self.dp_meas = v[self._i_dp]
-        self.interface[0] = v[self._i_floor_acc]
+        self.sensors.read(n + 1)
+        take_measurements(self.kernel)
         return self.interface
 
     def record(self, n: int, row: np.ndarray) -> None:
         """Targets, commands, measurements and actuator states of step ``n``."""
-        c, v, tv = self._cols, self.sensors.values, self.sensors.true_values
-        d = self.specimen.data
-        it, jf = self.i_table, self.i_force
-        row[c[0]] = self.ground_acc[n + 1]
-        row[c[1]] = self.x_command
-        row[c[2]] = v[self._i_table_acc]
-        row[c[3]] = v[self._i_table_lvdt]
-        row[c[4]] = tv[self._i_table_acc]
-        row[c[5]] = self._targets[1]
-        row[c[6]] = self.f_command
-        row[c[7]] = self.f_meas
-        row[c[8]] = self.u[0]
-        row[c[9]] = self.u[1]
-        row[c[10]] = v[self._i_floor_acc]
-        row[c[11]] = v[self._i_floor_lvdt]
-        length, velocity, force = d.actuator_length, d.actuator_velocity, d.actuator_force
-        row[c[12]] = length[it]
-        row[c[13]] = velocity[it]
-        row[c[14]] = force[it]
-        row[c[15]] = length[jf]
-        row[c[16]] = velocity[jf]
-        row[c[17]] = force[jf]
+        record_row(self.kernel, self._record_columns, n, row)
+
+    def bind(self, record) -> None:
+        """Look up the record's columns once (:class:`~vlab.record.WritesColumns`)."""
+        super().bind(record)
+        self._record_columns = np.array(self._cols, dtype=np.int64)
+
+    def compiled_steps(self, partition, rows, qpos, watchdogs):
+        """Compiled blocks of steps (:mod:`.compiled`), or None for a compensator without a kernel."""
+        from .compiled import block
+        return block(self, partition, rows, qpos, watchdogs)
 
     def check(self, t: float):
         """Stroke, velocity and force capacities."""
@@ -244,8 +233,8 @@ def interaction_step_test(p: ParamSet, decoupling: bool, step_m: float = 0.005,
     comp.reset(PlantModel(dt=dt))
     loading = TableForceLoading(q, np.zeros(n + 1), comp, dsg, n, np.random.default_rng(0))
     start = int(round(0.1 / dt))
-    loading.disp_ref = np.where(np.arange(n + 1) >= start, step_m, 0.0)
-    loading.vel_ref = np.zeros(n + 1)
+    loading.disp_ref[:] = np.where(np.arange(n + 1) >= start, step_m, 0.0)
+    loading.vel_ref[:] = 0.0
     targets = np.zeros(2)
     measured, physical = np.zeros(n), np.zeros(n)
     true_values, i_cell = loading.sensors.true_values, loading._i_force

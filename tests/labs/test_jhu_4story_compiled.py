@@ -1,0 +1,41 @@
+"""jhu-4story's compiled steps against its plain loop (tests/compiled_harness.py)."""
+
+import pytest
+
+from tests.compiled_harness import assert_same_run, run_both
+from vlab.jit import ENABLED
+
+pytestmark = pytest.mark.skipif(not ENABLED, reason="kernels not compiled (VLAB_JIT=0 or no numba)")
+
+
+def test_default_rehearsal_compiled_equals_plain(monkeypatch):
+    compiled, plain = run_both(monkeypatch, "jhu-4story", seed=3, duration=1.5)
+    assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == 1500
+    assert_same_run(compiled, plain)
+
+
+def test_without_decoupling_and_without_compensation(monkeypatch):
+    compiled, plain = run_both(monkeypatch, "jhu-4story", seed=3, duration=0.5, compensator="none",
+                               overrides={"force.decoupling": False})
+    assert_same_run(compiled, plain)
+
+
+def test_an_interlock_stops_both_at_the_same_step_with_the_same_reason(monkeypatch):
+    compiled, plain = run_both(monkeypatch, "jhu-4story", seed=3, duration=3.0,
+                               overrides={"table.stroke": 0.002})
+    assert plain.status == "aborted" and "stroke limit" in plain.abort_reason
+    assert compiled.abort_reason == plain.abort_reason
+    assert_same_run(compiled, plain)
+
+
+class _Gain:
+    """A user's controller: plain Python, one call per step."""
+
+    def step(self, t, target, measured):
+        return 1.02 * target
+
+
+def test_a_users_controller_runs_the_plain_loop():
+    from vlab.rehearsal import rehearse
+    r = rehearse("jhu-4story", seed=3, duration=0.3, compensator=_Gain())
+    assert r.status == "completed" and r.report["timing"]["compiled_steps"] == 0
