@@ -1,9 +1,18 @@
 """ub-3story's compiled steps against its plain loop (tests/compiled_harness.py)."""
 
+import numpy as np
 import pytest
 
 from tests.compiled_harness import assert_same_run, run_both
+from vlab.controllers.series_spring import SeriesSpringForceControl, series_spring_step
+from vlab.hybrid.integrators import make_integrator
+from vlab.hybrid.unified import (LoadSplit, UnifiedPartition, partition_shear_building, reduce_top,
+                                 unified_commit, unified_propose, unified_record)
 from vlab.jit import ENABLED
+from vlab.labs.ub_3story import PARAMS, TableFeedforward, actuator_specs
+from vlab.labs.ub_3story.kernels import table_feedforward_step
+from vlab.params import ParamSet
+from vlab.record import Record
 from vlab.rehearsal import rehearse
 
 pytestmark = pytest.mark.skipif(not ENABLED, reason="kernels not compiled (VLAB_JIT=0 or no numba)")
@@ -43,3 +52,55 @@ def test_configurations_without_kernels_run_the_plain_loop():
                    {"ideal": True}):
         r = rehearse("ub-3story", seed=3, duration=0.2, **kwargs)
         assert r.report["timing"]["compiled_steps"] == 0, kwargs
+
+
+def _close(a, b):
+    return np.allclose(a, b, rtol=1e-12, atol=1e-300)
+
+
+@pytest.mark.parametrize("coupling", ["displacement", "acceleration"])
+def test_partition_kernels_compiled_equal_their_python_source(coupling):
+    # the kernels' interpreted source (``py_func``) and their compiled code on the same
+    # history of synthetic measurements: the same targets, records and integrator states
+    parts = partition_shear_building([50.0] * 4, [5e4] * 4, [350.0] * 4, 2)
+    n_steps, dt = 60, 1e-3
+    rng = np.random.default_rng(5)
+    a_g, u_g = rng.normal(size=n_steps + 1), 1e-3 * rng.normal(size=n_steps + 1)
+    meas = rng.normal(size=(n_steps, 3)) * [1.0, 50.0, 1e-3]
+    runs = []
+    for kernels in ((unified_propose, unified_commit, unified_record),
+                    (unified_propose.py_func, unified_commit.py_func, unified_record.py_func)):
+        top = reduce_top(parts.top, "full")
+        st = top.structure
+        part = UnifiedPartition(LoadSplit(0.2, 0.5, 0.5), parts.mass, top,
+                                make_integrator("central-difference", st.M, st.C, st.K, dt), a_g,
+                                base=parts.base,
+                                base_integrator=make_integrator("cr", parts.base.M, parts.base.C,
+                                                                parts.base.K, dt),
+                                ground_disp=u_g, top_coupling=coupling)
+        rec = Record(part.columns(), n_steps)
+        part.bind(rec)
+        propose, commit, record = kernels
+        targets, out = np.zeros(2), []
+        for n in range(n_steps):
+            propose(part.kernel, n, targets)
+            out.append([*targets, part.table_disp])
+            commit(part.kernel, n, meas[n])
+            record(part.kernel, part._record_columns, n, rec.data[n])
+        runs.append((np.array(out), rec.data.copy(), part.top_integrator.x.copy()))
+    for a, b in zip(*runs):
+        assert _close(a, b)
+
+
+def test_series_spring_and_feedforward_kernels_compiled_equal_their_python_source():
+    _, spec = actuator_specs(ParamSet(PARAMS))
+    rng = np.random.default_rng(8)
+    x = rng.normal(size=(80, 5)) * [100.0, 1e-3, 1e-3, 1.0, 50.0]
+    runs = []
+    for step, feed_step in ((series_spring_step, table_feedforward_step),
+                            (series_spring_step.py_func, table_feedforward_step.py_func)):
+        ctl = SeriesSpringForceControl(spec, 1e-3, 2e4, 15.0, extrapolate=True, dp_gain=1e-5)
+        feed = TableFeedforward(1e-3, 0.002)
+        runs.append([(step(ctl.kernel, *row), ctl.x_command, feed_step(feed.kernel, row[1]))
+                     for row in x])
+    assert _close(np.array(runs[0]), np.array(runs[1]))
