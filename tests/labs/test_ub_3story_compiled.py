@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from tests.compiled_harness import assert_same_run, run_both
+from vlab.controllers.effective_force import EffectiveForceControl, effective_force_step
 from vlab.controllers.series_spring import SeriesSpringForceControl, series_spring_step
 from vlab.hybrid.integrators import make_integrator
 from vlab.hybrid.unified import (LoadSplit, UnifiedPartition, partition_shear_building, reduce_top,
@@ -47,9 +48,16 @@ def test_an_interlock_stops_both_at_the_same_step_with_the_same_reason(monkeypat
     assert_same_run(compiled, plain)
 
 
+@pytest.mark.parametrize("control", ["effective-force", "force"])
+def test_force_inner_loops_compiled_equal_plain(monkeypatch, control):
+    compiled, plain = run_both(monkeypatch, "ub-3story", seed=3, duration=0.4,
+                               overrides={"actuator.control": control})
+    assert compiled.report["timing"]["compiled_steps"] == 400
+    assert_same_run(compiled, plain)
+
+
 def test_configurations_without_kernels_run_the_plain_loop():
-    for kwargs in ({"compensator": "smith"}, {"overrides": {"actuator.control": "force"}},
-                   {"ideal": True}):
+    for kwargs in ({"compensator": "smith"}, {"compensator": "cross"}, {"ideal": True}):
         r = rehearse("ub-3story", seed=3, duration=0.2, **kwargs)
         assert r.report["timing"]["compiled_steps"] == 0, kwargs
 
@@ -92,15 +100,18 @@ def test_partition_kernels_compiled_equal_their_python_source(coupling):
         assert _close(a, b)
 
 
-def test_series_spring_and_feedforward_kernels_compiled_equal_their_python_source():
+def test_inner_loop_and_feedforward_kernels_compiled_equal_their_python_source():
     _, spec = actuator_specs(ParamSet(PARAMS))
     rng = np.random.default_rng(8)
     x = rng.normal(size=(80, 5)) * [100.0, 1e-3, 1e-3, 1.0, 50.0]
     runs = []
-    for step, feed_step in ((series_spring_step, table_feedforward_step),
-                            (series_spring_step.py_func, table_feedforward_step.py_func)):
+    for step, feed_step, force_step in (
+            (series_spring_step, table_feedforward_step, effective_force_step),
+            (series_spring_step.py_func, table_feedforward_step.py_func,
+             effective_force_step.py_func)):
         ctl = SeriesSpringForceControl(spec, 1e-3, 2e4, 15.0, extrapolate=True, dp_gain=1e-5)
         feed = TableFeedforward(1e-3, 0.002)
-        runs.append([(step(ctl.kernel, *row), ctl.x_command, feed_step(feed.kernel, row[1]))
-                     for row in x])
+        force_loop = EffectiveForceControl(spec, 1e-3, 30.0, 0.8)
+        runs.append([(step(ctl.kernel, *row), ctl.x_command, feed_step(feed.kernel, row[1]),
+                      force_step(force_loop.kernel, *row[:4])) for row in x])
     assert _close(np.array(runs[0]), np.array(runs[1]))

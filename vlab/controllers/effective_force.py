@@ -34,11 +34,13 @@ from __future__ import annotations
 import math
 
 import control as ct
+import numpy as np
 
 from vlab.errors import InputError
+from vlab.jit import njit
 from vlab.loading.hydraulics import HydraulicActuatorSpec
 
-__all__ = ["EffectiveForceControl", "valve_velocity_gain"]
+__all__ = ["EffectiveForceControl", "valve_velocity_gain", "effective_force_step"]
 
 
 def valve_velocity_gain(spec: HydraulicActuatorSpec) -> float:
@@ -87,11 +89,15 @@ class EffectiveForceControl:
         self.tau_v = spec.valve_time_constant_s if valve_lead else 0.0
         #: leakage pole ω_l = k_h C_l / A², rad/s (cancelled by the integral's zero)
         self.omega_leak = self.k_h * spec.leakage_m3_s_pa / spec.piston_area_m2 ** 2
-        self.reset()
+        #: the integral of the force error (element 0), N
+        self._state = np.zeros(1)
+        #: what :func:`effective_force_step` takes: ``[ω_l, Δt, K_p, K_v, τ_lead]`` and the state
+        self.kernel = (np.array([self.omega_leak, self.dt, self.kp, self.kv, self.tau_v]),
+                       self._state)
 
     def reset(self) -> None:
         """Zero the integral of the force error."""
-        self._integral = 0.0
+        self._state[0] = 0.0
 
     @property
     def natural_velocity_damping(self) -> float:
@@ -127,7 +133,29 @@ class EffectiveForceControl:
         acceleration : float
             Piston (floor) acceleration, m/s² (used with ``valve_lead``).
         """
-        e = f_command - f_measured
-        self._integral += self.omega_leak * e * self.dt
-        return (self.kp * (e + self._integral)
-                + self.kv * (velocity + self.tau_v * acceleration))
+        return effective_force_step(self.kernel, f_command, f_measured, velocity, acceleration)
+
+
+@njit
+def effective_force_step(control, f_command: float, f_measured: float, velocity: float,
+                         acceleration: float) -> float:
+    """One step of :class:`EffectiveForceControl` (a kernel): the valve command, V.
+
+    Parameters
+    ----------
+    control : tuple
+        :attr:`EffectiveForceControl.kernel`; its integral is advanced.
+    f_command : float
+        Force wanted, N.
+    f_measured : float
+        Load-cell force, N.
+    velocity : float
+        Piston velocity, m/s.
+    acceleration : float
+        Piston (floor) acceleration, m/s².
+    """
+    c, state = control
+    omega_leak, dt, kp, kv, tau_v = c[0], c[1], c[2], c[3], c[4]
+    e = f_command - f_measured
+    state[0] += omega_leak * e * dt
+    return kp * (e + state[0]) + kv * (velocity + tau_v * acceleration)

@@ -1,11 +1,11 @@
 """ub-3story's RTHS step in compiled blocks (the nine steps of :mod:`vlab.hybrid.loop`).
 
-Compiled: the realistic loading system with the series-spring inner loop, no
-compensator (``--compensator none``, the preset's default) and the unified
-partition with any of its options (every integrator shares one kernel). Any
-other configuration — another compensator, cross-compensation of the table,
-the force or effective-force inner loop, the ideal loading system — runs the
-plain loop (:func:`block` returns None).
+Compiled: the realistic loading system with any of its inner loops
+(``actuator.control``: series-spring, effective-force, force), no compensator
+(``--compensator none``, the preset's default) and the unified partition with
+any of its options (every integrator shares one kernel). Any other
+configuration — another compensator, cross-compensation of the table, the
+ideal loading system — runs the plain loop (:func:`block` returns None).
 """
 
 from __future__ import annotations
@@ -15,6 +15,8 @@ import math
 import numpy as np
 
 from vlab.controllers.base import Compensator
+from vlab.controllers.effective_force import EffectiveForceControl
+from vlab.controllers.linear import DigitalFilter
 from vlab.controllers.series_spring import SeriesSpringForceControl
 from vlab.hybrid.loop import STEP_DIVERGED, STEP_LIMIT, STEP_NONFINITE, STEP_OK, STEP_WATCHDOG
 from vlab.hybrid.unified import (TABLE_DISP, UnifiedPartition, unified_commit, unified_propose,
@@ -25,7 +27,21 @@ from vlab.specimen import advance_kernel, sense_kernel
 from vlab.watchdogs import watchdogs_kernel, watchdogs_step
 
 from .kernels import (ACTUATOR_TARGET, F_COMMAND, TABLE_TARGET, drive_actuator, drive_table,
-                      measure_interface, record_row, series_spring_command)
+                      effective_force_command, measure_interface, record_row,
+                      series_spring_command)
+
+
+def _inner_kernels(inner):
+    """``(series, series-spring kernel, force-loop kernel)``: the inner loop's, and an unused one.
+
+    One block signature serves both inner loops: the one not in use is given
+    as an inert tuple of the same types.
+    """
+    series = type(inner) is SeriesSpringForceControl
+    if series:
+        return True, inner.kernel, (np.zeros(5), np.zeros(1))
+    identity = DigitalFilter.gain_only(1.0).kernel
+    return False, (np.zeros(8), np.zeros(5), identity, identity), inner.kernel
 
 
 def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
@@ -43,23 +59,24 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     """
     wd = watchdogs_kernel(watchdogs)
     if (type(loading.compensator) is not Compensator or loading.cross is not None
-            or type(loading.inner) is not SeriesSpringForceControl or wd is None
-            or type(partition) is not UnifiedPartition or partition.ground_disp is None):
+            or type(loading.inner) not in (SeriesSpringForceControl, EffectiveForceControl)
+            or wd is None or type(partition) is not UnifiedPartition
+            or partition.ground_disp is None):
         return None
-    specimen, lk, pk, inner = (loading.specimen.kernel, loading.kernel, partition.kernel,
-                               loading.inner.kernel)
+    specimen, lk, pk = loading.specimen.kernel, loading.kernel, partition.kernel
+    series, series_inner, force_inner = _inner_kernels(loading.inner)
     lcols, pcols = loading._record_columns, partition._record_columns
     interlocks, targets = loading.interlocks.kernel, np.zeros(2)
 
     def run(start: int, stop: int) -> tuple[int, int]:
-        return steps(start, stop, specimen, pk, pcols, lk, lcols, inner, interlocks, wd,
-                     targets, rows, qpos)
+        return steps(start, stop, specimen, pk, pcols, lk, lcols, series, series_inner,
+                     force_inner, interlocks, wd, targets, rows, qpos)
     return run
 
 
 @njit
-def steps(start, stop, specimen, partition, pcols, loading, lcols, inner, interlocks,
-          watchdogs, targets, rows, qpos):
+def steps(start, stop, specimen, partition, pcols, loading, lcols, series, series_inner,
+          force_inner, interlocks, watchdogs, targets, rows, qpos):
     """Steps ``start … stop − 1`` of the test; ``(n_done, status)`` (:mod:`vlab.hybrid.loop`)."""
     part_signals, signals, interface = partition[4], loading[6], loading[11]
     data_qpos = specimen[4]
@@ -70,7 +87,11 @@ def steps(start, stop, specimen, partition, pcols, loading, lcols, inner, interl
         signals[F_COMMAND] = f_command
         signals[TABLE_TARGET] = targets[0]
         signals[ACTUATOR_TARGET] = targets[1]
-        drive_actuator(loading, series_spring_command(loading, inner, f_command))
+        if series:                                                   # 4–5 inner loop, valve
+            u_actuator = series_spring_command(loading, series_inner, f_command)
+        else:
+            u_actuator = effective_force_command(loading, force_inner, f_command)
+        drive_actuator(loading, u_actuator)
         if not advance_kernel(specimen):                             # 6 physics
             return n, STEP_DIVERGED
         sense_kernel(specimen)                                       # 7 sensors

@@ -9,6 +9,7 @@ the actuator's valve, the sensors, the indices of the channels the loop reads
 
 from __future__ import annotations
 
+from vlab.controllers.effective_force import effective_force_step
 from vlab.controllers.series_spring import series_spring_step
 from vlab.jit import njit
 from vlab.loading.hydraulics import servo_valve_flow
@@ -17,9 +18,10 @@ from vlab.loading.servo import table_servo_step
 
 #: sensor channels the loop reads, then the table's and the actuator's MuJoCo actuator indices
 CHANNELS = ("table.lvdt", "table.dp_force", "table.acc", "actuator.load_cell", "actuator.lvdt",
-            "actuator.dp_force", "floor2.acc", "storey2.lvdt", "storey2.shear")
+            "actuator.dp_force", "floor2.acc", "storey2.lvdt", "storey2.shear",
+            "actuator.velocity")
 (_TABLE_LVDT, _TABLE_DP, _TABLE_ACC, _LOAD_CELL, _ACT_LVDT, _ACT_DP, _FLOOR_ACC, _STOREY_LVDT,
- _SHEAR) = range(len(CHANNELS))
+ _SHEAR, _ACT_VELOCITY) = range(len(CHANNELS))
 _I_TABLE, _I_ACT = len(CHANNELS), len(CHANNELS) + 1
 
 #: the step's signals of ``TableActuatorLoading.signals``, in order
@@ -105,6 +107,24 @@ def series_spring_command(loading, inner, f_command: float) -> float:
     x_floor = v[idx[_TABLE_LVDT]] + v[idx[_STOREY_LVDT]]
     return series_spring_step(inner, f_command, x_floor, v[idx[_ACT_LVDT]], v[idx[_FLOOR_ACC]],
                               v[idx[_ACT_DP]])
+
+
+@njit
+def effective_force_command(loading, inner, f_command: float) -> float:
+    """The force (or effective-force) inner loop's valve command from the force command, V.
+
+    Parameters
+    ----------
+    loading : tuple
+        ``TableActuatorLoading.kernel``.
+    inner : tuple
+        ``EffectiveForceControl.kernel``.
+    f_command : float
+        Force command (the compensator's output), N.
+    """
+    v, idx = loading[4][6], loading[5]
+    return effective_force_step(inner, f_command, v[idx[_LOAD_CELL]], v[idx[_ACT_VELOCITY]],
+                                v[idx[_FLOOR_ACC]])
 
 
 @njit

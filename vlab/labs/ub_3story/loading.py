@@ -24,8 +24,9 @@ from vlab.specimen import Specimen
 from vlab.record import WritesColumns
 
 from .kernels import (ACTUATOR_TARGET, CHANNELS, F_COMMAND, SIGNALS, TABLE_TARGET, U_ACTUATOR,
-                      U_TABLE, X_REF, drive_actuator, drive_table, measure_interface, record_row,
-                      series_spring_command, table_feedforward_step)
+                      U_TABLE, X_REF, drive_actuator, drive_table, effective_force_command,
+                      measure_interface, record_row, series_spring_command,
+                      table_feedforward_step)
 from .parameters import ACTUATORS, actuator_specs, loop_steps
 from .specimen import build_physical, built_mass, sensors
 
@@ -211,7 +212,7 @@ class TableActuatorLoading(WritesColumns):
         if self.series:
             u_a = series_spring_command(self.kernel, self.inner.kernel, f_c)
         else:
-            u_a = self.inner.step(f_c, f_meas, v[i["actuator.velocity"]], v[i["floor2.acc"]])
+            u_a = effective_force_command(self.kernel, self.inner.kernel, f_c)
         drive_actuator(self.kernel, u_a)
 
     def measure(self, n: int) -> np.ndarray:
