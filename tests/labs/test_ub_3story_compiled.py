@@ -115,3 +115,13 @@ def test_inner_loop_and_feedforward_kernels_compiled_equal_their_python_source()
         runs.append([(step(ctl.kernel, *row), ctl.x_command, feed_step(feed.kernel, row[1]),
                       force_step(force_loop.kernel, *row[:4])) for row in x])
     assert _close(np.array(runs[0]), np.array(runs[1]))
+
+
+def test_a_fault_switches_to_plain_steps_on_the_same_state(monkeypatch):
+    # compiled up to the fault, plain from there (the loop's rule): the Python methods carry
+    # on from the state the compiled block left, so the run equals an all-plain one
+    compiled, plain = run_both(monkeypatch, "ub-3story", seed=3, duration=0.6,
+                               faults=["sensor-dropout:storey2.lvdt@0.3"])
+    assert compiled.report["timing"]["compiled_steps"] == 300
+    assert compiled.status == plain.status and compiled.abort_reason == plain.abort_reason
+    assert_same_run(compiled, plain)
