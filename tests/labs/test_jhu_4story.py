@@ -93,3 +93,12 @@ def test_interlock_stops_and_keeps_histories(tmp_path):
     rows = (tmp_path / "histories.csv").read_text().splitlines()
     assert len(rows) == n + 1
     assert np.isfinite(r.record["hybrid.floor4.abs_acc"]).all()
+
+
+@pytest.mark.parametrize("name", ["smith", "model-based"])
+def test_compensators_that_need_a_transfer_function_fit_the_identified_force_loop(name):
+    """The force channel's model is a measured response: smith and model-based fit one (no crash)."""
+    from vlab.rehearsal import rehearse
+    r = rehearse("jhu-4story", seed=1, duration=4.0, compensator=name)
+    assert r.status == "completed"
+    assert r.report["tracking"]["force"]["rms_error_pct"] < 30.0

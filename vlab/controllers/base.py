@@ -29,10 +29,11 @@ class PlantModel:
     ----------
     dt : float
         Loop step, s.
-    tf : control.TransferFunction or None
+    tf : control.TransferFunction, vlab.identification.FrequencyResponse or None
         Continuous model from command to measurement of the channel with its
         inner control loop closed (identified, or the closed form of a
-        benchmark plant).
+        benchmark plant), or its measured frequency response
+        (:meth:`transfer_function` fits one to it).
     delay_s : float
         Equivalent delay of the channel, s (phase slope or cross-correlation).
     simulate : callable or None
@@ -46,6 +47,30 @@ class PlantModel:
     tf: object = None
     delay_s: float = 0.0
     simulate: Optional[Callable[[np.ndarray], np.ndarray]] = field(default=None, repr=False)
+
+    def transfer_function(self, n_poles: int = 2, fmax_hz: float = 30.0):
+        """:attr:`tf` as a transfer function (None without a model).
+
+        A measured frequency response is fitted, below ``fmax_hz``, by an
+        all-pole model of ``n_poles`` poles (relative error,
+        :func:`vlab.identification.fit_transfer_function`): the delay it leaves
+        out stays in :attr:`delay_s`.
+
+        Parameters
+        ----------
+        n_poles : int
+            Poles of the fitted model.
+        fmax_hz : float
+            Band of the fit, Hz.
+        """
+        from vlab.identification import FrequencyResponse, fit_transfer_function
+        if not isinstance(self.tf, FrequencyResponse):
+            return self.tf
+        frf = self.tf
+        band = frf.freq_hz <= fmax_hz
+        return fit_transfer_function(FrequencyResponse(frf.freq_hz[band], frf.H[band],
+                                                       np.ones(int(band.sum()))),
+                                     0, n_poles, weight="relative")
 
 
 class Compensator:

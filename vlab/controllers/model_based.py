@@ -80,8 +80,9 @@ def channel_frequency_response(plant: PlantModel, omega: np.ndarray) -> np.ndarr
     omega = np.asarray(omega, float)
     if plant.tf is None:
         return np.exp(-1j * omega * float(plant.delay_s))
-    extra = max(0.0, float(plant.delay_s) - dc_group_delay(plant.tf))
-    resp = np.array([complex(np.squeeze(plant.tf(1j * w))) for w in omega])
+    tf = plant.transfer_function()
+    extra = max(0.0, float(plant.delay_s) - dc_group_delay(tf))
+    resp = np.array([complex(np.squeeze(tf(1j * w))) for w in omega])
     return resp * np.exp(-1j * omega * extra)
 
 

@@ -57,7 +57,7 @@ def split_delay(plant: PlantModel, split_hz: float = 20.0,
         lag = 0.5 * delay if lag_s is None else float(lag_s)
         lag = min(max(lag, 0.0), delay) if delay > 0 else max(lag, 0.0)
         return 1.0, lag, max(0.0, delay - lag)
-    tf = plant.tf
+    tf = plant.transfer_function()
     w_split = 2.0 * math.pi * split_hz
     lag = 0.0
     fast = 0.0
