@@ -8,7 +8,8 @@ step it writes ``ctrl``, calls ``mj_step`` with the same number of physics
 substeps and reads one sensor — nothing else. The ratio of the two loop wall
 times is what vlab's Python around MuJoCo costs (the loading system, sensors,
 partition, integrator, compensator, interlocks, histories). Both times are the
-median over ``--repeat`` runs; the ratio is the figure of issue 15.
+median over ``--repeat`` runs; the ratio is the figure of issue 15. "compiled" is
+how many of the rehearsal's steps ran as compiled blocks (``vlab.hybrid.loop``).
 """
 
 import argparse
@@ -36,14 +37,15 @@ def bare_loop_s(model: mujoco.MjModel, nsub: int, steps: int) -> float:
     return time.perf_counter() - t0
 
 
-def measure(lab: str, duration: float, repeat: int) -> tuple[float, float, int]:
+def measure(lab: str, duration: float, repeat: int) -> tuple[float, float, int, int]:
     loop, bare = [], []
     for _ in range(repeat):
         r = rehearse(lab, seed=1, duration=duration)
         nsub = round(r.report["timing"]["dt_control_s"] / r.report["timing"]["dt_physics_s"])
         loop.append(r.report["timing"]["wall_s"])
         bare.append(bare_loop_s(r.model, nsub, r.record.n))
-    return statistics.median(loop), statistics.median(bare), r.record.n
+    return (statistics.median(loop), statistics.median(bare), r.record.n,
+            r.report["timing"]["compiled_steps"])
 
 
 def main():
@@ -53,10 +55,12 @@ def main():
     ap.add_argument("--duration", type=float, default=10.0, help="simulated seconds per run")
     ap.add_argument("--repeat", type=int, default=3, help="runs per lab (median shown)")
     a = ap.parse_args()
-    print(f"{'lab':<20} {'steps':>7} {'rehearsal loop s':>17} {'bare loop s':>12} {'ratio':>7}")
+    print(f"{'lab':<20} {'steps':>7} {'compiled':>9} {'rehearsal loop s':>17} {'bare loop s':>12} "
+          f"{'ratio':>7}")
     for lab in a.labs:
-        loop, bare, steps = measure(lab, a.duration, a.repeat)
-        print(f"{lab:<20} {steps:>7} {loop:>17.3f} {bare:>12.3f} {loop / bare:>7.2f}")
+        loop, bare, steps, compiled = measure(lab, a.duration, a.repeat)
+        print(f"{lab:<20} {steps:>7} {compiled:>9} {loop:>17.3f} {bare:>12.3f} {loop / bare:>7.2f}",
+              flush=True)
 
 
 if __name__ == "__main__":
