@@ -26,7 +26,7 @@ import os
 import mujoco
 import numpy as np
 
-__all__ = ["ENABLED", "njit", "mj_step", "mj_forward", "address", "int_view", "matvec"]
+__all__ = ["ENABLED", "njit", "mj_step", "mj_forward", "mj_step2", "address", "int_view", "matvec"]
 
 
 def _numba():
@@ -62,6 +62,7 @@ def _bind(name: str):
 
 _MJ_STEP = _bind("mj_step")
 _MJ_FORWARD = _bind("mj_forward")
+_MJ_STEP2 = _bind("mj_step2")
 #: True when the kernels are compiled (numba present, MuJoCo's library found, VLAB_JIT not 0)
 ENABLED = _MJ_STEP is not None
 
@@ -84,6 +85,8 @@ def address(obj):
 mj_step = _MJ_STEP if ENABLED else mujoco.mj_step
 #: ``mj_forward(m, d)`` on :func:`address` values, likewise
 mj_forward = _MJ_FORWARD if ENABLED else mujoco.mj_forward
+#: ``mj_step2(m, d)`` (actuation, acceleration, integration) on :func:`address` values, likewise
+mj_step2 = _MJ_STEP2 if ENABLED else mujoco.mj_step2
 
 
 def int_view(address: int, count: int) -> np.ndarray:

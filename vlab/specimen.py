@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 
 from vlab import jit
-from vlab.jit import mj_forward, mj_step
+from vlab.jit import mj_forward, mj_step, mj_step2
 from vlab.errors import InputError
 
 
@@ -177,6 +177,29 @@ def advance_kernel(specimen) -> bool:
     m, d, nsub, badqacc, qpos, qvel = specimen
     before = badqacc[0]
     for _ in range(nsub):
+        mj_step(m, d)
+    return badqacc[0] == before and math.isfinite(qpos[0] + qvel[0])
+
+
+@jit.njit
+def advance_sensed_kernel(specimen) -> bool:
+    """:func:`advance_kernel` right after :func:`sense_kernel`, with only inputs changed since.
+
+    ``mj_forward`` has already done the first substep's position and velocity
+    stages at this state (``mj_step`` = ``mj_step1`` + ``mj_step2``), so the first
+    substep is ``mj_step2`` alone: the same numbers, one position stage less per
+    control step. Valid when nothing but ``ctrl`` and applied forces changed
+    since the sensing, and for MuJoCo's Euler and implicit integrators (not RK4).
+
+    Parameters
+    ----------
+    specimen : tuple
+        :attr:`Specimen.kernel`.
+    """
+    m, d, nsub, badqacc, qpos, qvel = specimen
+    before = badqacc[0]
+    mj_step2(m, d)
+    for _ in range(nsub - 1):
         mj_step(m, d)
     return badqacc[0] == before and math.isfinite(qpos[0] + qvel[0])
 

@@ -20,7 +20,7 @@ from vlab.hybrid.partition import (ForceBasedPartition, force_partition_commit,
                                    force_partition_record, force_partition_step)
 from vlab.jit import njit
 from vlab.loading.interlocks import actuators_within
-from vlab.specimen import advance_kernel, sense_kernel
+from vlab.specimen import advance_kernel, advance_sensed_kernel, sense_kernel
 from vlab.watchdogs import watchdogs_kernel, watchdogs_step
 
 from .kernels import drive_valves, measure_interface, record_row
@@ -75,7 +75,8 @@ def steps(start, stop, specimen, partition, pcols, loading, lcols, compensator, 
         force_partition_step(partition, n, targets)                     # 2–3 targets
         f_command = filter_step(compensator, targets[1])                 # 4 compensation
         drive_valves(loading, n, loading[9][n + 1], f_command, targets)  # 4–5 servo-valves
-        if not advance_kernel(specimen):                                 # 6 physics
+        ok = advance_sensed_kernel(specimen) if n > start else advance_kernel(specimen)
+        if not ok:                                                       # 6 physics
             return n, STEP_DIVERGED
         sense_kernel(specimen)                                           # 7 sensors
         measure_interface(loading, n)
