@@ -20,8 +20,10 @@ import numpy as np
 
 from vlab.controllers.base import Compensator, PlantModel
 from vlab.errors import InputError
+from vlab.jit import njit
 
-__all__ = ["FeedforwardError", "identification_commands", "fit_error_table"]
+__all__ = ["FeedforwardError", "identification_commands", "fit_error_table",
+           "feedforward_error_estimate", "feedforward_error_step"]
 
 
 def identification_commands(dt: float, v_max: float, levels=(0.25, 0.5, 1.0),
@@ -211,6 +213,11 @@ class FeedforwardError(Compensator):
         self.table_v = np.zeros(2)
         self.table_e = np.zeros(2)
         self.poly = None
+        # [x_{k-1}, x_{k-2}, started] and [1/(2Δt), last table velocity, slope beyond it]
+        self._state = np.zeros(3)
+        self._coef = np.zeros(3)
+        self._poly = np.zeros(0)
+        self._kernel()
 
     def reset(self, plant: PlantModel) -> None:
         """Identify the error function on the bare loading system.
@@ -260,17 +267,22 @@ class FeedforwardError(Compensator):
                     coeffs[p] = float(cj / scale ** p)
                 self.poly = coeffs
                 self._set_table(np.array([0.0, 1.0]), np.array([0.0, coeffs[1]]))
-        self._inv_dt2 = 0.5 / dt
-        self._x1 = self._x2 = 0.0
-        self._started = False
+        self._poly = np.zeros(0) if self.poly is None else np.array(self.poly, float)
+        self._coef[0] = 0.5 / dt
+        self._state[:] = 0.0
+        self._kernel()
 
     def _set_table(self, v: np.ndarray, e: np.ndarray) -> None:
-        self.table_v = np.asarray(v, float)
-        self.table_e = np.asarray(e, float)
-        self._tv = [float(x) for x in self.table_v]
-        self._te = [float(x) for x in self.table_e]
-        self._vlast = self._tv[-1]
-        self._slope_out = self._te[-1] / self._vlast if self._vlast > 0 else 0.0
+        self.table_v = np.ascontiguousarray(v, float)
+        self.table_e = np.ascontiguousarray(e, float)
+        vlast = float(self.table_v[-1])
+        self._coef[1] = vlast
+        self._coef[2] = float(self.table_e[-1]) / vlast if vlast > 0 else 0.0
+        self._kernel()
+
+    def _kernel(self) -> None:
+        #: what :func:`feedforward_error_step` takes (rebuilt when the table changes)
+        self.kernel = (self._state, self.table_v, self.table_e, self._coef, self._poly)
 
     def error_estimate(self, velocity: float) -> float:
         """The identified tracking error at a commanded velocity.
@@ -285,27 +297,7 @@ class FeedforwardError(Compensator):
         float
             The error ``ê``, channel units.
         """
-        if self.poly is not None:
-            c = self.poly
-            out = 0.0
-            for p in range(len(c) - 1, 0, -1):
-                out = (out + c[p]) * velocity
-            return out
-        av = velocity if velocity >= 0 else -velocity
-        tv, te = self._tv, self._te
-        if av >= self._vlast:
-            e = self._slope_out * av
-        else:
-            lo, hi = 0, len(tv) - 1
-            while hi - lo > 1:
-                mid = (lo + hi) >> 1
-                if tv[mid] <= av:
-                    lo = mid
-                else:
-                    hi = mid
-            f = (av - tv[lo]) / (tv[hi] - tv[lo])
-            e = te[lo] + f * (te[hi] - te[lo])
-        return e if velocity >= 0 else -e
+        return feedforward_error_estimate(self.kernel, velocity)
 
     def step(self, t: float, target: float, measured: float) -> float:
         """Return the target plus the error expected at its velocity.
@@ -324,10 +316,69 @@ class FeedforwardError(Compensator):
         float
             The command.
         """
-        if not self._started:
-            self._x1 = self._x2 = target
-            self._started = True
-        v = (3.0 * target - 4.0 * self._x1 + self._x2) * self._inv_dt2
-        self._x2 = self._x1
-        self._x1 = target
-        return target + self.error_estimate(v)
+        return feedforward_error_step(self.kernel, target)
+
+
+@njit
+def feedforward_error_estimate(ff, velocity: float) -> float:
+    """:meth:`FeedforwardError.error_estimate` (a kernel): the error at a commanded velocity.
+
+    Parameters
+    ----------
+    ff : tuple
+        :attr:`FeedforwardError.kernel`.
+    velocity : float
+        Commanded velocity, channel units/s.
+
+    Returns
+    -------
+    float
+        The error ``ê``, channel units.
+    """
+    _state, tv, te, c, poly = ff
+    if poly.size > 0:
+        out = 0.0
+        for p in range(poly.size - 1, 0, -1):
+            out = (out + poly[p]) * velocity
+        return out
+    av = velocity if velocity >= 0 else -velocity
+    if av >= c[1]:
+        e = c[2] * av
+    else:
+        lo, hi = 0, tv.size - 1
+        while hi - lo > 1:
+            mid = (lo + hi) >> 1
+            if tv[mid] <= av:
+                lo = mid
+            else:
+                hi = mid
+        f = (av - tv[lo]) / (tv[hi] - tv[lo])
+        e = te[lo] + f * (te[hi] - te[lo])
+    return e if velocity >= 0 else -e
+
+
+@njit
+def feedforward_error_step(ff, target: float) -> float:
+    """:meth:`FeedforwardError.step` (a kernel): the target plus the error at its velocity.
+
+    Parameters
+    ----------
+    ff : tuple
+        :attr:`FeedforwardError.kernel`; its target history is advanced.
+    target : float
+        Target due at the end of this step.
+
+    Returns
+    -------
+    float
+        The command.
+    """
+    state, c = ff[0], ff[3]
+    if state[2] == 0.0:
+        state[0] = target
+        state[1] = target
+        state[2] = 1.0
+    v = (3.0 * target - 4.0 * state[0] + state[1]) * c[0]
+    state[1] = state[0]
+    state[0] = target
+    return target + feedforward_error_estimate(ff, v)

@@ -32,11 +32,14 @@ from __future__ import annotations
 import numpy as np
 
 from vlab.errors import InputError
+from vlab.hybrid.integrators import integrator_commit, integrator_predict
 from vlab.hybrid.structure import LinearStructure
+from vlab.jit import njit
 from vlab.loading.table import displacement_reference
 from vlab.record import WritesColumns
 
-__all__ = ["DisplacementPartition"]
+__all__ = ["DisplacementPartition", "displacement_propose", "displacement_commit",
+           "displacement_record"]
 
 
 class DisplacementPartition(WritesColumns):
@@ -91,13 +94,37 @@ class DisplacementPartition(WritesColumns):
         self.dt = float(dt)
         self.ground_disp, self.ground_vel, self.ground_acc_table = displacement_reference(
             ag, self.dt, highpass_hz)
-        self._minus_m_iota = -(structure.M @ structure.iota)
+        self._minus_m_iota = np.ascontiguousarray(-(structure.M @ structure.iota), float)
         self._load = np.zeros(structure.n_dof)
-        self.target_disp = self.target_vel = self.target_acc = 0.0
-        self.force = 0.0
-        self._a_prev = 0.0
+        # [target_disp, target_vel, target_acc, force, a_{n-1} of the interface DOF]
+        self._sig = np.zeros(5)
         self._cols: list[int] = []
         self.integrator.reset()
+        #: what :func:`displacement_propose`, :func:`displacement_commit` and
+        #: :func:`displacement_record` take
+        self.kernel = (integrator.kernel, self.ground_disp, self.ground_vel,
+                       self.ground_acc_table, self.ground_acc, self._minus_m_iota, self._load,
+                       self._sig, self.i)
+
+    @property
+    def target_disp(self) -> float:
+        """The last table target, m."""
+        return float(self._sig[0])
+
+    @property
+    def target_vel(self) -> float:
+        """Velocity of the last table target, m/s."""
+        return float(self._sig[1])
+
+    @property
+    def target_acc(self) -> float:
+        """Acceleration of the last table target (relative part extrapolated), m/s²."""
+        return float(self._sig[2])
+
+    @property
+    def force(self) -> float:
+        """The last measured interface force, N."""
+        return float(self._sig[3])
 
     # ------------------------------------------------------------------ protocol
     def columns(self) -> list[str]:
@@ -117,14 +144,7 @@ class DisplacementPartition(WritesColumns):
         targets : ndarray
             Filled with the table's displacement target, m.
         """
-        integ, i = self.integrator, self.i
-        x = integ.predict()
-        a_n = float(integ.a[i])
-        a_hat = 2.0 * a_n - self._a_prev if n > 0 else a_n
-        self.target_disp = float(self.ground_disp[n + 1] + x[i])
-        self.target_vel = float(self.ground_vel[n + 1] + integ.v_pred[i])
-        self.target_acc = float(self.ground_acc_table[n + 1] + a_hat)
-        targets[0] = self.target_disp
+        displacement_propose(self.kernel, n, targets)
 
     def commit(self, n: int, interface: np.ndarray) -> None:
         """Finish the step with the measured interface force.
@@ -137,12 +157,7 @@ class DisplacementPartition(WritesColumns):
             ``interface[0]``: the force of the specimen on the interface DOF
             at ``t_{n+1}``, N (positive along the DOF).
         """
-        f = float(interface[0])
-        self.force = f
-        np.multiply(self._minus_m_iota, self.ground_acc[n + 1], out=self._load)
-        self._load[self.i] += f
-        self._a_prev = float(self.integrator.a[self.i])
-        self.integrator.commit(self._load)
+        displacement_commit(self.kernel, n, interface)
 
     def record(self, n: int, row: np.ndarray) -> None:
         """Ground motion, interface DOF state, measured force, table reference.
@@ -162,9 +177,9 @@ class DisplacementPartition(WritesColumns):
         row[c[2]] = integ.v[i]
         row[c[3]] = a
         row[c[4]] = a + ag
-        row[c[5]] = self.force
-        row[c[6]] = self.target_vel
-        row[c[7]] = self.target_acc
+        row[c[5]] = self._sig[3]
+        row[c[6]] = self._sig[1]
+        row[c[7]] = self._sig[2]
 
     # ------------------------------------------------------------------ ideal table
     def interface_acceleration(self, n: int) -> tuple[float, float]:
@@ -187,7 +202,7 @@ class DisplacementPartition(WritesColumns):
             Mean over the step and value at ``t_{n+1}``.
         """
         a_n = float(self.integrator.a[self.i])
-        a_hat = 2.0 * a_n - self._a_prev if n > 0 else a_n
+        a_hat = 2.0 * a_n - self._sig[4] if n > 0 else a_n
         ag0, ag1 = self.ground_acc[n], self.ground_acc[n + 1]
         return 0.5 * (ag0 + ag1) + 0.5 * (a_n + a_hat), float(ag1 + a_hat)
 
@@ -206,3 +221,80 @@ class DisplacementPartition(WritesColumns):
         s = self.structure
         return {"interface_dof": self.dof_name, "n_dof": s.n_dof,
                 "integrator": getattr(self.integrator, "name", "")}
+
+
+@njit
+def displacement_propose(partition, n: int, targets) -> None:
+    """:meth:`DisplacementPartition.propose` (a kernel): predict, then the table target.
+
+    Parameters
+    ----------
+    partition : tuple
+        :attr:`DisplacementPartition.kernel`.
+    n : int
+        Step index (``n → n+1``).
+    targets : ndarray
+        ``targets[0]``: the table's displacement target, m.
+    """
+    integ, g_disp, g_vel, g_acc_table, _ag, _mi, load, sig, i = partition
+    integrator_predict(integ)
+    s, pred, nd = integ[3], integ[4], load.size
+    a_n = s[2 * nd + i]
+    a_hat = 2.0 * a_n - sig[4] if n > 0 else a_n
+    sig[0] = g_disp[n + 1] + pred[i]
+    sig[1] = g_vel[n + 1] + pred[nd + i]
+    sig[2] = g_acc_table[n + 1] + a_hat
+    targets[0] = sig[0]
+
+
+@njit
+def displacement_commit(partition, n: int, interface) -> None:
+    """:meth:`DisplacementPartition.commit` (a kernel): the load with the measured force, commit.
+
+    Parameters
+    ----------
+    partition : tuple
+        :attr:`DisplacementPartition.kernel`.
+    n : int
+        Step index.
+    interface : ndarray
+        ``interface[0]``: the specimen's force on the interface DOF at ``t_{n+1}``, N.
+    """
+    integ, _gd, _gv, _gat, ground_acc, minus_m_iota, load, sig, i = partition
+    f = interface[0]
+    sig[3] = f
+    ag = ground_acc[n + 1]
+    for j in range(load.size):
+        load[j] = minus_m_iota[j] * ag
+    load[i] += f
+    sig[4] = integ[3][2 * load.size + i]
+    integrator_commit(integ, load)
+
+
+@njit
+def displacement_record(partition, cols, n: int, row) -> None:
+    """:meth:`DisplacementPartition.record` (a kernel) into the record row of step ``n``.
+
+    Parameters
+    ----------
+    partition : tuple
+        :attr:`DisplacementPartition.kernel`.
+    cols : ndarray of int
+        The record columns of :meth:`DisplacementPartition.columns`.
+    n : int
+        Step index.
+    row : ndarray
+        The record's row of the step.
+    """
+    integ, _gd, _gv, _gat, ground_acc, _mi, load, sig, i = partition
+    s, nd = integ[3], load.size
+    ag = ground_acc[n + 1]
+    a = s[2 * nd + i]
+    row[cols[0]] = ag
+    row[cols[1]] = s[i]
+    row[cols[2]] = s[nd + i]
+    row[cols[3]] = a
+    row[cols[4]] = a + ag
+    row[cols[5]] = sig[3]
+    row[cols[6]] = sig[1]
+    row[cols[7]] = sig[2]

@@ -39,11 +39,14 @@ import math
 from dataclasses import dataclass
 
 import control as ct
+import numpy as np
 
-from vlab.controllers.linear import DigitalFilter
+from vlab.controllers.linear import DigitalFilter, filter_step
+from vlab.jit import njit
 from vlab.loading.hydraulics import HydraulicActuatorSpec
 
-__all__ = ["TVCSettings", "ReferenceGenerator", "ThreeVariableController"]
+__all__ = ["TVCSettings", "ReferenceGenerator", "ThreeVariableController", "reference_step",
+           "tvc_step"]
 
 
 @dataclass(frozen=True)
@@ -130,14 +133,31 @@ class ReferenceGenerator:
 
     def __init__(self, dt: float):
         self.dt = float(dt)
-        self._iv = 0.5 / self.dt
-        self._ia = 1.0 / self.dt ** 2
+        # [x_{k-1}, x_{k-2}, x_{k-3}, started, x_r, v_r, a_r] and [1/(2Δt), 1/Δt²]
+        self._state = np.zeros(7)
+        self._coef = np.array([0.5 / self.dt, 1.0 / self.dt ** 2])
+        #: what :func:`reference_step` takes
+        self.kernel = (self._state, self._coef)
         self.reset()
 
     def reset(self) -> None:
         """Forget the history."""
-        self._h = None
-        self.x = self.v = self.a = 0.0
+        self._state[:] = 0.0
+
+    @property
+    def x(self) -> float:
+        """The last reference displacement, m."""
+        return float(self._state[4])
+
+    @property
+    def v(self) -> float:
+        """The last reference velocity, m/s."""
+        return float(self._state[5])
+
+    @property
+    def a(self) -> float:
+        """The last reference acceleration, m/s²."""
+        return float(self._state[6])
 
     def step(self, x: float) -> tuple[float, float, float]:
         """Take the next command; return ``(x_r, v_r, a_r)``.
@@ -152,14 +172,35 @@ class ReferenceGenerator:
         (x_r, v_r, a_r) : tuple of float
             m, m/s, m/s².
         """
-        if self._h is None:
-            self._h = [x, x, x]
-        h1, h2, h3 = self._h
-        self.x = x
-        self.v = (3.0 * x - 4.0 * h1 + h2) * self._iv
-        self.a = (2.0 * x - 5.0 * h1 + 4.0 * h2 - h3) * self._ia
-        self._h[2], self._h[1], self._h[0] = h2, h1, x
-        return x, self.v, self.a
+        reference_step(self.kernel, x)
+        s = self._state
+        return float(s[4]), float(s[5]), float(s[6])
+
+
+@njit
+def reference_step(ref, x: float) -> None:
+    """:meth:`ReferenceGenerator.step` (a kernel): ``x_r, v_r, a_r`` into its state[4:7].
+
+    Parameters
+    ----------
+    ref : tuple
+        :attr:`ReferenceGenerator.kernel`; its history is advanced.
+    x : float
+        Displacement command, m.
+    """
+    s, c = ref
+    if s[3] == 0.0:
+        s[0] = x
+        s[1] = x
+        s[2] = x
+        s[3] = 1.0
+    h1, h2, h3 = s[0], s[1], s[2]
+    s[4] = x
+    s[5] = (3.0 * x - 4.0 * h1 + h2) * c[0]
+    s[6] = (2.0 * x - 5.0 * h1 + 4.0 * h2 - h3) * c[1]
+    s[2] = h2
+    s[1] = h1
+    s[0] = x
 
 
 class ThreeVariableController:
@@ -182,15 +223,25 @@ class ThreeVariableController:
         w = 2 * math.pi * settings.dp_highpass_hz
         self.dp_filter = DigitalFilter.from_tf(ct.tf([1.0, 0.0], [1.0, w]), dt)
         self._alpha = math.exp(-2 * math.pi * settings.velocity_crossover_hz * self.dt)
+        s = settings
+        self._gains = np.array([s.kd, s.kv, s.ka, s.kvf, s.kaf, s.dp_gain, self.limit,
+                                self._alpha, self.dt])
+        # [v̂, x_{k-1} of the LVDT, whether it is known, started]
+        self._state = np.zeros(4)
+        #: what :func:`tvc_step` takes
+        self.kernel = (self.reference.kernel, self.dp_filter.kernel, self._gains, self._state)
         self.reset()
 
     def reset(self) -> None:
         """Zero the reference history, the velocity estimate and the filters."""
         self.reference.reset()
         self.dp_filter.reset()
-        self.v_est = 0.0
-        self._x_prev = None
-        self._started = False
+        self._state[:] = 0.0
+
+    @property
+    def v_est(self) -> float:
+        """The last complementary velocity estimate, m/s."""
+        return float(self._state[0])
 
     def velocity_estimate(self, x_meas: float, a_meas: float) -> float:
         """Complementary velocity estimate from the LVDT and the accelerometer, m/s.
@@ -210,12 +261,7 @@ class ThreeVariableController:
         -------
         float
         """
-        if self._x_prev is None:
-            self._x_prev = x_meas
-        al = self._alpha
-        self.v_est = al * (self.v_est + a_meas * self.dt) + (1.0 - al) * (x_meas - self._x_prev) / self.dt
-        self._x_prev = x_meas
-        return self.v_est
+        return tvc_velocity_estimate(self._gains, self._state, x_meas, a_meas)
 
     def step(self, x_cmd: float, x_meas: float, a_meas: float, f_oil: float) -> float:
         """Valve command, V.
@@ -224,8 +270,8 @@ class ThreeVariableController:
         ----------
         x_cmd : float
             Displacement command due at the end of the step, m (its reference
-        ``x_r, v_r, a_r`` drives the feed-forward; the previous one, due now,
-        is compared with the measurements).
+            ``x_r, v_r, a_r`` drives the feed-forward; the previous one, due now,
+            is compared with the measurements).
         x_meas : float
             Latest LVDT reading, m.
         a_meas : float
@@ -233,15 +279,55 @@ class ThreeVariableController:
         f_oil : float
             Latest differential-pressure reading as force, N.
         """
-        s = self.settings
-        ref = self.reference
-        x_0, v_0, a_0 = ref.x, ref.v, ref.a      # the reference at the measurement's instant
-        x_r, v_r, a_r = ref.step(x_cmd)
-        if not self._started:
-            x_0, v_0, a_0 = x_r, 0.0, 0.0
-            self._started = True
-        v = self.velocity_estimate(x_meas, a_meas)
-        u = (s.kd * (x_0 - x_meas) + s.kv * (v_0 - v) + s.ka * (a_0 - a_meas)
-             + s.kvf * v_r + s.kaf * a_r - s.dp_gain * self.dp_filter.step(f_oil))
-        lim = self.limit
-        return lim if u > lim else (-lim if u < -lim else u)
+        return tvc_step(self.kernel, x_cmd, x_meas, a_meas, f_oil)
+
+
+@njit
+def tvc_velocity_estimate(gains, state, x_meas: float, a_meas: float) -> float:
+    """:meth:`ThreeVariableController.velocity_estimate` (a kernel), m/s.
+
+    Parameters
+    ----------
+    gains, state : ndarray
+        ``ThreeVariableController.kernel[2]`` and ``[3]``; the estimate is advanced.
+    x_meas : float
+        LVDT reading, m.
+    a_meas : float
+        Accelerometer reading, m/s².
+    """
+    if state[2] == 0.0:
+        state[1] = x_meas
+        state[2] = 1.0
+    al, dt = gains[7], gains[8]
+    v = al * (state[0] + a_meas * dt) + (1.0 - al) * (x_meas - state[1]) / dt
+    state[0] = v
+    state[1] = x_meas
+    return v
+
+
+@njit
+def tvc_step(tvc, x_cmd: float, x_meas: float, a_meas: float, f_oil: float) -> float:
+    """:meth:`ThreeVariableController.step` (a kernel): the valve command, V.
+
+    Parameters
+    ----------
+    tvc : tuple
+        :attr:`ThreeVariableController.kernel`; its state is advanced.
+    x_cmd : float
+        Displacement command due at the end of the step, m.
+    x_meas, a_meas, f_oil : float
+        Latest LVDT (m), accelerometer (m/s²) and differential-pressure force (N) readings.
+    """
+    ref, dp_filter, g, state = tvc
+    r = ref[0]
+    x_0, v_0, a_0 = r[4], r[5], r[6]         # the reference at the measurement's instant
+    reference_step(ref, x_cmd)
+    x_r, v_r, a_r = r[4], r[5], r[6]
+    if state[3] == 0.0:
+        x_0, v_0, a_0 = x_r, 0.0, 0.0
+        state[3] = 1.0
+    v = tvc_velocity_estimate(g, state, x_meas, a_meas)
+    u = (g[0] * (x_0 - x_meas) + g[1] * (v_0 - v) + g[2] * (a_0 - a_meas)
+         + g[3] * v_r + g[4] * a_r - g[5] * filter_step(dp_filter, f_oil))
+    lim = g[6]
+    return lim if u > lim else (-lim if u < -lim else u)

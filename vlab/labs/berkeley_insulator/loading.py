@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from vlab.controllers.base import Compensator
+from vlab.controllers.linear import DigitalFilter
 from vlab.hybrid.displacement_partition import DisplacementPartition
 from vlab.loading.hydraulics import ServoValve
 from vlab.loading.interlocks import ActuatorInterlocks
@@ -22,6 +23,7 @@ from .parameters import ACTUATORS, _NO_SENSORS, actuator_specs, loop_steps
 from .specimen import _check_physics_step, build_physical, sensors
 from .insulator import insulator_design
 from .reference import rk4_physics_step
+from .kernels import SERVO, TVC, disableflags_view, rig_drive, rig_measure, table_measure, table_record
 
 
 def table_servo_settings(p: ParamSet) -> TableServoSettings:
@@ -80,6 +82,8 @@ class TableRig:
         force (N) readings.
     u : float
         The last servo-valve command, V.
+    kernel : tuple
+        What the kernels of :mod:`.kernels` take (the same arrays as the methods use).
     """
 
     def __init__(self, p: ParamSet, n_steps: int, rng: np.random.Generator, specimen: bool = True):
@@ -101,10 +105,26 @@ class TableRig:
         else:
             self._servo = TableServo(table_servo_settings(p), self.act_spec, dt)
             self._ref = ReferenceGenerator(dt)
-        self._ctrl, self._af = self.specimen.ctrl, self.specimen.actuator_force
-        self._opt = self.specimen.model.opt
-        self.x_meas = self.a_meas = self.dp_meas = 0.0
-        self.u = 0.0
+        # the controller not in use: an inert one, so that the kernel's types do not depend on the mode
+        servo = self._servo or TableServo(TableServoSettings(kp=0.0), self.act_spec, dt)
+        ref = self._ref or self._tvc.reference
+        tvc = self._tvc or _InertTVC(dt)
+        #: x_meas, a_meas, dp_meas, u
+        self.signals = np.zeros(4)
+        d = self.specimen.data
+        self._disableflags = disableflags_view(self.specimen.model)
+        self.kernel = (servo.kernel, ref.kernel, tvc.kernel, self.valve.kernel, self.sensors.kernel,
+                       self.specimen.kernel, TVC if self._tvc is not None else SERVO,
+                       np.array([self.i_x, self.i_a, self.i_dp, self.i_act], dtype=np.int64),
+                       self._disableflags, _NO_SENSORS, d.ctrl, d.actuator_force, self.signals,
+                       d.actuator_length, d.actuator_velocity)
+
+    x_meas = property(lambda self: float(self.signals[0]), doc="The latest LVDT reading, m.")
+    a_meas = property(lambda self: float(self.signals[1]),
+                      doc="The latest table accelerometer reading, m/s².")
+    dp_meas = property(lambda self: float(self.signals[2]),
+                       doc="The latest differential-pressure force reading, N.")
+    u = property(lambda self: float(self.signals[3]), doc="The last servo-valve command, V.")
 
     def drive(self, x_cmd: float) -> None:
         """Servo-valve command for a displacement command due at the end of the step.
@@ -114,15 +134,7 @@ class TableRig:
         x_cmd : float
             Displacement command, m.
         """
-        if self._tvc is not None:
-            u = self._tvc.step(x_cmd, self.x_meas, self.a_meas, self.dp_meas)
-        else:
-            v_r = self._ref.step(x_cmd)[1]
-            u = self._servo.step(x_cmd, v_r, self.x_meas, self.dp_meas)
-        self.u = u
-        i = self.i_act
-        self._ctrl[i] = self.valve.flow_rate(u, self._af[i])
-        self._opt.disableflags |= _NO_SENSORS      # sensors are read after the step only
+        rig_drive(self.kernel, x_cmd)
 
     def measure(self, k: int) -> np.ndarray:
         """Refresh the sensors after the physics step; return the DAQ values.
@@ -132,11 +144,17 @@ class TableRig:
         k : int
             Sample index of the sensor noise (the end of step ``k − 1``).
         """
-        self._opt.disableflags &= ~_NO_SENSORS
-        self.specimen.sense()
-        v = self.sensors.read(k)
-        self.x_meas, self.a_meas, self.dp_meas = v[self.i_x], v[self.i_a], v[self.i_dp]
-        return v
+        rig_measure(self.kernel, k)
+        return self.sensors.values
+
+
+class _InertTVC:
+    """The kernel of a :class:`ThreeVariableController` with every gain zero (never stepped)."""
+
+    def __init__(self, dt: float):
+        self.reference = ReferenceGenerator(dt)
+        self.kernel = (self.reference.kernel, DigitalFilter.gain_only(0.0).kernel, np.zeros(9),
+                       np.zeros(4))
 
 
 _BARE_CACHE: dict = {}
@@ -207,9 +225,17 @@ class TableLoading(WritesColumns):
         self._i = [s.index(c) for c in ("insulator.load_cell", "insulator.top_acc",
                                         "insulator.strain_a", "insulator.strain_b")]
         self._i_hold = self.specimen.sensor_index("holddown") + 1
+        #: the DAQ positions of load cell, top accelerometer, strain gauges a, b, then the
+        #: hold-down moment's index in ``sensordata`` (:func:`.kernels.table_measure`)
+        self.channels = np.array(self._i + [self._i_hold], dtype=np.int64)
         self.interface = np.zeros(1)
-        self.target = self.command = 0.0
+        #: the table target and command of the last step, m
+        self.signals = np.zeros(2)
         self._cols: list[int] = []
+        self._record_columns = np.zeros(0, dtype=np.int64)
+
+    target = property(lambda self: float(self.signals[0]), doc="The last table target, m.")
+    command = property(lambda self: float(self.signals[1]), doc="The last table command, m.")
 
     def columns(self) -> list[str]:
         """Record columns written by this loading system."""
@@ -231,9 +257,10 @@ class TableLoading(WritesColumns):
         targets : ndarray
             ``[table displacement target]``, m.
         """
-        self.target = targets[0]
-        self.command = self.compensator.step(t, self.target, self.rig.x_meas)
-        self.rig.drive(self.command)
+        sig = self.signals
+        sig[0] = targets[0]
+        sig[1] = self.compensator.step(t, sig[0], self.rig.signals[0])
+        rig_drive(self.rig.kernel, sig[1])
 
     def measure(self, n: int) -> np.ndarray:
         """Read the DAQ; the interface value is ``f = −(load cell)``, the insulator's force.
@@ -248,8 +275,7 @@ class TableLoading(WritesColumns):
         ndarray
             ``[f]``, N.
         """
-        v = self.rig.measure(n + 1)
-        self.interface[0] = -v[self._i[0]]
+        table_measure(self.rig.kernel, self.channels, n, self.interface)
         return self.interface
 
     def record(self, n: int, row: np.ndarray) -> None:
@@ -262,28 +288,32 @@ class TableLoading(WritesColumns):
         row : ndarray
             The record's row of the step.
         """
-        rig = self.rig
-        v, tv = rig.sensors.values, rig.sensors.true_values
-        d = self.specimen.data
-        i = rig.i_act
-        ilc, itop, isa, isb = self._i
-        c = self._cols
-        row[c[0]] = self.target
-        row[c[1]] = self.command
-        row[c[2]] = rig.x_meas
-        row[c[3]] = rig.a_meas
-        row[c[4]] = tv[rig.i_a]
-        row[c[5]] = rig.u
-        row[c[6]] = v[ilc]
-        row[c[7]] = v[itop]
-        row[c[8]] = v[isa]
-        row[c[9]] = v[isb]
-        row[c[10]] = tv[itop]
-        row[c[11]] = tv[isa]
-        row[c[12]] = self.specimen.sensordata[self._i_hold]
-        row[c[13]] = d.actuator_length[i]
-        row[c[14]] = d.actuator_velocity[i]
-        row[c[15]] = d.actuator_force[i]
+        table_record(self.rig.kernel, self.channels, self.signals, self._record_columns, row)
+
+    def bind(self, record) -> None:
+        """Look up the record's columns once (:class:`~vlab.record.WritesColumns`).
+
+        Parameters
+        ----------
+        record : vlab.record.Record
+        """
+        super().bind(record)
+        self._record_columns = np.array(self._cols, dtype=np.int64)
+
+    def compiled_steps(self, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
+        """Compiled blocks of steps (:mod:`.compiled`), or None for a configuration without kernels.
+
+        Parameters
+        ----------
+        partition : DisplacementPartition
+        rows : ndarray
+            The record's data.
+        qpos : ndarray
+            The loop's joint-position history.
+        watchdogs : vlab.watchdogs.Watchdogs or None
+        """
+        from .compiled import block
+        return block(self, partition, rows, qpos, watchdogs)
 
     def check(self, t: float):
         """Stroke, velocity and force capacities of the table actuator.

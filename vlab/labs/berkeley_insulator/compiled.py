@@ -1,0 +1,100 @@
+"""berkeley-insulator's RTHS step in compiled blocks (the nine steps of :mod:`vlab.hybrid.loop`).
+
+The table's compensator runs inside the block when it is the feed-forward
+error compensator (the preset's default); the table controller may be either
+(displacement PID or three-variable control), the support's integrator any of
+:mod:`vlab.hybrid.integrators`. Any other configuration — another compensator,
+a user's controller, the ideal table — runs the plain loop (:func:`block`
+returns None).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from vlab.controllers.feedforward_error import FeedforwardError, feedforward_error_step
+from vlab.hybrid.displacement_partition import (DisplacementPartition, displacement_commit,
+                                                displacement_propose, displacement_record)
+from vlab.hybrid.integrators import Integrator
+from vlab.hybrid.loop import STEP_DIVERGED, STEP_LIMIT, STEP_NONFINITE, STEP_OK, STEP_WATCHDOG
+from vlab.jit import njit
+from vlab.loading.interlocks import actuators_within
+from vlab.specimen import advance_kernel
+from vlab.watchdogs import watchdogs_kernel, watchdogs_step
+
+from .kernels import rig_drive, table_measure, table_record
+
+
+def _compensator_kernel(compensator):
+    """The kernel of the table's compensator when it has one (feed-forward error), or None."""
+    cls = type(compensator)
+    if (isinstance(compensator, FeedforwardError) and cls.step is FeedforwardError.step
+            and cls.error_estimate is FeedforwardError.error_estimate):
+        return compensator.kernel
+    return None
+
+
+def _plain_integrator(integrator) -> bool:
+    """True when the integrator's predict/commit are the matrix ones its kernels reproduce."""
+    cls = type(integrator)
+    return (isinstance(integrator, Integrator) and cls.predict is Integrator.predict
+            and cls.commit is Integrator.commit)
+
+
+def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
+    """``run(start, stop) -> (n_done, status)`` for :class:`~.loading.TableLoading`, or None.
+
+    Parameters
+    ----------
+    loading : TableLoading
+    partition : DisplacementPartition
+    rows : ndarray
+        The record's data.
+    qpos : ndarray
+        The loop's joint-position history.
+    watchdogs : vlab.watchdogs.Watchdogs or None
+    """
+    comp = _compensator_kernel(loading.compensator)
+    wd = watchdogs_kernel(watchdogs)
+    if (comp is None or wd is None or type(partition) is not DisplacementPartition
+            or not _plain_integrator(partition.integrator)):
+        return None
+    pk, pcols = partition.kernel, np.array(partition._cols, dtype=np.int64)
+    rig, channels, signals = loading.rig.kernel, loading.channels, loading.signals
+    lcols, interface = loading._record_columns, loading.interface
+    interlocks, targets = loading.interlocks.kernel, np.zeros(1)
+
+    def run(start: int, stop: int) -> tuple[int, int]:
+        return steps(start, stop, pk, pcols, comp, rig, channels, signals, lcols, interface,
+                     interlocks, wd, targets, rows, qpos)
+    return run
+
+
+@njit
+def steps(start, stop, partition, pcols, compensator, rig, channels, signals, lcols, interface,
+          interlocks, watchdogs, targets, rows, qpos):
+    """Steps ``start … stop − 1`` of the test; ``(n_done, status)`` (:mod:`vlab.hybrid.loop`)."""
+    specimen = rig[5]
+    data_qpos = specimen[4]
+    for n in range(start, stop):
+        displacement_propose(partition, n, targets)                     # 1–3 table target
+        signals[0] = targets[0]
+        signals[1] = feedforward_error_step(compensator, targets[0])    # 4 compensation
+        rig_drive(rig, signals[1])                                       # 4–5 servo-valve
+        if not advance_kernel(specimen):                                 # 6 physics
+            return n, STEP_DIVERGED
+        table_measure(rig, channels, n, interface)                       # 7 sensors
+        displacement_commit(partition, n, interface)                     # 8 commit
+        row = rows[n]                                                    # 9 record, interlocks
+        displacement_record(partition, pcols, n, row)
+        table_record(rig, channels, signals, lcols, row)
+        qpos[n, :] = data_qpos
+        if not actuators_within(interlocks):
+            return n + 1, STEP_LIMIT
+        if not math.isfinite(targets[0] + targets[-1] + interface[0] + interface[-1]):
+            return n + 1, STEP_NONFINITE
+        if not watchdogs_step(watchdogs, n):
+            return n + 1, STEP_WATCHDOG
+    return stop, STEP_OK

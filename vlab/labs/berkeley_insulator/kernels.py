@@ -1,0 +1,170 @@
+"""The per-step arithmetic of berkeley-insulator's table, as kernels.
+
+:class:`~.loading.TableRig` and :class:`~.loading.TableLoading` call them one
+by one from Python; :mod:`.compiled` runs them in compiled blocks of steps.
+Both work on ``TableRig.kernel``::
+
+    (servo, reference, tvc, valve, sensors, specimen, mode, idx, disableflags,
+     no_sensors, ctrl, actuator_force, signals, actuator_length, actuator_velocity)
+
+the table controllers (PID with ΔP feedback and its reference generator, or
+three-variable control: ``mode`` says which; the other is an inert one), the
+servo-valve, the DAQ, the specimen, the DAQ positions ``idx`` (LVDT,
+accelerometer, ΔP force, then the actuator's index), the model's
+``disableflags`` (:func:`disableflags_view`) and the rig's ``signals``:
+x_meas, a_meas, dp_meas (m, m/s², N) and the valve command u (V).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from vlab import jit
+from vlab.jit import njit
+from vlab.loading.hydraulics import servo_valve_flow
+from vlab.loading.sensors import sensors_read
+from vlab.loading.servo import table_servo_step
+from vlab.loading.tvc import reference_step, tvc_step
+from vlab.specimen import sense_kernel
+
+#: ``TableRig.kernel[6]``: the table controller in use
+SERVO, TVC = 0, 1
+
+
+def disableflags_view(model: mujoco.MjModel) -> np.ndarray:
+    """``model.opt.disableflags`` as a one-element int array (a view), for kernels.
+
+    ``mjOption.disableflags`` follows ``o_friction[5]`` and eight ``int``
+    settings in the C struct (mjmodel.h); the bindings expose ``o_friction``
+    as an array view, which gives the address. The offset is found with two
+    sentinels; a private zero array (the flag never set: sensors computed on
+    every substep, slower, the same results) if it is not.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        Kept alive by the caller for as long as the view is used.
+    """
+    opt = model.opt
+    base = opt.o_friction.ctypes.data + opt.o_friction.nbytes
+    window = jit.int_view(base, 16)
+    saved = opt.disableflags
+    found = -1
+    try:
+        opt.disableflags = 0x5A17
+        hits = [k for k in range(window.size) if window[k] == 0x5A17]
+        opt.disableflags = 0x2C3B
+        hits = [k for k in hits if window[k] == 0x2C3B]
+        if len(hits) == 1:
+            found = hits[0]
+    finally:
+        opt.disableflags = saved
+    if found < 0:
+        return np.zeros(1, dtype=np.intc)
+    return jit.int_view(base + 4 * found, 1)
+
+
+@njit
+def rig_drive(rig, x_cmd: float) -> None:
+    """:meth:`TableRig.drive` (a kernel): the valve command and the actuator's flow rate.
+
+    Parameters
+    ----------
+    rig : tuple
+        ``TableRig.kernel``.
+    x_cmd : float
+        Displacement command due at the end of the step, m.
+    """
+    servo, ref, tvc, valve, mode = rig[0], rig[1], rig[2], rig[3], rig[6]
+    idx, flags, no_sensors, ctrl, force, sig = rig[7], rig[8], rig[9], rig[10], rig[11], rig[12]
+    if mode == TVC:
+        u = tvc_step(tvc, x_cmd, sig[0], sig[1], sig[2])
+    else:
+        reference_step(ref, x_cmd)
+        u = table_servo_step(servo, x_cmd, ref[0][5], sig[0], sig[2])
+    sig[3] = u
+    i = idx[3]
+    ctrl[i] = servo_valve_flow(valve, u, force[i])
+    flags[0] |= no_sensors                  # sensors are read after the step only
+
+
+@njit
+def rig_measure(rig, k: int) -> None:
+    """:meth:`TableRig.measure` (a kernel): sensors refreshed after the step, then the DAQ.
+
+    Parameters
+    ----------
+    rig : tuple
+        ``TableRig.kernel``.
+    k : int
+        Sample index of the sensor noise (the end of step ``k − 1``).
+    """
+    sensors, specimen, idx, flags, no_sensors, sig = rig[4], rig[5], rig[7], rig[8], rig[9], rig[12]
+    flags[0] &= ~no_sensors
+    sense_kernel(specimen)
+    sensors_read(sensors, k)
+    v = sensors[6]
+    sig[0] = v[idx[0]]
+    sig[1] = v[idx[1]]
+    sig[2] = v[idx[2]]
+
+
+@njit
+def table_measure(rig, channels, n: int, interface) -> None:
+    """:meth:`TableLoading.measure` (a kernel): the DAQ after step ``n``; ``f = −(load cell)``.
+
+    Parameters
+    ----------
+    rig : tuple
+        ``TableRig.kernel``.
+    channels : ndarray of int
+        ``TableLoading.channels``: load cell, top accelerometer, strain gauges a and b
+        (positions in the DAQ's values), then the hold-down moment's ``sensordata`` index.
+    n : int
+        Step index.
+    interface : ndarray
+        ``[f]``, N; filled.
+    """
+    rig_measure(rig, n + 1)
+    interface[0] = -rig[4][6][channels[0]]
+
+
+@njit
+def table_record(rig, channels, signals, cols, row) -> None:
+    """:meth:`TableLoading.record` (a kernel): targets, commands, measurements, actuator state.
+
+    Parameters
+    ----------
+    rig : tuple
+        ``TableRig.kernel``.
+    channels : ndarray of int
+        ``TableLoading.channels`` (see :func:`table_measure`).
+    signals : ndarray
+        ``TableLoading.signals``: the table target and command, m.
+    cols : ndarray of int
+        The record columns of :meth:`TableLoading.columns`.
+    row : ndarray
+        The record's row of the step.
+    """
+    sensors, specimen, idx, sig = rig[4], rig[5], rig[7], rig[12]
+    tv, v = sensors[5], sensors[6]
+    i = idx[3]
+    ilc, itop, isa, isb, ihold = channels[0], channels[1], channels[2], channels[3], channels[4]
+    force, length, velocity, sensordata = rig[11], rig[13], rig[14], sensors[0]
+    row[cols[0]] = signals[0]
+    row[cols[1]] = signals[1]
+    row[cols[2]] = sig[0]
+    row[cols[3]] = sig[1]
+    row[cols[4]] = tv[idx[1]]
+    row[cols[5]] = sig[3]
+    row[cols[6]] = v[ilc]
+    row[cols[7]] = v[itop]
+    row[cols[8]] = v[isa]
+    row[cols[9]] = v[isb]
+    row[cols[10]] = tv[itop]
+    row[cols[11]] = tv[isa]
+    row[cols[12]] = sensordata[ihold]
+    row[cols[13]] = length[i]
+    row[cols[14]] = velocity[i]
+    row[cols[15]] = force[i]
