@@ -1,0 +1,69 @@
+"""berkeley-insulator's compiled steps against its plain loop (tests/compiled_harness.py)."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from tests.compiled_harness import assert_same_run, run_both
+from vlab.jit import ENABLED
+from vlab.rehearsal import rehearse
+
+pytestmark = pytest.mark.skipif(not ENABLED, reason="kernels not compiled (VLAB_JIT=0 or no numba)")
+
+LAB = "berkeley-insulator"
+
+
+def test_default_rehearsal_compiled_equals_plain(monkeypatch):
+    compiled, plain = run_both(monkeypatch, LAB, seed=1, duration=1.5)
+    assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == 1500
+    assert_same_run(compiled, plain)
+
+
+def test_three_variable_control_compiled_equals_plain(monkeypatch):
+    compiled, plain = run_both(monkeypatch, LAB, seed=2, duration=0.5,
+                               overrides={"table.control": "tvc"})
+    assert compiled.report["timing"]["compiled_steps"] == 500
+    assert_same_run(compiled, plain)
+
+
+def test_an_interlock_stops_both_at_the_same_step_with_the_same_reason(monkeypatch):
+    compiled, plain = run_both(monkeypatch, LAB, seed=1, duration=1.0,
+                               overrides={"table.stroke": 0.004})
+    assert plain.status == "aborted" and "stroke limit" in plain.abort_reason
+    assert compiled.abort_reason == plain.abort_reason
+    assert_same_run(compiled, plain)
+
+
+def test_a_fault_switches_to_the_plain_steps_on_the_shared_state(monkeypatch):
+    # compiled until the fault at 0.3 s, plain after it: the same run as plain throughout
+    compiled, plain = run_both(monkeypatch, LAB, seed=1, duration=0.6,
+                               faults=["valve-stuck@0.3"])
+    assert compiled.report["timing"]["compiled_steps"] == 300
+    assert_same_run(compiled, plain)
+
+
+class _Lead:
+    """A user's controller: plain Python, one call per step."""
+
+    def step(self, t, target, measured):
+        return 1.01 * target
+
+
+@pytest.mark.parametrize("kwargs", [dict(compensator=_Lead()), dict(compensator="none"),
+                                    dict(ideal=True)], ids=["user", "none", "ideal"])
+def test_configurations_without_kernels_run_the_plain_loop(kwargs):
+    r = rehearse(LAB, seed=1, duration=0.05, **kwargs)
+    assert r.status == "completed" and r.report["timing"]["compiled_steps"] == 0
+
+
+def test_disableflags_view_is_the_models_option():
+    from vlab.labs.berkeley_insulator.kernels import disableflags_view
+    model = mujoco.MjModel.from_xml_string(
+        "<mujoco><worldbody><body><joint type='slide'/><geom size='.1'/></body></worldbody>"
+        "</mujoco>")
+    view = disableflags_view(model)
+    bit = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+    view[0] |= bit
+    assert model.opt.disableflags == bit
+    model.opt.disableflags = 0
+    assert int(view[0]) == 0 and view.dtype == np.intc
