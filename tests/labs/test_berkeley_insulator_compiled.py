@@ -13,12 +13,14 @@ pytestmark = pytest.mark.skipif(not ENABLED, reason="kernels not compiled (VLAB_
 LAB = "berkeley-insulator"
 
 
+@pytest.mark.slow
 def test_default_rehearsal_compiled_equals_plain(monkeypatch):
     compiled, plain = run_both(monkeypatch, LAB, seed=1, duration=1.5)
     assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == 1500
     assert_same_run(compiled, plain)
 
 
+@pytest.mark.slow
 def test_three_variable_control_compiled_equals_plain(monkeypatch):
     compiled, plain = run_both(monkeypatch, LAB, seed=2, duration=0.5,
                                overrides={"table.control": "tvc"})
@@ -26,6 +28,7 @@ def test_three_variable_control_compiled_equals_plain(monkeypatch):
     assert_same_run(compiled, plain)
 
 
+@pytest.mark.slow
 def test_an_interlock_stops_both_at_the_same_step_with_the_same_reason(monkeypatch):
     compiled, plain = run_both(monkeypatch, LAB, seed=1, duration=1.0,
                                overrides={"table.stroke": 0.004})
@@ -34,6 +37,7 @@ def test_an_interlock_stops_both_at_the_same_step_with_the_same_reason(monkeypat
     assert_same_run(compiled, plain)
 
 
+@pytest.mark.slow
 def test_a_fault_switches_to_the_plain_steps_on_the_shared_state(monkeypatch):
     # compiled until the fault at 0.3 s, plain after it: the same run as plain throughout
     compiled, plain = run_both(monkeypatch, LAB, seed=1, duration=0.6,

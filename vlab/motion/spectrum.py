@@ -3,9 +3,10 @@
 :func:`response_spectrum` solves ``ü + 2ζω u̇ + ω² u = −a_g(t)`` from rest for
 many oscillators with the exact recursion for an acceleration that is linear
 between samples (Nigam & Jennings 1969). The recursion is written as a
-second-order digital filter per oscillator and run by
-:func:`scipy.signal.lfilter` in C: 200 frequencies × 20 000 samples take a few
-hundredths of a second.
+second-order digital filter per oscillator; :func:`sdof_peaks` runs the
+filters in compiled code with the arithmetic of :func:`scipy.signal.lfilter`
+(transposed direct form II), keeping only each oscillator's peak: 200
+frequencies × 20 000 samples take a few hundredths of a second.
 """
 
 from __future__ import annotations
@@ -13,10 +14,12 @@ from __future__ import annotations
 import numpy as np
 from scipy import linalg, signal
 
+from vlab import jit
 from vlab.errors import InputError
+from vlab.jit import njit
 
-__all__ = ["response_spectrum", "sdof_filters", "sdof_displacements", "ieee693_rrs", "ieee693_beta",
-           "IEEE693_LEVELS"]
+__all__ = ["response_spectrum", "sdof_filters", "sdof_displacements", "sdof_peaks", "ieee693_rrs",
+           "ieee693_beta", "IEEE693_LEVELS"]
 
 #: Factor on the High-level IEEE 693 spectrum for each qualification level.
 IEEE693_LEVELS = {"moderate": 0.5, "high": 1.0, "performance": 2.0}
@@ -173,10 +176,73 @@ def response_spectrum(acc, dt: float, freqs_hz, damping: float = 0.05) -> np.nda
         raise InputError(f"ground acceleration: expected a non-empty 1-D array, found shape {x.shape}")
     b, a, zi = sdof_filters(f, dt, damping)
     peak = np.empty(f.size)
-    for i in range(f.size):                 # one oscillator at a time: no n_f × n array
-        u, _ = signal.lfilter(b[i], a[i], x, zi=zi[i] * x[0])
-        peak[i] = np.max(np.abs(u))
+    sdof_peaks(b, a, zi, np.ascontiguousarray(x), peak)    # one oscillator at a time: no n_f × n array
     return (2.0 * np.pi * f) ** 2 * peak
+
+
+def sdof_peaks(b, a, zi_gain, x, peak) -> None:
+    """Peak ``|u|`` of each oscillator's filter over a record.
+
+    ``max(abs(scipy.signal.lfilter(b[i], a[i], x, zi=zi_gain[i] * x[0])[0]))``
+    for every ``i``: compiled (:func:`_sdof_peaks_kernel`, the same arithmetic,
+    bit for bit) when the kernels are, else with SciPy.
+
+    Parameters
+    ----------
+    b, a : ndarray, shape (n, 3)
+        Numerator and denominator of every oscillator (:func:`sdof_filters`).
+    zi_gain : ndarray, shape (n, 2)
+        Initial state per unit first sample.
+    x : ndarray
+        The record (ground acceleration), m/s², contiguous.
+    peak : ndarray, shape (n,)
+        Filled with the peak of each output (NaN if the output has one).
+    """
+    if jit.ENABLED:
+        _sdof_peaks_kernel(b, a, zi_gain, x, peak)
+        return
+    for i in range(b.shape[0]):
+        peak[i] = np.max(np.abs(signal.lfilter(b[i], a[i], x, zi=zi_gain[i] * x[0])[0]))
+
+
+@njit
+def _sdof_peaks_kernel(b, a, zi_gain, x, peak) -> None:
+    """:func:`sdof_peaks` in compiled code: SciPy's ``lfilter`` arithmetic, peaks only.
+
+    Transposed direct form II, coefficients divided by ``a[i, 0]``, as
+    ``scipy.signal.lfilter``; the oscillators run side by side (independent
+    recursions), which keeps the processor busy.
+
+    Parameters
+    ----------
+    b, a : ndarray, shape (n, 3)
+        Numerator and denominator of every oscillator (:func:`sdof_filters`).
+    zi_gain : ndarray, shape (n, 2)
+        Initial state per unit first sample.
+    x : ndarray
+        The record (ground acceleration), m/s².
+    peak : ndarray, shape (n,)
+        Filled with the peak of each output (NaN if the output has one).
+    """
+    n = b.shape[0]
+    c = np.empty((5, n))            # b0, b1, b2, a1, a2 of each oscillator
+    z = np.empty((2, n))            # its state
+    for i in range(n):
+        a0 = a[i, 0]
+        c[0, i], c[1, i], c[2, i] = b[i, 0] / a0, b[i, 1] / a0, b[i, 2] / a0
+        c[3, i], c[4, i] = a[i, 1] / a0, a[i, 2] / a0
+        z[0, i], z[1, i] = zi_gain[i, 0] * x[0], zi_gain[i, 1] * x[0]
+        peak[i] = 0.0
+    b0, b1, b2, a1, a2, z0, z1 = c[0], c[1], c[2], c[3], c[4], z[0], z[1]
+    for k in range(x.size):         # the oscillators side by side: independent recursions
+        xn = x[k]
+        for i in range(n):
+            y = z0[i] + b0[i] * xn
+            z0[i] = z1[i] + xn * b1[i] - y * a1[i]
+            z1[i] = xn * b2[i] - y * a2[i]
+            m = abs(y)
+            if m > peak[i] or m != m:
+                peak[i] = m
 
 
 def ieee693_beta(damping: float) -> float:

@@ -32,7 +32,7 @@ from scipy import linalg, signal
 from vlab.errors import InputError
 from vlab.motion.record import G, Motion
 from vlab.motion.spectrum import (IEEE693_LEVELS, _check_damping, ieee693_rrs,
-                                  sdof_filters)
+                                  sdof_filters, sdof_peaks)
 
 __all__ = [
     "jennings_envelope",
@@ -561,12 +561,11 @@ def ieee693(level: str = "high", damping: float = 0.02, seed: int | None = 0,
     b, a, zi = sdof_filters(fm, h, z)
     w2 = (2.0 * np.pi * fm) ** 2
 
+    peak = np.empty(fm.size)
+
     def spectrum(x):
-        sa = np.empty(fm.size)
-        for i in range(fm.size):
-            u, _ = signal.lfilter(b[i], a[i], x, zi=zi[i] * x[0])
-            sa[i] = w2[i] * np.max(np.abs(u))
-        return sa
+        sdof_peaks(b, a, zi, np.ascontiguousarray(x), peak)
+        return w2 * peak
 
     nfft = 1 << int(np.ceil(np.log2(n + int(10.0 / h))))    # ≥ 10 s of zeros: no wrap-around
     ff = np.fft.rfftfreq(nfft, h)

@@ -26,7 +26,7 @@ from vlab.loading.hydraulics import servo_valve_flow
 from vlab.loading.sensors import sensors_read
 from vlab.loading.servo import table_servo_step
 from vlab.loading.tvc import reference_step, tvc_step
-from vlab.specimen import sense_kernel
+from vlab.specimen import advance_kernel, sense_kernel
 
 #: ``TableRig.kernel[6]``: the table controller in use
 SERVO, TVC = 0, 1
@@ -168,3 +168,33 @@ def table_record(rig, channels, signals, cols, row) -> None:
     row[cols[13]] = length[i]
     row[cols[14]] = velocity[i]
     row[cols[15]] = force[i]
+
+
+@njit
+def bare_table_steps(rig, command, out) -> int:
+    """The bare table on a displacement command history (a kernel; :func:`.loading.bare_table_simulate`).
+
+    Per step: :func:`rig_drive`, the physics, :func:`rig_measure`, the LVDT reading.
+
+    Parameters
+    ----------
+    rig : tuple
+        ``TableRig.kernel`` of a rig without the insulator.
+    command : ndarray
+        Displacement command at every loop step, m.
+    out : ndarray
+        Filled with the LVDT reading at the end of every step, m.
+
+    Returns
+    -------
+    int
+        Steps done: ``command.size``, or the step at which MuJoCo diverged.
+    """
+    specimen, sig = rig[5], rig[12]
+    for k in range(command.size):
+        rig_drive(rig, command[k])
+        if not advance_kernel(specimen):
+            return k
+        rig_measure(rig, k + 1)
+        out[k] = sig[0]
+    return command.size

@@ -16,14 +16,15 @@ from vlab.loading.sensors import SensorArray
 from vlab.loading.servo import TableServo, TableServoSettings
 from vlab.loading.tvc import ReferenceGenerator, ThreeVariableController, TVCSettings
 from vlab.params import ParamSet
-from vlab.specimen import Specimen
+from vlab.specimen import DivergenceError, Specimen
 from vlab.record import WritesColumns
 
 from .parameters import ACTUATORS, _NO_SENSORS, actuator_specs, loop_steps
 from .specimen import _check_physics_step, build_physical, sensors
 from .insulator import insulator_design
 from .reference import rk4_physics_step
-from .kernels import SERVO, TVC, disableflags_view, rig_drive, rig_measure, table_measure, table_record
+from .kernels import (SERVO, TVC, bare_table_steps, disableflags_view, rig_drive, rig_measure,
+                      table_measure, table_record)
 
 
 def table_servo_settings(p: ParamSet) -> TableServoSettings:
@@ -191,12 +192,9 @@ def bare_table_simulate(p: ParamSet, command: np.ndarray, seed: int = 0) -> np.n
     n = cmd.size
     rig = TableRig(p, n, np.random.default_rng(seed), specimen=False)
     out = np.empty(n)
-    adv = rig.specimen.advance
-    for k in range(n):
-        rig.drive(cmd[k])
-        adv()
-        rig.measure(k + 1)
-        out[k] = rig.x_meas
+    done = bare_table_steps(rig.kernel, cmd, out)
+    if done < n:
+        raise DivergenceError(rig.specimen.divergence_message())
     if len(_BARE_CACHE) > 32:
         _BARE_CACHE.clear()
     _BARE_CACHE[key] = out
