@@ -71,3 +71,19 @@ def test_disableflags_view_is_the_models_option():
     assert model.opt.disableflags == bit
     model.opt.disableflags = 0
     assert int(view[0]) == 0 and view.dtype == np.intc
+
+
+def test_bare_table_steps_equal_the_rigs_python_methods():
+    from vlab.labs.berkeley_insulator import PARAMS, TableRig, bare_table_simulate
+    from vlab.params import ParamSet
+    p = ParamSet(PARAMS, {})
+    cmd = 0.01 * np.sin(2 * np.pi * 3.0 * np.arange(400) * 1e-3)
+    rig = TableRig(p, cmd.size, np.random.default_rng(0), specimen=False)
+    want = np.empty(cmd.size)
+    for k in range(cmd.size):
+        rig.drive(cmd[k])
+        rig.specimen.advance()
+        rig.measure(k + 1)
+        want[k] = rig.x_meas
+    assert np.array_equal(bare_table_simulate(p, cmd), want)
+    assert np.max(np.abs(want)) > 0.005          # the table moved
