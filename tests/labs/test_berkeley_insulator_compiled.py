@@ -46,6 +46,12 @@ def test_a_fault_switches_to_the_plain_steps_on_the_shared_state(monkeypatch):
     assert_same_run(compiled, plain)
 
 
+def test_ideal_table_compiled_equals_plain(monkeypatch):
+    compiled, plain = run_both(monkeypatch, LAB, seed=1, duration=0.5, ideal=True)
+    assert compiled.report["timing"]["compiled_steps"] == 500
+    assert_same_run(compiled, plain)
+
+
 class _Lead:
     """A user's controller: plain Python, one call per step."""
 
@@ -53,8 +59,8 @@ class _Lead:
         return 1.01 * target
 
 
-@pytest.mark.parametrize("kwargs", [dict(compensator=_Lead()), dict(compensator="none"),
-                                    dict(ideal=True)], ids=["user", "none", "ideal"])
+@pytest.mark.parametrize("kwargs", [dict(compensator=_Lead()), dict(compensator="none")],
+                         ids=["user", "none"])
 def test_configurations_without_kernels_run_the_plain_loop(kwargs):
     r = rehearse(LAB, seed=1, duration=0.05, **kwargs)
     assert r.status == "completed" and r.report["timing"]["compiled_steps"] == 0

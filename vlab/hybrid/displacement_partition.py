@@ -39,7 +39,7 @@ from vlab.loading.table import displacement_reference
 from vlab.record import WritesColumns
 
 __all__ = ["DisplacementPartition", "displacement_propose", "displacement_commit",
-           "displacement_record"]
+           "displacement_record", "displacement_interface_acceleration"]
 
 
 class DisplacementPartition(WritesColumns):
@@ -98,6 +98,7 @@ class DisplacementPartition(WritesColumns):
         self._load = np.zeros(structure.n_dof)
         # [target_disp, target_vel, target_acc, force, a_{n-1} of the interface DOF]
         self._sig = np.zeros(5)
+        self._acc = np.zeros(2)
         self._cols: list[int] = []
         self.integrator.reset()
         #: what :func:`displacement_propose`, :func:`displacement_commit` and
@@ -201,10 +202,9 @@ class DisplacementPartition(WritesColumns):
         (mean, end) : tuple of float
             Mean over the step and value at ``t_{n+1}``.
         """
-        a_n = float(self.integrator.a[self.i])
-        a_hat = 2.0 * a_n - self._sig[4] if n > 0 else a_n
-        ag0, ag1 = self.ground_acc[n], self.ground_acc[n + 1]
-        return 0.5 * (ag0 + ag1) + 0.5 * (a_n + a_hat), float(ag1 + a_hat)
+        out = self._acc
+        displacement_interface_acceleration(self.kernel, n, out)
+        return float(out[0]), float(out[1])
 
     @staticmethod
     def explicit_mass_ratio_limit() -> float:
@@ -298,3 +298,24 @@ def displacement_record(partition, cols, n: int, row) -> None:
     row[cols[5]] = sig[3]
     row[cols[6]] = sig[1]
     row[cols[7]] = sig[2]
+
+
+@njit
+def displacement_interface_acceleration(partition, n: int, out) -> None:
+    """:meth:`DisplacementPartition.interface_acceleration` (a kernel): ``out = [mean, end]``.
+
+    Parameters
+    ----------
+    partition : tuple
+        :attr:`DisplacementPartition.kernel`.
+    n : int
+        The step being run (after :func:`displacement_propose`).
+    out : ndarray, shape (2,)
+        Filled with the mean over the step and the value at ``t_{n+1}``, m/s².
+    """
+    integ, _gd, _gv, _gat, ground_acc, _mi, load, sig, i = partition
+    a_n = integ[3][2 * load.size + i]
+    a_hat = 2.0 * a_n - sig[4] if n > 0 else a_n
+    ag0, ag1 = ground_acc[n], ground_acc[n + 1]
+    out[0] = 0.5 * (ag0 + ag1) + 0.5 * (a_n + a_hat)
+    out[1] = ag1 + a_hat

@@ -3,9 +3,9 @@
 The table's compensator runs inside the block when it is the feed-forward
 error compensator (the preset's default); the table controller may be either
 (displacement PID or three-variable control), the support's integrator any of
-:mod:`vlab.hybrid.integrators`. Any other configuration — another compensator,
-a user's controller, the ideal table — runs the plain loop (:func:`block`
-returns None).
+:mod:`vlab.hybrid.integrators`. The ideal table (``--ideal``) runs compiled too
+(:func:`ideal_block`). Any other configuration — another compensator, a user's
+controller — runs the plain loop (:func:`block` returns None).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from vlab.loading.interlocks import actuators_within
 from vlab.specimen import advance_kernel
 from vlab.watchdogs import watchdogs_kernel, watchdogs_step
 
-from .kernels import rig_drive, table_measure, table_record
+from .kernels import ideal_drive, ideal_measure, ideal_record, rig_drive, table_measure, table_record
 
 
 def _compensator_kernel(compensator):
@@ -93,6 +93,57 @@ def steps(start, stop, partition, pcols, compensator, rig, channels, signals, lc
         qpos[n, :] = data_qpos
         if not actuators_within(interlocks):
             return n + 1, STEP_LIMIT
+        if not math.isfinite(targets[0] + targets[-1] + interface[0] + interface[-1]):
+            return n + 1, STEP_NONFINITE
+        if not watchdogs_step(watchdogs, n):
+            return n + 1, STEP_WATCHDOG
+    return stop, STEP_OK
+
+
+def ideal_block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
+    """``run(start, stop) -> (n_done, status)`` for :class:`~.loading.IdealTableLoading`, or None.
+
+    Parameters
+    ----------
+    loading : IdealTableLoading
+    partition : DisplacementPartition
+    rows : ndarray
+        The record's data.
+    qpos : ndarray
+        The loop's joint-position history.
+    watchdogs : vlab.watchdogs.Watchdogs or None
+    """
+    wd = watchdogs_kernel(watchdogs)
+    if (wd is None or partition is not loading.partition
+            or type(partition) is not DisplacementPartition
+            or not _plain_integrator(partition.integrator)):
+        return None
+    pk, pcols = partition.kernel, np.array(partition._cols, dtype=np.int64)
+    ideal, lcols, interface = loading.kernel, loading._record_columns, loading.interface
+    targets = np.zeros(1)
+
+    def run(start: int, stop: int) -> tuple[int, int]:
+        return ideal_steps(start, stop, pk, pcols, ideal, lcols, interface, wd, targets, rows, qpos)
+    return run
+
+
+@njit
+def ideal_steps(start, stop, partition, pcols, ideal, lcols, interface, watchdogs, targets, rows,
+                qpos):
+    """Steps ``start … stop − 1`` on the ideal table; ``(n_done, status)`` (no interlocks)."""
+    specimen = ideal[2]
+    data_qpos = specimen[4]
+    for n in range(start, stop):
+        displacement_propose(partition, n, targets)                     # 1–3 table target
+        ideal_drive(ideal, n, targets[0])                                # 4–5 imposed acceleration
+        if not advance_kernel(specimen):                                 # 6 physics
+            return n, STEP_DIVERGED
+        ideal_measure(ideal, n, interface)                               # 7 sensors
+        displacement_commit(partition, n, interface)                     # 8 commit
+        row = rows[n]                                                    # 9 record
+        displacement_record(partition, pcols, n, row)
+        ideal_record(ideal, lcols, row)
+        qpos[n, :] = data_qpos
         if not math.isfinite(targets[0] + targets[-1] + interface[0] + interface[-1]):
             return n + 1, STEP_NONFINITE
         if not watchdogs_step(watchdogs, n):

@@ -13,6 +13,10 @@ servo-valve, the DAQ, the specimen, the DAQ positions ``idx`` (LVDT,
 accelerometer, ΔP force, then the actuator's index), the model's
 ``disableflags`` (:func:`disableflags_view`) and the rig's ``signals``:
 x_meas, a_meas, dp_meas (m, m/s², N) and the valve command u (V).
+
+The ideal table (:class:`~.loading.IdealTableLoading`) has its own:
+``IdealTableLoading.kernel`` = (partition, sensors, specimen, gravity,
+disableflags, no_sensors, channels, signals).
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ import mujoco
 import numpy as np
 
 from vlab import jit
+from vlab.hybrid.displacement_partition import displacement_interface_acceleration
 from vlab.jit import njit
 from vlab.loading.hydraulics import servo_valve_flow
 from vlab.loading.sensors import sensors_read
@@ -198,3 +203,71 @@ def bare_table_steps(rig, command, out) -> int:
         rig_measure(rig, k + 1)
         out[k] = sig[0]
     return command.size
+
+
+@njit
+def ideal_drive(ideal, n: int, target: float) -> None:
+    """:meth:`IdealTableLoading.drive` (a kernel): the table's mean acceleration over the step.
+
+    Parameters
+    ----------
+    ideal : tuple
+        ``IdealTableLoading.kernel``.
+    n : int
+        Step index.
+    target : float
+        The table's displacement target, m (recorded only).
+    """
+    partition, gravity, flags, no_sensors, sig = ideal[0], ideal[3], ideal[4], ideal[5], ideal[7]
+    sig[0] = target
+    acc = sig[1:]
+    displacement_interface_acceleration(partition, n, acc)
+    gravity[0] = -acc[0]
+    flags[0] |= no_sensors                  # sensors are read after the step only
+
+
+@njit
+def ideal_measure(ideal, n: int, interface) -> None:
+    """:meth:`IdealTableLoading.measure` (a kernel): exact readings at the end of the step.
+
+    Parameters
+    ----------
+    ideal : tuple
+        ``IdealTableLoading.kernel``.
+    n : int
+        Step index.
+    interface : ndarray
+        ``[f]`` = −(load cell), N; filled.
+    """
+    sensors, specimen, gravity, flags, no_sensors = ideal[1], ideal[2], ideal[3], ideal[4], ideal[5]
+    channels, sig = ideal[6], ideal[7]
+    gravity[0] = -sig[2]
+    flags[0] &= ~no_sensors
+    sense_kernel(specimen)
+    sensors_read(sensors, n + 1)
+    interface[0] = -sensors[6][channels[0]]
+
+
+@njit
+def ideal_record(ideal, cols, row) -> None:
+    """:meth:`IdealTableLoading.record` (a kernel): target = command = measured, acceleration, sensors.
+
+    Parameters
+    ----------
+    ideal : tuple
+        ``IdealTableLoading.kernel``.
+    cols : ndarray of int
+        The record columns of :meth:`IdealTableLoading.columns`.
+    row : ndarray
+        The record's row of the step.
+    """
+    v, i, sig = ideal[1][6], ideal[6], ideal[7]
+    row[cols[0]] = sig[0]
+    row[cols[1]] = sig[0]
+    row[cols[2]] = sig[0]
+    row[cols[3]] = sig[2]
+    row[cols[4]] = sig[2]
+    row[cols[5]] = v[i[0]]
+    row[cols[6]] = v[i[1]]
+    row[cols[7]] = v[i[2]]
+    row[cols[8]] = v[i[3]]

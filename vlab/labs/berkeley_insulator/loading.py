@@ -23,8 +23,8 @@ from .parameters import ACTUATORS, _NO_SENSORS, actuator_specs, loop_steps
 from .specimen import _check_physics_step, build_physical, sensors
 from .insulator import insulator_design
 from .reference import rk4_physics_step
-from .kernels import (SERVO, TVC, bare_table_steps, disableflags_view, rig_drive, rig_measure,
-                      table_measure, table_record)
+from .kernels import (SERVO, TVC, bare_table_steps, disableflags_view, ideal_drive, ideal_measure,
+                      ideal_record, rig_drive, rig_measure, table_measure, table_record)
 
 
 def table_servo_settings(p: ParamSet) -> TableServoSettings:
@@ -362,9 +362,16 @@ class IdealTableLoading(WritesColumns):
         self._opt = self.specimen.model.opt
         self.gravity = self._opt.gravity
         self.interface = np.zeros(1)
-        self.target = 0.0
-        self._acc_end = 0.0
+        #: the table target (m), the imposed acceleration's mean over the step and end value (m/s²)
+        self.signals = np.zeros(3)
         self._cols: list[int] = []
+        self._record_columns = np.zeros(0, dtype=np.int64)
+        #: what the kernels of :mod:`.kernels` take (:func:`.kernels.ideal_drive`)
+        self.kernel = (partition.kernel, self.sensors.kernel, self.specimen.kernel, self.gravity,
+                       disableflags_view(self.specimen.model), _NO_SENSORS,
+                       np.array(self._i, dtype=np.int64), self.signals)
+
+    target = property(lambda self: float(self.signals[0]), doc="The last table target, m.")
 
     def columns(self) -> list[str]:
         """Record columns written by this loading system."""
@@ -384,10 +391,7 @@ class IdealTableLoading(WritesColumns):
         targets : ndarray
             ``[table displacement target]``, m (recorded only).
         """
-        self.target = targets[0]
-        mean, self._acc_end = self.partition.interface_acceleration(n)
-        self.gravity[0] = -mean
-        self._opt.disableflags |= _NO_SENSORS
+        ideal_drive(self.kernel, n, targets[0])
 
     def measure(self, n: int) -> np.ndarray:
         """Exact readings at the end of the step; ``f = −(load cell)``.
@@ -402,11 +406,7 @@ class IdealTableLoading(WritesColumns):
         ndarray
             ``[f]``, N.
         """
-        self.gravity[0] = -self._acc_end
-        self._opt.disableflags &= ~_NO_SENSORS
-        self.specimen.sense()
-        v = self.sensors.read(n + 1)
-        self.interface[0] = -v[self._i[0]]
+        ideal_measure(self.kernel, n, self.interface)
         return self.interface
 
     def record(self, n: int, row: np.ndarray) -> None:
@@ -419,15 +419,32 @@ class IdealTableLoading(WritesColumns):
         row : ndarray
             The record's row of the step.
         """
-        v = self.sensors.values
-        a = self._acc_end
-        c, i = self._cols, self._i
-        row[c[0]] = row[c[1]] = row[c[2]] = self.target
-        row[c[3]] = row[c[4]] = a
-        row[c[5]] = v[i[0]]
-        row[c[6]] = v[i[1]]
-        row[c[7]] = v[i[2]]
-        row[c[8]] = v[i[3]]
+        ideal_record(self.kernel, self._record_columns, row)
+
+    def bind(self, record) -> None:
+        """Look up the record's columns once (:class:`~vlab.record.WritesColumns`).
+
+        Parameters
+        ----------
+        record : vlab.record.Record
+        """
+        super().bind(record)
+        self._record_columns = np.array(self._cols, dtype=np.int64)
+
+    def compiled_steps(self, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
+        """Compiled blocks of steps (:mod:`.compiled`), or None for a configuration without kernels.
+
+        Parameters
+        ----------
+        partition : DisplacementPartition
+        rows : ndarray
+            The record's data.
+        qpos : ndarray
+            The loop's joint-position history.
+        watchdogs : vlab.watchdogs.Watchdogs or None
+        """
+        from .compiled import ideal_block
+        return ideal_block(self, partition, rows, qpos, watchdogs)
 
     def check(self, t: float):
         """An ideal loading system has no limits.
