@@ -95,8 +95,40 @@ def rig_drive(rig, x_cmd: float) -> None:
 
 
 @njit
+def rig_sense(rig) -> None:
+    """The rig's sensors refreshed after the physics step (sensors enabled, ``mj_forward``; a kernel).
+
+    Parameters
+    ----------
+    rig : tuple
+        ``TableRig.kernel``.
+    """
+    flags, no_sensors = rig[8], rig[9]
+    flags[0] &= ~no_sensors
+    sense_kernel(rig[5])
+
+
+@njit
+def rig_readings(rig) -> None:
+    """The controller's readings (LVDT, accelerometer, ΔP force) from the DAQ's values (a kernel).
+
+    Parameters
+    ----------
+    rig : tuple
+        ``TableRig.kernel``.
+    """
+    v, idx, sig = rig[4][6], rig[7], rig[12]
+    sig[0] = v[idx[0]]
+    sig[1] = v[idx[1]]
+    sig[2] = v[idx[2]]
+
+
+@njit
 def rig_measure(rig, k: int) -> None:
-    """:meth:`TableRig.measure` (a kernel): sensors refreshed after the step, then the DAQ.
+    """:meth:`TableRig.measure` in compiled steps: :func:`rig_sense`, the DAQ, :func:`rig_readings`.
+
+    (The Python method reads the DAQ through ``SensorArray.read``, where a
+    sensor fault is installed; the loop runs plain steps from a fault on.)
 
     Parameters
     ----------
@@ -105,19 +137,14 @@ def rig_measure(rig, k: int) -> None:
     k : int
         Sample index of the sensor noise (the end of step ``k − 1``).
     """
-    sensors, specimen, idx, flags, no_sensors, sig = rig[4], rig[5], rig[7], rig[8], rig[9], rig[12]
-    flags[0] &= ~no_sensors
-    sense_kernel(specimen)
-    sensors_read(sensors, k)
-    v = sensors[6]
-    sig[0] = v[idx[0]]
-    sig[1] = v[idx[1]]
-    sig[2] = v[idx[2]]
+    rig_sense(rig)
+    sensors_read(rig[4], k)
+    rig_readings(rig)
 
 
 @njit
 def table_measure(rig, channels, n: int, interface) -> None:
-    """:meth:`TableLoading.measure` (a kernel): the DAQ after step ``n``; ``f = −(load cell)``.
+    """:meth:`TableLoading.measure` in compiled steps: the DAQ after step ``n``; ``f = −(load cell)``.
 
     Parameters
     ----------
@@ -152,7 +179,7 @@ def table_record(rig, channels, signals, cols, row) -> None:
     row : ndarray
         The record's row of the step.
     """
-    sensors, specimen, idx, sig = rig[4], rig[5], rig[7], rig[12]
+    sensors, idx, sig = rig[4], rig[7], rig[12]
     tv, v = sensors[5], sensors[6]
     i = idx[3]
     ilc, itop, isa, isb, ihold = channels[0], channels[1], channels[2], channels[3], channels[4]
@@ -227,8 +254,23 @@ def ideal_drive(ideal, n: int, target: float) -> None:
 
 
 @njit
+def ideal_sense(ideal) -> None:
+    """The ideal table's sensors refreshed at the end of the step, its end acceleration imposed (a kernel).
+
+    Parameters
+    ----------
+    ideal : tuple
+        ``IdealTableLoading.kernel``.
+    """
+    specimen, gravity, flags, no_sensors, sig = ideal[2], ideal[3], ideal[4], ideal[5], ideal[7]
+    gravity[0] = -sig[2]
+    flags[0] &= ~no_sensors
+    sense_kernel(specimen)
+
+
+@njit
 def ideal_measure(ideal, n: int, interface) -> None:
-    """:meth:`IdealTableLoading.measure` (a kernel): exact readings at the end of the step.
+    """:meth:`IdealTableLoading.measure` in compiled steps: exact readings at the end of the step.
 
     Parameters
     ----------
@@ -239,13 +281,9 @@ def ideal_measure(ideal, n: int, interface) -> None:
     interface : ndarray
         ``[f]`` = −(load cell), N; filled.
     """
-    sensors, specimen, gravity, flags, no_sensors = ideal[1], ideal[2], ideal[3], ideal[4], ideal[5]
-    channels, sig = ideal[6], ideal[7]
-    gravity[0] = -sig[2]
-    flags[0] &= ~no_sensors
-    sense_kernel(specimen)
-    sensors_read(sensors, n + 1)
-    interface[0] = -sensors[6][channels[0]]
+    ideal_sense(ideal)
+    sensors_read(ideal[1], n + 1)
+    interface[0] = -ideal[1][6][ideal[6][0]]
 
 
 @njit

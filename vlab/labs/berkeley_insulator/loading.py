@@ -23,8 +23,8 @@ from .parameters import ACTUATORS, _NO_SENSORS, actuator_specs, loop_steps
 from .specimen import _check_physics_step, build_physical, sensors
 from .insulator import insulator_design
 from .reference import rk4_physics_step
-from .kernels import (SERVO, TVC, bare_table_steps, disableflags_view, ideal_drive, ideal_measure,
-                      ideal_record, rig_drive, rig_measure, table_measure, table_record)
+from .kernels import (SERVO, TVC, bare_table_steps, disableflags_view, ideal_drive, ideal_record,
+                      ideal_sense, rig_drive, rig_readings, rig_sense, table_record)
 
 
 def table_servo_settings(p: ParamSet) -> TableServoSettings:
@@ -145,8 +145,10 @@ class TableRig:
         k : int
             Sample index of the sensor noise (the end of step ``k − 1``).
         """
-        rig_measure(self.kernel, k)
-        return self.sensors.values
+        rig_sense(self.kernel)
+        v = self.sensors.read(k)            # (where a sensor fault is installed)
+        rig_readings(self.kernel)
+        return v
 
 
 class _InertTVC:
@@ -273,7 +275,8 @@ class TableLoading(WritesColumns):
         ndarray
             ``[f]``, N.
         """
-        table_measure(self.rig.kernel, self.channels, n, self.interface)
+        v = self.rig.measure(n + 1)
+        self.interface[0] = -v[self._i[0]]
         return self.interface
 
     def record(self, n: int, row: np.ndarray) -> None:
@@ -406,7 +409,9 @@ class IdealTableLoading(WritesColumns):
         ndarray
             ``[f]``, N.
         """
-        ideal_measure(self.kernel, n, self.interface)
+        ideal_sense(self.kernel)
+        v = self.sensors.read(n + 1)        # (where a sensor fault is installed)
+        self.interface[0] = -v[self._i[0]]
         return self.interface
 
     def record(self, n: int, row: np.ndarray) -> None:
