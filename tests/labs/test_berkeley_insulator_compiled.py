@@ -105,3 +105,30 @@ def test_bare_table_steps_equal_the_rigs_python_methods():
         want[k] = rig.x_meas
     assert np.array_equal(bare_table_simulate(p, cmd), want)
     assert np.max(np.abs(want)) > 0.005          # the table moved
+
+
+def test_controller_kernels_equal_their_interpreted_source():
+    """Feed-forward error (table and polynomial) and TVC: compiled = ``py_func``, to the bit."""
+    from vlab.controllers.base import PlantModel
+    from vlab.controllers.feedforward_error import FeedforwardError, feedforward_error_step
+    from vlab.labs.berkeley_insulator import PARAMS, actuator_specs, tvc_settings
+    from vlab.loading.tvc import ThreeVariableController, tvc_step
+    from vlab.params import ParamSet
+    dt = 1e-3
+    t = np.arange(300) * dt
+    x = 0.02 * np.sin(2 * np.pi * 2.0 * t) + 0.005 * np.sin(2 * np.pi * 11.0 * t)
+    for degree in (None, 3):
+        outs = []
+        for fn in (feedforward_error_step, feedforward_error_step.py_func):
+            comp = FeedforwardError(v_max=0.5, degree=degree)
+            comp.reset(PlantModel(dt=dt, delay_s=0.004))
+            outs.append([fn(comp.kernel, v) for v in x])
+        assert outs[0] == outs[1] and outs[0][10] != x[10]
+    p = ParamSet(PARAMS, {"table.tvc_dp_gain": 1e-5})
+    (spec,) = actuator_specs(p)
+    settings = tvc_settings(p)
+    outs = []
+    for fn in (tvc_step, tvc_step.py_func):
+        tvc = ThreeVariableController(settings, spec, dt)
+        outs.append([fn(tvc.kernel, v, 0.9 * v, 3.0 * v, 1e4 * v) for v in x])
+    assert outs[0] == outs[1] and max(map(abs, outs[0])) > 0.1
