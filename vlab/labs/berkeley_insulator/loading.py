@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from vlab.controllers.base import Compensator
+from vlab.controllers.linear import DigitalFilter
 from vlab.hybrid.displacement_partition import DisplacementPartition
 from vlab.loading.hydraulics import ServoValve
 from vlab.loading.interlocks import ActuatorInterlocks
@@ -15,13 +16,15 @@ from vlab.loading.sensors import SensorArray
 from vlab.loading.servo import TableServo, TableServoSettings
 from vlab.loading.tvc import ReferenceGenerator, ThreeVariableController, TVCSettings
 from vlab.params import ParamSet
-from vlab.specimen import Specimen
+from vlab.specimen import DivergenceError, Specimen
 from vlab.record import WritesColumns
 
 from .parameters import ACTUATORS, _NO_SENSORS, actuator_specs, loop_steps
 from .specimen import _check_physics_step, build_physical, sensors
 from .insulator import insulator_design
 from .reference import rk4_physics_step
+from .kernels import (SERVO, TVC, bare_table_steps, disableflags_view, ideal_drive, ideal_record,
+                      ideal_sense, rig_drive, rig_readings, rig_sense, table_record)
 
 
 def table_servo_settings(p: ParamSet) -> TableServoSettings:
@@ -80,6 +83,8 @@ class TableRig:
         force (N) readings.
     u : float
         The last servo-valve command, V.
+    kernel : tuple
+        What the kernels of :mod:`.kernels` take (the same arrays as the methods use).
     """
 
     def __init__(self, p: ParamSet, n_steps: int, rng: np.random.Generator, specimen: bool = True):
@@ -101,10 +106,26 @@ class TableRig:
         else:
             self._servo = TableServo(table_servo_settings(p), self.act_spec, dt)
             self._ref = ReferenceGenerator(dt)
-        self._ctrl, self._af = self.specimen.ctrl, self.specimen.actuator_force
-        self._opt = self.specimen.model.opt
-        self.x_meas = self.a_meas = self.dp_meas = 0.0
-        self.u = 0.0
+        # the controller not in use: an inert one, so that the kernel's types do not depend on the mode
+        servo = self._servo or TableServo(TableServoSettings(kp=0.0), self.act_spec, dt)
+        ref = self._ref or self._tvc.reference
+        tvc = self._tvc or _InertTVC(dt)
+        #: x_meas, a_meas, dp_meas, u
+        self.signals = np.zeros(4)
+        d = self.specimen.data
+        self._disableflags = disableflags_view(self.specimen.model)
+        self.kernel = (servo.kernel, ref.kernel, tvc.kernel, self.valve.kernel, self.sensors.kernel,
+                       self.specimen.kernel, TVC if self._tvc is not None else SERVO,
+                       np.array([self.i_x, self.i_a, self.i_dp, self.i_act], dtype=np.int64),
+                       self._disableflags, _NO_SENSORS, d.ctrl, d.actuator_force, self.signals,
+                       d.actuator_length, d.actuator_velocity)
+
+    x_meas = property(lambda self: float(self.signals[0]), doc="The latest LVDT reading, m.")
+    a_meas = property(lambda self: float(self.signals[1]),
+                      doc="The latest table accelerometer reading, m/s².")
+    dp_meas = property(lambda self: float(self.signals[2]),
+                       doc="The latest differential-pressure force reading, N.")
+    u = property(lambda self: float(self.signals[3]), doc="The last servo-valve command, V.")
 
     def drive(self, x_cmd: float) -> None:
         """Servo-valve command for a displacement command due at the end of the step.
@@ -114,15 +135,7 @@ class TableRig:
         x_cmd : float
             Displacement command, m.
         """
-        if self._tvc is not None:
-            u = self._tvc.step(x_cmd, self.x_meas, self.a_meas, self.dp_meas)
-        else:
-            v_r = self._ref.step(x_cmd)[1]
-            u = self._servo.step(x_cmd, v_r, self.x_meas, self.dp_meas)
-        self.u = u
-        i = self.i_act
-        self._ctrl[i] = self.valve.flow_rate(u, self._af[i])
-        self._opt.disableflags |= _NO_SENSORS      # sensors are read after the step only
+        rig_drive(self.kernel, x_cmd)
 
     def measure(self, k: int) -> np.ndarray:
         """Refresh the sensors after the physics step; return the DAQ values.
@@ -132,11 +145,19 @@ class TableRig:
         k : int
             Sample index of the sensor noise (the end of step ``k − 1``).
         """
-        self._opt.disableflags &= ~_NO_SENSORS
-        self.specimen.sense()
-        v = self.sensors.read(k)
-        self.x_meas, self.a_meas, self.dp_meas = v[self.i_x], v[self.i_a], v[self.i_dp]
+        rig_sense(self.kernel)
+        v = self.sensors.read(k)            # (where a sensor fault is installed)
+        rig_readings(self.kernel)
         return v
+
+
+class _InertTVC:
+    """The kernel of a :class:`ThreeVariableController` with every gain zero (never stepped)."""
+
+    def __init__(self, dt: float):
+        self.reference = ReferenceGenerator(dt)
+        self.kernel = (self.reference.kernel, DigitalFilter.gain_only(0.0).kernel, np.zeros(9),
+                       np.zeros(4))
 
 
 _BARE_CACHE: dict = {}
@@ -173,12 +194,9 @@ def bare_table_simulate(p: ParamSet, command: np.ndarray, seed: int = 0) -> np.n
     n = cmd.size
     rig = TableRig(p, n, np.random.default_rng(seed), specimen=False)
     out = np.empty(n)
-    adv = rig.specimen.advance
-    for k in range(n):
-        rig.drive(cmd[k])
-        adv()
-        rig.measure(k + 1)
-        out[k] = rig.x_meas
+    done = bare_table_steps(rig.kernel, cmd, out)
+    if done < n:
+        raise DivergenceError(rig.specimen.divergence_message())
     if len(_BARE_CACHE) > 32:
         _BARE_CACHE.clear()
     _BARE_CACHE[key] = out
@@ -207,9 +225,17 @@ class TableLoading(WritesColumns):
         self._i = [s.index(c) for c in ("insulator.load_cell", "insulator.top_acc",
                                         "insulator.strain_a", "insulator.strain_b")]
         self._i_hold = self.specimen.sensor_index("holddown") + 1
+        #: the DAQ positions of load cell, top accelerometer, strain gauges a, b, then the
+        #: hold-down moment's index in ``sensordata`` (:func:`.kernels.table_measure`)
+        self.channels = np.array(self._i + [self._i_hold], dtype=np.int64)
         self.interface = np.zeros(1)
-        self.target = self.command = 0.0
+        #: the table target and command of the last step, m
+        self.signals = np.zeros(2)
         self._cols: list[int] = []
+        self._record_columns = np.zeros(0, dtype=np.int64)
+
+    target = property(lambda self: float(self.signals[0]), doc="The last table target, m.")
+    command = property(lambda self: float(self.signals[1]), doc="The last table command, m.")
 
     def columns(self) -> list[str]:
         """Record columns written by this loading system."""
@@ -231,9 +257,10 @@ class TableLoading(WritesColumns):
         targets : ndarray
             ``[table displacement target]``, m.
         """
-        self.target = targets[0]
-        self.command = self.compensator.step(t, self.target, self.rig.x_meas)
-        self.rig.drive(self.command)
+        sig = self.signals
+        sig[0] = targets[0]
+        sig[1] = self.compensator.step(t, sig[0], self.rig.signals[0])
+        rig_drive(self.rig.kernel, sig[1])
 
     def measure(self, n: int) -> np.ndarray:
         """Read the DAQ; the interface value is ``f = −(load cell)``, the insulator's force.
@@ -262,28 +289,32 @@ class TableLoading(WritesColumns):
         row : ndarray
             The record's row of the step.
         """
-        rig = self.rig
-        v, tv = rig.sensors.values, rig.sensors.true_values
-        d = self.specimen.data
-        i = rig.i_act
-        ilc, itop, isa, isb = self._i
-        c = self._cols
-        row[c[0]] = self.target
-        row[c[1]] = self.command
-        row[c[2]] = rig.x_meas
-        row[c[3]] = rig.a_meas
-        row[c[4]] = tv[rig.i_a]
-        row[c[5]] = rig.u
-        row[c[6]] = v[ilc]
-        row[c[7]] = v[itop]
-        row[c[8]] = v[isa]
-        row[c[9]] = v[isb]
-        row[c[10]] = tv[itop]
-        row[c[11]] = tv[isa]
-        row[c[12]] = self.specimen.sensordata[self._i_hold]
-        row[c[13]] = d.actuator_length[i]
-        row[c[14]] = d.actuator_velocity[i]
-        row[c[15]] = d.actuator_force[i]
+        table_record(self.rig.kernel, self.channels, self.signals, self._record_columns, row)
+
+    def bind(self, record) -> None:
+        """Look up the record's columns once (:class:`~vlab.record.WritesColumns`).
+
+        Parameters
+        ----------
+        record : vlab.record.Record
+        """
+        super().bind(record)
+        self._record_columns = np.array(self._cols, dtype=np.int64)
+
+    def compiled_steps(self, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
+        """Compiled blocks of steps (:mod:`.compiled`), or None for a configuration without kernels.
+
+        Parameters
+        ----------
+        partition : DisplacementPartition
+        rows : ndarray
+            The record's data.
+        qpos : ndarray
+            The loop's joint-position history.
+        watchdogs : vlab.watchdogs.Watchdogs or None
+        """
+        from .compiled import block
+        return block(self, partition, rows, qpos, watchdogs)
 
     def check(self, t: float):
         """Stroke, velocity and force capacities of the table actuator.
@@ -334,9 +365,16 @@ class IdealTableLoading(WritesColumns):
         self._opt = self.specimen.model.opt
         self.gravity = self._opt.gravity
         self.interface = np.zeros(1)
-        self.target = 0.0
-        self._acc_end = 0.0
+        #: the table target (m), the imposed acceleration's mean over the step and end value (m/s²)
+        self.signals = np.zeros(3)
         self._cols: list[int] = []
+        self._record_columns = np.zeros(0, dtype=np.int64)
+        #: what the kernels of :mod:`.kernels` take (:func:`.kernels.ideal_drive`)
+        self.kernel = (partition.kernel, self.sensors.kernel, self.specimen.kernel, self.gravity,
+                       disableflags_view(self.specimen.model), _NO_SENSORS,
+                       np.array(self._i, dtype=np.int64), self.signals)
+
+    target = property(lambda self: float(self.signals[0]), doc="The last table target, m.")
 
     def columns(self) -> list[str]:
         """Record columns written by this loading system."""
@@ -356,10 +394,7 @@ class IdealTableLoading(WritesColumns):
         targets : ndarray
             ``[table displacement target]``, m (recorded only).
         """
-        self.target = targets[0]
-        mean, self._acc_end = self.partition.interface_acceleration(n)
-        self.gravity[0] = -mean
-        self._opt.disableflags |= _NO_SENSORS
+        ideal_drive(self.kernel, n, targets[0])
 
     def measure(self, n: int) -> np.ndarray:
         """Exact readings at the end of the step; ``f = −(load cell)``.
@@ -374,10 +409,8 @@ class IdealTableLoading(WritesColumns):
         ndarray
             ``[f]``, N.
         """
-        self.gravity[0] = -self._acc_end
-        self._opt.disableflags &= ~_NO_SENSORS
-        self.specimen.sense()
-        v = self.sensors.read(n + 1)
+        ideal_sense(self.kernel)
+        v = self.sensors.read(n + 1)        # (where a sensor fault is installed)
         self.interface[0] = -v[self._i[0]]
         return self.interface
 
@@ -391,15 +424,32 @@ class IdealTableLoading(WritesColumns):
         row : ndarray
             The record's row of the step.
         """
-        v = self.sensors.values
-        a = self._acc_end
-        c, i = self._cols, self._i
-        row[c[0]] = row[c[1]] = row[c[2]] = self.target
-        row[c[3]] = row[c[4]] = a
-        row[c[5]] = v[i[0]]
-        row[c[6]] = v[i[1]]
-        row[c[7]] = v[i[2]]
-        row[c[8]] = v[i[3]]
+        ideal_record(self.kernel, self._record_columns, row)
+
+    def bind(self, record) -> None:
+        """Look up the record's columns once (:class:`~vlab.record.WritesColumns`).
+
+        Parameters
+        ----------
+        record : vlab.record.Record
+        """
+        super().bind(record)
+        self._record_columns = np.array(self._cols, dtype=np.int64)
+
+    def compiled_steps(self, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
+        """Compiled blocks of steps (:mod:`.compiled`), or None for a configuration without kernels.
+
+        Parameters
+        ----------
+        partition : DisplacementPartition
+        rows : ndarray
+            The record's data.
+        qpos : ndarray
+            The loop's joint-position history.
+        watchdogs : vlab.watchdogs.Watchdogs or None
+        """
+        from .compiled import ideal_block
+        return ideal_block(self, partition, rows, qpos, watchdogs)
 
     def check(self, t: float):
         """An ideal loading system has no limits.
