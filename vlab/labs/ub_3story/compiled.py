@@ -23,7 +23,7 @@ from vlab.hybrid.unified import (TABLE_DISP, UnifiedPartition, unified_commit, u
                                  unified_record)
 from vlab.jit import njit
 from vlab.loading.interlocks import actuators_within
-from vlab.specimen import advance_kernel, sense_kernel
+from vlab.specimen import advance_kernel, advance_sensed_kernel, sense_kernel
 from vlab.watchdogs import watchdogs_kernel, watchdogs_step
 
 from .kernels import (ACTUATOR_TARGET, F_COMMAND, TABLE_TARGET, drive_actuator, drive_table,
@@ -92,7 +92,8 @@ def steps(start, stop, specimen, partition, pcols, loading, lcols, series, serie
         else:
             u_actuator = effective_force_command(loading, force_inner, f_command)
         drive_actuator(loading, u_actuator)
-        if not advance_kernel(specimen):                             # 6 physics
+        ok = advance_sensed_kernel(specimen) if n > start else advance_kernel(specimen)
+        if not ok:                                                   # 6 physics
             return n, STEP_DIVERGED
         sense_kernel(specimen)                                       # 7 sensors
         measure_interface(loading, n)

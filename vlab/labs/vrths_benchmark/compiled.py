@@ -36,7 +36,7 @@ from vlab.hybrid.integrators import Integrator
 from vlab.hybrid.loop import STEP_DIVERGED, STEP_LIMIT, STEP_NONFINITE, STEP_OK, STEP_WATCHDOG
 from vlab.jit import njit
 from vlab.loading.interlocks import actuators_within
-from vlab.specimen import advance_kernel
+from vlab.specimen import advance_kernel, advance_sensed_kernel
 from vlab.watchdogs import watchdogs_kernel, watchdogs_step
 
 from .loading import monitor_within, servo_hydraulic_measure, servo_hydraulic_record
@@ -93,7 +93,8 @@ def steps(start: int, stop: int, partition, compensator, loading, interlocks, wa
         io[1] = x_c
         setup_command(setup, x_c)
         # 6: physics
-        if not advance_kernel(specimen):
+        ok = advance_sensed_kernel(specimen) if n > start else advance_kernel(specimen)
+        if not ok:
             return n, STEP_DIVERGED
         # 7: sensors and the energy monitor; 8: commit with the load-cell force
         servo_hydraulic_measure(loading, n)
