@@ -52,7 +52,8 @@ from vlab.controllers.polynomial import lagrange_weights
 from vlab.errors import InputError
 from vlab.jit import matvec, njit
 
-__all__ = ["fit_matrix_all_pole", "MatrixAllPoleModel", "MimoModelBased", "DiagonalModelBased"]
+__all__ = ["fit_matrix_all_pole", "MatrixAllPoleModel", "MimoModelBased", "DiagonalModelBased",
+           "mimo_model_based_step"]
 
 
 class MatrixAllPoleModel:
@@ -241,6 +242,34 @@ def _step(hist, target, measured, out, ffw, uff, ad, bd, cd, gain_m, gain_k, dx,
         xref[i] = tmp[i] + tmp2[i]
     prev[:] = target
 
+
+@njit
+def mimo_model_based_step(controller, target, measured, out) -> None:
+    """:meth:`MimoModelBased.step` as a kernel: prime on the first target, then one step.
+
+    Parameters
+    ----------
+    controller : tuple
+        :attr:`MimoModelBased.kernel`.
+    target : ndarray
+        Targets due at the end of this step, m.
+    measured : ndarray
+        Measurements at the end of the previous step, m.
+    out : ndarray
+        Filled with the commands, m.
+    """
+    (hist, ffw, uff, ad, bd, cd, gain_m, gain_k, dx, q, xref, prev, ym, innov, tmp, tmp2, aug,
+     ufb, xref_unit, started, dt, feedback) = controller
+    if not started[0]:
+        for k in range(hist.shape[0]):
+            hist[k] = target
+        matvec(xref_unit, target, xref)
+        prev[:] = target
+        started[0] = True
+    _step(hist, target, measured, out, ffw, uff, ad, bd, cd, gain_m, gain_k, dx, q, xref, prev,
+          ym, innov, tmp, tmp2, aug, ufb, dt, feedback)
+
+
 class MimoModelBased:
     """Inverse-model feed-forward + LQG feedback for coupled actuators (Phillips & Spencer 2013).
 
@@ -378,7 +407,8 @@ class MimoModelBased:
         self._M = np.ascontiguousarray(
             p_cov @ cd.T @ np.linalg.inv(cd @ p_cov @ cd.T + self.sensor_noise ** 2 * np.eye(m)))
         self.closed_loop_poles = np.linalg.eigvals(aa - ba @ k_gain)
-        self._xref_unit = np.linalg.solve(np.eye(nx) - ad, bd @ coef[0])   # per unit target vector
+        self._xref_unit = np.ascontiguousarray(
+            np.linalg.solve(np.eye(nx) - ad, bd @ coef[0]))              # per unit target vector
         self._nx, self._m = nx, m
         self._xref = np.zeros(nx)
         self._dx = np.zeros(nx)
@@ -392,6 +422,7 @@ class MimoModelBased:
         self._ufb = np.zeros(m)
         self._prev = np.zeros(m)
         self._out = np.zeros(m)
+        self._started = np.zeros(1, dtype=np.bool_)
         self._restart()
 
     def reset(self, plant=None) -> None:
@@ -416,15 +447,14 @@ class MimoModelBased:
     def _restart(self) -> None:
         if self.model is None:
             raise InputError(f"{self.name}: call design() with an identified FRF first")
-        self._started = False
+        self._started[0] = False
         self._dx[:] = 0.0
         self._q[:] = 0.0
-
-    def _prime(self, target: np.ndarray) -> None:
-        self._hist[:] = target
-        np.dot(self._xref_unit, target, out=self._xref)
-        self._prev[:] = target
-        self._started = True
+        #: what :func:`mimo_model_based_step` takes (the design and settings of this run)
+        self.kernel = (self._hist, self._ffw, self._uff, self._ad, self._bd, self._cd, self._M,
+                       self._K, self._dx, self._q, self._xref, self._prev, self._ym, self._innov,
+                       self._tmp, self._tmp2, self._aug, self._ufb, self._xref_unit, self._started,
+                       float(self.dt), bool(self.feedback))
 
     # -------------------------------------------------------------------- loop
     def step(self, t: float, target: np.ndarray, measured: np.ndarray,
@@ -450,11 +480,7 @@ class MimoModelBased:
         """
         if out is None:
             out = self._out
-        if not self._started:
-            self._prime(target)
-        _step(self._hist, target, measured, out, self._ffw, self._uff, self._ad, self._bd,
-              self._cd, self._M, self._K, self._dx, self._q, self._xref, self._prev, self._ym,
-              self._innov, self._tmp, self._tmp2, self._aug, self._ufb, self.dt, self.feedback)
+        mimo_model_based_step(self.kernel, target, measured, out)
         return out
 
 

@@ -44,7 +44,8 @@ from vlab.jit import matvec, njit
 
 __all__ = ["DAMPER_LAWS", "LQGRegulator", "design_lqg_regulator", "PassiveLaw",
            "ClippedOptimalLaw", "OverdrivenClippedOptimalLaw", "make_damper_law",
-           "ControlledStructure", "lqr_band_limited_check", "AccelerationPrefilter"]
+           "ControlledStructure", "lqr_band_limited_check", "AccelerationPrefilter",
+           "lqg_regulator_step", "prefilter_step", "damper_law_step"]
 
 #: Names accepted by ``damper.control``.
 DAMPER_LAWS = ("passive-on", "clipped-optimal", "overdriven-clipped-optimal", "passive-off")
@@ -131,6 +132,99 @@ def _biquad_step(coef, x, y, s1, s2) -> None:
         y[i] = yi
 
 
+@njit
+def lqg_regulator_step(regulator, acc_abs, force) -> None:
+    """:meth:`LQGRegulator.step` as a kernel: fills the desired forces (``regulator[12]``).
+
+    Parameters
+    ----------
+    regulator : tuple
+        :attr:`LQGRegulator.kernel`.
+    acc_abs : ndarray
+        Measured absolute accelerations of the regulated floors, m/s².
+    force : ndarray
+        Measured control forces, N.
+    """
+    (ad, bd, cy, dy, estimator_gain, gain, x, xp, tmp, yhat, innov, f_prev, desired,
+     started) = regulator
+    started[0] = _lqg_step(ad, bd, cy, dy, estimator_gain, gain, x, xp, tmp, yhat, innov,
+                           f_prev, desired, started[0], acc_abs, force)
+
+
+@njit
+def prefilter_step(prefilter, x) -> None:
+    """:meth:`AccelerationPrefilter.step` as a kernel: fills its output (``prefilter[3]``).
+
+    Parameters
+    ----------
+    prefilter : tuple
+        :attr:`AccelerationPrefilter.kernel`.
+    x : ndarray
+        The sample vector, m/s².
+    """
+    coef, s1, s2, out, active = prefilter
+    if not active:
+        out[:] = x
+        return
+    _biquad_step(coef, x, out, s1, s2)
+
+
+#: :func:`damper_law_step`'s law kinds
+_PASSIVE, _CLIPPED, _OVERDRIVEN = 0, 1, 2
+
+
+@njit
+def damper_law_step(law, acc_abs, force, current, out) -> None:
+    """One step of a damper law (a kernel): the commands, V, into ``out``.
+
+    Parameters
+    ----------
+    law : tuple
+        The law's ``kernel`` (:class:`PassiveLaw`, :class:`ClippedOptimalLaw`,
+        :class:`OverdrivenClippedOptimalLaw`).
+    acc_abs : ndarray
+        Measured absolute floor accelerations, m/s².
+    force : ndarray
+        Measured control forces, N.
+    current : ndarray
+        Measured coil currents, A.
+    out : ndarray
+        Filled with one command per damper, V.
+    """
+    kind, c, prefilter, regulator = law
+    if kind == _PASSIVE:
+        out[:] = c[0]
+        return
+    prefilter_step(prefilter, acc_abs)
+    lqg_regulator_step(regulator, prefilter[3], force)
+    fc = regulator[12]
+    if kind == _CLIPPED:
+        v_max = c[0]
+        for j in range(out.shape[0]):
+            f = force[j]
+            out[j] = v_max if (fc[j] - f) * f > 0.0 else 0.0
+        return
+    v_max, v_overdrive, v_backdrive, i_up, i_down = c[0], c[1], c[2], c[3], c[4]
+    for j in range(out.shape[0]):
+        f = force[j]
+        i = current[j]
+        if (fc[j] - f) * f > 0.0:
+            out[j] = v_overdrive if i < i_up else v_max
+        else:
+            out[j] = v_backdrive if i > i_down else 0.0
+
+
+def _inert_regulator() -> tuple:
+    """A regulator kernel of no size (for the laws without one: same types, one compiled signature)."""
+    z2, z1 = np.zeros((0, 0)), np.zeros(0)
+    return (z2, z2, z2, z2, z2, z2, z1, z1, z1, z1, z1, z1, z1, np.zeros(1, dtype=np.bool_))
+
+
+def _inert_prefilter(n: int) -> tuple:
+    """A pass-through prefilter kernel on ``n`` channels."""
+    return (np.zeros(5), np.zeros(n), np.zeros(n), np.zeros(n), False)
+
+
 class LQGRegulator:
     """A discrete LQG regulator stepped by hand: current-estimator Kalman filter + LQR.
 
@@ -169,14 +263,18 @@ class LQGRegulator:
         self._innov = np.zeros(cy.shape[0])
         self._f_prev = np.zeros(bd.shape[1])
         self.desired = np.zeros(bd.shape[1])
-        self._started = False
+        self._started = np.zeros(1, dtype=np.bool_)
+        #: what :func:`lqg_regulator_step` takes
+        self.kernel = (self.ad, self.bd, self.cy, self.dy, self.estimator_gain, self.gain, self.x,
+                       self._xp, self._tmp, self._yhat, self._innov, self._f_prev, self.desired,
+                       self._started)
 
     def reset(self) -> None:
         """Estimate at rest."""
         self.x[:] = 0.0
         self._f_prev[:] = 0.0
         self.desired[:] = 0.0
-        self._started = False
+        self._started[0] = False
 
     def copy(self) -> "LQGRegulator":
         """An independent regulator with the same design, at rest."""
@@ -199,10 +297,7 @@ class LQGRegulator:
         ndarray, shape (nf,)
             Desired control forces ``f_c``, N (a view, overwritten next step).
         """
-        self._started = _lqg_step(self.ad, self.bd, self.cy, self.dy, self.estimator_gain,
-                                  self.gain, self.x, self._xp, self._tmp, self._yhat,
-                                  self._innov, self._f_prev, self.desired, self._started,
-                                  acc_abs, force)
+        lqg_regulator_step(self.kernel, acc_abs, force)
         return self.desired
 
 
@@ -309,10 +404,14 @@ class AccelerationPrefilter:
             b, a = signal.butter(2, cutoff_hz, fs=1.0 / dt)
             self._b, self._a = [float(v) for v in b], [float(v) for v in a]
             self._coef = np.array([self._b[0], self._b[1], self._b[2], self._a[1], self._a[2]])
+        else:
+            self._coef = np.zeros(5)
         self._s1 = np.zeros(self.n)
         self._s2 = np.zeros(self.n)
         self.out = np.zeros(self.n)
         self._tmp = np.zeros(self.n)
+        #: what :func:`prefilter_step` takes
+        self.kernel = (self._coef, self._s1, self._s2, self.out, bool(self.active))
 
     def reset(self) -> None:
         """Zero state."""
@@ -325,12 +424,8 @@ class AccelerationPrefilter:
 
     def step(self, x: np.ndarray) -> np.ndarray:
         """Filter one sample vector; returns :attr:`out` (a view, overwritten next step)."""
-        if not self.active:
-            self.out[:] = x
-            return self.out
-        _biquad_step(self._coef, x, self.out, self._s1, self._s2)
-        y = self.out
-        return y
+        prefilter_step(self.kernel, x)
+        return self.out
 
 
 class PassiveLaw:
@@ -349,6 +444,8 @@ class PassiveLaw:
     def __init__(self, volts: float, name: str = "passive-on") -> None:
         self.volts = float(volts)
         self.name = name
+        #: what :func:`damper_law_step` takes (any number of dampers)
+        self.kernel = (_PASSIVE, np.array([self.volts]), _inert_prefilter(0), _inert_regulator())
 
     def reset(self) -> None:
         """Nothing to reset."""
@@ -359,7 +456,7 @@ class PassiveLaw:
 
     def step(self, acc_abs, force, current, out: np.ndarray) -> np.ndarray:
         """Fill ``out`` (one command per damper, V) and return it."""
-        out[:] = self.volts
+        damper_law_step(self.kernel, acc_abs, force, current, out)
         return out
 
     @property
@@ -386,6 +483,14 @@ class ClippedOptimalLaw:
         self.regulator = regulator
         self.v_max = float(v_max)
         self.prefilter = prefilter
+        #: what :func:`damper_law_step` takes (the settings fixed at construction)
+        self.kernel = (_CLIPPED, np.array([self.v_max])) + self._filters()
+
+    def _filters(self) -> tuple:
+        """The prefilter's kernel (a pass-through one without a prefilter) and the regulator's."""
+        pre = (self.prefilter.kernel if self.prefilter is not None
+               else _inert_prefilter(self.regulator.cy.shape[0]))
+        return pre, self.regulator.kernel
 
     def reset(self) -> None:
         """Regulator (and prefilter) at rest."""
@@ -398,11 +503,6 @@ class ClippedOptimalLaw:
         return type(self)(self.regulator.copy(), self.v_max,
                           None if self.prefilter is None else self.prefilter.copy())
 
-    def _desired(self, acc_abs, force) -> np.ndarray:
-        if self.prefilter is not None:
-            acc_abs = self.prefilter.step(acc_abs)
-        return self.regulator.step(acc_abs, force)
-
     @property
     def desired(self) -> np.ndarray:
         """The last desired forces, N."""
@@ -410,10 +510,7 @@ class ClippedOptimalLaw:
 
     def step(self, acc_abs, force, current, out: np.ndarray) -> np.ndarray:
         """Commands (V) from the measured accelerations (m/s²), forces (N), currents (A)."""
-        fc = self._desired(acc_abs, force)
-        for j in range(out.shape[0]):
-            f = force[j]
-            out[j] = self.v_max if (fc[j] - f) * f > 0.0 else 0.0
+        damper_law_step(self.kernel, acc_abs, force, current, out)
         return out
 
 
@@ -468,6 +565,9 @@ class OverdrivenClippedOptimalLaw(ClippedOptimalLaw):
         self.i_on = float(i_on)
         self.on_fraction = float(on_fraction)
         self.off_fraction = float(off_fraction)
+        c = np.array([self.v_max, self.v_overdrive, self.v_backdrive,
+                      self.on_fraction * self.i_on, self.off_fraction * self.i_on])
+        self.kernel = (_OVERDRIVEN, c) + self._filters()
 
     def copy(self) -> "OverdrivenClippedOptimalLaw":
         """An independent law with the same regulator design."""
@@ -477,16 +577,7 @@ class OverdrivenClippedOptimalLaw(ClippedOptimalLaw):
 
     def step(self, acc_abs, force, current, out: np.ndarray) -> np.ndarray:
         """Commands (V) from the measured accelerations (m/s²), forces (N), currents (A)."""
-        fc = self._desired(acc_abs, force)
-        i_up = self.on_fraction * self.i_on
-        i_down = self.off_fraction * self.i_on
-        for j in range(out.shape[0]):
-            f = force[j]
-            i = current[j]
-            if (fc[j] - f) * f > 0.0:
-                out[j] = self.v_overdrive if i < i_up else self.v_max
-            else:
-                out[j] = self.v_backdrive if i > i_down else 0.0
+        damper_law_step(self.kernel, acc_abs, force, current, out)
         return out
 
 

@@ -422,6 +422,26 @@ def damper_advance(s: np.ndarray, c: np.ndarray, v0: float, v1: float, h: float)
         damper_refresh(s, c)
 
 
+@njit
+def damper_set_command(s: np.ndarray, c: np.ndarray, volts: float) -> None:
+    """Hold a command on the current driver of state ``s``, V (output limited to ±max current).
+
+    Parameters
+    ----------
+    s, c : ndarray
+        The damper's state and constants (:attr:`MRDamper.state`, :attr:`MRDamper.const`).
+    volts : float
+        Command, V.
+    """
+    i_cmd = volts * c[K_GAIN]
+    if i_cmd > c[K_I_MAX]:
+        i_cmd = c[K_I_MAX]
+    elif i_cmd < -c[K_I_MAX]:
+        i_cmd = -c[K_I_MAX]
+    s[COMMAND_V] = volts
+    s[I_CMD] = i_cmd
+
+
 def _state_property(index: int, doc: str) -> property:
     def get(self):
         return float(self.state[index])
@@ -521,14 +541,7 @@ class MRDamper:
 
     def set_command(self, volts: float) -> None:
         """Hold a command on the current driver, V (its output is limited to ±max current)."""
-        s, c = self.state, self.const
-        i_cmd = volts * c[K_GAIN]
-        if i_cmd > c[K_I_MAX]:
-            i_cmd = c[K_I_MAX]
-        elif i_cmd < -c[K_I_MAX]:
-            i_cmd = -c[K_I_MAX]
-        s[COMMAND_V] = volts
-        s[I_CMD] = i_cmd
+        damper_set_command(self.state, self.const, volts)
 
     # ----------------------------------------------------------------- model
     def force(self, x: float, v: float) -> float:

@@ -28,9 +28,80 @@ from typing import Sequence
 import numpy as np
 
 from vlab.errors import InputError
+from vlab.hybrid.integrators import Integrator, integrator_commit, integrator_predict
 from vlab.hybrid.structure import LinearStructure
+from vlab.jit import njit
 
-__all__ = ["MultiActuatorPartition"]
+__all__ = ["MultiActuatorPartition", "multi_partition_propose", "multi_partition_commit",
+           "multi_partition_record"]
+
+
+@njit
+def multi_partition_propose(partition, targets) -> None:
+    """:meth:`MultiActuatorPartition.propose` as a kernel: the interface displacements.
+
+    Parameters
+    ----------
+    partition : tuple
+        :attr:`MultiActuatorPartition.kernel`.
+    targets : ndarray
+        Filled, one per channel, m.
+    """
+    integ, iface, x_pred = partition[0], partition[1], partition[9]
+    integrator_predict(integ)
+    for k in range(iface.size):
+        targets[k] = x_pred[iface[k]]
+
+
+@njit
+def multi_partition_commit(partition, n: int, interface) -> None:
+    """:meth:`MultiActuatorPartition.commit` as a kernel: the load, then the integrator's commit.
+
+    Parameters
+    ----------
+    partition : tuple
+        :attr:`MultiActuatorPartition.kernel`.
+    n : int
+        The step.
+    interface : ndarray
+        Measured forces on the interface DOFs, N.
+    """
+    integ, iface, minus_gm, ground, load, interface_force = partition[:6]
+    ug = ground[n + 1]
+    for i in range(load.size):
+        load[i] = minus_gm[i] * ug
+    for k in range(iface.size):
+        interface_force[k] = interface[k]
+        load[iface[k]] -= interface[k]
+    integrator_commit(integ, load)
+
+
+@njit
+def multi_partition_record(partition, cols, n: int, row) -> None:
+    """:meth:`MultiActuatorPartition.record` as a kernel.
+
+    Parameters
+    ----------
+    partition : tuple
+        :attr:`MultiActuatorPartition.kernel`.
+    cols : ndarray of int
+        The record columns of :meth:`MultiActuatorPartition.columns`.
+    n : int
+        The step.
+    row : ndarray
+        The record row of step ``n``.
+    """
+    ground, interface_force, x, v, a = (partition[3], partition[5], partition[6], partition[7],
+                                        partition[8])
+    row[cols[0]] = ground[n + 1]
+    j = 1
+    for i in range(x.size):
+        row[cols[j]] = x[i]
+        row[cols[j + 1]] = v[i]
+        row[cols[j + 2]] = a[i]
+        j += 3
+    for k in range(interface_force.size):
+        row[cols[j + k]] = interface_force[k]
 
 
 class MultiActuatorPartition:
@@ -73,13 +144,20 @@ class MultiActuatorPartition:
         if gm.shape != (n,):
             raise InputError(f"ground_mass must have {n} entries, found {gm.shape}")
         self._minus_gm = -gm
-        self.ground_acc = ground_acc
         self.names = tuple(floor_names) if floor_names is not None else tuple(
             f"floor{i + 1}" for i in range(n))
         self._load = np.zeros(n)
         self.interface_force = np.zeros(self.iface.size)
         self.integrator.reset()
-        self._cols: list[int] = []
+        self._cols = np.zeros(0, dtype=np.int64)
+        integ = self.integrator
+        if not isinstance(integ, Integrator):
+            raise InputError(f"integrator {integ!r}: expected one of vlab.hybrid.integrators")
+        self.ground_acc = np.ascontiguousarray(ground_acc, dtype=float)
+        #: what :func:`multi_partition_propose`, :func:`multi_partition_commit` and
+        #: :func:`multi_partition_record` take
+        self.kernel = (integ.kernel, self.iface.astype(np.int64), self._minus_gm, self.ground_acc,
+                       self._load, self.interface_force, integ.x, integ.v, integ.a, integ.x_pred)
 
     def columns(self) -> list[str]:
         """Record columns written by the partition."""
@@ -91,31 +169,16 @@ class MultiActuatorPartition:
 
     def bind(self, record) -> None:
         """Look up the record's column indices once."""
-        self._cols = [record.col(c) for c in self.columns()]
+        self._cols = np.array([record.col(c) for c in self.columns()], dtype=np.int64)
 
     def propose(self, n: int, targets: np.ndarray) -> None:
         """Interface displacements at the end of step ``n`` from the explicit prediction."""
-        x = self.integrator.predict()
-        targets[:] = x[self.iface]
+        multi_partition_propose(self.kernel, targets)
 
     def commit(self, n: int, interface: np.ndarray) -> None:
         """``interface``: the measured forces on the interface DOFs (N); finish the step."""
-        load = self._load
-        np.multiply(self._minus_gm, self.ground_acc[n + 1], out=load)
-        self.interface_force[:] = interface
-        load[self.iface] -= interface
-        self.integrator.commit(load)
+        multi_partition_commit(self.kernel, n, interface)
 
     def record(self, n: int, row: np.ndarray) -> None:
         """Ground motion, computed floors, interface forces."""
-        cols = self._cols
-        row[cols[0]] = self.ground_acc[n + 1]
-        x, v, a = self.integrator.x, self.integrator.v, self.integrator.a
-        j = 1
-        for i in range(len(x)):
-            row[cols[j]] = x[i]
-            row[cols[j + 1]] = v[i]
-            row[cols[j + 2]] = a[i]
-            j += 3
-        for k in range(self.iface.size):
-            row[cols[j + k]] = self.interface_force[k]
+        multi_partition_record(self.kernel, self._cols, n, row)

@@ -15,6 +15,8 @@ from vlab.loading.sensors import SensorArray
 from vlab.loading.servo import TableServo, TableServoSettings
 from vlab.params import ParamSet
 
+from .kernels import (damper_channels_command, damper_channels_measure, damper_channels_record,
+                      dbf_drive_dampers, dbf_drive_servos, dbf_measure, dbf_record)
 from .parameters import ACTUATORS, N_DBF_FLOORS
 from .specimen import DamperSpecimen, _make_specimen
 
@@ -39,21 +41,23 @@ class _DamperChannels:
         self.control_force = np.zeros(nd)    # force on the structure, −F_d
         self.current_meas = np.zeros(nd)
         self.volts = np.zeros(nd)
-        self.acc = np.zeros(lab.case.n_floors)
+        #: what the kernels of :mod:`.kernels` take (``damper_channels_*``)
+        self.kernel = (law.kernel, specimen._states, specimen._consts, self.force_meas,
+                       self.control_force, self.current_meas, self.volts, self.noise_f,
+                       self.noise_i, specimen.damper_force, specimen.damper_stroke,
+                       specimen.damper_velocity)
 
     def command(self, acc_abs: np.ndarray) -> None:
         """Run the law on the last measurements; hold the commands on the drivers."""
-        self.law.step(acc_abs, self.control_force, self.current_meas, self.volts)
-        for j, d in enumerate(self.specimen.dampers):
-            d.set_command(self.volts[j])
+        damper_channels_command(self.kernel, acc_abs)
 
     def measure(self, n: int) -> None:
         """Damper load cells and current monitors at the end of step ``n``."""
-        sp = self.specimen
-        for j, d in enumerate(sp.dampers):
-            self.force_meas[j] = sp.damper_force[j] + self.noise_f[n + 1, j]
-            self.control_force[j] = -self.force_meas[j]
-            self.current_meas[j] = d.current + self.noise_i[n + 1, j]
+        damper_channels_measure(self.kernel, n)
+
+    def record(self, cols: np.ndarray, j: int, row: np.ndarray) -> int:
+        """The damper channels into ``row`` from column ``cols[j]`` on; return the next ``j``."""
+        return damper_channels_record(self.kernel, cols, j, row)
 
     def columns(self) -> list[str]:
         cols = []
@@ -61,17 +65,6 @@ class _DamperChannels:
             cols += [f"damper{j}.force", f"damper{j}.desired", f"damper{j}.command_v",
                      f"damper{j}.current", f"damper{j}.stroke", f"damper{j}.velocity"]
         return cols
-
-    def values(self):
-        sp = self.specimen
-        des = self.law.desired
-        for j, d in enumerate(sp.dampers):
-            yield self.force_meas[j]
-            yield (-des[j]) if des is not None else 0.0
-            yield self.volts[j]
-            yield d.current
-            yield sp.damper_stroke[j]
-            yield sp.damper_velocity[j]
 
 
 def _servo_loops(lab: LehighLab, p: ParamSet, dt: float):
@@ -119,7 +112,15 @@ class DBFLoading:
         self.targets = np.zeros(3)
         self.interface = np.zeros(3)
         self.acc = np.zeros(self.n_floors)
-        self._cols: list[int] = []
+        self._cols = np.zeros(0, dtype=np.int64)
+        sp, d = self.specimen, self.specimen.data
+        #: what the ``dbf_*`` kernels of :mod:`.kernels` take
+        self.kernel = (self.acc, self.integ.a, ground, self.dampers.kernel, self.targets, self.x_meas,
+                       self.f_meas, self.u_cmd, self.volts, tuple(s.kernel for s in self.servos),
+                       tuple(v.kernel for v in self.valves), np.array(self.i_act, dtype=np.int64),
+                       sp.ctrl, sp.actuator_force, self.sensors.kernel,
+                       np.array(self.i_lvdt, dtype=np.int64), np.array(self.i_lc, dtype=np.int64),
+                       self.interface, d.actuator_length, d.actuator_velocity)
 
     def columns(self) -> list[str]:
         """Record columns of this loading system."""
@@ -131,49 +132,43 @@ class DBFLoading:
 
     def bind(self, record) -> None:
         """Look up the record's column indices once."""
-        self._cols = [record.col(c) for c in self.columns()]
+        self._cols = np.array([record.col(c) for c in self.columns()], dtype=np.int64)
 
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
         """Damper law, actuator control, servo-loops, valves."""
-        np.add(self.integ.a[: self.n_floors], self.ground[n], out=self.acc)
-        self.dampers.command(self.acc)
+        dbf_drive_dampers(self.kernel, n)
         self.targets[:] = targets
         self.controller.step(t, targets, self.x_meas, self.u_cmd)
-        ctrl, af = self.specimen.ctrl, self.specimen.actuator_force
-        for i in range(3):
-            v = self.servos[i].step(self.u_cmd[i], 0.0, self.x_meas[i], self.f_meas[i])
-            self.volts[i] = v
-            ctrl[self.i_act[i]] = self.valves[i].flow_rate(v, af[self.i_act[i]])
+        dbf_drive_servos(self.kernel)
 
     def measure(self, n: int) -> np.ndarray:
         """LVDTs, load cells (the interface forces) and damper channels."""
         self.specimen.sense()
-        v = self.sensors.read(n + 1)
-        for i in range(3):
-            self.x_meas[i] = v[self.i_lvdt[i]]
-            self.f_meas[i] = v[self.i_lc[i]]
-        self.dampers.measure(n)
-        self.interface[:] = self.f_meas
+        dbf_measure(self.kernel, self.sensors.read(n + 1), n)
         return self.interface
 
     def record(self, n: int, row: np.ndarray) -> None:
         """Targets, commands, measurements, actuator states, damper channels."""
-        d = self.specimen.data
-        c = self._cols
-        j = 0
-        for i in range(3):
-            a = self.i_act[i]
-            for val in (self.targets[i], self.u_cmd[i], self.x_meas[i], self.f_meas[i], self.volts[i],
-                        d.actuator_length[a], d.actuator_velocity[a], d.actuator_force[a]):
-                row[c[j]] = val
-                j += 1
-        for val in self.dampers.values():
-            row[c[j]] = val
-            j += 1
+        dbf_record(self.kernel, self._cols, row)
 
     def check(self, t: float):
         """Actuator stroke, velocity and force capacities; the frame's drift limit."""
         return self.interlocks.check(t) or self.drift_interlock.check(t)
+
+    def compiled_steps(self, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
+        """Steps in compiled blocks (:func:`.compiled.block`), or None for this configuration.
+
+        Parameters
+        ----------
+        partition : MultiActuatorPartition
+        rows : ndarray
+            The record's data.
+        qpos : ndarray
+            The loop's joint-position history.
+        watchdogs : vlab.watchdogs.Watchdogs or None
+        """
+        from .compiled import block
+        return block(self, partition, rows, qpos, watchdogs)
 
 
 class IdealDBFLoading:
@@ -203,7 +198,7 @@ class IdealDBFLoading:
         self.interface = np.zeros(3)
         self._x0 = np.zeros(3)
         self._v0 = np.zeros(3)
-        self._cols: list[int] = []
+        self._cols = np.zeros(0, dtype=np.int64)
 
     def columns(self) -> list[str]:
         """Record columns of this loading system."""
@@ -214,7 +209,7 @@ class IdealDBFLoading:
 
     def bind(self, record) -> None:
         """Look up the record's column indices once."""
-        self._cols = [record.col(c) for c in self.columns()]
+        self._cols = np.array([record.col(c) for c in self.columns()], dtype=np.int64)
 
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
         """Damper law; the path of the floors from the committed to the predicted state."""
@@ -246,9 +241,7 @@ class IdealDBFLoading:
             for val in (self.targets[i], self.targets[i], q[self.floors[i]], self.interface[i]):
                 row[c[j]] = val
                 j += 1
-        for val in self.dampers.values():
-            row[c[j]] = val
-            j += 1
+        self.dampers.record(c, j, row)
 
     def check(self, t: float):
         """No limits."""

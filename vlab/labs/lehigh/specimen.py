@@ -12,6 +12,7 @@ import mujoco
 import numpy as np
 
 from vlab import jit
+from vlab.jit import mj_forward
 from vlab.devices.damper_frame import frame_forces, frame_kinematics, frame_substeps
 from vlab.devices.mr_damper import N_STATE
 from vlab.params import ParamSet
@@ -83,6 +84,11 @@ class DamperSpecimen(Specimen):
         else:
             self._presc, self._kp, self._kv = np.array(self.prescribed, np.int64), self._hp, self._hv
         self._m, self._d = jit.address(self.model), jit.address(self.data)
+        #: what :func:`damper_specimen_advance` and :func:`damper_specimen_sense` take
+        self.frame_kernel = (self._m, self._d, self.nsub, self.h, self.qpos, self.qvel, self.qfrc,
+                             self._up, self._lo, self._states, self._consts, self.damper_stroke,
+                             self.damper_velocity, self.damper_force, self._vel_before,
+                             self._presc, self._kp, self._kv, self.path, self.kernel[3])
 
     def reset(self) -> None:
         """At rest, dampers at rest."""
@@ -122,6 +128,38 @@ class DamperSpecimen(Specimen):
         """Damper forces at the end state, then ``mj_forward`` (sensors, passive forces)."""
         self.apply_damper_forces()
         mujoco.mj_forward(self.model, self.data)
+
+
+@jit.njit
+def damper_specimen_advance(frame) -> bool:
+    """:meth:`DamperSpecimen.advance` in compiled code; False if MuJoCo diverged.
+
+    Parameters
+    ----------
+    frame : tuple
+        :attr:`DamperSpecimen.frame_kernel`.
+    """
+    (m, d, nsub, h, qpos, qvel, qfrc, up, lo, states, consts, stroke, velocity, force,
+     velocity_before, prescribed, kp, kv, path, badqacc) = frame
+    before = badqacc[0]
+    frame_substeps(m, d, nsub, h, qpos, qvel, qfrc, up, lo, states, consts, stroke, velocity,
+                   force, velocity_before, prescribed, kp, kv, path)
+    return badqacc[0] == before and math.isfinite(qpos[0] + qvel[0])
+
+
+@jit.njit
+def damper_specimen_sense(frame) -> None:
+    """:meth:`DamperSpecimen.sense` in compiled code: damper forces, then ``mj_forward``.
+
+    Parameters
+    ----------
+    frame : tuple
+        :attr:`DamperSpecimen.frame_kernel`.
+    """
+    (m, d, _nsub, _h, qpos, qvel, qfrc, up, lo, states, consts, stroke, velocity, force,
+     _vb, _presc, _kp, _kv, _path, _badqacc) = frame
+    frame_forces(qpos, qvel, qfrc, up, lo, states, consts, stroke, velocity, force)
+    mj_forward(m, d)
 
 
 def _dofs(model: mujoco.MjModel, names) -> list[int]:

@@ -1,0 +1,98 @@
+"""The Lehigh labs' RTHS step in compiled blocks (the nine steps of :mod:`vlab.hybrid.loop`).
+
+The realistic loading system (:class:`~.loading.DBFLoading`) runs inside the
+block when its actuator control is vlab's model-based controller
+(``mimo-model-based`` or ``diagonal-model-based``) on the channels in actuator
+order and the substructure's integrator is one of vlab's; any other
+configuration (a SISO compensator, a user's MIMO controller) runs the plain
+loop (:func:`block` returns None). The damper law (passive, clipped-optimal
+or overdriven clipped-optimal), the MR dampers and the frame's physics
+substeps are always compiled.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from vlab.controllers.mimo_model_based import DiagonalModelBased, MimoModelBased, mimo_model_based_step
+from vlab.hybrid.loop import STEP_DIVERGED, STEP_LIMIT, STEP_NONFINITE, STEP_OK, STEP_WATCHDOG
+from vlab.hybrid.multi_actuator_partition import (MultiActuatorPartition, multi_partition_commit,
+                                                  multi_partition_propose, multi_partition_record)
+from vlab.jit import njit
+from vlab.loading.interlocks import actuators_within, drifts_within
+from vlab.loading.sensors import sensors_read
+from vlab.watchdogs import watchdogs_kernel, watchdogs_step
+
+from .kernels import dbf_drive_dampers, dbf_drive_servos, dbf_measure, dbf_record
+from .specimen import damper_specimen_advance, damper_specimen_sense
+
+
+def _controller_kernel(controller):
+    """The kernel of the actuator control when it is vlab's model-based MIMO controller, or None."""
+    mimo = controller.mimo
+    if type(mimo) not in (MimoModelBased, DiagonalModelBased) or controller._order is not None:
+        return None
+    return mimo.kernel
+
+
+def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
+    """``run(start, stop) -> (n_done, status)`` for :class:`~.loading.DBFLoading`, or None.
+
+    Parameters
+    ----------
+    loading : DBFLoading
+    partition : MultiActuatorPartition
+    rows : ndarray
+        The record's data.
+    qpos : ndarray
+        The loop's joint-position history.
+    watchdogs : vlab.watchdogs.Watchdogs or None
+    """
+    controller = _controller_kernel(loading.controller)
+    wd = watchdogs_kernel(watchdogs)
+    if (controller is None or wd is None or type(partition) is not MultiActuatorPartition
+            or loading.specimen.prescribed is not None):
+        return None
+    frame, pk, lk = loading.specimen.frame_kernel, partition.kernel, loading.kernel
+    pcols, lcols = partition._cols, loading._cols
+    actuators, drifts = loading.interlocks.kernel, loading.drift_interlock.kernel
+    targets = np.zeros(len(partition.channels))
+
+    def run(start: int, stop: int) -> tuple[int, int]:
+        return steps(start, stop, frame, pk, pcols, lk, lcols, controller, actuators, drifts, wd,
+                     targets, rows, qpos)
+    return run
+
+
+@njit
+def steps(start, stop, frame, partition, pcols, loading, lcols, controller, actuators, drifts,
+          watchdogs, targets, rows, qpos):
+    """Steps ``start … stop − 1`` of the test; ``(n_done, status)`` (:mod:`vlab.hybrid.loop`)."""
+    loading_targets, x_meas, u_cmd = loading[4], loading[5], loading[7]
+    sensors, interface = loading[14], loading[17]
+    data_qpos = frame[4]
+    for n in range(start, stop):
+        multi_partition_propose(partition, targets)                  # 2–3 targets
+        dbf_drive_dampers(loading, n)                                # 4 damper law
+        loading_targets[:] = targets
+        mimo_model_based_step(controller, targets, x_meas, u_cmd)    # 4 compensation
+        dbf_drive_servos(loading)                                    # 5 servo-loops, valves
+        if not damper_specimen_advance(frame):                       # 6 physics
+            return n, STEP_DIVERGED
+        damper_specimen_sense(frame)                                 # 7 sensors
+        sensors_read(sensors, n + 1)
+        dbf_measure(loading, sensors[6], n)
+        multi_partition_commit(partition, n, interface)              # 8 commit
+        row = rows[n]                                                # 9 record, interlocks
+        multi_partition_record(partition, pcols, n, row)
+        dbf_record(loading, lcols, row)
+        qpos[n, :] = data_qpos
+        if not (actuators_within(actuators) and drifts_within(drifts)):
+            return n + 1, STEP_LIMIT
+        if not math.isfinite(targets[0] + targets[-1] + interface[0] + interface[-1]):
+            return n + 1, STEP_NONFINITE
+        if not watchdogs_step(watchdogs, n):
+            return n + 1, STEP_WATCHDOG
+    return stop, STEP_OK

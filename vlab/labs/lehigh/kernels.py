@@ -1,0 +1,171 @@
+"""The per-step arithmetic of the Lehigh loading system, as kernels.
+
+:class:`~.loading.DBFLoading` calls them one by one from Python;
+:mod:`.compiled` runs them in compiled blocks of steps. Both work on the same
+arrays: ``DBFLoading.kernel`` (the actuators' servo-loops, valves, sensors and
+signals) and ``_DamperChannels.kernel`` (the damper law, the dampers' states
+and their measured channels).
+"""
+
+from __future__ import annotations
+
+from vlab.devices.damper_control import damper_law_step
+from vlab.devices.mr_damper import CURRENT, damper_set_command
+from vlab.jit import njit
+from vlab.loading.hydraulics import servo_valve_flow
+from vlab.loading.servo import table_servo_step
+
+
+@njit
+def damper_channels_command(dampers, acc_abs) -> None:
+    """Run the damper law on the last measurements; hold its commands on the drivers.
+
+    Parameters
+    ----------
+    dampers : tuple
+        ``_DamperChannels.kernel``.
+    acc_abs : ndarray
+        Absolute floor accelerations the law sees, m/s².
+    """
+    law, states, consts, _fm, control_force, current_meas, volts = dampers[:7]
+    damper_law_step(law, acc_abs, control_force, current_meas, volts)
+    for j in range(volts.size):
+        damper_set_command(states[j], consts[j], volts[j])
+
+
+@njit
+def damper_channels_measure(dampers, n: int) -> None:
+    """Damper load cells and current monitors at the end of step ``n``.
+
+    Parameters
+    ----------
+    dampers : tuple
+        ``_DamperChannels.kernel``.
+    n : int
+        The step.
+    """
+    (_law, states, _consts, force_meas, control_force, current_meas, _volts, noise_f, noise_i,
+     damper_force) = dampers[:10]
+    for j in range(force_meas.size):
+        force_meas[j] = damper_force[j] + noise_f[n + 1, j]
+        control_force[j] = -force_meas[j]
+        current_meas[j] = states[j, CURRENT] + noise_i[n + 1, j]
+
+
+@njit
+def damper_channels_record(dampers, cols, j: int, row) -> int:
+    """The damper channels into ``row`` from column ``cols[j]`` on; the next ``j``.
+
+    Parameters
+    ----------
+    dampers : tuple
+        ``_DamperChannels.kernel``.
+    cols : ndarray of int
+        Record columns.
+    j : int
+        Index in ``cols`` of the first damper column.
+    row : ndarray
+        The record row.
+    """
+    law, states, _consts, force_meas, _cf, _cm, volts = dampers[:7]
+    stroke, velocity = dampers[10], dampers[11]
+    passive = law[0] == 0
+    desired = law[3][12]
+    for k in range(volts.size):
+        row[cols[j]] = force_meas[k]
+        row[cols[j + 1]] = 0.0 if passive else -desired[k]
+        row[cols[j + 2]] = volts[k]
+        row[cols[j + 3]] = states[k, CURRENT]
+        row[cols[j + 4]] = stroke[k]
+        row[cols[j + 5]] = velocity[k]
+        j += 6
+    return j
+
+
+@njit
+def dbf_drive_dampers(loading, n: int) -> None:
+    """The computed absolute floor accelerations of step ``n``; the damper law on them.
+
+    Parameters
+    ----------
+    loading : tuple
+        ``DBFLoading.kernel``.
+    n : int
+        The step.
+    """
+    acc, a, ground, dampers = loading[0], loading[1], loading[2], loading[3]
+    ug = ground[n]
+    for i in range(acc.size):
+        acc[i] = a[i] + ug
+    damper_channels_command(dampers, acc)
+
+
+@njit
+def dbf_drive_servos(loading) -> None:
+    """Each actuator's inner servo-loop on its command, and its valve's flow (``ctrl``).
+
+    Parameters
+    ----------
+    loading : tuple
+        ``DBFLoading.kernel``; its commands ``u_cmd`` are set.
+    """
+    x_meas, f_meas, u_cmd, volts = loading[5], loading[6], loading[7], loading[8]
+    servos, valves, i_act, ctrl, force = loading[9], loading[10], loading[11], loading[12], loading[13]
+    for i in range(3):
+        v = table_servo_step(servos[i], u_cmd[i], 0.0, x_meas[i], f_meas[i])
+        volts[i] = v
+        a = i_act[i]
+        ctrl[a] = servo_valve_flow(valves[i], v, force[a])
+
+
+@njit
+def dbf_measure(loading, values, n: int) -> None:
+    """LVDTs, load cells (the interface forces) and damper channels after step ``n``.
+
+    Parameters
+    ----------
+    loading : tuple
+        ``DBFLoading.kernel`` (the specimen sensed).
+    values : ndarray
+        The DAQ channels of step ``n`` (``SensorArray.read(n + 1)``).
+    n : int
+        The step.
+    """
+    x_meas, f_meas = loading[5], loading[6]
+    i_lvdt, i_lc, interface = loading[15], loading[16], loading[17]
+    for i in range(3):
+        x_meas[i] = values[i_lvdt[i]]
+        f_meas[i] = values[i_lc[i]]
+    damper_channels_measure(loading[3], n)
+    for i in range(3):
+        interface[i] = f_meas[i]
+
+
+@njit
+def dbf_record(loading, cols, row) -> None:
+    """Targets, commands, measurements, actuator states and damper channels into ``row``.
+
+    Parameters
+    ----------
+    loading : tuple
+        ``DBFLoading.kernel``.
+    cols : ndarray of int
+        The record columns of ``DBFLoading.columns()``.
+    row : ndarray
+        The record row of the step.
+    """
+    targets, x_meas, f_meas, u_cmd, volts = loading[4], loading[5], loading[6], loading[7], loading[8]
+    i_act, force, length, velocity = loading[11], loading[13], loading[18], loading[19]
+    j = 0
+    for i in range(3):
+        a = i_act[i]
+        row[cols[j]] = targets[i]
+        row[cols[j + 1]] = u_cmd[i]
+        row[cols[j + 2]] = x_meas[i]
+        row[cols[j + 3]] = f_meas[i]
+        row[cols[j + 4]] = volts[i]
+        row[cols[j + 5]] = length[a]
+        row[cols[j + 6]] = velocity[a]
+        row[cols[j + 7]] = force[a]
+        j += 8
+    damper_channels_record(loading[3], cols, j, row)
