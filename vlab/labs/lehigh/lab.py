@@ -5,6 +5,8 @@ One class serving both cases (lehigh-3story, lehigh-9story) through the lab prot
 
 from __future__ import annotations
 
+import functools
+
 import mujoco
 import numpy as np
 
@@ -29,8 +31,8 @@ from .parameters import (ACTUATORS, CASE1_C, CASE1_K, CASE1_MASS, CASE2_DAMPING,
 from .loading import DBFLoading, IdealDBFLoading
 from .structure import WholeStructure, _chain, frame_storey_stiffness, simulate_reference
 from .compensation import _configure_compensators, mimo_plant
-from .commissioning import (_hardware_items, _identification, _regulator, _servo_identification,
-                            identification_damper_command)
+from .commissioning import (_hardware_items, _identification, _params_of, _regulator,
+                            _servo_identification, identification_damper_command)
 from .analysis import evaluation_criteria
 
 
@@ -94,16 +96,20 @@ class LehighLab:
         the joint-space mass, and the joints' and fixed tendons' springs and
         dampers), so that an edit of the file changes the reference with the
         physical half. For the shipped file it equals :meth:`dbf_matrices` to
-        rounding (tests).
+        rounding (tests). Cached per hardware (the parameters and the file's
+        content, as the commissioning is): a run's outputs and its reference
+        ask for it twice, and building the specimen diffs two MJCF models.
 
         Parameters
         ----------
         p : ParamSet
+
+        Returns
+        -------
+        M, C, K : ndarray
+            Read-only.
         """
-        model = self.build_physical(p, ideal=True).compile()
-        joints = ([f"floor{i}" for i in range(1, N_DBF_FLOORS + 1)]
-                  + [f"brace{fl}" for fl in self.case.damper_floors])
-        return linearise(model, joints)
+        return _specimen_matrices(self, _hardware_items(self, p))
 
     def brace_stiffness(self, p: ParamSet) -> np.ndarray:
         """Bracing stiffness of each damper's bracing, N/m."""
@@ -478,6 +484,17 @@ class LehighLab:
                       compensators=comps, default_compensator="mimo-model-based",
                       default_motion=EL_CENTRO_STANDIN, default_pga_g=0.3, module=module,
                       mimo_channels=ACTUATORS)
+
+
+@functools.lru_cache(maxsize=8)
+def _specimen_matrices(lab: LehighLab, items: tuple):
+    model = lab.build_physical(_params_of(lab, items), ideal=True).compile()
+    joints = ([f"floor{i}" for i in range(1, N_DBF_FLOORS + 1)]
+              + [f"brace{fl}" for fl in lab.case.damper_floors])
+    out = linearise(model, joints)
+    for a in out:
+        a.setflags(write=False)
+    return out
 
 
 LEHIGH_3STORY = LehighLab(CASE_3STORY)
