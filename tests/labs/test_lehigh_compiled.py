@@ -37,6 +37,12 @@ def test_the_other_damper_laws_compiled_equal_plain(monkeypatch, law):
     assert_same_run(compiled, plain)
 
 
+def test_the_ideal_loading_system_compiled_equals_plain(monkeypatch):
+    compiled, plain = run_both(monkeypatch, "lehigh-3story", seed=1, duration=0.5, ideal=True)
+    assert compiled.report["timing"]["compiled_steps"] == compiled.record.n
+    assert_same_run(compiled, plain)
+
+
 def test_a_siso_compensator_runs_the_plain_loop():
     from vlab.rehearsal import rehearse
     r = rehearse("lehigh-3story", seed=1, duration=0.2, compensator="polynomial")

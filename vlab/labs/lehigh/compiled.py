@@ -7,7 +7,8 @@ order and the substructure's integrator is one of vlab's; any other
 configuration (a SISO compensator, a user's MIMO controller) runs the plain
 loop (:func:`block` returns None). The damper law (passive, clipped-optimal
 or overdriven clipped-optimal), the MR dampers and the frame's physics
-substeps are always compiled.
+substeps are always compiled. The ideal loading system (:class:`~.loading.IdealDBFLoading`,
+floors on a prescribed path, no actuators) has its own block, :func:`ideal_steps`.
 """
 
 from __future__ import annotations
@@ -25,7 +26,8 @@ from vlab.loading.interlocks import actuators_within, drifts_within
 from vlab.loading.sensors import sensors_read
 from vlab.watchdogs import watchdogs_kernel, watchdogs_step
 
-from .kernels import dbf_drive_dampers, dbf_drive_servos, dbf_measure, dbf_record
+from .kernels import (dbf_drive_dampers, dbf_drive_servos, dbf_measure, dbf_record, ideal_drive,
+                      ideal_measure, ideal_record)
 from .specimen import damper_specimen_advance, damper_specimen_sense
 
 
@@ -91,6 +93,57 @@ def steps(start, stop, frame, partition, pcols, loading, lcols, controller, actu
         qpos[n, :] = data_qpos
         if not (actuators_within(actuators) and drifts_within(drifts)):
             return n + 1, STEP_LIMIT
+        if not math.isfinite(targets[0] + targets[-1] + interface[0] + interface[-1]):
+            return n + 1, STEP_NONFINITE
+        if not watchdogs_step(watchdogs, n):
+            return n + 1, STEP_WATCHDOG
+    return stop, STEP_OK
+
+
+def ideal_block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
+    """``run(start, stop) -> (n_done, status)`` for :class:`~.loading.IdealDBFLoading`, or None.
+
+    Parameters
+    ----------
+    loading : IdealDBFLoading
+    partition : MultiActuatorPartition
+    rows : ndarray
+        The record's data.
+    qpos : ndarray
+        The loop's joint-position history.
+    watchdogs : vlab.watchdogs.Watchdogs or None
+    """
+    wd = watchdogs_kernel(watchdogs)
+    if wd is None or type(partition) is not MultiActuatorPartition:
+        return None
+    frame, pk, lk = loading.specimen.frame_kernel, partition.kernel, loading.kernel
+    pcols, lcols = partition._cols, loading._cols
+    targets = np.zeros(len(partition.channels))
+
+    def run(start: int, stop: int) -> tuple[int, int]:
+        return ideal_steps(start, stop, frame, pk, pcols, lk, lcols, wd, targets, rows, qpos)
+    return run
+
+
+@njit
+def ideal_steps(start, stop, frame, partition, pcols, loading, lcols, watchdogs, targets, rows,
+                qpos):
+    """Steps ``start … stop − 1`` with the ideal loading system; ``(n_done, status)``."""
+    sensors, interface = loading[9], loading[13]
+    data_qpos = frame[4]
+    for n in range(start, stop):
+        multi_partition_propose(partition, targets)                  # 2–3 targets
+        ideal_drive(loading, n, targets)                             # 4–5 damper law, floor path
+        if not damper_specimen_advance(frame):                       # 6 physics
+            return n, STEP_DIVERGED
+        damper_specimen_sense(frame)                                 # 7 sensors
+        sensors_read(sensors, n + 1)
+        ideal_measure(loading, n)
+        multi_partition_commit(partition, n, interface)              # 8 commit
+        row = rows[n]                                                # 9 record (no interlocks)
+        multi_partition_record(partition, pcols, n, row)
+        ideal_record(loading, lcols, row)
+        qpos[n, :] = data_qpos
         if not math.isfinite(targets[0] + targets[-1] + interface[0] + interface[-1]):
             return n + 1, STEP_NONFINITE
         if not watchdogs_step(watchdogs, n):

@@ -169,3 +169,68 @@ def dbf_record(loading, cols, row) -> None:
         row[cols[j + 7]] = force[a]
         j += 8
     damper_channels_record(loading[3], cols, j, row)
+
+
+@njit
+def ideal_drive(loading, n: int, targets) -> None:
+    """The ideal loading system's drive: the damper law, then the floors' path for step ``n``.
+
+    Parameters
+    ----------
+    loading : tuple
+        ``IdealDBFLoading.kernel`` (its first four entries as ``DBFLoading.kernel``'s).
+    n : int
+        The step.
+    targets : ndarray
+        The partition's targets (the floors' displacements at the end of the step), m.
+    """
+    dbf_drive_dampers(loading, n)
+    held, x, v, v_pred, path = loading[4], loading[5], loading[6], loading[7], loading[8]
+    for i in range(held.size):
+        held[i] = targets[i]
+        path[0, i] = x[i]
+        path[1, i] = v[i]
+        path[2, i] = targets[i]
+        path[3, i] = v_pred[i]
+
+
+@njit
+def ideal_measure(loading, n: int) -> None:
+    """The exact forces holding the floors on their path, and the damper channels, after step ``n``.
+
+    Parameters
+    ----------
+    loading : tuple
+        ``IdealDBFLoading.kernel`` (the specimen sensed).
+    n : int
+        The step.
+    """
+    floors, passive, applied, interface = loading[10], loading[11], loading[12], loading[13]
+    for i in range(floors.size):
+        dof = floors[i]
+        interface[i] = -(passive[dof] + applied[dof])
+    damper_channels_measure(loading[3], n)
+
+
+@njit
+def ideal_record(loading, cols, row) -> None:
+    """Targets (= commands), floor positions, holding forces and damper channels into ``row``.
+
+    Parameters
+    ----------
+    loading : tuple
+        ``IdealDBFLoading.kernel``.
+    cols : ndarray of int
+        The record columns of ``IdealDBFLoading.columns()``.
+    row : ndarray
+        The record row of the step.
+    """
+    targets, floors, interface, qpos = loading[4], loading[10], loading[13], loading[14]
+    j = 0
+    for i in range(floors.size):
+        row[cols[j]] = targets[i]
+        row[cols[j + 1]] = targets[i]
+        row[cols[j + 2]] = qpos[floors[i]]
+        row[cols[j + 3]] = interface[i]
+        j += 4
+    damper_channels_record(loading[3], cols, j, row)

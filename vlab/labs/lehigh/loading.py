@@ -15,8 +15,9 @@ from vlab.loading.sensors import SensorArray
 from vlab.loading.servo import TableServo, TableServoSettings
 from vlab.params import ParamSet
 
-from .kernels import (damper_channels_command, damper_channels_measure, damper_channels_record,
-                      dbf_drive_dampers, dbf_drive_servos, dbf_measure, dbf_record)
+from .kernels import (damper_channels_command, damper_channels_measure, dbf_drive_dampers,
+                      dbf_drive_servos, dbf_measure, dbf_record, ideal_drive, ideal_measure,
+                      ideal_record)
 from .parameters import ACTUATORS, N_DBF_FLOORS
 from .specimen import DamperSpecimen, _make_specimen
 
@@ -54,10 +55,6 @@ class _DamperChannels:
     def measure(self, n: int) -> None:
         """Damper load cells and current monitors at the end of step ``n``."""
         damper_channels_measure(self.kernel, n)
-
-    def record(self, cols: np.ndarray, j: int, row: np.ndarray) -> int:
-        """The damper channels into ``row`` from column ``cols[j]`` on; return the next ``j``."""
-        return damper_channels_record(self.kernel, cols, j, row)
 
     def columns(self) -> list[str]:
         cols = []
@@ -196,9 +193,13 @@ class IdealDBFLoading:
         self.acc = np.zeros(self.n_floors)
         self.targets = np.zeros(3)
         self.interface = np.zeros(3)
-        self._x0 = np.zeros(3)
-        self._v0 = np.zeros(3)
         self._cols = np.zeros(0, dtype=np.int64)
+        integ, d = self.integ, self.specimen.data
+        #: what the ``ideal_*`` kernels of :mod:`.kernels` take
+        self.kernel = (self.acc, integ.a, ground, self.dampers.kernel, self.targets, integ.x, integ.v,
+                       integ.v_pred, self.specimen.path, self.sensors.kernel,
+                       np.array(self.floors, dtype=np.int64), d.qfrc_passive, d.qfrc_applied,
+                       self.interface, d.qpos)
 
     def columns(self) -> list[str]:
         """Record columns of this loading system."""
@@ -213,36 +214,34 @@ class IdealDBFLoading:
 
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
         """Damper law; the path of the floors from the committed to the predicted state."""
-        integ = self.integ
-        np.add(integ.a[: self.n_floors], self.ground[n], out=self.acc)
-        self.dampers.command(self.acc)
-        self.targets[:] = targets
-        self._x0[:] = integ.x[:3]
-        self._v0[:] = integ.v[:3]
-        self.specimen.set_path(self._x0, self._v0, targets, integ.v_pred[:3])
+        ideal_drive(self.kernel, n, targets)
 
     def measure(self, n: int) -> np.ndarray:
         """Exact forces holding the floors: −(passive + damper) generalised forces on them."""
-        sp = self.specimen
-        sp.sense()
+        self.specimen.sense()
         self.sensors.read(n + 1)
-        d = sp.data
-        for i, dof in enumerate(self.floors):
-            self.interface[i] = -(d.qfrc_passive[dof] + d.qfrc_applied[dof])
-        self.dampers.measure(n)
+        ideal_measure(self.kernel, n)
         return self.interface
 
     def record(self, n: int, row: np.ndarray) -> None:
         """Targets = commands = measurements; damper channels."""
-        c = self._cols
-        j = 0
-        q = self.specimen.data.qpos
-        for i in range(3):
-            for val in (self.targets[i], self.targets[i], q[self.floors[i]], self.interface[i]):
-                row[c[j]] = val
-                j += 1
-        self.dampers.record(c, j, row)
+        ideal_record(self.kernel, self._cols, row)
 
     def check(self, t: float):
         """No limits."""
         return None
+
+    def compiled_steps(self, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
+        """Steps in compiled blocks (:func:`.compiled.ideal_block`), or None for this configuration.
+
+        Parameters
+        ----------
+        partition : MultiActuatorPartition
+        rows : ndarray
+            The record's data.
+        qpos : ndarray
+            The loop's joint-position history.
+        watchdogs : vlab.watchdogs.Watchdogs or None
+        """
+        from .compiled import ideal_block
+        return ideal_block(self, partition, rows, qpos, watchdogs)
