@@ -9,11 +9,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from vlab.devices.damper_control import ControlledStructure
+from vlab.devices.damper_control import ControlledStructure, damper_law_step
 from vlab.devices.damper_frame import linear_frame_substeps
-from vlab.devices.mr_damper import N_STATE
+from vlab.devices.mr_damper import CURRENT, N_STATE, damper_set_command
 from vlab.hybrid.reference import foh_propagators
 from vlab.hybrid.structure import LinearStructure
+from vlab.jit import matvec, njit
 from vlab.params import ParamSet
 
 if TYPE_CHECKING:
@@ -147,11 +148,8 @@ def simulate_reference(lab: LehighLab, p: ParamSet, ground_acc: np.ndarray, dt: 
     out_i = np.zeros((n + 1, nd))
     out_c = np.zeros((n + 1, nd))
     fd = np.zeros(nd)            # damper forces F_d
-    volts = np.zeros(nd)
-    cur = np.zeros(nd)
-    acc_rows = (minv @ np.hstack([-w.K, -w.C]))[:nf]
-    acc_f = (minv @ w.gamma)[:nf]
-    ctrl = np.zeros(nd)
+    acc_rows = np.ascontiguousarray((minv @ np.hstack([-w.K, -w.C]))[:nf])
+    acc_f = np.ascontiguousarray((minv @ w.gamma)[:nf])
     # the dampers' states as rows of one matrix, for the compiled substeps
     states = np.zeros((nd, N_STATE))
     for j, dmp in enumerate(dampers):
@@ -161,22 +159,60 @@ def simulate_reference(lab: LehighLab, p: ParamSet, ground_acc: np.ndarray, dt: 
     phi, g0, g1 = (np.ascontiguousarray(m) for m in (phi, g0, g1))
     work = np.zeros((8, max(2 * ndof, 1 + nd)))
     saved = np.zeros((nd, N_STATE))
-
-    for k in range(n + 1):
-        np.negative(fd, out=ctrl)
-        out_x[k], out_v[k] = z[:ndof], z[ndof:]
-        out_a[k] = acc_rows @ z + acc_f @ ctrl
-        out_f[k] = fd
-        for j, dmp in enumerate(dampers):
-            cur[j] = dmp.current
-        out_i[k] = cur
-        if k == n:
-            break
-        law.step(out_a[k], ctrl, cur, volts)
-        for j, dmp in enumerate(dampers):
-            dmp.set_command(volts[j])
-        out_c[k] = volts
-        linear_frame_substeps(z, phi, g0, g1, sx, sv, states, consts, fd, float(ground_acc[k]),
-                              float(ground_acc[k + 1]), substeps, h, work, saved)
+    scratch = np.zeros((2, nf))
+    signals = np.zeros((3, nd))
+    reference_steps(law.kernel, np.ascontiguousarray(ground_acc, dtype=float), z, phi, g0, g1, sx,
+                    sv, states, consts, fd, substeps, h, work, saved, acc_rows, acc_f, scratch,
+                    signals, out_x, out_v, out_a, out_f, out_i, out_c)
     return {"x": out_x, "v": out_v, "abs_acc": out_a, "damper_force": out_f, "current": out_i,
             "command": out_c}
+
+
+@njit
+def reference_steps(law, ground, z, phi, g0, g1, sx, sv, states, consts, fd, substeps: int,
+                    h: float, work, saved, acc_rows, acc_f, scratch, signals, out_x, out_v, out_a,
+                    out_f, out_i, out_c) -> None:
+    """The loop of :func:`simulate_reference` (a kernel): law, dampers' commands, substeps.
+
+    Parameters
+    ----------
+    law : tuple
+        The damper law's ``kernel`` (:func:`vlab.devices.damper_control.damper_law_step`).
+    ground : ndarray, shape (n + 1,)
+        Ground acceleration at the loop rate, m/s².
+    z, phi, g0, g1, sx, sv, states, consts, fd, substeps, h, work, saved
+        As :func:`vlab.devices.damper_frame.linear_frame_substeps` takes them.
+    acc_rows, acc_f : ndarray
+        Absolute floor accelerations from the state and from the control forces.
+    scratch : ndarray, shape (2, n_floors)
+    signals : ndarray, shape (3, n_dampers)
+        Scratch: control forces, currents, commands.
+    out_x, out_v, out_a, out_f, out_i, out_c : ndarray
+        Filled, one row per sample (:func:`simulate_reference`'s outputs).
+    """
+    n = ground.size - 1
+    ndof = out_x.shape[1]
+    ctrl, cur, volts = signals[0], signals[1], signals[2]
+    acc_z, acc_c = scratch[0], scratch[1]
+    for k in range(n + 1):
+        for j in range(fd.size):
+            ctrl[j] = -fd[j]
+        for i in range(ndof):
+            out_x[k, i] = z[i]
+            out_v[k, i] = z[ndof + i]
+        matvec(acc_rows, z, acc_z)
+        matvec(acc_f, ctrl, acc_c)
+        for i in range(acc_z.size):
+            out_a[k, i] = acc_z[i] + acc_c[i]
+        for j in range(fd.size):
+            out_f[k, j] = fd[j]
+            cur[j] = states[j, CURRENT]
+            out_i[k, j] = cur[j]
+        if k == n:
+            break
+        damper_law_step(law, out_a[k], ctrl, cur, volts)
+        for j in range(fd.size):
+            damper_set_command(states[j], consts[j], volts[j])
+            out_c[k, j] = volts[j]
+        linear_frame_substeps(z, phi, g0, g1, sx, sv, states, consts, fd, ground[k], ground[k + 1],
+                              substeps, h, work, saved)
