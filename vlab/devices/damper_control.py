@@ -45,7 +45,7 @@ from vlab.jit import matvec, njit
 __all__ = ["DAMPER_LAWS", "LQGRegulator", "design_lqg_regulator", "PassiveLaw",
            "ClippedOptimalLaw", "OverdrivenClippedOptimalLaw", "make_damper_law",
            "ControlledStructure", "lqr_band_limited_check", "AccelerationPrefilter",
-           "lqg_regulator_step", "prefilter_step", "damper_law_step"]
+           "lqg_regulator_step", "prefilter_step", "damper_law_step", "clipped_commands"]
 
 #: Names accepted by ``damper.control``.
 DAMPER_LAWS = ("passive-on", "clipped-optimal", "overdriven-clipped-optimal", "passive-off")
@@ -197,7 +197,29 @@ def damper_law_step(law, acc_abs, force, current, out) -> None:
         return
     prefilter_step(prefilter, acc_abs)
     lqg_regulator_step(regulator, prefilter[3], force)
-    fc = regulator[12]
+    clipped_commands(kind, c, regulator[12], force, current, out)
+
+
+@njit
+def clipped_commands(kind: int, c, desired, force, current, out) -> None:
+    """The clipped-optimal decision (a kernel): commands, V, from the desired and measured forces.
+
+    Parameters
+    ----------
+    kind : int
+        Clipped-optimal (1) or overdriven clipped-optimal (2).
+    c : ndarray
+        ``[v_max]``, or ``[v_max, v_overdrive, v_backdrive, i_up, i_down]`` (V, A).
+    desired : ndarray
+        Desired control forces ``f_c``, N.
+    force : ndarray
+        Measured control forces, N.
+    current : ndarray
+        Measured coil currents, A.
+    out : ndarray
+        Filled with one command per damper, V.
+    """
+    fc = desired
     if kind == _CLIPPED:
         v_max = c[0]
         for j in range(out.shape[0]):
@@ -483,14 +505,18 @@ class ClippedOptimalLaw:
         self.regulator = regulator
         self.v_max = float(v_max)
         self.prefilter = prefilter
-        #: what :func:`damper_law_step` takes (the settings fixed at construction)
-        self.kernel = (_CLIPPED, np.array([self.v_max])) + self._filters()
+        self._kind = _CLIPPED
+        self._c = np.array([self.v_max])      # the decision's settings, fixed at construction
 
-    def _filters(self) -> tuple:
-        """The prefilter's kernel (a pass-through one without a prefilter) and the regulator's."""
+    @property
+    def kernel(self):
+        """What :func:`damper_law_step` takes; None when the regulator is not an :class:`LQGRegulator`."""
+        reg = self.regulator
+        if not isinstance(reg, LQGRegulator):
+            return None
         pre = (self.prefilter.kernel if self.prefilter is not None
-               else _inert_prefilter(self.regulator.cy.shape[0]))
-        return pre, self.regulator.kernel
+               else _inert_prefilter(reg.cy.shape[0]))
+        return (self._kind, self._c, pre, reg.kernel)
 
     def reset(self) -> None:
         """Regulator (and prefilter) at rest."""
@@ -510,7 +536,10 @@ class ClippedOptimalLaw:
 
     def step(self, acc_abs, force, current, out: np.ndarray) -> np.ndarray:
         """Commands (V) from the measured accelerations (m/s²), forces (N), currents (A)."""
-        damper_law_step(self.kernel, acc_abs, force, current, out)
+        if self.prefilter is not None:
+            acc_abs = self.prefilter.step(acc_abs)
+        fc = self.regulator.step(acc_abs, force)
+        clipped_commands(self._kind, self._c, fc, force, current, out)
         return out
 
 
@@ -565,21 +594,15 @@ class OverdrivenClippedOptimalLaw(ClippedOptimalLaw):
         self.i_on = float(i_on)
         self.on_fraction = float(on_fraction)
         self.off_fraction = float(off_fraction)
-        c = np.array([self.v_max, self.v_overdrive, self.v_backdrive,
-                      self.on_fraction * self.i_on, self.off_fraction * self.i_on])
-        self.kernel = (_OVERDRIVEN, c) + self._filters()
+        self._kind = _OVERDRIVEN
+        self._c = np.array([self.v_max, self.v_overdrive, self.v_backdrive,
+                            self.on_fraction * self.i_on, self.off_fraction * self.i_on])
 
     def copy(self) -> "OverdrivenClippedOptimalLaw":
         """An independent law with the same regulator design."""
         return type(self)(self.regulator.copy(), self.v_max, self.v_overdrive, self.v_backdrive,
                           self.i_on, self.on_fraction, self.off_fraction,
                           None if self.prefilter is None else self.prefilter.copy())
-
-    def step(self, acc_abs, force, current, out: np.ndarray) -> np.ndarray:
-        """Commands (V) from the measured accelerations (m/s²), forces (N), currents (A)."""
-        damper_law_step(self.kernel, acc_abs, force, current, out)
-        return out
-
 
 def make_damper_law(name: str, regulator: LQGRegulator | None, v_max: float,
                     v_overdrive: float = 7.5, v_backdrive: float = -7.5,

@@ -27,8 +27,21 @@ def damper_channels_command(dampers, acc_abs) -> None:
     acc_abs : ndarray
         Absolute floor accelerations the law sees, m/s².
     """
-    law, states, consts, _fm, control_force, current_meas, volts = dampers[:7]
+    law, _states, _consts, _fm, control_force, current_meas, volts = dampers[:7]
     damper_law_step(law, acc_abs, control_force, current_meas, volts)
+    damper_channels_hold(dampers)
+
+
+@njit
+def damper_channels_hold(dampers) -> None:
+    """Hold the law's commands (``volts``) on the dampers' current drivers.
+
+    Parameters
+    ----------
+    dampers : tuple
+        ``_DamperChannels.kernel``.
+    """
+    states, consts, volts = dampers[1], dampers[2], dampers[6]
     for j in range(volts.size):
         damper_set_command(states[j], consts[j], volts[j])
 
@@ -83,21 +96,35 @@ def damper_channels_record(dampers, cols, j: int, row) -> int:
 
 
 @njit
+def dbf_floor_accelerations(loading, n: int) -> None:
+    """The computed absolute floor accelerations the damper law sees at step ``n`` (``acc``).
+
+    Parameters
+    ----------
+    loading : tuple
+        ``DBFLoading.kernel`` or ``IdealDBFLoading.kernel`` (the same first four entries).
+    n : int
+        The step.
+    """
+    acc, a, ground = loading[0], loading[1], loading[2]
+    ug = ground[n]
+    for i in range(acc.size):
+        acc[i] = a[i] + ug
+
+
+@njit
 def dbf_drive_dampers(loading, n: int) -> None:
     """The computed absolute floor accelerations of step ``n``; the damper law on them.
 
     Parameters
     ----------
     loading : tuple
-        ``DBFLoading.kernel``.
+        ``DBFLoading.kernel`` or ``IdealDBFLoading.kernel``.
     n : int
         The step.
     """
-    acc, a, ground, dampers = loading[0], loading[1], loading[2], loading[3]
-    ug = ground[n]
-    for i in range(acc.size):
-        acc[i] = a[i] + ug
-    damper_channels_command(dampers, acc)
+    dbf_floor_accelerations(loading, n)
+    damper_channels_command(loading[3], loading[0])
 
 
 @njit
@@ -185,6 +212,20 @@ def ideal_drive(loading, n: int, targets) -> None:
         The partition's targets (the floors' displacements at the end of the step), m.
     """
     dbf_drive_dampers(loading, n)
+    ideal_path(loading, targets)
+
+
+@njit
+def ideal_path(loading, targets) -> None:
+    """The floors' path over the step: from the committed state to the targets and predicted velocities.
+
+    Parameters
+    ----------
+    loading : tuple
+        ``IdealDBFLoading.kernel``.
+    targets : ndarray
+        The partition's targets, m.
+    """
     held, x, v, v_pred, path = loading[4], loading[5], loading[6], loading[7], loading[8]
     for i in range(held.size):
         held[i] = targets[i]

@@ -15,8 +15,8 @@ from vlab.loading.sensors import SensorArray
 from vlab.loading.servo import TableServo, TableServoSettings
 from vlab.params import ParamSet
 
-from .kernels import (damper_channels_command, damper_channels_measure, dbf_drive_dampers,
-                      dbf_drive_servos, dbf_measure, dbf_record, ideal_drive, ideal_measure,
+from .kernels import (damper_channels_hold, damper_channels_measure, dbf_drive_servos,
+                      dbf_floor_accelerations, dbf_measure, dbf_record, ideal_measure, ideal_path,
                       ideal_record)
 from .parameters import ACTUATORS, N_DBF_FLOORS
 from .specimen import DamperSpecimen, _make_specimen
@@ -50,7 +50,8 @@ class _DamperChannels:
 
     def command(self, acc_abs: np.ndarray) -> None:
         """Run the law on the last measurements; hold the commands on the drivers."""
-        damper_channels_command(self.kernel, acc_abs)
+        self.law.step(acc_abs, self.control_force, self.current_meas, self.volts)
+        damper_channels_hold(self.kernel)
 
     def measure(self, n: int) -> None:
         """Damper load cells and current monitors at the end of step ``n``."""
@@ -133,7 +134,8 @@ class DBFLoading:
 
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
         """Damper law, actuator control, servo-loops, valves."""
-        dbf_drive_dampers(self.kernel, n)
+        dbf_floor_accelerations(self.kernel, n)
+        self.dampers.command(self.acc)
         self.targets[:] = targets
         self.controller.step(t, targets, self.x_meas, self.u_cmd)
         dbf_drive_servos(self.kernel)
@@ -214,7 +216,9 @@ class IdealDBFLoading:
 
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
         """Damper law; the path of the floors from the committed to the predicted state."""
-        ideal_drive(self.kernel, n, targets)
+        dbf_floor_accelerations(self.kernel, n)
+        self.dampers.command(self.acc)
+        ideal_path(self.kernel, targets)
 
     def measure(self, n: int) -> np.ndarray:
         """Exact forces holding the floors: −(passive + damper) generalised forces on them."""

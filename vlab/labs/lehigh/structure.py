@@ -12,6 +12,7 @@ import numpy as np
 from vlab.devices.damper_control import ControlledStructure, damper_law_step
 from vlab.devices.damper_frame import linear_frame_substeps
 from vlab.devices.mr_damper import CURRENT, N_STATE, damper_set_command
+from vlab.errors import InputError
 from vlab.hybrid.reference import foh_propagators
 from vlab.hybrid.structure import LinearStructure
 from vlab.jit import matvec, njit
@@ -161,7 +162,10 @@ def simulate_reference(lab: LehighLab, p: ParamSet, ground_acc: np.ndarray, dt: 
     saved = np.zeros((nd, N_STATE))
     scratch = np.zeros((2, nf))
     signals = np.zeros((3, nd))
-    reference_steps(law.kernel, np.ascontiguousarray(ground_acc, dtype=float), z, phi, g0, g1, sx,
+    kernel = law.kernel
+    if kernel is None:
+        raise InputError(f"damper law {law.name!r}: the reference needs vlab's LQG regulator in it")
+    reference_steps(kernel, np.ascontiguousarray(ground_acc, dtype=float), z, phi, g0, g1, sx,
                     sv, states, consts, fd, substeps, h, work, saved, acc_rows, acc_f, scratch,
                     signals, out_x, out_v, out_a, out_f, out_i, out_c)
     return {"x": out_x, "v": out_v, "abs_acc": out_a, "damper_force": out_f, "current": out_i,
