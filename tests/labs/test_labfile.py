@@ -14,6 +14,7 @@ from vlab.labfile import init_lab, load_lab_file
 from vlab.rehearsal import rehearse
 
 import reports_baseline as rb
+from test_reports_unchanged import _compare
 
 FIXTURE = json.loads(rb.FIXTURE.read_text())["cases"]
 
@@ -43,8 +44,10 @@ def test_lab_file_rehearses_as_the_preset_realistic(tmp_path):
     paths = init_lab("jhu-4story", tmp_path / "jhu")
     got = json.loads(json.dumps(rb.run_case(str(paths[0]), False)))
     want = FIXTURE["jhu-4story"]
+    errors: list = []
     for key in ("tracking", "accuracy", "peaks", "force_loop"):
-        assert got[key] == want[key]
+        _compare(key, want[key], got[key], errors)
+    assert not errors, errors
 
 
 def _exact_linear(M, C, K, iota, ground, dt):
