@@ -67,8 +67,11 @@ class Record:
 
 class WritesColumns:
     """Mixin of the loop's partitions and loading systems: ``columns()`` names what the
-    object records; :meth:`bind` looks their indices up once, into ``self._cols``, so that
-    the per-step ``record(n, row)`` writes by integer index."""
+    object records; :meth:`bind` looks their indices up once, into ``self._cols`` (a list)
+    and ``self._record_columns`` (an int array, for kernels), so that the per-step
+    ``record(n, row)`` writes by integer index."""
+
+    _record_columns = np.zeros(0, dtype=np.int64)
 
     def columns(self) -> list[str]:
         """Names of the record columns this object writes."""
@@ -77,3 +80,4 @@ class WritesColumns:
     def bind(self, record: Record) -> None:
         """Look up the record's column indices once (outside the loop)."""
         self._cols = [record.col(c) for c in self.columns()]
+        self._record_columns = np.array(self._cols, dtype=np.int64)

@@ -43,10 +43,39 @@ from vlab.controllers.user import ControllerError
 from vlab.interrupt import STOP
 from vlab.record import Record
 from vlab.specimen import DivergenceError, Specimen
-from vlab.watchdogs import CHECK_EVERY
+from vlab.jit import njit
+from vlab.watchdogs import CHECK_EVERY, watchdogs_step
 
 #: what a block of compiled steps returns besides the steps done (:meth:`LoadingSystem.compiled_steps`)
 STEP_OK, STEP_LIMIT, STEP_NONFINITE, STEP_DIVERGED, STEP_WATCHDOG = 0, 1, 2, 3, 4
+@njit
+def end_of_step(n: int, within_limits: bool, targets, interface, watchdogs) -> int:
+    """How compiled step ``n`` ends: :data:`STEP_OK` (go on) or why the test stops.
+
+    The checks of the plain loop after a recorded step, in its order: the
+    interlocks (``within_limits``, the lab's kernels), a non-finite target or
+    measurement, the watchdogs (:func:`vlab.watchdogs.watchdogs_step`).
+
+    Parameters
+    ----------
+    n : int
+        The step just recorded.
+    within_limits : bool
+        Every interlock of the lab satisfied.
+    targets, interface : ndarray
+        The step's targets and interface measurements.
+    watchdogs : tuple
+        :func:`vlab.watchdogs.watchdogs_kernel`.
+    """
+    if not within_limits:
+        return STEP_LIMIT
+    if not math.isfinite(targets[0] + targets[-1] + interface[0] + interface[-1]):
+        return STEP_NONFINITE
+    if not watchdogs_step(watchdogs, n):
+        return STEP_WATCHDOG
+    return STEP_OK
+
+
 #: use a loading system's compiled steps when it offers them (``VLAB_COMPILED_STEPS=0``: never;
 #: tests switch it to compare the two paths)
 COMPILED_STEPS = os.environ.get("VLAB_COMPILED_STEPS", "1").strip().lower() not in ("0", "false", "no", "off")

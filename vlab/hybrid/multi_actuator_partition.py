@@ -31,6 +31,7 @@ from vlab.errors import InputError
 from vlab.hybrid.integrators import Integrator, integrator_commit, integrator_predict
 from vlab.hybrid.structure import LinearStructure
 from vlab.jit import njit
+from vlab.record import WritesColumns
 
 __all__ = ["MultiActuatorPartition", "multi_partition_propose", "multi_partition_commit",
            "multi_partition_record"]
@@ -104,7 +105,7 @@ def multi_partition_record(partition, cols, n: int, row) -> None:
         row[cols[j + k]] = interface_force[k]
 
 
-class MultiActuatorPartition:
+class MultiActuatorPartition(WritesColumns):
     """Computed structure, several displacement-controlled actuators, measured forces back.
 
     Parameters
@@ -149,7 +150,6 @@ class MultiActuatorPartition:
         self._load = np.zeros(n)
         self.interface_force = np.zeros(self.iface.size)
         self.integrator.reset()
-        self._cols = np.zeros(0, dtype=np.int64)
         integ = self.integrator
         if not isinstance(integ, Integrator):
             raise InputError(f"integrator {integ!r}: expected one of vlab.hybrid.integrators")
@@ -167,10 +167,6 @@ class MultiActuatorPartition:
         cols += [f"{ch}.interface_force" for ch in self.channels]
         return cols
 
-    def bind(self, record) -> None:
-        """Look up the record's column indices once."""
-        self._cols = np.array([record.col(c) for c in self.columns()], dtype=np.int64)
-
     def propose(self, n: int, targets: np.ndarray) -> None:
         """Interface displacements at the end of step ``n`` from the explicit prediction."""
         multi_partition_propose(self.kernel, targets)
@@ -181,4 +177,4 @@ class MultiActuatorPartition:
 
     def record(self, n: int, row: np.ndarray) -> None:
         """Ground motion, computed floors, interface forces."""
-        multi_partition_record(self.kernel, self._cols, n, row)
+        multi_partition_record(self.kernel, self._record_columns, n, row)

@@ -56,7 +56,6 @@ class ForceBasedPartition(WritesColumns):
         self.signals = np.zeros(2)       # base acceleration (m/s²), force target (N)
         self.integrator.reset()
         self._cols: list[int] = []
-        self._record_columns = np.zeros(0, dtype=np.int64)
         #: what the kernels below take
         self.kernel = (integrator.kernel, np.array([self.k, self.c]), self._minus_m_iota,
                        self._load, ground_acc, self.signals, integrator.x, integrator.a)
@@ -64,11 +63,6 @@ class ForceBasedPartition(WritesColumns):
     base_acc = property(lambda self: float(self.signals[0]),
                         doc="Measured absolute acceleration of the interface floor, m/s².")
     force_target = property(lambda self: float(self.signals[1]), doc="Interface force target, N.")
-
-    def bind(self, record) -> None:
-        """Look up the record's columns once (:class:`~vlab.record.WritesColumns`)."""
-        super().bind(record)
-        self._record_columns = np.array(self._cols, dtype=np.int64)
 
     def columns(self) -> list[str]:
         """Record columns this partition writes."""

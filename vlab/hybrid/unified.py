@@ -737,7 +737,6 @@ class UnifiedPartition(WritesColumns):
                        b_krow, b_crow, base_load_vec, self._base_load, base_iota,
                        base_integrator.kernel if base is not None else no_integrator)
         self._cols: list[int] = []
-        self._record_columns = np.zeros(0, dtype=np.int64)
 
     rel_acc = property(lambda self: float(self._signals[_REL_ACC]),
                        doc="Measured relative acceleration of the specimen's floor, m/s².")
@@ -777,16 +776,6 @@ class UnifiedPartition(WritesColumns):
         for f in top:
             cols += [f"top.floor{f}.rel_disp", f"top.floor{f}.rel_acc"]
         return cols
-
-    def bind(self, record) -> None:
-        """Look up the record's columns once (:class:`~vlab.record.WritesColumns`).
-
-        Parameters
-        ----------
-        record : vlab.record.Record
-        """
-        super().bind(record)
-        self._record_columns = np.array(self._cols, dtype=np.int64)
 
     # --- the loop (the arithmetic is in the kernels below) ---------------------------------
     def propose(self, n: int, targets: np.ndarray) -> None:

@@ -10,19 +10,17 @@ controller — runs the plain loop (:func:`block` returns None).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from vlab.controllers.feedforward_error import FeedforwardError, feedforward_error_step
 from vlab.hybrid.displacement_partition import (DisplacementPartition, displacement_commit,
                                                 displacement_propose, displacement_record)
 from vlab.hybrid.integrators import Integrator
-from vlab.hybrid.loop import STEP_DIVERGED, STEP_LIMIT, STEP_NONFINITE, STEP_OK, STEP_WATCHDOG
+from vlab.hybrid.loop import STEP_DIVERGED, STEP_OK, end_of_step
 from vlab.jit import njit
 from vlab.loading.interlocks import actuators_within
 from vlab.specimen import advance_kernel
-from vlab.watchdogs import watchdogs_kernel, watchdogs_step
+from vlab.watchdogs import watchdogs_kernel
 
 from .kernels import ideal_drive, ideal_measure, ideal_record, rig_drive, table_measure, table_record
 
@@ -91,12 +89,9 @@ def steps(start, stop, partition, pcols, compensator, rig, channels, signals, lc
         displacement_record(partition, pcols, n, row)
         table_record(rig, channels, signals, lcols, row)
         qpos[n, :] = data_qpos
-        if not actuators_within(interlocks):
-            return n + 1, STEP_LIMIT
-        if not math.isfinite(targets[0] + targets[-1] + interface[0] + interface[-1]):
-            return n + 1, STEP_NONFINITE
-        if not watchdogs_step(watchdogs, n):
-            return n + 1, STEP_WATCHDOG
+        status = end_of_step(n, actuators_within(interlocks), targets, interface, watchdogs)
+        if status != STEP_OK:
+            return n + 1, status
     return stop, STEP_OK
 
 
@@ -144,8 +139,7 @@ def ideal_steps(start, stop, partition, pcols, ideal, lcols, interface, watchdog
         displacement_record(partition, pcols, n, row)
         ideal_record(ideal, lcols, row)
         qpos[n, :] = data_qpos
-        if not math.isfinite(targets[0] + targets[-1] + interface[0] + interface[-1]):
-            return n + 1, STEP_NONFINITE
-        if not watchdogs_step(watchdogs, n):
-            return n + 1, STEP_WATCHDOG
+        status = end_of_step(n, True, targets, interface, watchdogs)
+        if status != STEP_OK:
+            return n + 1, status
     return stop, STEP_OK

@@ -232,7 +232,6 @@ class TableLoading(WritesColumns):
         #: the table target and command of the last step, m
         self.signals = np.zeros(2)
         self._cols: list[int] = []
-        self._record_columns = np.zeros(0, dtype=np.int64)
 
     target = property(lambda self: float(self.signals[0]), doc="The last table target, m.")
     command = property(lambda self: float(self.signals[1]), doc="The last table command, m.")
@@ -290,16 +289,6 @@ class TableLoading(WritesColumns):
             The record's row of the step.
         """
         table_record(self.rig.kernel, self.channels, self.signals, self._record_columns, row)
-
-    def bind(self, record) -> None:
-        """Look up the record's columns once (:class:`~vlab.record.WritesColumns`).
-
-        Parameters
-        ----------
-        record : vlab.record.Record
-        """
-        super().bind(record)
-        self._record_columns = np.array(self._cols, dtype=np.int64)
 
     def compiled_steps(self, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
         """Compiled blocks of steps (:mod:`.compiled`), or None for a configuration without kernels.
@@ -368,7 +357,6 @@ class IdealTableLoading(WritesColumns):
         #: the table target (m), the imposed acceleration's mean over the step and end value (m/s²)
         self.signals = np.zeros(3)
         self._cols: list[int] = []
-        self._record_columns = np.zeros(0, dtype=np.int64)
         #: what the kernels of :mod:`.kernels` take (:func:`.kernels.ideal_drive`)
         self.kernel = (partition.kernel, self.sensors.kernel, self.specimen.kernel, self.gravity,
                        disableflags_view(self.specimen.model), _NO_SENSORS,
@@ -425,16 +413,6 @@ class IdealTableLoading(WritesColumns):
             The record's row of the step.
         """
         ideal_record(self.kernel, self._record_columns, row)
-
-    def bind(self, record) -> None:
-        """Look up the record's columns once (:class:`~vlab.record.WritesColumns`).
-
-        Parameters
-        ----------
-        record : vlab.record.Record
-        """
-        super().bind(record)
-        self._record_columns = np.array(self._cols, dtype=np.int64)
 
     def compiled_steps(self, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
         """Compiled blocks of steps (:mod:`.compiled`), or None for a configuration without kernels.

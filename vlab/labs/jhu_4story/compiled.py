@@ -8,20 +8,18 @@ returns None).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from vlab.controllers.base import Compensator
 from vlab.controllers.force_control import PseudoInverseFeedforward
 from vlab.controllers.linear import DigitalFilter, filter_step
-from vlab.hybrid.loop import STEP_DIVERGED, STEP_LIMIT, STEP_NONFINITE, STEP_OK, STEP_WATCHDOG
+from vlab.hybrid.loop import STEP_DIVERGED, STEP_OK, end_of_step
 from vlab.hybrid.partition import (ForceBasedPartition, force_partition_commit,
                                    force_partition_record, force_partition_step)
 from vlab.jit import njit
 from vlab.loading.interlocks import actuators_within
 from vlab.specimen import advance_kernel, advance_sensed_kernel, sense_kernel
-from vlab.watchdogs import watchdogs_kernel, watchdogs_step
+from vlab.watchdogs import watchdogs_kernel
 
 from .kernels import drive_valves, measure_interface, record_row
 
@@ -85,10 +83,7 @@ def steps(start, stop, specimen, partition, pcols, loading, lcols, compensator, 
         force_partition_record(partition, pcols, n, row)
         record_row(loading, lcols, n, row)
         qpos[n, :] = data_qpos
-        if not actuators_within(interlocks):
-            return n + 1, STEP_LIMIT
-        if not math.isfinite(targets[0] + targets[-1] + interface[0] + interface[-1]):
-            return n + 1, STEP_NONFINITE
-        if not watchdogs_step(watchdogs, n):
-            return n + 1, STEP_WATCHDOG
+        status = end_of_step(n, actuators_within(interlocks), targets, interface, watchdogs)
+        if status != STEP_OK:
+            return n + 1, status
     return stop, STEP_OK

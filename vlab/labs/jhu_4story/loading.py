@@ -119,11 +119,6 @@ class TableForceLoading(WritesColumns):
         """Targets, commands, measurements and actuator states of step ``n``."""
         record_row(self.kernel, self._record_columns, n, row)
 
-    def bind(self, record) -> None:
-        """Look up the record's columns once (:class:`~vlab.record.WritesColumns`)."""
-        super().bind(record)
-        self._record_columns = np.array(self._cols, dtype=np.int64)
-
     def compiled_steps(self, partition, rows, qpos, watchdogs):
         """Compiled blocks of steps (:mod:`.compiled`), or None for a compensator without a kernel."""
         from .compiled import block

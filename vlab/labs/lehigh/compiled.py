@@ -13,18 +13,16 @@ floors on a prescribed path, no actuators) has its own block, :func:`ideal_steps
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from vlab.controllers.mimo_model_based import DiagonalModelBased, MimoModelBased, mimo_model_based_step
-from vlab.hybrid.loop import STEP_DIVERGED, STEP_LIMIT, STEP_NONFINITE, STEP_OK, STEP_WATCHDOG
+from vlab.hybrid.loop import STEP_DIVERGED, STEP_OK, end_of_step
 from vlab.hybrid.multi_actuator_partition import (MultiActuatorPartition, multi_partition_commit,
                                                   multi_partition_propose, multi_partition_record)
 from vlab.jit import njit
 from vlab.loading.interlocks import actuators_within, drifts_within
 from vlab.loading.sensors import sensors_read
-from vlab.watchdogs import watchdogs_kernel, watchdogs_step
+from vlab.watchdogs import watchdogs_kernel
 
 from .kernels import (dbf_drive_dampers, dbf_drive_servos, dbf_measure, dbf_record, ideal_drive,
                       ideal_measure, ideal_record)
@@ -58,7 +56,7 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
             or loading.specimen.prescribed is not None):
         return None
     frame, pk, lk = loading.specimen.frame_kernel, partition.kernel, loading.kernel
-    pcols, lcols = partition._cols, loading._cols
+    pcols, lcols = partition._record_columns, loading._record_columns
     actuators, drifts = loading.interlocks.kernel, loading.drift_interlock.kernel
     targets = np.zeros(len(partition.channels))
 
@@ -91,12 +89,9 @@ def steps(start, stop, frame, partition, pcols, loading, lcols, controller, actu
         multi_partition_record(partition, pcols, n, row)
         dbf_record(loading, lcols, row)
         qpos[n, :] = data_qpos
-        if not (actuators_within(actuators) and drifts_within(drifts)):
-            return n + 1, STEP_LIMIT
-        if not math.isfinite(targets[0] + targets[-1] + interface[0] + interface[-1]):
-            return n + 1, STEP_NONFINITE
-        if not watchdogs_step(watchdogs, n):
-            return n + 1, STEP_WATCHDOG
+        status = end_of_step(n, actuators_within(actuators) and drifts_within(drifts), targets, interface, watchdogs)
+        if status != STEP_OK:
+            return n + 1, status
     return stop, STEP_OK
 
 
@@ -117,7 +112,7 @@ def ideal_block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdog
     if wd is None or type(partition) is not MultiActuatorPartition:
         return None
     frame, pk, lk = loading.specimen.frame_kernel, partition.kernel, loading.kernel
-    pcols, lcols = partition._cols, loading._cols
+    pcols, lcols = partition._record_columns, loading._record_columns
     targets = np.zeros(len(partition.channels))
 
     def run(start: int, stop: int) -> tuple[int, int]:
@@ -144,8 +139,7 @@ def ideal_steps(start, stop, frame, partition, pcols, loading, lcols, watchdogs,
         multi_partition_record(partition, pcols, n, row)
         ideal_record(loading, lcols, row)
         qpos[n, :] = data_qpos
-        if not math.isfinite(targets[0] + targets[-1] + interface[0] + interface[-1]):
-            return n + 1, STEP_NONFINITE
-        if not watchdogs_step(watchdogs, n):
-            return n + 1, STEP_WATCHDOG
+        status = end_of_step(n, True, targets, interface, watchdogs)
+        if status != STEP_OK:
+            return n + 1, status
     return stop, STEP_OK

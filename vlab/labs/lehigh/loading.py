@@ -14,6 +14,7 @@ from vlab.loading.interlocks import ActuatorInterlocks, StoreyDriftInterlock
 from vlab.loading.sensors import SensorArray
 from vlab.loading.servo import TableServo, TableServoSettings
 from vlab.params import ParamSet
+from vlab.record import WritesColumns
 
 from .kernels import (damper_channels_hold, damper_channels_measure, dbf_drive_servos,
                       dbf_floor_accelerations, dbf_measure, dbf_record, ideal_measure, ideal_path,
@@ -74,7 +75,7 @@ def _servo_loops(lab: LehighLab, p: ParamSet, dt: float):
             [TableServo(settings, s, dt) for s in specs])
 
 
-class DBFLoading:
+class DBFLoading(WritesColumns):
     """Three servo-hydraulic actuators on the DBF, their control, and the dampers.
 
     Per step: the damper law runs on the computed absolute floor
@@ -110,7 +111,6 @@ class DBFLoading:
         self.targets = np.zeros(3)
         self.interface = np.zeros(3)
         self.acc = np.zeros(self.n_floors)
-        self._cols = np.zeros(0, dtype=np.int64)
         sp, d = self.specimen, self.specimen.data
         #: what the ``dbf_*`` kernels of :mod:`.kernels` take
         self.kernel = (self.acc, self.integ.a, ground, self.dampers.kernel, self.targets, self.x_meas,
@@ -128,10 +128,6 @@ class DBFLoading:
                      f"{a}.stroke", f"{a}.velocity", f"{a}.force"]
         return cols + self.dampers.columns()
 
-    def bind(self, record) -> None:
-        """Look up the record's column indices once."""
-        self._cols = np.array([record.col(c) for c in self.columns()], dtype=np.int64)
-
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
         """Damper law, actuator control, servo-loops, valves."""
         dbf_floor_accelerations(self.kernel, n)
@@ -148,7 +144,7 @@ class DBFLoading:
 
     def record(self, n: int, row: np.ndarray) -> None:
         """Targets, commands, measurements, actuator states, damper channels."""
-        dbf_record(self.kernel, self._cols, row)
+        dbf_record(self.kernel, self._record_columns, row)
 
     def check(self, t: float):
         """Actuator stroke, velocity and force capacities; the frame's drift limit."""
@@ -170,7 +166,7 @@ class DBFLoading:
         return block(self, partition, rows, qpos, watchdogs)
 
 
-class IdealDBFLoading:
+class IdealDBFLoading(WritesColumns):
     """The ideal loading system: the DBF floors follow the targets exactly.
 
     The floors are driven kinematically along a cubic Hermite path through the
@@ -195,7 +191,6 @@ class IdealDBFLoading:
         self.acc = np.zeros(self.n_floors)
         self.targets = np.zeros(3)
         self.interface = np.zeros(3)
-        self._cols = np.zeros(0, dtype=np.int64)
         integ, d = self.integ, self.specimen.data
         #: what the ``ideal_*`` kernels of :mod:`.kernels` take
         self.kernel = (self.acc, integ.a, ground, self.dampers.kernel, self.targets, integ.x, integ.v,
@@ -209,10 +204,6 @@ class IdealDBFLoading:
         for a in ACTUATORS:
             cols += [f"{a}.target", f"{a}.command", f"{a}.measured", f"{a}.load_cell"]
         return cols + self.dampers.columns()
-
-    def bind(self, record) -> None:
-        """Look up the record's column indices once."""
-        self._cols = np.array([record.col(c) for c in self.columns()], dtype=np.int64)
 
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
         """Damper law; the path of the floors from the committed to the predicted state."""
@@ -229,7 +220,7 @@ class IdealDBFLoading:
 
     def record(self, n: int, row: np.ndarray) -> None:
         """Targets = commands = measurements; damper channels."""
-        ideal_record(self.kernel, self._cols, row)
+        ideal_record(self.kernel, self._record_columns, row)
 
     def check(self, t: float):
         """No limits."""

@@ -10,21 +10,19 @@ ideal loading system — runs the plain loop (:func:`block` returns None).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from vlab.controllers.base import Compensator
 from vlab.controllers.effective_force import EffectiveForceControl
 from vlab.controllers.linear import DigitalFilter
 from vlab.controllers.series_spring import SeriesSpringForceControl
-from vlab.hybrid.loop import STEP_DIVERGED, STEP_LIMIT, STEP_NONFINITE, STEP_OK, STEP_WATCHDOG
+from vlab.hybrid.loop import STEP_DIVERGED, STEP_OK, end_of_step
 from vlab.hybrid.unified import (TABLE_DISP, UnifiedPartition, unified_commit, unified_propose,
                                  unified_record)
 from vlab.jit import njit
 from vlab.loading.interlocks import actuators_within
 from vlab.specimen import advance_kernel, advance_sensed_kernel, sense_kernel
-from vlab.watchdogs import watchdogs_kernel, watchdogs_step
+from vlab.watchdogs import watchdogs_kernel
 
 from .kernels import (ACTUATOR_TARGET, F_COMMAND, TABLE_TARGET, drive_actuator, drive_table,
                       effective_force_command, measure_interface, record_row,
@@ -102,10 +100,7 @@ def steps(start, stop, specimen, partition, pcols, loading, lcols, series, serie
         unified_record(partition, pcols, n, row)
         record_row(loading, lcols, row)
         qpos[n, :] = data_qpos
-        if not actuators_within(interlocks):
-            return n + 1, STEP_LIMIT
-        if not math.isfinite(targets[0] + targets[-1] + interface[0] + interface[-1]):
-            return n + 1, STEP_NONFINITE
-        if not watchdogs_step(watchdogs, n):
-            return n + 1, STEP_WATCHDOG
+        status = end_of_step(n, actuators_within(interlocks), targets, interface, watchdogs)
+        if status != STEP_OK:
+            return n + 1, status
     return stop, STEP_OK

@@ -165,7 +165,6 @@ class TableActuatorLoading(WritesColumns):
         #: the step's signals, in the order of :data:`.kernels.SIGNALS`
         self.signals = np.zeros(len(SIGNALS))
         self._cols: list[int] = []
-        self._record_columns = np.zeros(0, dtype=np.int64)
         d = self.specimen.data
         idx = np.array([s.index(name) for name in CHANNELS] + [self.i_table, self.i_act],
                        dtype=np.int64)
@@ -224,16 +223,6 @@ class TableActuatorLoading(WritesColumns):
     def record(self, n: int, row: np.ndarray) -> None:
         """Targets, commands, measurements and actuator states of step ``n``."""
         record_row(self.kernel, self._record_columns, row)
-
-    def bind(self, record) -> None:
-        """Look up the record's columns once (:class:`~vlab.record.WritesColumns`).
-
-        Parameters
-        ----------
-        record : vlab.record.Record
-        """
-        super().bind(record)
-        self._record_columns = np.array(self._cols, dtype=np.int64)
 
     def compiled_steps(self, partition, rows, qpos, watchdogs):
         """Compiled blocks of steps (:mod:`.compiled`), or None for a configuration without kernels.

@@ -12,11 +12,12 @@ partition, integrator     ``interface_propose`` / ``interface_commit`` /
                           ``interface_record`` (:mod:`vlab.hybrid.benchmark_partition`)
 compensator (ATS)         ``ats_step`` (:mod:`vlab.controllers.ats`)
 servo-controller, valve   ``setup_command`` (:mod:`.specimen`)
-MuJoCo                    ``advance_kernel`` (:mod:`vlab.specimen`)
+MuJoCo                    ``advance_kernel`` / ``advance_sensed_kernel``
+                          (:mod:`vlab.specimen`)
 DAQ, energy monitor       ``servo_hydraulic_measure`` / ``servo_hydraulic_record`` /
                           ``monitor_within`` (:mod:`.loading`)
 interlocks, watchdogs     ``actuators_within`` (:mod:`vlab.loading.interlocks`),
-                          ``watchdogs_step`` (:mod:`vlab.watchdogs`)
+                          ``end_of_step`` (:mod:`vlab.hybrid.loop`)
 ========================  ==========================================================
 
 Every other configuration (another compensator, a user's controller, the
@@ -25,19 +26,17 @@ pure-delay or ideal actuator) runs the plain steps.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from vlab.controllers.ats import AdaptiveTimeSeries, ats_step
 from vlab.hybrid.benchmark_partition import (DisplacementInterfacePartition, interface_commit,
                                              interface_propose, interface_record)
 from vlab.hybrid.integrators import Integrator
-from vlab.hybrid.loop import STEP_DIVERGED, STEP_LIMIT, STEP_NONFINITE, STEP_OK, STEP_WATCHDOG
+from vlab.hybrid.loop import STEP_DIVERGED, STEP_OK, end_of_step
 from vlab.jit import njit
 from vlab.loading.interlocks import actuators_within
 from vlab.specimen import advance_kernel, advance_sensed_kernel
-from vlab.watchdogs import watchdogs_kernel, watchdogs_step
+from vlab.watchdogs import watchdogs_kernel
 
 from .loading import monitor_within, servo_hydraulic_measure, servo_hydraulic_record
 from .specimen import BenchmarkServoValve, setup_command
@@ -105,12 +104,9 @@ def steps(start: int, stop: int, partition, compensator, loading, interlocks, wa
         servo_hydraulic_record(loading, row)
         for j in range(qpos_now.size):
             qpos[n, j] = qpos_now[j]
-        if not (actuators_within(interlocks) and monitor_within(monitor, t)):
-            return n + 1, STEP_LIMIT
-        if not math.isfinite(targets[0] + targets[-1] + interface[0] + interface[-1]):
-            return n + 1, STEP_NONFINITE
-        if not watchdogs_step(watchdogs, n):
-            return n + 1, STEP_WATCHDOG
+        status = end_of_step(n, actuators_within(interlocks) and monitor_within(monitor, t), targets, interface, watchdogs)
+        if status != STEP_OK:
+            return n + 1, status
     return stop, STEP_OK
 
 
