@@ -89,7 +89,8 @@ def steps(start, stop, frame, partition, pcols, loading, lcols, controller, actu
         multi_partition_record(partition, pcols, n, row)
         dbf_record(loading, lcols, row)
         qpos[n, :] = data_qpos
-        status = end_of_step(n, actuators_within(actuators) and drifts_within(drifts), targets, interface, watchdogs)
+        within = actuators_within(actuators) and drifts_within(drifts)
+        status = end_of_step(n, within, targets, interface, watchdogs)
         if status != STEP_OK:
             return n + 1, status
     return stop, STEP_OK

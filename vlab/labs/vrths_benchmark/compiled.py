@@ -104,7 +104,8 @@ def steps(start: int, stop: int, partition, compensator, loading, interlocks, wa
         servo_hydraulic_record(loading, row)
         for j in range(qpos_now.size):
             qpos[n, j] = qpos_now[j]
-        status = end_of_step(n, actuators_within(interlocks) and monitor_within(monitor, t), targets, interface, watchdogs)
+        within = actuators_within(interlocks) and monitor_within(monitor, t)
+        status = end_of_step(n, within, targets, interface, watchdogs)
         if status != STEP_OK:
             return n + 1, status
     return stop, STEP_OK
