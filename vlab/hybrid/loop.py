@@ -266,7 +266,7 @@ class HybridTest:
         """Compiled blocks for steps ``start … stop − 1``; (n_done, reason, whether to go on)."""
         run, watch, dt = self._compiled, self.watchdogs, self.dt
         n = start
-        next_report = time.perf_counter() + 0.5
+        next_report = time.perf_counter()      # report at once, then every 0.5 s of wall time
         while n < stop:
             end = min(stop, (n // BLOCK + 1) * BLOCK)
             n_done, status = run(n, end)
@@ -303,7 +303,7 @@ class HybridTest:
         next_fault = faults.next_step if faults is not None else -1
         watch_mask = CHECK_EVERY - 1 if watch is not None else -1
         n_done = start
-        next_report = time.perf_counter() + 0.5
+        next_report = time.perf_counter()      # report at once, then every 0.5 s of wall time
         for n in range(start, stop):
             if n == next_fault:
                 next_fault = faults.fire(n)
