@@ -34,8 +34,10 @@ def test_lab_file_rehearses_as_the_preset_ideal(tmp_path):
     paths = init_lab("jhu-4story", tmp_path / "jhu")
     got = json.loads(json.dumps(rb.run_case(str(paths[0]), True)))
     want = FIXTURE["jhu-4story --ideal"]
+    errors: list = []
     for key in ("tracking", "accuracy", "peaks"):
-        assert got[key] == want[key]
+        _compare(key, want[key], got[key], errors)
+    assert not errors, errors
 
 
 @pytest.mark.slow

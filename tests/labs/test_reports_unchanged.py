@@ -5,6 +5,13 @@ The fixture ``data/reports_before_assets.json`` was written by
 the same cases now run on ``vlab/assets/``. Tracking, accuracy, peaks, limits
 and the lab-specific entries (criteria, design figures) must agree to 1e-9
 relative (a float rounded in the report compares exactly).
+
+The ideal cases compare with that fixture on any machine. The realistic ones
+quantise their sensors, which makes them differ between CPUs (see
+``reports_baseline.py``); they run on pinned CPU paths in one child process and
+compare with ``data/reports_pinned_cpu.json``. That was recorded at d5a90c7 and
+equals, to the bit on the pinned paths, f95edd6, whose realistic cases matched
+the first fixture in CI on the machines that recorded it.
 """
 
 from __future__ import annotations
@@ -17,6 +24,7 @@ import pytest
 import reports_baseline as rb
 
 FIXTURE = json.loads(rb.FIXTURE.read_text())
+PINNED = json.loads(rb.PINNED_FIXTURE.read_text())
 
 
 def _compare(path: str, want, got, errors: list) -> None:
@@ -48,12 +56,35 @@ def test_fixture_covers_every_preset():
     assert {lab for lab, _ in rb.CASES} == set(PRESET_IDS)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("lab,ideal", rb.CASES, ids=[rb.case_key(*c) for c in rb.CASES])
-def test_report_unchanged(lab, ideal):
-    want = {k: v for k, v in FIXTURE["cases"][rb.case_key(lab, ideal)].items()
-            if k not in rb.IGNORED}               # entries since ignored (echoes of the input)
-    got = json.loads(json.dumps(rb.run_case(lab, ideal)))  # as report.json holds it
+def _compare_case(key: str, recorded: dict, got: dict) -> None:
+    want = {k: v for k, v in recorded.items() if k not in rb.IGNORED}  # echoes since ignored
     errors: list = []
-    _compare(rb.case_key(lab, ideal), want, got, errors)
+    _compare(key, want, json.loads(json.dumps(got)), errors)  # as report.json holds it
     assert not errors, "\n".join(errors[:20])
+
+
+IDEAL = [lab for lab, ideal in rb.CASES if ideal]
+REALISTIC = [lab for lab, ideal in rb.CASES if not ideal]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("lab", IDEAL, ids=[rb.case_key(lab, True) for lab in IDEAL])
+def test_ideal_report_unchanged(lab):
+    key = rb.case_key(lab, True)
+    _compare_case(key, FIXTURE["cases"][key], rb.run_case(lab, True))
+
+
+@pytest.fixture(scope="module")
+def pinned_reports():
+    return rb.run_pinned(REALISTIC)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("lab", REALISTIC)
+def test_realistic_report_unchanged(lab, pinned_reports):
+    key = rb.case_key(lab, False)
+    _compare_case(key, PINNED["cases"][key], pinned_reports[key])
+
+
+def test_pinned_fixture_covers_every_realistic_case():
+    assert set(PINNED["cases"]) == {rb.case_key(lab, False) for lab in REALISTIC}
