@@ -5,25 +5,21 @@
 specimens moved to ``vlab/assets/`` (commit recorded in the file); the test
 ``test_reports_unchanged.py`` reruns the same cases and compares.
 
-The realistic cases quantise their sensors. Another CPU's BLAS kernels change
-the motion's preprocessing in its last bits (1e-12 m/s²), and that flips an
-ADC count now and then; one flip moves acceleration peaks and forces by up to
-a few % (ub-3story's table force 177 → 182 N, measured between OpenBLAS's
-Sandybridge and Haswell kernels on one machine). So the realistic cases are
-recorded and compared on pinned CPU paths (:data:`PINNED_CPU`), in a process
-of their own: ``python tests/labs/reports_baseline.py --pinned`` wrote
-``tests/labs/data/reports_pinned_cpu.json``.
+The realistic cases quantise their sensors, so they differ between CPUs
+(``tests/pinned_cpu.py``): they are recorded and compared on pinned CPU paths,
+in a process of their own; ``python tests/labs/reports_baseline.py --pinned``
+wrote ``tests/labs/data/reports_pinned_cpu.json``.
 """
 
 from __future__ import annotations
 
 import json
 import math
-import os
-import platform
-import subprocess
 import sys
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parents[2]))  # run as a script: the tests package
+from tests.pinned_cpu import PINNED_CPU, call_pinned, git_commit  # noqa: E402
 
 #: (preset, ideal) cases: default command, fixed seed, a short duration
 DURATION_S = 3.0
@@ -39,11 +35,6 @@ IGNORED = ("timing", "parameters", "lab", "seed", "ideal", "compensator", "motio
 FIXTURE = Path(__file__).parent / "data" / "reports_before_assets.json"
 #: the realistic cases, recorded on the pinned CPU paths
 PINNED_FIXTURE = Path(__file__).parent / "data" / "reports_pinned_cpu.json"
-#: code paths every x86-64 machine with AVX2 runs alike: OpenBLAS's Haswell kernels, NumPy's
-#: loops up to AVX2 (not its AVX-512 ones), Numba's code generated for Haswell
-PINNED_CPU = {"OPENBLAS_CORETYPE": "Haswell",
-              "NPY_ENABLE_CPU_FEATURES": "SSE SSE2 SSE3 SSSE3 SSE41 POPCNT SSE42 AVX F16C FMA3 AVX2",
-              "NUMBA_CPU_NAME": "haswell"}
 #: parameters that select the model the fixture was recorded with: lehigh-9story's analytical
 #: building became the seed's printed matrices later (issue 19); the fixture checks the
 #: specimen move on the model it was recorded with
@@ -67,28 +58,19 @@ def run_case(lab: str, ideal: bool) -> dict:
     return {k: v for k, v in report.items() if k not in IGNORED}
 
 
-def run_pinned(labs: list[str]) -> dict:
-    """The realistic cases of ``labs``, run in one child process on the pinned CPU paths.
+def realistic_cases(labs: list[str]) -> dict:
+    """``{case key: report entries}`` of the realistic cases of ``labs``."""
+    return {case_key(lab, False): run_case(lab, False) for lab in labs}
 
-    Returns ``{case key: report entries}`` as report.json holds them. Off x86-64 the
-    child runs on the machine's own paths (there the fixture may differ in its last bits).
-    """
-    env = dict(os.environ)
-    if platform.machine().lower() in ("x86_64", "amd64"):
-        env.update(PINNED_CPU)
-    out = subprocess.run([sys.executable, __file__, "--print", *labs], env=env, check=True,
-                         capture_output=True, text=True, cwd=Path(__file__).parent)
-    return json.loads(out.stdout)
+
+def run_pinned(labs: list[str]) -> dict:
+    """:func:`realistic_cases` in one child process on the pinned CPU paths."""
+    return call_pinned(Path(__file__).parent, "reports_baseline", "realistic_cases", labs)
 
 
 def main(argv: list[str]) -> None:
     """Record every case into the fixture; ``--pinned``: the realistic ones on pinned paths."""
-    if argv[:1] == ["--print"]:               # the child of run_pinned
-        print(json.dumps({case_key(lab, False): run_case(lab, False) for lab in argv[1:]}))
-        return
-    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                            check=True).stdout.strip()
-    out = {"commit": commit, "duration_s": DURATION_S, "seed": SEED}
+    out = {"commit": git_commit(), "duration_s": DURATION_S, "seed": SEED}
     if argv[:1] == ["--pinned"]:
         out["pinned_cpu"] = PINNED_CPU
         out["cases"] = run_pinned(sorted({lab for lab, _ in CASES}))

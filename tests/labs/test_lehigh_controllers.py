@@ -1,11 +1,15 @@
 """Lehigh's actuator controllers through the public MIMO door (issue 18).
 
 vlab's own MIMO controllers and a user's come in the same way; the reports of
-the built-in controllers are those recorded before the door existed
-(``data/lehigh_controllers_before_mimo_door.json``: 3 s, seed 1, full-precision
-sums of every command, measurement and displacement history). lehigh-9story runs
-on the analytical model the fixture was recorded with (its earlier shear
-idealisation; the seed's printed matrices became the default afterwards).
+the built-in controllers are those recorded before the door existed (3 s, seed
+1, full-precision sums of every command, measurement and displacement history).
+lehigh-9story runs on the analytical model the fixture was recorded with (its
+earlier shear idealisation; the seed's printed matrices became the default
+afterwards). These runs quantise their sensors, so they are recorded and
+compared on pinned CPU paths (``tests/pinned_cpu.py``):
+``data/lehigh_controllers_pinned_cpu.json``, written by :func:`record_fixture`
+at d5a90c7, equals to the bit what f95edd6 gives on those paths; f95edd6 passed
+the fixture recorded before the door (on the machines that recorded it).
 """
 
 import json
@@ -16,10 +20,12 @@ import control as ct
 import numpy as np
 import pytest
 
+from tests.pinned_cpu import PINNED_CPU, call_pinned, git_commit
 from vlab.rehearsal import rehearse
 
-BEFORE = json.loads((pathlib.Path(__file__).parent / "data" /
-                     "lehigh_controllers_before_mimo_door.json").read_text())
+FIXTURE = pathlib.Path(__file__).parent / "data" / "lehigh_controllers_pinned_cpu.json"
+CASES = ["lehigh-3story/ats", "lehigh-3story/diagonal-model-based", "lehigh-3story/mimo-model-based",
+         "lehigh-3story/none", "lehigh-9story/mimo-model-based"]
 ACT = ("act1", "act2", "act3")
 pytestmark = pytest.mark.slow
 
@@ -36,16 +42,47 @@ def run(lab, compensator, duration=3.0):
                     overrides=RECORDED_WITH.get(lab))
 
 
-@pytest.mark.parametrize("case", sorted(BEFORE))
-def test_builtin_controllers_give_the_reports_recorded_before_the_move(case):
-    lab, comp = case.split("/")
-    r = run(lab, comp)
-    want = BEFORE[case]
-    assert r.status == want["status"] and r.abort_reason == want["abort_reason"]
-    assert r.report["tracking"] == want["tracking"]
-    assert r.report.get("criteria") == want["criteria"]
+def recorded_entries(cases: list[str]) -> dict:
+    """What the fixture holds of each ``lab/compensator`` case: status, tracking, criteria, sums."""
+    out = {}
+    for case in cases:
+        lab, comp = case.split("/")
+        r = run(lab, comp)
+        floors = 9 if lab == "lehigh-9story" else 3
+        cols = [f"{a}.{q}" for a in ACT for q in ("command", "measured")] + [
+            f"{h}.floor{i}.disp" for h in ("comp", "hybrid", "reference", "reference_target",
+                                           "uncontrolled") for i in range(1, floors + 1)]
+        out[case] = {"status": r.status, "abort_reason": r.abort_reason,
+                     "tracking": r.report["tracking"], "criteria": r.report.get("criteria"),
+                     "sums": {c: float(np.sum(np.abs(r.record[c]))) for c in cols}}
+    return out
+
+
+def record_fixture() -> None:
+    """``python -c "from tests.labs.test_lehigh_controllers import record_fixture as r; r()"``"""
+    doc = {"commit": git_commit(), "pinned_cpu": PINNED_CPU,
+           "cases": call_pinned(FIXTURE.parent.parent, "test_lehigh_controllers",
+                                "recorded_entries", CASES)}
+    FIXTURE.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
+
+
+@pytest.fixture(scope="module")
+def pinned_runs():
+    return call_pinned(FIXTURE.parent.parent, "test_lehigh_controllers", "recorded_entries", CASES)
+
+
+def test_fixture_holds_every_case():
+    assert sorted(json.loads(FIXTURE.read_text())["cases"]) == sorted(CASES)
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_builtin_controllers_give_the_reports_recorded_before_the_move(case, pinned_runs):
+    want, got = json.loads(FIXTURE.read_text())["cases"][case], pinned_runs[case]
+    assert got["status"] == want["status"] and got["abort_reason"] == want["abort_reason"]
+    assert got["tracking"] == want["tracking"]
+    assert got["criteria"] == want["criteria"]
     for col, total in want["sums"].items():
-        assert float(np.sum(np.abs(r.record[col]))) == pytest.approx(total, rel=1e-9, abs=1e-300), col
+        assert got["sums"][col] == pytest.approx(total, rel=1e-9, abs=1e-300), col
 
 
 class PassThrough:
