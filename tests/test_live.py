@@ -31,8 +31,10 @@ def _content(path) -> dict:
 @pytest.mark.slow
 def test_live_stream_writes_the_same_recording_as_after_the_run(tmp_path):
     live_rrd, post_rrd = tmp_path / "live.rrd", tmp_path / "post.rrd"
-    stream = live.LiveStream(None, period_s=0.02)  # no viewer: the file sink only
-    result = rehearse(duration=0.6, seed=1, record=live_rrd, live=stream)
+    # no viewer: the file sink only. The compiled loop runs 2 s of test in about 0.1 s of wall
+    # time, blocks of 256 steps at a time: a short period still sees it in several blocks
+    stream = live.LiveStream(None, period_s=0.005)
+    result = rehearse(duration=2.0, seed=1, record=live_rrd, live=stream)
     assert result.status == "completed"
     assert stream.blocks >= 2  # rows really went out while the loop ran, in several blocks
     write_recording(result, post_rrd)
@@ -41,7 +43,7 @@ def test_live_stream_writes_the_same_recording_as_after_the_run(tmp_path):
     assert a == b  # and every entity on the same sim_time instants
     t = [v for v in a.values() if v]
     dt_ns = round(1e9 * result.report["timing"]["dt_control_s"])
-    assert min(v[0] for v in t) == dt_ns and max(v[-1] for v in t) == 600 * dt_ns
+    assert min(v[0] for v in t) == dt_ns and max(v[-1] for v in t) == 2000 * dt_ns
 
 
 def test_bad_live_and_port_input_exit_2(tmp_path, monkeypatch, capsys):
