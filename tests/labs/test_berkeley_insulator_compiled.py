@@ -132,3 +132,43 @@ def test_controller_kernels_equal_their_interpreted_source():
         tvc = ThreeVariableController(settings, spec, dt)
         outs.append([fn(tvc.kernel, v, 0.9 * v, 3.0 * v, 1e4 * v) for v in x])
     assert outs[0] == outs[1] and max(map(abs, outs[0])) > 0.1
+
+
+def _conventional_test_in_python(p, acc, noise, seed):
+    """The conventional test's loop in Python, through Specimen's and SensorArray's methods."""
+    from vlab.labs.berkeley_insulator import reference as ref
+    from vlab.labs.berkeley_insulator.parameters import loop_steps
+    from vlab.loading.sensors import SensorArray
+    from vlab.specimen import Specimen
+    n = acc.size - 1
+    sp = Specimen(ref.build_conventional(p), loop_steps(p)[0], ref.rk4_physics_step(p),
+                  integrator="rk4")
+    arr = SensorArray(ref._cst_sensors(p), sp, n, np.random.default_rng(seed), ideal=not noise)
+    out = np.zeros((n + 1, len(arr.sensors)))
+    opt, no_sensors = sp.model.opt, int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+    opt.gravity[0] = -acc[0]
+    sp.sense()
+    out[0] = arr.read(0)
+    for k in range(n):
+        opt.gravity[0] = -0.5 * (acc[k] + acc[k + 1])
+        opt.disableflags |= no_sensors
+        sp.advance()
+        opt.disableflags &= ~no_sensors
+        opt.gravity[0] = -acc[k + 1]
+        sp.sense()
+        out[k + 1] = arr.read(k + 1)
+    return out
+
+
+@pytest.mark.parametrize("noise", [False, True])
+def test_conventional_test_compiled_equals_its_python_loop(noise):
+    from vlab.labs.berkeley_insulator import PARAMS, conventional_test
+    from vlab.params import ParamSet
+    p = ParamSet(PARAMS, {"support.frequency_hz": 4.7})
+    rng = np.random.default_rng(3)
+    acc = np.cumsum(rng.standard_normal(2001)) * 0.05       # 2 s of a rough ground motion, m/s²
+    got = conventional_test(p, acc, seed=5, noise=noise)
+    want = _conventional_test_in_python(p, acc, noise, seed=5)
+    np.testing.assert_array_equal(got["support.disp"], want[:, 0])
+    np.testing.assert_array_equal(got["insulator.base_force"], -want[:, 2])
+    np.testing.assert_array_equal(got["insulator.strain_b"], want[:, 5])

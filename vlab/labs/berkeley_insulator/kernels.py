@@ -309,3 +309,43 @@ def ideal_record(ideal, cols, row) -> None:
     row[cols[6]] = v[i[1]]
     row[cols[7]] = v[i[2]]
     row[cols[8]] = v[i[3]]
+
+
+@njit
+def conventional_steps(specimen, sensors, acc, gravity, disableflags, no_sensors, out) -> int:
+    """The conventional shake-table test's steps (:func:`~.reference.conventional_test`).
+
+    At step k the table's apparent gravity is the ground acceleration's mean
+    over the step while MuJoCo advances (sensors off on the substeps), then its
+    value at the step's end for the sensing; row k + 1 of ``out`` gets the DAQ's
+    values. Returns the steps done: ``acc.size − 1``, or the step at which
+    MuJoCo diverged.
+
+    Parameters
+    ----------
+    specimen : tuple
+        :attr:`vlab.specimen.Specimen.kernel` of the conventional test's model.
+    sensors : tuple
+        :attr:`vlab.loading.sensors.SensorArray.kernel`.
+    acc : ndarray
+        Ground acceleration at the loop step, m/s², from t = 0.
+    gravity, disableflags : ndarray
+        The model's ``opt.gravity`` and :func:`disableflags_view`.
+    no_sensors : int
+        MuJoCo's sensor disable bit.
+    out : ndarray, shape (acc.size, n_channels)
+    """
+    values = sensors[6]
+    for k in range(acc.size - 1):
+        gravity[0] = -0.5 * (acc[k] + acc[k + 1])
+        disableflags[0] |= no_sensors
+        ok = advance_kernel(specimen)
+        disableflags[0] &= ~no_sensors
+        if not ok:
+            return k
+        gravity[0] = -acc[k + 1]
+        sense_kernel(specimen)
+        sensors_read(sensors, k + 1)
+        for i in range(values.size):
+            out[k + 1, i] = values[i]
+    return acc.size - 1

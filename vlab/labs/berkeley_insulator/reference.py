@@ -18,11 +18,12 @@ from vlab.hybrid.reference import simulate_linear
 from vlab.hybrid.structure import LinearStructure, damped_modes
 from vlab.loading.sensors import SensorArray
 from vlab.params import ParamSet
-from vlab.specimen import Specimen
+from vlab.specimen import DivergenceError, Specimen
 
 from .parameters import OUTPUTS, PARAMS, RIG_FILE, SPECIMEN_FILE, _NO_SENSORS, loop_steps
 from .specimen import _cst_sensors, build_conventional
 from .insulator import insulator_design
+from .kernels import conventional_steps, disableflags_view
 
 
 def rk4_physics_step(p: ParamSet) -> float:
@@ -103,20 +104,14 @@ def conventional_test(p: ParamSet, motion, seed=None, noise: bool = False) -> di
     sp = Specimen(build_conventional(p), dt, rk4_physics_step(p), integrator="rk4")
     arr = SensorArray(_cst_sensors(p), sp, n, np.random.default_rng(seed), ideal=not noise)
     out = np.zeros((n + 1, len(arr.sensors)))
-    opt = sp.model.opt
-    g = opt.gravity
-    g[0] = -acc[0]
+    gravity = sp.model.opt.gravity
+    gravity[0] = -acc[0]
     sp.sense()
     out[0] = arr.read(0)
-    adv, sense, read = sp.advance, sp.sense, arr.read
-    for k in range(n):
-        g[0] = -0.5 * (acc[k] + acc[k + 1])
-        opt.disableflags |= _NO_SENSORS
-        adv()
-        opt.disableflags &= ~_NO_SENSORS
-        g[0] = -acc[k + 1]
-        sense()
-        out[k + 1] = read(k + 1)
+    done = conventional_steps(sp.kernel, arr.kernel, acc, gravity, disableflags_view(sp.model),
+                              _NO_SENSORS, out)
+    if done < n:
+        raise DivergenceError(sp.divergence_message())
     return {"time": dt * np.arange(n + 1), "ground_acc": acc, "support.disp": out[:, 0],
             "support.abs_acc": out[:, 1], "insulator.top_abs_acc": out[:, 3],
             "insulator.base_strain": out[:, 4], "insulator.base_force": -out[:, 2],
