@@ -8,7 +8,7 @@ earlier shear idealisation; the seed's printed matrices became the default
 afterwards). These runs quantise their sensors, so they are recorded and
 compared on pinned CPU paths (``tests/pinned_cpu.py``):
 ``data/lehigh_controllers_pinned_cpu.json``, written by :func:`record_fixture`
-at d5a90c7, equals to the bit what f95edd6 gives on those paths; f95edd6 passed
+at 42f0220, equals to the bit what f95edd6 gives on those paths; f95edd6 passed
 the fixture recorded before the door (on the machines that recorded it).
 """
 
