@@ -58,26 +58,35 @@ def recorded_entries(cases: list[str]) -> dict:
     return out
 
 
+def pinned_entries() -> dict:
+    """:func:`recorded_entries` of every case, in a child process on the pinned CPU paths."""
+    return call_pinned(FIXTURE.parent.parent, "test_lehigh_controllers", "recorded_entries", CASES)
+
+
 def record_fixture() -> None:
     """``python -c "from tests.labs.test_lehigh_controllers import record_fixture as r; r()"``"""
-    doc = {"commit": git_commit(), "pinned_cpu": PINNED_CPU,
-           "cases": call_pinned(FIXTURE.parent.parent, "test_lehigh_controllers",
-                                "recorded_entries", CASES)}
+    doc = {"commit": git_commit(), "pinned_cpu": PINNED_CPU, "cases": pinned_entries()}
     FIXTURE.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
 
 
 @pytest.fixture(scope="module")
+def recorded():
+    return json.loads(FIXTURE.read_text())["cases"]
+
+
+@pytest.fixture(scope="module")
 def pinned_runs():
-    return call_pinned(FIXTURE.parent.parent, "test_lehigh_controllers", "recorded_entries", CASES)
+    return pinned_entries()
 
 
-def test_fixture_holds_every_case():
-    assert sorted(json.loads(FIXTURE.read_text())["cases"]) == sorted(CASES)
+def test_fixture_holds_every_case(recorded):
+    assert sorted(recorded) == sorted(CASES)
 
 
 @pytest.mark.parametrize("case", CASES)
-def test_builtin_controllers_give_the_reports_recorded_before_the_move(case, pinned_runs):
-    want, got = json.loads(FIXTURE.read_text())["cases"][case], pinned_runs[case]
+def test_builtin_controllers_give_the_reports_recorded_before_the_move(case, recorded,
+                                                                       pinned_runs):
+    want, got = recorded[case], pinned_runs[case]
     assert got["status"] == want["status"] and got["abort_reason"] == want["abort_reason"]
     assert got["tracking"] == want["tracking"]
     assert got["criteria"] == want["criteria"]
