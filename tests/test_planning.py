@@ -12,7 +12,8 @@ from vlab.errors import InputError
 from vlab.hybrid.structure import shear_building
 from vlab.labs import jhu_4story as jhu
 from vlab.params import ParamSet
-from vlab.planning import identify_lab, jhu_interface_impedance, stability_lab
+from vlab.labs.jhu_4story.planning import jhu_interface_impedance
+from vlab.planning import identify_lab, stability_lab
 from vlab.rehearsal import rehearse
 from vlab.stability import _quadratic_eigs, growth_rate
 

@@ -48,7 +48,7 @@ def _describe(args) -> int:
                             **({"choices": list(q.choices)} if q.choices else {})}
                            for q in p.params],
             "actuators": list(p.actuators), "sensors": list(p.sensors), "outputs": list(p.outputs),
-            "output_meanings": dict(getattr(p.module, "OUTPUT_MEANINGS", {})),
+            "output_meanings": dict(p.kind.output_meanings),
             "compensators": {name: getattr(c, "summary", "") for name, c in p.compensators.items()},
             "default_compensator": p.default_compensator,
             "default_motion": p.default_motion, "default_pga_g": p.default_pga_g,
@@ -63,7 +63,7 @@ def _describe(args) -> int:
         print(f"  {q.key:<{w}}  {q.default!s:<20} {q.unit:<8} {q.meaning}{extra}")
     print(f"\nactuators (loading channels): {', '.join(p.actuators)}")
     print(f"sensors: {', '.join(p.sensors)}")
-    meanings = getattr(p.module, "OUTPUT_MEANINGS", {})
+    meanings = p.kind.output_meanings
     if meanings:
         print("outputs:")
         for name in p.outputs:
@@ -169,7 +169,7 @@ def _export_mjcf(args) -> int:
     from vlab.params import ParamSet, parse_assignments
     p = get_preset(args.lab)
     values = ParamSet(p.params, parse_assignments(args.set or []))
-    spec = p.module.build_physical(values, ideal=False)
+    spec = p.kind.build_physical(values, ideal=False)
     spec.compile()
     with open(args.file, "w") as fh:
         fh.write(spec.to_xml())

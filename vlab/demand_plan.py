@@ -123,109 +123,6 @@ def actuator_demands(channel: str, spec, x: np.ndarray, v: np.ndarray,
 
 
 # ---------------------------------------------------------------------------
-# per-lab predictors: (p, ground at the loop step, dt) -> (demands(scale), nonlinear)
-# ---------------------------------------------------------------------------
-def _lehigh(preset, p, ground: np.ndarray, dt: float):
-    from vlab.labs.lehigh import N_DBF_FLOORS, simulate_reference
-    lab = preset.module.LAB
-    ug = lab.applied_ground(p, ground, dt)       # the lab's explicit --set factors, if any
-    nf, nd = lab.case.n_floors, lab.n_dampers
-    idx = list(range(N_DBF_FLOORS)) + [nf + j for j in range(nd)]
-    m, c, k = lab.dbf_matrices(p)
-    gamma = lab.whole(p).gamma[idx][:N_DBF_FLOORS]
-    specs = lab.actuator_specs(p)
-    limit = p["limits.drift"]
-
-    def demands(scale: float) -> list[Demand]:
-        ref = simulate_reference(lab, p, scale * ug, dt, lab.damper_law(p), p["reference.substeps"])
-        x, v = ref["x"][:, idx], ref["v"][:, idx]
-        a = np.gradient(v, dt, axis=0)
-        # the force each actuator pushes on its DBF floor: inertia, frame and bracing
-        # restoring and damping forces, and the dampers' reactions on the floor below
-        force = (a @ m.T + v @ c.T + x @ k.T)[:, :N_DBF_FLOORS] + ref["damper_force"] @ gamma.T
-        out = []
-        for i, (ch, spec) in enumerate(zip(lab.ACTUATORS, specs)):
-            out += actuator_demands(ch, spec, x[:, i], v[:, i], force[:, i])
-        floors = np.column_stack([np.zeros(len(x)), x[:, :N_DBF_FLOORS]])
-        drift = np.abs(np.diff(floors, axis=1))
-        out += [Demand(f"storey{i + 1}.drift", drift[:, i], limit, "m") for i in range(N_DBF_FLOORS)]
-        return out
-    return demands, True
-
-
-def _jhu(preset, p, ground: np.ndarray, dt: float):
-    from vlab.hybrid.reference import simulate_linear
-    from vlab.labs import jhu_4story as jhu
-    from vlab.loading.table import displacement_reference
-    x, v, a_abs = simulate_linear(jhu.whole_structure(p), ground, dt)
-    xt, vt, at = displacement_reference(ground, dt, p["table.highpass_hz"])
-    k, c = p["structure.storey_stiffness"], p["structure.storey_damping"]
-    f = k * (x[:, 1] - x[:, 0]) + c * (v[:, 1] - v[:, 0])      # the force actuator's target
-    a1 = a_abs[:, 0]
-    model = jhu.build_physical(p).compile()
-    c_roll = float(model.dof_damping[model.joint("table").dofadr[0]])
-    m_p, m_1, m_ram = p["table.platform_mass"], p["structure.storey_mass"], p["force.ram_mass"]
-    table, force = jhu.actuator_specs(p)
-    # the table carries the platform, storey 1 and the ram; the force actuator holds f
-    f_table = m_p * at + c_roll * vt + m_1 * a1 - f
-    f_force = f + m_ram * a1
-
-    def demands(scale: float) -> list[Demand]:
-        return (actuator_demands("table", table, scale * xt, scale * vt, scale * f_table)
-                + actuator_demands("force", force, scale * (xt + x[:, 0]), scale * (vt + v[:, 0]),
-                                   scale * f_force))
-    return demands, False
-
-
-def _vrths(preset, p, ground: np.ndarray, dt: float):
-    from vlab.hybrid.reference import simulate_linear
-    from vlab.labs import vrths_benchmark as vb
-    x, v, a_abs = simulate_linear(vb.whole_structure(p), ground, dt)
-    nom = vb.nominal_plant(p)
-    i = vb.DOF
-    a_rel = a_abs[:, i] - ground
-    f = nom.m_e * a_rel + nom.c_e * v[:, i] + nom.k_e * x[:, i]
-    (spec,) = vb.actuator_specs(p)
-    ch = vb.ACTUATORS[0]
-
-    def demands(scale: float) -> list[Demand]:
-        return actuator_demands(ch, spec, scale * x[:, i], scale * v[:, i], scale * f)
-    return demands, False
-
-
-def _berkeley(preset, p, ground: np.ndarray, dt: float):
-    from vlab.labs import berkeley_insulator as bi
-    from vlab.loading.table import displacement_reference
-    lin = bi.linear_reference(p, ground)
-    u = lin["support.disp"]
-    xg, vg, _ = displacement_reference(ground, dt, p["table.highpass_hz"])
-    xt = xg + u                                   # the table's target: ground + support top
-    vt = np.gradient(xt, dt)
-    at = np.gradient(vt, dt)
-    # platform inertia, roller damping, the insulator's base force on the table (+ Coulomb)
-    f_lin = p["table.platform_mass"] * at + p["table.roller_damping"] * vt - lin["insulator.base_force"]
-    strain = np.abs(lin["insulator.base_strain"])
-    (spec,) = bi.actuator_specs(p)
-
-    def demands(scale: float) -> list[Demand]:
-        f = scale * f_lin + p["table.friction"] * np.sign(vt)
-        return (actuator_demands("table", spec, scale * xt, scale * vt, f)
-                + [Demand("insulator.base_strain", scale * strain,
-                          p["insulator.failure_strain"], "-")])
-    return demands, False
-
-
-#: lab id → its predictor
-PREDICTORS: dict[str, Callable] = {
-    "lehigh-3story": _lehigh,
-    "lehigh-9story": _lehigh,
-    "jhu-4story": _jhu,
-    "vrths-benchmark": _vrths,
-    "berkeley-insulator": _berkeley,
-}
-
-
-# ---------------------------------------------------------------------------
 # the search and the plan
 # ---------------------------------------------------------------------------
 def worst(demands: list[Demand]) -> Demand:
@@ -317,13 +214,15 @@ def _setup(lab: str, motion, pga_g, time_scale, duration, overrides, seed):
     from vlab.labs import get_preset
     from vlab.params import ParamSet
     from vlab.rehearsal import loop_motion, neutral_lab_factors
+    from vlab.labs import LabKind, PRESET_IDS
     preset = get_preset(lab)
-    if preset.id not in PREDICTORS:
+    if not preset.kind.offers(LabKind.plan_demands):
         raise InputError(f"vlab plan: no demand prediction for {preset.id} yet; available for: "
-                         + ", ".join(PREDICTORS))
+                         + ", ".join(i for i in PRESET_IDS
+                                     if get_preset(i).kind.offers(LabKind.plan_demands)))
     _scale_args(motion, pga_g, time_scale, duration)
     p = ParamSet(preset.params, neutral_lab_factors(preset, overrides))
-    dt, _ = preset.module.loop_steps(p)
+    dt, _ = preset.kind.loop_steps(p)
     mot, on_loop = loop_motion(preset, motion, pga_g, time_scale, duration, seed, dt, overrides)
     ground = np.asarray(on_loop.acc, float)
     extra = float(p["motion.intensity"]) if "motion.intensity" in p.declared else 1.0
@@ -359,12 +258,12 @@ def predict_exceedance(lab: str, motion: Any = None, pga_g: Optional[float] = No
     motion, pga_g, time_scale, duration, overrides, seed
         As for :func:`vlab.rehearsal.rehearse`.
     """
-    from vlab.labs import get_preset
-    if get_preset(lab).id not in PREDICTORS:
+    from vlab.labs import LabKind, get_preset
+    if not get_preset(lab).kind.offers(LabKind.plan_demands):
         return None
     preset, p, dt, mot, ground, pga = _setup(lab, motion, pga_g, time_scale, duration,
                                              overrides, seed)
-    predict, nonlinear = PREDICTORS[preset.id](preset, p, ground, dt)
+    predict, nonlinear = preset.kind.plan_demands(p, ground, dt)
     d = predict(1.0)
     first = _first_exceedance(d, dt)
     if first is None:
@@ -424,16 +323,17 @@ def plan(lab: str, motion: Any = None, pga_g: Optional[float] = None,
     t0 = time.perf_counter()
     preset, p, dt, mot, ground, pga = _setup(lab, motion, pga_g, time_scale, duration,
                                              overrides, seed)
-    predict, nonlinear = PREDICTORS[preset.id](preset, p, ground, dt)
+    predict, nonlinear = preset.kind.plan_demands(p, ground, dt)
     at_one = predict(1.0)
     t_one = time.perf_counter() - t0
     scale, at_safe, runs = max_safe_scale(predict, at_one, nonlinear)
     stab = None
     stab_note = None
     if stability:
-        from vlab.planning import _stability_labs, stability_lab
-        if preset.id in _stability_labs():
-            s = stability_lab(preset.id, overrides, compensator, seed, stability_samples)
+        from vlab.labs import LabKind
+        from vlab.planning import stability_lab
+        if preset.kind.offers(LabKind.stability):
+            s = stability_lab(preset, overrides, compensator, seed, stability_samples)
             stab = {"stable": bool(s["stable"]), "margin_ms": float(s["margin_ms"]),
                     "critical_delay_ms": float(s["critical_delay_ms"]),
                     "expected_delay_ms": float(s["expected_delay_ms"]),

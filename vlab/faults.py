@@ -57,11 +57,6 @@ KINDS = ("sensor-stuck", "sensor-dropout", "valve-stuck", "supply-loss")
 SUPPLY_BLEED_S = 0.3
 #: the low-pressure interlock trips below this fraction of the nominal supply pressure
 SUPPLY_LOW_FRACTION = 0.6
-#: the transducer each loading channel is controlled on, per preset (others: LVDT, then load cell)
-FEEDBACK_SENSORS = {
-    "jhu-4story": {"table": "table.lvdt", "force": "force.load_cell"},
-    "ub-3story": {"table": "table.lvdt", "actuator": "actuator.load_cell"},
-}
 
 _SPEC = re.compile(r"^\s*([a-z-]+)\s*(?::\s*([A-Za-z0-9_.\-]+)\s*)?@\s*(\S+)\s*$")
 
@@ -256,7 +251,7 @@ class FaultSchedule:
                 f.target = ch
                 return
             if ch in self.channels:
-                table = FEEDBACK_SENSORS.get(lab, {})
+                table = self.preset.kind.feedback_sensors
                 for cand in (table.get(ch), f"{ch}.lvdt", f"{ch}.load_cell",
                              *[n for n in names if n.startswith(ch + ".")]):
                     if cand in names:

@@ -69,7 +69,7 @@ def check_history(columns: Sequence[str], loading: Any, n_steps: int, dt: float)
     return bounds.check_history(n_steps, len(columns) + nq + 8, dt)
 
 
-def arm(preset: Any, loading: Any, module: Any, p: Any, dt: float, faults: Sequence[Fault],
+def arm(preset: Any, loading: Any, p: Any, dt: float, faults: Sequence[Fault],
         ideal: bool) -> tuple[Optional[FaultSchedule], Optional[Watchdogs]]:
     """The fault schedule (None without faults) and the watchdogs (None when ideal).
 
@@ -78,8 +78,6 @@ def arm(preset: Any, loading: Any, module: Any, p: Any, dt: float, faults: Seque
     preset : vlab.labs.Preset
     loading : object
         The loop's loading system.
-    module : module
-        The preset's lab module (``actuator_specs``).
     p : vlab.params.ParamSet
     dt : float
         Control step, s.
@@ -93,7 +91,7 @@ def arm(preset: Any, loading: Any, module: Any, p: Any, dt: float, faults: Seque
             watch = None
     schedule = None
     if faults:
-        specs = dict(zip(preset.actuators, module.actuator_specs(p)))
+        specs = dict(zip(preset.actuators, preset.kind.actuator_specs(p)))
         schedule = FaultSchedule(list(faults), preset, loading, specs, dt)
     return schedule, watch
 

@@ -57,11 +57,12 @@ class Lab:
         vlab.controllers.mimo.MimoPlantModel
         """
         from vlab.errors import InputError
-        mod = self.preset.module
-        if not self.mimo_channels or not hasattr(mod, "plant_model"):
+        from vlab.labs import LabKind
+        kind = self.preset.kind
+        if not self.mimo_channels or not kind.offers(LabKind.plant_model):
             raise InputError(f"lab {self.id} drives its channels one at a time; it has no MIMO "
                              f"plant model")
-        return mod.plant_model(self.params)
+        return kind.plant_model(self.params)
 
     def with_params(self, **overrides: Any) -> "Lab":
         """A copy with more parameters changed (keys with dots passed as ``**{"a.b": v}``)."""
@@ -109,7 +110,7 @@ class Lab:
             ``rms_error_pct``, ``peak_error_pct``), ``accuracy``, ``report`` (the
             report.json dict) and ``histories`` (named numpy arrays).
         """
-        return rehearse(self.preset.id, motion=motion, pga_g=pga_g, time_scale=time_scale,
+        return rehearse(self.preset, motion=motion, pga_g=pga_g, time_scale=time_scale,
                         duration=duration, overrides=self.params.changed(),
                         compensator=compensator, ideal=ideal, seed=seed, progress=progress,
                         record=record)

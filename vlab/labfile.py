@@ -1,7 +1,7 @@
 """Lab files: a test described in TOML, run wherever a command takes ``LAB``.
 
-A lab file names the kind of test (a preset's, or the generic ``displacement``
-kind of :mod:`vlab.labs.generic_displacement`, which needs no Python), its specimen file(s) — MJCF,
+A lab file names the kind of test (a preset's, or a generic kind of
+:data:`GENERIC_KINDS`, which needs no Python), its specimen file(s) — MJCF,
 paths relative to the lab file — its default motion and compensation, and
 the values of the kind's parameters, grouped in tables by their prefix::
 
@@ -39,6 +39,11 @@ from typing import Any
 
 from vlab.errors import InputError
 from vlab.params import Param
+
+#: the generic kinds: ``[lab] kind`` → ``module:function`` reading such a lab file into a Preset
+GENERIC_KINDS = {
+    "displacement": "vlab.labs.generic_displacement:preset_from_lab_file",
+}
 
 #: top-level tables of a lab file, and the keys each may hold
 _TABLES = {"lab": {"kind", "name", "title", "source"},
@@ -159,19 +164,20 @@ def load_lab_file(path: str | Path):
     path = Path(path)
     doc = read_toml(path)
     lab = doc.get("lab", {})
-    if isinstance(lab, dict) and lab.get("kind") == "displacement":
-        from vlab.labs.generic_displacement import preset_from_lab_file
-        return preset_from_lab_file(path, doc)
+    if isinstance(lab, dict) and lab.get("kind") in GENERIC_KINDS:
+        import importlib
+        module, function = GENERIC_KINDS[lab["kind"]].split(":")
+        return getattr(importlib.import_module(module), function)(path, doc)
     for name in doc:
         if name not in _TABLES:
             raise _fail(path, f"[{name}]: unknown table; allowed: {', '.join(_TABLES)}")
     lab = _table(path, doc, "lab")
     if "kind" not in lab:
-        raise _fail(path, f"[lab] kind is missing; allowed: {', '.join(PRESET_IDS)}, displacement")
+        raise _fail(path, f"[lab] kind is missing; allowed: {', '.join(PRESET_IDS + tuple(GENERIC_KINDS))}")
     kind = _string(path, "lab", "kind", lab["kind"])
     if kind not in PRESET_IDS:
-        raise _fail(path, f"[lab] kind = {kind!r}: unknown; allowed: {', '.join(PRESET_IDS)}, "
-                          f"displacement")
+        raise _fail(path, f"[lab] kind = {kind!r}: unknown; allowed: "
+                          f"{', '.join(PRESET_IDS + tuple(GENERIC_KINDS))}")
     for name in ("substructure", "actuator", "partition", "limits", "outputs"):
         if name in doc:
             raise _fail(path, f"[{name}]: a {kind} lab sets these in [parameters.*] "
@@ -225,11 +231,7 @@ def specimen_files(preset) -> dict[str, str]:
     ----------
     preset : Preset
     """
-    mod = preset.module
-    files = dict(getattr(mod, "SPECIMEN_FILES", {}))
-    if not files and getattr(mod, "SPECIMEN_FILE", None):
-        files["specimen.file"] = mod.SPECIMEN_FILE
-    return files
+    return dict(preset.kind.specimen_files)
 
 
 def _toml_value(v: Any) -> str:

@@ -361,8 +361,8 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
         lab_values[UNCERTAINTY_MODE] = "nominal"     # "auto": drawn only from a seed one gives
     p = ParamSet(preset.params, lab_values)
     explicit = ParamSet(preset.params, overrides).changed()
-    mod = preset.module
-    dt, dt_phys = mod.loop_steps(p)
+    kind = preset.kind
+    dt, dt_phys = kind.loop_steps(p)
     substeps_per_control_step(dt, dt_phys)
     mot, on_loop = loop_motion(preset, motion, pga_g, time_scale, duration, seed, dt, overrides)
     ground = np.asarray(on_loop.acc, float)  # ground[n] at t = n·dt
@@ -370,7 +370,7 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     comp = comps[preset.primary_channel] if set(comps) == {preset.primary_channel} else comps
     rng = np.random.default_rng(seed)
     t_build = time.perf_counter()
-    partition, loading, info = mod.assemble(p, ground, comp, ideal, rng)
+    partition, loading, info = kind.assemble(p, ground, comp, ideal, rng)
     build_s = time.perf_counter() - t_build
     n_steps = len(ground) - 1
     cols = partition.columns() + loading.columns()
@@ -378,7 +378,7 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     rec = Record(cols, n_steps)
     partition.bind(rec)
     loading.bind(rec)
-    schedule, watch = guards.arm(preset, loading, mod, p, dt, fault_list, ideal)
+    schedule, watch = guards.arm(preset, loading, p, dt, fault_list, ideal)
     test = HybridTest(partition, loading, dt, n_steps, rec, faults=schedule, watchdogs=watch)
     t_prepare = time.perf_counter()
     test.prepare()          # the compiled steps, if any: compiled or loaded from the cache
@@ -392,9 +392,9 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     n = outcome.steps
     t = dt * np.arange(1, n + 1)
     rec.add("time", t)
-    mod.outputs(p, rec, ground[: n + 1])
+    kind.add_outputs(p, rec, ground[: n + 1])
     # a lab whose outputs depend on its parameters (e.g. the number of storeys) lists them
-    outputs = mod.outputs_for(p) if hasattr(mod, "outputs_for") else preset.outputs
+    outputs = kind.output_names(p) or preset.outputs
     tracking = {}
     if n > 1:
         for ch in preset.actuators:
@@ -404,7 +404,7 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
 
     limits = {}
     if not ideal:
-        for ch, spec in zip(preset.actuators, mod.actuator_specs(p)):
+        for ch, spec in zip(preset.actuators, kind.actuator_specs(p)):
             limits[ch] = {"stroke": [peak(f"{ch}.stroke"), spec.stroke_m],
                           "velocity": [peak(f"{ch}.velocity"), spec.velocity_capacity_m_s],
                           "force": [peak(f"{ch}.force"), spec.force_capacity_n]}
@@ -435,8 +435,8 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
         report["applied_motion"].update({k: report["motion"][k] for k in
                                          ("intensity", "time_scale", "pga_g")})
     report.update(guards.report_entries(outcome, schedule, dt))
-    if hasattr(mod, "extra_report") and n > 1:
-        report.update(mod.extra_report(p, rec, ideal))
+    if n > 1:
+        report.update(kind.extra_report(p, rec, ideal))
     result = Result(report=report, record=rec, status=outcome.status,
                     abort_reason=outcome.abort_reason, tracking=tracking, preset=preset, params=p,
                     model=loading.specimen.model, qpos=test.qpos)

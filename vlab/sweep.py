@@ -166,9 +166,7 @@ def _run_case(lab: str, case: dict, overrides: dict, motion, compensator, ideal:
         row.update({"status": "error", "abort_reason": str(exc)})
         return row
     row.update(flatten_report(result.report))
-    mod = result.preset.module
-    if hasattr(mod, "sweep_metrics"):
-        row.update(mod.sweep_metrics(result.params, result))
+    row.update(result.preset.kind.sweep_metrics(result.params, result))
     row["case_wall_s"] = time.perf_counter() - t0
     return row
 
@@ -255,7 +253,7 @@ def run_sweep(lab: str, grid: Mapping[str, Sequence[Any]], workers: Optional[int
         and ``sweep.json`` says ``"status": "interrupted"``.
     """
     from vlab.cases import run_cases
-    from vlab.labs import get_preset
+    from vlab.labs import LabKind, get_preset
     from vlab.params import ParamSet
     from vlab.rehearsal import make_compensators, prepare_motion
     preset = get_preset(lab)
@@ -281,9 +279,9 @@ def run_sweep(lab: str, grid: Mapping[str, Sequence[Any]], workers: Optional[int
         raise InputError(f"sweep: workers {workers!r}: expected at least 1")
     if resume and out_dir is None:
         raise InputError("sweep: --resume needs the --out folder of the sweep to resume")
-    mod = preset.module
-    if motion is None and pga_g is None and hasattr(mod, "sweep_defaults"):
-        pga_g = mod.sweep_defaults(ParamSet(preset.params, overrides)).get("pga_g")
+    kind = preset.kind
+    if motion is None and pga_g is None:
+        pga_g = kind.sweep_defaults(ParamSet(preset.params, overrides)).get("pga_g")
     mot = prepare_motion(preset, motion, pga_g, None, duration, seed)
     keys = list(grid)
     request = {"lab": lab, "grid_keys": keys,
@@ -343,9 +341,8 @@ def run_sweep(lab: str, grid: Mapping[str, Sequence[Any]], workers: Optional[int
            for i, c in enumerate(parsed)]
     if path is not None:
         table.rewrite(out)                             # grid order, once all are in
-        plot = getattr(mod, "sweep_plot", None)
-        if plot is not None:
-            plot(out, path / "sweep.png")
+        if kind.offers(LabKind.sweep_plot):
+            kind.sweep_plot(out, path / "sweep.png")
         else:
             generic_plot(out, path / "sweep.png", keys, preset.outputs)
         meta.update(status="finished", ran=len(new_rows), wall_s=round(wall, 3),
@@ -627,7 +624,7 @@ def format_sweep(rows: Sequence[Mapping], grid_keys: Sequence[str],
     """
     if not metrics and lab is not None:
         from vlab.labs import get_preset
-        metrics = tuple(getattr(get_preset(lab).module, "SWEEP_SUMMARY", ()))
+        metrics = tuple(get_preset(lab).kind.sweep_summary)
     if not metrics:
         cols = _columns(rows, [])
         metrics = [c for c in cols if "." not in c and c not in grid_keys and c not in (

@@ -208,7 +208,7 @@ def test_init_lab_of_every_preset_reads_back_as_its_defaults(tmp_path, preset):
 @pytest.mark.slow
 def test_stiffer_bracing_in_the_copied_lehigh_mjcf_changes_both_halves(tmp_path):
     """lehigh-3story: the DBF of the reference is linearised from the specimen file."""
-    from vlab.labs.lehigh.three_story import LAB
+    from vlab.labs.lehigh import LEHIGH_3STORY as LAB
     from vlab.params import ParamSet
     paths = init_lab("lehigh-3story", tmp_path / "l3")
     text = paths[1].read_text()

@@ -1,34 +1,12 @@
 """The preset labs: each one a lab test as data (parameters, hardware, partition).
 
-A lab is a module ``vlab/labs/<name>.py`` or a package ``vlab/labs/<name>/`` (one
-concern per module: ``parameters``, ``specimen``, ``loading``, ``commissioning``,
-``structure``, ``analysis`` …, its ``__init__`` re-exporting the protocol) that provides:
-
-``PARAMS``
-    tuple of :class:`vlab.params.Param` (everything ``--set`` may change);
-``ACTUATORS``, ``OUTPUTS``
-    names of the loading channels and of the outputs compared with the reference;
-``preset() -> Preset``
-    the preset's description (registered below by id);
-``loop_steps(p) -> (dt_control, dt_physics)``;
-``build_physical(p, ideal=False) -> mujoco.MjSpec``
-    the physical half, built with MjSpec (``vlab export-mjcf``);
-``actuator_specs(p)``
-    the :class:`~vlab.loading.hydraulics.HydraulicActuatorSpec` of each channel of
-    ``ACTUATORS`` (capacities for the report's ``limits``);
-``assemble(p, ground_acc, compensator, ideal, rng) -> (partition, loading, info)``
-    a partition and a loading system following the protocols of
-    :mod:`vlab.hybrid.loop` (both also have ``columns()`` and ``bind(record)``; the
-    loading system records ``NAME.target``, ``NAME.command``, ``NAME.measured`` for
-    every channel, and ``NAME.stroke``, ``NAME.velocity``, ``NAME.force`` on a
-    realistic run), plus a dict merged into the report;
-``outputs(p, record, ground_acc)``
-    adds ``hybrid.OUT``, ``reference.OUT`` and ``reference_target.OUT`` columns for
-    every name of ``OUTPUTS`` after the run;
-``extra_report(p, record, ideal) -> dict`` (optional)
-    lab-specific report entries (benchmark criteria …);
-``outputs_for(p) -> tuple`` (optional)
-    the named outputs when they depend on the parameters (default ``OUTPUTS``).
+A lab is a :class:`Preset` — its id, channels, parameters and defaults — whose
+``kind`` is a :class:`~vlab.labs.kind.LabKind`: the code behind it, one
+declared protocol (:mod:`vlab.labs.kind`) that every command asks. A preset is
+a package ``vlab/labs/<name>/`` (one concern per module: ``parameters``,
+``specimen``, ``loading``, ``commissioning``, ``structure``, ``analysis`` …)
+whose ``preset()`` returns its Preset; :func:`get_preset` finds it by id, or
+reads a lab file (:mod:`vlab.labfile`).
 """
 
 from __future__ import annotations
@@ -38,6 +16,8 @@ import importlib
 
 from vlab.errors import InputError
 from vlab.params import Param
+
+from .kind import LabKind, NotOffered
 
 
 @dataclass(frozen=True)
@@ -69,8 +49,8 @@ class Preset:
         Motion spec used without ``--motion``.
     default_pga_g : float
         PGA the default motion is scaled to, g.
-    module : object
-        The module implementing the lab (see this package's docstring).
+    kind : vlab.labs.kind.LabKind
+        The code behind the lab (:mod:`vlab.labs.kind`).
     compensated_channels : tuple of str
         Channels that take a compensator (``compensator={channel: …}``); the first is
         the one ``--compensator`` sets. Default: the last actuator.
@@ -92,7 +72,7 @@ class Preset:
     default_compensator: str
     default_motion: str
     default_pga_g: float
-    module: object
+    kind: LabKind
     compensated_channels: tuple[str, ...] = ()
     mimo_channels: tuple[str, ...] = ()
 
@@ -110,30 +90,33 @@ def compensators_with(*lab_specific) -> dict:
     return out
 
 
-#: preset id → the module implementing it (each has a ``preset()`` function)
+#: preset id → ``module:function`` returning its Preset (imported when first asked for)
 _MODULES: dict[str, str] = {
-    "jhu-4story": "vlab.labs.jhu_4story",
-    "lehigh-3story": "vlab.labs.lehigh.three_story",
-    "lehigh-9story": "vlab.labs.lehigh.nine_story",
-    "ub-3story": "vlab.labs.ub_3story",
-    "berkeley-insulator": "vlab.labs.berkeley_insulator",
-    "vrths-benchmark": "vlab.labs.vrths_benchmark",
+    "jhu-4story": "vlab.labs.jhu_4story:preset",
+    "lehigh-3story": "vlab.labs.lehigh:preset_3story",
+    "lehigh-9story": "vlab.labs.lehigh:preset_9story",
+    "ub-3story": "vlab.labs.ub_3story:preset",
+    "berkeley-insulator": "vlab.labs.berkeley_insulator:preset",
+    "vrths-benchmark": "vlab.labs.vrths_benchmark:preset",
 }
 _CACHE: dict[str, Preset] = {}
 PRESET_IDS = tuple(_MODULES)
 
 
-def get_preset(lab_id: str) -> Preset:
+def get_preset(lab_id) -> Preset:
     """The preset ``lab_id``, or the lab a lab file (``*.toml``) describes.
 
-    Raise InputError listing the ids when unknown (:mod:`vlab.labfile` for the
-    errors of a lab file).
+    A :class:`Preset` is returned as it is. Raise InputError listing the ids
+    when unknown (:mod:`vlab.labfile` for the errors of a lab file).
     """
     from vlab.labfile import is_lab_file, load_lab_file
+    if isinstance(lab_id, Preset):
+        return lab_id
     if is_lab_file(lab_id):
         return load_lab_file(lab_id)
     if lab_id not in _MODULES:
         raise InputError(f"unknown lab {lab_id!r}; available: {', '.join(PRESET_IDS)}")
     if lab_id not in _CACHE:
-        _CACHE[lab_id] = importlib.import_module(_MODULES[lab_id]).preset()
+        module, function = _MODULES[lab_id].split(":")
+        _CACHE[lab_id] = getattr(importlib.import_module(module), function)()
     return _CACHE[lab_id]

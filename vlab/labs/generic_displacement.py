@@ -41,6 +41,7 @@ from vlab.linearisation import linearise
 from vlab.loading.hydraulics import HydraulicActuatorSpec, ServoValve
 from vlab.loading.interlocks import ActuatorInterlocks
 from vlab.loading.sensors import Sensor, SensorArray
+from vlab.labs.kind import LabKind
 from vlab.params import Param, ParamSet
 from vlab.record import WritesColumns
 from vlab.specimen import Specimen
@@ -156,8 +157,8 @@ def numerical_substructure(fail, table: dict) -> LinearStructure:
         raise fail(f"[substructure]: {exc}") from None
 
 
-class GenericDisplacementLab:
-    """A displacement-partition lab described by a lab file (the preset's ``module``).
+class GenericDisplacementLab(LabKind):
+    """A displacement-partition lab described by a lab file (the preset's ``kind``).
 
     Parameters
     ----------
@@ -387,7 +388,7 @@ class GenericDisplacementLab:
                               "dof": self.dof + 1}}
         return partition, loading, info
 
-    def outputs(self, p: ParamSet, record, ground_acc: np.ndarray) -> None:
+    def add_outputs(self, p: ParamSet, record, ground_acc: np.ndarray) -> None:
         """Hybrid floors (numerical DOFs) and the exact reference of the whole structure.
 
         Parameters
@@ -653,7 +654,7 @@ def preset_from_lab_file(path: Path, doc: dict):
         outputs=lab.OUTPUTS, compensators=comps, default_compensator=comp,
         default_motion=_string(path, "motion", "default",
                                motion.get("default", "synthetic:kanai-tajimi?duration=20&seed=1")),
-        default_pga_g=float(pga), module=lab, compensated_channels=("actuator",))
+        default_pga_g=float(pga), kind=lab, compensated_channels=("actuator",))
 
 
 __all__ = ["GenericDisplacementLab", "preset_from_lab_file", "numerical_substructure"]

@@ -27,7 +27,7 @@ import numpy as np
 
 from vlab.errors import InputError
 
-__all__ = ["SiteInterface", "site_interface", "describe_keys", "SERVABLE"]
+__all__ = ["SiteInterface", "site_interface", "describe_keys"]
 
 
 @dataclass(frozen=True)
@@ -75,67 +75,10 @@ class SiteInterface:
     loading_reads_state: bool = False
 
 
-def _vrths(p) -> SiteInterface:
-    from vlab.labs import vrths_benchmark as vb
-    num = vb.numerical_structure(p)
-    nom = vb.nominal_plant(p)
-    one = np.ones((1, 1))
-    return SiteInterface(
-        dofs=(num.dof_names[vb.DOF],), substructure_dofs=tuple(num.dof_names),
-        interface_index=(vb.DOF,), M=np.array(num.M), C=np.array(num.C), K=np.array(num.K),
-        iota=np.array(num.iota, float), specimen_mass=nom.m_e * one,
-        specimen_damping=nom.c_e * one, specimen_stiffness=nom.k_e * one,
-        ideal_inertia=np.zeros((1, 1)), stiffness_source="nominal specimen (k_e)")
-
-
-def _lehigh(lab):
-    def build(p) -> SiteInterface:
-        from vlab.labs.lehigh import N_DBF_FLOORS
-        nf = lab.case.n_floors
-        ma, ca, ka = lab.analytical(p)
-        mp, cp, kp = lab.dbf_matrices(p)
-        f = list(range(N_DBF_FLOORS))
-        b = list(range(N_DBF_FLOORS, mp.shape[0]))
-        k_ff, k_fb, k_bb = kp[np.ix_(f, f)], kp[np.ix_(f, b)], kp[np.ix_(b, b)]
-        k_cond = k_ff - k_fb @ np.linalg.solve(k_bb, k_fb.T) if b else k_ff
-        m_spec = np.diag(np.diag(mp)[f]).astype(float)
-        for fl in lab.case.damper_floors:            # the bracing's mass rides on the floor
-            m_spec[fl - 1, fl - 1] += p["dbf.brace_mass"]
-        names = tuple(f"floor{i + 1}" for i in range(nf))
-        return SiteInterface(
-            dofs=names[:N_DBF_FLOORS], substructure_dofs=names, interface_index=tuple(f),
-            M=np.array(ma, float), C=np.array(ca, float), K=np.array(ka, float), iota=np.ones(nf),
-            specimen_mass=m_spec, specimen_damping=np.array(cp[np.ix_(f, f)]),
-            specimen_stiffness=0.5 * (k_cond + k_cond.T),
-            ideal_inertia=np.eye(N_DBF_FLOORS) * p["dbf.floor_mass"],
-            stiffness_source="nominal frame and bracing, bracing DOFs condensed (dampers removed)",
-            loading_reads_state=True,
-            notes=("specimen.mass lumps each bracing's mass on the floor it rides on; the MR "
-                   "dampers' forces come through the measured forces only",))
-    return build
-
-
-def _lehigh3(p):
-    from vlab.labs.lehigh import LEHIGH_3STORY
-    return _lehigh(LEHIGH_3STORY)(p)
-
-
-def _lehigh9(p):
-    from vlab.labs.lehigh import LEHIGH_9STORY
-    return _lehigh(LEHIGH_9STORY)(p)
-
-
-#: preset id → builder of its interface
-SERVABLE = {"vrths-benchmark": _vrths, "lehigh-3story": _lehigh3, "lehigh-9story": _lehigh9}
-_WHY_NOT = {
-    "berkeley-insulator": "its shake table reproduces the absolute motion x_g + u of the interface, "
-                          "and the genericClient protocol carries displacements relative to the "
-                          "ground only",
-}
-
-
 def site_interface(preset, p) -> SiteInterface:
-    """The interface of a preset lab, or InputError saying why it cannot be served.
+    """The interface of a lab (:meth:`vlab.labs.kind.LabKind.site_interface`).
+
+    Raise InputError saying why when the lab cannot be served.
 
     Parameters
     ----------
@@ -143,12 +86,12 @@ def site_interface(preset, p) -> SiteInterface:
     p : vlab.params.ParamSet
         The lab's parameters.
     """
-    if preset.id in SERVABLE:
-        return SERVABLE[preset.id](p)
-    why = _WHY_NOT.get(preset.id, f"its partition is {preset.partition}-based (the site imposes "
-                                  "displacements on a specimen on a fixed reaction)")
-    raise InputError(f"lab {preset.id!r} cannot be served: {why}; servable labs: "
-                     f"{', '.join(SERVABLE)}")
+    from vlab.labs import PRESET_IDS, LabKind, get_preset
+    if preset.kind.offers(LabKind.site_interface):
+        return preset.kind.site_interface(p)
+    servable = [i for i in PRESET_IDS if get_preset(i).kind.offers(LabKind.site_interface)]
+    raise InputError(f"lab {preset.id!r} cannot be served: {preset.kind.not_servable_because}; "
+                     f"servable presets: {', '.join(servable)}")
 
 
 def _matrix(a) -> list:
@@ -164,7 +107,8 @@ def describe_keys(preset, p=None) -> dict:
     p : vlab.params.ParamSet, optional
         Parameters (default: the preset's).
     """
-    if preset.id not in SERVABLE:
+    from vlab.labs import LabKind
+    if not preset.kind.offers(LabKind.site_interface):
         return {}
     from vlab.params import ParamSet
     s = site_interface(preset, p if p is not None else ParamSet(preset.params, None))

@@ -217,8 +217,8 @@ class ExperimentalSite:
         self.preset, self.p, self.ideal, self.seed = preset, p, bool(ideal), seed
         self.interface = iface = site_interface(preset, p)
         _check_damper_law(preset, p)
-        mod = preset.module
-        dt, dt_phys = mod.loop_steps(p)
+        kind = preset.kind
+        dt, dt_phys = kind.loop_steps(p)
         substeps_per_control_step(dt, dt_phys)
         if not (max_duration_s > 0 and math.isfinite(max_duration_s)):
             raise InputError(f"maximum duration {max_duration_s!r} s: expected a positive number")
@@ -229,7 +229,7 @@ class ExperimentalSite:
         self.compensator_names = {ch: getattr(c, "name", type(c).__name__) for ch, c in comps.items()}
         rng = np.random.default_rng(seed)
         # the client applies the ground motion: the site's loading system sees none
-        lab_partition, loading, info = mod.assemble(p, np.zeros(self.n_max + 1), comp, ideal, rng)
+        lab_partition, loading, info = kind.assemble(p, np.zeros(self.n_max + 1), comp, ideal, rng)
         self.info = info
         self.monitor_note = _without_energy_monitor(lab_partition)
         integ = getattr(lab_partition, "integrator", None) if iface.loading_reads_state else None
@@ -373,7 +373,7 @@ class ExperimentalSite:
 
         limits = {}
         if not self.ideal:
-            for ch, spec in zip(preset.actuators, preset.module.actuator_specs(p)):
+            for ch, spec in zip(preset.actuators, preset.kind.actuator_specs(p)):
                 limits[ch] = {"stroke": [peak(f"{ch}.stroke"), spec.stroke_m],
                               "velocity": [peak(f"{ch}.velocity"), spec.velocity_capacity_m_s],
                               "force": [peak(f"{ch}.force"), spec.force_capacity_n]}

@@ -69,6 +69,8 @@ that matters here (support 1.9–10 Hz, insulator 5 Hz) is still matched.
 
 from __future__ import annotations
 
+from vlab.labs.kind import LabKind
+
 from .parameters import (ACTUATORS, FLANGE_THICKNESS, F_SUPPORT, G, HOLDDOWN_ARM, OUTPUTS,
                          OUTPUT_MEANINGS, PARAMS, PLATFORM_HALF, RIG_FILE, SENSORS, SPECIMEN_FILE,
                          SPECIMEN_FILES, SUPPORT_HEIGHT, actuator_specs, loop_steps, _NO_SENSORS)
@@ -84,29 +86,48 @@ from .loading import (IdealTableLoading, TableLoading, TableRig, bare_table_simu
                       table_servo_settings, tvc_settings, _BARE_CACHE, _BARE_KEYS)
 from .commissioning import TableFeedforwardError, table_plant_model, _table_identification
 from .structure import assemble, outputs
+from .planning import plan_demands
 from .analysis import (SWEEP_PGA_G, SWEEP_SUMMARY, extra_report, free_vibration, identify_sdof,
                        sweep_defaults, sweep_metrics, sweep_plot, table_spectra)
 
 
+class BerkeleyInsulatorKind(LabKind):
+    """berkeley-insulator's code as a :class:`~vlab.labs.kind.LabKind`."""
+
+    specimen_files = SPECIMEN_FILES
+    output_meanings = OUTPUT_MEANINGS
+    sweep_summary = SWEEP_SUMMARY
+    not_servable_because = ("its shake table reproduces the absolute motion x_g + u of the "
+                            "interface, and the genericClient protocol carries displacements "
+                            "relative to the ground only")
+    loop_steps = staticmethod(loop_steps)
+    build_physical = staticmethod(build_physical)
+    actuator_specs = staticmethod(actuator_specs)
+    assemble = staticmethod(assemble)
+    add_outputs = staticmethod(outputs)
+    extra_report = staticmethod(extra_report)
+    sweep_defaults = staticmethod(sweep_defaults)
+    sweep_metrics = staticmethod(sweep_metrics)
+    sweep_plot = staticmethod(sweep_plot)
+    plan_demands = staticmethod(plan_demands)
+
+
 def preset():
     """The berkeley-insulator :class:`~vlab.labs.Preset`."""
-    import sys
-
     from vlab.labs import Preset, compensators_with
-    m = sys.modules[__name__]
     return Preset(
         id="berkeley-insulator",
         title="230-kV porcelain insulator post on a 1.22 m shake table, SDOF support structure "
               "computed",
         partition="displacement",
         source="seed 003: Günay, Mosalam & Takhirov, RTHS on a shaking table for IEEE 693",
-        params=m.PARAMS,
-        actuators=m.ACTUATORS,
-        sensors=m.SENSORS,
-        outputs=m.OUTPUTS,
+        params=PARAMS,
+        actuators=ACTUATORS,
+        sensors=SENSORS,
+        outputs=OUTPUTS,
         compensators=compensators_with(TableFeedforwardError),
         default_compensator="feedforward-error",
         default_motion="synthetic:ieee693?level=high&damping=0.02&f_min=1&seed=1",
         default_pga_g=0.5,
-        module=m,
+        kind=BerkeleyInsulatorKind(),
     )

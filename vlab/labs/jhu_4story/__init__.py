@@ -28,29 +28,46 @@ from .commissioning import (IDENTIFICATION_EXPERIMENTS, IDENTIFICATION_PERIODS,
 from .loading import (IdealTableForceLoading, InteractionStep, TableForceLoading,
                       interaction_step_test)
 from .structure import assemble, outputs, whole_structure
+from .planning import jhu_identify, jhu_interface_impedance, jhu_stability, plan_demands
+
+from vlab.labs.kind import LabKind
+
+
+class Jhu4StoryKind(LabKind):
+    """jhu-4story's code as a :class:`~vlab.labs.kind.LabKind`."""
+
+    specimen_files = {"specimen.file": SPECIMEN_FILE}
+    feedback_sensors = {"table": "table.lvdt", "force": "force.load_cell"}
+    not_servable_because = ("its partition is force-based (the site imposes displacements on a "
+                            "specimen on a fixed reaction)")
+    loop_steps = staticmethod(loop_steps)
+    build_physical = staticmethod(build_physical)
+    actuator_specs = staticmethod(actuator_specs)
+    assemble = staticmethod(assemble)
+    add_outputs = staticmethod(outputs)
+    identify = staticmethod(jhu_identify)
+    stability = staticmethod(jhu_stability)
+    plan_demands = staticmethod(plan_demands)
 
 
 def preset():
     """The jhu-4story :class:`~vlab.labs.Preset`."""
-    import sys
-
     from vlab.controllers.force_control import PseudoInverseFeedforward
     from vlab.labs import Preset, compensators_with
-    m = sys.modules[__name__]
     return Preset(
         id="jhu-4story",
         title="first storey of a 4-storey shear building on a shake table, force-controlled "
               "actuator at its top",
         partition="force",
         source="seed 001: Stehman & Nakata, 10NCEE 2014",
-        params=m.PARAMS,
-        actuators=m.ACTUATORS,
+        params=PARAMS,
+        actuators=ACTUATORS,
         sensors=("floor1.acc", "floor1.lvdt", "table.lvdt", "table.acc", "force.load_cell"),
-        outputs=m.OUTPUTS,
+        outputs=OUTPUTS,
         compensators=compensators_with(PseudoInverseFeedforward),
         default_compensator="pseudo-inverse",
         default_motion="synthetic:clough-penzien?duration=20&seed=1",
         default_pga_g=0.2,
-        module=m,
+        kind=Jhu4StoryKind(),
         compensated_channels=("force", "table"),
     )

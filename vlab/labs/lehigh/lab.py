@@ -23,6 +23,7 @@ from vlab.loading.hydraulics import HydraulicActuatorSpec
 from vlab.loading.sensors import Sensor
 from vlab import mjcf, params
 from vlab.params import Param, ParamSet
+from vlab.labs.kind import LabKind
 
 from . import benchmark9
 from .parameters import (ACTUATORS, CASE1_C, CASE1_K, CASE1_MASS, CASE2_DAMPING, CASE2_DBF_SHARE,
@@ -36,8 +37,8 @@ from .commissioning import (_hardware_items, _identification, _params_of, _regul
 from .analysis import evaluation_criteria
 
 
-class LehighLab:
-    """The lab of seed 002 for one of its two cases; thin modules expose it as a preset.
+class LehighLab(LabKind):
+    """The lab of seed 002 for one of its two cases (a :class:`~vlab.labs.kind.LabKind`).
 
     Parameters
     ----------
@@ -55,6 +56,7 @@ class LehighLab:
         self.OUTPUTS = tuple([f"floor{i}.{q}" for i in range(1, case.n_floors + 1)
                               for q in ("disp", "abs_acc")] + [f"damper{j}.force" for j in range(1, nd + 1)])
         self.n_dampers = nd
+        self.specimen_files = {"specimen.file": f"{case.id}.xml"}
 
     # ------------------------------------------------------------------ models
     def dbf_matrices(self, p: ParamSet, k_frame: np.ndarray | None = None,
@@ -420,7 +422,7 @@ class LehighLab:
             info["actuator_control"] = comps.describe()
         return partition, loading, info
 
-    def outputs(self, p: ParamSet, record, ground_acc: np.ndarray) -> None:
+    def add_outputs(self, p: ParamSet, record, ground_acc: np.ndarray) -> None:
         """Hybrid, reference (whole structure + dampers + the same law) and uncontrolled outputs."""
         dt, _ = self.loop_steps(p)
         ug = self.applied_ground(p, ground_acc, dt)
@@ -471,9 +473,20 @@ class LehighLab:
             for j in range(1, nd + 1)}
         return out
 
+    # ------------------------------------------------------------------ before lab time
+    def plan_demands(self, p: ParamSet, ground: np.ndarray, dt: float):
+        """Actuator and storey-drift demands for ``vlab plan`` (:mod:`vlab.labs.lehigh.planning`)."""
+        from .planning import plan_demands
+        return plan_demands(self, p, ground, dt)
+
+    def site_interface(self, p: ParamSet):
+        """The three DBF floors as ``vlab serve`` exposes them (:mod:`vlab.labs.lehigh.interface`)."""
+        from .interface import site_interface
+        return site_interface(self, p)
+
     # ------------------------------------------------------------------ preset
-    def preset(self, module):
-        """The :class:`~vlab.labs.Preset` of this case, implemented by ``module``."""
+    def preset(self):
+        """The :class:`~vlab.labs.Preset` of this case."""
         from vlab.labs import Preset, compensators_with
         nd = self.n_dampers
         sensors = tuple([f"act{i}.lvdt" for i in range(1, 4)] + [f"act{i}.load_cell" for i in range(1, 4)]
@@ -485,7 +498,7 @@ class LehighLab:
                       source="seed 002: Friedman et al., J. Struct. Eng. 141(6) 04014150, 2015",
                       params=self.PARAMS, actuators=ACTUATORS, sensors=sensors, outputs=self.OUTPUTS,
                       compensators=comps, default_compensator="mimo-model-based",
-                      default_motion=EL_CENTRO_STANDIN, default_pga_g=0.3, module=module,
+                      default_motion=EL_CENTRO_STANDIN, default_pga_g=0.3, kind=self,
                       mimo_channels=ACTUATORS)
 
 
@@ -505,12 +518,10 @@ LEHIGH_9STORY = LehighLab(CASE_9STORY)
 
 
 def preset_3story():
-    """The lehigh-3story :class:`~vlab.labs.Preset` (module :mod:`vlab.labs.lehigh.three_story`)."""
-    import vlab.labs.lehigh.three_story as mod
-    return mod.preset()
+    """The lehigh-3story :class:`~vlab.labs.Preset`."""
+    return LEHIGH_3STORY.preset()
 
 
 def preset_9story():
-    """The lehigh-9story :class:`~vlab.labs.Preset` (module :mod:`vlab.labs.lehigh.nine_story`)."""
-    import vlab.labs.lehigh.nine_story as mod
-    return mod.preset()
+    """The lehigh-9story :class:`~vlab.labs.Preset`."""
+    return LEHIGH_9STORY.preset()

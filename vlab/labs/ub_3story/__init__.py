@@ -49,6 +49,7 @@ the delays identified on the virtual set-up before the test
 from __future__ import annotations
 
 from vlab.controllers.cross_compensation import CrossCompensation
+from vlab.labs.kind import LabKind
 from vlab.params import ParamSet
 
 from .parameters import (ACTUATORS, FRF_MOTION, G, N_BASE, OUTPUTS, PARAMS, SPECIMEN_FILE,
@@ -66,12 +67,25 @@ from .analysis import (acceleration_frf, extra_report, frequency_response_figure
                        _peak)
 
 
+class Ub3StoryKind(LabKind):
+    """ub-3story's code as a :class:`~vlab.labs.kind.LabKind`."""
+
+    specimen_files = {"specimen.file": SPECIMEN_FILE}
+    feedback_sensors = {"table": "table.lvdt", "actuator": "actuator.load_cell"}
+    not_servable_because = ("its partition is unified force-based (the site imposes "
+                            "displacements on a specimen on a fixed reaction)")
+    loop_steps = staticmethod(loop_steps)
+    build_physical = staticmethod(build_physical)
+    actuator_specs = staticmethod(actuator_specs)
+    assemble = staticmethod(assemble)
+    add_outputs = staticmethod(outputs)
+    output_names = staticmethod(outputs_for)
+    extra_report = staticmethod(extra_report)
+
+
 def preset():
     """The ub-3story :class:`~vlab.labs.Preset`."""
-    import sys
-
     from vlab.labs import Preset, compensators_with
-    m = sys.modules[__name__]
     return Preset(
         id="ub-3story",
         title="middle storey of a 3-storey model on a shake table with an actuator; unified "
@@ -79,13 +93,13 @@ def preset():
         partition="unified",
         source="seed 000: Shao & Reinhorn, unified force-based real-time dynamic hybrid "
                "simulation (UB)",
-        params=m.PARAMS,
-        actuators=m.ACTUATORS,
-        sensors=tuple(s.name for s in sensors(ParamSet(m.PARAMS), False)),
-        outputs=m.OUTPUTS,
+        params=PARAMS,
+        actuators=ACTUATORS,
+        sensors=tuple(s.name for s in sensors(ParamSet(PARAMS), False)),
+        outputs=OUTPUTS,
         compensators=compensators_with(CrossCompensation, UnifiedSmith),
         default_compensator="none",
         default_motion="synthetic:clough-penzien?duration=20&seed=1",
         default_pga_g=0.1,
-        module=m,
+        kind=Ub3StoryKind(),
     )

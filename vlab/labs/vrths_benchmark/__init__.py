@@ -68,6 +68,8 @@ delay past the critical one.
 
 from __future__ import annotations
 
+from vlab.labs.kind import LabKind
+
 from .parameters import (ACTUATORS, CASES, DEFAULT_INTENSITY, DOF, EL_CENTRO_PGA_G, K_REFERENCE,
                          N_DOF, OUTPUTS, PARAMS, SPECIMEN_FILE, loop_steps)
 from .plant import (PlantParameters, draw_plant, nominal_plant, plant_tf, _plant_for_run,
@@ -83,6 +85,8 @@ from .loading import (DelayedActuatorLoading, InstabilityMonitor, ServoHydraulic
 from .structure import (assemble, numerical_structure, outputs, tested_structure, whole_structure,
                         _case)
 from .analysis import benchmark_criteria, extra_report, identify
+from .planning import plan_demands
+from .interface import site_interface
 from .monte_carlo import (MONTE_CARLO_CHUNK, compensated_loop, monte_carlo_case, stability,
                           _DiscretePlant, _loop_target)
 
@@ -95,15 +99,30 @@ __all__ = [
     "ServoHydraulicLoading", "DelayedActuatorLoading", "identified_plant", "plant_model",
     "compensated_loop", "assemble",
     "outputs", "benchmark_criteria", "extra_report", "identify", "stability", "preset",
+    "VrthsBenchmarkKind",
 ]
+
+
+class VrthsBenchmarkKind(LabKind):
+    """vrths-benchmark's code as a :class:`~vlab.labs.kind.LabKind`."""
+
+    specimen_files = {"specimen.file": SPECIMEN_FILE}
+    loop_steps = staticmethod(loop_steps)
+    build_physical = staticmethod(build_physical)
+    actuator_specs = staticmethod(actuator_specs)
+    assemble = staticmethod(assemble)
+    add_outputs = staticmethod(outputs)
+    extra_report = staticmethod(extra_report)
+    plant_model = staticmethod(plant_model)
+    identify = staticmethod(identify)
+    stability = staticmethod(stability)
+    plan_demands = staticmethod(plan_demands)
+    site_interface = staticmethod(site_interface)
 
 
 def preset():
     """The vrths-benchmark :class:`~vlab.labs.Preset`."""
-    import sys
-
     from vlab.labs import Preset, compensators_with
-    m = sys.modules[__name__]
     return Preset(
         id="vrths-benchmark",
         title="vRTHS benchmark: spring specimen on a servo-hydraulic actuator, 3-DOF frame "
@@ -111,13 +130,13 @@ def preset():
         partition="benchmark",
         source="Silva, Gomez, Maghareh, Dyke & Spencer, MSSP 135 (2020) 106381; plant after "
                "Maghareh, Silva & Dyke (2018)",
-        params=m.PARAMS,
-        actuators=m.ACTUATORS,
+        params=PARAMS,
+        actuators=ACTUATORS,
         sensors=("actuator.lvdt", "actuator.load_cell"),
-        outputs=m.OUTPUTS,
+        outputs=OUTPUTS,
         compensators=compensators_with(),
         default_compensator="ats",
         default_motion="synthetic:clough-penzien?duration=20&seed=1",
         default_pga_g=round(DEFAULT_INTENSITY * EL_CENTRO_PGA_G, 3),
-        module=m,
+        kind=VrthsBenchmarkKind(),
     )
