@@ -160,7 +160,7 @@ def load_lab_file(path: str | Path):
     -------
     Preset
     """
-    from vlab.labs import PRESET_IDS, get_preset
+    from vlab.labs import PRESET_IDS, code_preset
     path = Path(path)
     doc = read_toml(path)
     lab = doc.get("lab", {})
@@ -182,7 +182,7 @@ def load_lab_file(path: str | Path):
         if name in doc:
             raise _fail(path, f"[{name}]: a {kind} lab sets these in [parameters.*] "
                               f"(see 'vlab describe {kind}')")
-    base = get_preset(kind)
+    base = code_preset(kind)
     values = flatten_parameters(path, _table(path, doc, "parameters"))
     declared = {q.key: q for q in base.params}
     specimen = _table(path, doc, "specimen")
@@ -242,8 +242,78 @@ def _toml_value(v: Any) -> str:
     return json.dumps(str(v), ensure_ascii=False)
 
 
+def lab_file_text(preset, specimen: dict[str, str], header: list[str]) -> str:
+    """The lab file of ``preset``: every parameter with its value, unit and meaning.
+
+    Parameters
+    ----------
+    preset : Preset
+    specimen : dict
+        ``{parameter key: path written in [specimen]}`` (relative to the lab file).
+    header : list of str
+        Comment lines (without ``#``) after the title and source.
+
+    Returns
+    -------
+    str
+    """
+    lines = [f"# {preset.id}: {preset.title}", f"# source: {preset.source}"]
+    lines += [f"# {h}" for h in header] + [
+        "", "[lab]", f"kind = {_toml_value(preset.id)}", f"name = {_toml_value(preset.id)}",
+        f"title = {_toml_value(preset.title)}", "", "[specimen]"]
+    inverse = {v: k for k, v in _SPECIMEN_KEYS.items()}
+    for key, path in specimen.items():
+        lines.append(f"{inverse[key]} = {_toml_value(path)}")
+    lines += ["", "[motion]", f"default = {_toml_value(preset.default_motion)}",
+              f"pga_g = {_toml_value(preset.default_pga_g)}", "", "[compensation]",
+              f"default = {_toml_value(preset.default_compensator)}  # "
+              f"{', '.join(preset.compensators)}"]
+    groups: dict[str, list[Param]] = {}
+    for q in preset.params:
+        if q.key.startswith("specimen."):
+            continue
+        groups.setdefault(q.key.rpartition(".")[0], []).append(q)
+    # ungrouped keys (e.g. vrths-benchmark's ``case``) in [parameters] itself, before its subtables
+    for group, qs in sorted(groups.items(), key=lambda item: item[0] != ""):
+        lines += ["", f"[parameters.{group}]" if group else "[parameters]"]
+        for q in qs:
+            note = f"{q.unit}; {q.meaning}" if q.unit != "-" else q.meaning
+            if q.choices:
+                note += f" [{'|'.join(q.choices)}]"
+            lines.append(f"{q.key.rpartition('.')[2]} = {_toml_value(q.default)}  # {note}")
+    return "\n".join(lines) + "\n"
+
+
+#: the header of a preset's shipped lab file (``vlab/labs/<preset>/lab.toml``)
+SHIPPED_HEADER = [
+    "The preset as vlab ships it: 'vlab rehearse PRESET' reads this file. Copy it with",
+    "'vlab init-lab --from PRESET DIR' (which puts the specimen files beside the copy) and edit",
+    "the copy, not this file."]
+#: the header of a lab file written by ``vlab init-lab``
+INIT_HEADER = [
+    "Written by 'vlab init-lab'. Rehearse it with 'vlab rehearse THIS_FILE'. The MJCF",
+    "files beside it are the specimen: edit them (e.g. a joint's stiffness) and both",
+    "the physical half and the reference simulation follow."]
+
+
+def shipped_lab_text(preset) -> str:
+    """The text of a preset's shipped lab file, from its code's declaration.
+
+    ``tests/labs/test_shipped_lab_files.py`` checks that the shipped file is
+    this text; ``python -m vlab.labfile`` rewrites the shipped files after a
+    preset's declaration changed.
+
+    Parameters
+    ----------
+    preset : Preset
+        The preset as its code declares it (:func:`vlab.labs.code_preset`).
+    """
+    return lab_file_text(preset, {k: f"../../assets/{name}" for k, name in
+                                  specimen_files(preset).items()}, SHIPPED_HEADER)
+
+
 def init_lab(preset_id: str, out_dir: str | Path) -> list[Path]:
-    """Write ``DIR/<preset>.toml`` and copies of the preset's specimen files.
+    """Write ``DIR/<preset>.toml``, a copy of the preset's lab file, and its specimen files.
 
     Rehearsing the written file gives the preset's report.
 
@@ -272,36 +342,32 @@ def init_lab(preset_id: str, out_dir: str | Path) -> list[Path]:
         if t.exists():
             raise InputError(f"init-lab: {str(t)!r} exists; choose an empty folder")
     out.mkdir(parents=True, exist_ok=True)
-    lines = [f"# {preset.id}: {preset.title}",
-             f"# source: {preset.source}",
-             "# Written by 'vlab init-lab'. Rehearse it with 'vlab rehearse THIS_FILE'. The MJCF",
-             "# files beside it are the specimen: edit them (e.g. a joint's stiffness) and both",
-             "# the physical half and the reference simulation follow.", "",
-             "[lab]", f"kind = {_toml_value(preset.id)}", f"name = {_toml_value(preset.id)}",
-             f"title = {_toml_value(preset.title)}", "", "[specimen]"]
-    inverse = {v: k for k, v in _SPECIMEN_KEYS.items()}
-    for key, name in files.items():
-        lines.append(f"{inverse[key]} = {_toml_value(name)}")
-    lines += ["", "[motion]", f"default = {_toml_value(preset.default_motion)}",
-              f"pga_g = {_toml_value(preset.default_pga_g)}", "", "[compensation]",
-              f"default = {_toml_value(preset.default_compensator)}  # "
-              f"{', '.join(preset.compensators)}"]
-    groups: dict[str, list[Param]] = {}
-    for q in preset.params:
-        if q.key.startswith("specimen."):
-            continue
-        groups.setdefault(q.key.rpartition(".")[0], []).append(q)
-    # ungrouped keys (e.g. vrths-benchmark's ``case``) in [parameters] itself, before its subtables
-    for group, qs in sorted(groups.items(), key=lambda item: item[0] != ""):
-        lines += ["", f"[parameters.{group}]" if group else "[parameters]"]
-        for q in qs:
-            note = f"{q.unit}; {q.meaning}" if q.unit != "-" else q.meaning
-            if q.choices:
-                note += f" [{'|'.join(q.choices)}]"
-            lines.append(f"{q.key.rpartition('.')[2]} = {_toml_value(q.default)}  # {note}")
     tmp = lab_path.with_suffix(".toml.tmp")
-    tmp.write_text("\n".join(lines) + "\n")
+    tmp.write_text(lab_file_text(preset, files, INIT_HEADER))
     tmp.replace(lab_path)
     for name in files.values():
         shutil.copyfile(mjcf.asset_path(name), out / name)
     return targets
+
+
+def write_shipped_lab_files() -> list[Path]:
+    """Rewrite every preset's ``vlab/labs/<preset>/lab.toml`` from its code's declaration.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    from vlab.labs import PRESET_IDS, code_preset, shipped_lab_file
+    out = []
+    for lab_id in PRESET_IDS:
+        path = shipped_lab_file(lab_id)
+        path.parent.mkdir(exist_ok=True)
+        path.write_text(shipped_lab_text(code_preset(lab_id)))
+        out.append(path)
+    return out
+
+
+if __name__ == "__main__":
+    for written in write_shipped_lab_files():
+        print(f"wrote {written}")

@@ -137,6 +137,34 @@ def parse_assignments(items: Iterable[str]) -> dict[str, str]:
     return out
 
 
+#: bounds of every lab's control rate, Hz (a real RTHS controller runs at 0.1–20 kHz)
+LOOP_RATE_BOUNDS_HZ = (100.0, 20000.0)
+
+
+def loop_params(rate_hz: float, automatic_physics_step: str) -> tuple[Param, Param]:
+    """The loop group every lab declares: ``loop.rate_hz`` and ``loop.dt_physics_s``.
+
+    Declared here once, with one set of bounds; a lab gives its default rate
+    and says what its automatic physics step is.
+
+    Parameters
+    ----------
+    rate_hz : float
+        The lab's default control rate, Hz.
+    automatic_physics_step : str
+        What ``loop.dt_physics_s = 0`` means for the lab (e.g. "control step / 5").
+
+    Returns
+    -------
+    tuple of Param
+    """
+    lo, hi = LOOP_RATE_BOUNDS_HZ
+    return (Param("loop.rate_hz", float(rate_hz), "Hz", "control (loop) rate; 1000, 1024, 2048, "
+                  "4096 …", minimum=lo, maximum=hi),
+            Param("loop.dt_physics_s", 0.0, "s", "MuJoCo physics step; must divide the control "
+                  f"step (0: {automatic_physics_step})", minimum=0.0))
+
+
 def loop_steps(p: ParamSet, substeps: int = 5) -> tuple[float, float]:
     """Control step and physics step, s, from ``loop.rate_hz`` and ``loop.dt_physics_s``.
 

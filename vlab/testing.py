@@ -97,7 +97,7 @@ def check_controller(controller: Any, lab: Lab | str | None = None, channel: Opt
     lab = load_lab(lab or "jhu-4story") if isinstance(lab, (str, type(None))) else lab
     channel = channel or lab.preset.primary_channel
     name = type(controller).__name__
-    dt = 1.0 / lab.params["loop.rate_hz"] if "loop.rate_hz" in lab.params.declared else 1e-3
+    dt, _ = lab.preset.kind.loop_steps(lab.params)
     c = _fresh(controller)
     if hasattr(c, "reset"):
         c.reset(PlantModel(dt=dt))
@@ -148,7 +148,7 @@ def _check_mimo_controller(controller: Any, lab: Lab | str, duration: float, see
         raise AssertionError(f"{name}.channels {channels!r}: {lab.id} has channels "
                              f"{', '.join(lab.mimo_channels or lab.channels)}")
     plant = lab.plant_model() if lab.mimo_channels else None
-    dt = plant.dt if plant is not None else 1.0 / lab.params["loop.rate_hz"]
+    dt = plant.dt if plant is not None else lab.preset.kind.loop_steps(lab.params)[0]
 
     def fresh():
         c = _fresh(controller)

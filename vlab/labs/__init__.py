@@ -2,17 +2,23 @@
 
 A lab is a :class:`Preset` — its id, channels, parameters and defaults — whose
 ``kind`` is a :class:`~vlab.labs.kind.LabKind`: the code behind it, one
-declared protocol (:mod:`vlab.labs.kind`) that every command asks. A preset is
-a package ``vlab/labs/<name>/`` (one concern per module: ``parameters``,
-``specimen``, ``loading``, ``commissioning``, ``structure``, ``analysis`` …)
-whose ``preset()`` returns its Preset; :func:`get_preset` finds it by id, or
-reads a lab file (:mod:`vlab.labfile`).
+declared protocol (:mod:`vlab.labs.kind`) that every command asks.
+
+Every preset is a lab file, ``vlab/labs/<preset>/lab.toml`` (:func:`shipped_lab_file`),
+of the kind its code declares: a package ``vlab/labs/<name>/`` (one concern per
+module: ``parameters``, ``specimen``, ``loading``, ``commissioning``,
+``structure``, ``analysis``, ``planning`` …) whose ``preset()`` returns the
+declaration (:func:`code_preset`). :func:`get_preset` reads the shipped lab
+file over that declaration — the file's values are the preset's — or any other
+lab file (:mod:`vlab.labfile`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 import importlib
+from pathlib import Path
 
 from vlab.errors import InputError
 from vlab.params import Param
@@ -90,7 +96,8 @@ def compensators_with(*lab_specific) -> dict:
     return out
 
 
-#: preset id → ``module:function`` returning its Preset (imported when first asked for)
+#: preset id → ``module:function`` returning the Preset its code declares (imported when first
+#: asked for)
 _MODULES: dict[str, str] = {
     "jhu-4story": "vlab.labs.jhu_4story:preset",
     "lehigh-3story": "vlab.labs.lehigh:preset_3story",
@@ -99,8 +106,36 @@ _MODULES: dict[str, str] = {
     "berkeley-insulator": "vlab.labs.berkeley_insulator:preset",
     "vrths-benchmark": "vlab.labs.vrths_benchmark:preset",
 }
+_CODE: dict[str, Preset] = {}
 _CACHE: dict[str, Preset] = {}
 PRESET_IDS = tuple(_MODULES)
+
+
+def shipped_lab_file(lab_id: str) -> Path:
+    """The lab file a preset ships as: ``vlab/labs/<preset id with underscores>/lab.toml``.
+
+    Parameters
+    ----------
+    lab_id : str
+        A preset id.
+    """
+    return Path(__file__).parent / lab_id.replace("-", "_") / "lab.toml"
+
+
+def code_preset(lab_id: str) -> Preset:
+    """The preset ``lab_id`` as its code declares it (the kind a lab file of ``kind = lab_id`` builds on).
+
+    Parameters
+    ----------
+    lab_id : str
+        A preset id.
+    """
+    if lab_id not in _MODULES:
+        raise InputError(f"unknown lab {lab_id!r}; available: {', '.join(PRESET_IDS)}")
+    if lab_id not in _CODE:
+        module, function = _MODULES[lab_id].split(":")
+        _CODE[lab_id] = getattr(importlib.import_module(module), function)()
+    return _CODE[lab_id]
 
 
 def get_preset(lab_id) -> Preset:
@@ -117,6 +152,6 @@ def get_preset(lab_id) -> Preset:
     if lab_id not in _MODULES:
         raise InputError(f"unknown lab {lab_id!r}; available: {', '.join(PRESET_IDS)}")
     if lab_id not in _CACHE:
-        module, function = _MODULES[lab_id].split(":")
-        _CACHE[lab_id] = getattr(importlib.import_module(module), function)()
+        shipped = load_lab_file(shipped_lab_file(lab_id))
+        _CACHE[lab_id] = dataclasses.replace(shipped, source=code_preset(lab_id).source)
     return _CACHE[lab_id]

@@ -7,6 +7,7 @@ import math
 import mujoco
 
 from vlab.loading.hydraulics import HydraulicActuatorSpec
+from vlab import params
 from vlab.params import Param, ParamSet
 
 G = 9.80665
@@ -20,12 +21,8 @@ PARAMS = (
           minimum=0.1, maximum=50.0),
     Param("support.damping_ratio", 0.01, "-", "support damping ratio (c = 2ζ√(km))",
           minimum=0.0, maximum=0.5),
-    Param("loop.rate_hz", 1000.0, "Hz", "control (loop) rate; 1000, 1024, 2048, 4096 …",
-          minimum=100.0, maximum=20000.0),
-    Param("loop.dt_physics_s", 0.0, "s",
-          "MuJoCo physics step; must divide the control step (0: control step / 5 on the table, "
-          "the longest stable RK4 step for the ideal table and the conventional test)",
-          minimum=0.0),
+    *params.loop_params(1000.0, "control step / 5 on the table, the longest stable RK4 step "
+                        "for the ideal table and the conventional test"),
     Param("substructure.integrator", "central-difference", "-",
           "integrator of the support (seed: explicit Newmark)",
           choices=("central-difference", "cr", "kr-alpha", "exact", "rk4")),
@@ -137,9 +134,7 @@ def loop_steps(p: ParamSet) -> tuple[float, float]:
     -------
     (dt_control, dt_physics) : tuple of float
     """
-    dt = 1.0 / p["loop.rate_hz"]
-    dtp = p["loop.dt_physics_s"] or dt / 5
-    return dt, dtp
+    return params.loop_steps(p, 5)
 
 
 def actuator_specs(p: ParamSet) -> tuple[HydraulicActuatorSpec]:

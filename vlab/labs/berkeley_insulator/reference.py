@@ -43,7 +43,7 @@ def rk4_physics_step(p: ParamSet) -> float:
     -------
     float
     """
-    dt = 1.0 / p["loop.rate_hz"]
+    dt, _ = loop_steps(p)
     if p["loop.dt_physics_s"]:
         return p["loop.dt_physics_s"]
     s = linearised_conventional(p).structure

@@ -12,11 +12,8 @@ PARAMS = (
     Param("structure.storey_mass", 70.0, "kg", "mass of every floor", minimum=1e-3),
     Param("structure.storey_stiffness", 5.0e4, "N/m", "stiffness of every storey", minimum=1.0),
     Param("structure.storey_damping", 187.0, "N·s/m", "storey dashpot of every storey", minimum=0.0),
-    Param("loop.rate_hz", 1000.0, "Hz", "control (loop) rate; 1000, 1024, 2048, 4096 …",
-          minimum=100.0, maximum=20000.0),
-    Param("loop.dt_physics_s", 0.0, "s",
-          "MuJoCo physics step; must divide the control step (0: automatic — control step / 5, "
-          "or one RK4 step per control step for the ideal loading system)", minimum=0.0),
+    *params.loop_params(1000.0, "automatic — control step / 5, or one RK4 step per control "
+                        "step for the ideal loading system"),
     Param("substructure.integrator", "central-difference", "-",
           "integrator of the computed storeys",
           choices=("central-difference", "cr", "kr-alpha", "exact", "rk4")),

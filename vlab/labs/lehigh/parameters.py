@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vlab.devices.damper_control import DAMPER_LAWS
+from vlab import params
 from vlab.params import Param
 
 KN = 1.0e3
@@ -85,9 +86,7 @@ def _params(case: Case) -> tuple:
         Param("motion.time_scale", case.time_scale, "-", "similitude time scale of the default "
               "motion (√0.6 for the 60 % specimen in the 3-storey case); --motion and "
               "--time-scale replace it unless set here", minimum=0.1, maximum=10.0),
-        Param("loop.rate_hz", 1024.0, "Hz", "control (loop) rate", minimum=256.0, maximum=8192.0),
-        Param("loop.dt_physics_s", 0.0, "s", "MuJoCo physics step; must divide the control step "
-              "(0: control step / 8)", minimum=0.0),
+        *params.loop_params(1024.0, "control step / 8"),
         Param("substructure.integrator", "rk4", "-", "integrator of the computational substructure",
               choices=("rk4", "exact", "exact-linear", "cr", "central-difference", "kr-alpha")),
         Param("damper.control", "overdriven-clipped-optimal", "-", "MR damper command law",

@@ -36,10 +36,7 @@ PARAMS = (
     Param("unified.top_coupling", "displacement", "-", "the top substructure is driven by the "
           "experimental floor's displacement and velocity (the seed's) or by its acceleration",
           choices=("displacement", "acceleration")),
-    Param("loop.rate_hz", 1000.0, "Hz", "control (loop) rate; 1000, 1024, 2048, 4096 …",
-          minimum=100.0, maximum=20000.0),
-    Param("loop.dt_physics_s", 0.0, "s",
-          "MuJoCo physics step; must divide the control step (0: control step / 5)", minimum=0.0),
+    *params.loop_params(1000.0, "control step / 5"),
     Param("substructure.integrator", "central-difference", "-",
           "integrator of the computed substructures",
           choices=("central-difference", "cr", "kr-alpha", "exact", "rk4")),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from vlab import params
 from vlab.params import Param, ParamSet
 
 #: Condensed stiffness of the reference structure, N/m (LABS.md).
@@ -40,9 +41,7 @@ PARAMS = (
     Param("uncertainty.b1_std", 3.3, "1/s", "standard deviation of β1", minimum=0.0),
     Param("uncertainty.b2_std", 3.3e3, "1/s²", "standard deviation of β2", minimum=0.0),
     Param("uncertainty.ke_std", 50e3, "N/m", "standard deviation of k_e", minimum=0.0),
-    Param("loop.rate_hz", 4096.0, "Hz", "control (loop) rate", minimum=100.0, maximum=20000.0),
-    Param("loop.dt_physics_s", 0.0, "s",
-          "MuJoCo physics step; must divide the control step (0: control step / 4)", minimum=0.0),
+    *params.loop_params(4096.0, "control step / 4"),
     Param("substructure.integrator", "central-difference", "-",
           "integrator of the numerical substructure",
           choices=("central-difference", "cr", "kr-alpha", "exact", "rk4")),
@@ -94,5 +93,4 @@ def loop_steps(p: ParamSet) -> tuple[float, float]:
     p : ParamSet
         The lab's parameters.
     """
-    dt = 1.0 / p["loop.rate_hz"]
-    return dt, (p["loop.dt_physics_s"] or dt / 4)
+    return params.loop_steps(p, 4)

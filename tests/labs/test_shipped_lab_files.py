@@ -1,0 +1,61 @@
+"""Every preset is a lab file: ``vlab/labs/<preset>/lab.toml`` is what ``get_preset`` reads."""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+
+import pytest
+
+from vlab.labfile import shipped_lab_text
+from vlab.labs import PRESET_IDS, code_preset, get_preset, shipped_lab_file
+
+
+@pytest.mark.parametrize("lab_id", PRESET_IDS)
+def test_the_shipped_lab_file_is_the_code_declaration(lab_id):
+    """The shipped file states every parameter of the preset's code with its value.
+
+    Byte equality with the text generated from the declaration: a changed default in the
+    code without ``python -m vlab.labfile`` (which rewrites the files) fails here.
+    """
+    assert shipped_lab_file(lab_id).read_text() == shipped_lab_text(code_preset(lab_id))
+
+
+@pytest.mark.parametrize("lab_id", PRESET_IDS)
+def test_the_preset_is_read_from_its_lab_file(lab_id, tmp_path, monkeypatch):
+    """A value edited in the shipped lab file is the preset's default (the file is the source).
+
+    The edit goes to a copy of the shipped file that ``get_preset`` is pointed to, so the
+    repository's file is untouched; every other parameter keeps the code's value.
+    """
+    import vlab.labs as labs
+    text = shipped_lab_file(lab_id).read_text()
+    doc = tomllib.loads(text)
+    assert doc["lab"]["kind"] == lab_id
+    rate = doc["parameters"]["loop"]["rate_hz"]
+    edited = text.replace(f"rate_hz = {rate!r}", f"rate_hz = {2 * rate!r}", 1)
+    assert edited != text
+    copy = tmp_path / lab_id.replace("-", "_") / "lab.toml"
+    copy.parent.mkdir()
+    copy.write_text(edited.replace('"../../assets/', f'"{shipped_lab_file(lab_id).parents[2]}/assets/'))
+    monkeypatch.setattr(labs, "shipped_lab_file", lambda i: tmp_path / i.replace("-", "_") / "lab.toml")
+    monkeypatch.setattr(labs, "_CACHE", {})
+    preset = labs.get_preset(lab_id)
+    values = {q.key: q.default for q in preset.params}
+    code = {q.key: q.default for q in code_preset(lab_id).params}
+    assert values["loop.rate_hz"] == 2 * rate
+    for key, value in code.items():
+        if key != "loop.rate_hz" and not key.startswith("specimen."):
+            assert values[key] == value, key
+
+
+@pytest.mark.parametrize("lab_id", PRESET_IDS)
+def test_the_preset_names_its_shipped_specimen_files(lab_id):
+    """The shipped file's ``[specimen]`` paths are the assets the code declares."""
+    preset, code = get_preset(lab_id), code_preset(lab_id)
+    files = dict(code.kind.specimen_files)
+    assert files, "every preset has a specimen file"
+    values = {q.key: q.default for q in preset.params}
+    for key, name in files.items():
+        assert values[key].endswith(f"/assets/{name}")
+    assert dataclasses.replace(preset, params=code.params) == code
