@@ -24,11 +24,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from vlab import mjcf  # noqa: E402
 from vlab.params import ParamSet  # noqa: E402
 
-_COMMON = ["Opens in MuJoCo's viewer as it is: python -m mujoco.viewer --mjcf FILE.",
+_COMMON = ["Opens in MuJoCo's viewer as it is: python -m mujoco.viewer, option mjcf=FILE (the",
+           "option's two leading dashes cannot be written inside an XML comment), or",
+           "python -c \"import mujoco.viewer; mujoco.viewer.launch_from_path('FILE')\".",
            "The oil columns are integrator actuators (ctrl = piston-rate command, m/s, set by",
            "vlab's servo-valve model); joint positions are relative to the parent body.",
-           "Units SI. What this file says is the specimen: vlab's --set parameters edit it",
-           "through MjSpec, attribute by attribute, and nothing else overrides it."]
+           "Units SI. What this file says is the specimen: the parameters of vlab's set option",
+           "(set KEY=VALUE) edit it through MjSpec, attribute by attribute, and nothing else",
+           "overrides it."]
 
 
 def asset_designs() -> dict:
@@ -128,7 +131,10 @@ def full_precision_xml(spec: mujoco.MjSpec) -> str:
 
 
 def header(lines: list[str]) -> str:
-    """An XML comment block."""
+    """An XML comment block (ValueError on a line that XML forbids in a comment: ``--``)."""
+    for ln in lines:
+        if "--" in ln:
+            raise ValueError(f"'--' is not allowed in an XML comment: {ln!r}")
     body = "\n".join(f"  {ln}" if ln else "" for ln in lines)
     return f"<!--\n{body}\n-->\n"
 

@@ -8,7 +8,9 @@
     actuator (ctrl = piston rate, m/s) of stiffness k_h = 4 beta A^2 / V = 5.6e6 N/m
     (A = 1e-3 m2, V = 1e-3 m3, beta = 1.4 GPa).
 
-    Opens in MuJoCo's viewer as it is: python -m mujoco.viewer --mjcf first_storey_brace.xml
+    Opens in MuJoCo's viewer as it is: python -m mujoco.viewer, option mjcf=first_storey_brace.xml
+    (the option's two leading dashes cannot be written inside an XML comment), or
+    python -c "import mujoco.viewer; mujoco.viewer.launch_from_path('first_storey_brace.xml')".
     Units SI. Edit the stiffness below and vlab's reference simulation follows.
   -->
   <option timestep="0.0002" integrator="implicitfast"/>

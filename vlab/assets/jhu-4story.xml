@@ -7,11 +7,14 @@
   'table' (joint) and 'force' (tendon 'force_piston' = table + storey + load cell).
   Physics step: the lab's 1 kHz loop with five substeps.
 
-  Opens in MuJoCo's viewer as it is: python -m mujoco.viewer --mjcf FILE.
+  Opens in MuJoCo's viewer as it is: python -m mujoco.viewer, option mjcf=FILE (the
+  option's two leading dashes cannot be written inside an XML comment), or
+  python -c "import mujoco.viewer; mujoco.viewer.launch_from_path('FILE')".
   The oil columns are integrator actuators (ctrl = piston-rate command, m/s, set by
   vlab's servo-valve model); joint positions are relative to the parent body.
-  Units SI. What this file says is the specimen: vlab's --set parameters edit it
-  through MjSpec, attribute by attribute, and nothing else overrides it.
+  Units SI. What this file says is the specimen: the parameters of vlab's set option
+  (set KEY=VALUE) edit it through MjSpec, attribute by attribute, and nothing else
+  overrides it.
 -->
   <compiler angle="radian"/>
 

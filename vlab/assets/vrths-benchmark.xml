@@ -4,11 +4,14 @@
   and dashpot on joint 'specimen' — driven by the servo-hydraulic actuator
   'actuator' from a reaction wall; sensors 'lvdt' and 'load_cell'.
 
-  Opens in MuJoCo's viewer as it is: python -m mujoco.viewer --mjcf FILE.
+  Opens in MuJoCo's viewer as it is: python -m mujoco.viewer, option mjcf=FILE (the
+  option's two leading dashes cannot be written inside an XML comment), or
+  python -c "import mujoco.viewer; mujoco.viewer.launch_from_path('FILE')".
   The oil columns are integrator actuators (ctrl = piston-rate command, m/s, set by
   vlab's servo-valve model); joint positions are relative to the parent body.
-  Units SI. What this file says is the specimen: vlab's --set parameters edit it
-  through MjSpec, attribute by attribute, and nothing else overrides it.
+  Units SI. What this file says is the specimen: the parameters of vlab's set option
+  (set KEY=VALUE) edit it through MjSpec, attribute by attribute, and nothing else
+  overrides it.
 -->
   <compiler angle="radian"/>
 
