@@ -165,6 +165,7 @@ def _plan(args) -> int:
 
 
 def _export_mjcf(args) -> int:
+    from vlab import mjcf
     from vlab.labs import get_preset
     from vlab.params import ParamSet, parse_assignments
     p = get_preset(args.lab)
@@ -172,7 +173,7 @@ def _export_mjcf(args) -> int:
     spec = p.module.build_physical(values, ideal=False)
     spec.compile()
     with open(args.file, "w") as fh:
-        fh.write(spec.to_xml())
+        fh.write(mjcf.to_xml(spec))
     print(f"wrote {args.file} (view it with: python -m mujoco.viewer --mjcf {args.file})")
     return EXIT_OK
 

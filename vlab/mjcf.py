@@ -19,6 +19,7 @@ differences, :func:`apply_edits` writes them into a spec.
 from __future__ import annotations
 
 import hashlib
+import re
 from pathlib import Path
 from typing import Any, Callable
 
@@ -97,6 +98,41 @@ def load_spec(path: str | Path) -> mujoco.MjSpec:
         msg = " ".join(str(exc).split())
         raise InputError(f"specimen file {str(path)!r} is not a valid MJCF model: {msg}") from None
     return spec
+
+
+def xml_comment(text: str) -> str:
+    """``text`` as XML allows it in a comment: no ``--`` (each becomes ``- -``), no trailing ``-``.
+
+    Parameters
+    ----------
+    text : str
+        The comment's text (between ``<!--`` and ``-->``).
+    """
+    text = re.sub(r"-(?=-)", "- ", text)
+    return text + " " if text.endswith("-") else text
+
+
+def to_xml(spec: mujoco.MjSpec) -> str:
+    """``spec.to_xml()`` as well-formed XML.
+
+    ``MjSpec.to_xml`` writes the loaded file's first comment back as it is, and
+    MuJoCo's parser accepts ``--`` in a comment that XML (ElementTree, lxml,
+    editors) rejects; the comment is written through :func:`xml_comment`. The
+    spec itself is left as it was.
+
+    Parameters
+    ----------
+    spec : mujoco.MjSpec
+        A compiled spec.
+    """
+    comment = spec.comment
+    if xml_comment(comment) == comment:
+        return spec.to_xml()
+    spec.comment = xml_comment(comment)
+    try:
+        return spec.to_xml()
+    finally:
+        spec.comment = comment
 
 
 def _value(x: Any) -> Any:

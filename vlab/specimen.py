@@ -15,7 +15,7 @@ import math
 import mujoco
 import numpy as np
 
-from vlab import jit
+from vlab import jit, mjcf
 from vlab.jit import mj_forward, mj_step, mj_step2
 from vlab.errors import InputError
 
@@ -140,8 +140,8 @@ class Specimen:
         return int(aid)
 
     def to_xml(self) -> str:
-        """The model as MJCF text (loadable by ``python -m mujoco.viewer``)."""
-        return self.spec.to_xml()
+        """The model as MJCF text (well-formed XML, loadable by ``python -m mujoco.viewer``)."""
+        return mjcf.to_xml(self.spec)
 
     def state(self) -> np.ndarray:
         """A copy of (qpos, qvel, act), for tests."""
