@@ -135,7 +135,7 @@ def test_export_mjcf_writes_well_formed_xml_that_loads(preset_id, tmp_path, caps
 
 
 def test_export_mjcf_of_a_file_with_dashes_in_its_comment_is_well_formed(tmp_path, capsys):
-    """MjSpec.to_xml writes the file's comment back; a user's '--' in it must not reach the export."""
+    """MjSpec.to_xml writes the file's comment back; a user's '--' must not reach the export."""
     src = mjcf.asset_path("jhu-4story.xml").read_text()
     user = tmp_path / "jhu.xml"
     user.write_text(src.replace("<!--", "<!-- edited, run with vlab rehearse --set a=1 ---", 1))
