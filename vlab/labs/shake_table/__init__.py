@@ -1,0 +1,349 @@
+"""The generic ``shake-table`` lab kind: a lab file and an MJCF, no Python.
+
+A table carries the physical specimen — storeys on chained slide joints in
+the MJCF — and reproduces a ground motion; the lab file chooses the
+partition (:mod:`.partitions`):
+
+* ``partition.type = "table"`` (berkeley-insulator's family): the table
+  reproduces the ground motion, plus the response of a computed support under
+  the specimen when there is a ``[substructure]`` (displacement partition on
+  the table motion, the measured base force fed back); without one, a
+  conventional shake-table test;
+* ``partition.type = "force"`` (jhu-4story's family): computed storeys above
+  the specimen, driven by the top physical floor's measured acceleration; a
+  force-controlled actuator at that floor applies the first computed storey's
+  force.
+
+Modules: :mod:`.schema` (the lab file), :mod:`.specimen` (the MJCF: checks,
+linearisation, hardware, sensors), :mod:`.loading` (realistic and ideal
+loading systems), :mod:`.partitions` (partitions, whole structure, outputs),
+:mod:`.planning` (demands for ``vlab plan``). The schema and two worked
+examples: ``docs/LAB_GUIDE_shake_table.md``, ``examples/frame_on_table*/``.
+
+Not offered (yet): ``identify``, ``stability``, ``serve`` (a table moves the
+specimen's base: the genericClient protocol carries displacements relative to
+the ground), ``iterate``, TVC (``table.control``), compiled steps.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from scipy import linalg
+
+from vlab import mjcf
+from vlab.controllers.base import Compensator, PlantModel
+from vlab.errors import InputError
+from vlab.hybrid.integrators import make_integrator
+from vlab.hybrid.partition import ForceBasedPartition
+from vlab.hybrid.structure import LinearStructure
+from vlab.labs.kind import LabKind
+from vlab.params import Param, ParamSet
+
+from .loading import IdealLoading, TableLoading, force_loop
+from .partitions import (ConventionalTablePartition, SupportTablePartition, add_outputs,
+                         whole_structure)
+from .planning import plan_demands
+from .schema import ShakeTableConfig, params, read_config
+from .specimen import actuator_specs, build_physical, check_specimen, linear_specimen, rigid_masses
+
+__all__ = ["ShakeTableLab", "preset_from_lab_file"]
+
+
+class ShakeTableLab(LabKind):
+    """A shake-table lab described by a lab file (the preset's ``kind``).
+
+    Parameters
+    ----------
+    path : Path
+        The lab file.
+    doc : dict
+        Its parsed TOML.
+
+    Attributes
+    ----------
+    cfg : ShakeTableConfig
+        What the file says.
+    force_channel : str or None
+        The force actuator's name.
+    PARAMS, ACTUATORS, SENSORS, OUTPUTS : tuple
+        The preset's parameters, channels, DAQ channels and outputs.
+    """
+
+    not_servable_because = ("its shake table moves the specimen's base, and the genericClient "
+                            "protocol carries displacements relative to the ground only")
+
+    def __init__(self, path: Path, doc: dict):
+        self.path = Path(path)
+        self.cfg: ShakeTableConfig = read_config(self.path, doc)
+        cfg = self.cfg
+        self.force_channel = cfg.channel["actuator"] if cfg.channel else None
+        self.PARAMS = self._declare()
+        p = ParamSet(self.PARAMS)
+        check_specimen(cfg, p)
+        self.ACTUATORS = ("table",) + ((self.force_channel,) if self.force_channel else ())
+        self.feedback_sensors = {"table": "table.lvdt"}
+        if self.force_channel:
+            self.feedback_sensors[self.force_channel] = f"{self.force_channel}.load_cell"
+        n_floors = len(cfg.joints) + (cfg.substructure.n_dof if cfg.substructure else 0)
+        self.OUTPUTS = tuple(f"floor{i + 1}.{q}" for i in range(n_floors) for q in ("disp", "abs_acc"))
+        where = "the table" if cfg.substructure is None or cfg.partition == "force" else "the ground"
+        self.output_meanings = {}
+        for i in range(n_floors):
+            self.output_meanings[f"floor{i + 1}.disp"] = f"floor {i + 1} displacement relative to {where}, m"
+            self.output_meanings[f"floor{i + 1}.abs_acc"] = f"floor {i + 1} absolute acceleration, m/s²"
+        self.SENSORS = tuple(f"floor{j + 1}.acc" for j in range(len(cfg.joints))) + (
+            "table.lvdt", "table.acc", "table.dp_force") + (
+            ("specimen.load_cell",) if cfg.partition == "table" and cfg.substructure else ()) + (
+            (f"{self.force_channel}.load_cell", f"{self.force_channel}.velocity")
+            if self.force_channel else ())
+
+    def _declare(self) -> tuple[Param, ...]:
+        from vlab.labfile import _fail
+        base = list(params(self.force_channel))
+        by_key = {q.key: q for q in base}
+        values = dict(self.cfg.values)
+        values["specimen.file"] = ("specimen", "file", str(self.cfg.specimen_path))
+        out = []
+        for q in base:
+            if q.key in values:
+                table, key, raw = values.pop(q.key)
+                q = Param(q.key, raw if q.key == "specimen.file" else _parse(self.path, table, key, q, raw),
+                          q.unit, q.meaning, q.choices, q.minimum, q.maximum)
+            out.append(q)
+        if values:
+            table, key, _ = values[sorted(values)[0]]
+            allowed = sorted(k.rpartition(".")[2] for k in by_key
+                             if table.startswith("parameters") and k.startswith(table[11:] + "."))
+            raise _fail(self.path, f"[{table}] {key}: not a parameter of a shake-table lab; "
+                                   f"allowed: {', '.join(allowed) or 'loop, hydraulics, sensors tables'}")
+        return tuple(out)
+
+    # ------------------------------------------------------------------ the physical half
+    def loop_steps(self, p: ParamSet) -> tuple[float, float]:
+        """Control step and physics step (by default the file's own timestep), s.
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        dt = 1.0 / p["loop.rate_hz"]
+        return dt, p["loop.dt_physics_s"] or float(mjcf.load_spec(mjcf.specimen_file(p, "")).option.timestep)
+
+    def build_physical(self, p: ParamSet, ideal: bool = False):
+        """The specimen file (ideal: with the table welded, :func:`.specimen.build_physical`).
+
+        Parameters
+        ----------
+        p : ParamSet
+        ideal : bool
+        """
+        return build_physical(self.cfg, p, ideal)
+
+    def actuator_specs(self, p: ParamSet) -> tuple:
+        """The table's (and force actuator's) :class:`~vlab.loading.hydraulics.HydraulicActuatorSpec`.
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        return actuator_specs(self.cfg, p)
+
+    def whole_structure(self, p: ParamSet) -> LinearStructure:
+        """The whole structure, floors numbered as the outputs (:func:`.partitions.whole_structure`).
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        return whole_structure(self.cfg, linear_specimen(self.cfg, p), rigid_masses(self.cfg, p)[1])
+
+    def modes_hz(self, p: ParamSet) -> np.ndarray:
+        """Undamped natural frequencies of the whole structure, Hz, ascending.
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        w = self.whole_structure(p)
+        return np.sqrt(np.maximum(linalg.eigvalsh(w.K, w.M), 0.0)) / (2 * np.pi)
+
+    # ------------------------------------------------------------------ channels
+    def table_plant(self, p: ParamSet) -> PlantModel:
+        """The table's displacement loop as its compensator sees it: first order, ``ω = k_p·K_v``.
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        import control as ct
+        spec = actuator_specs(self.cfg, p)[0]
+        w = max(p["table.kp"] * spec.velocity_capacity_m_s / spec.voltage_limit_v, 1e-6)
+        return PlantModel(dt=self.loop_steps(p)[0], tf=ct.tf([w], [1.0, w]), delay_s=1.0 / w)
+
+    def force_plant(self, p: ParamSet) -> PlantModel:
+        """The force loop with a still reaction, ``ω_f/(τ_v s² + s + ω_f)`` (its delay ≈ 1/ω_f).
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        loop = force_loop(self, p)
+        return PlantModel(dt=self.loop_steps(p)[0], tf=loop.closed_loop_tf(),
+                          delay_s=1.0 / loop.omega)
+
+    def plant_model(self, p: ParamSet) -> PlantModel:
+        """The primary channel's model (the force loop's, else the table's).
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        return self.force_plant(p) if self.force_channel else self.table_plant(p)
+
+    # ------------------------------------------------------------------ a run
+    def assemble(self, p: ParamSet, ground_acc: np.ndarray, compensator, ideal: bool,
+                 rng: np.random.Generator):
+        """Partition, loading system and report entries of one run (see :class:`LabKind`).
+
+        Parameters
+        ----------
+        p : ParamSet
+        ground_acc : ndarray
+            Ground acceleration at the loop rate, m/s² (n_steps + 1 samples).
+        compensator : Compensator or dict
+            The primary channel's, or ``{channel: compensator}`` (ignored with ``ideal``).
+        ideal : bool
+        rng : numpy.random.Generator
+        """
+        cfg = self.cfg
+        dt, _ = self.loop_steps(p)
+        n_steps = len(ground_acc) - 1
+        mck = linear_specimen(cfg, p)
+        on_table, base = rigid_masses(cfg, p)
+        sub = cfg.substructure
+        integ = make_integrator(p["partition.integrator"], sub.M, sub.C, sub.K, dt) if sub else None
+        if cfg.partition == "force":
+            partition = ForceBasedPartition(sub, integ, float(cfg.storey_k[0]), float(cfg.storey_c[0]),
+                                            ground_acc, n_physical_floors=len(cfg.joints))
+            partition.channels = self.ACTUATORS
+        elif sub is None:
+            partition = ConventionalTablePartition(ground_acc, dt, p["table.highpass_hz"])
+        else:
+            partition = SupportTablePartition(sub, integ, ground_acc, dt, cfg.dof,
+                                              highpass_hz=p["table.highpass_hz"], channel="table")
+        specs = actuator_specs(cfg, p)
+        info = {"structure": {"modes_hz": [round(float(f), 6) for f in self.modes_hz(p)],
+                              "partition": cfg.partition,
+                              "specimen": {"floor_masses_kg": [round(float(m), 6) for m in np.diag(mck[0])],
+                                           "stiffness_n_m": np.round(mck[2], 6).tolist(),
+                                           "damping_n_s_m": np.round(mck[1], 6).tolist(),
+                                           "rigid_mass_on_table_kg": on_table,
+                                           "base_plate_kg": base}}}
+        if ideal:
+            if cfg.partition == "table" and sub is not None:
+                ratio = (float(np.sum(mck[0])) + base) / float(sub.M[cfg.dof, cfg.dof])
+                if ratio >= 1.0 / 3.0:
+                    raise InputError(f"--ideal: the specimen is {ratio:.2f} of the mass of the "
+                                     f"substructure DOF under it; the ideal table's explicit "
+                                     f"coupling needs < 1/3 (raise that mass)")
+            loading = IdealLoading(self, p, partition, ground_acc, n_steps)
+            return partition, loading, info
+        comps = compensator if isinstance(compensator, dict) else {self.ACTUATORS[-1]: compensator}
+        table_comp = comps.get("table") or (Compensator() if not self.force_channel else None)
+        if table_comp is not None:
+            table_comp.reset(self.table_plant(p))
+        force_comp = None
+        if self.force_channel:
+            force_comp = comps.get(self.force_channel) or Compensator()
+            force_comp.reset(self.force_plant(p))
+        loading = TableLoading(self, p, partition, ground_acc, table_comp, force_comp, n_steps, rng)
+        m_move = on_table + float(np.sum(mck[0]))
+        info["table"] = {"oil_column_hz": round(float(np.sqrt(specs[0].oil_stiffness_n_m / m_move)
+                                                      / (2 * np.pi)), 2),
+                         "servo_crossover_hz": round(1.0 / (2 * np.pi * self.table_plant(p).delay_s), 2),
+                         "chamber_volume_l": round(1e3 * specs[0].oil_volume_m3, 4)}
+        if self.force_channel:
+            loop = force_loop(self, p)
+            info["force_loop"] = {"bandwidth_hz": p[f"{self.force_channel}.bandwidth_hz"],
+                                  "velocity_compensation": loop.kappa,
+                                  "predicted_delay_ms": round(1e3 / loop.omega, 3),
+                                  "chamber_volume_l": round(1e3 * specs[1].oil_volume_m3, 4)}
+        return partition, loading, info
+
+    def add_outputs(self, p: ParamSet, record, ground_acc: np.ndarray) -> None:
+        """Hybrid floors and the exact whole-structure references (:func:`.partitions.add_outputs`).
+
+        Parameters
+        ----------
+        p : ParamSet
+        record : Record
+        ground_acc : ndarray
+            Target ground acceleration, samples at t = 0 … the last step.
+        """
+        add_outputs(self.cfg, self.whole_structure(p), record, ground_acc, self.loop_steps(p)[0])
+
+    # ------------------------------------------------------------------ capabilities
+    def plan_demands(self, p: ParamSet, ground: np.ndarray, dt: float):
+        """Table (and force actuator) demands for ``vlab plan`` (:mod:`.planning`).
+
+        Parameters
+        ----------
+        p : ParamSet
+        ground : ndarray
+            Applied ground acceleration at the loop rate, m/s².
+        dt : float
+            Control step, s.
+        """
+        return plan_demands(self, p, ground, dt)
+
+
+def _parse(path: Path, table: str, key: str, q: Param, raw):
+    from vlab.labfile import _fail
+    what = "true or false" if q.kind is bool else f"{q.kind.__name__} ({q.unit})"
+    if isinstance(raw, (list, dict)) or (q.kind is not bool and isinstance(raw, bool)):
+        raise _fail(path, f"[{table}] {key} = {raw!r}: expected {what}")
+    if q.choices and raw not in q.choices:
+        raise _fail(path, f"[{table}] {key} = {raw!r}: unknown; allowed: {', '.join(q.choices)}")
+    try:
+        return q.parse(raw)
+    except InputError as exc:
+        raise _fail(path, f"[{table}] {key}: {exc}") from None
+
+
+def preset_from_lab_file(path: Path, doc: dict):
+    """The :class:`~vlab.labs.Preset` of a ``kind = "shake-table"`` lab file.
+
+    Parameters
+    ----------
+    path : Path
+        The lab file.
+    doc : dict
+        Its parsed TOML.
+    """
+    from vlab.controllers.force_control import PseudoInverseFeedforward
+    from vlab.labfile import _fail, _string
+    from vlab.labs import Preset, compensators_with
+    lab = ShakeTableLab(path, doc)
+    head = doc.get("lab", {})
+    motion = doc.get("motion", {})
+    pga = motion.get("pga_g", 0.2)
+    if isinstance(pga, bool) or not isinstance(pga, (int, float)) or not pga > 0:
+        raise _fail(path, f"[motion] pga_g = {pga!r}: expected a positive acceleration in g")
+    comps = compensators_with(PseudoInverseFeedforward) if lab.force_channel else compensators_with()
+    comp = doc.get("compensation", {}).get("default", "none")
+    if comp not in comps:
+        raise _fail(path, f"[compensation] default = {comp!r}: unknown; allowed: {', '.join(comps)}")
+    force = lab.force_channel
+    return Preset(
+        id=_string(path, "lab", "name", head.get("name", path.stem)),
+        title=_string(path, "lab", "title", head.get("title", "a shake-table lab")),
+        partition="force" if force else "displacement",
+        source=_string(path, "lab", "source", head.get("source", f"lab file {path}")),
+        params=lab.PARAMS, actuators=lab.ACTUATORS, sensors=lab.SENSORS, outputs=lab.OUTPUTS,
+        compensators=comps, default_compensator=comp,
+        default_motion=_string(path, "motion", "default",
+                               motion.get("default", "synthetic:kanai-tajimi?duration=20&seed=1")),
+        default_pga_g=float(pga), kind=lab,
+        compensated_channels=(force, "table") if force else ("table",))

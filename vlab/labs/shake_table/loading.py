@@ -1,0 +1,378 @@
+"""The loading systems of a shake-table lab: the realistic table (and force actuator), the ideal one.
+
+Realistic (:class:`TableLoading`): the file's table oil column driven by a
+servo-valve (:class:`~vlab.loading.hydraulics.ServoValve`) under
+:class:`~vlab.loading.servo.TableServo` — PID on the table LVDT, velocity
+feed-forward of the reference, differential-pressure stabilisation; the
+force actuator (``partition.type = "force"``) under
+:class:`~vlab.controllers.effective_force.EffectiveForceControl`: a P+I loop
+on its load cell whose integral cancels the leakage pole, plus the flow the
+measured piston velocity draws (``κ``, with ``τ_v`` times the top floor's
+measured acceleration to lead the spool), which cancels the natural velocity
+feedback through which the table's motion would push on the force. Every
+transducer is a :class:`~vlab.loading.sensors.Sensor` of one
+:class:`~vlab.loading.sensors.SensorArray` (noise, A/D steps; faults and
+watchdogs see them); :class:`~vlab.loading.interlocks.ActuatorInterlocks`
+stop the test at a stroke, velocity or force capacity.
+
+Ideal (:class:`IdealLoading`): the specimen in the table's frame (the table
+welded, :func:`.specimen.build_physical`), the table's acceleration imposed
+exactly as the apparent gravity ``−a`` along x — its mean over the step while
+MuJoCo (RK4) advances, its end value when the sensors are read — and the
+force actuator's target applied to the top floor exactly (trapezoidal mean,
+``xfrc_applied``). Sensors exact.
+
+Record columns (both): ``table.target`` — the acceleration the table is asked
+for (m/s²: the displacement reference's, or ground + support top),
+``table.command`` — the displacement command after any compensator (m),
+``table.measured`` — the table accelerometer (m/s²), so that
+``tracking.table`` is the table's acceleration tracking; ``table.disp_target``,
+``table.disp_measured`` (m), ``table.acc_true`` (MuJoCo's, m/s²),
+``spec.floorI.disp`` (the storeys' joints summed: floor I relative to the
+table, m) and ``spec.floorI.acc`` (its accelerometer, absolute, m/s²); with
+a force channel ``CH.target``/``CH.command``/``CH.measured`` (N).
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from vlab.controllers.effective_force import EffectiveForceControl
+from vlab.loading.hydraulics import ServoValve
+from vlab.loading.interlocks import ActuatorInterlocks
+from vlab.loading.sensors import SensorArray
+from vlab.loading.servo import TableServo, TableServoSettings
+from vlab.loading.table import displacement_reference
+from vlab.params import ParamSet
+from vlab.record import WritesColumns
+from vlab.specimen import Specimen
+
+from .specimen import (actuator_specs, build_physical, highest_mode_rad_s, integrator_name,
+                       sensors)
+
+__all__ = ["TableLoading", "IdealLoading", "table_servo_settings", "force_loop"]
+
+
+def table_servo_settings(p: ParamSet) -> TableServoSettings:
+    """The table servo-controller's gains (``table.kp`` …).
+
+    Parameters
+    ----------
+    p : ParamSet
+    """
+    return TableServoSettings(kp=p["table.kp"], ki=p["table.ki"], kd=p["table.kd"],
+                              velocity_feedforward=p["table.velocity_feedforward"],
+                              dp_gain=p["table.dp_gain"], dp_highpass_hz=p["table.dp_highpass_hz"])
+
+
+def force_loop(lab, p: ParamSet) -> EffectiveForceControl:
+    """The force channel's loop (``CH.bandwidth_hz``, ``CH.velocity_compensation``, ``CH.valve_lead``).
+
+    Parameters
+    ----------
+    lab : ShakeTableLab
+    p : ParamSet
+    """
+    c = lab.force_channel
+    spec = actuator_specs(lab.cfg, p)[1]
+    return EffectiveForceControl(spec, lab.loop_steps(p)[0], p[f"{c}.bandwidth_hz"],
+                                 p[f"{c}.velocity_compensation"], valve_lead=p[f"{c}.valve_lead"])
+
+
+def _storey_columns(cfg) -> list[str]:
+    return [f"spec.floor{j + 1}.{q}" for j in range(len(cfg.joints)) for q in ("disp", "acc")]
+
+
+class _Floors:
+    """The storey joints' position addresses and the floor accelerometers' DAQ positions."""
+
+    def __init__(self, cfg, specimen: Specimen, arr: SensorArray):
+        m = specimen.model
+        self.qadr = [int(m.jnt_qposadr[m.joint(j).id]) for j in cfg.joints]
+        self.iacc = [arr.index(f"floor{j + 1}.acc") for j in range(len(cfg.joints))]
+        self.qpos = specimen.data.qpos
+        self.values = arr.values
+
+    def record(self, row: np.ndarray, cols: list, start: int) -> None:
+        """Floor displacements (chained joints) and accelerations into ``row``."""
+        q, v, x = self.qpos, self.values, 0.0
+        for j, (a, i) in enumerate(zip(self.qadr, self.iacc)):
+            x += q[a]
+            row[cols[start + 2 * j]] = x
+            row[cols[start + 2 * j + 1]] = v[i]
+
+
+class TableLoading(WritesColumns):
+    """The realistic loading system (module docstring).
+
+    Parameters
+    ----------
+    lab : ShakeTableLab
+    p : ParamSet
+    partition : object
+        The run's partition (its table target's velocity and acceleration are read).
+    ground_acc : ndarray
+        Target ground acceleration per loop step, m/s² (n_steps + 1 samples).
+    table_compensator : Compensator or None
+        On the table's command path (displacement target → command).
+    force_compensator : Compensator or None
+        On the force channel's command path (force target → force command).
+    n_steps : int
+    rng : numpy.random.Generator
+        Sensor noise.
+    """
+
+    def __init__(self, lab, p: ParamSet, partition, ground_acc: np.ndarray, table_compensator,
+                 force_compensator, n_steps: int, rng: np.random.Generator):
+        cfg = lab.cfg
+        dt, dtp = lab.loop_steps(p)
+        spec = build_physical(cfg, p)
+        self.specimen = sp = Specimen(spec, dt, dtp, integrator=integrator_name(cfg, spec))
+        specs = actuator_specs(cfg, p)
+        self.sensors = arr = SensorArray(sensors(cfg, p, False), sp, n_steps, rng)
+        self.floors = _Floors(cfg, sp, arr)
+        self.servo = TableServo(table_servo_settings(p), specs[0], dt)
+        self.partition = partition
+        self.table_compensator = table_compensator
+        self.force = cfg.channel is not None
+        self.i_table = sp.actuator_index("table")
+        self._i = [arr.index(n) for n in ("table.lvdt", "table.dp_force", "table.acc")]
+        self._i_lc = arr.index("specimen.load_cell") if "specimen.load_cell" in arr.names else -1
+        names = ("table",)
+        if self.force:
+            ch = lab.force_channel
+            names = ("table", ch)
+            self.valves = (ServoValve(specs[0], dt), ServoValve(specs[1], dt))
+            self.force_loop = force_loop(lab, p)
+            self.force_compensator = force_compensator
+            self.i_force = sp.actuator_index(ch)
+            self._i_f = [arr.index(f"{ch}.load_cell"), arr.index(f"{ch}.velocity"),
+                         self.floors.iacc[-1]]
+            self.disp_ref, self.vel_ref, self.acc_ref = displacement_reference(
+                ground_acc, dt, p["table.highpass_hz"])
+        else:
+            self.valve = ServoValve(specs[0], dt)
+        self.channel_names = names
+        self.interlocks = ActuatorInterlocks(sp, names, specs)
+        self.interface = np.zeros(1)
+        #: x_meas, dp_meas, a_meas (table), f_meas, v_meas, a_top, then the step's
+        #: table acc target, disp target, command, u_d, force target, force command, u_f
+        self.sig = np.zeros(13)
+        self._cols: list[int] = []
+        self._cfg = cfg
+
+    def columns(self) -> list[str]:
+        """Record columns written by this loading system."""
+        cols = ["table.target", "table.command", "table.measured", "table.disp_target",
+                "table.disp_measured", "table.acc_true", "table.valve_v", "table.stroke",
+                "table.velocity", "table.force"] + _storey_columns(self._cfg)
+        if self.force:
+            c = self.channel_names[1]
+            cols += [f"{c}.target", f"{c}.command", f"{c}.measured", f"{c}.valve_v",
+                     f"{c}.stroke", f"{c}.velocity", f"{c}.force"]
+        return cols
+
+    def drive(self, n: int, t: float, targets: np.ndarray) -> None:
+        """Table servo on the (compensated) displacement target; the force loop.
+
+        Parameters
+        ----------
+        n : int
+        t : float
+            Time at the end of the step, s.
+        targets : ndarray
+            ``table`` partition: the table's displacement target (m);
+            ``force``: the ground acceleration (m/s²) and the force target (N).
+        """
+        s, sp = self.sig, self.specimen
+        if self.force:
+            x_t, v_t, a_t = self.disp_ref[n + 1], self.vel_ref[n + 1], self.acc_ref[n + 1]
+        else:
+            part = self.partition
+            x_t, v_t, a_t = targets[0], part.target_vel, part.target_acc
+        x_c = x_t if self.table_compensator is None else self.table_compensator.step(t, x_t, s[0])
+        u_d = self.servo.step(x_c, v_t, s[0], s[1])
+        s[6], s[7], s[8], s[9] = a_t, x_t, x_c, u_d
+        af, ctrl = sp.actuator_force, sp.ctrl
+        if self.force:
+            f_t = targets[1]
+            f_c = f_t if self.force_compensator is None else self.force_compensator.step(t, f_t, s[3])
+            u_f = self.force_loop.step(f_c, s[3], s[4], s[5])
+            s[10], s[11], s[12] = f_t, f_c, u_f
+            ctrl[self.i_table] = self.valves[0].flow_rate(u_d, af[self.i_table])
+            ctrl[self.i_force] = self.valves[1].flow_rate(u_f, af[self.i_force])
+        else:
+            ctrl[self.i_table] = self.valve.flow_rate(u_d, af[self.i_table])
+
+    def measure(self, n: int) -> np.ndarray:
+        """Read the DAQ; the interface value of the partition.
+
+        ``table`` with a substructure: the specimen's force on the support,
+        −(load cell), N; ``force``: the top floor's absolute acceleration, m/s²;
+        a conventional test: 0 (unused).
+
+        Parameters
+        ----------
+        n : int
+        """
+        self.specimen.sense()
+        v = self.sensors.read(n + 1)
+        s, i = self.sig, self._i
+        s[0], s[1], s[2] = v[i[0]], v[i[1]], v[i[2]]
+        if self.force:
+            j = self._i_f
+            s[3], s[4], s[5] = v[j[0]], v[j[1]], v[j[2]]
+            self.interface[0] = s[5]
+        elif self._i_lc >= 0:
+            self.interface[0] = -v[self._i_lc]
+        return self.interface
+
+    def record(self, n: int, row: np.ndarray) -> None:
+        """Targets, commands, measurements and actuator states of step ``n``.
+
+        Parameters
+        ----------
+        n : int
+        row : ndarray
+        """
+        c, s, d, it = self._cols, self.sig, self.specimen.data, self.i_table
+        row[c[0]], row[c[1]], row[c[2]] = s[6], s[8], s[2]
+        row[c[3]], row[c[4]], row[c[5]] = s[7], s[0], self.sensors.true_values[self._i[2]]
+        row[c[6]], row[c[7]], row[c[8]], row[c[9]] = (s[9], d.actuator_length[it],
+                                                      d.actuator_velocity[it], d.actuator_force[it])
+        self.floors.record(row, c, 10)
+        if self.force:
+            k, jf = 10 + 2 * len(self.floors.qadr), self.i_force
+            row[c[k]], row[c[k + 1]], row[c[k + 2]], row[c[k + 3]] = s[10], s[11], s[3], s[12]
+            row[c[k + 4]], row[c[k + 5]], row[c[k + 6]] = (d.actuator_length[jf],
+                                                           d.actuator_velocity[jf],
+                                                           d.actuator_force[jf])
+
+    def check(self, t: float):
+        """Stroke, velocity and force capacities of the table (and force actuator).
+
+        Parameters
+        ----------
+        t : float
+        """
+        return self.interlocks.check(t)
+
+
+class IdealLoading(WritesColumns):
+    """The ideal loading system (module docstring).
+
+    Parameters
+    ----------
+    lab : ShakeTableLab
+    p : ParamSet
+    partition : object
+        The run's partition; ``table`` type: its ``interface_acceleration(n)``
+        is what the table reproduces.
+    ground_acc : ndarray
+        Target ground acceleration per loop step, m/s².
+    n_steps : int
+    """
+
+    def __init__(self, lab, p: ParamSet, partition, ground_acc: np.ndarray, n_steps: int):
+        cfg = lab.cfg
+        dt, _ = lab.loop_steps(p)
+        # RK4 substeps: ω_max·h ≤ 0.2 (RK4's amplitude and phase errors ~1e-5 per step there)
+        nsub = max(1, math.ceil(highest_mode_rad_s(cfg, p) * dt / 0.2))
+        self.specimen = sp = Specimen(build_physical(cfg, p, ideal=True), dt, dt / nsub,
+                                      integrator="rk4")
+        self.sensors = arr = SensorArray(sensors(cfg, p, True), sp, n_steps,
+                                         np.random.default_rng(0), ideal=True)
+        self.floors = _Floors(cfg, sp, arr)
+        self.partition = partition
+        self.gravity = sp.model.opt.gravity
+        self.ground_acc = ground_acc
+        self.force = cfg.channel is not None
+        self._i_lc = arr.index("specimen.load_cell") if "specimen.load_cell" in arr.names else -1
+        self._i_top = self.floors.iacc[-1]
+        self._i_table = arr.index("table.acc")
+        if self.force:
+            top = sp.model.jnt_bodyid[sp.model.joint(cfg.joints[-1]).id]
+            self.xfrc = sp.data.xfrc_applied[top]
+            self.disp_ref, _, _ = displacement_reference(ground_acc, dt, p["table.highpass_hz"])
+            self.channel = lab.force_channel
+        self.interface = np.zeros(1)
+        #: mean and end table acceleration (m/s²), disp target (m), previous and current force (N)
+        self.sig = np.zeros(5)
+        self._cols: list[int] = []
+        self._cfg = cfg
+
+    def columns(self) -> list[str]:
+        """Record columns written by this loading system."""
+        cols = ["table.target", "table.command", "table.measured", "table.disp_target",
+                "table.disp_measured", "table.acc_true"] + _storey_columns(self._cfg)
+        if self.force:
+            c = self.channel
+            cols += [f"{c}.target", f"{c}.command", f"{c}.measured"]
+        return cols
+
+    def drive(self, n: int, t: float, targets: np.ndarray) -> None:
+        """Impose the table's mean acceleration over the step (and the mean force).
+
+        Parameters
+        ----------
+        n : int
+        t : float
+        targets : ndarray
+        """
+        s = self.sig
+        if self.force:
+            a0, a1 = self.ground_acc[n], self.ground_acc[n + 1]
+            s[0], s[1], s[2] = 0.5 * (a0 + a1), a1, self.disp_ref[n + 1]
+            s[3], s[4] = s[4], targets[1]
+            self.xfrc[0] = 0.5 * (s[3] + s[4])
+        else:
+            s[0], s[1] = self.partition.interface_acceleration(n)
+            s[2] = targets[0]
+        self.gravity[0] = -s[0]
+
+    def measure(self, n: int) -> np.ndarray:
+        """Exact readings at the end of the step (end acceleration and force imposed).
+
+        Parameters
+        ----------
+        n : int
+        """
+        s = self.sig
+        self.gravity[0] = -s[1]
+        if self.force:
+            self.xfrc[0] = s[4]
+        self.specimen.sense()
+        v = self.sensors.read(n + 1)
+        if self.force:
+            self.interface[0] = v[self._i_top]
+        elif self._i_lc >= 0:
+            self.interface[0] = -v[self._i_lc]
+        return self.interface
+
+    def record(self, n: int, row: np.ndarray) -> None:
+        """Target = command = measured: the table did what it was asked.
+
+        Parameters
+        ----------
+        n : int
+        row : ndarray
+        """
+        c, s = self._cols, self.sig
+        row[c[0]] = row[c[2]] = row[c[5]] = s[1]
+        row[c[1]] = row[c[3]] = row[c[4]] = s[2]
+        self.floors.record(row, c, 6)
+        if self.force:
+            k = 6 + 2 * len(self.floors.qadr)
+            row[c[k]] = row[c[k + 1]] = row[c[k + 2]] = s[4]
+
+    def check(self, t: float):
+        """An ideal loading system has no limits.
+
+        Parameters
+        ----------
+        t : float
+        """
+        return None

@@ -1,0 +1,338 @@
+"""Reading and checking a ``kind = "shake-table"`` lab file.
+
+The tables and keys (every one is documented in ``docs/LAB_GUIDE_shake_table.md``):
+
+``[lab]``
+    ``kind = "shake-table"``, ``name``, ``title``, ``source``.
+``[specimen]``
+    ``file`` (MJCF, relative to the lab file); ``joints`` — the physical
+    storeys' slide joints, bottom up, each relative to the floor below (the
+    first relative to the table); ``accelerometers`` — one MJCF accelerometer
+    per physical floor (default ``floor1_acc`` …); ``load_cell`` — the MJCF
+    ``force`` sensor under the specimen (needed by ``partition.type = "table"``
+    with a computed substructure; default ``load_cell``).
+``[table]``
+    names in the MJCF — ``joint`` (default ``table``; its actuator must be
+    named ``table``), ``lvdt``, ``accelerometer``, ``dp`` (the oil column's
+    ``actuatorfrc``) — and the numeric settings ``table.*`` of :func:`params`
+    (hydraulics and servo).
+``[[channel]]``
+    at most one: the force actuator at the specimen's top —
+    ``actuator`` (the MJCF actuator, also the channel's name), optional
+    ``tendon`` or ``joint`` (checked against the actuator's transmission),
+    ``load_cell`` (MJCF sensor), ``load_cell_scale`` (its factor to N),
+    ``velocity`` (MJCF sensor of the piston velocity) and the numeric
+    settings ``CHANNEL.*`` of :func:`params`.
+``[substructure]``
+    the computed storeys, as :func:`vlab.labs.generic_displacement.numerical_substructure`
+    reads them (a shear building, or matrices for ``type = "table"``).
+``[partition]``
+    ``type`` (``table`` or ``force``), ``dof`` (``table``: the substructure
+    DOF under the specimen, default the top), ``integrator``.
+``[motion]``, ``[compensation]``, ``[parameters.*]`` (``loop``, ``hydraulics``, ``sensors``).
+
+Every error is an :class:`~vlab.errors.InputError` of one line naming the
+file, the table, the key, the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Optional
+
+import numpy as np
+
+from vlab.hybrid.integrators import INTEGRATORS
+from vlab.hybrid.structure import LinearStructure
+from vlab.labs.generic_displacement import numerical_substructure
+from vlab.params import Param
+
+__all__ = ["TABLES", "TABLE_NAMES", "CHANNEL_NAMES", "ShakeTableConfig", "read_config", "params"]
+
+#: names of MJCF elements a ``[table]`` table may give, with their defaults
+TABLE_NAMES = {"joint": "table", "lvdt": "table_lvdt", "accelerometer": "table_acc",
+               "dp": "table_dp"}
+#: names (and the load cell's scale) a ``[[channel]]`` table may give, with their defaults
+CHANNEL_NAMES = {"actuator": "force", "tendon": "", "joint": "", "load_cell": "force_load_cell",
+                 "velocity": "force_vel"}
+#: numeric settings of the table: ``[table] KEY`` → parameter ``table.KEY``
+TABLE_SETTINGS = ("piston_area", "rated_flow", "stroke", "leakage", "kp", "ki", "kd",
+                  "velocity_feedforward", "dp_gain", "dp_highpass_hz", "highpass_hz")
+#: numeric settings of the force channel: ``[[channel]] KEY`` → parameter ``CHANNEL.KEY``
+CHANNEL_SETTINGS = ("piston_area", "rated_flow", "stroke", "leakage", "bandwidth_hz",
+                    "velocity_compensation", "valve_lead")
+#: the tables of a shake-table lab file and the keys each may hold (None: nested parameters)
+TABLES = {"lab": {"kind", "name", "title", "source"},
+          "specimen": {"file", "joints", "accelerometers", "load_cell"},
+          "table": set(TABLE_NAMES) | set(TABLE_SETTINGS),
+          "channel": set(CHANNEL_NAMES) | {"load_cell_scale"} | set(CHANNEL_SETTINGS),
+          "substructure": {"masses", "stiffnesses", "dampings", "mass", "damping", "stiffness",
+                           "ground_influence"},
+          "partition": {"type", "dof", "integrator"},
+          "motion": {"default", "pga_g"},
+          "compensation": {"default"},
+          "parameters": None}
+PARTITION_TYPES = ("table", "force")
+
+
+def params(force_channel: Optional[str]) -> tuple[Param, ...]:
+    """Every ``--set`` parameter of a shake-table lab, at the kind's defaults.
+
+    Parameters
+    ----------
+    force_channel : str or None
+        The force channel's name (its settings are ``NAME.*``), or None
+        without one.
+    """
+    out = [
+        Param("loop.rate_hz", 1000.0, "Hz", "control (loop) rate", minimum=100.0, maximum=20000.0),
+        Param("loop.dt_physics_s", 0.0, "s", "MuJoCo physics step; must divide the control step "
+              "(0: the specimen file's <option timestep>)", minimum=0.0),
+        Param("partition.integrator", "central-difference", "-",
+              "integrator of the computed substructure", choices=tuple(INTEGRATORS)),
+        Param("table.piston_area", 7.0e-3, "m²", "table actuator piston area (with the file's "
+              "oil-column stiffness k_h and hydraulics.bulk_modulus it sets the chamber volume "
+              "4β_eA²/k_h)", minimum=1e-7),
+        Param("table.rated_flow", 5.6e-3, "m³/s", "table servo-valve rated flow", minimum=1e-8),
+        Param("table.stroke", 0.15, "m", "table actuator stroke (±)", minimum=1e-4),
+        Param("table.leakage", 2.0e-12, "m³/(s·Pa)", "table actuator leakage coefficient",
+              minimum=0.0),
+        Param("table.kp", 1000.0, "V/m", "table servo-controller proportional gain", minimum=0.0),
+        Param("table.ki", 0.0, "V/(m·s)", "table servo-controller integral gain", minimum=0.0),
+        Param("table.kd", 0.0, "V·s/m", "table servo-controller derivative gain", minimum=0.0),
+        Param("table.velocity_feedforward", 0.0, "-", "fraction of the reference velocity fed "
+              "forward to the table valve (0: PID only, 1: the flow the velocity needs)",
+              minimum=0.0, maximum=1.5),
+        Param("table.dp_gain", 0.0, "V/N", "differential-pressure (oil-column force) feedback "
+              "that damps the oil-column resonance", minimum=0.0),
+        Param("table.dp_highpass_hz", 0.5, "Hz", "high-pass on the differential-pressure "
+              "feedback", minimum=0.0),
+        Param("table.highpass_hz", 0.2, "Hz", "high-pass of the acceleration-to-displacement "
+              "conversion of the table reference", minimum=0.01, maximum=2.0),
+        Param("hydraulics.supply_pressure", 21.0e6, "Pa", "supply pressure", minimum=1e5),
+        Param("hydraulics.bulk_modulus", 1.4e9, "Pa", "effective bulk modulus of the oil",
+              minimum=1e7),
+        Param("hydraulics.valve_time_constant", 0.002, "s", "servo-valve time constant",
+              minimum=1e-5),
+        Param("sensors.lvdt_noise", 2.0e-6, "m", "LVDT noise RMS", minimum=0.0),
+        Param("sensors.acc_noise", 0.02, "m/s²", "accelerometer noise RMS", minimum=0.0),
+        Param("sensors.force_noise", 1.0, "N", "load-cell and ΔP-force noise RMS", minimum=0.0),
+        Param("sensors.velocity_noise", 1.0e-4, "m/s", "velocity transducer noise RMS",
+              minimum=0.0),
+        Param("sensors.acc_range_g", 5.0, "g", "accelerometer range (±) for the A/D quantisation",
+              minimum=0.01),
+        Param("sensors.adc_bits", 16, "bit", "A/D resolution over each sensor's range",
+              minimum=8, maximum=32),
+    ]
+    if force_channel:
+        c = force_channel
+        out += [
+            Param(f"{c}.piston_area", 1.2e-3, "m²", "force actuator piston area (chamber "
+                  "volume 4β_eA²/k_h from the file's k_h)", minimum=1e-7),
+            Param(f"{c}.rated_flow", 6.0e-4, "m³/s", "force actuator servo-valve rated flow",
+                  minimum=1e-8),
+            Param(f"{c}.stroke", 0.15, "m", "force actuator stroke (±)", minimum=1e-4),
+            Param(f"{c}.leakage", 1.0e-12, "m³/(s·Pa)", "force actuator leakage coefficient",
+                  minimum=0.0),
+            Param(f"{c}.bandwidth_hz", 20.0, "Hz", "force loop corner ω_f/2π for a rigid "
+                  "reaction (vlab.controllers.effective_force)", minimum=0.1),
+            Param(f"{c}.velocity_compensation", 1.0, "-", "fraction κ of the natural velocity "
+                  "feedback cancelled from the measured piston velocity (0: plain force loop)",
+                  minimum=0.0, maximum=1.5),
+            Param(f"{c}.valve_lead", True, "-", "add τ_v·(floor acceleration) to the "
+                  "compensating velocity (cancels the spool lag's effect on it)"),
+        ]
+    out.append(Param("specimen.file", "", "-", "the specimen's MJCF file (table, storeys, "
+                     "actuators, sensors)"))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class ShakeTableConfig:
+    """What a shake-table lab file says, checked (MJCF names are checked by :mod:`.specimen`).
+
+    Attributes
+    ----------
+    path : Path
+        The lab file.
+    specimen_path : Path
+        The MJCF file.
+    joints : tuple of str
+        Physical storeys' slide joints, bottom up.
+    accelerometers : tuple of str
+        One MJCF accelerometer per physical floor.
+    load_cell : str
+        MJCF ``force`` sensor under the specimen.
+    table : dict
+        ``[table]`` names (:data:`TABLE_NAMES`).
+    channel : dict or None
+        ``[[channel]]`` names and ``load_cell_scale`` (:data:`CHANNEL_NAMES`), or None.
+    substructure : LinearStructure or None
+        The computed storeys (None: a conventional shake-table test).
+    storey_k, storey_c : ndarray or None
+        Storey stiffnesses (N/m) and dashpots (N·s/m) of a shear-building substructure.
+    partition : str
+        ``table`` or ``force``.
+    dof : int
+        ``table``: the substructure DOF under the specimen (0-based).
+    values : dict
+        ``{parameter key: value}`` the file sets (raw, parsed by the kind).
+    """
+
+    path: Path
+    specimen_path: Path
+    joints: tuple
+    accelerometers: tuple
+    load_cell: str
+    table: dict
+    channel: Optional[dict]
+    substructure: Optional[LinearStructure]
+    storey_k: Optional[np.ndarray]
+    storey_c: Optional[np.ndarray]
+    partition: str
+    dof: int
+    values: dict
+
+
+def _names(fail, table: str, value: Any) -> tuple:
+    if not isinstance(value, list) or not value or not all(isinstance(v, str) and v for v in value):
+        raise fail(f"[{table}] = {value!r}: expected a list of MJCF names (strings), bottom up")
+    return tuple(value)
+
+
+def read_config(path: Path, doc: dict) -> ShakeTableConfig:
+    """Check a parsed shake-table lab file and return what it says.
+
+    Parameters
+    ----------
+    path : Path
+        The lab file.
+    doc : dict
+        Its parsed TOML.
+
+    Raises
+    ------
+    InputError
+        One line naming the file, table, key, value and what is allowed.
+    """
+    from vlab.labfile import _fail, _string
+    fail = lambda what: _fail(path, what)  # noqa: E731
+    for name in doc:
+        if name not in TABLES:
+            raise fail(f"[{name}]: unknown table for kind = \"shake-table\"; allowed: "
+                       f"{', '.join(TABLES)}")
+    tables: dict[str, Any] = {}
+    for name, allowed in TABLES.items():
+        t = doc.get(name, [] if name == "channel" else {})
+        if name == "channel":
+            if isinstance(t, dict):
+                t = [t]
+            if not isinstance(t, list) or not all(isinstance(c, dict) for c in t):
+                raise fail(f"channel = {t!r}: expected [[channel]] tables")
+            if len(t) > 1:
+                raise fail(f"[[channel]]: {len(t)} channels; a shake-table lab takes at most one "
+                           f"(the force actuator at the specimen's top)")
+            for c in t:
+                for key in c:
+                    if key not in allowed:
+                        raise fail(f"[[channel]] {key}: unknown key; allowed: "
+                                   f"{', '.join(sorted(allowed))}")
+            tables[name] = t
+            continue
+        if not isinstance(t, dict):
+            raise fail(f"{name} = {t!r}: expected a table [{name}]")
+        for key in t if allowed is not None else ():
+            if key not in allowed:
+                raise fail(f"[{name}] {key}: unknown key; allowed: {', '.join(sorted(allowed))}")
+        tables[name] = t
+    spec_t = tables["specimen"]
+    for key in ("file", "joints"):
+        if key not in spec_t:
+            raise fail(f"[specimen] {key} is missing (the MJCF file, and the physical storeys' "
+                       f"slide joints bottom up)")
+    specimen_path = (path.parent / _string(path, "specimen", "file", spec_t["file"])).resolve()
+    if not specimen_path.is_file():
+        raise fail(f"[specimen] file = {spec_t['file']!r}: no such file ({specimen_path})")
+    joints = _names(fail, "specimen] joints", spec_t["joints"])
+    accs = (_names(fail, "specimen] accelerometers", spec_t["accelerometers"])
+            if "accelerometers" in spec_t else tuple(f"floor{i + 1}_acc" for i in range(len(joints))))
+    if len(accs) != len(joints):
+        raise fail(f"[specimen] accelerometers: {len(accs)} names; expected {len(joints)} (one per "
+                   f"physical floor, as [specimen] joints)")
+    load_cell = _string(path, "specimen", "load_cell", spec_t.get("load_cell", "load_cell"))
+    values: dict[str, Any] = {}
+    table_t = tables["table"]
+    names = {k: _string(path, "table", k, table_t.get(k, v)) for k, v in TABLE_NAMES.items()}
+    for key in TABLE_SETTINGS:
+        if key in table_t:
+            values[f"table.{key}"] = ("table", key, table_t[key])
+    channel = None
+    if tables["channel"]:
+        c = tables["channel"][0]
+        channel = {}
+        for k, v in CHANNEL_NAMES.items():
+            if k in c or v:
+                channel[k] = _string(path, "[channel]", k, c.get(k, v))
+            else:
+                channel[k] = ""
+        if c.get("tendon") and c.get("joint"):
+            raise fail("[[channel]]: give tendon or joint (the actuator's transmission), not both")
+        if channel["actuator"] == "table":
+            raise fail("[[channel]] actuator = 'table': the table's own name; name the force "
+                       "actuator otherwise (e.g. 'force')")
+        scale = c.get("load_cell_scale", 1.0)
+        if isinstance(scale, bool) or not isinstance(scale, (int, float)) or scale == 0:
+            raise fail(f"[[channel]] load_cell_scale = {scale!r}: expected a non-zero number "
+                       f"(N per unit of the MJCF sensor)")
+        channel["load_cell_scale"] = float(scale)
+        for key in CHANNEL_SETTINGS:
+            if key in c:
+                values[f"{channel['actuator']}.{key}"] = ("[channel]", key, c[key])
+    part = tables["partition"]
+    kind = part.get("type")
+    if kind not in PARTITION_TYPES:
+        raise fail(f"[partition] type = {kind!r}: expected one of {', '.join(PARTITION_TYPES)} "
+                   f"('table': the table reproduces the ground (and a computed support's) motion; "
+                   f"'force': computed storeys above, a force actuator at the specimen's top)")
+    sub_t = tables["substructure"]
+    sub = numerical_substructure(fail, sub_t) if sub_t else None
+    k_s = c_s = None
+    if kind == "force":
+        if sub is None:
+            raise fail("[substructure] is missing: partition type 'force' computes the storeys "
+                       "above the specimen (masses, stiffnesses, dampings of a shear building)")
+        if "masses" not in sub_t:
+            raise fail("[substructure]: partition type 'force' needs a shear building (masses, "
+                       "stiffnesses, dampings): its first storey's force is the actuator's target")
+        if channel is None:
+            raise fail("[[channel]] is missing: partition type 'force' needs the force actuator at "
+                       "the specimen's top")
+        k_s = np.array(sub_t["stiffnesses"], float)
+        c_s = np.array(sub_t.get("dampings", [0.0] * len(k_s)), float)
+    elif channel is not None:
+        raise fail("[[channel]]: partition type 'table' drives the table only; remove the channel "
+                   "or use type = 'force'")
+    dof = 0
+    if "dof" in part:
+        if kind != "table" or sub is None:
+            raise fail("[partition] dof: only for type 'table' with a [substructure] (the DOF "
+                       "under the specimen)")
+        d = part["dof"]
+        n = sub.n_dof
+        if isinstance(d, bool) or not isinstance(d, int) or not 1 <= d <= n:
+            raise fail(f"[partition] dof = {d!r}: expected a whole number 1..{n} (the "
+                       f"substructure's floor, or DOF, that carries the specimen)")
+        dof = d - 1
+    elif sub is not None:
+        dof = sub.n_dof - 1
+    if "integrator" in part:
+        values["partition.integrator"] = ("partition", "integrator", part["integrator"])
+    from vlab.labfile import flatten_parameters
+    for key, v in flatten_parameters(path, tables["parameters"]).items():
+        group, _, k = key.rpartition(".")
+        values[key] = (f"parameters.{group}" if group else "parameters", k, v)
+    return ShakeTableConfig(path=path, specimen_path=specimen_path, joints=joints,
+                            accelerometers=accs, load_cell=load_cell, table=names, channel=channel,
+                            substructure=sub, storey_k=k_s, storey_c=c_s, partition=kind, dof=dof,
+                            values=values)
