@@ -43,7 +43,7 @@ from vlab.loading.table import displacement_reference
 from vlab.record import WritesColumns
 
 __all__ = ["ConventionalTablePartition", "SupportTablePartition", "couple", "whole_structure",
-           "add_outputs"]
+           "add_outputs", "achieved_table_acc"]
 
 
 class ConventionalTablePartition(WritesColumns):
@@ -225,6 +225,31 @@ def whole_structure(cfg, specimen_mck, rigid_base: float) -> LinearStructure:
     return couple(specimen, len(Ms) - 1, sub.M, sub.C, sub.K)
 
 
+def achieved_table_acc(record, dt: float) -> np.ndarray:
+    """The acceleration the table produced, m/s², at t = 0 … the last step (from rest).
+
+    Realistic: central differences of the table's velocity (MuJoCo's, column
+    ``table.velocity``), ``(v_{k+1} − v_{k−1})/2Δt``. The instantaneous
+    acceleration sampled every step (``table.acc_true``) aliases the oil
+    column's motion within the step (the valve's flow is held over it): as
+    the reference's input it leaves about 1 % of error on the frame example,
+    the velocity increments 0.1 %. Ideal: the imposed acceleration.
+
+    Parameters
+    ----------
+    record : Record
+    dt : float
+        Loop step, s.
+    """
+    if "table.velocity" not in record.columns:
+        return np.concatenate([[0.0], record["table.acc_true"]])
+    v = np.concatenate([[0.0], record["table.velocity"]])
+    a = np.zeros_like(v)
+    a[1:-1] = (v[2:] - v[:-2]) / (2 * dt)
+    a[-1] = (v[-1] - v[-2]) / dt
+    return a
+
+
 def add_outputs(cfg, whole: LinearStructure, record, ground_acc: np.ndarray, dt: float) -> None:
     """``hybrid.floorI.*``, ``reference.floorI.*`` and ``reference_target.floorI.*``.
 
@@ -232,8 +257,8 @@ def add_outputs(cfg, whole: LinearStructure, record, ground_acc: np.ndarray, dt:
     accelerometers (absolute acceleration), the computed ones from the
     integrator (``force``: relative to the top physical floor, plus its
     displacement and measured acceleration). ``reference``: the whole
-    structure on the table acceleration the table produced (MuJoCo's, from
-    rest) — except with a computed support, where the table reproduces the
+    structure on the table acceleration the table produced
+    (:func:`achieved_table_acc`) — except with a computed support, where the table reproduces the
     support's top and ``reference`` is on the target motion, like
     ``reference_target``.
 
@@ -269,8 +294,9 @@ def add_outputs(cfg, whole: LinearStructure, record, ground_acc: np.ndarray, dt:
     for i, (d, a) in enumerate(out):
         record.add(f"hybrid.floor{i + 1}.disp", d)
         record.add(f"hybrid.floor{i + 1}.abs_acc", a)
-    achieved = (np.concatenate([[0.0], record["table.acc_true"]])
-                if sub is None or cfg.partition == "force" else ground_acc)
+    achieved = ground_acc
+    if sub is None or cfg.partition == "force":
+        achieved = achieved_table_acc(record, dt)
     for prefix, acc in (("reference", achieved), ("reference_target", ground_acc)):
         x, _v, a_abs = simulate_linear(whole, acc, dt)
         for i in range(whole.n_dof):

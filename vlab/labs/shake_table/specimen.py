@@ -200,7 +200,8 @@ def check_specimen(cfg: ShakeTableConfig, p: ParamSet) -> None:
         raise InputError(f"{src}: actuator {ch['actuator']!r} must push the top floor: a fixed "
                          f"tendon over joints {', '.join(joints)} with coef 1 each (the floor's "
                          f"position relative to the reaction frame)")
-    _sensor(cfg, model, ch["load_cell"], tuple(S), "[[channel]] load_cell")
+    _sensor(cfg, model, ch["load_cell"], (S.mjSENS_ACTUATORFRC, S.mjSENS_FORCE, S.mjSENS_JOINTPOS,
+                                          S.mjSENS_TENDONPOS), "[[channel]] load_cell")
     _sensor(cfg, model, ch["velocity"], (S.mjSENS_ACTUATORVEL, S.mjSENS_TENDONVEL,
                                          S.mjSENS_JOINTVEL), "[[channel]] velocity")
 
