@@ -182,3 +182,47 @@ def test_bad_lab_files_exit_2_with_one_line(tmp_path, capsys, old, new, message)
     err = capsys.readouterr().err.strip()
     print(err)
     assert len(err.splitlines()) == 1 and re.search(message, err), err
+
+
+def test_table_partition_with_a_computed_support(tmp_path):
+    """The frame on a computed SDOF support (berkeley's family), --ideal, against the exact response.
+
+    Support: 4000 kg, 4e6 N/m, 4000 N·s/m, computed; the frame's 50 kg base
+    plate rides on it (the load cell measures its inertia with the storeys').
+    The whole structure by hand is a 4-storey shear building whose first
+    storey is the support and whose first floor is 4050 kg; floors numbered
+    support first, displacements relative to the ground. Tolerance 1 % RMS:
+    the ideal table extrapolates the support's acceleration over the step
+    (explicit coupling, second order), measured ≈ 0.1 %.
+    """
+    d = tmp_path / "lab"
+    shutil.copytree(TABLE_ONLY.parent, d)
+    f = d / TABLE_ONLY.name
+    f.write_text(f.read_text().replace(
+        '[partition]\ntype = "table"',
+        '[substructure]\nmasses = [4000.0]\nstiffnesses = [4.0e6]\ndampings = [4000.0]\n\n'
+        '[partition]\ntype = "table"') + '\n')
+    res = rehearse(str(f), duration=6.0, ideal=True, seed=1)
+    assert res.report["status"] == "completed"
+    rec = res.record
+    dt = res.report["timing"]["dt_control_s"]
+    M = np.diag([4050.0, M_FLOOR, M_FLOOR, M_FLOOR])
+    k = np.array([4.0e6, K_STOREY, K_STOREY, K_STOREY])
+    c = np.array([4000.0, C_STOREY, C_STOREY, C_STOREY])
+
+    def storeys(v):
+        out = np.diag(v + np.append(v[1:], 0.0))
+        return out - np.diag(v[1:], 1) - np.diag(v[1:], -1)
+    K, C = storeys(k), storeys(c)
+    Mi = np.linalg.inv(M)
+    A = np.block([[np.zeros((4, 4)), np.eye(4)], [-Mi @ K, -Mi @ C]])
+    B = np.concatenate([np.zeros(4), -np.ones(4)])[:, None]
+    Cout = np.block([[np.eye(4), np.zeros((4, 4))], [-Mi @ K, -Mi @ C]])
+    ground = np.concatenate([[0.0], rec["ground_acc"]])
+    _, y, _ = signal.lsim((A, B, Cout, np.zeros((8, 1))), ground, dt * np.arange(len(ground)))
+    for i in range(4):
+        for q, want in (("disp", y[1:, i]), ("abs_acc", y[1:, 4 + i])):
+            for half in ("hybrid", "reference"):
+                err = _rms_pct(rec[f"{half}.floor{i + 1}.{q}"], want)
+                print(f"{half}.floor{i + 1}.{q}: {err:.4f} % RMS")
+                assert err < 1.0
