@@ -42,7 +42,7 @@ from vlab.params import Param
 
 #: the generic kinds: ``[lab] kind`` → ``module:function`` reading such a lab file into a Preset
 GENERIC_KINDS = {
-    "displacement": "vlab.labs.generic_displacement:preset_from_lab_file",
+    "displacement": "vlab.labs.displacement:preset_from_lab_file",
 }
 
 #: top-level tables of a lab file, and the keys each may hold
