@@ -1,0 +1,393 @@
+"""The lab file of a ``kind = "displacement"`` lab: its tables, keys, channels and parameters.
+
+A displacement lab file holds
+
+* ``[lab]`` — ``kind``, ``name``, ``title``, ``source``;
+* ``[specimen]`` — ``file`` (the MJCF, relative to the lab file);
+* one ``[[channel]]`` table per actuator: ``name`` (default ``act1``, ``act2`` …),
+  ``joint`` (a slide or hinge joint of the MJCF) **or** ``tendon`` (a fixed
+  tendon: its length, e.g. the sum of nested storey joints, is an absolute
+  floor displacement), ``actuator`` (the MJCF oil column driving it; default:
+  the channel's name), ``dof`` (the 1-based DOF of the numerical substructure
+  it imposes) and optional overrides of the channel's loading-system
+  parameters (:data:`CHANNEL_OVERRIDES`);
+* ``[substructure]`` — the numerical part (:func:`numerical_substructure`);
+* ``[partition]`` — ``integrator``;
+* ``[motion]``, ``[compensation]``, ``[parameters.*]`` (the ``--set`` keys of
+  :func:`base_params`).
+
+The one-channel shorthand of the first version stays valid: ``[specimen]
+joint`` / ``actuator`` and ``[partition] dof`` describe one channel named
+``actuator``. Every bad input raises an :class:`~vlab.errors.InputError` of
+one line naming the file, the table and key, the value, its unit and what is
+allowed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from vlab.errors import InputError
+from vlab.hybrid.integrators import INTEGRATORS
+from vlab.hybrid.structure import LinearStructure, shear_building
+from vlab.params import Param
+
+__all__ = ["TABLES", "CHANNEL_KEYS", "CHANNEL_OVERRIDES", "Channel", "LabFile", "base_params",
+           "read_lab_file", "numerical_substructure", "channel_value"]
+
+#: the tables of a displacement lab file and the keys each may hold (None: parameters)
+TABLES = {"lab": {"kind", "name", "title", "source"},
+          "specimen": {"file", "joint", "actuator"},
+          "channel": None,
+          "substructure": {"masses", "stiffnesses", "dampings", "mass", "damping", "stiffness",
+                           "ground_influence"},
+          "partition": {"dof", "integrator"},
+          "motion": {"default", "pga_g"},
+          "compensation": {"default"},
+          "parameters": None}
+
+#: per-channel override in ``[[channel]]`` → the lab-wide parameter it replaces for that channel
+CHANNEL_OVERRIDES = {
+    "piston_area": "actuator.piston_area",
+    "rated_flow": "actuator.rated_flow",
+    "stroke": "actuator.stroke",
+    "kp": "actuator.kp",
+    "leakage": "actuator.leakage",
+    "valve_time_constant": "hydraulics.valve_time_constant",
+    "bulk_modulus": "hydraulics.bulk_modulus",
+    "lvdt_noise": "sensors.lvdt_noise",
+    "force_noise": "sensors.force_noise",
+    "lvdt_range": "sensors.lvdt_range",
+    "force_range": "sensors.force_range",
+}
+
+#: the keys of a ``[[channel]]`` table
+CHANNEL_KEYS = ("name", "joint", "tendon", "actuator", "dof") + tuple(CHANNEL_OVERRIDES)
+
+
+def base_params() -> tuple[Param, ...]:
+    """The lab-wide ``--set`` parameters of a displacement lab (every channel's defaults)."""
+    return (
+        Param("loop.rate_hz", 1000.0, "Hz", "control (loop) rate", minimum=100.0, maximum=20000.0),
+        Param("loop.dt_physics_s", 0.0, "s", "MuJoCo physics step; must divide the control step "
+              "(0: the specimen file's <option timestep>)", minimum=0.0),
+        Param("partition.integrator", "central-difference", "-",
+              "integrator of the numerical substructure", choices=tuple(INTEGRATORS)),
+        Param("actuator.piston_area", 1.0e-3, "m²", "piston area", minimum=1e-7),
+        Param("actuator.rated_flow", 1.0e-3, "m³/s", "servo-valve rated flow", minimum=1e-8),
+        Param("actuator.stroke", 0.1, "m", "stroke (±)", minimum=1e-4),
+        Param("actuator.kp", 2000.0, "V/m", "servo-controller proportional gain", minimum=0.0),
+        Param("actuator.leakage", 1.0e-12, "m³/(s·Pa)", "leakage coefficient", minimum=0.0),
+        Param("hydraulics.supply_pressure", 21.0e6, "Pa", "supply pressure", minimum=1e5),
+        Param("hydraulics.bulk_modulus", 1.4e9, "Pa", "effective bulk modulus (with the file's "
+              "oil-column stiffness k_h it sets the chamber volume 4β_eA²/k_h)", minimum=1e7),
+        Param("hydraulics.valve_time_constant", 0.002, "s", "servo-valve time constant",
+              minimum=1e-5),
+        Param("sensors.lvdt_noise", 2.0e-6, "m", "LVDT noise RMS", minimum=0.0),
+        Param("sensors.force_noise", 1.0, "N", "load-cell noise RMS", minimum=0.0),
+        Param("sensors.lvdt_range", 0.1, "m", "LVDT range (±) for the A/D quantisation", minimum=1e-4),
+        Param("sensors.force_range", 1.0e5, "N", "load-cell range (±)", minimum=1.0),
+        Param("sensors.adc_bits", 16, "bit", "A/D resolution over each sensor's range",
+              minimum=8, maximum=32),
+        Param("specimen.file", "", "-", "the specimen's MJCF file"),
+    )
+
+
+@dataclass(frozen=True)
+class Channel:
+    """One loading channel: an actuator imposing one interface coordinate.
+
+    Attributes
+    ----------
+    name : str
+        Report channel name (``act1`` …; ``actuator`` in the one-channel shorthand).
+    coordinate : str
+        The MJCF joint or fixed tendon whose position is the interface displacement.
+    is_tendon : bool
+        Whether ``coordinate`` is a tendon.
+    actuator : str
+        The MJCF oil-column actuator driving it.
+    dof : int
+        0-based DOF of the numerical substructure it imposes.
+    table : str
+        Where it was declared (for messages): ``[[channel]] act1`` or ``[specimen]``.
+    """
+
+    name: str
+    coordinate: str
+    is_tendon: bool
+    actuator: str
+    dof: int
+    table: str
+
+    def key(self, what: str) -> str:
+        """The ``--set`` key of this channel's override of ``what`` (``channel.act1.kp``)."""
+        return f"channel.{self.name}.{what}"
+
+
+def channel_value(p, channel: Channel, what: str):
+    """A channel's value of an overridable parameter: its own override, else the lab-wide one.
+
+    Parameters
+    ----------
+    p : ParamSet
+    channel : Channel
+    what : str
+        A key of :data:`CHANNEL_OVERRIDES` (``kp``, ``piston_area`` …).
+    """
+    own = channel.key(what)
+    return p[own] if own in p.declared else p[CHANNEL_OVERRIDES[what]]
+
+
+@dataclass
+class LabFile:
+    """A displacement lab file, read and checked (the MJCF is checked by :mod:`.specimen`).
+
+    Attributes
+    ----------
+    path : Path
+    specimen_path : Path
+        The MJCF file, resolved.
+    channels : tuple of Channel
+    numerical : LinearStructure
+        The numerical substructure.
+    params : tuple of Param
+        Every ``--set`` parameter (lab-wide, then the channels' overrides).
+    shorthand : bool
+        The lab file uses the one-channel form (``[specimen] joint``).
+    """
+
+    path: Path
+    specimen_path: Path
+    channels: tuple
+    numerical: LinearStructure
+    params: tuple
+    shorthand: bool
+
+
+def _matrix(fail, key: str, value, n: Optional[int]) -> np.ndarray:
+    try:
+        a = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise fail(f"[substructure] {key} = {value!r}: expected numbers") from None
+    if a.ndim != 2 or a.shape[0] != a.shape[1] or (n is not None and a.shape[0] != n):
+        raise fail(f"[substructure] {key}: shape {a.shape}; expected a square "
+                   f"{'n×n' if n is None else f'{n}×{n}'} matrix (a list of rows)")
+    if not np.all(np.isfinite(a)):
+        raise fail(f"[substructure] {key}: expected finite numbers")
+    return a
+
+
+def _vector(fail, key: str, value, n: Optional[int], positive: bool) -> np.ndarray:
+    if not isinstance(value, list) or not value or any(isinstance(v, bool) or not isinstance(v, (int, float))
+                                                       for v in value):
+        raise fail(f"[substructure] {key} = {value!r}: expected a list of numbers, floor 1 first")
+    a = np.array(value, dtype=float)
+    if n is not None and len(a) != n:
+        raise fail(f"[substructure] {key}: {len(a)} values; expected {n} (one per floor)")
+    if positive and not np.all(a > 0) or not np.all(a >= 0):
+        raise fail(f"[substructure] {key} = {value!r}: expected {'positive' if positive else 'non-negative'} numbers")
+    return a
+
+
+def numerical_substructure(fail, table: dict) -> LinearStructure:
+    """The numerical substructure of a ``[substructure]`` table.
+
+    Either a shear building (``masses``, ``stiffnesses`` and optional
+    ``dampings``: kg, N/m, N·s/m, floor 1 first) or matrices (``mass``,
+    ``damping``, ``stiffness``: lists of rows; optional ``ground_influence``).
+
+    Parameters
+    ----------
+    fail : callable
+        ``fail(message) -> InputError`` naming the lab file.
+    table : dict
+        The table.
+    """
+    shear = {"masses", "stiffnesses", "dampings"} & set(table)
+    mats = {"mass", "damping", "stiffness", "ground_influence"} & set(table)
+    if shear and mats:
+        raise fail("[substructure]: give either a shear building (masses, stiffnesses, dampings) "
+                   "or matrices (mass, damping, stiffness), not both")
+    try:
+        if shear:
+            for key in ("masses", "stiffnesses"):
+                if key not in table:
+                    raise fail(f"[substructure] {key} is missing (a shear building needs masses "
+                               f"and stiffnesses; dampings optional)")
+            m = _vector(fail, "masses", table["masses"], None, True)
+            k = _vector(fail, "stiffnesses", table["stiffnesses"], len(m), True)
+            c = (_vector(fail, "dampings", table["dampings"], len(m), False)
+                 if "dampings" in table else np.zeros(len(m)))
+            return shear_building(m, k, c)
+        for key in ("mass", "stiffness"):
+            if key not in table:
+                raise fail(f"[substructure] {key} is missing; give mass, stiffness (and damping) "
+                           f"matrices, or masses and stiffnesses of a shear building")
+        M = _matrix(fail, "mass", table["mass"], None)
+        n = M.shape[0]
+        K = _matrix(fail, "stiffness", table["stiffness"], n)
+        C = _matrix(fail, "damping", table["damping"], n) if "damping" in table else np.zeros((n, n))
+        iota = None
+        if "ground_influence" in table:
+            iota = _vector(fail, "ground_influence", table["ground_influence"], n, False)
+        return LinearStructure(M, C, K, iota)
+    except InputError as exc:
+        if str(exc).startswith("lab file"):
+            raise
+        raise fail(f"[substructure]: {exc}") from None
+
+
+def _tables(fail, doc: dict) -> dict:
+    for name in doc:
+        if name not in TABLES:
+            raise fail(f"[{name}]: unknown table for kind = \"displacement\"; allowed: "
+                       f"{', '.join('[[channel]]' if t == 'channel' else t for t in TABLES)}")
+    tables = {}
+    for name, allowed in TABLES.items():
+        if name == "channel":
+            continue
+        t = doc.get(name, {})
+        if not isinstance(t, dict):
+            raise fail(f"{name} = {t!r}: expected a table [{name}]")
+        for key in t if allowed is not None else ():
+            if key not in allowed:
+                raise fail(f"[{name}] {key}: unknown key; allowed: {', '.join(sorted(allowed))}")
+        tables[name] = t
+    return tables
+
+
+def _whole_number(fail, where: str, key: str, value, lo: int, hi: int, meaning: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise fail(f"{where} {key} = {value!r}: expected a whole number {lo}..{hi} ({meaning})")
+    return value
+
+
+def _channels(path: Path, fail, doc: dict, tables: dict, n_dof: int):
+    """The channels of the file, and the per-channel overrides ``{Param key: value}``."""
+    from vlab.labfile import _string
+    spec_t, part = tables["specimen"], tables["partition"]
+    raw = doc.get("channel")
+    if raw is None:                     # the one-channel shorthand
+        if "joint" not in spec_t:
+            raise fail("[[channel]] is missing: give one [[channel]] table per actuator (joint or "
+                       "tendon, actuator, dof), or [specimen] joint and actuator for one channel")
+        joint = _string(path, "specimen", "joint", spec_t["joint"])
+        act = _string(path, "specimen", "actuator", spec_t.get("actuator", "actuator"))
+        dof = _whole_number(fail, "[partition]", "dof", part.get("dof", 1), 1, n_dof,
+                            "the floor, or DOF, the actuator drives")
+        return (Channel("actuator", joint, False, act, dof - 1, "[specimen]"),), {}, True
+    for key in ("joint", "actuator"):
+        if key in spec_t:
+            raise fail(f"[specimen] {key}: not with [[channel]] tables (each channel names its "
+                       f"joint or tendon and actuator); allowed in [specimen]: file")
+    if "dof" in part:
+        raise fail("[partition] dof: not with [[channel]] tables (each channel names its dof); "
+                   "allowed in [partition]: integrator")
+    if not isinstance(raw, list) or not raw or not all(isinstance(t, dict) for t in raw):
+        raise fail(f"channel = {raw!r}: expected one or more [[channel]] tables")
+    channels, overrides, seen_dof = [], {}, {}
+    declared = {q.key: q for q in base_params()}
+    for i, t in enumerate(raw):
+        name = t.get("name", f"act{i + 1}")
+        where = f"[[channel]] {i + 1}"
+        if not isinstance(name, str) or not name.strip() or not all(c.isalnum() or c in "_-"
+                                                                   for c in name):
+            raise fail(f"{where} name = {name!r}: expected a non-empty name of letters, digits, "
+                       f"'_' or '-' (the report's channel name)")
+        where = f"[[channel]] {name}"
+        for key in t:
+            if key not in CHANNEL_KEYS:
+                raise fail(f"{where} {key}: unknown key; allowed: {', '.join(CHANNEL_KEYS)}")
+        if any(c.name == name for c in channels):
+            raise fail(f"{where} name = {name!r}: two channels have this name; each needs its own")
+        if ("joint" in t) == ("tendon" in t):
+            raise fail(f"{where}: give joint (a slide or hinge joint of the specimen) or tendon "
+                       f"(a fixed tendon), exactly one of them")
+        kind = "tendon" if "tendon" in t else "joint"
+        coord = t[kind]
+        if not isinstance(coord, str) or not coord.strip():
+            raise fail(f"{where} {kind} = {coord!r}: expected a non-empty string (a {kind} of "
+                       f"the specimen file)")
+        act = t.get("actuator", name)
+        if not isinstance(act, str) or not act.strip():
+            raise fail(f"{where} actuator = {act!r}: expected a non-empty string (an actuator of "
+                       f"the specimen file)")
+        if "dof" not in t:
+            raise fail(f"{where} dof is missing: the DOF (1..{n_dof}) of the numerical "
+                       f"substructure this channel imposes")
+        dof = _whole_number(fail, where, "dof", t["dof"], 1, n_dof,
+                            "the DOF of the numerical substructure the channel imposes")
+        if dof in seen_dof:
+            raise fail(f"{where} dof = {dof}: channel {seen_dof[dof]} imposes it already; one "
+                       f"channel per DOF")
+        seen_dof[dof] = name
+        ch = Channel(name, coord, kind == "tendon", act, dof - 1, where)
+        for what, lab_key in CHANNEL_OVERRIDES.items():
+            if what in t:
+                q = declared[lab_key]
+                v = t[what]
+                if isinstance(v, bool) or not isinstance(v, (int, float)):
+                    raise fail(f"{where} {what} = {v!r}: expected a number in {q.unit} "
+                               f"({q.meaning})")
+                try:
+                    v = q.parse(v)
+                except InputError as exc:
+                    raise fail(f"{where} {what}: {exc}") from None
+                overrides[ch.key(what)] = Param(ch.key(what), v, q.unit,
+                                                f"{q.meaning} of channel {name}", q.choices,
+                                                q.minimum, q.maximum)
+        channels.append(ch)
+    return tuple(channels), overrides, False
+
+
+def read_lab_file(path: Path, doc: dict) -> LabFile:
+    """Read and check a displacement lab file (all but its MJCF).
+
+    Parameters
+    ----------
+    path : Path
+        The lab file.
+    doc : dict
+        Its parsed TOML.
+    """
+    from vlab.labfile import _fail, _parse_param, _string, flatten_parameters
+    fail = lambda what: _fail(path, what)  # noqa: E731
+    tables = _tables(fail, doc)
+    spec_t = tables["specimen"]
+    if "file" not in spec_t:
+        raise fail("[specimen] file is missing (the specimen's MJCF file, relative to the lab file)")
+    specimen_path = (path.parent / _string(path, "specimen", "file", spec_t["file"])).resolve()
+    if not specimen_path.is_file():
+        raise fail(f"[specimen] file = {spec_t['file']!r}: no such file ({specimen_path})")
+    if not tables["substructure"]:
+        raise fail("[substructure] is missing: the numerical part (masses and stiffnesses of "
+                   "a shear building, or mass and stiffness matrices)")
+    numerical = numerical_substructure(fail, tables["substructure"])
+    channels, overrides, shorthand = _channels(path, fail, doc, tables, numerical.n_dof)
+    # lab-wide parameters: the file's [parameters] values replace the defaults
+    base = list(base_params())
+    values = flatten_parameters(path, tables["parameters"])
+    part = tables["partition"]
+    if "integrator" in part:
+        values["partition.integrator"] = part["integrator"]
+    values["specimen.file"] = str(specimen_path)
+    out = []
+    for q in base + list(overrides.values()):
+        if q.key in values:
+            v = values.pop(q.key)
+            if q.key == "partition.integrator" and v not in q.choices:
+                raise fail(f"[partition] integrator = {v!r}: unknown; allowed: {', '.join(q.choices)}")
+            q = Param(q.key, v if q.key == "specimen.file" else _parse_param(path, q, v),
+                      q.unit, q.meaning, q.choices, q.minimum, q.maximum)
+        out.append(q)
+    if values:
+        key = sorted(values)[0]
+        table, _, k = key.rpartition(".")
+        raise fail(f"[parameters{'.' + table if table else ''}] {k}: not a parameter of a "
+                   f"displacement lab; allowed: {', '.join(q.key for q in base[:-1])}")
+    return LabFile(path, specimen_path, channels, numerical, tuple(out), shorthand)

@@ -1,0 +1,324 @@
+"""The physical specimen of a displacement lab: its MJCF, its interface coordinates, its linear model.
+
+The specimen file is the one source of the specimen's properties. Each
+channel's interface coordinate is a joint of the file or a fixed tendon (a
+sum of joints with coefficients, e.g. floor 2's absolute displacement
+``q₁ + q₂`` over two nested storey joints); stacked, they give the transform
+``x = T q`` from the specimen's joint coordinates to the interface
+coordinates. Every joint of the specimen must be driven (``T`` square and
+invertible): the specimen is what the actuators impose, with no internal
+degrees of freedom left free.
+
+:func:`interface_model` linearises the file at rest
+(:func:`vlab.linearisation.linearise`: joint-space mass ``mj_fullM``, joint
+and tendon springs and dampers) and returns its full, coupled ``M, C, K`` in
+the interface coordinates — what the reference simulation, ``vlab serve``'s
+interface and the stability analysis take. A specimen that is not linear (a
+hinge, a nonlinear spring …) keeps a linearised reference, and the report
+says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import mujoco
+import numpy as np
+
+from vlab import mjcf
+from vlab.errors import InputError
+from vlab.linearisation import linearise
+from vlab.specimen import Specimen
+
+__all__ = ["load_physical", "check_specimen", "interface_transform", "interface_model",
+           "SpecimenAtInterface", "ChannelSpecimen", "PrescribedSpecimen", "integrator_name",
+           "lvdt_sensor", "load_cell_sensor"]
+
+_SLIDE_HINGE = (int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE))
+
+
+def lvdt_sensor(channel) -> str:
+    """The MJCF sensor vlab adds for a channel's LVDT (its interface coordinate)."""
+    return f"{channel.name}.lvdt"
+
+
+def load_cell_sensor(channel) -> str:
+    """The MJCF sensor vlab adds for a channel's load cell (its actuator's force)."""
+    return f"{channel.name}.load_cell"
+
+
+def load_physical(path, channels: Sequence, dt_physics: float = 0.0) -> mujoco.MjSpec:
+    """The specimen file with one LVDT and one load cell added per channel.
+
+    Parameters
+    ----------
+    path : str or Path
+        The MJCF file.
+    channels : sequence of Channel
+    dt_physics : float
+        Physics step, s (0: the file's ``<option timestep>``).
+    """
+    spec = mjcf.load_spec(path)
+    if dt_physics:
+        spec.option.timestep = dt_physics
+    S, OBJ = mujoco.mjtSensor, mujoco.mjtObj
+    for ch in channels:
+        spec.add_sensor(name=lvdt_sensor(ch),
+                        type=S.mjSENS_TENDONPOS if ch.is_tendon else S.mjSENS_JOINTPOS,
+                        objtype=OBJ.mjOBJ_TENDON if ch.is_tendon else OBJ.mjOBJ_JOINT,
+                        objname=ch.coordinate)
+        spec.add_sensor(name=load_cell_sensor(ch), type=S.mjSENS_ACTUATORFRC,
+                        objtype=OBJ.mjOBJ_ACTUATOR, objname=ch.actuator)
+    return spec
+
+
+def _raw_model(path) -> mujoco.MjModel:
+    try:
+        return mjcf.load_spec(path).compile()
+    except InputError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - MuJoCo's compiler error, named
+        raise InputError(f"specimen file {str(path)!r} does not compile: {exc}") from None
+
+
+def check_specimen(path, channels: Sequence) -> None:
+    """Raise InputError unless every channel's coordinate and oil-column actuator are in the file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The MJCF file.
+    channels : sequence of Channel
+    """
+    model = _raw_model(path)
+    src = f"specimen file {str(path)!r}"
+    for ch in channels:
+        what = "tendon" if ch.is_tendon else "joint"
+        if ch.is_tendon:
+            i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, ch.coordinate)
+            if i < 0:
+                raise InputError(f"{src}: no tendon named {ch.coordinate!r} ({ch.table} tendon)")
+            adr, num = int(model.tendon_adr[i]), int(model.tendon_num[i])
+            if any(int(model.wrap_type[w]) != int(mujoco.mjtWrap.mjWRAP_JOINT)
+                   for w in range(adr, adr + num)):
+                raise InputError(f"{src}: tendon {ch.coordinate!r} ({ch.table} tendon) is not a "
+                                 f"fixed tendon; expected <fixed> over slide or hinge joints")
+        else:
+            i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, ch.coordinate)
+            if i < 0 or int(model.jnt_type[i]) not in _SLIDE_HINGE:
+                raise InputError(f"{src}: no slide or hinge joint named {ch.coordinate!r} "
+                                 f"({ch.table} joint)")
+        a = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, ch.actuator)
+        if a < 0:
+            raise InputError(f"{src}: no actuator named {ch.actuator!r} ({ch.table} actuator)")
+        if (int(model.actuator_dyntype[a]) != int(mujoco.mjtDyn.mjDYN_INTEGRATOR)
+                or not model.actuator_gainprm[a, 0] > 0
+                or model.actuator_biasprm[a, 1] != -model.actuator_gainprm[a, 0]):
+            raise InputError(f"{src}: actuator {ch.actuator!r} is not an oil column; expected "
+                             f"dyntype=\"integrator\" gainprm=\"k_h\" biastype=\"affine\" "
+                             f"biasprm=\"0 -k_h\" with k_h > 0 (N/m)")
+        trn = int(mujoco.mjtTrn.mjTRN_TENDON if ch.is_tendon else mujoco.mjtTrn.mjTRN_JOINT)
+        if int(model.actuator_trntype[a]) != trn or model.actuator_trnid[a, 0] != i:
+            raise InputError(f"{src}: actuator {ch.actuator!r} does not act on {what} "
+                             f"{ch.coordinate!r} ({ch.table})")
+        if model.actuator_gear[a, 0] != 1.0:
+            raise InputError(f"{src}: actuator {ch.actuator!r} has gear {model.actuator_gear[a, 0]:g}; "
+                             f"expected 1 (the piston moves with the {what})")
+        for s in (lvdt_sensor(ch), load_cell_sensor(ch)):
+            if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, s) >= 0:
+                raise InputError(f"{src}: sensor name {s!r} is vlab's for channel {ch.name}'s "
+                                 f"transducers; rename that sensor")
+    interface_transform(model, channels, src)
+
+
+def interface_transform(model: mujoco.MjModel, channels: Sequence, src: str = "specimen file"
+                        ) -> tuple[list[str], np.ndarray]:
+    """The specimen's joints and ``T`` (``x = T q``: interface coordinates from joint coordinates).
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The compiled specimen.
+    channels : sequence of Channel
+    src : str
+        The file, for messages.
+
+    Returns
+    -------
+    joints : list of str
+        The specimen's joints, in MuJoCo's order.
+    T : ndarray, shape (n, n)
+        Row ``i``: the coefficients of channel ``i``'s coordinate over ``joints``.
+    """
+    joints = []
+    for j in range(model.njnt):
+        if int(model.jnt_type[j]) not in _SLIDE_HINGE:
+            raise InputError(f"{src}: joint {model.joint(j).name or j!r} is not a slide or hinge "
+                             f"joint; a displacement specimen has one-DOF joints only")
+        joints.append(model.joint(j).name)
+    col = {int(model.jnt_dofadr[j]): k for k, j in enumerate(range(model.njnt))}
+    n = len(channels)
+    T = np.zeros((n, len(joints)))
+    for r, ch in enumerate(channels):
+        if ch.is_tendon:
+            i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, ch.coordinate)
+            adr, num = int(model.tendon_adr[i]), int(model.tendon_num[i])
+            for w in range(adr, adr + num):
+                T[r, col[int(model.jnt_dofadr[model.wrap_objid[w]])]] += float(model.wrap_prm[w])
+        else:
+            j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, ch.coordinate)
+            T[r, col[int(model.jnt_dofadr[j])]] = 1.0
+    if len(joints) != n:
+        raise InputError(f"{src}: the specimen has {len(joints)} joint(s) ({', '.join(joints)}) "
+                         f"and {n} channel(s); every joint must be driven: one channel (joint or "
+                         f"tendon) per joint")
+    if abs(np.linalg.det(T)) < 1e-9:
+        raise InputError(f"{src}: the channels' coordinates "
+                         f"({', '.join(c.coordinate for c in channels)}) are not independent "
+                         f"combinations of the joints ({', '.join(joints)})")
+    return joints, T
+
+
+@dataclass(frozen=True)
+class SpecimenAtInterface:
+    """The specimen linearised at rest, in the interface coordinates.
+
+    Attributes
+    ----------
+    M, C, K : ndarray, shape (n, n)
+        Mass (kg), damping (N·s/m), stiffness (N/m) for slide coordinates.
+    joints : tuple of str
+        The specimen's joints.
+    T : ndarray
+        ``x = T q``.
+    linear : bool
+        Whether the linear model is exact (slide joints, fixed tendons and no
+        hinge or limit): otherwise the reference is a linearisation.
+    """
+
+    M: np.ndarray
+    C: np.ndarray
+    K: np.ndarray
+    joints: tuple
+    T: np.ndarray
+    linear: bool
+
+
+def interface_model(spec: mujoco.MjSpec, channels: Sequence) -> SpecimenAtInterface:
+    """The specimen's ``M, C, K`` at the channels' coordinates (linearised from its MJCF).
+
+    Parameters
+    ----------
+    spec : mujoco.MjSpec
+        The specimen as the lab loads it.
+    channels : sequence of Channel
+    """
+    model = spec.compile()
+    joints, T = interface_transform(model, channels)
+    identity = np.array_equal(T, np.eye(len(joints)))
+    M, C, K = linearise(model, joints, None if identity else T)
+    linear = (all(int(t) == int(mujoco.mjtJoint.mjJNT_SLIDE) for t in model.jnt_type)
+              and not np.any(model.jnt_limited) and model.neq == 0)
+    return SpecimenAtInterface(M, C, K, tuple(joints), T, bool(linear))
+
+
+def integrator_name(spec: mujoco.MjSpec) -> str:
+    """The specimen file's integrator as :class:`vlab.specimen.Specimen` names it.
+
+    Parameters
+    ----------
+    spec : mujoco.MjSpec
+    """
+    names = {mujoco.mjtIntegrator.mjINT_EULER: "euler",
+             mujoco.mjtIntegrator.mjINT_IMPLICITFAST: "implicitfast",
+             mujoco.mjtIntegrator.mjINT_RK4: "rk4"}
+    if spec.option.integrator not in names:
+        raise InputError(f"specimen file: integrator {spec.option.integrator} is not supported; "
+                         f"use euler, implicitfast or RK4")
+    return names[spec.option.integrator]
+
+
+class ChannelSpecimen(Specimen):
+    """The specimen whose oil columns also answer to their channels' names.
+
+    ``actuator_index("act1")`` gives the MJCF actuator of channel ``act1``
+    (the fault injector and the interlocks name actuators by channel).
+
+    Parameters
+    ----------
+    spec : mujoco.MjSpec
+    dt, dtp : float
+        Control and physics steps, s.
+    integrator : str
+    aliases : dict
+        ``{channel name: MJCF actuator name}``.
+    """
+
+    def __init__(self, spec: mujoco.MjSpec, dt: float, dtp: float, integrator: str, aliases: dict):
+        super().__init__(spec, dt, dtp, integrator=integrator)
+        self.aliases = dict(aliases)
+
+    def actuator_index(self, name: str) -> int:
+        """Index of actuator ``name`` (an MJCF actuator or a channel) in ``data.ctrl``."""
+        return super().actuator_index(self.aliases.get(name, name))
+
+
+class PrescribedSpecimen(Specimen):
+    """The specimen with its interface coordinates following prescribed motions (ideal actuators).
+
+    :meth:`advance` puts the joints where the last targets put the interface
+    coordinates (``q = T⁻¹ x``), with the velocities and accelerations of the
+    target histories (second-order backward differences), and computes the
+    forces the actuators must apply with MuJoCo's inverse dynamics
+    (``qfrc_inverse``: inertia, springs and dampers), back in the interface
+    coordinates (``f = T⁻ᵀ f_q``).
+
+    Parameters
+    ----------
+    spec : mujoco.MjSpec
+    dt : float
+        Control step, s.
+    joints : sequence of str
+        The specimen's joints, in the order of ``T``'s columns.
+    T : ndarray
+        ``x = T q``.
+    """
+
+    def __init__(self, spec: mujoco.MjSpec, dt: float, joints: Sequence[str], T: np.ndarray):
+        super().__init__(spec, dt, dt, integrator="rk4")
+        m = self.model
+        ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints]
+        self.qadr = np.array([int(m.jnt_qposadr[j]) for j in ids], dtype=np.int64)
+        self.dofs = np.array([int(m.jnt_dofadr[j]) for j in ids], dtype=np.int64)
+        n = len(ids)
+        identity = np.array_equal(T, np.eye(n))
+        self._tinv = None if identity else np.linalg.inv(T)
+        self._tinv_t = None if identity else np.ascontiguousarray(self._tinv.T)
+        self.dt = dt
+        #: target histories: rows x_{k-2}, x_{k-1}, x_k of the interface coordinates, m
+        self.history = np.zeros((3, n))
+        self.force = np.zeros(n)
+        self._q = np.zeros((3, n))
+        self._qfrc = np.zeros(n)
+
+    def advance(self) -> None:
+        """Move the joints to the last targets and compute the forces they take."""
+        h, q, dt, d = self.history, self._q, self.dt, self.data
+        if self._tinv is None:
+            q[:] = h
+        else:
+            np.dot(h, self._tinv_t, out=q)
+        for k in range(self.qadr.size):
+            x0, x1, x2 = float(q[0, k]), float(q[1, k]), float(q[2, k])
+            d.qpos[self.qadr[k]] = x2
+            d.qvel[self.dofs[k]] = (3 * x2 - 4 * x1 + x0) / (2 * dt)
+            d.qacc[self.dofs[k]] = (x2 - 2 * x1 + x0) / (dt * dt)
+        d.time += dt
+        mujoco.mj_inverse(self.model, d)
+        if self._tinv_t is None:
+            for k in range(self.dofs.size):
+                self.force[k] = d.qfrc_inverse[self.dofs[k]]
+        else:
+            np.take(d.qfrc_inverse, self.dofs, out=self._qfrc)
+            np.dot(self._tinv_t, self._qfrc, out=self.force)
