@@ -93,7 +93,7 @@ def test_ideal_follows_the_independent_exact_response(ideal_run):
     The error is the RMS difference over the RMS of the exact response (stricter than the
     peak). 1 % leaves room for the central-difference integration of the numerical part at
     1 kHz (period error ~ (ωΔt)²/24 at the 8.2 Hz top mode) and the backward differences of
-    the prescribed motion; measured ≈ 0.1 % (displacements) and ≈ 0.3 % (accelerations).
+    the prescribed motion; measured ≈ 0.07 % (displacements) and ≈ 0.23 % (accelerations).
     """
     errs = _errors(ideal_run)
     print({k: round(v, 4) for k, v in errs.items()})
@@ -113,7 +113,8 @@ def test_realistic_with_the_default_compensators_within_ten_percent(realistic_ru
     """Servo-hydraulic channels with the lab's default compensator (model-based) on both.
 
     Every floor within 10 % RMS (of the exact response's RMS) — the task's bound for a
-    compensated realistic loop with sensor noise; measured ≈ 1 %. Uncompensated the ~5 ms
+    compensated realistic loop with sensor noise; measured ≈ 0.7 % (displacements) and ≈ 2.7 %
+    (accelerations). Uncompensated the ~5 ms
     servo lag leaves ≈ 25 % (the critical delay is 8 ms: the test stays stable).
     """
     res = realistic_run
