@@ -24,7 +24,7 @@ The tables and keys (every one is documented in ``docs/LAB_GUIDE_shake_table.md`
     ``velocity`` (MJCF sensor of the piston velocity) and the numeric
     settings ``CHANNEL.*`` of :func:`params`.
 ``[substructure]``
-    the computed storeys, as :func:`vlab.labs.generic_displacement.numerical_substructure`
+    the computed storeys, as :func:`vlab.labs.displacement.schema.numerical_substructure`
     reads them (a shear building, or matrices for ``type = "table"``).
 ``[partition]``
     ``type`` (``table`` or ``force``), ``dof`` (``table``: the substructure
@@ -45,7 +45,7 @@ import numpy as np
 
 from vlab.hybrid.integrators import INTEGRATORS
 from vlab.hybrid.structure import LinearStructure
-from vlab.labs.generic_displacement import numerical_substructure
+from vlab.labs.displacement.schema import numerical_substructure
 from vlab.params import Param
 
 __all__ = ["TABLES", "TABLE_NAMES", "CHANNEL_NAMES", "ShakeTableConfig", "read_config", "params"]

@@ -1,0 +1,438 @@
+"""The generic ``displacement`` kind: N ≥ 1 displacement actuators, a lab file and an MJCF, no Python.
+
+The numerical substructure (matrices, or a shear building) is given in the lab
+file; the physical specimen is an MJCF file on a fixed reaction. Each
+``[[channel]]`` (:mod:`.schema`) is one servo-hydraulic actuator — the MJCF
+actuator it names, an oil column (``dyntype="integrator"``, ``gainprm = k_h``,
+``biasprm = 0 -k_h``) — imposing the displacement of one DOF of the numerical
+substructure on one interface coordinate of the specimen: a slide or hinge
+joint, or a fixed tendon (e.g. ``q₁ + q₂`` of two nested storey joints: the
+absolute displacement of floor 2). The measured forces go back into the
+numerical equation (:class:`~vlab.hybrid.benchmark_partition.
+DisplacementInterfacePartition` with one channel,
+:class:`~vlab.hybrid.multi_actuator_partition.MultiActuatorPartition` with
+several); the ground motion acts on the whole structure's mass (the specimen
+does not feel it).
+
+The reference simulation is the whole structure: the numerical part plus the
+specimen linearised *from its MJCF* at the interface coordinates
+(:mod:`.specimen`: full coupled mass, damping and stiffness matrices), so an
+edit of the specimen file changes both halves alike.
+
+Loading systems (:mod:`.loading`): realistic, a P servo-controller per
+channel on a servo-valve driving the file's oil column, LVDTs and load cells
+in one :class:`~vlab.loading.sensors.SensorArray`, interlocks over all
+channels; ideal (``--ideal``), the coordinates follow their targets exactly
+and the forces are MuJoCo's inverse dynamics (``mj_inverse``). Compensation:
+one library compensator per channel (``--compensator NAME`` sets every
+channel's; ``{channel: compensator}`` through the API) or one MIMO
+controller over all channels (``channels``, :mod:`vlab.controllers.mimo`).
+
+Before lab time (:mod:`.planning`): ``plan`` (demands per channel from the
+reference), ``serve`` (the channels' DOFs as the interface), ``identify``
+(the closed servo loops with the specimen on) and ``stability`` (critical
+delay of the partition against the loop's measured delay).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from scipy import linalg
+
+from vlab import mjcf
+from vlab.controllers.base import PlantModel
+from vlab.hybrid.benchmark_partition import DisplacementInterfacePartition
+from vlab.hybrid.integrators import make_integrator
+from vlab.hybrid.multi_actuator_partition import MultiActuatorPartition
+from vlab.hybrid.reference import simulate_linear
+from vlab.hybrid.structure import LinearStructure
+from vlab.labs.kind import LabKind
+from vlab.loading.hydraulics import HydraulicActuatorSpec
+from vlab.loading.sensors import Sensor
+from vlab.params import ParamSet
+
+from .loading import PrescribedLoading, ServoLoading, controller_set
+from .schema import Channel, channel_value, numerical_substructure, read_lab_file
+from .specimen import (SpecimenAtInterface, check_specimen, interface_model, load_cell_sensor,
+                       load_physical, lvdt_sensor)
+
+__all__ = ["DisplacementLab", "GenericDisplacementLab", "preset_from_lab_file",
+           "numerical_substructure"]
+
+
+class DisplacementLab(LabKind):
+    """A displacement-partition lab described by a lab file (the preset's ``kind``).
+
+    Parameters
+    ----------
+    path : Path
+        The lab file.
+    doc : dict
+        Its parsed TOML.
+
+    Attributes
+    ----------
+    channels : tuple of Channel
+        The loading channels, in the order of the report and of the interface.
+    numerical : LinearStructure
+        The numerical substructure.
+    """
+
+    def __init__(self, path: Path, doc: dict):
+        lf = read_lab_file(path, doc)
+        self.path = path
+        self.specimen_path = lf.specimen_path
+        self.channels: tuple[Channel, ...] = lf.channels
+        self.numerical = lf.numerical
+        self.shorthand = lf.shorthand
+        self.PARAMS = lf.params
+        self.ACTUATORS = tuple(ch.name for ch in self.channels)
+        n = self.numerical.n_dof
+        self.OUTPUTS = tuple(f"floor{i + 1}.{q}" for i in range(n) for q in ("disp", "abs_acc"))
+        self.feedback_sensors = {ch.name: f"{ch.name}.lvdt" for ch in self.channels}
+        self.default_compensator = "none"
+        #: the Preset this lab is the kind of (set by :func:`preset_from_lab_file`)
+        self.preset = None
+        # the specimen must be usable: its coordinates and oil columns exist
+        check_specimen(self.specimen_path, self.channels)
+
+    @property
+    def n_channels(self) -> int:
+        """Number of loading channels."""
+        return len(self.channels)
+
+    # ------------------------------------------------------------------ the specimen
+    def build_physical(self, p: ParamSet, ideal: bool = False) -> mujoco.MjSpec:
+        """The specimen file with each channel's LVDT and load cell (and the loop's physics step).
+
+        Parameters
+        ----------
+        p : ParamSet
+        ideal : bool
+            Unused: the ideal loading system prescribes the motion on the same model.
+        """
+        return load_physical(mjcf.specimen_file(p, ""), self.channels, p["loop.dt_physics_s"])
+
+    def interface_model(self, p: ParamSet) -> SpecimenAtInterface:
+        """The specimen linearised from its MJCF at the channels' coordinates (:mod:`.specimen`).
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        return interface_model(self.build_physical(p), self.channels)
+
+    def specimen_linear(self, p: ParamSet) -> tuple[float, float, float]:
+        """One channel: the specimen's mass (kg), damping (N·s/m), stiffness (N/m) at its DOF.
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        s = self.interface_model(p)
+        return float(s.M[0, 0]), float(s.C[0, 0]), float(s.K[0, 0])
+
+    @property
+    def dofs(self) -> list[int]:
+        """The 0-based numerical DOFs the channels impose, in channel order."""
+        return [ch.dof for ch in self.channels]
+
+    def whole_structure(self, p: ParamSet) -> LinearStructure:
+        """Numerical substructure plus the specimen at the interface DOFs (the reference structure).
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        sm = self.interface_model(p)
+        s = self.numerical
+        M, C, K = (np.array(a, dtype=float) for a in (s.M, s.C, s.K))
+        ix = np.ix_(self.dofs, self.dofs)
+        M[ix] += sm.M
+        C[ix] += sm.C
+        K[ix] += sm.K
+        return LinearStructure(M, C, K, s.iota, s.dof_names)
+
+    def modes_hz(self, p: ParamSet) -> np.ndarray:
+        """Undamped natural frequencies of the whole structure, Hz, ascending.
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        w = self.whole_structure(p)
+        return np.sqrt(np.maximum(linalg.eigvalsh(w.K, w.M), 0.0)) / (2 * np.pi)
+
+    # ------------------------------------------------------------------ the loading system
+    def loop_steps(self, p: ParamSet) -> tuple[float, float]:
+        """Control step and physics step (by default the file's own timestep), s.
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        dt = 1.0 / p["loop.rate_hz"]
+        dtp = p["loop.dt_physics_s"] or float(mjcf.load_spec(mjcf.specimen_file(p, "")).option.timestep)
+        return dt, dtp
+
+    def oil_column_stiffness(self, p: ParamSet) -> list[float]:
+        """Each channel's oil-column stiffness ``k_h`` from the specimen file, N/m.
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        model = self.build_physical(p).compile()
+        return [float(model.actuator_gainprm[mujoco.mj_name2id(
+            model, mujoco.mjtObj.mjOBJ_ACTUATOR, ch.actuator), 0]) for ch in self.channels]
+
+    def actuator_specs(self, p: ParamSet) -> tuple[HydraulicActuatorSpec, ...]:
+        """Each channel's actuator; its chamber volume from the file's oil-column stiffness.
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        out = []
+        for ch, k_h in zip(self.channels, self.oil_column_stiffness(p)):
+            area, beta = channel_value(p, ch, "piston_area"), channel_value(p, ch, "bulk_modulus")
+            out.append(HydraulicActuatorSpec(
+                piston_area_m2=area, oil_volume_m3=4 * beta * area ** 2 / k_h, bulk_modulus_pa=beta,
+                supply_pressure_pa=p["hydraulics.supply_pressure"],
+                rated_flow_m3_s=channel_value(p, ch, "rated_flow"),
+                valve_time_constant_s=channel_value(p, ch, "valve_time_constant"),
+                leakage_m3_s_pa=channel_value(p, ch, "leakage"),
+                stroke_m=channel_value(p, ch, "stroke")))
+        return tuple(out)
+
+    def sensors(self, p: ParamSet, ideal: bool = False) -> list[Sensor]:
+        """Each channel's LVDT (m) and load cell (N): noise and A/D quantisation over their ranges.
+
+        Parameters
+        ----------
+        p : ParamSet
+        ideal : bool
+            Exact sensors.
+        """
+        q = 0.0 if ideal else 2.0 ** -(p["sensors.adc_bits"] - 1)
+        out = []
+        for ch in self.channels:
+            out += [Sensor(f"{ch.name}.lvdt", lvdt_sensor(ch), unit="m",
+                           noise_rms=0.0 if ideal else channel_value(p, ch, "lvdt_noise"),
+                           resolution=channel_value(p, ch, "lvdt_range") * q),
+                    Sensor(f"{ch.name}.load_cell", load_cell_sensor(ch), unit="N",
+                           noise_rms=0.0 if ideal else channel_value(p, ch, "force_noise"),
+                           resolution=channel_value(p, ch, "force_range") * q)]
+        return out
+
+    def channel_bandwidth(self, p: ParamSet, ch: Channel) -> float:
+        """A channel's servo-loop crossover ``ω = k_p·Q_max/(A·u_max)``, rad/s.
+
+        Parameters
+        ----------
+        p : ParamSet
+        ch : Channel
+        """
+        spec = self.actuator_specs(p)[self.channels.index(ch)]
+        return max(channel_value(p, ch, "kp") * spec.velocity_capacity_m_s / spec.voltage_limit_v,
+                   1e-6)
+
+    def channel_plant(self, p: ParamSet, ch: Channel) -> PlantModel:
+        """One channel's loop as a compensator sees it: first order, ``ω/(s + ω)``.
+
+        Parameters
+        ----------
+        p : ParamSet
+        ch : Channel
+        """
+        import control as ct
+        w = self.channel_bandwidth(p, ch)
+        return PlantModel(dt=self.loop_steps(p)[0], tf=ct.tf([w], [1.0, w]), delay_s=1.0 / w)
+
+    def plant_model(self, p: ParamSet):
+        """The channels' model: a PlantModel (one channel) or a MimoPlantModel (several).
+
+        Several channels: the diagonal of first-order loops ``ω_i/(s + ω_i)``
+        (inputs ``CH_command``, outputs ``CH_measured``); the coupling through
+        the specimen is left out (stiff oil columns under position control
+        keep it small: ``vlab identify`` measures it).
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        if self.n_channels == 1:
+            return self.channel_plant(p, self.channels[0])
+        from vlab.controllers.mimo import MimoPlantModel, named_state_space
+        w = np.array([self.channel_bandwidth(p, ch) for ch in self.channels])
+        ss = named_state_space(-np.diag(w), np.diag(w), np.eye(len(w)), np.zeros((len(w),) * 2),
+                               self.ACTUATORS)
+        return MimoPlantModel(dt=self.loop_steps(p)[0], channels=self.ACTUATORS, ss=ss,
+                              delay_s=1.0 / w)
+
+    def default_compensator_factory(self):
+        """A new instance of the lab's default compensator (``[compensation] default``)."""
+        from vlab.controllers.library import COMPENSATORS
+        return COMPENSATORS[self.default_compensator]()
+
+    # ------------------------------------------------------------------ the loop
+    def partition(self, p: ParamSet, ground_acc: np.ndarray):
+        """The partition of one run: numerical substructure, measured forces back.
+
+        Parameters
+        ----------
+        p : ParamSet
+        ground_acc : ndarray
+            Ground acceleration at the loop rate, m/s² (n_steps + 1 samples).
+        """
+        dt, _ = self.loop_steps(p)
+        whole = self.whole_structure(p)
+        s = self.numerical
+        integ = make_integrator(p["partition.integrator"], s.M, s.C, s.K, dt)
+        if self.n_channels == 1:
+            ch = self.channels[0]
+            return DisplacementInterfacePartition(s, whole.M @ whole.iota, integ, ground_acc,
+                                                  ch.dof, ch.name, dissipation=whole.C)
+        return MultiActuatorPartition(s, integ, self.dofs, self.ACTUATORS, whole.M @ whole.iota,
+                                      ground_acc, [f"floor{i + 1}" for i in range(s.n_dof)])
+
+    def assemble(self, p: ParamSet, ground_acc: np.ndarray, compensator, ideal: bool,
+                 rng: np.random.Generator):
+        """Partition and loading system of one run (see :mod:`vlab.labs`).
+
+        Parameters
+        ----------
+        p : ParamSet
+        ground_acc : ndarray
+            Ground acceleration at the loop rate, m/s² (n_steps + 1 samples).
+        compensator : Compensator, dict or MIMO controller
+            On the actuators' command paths (ignored with ``ideal``):
+            :func:`.loading.controller_set`.
+        ideal : bool
+        rng : numpy.random.Generator
+        """
+        dt, dtp = self.loop_steps(p)
+        n_steps = len(ground_acc) - 1
+        partition = self.partition(p, ground_acc)
+        if ideal:
+            loading = PrescribedLoading(self, p, dt, n_steps)
+        else:
+            loading = ServoLoading(self, p, dt, dtp, n_steps, controller_set(self, p, compensator),
+                                   rng)
+        return partition, loading, {"structure": self.structure_info(p)}
+
+    def structure_info(self, p: ParamSet) -> dict:
+        """The report's ``structure``: modes, the specimen as read from its MJCF, the channels.
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        sm = self.interface_model(p)
+        out = {"modes_hz": [round(float(f), 6) for f in self.modes_hz(p)]}
+        if self.shorthand:
+            m, c, k = self.specimen_linear(p)
+            out["specimen"] = {"mass_kg": m, "damping_n_s_m": c, "stiffness_n_m": k}
+            out["dof"] = self.channels[0].dof + 1
+        else:
+            out["specimen"] = {"coordinates": [ch.coordinate for ch in self.channels],
+                               "mass_kg": sm.M.tolist(), "damping_n_s_m": sm.C.tolist(),
+                               "stiffness_n_m": sm.K.tolist()}
+            out["channels"] = {ch.name: {"tendon" if ch.is_tendon else "joint": ch.coordinate,
+                                         "actuator": ch.actuator, "dof": ch.dof + 1}
+                               for ch in self.channels}
+        if not sm.linear:
+            out["reference"] = ("linearised: the specimen file is not linear (hinge joints, "
+                                "joint limits or equality constraints); the reference is its "
+                                "tangent model at rest")
+        return out
+
+    def add_outputs(self, p: ParamSet, record, ground_acc: np.ndarray) -> None:
+        """Hybrid floors (numerical DOFs) and the exact reference of the whole structure.
+
+        Parameters
+        ----------
+        p : ParamSet
+        record : Record
+        ground_acc : ndarray
+            Target ground acceleration, samples at t = 0 … the last step.
+        """
+        a_g = record["ground_acc"]
+        disp = "rel_disp" if self.n_channels == 1 else "disp"
+        for i in range(self.numerical.n_dof):
+            record.add(f"hybrid.floor{i + 1}.disp", record[f"comp.floor{i + 1}.{disp}"])
+            record.add(f"hybrid.floor{i + 1}.abs_acc",
+                       record[f"comp.floor{i + 1}.rel_acc"] + self.numerical.iota[i] * a_g)
+        x, _v, a_abs = simulate_linear(self.whole_structure(p), ground_acc, self.loop_steps(p)[0])
+        for prefix in ("reference", "reference_target"):  # the numerical side applies ü_g exactly
+            for i in range(self.numerical.n_dof):
+                record.add(f"{prefix}.floor{i + 1}.disp", x[1:, i])
+                record.add(f"{prefix}.floor{i + 1}.abs_acc", a_abs[1:, i])
+
+    # ------------------------------------------------------------------ before lab time
+    def plan_demands(self, p: ParamSet, ground: np.ndarray, dt: float):
+        """Stroke, velocity, force and oil-flow demands per channel (:mod:`.planning`)."""
+        from .planning import plan_demands
+        return plan_demands(self, p, ground, dt)
+
+    def site_interface(self, p: ParamSet):
+        """The channels' DOFs as ``vlab serve`` exposes them (:mod:`.planning`)."""
+        from .planning import site_interface
+        return site_interface(self, p)
+
+    def identify(self, p: ParamSet, seed=None) -> dict:
+        """Virtual identification of the closed servo loops with the specimen on (:mod:`.planning`)."""
+        from .planning import identify
+        return identify(self, p, seed)
+
+    def stability(self, p: ParamSet, compensator=None, seed=None, n_samples: int = 200,
+                  scheduler=None) -> dict:
+        """Critical delay of the partition against the loop's measured delay (:mod:`.planning`)."""
+        from .planning import stability
+        return stability(self, p, compensator, seed, n_samples, scheduler)
+
+
+#: the name of the first version's class
+GenericDisplacementLab = DisplacementLab
+
+
+def preset_from_lab_file(path: Path, doc: dict):
+    """The :class:`~vlab.labs.Preset` of a ``kind = "displacement"`` lab file.
+
+    Parameters
+    ----------
+    path : Path
+        The lab file.
+    doc : dict
+        Its parsed TOML.
+    """
+    from vlab.controllers.library import COMPENSATORS
+    from vlab.labfile import _fail, _string
+    from vlab.labs import Preset
+    lab = DisplacementLab(path, doc)
+    head = doc.get("lab", {})
+    motion = doc.get("motion", {})
+    pga = motion.get("pga_g", 0.2)
+    if isinstance(pga, bool) or not isinstance(pga, (int, float)) or not pga > 0:
+        raise _fail(path, f"[motion] pga_g = {pga!r}: expected a positive acceleration in g")
+    comps = dict(COMPENSATORS)
+    comp = doc.get("compensation", {}).get("default", "none")
+    if comp not in comps:
+        raise _fail(path, f"[compensation] default = {comp!r}: unknown; allowed: {', '.join(comps)}")
+    lab.default_compensator = comp
+    names = lab.ACTUATORS
+    lab.preset = Preset(
+        id=_string(path, "lab", "name", head.get("name", path.stem)),
+        title=_string(path, "lab", "title", head.get("title", "a displacement-partition lab")),
+        partition="displacement", source=f"lab file {path}",
+        params=lab.PARAMS, actuators=names,
+        sensors=tuple(f"{ch}.{s}" for ch in names for s in ("lvdt", "load_cell")),
+        outputs=lab.OUTPUTS, compensators=comps, default_compensator=comp,
+        default_motion=_string(path, "motion", "default",
+                               motion.get("default", "synthetic:kanai-tajimi?duration=20&seed=1")),
+        default_pga_g=float(pga), kind=lab, compensated_channels=names,
+        mimo_channels=names if len(names) > 1 else ())
+    return lab.preset
