@@ -18,7 +18,7 @@ Modules: :mod:`.schema` (the lab file), :mod:`.specimen` (the MJCF: checks,
 linearisation, hardware, sensors), :mod:`.loading` (realistic and ideal
 loading systems), :mod:`.partitions` (partitions, whole structure, outputs),
 :mod:`.planning` (demands for ``vlab plan``). The schema and two worked
-examples: ``docs/LAB_GUIDE_shake_table.md``, ``examples/frame_on_table*/``.
+examples: ``docs/LAB_GUIDE.md`` (Route 3), ``examples/frame_on_table*/``.
 
 Not offered (yet): ``identify``, ``stability``, ``serve`` (a table moves the
 specimen's base: the genericClient protocol carries displacements relative to

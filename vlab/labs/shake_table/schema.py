@@ -1,6 +1,6 @@
 """Reading and checking a ``kind = "shake-table"`` lab file.
 
-The tables and keys (every one is documented in ``docs/LAB_GUIDE_shake_table.md``):
+The tables and keys (every one is documented in ``docs/LAB_GUIDE.md`` (Route 3)):
 
 ``[lab]``
     ``kind = "shake-table"``, ``name``, ``title``, ``source``.
