@@ -17,7 +17,7 @@
   * the sensors: table LVDT, table accelerometer, the oil column's force (differential
     pressure x area), the load cell under the frame, one accelerometer per floor.
 
-  Opens in MuJoCo's viewer as it is: python -m mujoco.viewer --mjcf frame_on_table.xml
+  Opens in MuJoCo's viewer as it is: python -c "import mujoco.viewer; mujoco.viewer.launch_from_path('frame_on_table.xml')"
   Units SI. Edit a stiffness or a mass here and both the physical half and the reference
   simulation change.
 -->

@@ -16,7 +16,7 @@
     velocity 'force_vel' feeds the velocity compensation of the force loop;
   * sensors: table LVDT, accelerometer and oil-column force, floor accelerometers.
 
-  Opens in MuJoCo's viewer as it is: python -m mujoco.viewer --mjcf frame_on_table_force.xml
+  Opens in MuJoCo's viewer as it is: python -c "import mujoco.viewer; mujoco.viewer.launch_from_path('frame_on_table_force.xml')"
 -->
   <option timestep="0.0002" integrator="implicitfast"/>
 

@@ -21,7 +21,7 @@
     or lower kp, when you edit the file.
 
     vlab adds one LVDT (joint or tendon position) and one load cell (actuator force) per channel.
-    Opens in MuJoCo's viewer as it is: python -m mujoco.viewer --mjcf two_storey_specimen.xml
+    Opens in MuJoCo's viewer as it is: python -c "import mujoco.viewer; mujoco.viewer.launch_from_path('two_storey_specimen.xml')"
     Units SI. Edit a stiffness or a mass below and vlab's reference simulation follows.
   -->
   <option timestep="0.0002" integrator="implicitfast"/>
