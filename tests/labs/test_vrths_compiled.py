@@ -77,9 +77,55 @@ def test_orifice_law_and_another_integrator_compiled_equal_plain(monkeypatch):
     assert_same_run(compiled, plain)
 
 
-def test_other_compensators_the_pure_delay_actuator_and_ideal_run_the_plain_steps():
-    r = rehearse(LAB, seed=1, duration=0.1, compensator="model-based")
-    assert r.report["timing"]["compiled_steps"] == 0 and r.status == "completed"
+class Lead:
+    """A first-order lead in plain Python, as a user writes one (``--compensator mod:Lead``)."""
+
+    def reset(self, plant):
+        self.dt, self.tau, self.prev, self.rate = plant.dt, plant.delay_s, 0.0, 0.0
+
+    def step(self, t, target, measured):
+        self.rate = 0.9 * self.rate + 0.1 * (target - self.prev) / self.dt
+        self.prev = target
+        return target + self.tau * self.rate
+
+
+class FailsAt:
+    """A user controller that raises after 0.2 s."""
+
+    def step(self, t, target, measured):
+        if t > 0.2:
+            raise ValueError("gain table ran out")
+        return target
+
+
+@needs_numba
+@pytest.mark.parametrize("compensator", ["model-based", "polynomial", "none"])
+def test_compensators_without_a_kernel_run_in_the_compiled_block(monkeypatch, compensator):
+    """Called from the block (object mode): every step compiled, the plain loop's run."""
+    compiled, plain = run_both(monkeypatch, LAB, seed=1, duration=0.3, compensator=compensator)
+    assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == plain.record.n
+    assert_same_run(compiled, plain)
+
+
+@needs_numba
+def test_a_user_python_controller_runs_in_the_compiled_block(monkeypatch):
+    compiled, plain = run_both(monkeypatch, LAB, seed=1, duration=0.5, compensator=Lead())
+    assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == 2048
+    assert compiled.status == plain.status == "completed"
+    assert_same_run(compiled, plain)
+
+
+@needs_numba
+def test_a_user_controller_that_raises_stops_both_paths_alike(monkeypatch):
+    compiled, plain = run_both(monkeypatch, LAB, seed=1, duration=0.5, compensator=FailsAt())
+    assert compiled.status == plain.status == "aborted"
+    assert compiled.abort_reason == plain.abort_reason
+    assert "FailsAt" in compiled.abort_reason and "gain table ran out" in compiled.abort_reason
+    assert compiled.record.n == plain.record.n == math.floor(0.2 * 4096)
+    assert_same_run(compiled, plain)
+
+
+def test_the_pure_delay_actuator_and_ideal_run_the_plain_steps():
     r = rehearse(LAB, seed=1, duration=0.1, compensator="none",
                  overrides={"actuator.model": "pure-delay", "actuator.delay_ms": 1.0})
     assert r.report["timing"]["compiled_steps"] == 0 and r.status == "completed"

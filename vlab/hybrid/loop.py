@@ -23,9 +23,12 @@ block of steps, in one compiled call (``vlab/jit.py``). The loop then runs
 blocks of up to :data:`BLOCK` steps and does between them what needs Python:
 watchdogs, progress, the stop signal, the reasons of a stop. The state lives in
 the same arrays either way, so the two paths give the same histories (to
-rounding; tested), and the loop falls back to the plain steps for a
-configuration without kernels (a user's controller, a non-default part) and
-from the first lab fault on (faults change the physical half from Python).
+rounding; tested). A compensator without a kernel (a user's controller, a
+built-in one that has none) is called from the block through object mode
+(:mod:`vlab.controllers.kernel`), the rest of the step staying compiled. The
+loop falls back to the plain steps for a configuration a lab's block does not
+cover (a non-default part) and from the first lab fault on (faults change the
+physical half from Python).
 """
 
 from __future__ import annotations
@@ -39,6 +42,7 @@ from typing import Callable, Optional, Protocol
 import numpy as np
 
 from vlab import jit
+from vlab.controllers.kernel import take_failure
 from vlab.controllers.user import ControllerError
 from vlab.interrupt import STOP
 from vlab.record import Record
@@ -47,7 +51,7 @@ from vlab.jit import njit
 from vlab.watchdogs import CHECK_EVERY, watchdogs_step
 
 #: what a block of compiled steps returns besides the steps done (:meth:`LoadingSystem.compiled_steps`)
-STEP_OK, STEP_LIMIT, STEP_NONFINITE, STEP_DIVERGED, STEP_WATCHDOG = 0, 1, 2, 3, 4
+STEP_OK, STEP_LIMIT, STEP_NONFINITE, STEP_DIVERGED, STEP_WATCHDOG, STEP_CONTROLLER = 0, 1, 2, 3, 4, 5
 @njit
 def end_of_step(n: int, within_limits: bool, targets, interface, watchdogs) -> int:
     """How compiled step ``n`` ends: :data:`STEP_OK` (go on) or why the test stops.
@@ -281,6 +285,8 @@ class HybridTest:
                 return n_done, self.loading.specimen.divergence_message(), False
             if status == STEP_WATCHDOG:
                 return n_done, watch.reason(watch.fired[0], t), False
+            if status == STEP_CONTROLLER:       # a compensator called from the block raised
+                return n_done, take_failure(), False
             n = n_done
             if STOP.requested:
                 return n, None, False

@@ -1,8 +1,7 @@
 """vrths-benchmark's whole RTHS step as one compiled block (compiled steps, :mod:`vlab.hybrid.loop`).
 
-The default configuration — the lab's partition with a built-in integrator,
-the ``ats`` compensator, the servo-hydraulic actuator (linear or orifice flow
-law) — runs up to :data:`vlab.hybrid.loop.BLOCK` steps in one call of
+The lab's partition with a built-in integrator, any compensator, the
+servo-hydraulic actuator (linear or orifice flow law) runs up to :data:`vlab.hybrid.loop.BLOCK` steps in one call of
 :func:`steps`, made of the kernels the Python methods call one by one:
 
 ========================  ==========================================================
@@ -10,7 +9,9 @@ part                      kernel (module)
 ========================  ==========================================================
 partition, integrator     ``interface_propose`` / ``interface_commit`` /
                           ``interface_record`` (:mod:`vlab.hybrid.benchmark_partition`)
-compensator (ATS)         ``ats_step`` (:mod:`vlab.controllers.ats`)
+compensator               ``ats_step`` (:mod:`vlab.controllers.ats`) for ``ats``; any
+                          other's ``step`` through ``python_step``
+                          (:mod:`vlab.controllers.kernel`)
 servo-controller, valve   ``setup_command`` (:mod:`.specimen`)
 MuJoCo                    ``advance_kernel`` / ``advance_sensed_kernel``
                           (:mod:`vlab.specimen`)
@@ -20,8 +21,7 @@ interlocks, watchdogs     ``actuators_within`` (:mod:`vlab.loading.interlocks`),
                           ``end_of_step`` (:mod:`vlab.hybrid.loop`)
 ========================  ==========================================================
 
-Every other configuration (another compensator, a user's controller, the
-pure-delay or ideal actuator) runs the plain steps.
+The pure-delay and ideal actuators run the plain steps.
 """
 
 from __future__ import annotations
@@ -32,7 +32,8 @@ from vlab.controllers.ats import AdaptiveTimeSeries, ats_step
 from vlab.hybrid.benchmark_partition import (DisplacementInterfacePartition, interface_commit,
                                              interface_propose, interface_record)
 from vlab.hybrid.integrators import Integrator
-from vlab.hybrid.loop import STEP_DIVERGED, STEP_OK, end_of_step
+from vlab.controllers.kernel import PythonCompensator, python_step
+from vlab.hybrid.loop import STEP_CONTROLLER, STEP_DIVERGED, STEP_OK, end_of_step
 from vlab.jit import njit
 from vlab.loading.interlocks import actuators_within
 from vlab.specimen import advance_kernel, advance_sensed_kernel
@@ -43,9 +44,9 @@ from .specimen import BenchmarkServoValve, setup_command
 
 
 @njit
-def steps(start: int, stop: int, partition, compensator, loading, interlocks, watchdogs,
-          targets, dt: float, rows, qpos):
-    """Steps ``start … stop − 1`` of the servo-hydraulic test with ATS (a kernel).
+def steps(start: int, stop: int, partition, compensator, slot: int, loading, interlocks,
+          watchdogs, targets, dt: float, rows, qpos):
+    """Steps ``start … stop − 1`` of the servo-hydraulic test (a kernel).
 
     The nine steps of :mod:`vlab.hybrid.loop` in the order of its plain loop.
 
@@ -55,8 +56,11 @@ def steps(start: int, stop: int, partition, compensator, loading, interlocks, wa
         First step and one past the last.
     partition : tuple
         :attr:`DisplacementInterfacePartition.kernel`.
-    compensator : tuple
-        :attr:`vlab.controllers.ats.AdaptiveTimeSeries.kernel`.
+    compensator : tuple or None
+        :attr:`vlab.controllers.ats.AdaptiveTimeSeries.kernel`; None: the
+        compensator in ``slot`` is called instead.
+    slot : int
+        :attr:`vlab.controllers.kernel.PythonCompensator.slot` (with ``compensator`` None).
     loading : tuple
         :attr:`ServoHydraulicLoading.kernel` (set-up, valve, specimen, sensors, monitor).
     interlocks : tuple
@@ -88,7 +92,12 @@ def steps(start: int, stop: int, partition, compensator, loading, interlocks, wa
         # 4–5: compensation (ATS), servo-controller, D/A, servo-valve
         x_t = targets[0]
         io[0] = x_t
-        x_c = ats_step(compensator, x_t, measured[0])
+        if compensator is None:
+            x_c = python_step(slot, t, x_t, measured[0])
+            if x_c != x_c:
+                return n, STEP_CONTROLLER
+        else:
+            x_c = ats_step(compensator, x_t, measured[0])
         io[1] = x_c
         setup_command(setup, x_c)
         # 6: physics
@@ -115,8 +124,8 @@ def steps_for(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs)
     """The compiled steps of ``loading`` (a :class:`ServoHydraulicLoading`), or None.
 
     None unless the partition is this lab's with a built-in (matrix) integrator,
-    the compensator is ``ats`` itself (not a subclass or a user's controller),
-    the valve is the benchmark's and the watchdogs can be compiled.
+    the valve is the benchmark's and the watchdogs can be compiled. ``ats``
+    itself runs as its kernel; any other compensator is called from the block.
 
     Parameters
     ----------
@@ -130,8 +139,8 @@ def steps_for(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs)
     watchdogs : vlab.watchdogs.Watchdogs or None
     """
     comp = loading.compensator
-    if type(comp) is not AdaptiveTimeSeries or comp.kernel is None:
-        return None
+    native = type(comp) is AdaptiveTimeSeries and comp.kernel is not None
+    python = None if native else PythonCompensator(comp)
     if type(partition) is not DisplacementInterfacePartition:
         return None
     integ = partition.integrator
@@ -146,10 +155,12 @@ def steps_for(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs)
     wd = watchdogs_kernel(watchdogs)
     if wd is None:
         return None
-    args = (partition.kernel, comp.kernel, loading.kernel, loading.interlocks.kernel, wd,
+    args = (partition.kernel, comp.kernel if native else None,
+            -1 if native else python.slot, loading.kernel, loading.interlocks.kernel, wd,
             np.zeros(1), float(loading.setup.dt), rows, qpos)
 
     def run(start: int, stop: int) -> tuple[int, int]:
         return steps(start, stop, *args)
+    run.compensator = python          # keeps the slot registered while the block lives
 
     return run
