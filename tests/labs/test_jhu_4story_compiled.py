@@ -35,7 +35,10 @@ class _Gain:
         return 1.02 * target
 
 
-def test_a_users_controller_runs_the_plain_loop():
-    from vlab.rehearsal import rehearse
-    r = rehearse("jhu-4story", seed=3, duration=0.3, compensator=_Gain())
-    assert r.status == "completed" and r.report["timing"]["compiled_steps"] == 0
+def test_a_users_controller_runs_in_the_compiled_block(monkeypatch):
+    """Called from the block through object mode: every step compiled, the plain loop's run."""
+    compiled, plain = run_both(monkeypatch, "jhu-4story", seed=3, duration=0.3,
+                               compensator=_Gain())
+    assert compiled.status == plain.status == "completed"
+    assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == plain.record.n
+    assert_same_run(compiled, plain)

@@ -81,11 +81,15 @@ def _call_arrays(slot: int, t: float) -> bool:
         return False
 
 
-def take_failure() -> str:
-    """The message of the last exception a compensator raised in a compiled call (then forgotten)."""
+def take_failure(t: float) -> str:
+    """Why a compensator called from a compiled block at ``t`` (s) stopped it (then forgotten).
+
+    The message of the exception it raised, or — it returned NaN — the plain
+    loop's message for a non-finite value.
+    """
     exc = getattr(_FAILED, "exc", None)
     _FAILED.exc = None
-    return str(exc) if exc is not None else "a compensator failed"
+    return str(exc) if exc is not None else f"non-finite value in the loop at t={t:.3f} s"
 
 
 if ENABLED:

@@ -286,7 +286,7 @@ class HybridTest:
             if status == STEP_WATCHDOG:
                 return n_done, watch.reason(watch.fired[0], t), False
             if status == STEP_CONTROLLER:       # a compensator called from the block raised
-                return n_done, take_failure(), False
+                return n_done, take_failure(t), False
             n = n_done
             if STOP.requested:
                 return n, None, False

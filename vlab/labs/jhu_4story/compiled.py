@@ -1,9 +1,10 @@
 """jhu-4story's RTHS step in compiled blocks (the nine steps of :mod:`vlab.hybrid.loop`).
 
-The force channel's compensator runs inside the block when it is one of the
-library's linear filters (``none``, ``pseudo-inverse``) and the table has no
-compensator; any other configuration runs the plain loop (:func:`block`
-returns None).
+The force channel's compensator runs inside the block as its kernel when it is
+one of the library's linear filters (``none``, ``pseudo-inverse``); any other
+(a user's controller) is called from the block (:mod:`vlab.controllers.kernel`).
+Another partition or a compensator on the table's reference runs the plain
+loop (:func:`block` returns None).
 """
 
 from __future__ import annotations
@@ -13,7 +14,8 @@ import numpy as np
 from vlab.controllers.base import Compensator
 from vlab.controllers.force_control import PseudoInverseFeedforward
 from vlab.controllers.linear import DigitalFilter, filter_step
-from vlab.hybrid.loop import STEP_DIVERGED, STEP_OK, end_of_step
+from vlab.controllers.kernel import PythonCompensator, python_step
+from vlab.hybrid.loop import STEP_CONTROLLER, STEP_DIVERGED, STEP_OK, end_of_step
 from vlab.hybrid.partition import (ForceBasedPartition, force_partition_commit,
                                    force_partition_record, force_partition_step)
 from vlab.jit import njit
@@ -48,31 +50,42 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
         The loop's joint-position history.
     watchdogs : vlab.watchdogs.Watchdogs or None
     """
-    comp = _compensator_filter(loading.compensator)
     wd = watchdogs_kernel(watchdogs)
-    if (comp is None or loading.table_compensator is not None or wd is None
+    if (wd is None or loading.table_compensator is not None
             or type(partition) is not ForceBasedPartition):
         return None
+    comp = _compensator_filter(loading.compensator)
+    python = PythonCompensator(loading.compensator) if comp is None else None
     specimen, lk, pk = loading.specimen.kernel, loading.kernel, partition.kernel
     lcols, pcols = loading._record_columns, partition._record_columns
-    interlocks, targets = loading.interlocks.kernel, np.zeros(2)
+    interlocks, targets, dt = loading.interlocks.kernel, np.zeros(2), float(loading.dt)
 
     def run(start: int, stop: int) -> tuple[int, int]:
-        return steps(start, stop, specimen, pk, pcols, lk, lcols, comp, interlocks, wd,
-                     targets, rows, qpos)
+        return steps(start, stop, specimen, pk, pcols, lk, lcols, comp,
+                     -1 if python is None else python.slot, interlocks, wd, targets, dt, rows, qpos)
+    run.compensator = python          # keeps the slot registered while the block lives
     return run
 
 
 @njit
-def steps(start, stop, specimen, partition, pcols, loading, lcols, compensator, interlocks,
-          watchdogs, targets, rows, qpos):
-    """Steps ``start … stop − 1`` of the test; ``(n_done, status)`` (:mod:`vlab.hybrid.loop`)."""
-    interface = loading[17]
+def steps(start, stop, specimen, partition, pcols, loading, lcols, compensator, slot,
+          interlocks, watchdogs, targets, dt, rows, qpos):
+    """Steps ``start … stop − 1`` of the test; ``(n_done, status)`` (:mod:`vlab.hybrid.loop`).
+
+    ``compensator`` is the force compensator's filter kernel, or None: the
+    compensator in ``slot`` is called.
+    """
+    interface, disp_ref, signals = loading[17], loading[9], loading[12]
     data_qpos = specimen[4]
     for n in range(start, stop):
         force_partition_step(partition, n, targets)                     # 2–3 targets
-        f_command = filter_step(compensator, targets[1])                 # 4 compensation
-        drive_valves(loading, n, loading[9][n + 1], f_command, targets)  # 4–5 servo-valves
+        if compensator is None:                                          # 4 compensation
+            f_command = python_step(slot, (n + 1) * dt, targets[1], signals[1])
+            if f_command != f_command:
+                return n, STEP_CONTROLLER
+        else:
+            f_command = filter_step(compensator, targets[1])
+        drive_valves(loading, n, disp_ref[n + 1], f_command, targets)   # 4–5 servo-valves
         ok = advance_sensed_kernel(specimen) if n > start else advance_kernel(specimen)
         if not ok:                                                       # 6 physics
             return n, STEP_DIVERGED
