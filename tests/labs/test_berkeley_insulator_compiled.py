@@ -71,11 +71,13 @@ class _Lead:
         return 1.01 * target
 
 
-@pytest.mark.parametrize("kwargs", [dict(compensator=_Lead()), dict(compensator="none")],
-                         ids=["user", "none"])
-def test_configurations_without_kernels_run_the_plain_loop(kwargs):
-    r = rehearse(LAB, seed=1, duration=0.05, **kwargs)
-    assert r.status == "completed" and r.report["timing"]["compiled_steps"] == 0
+@pytest.mark.parametrize("compensator", [_Lead(), "none"], ids=["user", "none"])
+def test_compensators_without_kernels_run_in_the_compiled_block(monkeypatch, compensator):
+    """Called from the block through object mode: every step compiled, the plain loop's run."""
+    compiled, plain = run_both(monkeypatch, LAB, seed=1, duration=0.3, compensator=compensator)
+    assert compiled.status == plain.status == "completed"
+    assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == 300
+    assert_same_run(compiled, plain)
 
 
 def test_disableflags_view_is_the_models_option():

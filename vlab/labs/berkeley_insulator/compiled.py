@@ -1,11 +1,13 @@
 """berkeley-insulator's RTHS step in compiled blocks (the nine steps of :mod:`vlab.hybrid.loop`).
 
-The table's compensator runs inside the block when it is the feed-forward
-error compensator (the preset's default); the table controller may be either
+The table's compensator runs inside the block as its kernel when it is the
+feed-forward error compensator (the preset's default); any other (another of
+the library, a user's controller) is called from the block
+(:mod:`vlab.controllers.kernel`). The table controller may be either
 (displacement PID or three-variable control), the support's integrator any of
 :mod:`vlab.hybrid.integrators`. The ideal table (``--ideal``) runs compiled too
-(:func:`ideal_block`). Any other configuration — another compensator, a user's
-controller — runs the plain loop (:func:`block` returns None).
+(:func:`ideal_block`). Another partition or integrator runs the plain loop
+(:func:`block` returns None).
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ from vlab.controllers.feedforward_error import FeedforwardError, feedforward_err
 from vlab.hybrid.displacement_partition import (DisplacementPartition, displacement_commit,
                                                 displacement_propose, displacement_record)
 from vlab.hybrid.integrators import Integrator
-from vlab.hybrid.loop import STEP_DIVERGED, STEP_OK, end_of_step
+from vlab.controllers.kernel import PythonCompensator, python_step
+from vlab.hybrid.loop import STEP_CONTROLLER, STEP_DIVERGED, STEP_OK, end_of_step
 from vlab.jit import njit
 from vlab.loading.interlocks import actuators_within
 from vlab.specimen import advance_kernel
@@ -54,32 +57,44 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
         The loop's joint-position history.
     watchdogs : vlab.watchdogs.Watchdogs or None
     """
-    comp = _compensator_kernel(loading.compensator)
     wd = watchdogs_kernel(watchdogs)
-    if (comp is None or wd is None or type(partition) is not DisplacementPartition
+    if (wd is None or type(partition) is not DisplacementPartition
             or not _plain_integrator(partition.integrator)):
         return None
+    comp = _compensator_kernel(loading.compensator)
+    python = PythonCompensator(loading.compensator) if comp is None else None
+    slot = -1 if python is None else python.slot
     pk, pcols = partition.kernel, np.array(partition._cols, dtype=np.int64)
     rig, channels, signals = loading.rig.kernel, loading.channels, loading.signals
-    lcols, interface = loading._record_columns, loading.interface
-    interlocks, targets = loading.interlocks.kernel, np.zeros(1)
+    lcols, interface, measured = loading._record_columns, loading.interface, loading.rig.signals
+    interlocks, targets, dt = loading.interlocks.kernel, np.zeros(1), float(loading.rig.dt)
 
     def run(start: int, stop: int) -> tuple[int, int]:
-        return steps(start, stop, pk, pcols, comp, rig, channels, signals, lcols, interface,
-                     interlocks, wd, targets, rows, qpos)
+        return steps(start, stop, pk, pcols, comp, slot, rig, channels, signals, measured, lcols,
+                     interface, interlocks, wd, targets, dt, rows, qpos)
+    run.compensator = python          # keeps the slot registered while the block lives
     return run
 
 
 @njit
-def steps(start, stop, partition, pcols, compensator, rig, channels, signals, lcols, interface,
-          interlocks, watchdogs, targets, rows, qpos):
-    """Steps ``start … stop − 1`` of the test; ``(n_done, status)`` (:mod:`vlab.hybrid.loop`)."""
+def steps(start, stop, partition, pcols, compensator, slot, rig, channels, signals, measured,
+          lcols, interface, interlocks, watchdogs, targets, dt, rows, qpos):
+    """Steps ``start … stop − 1`` of the test; ``(n_done, status)`` (:mod:`vlab.hybrid.loop`).
+
+    ``compensator`` is the feed-forward error kernel, or None: the table's
+    compensator in ``slot`` is called with the LVDT reading ``measured[0]``.
+    """
     specimen = rig[5]
     data_qpos = specimen[4]
     for n in range(start, stop):
         displacement_propose(partition, n, targets)                     # 1–3 table target
         signals[0] = targets[0]
-        signals[1] = feedforward_error_step(compensator, targets[0])    # 4 compensation
+        if compensator is None:                                          # 4 compensation
+            signals[1] = python_step(slot, (n + 1) * dt, targets[0], measured[0])
+            if signals[1] != signals[1]:
+                return n, STEP_CONTROLLER
+        else:
+            signals[1] = feedforward_error_step(compensator, targets[0])
         rig_drive(rig, signals[1])                                       # 4–5 servo-valve
         if not advance_kernel(specimen):                                 # 6 physics
             return n, STEP_DIVERGED
