@@ -56,8 +56,15 @@ def test_force_inner_loops_compiled_equal_plain(monkeypatch, control):
     assert_same_run(compiled, plain)
 
 
+def test_a_compensator_without_a_kernel_runs_in_the_compiled_block(monkeypatch):
+    """``smith`` called from the block through object mode: every step compiled, the plain run."""
+    compiled, plain = run_both(monkeypatch, "ub-3story", seed=3, duration=0.3, compensator="smith")
+    assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == plain.record.n
+    assert_same_run(compiled, plain)
+
+
 def test_configurations_without_kernels_run_the_plain_loop():
-    for kwargs in ({"compensator": "smith"}, {"compensator": "cross"}, {"ideal": True}):
+    for kwargs in ({"compensator": "cross"}, {"ideal": True}):
         r = rehearse("ub-3story", seed=3, duration=0.2, **kwargs)
         assert r.report["timing"]["compiled_steps"] == 0, kwargs
 

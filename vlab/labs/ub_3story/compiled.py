@@ -1,11 +1,12 @@
 """ub-3story's RTHS step in compiled blocks (the nine steps of :mod:`vlab.hybrid.loop`).
 
 Compiled: the realistic loading system with any of its inner loops
-(``actuator.control``: series-spring, effective-force, force), no compensator
-(``--compensator none``, the preset's default) and the unified partition with
-any of its options (every integrator shares one kernel). Any other
-configuration — another compensator, cross-compensation of the table, the
-ideal loading system — runs the plain loop (:func:`block` returns None).
+(``actuator.control``: series-spring, effective-force, force), any force
+compensator (none, the preset's default, inside the block; any other — a
+user's controller — called from it, :mod:`vlab.controllers.kernel`) and the
+unified partition with any of its options (every integrator shares one
+kernel). Cross-compensation of the table and the ideal loading system run the
+plain loop (:func:`block` returns None).
 """
 
 from __future__ import annotations
@@ -16,7 +17,8 @@ from vlab.controllers.base import Compensator
 from vlab.controllers.effective_force import EffectiveForceControl
 from vlab.controllers.linear import DigitalFilter
 from vlab.controllers.series_spring import SeriesSpringForceControl
-from vlab.hybrid.loop import STEP_DIVERGED, STEP_OK, end_of_step
+from vlab.controllers.kernel import PythonCompensator, python_step
+from vlab.hybrid.loop import STEP_CONTROLLER, STEP_DIVERGED, STEP_OK, end_of_step
 from vlab.hybrid.unified import (TABLE_DISP, UnifiedPartition, unified_commit, unified_propose,
                                  unified_record)
 from vlab.jit import njit
@@ -56,7 +58,7 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     watchdogs : vlab.watchdogs.Watchdogs or None
     """
     wd = watchdogs_kernel(watchdogs)
-    if (type(loading.compensator) is not Compensator or loading.cross is not None
+    if (loading.cross is not None
             or type(loading.inner) not in (SeriesSpringForceControl, EffectiveForceControl)
             or wd is None or type(partition) is not UnifiedPartition
             or partition.ground_disp is None):
@@ -65,23 +67,36 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     series, series_inner, force_inner = _inner_kernels(loading.inner)
     lcols, pcols = loading._record_columns, partition._record_columns
     interlocks, targets = loading.interlocks.kernel, np.zeros(2)
+    python = None if type(loading.compensator) is Compensator else PythonCompensator(loading.compensator)
+    slot = -1 if python is None else python.slot
+    values, i_load_cell = loading.vals, loading._i["actuator.load_cell"]
 
     def run(start: int, stop: int) -> tuple[int, int]:
         return steps(start, stop, specimen, pk, pcols, lk, lcols, series, series_inner,
-                     force_inner, interlocks, wd, targets, rows, qpos)
+                     force_inner, slot, values, i_load_cell, float(loading.dt), interlocks, wd, targets,
+                     rows, qpos)
+    run.compensator = python          # keeps the slot registered while the block lives
     return run
 
 
 @njit
 def steps(start, stop, specimen, partition, pcols, loading, lcols, series, series_inner,
-          force_inner, interlocks, watchdogs, targets, rows, qpos):
-    """Steps ``start … stop − 1`` of the test; ``(n_done, status)`` (:mod:`vlab.hybrid.loop`)."""
+          force_inner, slot, values, i_load_cell, dt, interlocks, watchdogs, targets, rows, qpos):
+    """Steps ``start … stop − 1`` of the test; ``(n_done, status)`` (:mod:`vlab.hybrid.loop`).
+
+    ``slot`` ≥ 0: the force compensator there is called with the load cell's
+    reading ``values[i_load_cell]``; −1: none (the command is the target).
+    """
     part_signals, signals, interface = partition[4], loading[6], loading[11]
     data_qpos = specimen[4]
     for n in range(start, stop):
         unified_propose(partition, n, targets)                       # 2–3 targets
         drive_table(loading, part_signals[TABLE_DISP])               # 4–5 table servo-valve
-        f_command = targets[1]                                       # 4 no compensator
+        f_command = targets[1]                                       # 4 compensation
+        if slot >= 0:
+            f_command = python_step(slot, (n + 1) * dt, f_command, values[i_load_cell])
+            if f_command != f_command:
+                return n, STEP_CONTROLLER
         signals[F_COMMAND] = f_command
         signals[TABLE_TARGET] = targets[0]
         signals[ACTUATOR_TARGET] = targets[1]
