@@ -43,7 +43,25 @@ def test_the_ideal_loading_system_compiled_equals_plain(monkeypatch):
     assert_same_run(compiled, plain)
 
 
-def test_a_siso_compensator_runs_the_plain_loop():
-    from vlab.rehearsal import rehearse
-    r = rehearse("lehigh-3story", seed=1, duration=0.2, compensator="polynomial")
-    assert r.status == "completed" and r.report["timing"]["compiled_steps"] == 0
+def test_siso_compensators_run_in_the_compiled_block(monkeypatch):
+    """Three ``polynomial`` compensators called from the block: every step compiled, the plain run."""
+    compiled, plain = run_both(monkeypatch, "lehigh-3story", seed=1, duration=0.3,
+                               compensator="polynomial")
+    assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == plain.record.n
+    assert_same_run(compiled, plain)
+
+
+def test_a_users_mimo_controller_runs_in_the_compiled_block(monkeypatch):
+    """The example's plain-Python MIMO controller, called on the block's arrays."""
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))
+    try:
+        from lehigh_mimo_controller import ModelInverseMimo
+    finally:
+        sys.path.pop(0)
+    compiled, plain = run_both(monkeypatch, "lehigh-3story", seed=1, duration=0.5,
+                               compensator=ModelInverseMimo())
+    assert compiled.status == plain.status == "completed"
+    assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == plain.record.n
+    assert_same_run(compiled, plain)

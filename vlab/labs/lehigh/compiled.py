@@ -1,11 +1,10 @@
 """The Lehigh labs' RTHS step in compiled blocks (the nine steps of :mod:`vlab.hybrid.loop`).
 
 The realistic loading system (:class:`~.loading.DBFLoading`) runs inside the
-block when its actuator control is vlab's model-based controller
+block with any actuator control: vlab's model-based controller
 (``mimo-model-based`` or ``diagonal-model-based``) on the channels in actuator
-order and the substructure's integrator is one of vlab's; any other
-configuration (a SISO compensator, a user's MIMO controller) runs the plain
-loop (:func:`block` returns None). The damper law (passive, clipped-optimal
+order as its kernel, any other (SISO compensators, a user's MIMO controller)
+called from the block on the block's arrays (:mod:`vlab.controllers.kernel`). The damper law (passive, clipped-optimal
 or overdriven clipped-optimal), the MR dampers and the frame's physics
 substeps are always compiled. The ideal loading system (:class:`~.loading.IdealDBFLoading`,
 floors on a prescribed path, no actuators) has its own block, :func:`ideal_steps`.
@@ -16,7 +15,8 @@ from __future__ import annotations
 import numpy as np
 
 from vlab.controllers.mimo_model_based import DiagonalModelBased, MimoModelBased, mimo_model_based_step
-from vlab.hybrid.loop import STEP_DIVERGED, STEP_OK, end_of_step
+from vlab.controllers.kernel import PythonCompensator, python_step_arrays
+from vlab.hybrid.loop import STEP_CONTROLLER, STEP_DIVERGED, STEP_OK, end_of_step
 from vlab.hybrid.multi_actuator_partition import (MultiActuatorPartition, multi_partition_commit,
                                                   multi_partition_propose, multi_partition_record)
 from vlab.jit import njit
@@ -50,26 +50,35 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
         The loop's joint-position history.
     watchdogs : vlab.watchdogs.Watchdogs or None
     """
-    controller = _controller_kernel(loading.controller)
     wd = watchdogs_kernel(watchdogs)
-    if (controller is None or wd is None or type(partition) is not MultiActuatorPartition
+    if (wd is None or type(partition) is not MultiActuatorPartition
             or loading.specimen.prescribed is not None):
         return None
     frame, pk, lk = loading.specimen.frame_kernel, partition.kernel, loading.kernel
     pcols, lcols = partition._record_columns, loading._record_columns
     actuators, drifts = loading.interlocks.kernel, loading.drift_interlock.kernel
     targets = np.zeros(len(partition.channels))
+    controller = _controller_kernel(loading.controller)
+    python = None if controller is not None else PythonCompensator(
+        loading.controller, (targets, loading.x_meas, loading.u_cmd))
+    slot, dt = -1 if python is None else python.slot, float(loading.dt)
 
     def run(start: int, stop: int) -> tuple[int, int]:
-        return steps(start, stop, frame, pk, pcols, lk, lcols, controller, actuators, drifts, wd,
-                     targets, rows, qpos)
+        return steps(start, stop, frame, pk, pcols, lk, lcols, controller, slot, dt, actuators,
+                     drifts, wd, targets, rows, qpos)
+    run.compensator = python          # keeps the slot registered while the block lives
     return run
 
 
 @njit
-def steps(start, stop, frame, partition, pcols, loading, lcols, controller, actuators, drifts,
-          watchdogs, targets, rows, qpos):
-    """Steps ``start … stop − 1`` of the test; ``(n_done, status)`` (:mod:`vlab.hybrid.loop`)."""
+def steps(start, stop, frame, partition, pcols, loading, lcols, controller, slot, dt, actuators,
+          drifts, watchdogs, targets, rows, qpos):
+    """Steps ``start … stop − 1`` of the test; ``(n_done, status)`` (:mod:`vlab.hybrid.loop`).
+
+    ``controller`` is the model-based MIMO kernel, or None: the actuator
+    control in ``slot`` is called on ``targets`` and the loading system's
+    measured displacements and commands.
+    """
     loading_targets, x_meas, u_cmd = loading[4], loading[5], loading[7]
     sensors, interface = loading[14], loading[17]
     data_qpos = frame[4]
@@ -77,7 +86,11 @@ def steps(start, stop, frame, partition, pcols, loading, lcols, controller, actu
         multi_partition_propose(partition, targets)                  # 2–3 targets
         dbf_drive_dampers(loading, n)                                # 4 damper law
         loading_targets[:] = targets
-        mimo_model_based_step(controller, targets, x_meas, u_cmd)    # 4 compensation
+        if controller is None:                                       # 4 compensation
+            if not python_step_arrays(slot, (n + 1) * dt):
+                return n, STEP_CONTROLLER
+        else:
+            mimo_model_based_step(controller, targets, x_meas, u_cmd)
         dbf_drive_servos(loading)                                    # 5 servo-loops, valves
         if not damper_specimen_advance(frame):                       # 6 physics
             return n, STEP_DIVERGED

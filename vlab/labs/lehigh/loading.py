@@ -89,7 +89,7 @@ class DBFLoading(WritesColumns):
     def __init__(self, lab: LehighLab, p: ParamSet, ground: np.ndarray, partition, law,
                  controller, n_steps: int, rng: np.random.Generator):
         dt, dtp = lab.loop_steps(p)
-        self.lab = lab
+        self.lab, self.dt = lab, dt
         self.specimen = _make_specimen(lab, p, ideal=False)
         self.sensors = SensorArray(lab.sensors(p, False), self.specimen, n_steps, rng)
         self.i_lvdt = [self.sensors.index(f"act{i}.lvdt") for i in range(1, 4)]
