@@ -1,6 +1,6 @@
 """The rehearsal loop against the bare MuJoCo loop of its own model, every preset.
 
-Run on demand (not a test):  python benchmarks/bare_loop.py [--duration S] [--repeat N] [LAB ...]
+Run on demand (not a test):  python benchmarks/bare_loop.py [--duration S] [--repeat N] [--matrix] [LAB ...]
 
 For each preset this runs one default rehearsal (seed 1) and then, in the same
 process, a *bare loop* on the very model that rehearsal compiled: per control
@@ -10,6 +10,12 @@ times is what vlab's Python around MuJoCo costs (the loading system, sensors,
 partition, integrator, compensator, interlocks, histories). Both times are the
 median over ``--repeat`` runs; the ratio is the figure of issue 15. "compiled" is
 how many of the rehearsal's steps ran as compiled blocks (``vlab.hybrid.loop``).
+
+``--matrix``: every preset × {default, each compensator the preset accepts, a
+plain-Python user SISO controller, a plain-Python user MIMO controller where
+the lab takes one}; a compensator without a kernel, and every user controller,
+is called from the compiled block (``vlab/controllers/kernel.py``). The ratio
+is to the bare loop of the same run.
 """
 
 import argparse
@@ -19,8 +25,30 @@ import time
 import mujoco
 import numpy as np
 
-from vlab.labs import PRESET_IDS
+from vlab.labs import PRESET_IDS, get_preset
 from vlab.rehearsal import rehearse
+
+
+class UserLead:
+    """A plain-Python SISO lead a user writes: the target advanced by the plant's delay."""
+
+    def reset(self, plant):
+        self.dt, self.tau, self.prev, self.rate = plant.dt, plant.delay_s, 0.0, 0.0
+
+    def step(self, t, target, measured):
+        self.rate = 0.9 * self.rate + 0.1 * (target - self.prev) / self.dt
+        self.prev = target
+        return target + self.tau * self.rate
+
+
+class UserMimoGain:
+    """A plain-Python MIMO controller: the targets, scaled (NumPy in, NumPy out)."""
+
+    def __init__(self, channels):
+        self.channels = tuple(channels)
+
+    def step(self, t, targets, measured):
+        return 1.0 * targets
 
 
 def bare_loop_s(model: mujoco.MjModel, nsub: int, steps: int) -> float:
@@ -37,15 +65,27 @@ def bare_loop_s(model: mujoco.MjModel, nsub: int, steps: int) -> float:
     return time.perf_counter() - t0
 
 
-def measure(lab: str, duration: float, repeat: int) -> tuple[float, float, int, int]:
+def measure(lab: str, duration: float, repeat: int, **kwargs) -> tuple[float, float, int, int, str]:
     loop, bare = [], []
+    rehearse(lab, seed=1, duration=min(duration, 0.2), **kwargs)     # compile / load the blocks
     for _ in range(repeat):
-        r = rehearse(lab, seed=1, duration=duration)
+        r = rehearse(lab, seed=1, duration=duration, **kwargs)
         nsub = round(r.report["timing"]["dt_control_s"] / r.report["timing"]["dt_physics_s"])
         loop.append(r.report["timing"]["wall_s"])
         bare.append(bare_loop_s(r.model, nsub, r.record.n))
     return (statistics.median(loop), statistics.median(bare), r.record.n,
-            r.report["timing"]["compiled_steps"])
+            r.report["timing"]["compiled_steps"], r.status)
+
+
+def configurations(lab: str) -> list[tuple[str, dict]]:
+    """(label, rehearse keywords) of the matrix for one preset."""
+    preset = get_preset(lab)
+    out = [("default", {})]
+    out += [(name, {"compensator": name}) for name in preset.compensators]
+    out.append(("user SISO (Python)", {"compensator": UserLead()}))
+    if preset.mimo_channels:
+        out.append(("user MIMO (Python)", {"compensator": UserMimoGain(preset.mimo_channels)}))
+    return out
 
 
 def main():
@@ -54,13 +94,20 @@ def main():
     ap.add_argument("labs", nargs="*", default=list(PRESET_IDS), help="preset ids (default: all)")
     ap.add_argument("--duration", type=float, default=10.0, help="simulated seconds per run")
     ap.add_argument("--repeat", type=int, default=3, help="runs per lab (median shown)")
+    ap.add_argument("--matrix", action="store_true",
+                    help="every compensator and a user SISO/MIMO controller per preset")
     a = ap.parse_args()
-    print(f"{'lab':<20} {'steps':>7} {'compiled':>9} {'rehearsal loop s':>17} {'bare loop s':>12} "
-          f"{'ratio':>7}")
+    print(f"{'lab':<20} {'configuration':<22} {'steps':>7} {'compiled':>9} {'loop s':>8} "
+          f"{'bare s':>8} {'ratio':>6}  status")
     for lab in a.labs:
-        loop, bare, steps, compiled = measure(lab, a.duration, a.repeat)
-        print(f"{lab:<20} {steps:>7} {compiled:>9} {loop:>17.3f} {bare:>12.3f} {loop / bare:>7.2f}",
-              flush=True)
+        for label, kwargs in configurations(lab) if a.matrix else [("default", {})]:
+            try:
+                loop, bare, steps, compiled, status = measure(lab, a.duration, a.repeat, **kwargs)
+            except Exception as exc:  # noqa: BLE001 - a benchmark row, not a crash
+                print(f"{lab:<20} {label:<22} {type(exc).__name__}: {exc}", flush=True)
+                continue
+            print(f"{lab:<20} {label:<22} {steps:>7} {compiled:>9} {loop:>8.3f} {bare:>8.3f} "
+                  f"{loop / bare:>6.2f}  {status}", flush=True)
 
 
 if __name__ == "__main__":
