@@ -225,6 +225,7 @@ class ServoLoading(WritesColumns):
             mjcf.check_option(spec, dtp, integrator_name(spec), str(lab.specimen_path))
         chans = lab.channels
         self.channels = tuple(ch.name for ch in chans)
+        self.dt = dt
         self.specimen = ChannelSpecimen(spec, dt, dtp, integrator_name(spec),
                                         {ch.name: ch.actuator for ch in chans})
         self.specs = lab.actuator_specs(p)
@@ -298,6 +299,11 @@ class ServoLoading(WritesColumns):
             row[c[j + 2]], row[c[j + 3]] = self.x_meas[i], self.f_meas[i]
             row[c[j + 4]], row[c[j + 5]] = self._length[ia], self._velocity[ia]
             row[c[j + 6]] = self._force[ia]
+
+    def compiled_steps(self, partition, rows, qpos, watchdogs):
+        """Compiled blocks of steps (:mod:`.compiled`), or None (:mod:`vlab.hybrid.loop`)."""
+        from .compiled import block
+        return block(self, partition, rows, qpos, watchdogs)
 
     def check(self, t: float):
         """Stroke, velocity and force interlocks.

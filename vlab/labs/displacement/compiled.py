@@ -1,0 +1,165 @@
+"""A displacement lab's RTHS step in compiled blocks (the nine steps of :mod:`vlab.hybrid.loop`).
+
+The servo-hydraulic loading system (:class:`~.loading.ServoLoading`) of any
+displacement lab file — N channels, each a P servo-controller, a servo-valve
+and the file's oil column — with either partition (one channel:
+:class:`~vlab.hybrid.benchmark_partition.DisplacementInterfacePartition`;
+several: :class:`~vlab.hybrid.multi_actuator_partition.MultiActuatorPartition`)
+and a matrix integrator. The actuator control (:class:`~.loading.ControllerSet`:
+the library's compensators, one per channel, or one MIMO controller, a user's
+included) is called from the block once per step on the block's arrays
+(:mod:`vlab.controllers.kernel`); ``none`` on every channel is the target
+itself. The ideal loading system runs the plain loop.
+
+The loading system's state is handed over by name (:func:`block`); the block
+is the plain :meth:`ServoLoading.drive` / ``measure`` / ``record`` in one loop.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vlab.controllers.base import Compensator
+from vlab.controllers.kernel import PythonCompensator, python_step_arrays
+from vlab.hybrid.benchmark_partition import (DisplacementInterfacePartition, interface_commit,
+                                             interface_propose, interface_record)
+from vlab.hybrid.integrators import Integrator
+from vlab.hybrid.loop import STEP_CONTROLLER, STEP_DIVERGED, STEP_OK, end_of_step
+from vlab.hybrid.multi_actuator_partition import (MultiActuatorPartition, multi_partition_commit,
+                                                  multi_partition_propose, multi_partition_record)
+from vlab.jit import njit
+from vlab.loading.hydraulics import servo_valve_flow
+from vlab.loading.interlocks import actuators_within
+from vlab.loading.sensors import sensors_read
+from vlab.specimen import advance_kernel, advance_sensed_kernel, sense_kernel
+from vlab.watchdogs import watchdogs_kernel
+
+
+def _matrix_integrator(integrator) -> bool:
+    """True when the integrator's predict/commit are the matrix ones the partition kernels repeat."""
+    cls = type(integrator)
+    return (isinstance(integrator, Integrator) and cls.predict is Integrator.predict
+            and cls.commit is Integrator.commit)
+
+
+def _passes_targets(controllers) -> bool:
+    """True when every channel's compensator is ``none`` (the command is the target)."""
+    return controllers.mimo is None and all(type(c) is Compensator for c in controllers.siso)
+
+
+def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
+    """``run(start, stop) -> (n_done, status)`` for a :class:`~.loading.ServoLoading`, or None.
+
+    Parameters
+    ----------
+    loading : ServoLoading
+    partition : DisplacementInterfacePartition or MultiActuatorPartition
+    rows : ndarray
+        The record's data.
+    qpos : ndarray
+        The loop's joint-position history.
+    watchdogs : vlab.watchdogs.Watchdogs or None
+    """
+    wd = watchdogs_kernel(watchdogs)
+    if wd is None or not _matrix_integrator(partition.integrator):
+        return None
+    if type(partition) is DisplacementInterfacePartition:
+        single, multi, pcols = partition.kernel, None, partition._record_columns
+    elif type(partition) is MultiActuatorPartition:
+        single, multi, pcols = None, partition.kernel, partition._record_columns
+    else:
+        return None
+    python = None if _passes_targets(loading.controllers) else PythonCompensator(
+        loading.controllers, (loading.targets, loading.x_meas, loading.command))
+    slot = -1 if python is None else python.slot
+    dt = float(loading.dt)
+    n = len(loading.channels)
+    state = (loading.targets, loading.command, loading.x_meas, loading.f_meas, loading.interface)
+    actuators = (np.array(loading.kp, dtype=float), np.array(loading._ia, dtype=np.int64),
+                 tuple(v.kernel for v in loading.valves), loading._ctrl, loading._force,
+                 loading._length, loading._velocity)
+    daq = (loading.sensors.kernel, loading.sensors.values, np.array(loading._il, dtype=np.int64),
+           np.array(loading._ic, dtype=np.int64))
+    specimen, interlocks = loading.specimen.kernel, loading.interlocks.kernel
+    lcols, targets = loading._record_columns, np.zeros(n)
+
+    def run(start: int, stop: int) -> tuple[int, int]:
+        return steps(start, stop, single, multi, pcols, slot, dt, state, actuators, daq,
+                     specimen, lcols, interlocks, wd, targets, rows, qpos)
+    run.compensator = python          # keeps the slot registered while the block lives
+    return run
+
+
+@njit
+def steps(start, stop, single, multi, pcols, slot, dt, state, actuators, daq, specimen, lcols,
+          interlocks, watchdogs, targets, rows, qpos):
+    """Steps ``start … stop − 1``; ``(n_done, status)`` (:mod:`vlab.hybrid.loop`).
+
+    Parameters
+    ----------
+    single, multi : tuple or None
+        The partition's kernel: one of them (one channel, several).
+    pcols : ndarray
+        The partition's record columns.
+    slot : int
+        The actuator control's slot (:mod:`vlab.controllers.kernel`); −1: the
+        commands are the targets.
+    dt : float
+        Control step, s.
+    state : tuple of ndarray
+        The loading system's targets, commands, LVDT and load-cell readings,
+        interface forces (its own arrays).
+    actuators : tuple
+        Servo gains (V/m), MJCF actuator indices, valve kernels, MuJoCo's
+        ``ctrl``, ``actuator_force``, ``actuator_length``, ``actuator_velocity``.
+    daq : tuple
+        :attr:`SensorArray.kernel`, its values, the LVDTs' and load cells'
+        positions in them.
+    """
+    loading_targets, command, x_meas, f_meas, interface = state
+    kp, act_index, valves, ctrl, force, length, velocity = actuators
+    sensors, values, i_lvdt, i_load_cell = daq
+    data_qpos = specimen[4]
+    n_ch = targets.size
+    for n in range(start, stop):
+        # 1–3 targets (numba keeps the branch of the partition given, the argument not None)
+        if single is not None:
+            interface_propose(single, targets)
+        if multi is not None:
+            multi_partition_propose(multi, targets)
+        for i in range(n_ch):                                        # 4 compensation
+            loading_targets[i] = targets[i]
+        if slot < 0:
+            for i in range(n_ch):
+                command[i] = targets[i]
+        elif not python_step_arrays(slot, (n + 1) * dt):
+            return n, STEP_CONTROLLER
+        for i in range(n_ch):                                        # 5 servo-valves
+            ia = act_index[i]
+            ctrl[ia] = servo_valve_flow(valves[i], kp[i] * (command[i] - x_meas[i]), force[ia])
+        ok = advance_sensed_kernel(specimen) if n > start else advance_kernel(specimen)
+        if not ok:                                                   # 6 physics
+            return n, STEP_DIVERGED
+        sense_kernel(specimen)                                       # 7 sensors
+        sensors_read(sensors, n + 1)
+        for i in range(n_ch):
+            x_meas[i] = values[i_lvdt[i]]
+            f_meas[i] = interface[i] = values[i_load_cell[i]]
+        row = rows[n]                                                # 8 commit, 9 record
+        if single is not None:
+            interface_commit(single, n, interface[0])
+            interface_record(single, n, row)
+        if multi is not None:
+            multi_partition_commit(multi, n, interface)
+            multi_partition_record(multi, pcols, n, row)
+        for i in range(n_ch):
+            ia, j = act_index[i], 7 * i
+            row[lcols[j]], row[lcols[j + 1]] = loading_targets[i], command[i]
+            row[lcols[j + 2]], row[lcols[j + 3]] = x_meas[i], f_meas[i]
+            row[lcols[j + 4]], row[lcols[j + 5]] = length[ia], velocity[ia]
+            row[lcols[j + 6]] = force[ia]
+        qpos[n, :] = data_qpos
+        status = end_of_step(n, actuators_within(interlocks), targets, interface, watchdogs)
+        if status != STEP_OK:
+            return n + 1, status
+    return stop, STEP_OK
