@@ -39,7 +39,7 @@ __all__ = ["PythonCompensator", "python_step", "python_step_arrays", "take_failu
 
 #: compensators called from compiled blocks, by slot (a slot lives as long as its owner)
 _SLOTS: dict[int, object] = {}
-_NEXT = [0]
+_NEXT = itertools.count()
 _FAILED = threading.local()
 
 
@@ -57,8 +57,7 @@ class PythonCompensator:
     """
 
     def __init__(self, compensator, arrays: tuple = ()):
-        self.slot = _NEXT[0]
-        _NEXT[0] += 1
+        self.slot = next(_NEXT)
         step = compensator.step
         _SLOTS[self.slot] = (lambda t: step(t, *arrays)) if arrays else step
         weakref.finalize(self, _SLOTS.pop, self.slot, None)

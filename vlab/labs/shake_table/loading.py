@@ -129,6 +129,7 @@ class TableLoading(WritesColumns):
                  force_compensator, n_steps: int, rng: np.random.Generator):
         cfg = lab.cfg
         dt, dtp = lab.loop_steps(p)
+        self.dt = dt
         spec = build_physical(cfg, p)
         self.specimen = sp = Specimen(spec, dt, dtp, integrator=integrator_name(cfg, spec))
         specs = actuator_specs(cfg, p)
@@ -250,6 +251,11 @@ class TableLoading(WritesColumns):
             row[c[k + 4]], row[c[k + 5]], row[c[k + 6]] = (d.actuator_length[jf],
                                                            d.actuator_velocity[jf],
                                                            d.actuator_force[jf])
+
+    def compiled_steps(self, partition, rows, qpos, watchdogs):
+        """Compiled blocks of steps (:mod:`.compiled`), or None (:mod:`vlab.hybrid.loop`)."""
+        from .compiled import block
+        return block(self, partition, rows, qpos, watchdogs)
 
     def check(self, t: float):
         """Stroke, velocity and force capacities of the table (and force actuator).
