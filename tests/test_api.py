@@ -78,7 +78,8 @@ def test_unknown_channel_is_a_clear_error():
 
 def _strip(report):
     report = dict(report)
-    report.pop("timing")
+    for key in ("timing", "command", "versions"):   # the CLI records its command line too
+        report.pop(key, None)
     return report
 
 

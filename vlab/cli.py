@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import sys
 import time
 
@@ -110,6 +111,7 @@ def _rehearse(args) -> int:
     from vlab.params import parse_assignments
     from vlab.rehearsal import rehearse
     from vlab.report import format_report, write_outputs
+    from vlab.report_html import library_versions
     from vlab.interrupt import stop_on_signals
     overrides = parse_assignments(args.set or [])
     _plan_warning(args, overrides)
@@ -125,7 +127,10 @@ def _rehearse(args) -> int:
                           record=args.record, live=live, faults=args.fault)
         print(format_report(result.report))
         if args.out:
+            result.report["command"] = args.command_line
+            result.report["versions"] = library_versions()
             paths = write_outputs(result, args.out, mat=args.mat)
+            paths += _page(args.out, "vlab rehearse")
             print("  wrote       " + ", ".join(str(p) for p in paths))
     if stop.requested:
         return stop.exit_status
@@ -134,6 +139,19 @@ def _rehearse(args) -> int:
               f"(Ctrl-C to stop)", flush=True)
         live.wait()
     return EXIT_OK if result.status == "completed" else EXIT_ABORTED
+
+
+def _page(out, prog: str) -> list:
+    """report.html in ``out`` from the files just written ([] and a warning when it fails)."""
+    from vlab.report_html import write_page_or_warn
+    page = write_page_or_warn(out, prog)
+    return [page] if page else []
+
+
+def _report(args) -> int:
+    from vlab.report_html import report_command
+    print(f"wrote {report_command(args.dir, open_page=args.open)}")
+    return EXIT_OK
 
 
 def _plan_warning(args, overrides) -> None:
@@ -154,7 +172,7 @@ def _plan(args) -> int:
                duration=args.duration, overrides=parse_assignments(args.set or []),
                compensator=args.compensator, seed=args.seed, stability=not args.no_stability,
                keep_histories=bool(args.out))
-    paths = write_plan(res, args.out) if args.out else []
+    paths = write_plan(res, args.out) + _page(args.out, "vlab plan") if args.out else []
     if args.json:
         print(json.dumps({k: v for k, v in res.items() if not k.startswith("_")}, indent=2))
     else:
@@ -188,8 +206,9 @@ def _init_lab(args) -> int:
 def _identify(args) -> int:
     from vlab.params import parse_assignments
     from vlab.planning import identify_lab
-    res = identify_lab(args.lab, args.out or f"identify-{args.lab}",
-                       overrides=parse_assignments(args.set or []), seed=args.seed)
+    out = args.out or f"identify-{args.lab}"
+    res = identify_lab(args.lab, out, overrides=parse_assignments(args.set or []), seed=args.seed)
+    res["files"].update({"page": str(p) for p in _page(out, "vlab identify")})
     if args.json:
         print(json.dumps(res, indent=2))
     else:
@@ -240,7 +259,8 @@ def _sweep(args) -> int:
               "(finish with --resume)", file=sys.stderr)
         return 130
     print(format_sweep(rows, list(grid), lab=args.lab))
-    print(f"  wrote       {out}/results.csv, {out}/sweep.png, {out}/sweep.json")
+    page = "".join(f", {p}" for p in _page(out, "vlab sweep"))
+    print(f"  wrote       {out}/results.csv, {out}/sweep.png, {out}/sweep.json{page}")
     failed = sum(1 for r in rows if r.get("status") == "error")
     if failed:
         return EXIT_SWEEP_FAILED + min(failed, 100)
@@ -285,7 +305,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "'vlab describe', or MODULE:NAME, your own controller class on the Python path "
                     "(instantiated without arguments; a class with a 'channels' tuple is MIMO)")
     sp.add_argument("--ideal", action="store_true", help="ideal loading system and exact sensors")
-    sp.add_argument("--out", metavar="DIR", help="write report.json and histories.csv there")
+    sp.add_argument("--out", metavar="DIR", help="write report.json, histories.csv and "
+                    "report.html (the page to read; 'vlab report DIR') there")
     sp.add_argument("--mat", action="store_true", help="also write histories.mat (with --out)")
     sp.add_argument("--record", metavar="FILE.rrd", help="write a rerun recording of both halves")
     sp.add_argument("--seed", type=int, metavar="N", help="seed for every random element")
@@ -408,6 +429,15 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--max-duration", type=float, metavar="S", help="longest test the site is "
                     "built for (default 300 s)")
     sp.set_defaults(func=_serve)
+    sp = sub.add_parser("report", help="render report.html of an output folder again",
+                        description="Render DIR/report.html again from the folder's files "
+                        "(report.json and histories.csv of rehearse or serve; plan.json, "
+                        "model.json or sweep.json and their PNGs): one self-contained page, "
+                        "figures embedded, nothing loaded from the network.")
+    sp.add_argument("dir", metavar="DIR", help="the --out folder of rehearse, serve, plan, "
+                    "identify or sweep")
+    sp.add_argument("--open", action="store_true", help="open the page in the web browser")
+    sp.set_defaults(func=_report)
     sp = sub.add_parser("view", help="open a recording in the rerun viewer",
                         description="Open a .rrd recording (from 'vlab rehearse --record') in the "
                         "rerun viewer shipped with rerun-sdk: native window, or --web to serve the "
@@ -424,7 +454,9 @@ def main(argv=None) -> int:
     """Entry point of the ``vlab`` console script."""
     parser = build_parser()
     try:
+        argv = sys.argv[1:] if argv is None else list(argv)
         args = parser.parse_args(argv)
+        args.command_line = shlex.join(["vlab", *argv])
         if not getattr(args, "command", None):
             parser.print_help()
             return EXIT_INPUT

@@ -85,12 +85,13 @@ def _figure(width_in: float, height_in: float, left: float = 0.75, right: float 
 
 def _tidy(fig) -> None:
     """Few ticks per axis: each tick is five artists, and they cost more than the lines."""
-    from matplotlib.ticker import MaxNLocator
+    from matplotlib.ticker import FixedLocator, MaxNLocator
     for ax in fig.axes:
-        if ax.get_yscale() == "linear":
-            ax.yaxis.set_major_locator(MaxNLocator(4))
-        if ax.get_xscale() == "linear":
-            ax.xaxis.set_major_locator(MaxNLocator(7))
+        for axis, n in ((ax.xaxis, 7), (ax.yaxis, 4)):
+            # named ticks (the limits' bars) and log axes keep theirs
+            if axis.get_scale() == "linear" and not isinstance(axis.get_major_locator(),
+                                                              FixedLocator):
+                axis.set_major_locator(MaxNLocator(n))
 
 
 def to_svg(fig, salt: str, label: str = "") -> str:

@@ -70,6 +70,7 @@ th,td{border-bottom:1px solid var(--line);padding:3px 9px;text-align:left;vertic
 th{background:#f3f3f3;font-weight:600}td.n{text-align:right;font-variant-numeric:tabular-nums}
 tr.worst td{background:#fff4e5}
 table.kv th{background:none;color:var(--mute);font-weight:500;white-space:nowrap}
+table.kv td.n{text-align:left}
 code,pre{font:12px/1.4 ui-monospace,"DejaVu Sans Mono",Menlo,monospace}
 pre{background:#f5f5f5;border:1px solid var(--line);padding:7px 9px;white-space:pre-wrap;
  word-break:break-all;margin:4px 0}
@@ -439,30 +440,31 @@ def _margins(report: Mapping) -> list[tuple[str, Any]]:
     return found
 
 
-def _limit_rows(limits: Mapping) -> list[tuple[str, str, float, float, float]]:
-    """(channel, limit, demand, capacity, ratio) of every [demand, capacity] pair."""
-    rows = []
-    for ch, kinds in (limits or {}).items():
-        if isinstance(kinds, (list, tuple)):
-            kinds = {"": kinds}
-        if not isinstance(kinds, dict):
-            continue
-        for kind, pair in kinds.items():
-            if isinstance(pair, (list, tuple)) and len(pair) >= 2 and _is_num(pair[0]) \
-                    and _is_num(pair[1]):
-                d, c = float(pair[0]), float(pair[1])
-                ratio = d / c if c else math.inf
-                rows.append((str(ch), str(kind), d, c, ratio))
-    return rows
-
+#: a specimen's own limits outside ``limits``: (report key, demand key, capacity key, limit)
+LAB_LIMITS = (("drift", "peak_m", "limit_m", "drift"),
+              ("base_strain", "peak_rths", "failure_strain", "strain"))
 
 LIMIT_UNITS = {"stroke": "m", "velocity": "m/s", "force": "N", "oil_flow": "m³/s",
-               "acceleration": "m/s²", "drift": "m"}
+               "acceleration": "m/s²", "drift": "m", "strain": ""}
 
 
-def _unit_of_limit(name: str) -> str:
-    tail = name.split(".")[-1]
-    return LIMIT_UNITS.get(tail, "")
+def _limit_rows(report: Mapping) -> list[tuple[str, str, float, float, float]]:
+    """(channel, limit, demand, capacity, ratio) of every limit the report checks.
+
+    The loading channels' ``[demand, capacity]`` pairs of ``limits``, then the
+    specimen's own (the storey drift of a frame, the strain of a porcelain post).
+    """
+    pairs = []
+    for ch, kinds in (report.get("limits") or {}).items():
+        for kind, pair in (kinds.items() if isinstance(kinds, dict) else ()):
+            if isinstance(pair, (list, tuple)) and len(pair) >= 2:
+                pairs.append((str(ch), str(kind), pair[0], pair[1]))
+    for key, dk, ck, kind in LAB_LIMITS:
+        sec = report.get(key)
+        if isinstance(sec, dict):
+            pairs.append(("specimen", kind, sec.get(dk), sec.get(ck)))
+    return [(ch, kind, float(d), float(c), float(d) / float(c) if c else math.inf)
+            for ch, kind, d, c in pairs if _is_num(d) and _is_num(c)]
 
 
 #: output name endings → (unit, factor from SI)
@@ -541,7 +543,7 @@ def _verdict(report: Mapping) -> str:
         items.append(f"Worst output: <b>{_e(name)}</b> — RMS error "
                      f"{_e(fmt(v.get('rms_error_pct')))} %, peak error "
                      f"{_e(fmt(v.get('peak_error_pct')))} % against the reference simulation")
-    rows = _limit_rows(report.get("limits"))
+    rows = _limit_rows(report)
     if rows:
         ch, kind, d, c, ratio = max(rows, key=lambda r: r[4])
         unit = LIMIT_UNITS.get(kind, "")
@@ -692,7 +694,7 @@ def _accuracy(report: Mapping, h: Mapping[str, np.ndarray]) -> str:
 
 def _limits(report: Mapping) -> str:
     from vlab.report_figures import limits_figure
-    rows = _limit_rows(report.get("limits"))
+    rows = _limit_rows(report)
     if not rows:
         return ('<p class="note">No limits checked'
                 + (" (ideal loading system)." if report.get("ideal") else ".") + "</p>")
@@ -708,42 +710,39 @@ def _limits(report: Mapping) -> str:
 
 
 def _lab_tables(report: Mapping) -> str:
+    """Every report.json key the other sections do not show, as tables (and a figure per series).
+
+    ``KEY`` and ``KEY_reference`` (Lehigh's criteria of the hybrid test and of
+    the reference simulation) share one table.
+    """
     from vlab.report_figures import series_figure
     rest = {k: v for k, v in report.items() if k not in SHOWN_KEYS}
     if not rest:
         return '<p class="note">This lab reports nothing beyond the sections above.</p>'
-    scalars = [(k, v) for k, v in rest.items() if _is_scalar(v) or _short_list(v)]
+    simple = lambda v: _is_scalar(v) or _short_list(v)  # noqa: E731
+    scalars = [(k, v) for k, v in rest.items() if simple(v)]
     out = [kv_table(scalars)] if scalars else []
-    n_fig = 0
     for k, v in rest.items():
-        if _is_scalar(v) or _short_list(v) or k.endswith("_reference") and f"{k[:-10]}" in rest:
-            continue
-        ref = rest.get(f"{k}_reference")
-        if isinstance(v, dict) and isinstance(ref, dict) and all(_is_scalar(x) for x in v.values()) \
-                and all(_is_scalar(x) for x in ref.values()):
-            keys = list(dict.fromkeys([*v, *ref]))
-            out.append(f"<h3>{_e(k)}</h3>" + grid_table(["", "hybrid", "reference"],
-                                                        [[c, v.get(c), ref.get(c)] for c in keys]))
-            continue
-        if isinstance(ref, (dict, list)):
-            out.append(f"<h3>{_e(k)}</h3>" + generic_html(v) + f"<h3>{_e(k)}_reference</h3>"
-                       + generic_html(ref))
+        if simple(v) or (k.endswith("_reference") and isinstance(rest.get(k[:-10]), dict)):
             continue
         block = f"<h3>{_e(k)}</h3>"
+        ref = rest.get(f"{k}_reference")
         series = _series(v) if isinstance(v, dict) else None
-        if series:
+        if isinstance(v, dict) and isinstance(ref, dict):
+            keys = list(dict.fromkeys([*v, *ref]))
+            block += grid_table(["", "hybrid", "reference"],
+                                [[c, _flat(v.get(c)), _flat(ref.get(c))] for c in keys])
+        elif series:
             xk, x, ys = series
-            svg = series_figure(k, np.asarray(x, float), {yk: np.asarray(y, float)
-                                                         for yk, y in ys.items()}, xk,
-                                f"fig-lab{n_fig}")
-            n_fig += 1
+            svg = series_figure(k, np.asarray(x, float),
+                                {yk: np.asarray(y, float) for yk, y in ys.items()}, xk,
+                                f"fig-lab-{len(out)}")
             block += _svg_figure(svg, f"{k}: {', '.join(ys)} against {xk}", "lab", k)
-            v = {kk: vv for kk, vv in v.items() if kk != xk and kk not in ys}
-        block += generic_html(v) if v not in ({}, None) else ""
+            left = {kk: vv for kk, vv in v.items() if kk != xk and kk not in ys}
+            block += generic_html(left) if left else ""
+        else:
+            block += generic_html(v)
         out.append(block)
-    for k, v in rest.items():       # a "_reference" whose base is not a dict: on its own
-        if k.endswith("_reference") and k[:-10] in rest and not isinstance(rest[k[:-10]], (dict, list)):
-            out.append(f"<h3>{_e(k)}</h3>" + generic_html(v))
     return "".join(out)
 
 
@@ -1059,3 +1058,31 @@ def report_command(out_dir, open_page: bool = False) -> Path:
         import webbrowser
         webbrowser.open(path.resolve().as_uri())
     return path
+
+
+def write_page_or_warn(out_dir, prog: str = "vlab") -> Optional[Path]:
+    """:func:`write_report_html` after a command's own outputs: a failure is a warning, not an error.
+
+    The folder's other files are written before and stay complete; a page that
+    cannot be drawn costs one line on stderr (with the way to retry), never the
+    results.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        The output folder.
+    prog : str
+        The command, as the warning names it.
+
+    Returns
+    -------
+    Path or None
+        The page written, or None when it could not be.
+    """
+    try:
+        return write_report_html(out_dir)
+    except Exception as exc:                      # noqa: BLE001 - reported, results kept
+        print(f"{prog}: warning: {Path(out_dir) / PAGE} not written ({type(exc).__name__}: "
+              f"{exc}); the other outputs are complete (retry: vlab report {out_dir})",
+              file=sys.stderr)
+        return None

@@ -97,7 +97,10 @@ def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
 
 def write_served_outputs(site: ExperimentalSite, result, out_dir, record: Optional[str] = None,
                          exchange: Optional[dict] = None) -> list[Path]:
-    """Write report.json and histories.csv (and the recording) of a served test, atomically.
+    """Write report.json, histories.csv (and the recording), then report.html of a served test.
+
+    Each file atomically; the page is rendered from the two files (a failure to
+    draw it is a warning, the results stay).
 
     Parameters
     ----------
@@ -135,7 +138,9 @@ def write_served_outputs(site: ExperimentalSite, result, out_dir, record: Option
         paths.append(rrd)
     rp = out / "report.json"
     _atomic_write(rp, lambda p: p.write_text(json.dumps(_jsonable(report), indent=2) + "\n"))
-    return [rp] + paths
+    from vlab.report_html import write_page_or_warn
+    page = write_page_or_warn(out, "vlab serve")     # after the results: a failure costs only it
+    return [rp] + paths + ([page] if page else [])
 
 
 class _Exchange:
