@@ -126,6 +126,12 @@ def to_svg(fig, salt: str, label: str = "") -> str:
     return head + body.rstrip() + "\n"
 
 
+def _legend(ax) -> None:
+    """The legend above the axes' right corner, out of the data's way."""
+    ax.legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), ncols=3, frameon=False,
+              borderaxespad=0.1)
+
+
 def _rc():
     import matplotlib
     return matplotlib.rc_context(_RC)
@@ -199,11 +205,11 @@ def tracking_figure(name: str, t: np.ndarray, target: np.ndarray, measured: np.n
         ax = fig.add_subplot(gs[0, :2])
         az = fig.add_subplot(gs[0, 2])
         ae = fig.add_subplot(gs[1, :], sharex=ax)
-        ax.plot(*decimate(t, target), color=TARGET, lw=1.2, label="target")
-        ax.plot(*decimate(t, measured), color=MEASURED, lw=0.8, label="measured")
+        ax.plot(*decimate(t, measured), color=MEASURED, lw=0.9, label="measured")
+        ax.plot(*decimate(t, target), color=TARGET, lw=0.8, label="target")
         ax.set_ylabel(f"{name} ({unit})")
         ax.set_title(f"{name}: target and measured", loc="left")
-        ax.legend(loc="upper right", ncols=2)
+        _legend(ax)
         ax.tick_params(labelbottom=False)
         if t.size:
             dt = float(np.median(np.diff(t))) if t.size > 1 else 1.0
@@ -212,9 +218,9 @@ def tracking_figure(name: str, t: np.ndarray, target: np.ndarray, measured: np.n
             finite = np.where(np.isfinite(target), np.abs(target), -1.0)
             tp = float(t[int(np.argmax(finite))])
             sel = (t >= tp - half) & (t <= tp + half)
-            az.plot(*decimate(t[sel], target[sel], 300), color=TARGET, lw=1.4)
             az.plot(*decimate(t[sel], measured[sel], 300), color=MEASURED, lw=0.9, marker=".",
                     ms=1.5 if sel.sum() < 400 else 0)
+            az.plot(*decimate(t[sel], target[sel], 300), color=TARGET, lw=1.0)
             az.set_title(f"around the peak (t = {tp:.3g} s)", loc="left")
             ax.axvspan(tp - half, tp + half, color="#f2c14e", alpha=0.25, lw=0)
         az.set_xlabel("time (s)")
@@ -261,7 +267,7 @@ def output_group_figure(group: str, members: Sequence[tuple[str, np.ndarray, np.
             e.axhline(0.0, color="#999999", lw=0.5)
             if k == 0:
                 a.set_title(f"{group}: hybrid and reference", loc="left")
-                a.legend(loc="upper right", ncols=2)
+                _legend(a)
                 e.set_title(f"error: hybrid − reference ({unit})", loc="left")
         axes[-1, 0].set_xlabel("time (s)")
         axes[-1, 1].set_xlabel("time (s)")
@@ -369,7 +375,7 @@ def series_figure(title: str, x: np.ndarray, ys: Mapping[str, np.ndarray], xlabe
     """
     x = np.asarray(x, float)
     with _rc():
-        fig = _figure(6.0, 2.4, left=0.7)
+        fig = _figure(9.0, 2.4, left=0.75)
         ax = fig.subplots()
         for label, y in ys.items():
             ax.plot(x, np.asarray(y, float), lw=1.1, marker=".", ms=2.5, label=label)
@@ -377,6 +383,6 @@ def series_figure(title: str, x: np.ndarray, ys: Mapping[str, np.ndarray], xlabe
             ax.set_xscale("log")
         ax.set_xlabel(xlabel)
         ax.set_title(title, loc="left")
-        if len(ys) > 1 or (ys and next(iter(ys)) != title):
-            ax.legend(loc="best")
+        if ys:
+            _legend(ax)
         return to_svg(fig, salt, title)

@@ -531,6 +531,9 @@ def _verdict(report: Mapping) -> str:
     margins = _margins(report)
     if margins:
         items.append("Stability: " + "; ".join(f"{_e(k)} {_e(fmt(v))}" for k, v in margins))
+    else:
+        items.append("Stability margin: not in this report (predict it with <code>vlab "
+                     f"stability {_e(report.get('lab', 'LAB'))}</code> or <code>vlab plan</code>)")
     tracking = report.get("tracking") or {}
     if tracking:
         name, v = max(tracking.items(), key=lambda kv: _num(kv[1].get("rms_error_pct")))
