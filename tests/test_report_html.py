@@ -208,16 +208,23 @@ def test_every_page_loads_offline_in_chromium_with_every_figure_drawn(pages):
             profile, executable_path=CHROMIUM, args=FLAGS, headless=True,
             viewport={"width": 1280, "height": 900}, offline=True)
         try:
-            requested = []
-            ctx.route("**/*", lambda r: (requested.append(r.request.url), r.abort()))
+            requested, allowed = [], set()
+
+            def route(r):                               # the page itself, and nothing else
+                if r.request.url in allowed:
+                    r.continue_()
+                else:
+                    requested.append(r.request.url)
+                    r.abort()
+            ctx.route("**/*", route)
             for name, (d, _) in pages.items():
                 url = (d / PAGE).resolve().as_uri()
+                allowed = {url}
                 page = ctx.new_page()
                 failed, errors = [], []
                 page.on("requestfailed", lambda r: failed.append(r.url))
                 page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
                 page.on("pageerror", lambda e: errors.append(str(e)))
-                page.on("request", lambda r, u=url: requested.append(r.url) if r.url != u else None)
                 page.goto(url, wait_until="load")
                 figures = page.evaluate("""() => [...document.querySelectorAll('figure.plot')]
                   .map(f => {
