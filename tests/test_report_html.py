@@ -199,7 +199,7 @@ def test_decimate_keeps_every_peak_and_the_order():
 
 @pytest.mark.skipif(not Path(CHROMIUM).exists() and not IN_CI,
                     reason=f"{CHROMIUM} is absent (apt-get install chromium)")
-def test_every_page_loads_offline_in_chromium_with_every_figure_drawn(pages):
+def test_every_page_loads_offline_in_chromium_with_every_figure_drawn(pages, other_pages):
     pytest.importorskip("playwright")
     from playwright.sync_api import sync_playwright
     problems = []
@@ -217,7 +217,8 @@ def test_every_page_loads_offline_in_chromium_with_every_figure_drawn(pages):
                     requested.append(r.request.url)
                     r.abort()
             ctx.route("**/*", route)
-            for name, (d, _) in pages.items():
+            folders = {**{k: d for k, (d, _) in pages.items()}, **other_pages}
+            for name, d in folders.items():
                 url = (d / PAGE).resolve().as_uri()
                 allowed = {url}
                 page = ctx.new_page()
@@ -249,3 +250,28 @@ def test_every_page_loads_offline_in_chromium_with_every_figure_drawn(pages):
         finally:
             ctx.close()
     assert not problems, "\n".join(problems)
+
+
+@pytest.fixture(scope="module")
+def other_pages(tmp_path_factory):
+    """{command: out dir} of plan, identify and sweep with --out (short, on vrths-benchmark)."""
+    root = tmp_path_factory.mktemp("other")
+    runs = {"plan": ["plan", "vrths-benchmark", "--duration", "2", "--no-stability"],
+            "identify": ["identify", "vrths-benchmark"],
+            "sweep": ["sweep", "vrths-benchmark", "--grid", "case=1,2", "--ideal", "--duration",
+                      "0.5", "--workers", "1"]}
+    for name, args in runs.items():
+        assert main([*args, "--out", str(root / name)]) == 0, name
+    return {name: root / name for name in runs}
+
+
+@pytest.mark.parametrize("name, png", [("plan", "plan.png"), ("identify", "bode.png"),
+                                       ("sweep", "sweep.png")])
+def test_plan_identify_and_sweep_pages_embed_their_figure(other_pages, name, png, capsys):
+    d = other_pages[name]
+    page = parse(d / PAGE)
+    assert page.sections[0] == "verdict" and (("png", png) in page.figures)
+    assert all(u.startswith(("#", "data:image/png;base64,")) for u in page.links), page.links
+    assert not page.tags & {"script", "link", "iframe", "object", "embed"}
+    first = (d / PAGE).read_bytes()
+    assert main(["report", str(d)]) == 0 and (d / PAGE).read_bytes() == first
