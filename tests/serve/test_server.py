@@ -136,6 +136,8 @@ def test_interlock_mid_test_answers_until_the_client_ends(threaded):
     assert s.wait() == 3
     rep = _report(s)
     assert rep["status"] == "aborted" and "stroke" in rep["abort_reason"]
+    page = (s.out / "report.html").read_text()     # the page to read, drawn from the two files
+    assert "vlab serve vrths-benchmark — ABORTED" in page and 'data-kind="tracking"' in page
 
 
 @pytest.mark.slow
