@@ -559,8 +559,26 @@ def _verdict(report: Mapping) -> str:
     if faults:
         items.append(f"Faults injected: {len(faults)} (see <a href=\"#events\">faults and "
                      "events</a>)")
-    lis = "".join(f"<li>{i}</li>" for i in items)
+    return verdict_box(status, items)
+
+
+def verdict_box(status: str, items: Sequence[str]) -> str:
+    """The box at the top of a page: a coloured badge and a list.
+
+    Parameters
+    ----------
+    status : str
+        The badge (``completed``, ``aborted`` and ``interrupted`` have a colour).
+    items : sequence of str
+        The lines, HTML.
+
+    Returns
+    -------
+    str
+        HTML.
+    """
     cls = status if status in ("completed", "aborted", "interrupted") else ""
+    lis = "".join(f"<li>{i}</li>" for i in items)
     return (f'<div class="verdict {cls}"><span class="badge {cls}">{_e(status.upper())}</span>'
             f"<ul>{lis}</ul></div>")
 
@@ -885,8 +903,7 @@ def render_plan(doc: Mapping, out: Path) -> str:
     if isinstance(stab, dict):
         items.append("Stability: " + ", ".join(f"{_e(k)} {_e(fmt(v))}" for k, v in stab.items()
                                                if _is_scalar(v)))
-    verdict = ('<div class="verdict"><span class="badge">PLAN</span><ul>'
-               + "".join(f"<li>{i}</li>" for i in items) + "</ul></div>")
+    verdict = verdict_box("plan", items)
     demand_html = grid_table(["limit", "demand", "capacity", "unit", "used %"],
                              [[k, d, c, units.get(k, ""), 100 * r] for k, d, c, r in rows],
                              worst=max(range(len(rows)), key=lambda i: rows[i][3]) if rows else None)
@@ -925,8 +942,7 @@ def render_identification(doc: Mapping, out: Path) -> str:
              f"Mean phase delay {_e(fmt(doc.get('mean_phase_delay_ms')))} ms",
              f"Fit error {_e(fmt(doc.get('fit_error_pct')))} % "
              f"(band {_e(fmt(doc.get('fit_band_hz')))} Hz)"]
-    verdict = ('<div class="verdict"><span class="badge">IDENTIFIED</span><ul>'
-               + "".join(f"<li>{i}</li>" for i in items) + "</ul></div>")
+    verdict = verdict_box("identified", items)
     sections = [("verdict", "Result", verdict),
                 ("figures", "Frequency response", _pngs(out, ["bode.png"], "png")),
                 ("model", "Model", generic_html(doc))]
@@ -959,8 +975,7 @@ def render_sweep(doc: Mapping, out: Path) -> str:
     items = [f"{_e(fmt(doc.get('cases')))} cases, status {_e(doc.get('status'))}: "
              f"{_e(fmt(doc.get('completed')))} completed, {_e(fmt(doc.get('failed')))} failed",
              "Grid: " + _e("; ".join(f"{k} = {fmt(v)}" for k, v in (doc.get("grid") or {}).items()))]
-    verdict = ('<div class="verdict"><span class="badge">SWEEP</span><ul>'
-               + "".join(f"<li>{i}</li>" for i in items) + "</ul></div>")
+    verdict = verdict_box("sweep", items)
     if rows:
         head, body = rows[0], rows[1:]
         keep = [j for j, c in enumerate(head) if c not in ("abort_reason",)][:40]
@@ -980,7 +995,7 @@ def render_sweep(doc: Mapping, out: Path) -> str:
 
 def _maybe_num(text: str) -> Any:
     try:
-        return float(text) if re.fullmatch(r"[-+]?[0-9.]+([eE][-+]?\d+)?", text) else text
+        return float(text)
     except ValueError:
         return text
 
