@@ -275,3 +275,22 @@ def test_plan_identify_and_sweep_pages_embed_their_figure(other_pages, name, png
     assert not page.tags & {"script", "link", "iframe", "object", "embed"}
     first = (d / PAGE).read_bytes()
     assert main(["report", str(d)]) == 0 and (d / PAGE).read_bytes() == first
+
+
+def test_an_interrupted_run_and_an_older_folder_without_histories(pages, tmp_path, capsys):
+    src, _ = pages["jhu-4story"]
+    report = json.loads((src / "report.json").read_text())
+    report.update(status="interrupted", abort_reason="interrupted by SIGINT at t=0.500 s",
+                  interrupted={"signal": "SIGINT", "at_s": 0.5, "steps": 500})
+    for key in ("command", "versions"):                 # a folder of an older vlab
+        report.pop(key)
+    d = tmp_path / "old"
+    d.mkdir()
+    (d / "report.json").write_text(json.dumps(report))
+    assert main(["report", str(d)]) == 0
+    text = (d / PAGE).read_text()
+    assert "INTERRUPTED" in text and "Interrupted</b> by SIGINT at t = 0.5 s" in text
+    assert "histories.csv is missing" in text and "rebuilt from report.json" in text
+    assert "vlab rehearse jhu-4story" in text and "rendered with" in text
+    kinds = [k for k, _ in parse(d / PAGE).figures]
+    assert kinds == ["events"]                          # no history to draw, the stop on its line
