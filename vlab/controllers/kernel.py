@@ -28,6 +28,7 @@ controller, the channel and the time, as in the plain loop).
 
 from __future__ import annotations
 
+import itertools
 import math
 import threading
 import warnings
