@@ -12,9 +12,10 @@ median over ``--repeat`` runs; the ratio is the figure of issue 15. "compiled" i
 how many of the rehearsal's steps ran as compiled blocks (``vlab.hybrid.loop``).
 
 ``--matrix``: every preset × {default, each compensator the preset accepts, a
-plain-Python user SISO controller, a plain-Python user MIMO controller where
-the lab takes one}; a compensator without a kernel, and every user controller,
-is called from the compiled block (``vlab/controllers/kernel.py``). The ratio
+plain-Python user SISO controller, the same as a ``vlab.kernel``, a
+plain-Python user MIMO controller where the lab takes one}; a compensator
+without a kernel, and every plain-Python user controller, is called from the
+compiled block (``vlab/controllers/kernel.py``). The ratio
 is to the bare loop of the same run.
 """
 
@@ -25,6 +26,7 @@ import time
 import mujoco
 import numpy as np
 
+from vlab import KernelController, kernel
 from vlab.labs import PRESET_IDS, get_preset
 from vlab.rehearsal import rehearse
 
@@ -39,6 +41,23 @@ class UserLead:
         self.rate = 0.9 * self.rate + 0.1 * (target - self.prev) / self.dt
         self.prev = target
         return target + self.tau * self.rate
+
+
+@kernel
+def lead_kernel(state, t, target, measured):
+    """UserLead's arithmetic as a vlab kernel: state = [dt, tau, previous target, rate]."""
+    state[3] = 0.9 * state[3] + 0.1 * (target - state[2]) / state[0]
+    state[2] = target
+    return target + state[1] * state[3]
+
+
+class UserKernelLead(KernelController):
+    """UserLead as a kernel controller (compiled, no Python in the step)."""
+
+    kernel = lead_kernel
+
+    def reset(self, plant):
+        self.state = np.array([plant.dt, plant.delay_s, 0.0, 0.0])
 
 
 class UserMimoGain:
@@ -83,6 +102,7 @@ def configurations(lab: str) -> list[tuple[str, dict]]:
     out = [("default", {})]
     out += [(name, {"compensator": name}) for name in preset.compensators]
     out.append(("user SISO (Python)", {"compensator": UserLead()}))
+    out.append(("user SISO (vlab.kernel)", {"compensator": UserKernelLead()}))
     if preset.mimo_channels:
         out.append(("user MIMO (Python)", {"compensator": UserMimoGain(preset.mimo_channels)}))
     return out
@@ -97,16 +117,16 @@ def main():
     ap.add_argument("--matrix", action="store_true",
                     help="every compensator and a user SISO/MIMO controller per preset")
     a = ap.parse_args()
-    print(f"{'lab':<20} {'configuration':<22} {'steps':>7} {'compiled':>9} {'loop s':>8} "
+    print(f"{'lab':<20} {'configuration':<24} {'steps':>7} {'compiled':>9} {'loop s':>8} "
           f"{'bare s':>8} {'ratio':>6}  status")
     for lab in a.labs:
         for label, kwargs in configurations(lab) if a.matrix else [("default", {})]:
             try:
                 loop, bare, steps, compiled, status = measure(lab, a.duration, a.repeat, **kwargs)
             except Exception as exc:  # noqa: BLE001 - a benchmark row, not a crash
-                print(f"{lab:<20} {label:<22} {type(exc).__name__}: {exc}", flush=True)
+                print(f"{lab:<20} {label:<24} {type(exc).__name__}: {exc}", flush=True)
                 continue
-            print(f"{lab:<20} {label:<22} {steps:>7} {compiled:>9} {loop:>8.3f} {bare:>8.3f} "
+            print(f"{lab:<20} {label:<24} {steps:>7} {compiled:>9} {loop:>8.3f} {bare:>8.3f} "
                   f"{loop / bare:>6.2f}  {status}", flush=True)
 
 

@@ -10,11 +10,15 @@ The public API:
   ``step(t, target, measured) -> float`` works; see :mod:`vlab.controllers.user`);
   :class:`MimoPlantModel`, what a MIMO controller (one with ``channels``,
   ``step(t, targets, measured) -> array``) is reset with (:mod:`vlab.controllers.mimo`);
+  every such controller runs inside vlab's compiled loop (called from it once per step);
+- :func:`kernel` and :class:`KernelController`, a SISO controller whose step numba
+  compiles, run with no Python in the step (:mod:`vlab.controllers.kernel`);
 - :class:`InputError` (bad input) and :class:`ControllerError` (a user controller failed);
 - :mod:`vlab.testing`, helpers and pytest fixtures for validating controllers.
 """
 
 from vlab.controllers.base import Compensator, PlantModel
+from vlab.controllers.kernel import KernelController, kernel
 from vlab.controllers.mimo import MimoPlantModel
 from vlab.controllers.user import ControllerError
 from vlab.errors import InputError
@@ -23,6 +27,7 @@ from vlab.labs import PRESET_IDS
 from vlab.motion import Motion, load_motion
 from vlab.rehearsal import Result, Tracking, rehearse
 
-__all__ = ["Compensator", "ControllerError", "InputError", "Lab", "MimoPlantModel", "Motion", "PRESET_IDS",
-           "PlantModel", "Result", "Tracking", "load_lab", "load_motion", "rehearse"]
+__all__ = ["Compensator", "ControllerError", "InputError", "KernelController", "Lab", "MimoPlantModel",
+           "Motion", "PRESET_IDS", "PlantModel", "Result", "Tracking", "kernel", "load_lab",
+           "load_motion", "rehearse"]
 __version__ = "0.1.0"

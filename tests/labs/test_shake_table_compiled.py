@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from tests.compiled_harness import assert_same_run, run_both
+from vlab.controllers.kernel import KernelController, kernel
 from vlab.jit import ENABLED
 
 pytestmark = pytest.mark.skipif(not ENABLED, reason="kernels not compiled (VLAB_JIT=0 or no numba)")
@@ -47,6 +48,20 @@ class Gain:
         return 1.02 * target
 
 
+@kernel
+def gain_kernel(state, t, target, measured):
+    return state[0] * target
+
+
+class KernelGain(KernelController):
+    """:class:`Gain` as a kernel controller (compiled, no Python in the step)."""
+
+    kernel = gain_kernel
+
+    def reset(self, plant):
+        self.state = np.array([1.02])
+
+
 def _lab(name, support):
     return {"table": str(TABLE), "support": support, "force": FORCE}[name]
 
@@ -64,6 +79,8 @@ def test_a_users_force_compensator_runs_in_the_compiled_block(monkeypatch):
     compiled, plain = run_both(monkeypatch, FORCE, seed=2, duration=0.4, compensator=Gain())
     assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == plain.record.n
     assert_same_run(compiled, plain)
+    kernel_run, _ = run_both(monkeypatch, FORCE, seed=2, duration=0.4, compensator=KernelGain())
+    assert_same_run(kernel_run, plain)
 
 
 def test_an_interlock_stops_both_at_the_same_step(monkeypatch):

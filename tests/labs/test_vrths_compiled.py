@@ -19,6 +19,7 @@ from tests.compiled_harness import assert_same_run, run_both
 from vlab import jit
 from vlab.controllers.ats import AdaptiveTimeSeries, ats_step
 from vlab.controllers.base import PlantModel
+from vlab.controllers.kernel import KernelController, kernel
 from vlab.labs.vrths_benchmark.specimen import benchmark_valve_rate, setup_command
 from vlab.rehearsal import rehearse
 
@@ -89,6 +90,32 @@ class Lead:
         return target + self.tau * self.rate
 
 
+@kernel
+def lead_kernel(state, t, target, measured):
+    """Lead's arithmetic as a vlab kernel: state = [dt, tau, previous target, rate]."""
+    state[3] = 0.9 * state[3] + 0.1 * (target - state[2]) / state[0]
+    state[2] = target
+    return target + state[1] * state[3]
+
+
+class KernelLead(KernelController):
+    """:class:`Lead` written as a kernel controller: runs compiled, no Python in the step."""
+
+    kernel = lead_kernel
+
+    def reset(self, plant):
+        self.state = np.array([plant.dt, plant.delay_s, 0.0, 0.0])
+
+
+@kernel
+def blows_up(state, t, target, measured):
+    return target if t < 0.1 else math.nan
+
+
+class BlowsUp(KernelController):
+    kernel = blows_up
+
+
 class FailsAt:
     """A user controller that raises after 0.2 s."""
 
@@ -112,6 +139,25 @@ def test_a_user_python_controller_runs_in_the_compiled_block(monkeypatch):
     compiled, plain = run_both(monkeypatch, LAB, seed=1, duration=0.5, compensator=Lead())
     assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == 2048
     assert compiled.status == plain.status == "completed"
+    assert_same_run(compiled, plain)
+
+
+@needs_numba
+def test_a_kernel_controller_runs_compiled_and_equals_its_python_twin(monkeypatch):
+    """The kernel on its state array, compiled and from Python; and the same as plain-Python Lead."""
+    compiled, plain = run_both(monkeypatch, LAB, seed=1, duration=0.5, compensator=KernelLead())
+    assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == 2048
+    assert_same_run(compiled, plain)
+    python = rehearse(LAB, seed=1, duration=0.5, compensator=Lead())
+    assert_same_run(compiled, python)
+
+
+@needs_numba
+def test_a_kernel_that_answers_nan_is_stopped_and_named(monkeypatch):
+    compiled, plain = run_both(monkeypatch, LAB, seed=1, duration=0.3, compensator=BlowsUp())
+    assert compiled.status == plain.status == "aborted"
+    assert compiled.abort_reason == plain.abort_reason
+    assert "BlowsUp" in compiled.abort_reason and "returned nan" in compiled.abort_reason
     assert_same_run(compiled, plain)
 
 

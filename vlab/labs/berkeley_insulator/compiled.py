@@ -18,7 +18,7 @@ from vlab.controllers.feedforward_error import FeedforwardError, feedforward_err
 from vlab.hybrid.displacement_partition import (DisplacementPartition, displacement_commit,
                                                 displacement_propose, displacement_record)
 from vlab.hybrid.integrators import Integrator
-from vlab.controllers.kernel import PythonCompensator, python_step
+from vlab.controllers.kernel import CompiledCompensator, compensate
 from vlab.hybrid.loop import STEP_CONTROLLER, STEP_DIVERGED, STEP_OK, end_of_step
 from vlab.jit import njit
 from vlab.loading.interlocks import actuators_within
@@ -62,27 +62,27 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
             or not _plain_integrator(partition.integrator)):
         return None
     comp = _compensator_kernel(loading.compensator)
-    python = PythonCompensator(loading.compensator) if comp is None else None
-    slot = -1 if python is None else python.slot
+    other = CompiledCompensator(loading.compensator) if comp is None else None
+    call = (None, np.zeros(1), -1) if other is None else other.call
     pk, pcols = partition.kernel, np.array(partition._cols, dtype=np.int64)
     rig, channels, signals = loading.rig.kernel, loading.channels, loading.signals
     lcols, interface, measured = loading._record_columns, loading.interface, loading.rig.signals
     interlocks, targets, dt = loading.interlocks.kernel, np.zeros(1), float(loading.rig.dt)
 
     def run(start: int, stop: int) -> tuple[int, int]:
-        return steps(start, stop, pk, pcols, comp, slot, rig, channels, signals, measured, lcols,
+        return steps(start, stop, pk, pcols, comp, call, rig, channels, signals, measured, lcols,
                      interface, interlocks, wd, targets, dt, rows, qpos)
-    run.compensator = python          # keeps the slot registered while the block lives
+    run.compensator = other           # keeps the slot registered while the block lives
     return run
 
 
 @njit
-def steps(start, stop, partition, pcols, compensator, slot, rig, channels, signals, measured,
+def steps(start, stop, partition, pcols, compensator, call, rig, channels, signals, measured,
           lcols, interface, interlocks, watchdogs, targets, dt, rows, qpos):
     """Steps ``start … stop − 1`` of the test; ``(n_done, status)`` (:mod:`vlab.hybrid.loop`).
 
     ``compensator`` is the feed-forward error kernel, or None: the table's
-    compensator in ``slot`` is called with the LVDT reading ``measured[0]``.
+    compensator of ``call`` is called with the LVDT reading ``measured[0]``.
     """
     specimen = rig[5]
     data_qpos = specimen[4]
@@ -90,7 +90,7 @@ def steps(start, stop, partition, pcols, compensator, slot, rig, channels, signa
         displacement_propose(partition, n, targets)                     # 1–3 table target
         signals[0] = targets[0]
         if compensator is None:                                          # 4 compensation
-            signals[1] = python_step(slot, (n + 1) * dt, targets[0], measured[0])
+            signals[1] = compensate(call, (n + 1) * dt, targets[0], measured[0])
             if signals[1] != signals[1]:
                 return n, STEP_CONTROLLER
         else:

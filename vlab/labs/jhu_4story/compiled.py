@@ -14,7 +14,7 @@ import numpy as np
 from vlab.controllers.base import Compensator
 from vlab.controllers.force_control import PseudoInverseFeedforward
 from vlab.controllers.linear import DigitalFilter, filter_step
-from vlab.controllers.kernel import PythonCompensator, python_step
+from vlab.controllers.kernel import CompiledCompensator, compensate
 from vlab.hybrid.loop import STEP_CONTROLLER, STEP_DIVERGED, STEP_OK, end_of_step
 from vlab.hybrid.partition import (ForceBasedPartition, force_partition_commit,
                                    force_partition_record, force_partition_step)
@@ -26,6 +26,7 @@ from vlab.watchdogs import watchdogs_kernel
 from .kernels import drive_valves, measure_interface, record_row
 
 _IDENTITY = DigitalFilter.gain_only(1.0)
+NO_CALL = (None, np.zeros(1), -1)       # the force compensator runs as its filter kernel
 
 
 def _compensator_filter(compensator):
@@ -55,32 +56,33 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
             or type(partition) is not ForceBasedPartition):
         return None
     comp = _compensator_filter(loading.compensator)
-    python = PythonCompensator(loading.compensator) if comp is None else None
+    other = CompiledCompensator(loading.compensator) if comp is None else None
     specimen, lk, pk = loading.specimen.kernel, loading.kernel, partition.kernel
     lcols, pcols = loading._record_columns, partition._record_columns
     interlocks, targets, dt = loading.interlocks.kernel, np.zeros(2), float(loading.dt)
 
     def run(start: int, stop: int) -> tuple[int, int]:
         return steps(start, stop, specimen, pk, pcols, lk, lcols, comp,
-                     -1 if python is None else python.slot, interlocks, wd, targets, dt, rows, qpos)
-    run.compensator = python          # keeps the slot registered while the block lives
+                     NO_CALL if other is None else other.call, interlocks, wd, targets, dt, rows,
+                     qpos)
+    run.compensator = other           # keeps the slot registered while the block lives
     return run
 
 
 @njit
-def steps(start, stop, specimen, partition, pcols, loading, lcols, compensator, slot,
+def steps(start, stop, specimen, partition, pcols, loading, lcols, compensator, call,
           interlocks, watchdogs, targets, dt, rows, qpos):
     """Steps ``start … stop − 1`` of the test; ``(n_done, status)`` (:mod:`vlab.hybrid.loop`).
 
     ``compensator`` is the force compensator's filter kernel, or None: the
-    compensator in ``slot`` is called.
+    compensator of ``call`` (:mod:`vlab.controllers.kernel`) is called.
     """
     interface, disp_ref, signals = loading[17], loading[9], loading[12]
     data_qpos = specimen[4]
     for n in range(start, stop):
         force_partition_step(partition, n, targets)                     # 2–3 targets
         if compensator is None:                                          # 4 compensation
-            f_command = python_step(slot, (n + 1) * dt, targets[1], signals[1])
+            f_command = compensate(call, (n + 1) * dt, targets[1], signals[1])
             if f_command != f_command:
                 return n, STEP_CONTROLLER
         else:

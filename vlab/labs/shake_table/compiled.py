@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from vlab.controllers.effective_force import effective_force_step
-from vlab.controllers.kernel import PythonCompensator, python_step
+from vlab.controllers.kernel import CompiledCompensator, compensate
 from vlab.hybrid.displacement_partition import (displacement_commit, displacement_propose,
                                                 displacement_record)
 from vlab.hybrid.integrators import Integrator
@@ -62,8 +62,15 @@ def _partition_state(partition):
     return None
 
 
-def _slot(python) -> int:
-    return -1 if python is None else python.slot
+NO_CALL = (None, np.zeros(1), -1)       # no compensator: the command is the target
+
+
+def _call(compensator) -> tuple:
+    """``(keep-alive, call)`` of a compensator, or of none."""
+    if compensator is None:
+        return None, NO_CALL
+    c = CompiledCompensator(compensator)
+    return c, c.call
 
 
 def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
@@ -85,11 +92,9 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
         return None
     conventional, support, force_based = parts
     sp, arr = loading.specimen, loading.sensors
-    tcomp = None if loading.table_compensator is None else PythonCompensator(loading.table_compensator)
-    fcomp = None
+    tcomp, table_call = _call(loading.table_compensator)
+    fcomp, force_call = _call(loading.force_compensator if loading.force else None)
     if loading.force:
-        if loading.force_compensator is not None:
-            fcomp = PythonCompensator(loading.force_compensator)
         valves = (loading.valves[0].kernel, loading.valves[1].kernel)
         force = (loading.force_loop.kernel, loading.disp_ref, loading.vel_ref, loading.acc_ref,
                  np.array(loading._i_f, dtype=np.int64), int(loading.i_force))
@@ -103,13 +108,13 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     daq = (arr.kernel, arr.values, arr.true_values)
     floors = (np.array(loading.floors.qadr, dtype=np.int64),
               np.array(loading.floors.iacc, dtype=np.int64), d.qpos)
-    slots, dt = (_slot(tcomp), _slot(fcomp)), float(loading.dt)
+    calls, dt = (table_call, force_call), float(loading.dt)
     signals, interface, lcols = loading.sig, loading.interface, loading._record_columns
     specimen, interlocks = sp.kernel, loading.interlocks.kernel
     targets = np.zeros(2 if loading.force else 1)
 
     def run(start: int, stop: int) -> tuple[int, int]:
-        return steps(start, stop, conventional, support, force_based, table, force, slots, dt,
+        return steps(start, stop, conventional, support, force_based, table, force, calls, dt,
                      mujoco_io, daq, floors, signals, interface, lcols, specimen, interlocks, wd,
                      targets, rows, qpos)
     run.compensators = (tcomp, fcomp)     # keeps their slots registered while the block lives
@@ -117,7 +122,7 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
 
 
 @njit
-def steps(start, stop, conventional, support, force_based, table, force, slots, dt, mujoco_io,
+def steps(start, stop, conventional, support, force_based, table, force, calls, dt, mujoco_io,
           daq, floors, signals, interface, lcols, specimen, interlocks, watchdogs, targets, rows,
           qpos):
     """Steps ``start … stop − 1``; ``(n_done, status)`` (:mod:`vlab.hybrid.loop`).
@@ -134,8 +139,9 @@ def steps(start, stop, conventional, support, force_based, table, force, slots, 
         Force loop kernel, the table's displacement reference (disp, vel, acc),
         the DAQ positions of the force load cell, piston velocity and top
         accelerometer, the force actuator.
-    slots : (int, int)
-        Table and force compensators' slots (:mod:`vlab.controllers.kernel`); −1: none.
+    calls : (tuple, tuple)
+        Table and force compensators (:attr:`vlab.controllers.kernel.CompiledCompensator.call`);
+        slot −1: none.
     signals : ndarray
         :attr:`TableLoading.sig`.
     """
@@ -143,7 +149,7 @@ def steps(start, stop, conventional, support, force_based, table, force, slots, 
     ctrl, actuator_force, length, velocity = mujoco_io
     sensors, values, true_values = daq
     qadr, iacc, data_qpos = floors
-    table_slot, force_slot = slots
+    table_call, force_call = calls
     s = signals
     n_floors = qadr.size
     for n in range(start, stop):
@@ -164,8 +170,8 @@ def steps(start, stop, conventional, support, force_based, table, force, slots, 
             x_t, v_t, a_t = force[1][n + 1], force[2][n + 1], force[3][n + 1]
         # 4–5: compensation, the table servo (and the force loop), the valves
         x_c = x_t
-        if table_slot >= 0:
-            x_c = python_step(table_slot, t, x_t, s[0])
+        if table_call[2] >= 0:
+            x_c = compensate(table_call, t, x_t, s[0])
             if x_c != x_c:
                 return n, STEP_CONTROLLER
         u_d = table_servo_step(servo, x_c, v_t, s[0], s[1])
@@ -173,8 +179,8 @@ def steps(start, stop, conventional, support, force_based, table, force, slots, 
         if force is not None:
             f_t = targets[1]
             f_c = f_t
-            if force_slot >= 0:
-                f_c = python_step(force_slot, t, f_t, s[3])
+            if force_call[2] >= 0:
+                f_c = compensate(force_call, t, f_t, s[3])
                 if f_c != f_c:
                     return n, STEP_CONTROLLER
             u_f = effective_force_step(force[0], f_c, s[3], s[4], s[5])

@@ -17,7 +17,7 @@ from vlab.controllers.base import Compensator
 from vlab.controllers.effective_force import EffectiveForceControl
 from vlab.controllers.linear import DigitalFilter
 from vlab.controllers.series_spring import SeriesSpringForceControl
-from vlab.controllers.kernel import PythonCompensator, python_step
+from vlab.controllers.kernel import CompiledCompensator, compensate
 from vlab.hybrid.loop import STEP_CONTROLLER, STEP_DIVERGED, STEP_OK, end_of_step
 from vlab.hybrid.unified import (TABLE_DISP, UnifiedPartition, unified_commit, unified_propose,
                                  unified_record)
@@ -67,25 +67,26 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     series, series_inner, force_inner = _inner_kernels(loading.inner)
     lcols, pcols = loading._record_columns, partition._record_columns
     interlocks, targets = loading.interlocks.kernel, np.zeros(2)
-    python = None if type(loading.compensator) is Compensator else PythonCompensator(loading.compensator)
-    slot = -1 if python is None else python.slot
+    other = None if type(loading.compensator) is Compensator else CompiledCompensator(loading.compensator)
+    call = (None, np.zeros(1), -1) if other is None else other.call
     values, i_load_cell = loading.vals, loading._i["actuator.load_cell"]
 
     def run(start: int, stop: int) -> tuple[int, int]:
         return steps(start, stop, specimen, pk, pcols, lk, lcols, series, series_inner,
-                     force_inner, slot, values, i_load_cell, float(loading.dt), interlocks, wd, targets,
+                     force_inner, call, values, i_load_cell, float(loading.dt), interlocks, wd, targets,
                      rows, qpos)
-    run.compensator = python          # keeps the slot registered while the block lives
+    run.compensator = other           # keeps the slot registered while the block lives
     return run
 
 
 @njit
 def steps(start, stop, specimen, partition, pcols, loading, lcols, series, series_inner,
-          force_inner, slot, values, i_load_cell, dt, interlocks, watchdogs, targets, rows, qpos):
+          force_inner, call, values, i_load_cell, dt, interlocks, watchdogs, targets, rows, qpos):
     """Steps ``start … stop − 1`` of the test; ``(n_done, status)`` (:mod:`vlab.hybrid.loop`).
 
-    ``slot`` ≥ 0: the force compensator there is called with the load cell's
-    reading ``values[i_load_cell]``; −1: none (the command is the target).
+    ``call``: the force compensator (:mod:`vlab.controllers.kernel`), called
+    with the load cell's reading ``values[i_load_cell]``; slot −1: none (the
+    command is the target).
     """
     part_signals, signals, interface = partition[4], loading[6], loading[11]
     data_qpos = specimen[4]
@@ -93,8 +94,8 @@ def steps(start, stop, specimen, partition, pcols, loading, lcols, series, serie
         unified_propose(partition, n, targets)                       # 2–3 targets
         drive_table(loading, part_signals[TABLE_DISP])               # 4–5 table servo-valve
         f_command = targets[1]                                       # 4 compensation
-        if slot >= 0:
-            f_command = python_step(slot, (n + 1) * dt, f_command, values[i_load_cell])
+        if call[2] >= 0:
+            f_command = compensate(call, (n + 1) * dt, f_command, values[i_load_cell])
             if f_command != f_command:
                 return n, STEP_CONTROLLER
         signals[F_COMMAND] = f_command

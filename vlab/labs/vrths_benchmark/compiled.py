@@ -10,7 +10,7 @@ part                      kernel (module)
 partition, integrator     ``interface_propose`` / ``interface_commit`` /
                           ``interface_record`` (:mod:`vlab.hybrid.benchmark_partition`)
 compensator               ``ats_step`` (:mod:`vlab.controllers.ats`) for ``ats``; any
-                          other's ``step`` through ``python_step``
+                          other through ``compensate``
                           (:mod:`vlab.controllers.kernel`)
 servo-controller, valve   ``setup_command`` (:mod:`.specimen`)
 MuJoCo                    ``advance_kernel`` / ``advance_sensed_kernel``
@@ -32,7 +32,7 @@ from vlab.controllers.ats import AdaptiveTimeSeries, ats_step
 from vlab.hybrid.benchmark_partition import (DisplacementInterfacePartition, interface_commit,
                                              interface_propose, interface_record)
 from vlab.hybrid.integrators import Integrator
-from vlab.controllers.kernel import PythonCompensator, python_step
+from vlab.controllers.kernel import CompiledCompensator, compensate
 from vlab.hybrid.loop import STEP_CONTROLLER, STEP_DIVERGED, STEP_OK, end_of_step
 from vlab.jit import njit
 from vlab.loading.interlocks import actuators_within
@@ -42,9 +42,11 @@ from vlab.watchdogs import watchdogs_kernel
 from .loading import monitor_within, servo_hydraulic_measure, servo_hydraulic_record
 from .specimen import BenchmarkServoValve, setup_command
 
+NO_CALL = (None, np.zeros(1), -1)       # ATS runs as its own kernel
+
 
 @njit
-def steps(start: int, stop: int, partition, compensator, slot: int, loading, interlocks,
+def steps(start: int, stop: int, partition, compensator, call, loading, interlocks,
           watchdogs, targets, dt: float, rows, qpos):
     """Steps ``start … stop − 1`` of the servo-hydraulic test (a kernel).
 
@@ -58,9 +60,9 @@ def steps(start: int, stop: int, partition, compensator, slot: int, loading, int
         :attr:`DisplacementInterfacePartition.kernel`.
     compensator : tuple or None
         :attr:`vlab.controllers.ats.AdaptiveTimeSeries.kernel`; None: the
-        compensator in ``slot`` is called instead.
-    slot : int
-        :attr:`vlab.controllers.kernel.PythonCompensator.slot` (with ``compensator`` None).
+        compensator of ``call`` is called instead.
+    call : tuple
+        :attr:`vlab.controllers.kernel.CompiledCompensator.call` (with ``compensator`` None).
     loading : tuple
         :attr:`ServoHydraulicLoading.kernel` (set-up, valve, specimen, sensors, monitor).
     interlocks : tuple
@@ -93,7 +95,7 @@ def steps(start: int, stop: int, partition, compensator, slot: int, loading, int
         x_t = targets[0]
         io[0] = x_t
         if compensator is None:
-            x_c = python_step(slot, t, x_t, measured[0])
+            x_c = compensate(call, t, x_t, measured[0])
             if x_c != x_c:
                 return n, STEP_CONTROLLER
         else:
@@ -140,7 +142,7 @@ def steps_for(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs)
     """
     comp = loading.compensator
     native = type(comp) is AdaptiveTimeSeries and comp.kernel is not None
-    python = None if native else PythonCompensator(comp)
+    other = None if native else CompiledCompensator(comp)
     if type(partition) is not DisplacementInterfacePartition:
         return None
     integ = partition.integrator
@@ -156,11 +158,11 @@ def steps_for(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs)
     if wd is None:
         return None
     args = (partition.kernel, comp.kernel if native else None,
-            -1 if native else python.slot, loading.kernel, loading.interlocks.kernel, wd,
+            NO_CALL if native else other.call, loading.kernel, loading.interlocks.kernel, wd,
             np.zeros(1), float(loading.setup.dt), rows, qpos)
 
     def run(start: int, stop: int) -> tuple[int, int]:
         return steps(start, stop, *args)
-    run.compensator = python          # keeps the slot registered while the block lives
+    run.compensator = other           # keeps the slot registered while the block lives
 
     return run
