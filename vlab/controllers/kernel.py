@@ -42,7 +42,7 @@ import numpy as np
 
 from vlab.jit import ENABLED, njit
 
-__all__ = ["kernel", "KernelController", "CompiledCompensator", "PythonCompensator",
+__all__ = ["kernel", "KernelController", "CompiledCompensator", "NO_CALL", "PythonCompensator",
            "compensate", "python_step", "python_step_arrays", "take_failure"]
 
 #: the signature of a controller kernel: ``command = step(state, t, target, measured)``
@@ -144,22 +144,31 @@ def _forget(slot: int) -> None:
     _OWNERS.pop(slot, None)
 
 
+#: the :attr:`CompiledCompensator.call` of no compensator (slot −1: the block does without)
+NO_CALL = (None, np.zeros(1), -1)
+
+
 class CompiledCompensator:
     """How a block calls one SISO compensator: its :func:`kernel`, or its Python ``step``.
 
     Parameters
     ----------
-    compensator : object
+    compensator : object or None
         The channel's compensator as the plain loop calls it (a user's
-        controller inside its :class:`~vlab.controllers.user.GuardedController`).
+        controller inside its :class:`~vlab.controllers.user.GuardedController`);
+        None: none to call (the block's own kernel, or the command is the target).
 
     Attributes
     ----------
     call : tuple
-        ``(cfunc or None, state, slot)``, what :func:`compensate` takes.
+        ``(cfunc or None, state, slot)``, what :func:`compensate` takes
+        (:data:`NO_CALL` for None).
     """
 
     def __init__(self, compensator):
+        if compensator is None:
+            self.call = NO_CALL
+            return
         self.python = PythonCompensator(compensator)
         inner = getattr(compensator, "inner", compensator)
         k = getattr(inner, "kernel", None)

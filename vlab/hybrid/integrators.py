@@ -154,6 +154,17 @@ def _omega_max(M: np.ndarray, K: np.ndarray) -> float:
     return float(np.sqrt(max(float(np.max(lam)), 0.0))) if lam.size else 0.0
 
 
+def is_matrix_integrator(integrator) -> bool:
+    """True when ``integrator`` is an :class:`Integrator` whose predict/commit are the matrix ones.
+
+    The partitions' compiled kernels repeat exactly those (``integrator_predict``,
+    ``integrator_commit``); a subclass that overrides them runs the plain steps.
+    """
+    cls = type(integrator)
+    return (isinstance(integrator, Integrator) and cls.predict is Integrator.predict
+            and cls.commit is Integrator.commit)
+
+
 class Integrator:
     """Base class of the explicit RTHS integrators: ``predict()`` then ``commit(load)``.
 

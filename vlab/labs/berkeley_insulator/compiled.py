@@ -17,7 +17,7 @@ import numpy as np
 from vlab.controllers.feedforward_error import FeedforwardError, feedforward_error_step
 from vlab.hybrid.displacement_partition import (DisplacementPartition, displacement_commit,
                                                 displacement_propose, displacement_record)
-from vlab.hybrid.integrators import Integrator
+from vlab.hybrid.integrators import is_matrix_integrator
 from vlab.controllers.kernel import CompiledCompensator, compensate
 from vlab.hybrid.loop import STEP_CONTROLLER, STEP_DIVERGED, STEP_OK, end_of_step
 from vlab.jit import njit
@@ -37,13 +37,6 @@ def _compensator_kernel(compensator):
     return None
 
 
-def _plain_integrator(integrator) -> bool:
-    """True when the integrator's predict/commit are the matrix ones its kernels reproduce."""
-    cls = type(integrator)
-    return (isinstance(integrator, Integrator) and cls.predict is Integrator.predict
-            and cls.commit is Integrator.commit)
-
-
 def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     """``run(start, stop) -> (n_done, status)`` for :class:`~.loading.TableLoading`, or None.
 
@@ -59,11 +52,11 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     """
     wd = watchdogs_kernel(watchdogs)
     if (wd is None or type(partition) is not DisplacementPartition
-            or not _plain_integrator(partition.integrator)):
+            or not is_matrix_integrator(partition.integrator)):
         return None
     comp = _compensator_kernel(loading.compensator)
-    other = CompiledCompensator(loading.compensator) if comp is None else None
-    call = (None, np.zeros(1), -1) if other is None else other.call
+    other = CompiledCompensator(loading.compensator if comp is None else None)
+    call = other.call
     pk, pcols = partition.kernel, np.array(partition._cols, dtype=np.int64)
     rig, channels, signals = loading.rig.kernel, loading.channels, loading.signals
     lcols, interface, measured = loading._record_columns, loading.interface, loading.rig.signals
@@ -126,7 +119,7 @@ def ideal_block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdog
     wd = watchdogs_kernel(watchdogs)
     if (wd is None or partition is not loading.partition
             or type(partition) is not DisplacementPartition
-            or not _plain_integrator(partition.integrator)):
+            or not is_matrix_integrator(partition.integrator)):
         return None
     pk, pcols = partition.kernel, np.array(partition._cols, dtype=np.int64)
     ideal, lcols, interface = loading.kernel, loading._record_columns, loading.interface

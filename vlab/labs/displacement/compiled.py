@@ -23,7 +23,7 @@ from vlab.controllers.base import Compensator
 from vlab.controllers.kernel import PythonCompensator, python_step_arrays
 from vlab.hybrid.benchmark_partition import (DisplacementInterfacePartition, interface_commit,
                                              interface_propose, interface_record)
-from vlab.hybrid.integrators import Integrator
+from vlab.hybrid.integrators import is_matrix_integrator
 from vlab.hybrid.loop import STEP_CONTROLLER, STEP_DIVERGED, STEP_OK, end_of_step
 from vlab.hybrid.multi_actuator_partition import (MultiActuatorPartition, multi_partition_commit,
                                                   multi_partition_propose, multi_partition_record)
@@ -33,13 +33,6 @@ from vlab.loading.interlocks import actuators_within
 from vlab.loading.sensors import sensors_read
 from vlab.specimen import advance_kernel, advance_sensed_kernel, sense_kernel
 from vlab.watchdogs import watchdogs_kernel
-
-
-def _matrix_integrator(integrator) -> bool:
-    """True when the integrator's predict/commit are the matrix ones the partition kernels repeat."""
-    cls = type(integrator)
-    return (isinstance(integrator, Integrator) and cls.predict is Integrator.predict
-            and cls.commit is Integrator.commit)
 
 
 def _passes_targets(controllers) -> bool:
@@ -61,7 +54,7 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     watchdogs : vlab.watchdogs.Watchdogs or None
     """
     wd = watchdogs_kernel(watchdogs)
-    if wd is None or not _matrix_integrator(partition.integrator):
+    if wd is None or not is_matrix_integrator(partition.integrator):
         return None
     if type(partition) is DisplacementInterfacePartition:
         single, multi, pcols = partition.kernel, None, partition._record_columns

@@ -26,7 +26,6 @@ from vlab.watchdogs import watchdogs_kernel
 from .kernels import drive_valves, measure_interface, record_row
 
 _IDENTITY = DigitalFilter.gain_only(1.0)
-NO_CALL = (None, np.zeros(1), -1)       # the force compensator runs as its filter kernel
 
 
 def _compensator_filter(compensator):
@@ -56,15 +55,14 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
             or type(partition) is not ForceBasedPartition):
         return None
     comp = _compensator_filter(loading.compensator)
-    other = CompiledCompensator(loading.compensator) if comp is None else None
+    other = CompiledCompensator(loading.compensator if comp is None else None)
     specimen, lk, pk = loading.specimen.kernel, loading.kernel, partition.kernel
     lcols, pcols = loading._record_columns, partition._record_columns
     interlocks, targets, dt = loading.interlocks.kernel, np.zeros(2), float(loading.dt)
 
     def run(start: int, stop: int) -> tuple[int, int]:
         return steps(start, stop, specimen, pk, pcols, lk, lcols, comp,
-                     NO_CALL if other is None else other.call, interlocks, wd, targets, dt, rows,
-                     qpos)
+                     other.call, interlocks, wd, targets, dt, rows, qpos)
     run.compensator = other           # keeps the slot registered while the block lives
     return run
 

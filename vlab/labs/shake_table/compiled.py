@@ -24,7 +24,7 @@ from vlab.controllers.effective_force import effective_force_step
 from vlab.controllers.kernel import CompiledCompensator, compensate
 from vlab.hybrid.displacement_partition import (displacement_commit, displacement_propose,
                                                 displacement_record)
-from vlab.hybrid.integrators import Integrator
+from vlab.hybrid.integrators import is_matrix_integrator
 from vlab.hybrid.loop import STEP_CONTROLLER, STEP_DIVERGED, STEP_OK, end_of_step
 from vlab.hybrid.partition import (ForceBasedPartition, force_partition_commit,
                                    force_partition_record, force_partition_step)
@@ -39,20 +39,13 @@ from vlab.watchdogs import watchdogs_kernel
 from .partitions import ConventionalTablePartition, SupportTablePartition
 
 
-def _matrix_integrator(integrator) -> bool:
-    """True when the integrator's predict/commit are the matrix ones the partition kernels repeat."""
-    cls = type(integrator)
-    return (isinstance(integrator, Integrator) and cls.predict is Integrator.predict
-            and cls.commit is Integrator.commit)
-
-
 def _partition_state(partition):
     """``(conventional, support, force)``: the partition's kernel state in its slot, None in the others."""
     cols = np.asarray(partition._cols, dtype=np.int64)
     if type(partition) is ConventionalTablePartition:
         return (partition.ground_disp, partition.ground_vel, partition.ground_acc_table,
                 partition.ground_acc, partition._sig, cols), None, None
-    if not _matrix_integrator(partition.integrator):
+    if not is_matrix_integrator(partition.integrator):
         return None
     if type(partition) is SupportTablePartition:
         integ = partition.integrator
@@ -62,15 +55,6 @@ def _partition_state(partition):
     return None
 
 
-NO_CALL = (None, np.zeros(1), -1)       # no compensator: the command is the target
-
-
-def _call(compensator) -> tuple:
-    """``(keep-alive, call)`` of a compensator, or of none."""
-    if compensator is None:
-        return None, NO_CALL
-    c = CompiledCompensator(compensator)
-    return c, c.call
 
 
 def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
@@ -92,8 +76,8 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
         return None
     conventional, support, force_based = parts
     sp, arr = loading.specimen, loading.sensors
-    tcomp, table_call = _call(loading.table_compensator)
-    fcomp, force_call = _call(loading.force_compensator if loading.force else None)
+    tcomp = CompiledCompensator(loading.table_compensator)
+    fcomp = CompiledCompensator(loading.force_compensator if loading.force else None)
     if loading.force:
         valves = (loading.valves[0].kernel, loading.valves[1].kernel)
         force = (loading.force_loop.kernel, loading.disp_ref, loading.vel_ref, loading.acc_ref,
@@ -108,7 +92,7 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     daq = (arr.kernel, arr.values, arr.true_values)
     floors = (np.array(loading.floors.qadr, dtype=np.int64),
               np.array(loading.floors.iacc, dtype=np.int64), d.qpos)
-    calls, dt = (table_call, force_call), float(loading.dt)
+    calls, dt = (tcomp.call, fcomp.call), float(loading.dt)
     signals, interface, lcols = loading.sig, loading.interface, loading._record_columns
     specimen, interlocks = sp.kernel, loading.interlocks.kernel
     targets = np.zeros(2 if loading.force else 1)

@@ -67,8 +67,9 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     series, series_inner, force_inner = _inner_kernels(loading.inner)
     lcols, pcols = loading._record_columns, partition._record_columns
     interlocks, targets = loading.interlocks.kernel, np.zeros(2)
-    other = None if type(loading.compensator) is Compensator else CompiledCompensator(loading.compensator)
-    call = (None, np.zeros(1), -1) if other is None else other.call
+    none = type(loading.compensator) is Compensator           # the command is the target
+    other = CompiledCompensator(None if none else loading.compensator)
+    call = other.call
     values, i_load_cell = loading.vals, loading._i["actuator.load_cell"]
 
     def run(start: int, stop: int) -> tuple[int, int]:

@@ -31,7 +31,7 @@ import numpy as np
 from vlab.controllers.ats import AdaptiveTimeSeries, ats_step
 from vlab.hybrid.benchmark_partition import (DisplacementInterfacePartition, interface_commit,
                                              interface_propose, interface_record)
-from vlab.hybrid.integrators import Integrator
+from vlab.hybrid.integrators import is_matrix_integrator
 from vlab.controllers.kernel import CompiledCompensator, compensate
 from vlab.hybrid.loop import STEP_CONTROLLER, STEP_DIVERGED, STEP_OK, end_of_step
 from vlab.jit import njit
@@ -41,8 +41,6 @@ from vlab.watchdogs import watchdogs_kernel
 
 from .loading import monitor_within, servo_hydraulic_measure, servo_hydraulic_record
 from .specimen import BenchmarkServoValve, setup_command
-
-NO_CALL = (None, np.zeros(1), -1)       # ATS runs as its own kernel
 
 
 @njit
@@ -142,12 +140,10 @@ def steps_for(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs)
     """
     comp = loading.compensator
     native = type(comp) is AdaptiveTimeSeries and comp.kernel is not None
-    other = None if native else CompiledCompensator(comp)
+    other = CompiledCompensator(None if native else comp)     # ATS: its own kernel
     if type(partition) is not DisplacementInterfacePartition:
         return None
-    integ = partition.integrator
-    if not isinstance(integ, Integrator) or type(integ).predict is not Integrator.predict \
-            or type(integ).commit is not Integrator.commit:
+    if not is_matrix_integrator(partition.integrator):
         return None
     if type(loading.setup.valve) is not BenchmarkServoValve \
             or loading.monitor.kernel[2] is not partition.energy_state:
@@ -158,7 +154,7 @@ def steps_for(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs)
     if wd is None:
         return None
     args = (partition.kernel, comp.kernel if native else None,
-            NO_CALL if native else other.call, loading.kernel, loading.interlocks.kernel, wd,
+            other.call, loading.kernel, loading.interlocks.kernel, wd,
             np.zeros(1), float(loading.setup.dt), rows, qpos)
 
     def run(start: int, stop: int) -> tuple[int, int]:
