@@ -21,7 +21,9 @@ is to the bare loop of the same run.
 
 import argparse
 import statistics
+import sys
 import time
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -60,14 +62,11 @@ class UserKernelLead(KernelController):
         self.state = np.array([plant.dt, plant.delay_s, 0.0, 0.0])
 
 
-class UserMimoGain:
-    """A plain-Python MIMO controller: the targets, scaled (NumPy in, NumPy out)."""
-
-    def __init__(self, channels):
-        self.channels = tuple(channels)
-
-    def step(self, t, targets, measured):
-        return 1.0 * targets
+def user_mimo():
+    """examples/lehigh_mimo_controller.py's plain-Python MIMO controller (inverts the identified model)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "examples"))
+    from lehigh_mimo_controller import ModelInverseMimo
+    return ModelInverseMimo()
 
 
 def bare_loop_s(model: mujoco.MjModel, nsub: int, steps: int) -> float:
@@ -104,7 +103,7 @@ def configurations(lab: str) -> list[tuple[str, dict]]:
     out.append(("user SISO (Python)", {"compensator": UserLead()}))
     out.append(("user SISO (vlab.kernel)", {"compensator": UserKernelLead()}))
     if preset.mimo_channels:
-        out.append(("user MIMO (Python)", {"compensator": UserMimoGain(preset.mimo_channels)}))
+        out.append(("user MIMO (Python)", {"compensator": user_mimo()}))
     return out
 
 
