@@ -27,11 +27,20 @@ import time
 
 import numpy as np
 
-__all__ = ["build_model", "run_analysis"]
+__all__ = ["build_model", "run_analysis", "INTEGRATORS", "ALGORITHMS"]
+
+
+#: the integrators this builder sets up (OpenSees arguments)
+INTEGRATORS = {"NewmarkExplicit": ("NewmarkExplicit", 0.5), "AlphaOS": ("AlphaOS", 1.0),
+               "Newmark": ("Newmark", 0.5, 0.25), "HHT": ("HHT", 0.9),
+               "GeneralizedAlpha": ("GeneralizedAlpha", 1.0, 0.8)}
+#: the solution algorithms (implicit integrators only; explicit ones always use Linear)
+ALGORITHMS = ("Linear", "Newton", "KrylovNewton")
 
 
 def build_model(desc: dict, ground_acc: np.ndarray, dt: float, port: int, host: str = "127.0.0.1",
-                integrator: str = "NewmarkExplicit"):
+                integrator: str = "NewmarkExplicit", algorithm: str = "Linear",
+                iterations: int = 3):
     """Build the numerical substructure in OpenSees (after ``ops.wipe()``).
 
     Parameters
@@ -46,8 +55,15 @@ def build_model(desc: dict, ground_acc: np.ndarray, dt: float, port: int, host: 
         The port ``vlab serve`` listens on.
     host : str
         Its address.
-    integrator : {"NewmarkExplicit", "AlphaOS"}
-        The explicit integrator.
+    integrator : str
+        One of :data:`INTEGRATORS`: ``NewmarkExplicit`` (γ = 0.5), ``AlphaOS``
+        (α = 1), ``Newmark`` (average acceleration), ``HHT`` (α = 0.9) or
+        ``GeneralizedAlpha`` (α_m = 1, α_f = 0.8).
+    algorithm : str
+        One of :data:`ALGORITHMS`; ``Newton`` and ``KrylovNewton`` run
+        ``test FixedNumIter iterations``.
+    iterations : int
+        Iterations per step of the Newton algorithms.
 
     Returns
     -------
@@ -99,19 +115,23 @@ def build_model(desc: dict, ground_acc: np.ndarray, dt: float, port: int, host: 
     ops.constraints("Plain")
     ops.numberer("Plain")
     ops.system("FullGeneral")
-    if integrator == "NewmarkExplicit":
-        ops.integrator("NewmarkExplicit", 0.5)
-    elif integrator == "AlphaOS":
-        ops.integrator("AlphaOS", 1.0)
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"integrator {integrator!r}: one of {', '.join(INTEGRATORS)}")
+    if algorithm not in ALGORITHMS:
+        raise ValueError(f"algorithm {algorithm!r}: one of {', '.join(ALGORITHMS)}")
+    ops.integrator(*INTEGRATORS[integrator])
+    if algorithm == "Linear":
+        ops.algorithm("Linear")
     else:
-        raise ValueError(f"integrator {integrator!r}: NewmarkExplicit or AlphaOS")
-    ops.algorithm("Linear")
+        ops.test("FixedNumIter", int(iterations))
+        ops.algorithm(algorithm)
     ops.analysis("Transient")
     return ops
 
 
 def run_analysis(desc: dict, ground_acc: np.ndarray, dt: float, port: int,
-                 host: str = "127.0.0.1", integrator: str = "NewmarkExplicit") -> dict:
+                 host: str = "127.0.0.1", integrator: str = "NewmarkExplicit",
+                 algorithm: str = "Linear", iterations: int = 3) -> dict:
     """Run the whole motion against a served lab; end the test (``DIE``).
 
     Parameters
@@ -126,8 +146,8 @@ def run_analysis(desc: dict, ground_acc: np.ndarray, dt: float, port: int,
         The server's port.
     host : str
         The server's address.
-    integrator : str
-        ``NewmarkExplicit`` or ``AlphaOS``.
+    integrator, algorithm, iterations
+        As :func:`build_model`.
 
     Returns
     -------
@@ -135,7 +155,7 @@ def run_analysis(desc: dict, ground_acc: np.ndarray, dt: float, port: int,
         ``disp`` (steps, n_dof) relative displacements after every step, m;
         ``wall_s`` and ``cpu_s`` (this process) of the analysis; ``steps``.
     """
-    ops = build_model(desc, ground_acc, dt, port, host, integrator)
+    ops = build_model(desc, ground_acc, dt, port, host, integrator, algorithm, iterations)
     n = np.asarray(desc["substructure"]["mass"]).shape[0]
     steps = len(ground_acc) - 1
     disp = np.zeros((steps, n))
@@ -151,18 +171,21 @@ def run_analysis(desc: dict, ground_acc: np.ndarray, dt: float, port: int,
 
 
 def main(argv=None) -> int:
-    """Script entry: describe.json ground.npy DT PORT out.npy [--integrator NAME]."""
+    """Script entry: describe.json ground.npy DT PORT out.npy [--integrator NAME] [--algorithm A]."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("describe")
     ap.add_argument("ground")
     ap.add_argument("dt", type=float)
     ap.add_argument("port", type=int)
     ap.add_argument("out")
-    ap.add_argument("--integrator", default="NewmarkExplicit")
+    ap.add_argument("--integrator", default="NewmarkExplicit", choices=list(INTEGRATORS))
+    ap.add_argument("--algorithm", default="Linear", choices=list(ALGORITHMS))
+    ap.add_argument("--iterations", type=int, default=3)
     a = ap.parse_args(argv)
     with open(a.describe) as fh:
         desc = json.load(fh)
-    res = run_analysis(desc, np.load(a.ground), a.dt, a.port, integrator=a.integrator)
+    res = run_analysis(desc, np.load(a.ground), a.dt, a.port, integrator=a.integrator,
+                       algorithm=a.algorithm, iterations=a.iterations)
     np.save(a.out, res["disp"])
     print(json.dumps({"wall_s": res["wall_s"], "steps": res["steps"]}))
     return 0

@@ -10,17 +10,47 @@ interface DOFs (relative to the ground) at its own time step.
 
 Interval handling
 -----------------
-A trial at a new time ``t_{k+1}`` opens an interval; it runs when the client
-first needs the physical state (``getForce`` or ``commitState``, or the next
-new-time trial), over the loop steps ``n`` with ``t_k < (n+1)Δt ≤ t_{k+1}``
-(times rounded to the loop step). The target on the interval is the
-quadratic through the last two trials and the new one (linear on the first
-interval): it starts at the last trial and ends at the new one, and its
-curvature is the trials' second difference, so an ideal loading system reads
-the specimen's inertia force. A trial at the same time corrects the current
-one: before the interval ran it replaces its end; after, it becomes the
-start of the next interval (the physical state never reverts). A trial at an
-earlier time stops the test.
+OpenSees sends one *step* between two commitStates (5): one or more
+setTrialResponse (3) at the step's time, each followed by get-requests (10
+getForce, 13 getTangentStiff, 14 getDamp). Measured with openseespy 3.7:
+
+* explicit integrators (``NewmarkExplicit``, ``AlphaOS``): ``3 x, 14, 10, 14,
+  3 x, 5`` — the second trial repeats the first, which is final (AlphaOS's
+  elements only ever see its predictor);
+* implicit ones (``Newmark``, ``HHT``, ``GeneralizedAlpha`` with ``Linear``):
+  ``3 x_pred, 13, 14, 10, 14, 3 x, 5`` — the first trial is the predictor
+  (the last committed displacement), the last the solution; ``HHT`` and
+  ``GeneralizedAlpha`` send their trials at ``t_k + α_f Δt`` and one more,
+  the committed displacement, just before 5; ``Newton`` (``test FixedNumIter
+  N``) adds a trial and a force request per iteration.
+
+The rule: **the physical half moves once per step, toward the step's final
+trial**, over the loop steps ``n`` with ``t_k < (n+1)Δt ≤ t_{k+1}`` (times
+rounded to the loop step), and never toward a predictor or an intermediate
+iterate. The target on the interval is the quadratic through the last two
+executed trials and the new one (linear on the first interval): it starts at
+the last executed trial and ends at the new one, and its curvature is the
+trials' second difference, so an ideal loading system reads the specimen's
+inertia force. Which trial is final depends on the integrator:
+
+* *explicit* (the site's start): the first trial at a new time is final; the
+  interval runs at the first getForce (or commitState, or the next new-time
+  trial) and getForce answers the measured force;
+* *implicit*: from the first step whose trial is corrected — a trial at the
+  same time with other displacements, after a force request — the last
+  trial before commitState is final; the interval runs at commitState (or
+  the next new-time trial), and a force request before it is answered from
+  the last measurement and the specimen's tangent ``K``:
+  ``f = f_m + K (x_trial − x_m)`` (``f_m``, ``x_m``: the measured interface
+  forces and displacements at the end of the last interval). For a linear
+  specimen and the right ``K`` this is the force the implicit integrator
+  would have measured; the specimen's damping and inertia in ``f_m`` enter
+  one step late.
+
+A trial at the same time after the interval ran becomes the start of the
+next interval (the physical state never reverts; only the step in which an
+implicit client is recognised does this). A trial at an earlier time stops
+the test.
 """
 
 from __future__ import annotations
@@ -253,6 +283,15 @@ class ExperimentalSite:
         self._x_b = np.zeros(n)
         self._pending = False
         self._eps = 1e-6 * dt
+        # implicit client: force requests before commit answered f_m + K (x − x_m)
+        self.implicit = False
+        self.implicit_from_step: Optional[int] = None
+        self.tangent_answers = 0
+        self.steps = 0                  # commitStates
+        self._answer = np.zeros(n)
+        self._dx = np.zeros(n)
+        self._x_meas = np.zeros(n)
+        self._meas_cols = [self.record.col(f"{ch}.measured") for ch in preset.actuators]
         self.n_done = 0
         self.intervals = 0
         self.corrections = 0
@@ -299,21 +338,38 @@ class ExperimentalSite:
             self._t_b, self._x_b[:] = t, disp
             self._pending = True
         elif t >= self._t_b - self._eps:
-            self._x_b[:] = disp
             if not self._pending:
                 self.corrections += 1
+                if not self.implicit and any(float(disp[i]) != self._x_b[i] for i in range(self.n)):
+                    self.implicit = True            # it iterates: the last trial is final
+                    self.implicit_from_step = self.steps + 1
+            self._x_b[:] = disp
         else:
             self._stop(f"trial at t={t:.6g} s is earlier than the last one at t={self._t_b:.6g} s; "
                        f"the physical state cannot revert")
 
     def force(self) -> np.ndarray:
-        """getForce: the interface forces at the end of the current interval, N."""
-        if self._pending and not self.stopped:
-            self._run_interval()
-        return self.path.force
+        """getForce: the interface forces at the current trial, N.
+
+        Explicit client: the interval runs and the measured forces at its end
+        are answered. Implicit client: nothing runs; the answer is
+        ``f_m + K (x_trial − x_m)`` (see the module's docstring).
+        """
+        if not self.implicit or self.stopped:
+            if self._pending and not self.stopped:
+                self._run_interval()
+            return self.path.force
+        dx, xm, xb = self._dx, self._x_meas, self._x_b
+        for i in range(self.n):
+            dx[i] = xb[i] - xm[i]
+        np.dot(self.stiffness, dx, out=self._answer)
+        self._answer += self.path.force
+        self.tangent_answers += 1
+        return self._answer
 
     def commit(self) -> None:
-        """commitState: the current interval is done."""
+        """commitState: the step's last trial is final; its interval runs (if not yet)."""
+        self.steps += 1
         if self._pending and not self.stopped:
             self._run_interval()
 
@@ -334,6 +390,10 @@ class ExperimentalSite:
         w0 = time.perf_counter()
         self.n_done, reason = self.test.run_steps(self.n_done, n1)
         self.loop_wall_s += time.perf_counter() - w0
+        if self.n_done:
+            row = self.record.data[self.n_done - 1]
+            for i, c in enumerate(self._meas_cols):
+                self._x_meas[i] = row[c]
         if reason is not None:
             self._stop(reason)
 
@@ -395,6 +455,13 @@ class ExperimentalSite:
                        "setup_s": self.setup_s},
             "intervals": {"count": self.intervals, "corrections": self.corrections,
                           "without_loop_steps": self.empty_intervals, "loop_steps": n},
+            "client": {"integrator": "implicit" if self.implicit else "explicit",
+                       "steps": self.steps, "implicit_from_step": self.implicit_from_step,
+                       "tangent_answers": self.tangent_answers,
+                       "rule": ("each step's last trial before commitState executed; force "
+                                "requests before it answered f_m + K (x_trial - x_m)")
+                       if self.implicit else
+                       "each step's first trial executed at the first force request"},
             "tracking": {k: {"delay_ms": round(v.delay_ms, 3), "rms_error_pct": round(v.rms_error_pct, 3),
                              "peak_error_pct": round(v.peak_error_pct, 3)} for k, v in tracking.items()},
             "peaks": {f"trial.{d}.disp": peak(f"trial.{d}.disp") for d in self.interface.dofs}
