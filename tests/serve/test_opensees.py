@@ -27,7 +27,8 @@ from vlab.serve.site import ExperimentalSite
 pytestmark = pytest.mark.slow
 
 
-def _drive(tmp_path, lab, overrides, ideal, ground, dt, integrator="NewmarkExplicit"):
+def _drive(tmp_path, lab, overrides, ideal, ground, dt, integrator="NewmarkExplicit",
+           algorithm="Linear"):
     """Serve ``lab`` in a thread, run the OpenSees model in a subprocess; (disp, report)."""
     import openseespy.opensees  # noqa: F401  (the test extra; fails loudly when missing)
     preset = get_preset(lab)
@@ -44,7 +45,8 @@ def _drive(tmp_path, lab, overrides, ideal, ground, dt, integrator="NewmarkExpli
     try:
         p = subprocess.run([sys.executable, "-m", "vlab.serve.opensees_client",
                             str(tmp_path / "describe.json"), str(tmp_path / "ground.npy"), repr(dt),
-                            str(port), str(tmp_path / "disp.npy"), "--integrator", integrator],
+                            str(port), str(tmp_path / "disp.npy"), "--integrator", integrator,
+                            "--algorithm", algorithm],
                            capture_output=True, text=True, timeout=900)
         assert p.returncode == 0, p.stderr[-2000:]
         th.join(120)
@@ -71,8 +73,45 @@ def test_opensees_on_the_ideal_benchmark_matches_the_whole_structure(tmp_path, i
         assert metrics.rms_error_pct(disp[:, i], x[1:, i]) < 1.0, i
     assert rep["intervals"]["count"] == len(ag) - 1
     assert rep["intervals"]["loop_steps"] == 4 * (len(ag) - 1)     # lab at 4096 Hz
+    assert rep["client"]["integrator"] == "explicit" and rep["client"]["tangent_answers"] == 0
     msgs = rep["exchange"]["messages"]
     assert msgs["getForce"] >= len(ag) - 1, msgs
+
+
+#: implicit analyses as users write them (Newton: ``test FixedNumIter 3``)
+IMPLICIT = [("Newmark", "Linear"), ("Newmark", "Newton"), ("Newmark", "KrylovNewton"),
+            ("HHT", "Linear"), ("GeneralizedAlpha", "Linear")]
+
+
+@pytest.mark.parametrize("integrator,algorithm", IMPLICIT)
+def test_opensees_implicit_on_the_ideal_benchmark_matches_the_whole_structure(tmp_path, integrator,
+                                                                              algorithm):
+    dt = 1.0 / 1024
+    ag = _benchmark_motion(dt)
+    disp, rep = _drive(tmp_path, "vrths-benchmark", None, True, ag, dt, integrator, algorithm)
+    x, _, _ = simulate_linear(vb.whole_structure(ParamSet(get_preset("vrths-benchmark").params,
+                                                          None)), ag, dt)
+    for i in range(3):       # exact response of the whole benchmark structure (Case 1)
+        assert metrics.rms_error_pct(disp[:, i], x[1:, i]) < 1.5, i
+    steps = len(ag) - 1
+    # the rule: one interval per committed step, every force request before it from the tangent
+    assert rep["client"]["integrator"] == "implicit" and rep["client"]["steps"] == steps
+    assert rep["intervals"]["count"] == steps
+    # lab at 4096 Hz; HHT and GeneralizedAlpha stamp their trials t_k + α_f Δt (0.9, 0.8)
+    assert abs(rep["intervals"]["loop_steps"] - 4 * steps) <= 1
+    assert rep["client"]["tangent_answers"] == rep["exchange"]["messages"]["getForce"] - 1
+
+
+@pytest.mark.parametrize("integrator", ["Newmark", "HHT"])
+def test_opensees_implicit_on_the_realistic_benchmark(tmp_path, integrator):
+    dt = 1.0 / 1024
+    ag = _benchmark_motion(dt)
+    disp, rep = _drive(tmp_path, "vrths-benchmark", None, False, ag, dt, integrator)
+    x, _, _ = simulate_linear(vb.whole_structure(ParamSet(get_preset("vrths-benchmark").params,
+                                                          None)), ag, dt)
+    assert rep["compensator"] == "ats" and rep["status"] == "completed"
+    assert rep["client"]["integrator"] == "implicit"
+    assert metrics.rms_error_pct(disp[:, 0], x[1:, 0]) < 10.0
 
 
 def test_opensees_on_the_realistic_benchmark_with_the_default_compensator(tmp_path):

@@ -121,3 +121,65 @@ def test_describe_keys_split_the_benchmark_structure_exactly():
         total[0, 0] += spec[key][0][0]
         np.testing.assert_allclose(total, full, rtol=1e-12, atol=1e-9)
     assert sub["ground_influence"] == [1.0, 1.0, 1.0]
+
+
+def _implicit_step(site, x_last, x_final, t, iterates=()):
+    """One implicit step as OpenSees sends it: predictor, force, iterates, final trial, commit."""
+    answers = []
+    site.trial(np.array([x_last]), t)           # the predictor: last committed displacement
+    answers.append(site.force()[0])
+    for x in iterates:
+        site.trial(np.array([x]), t)
+        answers.append(site.force()[0])
+    site.trial(np.array([x_final]), t)
+    n_before = site.n_done
+    site.commit()
+    return answers, n_before
+
+
+def test_implicit_client_moves_once_per_step_toward_the_final_trial(plant):
+    # Newmark-like sequence on x(t) = A t²: the predictor repeats the last committed
+    # displacement, one iterate is off by δ, the final trial is the motion's
+    site = _site()
+    A, dt_c, delta = 3.0, 1.0 / 1024, 1e-4
+    col = site.record.col("trial.floor1.disp")
+    x_last = 0.0
+    for k in range(1, 40):
+        t = k * dt_c
+        x = A * t * t
+        f_m = site.path.force[0]
+        answers, n_before = _implicit_step(site, x_last, x, t, iterates=(x + delta,))
+        if k >= 2:      # step 1 is explicit until its trial is corrected
+            # nothing ran for the force requests; each was f_m + k_e (trial − x_m)
+            assert n_before == round((k - 1) * dt_c / site.dt)
+            if k >= 3:                 # x_m = x_last (step 1 ran toward its predictor, 0)
+                assert answers[0] == pytest.approx(f_m, rel=1e-12, abs=1e-9)
+            assert answers[1] - answers[0] == pytest.approx(plant.k_e * (x + delta - x_last), rel=1e-9)
+            # the interval ran at commit and ended on the final trial, not the predictor
+            assert site.record.data[site.n_done - 1, col] == pytest.approx(x, rel=1e-12)
+        x_last = x
+    assert site.implicit and site.implicit_from_step == 1
+    assert site.n_done == round(39 * dt_c / site.dt) and site.intervals == 39
+    # the path never went toward a predictor or an iterate: it is the motion's quadratic
+    # (from the third interval on: the first two start from rest / the recognised step)
+    tt = site.dt * np.arange(1, site.n_done + 1)
+    got = site.record.data[: site.n_done, col]
+    keep = tt > 3 * dt_c
+    np.testing.assert_allclose(got[keep], A * tt[keep] ** 2, rtol=1e-9)
+    r = site.finish("completed").report
+    assert r["client"]["integrator"] == "implicit" and r["client"]["steps"] == 39
+    assert r["client"]["tangent_answers"] == 2 * 39 - 1   # step 1's first request ran
+
+
+def test_an_explicit_client_repeating_its_trial_stays_explicit():
+    site = _site()
+    for k in range(1, 10):
+        t = k * 1e-3
+        site.trial(np.array([1e-4 * k]), t)
+        n0 = site.n_done
+        site.force()
+        assert site.n_done > n0               # the interval ran at the force request
+        site.trial(np.array([1e-4 * k]), t)   # repeated, as NewmarkExplicit and AlphaOS do
+        site.commit()
+    assert not site.implicit and site.tangent_answers == 0
+    assert site.finish("completed").report["client"]["integrator"] == "explicit"
