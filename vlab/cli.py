@@ -89,7 +89,8 @@ def _serve(args) -> int:
                      compensator=args.compensator, overrides=parse_assignments(args.set or []),
                      seed=args.seed, out=args.out, record=args.record,
                      idle_timeout=args.idle_timeout, keep_serving=args.keep_serving,
-                     max_duration_s=args.max_duration)
+                     max_duration_s=args.max_duration, stiffness=args.stiffness,
+                     motion=args.motion, pga_g=args.pga)
 
 
 def _progress_printer():
@@ -407,6 +408,15 @@ def build_parser() -> argparse.ArgumentParser:
                     "test (outputs in OUT/test-NNN)")
     sp.add_argument("--max-duration", type=float, metavar="S", help="longest test the site is "
                     "built for (default 300 s)")
+    sp.add_argument("--stiffness", default="identified", metavar="SOURCE",
+                    help="specimen stiffness answered to getTangentStiff and used for the force "
+                    "requests an implicit client makes before a step is executed: identified "
+                    "(at commissioning, default) or nominal")
+    sp.add_argument("--motion", metavar="SPEC", help="ground acceleration the site applies on "
+                    "the client's clock (the trials' time), for laws that need absolute "
+                    "accelerations; as rehearse --motion")
+    sp.add_argument("--pga", type=float, metavar="G", help="scale --motion to this peak ground "
+                    "acceleration, g")
     sp.set_defaults(func=_serve)
     sp = sub.add_parser("view", help="open a recording in the rerun viewer",
                         description="Open a .rrd recording (from 'vlab rehearse --record') in the "

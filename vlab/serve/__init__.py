@@ -17,7 +17,8 @@ __all__ = ["serve_lab"]
 def serve_lab(lab: str, host: str = "127.0.0.1", port: int = 8090, ideal: bool = False,
               compensator=None, overrides=None, seed=None, out=None, record=None,
               idle_timeout: float = 30.0, keep_serving: bool = False,
-              max_duration_s: float | None = None, log=None) -> int:
+              max_duration_s: float | None = None, log=None, stiffness: str = "identified",
+              motion=None, pga_g=None) -> int:
     """Commission a lab's site and serve it (what ``vlab serve`` does); return the exit code.
 
     Parameters
@@ -46,6 +47,12 @@ def serve_lab(lab: str, host: str = "127.0.0.1", port: int = 8090, ideal: bool =
         Longest test the site is built for, s.
     log : callable, optional
         Takes each log line (default: stderr).
+    stiffness : {"identified", "nominal"}
+        The specimen stiffness answered (:mod:`vlab.serve.stiffness`).
+    motion : str, optional
+        Ground motion the site applies on the client's clock (``--motion``).
+    pga_g : float, optional
+        Scale it to this peak ground acceleration, g.
 
     Returns
     -------
@@ -54,18 +61,20 @@ def serve_lab(lab: str, host: str = "127.0.0.1", port: int = 8090, ideal: bool =
     """
     from vlab.errors import InputError
     from vlab.serve.server import SiteServer
-    from vlab.serve.site import DEFAULT_MAX_DURATION_S, ExperimentalSite
+    from vlab.serve.site import ExperimentalSite
     if not (idle_timeout > 0):
         raise InputError(f"--idle-timeout {idle_timeout!r} s: expected a positive number of seconds")
     if not 0 <= int(port) <= 65535:
         raise InputError(f"--port {port!r}: expected 0..65535")
-    maxd = DEFAULT_MAX_DURATION_S if max_duration_s is None else max_duration_s
+    maxd = max_duration_s           # None: the default, or the --motion's length
     # commission once up front: a bad lab or parameter fails before anything listens
-    first = [ExperimentalSite(lab, overrides, compensator, ideal, seed, maxd)]
+    def build():
+        return ExperimentalSite(lab, overrides, compensator, ideal, seed, maxd, stiffness,
+                                motion, pga_g)
+    first = [build()]
 
     def make_site():
-        return first.pop() if first else ExperimentalSite(lab, overrides, compensator, ideal,
-                                                          seed, maxd)
+        return first.pop() if first else build()
     server = SiteServer(make_site, host, port, out or f"serve-{lab}", record, idle_timeout,
                         keep_serving, log)
     server.bind()

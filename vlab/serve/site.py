@@ -55,6 +55,7 @@ the test.
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from typing import Any, Optional, Mapping
@@ -66,8 +67,9 @@ from vlab.hybrid.loop import HybridTest
 from vlab.labs import get_preset
 from vlab.params import ParamSet
 from vlab.record import Record, WritesColumns
-from vlab.rehearsal import make_compensators, _track
+from vlab.rehearsal import loop_motion, make_compensators, neutral_lab_factors, _track
 from vlab.serve.interface import site_interface
+from vlab.serve.stiffness import PROBE_FREQ_HZ, STIFFNESS_SOURCES, identify_stiffness
 from vlab.specimen import substeps_per_control_step
 
 __all__ = ["TrialPath", "ExperimentalSite", "DEFAULT_MAX_DURATION_S"]
@@ -236,44 +238,77 @@ class ExperimentalSite:
         Seed of every random element.
     max_duration_s : float
         Longest test, s (histories and sensor noise are preallocated for it).
+    stiffness : {"identified", "nominal"}
+        The specimen stiffness answered (:mod:`vlab.serve.stiffness`).
     """
 
     def __init__(self, lab: str, overrides: Optional[Mapping[str, Any]] = None,
                  compensator: Any = None, ideal: bool = False, seed: Optional[int] = None,
-                 max_duration_s: float = DEFAULT_MAX_DURATION_S):
+                 max_duration_s: Optional[float] = DEFAULT_MAX_DURATION_S,
+                 stiffness: str = "identified", motion: Any = None,
+                 pga_g: Optional[float] = None):
         t_build = time.perf_counter()
         preset = get_preset(lab)
-        p = ParamSet(preset.params, overrides)
+        if pga_g is not None and motion is None:
+            raise InputError(f"--pga {pga_g!r} g without --motion: give the motion to scale")
+        # a motion's own factors are folded into it (as rehearse does): the lab applies none
+        p = ParamSet(preset.params, overrides if motion is None
+                     else neutral_lab_factors(preset, overrides))
         self.preset, self.p, self.ideal, self.seed = preset, p, bool(ideal), seed
         self.interface = iface = site_interface(preset, p)
-        _check_damper_law(preset, p)
+        _check_damper_law(preset, p, iface, motion is not None)
         kind = preset.kind
         dt, dt_phys = kind.loop_steps(p)
         substeps_per_control_step(dt, dt_phys)
+        if stiffness not in STIFFNESS_SOURCES:
+            raise InputError(f"--stiffness {stiffness!r}: expected one of "
+                             f"{', '.join(STIFFNESS_SOURCES)}")
+        self.dt = dt
+        self.motion = None
+        ground = None
+        if motion is not None:
+            mot, on_loop = loop_motion(preset, motion, pga_g, None, None, seed, dt, overrides)
+            ground = np.asarray(on_loop.acc, float)
+            self.motion = {"name": mot.name, "pga_g": float(on_loop.pga_g), "dt_s": float(mot.dt),
+                           "duration_s": float(mot.duration), "clock": "the client's trial times"}
+            if max_duration_s is None:
+                max_duration_s = (len(ground) - 1) * dt
+            elif max_duration_s > (len(ground) - 1) * dt + 1e-9:
+                raise InputError(f"--motion {mot.name}: {mot.duration:g} s, shorter than the test "
+                                 f"the site is built for ({max_duration_s:g} s, --max-duration)")
+        elif max_duration_s is None:
+            max_duration_s = DEFAULT_MAX_DURATION_S
         if not (max_duration_s > 0 and math.isfinite(max_duration_s)):
             raise InputError(f"maximum duration {max_duration_s!r} s: expected a positive number")
-        self.dt = dt
-        self.n_max = int(math.ceil(max_duration_s / dt))
+        self.n_max = int(math.ceil(max_duration_s / dt - 1e-9))
+        self._ground = np.zeros(self.n_max + 1)
+        if ground is not None:
+            self._ground[:] = ground[: self.n_max + 1]
         comps = make_compensators(preset, compensator)
         comp = comps[preset.primary_channel] if set(comps) == {preset.primary_channel} else comps
         self.compensator_names = {ch: getattr(c, "name", type(c).__name__) for ch, c in comps.items()}
         rng = np.random.default_rng(seed)
-        # the client applies the ground motion: the site's loading system sees none
-        lab_partition, loading, info = kind.assemble(p, np.zeros(self.n_max + 1), comp, ideal, rng)
+        self._compensator_spec = compensator
+        twin_rng = copy.deepcopy(rng)       # the twin of the stiffness probe draws the same
+        parts = self._assemble(self.n_max, rng, comp, self._ground)
+        lab_partition, loading, info, self.path, self.record, self.test = parts
         self.info = info
         self.monitor_note = _without_energy_monitor(lab_partition)
-        integ = getattr(lab_partition, "integrator", None) if iface.loading_reads_state else None
-        self.path = TrialPath(iface.dofs, preset.actuators, dt, iface.ideal_inertia, integ,
-                              iface.interface_index)
         self.loading = loading
-        self.record = Record(self.path.columns() + loading.columns(), self.n_max)
-        self.path.bind(self.record)
-        loading.bind(self.record)
-        self.test = HybridTest(self.path, loading, dt, self.n_max, self.record)
+        self.stiffness_mode = stiffness
+        self.probe = None
+        if stiffness == "identified":
+            self.probe = self._identify(twin_rng)
+            self.stiffness = np.asarray(self.probe["stiffness"], float)
+            self.stiffness_source = (f"identified at commissioning: {PROBE_FREQ_HZ:g} Hz sine of "
+                                     f"{1e3 * min(self.probe['amplitude_m']):g} mm per DOF on a "
+                                     f"twin of the loading system")
+        else:
+            self.stiffness = np.asarray(iface.specimen_stiffness, float)
+            self.stiffness_source = iface.stiffness_source
         self.setup_s = time.perf_counter() - t_build
         n = len(iface.dofs)
         self.n = n
-        self.stiffness = np.asarray(iface.specimen_stiffness, float)
         # trials: (t_prev, x_prev) → (t_a, x_a) → (t_b, x_b) pending end
         self._t_prev: Optional[float] = None
         self._x_prev = np.zeros(n)
@@ -299,6 +334,42 @@ class ExperimentalSite:
         self.loop_wall_s = 0.0
         self.status = "running"
         self.abort_reason: Optional[str] = None
+
+    def _assemble(self, n_steps: int, rng, comp, ground=None):
+        """The lab's loading system under a trial path: (partition, loading, info, path, record, test).
+
+        ``ground`` (loop rate, m/s²) reaches only what reads it besides the
+        specimen (a damper law's absolute accelerations): the client applies
+        the ground motion to the structure; zero by default.
+        """
+        preset, p, iface = self.preset, self.p, self.interface
+        g = np.zeros(n_steps + 1) if ground is None else ground
+        partition, loading, info = preset.kind.assemble(p, g, comp, self.ideal, rng)
+        integ = getattr(partition, "integrator", None) if iface.loading_reads_state else None
+        path = TrialPath(iface.dofs, preset.actuators, self.dt, iface.ideal_inertia, integ,
+                         iface.interface_index)
+        record = Record(path.columns() + loading.columns(), n_steps)
+        path.bind(record)
+        loading.bind(record)
+        test = HybridTest(path, loading, self.dt, n_steps, record)
+        return partition, loading, info, path, record, test
+
+    def _identify(self, rng) -> dict:
+        """The stiffness probe on a twin of the loading system (:mod:`vlab.serve.stiffness`)."""
+        preset = self.preset
+
+        def build(n_steps):
+            comps = make_compensators(preset, self._compensator_spec)
+            comp = comps[preset.primary_channel] if set(comps) == {preset.primary_channel} else comps
+            partition, _, _, path, record, test = self._assemble(n_steps, rng, comp)
+            _without_energy_monitor(partition)
+            return path, test, record, [record.col(f"{ch}.measured") for ch in preset.actuators]
+        strokes = [s.stroke_m for s in preset.kind.actuator_specs(self.p)]
+        res = identify_stiffness(build, len(self.interface.dofs), self.dt, strokes)
+        if res["stiffness"] is None:
+            raise InputError(f"{preset.id}: the stiffness probe at commissioning stopped "
+                             f"({res['aborted']}); serve with --stiffness nominal")
+        return res
 
     # ------------------------------------------------------------------ client actions
     @property
@@ -378,8 +449,13 @@ class ExperimentalSite:
         t_a, t_b = self._t_a, self._t_b
         n1 = int(round(t_b / self.dt))
         if n1 > self.n_max:
-            self._stop(f"the client's time {t_b:.4f} s is past the longest test the site was "
-                       f"built for ({self.n_max * self.dt:g} s, --max-duration)")
+            if self.motion is not None:
+                self._stop(f"the client's time {t_b:.4f} s is past the end of --motion "
+                           f"{self.motion['name']} ({self.n_max * self.dt:g} s): the motion is "
+                           f"shorter than the test")
+            else:
+                self._stop(f"the client's time {t_b:.4f} s is past the longest test the site "
+                           f"was built for ({self.n_max * self.dt:g} s, --max-duration)")
             return
         self.intervals += 1
         self.path.set_interval(t_a, self._x_a, t_b, self._x_b, self._t_prev,
@@ -448,6 +524,9 @@ class ExperimentalSite:
             "seed": self.seed, "parameters": p.changed(),
             "interface": {"dofs": list(self.interface.dofs), "channels": list(preset.actuators),
                           "stiffness_answered": self.stiffness.tolist(),
+                          "stiffness_source": self.stiffness_source,
+                          "stiffness_nominal": np.asarray(self.interface.specimen_stiffness,
+                                                          float).tolist(),
                           "ideal_inertia_added_kg": np.diag(self.interface.ideal_inertia).tolist()},
             "timing": {"dt_control_s": self.dt, "dt_physics_s": self.dt / self.loading.specimen.nsub,
                        "simulated_s": simulated, "wall_s": wall,
@@ -469,6 +548,11 @@ class ExperimentalSite:
             "limits": limits,
             "accuracy": {},
         }
+        report["motion"] = self.motion or {"name": None, "note": "no ground motion on the site: "
+                                           "the client applies it to the structure"}
+        if self.probe is not None:
+            report["interface"]["stiffness_probe"] = {
+                k: self.probe[k] for k in ("amplitude_m", "freq_hz", "duration_s", "fit_r2")}
         if self.monitor_note:
             report["instability_monitor"] = self.monitor_note
         report.update(self.info)
@@ -486,15 +570,28 @@ class ExperimentalSite:
         return head + [c for c in cols if c not in head]
 
 
-def _check_damper_law(preset, p: ParamSet) -> None:
-    """Refuse a damper law that needs the absolute floor accelerations (not on the wire)."""
+def _check_damper_law(preset, p: ParamSet, iface, has_motion: bool) -> None:
+    """Refuse a damper law whose absolute floor accelerations the site cannot form.
+
+    They are the trials' accelerations plus the ground's: the ground on the
+    client's clock comes with ``--motion``, and every floor the law reads must
+    be an interface DOF (the others' accelerations stay in the client).
+    """
     if "damper.control" not in {q.key for q in preset.params}:
         return
     law = p["damper.control"]
-    if law not in ("passive-on", "passive-off"):
+    if law in ("passive-on", "passive-off"):
+        return
+    hidden = [d for d in iface.substructure_dofs if d not in iface.dofs]
+    if hidden:
+        raise InputError(f"damper.control={law!r}: {preset.id}'s damper law reads the absolute "
+                         f"accelerations of {', '.join(hidden)}, which stay in the client "
+                         f"(genericClient carries the interface DOFs only); served, use "
+                         f"passive-on or passive-off (--set damper.control=passive-on)")
+    if not has_motion:
         raise InputError(f"damper.control={law!r}: {preset.id}'s damper law needs the absolute "
-                         f"floor accelerations of the numerical substructure, which the "
-                         f"genericClient protocol does not carry; served, use passive-on or "
+                         f"floor accelerations, which need the ground acceleration: give the "
+                         f"client's motion with --motion (and --pga), or use passive-on or "
                          f"passive-off (--set damper.control=passive-on)")
 
 
