@@ -28,15 +28,17 @@ pytestmark = pytest.mark.slow
 
 
 def _drive(tmp_path, lab, overrides, ideal, ground, dt, integrator="NewmarkExplicit",
-           algorithm="Linear"):
+           algorithm="Linear", motion=None, pga_g=None):
     """Serve ``lab`` in a thread, run the OpenSees model in a subprocess; (disp, report)."""
     import openseespy.opensees  # noqa: F401  (the test extra; fails loudly when missing)
     preset = get_preset(lab)
     desc = describe_keys(preset, ParamSet(preset.params, overrides))
+    maxd = None if motion is not None else 10.0
     (tmp_path / "describe.json").write_text(json.dumps(desc))
     np.save(tmp_path / "ground.npy", ground)
     out = tmp_path / "out"
-    server = SiteServer(lambda: ExperimentalSite(lab, overrides, None, ideal, None, 10.0),
+    server = SiteServer(lambda: ExperimentalSite(lab, overrides, None, ideal, None, maxd,
+                                                 "identified", motion, pga_g),
                         "127.0.0.1", 0, out, None, 60.0, False, log=lambda line: None)
     port = server.bind()
     codes = []
@@ -140,3 +142,42 @@ def test_opensees_on_the_ideal_lehigh_3story_matches_rehearse(tmp_path):
         h = res.record[f"hybrid.floor{i + 1}.disp"][:n]
         assert metrics.rms_error_pct(disp[:n, i], h) < 3.0, i
     assert rep["damper_control"] == "passive-on"
+
+
+#: the motion the Lehigh tests apply on both sides (the lab's default record, at its default PGA)
+LEHIGH_MOTION = "synthetic:clough-penzien?duration=30&omega_g=15.6&zeta_g=0.6&seed=1940"
+LEHIGH_PGA_G = 0.15
+
+
+def _lehigh_against_rehearse(tmp_path, lab, sets, integrator, duration=2.0):
+    """Serve a Lehigh lab with --motion to OpenSees; rms error (%) per floor against rehearse."""
+    res = rehearse(lab, duration=duration, overrides=sets, ideal=True, motion=LEHIGH_MOTION,
+                   pga_g=LEHIGH_PGA_G)
+    preset = get_preset(lab)
+    dt, _ = preset.kind.loop_steps(ParamSet(preset.params, sets))
+    _, on_loop = loop_motion(preset, LEHIGH_MOTION, LEHIGH_PGA_G, None, duration, None, dt, sets)
+    ag = np.asarray(on_loop.acc, float)
+    disp, rep = _drive(tmp_path, lab, sets, True, ag, dt, integrator, motion=LEHIGH_MOTION,
+                       pga_g=LEHIGH_PGA_G)
+    n = min(len(disp), res.record.n)
+    errs = [metrics.rms_error_pct(disp[:n, i], res.record[f"hybrid.floor{i + 1}.disp"][:n])
+            for i in range(disp.shape[1])]
+    return errs, rep
+
+
+@pytest.mark.parametrize("integrator", ["NewmarkExplicit", "Newmark"])
+def test_lehigh_3story_clipped_optimal_served_with_the_motion_matches_rehearse(tmp_path, integrator):
+    sets = {"damper.control": "clipped-optimal"}
+    errs, rep = _lehigh_against_rehearse(tmp_path, "lehigh-3story", sets, integrator)
+    assert max(errs) < 3.0, errs
+    assert rep["damper_control"] == "clipped-optimal" and rep["status"] == "completed"
+    assert rep["motion"]["name"] == LEHIGH_MOTION and rep["motion"]["pga_g"] == pytest.approx(0.15)
+    assert rep["client"]["integrator"] == ("implicit" if integrator == "Newmark" else "explicit")
+
+
+@pytest.mark.parametrize("integrator", ["NewmarkExplicit", "Newmark"])
+def test_lehigh_9story_served_matches_rehearse(tmp_path, integrator):
+    sets = {"damper.control": "passive-on"}
+    errs, rep = _lehigh_against_rehearse(tmp_path, "lehigh-9story", sets, integrator)
+    assert len(errs) == 9 and max(errs) < 3.0, errs
+    assert rep["interface"]["dofs"] == ["floor1", "floor2", "floor3"]

@@ -28,3 +28,16 @@ def test_serve_bad_input_is_one_line_and_exit_2(capsys):
     assert "--idle-timeout 0.0 s" in capsys.readouterr().err
     assert main(["serve", "lehigh-3story", "--ideal"]) == 2
     assert "passive-on" in capsys.readouterr().err
+
+
+def test_serve_stiffness_and_motion_bad_input_is_one_line_and_exit_2(capsys):
+    assert main(["serve", "vrths-benchmark", "--stiffness", "measured"]) == 2
+    err = capsys.readouterr().err
+    assert "--stiffness 'measured'" in err and "identified, nominal" in err and err.count("\n") == 1
+    short = "synthetic:clough-penzien?duration=1&omega_g=15.6&zeta_g=0.6&seed=3"
+    assert main(["serve", "vrths-benchmark", "--ideal", "--motion", short,
+                 "--max-duration", "5"]) == 2
+    err = capsys.readouterr().err
+    assert "shorter than the test" in err and err.count("\n") == 1
+    assert main(["serve", "vrths-benchmark", "--pga", "0.2"]) == 2
+    assert "without --motion" in capsys.readouterr().err

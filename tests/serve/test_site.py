@@ -154,7 +154,8 @@ def test_implicit_client_moves_once_per_step_toward_the_final_trial(plant):
             assert n_before == round((k - 1) * dt_c / site.dt)
             if k >= 3:                 # x_m = x_last (step 1 ran toward its predictor, 0)
                 assert answers[0] == pytest.approx(f_m, rel=1e-12, abs=1e-9)
-            assert answers[1] - answers[0] == pytest.approx(plant.k_e * (x + delta - x_last), rel=1e-9)
+            assert answers[1] - answers[0] == pytest.approx(site.stiffness[0, 0] * (x + delta - x_last),
+                                                        rel=1e-9)
             # the interval ran at commit and ended on the final trial, not the predictor
             assert site.record.data[site.n_done - 1, col] == pytest.approx(x, rel=1e-12)
         x_last = x
@@ -183,3 +184,42 @@ def test_an_explicit_client_repeating_its_trial_stays_explicit():
         site.commit()
     assert not site.implicit and site.tangent_answers == 0
     assert site.finish("completed").report["client"]["integrator"] == "explicit"
+
+
+SHORT_MOTION = "synthetic:clough-penzien?duration=1&omega_g=15.6&zeta_g=0.6&seed=3"
+
+
+def test_stiffness_identified_by_default_nominal_on_request_and_stated(plant):
+    site = _site()
+    assert site.stiffness[0, 0] == pytest.approx(plant.k_e, rel=1e-3)     # the probe's fit
+    r = site.finish("completed").report["interface"]
+    assert r["stiffness_source"].startswith("identified") and r["stiffness_probe"]["fit_r2"][0] > 0.999
+    site = _site(stiffness="nominal")
+    assert site.stiffness[0, 0] == plant.k_e and site.probe is None
+    assert "nominal" in site.finish("completed").report["interface"]["stiffness_source"]
+    with pytest.raises(InputError, match="--stiffness 'measured'"):
+        _site(stiffness="measured")
+
+
+def test_the_motion_is_on_the_clients_clock_and_may_not_be_shorter_than_the_test():
+    site = ExperimentalSite("vrths-benchmark", ideal=True, max_duration_s=None,
+                            stiffness="nominal", motion=SHORT_MOTION, pga_g=0.2)
+    assert site.n_max * site.dt == pytest.approx(1.0)        # built for the motion's length
+    assert np.max(np.abs(site._ground)) == pytest.approx(0.2 * 9.80665, rel=1e-3)
+    r = site.finish("completed").report
+    assert r["motion"]["name"] == SHORT_MOTION and r["motion"]["pga_g"] == pytest.approx(0.2)
+    site.trial(np.array([0.0]), 1.5)
+    site.commit()
+    assert site.stopped and "past the end of --motion" in site.abort_reason
+    with pytest.raises(InputError, match="shorter than the test"):
+        ExperimentalSite("vrths-benchmark", ideal=True, max_duration_s=5.0, motion=SHORT_MOTION)
+    with pytest.raises(InputError, match="without --motion"):
+        ExperimentalSite("vrths-benchmark", ideal=True, pga_g=0.2)
+
+
+def test_damper_laws_needing_absolute_accelerations_need_the_motion_and_every_floor():
+    sets = {"damper.control": "clipped-optimal"}
+    with pytest.raises(InputError, match="--motion"):
+        ExperimentalSite("lehigh-3story", sets, ideal=True)
+    with pytest.raises(InputError, match="floor4, .*stay in the client"):
+        ExperimentalSite("lehigh-9story", sets, ideal=True, motion=SHORT_MOTION)
