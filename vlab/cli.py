@@ -90,7 +90,8 @@ def _serve(args) -> int:
                      seed=args.seed, out=args.out, record=args.record,
                      idle_timeout=args.idle_timeout, keep_serving=args.keep_serving,
                      max_duration_s=args.max_duration, stiffness=args.stiffness,
-                     motion=args.motion, pga_g=args.pga)
+                     motion=args.motion, pga_g=args.pga, live=args.live,
+                     live_port=args.live_port)
 
 
 def _progress_printer():
@@ -417,6 +418,11 @@ def build_parser() -> argparse.ArgumentParser:
                     "accelerations; as rehearse --motion")
     sp.add_argument("--pga", type=float, metavar="G", help="scale --motion to this peak ground "
                     "acceleration, g")
+    sp.add_argument("--live", nargs="?", const="native", choices=("native", "web"),
+                    help="watch each served test while it runs: the native rerun viewer "
+                    "(default) or 'web', the web viewer on localhost (its address is logged)")
+    sp.add_argument("--live-port", type=int, metavar="N", help="HTTP port of --live web "
+                    "(default: a free one)")
     sp.set_defaults(func=_serve)
     sp = sub.add_parser("view", help="open a recording in the rerun viewer",
                         description="Open a .rrd recording (from 'vlab rehearse --record') in the "

@@ -38,13 +38,13 @@ class Threaded(_Logged):
     """A :class:`SiteServer` on a free loopback port, serving in a thread."""
 
     def __init__(self, tmp_path, overrides=None, ideal=True, idle_timeout=30.0, keep_serving=False,
-                 record=None):
+                 record=None, live=None):
         self.out = tmp_path / "out"
         self.lines = []
         self.code = None
         make = lambda: ExperimentalSite("vrths-benchmark", overrides, None, ideal, None, 5.0)  # noqa: E731
         self.server = SiteServer(make, "127.0.0.1", 0, self.out, record, idle_timeout, keep_serving,
-                                 log=lambda line: self.lines.append(line + "\n"))
+                                 log=lambda line: self.lines.append(line + "\n"), live=live)
         self.port = self.server.bind()
         self.thread = threading.Thread(target=self._run, daemon=True)
         self.thread.start()

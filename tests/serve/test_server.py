@@ -67,6 +67,37 @@ def test_record_writes_a_rerun_recording(threaded, tmp_path):
     assert rrd.stat().st_size > 1000 and _report(s)["recording"] == str(rrd)
 
 
+@pytest.mark.slow
+def test_live_streams_the_served_test_as_it_runs(threaded, tmp_path):
+    from tests.test_live import _content
+    from vlab.live import LiveStream
+    from vlab.recording import write_recording
+    from vlab.serve.site import ExperimentalSite
+    rrd, post = tmp_path / "live.rrd", tmp_path / "post.rrd"
+    stream = LiveStream(None, period_s=0.005)       # no viewer: the file sink only
+    s = threaded(record=str(rrd), live=stream)
+    c = Client(s.port)
+    _steps(c, 1, 100)
+    c.send(99)
+    c.close()
+    assert s.wait() == 0
+    assert stream.blocks >= 2                       # rows went out while the test ran
+    rep = _report(s)
+    assert rep["recording"] == str(rrd)
+    # the stream holds what a recording of the finished served test holds
+    site = ExperimentalSite("vrths-benchmark", None, None, True, None, 5.0)
+    c_dt = 1e-3
+    for k in range(1, 100):
+        site.trial([1e-3 * np.sin(20 * k * c_dt)], k * c_dt)
+        site.force()
+        site.commit()
+    write_recording(site.finish("completed"), post)
+    a, b = _content(rrd), _content(post)
+    assert set(a) == set(b) and a == b
+    n = rep["intervals"]["loop_steps"]
+    assert abs(max(v[-1] for v in a.values() if v) - 1e9 * n * site.dt) <= 1     # ns
+
+
 def test_client_killed_mid_test_aborts_with_exit_3(threaded):
     s = threaded()
     script = textwrap.dedent(f"""

@@ -11,6 +11,8 @@
 
 from __future__ import annotations
 
+import sys
+
 __all__ = ["serve_lab"]
 
 
@@ -18,7 +20,7 @@ def serve_lab(lab: str, host: str = "127.0.0.1", port: int = 8090, ideal: bool =
               compensator=None, overrides=None, seed=None, out=None, record=None,
               idle_timeout: float = 30.0, keep_serving: bool = False,
               max_duration_s: float | None = None, log=None, stiffness: str = "identified",
-              motion=None, pga_g=None) -> int:
+              motion=None, pga_g=None, live=None, live_port=None) -> int:
     """Commission a lab's site and serve it (what ``vlab serve`` does); return the exit code.
 
     Parameters
@@ -53,6 +55,10 @@ def serve_lab(lab: str, host: str = "127.0.0.1", port: int = 8090, ideal: bool =
         Ground motion the site applies on the client's clock (``--motion``).
     pga_g : float, optional
         Scale it to this peak ground acceleration, g.
+    live : {"native", "web"} or vlab.live.LiveStream, optional
+        Stream each test to a rerun viewer while it runs (as ``rehearse --live``).
+    live_port : int, optional
+        HTTP port of the web viewer.
 
     Returns
     -------
@@ -75,7 +81,23 @@ def serve_lab(lab: str, host: str = "127.0.0.1", port: int = 8090, ideal: bool =
 
     def make_site():
         return first.pop() if first else build()
-    server = SiteServer(make_site, host, port, out or f"serve-{lab}", record, idle_timeout,
-                        keep_serving, log)
-    server.bind()
-    return server.serve()
+    stream = None
+    if live is not None:
+        from vlab.live import LiveStream
+        stream = live if isinstance(live, LiveStream) else LiveStream(live, port=live_port)
+    say = log or (lambda line: print(f"vlab serve: {line}", file=sys.stderr, flush=True))
+    try:
+        server = SiteServer(make_site, host, port, out or f"serve-{lab}", record, idle_timeout,
+                            keep_serving, say, stream)
+        server.bind()
+        if stream is not None:
+            say(f"streaming each test live to the {stream.viewer} viewer: {stream.url}")
+        code = server.serve()
+        if stream is not None and stream.web is not None and code in (0, 3):
+            say(f"the test is over; the web viewer keeps serving it at {stream.url} "
+                f"(Ctrl-C to stop)")
+            stream.wait()
+        return code
+    finally:
+        if stream is not None and stream is not live:
+            stream.close()

@@ -185,12 +185,14 @@ class SiteServer:
         Serve the next client after a test ends.
     log : callable, optional
         Takes one line (default: stderr).
+    live : vlab.live.LiveStream, optional
+        Streams each test while it runs (one recording per test in the same viewer).
     """
 
     def __init__(self, make_site: Callable[[], ExperimentalSite], host: str = "127.0.0.1",
                  port: int = 8090, out="serve-out", record: Optional[str] = None,
                  idle_timeout: float = 30.0, keep_serving: bool = False,
-                 log: Optional[Callable[[str], None]] = None):
+                 log: Optional[Callable[[str], None]] = None, live=None):
         self.make_site = make_site
         self.host, self.port = host, int(port)
         self.out = Path(out)
@@ -198,6 +200,7 @@ class SiteServer:
         self.idle_timeout = float(idle_timeout)
         self.keep_serving = bool(keep_serving)
         self.log = log or (lambda line: print(f"vlab serve: {line}", file=sys.stderr, flush=True))
+        self.live = live
         self.tests = 0
         self.site: Optional[ExperimentalSite] = None
         self._exchange: Optional[_Exchange] = None
@@ -228,8 +231,17 @@ class SiteServer:
     def _write(self, status: str, reason: Optional[str] = None) -> str:
         site = self.site
         result = site.finish(status, reason)
+        record = self._record_path()
+        streamed = self.live is not None and self.live.rec is not None
+        if streamed:                # the stream wrote the recording (if any) as the test ran
+            self.live.finish(result)
+            if record is not None:
+                result.report["recording"] = record
         ex = self._exchange.summary() if self._exchange is not None else None
-        paths = write_served_outputs(site, result, self._out_dir(), self._record_path(), ex)
+        paths = write_served_outputs(site, result, self._out_dir(), None if streamed else record,
+                                     ex)
+        if streamed and record is not None:
+            paths.append(Path(record))
         self._written = True
         r = result.report
         lat = (ex or {}).get("latency_ms", {})
@@ -331,6 +343,8 @@ class SiteServer:
 
     def _test(self, ch: wire.Channel, hs: wire.Handshake, who: str) -> str:
         site = self.site
+        if self.live is not None:
+            self.live.attach(site.test, site.preset, self._record_path())
         ex = self._exchange = _Exchange()
         n = hs.n
         i_t = 3 * n + 1
