@@ -28,7 +28,7 @@ pytestmark = pytest.mark.slow
 
 
 def _drive(tmp_path, lab, overrides, ideal, ground, dt, integrator="NewmarkExplicit",
-           algorithm="Linear", motion=None, pga_g=None):
+           algorithm="Linear", motion=None, pga_g=None, iterations=3):
     """Serve ``lab`` in a thread, run the OpenSees model in a subprocess; (disp, report)."""
     import openseespy.opensees  # noqa: F401  (the test extra; fails loudly when missing)
     preset = get_preset(lab)
@@ -48,7 +48,7 @@ def _drive(tmp_path, lab, overrides, ideal, ground, dt, integrator="NewmarkExpli
         p = subprocess.run([sys.executable, "-m", "vlab.serve.opensees_client",
                             str(tmp_path / "describe.json"), str(tmp_path / "ground.npy"), repr(dt),
                             str(port), str(tmp_path / "disp.npy"), "--integrator", integrator,
-                            "--algorithm", algorithm],
+                            "--algorithm", algorithm, "--iterations", str(iterations)],
                            capture_output=True, text=True, timeout=900)
         assert p.returncode == 0, p.stderr[-2000:]
         th.join(120)
@@ -80,17 +80,22 @@ def test_opensees_on_the_ideal_benchmark_matches_the_whole_structure(tmp_path, i
     assert msgs["getForce"] >= len(ag) - 1, msgs
 
 
-#: implicit analyses as users write them (Newton: ``test FixedNumIter 3``)
-IMPLICIT = [("Newmark", "Linear"), ("Newmark", "Newton"), ("Newmark", "KrylovNewton"),
-            ("HHT", "Linear"), ("GeneralizedAlpha", "Linear")]
+#: implicit analyses as users write them (Newton: ``test FixedNumIter 3``, or with 0
+#: ``test NormDispIncr 1e-12 25``); CentralDifference, explicit, also corrects its trial
+#: (it sends U_n, then U_{n+1} at the same time stamp) and is served by the same rule
+IMPLICIT = [("Newmark", "Linear", 3), ("Newmark", "Newton", 3), ("Newmark", "KrylovNewton", 3),
+            ("Newmark", "Newton", 0), ("HHT", "Linear", 3), ("GeneralizedAlpha", "Linear", 3),
+            ("CentralDifference", "Linear", 3)]
 
 
-@pytest.mark.parametrize("integrator,algorithm", IMPLICIT)
+@pytest.mark.parametrize("integrator,algorithm,iterations", IMPLICIT)
 def test_opensees_implicit_on_the_ideal_benchmark_matches_the_whole_structure(tmp_path, integrator,
-                                                                              algorithm):
+                                                                              algorithm,
+                                                                              iterations):
     dt = 1.0 / 1024
     ag = _benchmark_motion(dt)
-    disp, rep = _drive(tmp_path, "vrths-benchmark", None, True, ag, dt, integrator, algorithm)
+    disp, rep = _drive(tmp_path, "vrths-benchmark", None, True, ag, dt, integrator, algorithm,
+                       iterations=iterations)
     x, _, _ = simulate_linear(vb.whole_structure(ParamSet(get_preset("vrths-benchmark").params,
                                                           None)), ag, dt)
     for i in range(3):       # exact response of the whole benchmark structure (Case 1)
@@ -98,9 +103,11 @@ def test_opensees_implicit_on_the_ideal_benchmark_matches_the_whole_structure(tm
     steps = len(ag) - 1
     # the rule: one interval per committed step, every force request before it from the tangent
     assert rep["client"]["integrator"] == "implicit" and rep["client"]["steps"] == steps
-    assert rep["intervals"]["count"] == steps
-    # lab at 4096 Hz; HHT and GeneralizedAlpha stamp their trials t_k + α_f Δt (0.9, 0.8)
-    assert abs(rep["intervals"]["loop_steps"] - 4 * steps) <= 1
+    # one interval per step (CentralDifference: its first step's trials are at t = 0)
+    assert rep["intervals"]["count"] == steps - (integrator == "CentralDifference")
+    # lab at 4096 Hz; HHT and GeneralizedAlpha stamp their trials t_k + α_f Δt (0.9, 0.8),
+    # CentralDifference t_k
+    assert 0 <= 4 * steps - rep["intervals"]["loop_steps"] <= 4
     assert rep["client"]["tangent_answers"] == rep["exchange"]["messages"]["getForce"] - 1
 
 

@@ -33,7 +33,8 @@ __all__ = ["build_model", "run_analysis", "INTEGRATORS", "ALGORITHMS"]
 #: the integrators this builder sets up (OpenSees arguments)
 INTEGRATORS = {"NewmarkExplicit": ("NewmarkExplicit", 0.5), "AlphaOS": ("AlphaOS", 1.0),
                "Newmark": ("Newmark", 0.5, 0.25), "HHT": ("HHT", 0.9),
-               "GeneralizedAlpha": ("GeneralizedAlpha", 1.0, 0.8)}
+               "GeneralizedAlpha": ("GeneralizedAlpha", 1.0, 0.8),
+               "CentralDifference": ("CentralDifference",)}
 #: the solution algorithms (implicit integrators only; explicit ones always use Linear)
 ALGORITHMS = ("Linear", "Newton", "KrylovNewton")
 
@@ -57,13 +58,14 @@ def build_model(desc: dict, ground_acc: np.ndarray, dt: float, port: int, host: 
         Its address.
     integrator : str
         One of :data:`INTEGRATORS`: ``NewmarkExplicit`` (γ = 0.5), ``AlphaOS``
-        (α = 1), ``Newmark`` (average acceleration), ``HHT`` (α = 0.9) or
-        ``GeneralizedAlpha`` (α_m = 1, α_f = 0.8).
+        (α = 1), ``CentralDifference``, ``Newmark`` (average acceleration), ``HHT``
+        (α = 0.9) or ``GeneralizedAlpha`` (α_m = 1, α_f = 0.8).
     algorithm : str
         One of :data:`ALGORITHMS`; ``Newton`` and ``KrylovNewton`` run
         ``test FixedNumIter iterations``.
     iterations : int
-        Iterations per step of the Newton algorithms.
+        Iterations per step of the Newton algorithms (0: ``test NormDispIncr 1e-12 25``,
+        to convergence).
 
     Returns
     -------
@@ -122,8 +124,11 @@ def build_model(desc: dict, ground_acc: np.ndarray, dt: float, port: int, host: 
     ops.integrator(*INTEGRATORS[integrator])
     if algorithm == "Linear":
         ops.algorithm("Linear")
-    else:
+    elif iterations > 0:
         ops.test("FixedNumIter", int(iterations))
+        ops.algorithm(algorithm)
+    else:                       # iterations ≤ 0: to convergence (displacement increment norm)
+        ops.test("NormDispIncr", 1e-12, 25)
         ops.algorithm(algorithm)
     ops.analysis("Transient")
     return ops

@@ -411,9 +411,13 @@ class ExperimentalSite:
         elif t >= self._t_b - self._eps:
             if not self._pending:
                 self.corrections += 1
-                if not self.implicit and any(float(disp[i]) != self._x_b[i] for i in range(self.n)):
-                    self.implicit = True            # it iterates: the last trial is final
-                    self.implicit_from_step = self.steps + 1
+                if not self.implicit:
+                    xb = self._x_b
+                    for i in range(self.n):
+                        if float(disp[i]) != xb[i]:     # it iterates: the last trial is final
+                            self.implicit = True
+                            self.implicit_from_step = self.steps + 1
+                            break
             self._x_b[:] = disp
         else:
             self._stop(f"trial at t={t:.6g} s is earlier than the last one at t={self._t_b:.6g} s; "
