@@ -176,7 +176,7 @@ def run_analysis(desc: dict, ground_acc: np.ndarray, dt: float, port: int,
 
 
 def main(argv=None) -> int:
-    """Script entry: describe.json ground.npy DT PORT out.npy [--integrator NAME] [--algorithm A]."""
+    """Script entry: describe.json ground.npy DT PORT out.npy [--integrator I] [--algorithm A]."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("describe")
     ap.add_argument("ground")

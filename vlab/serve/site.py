@@ -336,7 +336,9 @@ class ExperimentalSite:
         self.abort_reason: Optional[str] = None
 
     def _assemble(self, n_steps: int, rng, comp, ground=None):
-        """The lab's loading system under a trial path: (partition, loading, info, path, record, test).
+        """The lab's loading system under a trial path.
+
+        Returns ``(partition, loading, info, path, record, test)``.
 
         ``ground`` (loop rate, m/s²) reaches only what reads it besides the
         specimen (a damper law's absolute accelerations): the client applies
@@ -360,7 +362,8 @@ class ExperimentalSite:
 
         def build(n_steps):
             comps = make_compensators(preset, self._compensator_spec)
-            comp = comps[preset.primary_channel] if set(comps) == {preset.primary_channel} else comps
+            primary = preset.primary_channel
+            comp = comps[primary] if set(comps) == {primary} else comps
             partition, _, _, path, record, test = self._assemble(n_steps, rng, comp)
             _without_energy_monitor(partition)
             return path, test, record, [record.col(f"{ch}.measured") for ch in preset.actuators]
