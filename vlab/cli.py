@@ -90,7 +90,9 @@ def _serve(args) -> int:
                      compensator=args.compensator, overrides=parse_assignments(args.set or []),
                      seed=args.seed, out=args.out, record=args.record,
                      idle_timeout=args.idle_timeout, keep_serving=args.keep_serving,
-                     max_duration_s=args.max_duration)
+                     max_duration_s=args.max_duration, stiffness=args.stiffness,
+                     motion=args.motion, pga_g=args.pga, live=args.live,
+                     live_port=args.live_port)
 
 
 def _progress_printer():
@@ -428,6 +430,20 @@ def build_parser() -> argparse.ArgumentParser:
                     "test (outputs in OUT/test-NNN)")
     sp.add_argument("--max-duration", type=float, metavar="S", help="longest test the site is "
                     "built for (default 300 s)")
+    sp.add_argument("--stiffness", default="identified", metavar="SOURCE",
+                    help="specimen stiffness answered to getTangentStiff and used for the force "
+                    "requests an implicit client makes before a step is executed: identified "
+                    "(at commissioning, default) or nominal")
+    sp.add_argument("--motion", metavar="SPEC", help="ground acceleration the site applies on "
+                    "the client's clock (the trials' time), for laws that need absolute "
+                    "accelerations; as rehearse --motion")
+    sp.add_argument("--pga", type=float, metavar="G", help="scale --motion to this peak ground "
+                    "acceleration, g")
+    sp.add_argument("--live", nargs="?", const="native", choices=("native", "web"),
+                    help="watch each served test while it runs: the native rerun viewer "
+                    "(default) or 'web', the web viewer on localhost (its address is logged)")
+    sp.add_argument("--live-port", type=int, metavar="N", help="HTTP port of --live web "
+                    "(default: a free one)")
     sp.set_defaults(func=_serve)
     sp = sub.add_parser("report", help="render report.html of an output folder again",
                         description="Render DIR/report.html again from the folder's files "

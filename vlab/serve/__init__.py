@@ -11,13 +11,16 @@
 
 from __future__ import annotations
 
+import sys
+
 __all__ = ["serve_lab"]
 
 
 def serve_lab(lab: str, host: str = "127.0.0.1", port: int = 8090, ideal: bool = False,
               compensator=None, overrides=None, seed=None, out=None, record=None,
               idle_timeout: float = 30.0, keep_serving: bool = False,
-              max_duration_s: float | None = None, log=None) -> int:
+              max_duration_s: float | None = None, log=None, stiffness: str = "identified",
+              motion=None, pga_g=None, live=None, live_port=None) -> int:
     """Commission a lab's site and serve it (what ``vlab serve`` does); return the exit code.
 
     Parameters
@@ -46,6 +49,16 @@ def serve_lab(lab: str, host: str = "127.0.0.1", port: int = 8090, ideal: bool =
         Longest test the site is built for, s.
     log : callable, optional
         Takes each log line (default: stderr).
+    stiffness : {"identified", "nominal"}
+        The specimen stiffness answered (:mod:`vlab.serve.stiffness`).
+    motion : str, optional
+        Ground motion the site applies on the client's clock (``--motion``).
+    pga_g : float, optional
+        Scale it to this peak ground acceleration, g.
+    live : {"native", "web"} or vlab.live.LiveStream, optional
+        Stream each test to a rerun viewer while it runs (as ``rehearse --live``).
+    live_port : int, optional
+        HTTP port of the web viewer.
 
     Returns
     -------
@@ -54,19 +67,37 @@ def serve_lab(lab: str, host: str = "127.0.0.1", port: int = 8090, ideal: bool =
     """
     from vlab.errors import InputError
     from vlab.serve.server import SiteServer
-    from vlab.serve.site import DEFAULT_MAX_DURATION_S, ExperimentalSite
+    from vlab.serve.site import ExperimentalSite
     if not (idle_timeout > 0):
         raise InputError(f"--idle-timeout {idle_timeout!r} s: expected a positive number of seconds")
     if not 0 <= int(port) <= 65535:
         raise InputError(f"--port {port!r}: expected 0..65535")
-    maxd = DEFAULT_MAX_DURATION_S if max_duration_s is None else max_duration_s
+    maxd = max_duration_s           # None: the default, or the --motion's length
     # commission once up front: a bad lab or parameter fails before anything listens
-    first = [ExperimentalSite(lab, overrides, compensator, ideal, seed, maxd)]
+    def build():
+        return ExperimentalSite(lab, overrides, compensator, ideal, seed, maxd, stiffness,
+                                motion, pga_g)
+    first = [build()]
 
     def make_site():
-        return first.pop() if first else ExperimentalSite(lab, overrides, compensator, ideal,
-                                                          seed, maxd)
-    server = SiteServer(make_site, host, port, out or f"serve-{lab}", record, idle_timeout,
-                        keep_serving, log)
-    server.bind()
-    return server.serve()
+        return first.pop() if first else build()
+    stream = None
+    if live is not None:
+        from vlab.live import LiveStream
+        stream = live if isinstance(live, LiveStream) else LiveStream(live, port=live_port)
+    say = log or (lambda line: print(f"vlab serve: {line}", file=sys.stderr, flush=True))
+    try:
+        server = SiteServer(make_site, host, port, out or f"serve-{lab}", record, idle_timeout,
+                            keep_serving, say, stream)
+        server.bind()
+        if stream is not None:
+            say(f"streaming each test live to the {stream.viewer} viewer: {stream.url}")
+        code = server.serve()
+        if stream is not None and stream.web is not None and code in (0, 3):
+            say(f"the test is over; the web viewer keeps serving it at {stream.url} "
+                f"(Ctrl-C to stop)")
+            stream.wait()
+        return code
+    finally:
+        if stream is not None and stream is not live:
+            stream.close()
