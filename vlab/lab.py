@@ -24,7 +24,8 @@ class Lab:
     Parameters
     ----------
     preset : Preset
-        The preset (see :func:`load_lab`).
+        The preset, or the lab a lab file describes (see :func:`load_lab`);
+        every method uses this object, never a preset looked up by its id.
     overrides : mapping, optional
         ``{dotted key: value}``, validated like ``--set`` (an unknown key or a
         value of the wrong type raises :class:`vlab.InputError`).
@@ -120,13 +121,17 @@ class Lab:
         return f"Lab({self.id!r}" + (f", {changed!r})" if changed else ")")
 
 
-def load_lab(lab_id: str, overrides: Optional[Mapping[str, Any]] = None) -> Lab:
-    """A preset lab by id (``vlab labs``), with parameters overridden.
+def load_lab(lab_id, overrides: Optional[Mapping[str, Any]] = None) -> Lab:
+    """A preset lab by id (``vlab labs``) or a lab file, with parameters overridden.
+
+    A lab file is read once, here: the Lab rehearses that file's lab (its
+    specimen MJCF included) exactly as ``vlab rehearse PATH`` does.
 
     Parameters
     ----------
-    lab_id : str
-        Preset id, e.g. ``"jhu-4story"``.
+    lab_id : str, path-like or Preset
+        Preset id, e.g. ``"jhu-4story"``, or a lab file (``*.toml``, e.g. one
+        written by ``vlab init-lab``).
     overrides : mapping, optional
         ``{dotted key: value}`` as ``--set`` (keys from ``vlab describe``).
 
