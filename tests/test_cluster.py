@@ -159,8 +159,13 @@ def test_failing_case_is_a_row_and_the_exit_status_counts_it(tmp_path, monkeypat
     assert st == {"3": ("completed", ""), "5": ("error", "RuntimeError: worker out of memory")}
     assert json.loads((tmp_path / "sweep.json").read_text())["failed"] == 1
     assert "1 of 2 cases completed" in capsys.readouterr().out
-    monkeypatch.setattr(sweep, "_run_case", real)    # the cause is gone: --resume reruns it
-    assert main(argv + ["--resume"]) == 0
+    monkeypatch.setattr(sweep, "_run_case", real)    # the cause is gone
+    before = (tmp_path / "results.csv").read_text()
+    assert main(argv + ["--resume"]) == 11           # --resume alone keeps the error row …
+    assert (tmp_path / "results.csv").read_text() == before
+    meta = json.loads((tmp_path / "sweep.json").read_text())
+    assert (meta["ran"], meta["resumed"], meta["failed"]) == (0, 2, 1)   # … and reruns nothing
+    assert main(argv + ["--resume", "--retry-failed"]) == 0
     head, body = table(tmp_path / "results.csv")
     assert [r[0] for r in body] == ["3", "5"]
     assert all(r[head.index("status")] == "completed" for r in body)

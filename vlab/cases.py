@@ -18,7 +18,8 @@ cases again elsewhere — with the same result.
 
 A case whose function raises is an outcome with its error (``"Type:
 message"``), not a crashed run; so is a case that killed the workers it ran
-on (Dask's ``KilledWorker``), whose local worker process died, or that could
+on (Dask's ``KilledWorker``), whose local worker process died twice (it is
+run again once, alone, after the first death), or that could
 not run because the scheduler was lost (after the client's reconnection
 time-out, 20 s by default). Ctrl-C
 (:class:`KeyboardInterrupt`) cancels the cases not yet finished, stops the
@@ -169,9 +170,15 @@ def _call(fn: Callable[[Any], Any], case: Any) -> tuple[Any, Optional[str]]:
         return None, _error_text(exc)
 
 
-def _ignore_sigint() -> None:
-    """Local worker processes leave Ctrl-C to the calling process, which stops them."""
+def _ignore_sigint(parent_pid: Optional[int] = None) -> None:
+    """Local worker processes leave Ctrl-C to the calling process, which stops them.
+
+    They also die with the calling process, even one killed outright
+    (:func:`vlab.children.die_with_parent`).
+    """
+    from vlab.children import die_with_parent
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    die_with_parent(parent_pid, signal.SIGKILL)
 
 
 def run_cases(fn: Callable[[Any], Any], cases: Sequence[Any], *,
@@ -263,18 +270,51 @@ def run_cases(fn: Callable[[Any], Any], cases: Sequence[Any], *,
 
 
 def _run_in_processes(fn, cases, workers: int, finish, tell) -> None:
+    """Run the cases in local processes; a case whose process died runs once more, alone.
+
+    When a worker process dies (killed, out of memory, a crash in compiled
+    code) the pool breaks and every case it held fails with
+    ``BrokenProcessPool``. The cases not started yet run again in a new
+    pool; each case that was running runs again alone in a pool of one
+    process, so a second death is that case's own: it is then an outcome
+    with the error, not a crashed run.
+    """
+    todo = list(range(len(cases)))
+    suspects: list[int] = []
+    while todo:
+        running, todo = _pool_round(fn, cases, todo, workers, finish, tell)
+        suspects += running
+    for i in suspects:
+        running, rest = _pool_round(fn, cases, [i], 1, finish, tell, alone=True)
+        assert not running and not rest
+
+
+def _pool_round(fn, cases, indices, workers: int, finish, tell, alone: bool = False):
+    """One pool over ``indices``: (cases running when it broke, cases not started then)."""
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-    pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+    from concurrent.futures.process import BrokenProcessPool
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(indices)),
+                               initializer=_ignore_sigint, initargs=(os.getpid(),))
     pending: dict = {}
+    started: set = set()
+    broken: list[tuple[int, bool]] = []
+    procs: list = []
     try:
-        pending = {pool.submit(_call, fn, case): i for i, case in enumerate(cases)}
+        pending = {pool.submit(_call, fn, cases[i]): i for i in indices}
+        procs = list(getattr(pool, "_processes", {}).values())
         while pending:
+            started.update(f for f in pending if f.running())
             done, _ = wait(pending, timeout=REFRESH_S, return_when=FIRST_COMPLETED)
             for fut in done:
                 i = pending.pop(fut)
                 try:
                     value, error = fut.result()
-                except Exception as exc:  # noqa: BLE001 - the worker process died
+                except BrokenProcessPool:
+                    if not alone:
+                        broken.append((i, fut in started))
+                        continue
+                    value, error = None, _died_text(procs)
+                except Exception as exc:  # noqa: BLE001 - the case could not be run
                     value, error = None, _error_text(exc)
                 finish(i, value, error, _running_local(pending, workers))
             if not done:
@@ -285,6 +325,25 @@ def _run_in_processes(fn, cases, workers: int, finish, tell) -> None:
         _stop_processes(pool)
         raise
     pool.shutdown(wait=True)
+    running = [i for i, was in broken if was]
+    waiting = [i for i, was in broken if not was]
+    if broken and not running:          # it broke before any case was seen running
+        running, waiting = waiting, []
+    return running, waiting
+
+
+def _died_text(procs) -> str:
+    codes = [p.exitcode for p in procs if getattr(p, "exitcode", None) not in (None, 0)]
+    how = ""
+    if codes and codes[0] < 0:
+        try:
+            how = f" (killed by {signal.Signals(-codes[0]).name})"
+        except ValueError:
+            how = f" (killed by signal {-codes[0]})"
+    elif codes:
+        how = f" (exit status {codes[0]})"
+    return ("WorkerDied: the process running this case died" + how
+            + ", and again when the case was run alone")
 
 
 def _running_local(pending, workers: int) -> int:

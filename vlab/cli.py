@@ -224,27 +224,36 @@ def _stability(args) -> int:
 
 def _sweep(args) -> int:
     from vlab.cases import terminal_progress
+    from vlab.interrupt import raise_on_signals
     from vlab.params import parse_assignments
     from vlab.sweep import format_sweep, parse_grid, run_sweep
     grid = parse_grid(args.grid or [])
-    out = args.out or f"sweep-{args.lab}"
+    out = args.out or f"sweep-{_stem(args.lab)}"
     try:
-        rows = run_sweep(args.lab, grid, workers=args.workers, out_dir=out, motion=args.motion,
-                         pga_g=args.pga, duration=args.duration,
-                         overrides=parse_assignments(args.set or []),
-                         compensator=args.compensator, seed=args.seed,
-                         progress=terminal_progress(), ideal=args.ideal,
-                         scheduler=args.scheduler, resume=args.resume)
-    except KeyboardInterrupt:
+        with raise_on_signals():            # SIGINT and SIGTERM: keep every finished case
+            rows = run_sweep(args.lab, grid, workers=args.workers, out_dir=out,
+                             motion=args.motion, pga_g=args.pga, duration=args.duration,
+                             overrides=parse_assignments(args.set or []),
+                             compensator=args.compensator, seed=args.seed,
+                             progress=terminal_progress(), ideal=args.ideal,
+                             scheduler=args.scheduler, resume=args.resume,
+                             retry_failed=args.retry_failed)
+    except KeyboardInterrupt as exc:
         print(f"\nvlab sweep: interrupted; the finished cases are in {out}/results.csv "
               "(finish with --resume)", file=sys.stderr)
-        return 130
+        return getattr(exc, "exit_status", 130)
     print(format_sweep(rows, list(grid), lab=args.lab))
     print(f"  wrote       {out}/results.csv, {out}/sweep.png, {out}/sweep.json")
     failed = sum(1 for r in rows if r.get("status") == "error")
     if failed:
         return EXIT_SWEEP_FAILED + min(failed, 100)
     return EXIT_OK if all(r.get("status") == "completed" for r in rows) else EXIT_ABORTED
+
+
+def _stem(lab: str) -> str:
+    """A lab's name for a default folder: a preset id, or a lab file's stem."""
+    from pathlib import Path
+    return Path(lab).stem if str(lab).endswith(".toml") else str(lab)
 
 
 def _view(args) -> int:
@@ -367,8 +376,12 @@ def build_parser() -> argparse.ArgumentParser:
                         "preset's scalar metrics); write sweep.json and a PNG plot.",
                         epilog="Exit status: 0 every case completed; 3 some stopped by an "
                         "interlock, none failed; 10+N: N cases failed with an error (rows with "
-                        "status 'error'; 110 for 100 or more); 2 bad input; 130 interrupted "
-                        "(finished cases kept: rerun with --resume).")
+                        "status 'error'; 110 for 100 or more); 2 bad input; 130/143 interrupted "
+                        "by SIGINT/SIGTERM (finished cases kept: rerun with --resume). Each "
+                        "case's seed is derived from --seed and its grid values (the 'seed' "
+                        "column of results.csv). A case whose worker process died runs again "
+                        "once, alone, then is an error row. When stderr is not a terminal a "
+                        "progress line is printed every 10 %% of the cases or 30 s.")
     sp.add_argument("lab", help="preset id")
     sp.add_argument("--grid", action="append", required=True, metavar="KEY=V1,V2,...",
                     help="a parameter and its values (repeatable; keys from 'vlab describe')")
@@ -380,12 +393,15 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter")
     sp.add_argument("--compensator", metavar="NAME", help="actuator compensation: a name or MODULE:NAME")
     sp.add_argument("--ideal", action="store_true", help="ideal loading system")
-    sp.add_argument("--seed", type=int, metavar="N", help="seed for every random element (the "
-                    "same in every case; results do not depend on where cases run)")
+    sp.add_argument("--seed", type=int, metavar="N", help="seed the cases' seeds are derived "
+                    "from, with each case's grid values (results do not depend on where or in "
+                    "which order cases run)")
     sp.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run the cases on this "
                     "Dask scheduler's workers ('dask scheduler', 'dask worker'; vlab[cluster])")
     sp.add_argument("--resume", action="store_true", help="keep the cases already in "
-                    "OUT/results.csv, run the others (and those that failed)")
+                    "OUT/results.csv (error rows included), run only the missing ones")
+    sp.add_argument("--retry-failed", action="store_true", help="with --resume: run the "
+                    "cases whose row has status 'error' again")
     sp.set_defaults(func=_sweep)
     sp = sub.add_parser("serve", help="serve a lab's physical half to OpenSees (genericClient)",
                         description="The lab's physical half as an OpenSees / OpenFresco "

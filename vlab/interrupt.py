@@ -101,3 +101,100 @@ def stop_on_signals(signals=(signal.SIGINT, signal.SIGTERM)) -> Iterator[StopReq
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
+
+
+class Interrupted(KeyboardInterrupt):
+    """Raised by :func:`raise_on_signals` for SIGINT or SIGTERM (a KeyboardInterrupt).
+
+    Parameters
+    ----------
+    signum : int
+        The signal received.
+
+    Attributes
+    ----------
+    signum : int
+    exit_status : int
+        ``128 + signum`` (130 for SIGINT, 143 for SIGTERM).
+    """
+
+    def __init__(self, signum: int):
+        super().__init__(f"interrupted by {_name(signum)}")
+        self.signum = int(signum)
+
+    @property
+    def exit_status(self) -> int:
+        """``128 + signal number``."""
+        return 128 + self.signum
+
+
+def _name(signum: int) -> str:
+    try:
+        return signal.Signals(signum).name
+    except ValueError:
+        return f"signal {signum}"
+
+
+class _Deferral(threading.local):
+    depth = 0
+    pending: Optional[int] = None
+
+
+_DEFER = _Deferral()
+
+
+@contextlib.contextmanager
+def deferred_signals() -> Iterator[None]:
+    """A block that :func:`raise_on_signals` does not interrupt (e.g. writing one row).
+
+    A signal that arrives inside it raises :class:`Interrupted` when the
+    outermost such block ends.
+    """
+    _DEFER.depth += 1
+    try:
+        yield
+    finally:
+        _DEFER.depth -= 1
+        if _DEFER.depth == 0 and _DEFER.pending is not None:
+            signum, _DEFER.pending = _DEFER.pending, None
+            raise Interrupted(signum)
+
+
+def _raise(signum, frame) -> None:
+    if _DEFER.depth > 0:
+        if _DEFER.pending is None:
+            _DEFER.pending = signum
+        return
+    raise Interrupted(signum)
+
+
+@contextlib.contextmanager
+def raise_on_signals(signals=(signal.SIGINT, signal.SIGTERM)) -> Iterator[None]:
+    """Turn SIGINT and SIGTERM into :class:`Interrupted` for the duration of the block.
+
+    For commands made of many short steps (``vlab sweep``, the Monte Carlo of
+    ``vlab stability``): the exception unwinds them like Ctrl-C, keeping
+    whatever was finished, and the command exits with
+    :attr:`Interrupted.exit_status`. Inside :func:`deferred_signals` the
+    exception waits for the end of the block. A signal ignored when the block
+    starts (SIGINT of a job started in the background) stays ignored.
+
+    Parameters
+    ----------
+    signals : tuple of int
+        The signals to turn into the exception.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {}
+    for s in signals:
+        if signal.getsignal(s) is signal.SIG_IGN:
+            continue
+        previous[s] = signal.signal(s, _raise)
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        _DEFER.pending = None

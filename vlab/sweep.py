@@ -11,9 +11,12 @@ handed to every case.
 
 Every finished case is appended to ``results.csv`` at once (one write, then
 fsync: never a half row); a case that fails is a row with status ``error``
-and its error, not a crashed sweep; Ctrl-C keeps every finished case, and
-``resume=True`` (``--resume``) runs only the cases not yet in
-``results.csv`` (and those that failed), identified by their grid values.
+and its error, not a crashed sweep; Ctrl-C or SIGTERM keeps every finished
+case, and ``resume=True`` (``--resume``) runs only the cases not yet in
+``results.csv``, identified by their grid values (rows with status
+``error`` are kept unless ``retry_failed=True``, ``--retry-failed``). Each
+case's seed is derived from the sweep's seed and its grid values
+(:func:`case_seed`) and written in its row.
 
 Each case becomes one row of scalars: the grid values, the run's status, its
 accuracy, peaks, tracking and limits flattened (``accuracy.OUT.rms_error_pct``,
@@ -49,7 +52,7 @@ from typing import Any, Callable, Mapping, Optional, Sequence
 
 from vlab.errors import InputError
 
-__all__ = ["parse_grid", "expand_grid", "flatten_report", "run_sweep", "generic_plot",
+__all__ = ["parse_grid", "expand_grid", "flatten_report", "run_sweep", "generic_plot", "case_seed",
            "write_results", "format_sweep", "ResultsFile", "TIMING_COLUMNS"]
 
 
@@ -148,24 +151,76 @@ def flatten_report(report: Mapping) -> dict:
 TIMING_COLUMNS = ("real_time_factor", "wall_s", "case_wall_s")
 
 
-def _run_case(lab: str, case: dict, overrides: dict, motion, compensator, ideal: bool,
-              seed) -> dict:
+#: how ``results.csv``'s seed column is derived (stated in sweep.json; resume checks it)
+SEEDING = "per-case: SeedSequence(seed, sha256 of the sorted grid values)"
+
+
+def case_seed(seed: Optional[int], case: Mapping[str, Any]) -> int:
+    """The seed of one case of a sweep: derived from the sweep's seed and the case's values.
+
+    ``numpy.random.SeedSequence`` over the sweep's seed and a stable hash
+    (SHA-256) of the case's sorted ``(key, value)`` items, the values written
+    as ``results.csv`` writes them. It depends on nothing else — not on the
+    order the cases run in nor on where they run (this process, local
+    processes, a Dask worker) — so a case gives the same row on every path
+    and when resumed.
+
+    Parameters
+    ----------
+    seed : int or None
+        The sweep's ``--seed`` (None: :data:`vlab.rehearsal.DEFAULT_SEED`).
+    case : mapping
+        ``{dotted key: value}`` of the case's grid values.
+
+    Returns
+    -------
+    int
+        A seed in [0, 2**63).
+    """
+    import hashlib
+
+    import numpy as np
+
+    from vlab import bounds
+    from vlab.rehearsal import DEFAULT_SEED
+    base = bounds.check_seed(DEFAULT_SEED if seed is None else seed)
+    text = json.dumps(sorted((str(k), _fmt(v)) for k, v in case.items()))
+    digest = hashlib.sha256(text.encode()).digest()
+    words = [int.from_bytes(digest[i:i + 4], "little") for i in range(0, 16, 4)]
+    state = np.random.SeedSequence([base & 0xFFFFFFFF, base >> 32, *words]).generate_state(
+        2, np.uint32)
+    return int((int(state[0]) | int(state[1]) << 32) >> 1)
+
+
+def _run_case(lab, case: dict, overrides: dict, motion, compensator, ideal: bool,
+              seed, seed_given: bool = True) -> dict:
     """One case, in a worker process: rehearse, then the row of scalars.
 
-    Pure: the row depends on the arguments only (every case runs with the
-    sweep's seed), so a case may run twice — a lost cluster worker's case is
-    run again elsewhere — with the same row.
+    Pure: the row depends on the arguments only (``seed`` is the case's own,
+    :func:`case_seed`), so a case may run twice — a lost cluster worker's
+    case is run again elsewhere — with the same row. Without a sweep seed
+    (``seed_given`` False) uncertain parameters stay nominal, as for
+    ``vlab rehearse`` without ``--seed``.
     """
-    from vlab.rehearsal import rehearse
+    from vlab.rehearsal import UNCERTAINTY_MODE, rehearse
     t0 = time.perf_counter()
     row: dict = dict(case)
+    values = {**overrides, **case}
     try:
-        result = rehearse(lab, motion=motion, overrides={**overrides, **case},
+        from vlab.labs import get_preset
+        keys = {q.key for q in get_preset(lab).params}
+        if not seed_given and UNCERTAINTY_MODE in keys \
+                and str(values.get(UNCERTAINTY_MODE, "auto")) == "auto":
+            values[UNCERTAINTY_MODE] = "nominal"     # drawn only from a seed one gives
+        result = rehearse(lab, motion=motion, overrides=values,
                           compensator=compensator, ideal=ideal, seed=seed)
     except InputError as exc:        # validated beforehand; a run-time input problem
-        row.update({"status": "error", "abort_reason": str(exc)})
+        row.update({"status": "error", "abort_reason": str(exc), "seed": seed})
         return row
-    row.update(flatten_report(result.report))
+    flat = flatten_report(result.report)
+    row.update({"status": flat.pop("status"), "abort_reason": flat.pop("abort_reason"),
+                "seed": seed})
+    row.update(flat)
     row.update(result.preset.kind.sweep_metrics(result.params, result))
     row["case_wall_s"] = time.perf_counter() - t0
     return row
@@ -181,18 +236,21 @@ def run_sweep(lab: str, grid: Mapping[str, Sequence[Any]], workers: Optional[int
               duration: Optional[float] = None, overrides: Optional[Mapping[str, Any]] = None,
               compensator: Any = None, seed: Optional[int] = None,
               progress: Optional[Callable[[Any], None]] = None, ideal: bool = False,
-              scheduler: Optional[str] = None, resume: bool = False) -> list[dict]:
+              scheduler: Optional[str] = None, resume: bool = False,
+              retry_failed: bool = False) -> list[dict]:
     """Run a parametric study of a preset over a grid of its parameters.
 
-    Every case runs with the same ``seed`` (the same noise in every case, so
-    the cases differ by their parameters only); its row never depends on the
-    order the cases run in or on where they run, so a sweep gives the same
-    rows in this process, in local processes and on a cluster.
+    Every case runs with its own seed, derived from ``seed`` and the case's
+    grid values (:func:`case_seed`) and stated in its row (``seed``); a row
+    never depends on the order the cases run in or on where they run, so a
+    sweep gives the same rows in this process, in local processes and on a
+    cluster. A case whose local worker process died is run again once, alone;
+    if it dies again it is a row with status ``error`` and the reason.
 
     Parameters
     ----------
-    lab : str
-        Preset id.
+    lab : str, path-like or Preset
+        Preset id or lab file (read once, here; the cases run that lab).
     grid : mapping
         ``{dotted key: [values]}`` (text or Python values, validated like
         ``--set``); every combination is one case.
@@ -216,8 +274,10 @@ def run_sweep(lab: str, grid: Mapping[str, Sequence[Any]], workers: Optional[int
         Compensator name (as ``--compensator``), or ``{channel: name}``, for
         every case.
     seed : int, optional
-        Seed of every case (and of a synthetic motion). Without it the
-        sensor noise differs from run to run.
+        Seed the cases' seeds are derived from (:func:`case_seed`; default
+        :data:`vlab.rehearsal.DEFAULT_SEED`, and uncertain parameters stay
+        nominal as for ``vlab rehearse`` without ``--seed``), and the seed of
+        a synthetic motion.
     progress : callable, optional
         Called with a :class:`vlab.cases.Progress` (cases done / running /
         failed, elapsed time, ETA) after every case and about every second.
@@ -228,9 +288,11 @@ def run_sweep(lab: str, grid: Mapping[str, Sequence[Any]], workers: Optional[int
         workers (:func:`vlab.cases.run_cases`).
     resume : bool, optional
         Keep the cases already in ``out_dir/results.csv`` (identified by
-        their grid values; rows with status ``error`` are run again) and run
-        only the others. The sweep's other settings must be those of
+        their grid values; rows with status ``error`` included) and run only
+        the missing ones. The sweep's other settings must be those of
         ``out_dir/sweep.json``.
+    retry_failed : bool, optional
+        With ``resume``: run the cases whose row has status ``error`` again.
 
     Returns
     -------
@@ -249,14 +311,17 @@ def run_sweep(lab: str, grid: Mapping[str, Sequence[Any]], workers: Optional[int
         motion, a bad scheduler address, or ``resume`` of a different sweep
         — before any case runs.
     KeyboardInterrupt
-        On Ctrl-C, after ``results.csv`` holds every case finished so far
-        and ``sweep.json`` says ``"status": "interrupted"``.
+        On Ctrl-C (or :class:`vlab.interrupt.Interrupted` for SIGINT/SIGTERM
+        inside :func:`vlab.interrupt.raise_on_signals`), after
+        ``results.csv`` holds every case finished so far and ``sweep.json``
+        says ``"status": "interrupted"``.
     """
     from vlab.cases import run_cases
     from vlab.labs import LabKind, get_preset
     from vlab.params import ParamSet
     from vlab.rehearsal import make_compensators, prepare_motion
     preset = get_preset(lab)
+    lab_name = str(lab) if not hasattr(lab, "id") else lab.id
     overrides = dict(overrides or {})
     if not grid:
         raise InputError("sweep: the grid is empty; give at least one --grid KEY=V1,V2,…")
@@ -279,17 +344,21 @@ def run_sweep(lab: str, grid: Mapping[str, Sequence[Any]], workers: Optional[int
         raise InputError(f"sweep: workers {workers!r}: expected at least 1")
     if resume and out_dir is None:
         raise InputError("sweep: --resume needs the --out folder of the sweep to resume")
+    if retry_failed and not resume:
+        raise InputError("sweep: --retry-failed goes with --resume (it reruns the failed rows "
+                         "of a sweep's results.csv)")
     kind = preset.kind
     if motion is None and pga_g is None:
         pga_g = kind.sweep_defaults(ParamSet(preset.params, overrides)).get("pga_g")
     mot = prepare_motion(preset, motion, pga_g, None, duration, seed)
     keys = list(grid)
-    request = {"lab": lab, "grid_keys": keys,
+    request = {"lab": lab_name, "grid_keys": keys,
                "motion": motion if motion is None or isinstance(motion, str)
                else getattr(motion, "name", str(motion)),
                "pga_g": pga_g, "duration_s": duration,
                "overrides": {k: str(v) for k, v in overrides.items()},
-               "compensator": compensator, "ideal": bool(ideal), "seed": seed}
+               "compensator": compensator, "ideal": bool(ideal), "seed": seed,
+               "seeding": SEEDING}
     path = Path(out_dir) if out_dir is not None else None
     table = None
     if path is not None:
@@ -297,12 +366,12 @@ def run_sweep(lab: str, grid: Mapping[str, Sequence[Any]], workers: Optional[int
         if resume:
             _check_resume(path, request)
         table = ResultsFile(path / "results.csv", keys, resume=resume)
-    kept = {} if table is None else table.finished()
+    kept = {} if table is None else table.finished(retry_failed=retry_failed)
     todo = [i for i, c in enumerate(parsed) if _case_key(c, keys) not in kept]
     n = len(parsed)
     workers = (os.cpu_count() or 1) if workers is None else int(workers)
     workers = max(1, min(workers, len(todo) or 1))
-    meta = {"lab": lab, "status": "running",
+    meta = {"lab": lab_name, "status": "running",
             "grid": {k: list(dict.fromkeys(c[k] for c in parsed)) for k in grid},
             "cases": n, "resumed": n - len(todo), "ran": 0,
             "scheduler": scheduler, "workers": None if scheduler else workers,
@@ -311,24 +380,29 @@ def run_sweep(lab: str, grid: Mapping[str, Sequence[Any]], workers: Optional[int
                        "pga_g": float(mot.pga_g), "dt_s": float(mot.dt),
                        "duration_s": float(mot.duration)},
             "overrides": request["overrides"], "compensator": compensator,
-            "ideal": bool(ideal), "seed": seed, "request": request}
+            "ideal": bool(ideal), "seed": seed, "seeding": SEEDING,
+            "retried_failed": bool(retry_failed), "request": request}
     if path is not None:
         _write_json(path / "sweep.json", meta)
-    args = [(lab, parsed[i], overrides, mot, compensator, ideal, seed) for i in todo]
+    seeds = [case_seed(seed, c) for c in parsed]
+    args = [(preset, parsed[i], overrides, mot, compensator, ideal, seeds[i], seed is not None)
+            for i in todo]
     new_rows: dict[int, dict] = {}
 
     def on_done(outcome) -> None:
+        from vlab.interrupt import deferred_signals
         i = todo[outcome.index]
         row = outcome.value if outcome.ok else {
-            **parsed[i], "status": "error", "abort_reason": outcome.error}
-        new_rows[i] = row
-        if table is not None:
-            table.append(row)
+            **parsed[i], "status": "error", "abort_reason": outcome.error, "seed": seeds[i]}
+        with deferred_signals():                    # a signal waits for the whole row
+            new_rows[i] = row
+            if table is not None:
+                table.append(row)
 
     t0 = time.perf_counter()
     try:
         run_cases(_case_row, args, scheduler=scheduler, workers=workers, on_done=on_done,
-                  progress=progress, label=f"vlab-sweep-{lab}")
+                  progress=progress, label=f"vlab-sweep-{preset.id}")
     except KeyboardInterrupt:
         if path is not None:
             meta.update(status="interrupted", ran=len(new_rows),
@@ -393,9 +467,11 @@ def _case_key(case: Mapping, keys: Sequence[str]) -> tuple:
     return tuple(_fmt(case.get(k)) for k in keys)
 
 
-def _parse_cell(text: str):
+def _parse_cell(text: str, exact: bool = False):
     if text == "":
         return None
+    if exact and text.isdigit():
+        return int(text)                # a seed: every digit of it
     try:
         x = float(text)
     except ValueError:
@@ -451,17 +527,24 @@ class ResultsFile:
         self.columns = list(head)
         for cells in table[1:]:
             if len(cells) == len(head):
-                self.rows.append({h: _parse_cell(c) for h, c in zip(head, cells)})
+                self.rows.append({h: _parse_cell(c, exact=h == "seed")
+                                  for h, c in zip(head, cells)})
 
-    def finished(self) -> dict[tuple, dict]:
-        """The rows of cases that need not run again (all but status ``error``), by case key.
+    def finished(self, retry_failed: bool = False) -> dict[tuple, dict]:
+        """The rows of cases that need not run again, by case key.
+
+        Parameters
+        ----------
+        retry_failed : bool
+            Leave out the rows with status ``error`` (their cases run again).
 
         Returns
         -------
         dict
             ``{case key: row}``.
         """
-        return {_case_key(r, self.keys): r for r in self.rows if r.get("status") != "error"}
+        return {_case_key(r, self.keys): r for r in self.rows
+                if not (retry_failed and r.get("status") == "error")}
 
     def _line(self, row: Mapping) -> bytes:
         buf = io.StringIO()
