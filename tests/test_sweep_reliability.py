@@ -1,0 +1,142 @@
+"""Sweeps lose nothing (issue 30): SIGTERM keeps every finished row, --resume completes it,
+error rows stay unless --retry-failed, per-case seeds, a dead worker's case runs once more.
+
+The sweep runs as a real ``python -m vlab sweep`` subprocess (the worktree first on its
+PYTHONPATH); the signal is sent as soon as results.csv holds its first row (polled, never a
+fixed sleep), and the subprocess is always stopped by the test.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from vlab.cases import run_cases
+from vlab.sweep import TIMING_COLUMNS, case_seed, run_sweep
+
+ROOT = Path(__file__).resolve().parents[1]
+LAB = "berkeley-insulator"
+GRID = {"support.frequency_hz": ["3", "5", "8"]}
+MOTION = "synthetic:kanai-tajimi?duration=2&seed=1"
+SETTINGS = dict(motion=MOTION, duration=1.0, seed=1, compensator="none")
+CLI = [LAB, "--grid", "support.frequency_hz=3,5,8", "--duration", "1.0", "--seed", "1",
+       "--compensator", "none", "--motion", MOTION, "--workers", "1"]
+
+
+def _env():
+    return {**os.environ, "MPLBACKEND": "Agg",
+            "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+
+
+def table(path):
+    """results.csv as (header, rows); every row must be whole."""
+    with open(path, newline="") as fh:
+        rows = list(csv.reader(fh))
+    head, body = rows[0], rows[1:]
+    assert all(len(r) == len(head) for r in body), "a half row in results.csv"
+    return head, body
+
+
+def values(path):
+    """{case: {column: text}} without the timing columns."""
+    head, body = table(path)
+    keep = [i for i, h in enumerate(head) if h not in TIMING_COLUMNS]
+    out = {}
+    for r in body:
+        assert r[0] not in out, f"case {r[0]} twice in results.csv"
+        out[r[0]] = {head[i]: r[i] for i in keep}
+    return out
+
+
+def test_case_seeds_depend_on_the_seed_and_the_case_only():
+    a = case_seed(1, {"x": 3.0, "y": "a"})
+    assert a == case_seed(1, {"y": "a", "x": 3})                 # order and 3 == 3.0
+    assert a != case_seed(2, {"x": 3.0, "y": "a"}) != case_seed(1, {"x": 5.0, "y": "a"})
+    assert 0 <= a < 2 ** 63 and case_seed(None, {"x": 1}) == case_seed(0, {"x": 1})
+
+
+@pytest.mark.slow
+def test_sigterm_keeps_the_first_case_and_resume_completes_it(tmp_path):
+    t0 = time.monotonic()
+    ref_dir = tmp_path / "ref"
+    ref_rows = run_sweep(LAB, GRID, workers=1, out_dir=ref_dir, **SETTINGS)
+    reference = values(ref_dir / "results.csv")
+    assert len(reference) == 3
+    seeds = [r["seed"] for r in ref_rows]
+    assert seeds == [case_seed(1, {"support.frequency_hz": float(f)}) for f in (3, 5, 8)]
+    assert len(set(seeds)) == 3                                    # one seed per case
+    out = tmp_path / "s"
+    proc = subprocess.Popen([sys.executable, "-m", "vlab", "sweep", *CLI, "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_env(),
+                            cwd=tmp_path)
+    try:
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and proc.poll() is None:
+            if (out / "results.csv").exists() and len(table(out / "results.csv")[1]) >= 1:
+                break
+            time.sleep(0.02)
+        assert proc.poll() is None, "the sweep ended before its SIGTERM"
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 143, err.decode()
+    assert b"--resume" in err and b"Traceback" not in err
+    kept = values(out / "results.csv")
+    assert 1 <= len(kept) < 3
+    assert all(reference[c] == v for c, v in kept.items())        # finished rows whole, equal
+    meta = json.loads((out / "sweep.json").read_text())
+    assert meta["status"] == "interrupted"
+    from vlab.cli import main
+    assert main(["sweep", *CLI, "--out", str(out), "--resume"]) == 0
+    assert values(out / "results.csv") == reference               # none lost, none doubled
+    meta = json.loads((out / "sweep.json").read_text())
+    assert (meta["resumed"], meta["ran"]) == (len(kept), 3 - len(kept))
+    print(f"SIGTERM after {len(kept)} of 3 cases; resumed {meta['ran']}; "
+          f"{time.monotonic() - t0:.1f} s in all")
+
+
+# ---------------------------------------------------------------------------
+# A case whose local worker process dies
+# ---------------------------------------------------------------------------
+def _dies_on_two(case):
+    """Case 2 kills its own process, each time it runs (a tally file counts its runs)."""
+    x, tally = case
+    if x == 2:
+        with open(tally, "a") as fh:
+            fh.write("run\n")
+        os.kill(os.getpid(), signal.SIGKILL)
+    return x * 10
+
+
+def _dies_once(case):
+    """Case 2 kills its process on its first run only."""
+    x, tally = case
+    if x == 2 and not os.path.exists(tally):
+        open(tally, "w").close()
+        os.kill(os.getpid(), signal.SIGKILL)
+    return x * 10
+
+
+def test_a_case_whose_process_dies_twice_is_an_error_and_loses_no_other(tmp_path):
+    tally = tmp_path / "tally"
+    out = run_cases(_dies_on_two, [(x, str(tally)) for x in (1, 2, 3, 4)], workers=2)
+    assert [o.value for o in out] == [10, None, 30, 40]
+    assert out[1].error.startswith("WorkerDied: the process running this case died "
+                                   "(killed by SIGKILL), and again"), out[1].error
+    assert tally.read_text().count("run") == 2                     # tried, then retried once
+
+
+def test_a_case_whose_process_dies_once_runs_again(tmp_path):
+    out = run_cases(_dies_once, [(x, str(tmp_path / "t")) for x in (1, 2, 3)], workers=2)
+    assert [o.value for o in out] == [10, 20, 30] and all(o.ok for o in out)
