@@ -131,12 +131,14 @@ def format_progress(p: Progress) -> str:
 
 
 def terminal_progress(stream=None) -> Callable[[Progress], None]:
-    """A progress callback that keeps one line up to date on a terminal.
+    """A progress callback: one line kept up to date on a terminal, plain lines in a log.
 
     Parameters
     ----------
     stream : file, optional
-        Default ``sys.stderr``. When it is not a terminal nothing is shown.
+        Default ``sys.stderr``. When it is not a terminal (a CI log, a pipe)
+        a plain line is written every 10 % of the cases or 30 s
+        (:class:`vlab.progress.LogCadence`) and when every case is done.
 
     Returns
     -------
@@ -144,15 +146,21 @@ def terminal_progress(stream=None) -> Callable[[Progress], None]:
         ``show(progress)``; it ends the line when every case is done.
     """
     import sys
+
+    from vlab.progress import LogCadence, is_terminal
     out = sys.stderr if stream is None else stream
-    tty = hasattr(out, "isatty") and out.isatty()
+    tty = is_terminal(out)
+    cadence = LogCadence()
 
     def show(p: Progress) -> None:
-        if not tty:
+        if tty:
+            out.write("\r  " + format_progress(p).ljust(60))
+            if p.done == p.total:
+                out.write("\n")
+        elif cadence.due(p.done / p.total if p.total else 1.0):
+            out.write("  " + format_progress(p) + "\n")
+        else:
             return
-        out.write("\r  " + format_progress(p).ljust(60))
-        if p.done == p.total:
-            out.write("\n")
         out.flush()
     return show
 

@@ -8,6 +8,9 @@ forked, to be sent a signal when its parent dies (Linux
 orphan behind. A parent that died between the fork and the request is
 caught by comparing the parent pid. Elsewhere (macOS, Windows) this is a
 no-op: the children are then stopped by vlab's own clean-up only.
+``VLAB_NO_PDEATHSIG=1`` in the environment turns the request off (children
+then outlive a killed vlab, as before issue 30): it exists to show that the
+tests of ``tests/test_children.py`` fail without it.
 
 The death signal is tied to the *thread* that forked the child: start such
 children from a thread that lives as long as they should (vlab starts them
@@ -52,7 +55,7 @@ def die_with_parent(parent_pid: Optional[int] = None, sig: int = signal.SIGTERM)
     bool
         True when the request was made (Linux), False where it is not available.
     """
-    if _libc is None:
+    if _libc is None or os.environ.get("VLAB_NO_PDEATHSIG"):
         return False
     if _libc.prctl(PR_SET_PDEATHSIG, int(sig), 0, 0, 0) != 0:  # pragma: no cover
         return False

@@ -9,7 +9,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 
 from vlab.errors import InputError
 
@@ -93,17 +92,8 @@ def _serve(args) -> int:
 
 
 def _progress_printer():
-    start = time.perf_counter()
-
-    def show(frac: float) -> None:
-        if not sys.stderr.isatty() and frac < 1.0:
-            return
-        bar = "#" * int(30 * frac)
-        sys.stderr.write(f"\r  running [{bar:<30}] {100 * frac:5.1f} %  {time.perf_counter() - start:5.1f} s")
-        if frac >= 1.0:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-    return show
+    from vlab.progress import fraction_progress
+    return fraction_progress()        # a bar on a terminal, a line every 10 % or 30 s in a log
 
 
 def _rehearse(args) -> int:
@@ -113,27 +103,60 @@ def _rehearse(args) -> int:
     from vlab.interrupt import stop_on_signals
     overrides = parse_assignments(args.set or [])
     _plan_warning(args, overrides)
+    if args.keep_serving and args.live_exit:
+        raise InputError("--keep-serving and --live-exit: give one (keep the web viewer up "
+                         "after the run, or stop it)")
+    if (args.keep_serving or args.live_exit) and args.live != "web":
+        raise InputError(f"{'--keep-serving' if args.keep_serving else '--live-exit'} goes "
+                         "with --live web")
     live = None
     if args.live:
         from vlab.live import LiveStream
         live = LiveStream(args.live, port=args.live_port)
         print(f"vlab rehearse: streaming live to the {args.live} viewer: {live.url}", flush=True)
-    with stop_on_signals() as stop:  # Ctrl-C/SIGTERM: finish the step, write what was done
-        result = rehearse(args.lab, motion=args.motion, pga_g=args.pga, time_scale=args.time_scale,
-                          duration=args.duration, overrides=overrides, compensator=args.compensator,
-                          ideal=args.ideal, seed=args.seed, progress=_progress_printer(),
-                          record=args.record, live=live, faults=args.fault)
-        print(format_report(result.report))
-        if args.out:
-            paths = write_outputs(result, args.out, mat=args.mat)
-            print("  wrote       " + ", ".join(str(p) for p in paths))
-    if stop.requested:
-        return stop.exit_status
-    if live is not None and live.web is not None:
-        print(f"vlab rehearse: the run is over; the web viewer keeps serving it at {live.url} "
-              f"(Ctrl-C to stop)", flush=True)
-        live.wait()
-    return EXIT_OK if result.status == "completed" else EXIT_ABORTED
+    try:
+        with stop_on_signals() as stop:  # Ctrl-C/SIGTERM: finish the step, write what was done
+            result = rehearse(args.lab, motion=args.motion, pga_g=args.pga,
+                              time_scale=args.time_scale, duration=args.duration,
+                              overrides=overrides, compensator=args.compensator,
+                              ideal=args.ideal, seed=args.seed, progress=_progress_printer(),
+                              record=args.record, live=live, faults=args.fault)
+            print(format_report(result.report))
+            if args.out:
+                paths = write_outputs(result, args.out, mat=args.mat)
+                print("  wrote       " + ", ".join(str(p) for p in paths))
+        if stop.requested:
+            return stop.exit_status
+        if live is not None and live.web is not None:
+            if _keep_serving(args):
+                try:                # Ctrl-C ends it, also one pressed before the wait begins
+                    print(f"vlab rehearse: the run is over; the web viewer keeps serving it "
+                          f"at {live.url} (Ctrl-C to stop)", flush=True)
+                    live.wait()
+                except KeyboardInterrupt:
+                    pass
+            else:
+                why = "--live-exit" if args.live_exit else "stdin is not a terminal"
+                print(f"vlab rehearse: the run is over; the web viewer stops ({why}; "
+                      "--keep-serving keeps it up)", flush=True)
+        return EXIT_OK if result.status == "completed" else EXIT_ABORTED
+    finally:
+        if live is not None:
+            live.close()
+
+
+def _keep_serving(args) -> bool:
+    """Whether ``--live web`` keeps serving after the run.
+
+    ``--keep-serving`` yes, ``--live-exit`` no; otherwise only when stdin is a
+    terminal (someone is there to press Ctrl-C): a script or CI job returns.
+    """
+    if args.keep_serving or args.live_exit:
+        return bool(args.keep_serving)
+    try:
+        return sys.stdin is not None and sys.stdin.isatty()
+    except (AttributeError, ValueError):        # stdin closed or replaced
+        return False
 
 
 def _plan_warning(args, overrides) -> None:
@@ -303,6 +326,11 @@ def build_parser() -> argparse.ArgumentParser:
                     "'web', the web viewer on localhost (its address is printed)")
     sp.add_argument("--live-port", type=int, metavar="N", help="HTTP port of --live web "
                     "(default: a free one)")
+    sp.add_argument("--keep-serving", action="store_true", help="with --live web: keep the "
+                    "viewer up after the run until Ctrl-C (the default when stdin is a terminal)")
+    sp.add_argument("--live-exit", action="store_true", help="with --live web: stop the viewer "
+                    "and return once the run is written (the default when stdin is not a "
+                    "terminal: scripts and CI never hang)")
     sp.add_argument("--fault", action="append", metavar="KIND[:CHANNEL]@T",
                     help="inject a lab fault at T s (repeatable): sensor-stuck, sensor-dropout, "
                     "valve-stuck, supply-loss; CHANNEL a sensor or loading channel (see 'vlab "

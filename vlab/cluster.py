@@ -7,7 +7,9 @@ with vlab installed), and passes ``--scheduler tcp://HOST:PORT``.
 
 :class:`LoopbackCluster` starts such a scheduler and workers as child
 processes listening on 127.0.0.1 only — for the tests, the benchmarks, and
-for trying ``--scheduler`` on one machine — and always stops them.
+for trying ``--scheduler`` on one machine — and always stops them: on exit,
+and (Linux) by the kernel when the process that started them is killed
+(:mod:`vlab.children`).
 Both need the ``cluster`` extra (``pip install 'vlab[cluster]'``).
 """
 
@@ -157,15 +159,21 @@ class LoopbackCluster:
     def _spawn(self, args: list[str], log_name: str) -> subprocess.Popen:
         log = open(self.directory / log_name, "wb")
         self._logs.append(log)
+        # a case whose worker died is run once more elsewhere, then it is an error row
+        # (KilledWorker) rather than a worker-killer that takes the cluster down one by one
         env = {**os.environ, "MPLBACKEND": "Agg", "OMP_NUM_THREADS": "1",
-               "DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
+               "DASK_DISTRIBUTED__WORKER__DAEMON": "False",
+               "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "1"}
         # a process group of its own: a Ctrl-C at the terminal reaches the client, not the
         # cluster; the same session (so the same CPU-scheduler autogroup) as the caller, so
         # that timings compare with local runs
         group = ({"process_group": 0} if sys.version_info >= (3, 11)
                  else {"start_new_session": True})
+        from vlab.children import preexec_die_with_parent
+        # and it dies with this process, even one killed outright (SIGKILL)
         return subprocess.Popen(_dask_command() + args, stdout=log, stderr=subprocess.STDOUT,
-                                stdin=subprocess.DEVNULL, env=env, **group)
+                                stdin=subprocess.DEVNULL, env=env,
+                                preexec_fn=preexec_die_with_parent(), **group)
 
     def start(self, timeout_s: float = 120.0) -> None:
         """Start the scheduler and the workers; return when every worker is connected.

@@ -140,8 +140,11 @@ class WebViewer:
                "--port", str(self.grpc_port)]
         if source is not None:
             cmd.append(str(source))
+        from vlab.children import preexec_die_with_parent
+        # it dies with this process, even one killed outright (SIGKILL)
         self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                     stderr=subprocess.PIPE, text=True)
+                                     stderr=subprocess.PIPE, text=True,
+                                     preexec_fn=preexec_die_with_parent())
         deadline = time.monotonic() + START_TIMEOUT_S
         while not (_listening(self.port) and _listening(self.grpc_port)):
             if self.proc.poll() is not None:
