@@ -13,7 +13,9 @@ import sys
 from vlab.errors import InputError
 
 EXIT_OK, EXIT_INPUT, EXIT_ABORTED = 0, 2, 3
-EXIT_SWEEP_FAILED = 10      # vlab sweep: 10 + the number of cases that failed (at most 110)
+EXIT_SWEEP_FAILED = 10      # vlab sweep: 10 + the number of cases that failed (at most 110);
+#                             vlab stability: 10 + the number of Monte Carlo draws that failed
+SHOWN_FAILURES = 10         # vlab stability: failed draws listed in the human output
 
 
 class _Parser(argparse.ArgumentParser):
@@ -230,19 +232,28 @@ def _stability(args) -> int:
     res = stability_lab(args.lab, overrides=parse_assignments(args.set or []),
                         compensator=args.compensator, seed=args.seed, n_samples=args.samples,
                         scheduler=args.scheduler)
+    mc = res.get("monte_carlo")
+    n_failed = mc.get("n_failed", 0) if mc else 0
+    status = EXIT_SWEEP_FAILED + min(n_failed, 100) if n_failed else EXIT_OK
     if args.json:
         print(json.dumps(res, indent=2))
-        return EXIT_OK
+        return status
     print(f"vlab stability {res['lab']}  —  {'STABLE' if res['stable'] else 'UNSTABLE'}  "
           f"(compensator {res['compensator']})")
     print(f"  critical delay {res['critical_delay_ms']:.2f} ms at {res['critical_frequency_hz']:.3f} Hz")
     print(f"  expected delay {res['expected_delay_ms']:.2f} ms; margin {res['margin_ms']:.2f} ms")
-    mc = res.get("monte_carlo")
     if mc:
         c = mc["critical_delay_ms"]
-        print(f"  Monte Carlo ({mc['n_samples']} draws): critical {c['mean']:.2f} ± {c['std']:.2f} ms "
-              f"(5–95 %: {c['p5']:.2f}–{c['p95']:.2f}); P(unstable) {mc['probability_unstable']:.2f}")
-    return EXIT_OK
+        pu = mc["probability_unstable"]
+        failed = f", {n_failed} failed" if n_failed else ""
+        print(f"  Monte Carlo ({mc['n_samples']} draws{failed}): critical {c['mean']:.2f} ± "
+              f"{c['std']:.2f} ms (5–95 %: {c['p5']:.2f}–{c['p95']:.2f}); P(unstable) "
+              + ("n/a" if pu is None else f"{pu:.2f}"))
+        for row in mc.get("failed", [])[:SHOWN_FAILURES]:
+            print(f"  draw {row['draw']} failed: {row['reason']}")
+        if n_failed > SHOWN_FAILURES:
+            print(f"  … and {n_failed - SHOWN_FAILURES} more (--json lists every failed draw)")
+    return status
 
 
 def _sweep(args) -> int:
@@ -385,7 +396,10 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("stability", help="predicted critical delay and stability margin",
                         description="The critical pure delay of the planned partition, the "
                         "expected delay of the loading system with the chosen compensator, the "
-                        "margin, and its spread under the preset's parameter uncertainty.")
+                        "margin, and its spread under the preset's parameter uncertainty.",
+                        epilog="Exit status: 0 done; 10+N: N Monte Carlo draws failed (each "
+                        "listed with its reason, 'failed' in --json; the summary is over the "
+                        "others; 110 for 100 or more); 2 bad input.")
     sp.add_argument("lab", help="preset id")
     sp.add_argument("--compensator", metavar="NAME", help="planned compensation: a name or "
                     "MODULE:NAME (default: the preset's)")

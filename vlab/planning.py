@@ -297,8 +297,10 @@ def stability_lab(lab_id: str, overrides: Optional[Mapping[str, Any]] = None,
         the critical frequency), ``stable`` (expected < critical),
         ``margin_ms`` (critical − expected), ``delay_ratio`` and
         ``monte_carlo`` (spread of the critical and expected delays and the
-        probability of instability; None when the preset declares no
-        uncertainty), plus ``analysis`` describing the method.
+        probability of instability over the draws evaluated, ``n_failed`` and
+        ``failed``: ``[{"draw": i, "reason": ...}]`` for draws that could not be
+        evaluated; None when the preset declares no uncertainty), plus
+        ``analysis`` describing the method.
 
     Raises
     ------

@@ -111,11 +111,12 @@ def compensated_loop(p: ParamSet, pp: PlantParameters, compensator: Compensator,
 MONTE_CARLO_CHUNK = 25
 
 
-def monte_carlo_case(case: tuple) -> list[tuple[float, float, float]]:
+def monte_carlo_case(case: tuple) -> list[tuple[float, float, float, str | None]]:
     """Evaluate Monte Carlo draws of :func:`stability`: one case of :func:`vlab.cases.run_cases`.
 
     Pure: the figures depend on the draws only (they are drawn, in order,
-    from the seed before any case runs).
+    from the seed before any case runs). A draw that cannot be evaluated is
+    a row with its reason; the other draws of the case are unaffected.
 
     Parameters
     ----------
@@ -130,32 +131,45 @@ def monte_carlo_case(case: tuple) -> list[tuple[float, float, float]]:
     Returns
     -------
     list of tuple
-        ``(critical delay s, critical frequency Hz, expected delay s)`` per draw.
+        ``(critical delay s, critical frequency Hz, expected delay s, error)``
+        per draw: ``error`` None, or the reason the draw failed (the figures
+        are then NaN). A draw with no critical delay (``inf``: stable at any
+        delay) has no critical frequency and a NaN expected delay.
     """
+    from vlab.cases import _error_text
+    p, compensator, draws, mode, model = case
+    out = []
+    for d in draws:
+        try:
+            out.append((*_draw_figures(p, compensator, d, mode, model), None))
+        except Exception as exc:  # noqa: BLE001 - a failed draw is a row, not a crash
+            out.append((math.nan, math.nan, math.nan, _error_text(exc)))
+    return out
+
+
+def _draw_figures(p: ParamSet, compensator, d: PlantParameters, mode: str,
+                  model) -> tuple[float, float, float]:
+    """(critical delay s, critical frequency Hz, expected delay s) of one draw."""
     from vlab.identification import phase_delay
     from vlab.labs import get_preset
     from vlab.planning import compensator_factory, loop_delay_figures
     from vlab.stability import critical_delay_interface
-    p, compensator, draws, mode, model = case
     num = numerical_structure(p)
-    dt, _ = loop_steps(p)
-    out = []
-    for d in draws:
-        tau, fc = critical_delay_interface(num.M, num.C, num.K, DOF, (d.m_e, d.c_e, d.k_e),
-                                           n_grid=4000)
-        if mode == "plant":
-            expected = phase_delay(plant_tf(d), fc)
-        elif mode == "pure":
-            expected = p["actuator.delay_ms"] * 1e-3
-        elif mode == "time":
-            make = compensator_factory(get_preset("vrths-benchmark"), compensator)
-            tgt = _loop_target(dt, 12.0, 5)
-            y = compensated_loop(p, d, make(), tgt, model, closed_form=True)
-            expected = loop_delay_figures(tgt, y, dt, fc, skip_s=4.0)["phase_delay_at_critical_s"]
-        else:
-            expected = float("nan")
-        out.append((float(tau), float(fc), float(expected)))
-    return out
+    tau, fc = critical_delay_interface(num.M, num.C, num.K, DOF, (d.m_e, d.c_e, d.k_e),
+                                       n_grid=4000)
+    if mode == "pure":
+        expected = p["actuator.delay_ms"] * 1e-3
+    elif mode not in ("plant", "time") or not math.isfinite(fc):
+        expected = math.nan        # not asked for, or no critical frequency to measure it at
+    elif mode == "plant":
+        expected = phase_delay(plant_tf(d), fc)
+    else:
+        dt, _ = loop_steps(p)
+        make = compensator_factory(get_preset("vrths-benchmark"), compensator)
+        tgt = _loop_target(dt, 12.0, 5)
+        y = compensated_loop(p, d, make(), tgt, model, closed_form=True)
+        expected = loop_delay_figures(tgt, y, dt, fc, skip_s=4.0)["phase_delay_at_critical_s"]
+    return float(tau), float(fc), float(expected)
 
 
 def stability(p: ParamSet, compensator=None, seed: int | None = None,
@@ -177,7 +191,11 @@ def stability(p: ParamSet, compensator=None, seed: int | None = None,
     Monte Carlo (``n_samples`` draws of ``a3, β1, β2, k_e``, seeded): the
     critical delay of every draw; the expected delay of every draw from the
     closed form (uncompensated), or from a time-domain run of the compensator
-    on the draw's closed form for the first ``min(n_samples, 10)`` draws.
+    on the draw's closed form for the first ``min(n_samples, 10)`` draws. A
+    draw that cannot be evaluated (an exception, a process that died twice)
+    is a row of ``monte_carlo["failed"]`` with its reason, counted in
+    ``n_failed`` and left out of the summaries; a draw with no critical
+    delay (``inf``, stable at any delay) is not a failure.
 
     Parameters
     ----------
@@ -264,16 +282,21 @@ def stability(p: ParamSet, compensator=None, seed: int | None = None,
     outcomes = run_cases(monte_carlo_case, cases, scheduler=scheduler,
                          workers=1 if scheduler is None and mode != "time" else None,
                          label="vlab-stability-draws")
-    failed = [o.error for o in outcomes if not o.ok]
-    if failed:
-        raise RuntimeError(f"{len(failed)} of {len(cases)} Monte Carlo cases failed; the "
-                           f"first: {failed[0]}")
-    per_draw = np.array([row for o in outcomes for row in o.value])
-    crit = per_draw[:, :2]
-    exp_ = per_draw[:m, 2]
-    paired = np.arange(m)
+    # one row per draw; a case that failed as a whole (its process died twice, a lost
+    # cluster) makes each of its draws a row with that reason
+    rows = []
+    for case, o in zip(cases, outcomes):
+        rows += o.value if o.ok else [(math.nan, math.nan, math.nan, o.error)] * len(case[2])
+    failed = [{"draw": i, "reason": r[3]} for i, r in enumerate(rows) if r[3] is not None]
+    ok = np.array([r[3] is None for r in rows])
+    per_draw = np.array([r[:3] for r in rows], float)
+    crit = per_draw[ok, :2]
+    paired = ok[:m]
+    exp_ = per_draw[:m, 2][paired]
     out["monte_carlo"] = {
         "n_samples": len(draws), "seed": 0 if seed is None else int(seed),
+        "n_failed": len(failed),
+        "failed": failed,
         "parameters": {"a3": [nom.a3, p["uncertainty.a3_std"]],
                        "b1": [nom.b1, p["uncertainty.b1_std"]],
                        "b2": [nom.b2, p["uncertainty.b2_std"]],
@@ -282,6 +305,8 @@ def stability(p: ParamSet, compensator=None, seed: int | None = None,
         "critical_frequency_hz": summarise_samples(crit[:, 1]),
         "expected_delay_ms": summarise_samples(1e3 * exp_),
         "n_expected": int(len(exp_)),
-        "probability_unstable": float(np.mean(exp_ >= crit[paired, 0])),
+        # a draw with an infinite critical delay (NaN expected) is stable; failed ones not counted
+        "probability_unstable": (float(np.mean(exp_ >= per_draw[:m, 0][paired])) if exp_.size
+                                 else None),
     }
     return out
