@@ -140,3 +140,47 @@ def test_a_case_whose_process_dies_twice_is_an_error_and_loses_no_other(tmp_path
 def test_a_case_whose_process_dies_once_runs_again(tmp_path):
     out = run_cases(_dies_once, [(x, str(tmp_path / "t")) for x in (1, 2, 3)], workers=2)
     assert [o.value for o in out] == [10, 20, 30] and all(o.ok for o in out)
+
+
+# ---------------------------------------------------------------------------
+# The same seed and row on every path
+# ---------------------------------------------------------------------------
+@pytest.mark.slow
+def test_a_case_has_the_same_seed_and_row_on_every_path(tmp_path):
+    """This process, two local processes, a Dask worker: every row equal, the seed included;
+    and a case's row is what ``rehearse`` gives with that case's values and seed."""
+    t0 = time.monotonic()
+    paths = {"this process": dict(workers=1), "local processes": dict(workers=2)}
+    got = {}
+    for name, how in paths.items():
+        run_sweep(LAB, GRID, out_dir=tmp_path / name.replace(" ", "-"), **how, **SETTINGS)
+        got[name] = values(tmp_path / name.replace(" ", "-") / "results.csv")
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        pass
+    else:
+        from vlab.cluster import LoopbackCluster
+        with LoopbackCluster(n_workers=1, directory=tmp_path / "dask") as cluster:
+            run_sweep(LAB, GRID, out_dir=tmp_path / "on-dask", scheduler=cluster.address,
+                      **SETTINGS)
+        got["a Dask worker"] = values(tmp_path / "on-dask" / "results.csv")
+    ref = got["this process"]
+    for name, v in got.items():
+        assert v == ref, name
+    seeds = {c: int(v["seed"]) for c, v in ref.items()}
+    assert seeds == {f: case_seed(1, {"support.frequency_hz": float(f)}) for f in ("3", "5", "8")}
+    # the middle case, rehearsed alone with its seed: the same figures as its row
+    from vlab.rehearsal import rehearse
+    from vlab.sweep import flatten_report
+    r = rehearse(LAB, motion=MOTION, duration=SETTINGS["duration"], compensator="none",
+                 overrides={"support.frequency_hz": 5.0}, seed=seeds["5"])
+    flat = flatten_report(r.report)
+    row = ref["5"]
+    shared = [k for k in flat if k in row and k not in TIMING_COLUMNS
+              and k not in ("status", "abort_reason")]
+    assert len(shared) >= 5
+    assert {k: float(row[k]) for k in shared} == pytest.approx(
+        {k: float(flat[k]) for k in shared}, rel=1e-9, abs=1e-12)
+    print(f"{len(got)} paths, {len(ref)} cases, {len(shared)} figures of case 5 equal to "
+          f"its rehearsal; {time.monotonic() - t0:.1f} s")
