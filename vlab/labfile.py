@@ -110,6 +110,32 @@ def _string(path: Path, table: str, key: str, value: Any) -> str:
     return value
 
 
+def specimen_path(path: Path, key: str, value: Any) -> Path:
+    """The MJCF file ``[specimen] key = value`` names (relative to the lab file ``path``).
+
+    Parameters
+    ----------
+    path : Path
+        The lab file.
+    key : str
+        The key of ``[specimen]`` (``file``, ``rig_file``).
+    value : Any
+        Its value.
+
+    Raises
+    ------
+    InputError
+        Unless ``value`` is a string naming an existing file.
+    """
+    text = _string(path, "specimen", key, value)
+    if "\x00" in text:
+        raise _fail(path, f"[specimen] {key} = {value!r}: a path cannot hold a NUL character")
+    f = (path.parent / text).resolve()
+    if not f.is_file():
+        raise _fail(path, f"[specimen] {key} = {value!r}: no such file ({f})")
+    return f
+
+
 def flatten_parameters(path: Path, table: dict, prefix: str = "") -> dict[str, Any]:
     """``{dotted key: value}`` from nested ``[parameters.X]`` tables.
 
@@ -165,20 +191,23 @@ def load_lab_file(path: str | Path):
     path = Path(path)
     doc = read_toml(path)
     lab = doc.get("lab", {})
-    if isinstance(lab, dict) and lab.get("kind") in GENERIC_KINDS:
+    if isinstance(lab, dict) and isinstance(lab.get("kind"), str) and lab["kind"] in GENERIC_KINDS:
         import importlib
         module, function = GENERIC_KINDS[lab["kind"]].split(":")
         return getattr(importlib.import_module(module), function)(path, doc)
-    for name in doc:
-        if name not in _TABLES:
-            raise _fail(path, f"[{name}]: unknown table; allowed: {', '.join(_TABLES)}")
-    lab = _table(path, doc, "lab")
+    kinds = ", ".join(PRESET_IDS + tuple(GENERIC_KINDS))
+    unknown = [name for name in doc if name not in _TABLES]
+    lab = _table(path, doc, "lab")      # the kind first: it says what else is allowed
     if "kind" not in lab:
-        raise _fail(path, f"[lab] kind is missing; allowed: {', '.join(PRESET_IDS + tuple(GENERIC_KINDS))}")
+        if unknown:                     # e.g. a misspelt [lab]
+            raise _fail(path, f"[{unknown[0]}]: unknown table; allowed: {', '.join(_TABLES)} "
+                              f"(and [lab] kind is missing; allowed: {kinds})")
+        raise _fail(path, f"[lab] kind is missing; allowed: {kinds}")
     kind = _string(path, "lab", "kind", lab["kind"])
     if kind not in PRESET_IDS:
-        raise _fail(path, f"[lab] kind = {kind!r}: unknown; allowed: "
-                          f"{', '.join(PRESET_IDS + tuple(GENERIC_KINDS))}")
+        raise _fail(path, f"[lab] kind = {kind!r}: unknown; allowed: {kinds}")
+    if unknown:
+        raise _fail(path, f"[{unknown[0]}]: unknown table; allowed: {', '.join(_TABLES)}")
     for name in ("substructure", "actuator", "partition", "limits", "outputs"):
         if name in doc:
             raise _fail(path, f"[{name}]: a {kind} lab sets these in [parameters.*] "
@@ -192,10 +221,7 @@ def load_lab_file(path: str | Path):
         if pkey not in declared:
             raise _fail(path, f"[specimen] {key}: {kind} has no such specimen file; allowed: "
                               f"{', '.join(k for k, v in _SPECIMEN_KEYS.items() if v in declared)}")
-        f = (path.parent / _string(path, "specimen", key, value)).resolve()
-        if not f.is_file():
-            raise _fail(path, f"[specimen] {key} = {value!r}: no such file ({f})")
-        values[pkey] = str(f)
+        values[pkey] = str(specimen_path(path, key, value))
     params = []
     for q in base.params:
         if q.key in values:
@@ -215,7 +241,7 @@ def load_lab_file(path: str | Path):
         raise _fail(path, f"[motion] pga_g = {pga!r}: expected a positive acceleration in g")
     default_motion = _string(path, "motion", "default", motion.get("default", base.default_motion))
     comp = _table(path, doc, "compensation").get("default", base.default_compensator)
-    if comp not in base.compensators:
+    if not isinstance(comp, str) or comp not in base.compensators:
         raise _fail(path, f"[compensation] default = {comp!r}: unknown; allowed: "
                           f"{', '.join(base.compensators)}")
     return dataclasses.replace(

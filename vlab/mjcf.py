@@ -19,6 +19,7 @@ differences, :func:`apply_edits` writes them into a spec.
 from __future__ import annotations
 
 import hashlib
+import math
 import re
 from pathlib import Path
 from typing import Any, Callable
@@ -91,6 +92,7 @@ def load_spec(path: str | Path) -> mujoco.MjSpec:
     path = Path(path)
     if not path.is_file():
         raise InputError(f"specimen file {str(path)!r} does not exist (an MJCF .xml file)")
+    check_finite(path)
     try:
         spec = mujoco.MjSpec.from_file(str(path))
         spec.compile()
@@ -98,6 +100,75 @@ def load_spec(path: str | Path) -> mujoco.MjSpec:
         msg = " ".join(str(exc).split())
         raise InputError(f"specimen file {str(path)!r} is not a valid MJCF model: {msg}") from None
     return spec
+
+
+#: attributes that name other elements or files, not numbers ("inf" may be a name)
+_NAME_ATTRIBUTES = {"name", "class", "childclass", "joint", "joint1", "joint2", "jointinparent",
+                    "tendon", "site", "body", "body1", "body2", "actuator", "objname", "refname",
+                    "geom", "geom1", "geom2", "mesh", "material", "texture", "hfield", "file",
+                    "target", "prefix", "cranksite", "slidersite", "model", "content_type",
+                    "meshdir", "texturedir", "assetdir", "flex", "plugin", "instance", "key"}
+_TAG = re.compile(r"<([A-Za-z_][\w.-]*)((?:[^<>\"']|\"[^\"]*\"|'[^']*')*)>")
+_ATTRIBUTE = re.compile(r"([A-Za-z_][\w.:-]*)\s*=\s*(?:\"([^\"]*)\"|'([^']*)')")
+
+
+def check_finite(path: str | Path) -> None:
+    """Raise InputError when a numeric attribute of an MJCF file is not finite.
+
+    MuJoCo reads ``nan`` and ``inf`` (and numbers too large for a double) in
+    any numeric attribute; some it takes for "not given" (a geom's ``mass``),
+    others make a model whose run fails later. A specimen file is refused
+    up front instead, naming the element and the attribute.
+
+    Parameters
+    ----------
+    path : str or Path
+        The MJCF file (its comments are ignored).
+    """
+    try:
+        text = Path(path).read_text()
+    except (OSError, UnicodeDecodeError):
+        return                                  # MuJoCo's parser reports it
+    text = re.sub(r"<!--.*?-->", "", text, flags=re.S)
+    for found in _TAG.finditer(text):
+        tag, body = found.group(1), found.group(2)
+        for m in _ATTRIBUTE.finditer(body):
+            attr, value = m.group(1), m.group(2) if m.group(2) is not None else m.group(3)
+            if attr in _NAME_ATTRIBUTES:
+                continue
+            for token in value.split():
+                try:
+                    x = float(token)
+                except ValueError:
+                    break                       # not a number: a keyword, a name
+                if not math.isfinite(x):
+                    el = re.search(r"\bname\s*=\s*[\"']([^\"']*)", body)
+                    what = f"<{tag} name={el.group(1)!r}>" if el else f"<{tag}>"
+                    line = text.count("\n", 0, found.start()) + 1
+                    raise InputError(f"specimen file {str(path)!r}: {what} {attr}={value!r} "
+                                     f"(line {line}): expected finite numbers")
+
+
+def require_names(spec: mujoco.MjSpec, design: mujoco.MjSpec, source: str) -> None:
+    """Raise InputError unless ``spec`` has every named joint, tendon, actuator, sensor and site
+    of the lab's ``design`` (the elements a lab's code looks up by name).
+
+    Parameters
+    ----------
+    spec : mujoco.MjSpec
+        The loaded specimen file.
+    design : mujoco.MjSpec
+        The lab's own model of the same specimen.
+    source : str
+        The file, for the message.
+    """
+    for kind in ("joints", "tendons", "actuators", "sensors", "sites"):
+        have = {el.name for el in getattr(spec, kind) if el.name}
+        for el in getattr(design, kind):
+            if el.name and el.name not in have:
+                raise InputError(f"specimen file {source!r} has no {kind[:-1]} named "
+                                 f"{el.name!r}; the lab uses it (see the shipped file: "
+                                 f"'vlab init-lab --from PRESET DIR')")
 
 
 def xml_comment(text: str) -> str:
@@ -340,15 +411,17 @@ def specimen_model(design: Callable[..., mujoco.MjSpec], p, p_default, file: str
     """
     source = str(file)
     loaded = load_spec(file)
+    shipped = design(p_default, *shipped_variant)
+    require_names(loaded, shipped, source)
     if variant == shipped_variant:
-        changes = edits(design(p_default, *variant), design(p, *variant, *extra))
+        changes = edits(shipped, design(p, *variant, *extra))
         if option is not None:
             if default_option is None or tuple(option) == tuple(default_option):
                 check_option(loaded, *option, source)
             else:
                 set_option(loaded, *option)
         return apply_edits(loaded, changes, f"the parameters of {source}")
-    file_changes = edits(design(p_default, *shipped_variant), loaded)
+    file_changes = edits(shipped, loaded)
     base = design(p_default, *variant)
     apply_edits(base, file_changes, source, strict=False)
     return apply_edits(base, edits(design(p_default, *variant), design(p, *variant, *extra)),

@@ -420,7 +420,7 @@ def preset_from_lab_file(path: Path, doc: dict):
         raise _fail(path, f"[motion] pga_g = {pga!r}: expected a positive acceleration in g")
     comps = dict(COMPENSATORS)
     comp = doc.get("compensation", {}).get("default", "none")
-    if comp not in comps:
+    if not isinstance(comp, str) or comp not in comps:
         raise _fail(path, f"[compensation] default = {comp!r}: unknown; allowed: {', '.join(comps)}")
     lab.default_compensator = comp
     names = lab.ACTUATORS

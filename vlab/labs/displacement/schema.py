@@ -355,15 +355,14 @@ def read_lab_file(path: Path, doc: dict) -> LabFile:
     doc : dict
         Its parsed TOML.
     """
-    from vlab.labfile import _fail, _parse_param, _string, flatten_parameters
+    from vlab.labfile import _fail, _parse_param, flatten_parameters
     fail = lambda what: _fail(path, what)  # noqa: E731
     tables = _tables(fail, doc)
     spec_t = tables["specimen"]
     if "file" not in spec_t:
         raise fail("[specimen] file is missing (the specimen's MJCF file, relative to the lab file)")
-    specimen_path = (path.parent / _string(path, "specimen", "file", spec_t["file"])).resolve()
-    if not specimen_path.is_file():
-        raise fail(f"[specimen] file = {spec_t['file']!r}: no such file ({specimen_path})")
+    from vlab.labfile import specimen_path as checked_path
+    specimen_path = checked_path(path, "file", spec_t["file"])
     if not tables["substructure"]:
         raise fail("[substructure] is missing: the numerical part (masses and stiffnesses of "
                    "a shear building, or mass and stiffness matrices)")

@@ -333,7 +333,7 @@ def preset_from_lab_file(path: Path, doc: dict):
         raise _fail(path, f"[motion] pga_g = {pga!r}: expected a positive acceleration in g")
     comps = compensators_with(PseudoInverseFeedforward) if lab.force_channel else compensators_with()
     comp = doc.get("compensation", {}).get("default", "none")
-    if comp not in comps:
+    if not isinstance(comp, str) or comp not in comps:
         raise _fail(path, f"[compensation] default = {comp!r}: unknown; allowed: {', '.join(comps)}")
     force = lab.force_channel
     return Preset(

@@ -195,9 +195,9 @@ class ShakeTableConfig:
     values: dict
 
 
-def _names(fail, table: str, value: Any) -> tuple:
+def _names(fail, where: str, value: Any) -> tuple:
     if not isinstance(value, list) or not value or not all(isinstance(v, str) and v for v in value):
-        raise fail(f"[{table}] = {value!r}: expected a list of MJCF names (strings), bottom up")
+        raise fail(f"{where} = {value!r}: expected a list of MJCF names (strings), bottom up")
     return tuple(value)
 
 
@@ -251,11 +251,10 @@ def read_config(path: Path, doc: dict) -> ShakeTableConfig:
         if key not in spec_t:
             raise fail(f"[specimen] {key} is missing (the MJCF file, and the physical storeys' "
                        f"slide joints bottom up)")
-    specimen_path = (path.parent / _string(path, "specimen", "file", spec_t["file"])).resolve()
-    if not specimen_path.is_file():
-        raise fail(f"[specimen] file = {spec_t['file']!r}: no such file ({specimen_path})")
-    joints = _names(fail, "specimen] joints", spec_t["joints"])
-    accs = (_names(fail, "specimen] accelerometers", spec_t["accelerometers"])
+    from vlab.labfile import specimen_path as checked_path
+    specimen_path = checked_path(path, "file", spec_t["file"])
+    joints = _names(fail, "[specimen] joints", spec_t["joints"])
+    accs = (_names(fail, "[specimen] accelerometers", spec_t["accelerometers"])
             if "accelerometers" in spec_t else tuple(f"floor{i + 1}_acc" for i in range(len(joints))))
     if len(accs) != len(joints):
         raise fail(f"[specimen] accelerometers: {len(accs)} names; expected {len(joints)} (one per "
