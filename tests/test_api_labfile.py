@@ -49,6 +49,8 @@ def test_api_and_cli_give_the_same_report_for_an_edited_lab_file(edited_lab, tmp
     assert api["peaks"] != shipped["peaks"]
     key = "hybrid.floor1.disp" if "hybrid.floor1.disp" in api["peaks"] else sorted(api["peaks"])[0]
     assert api["peaks"][key] != pytest.approx(shipped["peaks"][key], rel=1e-3)
+    print(f"edited lab file: API {key} peak {api['peaks'][key]:.6g}, CLI "
+          f"{by_cli['peaks'][key]:.6g}, shipped preset {shipped['peaks'][key]:.6g}")
 
 
 def test_other_api_doors_take_the_lab_file(edited_lab):
