@@ -184,3 +184,24 @@ def test_a_case_has_the_same_seed_and_row_on_every_path(tmp_path):
         {k: float(flat[k]) for k in shared}, rel=1e-9, abs=1e-12)
     print(f"{len(got)} paths, {len(ref)} cases, {len(shared)} figures of case 5 equal to "
           f"its rehearsal; {time.monotonic() - t0:.1f} s")
+
+
+@pytest.mark.slow
+def test_on_a_loopback_cluster_a_case_that_kills_its_worker_twice_is_an_error(tmp_path):
+    """Dask: the case is run once more on another worker, then it is an error (KilledWorker);
+    the other cases complete on the worker left. (``eval`` of a text: a case function every
+    worker can unpickle, the test module being unknown to them.)"""
+    pytest.importorskip("distributed")
+    from vlab.cluster import LoopbackCluster
+    kill = "__import__('os').kill(__import__('os').getpid(), 9)"
+    deadline = time.monotonic() + 300
+
+    def in_time(p):                 # called about every second: a hang fails, it does not hang
+        assert time.monotonic() < deadline, f"still {p.total - p.done} cases after 300 s"
+    with LoopbackCluster(n_workers=3, directory=tmp_path / "dask") as cluster:
+        out = run_cases(eval, ["1 + 1", kill, "2 + 2"], scheduler=cluster.address,
+                        progress=in_time)
+        alive = cluster.alive_workers()
+    assert [o.value for o in out] == [2, None, 4]
+    assert out[1].error.startswith("KilledWorker"), out[1].error
+    assert len(alive) == 1                      # it took two workers with it, no more
