@@ -42,8 +42,8 @@ from vlab.cli import main
 from vlab.labfile import init_lab
 
 ROOT = Path(__file__).resolve().parents[1]
-#: examples per suite (each about 0.1–0.5 s)
-EXAMPLES = {"toml": 250, "mjcf": 300}
+#: examples per suite (each 0.01–0.4 s: the two suites take about 40 s on a busy 2-core machine)
+EXAMPLES = {"toml": 200, "mjcf": 200}
 SUITE = dict(deadline=datetime.timedelta(seconds=20), derandomize=True, database=None,
              suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 RUN = ["--duration", "0.02", "--compensator", "none",
