@@ -5,8 +5,8 @@ a value or :class:`vlab.errors.InputError` (the CLI's one-line exit 2), never
 another exception and never a hang. Example counts are kept modest so that the
 suite stays within CI's time budget (each suite's ``max_examples`` below).
 
-Not covered here (built in parallel by others): lab files (TOML) and the
-server's wire input.
+Not covered here: lab files and their specimen MJCF (``tests/test_fuzz_lab_files.py``) and
+the server's wire input.
 """
 
 from __future__ import annotations
