@@ -10,12 +10,13 @@ import argparse
 import json
 import shlex
 import sys
-import time
 
 from vlab.errors import InputError
 
 EXIT_OK, EXIT_INPUT, EXIT_ABORTED = 0, 2, 3
-EXIT_SWEEP_FAILED = 10      # vlab sweep: 10 + the number of cases that failed (at most 110)
+EXIT_SWEEP_FAILED = 10      # vlab sweep: 10 + the number of cases that failed (at most 110);
+#                             vlab stability: 10 + the number of Monte Carlo draws that failed
+SHOWN_FAILURES = 10         # vlab stability: failed draws listed in the human output
 
 
 class _Parser(argparse.ArgumentParser):
@@ -96,17 +97,8 @@ def _serve(args) -> int:
 
 
 def _progress_printer():
-    start = time.perf_counter()
-
-    def show(frac: float) -> None:
-        if not sys.stderr.isatty() and frac < 1.0:
-            return
-        bar = "#" * int(30 * frac)
-        sys.stderr.write(f"\r  running [{bar:<30}] {100 * frac:5.1f} %  {time.perf_counter() - start:5.1f} s")
-        if frac >= 1.0:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-    return show
+    from vlab.progress import fraction_progress
+    return fraction_progress()        # a bar on a terminal, a line every 10 % or 30 s in a log
 
 
 def _rehearse(args) -> int:
@@ -117,30 +109,63 @@ def _rehearse(args) -> int:
     from vlab.interrupt import stop_on_signals
     overrides = parse_assignments(args.set or [])
     _plan_warning(args, overrides)
+    if args.keep_serving and args.live_exit:
+        raise InputError("--keep-serving and --live-exit: give one (keep the web viewer up "
+                         "after the run, or stop it)")
+    if (args.keep_serving or args.live_exit) and args.live != "web":
+        raise InputError(f"{'--keep-serving' if args.keep_serving else '--live-exit'} goes "
+                         "with --live web")
     live = None
     if args.live:
         from vlab.live import LiveStream
         live = LiveStream(args.live, port=args.live_port)
         print(f"vlab rehearse: streaming live to the {args.live} viewer: {live.url}", flush=True)
-    with stop_on_signals() as stop:  # Ctrl-C/SIGTERM: finish the step, write what was done
-        result = rehearse(args.lab, motion=args.motion, pga_g=args.pga, time_scale=args.time_scale,
-                          duration=args.duration, overrides=overrides, compensator=args.compensator,
-                          ideal=args.ideal, seed=args.seed, progress=_progress_printer(),
-                          record=args.record, live=live, faults=args.fault)
-        print(format_report(result.report))
-        if args.out:
-            result.report["command"] = args.command_line
-            result.report["versions"] = library_versions()
-            paths = write_outputs(result, args.out, mat=args.mat)
-            paths += _page(args.out, "vlab rehearse")
-            print("  wrote       " + ", ".join(str(p) for p in paths))
-    if stop.requested:
-        return stop.exit_status
-    if live is not None and live.web is not None:
-        print(f"vlab rehearse: the run is over; the web viewer keeps serving it at {live.url} "
-              f"(Ctrl-C to stop)", flush=True)
-        live.wait()
-    return EXIT_OK if result.status == "completed" else EXIT_ABORTED
+    try:
+        with stop_on_signals() as stop:  # Ctrl-C/SIGTERM: finish the step, write what was done
+            result = rehearse(args.lab, motion=args.motion, pga_g=args.pga,
+                              time_scale=args.time_scale, duration=args.duration,
+                              overrides=overrides, compensator=args.compensator,
+                              ideal=args.ideal, seed=args.seed, progress=_progress_printer(),
+                              record=args.record, live=live, faults=args.fault)
+            print(format_report(result.report))
+            if args.out:
+                result.report["command"] = args.command_line
+                result.report["versions"] = library_versions()
+                paths = write_outputs(result, args.out, mat=args.mat)
+                paths += _page(args.out, "vlab rehearse")
+                print("  wrote       " + ", ".join(str(p) for p in paths))
+        if stop.requested:
+            return stop.exit_status
+        if live is not None and live.web is not None:
+            if _keep_serving(args):
+                try:                # Ctrl-C ends it, also one pressed before the wait begins
+                    print(f"vlab rehearse: the run is over; the web viewer keeps serving it "
+                          f"at {live.url} (Ctrl-C to stop)", flush=True)
+                    live.wait()
+                except KeyboardInterrupt:
+                    pass
+            else:
+                why = "--live-exit" if args.live_exit else "stdin is not a terminal"
+                print(f"vlab rehearse: the run is over; the web viewer stops ({why}; "
+                      "--keep-serving keeps it up)", flush=True)
+        return EXIT_OK if result.status == "completed" else EXIT_ABORTED
+    finally:
+        if live is not None:
+            live.close()
+
+
+def _keep_serving(args) -> bool:
+    """Whether ``--live web`` keeps serving after the run.
+
+    ``--keep-serving`` yes, ``--live-exit`` no; otherwise only when stdin is a
+    terminal (someone is there to press Ctrl-C): a script or CI job returns.
+    """
+    if args.keep_serving or args.live_exit:
+        return bool(args.keep_serving)
+    try:
+        return sys.stdin is not None and sys.stdin.isatty()
+    except (AttributeError, ValueError):        # stdin closed or replaced
+        return False
 
 
 def _page(out, prog: str) -> list:
@@ -228,38 +253,50 @@ def _stability(args) -> int:
     res = stability_lab(args.lab, overrides=parse_assignments(args.set or []),
                         compensator=args.compensator, seed=args.seed, n_samples=args.samples,
                         scheduler=args.scheduler)
+    mc = res.get("monte_carlo")
+    n_failed = mc.get("n_failed", 0) if mc else 0
+    status = EXIT_SWEEP_FAILED + min(n_failed, 100) if n_failed else EXIT_OK
     if args.json:
         print(json.dumps(res, indent=2))
-        return EXIT_OK
+        return status
     print(f"vlab stability {res['lab']}  —  {'STABLE' if res['stable'] else 'UNSTABLE'}  "
           f"(compensator {res['compensator']})")
     print(f"  critical delay {res['critical_delay_ms']:.2f} ms at {res['critical_frequency_hz']:.3f} Hz")
     print(f"  expected delay {res['expected_delay_ms']:.2f} ms; margin {res['margin_ms']:.2f} ms")
-    mc = res.get("monte_carlo")
     if mc:
         c = mc["critical_delay_ms"]
-        print(f"  Monte Carlo ({mc['n_samples']} draws): critical {c['mean']:.2f} ± {c['std']:.2f} ms "
-              f"(5–95 %: {c['p5']:.2f}–{c['p95']:.2f}); P(unstable) {mc['probability_unstable']:.2f}")
-    return EXIT_OK
+        pu = mc["probability_unstable"]
+        failed = f", {n_failed} failed" if n_failed else ""
+        print(f"  Monte Carlo ({mc['n_samples']} draws{failed}): critical {c['mean']:.2f} ± "
+              f"{c['std']:.2f} ms (5–95 %: {c['p5']:.2f}–{c['p95']:.2f}); P(unstable) "
+              + ("n/a" if pu is None else f"{pu:.2f}"))
+        for row in mc.get("failed", [])[:SHOWN_FAILURES]:
+            print(f"  draw {row['draw']} failed: {row['reason']}")
+        if n_failed > SHOWN_FAILURES:
+            print(f"  … and {n_failed - SHOWN_FAILURES} more (--json lists every failed draw)")
+    return status
 
 
 def _sweep(args) -> int:
     from vlab.cases import terminal_progress
+    from vlab.interrupt import raise_on_signals
     from vlab.params import parse_assignments
     from vlab.sweep import format_sweep, parse_grid, run_sweep
     grid = parse_grid(args.grid or [])
-    out = args.out or f"sweep-{args.lab}"
+    out = args.out or f"sweep-{_stem(args.lab)}"
     try:
-        rows = run_sweep(args.lab, grid, workers=args.workers, out_dir=out, motion=args.motion,
-                         pga_g=args.pga, duration=args.duration,
-                         overrides=parse_assignments(args.set or []),
-                         compensator=args.compensator, seed=args.seed,
-                         progress=terminal_progress(), ideal=args.ideal,
-                         scheduler=args.scheduler, resume=args.resume)
-    except KeyboardInterrupt:
+        with raise_on_signals():            # SIGINT and SIGTERM: keep every finished case
+            rows = run_sweep(args.lab, grid, workers=args.workers, out_dir=out,
+                             motion=args.motion, pga_g=args.pga, duration=args.duration,
+                             overrides=parse_assignments(args.set or []),
+                             compensator=args.compensator, seed=args.seed,
+                             progress=terminal_progress(), ideal=args.ideal,
+                             scheduler=args.scheduler, resume=args.resume,
+                             retry_failed=args.retry_failed)
+    except KeyboardInterrupt as exc:
         print(f"\nvlab sweep: interrupted; the finished cases are in {out}/results.csv "
               "(finish with --resume)", file=sys.stderr)
-        return 130
+        return getattr(exc, "exit_status", 130)
     print(format_sweep(rows, list(grid), lab=args.lab))
     page = "".join(f", {p}" for p in _page(out, "vlab sweep"))
     print(f"  wrote       {out}/results.csv, {out}/sweep.png, {out}/sweep.json{page}")
@@ -267,6 +304,12 @@ def _sweep(args) -> int:
     if failed:
         return EXIT_SWEEP_FAILED + min(failed, 100)
     return EXIT_OK if all(r.get("status") == "completed" for r in rows) else EXIT_ABORTED
+
+
+def _stem(lab: str) -> str:
+    """A lab's name for a default folder: a preset id, or a lab file's stem."""
+    from pathlib import Path
+    return Path(lab).stem if str(lab).endswith(".toml") else str(lab)
 
 
 def _view(args) -> int:
@@ -317,6 +360,11 @@ def build_parser() -> argparse.ArgumentParser:
                     "'web', the web viewer on localhost (its address is printed)")
     sp.add_argument("--live-port", type=int, metavar="N", help="HTTP port of --live web "
                     "(default: a free one)")
+    sp.add_argument("--keep-serving", action="store_true", help="with --live web: keep the "
+                    "viewer up after the run until Ctrl-C (the default when stdin is a terminal)")
+    sp.add_argument("--live-exit", action="store_true", help="with --live web: stop the viewer "
+                    "and return once the run is written (the default when stdin is not a "
+                    "terminal: scripts and CI never hang)")
     sp.add_argument("--fault", action="append", metavar="KIND[:CHANNEL]@T",
                     help="inject a lab fault at T s (repeatable): sensor-stuck, sensor-dropout, "
                     "valve-stuck, supply-loss; CHANNEL a sensor or loading channel (see 'vlab "
@@ -371,7 +419,10 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("stability", help="predicted critical delay and stability margin",
                         description="The critical pure delay of the planned partition, the "
                         "expected delay of the loading system with the chosen compensator, the "
-                        "margin, and its spread under the preset's parameter uncertainty.")
+                        "margin, and its spread under the preset's parameter uncertainty.",
+                        epilog="Exit status: 0 done; 10+N: N Monte Carlo draws failed (each "
+                        "listed with its reason, 'failed' in --json; the summary is over the "
+                        "others; 110 for 100 or more); 2 bad input.")
     sp.add_argument("lab", help="preset id")
     sp.add_argument("--compensator", metavar="NAME", help="planned compensation: a name or "
                     "MODULE:NAME (default: the preset's)")
@@ -390,8 +441,12 @@ def build_parser() -> argparse.ArgumentParser:
                         "preset's scalar metrics); write sweep.json and a PNG plot.",
                         epilog="Exit status: 0 every case completed; 3 some stopped by an "
                         "interlock, none failed; 10+N: N cases failed with an error (rows with "
-                        "status 'error'; 110 for 100 or more); 2 bad input; 130 interrupted "
-                        "(finished cases kept: rerun with --resume).")
+                        "status 'error'; 110 for 100 or more); 2 bad input; 130/143 interrupted "
+                        "by SIGINT/SIGTERM (finished cases kept: rerun with --resume). Each "
+                        "case's seed is derived from --seed and its grid values (the 'seed' "
+                        "column of results.csv). A case whose worker process died runs again "
+                        "once, alone, then is an error row. When stderr is not a terminal a "
+                        "progress line is printed every 10 %% of the cases or 30 s.")
     sp.add_argument("lab", help="preset id")
     sp.add_argument("--grid", action="append", required=True, metavar="KEY=V1,V2,...",
                     help="a parameter and its values (repeatable; keys from 'vlab describe')")
@@ -403,12 +458,15 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter")
     sp.add_argument("--compensator", metavar="NAME", help="actuator compensation: a name or MODULE:NAME")
     sp.add_argument("--ideal", action="store_true", help="ideal loading system")
-    sp.add_argument("--seed", type=int, metavar="N", help="seed for every random element (the "
-                    "same in every case; results do not depend on where cases run)")
+    sp.add_argument("--seed", type=int, metavar="N", help="seed the cases' seeds are derived "
+                    "from, with each case's grid values (results do not depend on where or in "
+                    "which order cases run)")
     sp.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run the cases on this "
                     "Dask scheduler's workers ('dask scheduler', 'dask worker'; vlab[cluster])")
     sp.add_argument("--resume", action="store_true", help="keep the cases already in "
-                    "OUT/results.csv, run the others (and those that failed)")
+                    "OUT/results.csv (error rows included), run only the missing ones")
+    sp.add_argument("--retry-failed", action="store_true", help="with --resume: run the "
+                    "cases whose row has status 'error' again")
     sp.set_defaults(func=_sweep)
     sp = sub.add_parser("serve", help="serve a lab's physical half to OpenSees (genericClient)",
                         description="The lab's physical half as an OpenSees / OpenFresco "
