@@ -89,6 +89,11 @@ def kernel(fn) -> Kernel:
     channel's SI unit); numba's nopython subset (``math``, NumPy on arrays, no
     Python objects). Use it as :class:`KernelController`'s ``kernel``.
 
+    Parameters
+    ----------
+    fn : callable
+        ``fn(state, t, target, measured) -> float``.
+
     >>> @kernel
     ... def gain(state, t, target, measured):
     ...     return state[0] * target
@@ -110,11 +115,25 @@ class KernelController:
     state: np.ndarray
 
     def reset(self, plant) -> None:
-        """Prepare for a run (override: set ``self.state``)."""
+        """Prepare for a run (override: set ``self.state``).
+
+        Parameters
+        ----------
+        plant : vlab.controllers.base.PlantModel
+            The loop step and the channel's model and delay.
+        """
         self.state = np.zeros(1)
 
     def step(self, t: float, target: float, measured: float) -> float:
-        """The kernel on :attr:`state`."""
+        """The kernel on :attr:`state`.
+
+        Parameters
+        ----------
+        t : float
+            Time at the end of the step, s.
+        target, measured : float
+            The channel's target and latest measurement (its SI unit).
+        """
         return self.kernel(self.state, t, target, measured)
 
 
