@@ -65,6 +65,7 @@ from .structure import assemble, outputs, split, test_motion, three_way, top_mod
 from .analysis import (acceleration_frf, extra_report, frequency_response_figures,
                        plot_frequency_responses, seed_comparison, whole_structure_frf, _FIG_KEYS,
                        _peak)
+from .planning import plan_demands
 
 
 class Ub3StoryKind(LabKind):
@@ -81,6 +82,7 @@ class Ub3StoryKind(LabKind):
     add_outputs = staticmethod(outputs)
     output_names = staticmethod(outputs_for)
     extra_report = staticmethod(extra_report)
+    plan_demands = staticmethod(plan_demands)
 
 
 def preset():

@@ -1,0 +1,106 @@
+"""ub-3story before lab time: the demands ``vlab plan`` predicts from the reference simulation.
+
+From the exact response of the whole shear building to the test's motion
+(the record high-passed at ``table.highpass_hz``, :func:`.structure.test_motion`)
+the unified partition's targets follow in closed form
+(:mod:`vlab.hybrid.unified`), with ``ü1`` the absolute acceleration of
+floor 1, ``x21`` the drift of the experimental storey and ``f_t`` the force
+of the storey above it:
+
+* table: ``u_T = α_l (u_g + x1) + (α_p / m^p) Σ_top m_j (u_g + x_j)``
+  (its second derivative is ``ü_T = α_l ü1 − α_p f_t / m^p``); the table
+  actuator pushes the platform (``m_T ü_T``), the rollers (``c_T u̇_T``)
+  and the storey's shear back (``− (k2 x21 + c2 ẋ21)``);
+* actuator: the force target
+  ``f_a = −(1 − α_l) m^p ü1 − m^v ü2 + (1 − α_p) f_t``; its piston follows
+  the floor's absolute position plus the load cell's (or series spring's)
+  extension ``f_a / k_c``, and pushes the ram (``m_r`` times the floor's
+  acceleration) besides ``f_a``.
+
+Assumptions (stated in the plan): ideal tracking — the built floor moves as
+the whole structure's floor 2, the loading system adds no error — nominal
+parameters, the full top model (no missing mass).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vlab.demand_plan import Demand, actuator_demands
+
+__all__ = ["plan_demands", "target_histories", "PLAN_ASSUMPTIONS"]
+
+PLAN_ASSUMPTIONS = ("reference: the whole shear building under the test's motion (the record "
+                    "high-passed at table.highpass_hz); ideal tracking (the built floor moves as "
+                    "the whole structure's floor 2); the unified partition's targets in closed "
+                    "form; nominal parameters")
+
+
+def target_histories(p, ground: np.ndarray, dt: float) -> dict:
+    """The table's and the actuator's motion and force histories from the reference.
+
+    Parameters
+    ----------
+    p : ParamSet
+    ground : ndarray
+        The applied ground acceleration at the loop rate, m/s² (the raw record:
+        the high-pass is applied here, as the test does).
+    dt : float
+        Control step, s.
+
+    Returns
+    -------
+    dict
+        ``table_disp``, ``table_vel``, ``table_acc``, ``table_force``,
+        ``actuator_disp``, ``actuator_vel``, ``actuator_force`` (piston),
+        ``force_target`` (``f_a``), ``drift`` (m, m/s, m/s², N).
+    """
+    from vlab.hybrid.reference import simulate_linear
+    from vlab.labs import ub_3story as ub
+    u_g, v_g, a_g = ub.test_motion(p, ground)
+    parts = ub.three_way(p)
+    whole = ub.whole_structure(p)
+    x, v, a_abs = simulate_linear(whole, a_g, dt)
+    e = ub.N_BASE                                    # the experimental floor's index
+    x1, v1, a1 = x[:, e - 1], v[:, e - 1], a_abs[:, e - 1]
+    x21, v21 = x[:, e] - x1, v[:, e] - v1
+    a2 = a_abs[:, e]
+    k2, c2 = ub.experimental_storey(p)
+    k3, c3 = -float(whole.K[e, e + 1]), -float(whole.C[e, e + 1])     # the storey above (shear chain)
+    f_t = k3 * (x[:, e + 1] - x[:, e]) + c3 * (v[:, e + 1] - v[:, e])
+    sp = ub.split(p)
+    m_p, m_v = sp.masses(parts.mass)
+    m_top = np.diag(whole.M)[e + 1:]
+    # the table's displacement reference (drift-free, as the partition builds it)
+    u_t = sp.alpha_l * (u_g + x1) + sp.alpha_p / m_p * ((u_g[:, None] + x[:, e + 1:]) @ m_top)
+    v_t = sp.alpha_l * (v_g + v1) + sp.alpha_p / m_p * ((v_g[:, None] + v[:, e + 1:]) @ m_top)
+    a_t = sp.alpha_l * a1 - sp.alpha_p * f_t / m_p
+    f_a = -(1.0 - sp.alpha_l) * m_p * a1 - m_v * a2 + (1.0 - sp.alpha_p) * f_t
+    model = ub.build_physical(p).compile()
+    c_roll = float(model.dof_damping[model.joint("table").dofadr[0]])
+    shear = k2 * x21 + c2 * v21
+    f_table = p["table.platform_mass"] * a_t + c_roll * v_t - shear
+    k_c = ub.coupling_stiffness(p)
+    x_a = u_t + x21 + f_a / k_c
+    v_a = np.gradient(x_a, dt)
+    f_piston = f_a + p["actuator.ram_mass"] * np.gradient(v_a, dt)
+    return {"table_disp": u_t, "table_vel": v_t, "table_acc": a_t, "table_force": f_table,
+            "actuator_disp": x_a, "actuator_vel": v_a, "actuator_force": f_piston,
+            "force_target": f_a, "drift": x21}
+
+
+def plan_demands(p, ground: np.ndarray, dt: float):
+    """ub-3story's demands for ``vlab plan`` (:meth:`vlab.labs.kind.LabKind.plan_demands`).
+
+    Linear: the responses scale with the motion (one reference simulation).
+    """
+    from vlab.labs import ub_3story as ub
+    h = target_histories(p, ground, dt)
+    table, act = ub.actuator_specs(p)
+
+    def demands(scale: float) -> list[Demand]:
+        return (actuator_demands("table", table, scale * h["table_disp"], scale * h["table_vel"],
+                                 scale * h["table_force"])
+                + actuator_demands("actuator", act, scale * h["actuator_disp"],
+                                   scale * h["actuator_vel"], scale * h["actuator_force"]))
+    return demands, False
