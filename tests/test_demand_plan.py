@@ -184,6 +184,15 @@ def test_plan_bad_input_is_one_line(capsys):
     assert main(["plan", "berkeley-insulator", "--pga", "-1"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "--pga" in err and "g" in err
+    # a lab whose kind offers no demand prediction: one clear error, and no warning
+    import dataclasses
+    from vlab.labs import LabKind, get_preset
+    ub = get_preset("ub-3story")
+
+    class NoPlan(type(ub.kind)):
+        plan_demands = LabKind.plan_demands
+
+    bare = dataclasses.replace(ub, kind=NoPlan())
     with pytest.raises(InputError, match="no demand prediction"):
-        plan("ub-3story")
-    assert predict_exceedance("ub-3story") is None
+        plan(bare)
+    assert predict_exceedance(bare) is None

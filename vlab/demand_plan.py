@@ -364,6 +364,7 @@ def plan(lab: str, motion: Any = None, pga_g: Optional[float] = None,
                    "tolerance": SCALE_TOLERANCE,
                    "one_pass_s": round(t_one, 3)},
         "stability": stab,
+        "assumptions": preset.kind.plan_assumptions,
         "cost_s": round(time.perf_counter() - t0, 3),
     }
     if stab_note:
@@ -414,6 +415,8 @@ def format_plan(res: Mapping[str, Any]) -> str:
                      f"{st['expected_delay_ms']:.2f} ms with {st['compensator']}); {st['note']}")
     elif res.get("stability_note"):
         lines.append(f"  stability   {res['stability_note']}")
+    if res.get("assumptions"):
+        lines.append(f"  assumes     {res['assumptions']}")
     return "\n".join(lines)
 
 

@@ -60,6 +60,8 @@ class LabKind(abc.ABC):
     not_servable_because : str
         Why ``vlab serve`` refuses the lab, when it does not offer
         :meth:`site_interface` (one clause).
+    plan_assumptions : str
+        What :meth:`plan_demands` assumes (``vlab plan`` prints it).
     """
 
     output_meanings: Mapping[str, str] = {}
@@ -68,6 +70,8 @@ class LabKind(abc.ABC):
     sweep_summary: tuple = ()
     not_servable_because: str = ("its partition does not impose displacements on a specimen on a "
                                  "fixed reaction")
+    plan_assumptions: str = ("reference simulation with an ideal loading system (the specimen "
+                             "follows the computed response exactly); nominal parameters")
 
     # ------------------------------------------------------------------ every lab
     @abc.abstractmethod
