@@ -178,7 +178,10 @@ def write_identification(lab_id: str, result: Mapping[str, Any], out_dir) -> dic
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     frf, model = result["frf"], result["model"]
-    p_csv = frf.to_csv(out / "frf.csv")
+    if result.get("pairs"):
+        p_csv = _pairs_csv(result["pairs"], out / "frf.csv")
+    else:
+        p_csv = frf.to_csv(out / "frf.csv")
     num, den = _tf_lists(model)
     poles = np.roots(den) if len(den) > 1 else np.array([])
     doc = {
@@ -201,9 +204,14 @@ def write_identification(lab_id: str, result: Mapping[str, Any], out_dir) -> dic
         "fit_band_hz": list(result.get("fit_band_hz", [])),
         "fit_error_pct": float(result["fit_error_pct"]),
     }
-    for key in ("closed_form_error_pct", "plant", "excitation"):
+    for key in ("closed_form_error_pct", "plant", "excitation", "assumptions"):
         if key in result:
             doc[key] = result[key]
+    if result.get("pairs"):
+        doc["frf_columns"] = ("frf.csv: freq_hz, then for every INPUT->OUTPUT pair its "
+                              "magnitude (output unit per input unit), phase_deg and coherence "
+                              "(multiple coherence of the output with every excitation)")
+        doc["pairs"] = list(result["pairs"])
     p_json = out / "model.json"
     p_json.write_text(json.dumps(doc, indent=2))
     band = result.get("fit_band_hz") or [None, None]
@@ -211,6 +219,22 @@ def write_identification(lab_id: str, result: Mapping[str, Any], out_dir) -> dic
                       title=f"{lab_id}: {result.get('channel')} (H1 and fitted model)",
                       labels=["fitted model"], fmin=band[0], fmax=band[1])
     return {"frf": str(p_csv), "model": str(p_json), "bode": str(p_png)}
+
+
+def _pairs_csv(pairs: Mapping[str, Any], path: Path) -> Path:
+    """``frf.csv`` with one column group per input–output pair (one frequency grid)."""
+    import csv
+    frfs = list(pairs.values())
+    header, cols = ["freq_hz"], [frfs[0].freq_hz]
+    for name, frf in pairs.items():
+        header += [f"{name}.magnitude", f"{name}.phase_deg", f"{name}.coherence"]
+        cols += [frf.magnitude, frf.phase_deg, frf.coherence]
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        for row in zip(*cols):
+            w.writerow([f"{v:.10g}" for v in row])
+    return path
 
 
 # ---------------------------------------------------------------------------
@@ -261,7 +285,7 @@ def identify_lab(lab_id: str, out_dir, overrides: Optional[Mapping[str, Any]] = 
                "denominator": den, "equivalent_delay_ms": 1e3 * res["equivalent_delay_s"],
                "mean_phase_delay_ms": 1e3 * res["delay_s"],
                "fit_error_pct": res["fit_error_pct"], "files": files}
-    for key in ("closed_form_error_pct", "plant"):
+    for key in ("closed_form_error_pct", "plant", "assumptions"):
         if key in res:
             summary[key] = res[key]
     return summary

@@ -65,7 +65,7 @@ from .structure import assemble, outputs, split, test_motion, three_way, top_mod
 from .analysis import (acceleration_frf, extra_report, frequency_response_figures,
                        plot_frequency_responses, seed_comparison, whole_structure_frf, _FIG_KEYS,
                        _peak)
-from .planning import PLAN_ASSUMPTIONS, plan_demands
+from .planning import PLAN_ASSUMPTIONS, identify, plan_demands
 
 
 class Ub3StoryKind(LabKind):
@@ -84,6 +84,7 @@ class Ub3StoryKind(LabKind):
     extra_report = staticmethod(extra_report)
     plan_demands = staticmethod(plan_demands)
     plan_assumptions = PLAN_ASSUMPTIONS
+    identify = staticmethod(identify)
 
 
 def preset():

@@ -35,7 +35,8 @@ def model_delays(p: ParamSet) -> tuple[float, float]:
 IDENTIFICATION_S = 8.0
 
 
-def _identification_run(p: ParamSet, duration_s: float, seed: int = 2024):
+def _identification_run(p: ParamSet, duration_s: float, seed: int = 2024,
+                        table_acc: bool = False):
     """Commissioning: band-limited noise on both channels' references, specimen in place.
 
     The table follows a random displacement reference (0.3–12 Hz, 1 mm RMS)
@@ -45,6 +46,7 @@ def _identification_run(p: ParamSet, duration_s: float, seed: int = 2024):
     Returns
     -------
     (x_ref, x_meas, f_ref, f_meas, dt) : tuple
+        With ``table_acc=True`` also the table accelerometer's history (m/s²) last.
     """
     from scipy import signal
     dt, dtp = loop_steps(p)
@@ -67,7 +69,7 @@ def _identification_run(p: ParamSet, duration_s: float, seed: int = 2024):
     ctrl, af = sp.ctrl, sp.actuator_force
     it, ja = sp.actuator_index("table"), sp.actuator_index("actuator")
     v = np.zeros(len(arr.names))
-    xm, fm = np.zeros(n), np.zeros(n)
+    xm, fm, am = np.zeros(n), np.zeros(n), np.zeros(n)
     for k in range(n):
         u_t = servo.step(r[k + 1, 0], feed(r[k + 1, 0]), v[i["table.lvdt"]],
                          v[i["table.dp_force"]])
@@ -82,7 +84,9 @@ def _identification_run(p: ParamSet, duration_s: float, seed: int = 2024):
         sp.advance()
         sp.sense()
         v = arr.read(k + 1).copy()
-        xm[k], fm[k] = v[i["table.lvdt"]], v[i["actuator.load_cell"]]
+        xm[k], fm[k], am[k] = v[i["table.lvdt"]], v[i["actuator.load_cell"]], v[i["table.acc"]]
+    if table_acc:
+        return r[1:, 0], xm, r[1:, 1], fm, dt, am
     return r[1:, 0], xm, r[1:, 1], fm, dt
 
 

@@ -24,11 +24,14 @@ parameters, the full top model (no missing mass).
 
 from __future__ import annotations
 
+import warnings
+from typing import Optional
+
 import numpy as np
 
 from vlab.demand_plan import Demand, actuator_demands
 
-__all__ = ["plan_demands", "target_histories", "PLAN_ASSUMPTIONS"]
+__all__ = ["plan_demands", "target_histories", "identify", "PLAN_ASSUMPTIONS"]
 
 PLAN_ASSUMPTIONS = ("reference: the whole shear building under the test's motion (the record "
                     "high-passed at table.highpass_hz); ideal tracking (the built floor moves as "
@@ -104,3 +107,89 @@ def plan_demands(p, ground: np.ndarray, dt: float):
                 + actuator_demands("actuator", act, scale * h["actuator_disp"],
                                    scale * h["actuator_vel"], scale * h["actuator_force"]))
     return demands, False
+
+
+# ---------------------------------------------------------------------------------- identify
+#: identification: length of the commissioning run (s), its Welch segments (s), the band the
+#: lab uses (Hz: the excitation's 0.3–12 Hz covers the structure's modes 2.2, 6.3 and 9.1 Hz)
+IDENT_S = 24.0
+IDENT_SEGMENT_S = 2.048
+IDENT_BAND_HZ = (0.5, 10.0)
+IDENT_ASSUMPTIONS = ("both channels excited at once by independent band-limited noises "
+                     "(0.3-12 Hz; table 1 mm RMS, actuator 20 N RMS) with the specimen on; "
+                     "H = S_ry S_ru^-1 over the 2 x 2 loop; fit band 0.5-10 Hz")
+
+
+def identify(p, seed: Optional[int] = None) -> dict:
+    """Identify ub-3story's table and actuator loops with the specimen on (``vlab identify``).
+
+    The commissioning run (:func:`.commissioning._identification_run`) for
+    ``IDENT_S`` seconds: independent band-limited noises on the table's
+    displacement reference and the actuator's force reference at once; the
+    2 × 2 matrix response reference → (table LVDT, load cell)
+    (:func:`vlab.identification.mimo_frf`) and reference → table
+    accelerometer. The table's displacement loop is fitted by a rational
+    model (2/2 over 0.5–10 Hz: the structure of
+    :func:`.loading.table_closed_loop_tf`).
+
+    Parameters
+    ----------
+    p : ParamSet
+    seed : int, optional
+        Seed of the excitation and the sensor noise (2024 by default, the commissioning's).
+
+    Returns
+    -------
+    dict
+        As :meth:`vlab.labs.kind.LabKind.identify`, with ``pairs`` (every
+        input–output response, written as column groups of ``frf.csv``).
+    """
+    from vlab import identification as ident
+    from vlab.labs import ub_3story as ub
+    from vlab.labs.ub_3story.commissioning import _identification_run
+    s = 2024 if seed is None else int(seed)
+    xr, xm, fr, fm, dt, am = _identification_run(p, IDENT_S, s, table_acc=True)
+    skip = int(round(1.0 / dt))
+    nper = int(round(IDENT_SEGMENT_S / dt))
+    r = np.column_stack([xr, fr])[skip:]
+    y = np.column_stack([xm, fm, am])[skip:]
+    f, h, coh = ident.mimo_frf(r, r, y, dt, nperseg=nper)
+    keep = (f > 0) & (f <= 20.0)
+    f, h, coh = f[keep], h[keep], coh[keep]
+    names = (("table.target", "table.disp"), ("actuator.target", "table.disp"),
+             ("table.target", "actuator.force"), ("actuator.target", "actuator.force"),
+             ("table.target", "table.acc"), ("actuator.target", "table.acc"))
+    pairs = {}
+    for k, (u, out) in enumerate(names):
+        i_out, i_in = divmod(k, 2)
+        pairs[f"{u}->{out}"] = ident.FrequencyResponse(f, h[:, i_out, i_in], coh[:, i_out])
+    frf = pairs["table.target->table.disp"]
+    lo, hi = IDENT_BAND_HZ
+    best = None
+    for nn, nd in ((2, 2), (1, 2), (0, 2), (1, 1), (0, 1)):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            tf = ident.fit_transfer_function(frf, nn, nd, fmin=lo, fmax=hi)
+        err = ident.fit_error_pct(frf, tf, lo, hi)
+        if best is None or (err < best[1] and not caught):
+            best = (tf, err)
+        if err < 2.0 and not caught:
+            break
+    tf, err = best
+    band = frf.band(0.5, 5.0)
+    delay = float(np.average([ident.phase_delay(frf, q) for q in band.freq_hz],
+                             weights=band.coherence))
+    act = pairs["actuator.target->actuator.force"]
+    return {"frf": frf, "model": tf, "delay_s": delay,
+            "equivalent_delay_s": ident.equivalent_delay(frf, 0.5, 10.0),
+            "fit_error_pct": err, "fit_band_hz": [lo, hi], "channel": "table",
+            "input": "table displacement reference x_ref, m (actuator excited at once)",
+            "output": "table LVDT, m (and the table accelerometer, m/s², in frf.csv)",
+            "pairs": pairs,
+            "plant": {"actuator_equivalent_delay_ms": 1e3 * ident.equivalent_delay(act, 0.5, 10.0),
+                      "actuator_gain_at_1hz": float(np.interp(1.0, f, np.abs(act.H))),
+                      "control": p["actuator.control"]},
+            "excitation": {"kind": "band-limited white noise on both references",
+                           "band_hz": [0.3, 12.0], "rms": {"table_m": 1e-3, "actuator_n": 20.0},
+                           "duration_s": IDENT_S, "seed": s},
+            "assumptions": IDENT_ASSUMPTIONS}
