@@ -235,7 +235,7 @@ def _identification(lab: LehighLab, items: tuple) -> dict:
 
 
 def servo_identification_run(lab: LehighLab, p: ParamSet, command_v: float | None = None,
-                             seed: int = 12345):
+                             seed: int = 12345, commands: np.ndarray | None = None):
     """Drive the three closed servo-loops with independent band-limited noise; return u, d, dt.
 
     Parameters
@@ -247,6 +247,8 @@ def servo_identification_run(lab: LehighLab, p: ParamSet, command_v: float | Non
         :func:`identification_damper_command`).
     seed : int
         Excitation and noise seed.
+    commands : ndarray, shape (n, 3), optional
+        The displacement commands (m) instead of the noises (``n`` steps).
 
     Returns
     -------
@@ -258,7 +260,7 @@ def servo_identification_run(lab: LehighLab, p: ParamSet, command_v: float | Non
     """
     from vlab.identification import band_limited_noise
     dt, _ = lab.loop_steps(p)
-    n = int(round(p["identification.duration_s"] / dt))
+    n = int(round(p["identification.duration_s"] / dt)) if commands is None else len(commands)
     rng = np.random.default_rng(seed)
     sp = _make_specimen(lab, p, ideal=False)
     arr = SensorArray(lab.sensors(p, False), sp, n, rng)
@@ -268,11 +270,14 @@ def servo_identification_run(lab: LehighLab, p: ParamSet, command_v: float | Non
     ilc = [arr.index(f"act{i}.load_cell") for i in range(1, 4)]
     for dmp in sp.dampers:
         dmp.set_command(identification_damper_command(p) if command_v is None else command_v)
-    fhi = min(50.0, 0.4 / dt)
-    u = np.column_stack([band_limited_noise(n, dt, fhi, rms=p["identification.rms_m"], f_lo=0.1,
-                                            seed=seed + i) for i in range(3)])
-    ramp = np.minimum(1.0, np.arange(n) * dt / 0.5)
-    u *= ramp[:, None]
+    if commands is None:
+        fhi = min(50.0, 0.4 / dt)
+        u = np.column_stack([band_limited_noise(n, dt, fhi, rms=p["identification.rms_m"],
+                                                f_lo=0.1, seed=seed + i) for i in range(3)])
+        ramp = np.minimum(1.0, np.arange(n) * dt / 0.5)
+        u *= ramp[:, None]
+    else:
+        u = np.asarray(commands, float)
     d = np.zeros((n, 3))
     x = np.zeros(3)
     fm = np.zeros(3)

@@ -479,6 +479,11 @@ class LehighLab(LabKind):
         from .planning import plan_demands
         return plan_demands(self, p, ground, dt)
 
+    def identify(self, p: ParamSet, seed=None) -> dict:
+        """The 3 × 3 servo transfer matrix with the specimen on (:func:`.planning.identify`)."""
+        from .planning import identify
+        return identify(self, p, seed)
+
     def site_interface(self, p: ParamSet):
         """The three DBF floors as ``vlab serve`` exposes them (:mod:`vlab.labs.lehigh.interface`)."""
         from .interface import site_interface

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import math
+import warnings
+from typing import Optional
+
 import numpy as np
 
 from vlab.demand_plan import Demand, actuator_demands
 
-__all__ = ["plan_demands"]
+__all__ = ["plan_demands", "identify"]
 
 
 def plan_demands(lab, p, ground: np.ndarray, dt: float):
@@ -39,3 +43,97 @@ def plan_demands(lab, p, ground: np.ndarray, dt: float):
         out += [Demand(f"storey{i + 1}.drift", drift[:, i], limit, "m") for i in range(N_DBF_FLOORS)]
         return out
     return demands, True
+
+
+# ---------------------------------------------------------------------------------- identify
+#: the band a Lehigh test uses (Hz): the frame's modes (≈ 1.1–12 Hz on the 3-storey DBF) and
+#: the compensators' fit band (tracking.fit_hz, 20 Hz by default) sit inside 0.5–20 Hz
+IDENT_BAND_HZ = (0.5, 20.0)
+
+
+def identify(lab, p, seed: Optional[int] = None) -> dict:
+    """The 3 × 3 transfer matrix of the three coupled actuators with the specimen on.
+
+    The commissioning's servo identification (:func:`.commissioning.servo_identification_run`:
+    independent band-limited noises on the three displacement commands at once,
+    ``identification.rms_m`` RMS for ``identification.duration_s``, the
+    dampers held at :func:`.commissioning.identification_damper_command`),
+    ``H = S_ry S_ru⁻¹`` (:func:`vlab.identification.mimo_frf`) — what the MIMO
+    compensation is designed from; act1's diagonal fitted by a rational model
+    (0/3, as the SISO compensators are given), the matrix model's fit under
+    ``plant``.
+
+    Parameters
+    ----------
+    lab : LehighLab
+    p : ParamSet
+    seed : int, optional
+        Seed of the excitation and the sensor noise (default: the commissioning's, cached).
+
+    Returns
+    -------
+    dict
+        As :meth:`vlab.labs.kind.LabKind.identify`, with ``pairs`` (the nine
+        command → LVDT responses, ``frf.csv``'s column groups).
+    """
+    from vlab import identification as ident
+    from vlab.labs.lehigh.commissioning import identification_damper_command
+    from vlab.labs.lehigh.compensation import _channel_delays, mimo_plant
+    from vlab.labs.lehigh.parameters import ACTUATORS
+    dt, _ = lab.loop_steps(p)
+    if seed is None:
+        f, h, coh = lab.servo_identification(p)
+    else:
+        from vlab.labs.lehigh.commissioning import servo_identification_run
+        u, d, _ = servo_identification_run(lab, p, None, int(seed))
+        skip = int(round(1.0 / dt))
+        nper = 1 << int(round(math.log2(2.0 / dt)))
+        f, h, coh = ident.mimo_frf(u[skip:], u[skip:], d[skip:], dt, nperseg=nper)
+    keep = (f > 0) & (f <= min(100.0, 0.45 / dt))
+    f, h, coh = f[keep], h[keep], coh[keep]
+    pairs = {f"{a_in}.command->{a_out}.lvdt": ident.FrequencyResponse(f, h[:, i, j], coh[:, i])
+             for j, a_in in enumerate(ACTUATORS) for i, a_out in enumerate(ACTUATORS)}
+    lo, hi = IDENT_BAND_HZ[0], min(IDENT_BAND_HZ[1], 0.4 / dt)
+    frf = pairs["act1.command->act1.lvdt"]
+    best = None
+    for nn, nd in ((0, 3), (0, 2), (1, 3)):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            tf = ident.fit_transfer_function(frf, nn, nd, fmin=lo, fmax=hi)
+        err = ident.fit_error_pct(frf, tf, lo, hi)
+        if best is None or (err < best[1] and not caught):
+            best = (tf, err)
+        if err < 5.0 and not caught:
+            break
+    tf, err = best
+    band = frf.band(0.5, 5.0)
+    delay = float(np.average([ident.phase_delay(frf, q) for q in band.freq_hz],
+                             weights=band.coherence))
+    sel = (f >= lo) & (f <= hi)
+    off = np.abs(h[sel]) * (1 - np.eye(3))[None]
+    mimo = mimo_plant(p, f, h, coh, dt)
+    matrix = None
+    if mimo.ss is not None:
+        resp = np.array([mimo.ss(2j * np.pi * q) for q in f[sel]]).reshape(-1, 3, 3)
+        h_c = h[sel] * np.exp(-1j * np.pi * f[sel] * dt)[:, None, None]
+        matrix = float(100 * np.linalg.norm(resp - h_c) / np.linalg.norm(h_c))
+    return {"frf": frf, "model": tf, "delay_s": delay,
+            "equivalent_delay_s": ident.equivalent_delay(frf, 0.5, 10.0),
+            "fit_error_pct": err, "fit_band_hz": [lo, hi], "channel": "act1",
+            "input": "displacement commands of act1, act2, act3, m (excited at once)",
+            "output": "actuator LVDTs, m",
+            "pairs": pairs,
+            "plant": {"channel_equivalent_delay_ms": {
+                          a: 1e3 * dly for a, (_, dly) in zip(ACTUATORS, _channel_delays(f, h, coh, dt, hi))},
+                      "largest_coupling": float(np.max(off)),
+                      "matrix_model_order": int(p["tracking.ff_order"]),
+                      "matrix_model_fit_error_pct": matrix,
+                      "damper_command_v": identification_damper_command(p)},
+            "excitation": {"kind": "independent band-limited white noises on the three commands",
+                           "band_hz": [0.1, min(50.0, 0.4 / dt)], "rms_m": p["identification.rms_m"],
+                           "duration_s": p["identification.duration_s"],
+                           "seed": 12345 if seed is None else int(seed)},
+            "assumptions": ("the specimen on (frame, bracing, dampers at the identification "
+                            "command); the three loops closed (P + differential pressure); "
+                            "H = S_ry S_ru^-1 from the independent excitations; fit band "
+                            f"{lo:g}-{hi:g} Hz")}

@@ -1,0 +1,79 @@
+"""The Lehigh labs before lab time (vlab.labs.lehigh.planning): ``vlab identify`` of the three
+coupled actuators.
+
+Truth for the 3 × 3 matrix measured with noise (H = S_ry S_ru⁻¹, Welch segments) is an
+independent experiment on the same set-up: periodic multisines, one actuator excited at a
+time, whose DFT is exact at the excited lines (no leakage, no spectral estimator;
+vlab.identification.periodic_frf). It is not an independent *model*: the loops contain the MR
+dampers (nonlinear), which no linearisation here reproduces; the comparison shows the
+identification's estimate is the system's response at the test's level. Tolerance 10 % of the
+diagonal's magnitude (on every element, the couplings included) and 5° on the diagonal, over
+0.5–20 Hz, the band the lab's compensators are fitted on (tracking.fit_hz) holding the frame's
+modes.
+"""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from vlab import identification as ident
+from vlab.labs import get_preset
+from vlab.labs.lehigh import commissioning
+from vlab.params import ParamSet
+from vlab.planning import identify_lab
+
+PERIOD_S = 2.0
+PERIODS = 4
+
+
+def _multisine(n_period, dt, rms, seed):
+    """Schroeder-phased multisine on every DFT line 0.5–40 Hz of one period, ``rms`` m."""
+    f = np.fft.rfftfreq(n_period, dt)
+    lines = np.flatnonzero((f >= 0.4) & (f <= 40.0))
+    phase = -np.pi * np.arange(lines.size) * (np.arange(lines.size) + 1) / lines.size
+    spec = np.zeros(f.size, complex)
+    spec[lines] = np.exp(1j * (phase + np.random.default_rng(seed).uniform(0, 0.1, lines.size)))
+    x = np.fft.irfft(spec, n_period)
+    return x * rms / np.std(x)
+
+
+@pytest.mark.slow
+def test_identify_lehigh_3story_matrix_against_periodic_experiments(tmp_path):
+    pre = get_preset("lehigh-3story")
+    lab, p = pre.kind, ParamSet(pre.params)
+    out = identify_lab("lehigh-3story", tmp_path)
+    res = lab.identify(p)
+    dt, _ = lab.loop_steps(p)
+    n_per = int(round(PERIOD_S / dt))
+    base = _multisine(n_per, dt, p["identification.rms_m"], 3)
+    inputs, outputs = [], []
+    for j in range(3):
+        u = np.zeros((n_per * (PERIODS + 1), 3))
+        u[:, j] = np.tile(base, PERIODS + 1)
+        uu, d, _ = commissioning.servo_identification_run(lab, p, None, 77 + j, commands=u)
+        inputs.append(uu)
+        outputs.append(d)
+    f_p, h_p = ident.periodic_frf(inputs, outputs, n_per, dt, skip=1)
+    sel = (f_p >= 0.5) & (f_p <= 20.0)
+    names = ("act1", "act2", "act3")
+    worst_mag, worst_ph = 0.0, 0.0
+    for j, a_in in enumerate(names):
+        for i, a_out in enumerate(names):
+            frf = res["pairs"][f"{a_in}.command->{a_out}.lvdt"]
+            h = np.interp(f_p[sel], frf.freq_hz, frf.H.real) + 1j * np.interp(f_p[sel], frf.freq_hz, frf.H.imag)
+            ref = h_p[sel, i, j]
+            scale = np.abs(h_p[sel, i, i])                    # relative to the diagonal
+            worst_mag = max(worst_mag, float(np.max(np.abs(h - ref) / scale)))
+            if i == j:
+                worst_ph = max(worst_ph, float(np.max(np.abs(np.degrees(np.angle(h / ref))))))
+    print(f"lehigh-3story 3x3: worst |H - H_periodic| / |H_ii| {worst_mag:.3f}, "
+          f"worst diagonal phase {worst_ph:.2f} deg")
+    assert worst_mag < 0.10 and worst_ph < 5.0
+    with open(out["files"]["frf"]) as fh:
+        header = next(csv.reader(fh))
+    assert len(header) == 1 + 3 * 9 and "act2.command->act3.lvdt.coherence" in header
+    doc = json.loads((tmp_path / "model.json").read_text())
+    assert doc["fit_error_pct"] < 5.0 and doc["plant"]["matrix_model_fit_error_pct"] < 5.0
+    assert "specimen on" in doc["assumptions"]
