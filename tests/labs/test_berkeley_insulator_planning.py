@@ -1,0 +1,75 @@
+"""berkeley-insulator before lab time (vlab.labs.berkeley_insulator.planning): ``vlab identify``
+of the table with the insulator on.
+
+Truth for the noise-driven H1 is an independent experiment on the same set-up: a periodic
+random-phase multisine (six realisations averaged, the robust method of Pintelon &
+Schoukens) with the noise's own amplitude spectrum and displacement RMS, whose DFT is exact at the excited lines (vlab.identification.periodic_frf).
+The table's Coulomb friction and valve law make the loop amplitude-dependent, and no
+linearisation of the table, its controller and the insulator is in vlab to compare with; this
+checks that the estimate is the set-up's response at the test's level. Tolerance 10 % / 5° over
+0.5–12 Hz: the band of the lab's test (support 1.9–10 Hz, insulator ≈ 5 Hz). Above it the
+motion's displacement spectrum (flat acceleration) leaves each multisine line a few µm, near
+the LVDT's noise and the friction's stick band: the periodic estimate scatters by ±10–20 %
+from line to line there, the Welch estimate does not.
+"""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from vlab import identification as ident
+from vlab.labs import get_preset
+from vlab.labs import berkeley_insulator as bi
+from vlab.labs.berkeley_insulator import planning as bi_planning
+from vlab.labs.berkeley_insulator.planning import identification_command, rig_run
+from vlab.params import ParamSet
+from vlab.planning import identify_lab
+
+PERIOD_S = 4.096
+PERIODS = 3
+REALISATIONS = 6
+
+
+@pytest.mark.slow
+def test_identify_table_with_insulator_against_a_periodic_experiment(tmp_path):
+    p = ParamSet(get_preset("berkeley-insulator").params)
+    out = identify_lab("berkeley-insulator", tmp_path)
+    res = bi.identify(p)
+    dt, _ = bi.loop_steps(p)
+    n_per = int(round(PERIOD_S / dt))
+    noise = identification_command(p, int(round(bi_planning.IDENT_S / dt)), 7)
+    rms = float(np.std(noise))
+    f, psd = signal.welch(noise, fs=1 / dt, nperseg=n_per)
+    lines = np.flatnonzero((f >= 0.4) & (f <= 40.0))
+    rng = np.random.default_rng(3)
+    cmds, outs = [], []
+    for r in range(REALISATIONS):     # random phases: the friction's distortion averages out
+        spec = np.zeros(f.size, complex)
+        spec[lines] = np.sqrt(psd[lines]) * np.exp(2j * np.pi * rng.uniform(size=lines.size))
+        one = np.fft.irfft(spec, n_per)
+        cmd = np.tile(one * rms / np.std(one), PERIODS + 1)
+        x, a = rig_run(p, cmd, 5 + r)
+        cmds.append(cmd)
+        outs.append(np.column_stack([x, a]))
+    f_p, h_p = ident.periodic_frf(cmds, outs, n_per, dt, skip=1)
+    sel = (f_p >= 0.5) & (f_p <= 12.0) & np.isin(np.round(f_p / f[1]).astype(int), lines)
+    worst = {}
+    for k, pair in enumerate(("table.command->table.disp", "table.command->table.acc")):
+        frf = res["pairs"][pair]
+        fq = f_p[sel]
+        h = np.interp(fq, frf.freq_hz, frf.H.real) + 1j * np.interp(fq, frf.freq_hz, frf.H.imag)
+        ratio = h / h_p[sel, k, 0]
+        worst[pair] = (float(np.max(np.abs(np.abs(ratio) - 1))),
+                       float(np.max(np.abs(np.degrees(np.angle(ratio))))))
+    print("berkeley-insulator table identification vs periodic, worst |mag err|, |phase| deg:",
+          worst)
+    for pair, (mag, ph) in worst.items():
+        assert mag < 0.10 and ph < 5.0, (pair, mag, ph)
+    with open(out["files"]["frf"]) as fh:
+        header = next(csv.reader(fh))
+    assert "table.command->table.acc.magnitude" in header and len(header) == 7
+    doc = json.loads((tmp_path / "model.json").read_text())
+    assert doc["fit_error_pct"] < 10.0 and "insulator mounted" in doc["assumptions"]
