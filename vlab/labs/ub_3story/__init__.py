@@ -56,7 +56,7 @@ from .parameters import (ACTUATORS, FRF_MOTION, G, N_BASE, OUTPUTS, PARAMS, SPEC
                          actuator_specs, loop_steps, n_floors, outputs_for)
 from .specimen import (build_physical, built_mass, coupling_stiffness, design_physical,
                        experimental_storey, sensors)
-from .loading import (IdealTableActuatorLoading, TableActuatorLoading, TableFeedforward,
+from .loading import (IdealTableActuatorLoading, PureDelayLoading, TableActuatorLoading, TableFeedforward,
                       inner_controller, table_closed_loop_tf, table_feedforward,
                       table_servo_settings, velocity_feedback_test)
 from .commissioning import (IDENTIFICATION_S, UnifiedSmith, actuator_plant, channel_delays,
@@ -65,7 +65,7 @@ from .structure import assemble, outputs, split, test_motion, three_way, top_mod
 from .analysis import (acceleration_frf, extra_report, frequency_response_figures,
                        plot_frequency_responses, seed_comparison, whole_structure_frf, _FIG_KEYS,
                        _peak)
-from .planning import PLAN_ASSUMPTIONS, identify, plan_demands
+from .planning import PLAN_ASSUMPTIONS, identify, plan_demands, specimen_load, stability
 
 
 class Ub3StoryKind(LabKind):
@@ -85,6 +85,7 @@ class Ub3StoryKind(LabKind):
     plan_demands = staticmethod(plan_demands)
     plan_assumptions = PLAN_ASSUMPTIONS
     identify = staticmethod(identify)
+    stability = staticmethod(stability)
 
 
 def preset():

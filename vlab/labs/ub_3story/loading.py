@@ -299,6 +299,78 @@ class IdealTableActuatorLoading(WritesColumns):
         return None
 
 
+class PureDelayLoading(IdealTableActuatorLoading):
+    """Ideal table and actuator that impose their targets exactly, a pure delay τ late.
+
+    ``loading.model = pure-delay``: the table acceleration and the actuator
+    force applied to the storey at ``t`` are the partition's targets of
+    ``t − τ`` (linear interpolation between steps, rest before 0); sensors
+    exact. What the stability prediction assumes, to find the critical
+    delay on the full simulation. The stroke, velocity and force columns
+    are the kinematic ones of ideal actuators: the table's displacement
+    reference, delayed; the actuator's piston at the floor (table plus drift);
+    the table pushing its platform and the storey's shear back; the actuator
+    its force.
+
+    Parameters
+    ----------
+    p : ParamSet
+    partition : UnifiedPartition
+    n_steps : int
+    delay_s : float
+        τ, s (≥ 0).
+    """
+
+    def __init__(self, p: ParamSet, partition: UnifiedPartition, n_steps: int, delay_s: float):
+        super().__init__(p, n_steps)
+        self.dt = loop_steps(p)[0]
+        self.partition = partition
+        self.delay_steps = float(delay_s) / self.dt
+        self.hist = np.zeros((n_steps + 2, 3))          # ü_T, f_a, table displacement
+        self.delayed = np.zeros(2)
+        self.m_platform = p["table.platform_mass"]
+        self.targets = np.zeros(2)
+        self.x_t = self.v_t = self.x_a = self.v_a = 0.0
+
+    def columns(self) -> list[str]:
+        """Record columns written by this loading system."""
+        return super().columns() + ["table.stroke", "table.velocity", "table.force",
+                                    "actuator.stroke", "actuator.velocity", "actuator.force"]
+
+    def _at(self, j: float, col: int) -> float:
+        if j <= 0.0:
+            return 0.0
+        i = int(math.floor(j))
+        w = j - i
+        return (1.0 - w) * self.hist[i, col] + w * self.hist[min(i + 1, len(self.hist) - 1), col]
+
+    def drive(self, n: int, t: float, targets: np.ndarray) -> None:
+        """Store the targets due at ``t``; apply those of ``t − τ``."""
+        self.targets[0], self.targets[1] = targets[0], targets[1]
+        self.hist[n + 1, 0], self.hist[n + 1, 1] = targets[0], targets[1]
+        self.hist[n + 1, 2] = self.partition.table_disp
+        j = n + 1 - self.delay_steps
+        self.delayed[0], self.delayed[1] = self._at(j, 0), self._at(j, 1)
+        x_prev = self.x_t
+        self.x_t = self._at(j, 2)
+        self.v_t = (self.x_t - x_prev) / self.dt
+        super().drive(n, t, self.delayed)
+
+    def record(self, n: int, row: np.ndarray) -> None:
+        """Targets as proposed, commands and measurements as applied, kinematic actuators."""
+        super().record(n, row)
+        c = self._cols
+        row[c[0]], row[c[3]] = self.targets[0], self.targets[1]
+        drift, shear = self.sensors.values[1], self.sensors.values[2]
+        x_prev = self.x_a
+        self.x_a = self.x_t + drift
+        self.v_a = (self.x_a - x_prev) / self.dt
+        f_t = self.m_platform * self._acc - shear
+        for j, x in zip(c[9:], (abs(self.x_t), abs(self.v_t), abs(f_t), abs(self.x_a),
+                                abs(self.v_a), abs(self._force))):
+            row[j] = x
+
+
 def velocity_feedback_test(p: ParamSet, freq_hz: float = 2.0, amplitude_m: float = 0.005,
                            duration_s: float = 3.0) -> dict:
     """Move the table sinusoidally with a zero force target; measure the actuator's reaction.

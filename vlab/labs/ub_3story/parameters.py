@@ -57,6 +57,11 @@ PARAMS = (
     Param("table.stroke", 0.15, "m", "table actuator stroke (±)", minimum=1e-3),
     Param("table.piston_area", 1.2e-3, "m²", "table actuator piston area", minimum=1e-6),
     Param("table.rated_flow", 1.0e-3, "m³/s", "table servo-valve rated flow", minimum=1e-7),
+    Param("loading.model", "servo-hydraulic", "-", "servo-hydraulic (the table and the actuator "
+          "as built) or pure-delay (both impose their targets exactly, loading.delay_ms late)",
+          choices=("servo-hydraulic", "pure-delay")),
+    Param("loading.delay_ms", 0.0, "ms", "delay of the pure-delay loading system", minimum=0.0,
+          maximum=1000.0),
     Param("actuator.control", "series-spring", "-", "inner loop of the actuator",
           choices=("effective-force", "force", "series-spring")),
     Param("actuator.piston_area", 1.5e-4, "m²", "actuator piston area", minimum=1e-6),

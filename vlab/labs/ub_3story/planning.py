@@ -24,6 +24,7 @@ parameters, the full top model (no missing mass).
 
 from __future__ import annotations
 
+import math
 import warnings
 from typing import Optional
 
@@ -31,7 +32,8 @@ import numpy as np
 
 from vlab.demand_plan import Demand, actuator_demands
 
-__all__ = ["plan_demands", "target_histories", "identify", "PLAN_ASSUMPTIONS"]
+__all__ = ["plan_demands", "target_histories", "identify", "specimen_load", "stability",
+           "PLAN_ASSUMPTIONS"]
 
 PLAN_ASSUMPTIONS = ("reference: the whole shear building under the test's motion (the record "
                     "high-passed at table.highpass_hz); ideal tracking (the built floor moves as "
@@ -193,3 +195,149 @@ def identify(p, seed: Optional[int] = None) -> dict:
                            "band_hz": [0.3, 12.0], "rms": {"table_m": 1e-3, "actuator_n": 20.0},
                            "duration_s": IDENT_S, "seed": s},
             "assumptions": IDENT_ASSUMPTIONS}
+
+
+# --------------------------------------------------------------------------------- stability
+STABILITY_ASSUMPTIONS = ("linear partition (the unified formulation with equilibrium virtual "
+                         "inertia and displacement coupling of the top, computed parts exact in "
+                         "continuous time); the same pure delay on the table's acceleration and "
+                         "the actuator's force; the built storey as the specimen file says")
+
+
+def specimen_load(p):
+    """``L(s)``: the load the partition puts on the built storey per unit drift, N/m.
+
+    The built storey obeys ``D_p(s) x21 = −m_b ü_T + f_a``
+    (``D_p = m_b s² + c2 s + k2``, ``m_b`` the built mass); the partition
+    computes ``ü_T`` and ``f_a`` from the measured shear ``f21 = (k2 + c2 s) x21``
+    and drift (:mod:`vlab.hybrid.unified`): the base under the shear,
+    ``x1 = [D_b⁻¹]_{ee} f21``; the top base-excited by ``x2 = x1 + x21``,
+    ``x_t = −s² D_t⁻¹ M_t ι x2``, ``f_t = (K_t ι + s C_t ι)ᵀ x_t``; the
+    equilibrium ``ü2 = (f_t − f21)/m_2``; then the load split. With a delay τ
+    on both targets the loop closes as ``D_p(s) − L(s) e^{−sτ} = 0``.
+
+    Returns
+    -------
+    callable
+        ``L(s)`` for complex ``s`` (array), N/m.
+    """
+    from vlab.labs import ub_3story as ub
+    parts = ub.three_way(p)
+    top = ub.top_model(p)
+    sp = ub.split(p)
+    m_p, m_v = sp.masses(parts.mass)
+    m_v += top.missing_mass
+    m_total = parts.mass + top.missing_mass
+    m_b = ub.built_mass(p)
+    k2, c2 = ub.experimental_storey(p)
+    st = top.structure
+    mi = st.M @ st.iota
+    kf, cf = np.asarray(top.force_stiffness, float), np.asarray(top.force_damping, float)
+    base = parts.base
+
+    def load(s):
+        s = np.atleast_1d(np.asarray(s, dtype=complex))
+        f21 = k2 + c2 * s                                   # per unit drift
+        if base is not None:
+            D = (base.M[None] * s[:, None, None] + base.C[None]) * s[:, None, None] + base.K[None]
+            e = np.zeros(base.n_dof)
+            e[-1] = 1.0
+            x1 = np.linalg.solve(D, np.broadcast_to(e, (s.size, base.n_dof))[..., None])[:, -1, 0] * f21
+        else:
+            x1 = np.zeros_like(s)
+        a1 = s * s * x1
+        x2 = x1 + 1.0
+        Dt = (st.M[None] * s[:, None, None] + st.C[None]) * s[:, None, None] + st.K[None]
+        xt = np.linalg.solve(Dt, np.broadcast_to(mi, (s.size, st.n_dof))[..., None])[..., 0]
+        xt = -(s * s * x2)[:, None] * xt
+        ft = xt @ kf + s * (xt @ cf)
+        a2 = (ft - f21) / m_total
+        a_t = sp.alpha_l * a1 - sp.alpha_p * ft / m_p
+        f_a = -(1.0 - sp.alpha_l) * m_p * a1 - m_v * a2 + (1.0 - sp.alpha_p) * ft
+        return -m_b * a_t + f_a
+
+    return load
+
+
+def stability(p, compensator=None, seed: Optional[int] = None, n_samples: int = 200,
+              scheduler: Optional[str] = None) -> dict:
+    """Delay stability of ub-3story's unified partition (``vlab stability``).
+
+    The critical pure delay of ``D_p(s) − L(s) e^{−sτ} = 0`` (:func:`specimen_load`;
+    :func:`vlab.stability.critical_delay_interface` with the storey as the
+    "numerical" part and ``−L`` as a callable impedance: a SISO phase
+    crossover) for the splitting factors of ``p``; the expected delay is the
+    larger of the table's and the actuator's delays identified on the virtual
+    set-up (:func:`.commissioning.channel_delays`, phase slope 0.5–10 Hz),
+    less what the compensator leads (a cross-compensator's or Smith
+    predictor's delay). ``inf`` when no delay destabilises the partition
+    (the loop gain stays below one).
+
+    Parameters
+    ----------
+    p : ParamSet
+    compensator : str or None
+        The actuator's compensator (default: the preset's, ``none``).
+    seed, n_samples, scheduler
+        Unused: ub-3story declares no parameter uncertainty.
+
+    Returns
+    -------
+    dict
+        See :func:`vlab.planning.stability_lab`.
+    """
+    from vlab.labs import get_preset
+    from vlab.labs import ub_3story as ub
+    from vlab.planning import compensator_factory
+    from vlab.stability import critical_delay_interface
+    preset = get_preset("ub-3story")
+    comp = compensator_factory(preset, compensator)()
+    name = getattr(comp, "name", type(comp).__name__)
+    m_b = ub.built_mass(p)
+    k2, c2 = ub.experimental_storey(p)
+    L = specimen_load(p)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        tau, f_cr, crossings = critical_delay_interface([[m_b]], [[c2]], [[k2]], 0,
+                                                        lambda s: -L(s), return_all=True)
+    note = "; ".join(str(w.message) for w in caught if issubclass(w.category, RuntimeWarning))
+    tau_t, tau_a = ub.channel_delays(p)
+    expected = max(tau_t, tau_a)
+    lead = 0.0
+    if name in ("smith", "cross"):
+        lead = expected                 # both compensate the identified delays (model-based)
+    expected_c = max(expected - lead, 0.0)
+    sp = ub.split(p)
+    w = 2 * np.pi * np.geomspace(0.1, 200.0, 4000)
+    gain = np.abs(L(1j * w) / (m_b * (1j * w) ** 2 + c2 * 1j * w + k2))
+    finite = math.isfinite(tau)
+    out = {
+        "lab": "ub-3story",
+        "analysis": "unified partition: D_p(s) - L(s) e^{-s tau} = 0, D_p the built storey, L(s) "
+                    "the load the partition applies per unit drift (vlab.labs.ub_3story.planning."
+                    "specimen_load); SISO phase crossover (vlab.stability.critical_delay_interface)",
+        "assumptions": STABILITY_ASSUMPTIONS,
+        "splitting": {"alpha_m": sp.alpha_m, "alpha_l": sp.alpha_l, "alpha_p": sp.alpha_p,
+                      "kind": sp.kind},
+        "compensator": name,
+        "critical_delay_ms": 1e3 * tau if finite else float("inf"),
+        "critical_frequency_hz": f_cr if finite else float("nan"),
+        "stable_for_any_delay": bool(not finite and not note),
+        "peak_loop_gain": float(np.max(gain)),
+        "expected_delay_ms": 1e3 * expected_c,
+        "expected_delay_definition": ("the larger of the table's and the actuator's delays "
+                                      "identified on the virtual set-up (phase slope 0.5-10 Hz)"
+                                      + (", led by the compensator" if lead else "")),
+        "table_delay_ms": 1e3 * tau_t, "actuator_delay_ms": 1e3 * tau_a,
+        "stable": bool(expected_c < tau) if not note else False,
+        "margin_ms": 1e3 * (tau - expected_c) if finite else float("inf"),
+        "delay_ratio": expected_c / tau if finite and tau > 0 else 0.0 if not finite else float("inf"),
+        "monte_carlo": None,
+        "monte_carlo_note": "ub-3story declares no parameter uncertainty",
+    }
+    if note:
+        out["note"] = note
+    if not finite and not note:
+        out["critical_delay_note"] = (f"no delay destabilises this split: the loop gain |L/D_p| "
+                                      f"peaks at {out['peak_loop_gain']:.3g} < 1")
+    return out

@@ -18,7 +18,7 @@ from vlab.hybrid.unified import (LoadSplit, ThreeWayPartition, UnifiedPartition,
 from vlab.loading.table import displacement_reference
 from vlab.params import ParamSet
 
-from .loading import IdealTableActuatorLoading, TableActuatorLoading
+from .loading import IdealTableActuatorLoading, PureDelayLoading, TableActuatorLoading
 from .parameters import N_BASE, loop_steps, n_floors
 from .commissioning import actuator_plant, channel_delays, model_delays
 from .specimen import built_mass, experimental_storey
@@ -117,6 +117,10 @@ def assemble(p: ParamSet, ground_acc: np.ndarray, compensator: Compensator, idea
                         "top_model": top.kind, "top_missing_mass_kg": round(top.missing_mass, 4)}}
     if ideal:
         loading = IdealTableActuatorLoading(p, n_steps)
+        return partition, loading, info
+    if p["loading.model"] == "pure-delay":
+        loading = PureDelayLoading(p, partition, n_steps, 1e-3 * p["loading.delay_ms"])
+        info["loading"] = {"model": "pure-delay", "delay_ms": p["loading.delay_ms"]}
         return partition, loading, info
     tau_t, tau_a = channel_delays(p)
     model_t, model_a = model_delays(p)
