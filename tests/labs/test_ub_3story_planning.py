@@ -91,3 +91,88 @@ def test_identify_table_against_its_loop_model(tmp_path):
     doc = json.loads((tmp_path / "model.json").read_text())
     assert doc["fit_error_pct"] < 5.0 and "specimen on" in doc["assumptions"]
     assert (tmp_path / "bode.png").stat().st_size > 10_000
+
+
+# ---------------------------------------------------------------------------- stability
+def test_zero_delay_loop_is_the_whole_structure():
+    """D_p(s) − L(s) = 0 has the whole shear building's roots (the formulation is exact)."""
+    import numpy as np
+
+    from vlab.labs import get_preset
+    from vlab.labs import ub_3story as ub
+    from vlab.params import ParamSet
+    from vlab.stability import _quadratic_eigs
+    for case in ({}, {"alpha_m": 0.77, "alpha_l": 0.0, "alpha_p": 0.0},
+                 {"alpha_l": 1.0, "alpha_p": 1.0}):
+        p = ParamSet(get_preset("ub-3story").params, case)
+        load = ub.specimen_load(p)
+        k2, c2 = ub.experimental_storey(p)
+        m_b = ub.built_mass(p)
+        w = ub.whole_structure(p)
+        roots = _quadratic_eigs(w.M, w.C, w.K)
+        res = np.abs(m_b * roots ** 2 + c2 * roots + k2 - load(roots)) / k2
+        assert np.max(res) < 1e-9, (case, res)
+
+
+def test_stability_states_its_figures_and_assumptions():
+    from vlab.planning import stability_lab
+    s = stability_lab("ub-3story")
+    assert 5.0 < s["critical_delay_ms"] < 20.0 and s["stable"] is True
+    assert s["margin_ms"] == pytest.approx(s["critical_delay_ms"] - s["expected_delay_ms"])
+    assert "pure delay" in s["assumptions"] and s["splitting"]["alpha_l"] == 0.5
+
+
+def _pulse(path):
+    """A 10 ms Gaussian ground pulse (broadband to ≈ 30 Hz), then 5 s of rest."""
+    import numpy as np
+    t = np.arange(0.0, 5.0 + 1e-9, 0.005)
+    acc = np.exp(-((t - 0.2) / 0.01) ** 2)
+    path.write_text("".join(f"{a:.4f},{b:.6f}\n" for a, b in zip(t, acc)))
+    return str(path)
+
+
+def _grows(motion, overrides, tau_ms, f_cr_hz):
+    """Whether the storey's drift near the crossing frequency grows after the pulse, with a
+    pure-delay loading system of ``tau_ms`` (the full simulation: the unified partition, its
+    extrapolations and integrators, MuJoCo's storey)."""
+    import numpy as np
+    from scipy import signal
+
+    from vlab.stability import growth_rate
+    r = rehearse("ub-3story", motion=motion, pga_g=0.05, duration=5, seed=1,
+                 overrides={**overrides, "loading.model": "pure-delay", "loading.delay_ms": tau_ms})
+    if r.status != "completed":
+        return True
+    dt = r.report["timing"]["dt_control_s"]
+    drift = r.record["interface.drift"]
+    sos = signal.butter(4, [0.7 * f_cr_hz, 1.3 * f_cr_hz], btype="band", fs=1 / dt, output="sos")
+    x = signal.sosfiltfilt(sos, drift)
+    t = dt * np.arange(len(x))
+    sel = (t >= 1.0) & (t <= 3.5)
+    # growing, and not the floor a well-damped mode decays to (the ≈ 1e-7 m ripple the motion's
+    # processing leaves later in the record)
+    late = np.max(np.abs(x[(t >= 2.5) & (t <= 3.5)]))
+    return growth_rate(t[sel], x[sel], 0.2) > 0 and late > 1e-3 * np.max(np.abs(drift))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", [{}, {"alpha_m": 0.77, "alpha_l": 0.0, "alpha_p": 0.0}],
+                         ids=["default-split", "seed-case-1"])
+def test_critical_delay_against_bisection_on_the_full_simulation(tmp_path, case):
+    """Predicted critical delay against the delay at which the rehearsal with a pure-delay
+    loading system first goes unstable: six bisection steps in [0.5, 1.5] × the prediction
+    (resolution 1.6 %), within 10 % (the loop's discrete time — 1 kHz, extrapolated shear,
+    explicit integration — against the continuous-time prediction)."""
+    from vlab.planning import stability_lab
+    s = stability_lab("ub-3story", overrides=case)
+    tau, f_cr = s["critical_delay_ms"], s["critical_frequency_hz"]
+    motion = _pulse(tmp_path / "pulse.csv")
+    lo, hi = 0.5 * tau, 1.5 * tau
+    assert not _grows(motion, case, lo, f_cr) and _grows(motion, case, hi, f_cr)
+    for _ in range(6):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if _grows(motion, case, mid, f_cr) else (mid, hi)
+    found = 0.5 * (lo + hi)
+    print(f"ub-3story {case or 'default'}: critical delay predicted {tau:.3f} ms "
+          f"({f_cr:.2f} Hz), found {found:.3f} ms [{lo:.3f}, {hi:.3f}]")
+    assert found == pytest.approx(tau, rel=0.10)
