@@ -86,7 +86,7 @@ from .loading import (IdealTableLoading, TableLoading, TableRig, bare_table_simu
                       table_servo_settings, tvc_settings, _BARE_CACHE, _BARE_KEYS)
 from .commissioning import TableFeedforwardError, table_plant_model, _table_identification
 from .structure import assemble, outputs
-from .planning import identify, plan_demands
+from .planning import identify, insulator_impedance, plan_demands, stability
 from .analysis import (SWEEP_PGA_G, SWEEP_SUMMARY, extra_report, free_vibration, identify_sdof,
                        sweep_defaults, sweep_metrics, sweep_plot, table_spectra)
 
@@ -111,6 +111,7 @@ class BerkeleyInsulatorKind(LabKind):
     sweep_plot = staticmethod(sweep_plot)
     plan_demands = staticmethod(plan_demands)
     identify = staticmethod(identify)
+    stability = staticmethod(stability)
 
 
 def preset():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import warnings
 from typing import Optional
 
@@ -9,7 +10,8 @@ import numpy as np
 
 from vlab.demand_plan import Demand, actuator_demands
 
-__all__ = ["plan_demands", "identify", "identification_command", "rig_run"]
+__all__ = ["plan_demands", "identify", "identification_command", "rig_run",
+           "insulator_impedance", "stability"]
 
 
 def plan_demands(p, ground: np.ndarray, dt: float):
@@ -60,14 +62,21 @@ def identification_command(p, n: int, seed: int) -> np.ndarray:
     return cmd
 
 
-def rig_run(p, command: np.ndarray, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """The table with the insulator on, driven by ``command`` (m); LVDT (m) and accelerometer (m/s²)."""
+def rig_run(p, command: np.ndarray, seed: int, compensator=None) -> tuple[np.ndarray, np.ndarray]:
+    """The table with the insulator on, driven by ``command`` (m); LVDT (m) and accelerometer (m/s²).
+
+    With a ``compensator`` (reset already), ``command`` is its target, as in the test.
+    """
     from vlab.labs import berkeley_insulator as bi
     n = len(command)
+    dt, _ = bi.loop_steps(p)
     rig = bi.TableRig(p, n, np.random.default_rng(seed), specimen=True)
     x, a = np.empty(n), np.empty(n)
     for k in range(n):
-        rig.drive(command[k])
+        c = command[k]
+        if compensator is not None:
+            c = compensator.step((k + 1) * dt, c, rig.x_meas)
+        rig.drive(c)
         rig.specimen.advance()
         rig.measure(k + 1)
         x[k], a[k] = rig.x_meas, rig.a_meas
@@ -135,3 +144,116 @@ def identify(p, seed: Optional[int] = None) -> dict:
             "assumptions": ("the insulator mounted on the table (the specimen on), the table "
                             f"under its {p['table.control']} controller with friction; H1 of "
                             f"command -> LVDT and accelerometer; fit band {lo:g}-{hi:g} Hz")}
+
+
+# --------------------------------------------------------------------------------- stability
+STABILITY_ASSUMPTIONS = ("displacement partition: the support computed (linear SDOF), the "
+                         "insulator physical, linearised from its MuJoCo model at rest (the "
+                         "conventional test's linearisation less the support); a pure delay on "
+                         "the table's displacement; friction and the valve law left out")
+#: the table target of the delay measurement: band-limited random motion, as the identification
+LOOP_S = 16.384
+
+
+def insulator_impedance(p):
+    """``z(s)``: the insulator's base force per unit support-top displacement, N/m.
+
+    The Schur complement of the linearised conventional test (support +
+    insulator, :func:`.reference.linearised_conventional`) onto the support's
+    DOF, less the support's own ``m s² + c s + k``: what the load cell feeds
+    back to the computed support.
+    """
+    from vlab.labs import berkeley_insulator as bi
+    lin = bi.linearised_conventional(p).structure
+    sup = bi.support_structure(p)
+    M, C, K = lin.M, lin.C, lin.K
+    m0, c0, k0 = float(sup.M[0, 0]), float(sup.C[0, 0]), float(sup.K[0, 0])
+
+    def z(s):
+        s = np.atleast_1d(np.asarray(s, dtype=complex))
+        D = (M[None] * s[:, None, None] + C[None]) * s[:, None, None] + K[None]
+        x = np.linalg.solve(D[:, 1:, 1:], D[:, 1:, :1])[..., 0]
+        return D[:, 0, 0] - np.einsum("fi,fi->f", D[:, 0, 1:], x) - (m0 * s * s + c0 * s + k0)
+
+    return z
+
+
+def stability(p, compensator=None, seed: Optional[int] = None, n_samples: int = 200,
+              scheduler: Optional[str] = None) -> dict:
+    """Delay stability of berkeley-insulator's partition (``vlab stability``).
+
+    The critical pure delay of ``D_s(s) + z(s) e^{−sτ} = 0`` (the computed
+    support ``D_s``, the insulator's impedance :func:`insulator_impedance`;
+    :func:`vlab.stability.critical_delay_interface`): ``inf`` when the loop
+    gain ``|z/D_s|`` stays below one, as it does for the shipped insulator on
+    its support — no delay destabilises the partition. The expected delay:
+    the compensated table's phase delay (target → LVDT, insulator on,
+    :func:`rig_run`) at the crossing frequency, or at the whole structure's
+    first mode when there is none.
+
+    Parameters
+    ----------
+    p : ParamSet
+    compensator : str or None
+        The table's compensator (default: the preset's, ``feedforward-error``).
+    seed : int, optional
+        Seed of the delay measurement's excitation.
+    n_samples, scheduler
+        Unused: the preset declares no parameter uncertainty.
+    """
+    from vlab.labs import berkeley_insulator as bi
+    from vlab.labs import get_preset
+    from vlab.controllers.base import Compensator
+    from vlab.controllers.feedforward_error import FeedforwardError
+    from vlab.planning import compensator_factory, loop_delay_figures
+    from vlab.stability import critical_delay_interface
+    comp = compensator_factory(get_preset("berkeley-insulator"), compensator)()
+    name = getattr(comp, "name", type(comp).__name__)
+    sup = bi.support_structure(p)
+    z = insulator_impedance(p)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        tau, f_cr = critical_delay_interface(sup.M, sup.C, sup.K, 0, z)
+    note = "; ".join(str(w.message) for w in caught if issubclass(w.category, RuntimeWarning))
+    w = 2 * np.pi * np.geomspace(0.05, 200.0, 4000)
+    m0, c0, k0 = float(sup.M[0, 0]), float(sup.C[0, 0]), float(sup.K[0, 0])
+    gain = np.abs(z(1j * w) / (m0 * (1j * w) ** 2 + c0 * 1j * w + k0))
+    finite = math.isfinite(tau)
+    f_read = f_cr if finite else float(bi.coupled_frequencies(p)[0][0])
+    needs_model = not isinstance(comp, FeedforwardError) and type(comp) is not Compensator
+    comp.reset(bi.table_plant_model(p, with_model=needs_model))
+    dt, _ = bi.loop_steps(p)
+    s = 21 if seed is None else int(seed)
+    target = identification_command(p, int(round(LOOP_S / dt)), s)
+    x, _ = rig_run(p, target, s + 1, None if name == "none" else comp)
+    fig = loop_delay_figures(target, x, dt, f_read, skip_s=2.0)
+    expected = fig["phase_delay_at_critical_s"]
+    out = {
+        "lab": "berkeley-insulator",
+        "analysis": "displacement partition: D_s(s) + z(s) e^{-s tau} = 0, D_s the computed "
+                    "support, z the insulator's base force per support-top displacement "
+                    "(vlab.stability.critical_delay_interface, callable impedance)",
+        "assumptions": STABILITY_ASSUMPTIONS,
+        "compensator": name,
+        "critical_delay_ms": 1e3 * tau if finite else float("inf"),
+        "critical_frequency_hz": f_cr if finite else float("nan"),
+        "stable_for_any_delay": bool(not finite and not note),
+        "peak_loop_gain": float(np.max(gain)),
+        "expected_delay_ms": 1e3 * expected,
+        "expected_delay_definition": ("phase delay of the compensated table (insulator on) at "
+                                      + ("the critical frequency" if finite else
+                                         f"the whole structure's first mode, {f_read:.3g} Hz")
+                                      + ", measured on the virtual set-up"),
+        "expected_delay_xcorr_ms": 1e3 * fig["xcorr_delay_s"],
+        "stable": bool(expected < tau) and not note,
+        "margin_ms": 1e3 * (tau - expected) if finite else float("inf"),
+        "delay_ratio": expected / tau if finite and tau > 0 else 0.0 if not finite else float("inf"),
+        "monte_carlo": None,
+        "monte_carlo_note": "berkeley-insulator declares no parameter uncertainty",
+    }
+    if note:
+        out["note"] = note
+    if not finite and not note:
+        out["critical_delay_note"] = (f"no delay destabilises the partition: the loop gain "
+                                      f"|z/D_s| peaks at {out['peak_loop_gain']:.3g} < 1")
+    return out
