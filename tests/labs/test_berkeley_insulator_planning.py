@@ -73,3 +73,42 @@ def test_identify_table_with_insulator_against_a_periodic_experiment(tmp_path):
     assert "table.command->table.acc.magnitude" in header and len(header) == 7
     doc = json.loads((tmp_path / "model.json").read_text())
     assert doc["fit_error_pct"] < 10.0 and "insulator mounted" in doc["assumptions"]
+
+
+# ---------------------------------------------------------------------------- stability
+def test_zero_delay_loop_is_the_conventional_test():
+    """D_s(s) + z(s) = 0 at the linearised conventional test's roots (support + insulator)."""
+    from vlab.stability import _quadratic_eigs
+    p = ParamSet(get_preset("berkeley-insulator").params)
+    lin = bi.linearised_conventional(p).structure
+    sup = bi.support_structure(p)
+    z = bi.insulator_impedance(p)
+    roots = _quadratic_eigs(lin.M, lin.C, lin.K)
+    roots = roots[np.abs(roots) < 2 * np.pi * 200]          # the modes that matter
+    d = sup.M[0, 0] * roots ** 2 + sup.C[0, 0] * roots + sup.K[0, 0] + z(roots)
+    assert np.max(np.abs(d)) < 1e-6 * sup.K[0, 0]
+
+
+@pytest.mark.slow
+def test_no_delay_destabilises_the_partition_up_to_100_ms(tmp_path):
+    """The prediction (loop gain < 1: stable for any delay) against the full simulation with
+    the pure-delay table: after a broadband pulse the support's response decays at 12.5, 25,
+    50 and 100 ms (the bisection's first steps over 0–100 ms find no unstable delay)."""
+    from vlab.planning import stability_lab
+    from vlab.rehearsal import rehearse
+    from vlab.stability import growth_rate
+    s = stability_lab("berkeley-insulator", compensator="none")
+    assert s["stable_for_any_delay"] and s["critical_delay_ms"] == float("inf")
+    assert s["peak_loop_gain"] < 1.0 and "no delay destabilises" in s["critical_delay_note"]
+    t = np.arange(0.0, 5.0 + 1e-9, 0.005)
+    pulse = tmp_path / "pulse.csv"
+    pulse.write_text("".join(f"{a:.4f},{b:.6f}\n" for a, b in zip(t, np.exp(-((t - 0.2) / 0.01) ** 2))))
+    for tau in (12.5, 25.0, 50.0, 100.0):
+        r = rehearse("berkeley-insulator", motion=str(pulse), pga_g=0.1, duration=5, seed=1,
+                     overrides={"table.model": "pure-delay", "table.delay_ms": tau})
+        assert r.status == "completed", (tau, r.abort_reason)
+        x = r.record["hybrid.support.disp"]
+        tt = r.report["timing"]["dt_control_s"] * np.arange(len(x))
+        g = growth_rate(tt[tt >= 1.0], x[tt >= 1.0], 0.2)
+        print(f"berkeley-insulator pure-delay {tau} ms: growth {g:.3f} 1/s")
+        assert g < 0, tau

@@ -190,7 +190,7 @@ def extra_report(p: ParamSet, record, ideal: bool) -> dict:
                            "difference_pct": round(100 * (eps_h - eps_r) / eps_r, 3) if eps_r else 0.0,
                            "failure_strain": fail, "peak_ratio_rths": round(eps_h / fail, 4),
                            "peak_ratio_cst": round(eps_r / fail, 4)}}
-    if not ideal:
+    if not ideal and "table.holddown_moment" in record:      # (not the pure-delay table)
         sp = table_spectra(record, dt)
         out["table_spectrum"] = {"periods_s": [round(float(x), 4) for x in sp["periods_s"]],
                                  "ratio_achieved_to_target": [round(float(x), 4) for x in sp["ratio"]],

@@ -5,6 +5,8 @@ The table rig (servo, three-variable control), its bare-table run, and the ideal
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from vlab.controllers.base import Compensator
@@ -437,4 +439,67 @@ class IdealTableLoading(WritesColumns):
         t : float
             Time, s.
         """
+        return None
+
+
+class PureDelayTableLoading(IdealTableLoading):
+    """The ideal table a pure delay τ late (``table.model = pure-delay``).
+
+    The acceleration imposed on the insulator over a step is the ideal
+    table's of ``t − τ`` (its mean over the step and its end value, linear
+    interpolation between steps, rest before 0); sensors exact. What the
+    stability prediction assumes. Stroke, velocity and force are the
+    kinematic ones of an ideal table: the target displacement delayed, its
+    difference quotient, and the platform's inertia plus the load cell.
+
+    Parameters
+    ----------
+    p : ParamSet
+    partition : DisplacementPartition
+    n_steps : int
+    delay_s : float
+        τ, s (≥ 0).
+    """
+
+    def __init__(self, p: ParamSet, partition: DisplacementPartition, n_steps: int,
+                 delay_s: float):
+        super().__init__(p, partition, n_steps)
+        self.dt = loop_steps(p)[0]
+        self.delay_steps = float(delay_s) / self.dt
+        self.hist = np.zeros((n_steps + 2, 3))           # mean acc, end acc, target
+        self.m_platform = p["table.platform_mass"]
+        self.x = self.v = self.f = 0.0
+
+    def columns(self) -> list[str]:
+        """Record columns written by this loading system."""
+        return super().columns() + ["table.stroke", "table.velocity", "table.force"]
+
+    def _at(self, j: float, col: int) -> float:
+        if j <= 0.0:
+            return 0.0
+        i = int(math.floor(j))
+        w = j - i
+        return (1.0 - w) * self.hist[i, col] + w * self.hist[min(i + 1, len(self.hist) - 1), col]
+
+    def drive(self, n: int, t: float, targets: np.ndarray) -> None:
+        """The ideal table's step, stored; the delayed one imposed."""
+        super().drive(n, t, targets)
+        sig = self.signals
+        self.hist[n + 1] = sig[1], sig[2], sig[0]
+        j = n + 1 - self.delay_steps
+        sig[1], sig[2] = self._at(j, 0), self._at(j, 1)
+        self.gravity[0] = -sig[1]
+        x_prev = self.x
+        self.x = self._at(j, 2)
+        self.v = (self.x - x_prev) / self.dt
+
+    def record(self, n: int, row: np.ndarray) -> None:
+        """The ideal table's columns, then the kinematic stroke, velocity and force."""
+        super().record(n, row)
+        c = self._cols
+        row[c[9]], row[c[10]] = abs(self.x), abs(self.v)
+        row[c[11]] = abs(self.m_platform * self.signals[2] + row[c[5]])
+
+    def compiled_steps(self, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
+        """None: the delay is applied step by step in Python."""
         return None

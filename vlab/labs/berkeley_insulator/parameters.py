@@ -43,6 +43,11 @@ PARAMS = (
           minimum=0.0, maximum=0.3),
     Param("insulator.failure_strain", 8.0e-4, "-", "failure strain of the porcelain at the base "
           "(pull-over test)", minimum=1e-6),
+    Param("table.model", "servo-hydraulic", "-", "servo-hydraulic (the table as built) or "
+          "pure-delay (an ideal table, table.delay_ms late)",
+          choices=("servo-hydraulic", "pure-delay")),
+    Param("table.delay_ms", 0.0, "ms", "delay of the pure-delay table", minimum=0.0,
+          maximum=1000.0),
     Param("table.control", "displacement", "-", "table servo-controller: PID on displacement "
           "(seed) or three-variable control", choices=("displacement", "tvc")),
     Param("table.platform_mass", 700.0, "kg", "platform mass (1.22 m × 1.22 m steel)", minimum=1.0),

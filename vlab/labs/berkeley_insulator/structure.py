@@ -16,7 +16,7 @@ from vlab.hybrid.displacement_partition import DisplacementPartition
 from vlab.hybrid.integrators import make_integrator
 from vlab.params import ParamSet
 
-from .loading import IdealTableLoading, TableLoading
+from .loading import IdealTableLoading, PureDelayTableLoading, TableLoading
 from .parameters import OUTPUTS, actuator_specs, loop_steps
 from .reference import conventional_test, coupled_frequencies, linear_reference
 from .insulator import insulator_design
@@ -63,13 +63,17 @@ def assemble(p: ParamSet, ground_acc: np.ndarray, compensator: Compensator, idea
                         "f_ss_over_f_ins": round(p["support.frequency_hz"] / d.frequency_hz, 4)},
             "whole_structure_modes": {"frequency_hz": [round(float(x), 4) for x in f_c[:2]],
                                       "damping_pct": [round(100 * float(x), 3) for x in z_c[:2]]}}
-    if ideal:
+    if ideal or p["table.model"] == "pure-delay":
         ratio = d.total_mass / float(s.M[0, 0])
         if ratio >= partition.explicit_mass_ratio_limit():
             raise InputError(f"--ideal: the insulator ({d.total_mass:.4g} kg) is {ratio:.2f} of "
                              f"the support mass; the ideal table's explicit coupling needs < 1/3 "
                              "(raise support.mass)")
-        loading = IdealTableLoading(p, partition, n_steps)
+        if ideal:
+            loading = IdealTableLoading(p, partition, n_steps)
+        else:
+            loading = PureDelayTableLoading(p, partition, n_steps, 1e-3 * p["table.delay_ms"])
+            info["table"] = {"model": "pure-delay", "delay_ms": p["table.delay_ms"]}
     else:
         if isinstance(compensator, dict):
             compensator = compensator["table"]
