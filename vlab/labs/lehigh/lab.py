@@ -484,6 +484,12 @@ class LehighLab(LabKind):
         from .planning import identify
         return identify(self, p, seed)
 
+    def stability(self, p: ParamSet, compensator=None, seed=None, n_samples: int = 200,
+                  scheduler=None) -> dict:
+        """Critical delay of the three-actuator partition (:func:`.planning.stability`)."""
+        from .planning import stability
+        return stability(self, p, compensator, seed, n_samples, scheduler)
+
     def site_interface(self, p: ParamSet):
         """The three DBF floors as ``vlab serve`` exposes them (:mod:`vlab.labs.lehigh.interface`)."""
         from .interface import site_interface

@@ -10,7 +10,7 @@ import numpy as np
 
 from vlab.demand_plan import Demand, actuator_demands
 
-__all__ = ["plan_demands", "identify"]
+__all__ = ["plan_demands", "identify", "frame_impedance", "stability"]
 
 
 def plan_demands(lab, p, ground: np.ndarray, dt: float):
@@ -137,3 +137,105 @@ def identify(lab, p, seed: Optional[int] = None) -> dict:
                             "command); the three loops closed (P + differential pressure); "
                             "H = S_ry S_ru^-1 from the independent excitations; fit band "
                             f"{lo:g}-{hi:g} Hz")}
+
+
+# --------------------------------------------------------------------------------- stability
+#: the compensated loops' delay is measured on a short rehearsal of the lab's default motion (s)
+LOOP_S = 6.0
+LOOP_SKIP_S = 2.0
+
+
+def frame_impedance(lab, p):
+    """``Z(s)``: the DBF's force per displacement at its three floors, N/m, shape ``(n, 3, 3)``.
+
+    The Schur complement of the specimen's linearisation (floors, then bracing
+    DOFs; :meth:`LehighLab.specimen_matrices`) onto the floors: the frame, the
+    floors' mass and the bracing, **dampers removed** (their nonlinear force
+    is not in the linear model).
+    """
+    M, C, K = (np.asarray(a, float) for a in lab.specimen_matrices(p))
+    nf = 3
+
+    def z(s):
+        s = np.atleast_1d(np.asarray(s, dtype=complex))
+        D = (M[None] * s[:, None, None] + C[None]) * s[:, None, None] + K[None]
+        if D.shape[1] == nf:
+            return D
+        x = np.linalg.solve(D[:, nf:, nf:], D[:, nf:, :nf])
+        return D[:, :nf, :nf] - D[:, :nf, nf:] @ x
+
+    return z
+
+
+def stability(lab, p, compensator=None, seed: Optional[int] = None, n_samples: int = 200,
+              scheduler: Optional[str] = None) -> dict:
+    """Delay stability of a Lehigh partition with three actuators (``vlab stability``).
+
+    The critical delay — the same pure delay on the three actuators — of
+    ``D_N(s) + Z(s) e^{−sτ}`` at the three DBF floors (``D_N`` the analytical
+    floors, :func:`frame_impedance` the DBF): the generalised Nyquist
+    criterion on the return difference ``I + Z H_I e^{−sτ}``, whose
+    eigenvalues ``λ(jω)`` of ``Z H_I`` cross the unit circle
+    (:func:`vlab.stability.critical_delay_interface`). The expected delay:
+    each actuator's phase delay at the critical frequency, target → LVDT,
+    measured on a short rehearsal with the chosen compensation
+    (``LOOP_S`` s of the default motion); the largest of the three.
+
+    Parameters
+    ----------
+    lab : LehighLab
+    p : ParamSet
+    compensator : str, MIMO controller or None
+        The actuator control (default: the preset's, ``mimo-model-based``).
+    seed : int, optional
+        Seed of the rehearsal (sensor noise).
+    n_samples, scheduler
+        Unused: the preset declares no parameter uncertainty.
+    """
+    from vlab.labs.lehigh.parameters import ACTUATORS
+    from vlab.planning import loop_delay_figures
+    from vlab.rehearsal import rehearse
+    from vlab.stability import critical_delay_interface
+    ma, ca, ka = lab.analytical(p)
+    z = frame_impedance(lab, p)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        tau, f_cr = critical_delay_interface(ma, ca, ka, [0, 1, 2], z)
+    note = "; ".join(str(w.message) for w in caught if issubclass(w.category, RuntimeWarning))
+    finite = math.isfinite(tau)
+    f_read = f_cr if finite else 1.0
+    r = rehearse(lab.case.id, duration=LOOP_S, seed=1 if seed is None else int(seed),
+                 overrides=p.changed(), compensator=compensator)
+    dt, _ = lab.loop_steps(p)
+    per = {}
+    for a in ACTUATORS:
+        fig = loop_delay_figures(r.record[f"{a}.target"], r.record[f"{a}.measured"], dt, f_read,
+                                 skip_s=LOOP_SKIP_S)
+        per[a] = 1e3 * fig["phase_delay_at_critical_s"]
+    expected = max(per.values()) * 1e-3
+    name = r.report["compensator"]
+    return {
+        "lab": lab.case.id,
+        "analysis": "three actuators, the same pure delay: det(I + Z(s) H_I(s) e^{-s tau}) = 0, "
+                    "H_I the analytical floors' receptance at the DBF floors, Z the DBF's "
+                    "impedance; generalised Nyquist criterion (eigenvalues of Z H_I crossing "
+                    "the unit circle, vlab.stability.critical_delay_interface)",
+        "assumptions": ("linearised DBF from the specimen file with the MR dampers removed; "
+                        "analytical floors linear; the same pure delay on every actuator; the "
+                        "expected delay measured on a short rehearsal (the loops' phase delay "
+                        "at the critical frequency, the largest of the three)"),
+        "compensator": name,
+        "critical_delay_ms": 1e3 * tau if finite else float("inf"),
+        "critical_frequency_hz": f_cr if finite else float("nan"),
+        "stable_for_any_delay": bool(not finite and not note),
+        "expected_delay_ms": 1e3 * expected,
+        "expected_delay_per_actuator_ms": per,
+        "expected_delay_definition": "largest phase delay of the three compensated actuator "
+                                     "loops at the critical frequency, on a short rehearsal",
+        "stable": bool(expected < tau) and not note,
+        "margin_ms": 1e3 * (tau - expected) if finite else float("inf"),
+        "delay_ratio": expected / tau if finite and tau > 0 else 0.0 if not finite else float("inf"),
+        "monte_carlo": None,
+        "monte_carlo_note": f"{lab.case.id} declares no parameter uncertainty",
+        **({"note": note} if note else {}),
+    }
