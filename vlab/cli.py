@@ -216,6 +216,8 @@ def _identify(args) -> int:
         print(f"  equivalent delay {res['equivalent_delay_ms']:.2f} ms (phase slope 0.5–10 Hz), mean "
               f"phase delay {res['mean_phase_delay_ms']:.2f} ms (0.5–5 Hz), fit error "
               f"{res['fit_error_pct']:.2f} %")
+        if res.get("assumptions"):
+            print(f"  assumes     {res['assumptions']}")
         print("  wrote       " + ", ".join(res["files"].values()))
     return EXIT_OK
 
@@ -231,8 +233,14 @@ def _stability(args) -> int:
         return EXIT_OK
     print(f"vlab stability {res['lab']}  —  {'STABLE' if res['stable'] else 'UNSTABLE'}  "
           f"(compensator {res['compensator']})")
-    print(f"  critical delay {res['critical_delay_ms']:.2f} ms at {res['critical_frequency_hz']:.3f} Hz")
+    if res.get("critical_delay_note"):
+        print(f"  critical delay none: {res['critical_delay_note']}")
+    else:
+        print(f"  critical delay {res['critical_delay_ms']:.2f} ms at "
+              f"{res['critical_frequency_hz']:.3f} Hz")
     print(f"  expected delay {res['expected_delay_ms']:.2f} ms; margin {res['margin_ms']:.2f} ms")
+    if res.get("assumptions"):
+        print(f"  assumes     {res['assumptions']}")
     mc = res.get("monte_carlo")
     if mc:
         c = mc["critical_delay_ms"]

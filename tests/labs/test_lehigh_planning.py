@@ -77,3 +77,41 @@ def test_identify_lehigh_3story_matrix_against_periodic_experiments(tmp_path):
     doc = json.loads((tmp_path / "model.json").read_text())
     assert doc["fit_error_pct"] < 5.0 and doc["plant"]["matrix_model_fit_error_pct"] < 5.0
     assert "specimen on" in doc["assumptions"]
+
+
+# ---------------------------------------------------------------------------- stability
+@pytest.mark.parametrize("lab_id", ["lehigh-3story", "lehigh-9story"])
+def test_zero_delay_return_difference_is_the_whole_structure(lab_id):
+    """det(D_N + Z) = 0 at the roots of the whole structure without dampers (lab.whole): the
+    impedance and the interface DOFs are the partition's."""
+    from vlab.labs.lehigh.planning import frame_impedance
+    from vlab.stability import _quadratic_eigs
+    pre = get_preset(lab_id)
+    lab, p = pre.kind, ParamSet(pre.params)
+    w = lab.whole(p)
+    roots = _quadratic_eigs(w.M, w.C, w.K)
+    roots = roots[(np.abs(roots) < 2 * np.pi * 60) & (roots.imag > 0)]
+    ma, ca, ka = lab.analytical(p)
+    z = frame_impedance(lab, p)(roots)
+    for s, zs in zip(roots, z):
+        D = ma * s * s + ca * s + ka
+        D[:3, :3] += zs
+        sv = np.linalg.svd(D, compute_uv=False)
+        assert sv[-1] < 1e-8 * sv[0], (s, sv[-1] / sv[0])
+
+
+@pytest.mark.slow
+def test_stability_lehigh_3story_states_the_critical_delay_and_margin():
+    from vlab.planning import stability_lab
+    s = stability_lab("lehigh-3story")
+    print(f"lehigh-3story: critical {s['critical_delay_ms']:.3f} ms at "
+          f"{s['critical_frequency_hz']:.2f} Hz, expected {s['expected_delay_ms']:.3f} ms "
+          f"({s['compensator']})")
+    assert 1.0 < s["critical_delay_ms"] < 20.0 and s["stable"] is True
+    assert s["margin_ms"] == pytest.approx(s["critical_delay_ms"] - s["expected_delay_ms"])
+    assert "dampers removed" in s["assumptions"] and set(s["expected_delay_per_actuator_ms"]) == {
+        "act1", "act2", "act3"}
+    # the loops' own delay (uncompensated, ≈ 13 ms identified) is well past the critical one:
+    # the reason the lab compensates
+    ident = get_preset("lehigh-3story").kind.identify(ParamSet(get_preset("lehigh-3story").params))
+    assert min(ident["plant"]["channel_equivalent_delay_ms"].values()) > s["critical_delay_ms"]
