@@ -120,6 +120,11 @@ def test_stability_states_its_figures_and_assumptions():
     assert 5.0 < s["critical_delay_ms"] < 20.0 and s["stable"] is True
     assert s["margin_ms"] == pytest.approx(s["critical_delay_ms"] - s["expected_delay_ms"])
     assert "pure delay" in s["assumptions"] and s["splitting"]["alpha_l"] == 0.5
+    # a common delay: alpha_l and alpha_p do not move it, alpha_m does (seed case 1: 0.77)
+    other = stability_lab("ub-3story", overrides={"alpha_l": 1.0, "alpha_p": 0.0})
+    assert other["critical_delay_ms"] == pytest.approx(s["critical_delay_ms"], rel=1e-9)
+    by = s["critical_delay_by_alpha_m_ms"]
+    assert by["0"] == pytest.approx(s["critical_delay_ms"], rel=1e-9) and by["0.77"] > 3 * by["0"]
 
 
 def _pulse(path):

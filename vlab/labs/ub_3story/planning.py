@@ -259,6 +259,24 @@ def specimen_load(p):
     return load
 
 
+def _by_alpha_m(p, values=(0.0, 0.25, 0.5, 0.77, 0.9)) -> dict:
+    """Critical delay (ms; inf: none) for mass splittings ``alpha_m`` (the rest of ``p`` kept)."""
+    from vlab.labs import ub_3story as ub
+    from vlab.params import ParamSet
+    from vlab.stability import critical_delay_interface
+    out = {}
+    for a in values:
+        q = ParamSet(list(p.declared.values()), {**p.changed(), "alpha_m": a})
+        k2, c2 = ub.experimental_storey(q)
+        L = specimen_load(q)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            tau, _ = critical_delay_interface([[ub.built_mass(q)]], [[c2]], [[k2]], 0,
+                                              lambda s, L=L: -L(s))
+        out[f"{a:g}"] = 1e3 * tau if math.isfinite(tau) else float("inf")
+    return out
+
+
 def stability(p, compensator=None, seed: Optional[int] = None, n_samples: int = 200,
               scheduler: Optional[str] = None) -> dict:
     """Delay stability of ub-3story's unified partition (``vlab stability``).
@@ -335,6 +353,11 @@ def stability(p, compensator=None, seed: Optional[int] = None, n_samples: int = 
         "monte_carlo": None,
         "monte_carlo_note": "ub-3story declares no parameter uncertainty",
     }
+    out["critical_delay_by_alpha_m_ms"] = _by_alpha_m(p)
+    out["splitting_note"] = ("with the same delay on both channels and the built mass m^p, the "
+                             "load on the storey is -m^p u1'' - m^v u2'' + f_t whatever alpha_l "
+                             "and alpha_p: only alpha_m moves the critical delay "
+                             "(critical_delay_by_alpha_m_ms, the other parameters as given)")
     if note:
         out["note"] = note
     if not finite and not note:
