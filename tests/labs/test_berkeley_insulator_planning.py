@@ -3,7 +3,8 @@ of the table with the insulator on.
 
 Truth for the noise-driven H1 is an independent experiment on the same set-up: a periodic
 random-phase multisine (six realisations averaged, the robust method of Pintelon &
-Schoukens) with the noise's own amplitude spectrum and displacement RMS, whose DFT is exact at the excited lines (vlab.identification.periodic_frf).
+Schoukens) with the noise's own amplitude spectrum and displacement RMS, whose DFT is exact
+at the excited lines (vlab.identification.periodic_frf).
 The table's Coulomb friction and valve law make the loop amplitude-dependent, and no
 linearisation of the table, its controller and the insulator is in vlab to compare with; this
 checks that the estimate is the set-up's response at the test's level. Tolerance 10 % / 5° over
@@ -102,7 +103,8 @@ def test_no_delay_destabilises_the_partition_up_to_100_ms(tmp_path):
     assert s["peak_loop_gain"] < 1.0 and "no delay destabilises" in s["critical_delay_note"]
     t = np.arange(0.0, 5.0 + 1e-9, 0.005)
     pulse = tmp_path / "pulse.csv"
-    pulse.write_text("".join(f"{a:.4f},{b:.6f}\n" for a, b in zip(t, np.exp(-((t - 0.2) / 0.01) ** 2))))
+    acc = np.exp(-((t - 0.2) / 0.01) ** 2)
+    pulse.write_text("".join(f"{a:.4f},{b:.6f}\n" for a, b in zip(t, acc)))
     for tau in (12.5, 25.0, 50.0, 100.0):
         r = rehearse("berkeley-insulator", motion=str(pulse), pga_g=0.1, duration=5, seed=1,
                      overrides={"table.model": "pure-delay", "table.delay_ms": tau})

@@ -62,7 +62,8 @@ def test_identify_lehigh_3story_matrix_against_periodic_experiments(tmp_path):
     for j, a_in in enumerate(names):
         for i, a_out in enumerate(names):
             frf = res["pairs"][f"{a_in}.command->{a_out}.lvdt"]
-            h = np.interp(f_p[sel], frf.freq_hz, frf.H.real) + 1j * np.interp(f_p[sel], frf.freq_hz, frf.H.imag)
+            fq = f_p[sel]
+            h = np.interp(fq, frf.freq_hz, frf.H.real) + 1j * np.interp(fq, frf.freq_hz, frf.H.imag)
             ref = h_p[sel, i, j]
             scale = np.abs(h_p[sel, i, i])                    # relative to the diagonal
             worst_mag = max(worst_mag, float(np.max(np.abs(h - ref) / scale)))

@@ -27,7 +27,7 @@ def _compare(overrides):
     print(f"ub-3story {overrides}: {gov} predicted {predicted:.5g}, rehearsed {measured:.5g}")
     assert predicted == pytest.approx(measured, rel=0.05)
     # both strokes too (velocities and forces: the rehearsal's include the loops' ripple above
-    # the structure's band — the actuator's velocity up to 12 % in case 5 — well inside capacity)
+    # the structure's band — the actuator's velocity up to 12 % in case 5 — within capacity)
     for name in ("table.stroke", "actuator.stroke"):
         ch, k = name.split(".")
         m = reh.report["limits"][ch][k][0]
@@ -71,7 +71,8 @@ def test_identify_table_against_its_loop_model(tmp_path):
     res = ub.identify(p)
     model = ub.table_closed_loop_tf(p)
     worst = {}
-    for pair, lo, power in (("table.target->table.disp", 0.5, 0), ("table.target->table.acc", 1.5, 2)):
+    for pair, lo, power in (("table.target->table.disp", 0.5, 0),
+                            ("table.target->table.acc", 1.5, 2)):
         frf = res["pairs"][pair]
         sel = (frf.freq_hz >= lo) & (frf.freq_hz <= 10.0)
         f = frf.freq_hz[sel]

@@ -147,7 +147,6 @@ def identify(p, seed: Optional[int] = None) -> dict:
         input–output response, written as column groups of ``frf.csv``).
     """
     from vlab import identification as ident
-    from vlab.labs import ub_3story as ub
     from vlab.labs.ub_3story.commissioning import _identification_run
     s = 2024 if seed is None else int(seed)
     xr, xm, fr, fm, dt, am = _identification_run(p, IDENT_S, s, table_acc=True)
