@@ -479,6 +479,17 @@ class LehighLab(LabKind):
         from .planning import plan_demands
         return plan_demands(self, p, ground, dt)
 
+    def identify(self, p: ParamSet, seed=None) -> dict:
+        """The 3 × 3 servo transfer matrix with the specimen on (:func:`.planning.identify`)."""
+        from .planning import identify
+        return identify(self, p, seed)
+
+    def stability(self, p: ParamSet, compensator=None, seed=None, n_samples: int = 200,
+                  scheduler=None) -> dict:
+        """Critical delay of the three-actuator partition (:func:`.planning.stability`)."""
+        from .planning import stability
+        return stability(self, p, compensator, seed, n_samples, scheduler)
+
     def site_interface(self, p: ParamSet):
         """The three DBF floors as ``vlab serve`` exposes them (:mod:`vlab.labs.lehigh.interface`)."""
         from .interface import site_interface

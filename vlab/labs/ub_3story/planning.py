@@ -1,0 +1,365 @@
+"""ub-3story before lab time: the demands ``vlab plan`` predicts from the reference simulation.
+
+From the exact response of the whole shear building to the test's motion
+(the record high-passed at ``table.highpass_hz``, :func:`.structure.test_motion`)
+the unified partition's targets follow in closed form
+(:mod:`vlab.hybrid.unified`), with ``ü1`` the absolute acceleration of
+floor 1, ``x21`` the drift of the experimental storey and ``f_t`` the force
+of the storey above it:
+
+* table: ``u_T = α_l (u_g + x1) + (α_p / m^p) Σ_top m_j (u_g + x_j)``
+  (its second derivative is ``ü_T = α_l ü1 − α_p f_t / m^p``); the table
+  actuator pushes the platform (``m_T ü_T``), the rollers (``c_T u̇_T``)
+  and the storey's shear back (``− (k2 x21 + c2 ẋ21)``);
+* actuator: the force target
+  ``f_a = −(1 − α_l) m^p ü1 − m^v ü2 + (1 − α_p) f_t``; its piston follows
+  the floor's absolute position plus the load cell's (or series spring's)
+  extension ``f_a / k_c``, and pushes the ram (``m_r`` times the floor's
+  acceleration) besides ``f_a``.
+
+Assumptions (stated in the plan): ideal tracking — the built floor moves as
+the whole structure's floor 2, the loading system adds no error — nominal
+parameters, the full top model (no missing mass).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Optional
+
+import numpy as np
+
+from vlab.demand_plan import Demand, actuator_demands
+
+__all__ = ["plan_demands", "target_histories", "identify", "specimen_load", "stability",
+           "PLAN_ASSUMPTIONS"]
+
+PLAN_ASSUMPTIONS = ("reference: the whole shear building under the test's motion (the record "
+                    "high-passed at table.highpass_hz); ideal tracking (the built floor moves as "
+                    "the whole structure's floor 2); the unified partition's targets in closed "
+                    "form; nominal parameters")
+
+
+def target_histories(p, ground: np.ndarray, dt: float) -> dict:
+    """The table's and the actuator's motion and force histories from the reference.
+
+    Parameters
+    ----------
+    p : ParamSet
+    ground : ndarray
+        The applied ground acceleration at the loop rate, m/s² (the raw record:
+        the high-pass is applied here, as the test does).
+    dt : float
+        Control step, s.
+
+    Returns
+    -------
+    dict
+        ``table_disp``, ``table_vel``, ``table_acc``, ``table_force``,
+        ``actuator_disp``, ``actuator_vel``, ``actuator_force`` (piston),
+        ``force_target`` (``f_a``), ``drift`` (m, m/s, m/s², N).
+    """
+    from vlab.hybrid.reference import simulate_linear
+    from vlab.labs import ub_3story as ub
+    u_g, v_g, a_g = ub.test_motion(p, ground)
+    parts = ub.three_way(p)
+    whole = ub.whole_structure(p)
+    x, v, a_abs = simulate_linear(whole, a_g, dt)
+    e = ub.N_BASE                                    # the experimental floor's index
+    x1, v1, a1 = x[:, e - 1], v[:, e - 1], a_abs[:, e - 1]
+    x21, v21 = x[:, e] - x1, v[:, e] - v1
+    a2 = a_abs[:, e]
+    k2, c2 = ub.experimental_storey(p)
+    k3, c3 = -float(whole.K[e, e + 1]), -float(whole.C[e, e + 1])     # the storey above (shear chain)
+    f_t = k3 * (x[:, e + 1] - x[:, e]) + c3 * (v[:, e + 1] - v[:, e])
+    sp = ub.split(p)
+    m_p, m_v = sp.masses(parts.mass)
+    m_top = np.diag(whole.M)[e + 1:]
+    # the table's displacement reference (drift-free, as the partition builds it)
+    u_t = sp.alpha_l * (u_g + x1) + sp.alpha_p / m_p * ((u_g[:, None] + x[:, e + 1:]) @ m_top)
+    v_t = sp.alpha_l * (v_g + v1) + sp.alpha_p / m_p * ((v_g[:, None] + v[:, e + 1:]) @ m_top)
+    a_t = sp.alpha_l * a1 - sp.alpha_p * f_t / m_p
+    f_a = -(1.0 - sp.alpha_l) * m_p * a1 - m_v * a2 + (1.0 - sp.alpha_p) * f_t
+    model = ub.build_physical(p).compile()
+    c_roll = float(model.dof_damping[model.joint("table").dofadr[0]])
+    shear = k2 * x21 + c2 * v21
+    f_table = p["table.platform_mass"] * a_t + c_roll * v_t - shear
+    k_c = ub.coupling_stiffness(p)
+    x_a = u_t + x21 + f_a / k_c
+    v_a = np.gradient(x_a, dt)
+    f_piston = f_a + p["actuator.ram_mass"] * np.gradient(v_a, dt)
+    return {"table_disp": u_t, "table_vel": v_t, "table_acc": a_t, "table_force": f_table,
+            "actuator_disp": x_a, "actuator_vel": v_a, "actuator_force": f_piston,
+            "force_target": f_a, "drift": x21}
+
+
+def plan_demands(p, ground: np.ndarray, dt: float):
+    """ub-3story's demands for ``vlab plan`` (:meth:`vlab.labs.kind.LabKind.plan_demands`).
+
+    Linear: the responses scale with the motion (one reference simulation).
+    """
+    from vlab.labs import ub_3story as ub
+    h = target_histories(p, ground, dt)
+    table, act = ub.actuator_specs(p)
+
+    def demands(scale: float) -> list[Demand]:
+        return (actuator_demands("table", table, scale * h["table_disp"], scale * h["table_vel"],
+                                 scale * h["table_force"])
+                + actuator_demands("actuator", act, scale * h["actuator_disp"],
+                                   scale * h["actuator_vel"], scale * h["actuator_force"]))
+    return demands, False
+
+
+# ---------------------------------------------------------------------------------- identify
+#: identification: length of the commissioning run (s), its Welch segments (s), the band the
+#: lab uses (Hz: the excitation's 0.3–12 Hz covers the structure's modes 2.2, 6.3 and 9.1 Hz)
+IDENT_S = 24.0
+IDENT_SEGMENT_S = 2.048
+IDENT_BAND_HZ = (0.5, 10.0)
+IDENT_ASSUMPTIONS = ("both channels excited at once by independent band-limited noises "
+                     "(0.3-12 Hz; table 1 mm RMS, actuator 20 N RMS) with the specimen on; "
+                     "H = S_ry S_ru^-1 over the 2 x 2 loop; fit band 0.5-10 Hz")
+
+
+def identify(p, seed: Optional[int] = None) -> dict:
+    """Identify ub-3story's table and actuator loops with the specimen on (``vlab identify``).
+
+    The commissioning run (:func:`.commissioning._identification_run`) for
+    ``IDENT_S`` seconds: independent band-limited noises on the table's
+    displacement reference and the actuator's force reference at once; the
+    2 × 2 matrix response reference → (table LVDT, load cell)
+    (:func:`vlab.identification.mimo_frf`) and reference → table
+    accelerometer. The table's displacement loop is fitted by a rational
+    model (2/2 over 0.5–10 Hz: the structure of
+    :func:`.loading.table_closed_loop_tf`).
+
+    Parameters
+    ----------
+    p : ParamSet
+    seed : int, optional
+        Seed of the excitation and the sensor noise (2024 by default, the commissioning's).
+
+    Returns
+    -------
+    dict
+        As :meth:`vlab.labs.kind.LabKind.identify`, with ``pairs`` (every
+        input–output response, written as column groups of ``frf.csv``).
+    """
+    from vlab import identification as ident
+    from vlab.labs.ub_3story.commissioning import _identification_run
+    s = 2024 if seed is None else int(seed)
+    xr, xm, fr, fm, dt, am = _identification_run(p, IDENT_S, s, table_acc=True)
+    skip = int(round(1.0 / dt))
+    nper = int(round(IDENT_SEGMENT_S / dt))
+    r = np.column_stack([xr, fr])[skip:]
+    y = np.column_stack([xm, fm, am])[skip:]
+    f, h, coh = ident.mimo_frf(r, r, y, dt, nperseg=nper)
+    keep = (f > 0) & (f <= 20.0)
+    f, h, coh = f[keep], h[keep], coh[keep]
+    names = (("table.target", "table.disp"), ("actuator.target", "table.disp"),
+             ("table.target", "actuator.force"), ("actuator.target", "actuator.force"),
+             ("table.target", "table.acc"), ("actuator.target", "table.acc"))
+    pairs = {}
+    for k, (u, out) in enumerate(names):
+        i_out, i_in = divmod(k, 2)
+        pairs[f"{u}->{out}"] = ident.FrequencyResponse(f, h[:, i_out, i_in], coh[:, i_out])
+    frf = pairs["table.target->table.disp"]
+    lo, hi = IDENT_BAND_HZ
+    best = None
+    for nn, nd in ((2, 2), (1, 2), (0, 2), (1, 1), (0, 1)):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            tf = ident.fit_transfer_function(frf, nn, nd, fmin=lo, fmax=hi)
+        err = ident.fit_error_pct(frf, tf, lo, hi)
+        if best is None or (err < best[1] and not caught):
+            best = (tf, err)
+        if err < 2.0 and not caught:
+            break
+    tf, err = best
+    band = frf.band(0.5, 5.0)
+    delay = float(np.average([ident.phase_delay(frf, q) for q in band.freq_hz],
+                             weights=band.coherence))
+    act = pairs["actuator.target->actuator.force"]
+    return {"frf": frf, "model": tf, "delay_s": delay,
+            "equivalent_delay_s": ident.equivalent_delay(frf, 0.5, 10.0),
+            "fit_error_pct": err, "fit_band_hz": [lo, hi], "channel": "table",
+            "input": "table displacement reference x_ref, m (actuator excited at once)",
+            "output": "table LVDT, m (and the table accelerometer, m/s², in frf.csv)",
+            "pairs": pairs,
+            "plant": {"actuator_equivalent_delay_ms": 1e3 * ident.equivalent_delay(act, 0.5, 10.0),
+                      "actuator_gain_at_1hz": float(np.interp(1.0, f, np.abs(act.H))),
+                      "control": p["actuator.control"]},
+            "excitation": {"kind": "band-limited white noise on both references",
+                           "band_hz": [0.3, 12.0], "rms": {"table_m": 1e-3, "actuator_n": 20.0},
+                           "duration_s": IDENT_S, "seed": s},
+            "assumptions": IDENT_ASSUMPTIONS}
+
+
+# --------------------------------------------------------------------------------- stability
+STABILITY_ASSUMPTIONS = ("linear partition (the unified formulation with equilibrium virtual "
+                         "inertia and displacement coupling of the top, computed parts exact in "
+                         "continuous time); the same pure delay on the table's acceleration and "
+                         "the actuator's force; the built storey as the specimen file says")
+
+
+def specimen_load(p):
+    """``L(s)``: the load the partition puts on the built storey per unit drift, N/m.
+
+    The built storey obeys ``D_p(s) x21 = −m_b ü_T + f_a``
+    (``D_p = m_b s² + c2 s + k2``, ``m_b`` the built mass); the partition
+    computes ``ü_T`` and ``f_a`` from the measured shear ``f21 = (k2 + c2 s) x21``
+    and drift (:mod:`vlab.hybrid.unified`): the base under the shear,
+    ``x1 = [D_b⁻¹]_{ee} f21``; the top base-excited by ``x2 = x1 + x21``,
+    ``x_t = −s² D_t⁻¹ M_t ι x2``, ``f_t = (K_t ι + s C_t ι)ᵀ x_t``; the
+    equilibrium ``ü2 = (f_t − f21)/m_2``; then the load split. With a delay τ
+    on both targets the loop closes as ``D_p(s) − L(s) e^{−sτ} = 0``.
+
+    Returns
+    -------
+    callable
+        ``L(s)`` for complex ``s`` (array), N/m.
+    """
+    from vlab.labs import ub_3story as ub
+    parts = ub.three_way(p)
+    top = ub.top_model(p)
+    sp = ub.split(p)
+    m_p, m_v = sp.masses(parts.mass)
+    m_v += top.missing_mass
+    m_total = parts.mass + top.missing_mass
+    m_b = ub.built_mass(p)
+    k2, c2 = ub.experimental_storey(p)
+    st = top.structure
+    mi = st.M @ st.iota
+    kf, cf = np.asarray(top.force_stiffness, float), np.asarray(top.force_damping, float)
+    base = parts.base
+
+    def load(s):
+        s = np.atleast_1d(np.asarray(s, dtype=complex))
+        f21 = k2 + c2 * s                                   # per unit drift
+        if base is not None:
+            D = (base.M[None] * s[:, None, None] + base.C[None]) * s[:, None, None] + base.K[None]
+            e = np.zeros(base.n_dof)
+            e[-1] = 1.0
+            x1 = np.linalg.solve(D, np.broadcast_to(e, (s.size, base.n_dof))[..., None])[:, -1, 0] * f21
+        else:
+            x1 = np.zeros_like(s)
+        a1 = s * s * x1
+        x2 = x1 + 1.0
+        Dt = (st.M[None] * s[:, None, None] + st.C[None]) * s[:, None, None] + st.K[None]
+        xt = np.linalg.solve(Dt, np.broadcast_to(mi, (s.size, st.n_dof))[..., None])[..., 0]
+        xt = -(s * s * x2)[:, None] * xt
+        ft = xt @ kf + s * (xt @ cf)
+        a2 = (ft - f21) / m_total
+        a_t = sp.alpha_l * a1 - sp.alpha_p * ft / m_p
+        f_a = -(1.0 - sp.alpha_l) * m_p * a1 - m_v * a2 + (1.0 - sp.alpha_p) * ft
+        return -m_b * a_t + f_a
+
+    return load
+
+
+def _by_alpha_m(p, values=(0.0, 0.25, 0.5, 0.77, 0.9)) -> dict:
+    """Critical delay (ms; inf: none) for mass splittings ``alpha_m`` (the rest of ``p`` kept)."""
+    from vlab.labs import ub_3story as ub
+    from vlab.params import ParamSet
+    from vlab.stability import critical_delay_interface
+    out = {}
+    for a in values:
+        q = ParamSet(list(p.declared.values()), {**p.changed(), "alpha_m": a})
+        k2, c2 = ub.experimental_storey(q)
+        L = specimen_load(q)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            tau, _ = critical_delay_interface([[ub.built_mass(q)]], [[c2]], [[k2]], 0,
+                                              lambda s, L=L: -L(s))
+        out[f"{a:g}"] = 1e3 * tau if math.isfinite(tau) else float("inf")
+    return out
+
+
+def stability(p, compensator=None, seed: Optional[int] = None, n_samples: int = 200,
+              scheduler: Optional[str] = None) -> dict:
+    """Delay stability of ub-3story's unified partition (``vlab stability``).
+
+    The critical pure delay of ``D_p(s) − L(s) e^{−sτ} = 0`` (:func:`specimen_load`;
+    :func:`vlab.stability.critical_delay_interface` with the storey as the
+    "numerical" part and ``−L`` as a callable impedance: a SISO phase
+    crossover) for the splitting factors of ``p``; the expected delay is the
+    larger of the table's and the actuator's delays identified on the virtual
+    set-up (:func:`.commissioning.channel_delays`, phase slope 0.5–10 Hz),
+    less what the compensator leads (a cross-compensator's or Smith
+    predictor's delay). ``inf`` when no delay destabilises the partition
+    (the loop gain stays below one).
+
+    Parameters
+    ----------
+    p : ParamSet
+    compensator : str or None
+        The actuator's compensator (default: the preset's, ``none``).
+    seed, n_samples, scheduler
+        Unused: ub-3story declares no parameter uncertainty.
+
+    Returns
+    -------
+    dict
+        See :func:`vlab.planning.stability_lab`.
+    """
+    from vlab.labs import get_preset
+    from vlab.labs import ub_3story as ub
+    from vlab.planning import compensator_factory
+    from vlab.stability import critical_delay_interface
+    preset = get_preset("ub-3story")
+    comp = compensator_factory(preset, compensator)()
+    name = getattr(comp, "name", type(comp).__name__)
+    m_b = ub.built_mass(p)
+    k2, c2 = ub.experimental_storey(p)
+    L = specimen_load(p)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        tau, f_cr, crossings = critical_delay_interface([[m_b]], [[c2]], [[k2]], 0,
+                                                        lambda s: -L(s), return_all=True)
+    note = "; ".join(str(w.message) for w in caught if issubclass(w.category, RuntimeWarning))
+    tau_t, tau_a = ub.channel_delays(p)
+    expected = max(tau_t, tau_a)
+    lead = 0.0
+    if name in ("smith", "cross"):
+        lead = expected                 # both compensate the identified delays (model-based)
+    expected_c = max(expected - lead, 0.0)
+    sp = ub.split(p)
+    w = 2 * np.pi * np.geomspace(0.1, 200.0, 4000)
+    gain = np.abs(L(1j * w) / (m_b * (1j * w) ** 2 + c2 * 1j * w + k2))
+    finite = math.isfinite(tau)
+    out = {
+        "lab": "ub-3story",
+        "analysis": "unified partition: D_p(s) - L(s) e^{-s tau} = 0, D_p the built storey, L(s) "
+                    "the load the partition applies per unit drift (vlab.labs.ub_3story.planning."
+                    "specimen_load); SISO phase crossover (vlab.stability.critical_delay_interface)",
+        "assumptions": STABILITY_ASSUMPTIONS,
+        "splitting": {"alpha_m": sp.alpha_m, "alpha_l": sp.alpha_l, "alpha_p": sp.alpha_p,
+                      "kind": sp.kind},
+        "compensator": name,
+        "critical_delay_ms": 1e3 * tau if finite else float("inf"),
+        "critical_frequency_hz": f_cr if finite else float("nan"),
+        "stable_for_any_delay": bool(not finite and not note),
+        "peak_loop_gain": float(np.max(gain)),
+        "expected_delay_ms": 1e3 * expected_c,
+        "expected_delay_definition": ("the larger of the table's and the actuator's delays "
+                                      "identified on the virtual set-up (phase slope 0.5-10 Hz)"
+                                      + (", led by the compensator" if lead else "")),
+        "table_delay_ms": 1e3 * tau_t, "actuator_delay_ms": 1e3 * tau_a,
+        "stable": bool(expected_c < tau) if not note else False,
+        "margin_ms": 1e3 * (tau - expected_c) if finite else float("inf"),
+        "delay_ratio": expected_c / tau if finite and tau > 0 else 0.0 if not finite else float("inf"),
+        "monte_carlo": None,
+        "monte_carlo_note": "ub-3story declares no parameter uncertainty",
+    }
+    out["critical_delay_by_alpha_m_ms"] = _by_alpha_m(p)
+    out["splitting_note"] = ("with the same delay on both channels and the built mass m^p, the "
+                             "load on the storey is -m^p u1'' - m^v u2'' + f_t whatever alpha_l "
+                             "and alpha_p: only alpha_m moves the critical delay "
+                             "(critical_delay_by_alpha_m_ms, the other parameters as given)")
+    if note:
+        out["note"] = note
+    if not finite and not note:
+        out["critical_delay_note"] = (f"no delay destabilises this split: the loop gain |L/D_p| "
+                                      f"peaks at {out['peak_loop_gain']:.3g} < 1")
+    return out
