@@ -124,7 +124,7 @@ def _rehearse(args) -> int:
         result = rehearse(args.lab, motion=args.motion, pga_g=args.pga, time_scale=args.time_scale,
                           duration=args.duration, overrides=overrides, compensator=args.compensator,
                           ideal=args.ideal, seed=args.seed, progress=_progress_printer(),
-                          record=args.record, live=live, faults=args.fault)
+                          record=args.record, live=live, faults=args.fault, drive=args.drive)
         print(format_report(result.report))
         if args.out:
             result.report["command"] = args.command_line
@@ -321,6 +321,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "describe'). Ctrl-C/SIGTERM stop at a step and write what was done (exit "
                     "130/143). Histories take 8 B x rate x (columns+joints+sensors) per simulated "
                     "second (0.4-1.6 MB/s for the presets; budget 4 GiB, runs up to 3600 s)")
+    sp.add_argument("--drive", metavar="FILE.csv", help="play this table displacement drive "
+                    "(columns time s, drive m, at the loop rate: 'vlab iterate' writes one) in "
+                    "place of the motion's displacement reference; its step and duration must be "
+                    "the motion's")
     sp.set_defaults(func=_rehearse)
     sp = sub.add_parser("plan", help="predicted demand on every limit and the largest safe scale",
                         description="From the reference simulation with the device models and "

@@ -296,6 +296,24 @@ def _accuracy(record: Record, prefix: str, outputs) -> dict:
     return out
 
 
+def _play_drive(drive, preset, partition, loading, ground, dt, ideal) -> Optional[dict]:
+    """Put a drive (``--drive``) in place of the table's reference; its report entry."""
+    if drive is None:
+        return None
+    from vlab import drive as drives
+    if ideal:
+        raise InputError("--drive with --ideal: the ideal table imposes the motion exactly; a "
+                         "drive is played by the realistic table")
+    path = None
+    if isinstance(drive, np.ndarray):
+        d = np.asarray(drive, float)
+    else:
+        path = drive
+        d = drives.read_drive(path, len(ground), dt)
+    drives.apply_drive(partition, loading, d, dt, preset.id)
+    return drives.drive_info(path, d)
+
+
 #: the seed of a rehearsal given none (sensor noise, synthetic motions): reports are reproducible
 DEFAULT_SEED = 0
 #: a lab's plant-uncertainty switch: its ``auto`` draws an uncertain plant only when the user gives
@@ -308,7 +326,8 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
              overrides: Optional[Mapping[str, Any]] = None, compensator: Any = None,
              ideal: bool = False, seed: Optional[int] = None,
              progress: Optional[Callable[[float], None]] = None,
-             record: Optional[str] = None, live: Any = None, faults: Any = None) -> Result:
+             record: Optional[str] = None, live: Any = None, faults: Any = None,
+             drive: Any = None) -> Result:
     """Run one virtual RTHS of a preset and the reference simulation of the whole structure.
 
     Parameters
@@ -343,6 +362,10 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
         in ``record``); see :mod:`vlab.live`.
     faults : str or sequence of str, optional
         Lab faults ``KIND[:CHANNEL]@T`` to inject (``--fault``, :mod:`vlab.faults`).
+    drive : str, Path or ndarray, optional
+        The table's displacement drive (``--drive``: a ``time,drive`` CSV, or
+        the array, m, one sample per loop sample of the motion) played in place
+        of the motion's displacement reference (:mod:`vlab.drive`).
 
     Returns
     -------
@@ -372,6 +395,7 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     t_build = time.perf_counter()
     partition, loading, info = kind.assemble(p, ground, comp, ideal, rng)
     build_s = time.perf_counter() - t_build
+    drive_entry = _play_drive(drive, preset, partition, loading, ground, dt, ideal)
     n_steps = len(ground) - 1
     cols = partition.columns() + loading.columns()
     guards.check_history(cols, loading, n_steps, dt)
@@ -431,6 +455,8 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
         "limits": limits,
     }
     report.update(info)
+    if drive_entry is not None:
+        report["drive"] = drive_entry
     if "applied_motion" in report:          # the lab's own record of its factors: as applied
         report["applied_motion"].update({k: report["motion"][k] for k in
                                          ("intensity", "time_scale", "pga_g")})
