@@ -78,6 +78,35 @@ def _describe(args) -> int:
     return EXIT_OK
 
 
+def _iterate(args) -> int:
+    from vlab.iterate import DriveLimitExceeded, iterate, write_outputs
+    from vlab.params import parse_assignments
+    overrides = parse_assignments(args.set or [])
+    out = args.out or "iterate-out"
+    try:
+        res = iterate(args.lab, motion=args.motion, pga_g=args.pga, iterations=args.iterations,
+                      overrides=overrides, compensator=args.compensator, seed=args.seed,
+                      log=lambda line: print(line, flush=True))
+    except DriveLimitExceeded as exc:
+        print(str(exc), file=sys.stderr)
+        return EXIT_ABORTED
+    paths = write_outputs(res, out)
+    rows = res["iterations"]
+    b0, b1 = rows[0]["band_tracking"], rows[res["best_iteration"]]["band_tracking"]
+    print(f"vlab iterate {res['lab']}: table acceleration RMS error {b0['rms_error_pct']:.2f} % -> "
+          f"{b1['rms_error_pct']:.2f} % (iteration {res['best_iteration']}) over "
+          f"{res['band_hz'][0]:g}-{res['band_hz'][1]:g} Hz")
+    print("  wrote       " + ", ".join(str(p) for p in paths))
+    print(f"  rehearse it: vlab rehearse {args.lab} --drive {paths[0]}"
+          + (f" --motion {shlex.quote(args.motion)}" if args.motion else "")
+          + (f" --pga {args.pga}" if args.pga else "")
+          + "".join(f" --set {shlex.quote(a)}" for a in (args.set or [])))
+    if res["stopped"]:
+        print(res["stopped"]["message"], file=sys.stderr)
+        return EXIT_ABORTED
+    return EXIT_OK
+
+
 def _serve_keys(preset) -> dict:
     from vlab.serve.interface import describe_keys
     return describe_keys(preset)
@@ -326,6 +355,31 @@ def build_parser() -> argparse.ArgumentParser:
                     "place of the motion's displacement reference; its step and duration must be "
                     "the motion's")
     sp.set_defaults(func=_rehearse)
+    sp = sub.add_parser("iterate", help="iterate a shake table's drive offline (identify, play, "
+                        "correct by the inverse FRF, repeat)",
+                        description="Offline drive iteration of a shake table, as labs do it before "
+                        "the test: play the motion, identify the table with the specimen on (and "
+                        "the hybrid loop running) by band-limited noise, correct the drive by a "
+                        "regularised inverse of the measured FRF times the acceleration error (with "
+                        "a relaxation factor), repeat until the RMS error stops improving or N. "
+                        "Every corrected drive is planned first (stroke, velocity, force, oil "
+                        "flow): one that would exceed a capacity is not played (exit 3, the limit "
+                        "named). Writes drive.csv (play it: vlab rehearse LAB --drive "
+                        "DIR/drive.csv), iterate.json and iterate.png.")
+    sp.add_argument("lab", help="preset id or lab file with a shake table (jhu-4story, a "
+                    "shake-table lab file)")
+    sp.add_argument("--motion", metavar="SPEC", help="ground motion (as for rehearse)")
+    sp.add_argument("--pga", type=float, metavar="G", help="the PGA the test applies, in g")
+    sp.add_argument("--iterations", type=int, default=5, metavar="N",
+                    help="most corrections (default 5)")
+    sp.add_argument("--set", action="append", metavar="KEY=VALUE",
+                    help="override a preset parameter (repeatable)")
+    sp.add_argument("--compensator", metavar="NAME", help="as for rehearse")
+    sp.add_argument("--seed", type=int, metavar="N", help="seed of the first play (the "
+                    "identification and iterations use N+1 ...)")
+    sp.add_argument("--out", metavar="DIR", help="where to write drive.csv, iterate.json, "
+                    "iterate.png (default iterate-out)")
+    sp.set_defaults(func=_iterate)
     sp = sub.add_parser("plan", help="predicted demand on every limit and the largest safe scale",
                         description="From the reference simulation with the device models and "
                         "the loading system's capacities: the demand on every limit (stroke, "

@@ -143,6 +143,7 @@ def iterate(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float] 
     say = log or (lambda s: None)
     kw = dict(motion=motion, pga_g=pga_g, overrides=overrides, compensator=compensator)
     t0 = time.perf_counter()
+    _plan_reference(lab, motion, pga_g, overrides, seed)
     first = rehearse(lab, seed=seed, **kw)
     if first.status != "completed":
         raise InputError(f"vlab iterate: {lab} does not complete the motion with its own "
@@ -258,6 +259,23 @@ def iterate(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float] 
     if out is not None:
         write_outputs(result, out)
     return result
+
+
+def _plan_reference(lab, motion, pga_g, overrides, seed) -> None:
+    """Before the first play: the motion's own reference within stroke, velocity and flow (no load)."""
+    from vlab.labs import get_preset
+    from vlab.params import ParamSet
+    from vlab.rehearsal import loop_motion, neutral_lab_factors
+    preset = get_preset(lab)
+    p = ParamSet(preset.params, neutral_lab_factors(preset, overrides))
+    if "table" not in preset.actuators or "table.highpass_hz" not in p.values:
+        raise InputError(f"vlab iterate: {lab} has no shake table that reproduces a motion (its "
+                         f"channels: {', '.join(preset.actuators)})")
+    dt = preset.kind.loop_steps(p)[0]
+    ground = loop_motion(preset, motion, pga_g, None, None, seed, dt, overrides)[1].acc
+    d0 = displacement_reference(np.asarray(ground, float), dt, float(p["table.highpass_hz"]))[0]
+    spec = preset.kind.actuator_specs(p)[list(preset.actuators).index("table")]
+    plan_drive(spec, d0, np.zeros_like(d0), dt, "the motion's displacement reference")
 
 
 def _moving_force_guess(force: np.ndarray, meas: np.ndarray, a_new: np.ndarray) -> np.ndarray:

@@ -296,6 +296,18 @@ def _accuracy(record: Record, prefix: str, outputs) -> dict:
     return out
 
 
+def _table_fidelity(preset, p, rec, ground, dt, ideal) -> Optional[dict]:
+    """A table that reproduces the motion: its tracking and spectrum ratio (:mod:`vlab.table_fidelity`)."""
+    if ideal or "table" not in preset.actuators or "table.highpass_hz" not in p.values \
+            or "table.measured" not in rec.columns:
+        return None
+    from vlab.loading.table import displacement_reference
+    from vlab.table_fidelity import table_fidelity
+    target = displacement_reference(ground, dt, float(p["table.highpass_hz"]))[2]
+    measured = np.r_[0.0, rec["table.measured"]]
+    return table_fidelity(measured, target, ground, dt)
+
+
 def _play_drive(drive, preset, partition, loading, ground, dt, ideal) -> Optional[dict]:
     """Put a drive (``--drive``) in place of the table's reference; its report entry."""
     if drive is None:
@@ -463,6 +475,9 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     report.update(guards.report_entries(outcome, schedule, dt))
     if n > 1:
         report.update(kind.extra_report(p, rec, ideal))
+        fidelity = _table_fidelity(preset, p, rec, ground[: n + 1], dt, ideal)
+        if fidelity is not None:
+            report["table_fidelity"] = fidelity
     result = Result(report=report, record=rec, status=outcome.status,
                     abort_reason=outcome.abort_reason, tracking=tracking, preset=preset, params=p,
                     model=loading.specimen.model, qpos=test.qpos)

@@ -77,6 +77,18 @@ def format_report(report: dict) -> str:
         for name, v in report["tracking"].items():
             lines.append(f"              {name:<12} {v['delay_ms']:8.2f}  {v['rms_error_pct']:10.2f}"
                          f"  {v['peak_error_pct']:11.2f}")
+    if report.get("drive"):
+        d = report["drive"]
+        src = f"{d['path']} (sha256 {d['sha256'][:12]}…), " if d.get("path") else ""
+        lines.append(f"  drive       {src}RMS {d['rms_m']:.4g} m, peak {d['peak_m']:.4g} m: "
+                     f"played in place of the motion's displacement reference")
+    if report.get("table_fidelity"):
+        tf = report["table_fidelity"]
+        a, b, sr = tf["vs_table_target"], tf["vs_target_motion"], tf["spectrum_ratio"]
+        lines.append(f"  table       over {tf['band_hz'][0]:g}-{tf['band_hz'][1]:g} Hz: acceleration "
+                     f"RMS err {a['rms_error_pct']:.2f} % (peak {a['peak_error_pct']:+.2f} %, "
+                     f"delay {a['delay_ms']:.2f} ms) vs its reference, {b['rms_error_pct']:.2f} % "
+                     f"vs the target motion; 5 %-damped spectrum ratio {sr['min']:.3f}-{sr['max']:.3f}")
     if report["accuracy"]:
         tgt = report.get("accuracy_vs_target_motion", {})
         lines.append("  accuracy    output            RMS err %  peak err %   (vs target-motion ref: RMS %)")

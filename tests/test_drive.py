@@ -1,0 +1,78 @@
+"""vlab.drive: a table displacement drive file, checked against the motion, played in place of the reference."""
+
+import json
+
+import numpy as np
+import pytest
+
+from vlab import drive as drives
+from vlab.errors import InputError
+from vlab.loading.table import displacement_reference
+from vlab.rehearsal import rehearse
+
+DT = 1e-3
+
+
+def test_write_then_read_round_trips(tmp_path):
+    d = 0.01 * np.sin(np.linspace(0, 6, 101))
+    path = drives.write_drive(tmp_path / "drive.csv", d, DT)
+    assert path.read_text().splitlines()[0] == "time,drive"
+    # 9 significant digits: 1e-9 relative is the file's resolution
+    assert np.allclose(drives.read_drive(path, 101, DT), d, rtol=1e-8, atol=1e-12)
+
+
+@pytest.mark.parametrize("n, dt, why", [(100, DT, "samples"), (101, 2e-3, "every")])
+def test_a_drive_off_the_motions_grid_is_refused_in_one_line(tmp_path, n, dt, why):
+    path = drives.write_drive(tmp_path / "drive.csv", np.zeros(n), dt)
+    with pytest.raises(InputError) as exc:
+        drives.read_drive(path, 101, DT)
+    msg = str(exc.value)
+    assert "\n" not in msg and "101 every 1 ms" in msg and why in msg
+
+
+def test_a_file_without_the_header_is_refused(tmp_path):
+    path = tmp_path / "drive.csv"
+    path.write_text("t,x\n0,0\n0.001,0\n")
+    with pytest.raises(InputError, match="time,drive"):
+        drives.read_drive(path, 2, DT)
+
+
+def test_apply_drive_replaces_the_reference_in_place_with_its_derivative():
+    class Loading:
+        disp_ref, vel_ref = np.zeros(50), np.zeros(50)
+    lo = Loading()
+    ref_ids = id(lo.disp_ref), id(lo.vel_ref)
+    d = 0.002 * np.arange(50) * DT
+    drives.apply_drive(object(), lo, d, DT, "lab")
+    assert (id(lo.disp_ref), id(lo.vel_ref)) == ref_ids        # the compiled blocks hold these
+    assert np.allclose(lo.disp_ref, d) and np.allclose(lo.vel_ref, 0.002)
+
+
+def test_a_lab_without_a_table_reference_is_refused():
+    with pytest.raises(InputError, match="no table displacement reference"):
+        drives.apply_drive(object(), object(), np.zeros(3), DT, "lab")
+
+
+def test_jhu_the_reference_as_a_drive_changes_nothing_and_half_of_it_halves_the_table(tmp_path):
+    """Played drive = the lab's own reference: the same run to round-off (the velocity
+    feed-forward is the same central difference); half of it: the table's stroke halves
+    (within 3 %: the servo is linear but the valve's square-root law is not quite)."""
+    base = rehearse("jhu-4story", duration=2.0)
+    dt = base.report["timing"]["dt_control_s"]
+    ground = np.r_[0.0, base.record["ground_acc"]]
+    ref = displacement_reference(ground, dt, base.params["table.highpass_hz"])[0]
+    path = drives.write_drive(tmp_path / "drive.csv", ref, dt)
+    same = rehearse("jhu-4story", duration=2.0, drive=str(path))
+    assert np.allclose(same.record["table.disp_measured"], base.record["table.disp_measured"],
+                       atol=1e-8)
+    assert same.report["drive"]["path"] == str(path) and len(same.report["drive"]["sha256"]) == 64
+    json.dumps(same.report)
+    half = rehearse("jhu-4story", duration=2.0, drive=0.5 * ref)
+    ratio = np.max(np.abs(half.record["table.stroke"])) / np.max(np.abs(base.record["table.stroke"]))
+    assert ratio == pytest.approx(0.5, rel=0.03)
+    assert "path" not in half.report["drive"]
+
+
+def test_drive_with_ideal_is_refused():
+    with pytest.raises(InputError, match="--ideal"):
+        rehearse("jhu-4story", duration=0.5, ideal=True, drive=np.zeros(501))
