@@ -100,6 +100,7 @@ def _iterate(args) -> int:
     print(f"  rehearse it: vlab rehearse {args.lab} --drive {paths[0]}"
           + (f" --motion {shlex.quote(args.motion)}" if args.motion else "")
           + (f" --pga {args.pga}" if args.pga else "")
+          + (f" --seed {args.seed}" if args.seed is not None else "")
           + "".join(f" --set {shlex.quote(a)}" for a in (args.set or [])))
     if res["stopped"]:
         print(res["stopped"]["message"], file=sys.stderr)

@@ -136,15 +136,18 @@ def iterate(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float] 
     dict
         What ``iterate.json`` holds; ``"drive"`` (ndarray) is added, not written.
     """
-    from vlab.rehearsal import DEFAULT_SEED, loop_motion, rehearse
+    from vlab.rehearsal import DEFAULT_SEED, rehearse
     if not (isinstance(iterations, int) and 1 <= iterations <= 20):
         raise InputError(f"--iterations {iterations!r}: expected a whole number 1..20")
     seed = DEFAULT_SEED if seed is None else int(seed)
     say = log or (lambda s: None)
-    kw = dict(motion=motion, pga_g=pga_g, overrides=overrides, compensator=compensator)
     t0 = time.perf_counter()
-    _plan_reference(lab, motion, pga_g, overrides, seed)
-    first = rehearse(lab, seed=seed, **kw)
+    applied = _plan_reference(lab, motion, pga_g, overrides, seed)
+    # every play gets this motion as drawn with ``seed`` (a synthetic motion without a seed of
+    # its own would be drawn again with each play's seed), and the first play is `vlab rehearse`'s
+    first = rehearse(lab, seed=seed, motion=motion, pga_g=pga_g, overrides=overrides,
+                     compensator=compensator)
+    kw = dict(motion=applied, overrides=overrides, compensator=compensator)
     if first.status != "completed":
         raise InputError(f"vlab iterate: {lab} does not complete the motion with its own "
                          f"reference ({first.abort_reason}); lower --pga first")
@@ -153,8 +156,10 @@ def iterate(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float] 
         raise InputError(f"vlab iterate: {lab} has no shake table (its channels: "
                          f"{', '.join(preset.actuators)})")
     dt = first.report["timing"]["dt_control_s"]
-    motion_acc = np.asarray(loop_motion(preset, motion, pga_g, None, None, seed, dt,
-                                        overrides)[1].acc, float)
+    motion_acc = np.asarray(applied.acc, float)
+    if len(motion_acc) != len(rec["ground_acc"]) + 1 or not np.allclose(
+            motion_acc[1:], rec["ground_acc"], rtol=1e-9, atol=1e-12):
+        raise RuntimeError("vlab iterate: the applied motion is not the first play's")
     hp = float(p["table.highpass_hz"])
     d0, _, target = displacement_reference(motion_acc, dt, hp)
     n = len(target)
@@ -261,8 +266,11 @@ def iterate(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float] 
     return result
 
 
-def _plan_reference(lab, motion, pga_g, overrides, seed) -> None:
-    """Before the first play: the motion's own reference within stroke, velocity and flow (no load)."""
+def _plan_reference(lab, motion, pga_g, overrides, seed):
+    """Before the first play: the motion's own reference within stroke, velocity and flow (no load).
+
+    Returns the applied motion at the loop step (what every play is given).
+    """
     from vlab.labs import get_preset
     from vlab.params import ParamSet
     from vlab.rehearsal import loop_motion, neutral_lab_factors
@@ -272,10 +280,12 @@ def _plan_reference(lab, motion, pga_g, overrides, seed) -> None:
         raise InputError(f"vlab iterate: {lab} has no shake table that reproduces a motion (its "
                          f"channels: {', '.join(preset.actuators)})")
     dt = preset.kind.loop_steps(p)[0]
-    ground = loop_motion(preset, motion, pga_g, None, None, seed, dt, overrides)[1].acc
-    d0 = displacement_reference(np.asarray(ground, float), dt, float(p["table.highpass_hz"]))[0]
+    on_loop = loop_motion(preset, motion, pga_g, None, None, seed, dt, overrides)[1]
+    d0 = displacement_reference(np.asarray(on_loop.acc, float), dt,
+                                float(p["table.highpass_hz"]))[0]
     spec = preset.kind.actuator_specs(p)[list(preset.actuators).index("table")]
     plan_drive(spec, d0, np.zeros_like(d0), dt, "the motion's displacement reference")
+    return on_loop
 
 
 def _moving_force_guess(force: np.ndarray, meas: np.ndarray, a_new: np.ndarray) -> np.ndarray:
