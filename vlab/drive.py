@@ -101,8 +101,10 @@ def reference_arrays(partition, loading):
     partition's ``ground_disp``/``ground_vel``. A table that follows a
     computed support (its reference is computed during the test) has none.
     """
+    from vlab.hybrid.displacement_partition import DisplacementPartition
+    follows_support = isinstance(partition, DisplacementPartition)
     for owner, names in ((loading, ("disp_ref", "vel_ref")),
-                         (partition, ("ground_disp", "ground_vel"))):
+                         (None if follows_support else partition, ("ground_disp", "ground_vel"))):
         if all(isinstance(getattr(owner, k, None), np.ndarray) for k in names):
             return tuple(getattr(owner, k) for k in names)
     return None
