@@ -76,3 +76,14 @@ def test_jhu_the_reference_as_a_drive_changes_nothing_and_half_of_it_halves_the_
 def test_drive_with_ideal_is_refused():
     with pytest.raises(InputError, match="--ideal"):
         rehearse("jhu-4story", duration=0.5, ideal=True, drive=np.zeros(501))
+
+
+def test_cli_refuses_a_drive_of_another_duration_in_one_line(tmp_path):
+    import subprocess
+    import sys
+    path = drives.write_drive(tmp_path / "drive.csv", np.zeros(1001), DT)
+    p = subprocess.run([sys.executable, "-m", "vlab", "rehearse", "jhu-4story", "--duration", "2",
+                        "--drive", str(path)], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 2
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "2001 every 1 ms" in lines[0] and "Traceback" not in p.stderr

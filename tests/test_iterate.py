@@ -59,6 +59,12 @@ def test_a_lab_without_a_table_is_refused():
         iterate("vrths-benchmark")
 
 
+@pytest.mark.parametrize("lab", ["berkeley-insulator", "ub-3story"])
+def test_a_table_that_follows_a_computed_support_is_refused_before_any_play(lab):
+    with pytest.raises(InputError, match="follows a computed support"):
+        iterate(lab)
+
+
 def test_iterations_out_of_range_are_refused():
     with pytest.raises(InputError, match="--iterations"):
         iterate("jhu-4story", iterations=0)

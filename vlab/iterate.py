@@ -159,7 +159,9 @@ def iterate(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float] 
     motion_acc = np.asarray(applied.acc, float)
     if len(motion_acc) != len(rec["ground_acc"]) + 1 or not np.allclose(
             motion_acc[1:], rec["ground_acc"], rtol=1e-9, atol=1e-12):
-        raise RuntimeError("vlab iterate: the applied motion is not the first play's")
+        raise InputError(f"vlab iterate: {lab} applies factors of its own to the motion (its "
+                         f"first play's is not the motion given): iterate a lab whose table "
+                         f"reproduces the motion as given (jhu-4story, a shake-table lab file)")
     hp = float(p["table.highpass_hz"])
     d0, _, target = displacement_reference(motion_acc, dt, hp)
     n = len(target)
@@ -195,7 +197,13 @@ def iterate(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float] 
     d_noise, a_noise = scale * d_noise, scale * a_noise
     plan_drive(spec, d_noise, _moving_force_guess(force, meas, a_noise), dt,
                "the identification drive")
-    ident_run = rehearse(lab, seed=seed + 1, drive=d_noise, **kw)
+    try:
+        ident_run = rehearse(lab, seed=seed + 1, drive=d_noise, **kw)
+    except InputError as exc:
+        if str(exc).startswith("--drive:"):
+            raise InputError(f"vlab iterate: {lab}'s table does not reproduce a motion of its own "
+                             f"(it follows a computed support): there is no drive to iterate") from None
+        raise
     if ident_run.status != "completed":
         raise InputError(f"vlab iterate: the identification run stopped "
                          f"({ident_run.abort_reason})")
@@ -273,7 +281,7 @@ def _plan_reference(lab, motion, pga_g, overrides, seed):
     """
     from vlab.labs import get_preset
     from vlab.params import ParamSet
-    from vlab.rehearsal import loop_motion, neutral_lab_factors
+    from vlab.rehearsal import loop_motion, make_compensators, neutral_lab_factors
     preset = get_preset(lab)
     p = ParamSet(preset.params, neutral_lab_factors(preset, overrides))
     if "table" not in preset.actuators or "table.highpass_hz" not in p.values:
@@ -281,6 +289,13 @@ def _plan_reference(lab, motion, pga_g, overrides, seed):
                          f"channels: {', '.join(preset.actuators)})")
     dt = preset.kind.loop_steps(p)[0]
     on_loop = loop_motion(preset, motion, pga_g, None, None, seed, dt, overrides)[1]
+    comps = make_compensators(preset, None)
+    comp = comps[preset.primary_channel] if set(comps) == {preset.primary_channel} else comps
+    partition, loading, _ = preset.kind.assemble(p, np.asarray(on_loop.acc, float), comp, False,
+                                                 np.random.default_rng(seed))
+    if drives.reference_arrays(partition, loading) is None:
+        raise InputError(f"vlab iterate: {lab}'s table does not reproduce a motion of its own "
+                         f"(it follows a computed support): there is no drive to iterate")
     d0 = displacement_reference(np.asarray(on_loop.acc, float), dt,
                                 float(p["table.highpass_hz"]))[0]
     spec = preset.kind.actuator_specs(p)[list(preset.actuators).index("table")]
