@@ -22,9 +22,14 @@ def test_load_lab_validates_parameters_like_set():
 
 
 def test_result_exposes_report_metrics_and_histories():
-    r = vlab.load_lab("jhu-4story").rehearse(duration=2, seed=1, ideal=True)
+    lab = vlab.load_lab("jhu-4story")
+    r = lab.rehearse(duration=2, seed=1, ideal=True)
     assert r.status == "completed" and r.abort_reason is None
-    assert r.timing["real_time_factor"] > 0
+    # the timing block is consistent (its speed is no test's business: benchmarks/)
+    t = r.timing
+    assert t["simulated_s"] == pytest.approx(2.0, abs=t["dt_control_s"])
+    assert t["dt_control_s"] == pytest.approx(1 / lab.params["loop.rate_hz"])
+    assert t["real_time_factor"] == pytest.approx(t["simulated_s"] / t["wall_s"])
     assert set(r.tracking) == {"table", "force"}
     h = r.histories
     assert h["time"].shape == h["hybrid.floor4.abs_acc"].shape == (2000,)

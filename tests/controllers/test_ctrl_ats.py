@@ -84,6 +84,15 @@ def test_butterworth_gain(order, fc):
         return np.max(np.abs(y[len(y) // 2:]))
     assert gain(0.5) == pytest.approx(1.0, abs=1e-3)
     assert gain(fc) == pytest.approx(1 / math.sqrt(2), abs=0.01)
+    # well above: the bilinear-transformed Butterworth's closed form
+    # 1/√(1 + (tan(πf·dt)/tan(πfc·dt))^(2·order)) (measured within 5e-5; the peak is read off a
+    # sampled sine, hence 2e-4), and so −20·order dB per decade (2 %: the prewarping at 10 fc)
+    def closed_form(f):
+        return 1 / math.sqrt(1 + (math.tan(math.pi * f * dt) / math.tan(math.pi * fc * dt)) ** (2 * order))
+    g4, g10 = gain(4 * fc), gain(10 * fc)
+    assert g4 == pytest.approx(closed_form(4 * fc), rel=2e-4)
+    assert g10 == pytest.approx(closed_form(10 * fc), rel=2e-4)
+    assert 20 * math.log10(g10 / g4) / math.log10(2.5) == pytest.approx(-20 * order, rel=0.02)
     filt = SosFilter(order, fc, dt)
     filt.reset(2.5)
     assert filt.step(2.5) == pytest.approx(2.5)

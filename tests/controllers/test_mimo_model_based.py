@@ -136,4 +136,10 @@ def test_an_order_too_high_falls_back_to_a_stable_lower_one():
     model = fit_matrix_all_pole(F, h + 1e-4 * np.random.default_rng(0).standard_normal(h.shape), 5,
                                 0.25, 40.0)
     assert np.all(model.poles().real < 0)
-    assert model.order <= 5
+    assert model.order < 5                                  # it fell back
+    # and the order it fell back to is the plant's: (C0 + C1 s)⁻¹ has the poles −C1⁻¹C0 =
+    # −100·eig(I + COUPLING0) rad/s (closed form); 1e-4: the added noise's level (measured 2e-5)
+    want = np.sort(-100 * np.linalg.eigvalsh(np.eye(3) + COUPLING0))
+    got = model.poles()
+    assert np.max(np.abs(got.imag)) < 1e-6
+    np.testing.assert_allclose(np.sort(got.real), want, rtol=1e-4)

@@ -126,16 +126,16 @@ def test_extra_load_equivalent_to_ground_motion():
     np.testing.assert_allclose(a2 + np.outer(ug, s.iota), a1, rtol=0, atol=1e-9 * np.max(np.abs(a1)))
 
 
-def test_long_record_is_fast_and_stays_exact():
-    # 20 000 steps × 10 DOF in well under a second (measured ≈ 0.05 s; the guard is 1 s).
-    # The blocked recursion must not drift: a 20 000-step ramp on the same building matches
-    # the modal closed form over the whole record (round-off, 1e-9 of the peak).
+def test_long_record_stays_exact():
+    # The blocked recursion must not drift: a 20 000-step ramp on a 10-DOF building matches
+    # the modal closed form over the whole record (round-off, 1e-9 of the peak). Its speed is
+    # timed in benchmarks/components.py, not here (no wall-clock bound in the tests).
     rng = np.random.default_rng(1)
     s = shear_building(rng.uniform(1e3, 2e3, 10), rng.uniform(1e6, 3e6, 10))
     s = dataclasses.replace(s, C=rayleigh_damping(s.M, s.K, 0.05))
     dt, N = 1e-3, 20000
     ug = rng.normal(size=N)
-    x, v, a = simulate_linear(s, ug, dt)  # its speed: benchmarks/components.py
+    x, v, a = simulate_linear(s, ug, dt)
     assert x.shape == v.shape == a.shape == (N, 10)
     t = np.arange(N) * dt
     rate = 0.5
