@@ -3,6 +3,7 @@ inputs that would need unbounded memory or time are refused up front."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from vlab.cli import main
@@ -32,13 +33,20 @@ def test_jhu_stuck_load_cell_under_force_control_stops_the_test():
 @pytest.mark.parametrize("lab,duration,at", [("jhu-4story", 4.0, 2.0), ("vrths-benchmark", 2.0, 1.0)])
 def test_four_fault_kinds_on_two_labs(lab, duration, at):
     seen = {}
+    unfaulted = rehearse(lab, duration=duration, seed=1).record
     for kind in ("sensor-stuck", "sensor-dropout", "valve-stuck", "supply-loss"):
         r, entry = _run(lab, duration, f"{kind}@{at}")
         seen[kind] = (r, entry)
         assert entry["kind"] == kind and entry["acted_at_s"] == pytest.approx(at, abs=1e-3)
         assert entry["led_to"]
-        # the histories before the fault are those of the unfaulted lab: nothing acted early
-        assert r.report["timing"]["simulated_s"] >= at
+        # the histories up to the fault are the unfaulted lab's, sample by sample and bit for
+        # bit (same seed): nothing acted early; and the very next sample differs: it acted then
+        rec = r.record
+        upto = int(np.searchsorted(rec["time"][:rec.n], entry["acted_at_s"] + 1e-9))
+        assert upto < rec.n and set(rec.columns) == set(unfaulted.columns)
+        for name in rec.columns:
+            np.testing.assert_array_equal(rec[name][:upto], unfaulted[name][:upto], err_msg=name)
+        assert any(rec[name][upto] != unfaulted[name][upto] for name in rec.columns), kind
     # a dropped-out sensor is caught by the stale-sensor watchdog within 200 ms
     r, _ = seen["sensor-dropout"]
     assert r.status == "aborted" and "watchdog" in r.abort_reason and "no new sample" in r.abort_reason
