@@ -75,7 +75,16 @@ def test_realistic_loading_within_the_stated_bound(case):
     if SEED_CASES[case].alpha_l == SEED_CASES[case].alpha_p == 0:
         assert dem["table"]["peak_stroke_m"] < 1e-4          # effective-force: table at rest
     if case == 3:
-        assert r.report["tracking"]["actuator"]["rms_error_pct"] == 0.0   # zero target
+        # the table carries every load: the actuator's target is zero, so its tracking error
+        # (relative to a zero reference) says nothing. What the case shows is that the actuator
+        # holds zero force while the storey it pushes on works: its measured force stays a
+        # small share of the specimen's storey shear (measured 4 %; 10 % allows for the
+        # series-spring loop's residual velocity feedback and the load cell's noise)
+        rec = r.record
+        assert not np.any(rec["actuator.target"]) and not np.any(rec["unified.actuator_force"])
+        held = np.sqrt(np.mean(rec["actuator.measured"] ** 2))
+        shear = np.sqrt(np.mean(rec["interface.shear"] ** 2))
+        assert 0 < held < 0.10 * shear
 
 
 def test_seed_comparison_ideal_frequency_responses():
@@ -104,8 +113,10 @@ def test_natural_velocity_feedback_closed_form():
     p = ParamSet(ub.PARAMS, {"actuator.control": "force"})
     meas = ub.velocity_feedback_test(p, 1.0, 0.005)
     z = ub.inner_controller(p).velocity_impedance(1.0)
-    assert meas["damping_n_s_m"] == pytest.approx(z.real, rel=0.25)
-    assert meas["mass_kg"] == pytest.approx(z.imag / (2 * math.pi), rel=0.1)
+    # measured 4.4 % and 1.1 % off at 1 Hz: the closed form is the continuous linearised loop,
+    # the loop runs sampled (hold and a step's delay: 0.4 % at 0.5 Hz, 7 % at 2 Hz)
+    assert meas["damping_n_s_m"] == pytest.approx(z.real, rel=0.10)
+    assert meas["mass_kg"] == pytest.approx(z.imag / (2 * math.pi), rel=0.03)
     assert ub.inner_controller(p).natural_velocity_damping == pytest.approx(
         ub.actuator_specs(p)[1].oil_stiffness_n_m / (2 * math.pi * 30.0))
     eff = ub.velocity_feedback_test(ParamSet(ub.PARAMS, {"actuator.control": "effective-force"}),
