@@ -35,9 +35,12 @@ def test_first_mode_is_the_closed_form(tmp_path):
     a, b, c = m1 * m2, -(K[0, 0] * m2 + K[1, 1] * m1), K[0, 0] * K[1, 1] - K[0, 1] ** 2
     w2 = (-b - math.sqrt(b * b - 4 * a * c)) / (2 * a)
     f1 = math.sqrt(w2) / (2 * math.pi)
-    got = res.report["structure"]["modes_hz"][0]
-    print(f"first mode: lab {got} Hz, closed form {f1:.6f} Hz")
-    assert got == pytest.approx(f1, rel=1e-6)
+    f2 = math.sqrt((-b + math.sqrt(b * b - 4 * a * c)) / (2 * a)) / (2 * math.pi)
+    got, got2 = res.report["structure"]["modes_hz"]
+    print(f"modes: lab {got}, {got2} Hz, closed form {f1:.6f}, {f2:.6f} Hz")
+    assert got == pytest.approx(f1, rel=1e-6) and got2 == pytest.approx(f2, rel=1e-6)
+    # the figures LAB_GUIDE prints, to their last digit
+    assert (f1, f2) == pytest.approx((3.1156, 7.2476), abs=5e-5)
     assert res.report["structure"]["specimen"] == {"mass_kg": M_E, "damping_n_s_m": C_E,
                                                    "stiffness_n_m": K_E}
 
@@ -56,8 +59,11 @@ def test_ideal_rehearsal_is_the_exact_response():
         want = y[1:, i]
         for half in ("hybrid", "reference"):
             err = 100 * np.sqrt(np.mean((rec[f"{half}.floor{i + 1}.disp"] - want) ** 2)) / np.max(np.abs(want))
-            print(f"{half}.floor{i + 1}.disp: {err:.4f} % of peak")
-            assert err < 1.0
+            print(f"{half}.floor{i + 1}.disp: {err:.3g} % of peak")
+            # LAB_GUIDE: "within 0.01 % of their peak". Hybrid: the central-difference
+            # integrator's O(dt²) error (measured 0.007–0.008 %; bound 0.03 %, 3× the guide's
+            # figure); reference: exact to round-off (measured 7e-14 %)
+            assert err < (0.03 if half == "hybrid" else 1e-9)
 
 
 def test_realistic_rehearsal_completes_with_the_servo_loop(tmp_path):
@@ -65,6 +71,21 @@ def test_realistic_rehearsal_completes_with_the_servo_loop(tmp_path):
     assert res.status == "completed"
     assert res.report["limits"]["actuator"]["force"][0] > 0
     assert 1.0 < res.report["tracking"]["actuator"]["delay_ms"] < 20.0
+
+
+@pytest.mark.parametrize("compensator,floors_pct", [("none", 20.0), ("polynomial", 2.4)])
+def test_the_guides_realistic_figures(compensator, floors_pct):
+    """LAB_GUIDE: "realistic, the actuator lags about 4.4 ms and the floors are ~20 % off
+    without compensation, ~2.4 % with --compensator polynomial (10 s, seed 1)"."""
+    res = rehearse(str(LAB), duration=10.0, seed=1, compensator=compensator)
+    assert res.status == "completed"
+    if compensator == "none":
+        # "about 4.4 ms" (measured 4.43 ms): ±0.2 ms, 4× the figure's rounding
+        assert res.report["tracking"]["actuator"]["delay_ms"] == pytest.approx(4.4, abs=0.2)
+    # "~20 %" and "~2.4 %" (measured 19.1–19.9 % and 2.29–2.36 % over the four outputs):
+    # ±25 %, what "~" allows; a lag twice as long or a compensator that did nothing fails
+    for name, acc in res.accuracy.items():
+        assert acc["rms_error_pct"] == pytest.approx(floors_pct, rel=0.25), name
 
 
 def test_editing_the_mjcf_changes_both_halves(tmp_path):

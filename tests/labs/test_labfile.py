@@ -102,8 +102,12 @@ def test_doubled_storey_stiffness_in_the_copied_mjcf(tmp_path):
         for half in ("hybrid", "reference"):
             got = rec[f"{half}.floor{i + 1}.disp"]
             errors[(half, i + 1)] = 100 * np.sqrt(np.mean((got - want) ** 2)) / np.max(np.abs(want))
-    print({f"{h}.floor{i}": round(e, 4) for (h, i), e in errors.items()})
-    assert max(errors.values()) < 1.0
+    print({f"{h}.floor{i}": float(e) for (h, i), e in errors.items()})
+    # LAB_GUIDE: "0.014 % of peak for the hybrid floors, the reference exactly". The hybrid
+    # floors carry the central-difference integrator's O(dt²) error (measured 0.013–0.014 %;
+    # bound 0.04 %, 3× the guide's figure); the reference is exact to round-off (measured 5e-13 %)
+    assert max(e for (h, _), e in errors.items() if h == "hybrid") < 0.04
+    assert max(e for (h, _), e in errors.items() if h == "reference") < 1e-9
     # and the edit is what changed the response: the shipped storey is ~10 % off this truth
     ref = rehearse("jhu-4story", duration=4.0, seed=3, ideal=True).record["reference.floor1.disp"]
     assert 100 * np.sqrt(np.mean((ref - exact[1:, 0]) ** 2)) / np.max(np.abs(exact[1:, 0])) > 5.0
@@ -188,8 +192,12 @@ def test_doubled_specimen_stiffness_in_the_copied_vrths_mjcf(tmp_path):
         for half in ("hybrid", "reference"):
             got = rec[f"{half}.floor{i + 1}.disp"]
             errors[(half, i + 1)] = 100 * np.sqrt(np.mean((got - want) ** 2)) / np.max(np.abs(want))
-    print({f"{h}.floor{i}": round(e, 4) for (h, i), e in errors.items()})
-    assert max(errors.values()) < 1.0
+    print({f"{h}.floor{i}": float(e) for (h, i), e in errors.items()})
+    # LAB_GUIDE: "0.014 % of peak for the hybrid floors, the reference exactly". The hybrid
+    # floors carry the central-difference integrator's O(dt²) error (measured 0.013–0.014 %;
+    # bound 0.04 %, 3× the guide's figure); the reference is exact to round-off (measured 5e-13 %)
+    assert max(e for (h, _), e in errors.items() if h == "hybrid") < 0.04
+    assert max(e for (h, _), e in errors.items() if h == "reference") < 1e-9
     assert rec["specimen.stiffness"][0] == pytest.approx(2380e3, rel=1e-12)
 
 
