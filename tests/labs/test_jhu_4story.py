@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy import signal
 
 from vlab.errors import InputError
 from vlab.hybrid.structure import damped_modes
@@ -63,7 +64,43 @@ def test_realistic_rehearsal_meets_the_seed_figures():
     # seed: 13 % against the reference driven by the achieved table motion
     assert comp.accuracy["floor4.abs_acc"]["rms_error_pct"] <= 13.0
     assert "floor4.abs_acc" in comp.report["accuracy_vs_target_motion"]
-    assert comp.report["timing"]["real_time_factor"] > 1.0
+    # (its real-time factor is timed in benchmarks/, not asserted here: wall clock)
+
+
+def test_accuracy_is_against_the_whole_structure_under_the_achieved_table_motion():
+    """README: `accuracy` compares with the whole structure driven by the acceleration the
+    table actually produced; `accuracy_vs_target_motion` with it under the target motion."""
+    r = rehearse("jhu-4story", seed=1, duration=5.0)
+    rec = r.record
+    s = jhu.whole_structure(ParamSet(jhu.PARAMS))
+    n = s.M.shape[0]
+    # the whole structure as a state space, solved by scipy (first-order hold): independent
+    # of vlab's own recursion; outputs the relative displacements and absolute accelerations
+    mk, mc = np.linalg.solve(s.M, s.K), np.linalg.solve(s.M, s.C)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-mk, -mc]])
+    B = np.concatenate([np.zeros(n), -np.ones(n)])[:, None]
+    C = np.block([[np.eye(n), np.zeros((n, n))], [-mk, -mc]])
+    dt = r.report["timing"]["dt_control_s"]
+    for prefix, drive in (("reference", np.concatenate([[0.0], rec["table.acc_true"]])),
+                          ("reference_target", None)):
+        if drive is None:
+            drive = np.concatenate([[0.0], rec["ground_acc"]])
+        y = signal.lsim((A, B, C, np.zeros((2 * n, 1))), drive, dt * np.arange(len(drive)))[1][1:]
+        for i in range(n):
+            for j, what in ((i, "disp"), (n + i, "abs_acc")):
+                got = rec[f"{prefix}.floor{i + 1}.{what}"]
+                # the same exact solution by another method: round-off of the peak
+                assert np.max(np.abs(got - y[:, j])) < 1e-8 * np.max(np.abs(y[:, j])), (prefix, i, what)
+    # and the report's two accuracies are those comparisons, not the same one twice
+    for key, prefix in (("accuracy", "reference"), ("accuracy_vs_target_motion", "reference_target")):
+        for name, acc in r.report[key].items():
+            h, ref = rec[f"hybrid.{name}"], rec[f"{prefix}.{name}"]
+            want = 100 * np.sqrt(np.mean((h - ref) ** 2)) / np.sqrt(np.mean(ref ** 2))
+            assert acc["rms_error_pct"] == pytest.approx(want, abs=1e-3), (key, name)
+    # the table's own tracking error is what the fair comparison leaves out (measured 2.9 %
+    # against 14.4 % for floor 4's acceleration over these 5 s)
+    assert (r.accuracy["floor4.abs_acc"]["rms_error_pct"]
+            < 0.5 * r.report["accuracy_vs_target_motion"]["floor4.abs_acc"]["rms_error_pct"])
 
 
 @pytest.mark.slow
