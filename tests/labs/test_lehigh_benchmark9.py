@@ -40,17 +40,35 @@ def test_matrices_are_the_seeds_print():
     np.testing.assert_allclose(np.diag(b9.mass()) / 1e3, [109, 107, 107, 110, 110, 110, 110, 110, 118])
 
 
-def test_frequencies_are_the_benchmarks_and_the_printed_damping_is_near_classical():
+def test_frequencies_unchanged():
+    """Regression guard, not validation: vlab's own modes of the printed matrices (0.484 /
+    1.251 / 2.044 Hz, in the module docstring and docs/lehigh_seed_tables.md) stay put."""
+    w = whole()
+    f, _ = modes(w.M, w.K)
+    np.testing.assert_allclose(f[:3], [0.484, 1.251, 2.044], atol=0.001)   # the printed digits
+    np.testing.assert_allclose(f[:3], b9.frequencies_hz(w.M, w.K)[:3], rtol=1e-9)
+
+
+def test_frequencies_against_the_published_sac_frame():
+    """The truth: the SAC 9-storey moment frame of the benchmark (Ohtori et al. 2004), 0.443 /
+    1.18 / 2.05 Hz. The seed's printed matrices are not that frame: the module docstring states
+    the misfit, "1.09× its first frequency, modal ratios 2.59 and 4.23 against 2.66 and 4.63"
+    (measured 1.0915, 2.586, 4.226). The print's two significant digits move the first three
+    frequencies by at most ±2.1 / ±1.7 / ±0.8 % (every K entry varied within its rounding), so
+    the 9 % is the model's, not the print's. Bounds: ±0.01 on each stated figure (2× its
+    rounding); a model 3 % stiffer or with another mode order fails."""
+    w = whole()
+    f, _ = modes(w.M, w.K)
+    sac = np.array(b9.SAC9_FREQUENCIES_HZ)
+    assert (sac[1] / sac[0], sac[2] / sac[0]) == pytest.approx((2.66, 4.63), abs=0.005)
+    assert f[0] / sac[0] == pytest.approx(1.09, abs=0.01)
+    assert f[1] / f[0] == pytest.approx(2.59, abs=0.01)
+    assert f[2] / f[0] == pytest.approx(4.23, abs=0.01)
+
+
+def test_the_printed_damping_is_near_classical():
     w = whole()
     f, phi = modes(w.M, w.K)
-    np.testing.assert_allclose(f[:3], [0.484, 1.251, 2.044], atol=0.002)
-    np.testing.assert_allclose(f[:3], b9.frequencies_hz(w.M, w.K)[:3], rtol=1e-9)
-    # the SAC 9-storey moment frame (Ohtori et al. 2004): 0.443 / 1.18 / 2.05 Hz: first mode within
-    # 10 %, the second mode's ratio within 3 %, the third's within 10 %
-    sac = np.array(b9.SAC9_FREQUENCIES_HZ)
-    assert abs(f[0] / sac[0] - 1) < 0.10
-    assert abs(f[1] / f[0] / (sac[1] / sac[0]) - 1) < 0.03
-    assert abs(f[2] / f[0] / (sac[2] / sac[0]) - 1) < 0.10
     # the printed C on the whole structure's modes: 3.2–3.4 % in the first eight
     zeta = np.diag(phi.T @ w.C @ phi) / (4 * np.pi * f * np.diag(phi.T @ w.M @ phi))
     assert np.all((zeta[:8] > 0.031) & (zeta[:8] < 0.034))
