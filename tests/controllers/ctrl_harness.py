@@ -35,6 +35,25 @@ def benchmark_tf():
                       verbose=False)
 
 
+def benchmark_split_closed_form(split_hz: float = 20.0) -> tuple[float, float, float]:
+    """``(K, T, τ̂)`` of the benchmark plant, computed without vlab.
+
+    ``K = G(0)``; ``T``: the lag of the poles slower than ``split_hz`` (the real
+    pole at 48.2 rad/s, ``T = 1/48.2`` s); ``τ̂``: the rest of the plant's
+    low-frequency group delay ``−dφ/dω`` at ω → 0 (read off the frequency
+    response by a finite difference; its error is O(ω²), ≈ 1e-12 s here).
+    """
+    num, den = (np.ravel(v[0][0]) for v in ct.tfdata(benchmark_tf()))
+    def h(w):
+        return np.polyval(num, 1j * w) / np.polyval(den, 1j * w)
+    w1, w2 = 1e-3, 2e-3
+    group_delay = -(np.angle(h(w2)) - np.angle(h(w1))) / (w2 - w1)
+    poles = np.roots(den)
+    slow = poles[np.abs(poles) < 2 * math.pi * split_hz]
+    lag = float(np.sum(-1.0 / slow.real))
+    return float(np.real(h(0.0))), lag, float(group_delay - lag)
+
+
 class DiscretePlant:
     """``x ← A x + B u(k − delay)``, ``y = C x``: command → measurement, one loop step at a time.
 

@@ -20,7 +20,8 @@ import control as ct
 import numpy as np
 import pytest
 
-from ctrl_harness import DiscretePlant, benchmark_tf, plant_model, run_loop, smooth_target
+from ctrl_harness import (DiscretePlant, benchmark_split_closed_form, benchmark_tf, plant_model,
+                          run_loop, smooth_target)
 from vlab.controllers.library import COMPENSATORS, make_compensator
 from vlab.metrics import delay_by_xcorr
 
@@ -110,11 +111,11 @@ def test_smith_removes_the_lag_but_not_the_transport_delay(plant_name):
     """Exact-model theory: residual ≈ τ̂ + 1/(2π·25 Hz) (the delay-free loop's lag).
 
     τ̂ is the transport delay (delay+lag: 9.77 ms) or the benchmark's fast poles
-    (4.3 ms, see test_ctrl_smith); it can never go below the transport delay.
+    (4.33 ms: the rest of its group delay, ctrl_harness.benchmark_split_closed_form); it can never go below the transport delay.
     """
     _, model, _, transport = setup(plant_name)
     base, r = run(plant_name, "none"), run(plant_name, "smith")
-    tau_hat = transport if transport > 0 else 4.34e-3
+    tau_hat = transport if transport > 0 else benchmark_split_closed_form()[2]
     assert r.bounded
     assert r.delay_ms == pytest.approx(1e3 * (tau_hat + 1 / (2 * np.pi * 25.0)), abs=1.5)
     assert r.delay_ms >= 1e3 * transport - 0.5

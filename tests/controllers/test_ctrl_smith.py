@@ -6,7 +6,8 @@ import control as ct
 import numpy as np
 import pytest
 
-from ctrl_harness import DiscretePlant, benchmark_tf, run_loop, smooth_target
+from ctrl_harness import (DiscretePlant, benchmark_split_closed_form, benchmark_tf, run_loop,
+                          smooth_target)
 from vlab.controllers.base import PlantModel
 from vlab.controllers.smith import SmithPredictor, split_delay
 from vlab.errors import InputError
@@ -48,12 +49,16 @@ def test_delay_free_loop_is_the_designed_first_order_lag():
 
 
 def test_split_of_the_benchmark_plant():
-    """Dominant real pole 48.2 rad/s is G0; the 47 Hz and 67 Hz pairs become τ̂ ≈ 4.3 ms."""
+    """Dominant real pole 48.21 rad/s is G0; the 47 Hz and 67 Hz pairs become τ̂ = 4.33 ms."""
     g = benchmark_tf()
     gain, lag, tau = split_delay(PlantModel(dt=1 / 4096, tf=g, delay_s=0.023))
-    assert gain == pytest.approx(1.0075, abs=1e-3)
-    assert lag == pytest.approx(1 / 48.21, rel=1e-3)
-    assert tau == pytest.approx(4.34e-3, rel=0.02)
+    # the truth: G(0), the slow pole and the rest of the group delay, read off the frequency
+    # response without vlab (ctrl_harness); equal to round-off (the same quantities, other
+    # arithmetic). The delay given (23 ms) is below the plant's group delay, so adds nothing.
+    k0, t0, tau0 = benchmark_split_closed_form()
+    assert (gain, lag, tau) == pytest.approx((k0, t0, tau0), rel=1e-6)
+    # and the docstring's figures, to their printed digits
+    assert (gain, 1 / lag, 1e3 * tau) == pytest.approx((1.0075, 48.21, 4.33), abs=0.005)
 
 
 def test_split_adds_the_delay_missing_from_tf_and_handles_no_tf():

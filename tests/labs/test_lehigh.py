@@ -261,7 +261,9 @@ def law_criteria(lab, motion_spec, mass_factor=1.0, model=None, duration=None, s
 @pytest.mark.parametrize("lab", [L3, L9], ids=["lehigh-3story", "lehigh-9story"])
 def test_seed_trends_between_the_damper_laws(lab):
     """Seed: ODCOC the lowest peak acceleration (≈20–25 % below PON, 4–5 % below COC), the
-    semi-active laws use less force than PON, drift under 1 % of the storey height."""
+    semi-active laws use less force than PON, drift under 1 % of the storey height. Case I
+    meets the 20–25 % (21 %) but not the 4–5 % (1 %); Case II the 4–5 % (5.3 %) but not the
+    20–25 % (14 %): the assertions below say which."""
     # the seed's trends are averages over records: three synthetic stand-ins and three FEMA
     # P695 records (the records extra, part of the test extra). On the synthetic three alone
     # ODCOC is 5 % above COC in Case I and only 8 % below PON in Case II (see the issue note).
@@ -274,13 +276,21 @@ def test_seed_trends_between_the_damper_laws(lab):
     mean = {law: {k: float(np.mean([r[law][k] for r in res])) for k in ("J2", "J3", "J4", "J8")}
             for law in LAWS}
     pon, coc, od = (mean[law] for law in LAWS)
-    assert od["J3"] < 0.9 * pon["J3"] and coc["J3"] < pon["J3"]
-    assert od["J3"] < 1.02 * coc["J3"]
+    assert coc["J3"] < pon["J3"]
+    if lab is L3:
+        # the seed's 20–25 % below PON: measured 21 %; bound 15 % (the seed's lower figure
+        # less a quarter of it). Below COC: measured 1 %, not the seed's 4–5 %: only "not above"
+        assert od["J3"] < 0.85 * pon["J3"]
+        assert od["J3"] < 1.02 * coc["J3"]
+    else:
+        # Case II on the shear idealisation: measured 14 % below PON, short of the seed's
+        # 20–25 % (vlab does not reproduce that figure here; bound 10 %); below COC measured
+        # 5.3 %, the seed's 4–5 %: bound 2 %
+        assert od["J3"] < 0.90 * pon["J3"]
+        assert od["J3"] < 0.98 * coc["J3"]
+        assert od["J4"] < 0.8 * pon["J4"]                  # measured 0.58
     assert max(coc["J4"], od["J4"]) < pon["J4"] and max(coc["J8"], od["J8"]) < pon["J8"]
-    assert all(r[law]["drift_m"] < 0.023 for r in res for law in LAWS)
-    if lab is L9:
-        assert od["J3"] < coc["J3"]
-        assert od["J4"] < 0.8 * pon["J4"]
+    assert all(r[law]["drift_m"] < 0.023 for r in res for law in LAWS)  # 1 % of 2.3 m storeys
 
 
 @pytest.mark.slow
