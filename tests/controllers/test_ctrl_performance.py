@@ -117,6 +117,8 @@ def test_smith_removes_the_lag_but_not_the_transport_delay(plant_name):
     base, r = run(plant_name, "none"), run(plant_name, "smith")
     tau_hat = transport if transport > 0 else benchmark_split_closed_form()[2]
     assert r.bounded
+    # measured 0.7 ms (delay+lag) and 0.2 ms (benchmark) short of the theory: a lag is not a
+    # pure delay, and the cross-correlation reads the delay to a loop step; bound 1.5 ms
     assert r.delay_ms == pytest.approx(1e3 * (tau_hat + 1 / (2 * np.pi * 25.0)), abs=1.5)
     assert r.delay_ms >= 1e3 * transport - 0.5
     assert r.delay_ms <= base.delay_ms - 3.0
