@@ -27,7 +27,9 @@ class RaisesLater:
 
 def test_lead_controller_conforms(vlab_lab):
     report = check_controller(LeadCompensator(), vlab_lab, channel="force")
-    assert report.deterministic and report.step_cost_us < 0.25 * report.budget_us
+    # its cost per step against the loop's budget is measured by benchmarks/, not asserted in a
+    # test (wall clock); here: a float per call, NaN not passed on silently, deterministic
+    assert report.deterministic
 
 
 def test_lead_controller_tracks_the_force(vlab_lab):

@@ -19,12 +19,13 @@ def test_example_script_runs(script):
     assert p.stdout.strip()
 
 
-@pytest.mark.slow
-def test_example_test_suites_pass_through_the_plugin():
-    p = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(EXAMPLES)],
-                       capture_output=True, text=True, timeout=1800, cwd=EXAMPLES)
-    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-2000:]
-    assert " passed" in p.stdout
+def test_example_test_suites_are_collected_by_the_normal_run():
+    """examples/test_*.py run in the suite itself (pyproject testpaths), through vlab's plugin
+    fixtures, not in a subprocess of their own."""
+    import tomllib
+    cfg = tomllib.loads((EXAMPLES.parent / "pyproject.toml").read_text())["tool"]["pytest"]["ini_options"]
+    assert "examples" in cfg["testpaths"]
+    assert sorted(EXAMPLES.glob("test_*.py")), "the examples hold test suites"
 
 
 LAB_FILES = sorted(EXAMPLES.glob("*/*.toml"))

@@ -6,7 +6,8 @@ browser through ``executable_path``), headless with software WebGL
 127.0.0.1 is blocked, so nothing leaves the machine. The page is a canvas:
 "drawn" is judged on a screenshot, by the colours of the recording's plot
 lines (hybrid orange, measured blue, error red), which the empty welcome
-screen does not have. Skipped only when /usr/bin/chromium is absent outside CI.
+screen does not have. Skipped (the reason in the summary) only when /usr/bin/chromium is
+absent outside CI; in CI (any value of ``CI`` but 0/false/no) its absence is a failure.
 """
 
 from __future__ import annotations
@@ -26,18 +27,21 @@ import numpy as np
 import pytest
 
 CHROMIUM = "/usr/bin/chromium"
-IN_CI = os.environ.get("CI", "").lower() == "true"
+#: any CI value but an explicit "no" (GitHub and GitLab set "true", others "1" or "yes")
+IN_CI = os.environ.get("CI", "").strip().lower() not in ("", "0", "false", "no")
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 #: Software WebGL on a busy 2-core machine needs minutes for the first frames.
 DRAW_TIMEOUT_S = 900.0
 ROOT = Path(__file__).resolve().parents[1]
 
-if not Path(CHROMIUM).exists() and not IN_CI:
-    pytest.skip(f"{CHROMIUM} is absent (apt-get install chromium; .ci/run installs it in CI)",
+MISSING = None if os.access(CHROMIUM, os.X_OK) else f"{CHROMIUM} is absent"
+if MISSING and not IN_CI:
+    pytest.skip(f"the browser test did not run: {MISSING} (apt-get install chromium)",
                 allow_module_level=True)
 if not IN_CI:
-    pytest.importorskip("playwright")
+    pytest.importorskip("playwright", reason="the browser test did not run: playwright is absent "
+                        "(pip install '.[web]')")
 
 pytestmark = pytest.mark.slow
 
@@ -89,6 +93,9 @@ def rrd(tmp_path_factory):
 
 
 def test_two_web_viewers_at_once_are_drawn_in_chromium(rrd, tmp_path):
+    if MISSING:   # in CI: .ci/run installs it and stops when it cannot; absent here is a failure
+        pytest.fail(f"{MISSING} in CI (CI={os.environ['CI']!r}); .ci/run installs the Debian "
+                    "package chromium", pytrace=False)
     from PIL import Image
     from playwright.sync_api import sync_playwright
 
