@@ -3,7 +3,7 @@
 import struct
 
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import given, settings, strategies as st
 
 from vlab.serve.protocol import (HANDSHAKE_BYTES, MAX_DATA_SIZE, HandshakeError, handshake_message,
                                  parse_handshake)
@@ -28,6 +28,7 @@ def test_handshakes_that_do_not_fit_are_refused(ints, match):
         parse_handshake(struct.pack("<11i", *ints), 1)
 
 
+@settings(deadline=None)       # no wall-clock bound per example (a loaded runner); CI: derandomised
 @given(st.binary(min_size=HANDSHAKE_BYTES, max_size=HANDSHAKE_BYTES), st.integers(1, 4))
 def test_any_44_bytes_are_accepted_or_refused_with_a_reason(raw, n):
     try:

@@ -111,10 +111,12 @@ def test_sigint_mid_test_exit_130(served):
 
 
 def test_silent_client_hits_the_idle_timeout(threaded):
-    s = threaded(idle_timeout=0.5)
+    # 3 s: well above any gap between a working client's messages on a loaded machine (the
+    # client and the server share this process), so only the silence after the steps trips it
+    s = threaded(idle_timeout=3.0)
     c = Client(s.port)
     _steps(c, 1, 5)
-    assert s.wait(30) == 3
+    assert s.wait(60) == 3
     rep = _report(s)
     assert rep["status"] == "aborted" and "idle timeout" in rep["abort_reason"]
     c.close()
@@ -162,7 +164,9 @@ _payload = st.one_of(
 
 @pytest.mark.slow
 def test_random_bytes_never_crash_the_server(threaded):
-    s = threaded(keep_serving=True, idle_timeout=0.3)
+    # every random client closes its socket, so the server sees the end without a timeout; the
+    # default idle timeout (30 s) leaves the good client's steps no race on a loaded machine
+    s = threaded(keep_serving=True)
 
     @settings(max_examples=30, deadline=None, suppress_health_check=list(HealthCheck))
     @given(_payload)
