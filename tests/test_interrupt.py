@@ -24,14 +24,19 @@ import pytest
 from vlab import atomic
 from vlab.interrupt import STOP, stop_on_signals
 
-DURATION_S = 60.0
+#: 120 s of motion (the preset's default is 30 s): after the signal point the run still has
+#: 115 s to go, ≈ 8 s of wall time compiled, so a watcher slowed by a loaded machine is not
+#: overtaken by the run's end (the bar's fraction is of this duration)
+DURATION_S = 120.0
+MOTION = f"synthetic:clough-penzien?duration={DURATION_S:g}&omega_g=15.6&zeta_g=0.6&seed=1940"
 SIGNAL_AT_S = 5.0
 
 
 def _start(out_dir):
     master, slave = pty.openpty()
-    proc = subprocess.Popen([sys.executable, "-m", "vlab", "rehearse", "lehigh-9story", "--duration",
-                             str(DURATION_S), "--seed", "1", "--out", str(out_dir)],
+    proc = subprocess.Popen([sys.executable, "-m", "vlab", "rehearse", "lehigh-9story", "--motion",
+                             MOTION, "--duration", str(DURATION_S), "--seed", "1", "--out",
+                             str(out_dir)],
                             stdout=subprocess.PIPE, stderr=slave, stdin=subprocess.DEVNULL)
     os.close(slave)
     return proc, master

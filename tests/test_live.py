@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -31,12 +33,23 @@ def _content(path) -> dict:
 @pytest.mark.slow
 def test_live_stream_writes_the_same_recording_as_after_the_run(tmp_path):
     live_rrd, post_rrd = tmp_path / "live.rrd", tmp_path / "post.rrd"
-    # no viewer: the file sink only. The compiled loop runs 2 s of test in about 0.1 s of wall
-    # time, blocks of 256 steps at a time: a short period still sees it in several blocks
+    # no viewer: the file sink only. The loop's first progress report (after its first block of
+    # steps) waits until the streaming thread has sent those rows: a block goes out while the
+    # loop runs whatever the machine's speed, and the rest after it
     stream = live.LiveStream(None, period_s=0.005)
-    result = rehearse(duration=2.0, seed=1, record=live_rrd, live=stream)
+    mid_run = []
+
+    def progress(frac):
+        if 0 < frac < 1 and not mid_run:
+            deadline = time.monotonic() + 60.0
+            while stream.blocks == 0 and time.monotonic() < deadline:
+                time.sleep(0.001)
+            mid_run.append(stream.blocks)
+
+    result = rehearse(duration=2.0, seed=1, record=live_rrd, live=stream, progress=progress)
     assert result.status == "completed"
-    assert stream.blocks >= 2  # rows really went out while the loop ran, in several blocks
+    assert mid_run and mid_run[0] >= 1   # rows really went out while the loop ran
+    assert stream.blocks >= 2            # and the rest after it, in another block
     write_recording(result, post_rrd)
     a, b = _content(live_rrd), _content(post_rrd)
     assert set(a) == set(b)  # the same entity paths
