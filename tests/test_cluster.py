@@ -103,9 +103,14 @@ def test_ctrl_c_stops_the_local_worker_processes():
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        run_cases(time.sleep, [30.0] * 4, workers=2, progress=ctrl_c_once_both_run)
+        run_cases(time.sleep, [600.0] * 4, workers=2, progress=ctrl_c_once_both_run)
     assert seen[-1].running == 2 and seen[-1].done == 0
-    assert multiprocessing.active_children() == []         # running cases stopped, not awaited
+    # the running cases are stopped, not awaited: the workers go within a minute (a terminated
+    # process is reaped when the machine gets to it), ten minutes before their cases would end
+    deadline = time.monotonic() + 60
+    while multiprocessing.active_children() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert multiprocessing.active_children() == []
 
 
 def test_scheduler_address_is_checked():
@@ -217,10 +222,15 @@ def test_interrupted_sweep_keeps_its_rows_and_resume_completes_it(reference, tmp
            "--seed", "1", "--compensator", "none", "--motion", MOTION, "--workers", "1",
            "--out", str(out)]
     # SIGINT at its default, as from a terminal (a test run started in the background of a
-    # non-interactive shell ignores SIGINT, and its children would inherit that)
+    # non-interactive shell ignores SIGINT, and its children would inherit that). Niced: on a
+    # loaded machine this watcher gets the CPU before the sweep, so the sweep cannot run its
+    # last four cases (≈ 1.2 s unloaded) between the second row and the signal
+    def child_setup():
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        os.nice(10)
+
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            env={**os.environ, "MPLBACKEND": "Agg"},
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+                            env={**os.environ, "MPLBACKEND": "Agg"}, preexec_fn=child_setup)
     try:
         deadline = time.monotonic() + 300
         while time.monotonic() < deadline and proc.poll() is None:
