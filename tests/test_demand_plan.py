@@ -44,7 +44,9 @@ def test_search_finds_the_scale_where_the_governing_ratio_reaches_one():
 def test_berkeley_ieee693_from_03_hz_the_table_stroke_governs():
     r = plan("berkeley-insulator", motion=IEEE_03, pga_g=0.5, stability=False)
     assert r["governing"] == "table.stroke"
-    assert r["max_safe_scale"] < 1.0
+    # README: "table stroke governs: scale ≤ 0.72" (measured 0.7172): within 0.01 below it,
+    # twice the figure's rounding
+    assert 0.71 <= r["max_safe_scale"] <= 0.72
     dem, cap = r["demands"]["table.stroke"]
     assert cap == pytest.approx(0.127) and dem > cap
     # linear lab: the largest safe scale brings the governing demand to its capacity

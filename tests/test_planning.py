@@ -70,7 +70,11 @@ def test_vrths_default_compensator_predicted_stable():
     s = stability_lab("vrths-benchmark", n_samples=3)
     assert s["compensator"] == "ats"
     assert s["stable"] is True and abs(s["expected_delay_ms"]) < 2.0
-    assert s["margin_ms"] > 12.0
+    # the margin is the critical delay less the expected one; README: "margin ≈ 14 ms"
+    # (measured 13.70 ms): ±1 ms, twice the figure's rounding
+    assert s["margin_ms"] == pytest.approx(s["critical_delay_ms"] - abs(s["expected_delay_ms"]),
+                                           rel=1e-9)
+    assert s["margin_ms"] == pytest.approx(14.0, abs=1.0)
     assert s["monte_carlo"]["n_expected"] == 3
     assert s["monte_carlo"]["probability_unstable"] == 0.0
 
