@@ -155,7 +155,9 @@ def test_stop_on_signals_turns_sigint_into_a_request_and_restores_the_handler():
     before = signal.getsignal(signal.SIGINT)
     with stop_on_signals() as stop:
         os.kill(os.getpid(), signal.SIGINT)
-        time.sleep(0.01)
+        deadline = time.monotonic() + 10          # the handler runs at the next bytecode check
+        while not stop.requested and time.monotonic() < deadline:
+            time.sleep(0.001)
         assert stop.requested and stop.exit_status == 130 and stop.signal_name == "SIGINT"
     assert signal.getsignal(signal.SIGINT) is before
     STOP.clear()
