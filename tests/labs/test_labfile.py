@@ -193,10 +193,9 @@ def test_doubled_specimen_stiffness_in_the_copied_vrths_mjcf(tmp_path):
             got = rec[f"{half}.floor{i + 1}.disp"]
             errors[(half, i + 1)] = 100 * np.sqrt(np.mean((got - want) ** 2)) / np.max(np.abs(want))
     print({f"{h}.floor{i}": float(e) for (h, i), e in errors.items()})
-    # LAB_GUIDE: "0.014 % of peak for the hybrid floors, the reference exactly". The hybrid
-    # floors carry the central-difference integrator's O(dt²) error (measured 0.013–0.014 %;
-    # bound 0.04 %, 3× the guide's figure); the reference is exact to round-off (measured 5e-13 %)
-    assert max(e for (h, _), e in errors.items() if h == "hybrid") < 0.04
+    # the hybrid floors carry the integrator's O(dt²) error at the benchmark's 4096 Hz (measured
+    # 6.2–6.5e-4 %; bound 2e-3 %, 3×); the reference is exact to round-off (measured 9e-12 %)
+    assert max(e for (h, _), e in errors.items() if h == "hybrid") < 2e-3
     assert max(e for (h, _), e in errors.items() if h == "reference") < 1e-9
     assert rec["specimen.stiffness"][0] == pytest.approx(2380e3, rel=1e-12)
 
