@@ -24,19 +24,22 @@ import pytest
 from vlab import atomic
 from vlab.interrupt import STOP, stop_on_signals
 
-#: 120 s of motion (the preset's default is 30 s): after the signal point the run still has
-#: 115 s to go, ≈ 8 s of wall time compiled, so a watcher slowed by a loaded machine is not
-#: overtaken by the run's end (the bar's fraction is of this duration)
+#: 120 s of the preset's kind of motion (its default is 30 s) at its default's applied PGA,
+#: 0.045 g (0.3 g × intensity 0.15; a --motion gets no intensity): after the signal point the
+#: run still has 115 s to go, ≈ 8 s of wall time compiled, so a watcher slowed by a loaded
+#: machine is not overtaken by the run's end; it completes uninterrupted (peak stroke 11 mm of
+#: 250), so nothing but the signal can stop it (at 0.3 g a drift interlock would, at 8.8 s)
 DURATION_S = 120.0
 MOTION = f"synthetic:clough-penzien?duration={DURATION_S:g}&omega_g=15.6&zeta_g=0.6&seed=1940"
+PGA_G = 0.045
 SIGNAL_AT_S = 5.0
 
 
 def _start(out_dir):
     master, slave = pty.openpty()
     proc = subprocess.Popen([sys.executable, "-m", "vlab", "rehearse", "lehigh-9story", "--motion",
-                             MOTION, "--duration", str(DURATION_S), "--seed", "1", "--out",
-                             str(out_dir)],
+                             MOTION, "--pga", str(PGA_G), "--duration", str(DURATION_S), "--seed",
+                             "1", "--out", str(out_dir)],
                             stdout=subprocess.PIPE, stderr=slave, stdin=subprocess.DEVNULL)
     os.close(slave)
     return proc, master
