@@ -24,14 +24,22 @@ import pytest
 from vlab import atomic
 from vlab.interrupt import STOP, stop_on_signals
 
-DURATION_S = 60.0
+#: 120 s of the preset's kind of motion (its default is 30 s) at its default's applied PGA,
+#: 0.045 g (0.3 g × intensity 0.15; a --motion gets no intensity): after the signal point the
+#: run still has 115 s to go, ≈ 8 s of wall time compiled, so a watcher slowed by a loaded
+#: machine is not overtaken by the run's end; it completes uninterrupted (peak stroke 11 mm of
+#: 250), so nothing but the signal can stop it (at 0.3 g a drift interlock would, at 8.8 s)
+DURATION_S = 120.0
+MOTION = f"synthetic:clough-penzien?duration={DURATION_S:g}&omega_g=15.6&zeta_g=0.6&seed=1940"
+PGA_G = 0.045
 SIGNAL_AT_S = 5.0
 
 
 def _start(out_dir):
     master, slave = pty.openpty()
-    proc = subprocess.Popen([sys.executable, "-m", "vlab", "rehearse", "lehigh-9story", "--duration",
-                             str(DURATION_S), "--seed", "1", "--out", str(out_dir)],
+    proc = subprocess.Popen([sys.executable, "-m", "vlab", "rehearse", "lehigh-9story", "--motion",
+                             MOTION, "--pga", str(PGA_G), "--duration", str(DURATION_S), "--seed",
+                             "1", "--out", str(out_dir)],
                             stdout=subprocess.PIPE, stderr=slave, stdin=subprocess.DEVNULL)
     os.close(slave)
     return proc, master
@@ -150,7 +158,9 @@ def test_stop_on_signals_turns_sigint_into_a_request_and_restores_the_handler():
     before = signal.getsignal(signal.SIGINT)
     with stop_on_signals() as stop:
         os.kill(os.getpid(), signal.SIGINT)
-        time.sleep(0.01)
+        deadline = time.monotonic() + 10          # the handler runs at the next bytecode check
+        while not stop.requested and time.monotonic() < deadline:
+            time.sleep(0.001)
         assert stop.requested and stop.exit_status == 130 and stop.signal_name == "SIGINT"
     assert signal.getsignal(signal.SIGINT) is before
     STOP.clear()
