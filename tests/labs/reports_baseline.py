@@ -31,7 +31,8 @@ CASES = [(lab, ideal) for lab in ("jhu-4story", "vrths-benchmark", "berkeley-ins
 COMPARED = ("status", "abort_reason", "tracking", "accuracy", "accuracy_vs_target_motion",
             "peaks", "limits")
 IGNORED = ("timing", "parameters", "lab", "seed", "ideal", "compensator", "motion", "recording",
-           "faults", "applied_motion")
+           "faults", "applied_motion",
+           "table_fidelity")        # added after the fixture (drive iteration); its own tests
 FIXTURE = Path(__file__).parent / "data" / "reports_before_assets.json"
 #: the realistic cases, recorded on the pinned CPU paths
 PINNED_FIXTURE = Path(__file__).parent / "data" / "reports_pinned_cpu.json"
