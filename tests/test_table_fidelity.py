@@ -58,3 +58,19 @@ def test_the_report_entry_has_both_targets_and_the_spectrum_ratio():
     assert e["vs_table_target"]["rms_error_pct"] == 0.0
     assert e["vs_target_motion"]["rms_error_pct"] == pytest.approx(100 / 6, rel=1e-3)
     assert e["spectrum_ratio"]["max"] == pytest.approx(1 / 1.2, abs=1e-3)
+
+
+def test_a_run_stopped_in_its_first_steps_reports_no_table_fidelity():
+    """An interlock after a few steps: the rehearsal's report simply has no table_fidelity."""
+    import time
+
+    import vlab
+
+    class Slow:                         # overruns the loop's budget: stopped after 5 steps
+        def step(self, t, target, measured):
+            time.sleep(0.002)
+            return target
+    r = vlab.load_lab("jhu-4story").rehearse(duration=1, seed=1, compensator=Slow())
+    assert r.status == "aborted" and r.record.n < 64
+    assert "table_fidelity" not in r.report
+    assert table_fidelity(np.zeros(10), np.zeros(10), np.zeros(10), 1e-3) is None

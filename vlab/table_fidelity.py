@@ -78,9 +78,14 @@ def spectrum_ratio(measured: np.ndarray, target: np.ndarray, dt: float,
             "band_hz": [round(band[0], 4), round(band[1], 3)], "damping": SPECTRUM_DAMPING}
 
 
+#: fewest samples a record needs for the band filters (zero-phase, padded 15 samples each side);
+#: a run stopped in its first steps has no table fidelity to state
+MIN_SAMPLES = 64
+
+
 def table_fidelity(measured: np.ndarray, target: np.ndarray, motion: np.ndarray,
-                   dt: float) -> dict:
-    """The report's ``table_fidelity`` entry.
+                   dt: float) -> dict | None:
+    """The report's ``table_fidelity`` entry (None for a record under :data:`MIN_SAMPLES`).
 
     Parameters
     ----------
@@ -93,6 +98,8 @@ def table_fidelity(measured: np.ndarray, target: np.ndarray, motion: np.ndarray,
     dt : float
         Loop step, s.
     """
+    if len(measured) < MIN_SAMPLES:
+        return None
     band = motion_band(target, dt)
     return {"band_hz": [round(band[0], 4), round(band[1], 3)],
             "vs_table_target": band_tracking(measured, target, dt, band[1]),
