@@ -170,10 +170,11 @@ class LoopbackCluster:
         group = ({"process_group": 0} if sys.version_info >= (3, 11)
                  else {"start_new_session": True})
         from vlab.children import preexec_die_with_parent
-        # and it dies with this process, even one killed outright (SIGKILL)
+        # and it dies with this process, even one killed outright: by SIGKILL, since a Dask
+        # process's orderly SIGTERM shutdown waits on peers that are dying too (seen > 60 s)
         return subprocess.Popen(_dask_command() + args, stdout=log, stderr=subprocess.STDOUT,
                                 stdin=subprocess.DEVNULL, env=env,
-                                preexec_fn=preexec_die_with_parent(), **group)
+                                preexec_fn=preexec_die_with_parent(signal.SIGKILL), **group)
 
     def start(self, timeout_s: float = 120.0) -> None:
         """Start the scheduler and the workers; return when every worker is connected.
