@@ -217,3 +217,21 @@ def test_servo_controller_quantises_half_steps_to_even_like_python_round():
         a, b = (c, np.array([0.2, -3.0])), (c, np.array([0.2, -3.0]))
         assert benchmark_valve_rate(a, u, f) == benchmark_valve_rate.py_func(b, u, f)
         assert np.array_equal(a[1], b[1])
+
+
+@needs_numba
+def test_a_keyboard_interrupt_inside_a_called_compensator_propagates(monkeypatch):
+    """A Ctrl-C raised while the block calls Python (a signal handler's) leaves the run as it would the plain loop."""
+
+    class CtrlC:
+        def step(self, t, target, measured):
+            if t > 0.05:
+                raise KeyboardInterrupt
+            return target
+
+    for compiled in (True, False):
+        with monkeypatch.context() as m:
+            import vlab.hybrid.loop as loop
+            m.setattr(loop, "COMPILED_STEPS", compiled)
+            with pytest.raises(KeyboardInterrupt):
+                rehearse(LAB, seed=1, duration=0.2, compensator=CtrlC())

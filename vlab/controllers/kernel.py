@@ -209,9 +209,11 @@ def _owner_error(owner, what: str):
 
 
 def _call(slot: int, t: float, target: float, measured: float) -> float:
+    # every exception is kept for the loop, a Ctrl-C (KeyboardInterrupt) raised by a signal
+    # handler while Python runs here included: object mode does not carry it out of the block
     try:
         return float(_SLOTS[slot](t, target, measured))
-    except Exception as exc:  # noqa: BLE001 - the loop reports it as the plain loop would
+    except BaseException as exc:  # noqa: BLE001 - the loop reports or re-raises it
         _FAILED.exc = exc
         return math.nan
 
@@ -220,7 +222,7 @@ def _call_arrays(slot: int, t: float) -> bool:
     try:
         _SLOTS[slot](t)
         return True
-    except Exception as exc:  # noqa: BLE001 - the loop reports it as the plain loop would
+    except BaseException as exc:  # noqa: BLE001 - the loop reports or re-raises it
         _FAILED.exc = exc
         return False
 
@@ -239,10 +241,14 @@ def take_failure(t: float) -> str:
     """Why a compensator called from a compiled block at ``t`` (s) stopped it (then forgotten).
 
     The message of the exception it raised, or — it returned NaN — the plain
-    loop's message for a non-finite value.
+    loop's message for a non-finite value. A KeyboardInterrupt or SystemExit
+    (a signal handler's, raised while the compensator ran) is raised again
+    here, outside the compiled code, as the plain loop would have raised it.
     """
     exc = getattr(_FAILED, "exc", None)
     _FAILED.exc = None
+    if exc is not None and not isinstance(exc, Exception):
+        raise exc
     return str(exc) if exc is not None else f"non-finite value in the loop at t={t:.3f} s"
 
 
