@@ -341,6 +341,9 @@ def _pool_round(fn, cases, indices, workers: int, finish, tell, alone: bool = Fa
 
 
 def _died_text(procs) -> str:
+    for p in procs:                     # the pool saw it die; its exit status may lag: reap it
+        if getattr(p, "exitcode", 0) is None:
+            p.join(timeout=5)
     codes = [p.exitcode for p in procs if getattr(p, "exitcode", None) not in (None, 0)]
     how = ""
     if codes and codes[0] < 0:
