@@ -44,7 +44,7 @@ import numpy as np
 from vlab import jit
 from vlab.controllers.kernel import take_failure
 from vlab.controllers.user import ControllerError
-from vlab.interrupt import STOP
+from vlab.interrupt import STOP, deferred_signals
 from vlab.record import Record
 from vlab.specimen import DivergenceError, Specimen
 from vlab.jit import njit
@@ -273,9 +273,13 @@ class HybridTest:
         next_report = time.perf_counter()      # report at once, then every 0.5 s of wall time
         while n < stop:
             end = min(stop, (n // BLOCK + 1) * BLOCK)
-            n_done, status = run(n, end)
-            self.compiled_steps += n_done - n
-            self.steps_done = n_done
+            # a signal that raises (vlab.interrupt.raise_on_signals: sweeps, Monte Carlo) waits
+            # for the block's end: raised inside a compensator called from it, numba's object
+            # mode would turn it into an ordinary error
+            with deferred_signals():
+                n_done, status = run(n, end)
+                self.compiled_steps += n_done - n
+                self.steps_done = n_done
             t = n_done * dt
             if status == STEP_LIMIT:
                 return n_done, self.loading.check(t) or f"interlock at t={t:.3f} s", False
