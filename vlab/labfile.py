@@ -110,6 +110,45 @@ def _string(path: Path, table: str, key: str, value: Any) -> str:
     return value
 
 
+def preset_defaults(path: Path, doc: dict, compensators: dict, title: str) -> dict:
+    """The :class:`~vlab.labs.Preset` fields every lab kind reads alike from a lab file.
+
+    ``[lab] name`` and ``title``, ``[motion] default`` and ``pga_g``,
+    ``[compensation] default`` (one of ``compensators``), checked with one-line
+    errors naming the file, table and key.
+
+    Parameters
+    ----------
+    path : Path
+        The lab file.
+    doc : dict
+        Its parsed TOML.
+    compensators : dict
+        The compensators the lab accepts, by name.
+    title : str
+        The title when ``[lab] title`` is not given.
+
+    Returns
+    -------
+    dict
+        ``id``, ``title``, ``default_motion``, ``default_pga_g``, ``default_compensator``.
+    """
+    head = doc.get("lab", {})
+    motion = doc.get("motion", {})
+    pga = motion.get("pga_g", 0.2)
+    if isinstance(pga, bool) or not isinstance(pga, (int, float)) or not pga > 0:
+        raise _fail(path, f"[motion] pga_g = {pga!r}: expected a positive acceleration in g")
+    comp = doc.get("compensation", {}).get("default", "none")
+    if not isinstance(comp, str) or comp not in compensators:
+        raise _fail(path, f"[compensation] default = {comp!r}: unknown; allowed: "
+                          f"{', '.join(compensators)}")
+    return {"id": _string(path, "lab", "name", head.get("name", path.stem)),
+            "title": _string(path, "lab", "title", head.get("title", title)),
+            "default_motion": _string(path, "motion", "default", motion.get(
+                "default", "synthetic:kanai-tajimi?duration=20&seed=1")),
+            "default_pga_g": float(pga), "default_compensator": comp}
+
+
 def specimen_path(path: Path, key: str, value: Any) -> Path:
     """The MJCF file ``[specimen] key = value`` names (relative to the lab file ``path``).
 

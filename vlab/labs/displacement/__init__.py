@@ -410,29 +410,17 @@ def preset_from_lab_file(path: Path, doc: dict):
         Its parsed TOML.
     """
     from vlab.controllers.library import COMPENSATORS
-    from vlab.labfile import _fail, _string
+    from vlab.labfile import preset_defaults
     from vlab.labs import Preset
     lab = DisplacementLab(path, doc)
-    head = doc.get("lab", {})
-    motion = doc.get("motion", {})
-    pga = motion.get("pga_g", 0.2)
-    if isinstance(pga, bool) or not isinstance(pga, (int, float)) or not pga > 0:
-        raise _fail(path, f"[motion] pga_g = {pga!r}: expected a positive acceleration in g")
     comps = dict(COMPENSATORS)
-    comp = doc.get("compensation", {}).get("default", "none")
-    if not isinstance(comp, str) or comp not in comps:
-        raise _fail(path, f"[compensation] default = {comp!r}: unknown; allowed: {', '.join(comps)}")
-    lab.default_compensator = comp
+    defaults = preset_defaults(path, doc, comps, "a displacement-partition lab")
+    lab.default_compensator = defaults["default_compensator"]
     names = lab.ACTUATORS
     lab.preset = Preset(
-        id=_string(path, "lab", "name", head.get("name", path.stem)),
-        title=_string(path, "lab", "title", head.get("title", "a displacement-partition lab")),
         partition="displacement", source=f"lab file {path}",
         params=lab.PARAMS, actuators=names,
         sensors=tuple(f"{ch}.{s}" for ch in names for s in ("lvdt", "load_cell")),
-        outputs=lab.OUTPUTS, compensators=comps, default_compensator=comp,
-        default_motion=_string(path, "motion", "default",
-                               motion.get("default", "synthetic:kanai-tajimi?duration=20&seed=1")),
-        default_pga_g=float(pga), kind=lab, compensated_channels=names,
-        mimo_channels=names if len(names) > 1 else ())
+        outputs=lab.OUTPUTS, compensators=comps, kind=lab, compensated_channels=names,
+        mimo_channels=names if len(names) > 1 else (), **defaults)
     return lab.preset

@@ -323,27 +323,16 @@ def preset_from_lab_file(path: Path, doc: dict):
         Its parsed TOML.
     """
     from vlab.controllers.force_control import PseudoInverseFeedforward
-    from vlab.labfile import _fail, _string
+    from vlab.labfile import _string, preset_defaults
     from vlab.labs import Preset, compensators_with
     lab = ShakeTableLab(path, doc)
-    head = doc.get("lab", {})
-    motion = doc.get("motion", {})
-    pga = motion.get("pga_g", 0.2)
-    if isinstance(pga, bool) or not isinstance(pga, (int, float)) or not pga > 0:
-        raise _fail(path, f"[motion] pga_g = {pga!r}: expected a positive acceleration in g")
     comps = compensators_with(PseudoInverseFeedforward) if lab.force_channel else compensators_with()
-    comp = doc.get("compensation", {}).get("default", "none")
-    if not isinstance(comp, str) or comp not in comps:
-        raise _fail(path, f"[compensation] default = {comp!r}: unknown; allowed: {', '.join(comps)}")
+    defaults = preset_defaults(path, doc, comps, "a shake-table lab")
     force = lab.force_channel
     return Preset(
-        id=_string(path, "lab", "name", head.get("name", path.stem)),
-        title=_string(path, "lab", "title", head.get("title", "a shake-table lab")),
         partition="force" if force else "displacement",
-        source=_string(path, "lab", "source", head.get("source", f"lab file {path}")),
+        source=_string(path, "lab", "source",
+                       doc.get("lab", {}).get("source", f"lab file {path}")),
         params=lab.PARAMS, actuators=lab.ACTUATORS, sensors=lab.SENSORS, outputs=lab.OUTPUTS,
-        compensators=comps, default_compensator=comp,
-        default_motion=_string(path, "motion", "default",
-                               motion.get("default", "synthetic:kanai-tajimi?duration=20&seed=1")),
-        default_pga_g=float(pga), kind=lab,
-        compensated_channels=(force, "table") if force else ("table",))
+        compensators=comps, kind=lab,
+        compensated_channels=(force, "table") if force else ("table",), **defaults)
