@@ -996,6 +996,63 @@ def equivalent_delay(frf_or_tf, fmin: float, fmax: float, weighted: bool = True)
     return float(-coef[1])
 
 
+def best_fit(frf: FrequencyResponse, orders, fmin: float, fmax: float, good_pct: float,
+             skip_failures: bool = False):
+    """Fit the orders in turn; the first clean fit under ``good_pct`` %, else the best one.
+
+    A fit that warns (ill-conditioned) is kept only while nothing better has
+    been found.
+
+    Parameters
+    ----------
+    frf : FrequencyResponse
+    orders : sequence of (int, int)
+        ``(numerator, denominator)`` orders, in the order to try.
+    fmin, fmax : float
+        The fit band, Hz.
+    good_pct : float
+        A clean fit with a relative error under this (%) ends the search.
+    skip_failures : bool
+        Pass over an order whose fit raises (else the exception propagates).
+
+    Returns
+    -------
+    (control.TransferFunction, float)
+        The model and its fit error, %.
+    """
+    best = None
+    for nn, nd in orders:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                tf = fit_transfer_function(frf, nn, nd, fmin=fmin, fmax=fmax)
+            except Exception:  # noqa: BLE001 - with skip_failures a fit that fails is not chosen
+                if not skip_failures:
+                    raise
+                continue
+        err = fit_error_pct(frf, tf, fmin, fmax)
+        if best is None or (err < best[1] and not caught):
+            best = (tf, err)
+        if err < good_pct and not caught:
+            break
+    return best
+
+
+def coherence_weighted_delay(frf: FrequencyResponse, fmin: float = 0.5,
+                             fmax: float = 5.0) -> float:
+    """Mean phase delay over ``fmin … fmax`` Hz, weighted by coherence, s.
+
+    Parameters
+    ----------
+    frf : FrequencyResponse
+    fmin, fmax : float
+        The band, Hz.
+    """
+    band = frf.band(fmin, fmax)
+    return float(np.average([phase_delay(frf, f) for f in band.freq_hz],
+                            weights=band.coherence))
+
+
 def phase_delay(frf_or_tf, f_hz: float) -> float:
     """Phase delay ``−φ(f)/(2πf)`` at one frequency, s.
 

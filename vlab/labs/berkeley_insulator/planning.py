@@ -117,20 +117,8 @@ def identify(p, seed: Optional[int] = None) -> dict:
     disp = ident.h1_frf(cmd[skip:], x[skip:], dt, nperseg=nper, fmax=fmax)
     acc = ident.h1_frf(cmd[skip:], a[skip:], dt, nperseg=nper, fmax=fmax)
     lo, hi = IDENT_BAND_HZ[0], min(IDENT_BAND_HZ[1], 0.4 / dt)
-    best = None
-    for nn, nd in ((2, 4), (2, 3), (1, 2), (0, 2)):
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            tf = ident.fit_transfer_function(disp, nn, nd, fmin=lo, fmax=hi)
-        err = ident.fit_error_pct(disp, tf, lo, hi)
-        if best is None or (err < best[1] and not caught):
-            best = (tf, err)
-        if err < 3.0 and not caught:
-            break
-    tf, err = best
-    band = disp.band(0.5, 5.0)
-    delay = float(np.average([ident.phase_delay(disp, q) for q in band.freq_hz],
-                             weights=band.coherence))
+    tf, err = ident.best_fit(disp, ((2, 4), (2, 3), (1, 2), (0, 2)), lo, hi, 3.0)
+    delay = ident.coherence_weighted_delay(disp)
     return {"frf": disp, "model": tf, "delay_s": delay,
             "equivalent_delay_s": ident.equivalent_delay(disp, 0.5, 10.0),
             "fit_error_pct": err, "fit_band_hz": [lo, hi], "channel": "table",

@@ -194,20 +194,7 @@ def identify(lab, p, seed: Optional[int] = None) -> dict:
         off = np.abs(h[band]) * (1 - np.eye(m))[None]
         coupling = float(np.max(off))
     frf = frfs[0]
-    best = None
-    for nn, nd in ((0, 2), (1, 3), (0, 1)):
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            try:
-                tf = ident.fit_transfer_function(frf, nn, nd, fmin=lo, fmax=hi)
-            except Exception:  # noqa: BLE001 - a fit that fails is not chosen
-                continue
-        err = ident.fit_error_pct(frf, tf, lo, hi)
-        if best is None or (err < best[1] and not caught):
-            best = (tf, err)
-        if err < 5.0 and not caught:
-            break
-    tf, err = best
+    tf, err = ident.best_fit(frf, ((0, 2), (1, 3), (0, 1)), lo, hi, 5.0, skip_failures=True)
     first = channels[lab.ACTUATORS[0]]
     return {"frf": frf, "model": tf, "delay_s": 1e-3 * first["mean_phase_delay_ms"],
             "equivalent_delay_s": 1e-3 * first["equivalent_delay_ms"], "fit_error_pct": err,
@@ -253,7 +240,6 @@ def stability(lab, p, compensator=None, seed: Optional[int] = None, n_samples: i
     dict
         See :func:`vlab.planning.stability_lab`.
     """
-    from vlab import identification as ident
     from vlab.planning import compensator_factory, delay_verdict, loop_delay_figures
     from vlab.stability import critical_delay_interface
     preset = lab.preset

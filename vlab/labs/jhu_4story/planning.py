@@ -98,20 +98,8 @@ def jhu_identify(p, seed: Optional[int] = None) -> dict:
     nper = int(2 ** round(math.log2(4.0 / dt)))
     frf = ident.h1_frf(r, fm, dt, nperseg=nper, fmax=min(100.0, 0.45 / dt))
     lo, hi = JHU_FIT_BAND_HZ[0], min(JHU_FIT_BAND_HZ[1], 0.9 * f_hi)
-    best = None
-    for nn, nd in ((2, 4), (2, 2), (0, 2)):
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            tf = ident.fit_transfer_function(frf, nn, nd, fmin=lo, fmax=hi)
-        err = ident.fit_error_pct(frf, tf, lo, hi)
-        if best is None or (err < best[1] and not caught):
-            best = (tf, err)
-        if err < 5.0 and not caught:
-            break
-    tf, err = best
-    band = frf.band(0.5, 5.0)
-    delay = float(np.average([ident.phase_delay(frf, f) for f in band.freq_hz],
-                             weights=band.coherence))
+    tf, err = ident.best_fit(frf, ((2, 4), (2, 2), (0, 2)), lo, hi, 5.0)
+    delay = ident.coherence_weighted_delay(frf)
     return {"frf": frf, "model": tf, "delay_s": delay,
             "equivalent_delay_s": ident.equivalent_delay(frf, 0.5, 10.0),
             "fit_error_pct": err, "fit_band_hz": [lo, hi], "channel": "force",

@@ -95,20 +95,8 @@ def identify(lab, p, seed: Optional[int] = None) -> dict:
              for j, a_in in enumerate(ACTUATORS) for i, a_out in enumerate(ACTUATORS)}
     lo, hi = IDENT_BAND_HZ[0], min(IDENT_BAND_HZ[1], 0.4 / dt)
     frf = pairs["act1.command->act1.lvdt"]
-    best = None
-    for nn, nd in ((0, 3), (0, 2), (1, 3)):
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            tf = ident.fit_transfer_function(frf, nn, nd, fmin=lo, fmax=hi)
-        err = ident.fit_error_pct(frf, tf, lo, hi)
-        if best is None or (err < best[1] and not caught):
-            best = (tf, err)
-        if err < 5.0 and not caught:
-            break
-    tf, err = best
-    band = frf.band(0.5, 5.0)
-    delay = float(np.average([ident.phase_delay(frf, q) for q in band.freq_hz],
-                             weights=band.coherence))
+    tf, err = ident.best_fit(frf, ((0, 3), (0, 2), (1, 3)), lo, hi, 5.0)
+    delay = ident.coherence_weighted_delay(frf)
     sel = (f >= lo) & (f <= hi)
     off = np.abs(h[sel]) * (1 - np.eye(3))[None]
     mimo = mimo_plant(p, f, h, coh, dt)

@@ -166,20 +166,8 @@ def identify(p, seed: Optional[int] = None) -> dict:
         pairs[f"{u}->{out}"] = ident.FrequencyResponse(f, h[:, i_out, i_in], coh[:, i_out])
     frf = pairs["table.target->table.disp"]
     lo, hi = IDENT_BAND_HZ
-    best = None
-    for nn, nd in ((2, 2), (1, 2), (0, 2), (1, 1), (0, 1)):
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            tf = ident.fit_transfer_function(frf, nn, nd, fmin=lo, fmax=hi)
-        err = ident.fit_error_pct(frf, tf, lo, hi)
-        if best is None or (err < best[1] and not caught):
-            best = (tf, err)
-        if err < 2.0 and not caught:
-            break
-    tf, err = best
-    band = frf.band(0.5, 5.0)
-    delay = float(np.average([ident.phase_delay(frf, q) for q in band.freq_hz],
-                             weights=band.coherence))
+    tf, err = ident.best_fit(frf, ((2, 2), (1, 2), (0, 2), (1, 1), (0, 1)), lo, hi, 2.0)
+    delay = ident.coherence_weighted_delay(frf)
     act = pairs["actuator.target->actuator.force"]
     return {"frf": frf, "model": tf, "delay_s": delay,
             "equivalent_delay_s": ident.equivalent_delay(frf, 0.5, 10.0),
