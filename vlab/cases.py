@@ -321,6 +321,7 @@ def _pool_round(fn, cases, indices, workers: int, finish, tell, alone: bool = Fa
                     if not alone:
                         broken.append((i, fut in started))
                         continue
+                    pool.shutdown(wait=True)    # its manager thread reaps the dead process
                     value, error = None, _died_text(procs)
                 except Exception as exc:  # noqa: BLE001 - the case could not be run
                     value, error = None, _error_text(exc)
@@ -341,9 +342,9 @@ def _pool_round(fn, cases, indices, workers: int, finish, tell, alone: bool = Fa
 
 
 def _died_text(procs) -> str:
-    for p in procs:                     # the pool saw it die; its exit status may lag: reap it
-        if getattr(p, "exitcode", 0) is None:
-            p.join(timeout=5)
+    # Read after the pool's shutdown: its manager thread and this one both wait on the
+    # dead process, and the one that loses that race reads no exit status until the
+    # winner has stored it.
     codes = [p.exitcode for p in procs if getattr(p, "exitcode", None) not in (None, 0)]
     how = ""
     if codes and codes[0] < 0:
