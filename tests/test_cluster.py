@@ -8,7 +8,6 @@ except the three that time the run (``wall_s``, ``real_time_factor``,
 ``case_wall_s``), which differ between any two runs of the same case.
 """
 
-import csv
 import json
 import math
 import os
@@ -23,7 +22,10 @@ from vlab.cases import Progress, format_progress, run_cases
 from vlab.cli import main
 from vlab.cluster import LoopbackCluster, check_address, connect
 from vlab.errors import InputError
-from vlab.sweep import TIMING_COLUMNS, run_sweep
+from vlab.sweep import run_sweep
+
+from tests import sweep_results
+from tests.sweep_results import table
 
 LAB = "berkeley-insulator"
 GRID = {"support.damping_ratio": ["0.01", "0.05"], "support.frequency_hz": ["3", "5", "8"]}
@@ -36,25 +38,9 @@ SETTINGS = dict(motion=MOTION, duration=1.0, seed=1, compensator="none")
 CLI_GRID = [f"--grid={k}={','.join(v)}" for k, v in GRID.items()]
 
 
-def table(path):
-    """results.csv as (header, rows); every row must be whole."""
-    with open(path, newline="") as fh:
-        rows = list(csv.reader(fh))
-    head, body = rows[0], rows[1:]
-    assert all(len(r) == len(head) for r in body), "a half row in results.csv"
-    return head, body
-
-
 def values(path):
     """{case: {column: text}} without the timing columns."""
-    head, body = table(path)
-    keep = [i for i, h in enumerate(head) if h not in TIMING_COLUMNS]
-    out = {}
-    for r in body:
-        case = tuple(r[:len(GRID)])
-        assert case not in out, f"case {case} twice in results.csv"
-        out[case] = {head[i]: r[i] for i in keep}
-    return out
+    return sweep_results.values(path, len(GRID))
 
 
 @pytest.fixture(scope="module")

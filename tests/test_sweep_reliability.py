@@ -8,7 +8,6 @@ fixed sleep), and the subprocess is always stopped by the test.
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 import signal
@@ -22,6 +21,8 @@ import pytest
 from vlab.cases import run_cases
 from vlab.sweep import TIMING_COLUMNS, case_seed, run_sweep
 
+from tests.sweep_results import table, values
+
 ROOT = Path(__file__).resolve().parents[1]
 LAB = "berkeley-insulator"
 GRID = {"support.frequency_hz": ["3", "5", "8"]}
@@ -34,26 +35,6 @@ CLI = [LAB, "--grid", "support.frequency_hz=3,5,8", "--duration", "1.0", "--seed
 def _env():
     return {**os.environ, "MPLBACKEND": "Agg",
             "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
-
-
-def table(path):
-    """results.csv as (header, rows); every row must be whole."""
-    with open(path, newline="") as fh:
-        rows = list(csv.reader(fh))
-    head, body = rows[0], rows[1:]
-    assert all(len(r) == len(head) for r in body), "a half row in results.csv"
-    return head, body
-
-
-def values(path):
-    """{case: {column: text}} without the timing columns."""
-    head, body = table(path)
-    keep = [i for i, h in enumerate(head) if h not in TIMING_COLUMNS]
-    out = {}
-    for r in body:
-        assert r[0] not in out, f"case {r[0]} twice in results.csv"
-        out[r[0]] = {head[i]: r[i] for i in keep}
-    return out
 
 
 def test_case_seeds_depend_on_the_seed_and_the_case_only():
@@ -168,7 +149,7 @@ def test_a_case_has_the_same_seed_and_row_on_every_path(tmp_path):
     ref = got["this process"]
     for name, v in got.items():
         assert v == ref, name
-    seeds = {c: int(v["seed"]) for c, v in ref.items()}
+    seeds = {c: int(v["seed"]) for (c,), v in ref.items()}
     assert seeds == {f: case_seed(1, {"support.frequency_hz": float(f)}) for f in ("3", "5", "8")}
     # the middle case, rehearsed alone with its seed: the same figures as its row
     from vlab.rehearsal import rehearse
@@ -176,7 +157,7 @@ def test_a_case_has_the_same_seed_and_row_on_every_path(tmp_path):
     r = rehearse(LAB, motion=MOTION, duration=SETTINGS["duration"], compensator="none",
                  overrides={"support.frequency_hz": 5.0}, seed=seeds["5"])
     flat = flatten_report(r.report)
-    row = ref["5"]
+    row = ref[("5",)]
     shared = [k for k in flat if k in row and k not in TIMING_COLUMNS
               and k not in ("status", "abort_reason")]
     assert len(shared) >= 5
