@@ -26,6 +26,9 @@ if TYPE_CHECKING:
 
 _HARDWARE_PREFIXES = ("dbf.", "actuator.", "hydraulics.", "servo.", "sensors.", "identification.",
                       "loop.", "damper.driver", "damper.coil")
+#: parameters under those prefixes that change no commissioning: the rehearsal's stand-in for
+#: the actuators (the commissioning identifies the rig as built)
+_NOT_HARDWARE = ("actuator.model", "actuator.delay_ms")
 
 
 def identification_damper_command(p: ParamSet) -> float:
@@ -51,7 +54,8 @@ def _hardware_items(lab: LehighLab, p: ParamSet) -> tuple:
     specimen. :func:`_params_of` turns the items back into parameters.
     """
     items = tuple(sorted((k, v) for k, v in p.values.items()
-                         if k.startswith(_HARDWARE_PREFIXES) or k == "specimen.file"))
+                         if (k.startswith(_HARDWARE_PREFIXES) or k == "specimen.file")
+                         and k not in _NOT_HARDWARE))
     path = mjcf.specimen_file(p, f"{lab.case.id}.xml")
     return items + (("#specimen.digest", mjcf.file_digest(path)),)
 

@@ -29,7 +29,7 @@ from . import benchmark9
 from .parameters import (ACTUATORS, CASE1_C, CASE1_K, CASE1_MASS, CASE2_DAMPING, CASE2_DBF_SHARE,
                          CASE2_MASS, CASE2_UPPER_K, CASE_3STORY, CASE_9STORY, Case,
                          EL_CENTRO_STANDIN, G, KN, K_FRAME, N_DBF_FLOORS, _params)
-from .loading import DBFLoading, IdealDBFLoading
+from .loading import DBFLoading, IdealDBFLoading, PureDelayDBFLoading
 from .structure import WholeStructure, _chain, frame_storey_stiffness, simulate_reference
 from .compensation import _configure_compensators, mimo_plant
 from .commissioning import (_hardware_items, _identification, _params_of, _regulator,
@@ -374,7 +374,7 @@ class LehighLab(LabKind):
             Ground acceleration at the loop rate, m/s², before the lab's
             intensity and time scaling (n_steps + 1 samples).
         compensator : MIMO controller or Compensator
-            Actuator control. A MIMO controller (``channels``: vlab's
+            Actuator control (unused by pure-delay actuators). A MIMO controller (``channels``: vlab's
             :class:`MimoModelBased` or a user's, :mod:`vlab.controllers.mimo`)
             is reset with the identified MIMO model of the actuators
             (:func:`mimo_plant`); a SISO compensator of the library is copied
@@ -415,6 +415,10 @@ class LehighLab(LabKind):
         info["identification"] = ident["summary"]
         if ideal:
             loading = IdealDBFLoading(self, p, ug, partition, law, n_steps)
+        elif p["actuator.model"] == "pure-delay":
+            loading = PureDelayDBFLoading(self, p, ug, partition, law, n_steps,
+                                          1e-3 * p["actuator.delay_ms"])
+            info["actuator_model"] = {"kind": "pure-delay", "delay_ms": p["actuator.delay_ms"]}
         else:
             f, h, coh = self.servo_identification(p)
             comps = _configure_compensators(self, p, compensator, f, h, coh, dt)

@@ -122,6 +122,12 @@ def _params(case: Case) -> tuple:
         Param("dbf.brace2_stiffness", 42135.0e3, "N/m", "bracing stiffness, floor 2", minimum=1e3),
         Param("dbf.damping_ratio", 0.05, "-", "modal damping ratio of the DBF", minimum=0.0,
               maximum=0.5),
+        Param("actuator.model", "servo-hydraulic", "-", "servo-hydraulic (the three actuators as "
+              "built, under the chosen compensation) or pure-delay (every actuator imposes its "
+              "command exactly, actuator.delay_ms late; the load cells read the specimen's force)",
+              choices=("servo-hydraulic", "pure-delay")),
+        Param("actuator.delay_ms", 0.0, "ms", "delay of the pure-delay actuators", minimum=0.0,
+              maximum=1000.0),
         Param("actuator.piston_area", 0.111, "m²", "piston area of each actuator", minimum=1e-4),
         Param("actuator.oil_volume", 0.13, "m³", "chamber volume of each actuator", minimum=1e-4),
         Param("actuator.rated_flow", 0.0667, "m³/s", "servo-valve rated flow", minimum=1e-5),
