@@ -10,7 +10,9 @@ import numpy as np
 
 from vlab.demand_plan import Demand, actuator_demands
 
-__all__ = ["plan_demands", "identify", "frame_impedance", "stability"]
+__all__ = ["plan_demands", "identify", "frame_impedance", "damper_equivalent", "damper_operating_point",
+           "linearised_dampers", "critical_delay", "integrator_lag", "predicted_critical_delay",
+           "stability"]
 
 
 def plan_demands(lab, p, ground: np.ndarray, dt: float):
@@ -133,16 +135,73 @@ LOOP_S = 6.0
 LOOP_SKIP_S = 2.0
 
 
-def frame_impedance(lab, p):
+def damper_equivalent(lab, p, amplitude_m: float, freq_hz: float, volts: float,
+                      cycles: int = 12, per_cycle: int = 256) -> tuple[float, float]:
+    """Equivalent stiffness and viscous damping of one MR damper at a harmonic stroke.
+
+    The damper model's own law (:class:`vlab.devices.mr_damper.MRDamper`, the
+    lab's driver and coil; :func:`~vlab.devices.mr_damper.simulate_prescribed`)
+    driven through ``x = X sin ωt`` with the command ``volts`` held, from rest,
+    for ``cycles`` periods; over the last four, the first harmonic of the force
+    per that of the stroke (the describing function):
+    ``F₁/X₁ = k_eq + jω c_eq``.
+
+    Parameters
+    ----------
+    lab : LehighLab
+    p : ParamSet
+    amplitude_m : float
+        Stroke amplitude X, m (> 0).
+    freq_hz : float
+        Frequency, Hz (> 0).
+    volts : float
+        Command held on the current driver, V.
+
+    Returns
+    -------
+    (k_eq, c_eq) : tuple of float
+        N/m, N·s/m.
+    """
+    from vlab.devices.mr_damper import simulate_prescribed
+    d = lab.damper(p)
+    d.reset()
+    w = 2 * np.pi * freq_hz
+    t = np.arange(cycles * per_cycle + 1) / (per_cycle * freq_hz)
+    x, v = amplitude_m * np.sin(w * t), amplitude_m * w * np.cos(w * t)
+    f, _ = simulate_prescribed(d, t, x, v, volts, substeps=4)
+    sel = slice((cycles - 4) * per_cycle, cycles * per_cycle)
+    e = np.exp(-1j * w * t[sel])
+    h = np.sum(f[sel] * e) / np.sum(x[sel] * e)
+    return float(h.real), float(h.imag / w)
+
+
+def frame_impedance(lab, p, dampers=None):
     """``Z(s)``: the DBF's force per displacement at its three floors, N/m, shape ``(n, 3, 3)``.
 
     The Schur complement of the specimen's linearisation (floors, then bracing
     DOFs; :meth:`LehighLab.specimen_matrices`) onto the floors: the frame, the
-    floors' mass and the bracing, **dampers removed** (their nonlinear force
-    is not in the linear model).
+    floors' mass and the bracing; the MR dampers removed (``dampers`` None) or
+    as linear elements ``k_eq + c_eq s`` on their strokes (bracing DOF minus
+    the floor below).
+
+    Parameters
+    ----------
+    lab : LehighLab
+    p : ParamSet
+    dampers : sequence of (k_eq, c_eq), optional
+        One pair per damper (N/m, N·s/m; :func:`damper_equivalent`).
     """
-    M, C, K = (np.asarray(a, float) for a in lab.specimen_matrices(p))
+    M, C, K = (np.array(a, float) for a in lab.specimen_matrices(p))
     nf = 3
+    if dampers is not None:
+        for j, fl in enumerate(lab.case.damper_floors):
+            e = np.zeros(M.shape[0])
+            e[nf + j] = 1.0
+            if fl > 1:
+                e[fl - 2] = -1.0
+            k_eq, c_eq = dampers[j]
+            K += k_eq * np.outer(e, e)
+            C += c_eq * np.outer(e, e)
 
     def z(s):
         s = np.atleast_1d(np.asarray(s, dtype=complex))
@@ -155,6 +214,145 @@ def frame_impedance(lab, p):
     return z
 
 
+def critical_delay(lab, p, dampers=None):
+    """``(tau_s, f_cr_hz)``: the loop's critical delay, continuous time (:func:`frame_impedance`)."""
+    from vlab.stability import critical_delay_interface
+    ma, ca, ka = lab.analytical(p)
+    return critical_delay_interface(ma, ca, ka, [0, 1, 2], frame_impedance(lab, p, dampers))
+
+
+def integrator_lag(lab, p, freq_hz: float, cycles: float = 40.0) -> float:
+    """The delay the discrete partition itself adds to the measured forces at ``freq_hz``, s.
+
+    The lab's ``substructure.integrator`` at the loop step, stepped as the
+    loop steps it (predict, then commit the load of the step's end), driven
+    by a harmonic force on the first DBF floor; the phase of the
+    displacements it predicts against the continuous-time response
+    ``(K − ω²M + jωC)⁻¹`` at that frequency, as a time: ``−arg(ratio)/ω``.
+    The lag is the integrator's treatment of the load (RK4 and the exact
+    integrator hold it over the step: Δt/2 at low frequency; a linear hold
+    or central difference: ≈ 0), so it is measured on a stable structure,
+    the whole one with the dampers removed (the analytical part alone need
+    not be: the 9-storey's has a negative stiffness without the frame). It
+    adds to the actuators' delay in the loop, so the actuators' critical
+    delay is the loop's less this lag.
+
+    Parameters
+    ----------
+    lab : LehighLab
+    p : ParamSet
+    freq_hz : float
+        Frequency, Hz (the crossing's).
+    cycles : float
+        Periods simulated (from the continuous steady state; the last half fitted).
+    """
+    from vlab.hybrid.integrators import make_integrator
+    dt, _ = lab.loop_steps(p)
+    whole = lab.whole(p)
+    ma, ca, ka = whole.M, whole.C, whole.K
+    name = p["substructure.integrator"]
+    opts = {"hold": "linear"} if name == "exact-linear" else {}
+    integ = make_integrator("exact" if name == "exact-linear" else name, ma, ca, ka, dt, **opts)
+    w = 2 * np.pi * freq_hz
+    e0 = np.zeros(ma.shape[0])
+    e0[0] = 1.0e3
+    h = np.linalg.solve(ka - w * w * ma + 1j * w * ca, e0)     # load 1e3·sin(ωt) on floor 1
+    integ.reset(x0=h.imag, v0=w * h.real, load0=np.zeros_like(e0))
+    n = int(round(cycles / (freq_hz * dt)))
+    t = dt * np.arange(1, n + 1)
+    x = np.zeros((n, e0.size))
+    for k in range(n):
+        x[k] = integ.predict()
+        integ.commit(e0 * math.sin(w * t[k]))
+    sel = slice(n // 2, n)
+    A = np.column_stack([np.cos(w * t[sel]), np.sin(w * t[sel]), np.ones(n - n // 2), t[sel]])
+    a, b = np.linalg.lstsq(A, x[sel], rcond=None)[0][:2]
+    x_d = b + 1j * a                         # x = Im(X e^{jωt}) = Im(X) cos + Re(X) sin
+    ratio = np.vdot(h, x_d) / np.vdot(h, h)  # x_d ≈ h e^{-jωδ} on every DOF
+    return float(-np.angle(ratio) / w)
+
+
+def damper_operating_point(lab, record, dt: float, skip_s: float = 0.0) -> list[dict]:
+    """Each damper's stroke amplitude and coil currents in a test's record.
+
+    Parameters
+    ----------
+    lab : LehighLab
+    record : vlab.record.Record
+        A rehearsal's record (``damper{j}.stroke``, ``damper{j}.current``).
+    dt : float
+        Loop step, s.
+    skip_s : float
+        Initial part left out, s.
+
+    Returns
+    -------
+    list of dict
+        Per damper: ``amplitude_m`` (√2 × the stroke's RMS about its mean: the
+        amplitude of the harmonic stroke with its power) and ``currents_a``
+        (the means of the four quartiles of |current|: the levels the
+        describing function is averaged over; one level for a held current).
+    """
+    k0 = int(round(skip_s / dt))
+    out = []
+    for j in range(1, lab.n_dampers + 1):
+        x = np.asarray(record[f"damper{j}.stroke"], float)[k0:]
+        i = np.sort(np.abs(np.asarray(record[f"damper{j}.current"], float)[k0:]))
+        levels = [float(np.mean(q)) for q in np.array_split(i, 4) if q.size]
+        if max(levels) - min(levels) < 1e-3 * max(max(levels), 1e-3):
+            levels = [float(np.mean(i))]
+        out.append({"amplitude_m": float(math.sqrt(2.0) * np.std(x)), "currents_a": levels})
+    return out
+
+
+def linearised_dampers(lab, p, operating, freq_hz: float) -> list[tuple[float, float]]:
+    """``(k_eq, c_eq)`` per damper at its operating point (:func:`damper_operating_point`).
+
+    The describing function (:func:`damper_equivalent`) at the stroke
+    amplitude and ``freq_hz``, averaged over the current levels (each held;
+    the command that gives it through the driver's gain).
+    """
+    gain = lab.damper(p).driver.gain_a_per_v
+    out = []
+    for op in operating:
+        x = max(op["amplitude_m"], 1e-7)
+        kc = [damper_equivalent(lab, p, x, freq_hz, i / gain) for i in op["currents_a"]]
+        out.append((float(np.mean([k for k, _ in kc])), float(np.mean([c for _, c in kc]))))
+    return out
+
+
+def predicted_critical_delay(lab, p, operating=None, iterations: int = 3) -> dict:
+    """The actuators' critical delay, with the dampers removed or linearised at ``operating``.
+
+    Continuous time (:func:`critical_delay`); with ``operating``
+    (:func:`damper_operating_point`) the dampers are linearised at the
+    crossing frequency, which moves with them: ``iterations`` fixed-point
+    steps (the crossing moves by < 0.01 Hz after the second). The loop's
+    critical delay less the partition's own lag there (:func:`integrator_lag`).
+
+    Returns
+    -------
+    dict
+        ``critical_delay_s`` (the actuators'; ``inf`` if none), ``loop_critical_delay_s``,
+        ``integrator_lag_s``, ``critical_frequency_hz``, ``dampers`` (per damper
+        ``k_eq_n_m``, ``c_eq_n_s_m``, ``amplitude_m``, ``currents_a``; None: removed).
+    """
+    tau, f = critical_delay(lab, p)
+    lin = None
+    if operating is not None:
+        for _ in range(iterations):
+            lin = linearised_dampers(lab, p, operating, f if math.isfinite(tau) else 5.0)
+            tau, f = critical_delay(lab, p, lin)
+    finite = math.isfinite(tau)
+    lag = integrator_lag(lab, p, f) if finite else 0.0
+    return {"critical_delay_s": tau - lag if finite else float("inf"),
+            "loop_critical_delay_s": tau, "integrator_lag_s": lag,
+            "critical_frequency_hz": f if finite else float("nan"),
+            "dampers": None if lin is None else [
+                {"k_eq_n_m": k, "c_eq_n_s_m": c, "amplitude_m": op["amplitude_m"],
+                 "currents_a": op["currents_a"]} for (k, c), op in zip(lin, operating)]}
+
+
 def stability(lab, p, compensator=None, seed: Optional[int] = None, n_samples: int = 200,
               scheduler: Optional[str] = None) -> dict:
     """Delay stability of a Lehigh partition with three actuators (``vlab stability``).
@@ -164,10 +362,16 @@ def stability(lab, p, compensator=None, seed: Optional[int] = None, n_samples: i
     floors, :func:`frame_impedance` the DBF): the generalised Nyquist
     criterion on the return difference ``I + Z H_I e^{−sτ}``, whose
     eigenvalues ``λ(jω)`` of ``Z H_I`` cross the unit circle
-    (:func:`vlab.stability.critical_delay_interface`). The expected delay:
-    each actuator's phase delay at the critical frequency, target → LVDT,
-    measured on a short rehearsal with the chosen compensation
-    (``LOOP_S`` s of the default motion); the largest of the three.
+    (:func:`vlab.stability.critical_delay_interface`), less the lag the
+    partition's integrator adds (:func:`integrator_lag`). The MR dampers are
+    in ``Z`` linearised (:func:`damper_equivalent`: the describing function
+    of the damper's own model) at the test's operating point — each damper's
+    stroke amplitude and coil currents in a short rehearsal of the test
+    (``LOOP_S`` s of the default motion with the chosen compensation,
+    :func:`damper_operating_point`); the critical delay with the dampers
+    removed is given beside it. The same rehearsal gives the expected delay:
+    each actuator's phase delay at the critical frequency, target → LVDT;
+    the largest of the three.
 
     Parameters
     ----------
@@ -183,18 +387,19 @@ def stability(lab, p, compensator=None, seed: Optional[int] = None, n_samples: i
     from vlab.labs.lehigh.parameters import ACTUATORS
     from vlab.planning import loop_delay_figures
     from vlab.rehearsal import rehearse
-    from vlab.stability import critical_delay_interface
-    ma, ca, ka = lab.analytical(p)
-    z = frame_impedance(lab, p)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        tau, f_cr = critical_delay_interface(ma, ca, ka, [0, 1, 2], z)
-    note = "; ".join(str(w.message) for w in caught if issubclass(w.category, RuntimeWarning))
-    finite = math.isfinite(tau)
-    f_read = f_cr if finite else 1.0
+    dt, _ = lab.loop_steps(p)
     r = rehearse(lab.case.id, duration=LOOP_S, seed=1 if seed is None else int(seed),
                  overrides=p.changed(), compensator=compensator)
-    dt, _ = lab.loop_steps(p)
+    operating = damper_operating_point(lab, r.record, dt, LOOP_SKIP_S)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        removed = predicted_critical_delay(lab, p)
+        pred = predicted_critical_delay(lab, p, operating)
+    note = "; ".join(sorted({str(w.message) for w in caught
+                             if issubclass(w.category, RuntimeWarning)}))
+    tau, f_cr = pred["critical_delay_s"], pred["critical_frequency_hz"]
+    finite = math.isfinite(tau)
+    f_read = f_cr if finite else 1.0
     per = {}
     for a in ACTUATORS:
         fig = loop_delay_figures(r.record[f"{a}.target"], r.record[f"{a}.measured"], dt, f_read,
@@ -202,24 +407,46 @@ def stability(lab, p, compensator=None, seed: Optional[int] = None, n_samples: i
         per[a] = 1e3 * fig["phase_delay_at_critical_s"]
     expected = max(per.values()) * 1e-3
     name = r.report["compensator"]
+    ms = (lambda x: 1e3 * x if math.isfinite(x) else float("inf"))
+    dampers = [{"damper": f"damper{j + 1}", "floor": fl, "stroke_amplitude_mm": 1e3 * d["amplitude_m"],
+                "current_levels_a": d["currents_a"], "k_eq_kn_m": 1e-3 * d["k_eq_n_m"],
+                "c_eq_kn_s_m": 1e-3 * d["c_eq_n_s_m"]}
+               for j, (fl, d) in enumerate(zip(lab.case.damper_floors, pred["dampers"]))]
     return {
         "lab": lab.case.id,
         "analysis": "three actuators, the same pure delay: det(I + Z(s) H_I(s) e^{-s tau}) = 0, "
                     "H_I the analytical floors' receptance at the DBF floors, Z the DBF's "
-                    "impedance; generalised Nyquist criterion (eigenvalues of Z H_I crossing "
-                    "the unit circle, vlab.stability.critical_delay_interface)",
-        "assumptions": ("linearised DBF from the specimen file with the MR dampers removed; "
-                        "analytical floors linear; the same pure delay on every actuator; the "
-                        "expected delay measured on a short rehearsal (the loops' phase delay "
+                    "impedance with the MR dampers linearised; generalised Nyquist criterion "
+                    "(eigenvalues of Z H_I crossing the unit circle, "
+                    "vlab.stability.critical_delay_interface), less the partition integrator's "
+                    "own lag",
+        "assumptions": ("linearised DBF from the specimen file; the MR dampers linearised at the "
+                        "test's operating point (describing function of the damper model: "
+                        "equivalent stiffness and viscous damping at each damper's stroke "
+                        "amplitude, sqrt(2) x RMS, and the crossing frequency, averaged over "
+                        "the quartiles of its coil current, both from a short rehearsal of the "
+                        "default motion with the chosen compensation); analytical floors "
+                        "linear; the same pure delay on every actuator; the partition's "
+                        f"integrator ({p['substructure.integrator']}) adds its own lag; the "
+                        "expected delay measured on the same rehearsal (the loops' phase delay "
                         "at the critical frequency, the largest of the three)"),
+        "dampers_assumption": "linearised at the test's amplitude (dampers_linearised)",
+        "dampers_linearised": dampers,
+        "critical_delay_dampers_removed_ms": ms(removed["critical_delay_s"]),
+        "critical_frequency_dampers_removed_hz": removed["critical_frequency_hz"],
+        "integrator_lag_ms": 1e3 * pred["integrator_lag_s"],
         "compensator": name,
-        "critical_delay_ms": 1e3 * tau if finite else float("inf"),
-        "critical_frequency_hz": f_cr if finite else float("nan"),
+        "critical_delay_ms": ms(tau),
+        "critical_frequency_hz": f_cr,
         "stable_for_any_delay": bool(not finite and not note),
         "expected_delay_ms": 1e3 * expected,
         "expected_delay_per_actuator_ms": per,
         "expected_delay_definition": "largest phase delay of the three compensated actuator "
                                      "loops at the critical frequency, on a short rehearsal",
+        "rehearsal_s": LOOP_S,
+        "rehearsal_note": ("the rehearsal is the test itself, shortened: it gives the compensated "
+                           "loops' delay and the dampers' operating point, neither of which a "
+                           "linear model of the nonlinear, semi-actively controlled set-up gives"),
         "stable": bool(expected < tau) and not note,
         "margin_ms": 1e3 * (tau - expected) if finite else float("inf"),
         "delay_ratio": expected / tau if finite and tau > 0 else 0.0 if not finite else float("inf"),
