@@ -304,7 +304,8 @@ class PureDelayLoading(IdealTableActuatorLoading):
 
     ``loading.model = pure-delay``: the table acceleration and the actuator
     force applied to the storey at ``t`` are the partition's targets of
-    ``t − τ`` (linear interpolation between steps, rest before 0); sensors
+    ``t − τ_T`` and ``t − τ_A`` (linear interpolation between steps, rest
+    before 0; ``τ_A = τ_T`` unless given); sensors
     exact. What the stability prediction assumes, to find the critical
     delay on the full simulation. The stroke, velocity and force columns
     are the kinematic ones of ideal actuators: the table's displacement
@@ -318,14 +319,19 @@ class PureDelayLoading(IdealTableActuatorLoading):
     partition : UnifiedPartition
     n_steps : int
     delay_s : float
-        τ, s (≥ 0).
+        τ_T, the table's delay, s (≥ 0).
+    actuator_delay_s : float, optional
+        τ_A, the actuator's, s (default: τ_T).
     """
 
-    def __init__(self, p: ParamSet, partition: UnifiedPartition, n_steps: int, delay_s: float):
+    def __init__(self, p: ParamSet, partition: UnifiedPartition, n_steps: int, delay_s: float,
+                 actuator_delay_s: float | None = None):
         super().__init__(p, n_steps)
         self.dt = loop_steps(p)[0]
         self.partition = partition
         self.delay_steps = float(delay_s) / self.dt
+        self.actuator_delay_steps = (self.delay_steps if actuator_delay_s is None
+                                     else float(actuator_delay_s) / self.dt)
         self.hist = np.zeros((n_steps + 2, 3))          # ü_T, f_a, table displacement
         self.delayed = np.zeros(2)
         self.m_platform = p["table.platform_mass"]
@@ -350,7 +356,8 @@ class PureDelayLoading(IdealTableActuatorLoading):
         self.hist[n + 1, 0], self.hist[n + 1, 1] = targets[0], targets[1]
         self.hist[n + 1, 2] = self.partition.table_disp
         j = n + 1 - self.delay_steps
-        self.delayed[0], self.delayed[1] = self._at(j, 0), self._at(j, 1)
+        self.delayed[0] = self._at(j, 0)
+        self.delayed[1] = self._at(n + 1 - self.actuator_delay_steps, 1)
         x_prev = self.x_t
         self.x_t = self._at(j, 2)
         self.v_t = (self.x_t - x_prev) / self.dt

@@ -62,6 +62,11 @@ PARAMS = (
           choices=("servo-hydraulic", "pure-delay")),
     Param("loading.delay_ms", 0.0, "ms", "delay of the pure-delay loading system", minimum=0.0,
           maximum=1000.0),
+    Param("loading.table_extra_delay_ms", 0.0, "ms", "the pure-delay table's delay beyond "
+          "loading.delay_ms (a table and an actuator of different delays)", minimum=0.0,
+          maximum=1000.0),
+    Param("loading.actuator_extra_delay_ms", 0.0, "ms", "the pure-delay actuator's delay beyond "
+          "loading.delay_ms", minimum=0.0, maximum=1000.0),
     Param("actuator.control", "series-spring", "-", "inner loop of the actuator",
           choices=("effective-force", "force", "series-spring")),
     Param("actuator.piston_area", 1.5e-4, "m²", "actuator piston area", minimum=1e-6),

@@ -32,7 +32,8 @@ import numpy as np
 
 from vlab.demand_plan import Demand, actuator_demands
 
-__all__ = ["plan_demands", "target_histories", "identify", "specimen_load", "stability",
+__all__ = ["plan_demands", "target_histories", "identify", "specimen_load", "specimen_loads",
+           "critical_delay_scale", "splitting_region", "format_splitting_region", "stability",
            "PLAN_ASSUMPTIONS"]
 
 PLAN_ASSUMPTIONS = ("reference: the whole shear building under the test's motion (the record "
@@ -191,22 +192,17 @@ STABILITY_ASSUMPTIONS = ("linear partition (the unified formulation with equilib
                          "the actuator's force; the built storey as the specimen file says")
 
 
-def specimen_load(p):
-    """``L(s)``: the load the partition puts on the built storey per unit drift, N/m.
+def specimen_loads(p, storey=None):
+    """``(L_T(s), L_A(s))``: the table's and the actuator's parts of the load on the built
+    storey per unit drift, N/m (:func:`specimen_load` is their sum).
 
-    The built storey obeys ``D_p(s) x21 = −m_b ü_T + f_a``
-    (``D_p = m_b s² + c2 s + k2``, ``m_b`` the built mass); the partition
-    computes ``ü_T`` and ``f_a`` from the measured shear ``f21 = (k2 + c2 s) x21``
-    and drift (:mod:`vlab.hybrid.unified`): the base under the shear,
-    ``x1 = [D_b⁻¹]_{ee} f21``; the top base-excited by ``x2 = x1 + x21``,
-    ``x_t = −s² D_t⁻¹ M_t ι x2``, ``f_t = (K_t ι + s C_t ι)ᵀ x_t``; the
-    equilibrium ``ü2 = (f_t − f21)/m_2``; then the load split. With a delay τ
-    on both targets the loop closes as ``D_p(s) − L(s) e^{−sτ} = 0``.
+    ``L_T = −m_b ü_T`` (the table's acceleration target on the built mass) and
+    ``L_A = f_a`` (the actuator's force target), each per unit drift. With a
+    delay ``τ_T`` on the table and ``τ_A`` on the actuator the loop closes as
+    ``D_p(s) − L_T(s) e^{−sτ_T} − L_A(s) e^{−sτ_A} = 0``.
 
-    Returns
-    -------
-    callable
-        ``L(s)`` for complex ``s`` (array), N/m.
+    ``storey``: ``(m_b, k2, c2)`` if already known (:func:`_storey`; they
+    depend on ``alpha_m`` only, and building them compiles the specimen).
     """
     from vlab.labs import ub_3story as ub
     parts = ub.three_way(p)
@@ -215,14 +211,13 @@ def specimen_load(p):
     m_p, m_v = sp.masses(parts.mass)
     m_v += top.missing_mass
     m_total = parts.mass + top.missing_mass
-    m_b = ub.built_mass(p)
-    k2, c2 = ub.experimental_storey(p)
+    m_b, k2, c2 = _storey(p) if storey is None else storey
     st = top.structure
     mi = st.M @ st.iota
     kf, cf = np.asarray(top.force_stiffness, float), np.asarray(top.force_damping, float)
     base = parts.base
 
-    def load(s):
+    def targets(s):
         s = np.atleast_1d(np.asarray(s, dtype=complex))
         f21 = k2 + c2 * s                                   # per unit drift
         if base is not None:
@@ -241,9 +236,166 @@ def specimen_load(p):
         a2 = (ft - f21) / m_total
         a_t = sp.alpha_l * a1 - sp.alpha_p * ft / m_p
         f_a = -(1.0 - sp.alpha_l) * m_p * a1 - m_v * a2 + (1.0 - sp.alpha_p) * ft
-        return -m_b * a_t + f_a
+        return -m_b * a_t, f_a
 
-    return load
+    return (lambda s: targets(s)[0]), (lambda s: targets(s)[1])
+
+
+def _storey(p):
+    """``(m_b, k2, c2)``: the built mass and the experimental storey as the specimen file says."""
+    from vlab.labs import ub_3story as ub
+    k2, c2 = ub.experimental_storey(p)
+    return ub.built_mass(p), k2, c2
+
+
+def specimen_load(p):
+    """``L(s)``: the load the partition puts on the built storey per unit drift, N/m.
+
+    The built storey obeys ``D_p(s) x21 = −m_b ü_T + f_a``
+    (``D_p = m_b s² + c2 s + k2``, ``m_b`` the built mass); the partition
+    computes ``ü_T`` and ``f_a`` from the measured shear ``f21 = (k2 + c2 s) x21``
+    and drift (:mod:`vlab.hybrid.unified`): the base under the shear,
+    ``x1 = [D_b⁻¹]_{ee} f21``; the top base-excited by ``x2 = x1 + x21``,
+    ``x_t = −s² D_t⁻¹ M_t ι x2``, ``f_t = (K_t ι + s C_t ι)ᵀ x_t``; the
+    equilibrium ``ü2 = (f_t − f21)/m_2``; then the load split. With a delay τ
+    on both targets the loop closes as ``D_p(s) − L(s) e^{−sτ} = 0``.
+
+    Returns
+    -------
+    callable
+        ``L(s)`` for complex ``s`` (array), N/m.
+    """
+    l_t, l_a = specimen_loads(p)
+    return lambda s: l_t(s) + l_a(s)
+
+
+#: frequency grid of the two-delay criterion, Hz (the storey's loop lives below 100 Hz; the
+#: phase of the return difference is tracked on it)
+TWO_DELAY_GRID_HZ = (0.01, 200.0, 8000)
+
+
+def _unstable_roots(d_p, l_t, l_a, w, tau_t, tau_a) -> int:
+    """Roots of ``D_p − L_T e^{−sτ_T} − L_A e^{−sτ_A}`` in the right half-plane.
+
+    The argument principle on the return difference ``1 − G(jω)``,
+    ``G = (L_T e^{−sτ_T} + L_A e^{−sτ_A})/D_p``: ``D_p`` and the computed
+    parts in ``L`` are stable, so the unstable roots are the winding number of
+    ``1 − G`` about 0 over −∞ < ω < ∞ — twice its phase change over
+    ``ω ≥ 0`` (conjugate symmetry) over 2π. Valid while ``|G(j∞)| < 1``
+    (checked by the caller through the zero-delay roots and the grid's end).
+    """
+    g = (l_t * np.exp(-1j * w * tau_t) + l_a * np.exp(-1j * w * tau_a)) / d_p
+    ph = np.unwrap(np.angle(1.0 - g))
+    return int(round(-(ph[-1] - ph[0]) / np.pi))
+
+
+def critical_delay_scale(p, tau_t: float, tau_a: float, kappa_max: float = 100.0,
+                         rel_tol: float = 1e-3, storey=None):
+    """The smallest factor κ on both delays at which the unified partition goes unstable.
+
+    The table's delay ``κ τ_T`` and the actuator's ``κ τ_A`` (their ratio
+    kept), :func:`specimen_loads`; the roots in the right half-plane counted
+    by :func:`_unstable_roots` on a log grid of κ (the first change from
+    the stable zero-delay loop), then bisected to ``rel_tol``. The frequency of
+    the crossing: where the return difference ``|1 − G(jω)|`` is smallest at κ.
+
+    Parameters
+    ----------
+    p : ParamSet
+    tau_t, tau_a : float
+        Table and actuator delays, s (≥ 0, not both 0).
+    kappa_max : float
+        Largest factor searched.
+    storey : tuple, optional
+        ``(m_b, k2, c2)`` (:func:`specimen_loads`).
+
+    Returns
+    -------
+    (kappa, f_hz) : (float, float)
+        ``(inf, nan)`` when no factor up to ``kappa_max`` destabilises the loop.
+    """
+    lo_hz, hi_hz, n = TWO_DELAY_GRID_HZ
+    w = 2 * np.pi * np.geomspace(lo_hz, hi_hz, int(n))
+    s = 1j * w
+    storey = _storey(p) if storey is None else storey
+    m_b, k2, c2 = storey
+    d_p = m_b * s * s + c2 * s + k2
+    lt_f, la_f = specimen_loads(p, storey)
+    l_t, l_a = lt_f(s), la_f(s)
+
+    def unstable(kappa):
+        return _unstable_roots(d_p, l_t, l_a, w, kappa * tau_t, kappa * tau_a) > 0
+
+    # the first change from the stable zero-delay loop on a log grid (κ steps of 1.26×), then
+    # bisected: the grid resolves stability switches wider than a step
+    grid = np.concatenate([[0.0], np.geomspace(1e-2, kappa_max, 41)])
+    prev = 0.0
+    for k in grid[1:]:
+        if unstable(k):
+            lo, hi = prev, k
+            while hi - lo > rel_tol * hi:
+                mid = 0.5 * (lo + hi)
+                lo, hi = (lo, mid) if unstable(mid) else (mid, hi)
+            kappa = 0.5 * (lo + hi)
+            g = (l_t * np.exp(-s * kappa * tau_t) + l_a * np.exp(-s * kappa * tau_a)) / d_p
+            return float(kappa), float(w[np.argmin(np.abs(1.0 - g))] / (2 * np.pi))
+        prev = k
+    return float("inf"), float("nan")
+
+
+#: the α grid of the stable region (vlab stability's ``splitting_region``)
+REGION_ALPHA_M = (0.0, 0.25, 0.5, 0.77)
+REGION_ALPHA_L = (0.0, 0.25, 0.5, 0.75, 1.0)
+REGION_ALPHA_P = (0.0, 0.25, 0.5, 0.75, 1.0)
+
+
+def splitting_region(p, tau_t: float, tau_a: float, alpha_m=REGION_ALPHA_M,
+                     alpha_l=REGION_ALPHA_L, alpha_p=REGION_ALPHA_P) -> list[dict]:
+    """The critical delay factor over a grid of splitting factors, the delays ``τ_T``, ``τ_A``.
+
+    For every ``(α_m, α_l, α_p)`` (the rest of ``p`` kept):
+    :func:`critical_delay_scale` — the factor κ on the identified delays at
+    which the partition goes unstable; stable at the identified delays when
+    ``κ > 1``.
+
+    Returns
+    -------
+    list of dict
+        ``alpha_m``, ``alpha_l``, ``alpha_p``, ``critical_scale`` (inf: none up
+        to 100), ``critical_frequency_hz``, ``stable`` (κ > 1).
+    """
+    from vlab.params import ParamSet
+    out = []
+    for am in alpha_m:
+        storey = _storey(ParamSet(list(p.declared.values()), {**p.changed(), "alpha_m": am}))
+        for al in alpha_l:
+            for ap in alpha_p:
+                q = ParamSet(list(p.declared.values()),
+                             {**p.changed(), "alpha_m": am, "alpha_l": al, "alpha_p": ap})
+                k, f = critical_delay_scale(q, tau_t, tau_a, storey=storey)
+                out.append({"alpha_m": am, "alpha_l": al, "alpha_p": ap,
+                            "critical_scale": k, "critical_frequency_hz": f,
+                            "stable": bool(k > 1.0)})
+    return out
+
+
+def format_splitting_region(region: list[dict]) -> str:
+    """The region as text: per α_m, a table of κ over α_l (rows) and α_p (columns)."""
+    lines = []
+    for am in sorted({r["alpha_m"] for r in region}):
+        rows = [r for r in region if r["alpha_m"] == am]
+        aps = sorted({r["alpha_p"] for r in rows})
+        lines.append(f"alpha_m = {am:g}: critical delay factor on the identified delays "
+                     "(> 1 stable; * unstable)")
+        lines.append("  alpha_l \\ alpha_p " + "".join(f"{a:>8g}" for a in aps))
+        for al in sorted({r["alpha_l"] for r in rows}):
+            cells = []
+            for ap in aps:
+                r = next(x for x in rows if x["alpha_l"] == al and x["alpha_p"] == ap)
+                k = r["critical_scale"]
+                cells.append(f"{'inf' if not math.isfinite(k) else f'{k:.3g}'}{'' if r['stable'] else '*':1}".rjust(8))
+            lines.append(f"  {al:>17g} " + "".join(cells))
+    return "\n".join(lines)
 
 
 def _by_alpha_m(p, values=(0.0, 0.25, 0.5, 0.77, 0.9)) -> dict:
@@ -344,7 +496,29 @@ def stability(p, compensator=None, seed: Optional[int] = None, n_samples: int = 
     out["splitting_note"] = ("with the same delay on both channels and the built mass m^p, the "
                              "load on the storey is -m^p u1'' - m^v u2'' + f_t whatever alpha_l "
                              "and alpha_p: only alpha_m moves the critical delay "
-                             "(critical_delay_by_alpha_m_ms, the other parameters as given)")
+                             "(critical_delay_by_alpha_m_ms, the other parameters as given); "
+                             "with the identified, different delays all three do "
+                             "(splitting_region)")
+    kappa, f_k = critical_delay_scale(p, tau_t, tau_a)
+    region = splitting_region(p, tau_t, tau_a)
+    stable = [r for r in region if r["stable"]]
+    least = min(region, key=lambda r: r["critical_scale"])
+    out["identified_delays"] = {
+        "table_ms": 1e3 * tau_t, "actuator_ms": 1e3 * tau_a,
+        "critical_scale": kappa, "critical_frequency_hz": f_k,
+        "critical_table_delay_ms": 1e3 * kappa * tau_t,
+        "critical_actuator_delay_ms": 1e3 * kappa * tau_a,
+        "definition": ("D_p(s) - L_T(s) e^{-s k tau_T} - L_A(s) e^{-s k tau_A} = 0: the smallest "
+                       "factor k on the identified table and actuator delays (their ratio "
+                       "kept) at which a root reaches the imaginary axis (argument principle on "
+                       "the return difference); stable at the identified delays when k > 1")}
+    out["splitting_region"] = {
+        "grid": region,
+        "summary": (f"{len(stable)} of {len(region)} splits stable at the identified delays "
+                    f"(table {1e3 * tau_t:.3g} ms, actuator {1e3 * tau_a:.3g} ms); the least "
+                    f"factor {least['critical_scale']:.3g} at alpha_m={least['alpha_m']:g}, "
+                    f"alpha_l={least['alpha_l']:g}, alpha_p={least['alpha_p']:g}"),
+        "table": format_splitting_region(region)}
     if note:
         out["note"] = note
     if not finite and not note:

@@ -119,8 +119,11 @@ def assemble(p: ParamSet, ground_acc: np.ndarray, compensator: Compensator, idea
         loading = IdealTableActuatorLoading(p, n_steps)
         return partition, loading, info
     if p["loading.model"] == "pure-delay":
-        loading = PureDelayLoading(p, partition, n_steps, 1e-3 * p["loading.delay_ms"])
-        info["loading"] = {"model": "pure-delay", "delay_ms": p["loading.delay_ms"]}
+        tau_t = p["loading.delay_ms"] + p["loading.table_extra_delay_ms"]
+        tau_a = p["loading.delay_ms"] + p["loading.actuator_extra_delay_ms"]
+        loading = PureDelayLoading(p, partition, n_steps, 1e-3 * tau_t, 1e-3 * tau_a)
+        info["loading"] = {"model": "pure-delay", "delay_ms": p["loading.delay_ms"],
+                           "table_delay_ms": tau_t, "actuator_delay_ms": tau_a}
         return partition, loading, info
     tau_t, tau_a = channel_delays(p)
     model_t, model_a = model_delays(p)
