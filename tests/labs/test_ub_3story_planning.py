@@ -7,6 +7,7 @@ table and actuator track within a few tenths of a millimetre of a ~45 mm stroke.
 
 import pytest
 
+import delay_bisection as db
 from vlab.demand_plan import format_plan, plan
 from vlab.rehearsal import rehearse
 
@@ -128,37 +129,16 @@ def test_stability_states_its_figures_and_assumptions():
     assert by["0"] == pytest.approx(s["critical_delay_ms"], rel=1e-9) and by["0.77"] > 3 * by["0"]
 
 
-def _pulse(path):
-    """A 10 ms Gaussian ground pulse (broadband to ≈ 30 Hz), then 5 s of rest."""
-    import numpy as np
-    t = np.arange(0.0, 5.0 + 1e-9, 0.005)
-    acc = np.exp(-((t - 0.2) / 0.01) ** 2)
-    path.write_text("".join(f"{a:.4f},{b:.6f}\n" for a, b in zip(t, acc)))
-    return str(path)
-
-
-def _grows(motion, overrides, tau_ms, f_cr_hz):
+def _grows(motion, overrides, tau_ms, f_cr_hz, actuator_extra_ms=0.0):
     """Whether the storey's drift near the crossing frequency grows after the pulse, with a
-    pure-delay loading system of ``tau_ms`` (the full simulation: the unified partition, its
-    extrapolations and integrators, MuJoCo's storey)."""
-    import numpy as np
-    from scipy import signal
-
-    from vlab.stability import growth_rate
+    pure-delay loading system of ``tau_ms`` (the actuator ``actuator_extra_ms`` later; the full
+    simulation: the unified partition, its extrapolations and integrators, MuJoCo's storey)."""
     r = rehearse("ub-3story", motion=motion, pga_g=0.05, duration=5, seed=1,
-                 overrides={**overrides, "loading.model": "pure-delay", "loading.delay_ms": tau_ms})
+                 overrides={**overrides, "loading.model": "pure-delay", "loading.delay_ms": tau_ms,
+                            "loading.actuator_extra_delay_ms": actuator_extra_ms})
     if r.status != "completed":
         return True
-    dt = r.report["timing"]["dt_control_s"]
-    drift = r.record["interface.drift"]
-    sos = signal.butter(4, [0.7 * f_cr_hz, 1.3 * f_cr_hz], btype="band", fs=1 / dt, output="sos")
-    x = signal.sosfiltfilt(sos, drift)
-    t = dt * np.arange(len(x))
-    sel = (t >= 1.0) & (t <= 3.5)
-    # growing, and not the floor a well-damped mode decays to (the ≈ 1e-7 m ripple the motion's
-    # processing leaves later in the record)
-    late = np.max(np.abs(x[(t >= 2.5) & (t <= 3.5)]))
-    return growth_rate(t[sel], x[sel], 0.2) > 0 and late > 1e-3 * np.max(np.abs(drift))
+    return db.grows_near(r.record["interface.drift"], r.report["timing"]["dt_control_s"], f_cr_hz)
 
 
 @pytest.mark.slow
@@ -172,13 +152,88 @@ def test_critical_delay_against_bisection_on_the_full_simulation(tmp_path, case)
     from vlab.planning import stability_lab
     s = stability_lab("ub-3story", overrides=case)
     tau, f_cr = s["critical_delay_ms"], s["critical_frequency_hz"]
-    motion = _pulse(tmp_path / "pulse.csv")
-    lo, hi = 0.5 * tau, 1.5 * tau
-    assert not _grows(motion, case, lo, f_cr) and _grows(motion, case, hi, f_cr)
-    for _ in range(6):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if _grows(motion, case, mid, f_cr) else (mid, hi)
-    found = 0.5 * (lo + hi)
+    motion = db.pulse(tmp_path / "pulse.csv")
+    found, lo, hi = db.bisect(lambda t: _grows(motion, case, t, f_cr), 0.5 * tau, 1.5 * tau)
     print(f"ub-3story {case or 'default'}: critical delay predicted {tau:.3f} ms "
           f"({f_cr:.2f} Hz), found {found:.3f} ms [{lo:.3f}, {hi:.3f}]")
     assert found == pytest.approx(tau, rel=0.10)
+
+
+# ------------------------------------------------------- the splitting factors, two delays
+def test_two_delay_criterion_with_equal_delays_is_the_phase_crossover():
+    """The argument-principle count (critical_delay_scale) with the same delay on both channels
+    finds the SISO phase crossover's critical delay (an independent method on the same loop,
+    vlab.stability.critical_delay_interface): within 0.2 % (the κ bisection's tolerance 0.1 %
+    and the 8000-point grid)."""
+    import warnings
+
+    from vlab.labs import get_preset
+    from vlab.labs import ub_3story as ub
+    from vlab.labs.ub_3story.planning import critical_delay_scale, specimen_load
+    from vlab.params import ParamSet
+    from vlab.planning import stability_lab
+    from vlab.stability import critical_delay_interface
+    for case in ({}, {"alpha_m": 0.77, "alpha_l": 0.0, "alpha_p": 0.0},
+                 {"alpha_l": 1.0, "alpha_p": 0.0}):
+        p = ParamSet(get_preset("ub-3story").params, case)
+        k2, c2 = ub.experimental_storey(p)
+        L = specimen_load(p)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            tau, f_cr = critical_delay_interface([[ub.built_mass(p)]], [[c2]], [[k2]], 0,
+                                                 lambda s: -L(s))
+        kappa, f = critical_delay_scale(p, 1e-3, 1e-3)
+        assert kappa == pytest.approx(1e3 * tau, rel=2e-3), case
+        assert f == pytest.approx(f_cr, rel=0.02), case
+    # the output: stable at the identified delays, the split's factor the grid's entry
+    s = stability_lab("ub-3story")
+    ident = s["identified_delays"]
+    assert ident["critical_scale"] > 1.0 and ident["actuator_ms"] > ident["table_ms"]
+    row = [r for r in s["splitting_region"]["grid"]
+           if (r["alpha_m"], r["alpha_l"], r["alpha_p"]) == (0.0, 0.5, 0.5)]
+    assert row[0]["critical_scale"] == pytest.approx(ident["critical_scale"], rel=1e-9)
+    assert "stable at the identified delays" in s["splitting_region"]["summary"]
+    assert ident["critical_actuator_delay_ms"] > s["critical_delay_ms"]      # cf. a common delay
+
+
+def test_splitting_region_moves_with_every_factor():
+    """With different table and actuator delays α_l and α_p move the critical factor too (with
+    one common delay only α_m did): the grid's factors spread over more than 2× at α_m = 0."""
+    from vlab.labs import get_preset
+    from vlab.labs import ub_3story as ub
+    from vlab.labs.ub_3story.planning import format_splitting_region, splitting_region
+    from vlab.params import ParamSet
+    p = ParamSet(get_preset("ub-3story").params)
+    tau_t, tau_a = ub.channel_delays(p)
+    region = splitting_region(p, tau_t, tau_a, alpha_m=(0.0,))
+    k = {(r["alpha_l"], r["alpha_p"]): r["critical_scale"] for r in region}
+    assert len(k) == 25 and all(r["stable"] for r in region)
+    assert k[(0.0, 1.0)] > 1.2 * k[(0.0, 0.0)] and k[(1.0, 0.0)] > 1.2 * k[(0.0, 0.0)]
+    assert max(k.values()) > 2 * min(k.values())
+    text = format_splitting_region(region)
+    print(text)
+    assert "alpha_m = 0" in text and len(text.splitlines()) == 7
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", [{}, {"alpha_m": 0.0, "alpha_l": 1.0, "alpha_p": 0.0}],
+                         ids=["default-split", "seed-case-5"])
+def test_two_delay_boundary_against_bisection_on_the_full_simulation(tmp_path, case):
+    """A point of the boundary with the identified delays' ratio (the table's ≈ 0.19 ms, the
+    actuator's ≈ 1.27 ms): the factor κ on both at which the rehearsal with pure-delay table
+    and actuator of those delays first goes unstable, six bisection steps in [0.5, 1.5] × the
+    prediction, within 10 % (the discrete loop against the continuous-time prediction)."""
+    from vlab.labs import get_preset
+    from vlab.labs import ub_3story as ub
+    from vlab.labs.ub_3story.planning import critical_delay_scale
+    from vlab.params import ParamSet
+    p = ParamSet(get_preset("ub-3story").params, case)
+    tau_t, tau_a = (1e3 * t for t in ub.channel_delays(p))
+    kappa, f_cr = critical_delay_scale(p, 1e-3 * tau_t, 1e-3 * tau_a)
+    motion = db.pulse(tmp_path / "pulse.csv")
+    found, lo, hi = db.bisect(
+        lambda k: _grows(motion, case, k * tau_t, f_cr, k * (tau_a - tau_t)), 0.5 * kappa, 1.5 * kappa)
+    print(f"ub-3story {case or 'default'}: two delays (table {tau_t:.3f}, actuator {tau_a:.3f} ms): "
+          f"critical factor predicted {kappa:.3f} ({kappa * tau_t:.3f} / {kappa * tau_a:.3f} ms, "
+          f"{f_cr:.2f} Hz), found {found:.3f} [{lo:.3f}, {hi:.3f}]")
+    assert found == pytest.approx(kappa, rel=0.10)
