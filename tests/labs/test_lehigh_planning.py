@@ -110,8 +110,15 @@ def test_stability_lehigh_3story_states_the_critical_delay_and_margin():
           f"({s['compensator']})")
     assert 1.0 < s["critical_delay_ms"] < 20.0 and s["stable"] is True
     assert s["margin_ms"] == pytest.approx(s["critical_delay_ms"] - s["expected_delay_ms"])
-    assert "dampers removed" in s["assumptions"] and set(s["expected_delay_per_actuator_ms"]) == {
-        "act1", "act2", "act3"}
+    assert set(s["expected_delay_per_actuator_ms"]) == {"act1", "act2", "act3"}
+    # the MR damper linearised at the test's operating point (the rehearsal's stroke and
+    # currents), the dampers-removed figure beside it; the partition's own lag taken off
+    assert "linearised" in s["dampers_assumption"] and "describing function" in s["assumptions"]
+    (d,) = s["dampers_linearised"]
+    assert d["stroke_amplitude_mm"] > 0.1 and d["k_eq_kn_m"] > 0 and d["c_eq_kn_s_m"] > 0
+    assert 1.0 < s["critical_delay_dampers_removed_ms"] < 20.0
+    assert s["integrator_lag_ms"] == pytest.approx(0.5 / 1.024, rel=0.01)
+    assert s["rehearsal_s"] == 6.0
     # the loops' own delay (uncompensated, ≈ 13 ms identified) is well past the critical one:
     # the reason the lab compensates
     ident = get_preset("lehigh-3story").kind.identify(ParamSet(get_preset("lehigh-3story").params))

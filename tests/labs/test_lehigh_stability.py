@@ -56,6 +56,106 @@ def _predictions(lab_id, motion, overrides):
 
 #: the default (overdriven clipped-optimal) and passive-off dampers on 3 storeys; passive-off and
 #: passive-on on 9 (its default law is not covered: see the module's closing note)
+# ------------------------------------------------------------------ the pure-delay actuators
+def test_pure_delay_actuators_impose_the_target_delay_late():
+    """``actuator.model=pure-delay``: each floor sits at its target of 2 steps before (the
+    delay a whole number of steps: no interpolation), and the load cells close the loop with
+    the floors' inertia (the partition does not carry it): at zero delay the hybrid floors
+    follow the whole nonlinear structure (the reference) within 5 % RMS — what is left is the
+    integrator's hold of the measured forces (≈ Δt/2) under the semi-active law."""
+    dt = 1.0 / 1024
+    r = rehearse("lehigh-3story", duration=4, seed=1,
+                 overrides={"actuator.model": "pure-delay", "actuator.delay_ms": 2e3 * dt})
+    assert r.status == "completed", r.abort_reason
+    for a in ("act1", "act2", "act3"):
+        tgt, meas = r.record[f"{a}.target"], r.record[f"{a}.measured"]
+        assert np.max(np.abs(meas[2:] - tgt[:-2])) < 1e-9 * np.max(np.abs(tgt)), a
+        assert np.max(np.abs(r.record[f"{a}.command"] - meas)) < 1e-12
+    assert r.report["limits"]["act1"]["stroke"][0] == pytest.approx(np.max(np.abs(
+        r.record["act1.measured"])))
+    r0 = rehearse("lehigh-3story", duration=8, seed=1,
+                  overrides={"actuator.model": "pure-delay", "actuator.delay_ms": 0.0})
+    assert r0.status == "completed", r0.abort_reason
+    for i in (1, 2, 3):
+        h, ref = r0.record[f"hybrid.floor{i}.disp"], r0.record[f"reference.floor{i}.disp"]
+        err = np.sqrt(np.mean((h - ref) ** 2) / np.mean(ref ** 2))
+        print(f"lehigh-3story pure-delay 0 ms: floor {i} RMS error against the reference {err:.4f}")
+        assert err < 0.05, (i, err)
+
+
+def test_pure_delay_is_not_commissioning_hardware():
+    """Switching the actuators to pure delays reuses the commissioning (its cache key is the
+    hardware: the frame, the servo loops), so a bisection does not re-identify the frame."""
+    from vlab.labs.lehigh.commissioning import _hardware_items
+    pre = get_preset("lehigh-3story")
+    a = _hardware_items(pre.kind, ParamSet(pre.params))
+    b = _hardware_items(pre.kind, ParamSet(pre.params, {"actuator.model": "pure-delay",
+                                                       "actuator.delay_ms": 3.0}))
+    assert a == b
+    c = _hardware_items(pre.kind, ParamSet(pre.params, {"actuator.stroke": 0.3}))
+    assert c != a
+
+
+# ---------------------------------------------------------------------- the linearisation
+def test_damper_equivalent_against_the_post_yield_closed_form():
+    """Large strokes (20–50 mm): the damper model's hysteresis is the post-yield branch
+    F = c1/(c0 + c1)·(α z_ult sign v + c0 v) (SpencerParameters.high_velocity_force), whose
+    equivalent viscous damping is c1/(c0 + c1)·(4 α z_ult/(π ω X) + c0): within 5 % (the
+    pre-yield transitions and the accumulator)."""
+    from vlab.devices.mr_damper import SpencerParameters
+    from vlab.labs.lehigh.planning import damper_equivalent
+    pre = get_preset("lehigh-3story")
+    lab, p = pre.kind, ParamSet(pre.params)
+    sp = SpencerParameters()
+    for x, f, volts in ((0.02, 1.0, 2.5), (0.02, 1.0, 0.0), (0.05, 0.5, 1.0)):
+        k_eq, c_eq = damper_equivalent(lab, p, x, f, volts)
+        c0, c1 = sp.c0(volts), sp.c1(volts)
+        closed = c1 / (c0 + c1) * (4 * sp.alpha(volts) * sp.z_ultimate / (math.pi * 2 * math.pi * f * x) + c0)
+        print(f"MR damper X={1e3 * x:g} mm f={f:g} Hz {volts:g} V: c_eq {c_eq:.4g}, closed form "
+              f"{closed:.4g} N·s/m; k_eq {k_eq:.3g} N/m")
+        assert c_eq == pytest.approx(closed, rel=0.05)
+        # post-yield: little stiffness left against the pre-yield one (≈ 190 MN/m at 2.5 V)
+        assert abs(k_eq) < 2.5e6
+
+
+def test_integrator_lag_is_the_load_hold():
+    """RK4 and the exact integrator hold the load over the step: a lag of Δt/2 at ωΔt ≪ 1
+    (0.05 here), within 1 %; the exact integrator with a linear hold has none (< 1 % of Δt/2)."""
+    from vlab.labs.lehigh.planning import integrator_lag
+    for lab_id, f in (("lehigh-3story", 7.9), ("lehigh-9story", 6.1)):
+        pre = get_preset(lab_id)
+        half = 0.5 / 1024
+        for name, expected in (("rk4", half), ("exact", half), ("exact-linear", 0.0)):
+            lag = integrator_lag(pre.kind, ParamSet(pre.params, {"substructure.integrator": name}), f)
+            assert lag == pytest.approx(expected, abs=0.01 * half), (lab_id, name, lag)
+
+
+@pytest.mark.parametrize("lab_id", ["lehigh-3story", "lehigh-9story"])
+def test_zero_delay_with_linearised_dampers_is_the_whole_structure_with_them(lab_id):
+    """det(D_N + Z) = 0 at the roots of the whole structure with each damper a spring and a
+    dashpot on its stroke (lab.whole's stroke matrix): the dampers enter Z where they sit."""
+    from vlab.labs.lehigh.planning import frame_impedance
+    from vlab.stability import _quadratic_eigs
+    pre = get_preset(lab_id)
+    lab, p = pre.kind, ParamSet(pre.params)
+    lin = [(1.5e8, 1.2e6), (-3.0e6, 9.0e4)][: lab.n_dampers]
+    w = lab.whole(p)
+    C, K = w.C.copy(), w.K.copy()
+    for j, (k, c) in enumerate(lin):
+        e = w.stroke[j]
+        K += k * np.outer(e, e)
+        C += c * np.outer(e, e)
+    roots = _quadratic_eigs(w.M, C, K)
+    roots = roots[(np.abs(roots) < 2 * np.pi * 60) & (roots.imag > 0)]
+    ma, ca, ka = lab.analytical(p)
+    z = frame_impedance(lab, p, lin)(roots)
+    for s, zs in zip(roots, z):
+        D = ma * s * s + ca * s + ka
+        D[:3, :3] += zs
+        sv = np.linalg.svd(D, compute_uv=False)
+        assert sv[-1] < 1e-8 * sv[0], (s, sv[-1] / sv[0])
+
+
 CASES = [("lehigh-3story", {}), ("lehigh-3story", {"damper.control": "passive-off"}),
          ("lehigh-9story", {"damper.control": "passive-on"}),
          ("lehigh-9story", {"damper.control": "passive-off"})]
