@@ -188,8 +188,11 @@ def identify(p, seed: Optional[int] = None) -> dict:
 # --------------------------------------------------------------------------------- stability
 STABILITY_ASSUMPTIONS = ("linear partition (the unified formulation with equilibrium virtual "
                          "inertia and displacement coupling of the top, computed parts exact in "
-                         "continuous time); the same pure delay on the table's acceleration and "
-                         "the actuator's force; the built storey as the specimen file says")
+                         "continuous time); critical_delay_ms: the same pure delay on the "
+                         "table's acceleration and the actuator's force; identified_delays and "
+                         "splitting_region (--json): the identified table and actuator delays "
+                         "scaled by one factor, over a grid of alpha_m, alpha_l, alpha_p; the "
+                         "built storey as the specimen file says")
 
 
 def specimen_loads(p, storey=None):
