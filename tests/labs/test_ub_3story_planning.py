@@ -5,6 +5,7 @@ Tolerance 5 % on the governing limit's peak: the plan assumes ideal tracking; th
 table and actuator track within a few tenths of a millimetre of a ~45 mm stroke.
 """
 
+import numpy as np
 import pytest
 
 import delay_bisection as db
@@ -237,3 +238,17 @@ def test_two_delay_boundary_against_bisection_on_the_full_simulation(tmp_path, c
           f"critical factor predicted {kappa:.3f} ({kappa * tau_t:.3f} / {kappa * tau_a:.3f} ms, "
           f"{f_cr:.2f} Hz), found {found:.3f} [{lo:.3f}, {hi:.3f}]")
     assert found == pytest.approx(kappa, rel=0.10)
+
+
+def test_pure_delay_loading_delays_table_and_actuator_separately():
+    """``loading.table_extra_delay_ms`` / ``loading.actuator_extra_delay_ms``: the table applies
+    its target of 2 steps before, the actuator its target of 5 (whole steps: no interpolation)."""
+    r = rehearse("ub-3story", duration=2, seed=1,
+                 overrides={"loading.model": "pure-delay", "loading.delay_ms": 1.0,
+                            "loading.table_extra_delay_ms": 1.0,
+                            "loading.actuator_extra_delay_ms": 4.0})
+    assert r.status == "completed", r.abort_reason
+    for ch, k in (("table", 2), ("actuator", 5)):
+        tgt, cmd = r.record[f"{ch}.target"], r.record[f"{ch}.command"]
+        assert np.max(np.abs(cmd[k:] - tgt[:-k])) < 1e-9 * np.max(np.abs(tgt)), ch
+        assert np.max(np.abs(cmd[k + 1:] - tgt[:-k - 1])) > 1e-3 * np.max(np.abs(tgt)), ch
