@@ -408,6 +408,8 @@ def stability(lab, p, compensator=None, seed: Optional[int] = None, n_samples: i
     expected = max(per.values()) * 1e-3
     name = r.report["compensator"]
     ms = (lambda x: 1e3 * x if math.isfinite(x) else float("inf"))
+    law = p["damper.control"]
+    semi_active = law in ("clipped-optimal", "overdriven-clipped-optimal")
     dampers = [{"damper": f"damper{j + 1}", "floor": fl, "stroke_amplitude_mm": 1e3 * d["amplitude_m"],
                 "current_levels_a": d["currents_a"], "k_eq_kn_m": 1e-3 * d["k_eq_n_m"],
                 "c_eq_kn_s_m": 1e-3 * d["c_eq_n_s_m"]}
@@ -430,7 +432,12 @@ def stability(lab, p, compensator=None, seed: Optional[int] = None, n_samples: i
                         f"integrator ({p['substructure.integrator']}) adds its own lag; the "
                         "expected delay measured on the same rehearsal (the loops' phase delay "
                         "at the critical frequency, the largest of the three)"),
-        "dampers_assumption": "linearised at the test's amplitude (dampers_linearised)",
+        "dampers_assumption": ("linearised at the test's amplitude (dampers_linearised)"
+                               + (f"; the {law} law's feedback through the coil current is not "
+                                  "linearised: its currents are held at the levels the test shows "
+                                  "(checked on 3 storeys; on 9 the law delays the instability: "
+                                  "see docs/LAB_GUIDE.md)" if semi_active else "")),
+        "damper_control": law,
         "dampers_linearised": dampers,
         "critical_delay_dampers_removed_ms": ms(removed["critical_delay_s"]),
         "critical_frequency_dampers_removed_hz": removed["critical_frequency_hz"],
