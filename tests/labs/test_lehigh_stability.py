@@ -118,6 +118,24 @@ def test_damper_equivalent_against_the_post_yield_closed_form():
         assert abs(k_eq) < 2.5e6
 
 
+def test_damper_increment_without_a_slow_stroke_is_the_describing_function():
+    """The incremental describing function with no slow stroke is the single-input one at the
+    small stroke (within 3 %: the two read the steady state over different windows, 0.8–2.4 s
+    and 1.0–1.5 s, and the internal stroke of the damper model still creeps); along an 8 mm
+    slow stroke the damper yields through part of the cycle: its incremental stiffness falls
+    well below the pre-yield one (≈ 190 MN/m at 2.5 V)."""
+    from vlab.labs.lehigh.planning import damper_equivalent, damper_increment
+    pre = get_preset("lehigh-3story")
+    lab, p = pre.kind, ParamSet(pre.params)
+    k0, c0 = damper_equivalent(lab, p, 1e-5, 8.0, 2.5)
+    k1, c1 = damper_increment(lab, p, 0.0, 1.25, 8.0, 2.5)
+    assert k1 == pytest.approx(k0, rel=0.03) and c1 == pytest.approx(c0, rel=0.03)
+    k2, _ = damper_increment(lab, p, 8e-3, 1.25, 8.0, 2.5)
+    print(f"MR damper at 2.5 V, 8 Hz: pre-yield k {k0 / 1e6:.1f} MN/m, along an 8 mm stroke at "
+          f"1.25 Hz {k2 / 1e6:.1f} MN/m")
+    assert 0.0 < k2 < 0.5 * k0
+
+
 def test_integrator_lag_is_the_load_hold():
     """RK4 and the exact integrator hold the load over the step: a lag of Δt/2 at ωΔt ≪ 1
     (0.05 here), within 1 %; the exact integrator with a linear hold has none (< 1 % of Δt/2)."""
@@ -166,7 +184,7 @@ CASES = [("lehigh-3story", {}), ("lehigh-3story", {"damper.control": "passive-of
                          ids=["3story-odcoc", "3story-passive-off", "9story-passive-on",
                               "9story-passive-off"])
 def test_critical_delay_against_bisection_on_the_full_simulation(tmp_path, lab_id, overrides):
-    """The predicted critical delay (dampers linearised at the pulse test's stroke amplitude and
+    """The predicted critical delay (dampers linearised at the pulse test's strokes and
     currents, less the integrator's lag) against the delay at which the pure-delay rehearsal
     first goes unstable: six bisection steps in [0.5, 1.5] × the prediction (resolution
     1.6 %), within 10 %. The dampers-removed prediction is printed beside it (the table of the
@@ -186,3 +204,30 @@ def test_critical_delay_against_bisection_on_the_full_simulation(tmp_path, lab_i
           + f"), dampers removed {tau0:.3f} ms ({100 * (tau0 / found - 1):+.1f} %); integrator lag "
           f"{1e3 * lin['integrator_lag_s']:.3f} ms")
     assert found == pytest.approx(tau, rel=0.10)
+
+
+@pytest.mark.slow
+def test_default_motion_prediction_against_the_interlock():
+    """At the default test's amplitude (the damper yielding through its slow ≈ 8 mm stroke,
+    where the incremental linearisation gives ≈ 3.9 ms against 3.3 ms at the pulse's 0.1 mm):
+    the default motion with pure-delay actuators 10 % under the prediction runs its 10 s, 10 %
+    over it the growing oscillation at the crossing trips the frame's drift interlock (at zero
+    delay the same test runs through)."""
+    from vlab.labs.lehigh import planning as pl
+    pre = get_preset("lehigh-3story")
+    lab, p = pre.kind, ParamSet(pre.params)
+    r = rehearse("lehigh-3story", duration=pl.LOOP_S, seed=1)
+    op = pl.damper_operating_point(lab, r.record, r.report["timing"]["dt_control_s"],
+                                   pl.LOOP_SKIP_S)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        tau = 1e3 * pl.predicted_critical_delay(lab, p, op)["critical_delay_s"]
+    runs = {}
+    for factor in (0.9, 1.1):
+        q = rehearse("lehigh-3story", duration=10, seed=1,
+                     overrides={"actuator.model": "pure-delay", "actuator.delay_ms": factor * tau})
+        runs[factor] = (q.status, q.abort_reason)
+    print(f"lehigh-3story default motion: predicted {tau:.3f} ms; {runs}")
+    assert 3.0 < tau < 5.0
+    assert runs[0.9][0] == "completed", runs
+    assert runs[1.1][0] == "aborted" and "drift limit" in runs[1.1][1], runs

@@ -10,7 +10,8 @@ import numpy as np
 
 from vlab.demand_plan import Demand, actuator_demands
 
-__all__ = ["plan_demands", "identify", "frame_impedance", "damper_equivalent", "damper_operating_point",
+__all__ = ["plan_demands", "identify", "frame_impedance", "damper_equivalent", "damper_increment",
+           "damper_operating_point",
            "linearised_dampers", "critical_delay", "integrator_lag", "predicted_critical_delay",
            "stability"]
 
@@ -288,10 +289,10 @@ def damper_operating_point(lab, record, dt: float, skip_s: float = 0.0) -> list[
     Returns
     -------
     list of dict
-        Per damper: ``amplitude_m`` (√2 × the stroke's RMS about its mean: the
-        amplitude of the harmonic stroke with its power) and ``currents_a``
-        (the means of the four quartiles of |current|: the levels the
-        describing function is averaged over; one level for a held current).
+        Per damper: ``amplitude_m`` (√2 × the stroke's RMS about its mean),
+        ``currents_a`` (the means of the four quartiles of |current|: the
+        levels the linearisation is averaged over; one level for a held
+        current) and ``stroke`` (the history about its mean, m, at ``dt``).
     """
     k0 = int(round(skip_s / dt))
     out = []
@@ -301,23 +302,100 @@ def damper_operating_point(lab, record, dt: float, skip_s: float = 0.0) -> list[
         levels = [float(np.mean(q)) for q in np.array_split(i, 4) if q.size]
         if max(levels) - min(levels) < 1e-3 * max(max(levels), 1e-3):
             levels = [float(np.mean(i))]
-        out.append({"amplitude_m": float(math.sqrt(2.0) * np.std(x)), "currents_a": levels})
+        out.append({"amplitude_m": float(math.sqrt(2.0) * np.std(x)), "currents_a": levels,
+                    "stroke": x - np.mean(x), "dt": dt})
     return out
 
 
-def linearised_dampers(lab, p, operating, freq_hz: float) -> list[tuple[float, float]]:
-    """``(k_eq, c_eq)`` per damper at its operating point (:func:`damper_operating_point`).
+def damper_increment(lab, p, low_amplitude_m: float, low_freq_hz: float, freq_hz: float,
+                     volts: float, delta_m: float = 1.0e-5, low_cycles: int = 3,
+                     per_cycle: int = 128) -> tuple[float, float]:
+    """Incremental stiffness and damping of one MR damper along a large, slow stroke.
 
-    The describing function (:func:`damper_equivalent`) at the stroke
-    amplitude and ``freq_hz``, averaged over the current levels (each held;
-    the command that gives it through the driver's gain).
+    The damper model's own law (:func:`~vlab.devices.mr_damper.simulate_prescribed`,
+    the command ``volts`` held) driven through the slow stroke
+    ``X_L sin ω_L t`` alone and with a small ``δ sin ωt`` added; over the
+    last ``low_cycles − 1`` slow periods, the first harmonic at ω of the
+    force's difference per the small stroke: ``ΔF₁/δ = k + jω c`` — the
+    damper's tangent behaviour averaged along the slow cycle (a dual-input
+    describing function; it yields through part of the cycle and sticks
+    through the rest). With ``X_L = 0`` it is :func:`damper_equivalent` at
+    the amplitude δ.
+
+    Parameters
+    ----------
+    lab : LehighLab
+    p : ParamSet
+    low_amplitude_m, low_freq_hz : float
+        The slow stroke, m and Hz.
+    freq_hz : float
+        The crossing's frequency, Hz.
+    volts : float
+        Command held on the current driver, V.
+    delta_m : float
+        The small stroke, m (the result barely depends on it below 0.1 mm).
+
+    Returns
+    -------
+    (k, c) : tuple of float
+        N/m, N·s/m.
+    """
+    from vlab.devices.mr_damper import simulate_prescribed
+    f_low = max(float(low_freq_hz), 0.05)
+    duration = low_cycles / f_low
+    n = int(math.ceil(duration * freq_hz * per_cycle))
+    t = np.linspace(0.0, duration, n + 1)
+    wl, w = 2 * np.pi * f_low, 2 * np.pi * freq_hz
+    xl, vl = low_amplitude_m * np.sin(wl * t), low_amplitude_m * wl * np.cos(wl * t)
+    xs, vs = delta_m * np.sin(w * t), delta_m * w * np.cos(w * t)
+    d = lab.damper(p)
+    d.reset()
+    f_both, _ = simulate_prescribed(d, t, xl + xs, vl + vs, volts, substeps=2)
+    d.reset()
+    f_slow, _ = simulate_prescribed(d, t, xl, vl, volts, substeps=2)
+    sel = t >= duration / low_cycles
+    e = np.exp(-1j * w * t[sel])
+    h = np.sum((f_both - f_slow)[sel] * e) / np.sum(xs[sel] * e)
+    return float(h.real), float(h.imag / w)
+
+
+def _slow_stroke(op: dict, freq_hz: float) -> tuple[float, float]:
+    """The stroke below half the crossing frequency: ``(amplitude √2·RMS, m; its peak, Hz)``."""
+    from scipy import signal
+    x, dt = op["stroke"], op["dt"]
+    if x.size < 16:
+        return 0.0, 1.0
+    sos = signal.butter(4, 0.5 * freq_hz, btype="low", fs=1.0 / dt, output="sos")
+    xl = signal.sosfiltfilt(sos, x)
+    spec = np.abs(np.fft.rfft(xl))
+    fr = np.fft.rfftfreq(xl.size, dt)
+    return float(math.sqrt(2.0) * np.std(xl)), float(fr[1 + np.argmax(spec[1:])])
+
+
+def linearised_dampers(lab, p, operating, freq_hz: float) -> list[dict]:
+    """Each damper's linear stand-in at its operating point (:func:`damper_operating_point`).
+
+    The incremental describing function (:func:`damper_increment`) along the
+    stroke's slow part (below half ``freq_hz``: its amplitude and dominant
+    frequency, :func:`_slow_stroke`) at ``freq_hz``, averaged over the
+    current levels (each held; the command that gives it through the
+    driver's gain).
+
+    Returns
+    -------
+    list of dict
+        ``k_eq_n_m``, ``c_eq_n_s_m``, ``amplitude_m``, ``slow_amplitude_m``,
+        ``slow_frequency_hz``, ``currents_a``.
     """
     gain = lab.damper(p).driver.gain_a_per_v
     out = []
     for op in operating:
-        x = max(op["amplitude_m"], 1e-7)
-        kc = [damper_equivalent(lab, p, x, freq_hz, i / gain) for i in op["currents_a"]]
-        out.append((float(np.mean([k for k, _ in kc])), float(np.mean([c for _, c in kc]))))
+        x_l, f_l = _slow_stroke(op, freq_hz)
+        kc = [damper_increment(lab, p, x_l, f_l, freq_hz, i / gain) for i in op["currents_a"]]
+        out.append({"k_eq_n_m": float(np.mean([k for k, _ in kc])),
+                    "c_eq_n_s_m": float(np.mean([c for _, c in kc])),
+                    "amplitude_m": op["amplitude_m"], "slow_amplitude_m": x_l,
+                    "slow_frequency_hz": f_l, "currents_a": op["currents_a"]})
     return out
 
 
@@ -334,23 +412,21 @@ def predicted_critical_delay(lab, p, operating=None, iterations: int = 3) -> dic
     -------
     dict
         ``critical_delay_s`` (the actuators'; ``inf`` if none), ``loop_critical_delay_s``,
-        ``integrator_lag_s``, ``critical_frequency_hz``, ``dampers`` (per damper
-        ``k_eq_n_m``, ``c_eq_n_s_m``, ``amplitude_m``, ``currents_a``; None: removed).
+        ``integrator_lag_s``, ``critical_frequency_hz``, ``dampers``
+        (:func:`linearised_dampers`; None: removed).
     """
     tau, f = critical_delay(lab, p)
     lin = None
     if operating is not None:
         for _ in range(iterations):
             lin = linearised_dampers(lab, p, operating, f if math.isfinite(tau) else 5.0)
-            tau, f = critical_delay(lab, p, lin)
+            tau, f = critical_delay(lab, p, [(d["k_eq_n_m"], d["c_eq_n_s_m"]) for d in lin])
     finite = math.isfinite(tau)
     lag = integrator_lag(lab, p, f) if finite else 0.0
     return {"critical_delay_s": tau - lag if finite else float("inf"),
             "loop_critical_delay_s": tau, "integrator_lag_s": lag,
             "critical_frequency_hz": f if finite else float("nan"),
-            "dampers": None if lin is None else [
-                {"k_eq_n_m": k, "c_eq_n_s_m": c, "amplitude_m": op["amplitude_m"],
-                 "currents_a": op["currents_a"]} for (k, c), op in zip(lin, operating)]}
+            "dampers": lin}
 
 
 def stability(lab, p, compensator=None, seed: Optional[int] = None, n_samples: int = 200,
@@ -364,9 +440,9 @@ def stability(lab, p, compensator=None, seed: Optional[int] = None, n_samples: i
     eigenvalues ``λ(jω)`` of ``Z H_I`` cross the unit circle
     (:func:`vlab.stability.critical_delay_interface`), less the lag the
     partition's integrator adds (:func:`integrator_lag`). The MR dampers are
-    in ``Z`` linearised (:func:`damper_equivalent`: the describing function
-    of the damper's own model) at the test's operating point — each damper's
-    stroke amplitude and coil currents in a short rehearsal of the test
+    in ``Z`` linearised (:func:`linearised_dampers`: the incremental describing
+    function of the damper's own model) at the test's operating point — each
+    damper's slow stroke and coil currents in a short rehearsal of the test
     (``LOOP_S`` s of the default motion with the chosen compensation,
     :func:`damper_operating_point`); the critical delay with the dampers
     removed is given beside it. The same rehearsal gives the expected delay:
@@ -411,6 +487,8 @@ def stability(lab, p, compensator=None, seed: Optional[int] = None, n_samples: i
     law = p["damper.control"]
     semi_active = law in ("clipped-optimal", "overdriven-clipped-optimal")
     dampers = [{"damper": f"damper{j + 1}", "floor": fl, "stroke_amplitude_mm": 1e3 * d["amplitude_m"],
+                "slow_stroke_amplitude_mm": 1e3 * d["slow_amplitude_m"],
+                "slow_stroke_frequency_hz": d["slow_frequency_hz"],
                 "current_levels_a": d["currents_a"], "k_eq_kn_m": 1e-3 * d["k_eq_n_m"],
                 "c_eq_kn_s_m": 1e-3 * d["c_eq_n_s_m"]}
                for j, (fl, d) in enumerate(zip(lab.case.damper_floors, pred["dampers"]))]
@@ -423,9 +501,10 @@ def stability(lab, p, compensator=None, seed: Optional[int] = None, n_samples: i
                     "vlab.stability.critical_delay_interface), less the partition integrator's "
                     "own lag",
         "assumptions": ("linearised DBF from the specimen file; the MR dampers linearised at the "
-                        "test's operating point (describing function of the damper model: "
-                        "equivalent stiffness and viscous damping at each damper's stroke "
-                        "amplitude, sqrt(2) x RMS, and the crossing frequency, averaged over "
+                        "test's operating point (incremental describing function of the damper "
+                        "model: the stiffness and viscous damping a small stroke at the crossing "
+                        "frequency sees along each damper's slow stroke, its part below half "
+                        "that frequency, sqrt(2) x RMS at its dominant frequency, averaged over "
                         "the quartiles of its coil current, both from a short rehearsal of the "
                         "default motion with the chosen compensation); analytical floors "
                         "linear; the same pure delay on every actuator; the partition's "
