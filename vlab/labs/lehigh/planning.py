@@ -511,7 +511,7 @@ def stability(lab, p, compensator=None, seed: Optional[int] = None, n_samples: i
                         f"integrator ({p['substructure.integrator']}) adds its own lag; the "
                         "expected delay measured on the same rehearsal (the loops' phase delay "
                         "at the critical frequency, the largest of the three)"),
-        "dampers_assumption": ("linearised at the test's amplitude (dampers_linearised)"
+        "dampers_assumption": ("linearised along the test's strokes (dampers_linearised)"
                                + (f"; the {law} law's feedback through the coil current is not "
                                   "linearised: its currents are held at the levels the test shows "
                                   "(checked on 3 storeys; on 9 the law delays the instability: "
