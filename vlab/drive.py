@@ -7,6 +7,17 @@ the drive, its velocity feed-forward the drive's derivative. The target
 acceleration (``table.target``) stays the motion's, so ``tracking.table``
 still measures the table against the earthquake that was planned.
 
+Where the table follows a computed support (its command is the ground part
+plus the computed structure's displacement, computed during the test), the
+drive replaces the **ground part** of the command; the computed part is still
+added online:
+
+* berkeley-insulator (:class:`~vlab.hybrid.displacement_partition.DisplacementPartition`):
+  table command = drive + u_support (the velocity reference likewise);
+* ub-3story (:class:`~vlab.hybrid.unified.UnifiedPartition`): table
+  reference = ``w``·drive + the computed state, ``w`` the partition's
+  ``table_ground_weight`` (``alpha_l + alpha_p·m_carried/m_p``).
+
 A drive file is a CSV with a header ``time,drive``: time in s from 0 at the
 loop step, the drive in m, one row per loop sample of the motion (the
 motion's ``n_steps + 1`` samples). Its step and duration must match the
@@ -26,7 +37,8 @@ import numpy as np
 
 from vlab.errors import InputError
 
-__all__ = ["read_drive", "write_drive", "drive_info", "reference_arrays", "apply_drive"]
+__all__ = ["read_drive", "write_drive", "drive_info", "reference_arrays", "apply_drive",
+           "follows_computed_support", "ground_weight"]
 
 #: the relative mismatch of step and duration a drive file may have (a tenth of a per cent of a step)
 GRID_TOLERANCE = 1e-3
@@ -93,20 +105,33 @@ def drive_info(path, drive: np.ndarray) -> dict:
     return entry
 
 
+def follows_computed_support(partition) -> bool:
+    """True when the table's command is computed during the test (a ground part + a computed one)."""
+    from vlab.hybrid.displacement_partition import DisplacementPartition
+    return isinstance(partition, DisplacementPartition) or hasattr(partition, "table_ground_weight")
+
+
+def ground_weight(partition) -> float:
+    """The factor on the drive in the table's command: 1, or ub-3story's ``table_ground_weight``."""
+    return float(getattr(partition, "table_ground_weight", 1.0))
+
+
 def reference_arrays(partition, loading):
     """The table's displacement and velocity reference arrays a drive replaces, or None.
 
     jhu-4story and the shake-table kind with a force channel: the loading
-    system's ``disp_ref``/``vel_ref``; a conventional shake-table test: the
-    partition's ``ground_disp``/``ground_vel``. A table that follows a
-    computed support (its reference is computed during the test) has none.
+    system's ``disp_ref``/``vel_ref``; a conventional shake-table test and a
+    table under a computed support (berkeley-insulator): the partition's
+    ``ground_disp``/``ground_vel`` (the ground part of the command); the
+    unified partition (ub-3story): its ``ground_disp``, velocity None (the
+    table's feed-forward differentiates the command itself).
     """
-    from vlab.hybrid.displacement_partition import DisplacementPartition
-    follows_support = isinstance(partition, DisplacementPartition)
-    for owner, names in ((loading, ("disp_ref", "vel_ref")),
-                         (None if follows_support else partition, ("ground_disp", "ground_vel"))):
+    for owner, names in ((loading, ("disp_ref", "vel_ref")), (partition, ("ground_disp", "ground_vel"))):
         if all(isinstance(getattr(owner, k, None), np.ndarray) for k in names):
             return tuple(getattr(owner, k) for k in names)
+    if hasattr(partition, "table_ground_weight") and isinstance(
+            getattr(partition, "ground_disp", None), np.ndarray):
+        return partition.ground_disp, None
     return None
 
 
@@ -114,6 +139,8 @@ def apply_drive(partition, loading, drive: np.ndarray, dt: float, lab: str) -> N
     """Put ``drive`` (m, one sample per loop sample) in place of the table's reference.
 
     The velocity feed-forward gets the drive's derivative (central differences).
+    A table under a computed support gets it as the ground part of its command
+    (module docstring).
 
     Raises
     ------
@@ -122,10 +149,19 @@ def apply_drive(partition, loading, drive: np.ndarray, dt: float, lab: str) -> N
     """
     arrays = reference_arrays(partition, loading)
     if arrays is None:
-        raise InputError(f"--drive: {lab} has no table displacement reference to replace (a table "
-                         f"that follows a computed support, an ideal table, or no table)")
+        raise InputError(f"--drive: {lab} has no table displacement reference to replace (an ideal "
+                         f"table, or no table)")
     disp, vel = arrays
     if len(drive) != len(disp):
         raise InputError(f"--drive: {len(drive)} samples; the motion has {len(disp)} at the loop rate")
+    if ground_weight(partition) == 0.0:
+        raise InputError(f"--drive: {lab}'s table command has no ground part with these "
+                         f"parameters (its weight alpha_l + alpha_p·m_carried/m_p is 0): a drive "
+                         f"would not move the table")
+    # (ub-3story's loading reads the same ground displacement for its cross-compensation lead)
+    also = getattr(loading, "ground_disp", None)
     disp[:] = drive
-    vel[:] = np.gradient(drive, dt)
+    if isinstance(also, np.ndarray) and also is not disp and also.shape == disp.shape:
+        also[:] = drive
+    if vel is not None:
+        vel[:] = np.gradient(drive, dt)

@@ -112,6 +112,124 @@ def _padded(x: np.ndarray) -> np.ndarray:
     return np.r_[0.0, np.asarray(x, float)]
 
 
+#: how a lab's table is iterated (:func:`_bench`)
+MODES = {
+    "reference": "the table reproduces the motion's displacement reference; each play with the "
+                 "hybrid loop running (the lab's own rehearsal)",
+    "table-alone": "the table with the specimen alone reproduces the motion (a conventional "
+                   "shake-table test: the computed support is not run); the drive is the ground "
+                   "part of the hybrid test's table command",
+    "online": "the hybrid loop runs; the drive is the ground part of the table's command and is "
+              "corrected by the table's acceleration error against the reference it was asked "
+              "to follow during the play (computed online)",
+}
+
+
+class _Play:
+    """One play's histories at the loop samples (t = 0 first): what the iteration reads."""
+
+    def __init__(self, status, abort_reason, measured, target, force, acc_true, table_disp,
+                 ground, report=None):
+        self.status, self.abort_reason, self.ground = status, abort_reason, ground
+        self.measured, self.target, self.force = measured, target, force
+        self.acc_true, self.table_disp, self.report = acc_true, table_disp, report or {}
+
+
+class _Bench:
+    """What every play of one iteration shares: the lab, its parameters, the motion, the mode."""
+
+    def __init__(self, lab, motion, pga_g, overrides, compensator, seed):
+        from vlab.labs import get_preset
+        from vlab.params import ParamSet
+        from vlab.rehearsal import loop_motion, make_compensators, neutral_lab_factors
+        self.lab, self.motion, self.pga_g = lab, motion, pga_g
+        self.overrides, self.compensator = overrides, compensator
+        preset = self.preset = get_preset(lab)
+        p = self.p = ParamSet(preset.params, neutral_lab_factors(preset, overrides))
+        if "table" not in preset.actuators or "table.highpass_hz" not in p.values:
+            raise InputError(f"vlab iterate: {lab} has no shake table that reproduces a motion (its "
+                             f"channels: {', '.join(preset.actuators)})")
+        self.dt = dt = preset.kind.loop_steps(p)[0]
+        self.applied = loop_motion(preset, motion, pga_g, None, None, seed, dt, overrides)[1]
+        self.motion_acc = np.asarray(self.applied.acc, float)
+        comps = make_compensators(preset, compensator)
+        comp = comps[preset.primary_channel] if set(comps) == {preset.primary_channel} else comps
+        partition, loading, _ = preset.kind.assemble(p, self.motion_acc, comp, False,
+                                                     np.random.default_rng(seed))
+        if drives.reference_arrays(partition, loading) is None:
+            raise InputError(f"vlab iterate: {lab}'s table has no displacement reference to "
+                             f"replace: there is no drive to iterate")
+        from vlab.hybrid.displacement_partition import DisplacementPartition
+        if isinstance(partition, DisplacementPartition):
+            self.mode = "table-alone"
+        elif drives.follows_computed_support(partition):
+            self.mode = "online"
+        else:
+            self.mode = "reference"
+        self.weight = drives.ground_weight(partition)
+        if self.weight == 0.0:
+            raise InputError(f"vlab iterate: {lab}'s table command has no ground part with these "
+                             f"parameters (alpha_l = alpha_p = 0): there is no drive to iterate")
+        self.hp = float(p["table.highpass_hz"])
+        # the ground part of the table's command as the lab builds it: the partition's own array
+        self.d0 = np.array(drives.reference_arrays(partition, loading)[0], float)
+        self.target = displacement_reference(self.motion_acc, dt, self.hp)[2]
+        self.spec = preset.kind.actuator_specs(p)[list(preset.actuators).index("table")]
+        plan_drive(self.spec, self.weight * self.d0, np.zeros_like(self.d0), dt,
+                   "the motion's displacement reference")
+
+    def play(self, drive: np.ndarray, seed: int, first: bool = False) -> _Play:
+        """Play ``drive`` (the ground part of the table's command, m) with sensor noise ``seed``."""
+        if self.mode == "table-alone":
+            return self._play_alone(drive, seed)
+        from vlab.rehearsal import rehearse
+        kw = dict(motion=self.motion, pga_g=self.pga_g) if first else dict(motion=self.applied)
+        res = rehearse(self.lab, seed=seed, overrides=self.overrides,
+                       compensator=self.compensator, drive=None if first else drive, **kw)
+        r = res.record
+        if self.mode == "online":
+            target, disp = _padded(r["table.target"]), _padded(r["table.command"])
+        else:
+            target, disp = self.target[: r.n + 1], drive
+        return _Play(res.status, res.abort_reason, _padded(r["table.measured"]), target,
+                     _padded(r["table.force"]), _padded(r["table.acc_true"]), disp,
+                     _padded(r["ground_acc"]), res.report)
+
+    def _play_alone(self, drive: np.ndarray, seed: int) -> _Play:
+        """The table with the specimen, no computed support: the conventional shake-table test.
+
+        The lab's own loading system (table, controller, compensator, the
+        specimen on the table) under a partition that asks the table for the
+        drive and feeds nothing back
+        (:class:`vlab.labs.shake_table.partitions.ConventionalTablePartition`).
+        """
+        from vlab import guards
+        from vlab.hybrid.loop import HybridTest
+        from vlab.labs.shake_table.partitions import ConventionalTablePartition
+        from vlab.record import Record
+        from vlab.rehearsal import make_compensators
+        preset, p, dt, acc = self.preset, self.p, self.dt, self.motion_acc
+        comps = make_compensators(preset, self.compensator)
+        comp = comps[preset.primary_channel] if set(comps) == {preset.primary_channel} else comps
+        _, loading, _ = preset.kind.assemble(p, acc, comp, False, np.random.default_rng(seed))
+        part = ConventionalTablePartition(acc, dt, self.hp)
+        part.ground_disp[:] = drive
+        part.ground_vel[:] = np.gradient(drive, dt)
+        if hasattr(loading, "partition"):
+            loading.partition = part
+        n = len(acc) - 1
+        rec = Record(part.columns() + loading.columns(), n)
+        part.bind(rec)
+        loading.bind(rec)
+        _, watch = guards.arm(preset, loading, p, dt, [], False)
+        out = HybridTest(part, loading, dt, n, rec, watchdogs=watch).run()
+        k = out.steps
+        meas = "table.acc_measured" if "table.acc_measured" in rec.columns else "table.measured"
+        return _Play(out.status, out.abort_reason, _padded(rec[meas]), self.target[: k + 1],
+                     _padded(rec["table.force"]), _padded(rec["table.acc_true"]), drive[: k + 1],
+                     acc[: k + 1])
+
+
 def iterate(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float] = None,
             iterations: int = ITERATIONS, overrides: Optional[Mapping[str, Any]] = None,
             compensator: Any = None, seed: Optional[int] = None, out=None,
@@ -121,7 +239,7 @@ def iterate(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float] 
     Parameters
     ----------
     lab : str
-        A lab with a table that reproduces a motion (jhu-4story, a shake-table lab file).
+        A lab with a shake table (jhu-4story, berkeley-insulator, ub-3story, a shake-table lab file).
     motion, pga_g, overrides, compensator, seed
         As :func:`vlab.rehearsal.rehearse`.
     iterations : int
@@ -136,85 +254,82 @@ def iterate(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float] 
     dict
         What ``iterate.json`` holds; ``"drive"`` (ndarray) is added, not written.
     """
-    from vlab.rehearsal import DEFAULT_SEED, rehearse
+    from vlab.rehearsal import DEFAULT_SEED
     if not (isinstance(iterations, int) and 1 <= iterations <= 20):
         raise InputError(f"--iterations {iterations!r}: expected a whole number 1..20")
     seed = DEFAULT_SEED if seed is None else int(seed)
     say = log or (lambda s: None)
     t0 = time.perf_counter()
-    applied = _plan_reference(lab, motion, pga_g, overrides, seed)
+    bench = _Bench(lab, motion, pga_g, overrides, compensator, seed)
+    dt, w, online = bench.dt, bench.weight, bench.mode == "online"
     # every play gets this motion as drawn with ``seed`` (a synthetic motion without a seed of
-    # its own would be drawn again with each play's seed), and the first play is `vlab rehearse`'s
-    first = rehearse(lab, seed=seed, motion=motion, pga_g=pga_g, overrides=overrides,
-                     compensator=compensator)
-    kw = dict(motion=applied, overrides=overrides, compensator=compensator)
+    # its own would be drawn again with each play's seed); the first play is `vlab rehearse`'s
+    first = bench.play(bench.d0, seed, first=True)
     if first.status != "completed":
         raise InputError(f"vlab iterate: {lab} does not complete the motion with its own "
                          f"reference ({first.abort_reason}); lower --pga first")
-    p, preset, rec = first.params, first.preset, first.record
-    if "table" not in preset.actuators or "table.highpass_hz" not in p.values:
-        raise InputError(f"vlab iterate: {lab} has no shake table (its channels: "
-                         f"{', '.join(preset.actuators)})")
-    dt = first.report["timing"]["dt_control_s"]
-    motion_acc = np.asarray(applied.acc, float)
-    if len(motion_acc) != len(rec["ground_acc"]) + 1 or not np.allclose(
-            motion_acc[1:], rec["ground_acc"], rtol=1e-9, atol=1e-12):
+    n = len(first.measured)
+    if bench.mode == "reference" and (len(bench.motion_acc) != n or not np.allclose(
+            bench.motion_acc[1:], first.ground[1:], rtol=1e-9, atol=1e-12)):
         raise InputError(f"vlab iterate: {lab} applies factors of its own to the motion (its "
                          f"first play's is not the motion given): iterate a lab whose table "
                          f"reproduces the motion as given (jhu-4story, a shake-table lab file)")
-    hp = float(p["table.highpass_hz"])
-    d0, _, target = displacement_reference(motion_acc, dt, hp)
-    n = len(target)
-    band = motion_band(target, dt)
-    spec = preset.kind.actuator_specs(p)[list(preset.actuators).index("table")]
+    band = motion_band(first.target if online else bench.target, dt)
 
-    def figures(result, drive) -> dict:
-        r = result.record
-        m = _padded(r["table.measured"])
-        row = {"band_tracking": band_tracking(m, target, dt, band[1]),
-               "spectrum_ratio": spectrum_ratio(m, motion_acc, dt, band),
-               "status": result.status,
-               "drive_peak_m": round(float(np.max(np.abs(drive))), 6),
-               "accuracy": result.report.get("accuracy", {}),
-               "accuracy_vs_target_motion": result.report.get("accuracy_vs_target_motion", {}),
-               "tracking_table": result.report["tracking"].get("table", {})}
-        return row, m, _padded(r["table.force"])
+    def figures(play: _Play, drive) -> dict:
+        return {"band_tracking": band_tracking(play.measured, play.target, dt, band[1]),
+                "spectrum_ratio": spectrum_ratio(play.measured, play.target if online
+                                                 else bench.motion_acc[: len(play.measured)], dt,
+                                                 band),
+                "status": play.status,
+                "drive_peak_m": round(float(np.max(np.abs(drive))), 6),
+                "accuracy": play.report.get("accuracy", {}),
+                "accuracy_vs_target_motion": play.report.get("accuracy_vs_target_motion", {}),
+                "tracking_table": play.report.get("tracking", {}).get("table", {})}
 
-    # the first play: the motion's own displacement reference
     rows = []
-    row, meas, force = figures(first, d0)
+    row = figures(first, bench.d0)
     row.update(iteration=0, wall_s=round(time.perf_counter() - t0, 3),
-               plan=plan_drive(spec, d0, force, dt, "the motion's reference"))
+               plan=plan_drive(bench.spec, first.table_disp, first.force, dt,
+                               "the motion's reference"))
     rows.append(row)
     say(_line(row))
-    # identification with band-limited noise
+    # identification with band-limited noise (added to the motion's play where the loop runs)
     t1 = time.perf_counter()
     f_top = min(CORRECTION_SPAN * band[1], 0.45 / dt)
-    a_noise = ident.band_limited_noise(n, dt, f_top, rms=float(np.std(target)), f_lo=band[0],
-                                       seed=seed + 1000)
+    a_noise = ident.band_limited_noise(n, dt, f_top, rms=float(np.std(first.target)),
+                                       f_lo=band[0], seed=seed + 1000)
     d_noise, _, a_noise = displacement_reference(a_noise, dt, 0.5 * band[0])
-    scale = min(1.0, 0.5 * float(np.max(np.abs(d0))) / float(np.max(np.abs(d_noise))))
+    scale = min(1.0, 0.5 * float(np.max(np.abs(first.table_disp)))
+                / float(np.max(np.abs(d_noise))))
     d_noise, a_noise = scale * d_noise, scale * a_noise
-    plan_drive(spec, d_noise, _moving_force_guess(force, meas, a_noise), dt,
-               "the identification drive")
-    try:
-        ident_run = rehearse(lab, seed=seed + 1, drive=d_noise, **kw)
-    except InputError as exc:
-        if str(exc).startswith("--drive:"):
-            raise InputError(f"vlab iterate: {lab}'s table does not reproduce a motion of its own "
-                             f"(it follows a computed support): there is no drive to iterate") from None
-        raise
+    if online:
+        # the identification plays the motion too (the hybrid loop cannot run without it): the
+        # noise's part is the difference from the first play, the FRF the error's (measured −
+        # online target) to the drive's acceleration, the loop's reaction included
+        planned = first.table_disp + d_noise
+        ident_force = first.force + _moving_force_guess(first.force, first.measured, a_noise)
+        ident_drive = bench.d0 + d_noise / w
+    else:
+        planned, ident_drive = d_noise, d_noise
+        ident_force = _moving_force_guess(first.force, first.measured, a_noise)
+    plan_drive(bench.spec, planned, ident_force, dt, "the identification drive")
+    ident_run = bench.play(ident_drive, seed + 1)
     if ident_run.status != "completed":
         raise InputError(f"vlab iterate: the identification run stopped "
                          f"({ident_run.abort_reason})")
-    a_meas = _padded(ident_run.record["table.measured"])
+    response = ident_run.measured
+    if online:
+        response = (ident_run.measured - first.measured) - (ident_run.target - first.target)
     nper = int(2 ** round(np.log2(SEGMENT_S / dt)))
-    frf = ident.h1_frf(a_noise, a_meas, dt, nperseg=min(nper, n // 4))
-    f_force = _padded(ident_run.record["table.force"])
-    a_true = _padded(ident_run.record["table.acc_true"])
+    frf = ident.h1_frf(a_noise, response, dt, nperseg=min(nper, n // 4))
+    f_force, a_true = ident_run.force, ident_run.acc_true
+    if online:
+        f_force, a_true = f_force - first.force, a_true - first.acc_true
     mass = float(np.dot(f_force - f_force.mean(), a_true - a_true.mean())
                  / max(np.dot(a_true - a_true.mean(), a_true - a_true.mean()), 1e-30))
-    ident_entry = {"excitation": "band-limited white noise (drive acceleration)",
+    ident_entry = {"excitation": "band-limited white noise (drive acceleration)"
+                                 + (", added to the motion's" if online else ""),
                    "band_hz": [round(band[0], 4), round(f_top, 3)],
                    "rms_m_s2": round(float(np.std(a_noise)), 5),
                    "moving_mass_kg": round(mass, 3), "wall_s": round(time.perf_counter() - t1, 3),
@@ -229,21 +344,23 @@ def iterate(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float] 
     hmax2 = float(np.max(np.abs(H[sel]) ** 2)) if np.any(sel) else 1.0
     h_inv = np.where(sel, np.conj(H) / (np.abs(H) ** 2 + REGULARISATION * hmax2), 0.0)
     # iterate
-    drive, best = d0, (rows[0]["band_tracking"]["rms_error_pct"], d0, 0)
+    drive, last, best = bench.d0, first, (rows[0]["band_tracking"]["rms_error_pct"], bench.d0, 0)
     stopped = None
     for k in range(1, iterations + 1):
         tk = time.perf_counter()
-        da = RELAXATION * np.fft.irfft(h_inv * np.fft.rfft(target - meas, nfft), nfft)[:n]
-        dd = displacement_reference(da, dt, 0.5 * band[0])[0]
-        nxt = drive + dd
+        err = last.target - last.measured
+        da = RELAXATION * np.fft.irfft(h_inv * np.fft.rfft(err, nfft), nfft)[:n]
+        dd = displacement_reference(da, dt, 0.5 * band[0])[0]         # of the table, m
+        nxt = drive + dd / w
         try:
-            plan = plan_drive(spec, nxt, force + mass * np.gradient(np.gradient(dd, dt), dt), dt,
+            plan = plan_drive(bench.spec, last.table_disp + dd,
+                              last.force + mass * np.gradient(np.gradient(dd, dt), dt), dt,
                               f"iteration {k}'s drive")
         except DriveLimitExceeded as exc:
             stopped = {"iteration": k, "limit": exc.limit, "message": str(exc)}
             break
-        res = rehearse(lab, seed=seed + 1 + k, drive=nxt, **kw)
-        row, m2, f2 = figures(res, nxt)
+        res = bench.play(nxt, seed + 1 + k)
+        row = figures(res, nxt)
         row.update(iteration=k, plan=plan, wall_s=round(time.perf_counter() - tk, 3))
         rows.append(row)
         say(_line(row))
@@ -251,56 +368,33 @@ def iterate(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float] 
             stopped = {"iteration": k, "limit": res.abort_reason, "message":
                        f"vlab iterate: iteration {k}'s play stopped: {res.abort_reason}"}
             break
-        drive, meas, force = nxt, m2, f2
-        err = row["band_tracking"]["rms_error_pct"]
-        improved = err < best[0] * (1.0 - MIN_IMPROVEMENT)
-        if err < best[0]:
-            best = (err, nxt, k)
+        drive, last = nxt, res
+        e = row["band_tracking"]["rms_error_pct"]
+        improved = e < best[0] * (1.0 - MIN_IMPROVEMENT)
+        if e < best[0]:
+            best = (e, nxt, k)
         if not improved:
             break
-    result = {"lab": preset.id, "motion": first.report["motion"], "seed": seed,
+    target_text = ("the reference the table was asked to follow during each play "
+                   "(table.target, computed online)" if online else
+                   f"the table's displacement reference's acceleration (the motion high-passed "
+                   f"at {bench.hp:g} Hz)")
+    result = {"lab": bench.preset.id, "motion": bench.applied.name, "seed": seed,
+              "mode": bench.mode, "mode_meaning": MODES[bench.mode], "drive_weight": w,
               "dt_s": dt, "band_hz": [round(band[0], 4), round(band[1], 3)],
-              "target": f"the table's displacement reference's acceleration (the motion "
-                        f"high-passed at {hp:g} Hz)",
+              "target": target_text,
               "method": {"relaxation": RELAXATION, "regularisation": REGULARISATION,
                          "correction_band_hz": [round(band[0], 4), round(f_top, 3)],
                          "min_coherence": MIN_COHERENCE, "min_improvement": MIN_IMPROVEMENT},
               "identification": ident_entry, "iterations": rows,
               "best_iteration": best[2], "stopped": stopped,
               "wall_s": round(time.perf_counter() - t0, 3)}
+    if first.report.get("motion") is not None:
+        result["motion"] = first.report["motion"]
     result["drive"] = best[1]
     if out is not None:
         write_outputs(result, out)
     return result
-
-
-def _plan_reference(lab, motion, pga_g, overrides, seed):
-    """Before the first play: the motion's own reference within stroke, velocity and flow (no load).
-
-    Returns the applied motion at the loop step (what every play is given).
-    """
-    from vlab.labs import get_preset
-    from vlab.params import ParamSet
-    from vlab.rehearsal import loop_motion, make_compensators, neutral_lab_factors
-    preset = get_preset(lab)
-    p = ParamSet(preset.params, neutral_lab_factors(preset, overrides))
-    if "table" not in preset.actuators or "table.highpass_hz" not in p.values:
-        raise InputError(f"vlab iterate: {lab} has no shake table that reproduces a motion (its "
-                         f"channels: {', '.join(preset.actuators)})")
-    dt = preset.kind.loop_steps(p)[0]
-    on_loop = loop_motion(preset, motion, pga_g, None, None, seed, dt, overrides)[1]
-    comps = make_compensators(preset, None)
-    comp = comps[preset.primary_channel] if set(comps) == {preset.primary_channel} else comps
-    partition, loading, _ = preset.kind.assemble(p, np.asarray(on_loop.acc, float), comp, False,
-                                                 np.random.default_rng(seed))
-    if drives.reference_arrays(partition, loading) is None:
-        raise InputError(f"vlab iterate: {lab}'s table does not reproduce a motion of its own "
-                         f"(it follows a computed support): there is no drive to iterate")
-    d0 = displacement_reference(np.asarray(on_loop.acc, float), dt,
-                                float(p["table.highpass_hz"]))[0]
-    spec = preset.kind.actuator_specs(p)[list(preset.actuators).index("table")]
-    plan_drive(spec, d0, np.zeros_like(d0), dt, "the motion's displacement reference")
-    return on_loop
 
 
 def _moving_force_guess(force: np.ndarray, meas: np.ndarray, a_new: np.ndarray) -> np.ndarray:
