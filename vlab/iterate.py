@@ -49,6 +49,7 @@ from vlab import identification as ident
 from vlab.demand_plan import actuator_demands, worst
 from vlab.errors import InputError
 from vlab.loading.table import displacement_reference
+from vlab.motion.spectrum import response_spectrum
 from vlab.table_fidelity import band_tracking, motion_band, spectrum_ratio
 
 __all__ = ["iterate", "plan_drive", "DriveLimitExceeded", "ITERATIONS", "RELAXATION",
@@ -178,6 +179,23 @@ class _Bench:
         plan_drive(self.spec, self.weight * self.d0, np.zeros_like(self.d0), dt,
                    "the motion's displacement reference")
 
+    def ieee693(self):
+        """``(level, damping, factor)`` of an IEEE 693 motion (``synthetic:ieee693?…``), or None.
+
+        ``factor`` scales the level's RRS to the applied intensity (``--pga``
+        over the level's ZPA; 1 at the level itself).
+        """
+        from urllib.parse import parse_qs, urlsplit
+        from vlab.motion.spectrum import ieee693_rrs
+        spec = self.motion if isinstance(self.motion, str) else self.applied.name
+        if not str(spec).startswith("synthetic:ieee693"):
+            return None
+        q = {k: v[-1] for k, v in parse_qs(urlsplit(str(spec)).query).items()}
+        level, damping = q.get("level", "high"), float(q.get("damping", 0.02))
+        zpa = float(ieee693_rrs([100.0], level, damping)[0])
+        pga = self.pga_g if self.pga_g is not None else getattr(self.preset, "default_pga_g", None)
+        return level, damping, (float(pga) / zpa if pga else 1.0)
+
     def play(self, drive: np.ndarray, seed: int, first: bool = False) -> _Play:
         """Play ``drive`` (the ground part of the table's command, m) with sensor noise ``seed``."""
         if self.mode == "table-alone":
@@ -274,10 +292,13 @@ def iterate(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float] 
         raise InputError(f"vlab iterate: {lab} applies factors of its own to the motion (its "
                          f"first play's is not the motion given): iterate a lab whose table "
                          f"reproduces the motion as given (jhu-4story, a shake-table lab file)")
-    band = motion_band(first.target if online else bench.target, dt)
+    band = motion_band(bench.target, dt)
+    rrs = bench.ieee693()
 
     def figures(play: _Play, drive) -> dict:
-        return {"band_tracking": band_tracking(play.measured, play.target, dt, band[1]),
+        extra = {} if rrs is None else {"ieee693": ieee693_envelope(play.measured, dt, band[0],
+                                                                      *rrs)}
+        return {**extra, "band_tracking": band_tracking(play.measured, play.target, dt, band[1]),
                 "spectrum_ratio": spectrum_ratio(play.measured, play.target if online
                                                  else bench.motion_acc[: len(play.measured)], dt,
                                                  band),
@@ -296,7 +317,8 @@ def iterate(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float] 
     say(_line(row))
     # identification with band-limited noise (added to the motion's play where the loop runs)
     t1 = time.perf_counter()
-    f_top = min(CORRECTION_SPAN * band[1], 0.45 / dt)
+    # an IEEE 693 test is judged on its spectrum up to 33 Hz (the ZPA): corrected up to there
+    f_top = min(max(CORRECTION_SPAN * band[1], IEEE693_TOP_HZ if rrs else 0.0), 0.45 / dt)
     a_noise = ident.band_limited_noise(n, dt, f_top, rms=float(np.std(first.target)),
                                        f_lo=band[0], seed=seed + 1000)
     d_noise, _, a_noise = displacement_reference(a_noise, dt, 0.5 * band[0])
@@ -395,6 +417,30 @@ def iterate(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float] 
     if out is not None:
         write_outputs(result, out)
     return result
+
+
+#: top of the IEEE 693 check: the RRS reaches the ZPA at 33 Hz
+IEEE693_TOP_HZ = 33.0
+
+
+def ieee693_envelope(measured: np.ndarray, dt: float, f_lo: float, level: str, damping: float,
+                     factor: float = 1.0) -> dict:
+    """The table's test response spectrum (TRS) over the IEEE 693 RRS, ``f_lo`` … 33 Hz.
+
+    The TRS at the RRS's own damping (2 % for the standard's usual one), 40
+    log-spaced frequencies; IEEE 693-2005 asks the TRS to envelop the RRS
+    (``min ≥ 1``).
+    """
+    from vlab.motion.record import G
+    from vlab.motion.spectrum import ieee693_rrs
+    f = np.geomspace(f_lo, min(IEEE693_TOP_HZ, 0.45 / dt), 40)
+    trs = response_spectrum(np.asarray(measured, float), dt, f, damping)
+    r = trs / (factor * ieee693_rrs(f, level, damping) * G)
+    return {"trs_over_rrs_min": round(float(np.min(r)), 4),
+            "trs_over_rrs_max": round(float(np.max(r)), 4),
+            "f_at_min_hz": round(float(f[int(np.argmin(r))]), 3),
+            "band_hz": [round(float(f[0]), 4), round(float(f[-1]), 3)], "damping": damping,
+            "level": level, "rrs_factor": round(factor, 4)}
 
 
 def _moving_force_guess(force: np.ndarray, meas: np.ndarray, a_new: np.ndarray) -> np.ndarray:
