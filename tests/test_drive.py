@@ -87,3 +87,78 @@ def test_cli_refuses_a_drive_of_another_duration_in_one_line(tmp_path):
     assert p.returncode == 2
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and "2001 every 1 ms" in lines[0] and "Traceback" not in p.stderr
+
+
+# ---------------------------------------------------------------- tables under a computed support
+@pytest.mark.parametrize("lab", ["berkeley-insulator", "ub-3story"])
+def test_a_computed_support_the_ground_part_as_a_drive_changes_nothing(lab):
+    """The drive replaces the ground part of the table's command (the computed part is added
+    online): the lab's own ground part played as a drive gives the same run to round-off."""
+    from vlab.iterate import reference_drive
+    d0, dt = reference_drive(lab)
+    base = rehearse(lab)
+    same = rehearse(lab, drive=d0)
+    assert len(d0) == base.record.n + 1 and dt == base.report["timing"]["dt_control_s"]
+    assert np.allclose(same.record["table.command"], base.record["table.command"], atol=1e-9)
+    assert np.allclose(same.record["table.acc_true"], base.record["table.acc_true"], atol=1e-6)
+    assert same.report["drive"]["peak_m"] == pytest.approx(float(np.max(np.abs(d0))))
+
+
+def _ub_ground_weight(overrides):
+    from vlab.labs import get_preset
+    from vlab.params import ParamSet
+    preset = get_preset("ub-3story")
+    part, _, _ = preset.kind.assemble(ParamSet(preset.params, overrides), np.zeros(101), None,
+                                      True, np.random.default_rng(0))
+    return drives.ground_weight(part)
+
+
+def test_ub_a_drive_is_the_ground_part_of_the_tables_reference():
+    """ub-3story: x_ref = w·drive + the computed state, w = alpha_l + alpha_p·m_carried/m_p;
+    the drive goes into the partition's own ground-displacement array (the one its compiled
+    kernel reads). At rest (the first step of a motion that starts at rest) the state is 0, so
+    the table is asked for w·drive."""
+    from vlab.labs import get_preset
+    from vlab.params import ParamSet
+    preset = get_preset("ub-3story")
+    part, _, _ = preset.kind.assemble(ParamSet(preset.params, {"alpha_p": 0.3}), np.zeros(101),
+                                      None, True, np.random.default_rng(0))
+    w = drives.ground_weight(part)
+    assert 0.3 < w < 1.0 and w == part.table_ground_weight
+    ref = part.ground_disp
+    d = 1e-3 * np.arange(101)
+    drives.apply_drive(part, object(), d, DT, "ub-3story")
+    assert part.ground_disp is ref and any(a is ref for a in part.kernel)
+    targets = np.zeros(2)
+    part.propose(0, targets)
+    assert part.table_disp == pytest.approx(w * d[1], rel=1e-12)
+
+
+def test_ub_without_a_ground_part_a_drive_is_refused():
+    over = {"alpha_l": 0.0, "alpha_p": 0.0}
+    assert _ub_ground_weight(over) == 0.0
+    with pytest.raises(InputError, match="no ground part"):
+        rehearse("ub-3story", duration=0.5, overrides=over, drive=np.zeros(501))
+
+
+@pytest.mark.parametrize("lab", ["berkeley-insulator", "ub-3story"])
+def test_a_computed_support_drive_off_the_motions_grid_is_refused(tmp_path, lab):
+    path = drives.write_drive(tmp_path / "drive.csv", np.zeros(1001), DT)
+    with pytest.raises(InputError) as exc:
+        rehearse(lab, duration=2.0, drive=str(path))
+    msg = str(exc.value)
+    assert "\n" not in msg and "1001 samples" in msg and "2001 every 1 ms" in msg
+    path = drives.write_drive(tmp_path / "drive.csv", np.zeros(2001), 2 * DT)
+    with pytest.raises(InputError, match="every 2 ms"):
+        rehearse(lab, duration=2.0, drive=str(path))
+
+
+def test_cli_refuses_a_ub_drive_of_another_duration_in_one_line(tmp_path):
+    import subprocess
+    import sys
+    path = drives.write_drive(tmp_path / "drive.csv", np.zeros(1001), DT)
+    p = subprocess.run([sys.executable, "-m", "vlab", "rehearse", "ub-3story", "--duration", "2",
+                        "--drive", str(path)], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 2
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "2001 every 1 ms" in lines[0] and "Traceback" not in p.stderr

@@ -7,6 +7,21 @@ on the example table, so 5 % leaves room for records the tests do not have)
 within 5 corrections, on the default motion and on a synthetic one drawn for
 the test. Every play of the iteration draws new sensor noise, and the check
 plays the drive on a noise realisation the iteration did not see.
+
+berkeley-insulator (the table with the insulator alone, IEEE 693 motions,
+two seeds): 7.3 / 5.6 % → 0.3 % in 4 corrections; asked ≤ 1.5 % (five times
+what is reached: another record, another noise). The 5 %-damped spectrum
+ratio achieved/target over the band: 0.999–1.175 / 0.999–1.139 before,
+0.99–1.003 after; asked within 0.95–1.05 (the seed's Fig. 8 error the
+feed-forward compensator leaves is +17 %). IEEE 693 (2 %-damped TRS over the
+High RRS, 1–33 Hz): the TRS must envelop the RRS (min ≥ 1; the motions are
+matched to 1.03 × RRS, so this holds while the table is within 3 %); above, we
+ask max ≤ 1.5 (the margin vlab's ieee693 generator allows): before 1.61–1.69,
+after 1.2–1.35.
+
+ub-3story (online reference, hybrid loop running, two motions): the table
+already tracks its online reference to ~2 % in band (velocity and spool-lag
+feed-forward), 1.9–2.3 % → 0.6–1.7 %; asked ≤ 0.85 × before.
 """
 
 import json
@@ -59,15 +74,32 @@ def test_a_lab_without_a_table_is_refused():
         iterate("vrths-benchmark")
 
 
-@pytest.mark.parametrize("lab", ["berkeley-insulator", "ub-3story"])
-def test_a_table_that_follows_a_computed_support_is_refused_before_any_play(lab):
-    with pytest.raises(InputError, match="follows a computed support"):
-        iterate(lab)
+@pytest.mark.parametrize("lab, stroke", [("berkeley-insulator", 0.03), ("ub-3story", 0.03)])
+def test_a_computed_support_table_too_short_stops_before_the_first_play(lab, stroke):
+    """The ground part's reference is planned before anything is played (berkeley's needs
+    0.045 m, ub's 0.043 m of table): a 30 mm stroke stops with the limit named."""
+    with pytest.raises(DriveLimitExceeded) as exc:
+        iterate(lab, overrides={"table.stroke": stroke})
+    assert exc.value.limit == "table.stroke" and f"capacity {stroke:g} m" in str(exc.value)
+
+
+def test_ub_without_a_ground_part_is_refused_before_any_play():
+    with pytest.raises(InputError, match="no ground part"):
+        iterate("ub-3story", overrides={"alpha_l": 0.0, "alpha_p": 0.0})
 
 
 def test_iterations_out_of_range_are_refused():
     with pytest.raises(InputError, match="--iterations"):
         iterate("jhu-4story", iterations=0)
+
+
+def test_cli_berkeley_stroke_stop_in_one_line(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "vlab", "iterate", "berkeley-insulator", "--set",
+                        "table.stroke=0.03", "--out", str(tmp_path)], capture_output=True,
+                       text=True, timeout=600)
+    assert p.returncode == 3
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "table.stroke" in lines[0] and "Traceback" not in p.stderr
 
 
 def test_cli_help_and_the_stroke_stop_in_one_line(tmp_path):
@@ -120,3 +152,55 @@ def test_the_shake_table_kind_iterates_its_table(example):
     best = res["iterations"][res["best_iteration"]]
     assert best["band_tracking"]["rms_error_pct"] <= 5.0
     assert 0.9 <= best["spectrum_ratio"]["min"] and best["spectrum_ratio"]["max"] <= 1.1
+
+
+def _best(res):
+    return res["iterations"][res["best_iteration"]]
+
+
+@pytest.mark.slow
+def test_berkeley_ieee693_table_alone_reaches_the_rrs_envelope_and_the_drive_helps_the_rths(tmp_path):
+    """The conventional test on the table with the insulator (default IEEE 693 motion), then the
+    drive played as the ground part of the hybrid test: the insulator's base strain against the
+    virtual conventional test improves (22.5 → 11.9 % RMS; asked below 0.75 × before)."""
+    res = iterate("berkeley-insulator", iterations=5, out=tmp_path)
+    assert res["mode"] == "table-alone"
+    first, best = res["iterations"][0], _best(res)
+    assert first["band_tracking"]["rms_error_pct"] > 5.0
+    assert first["spectrum_ratio"]["max"] > 1.1 and first["ieee693"]["trs_over_rrs_max"] > 1.5
+    assert best["band_tracking"]["rms_error_pct"] <= 1.5
+    assert 0.95 <= best["spectrum_ratio"]["min"] and best["spectrum_ratio"]["max"] <= 1.05
+    env = best["ieee693"]
+    assert env["band_hz"] == [1.0, 33.0] and env["damping"] == 0.02
+    assert 1.0 <= env["trs_over_rrs_min"] and env["trs_over_rrs_max"] <= 1.5
+    assert set(best["plan"]) == {"table.stroke", "table.velocity", "table.force", "table.oil_flow"}
+    base = rehearse("berkeley-insulator")
+    played = rehearse("berkeley-insulator", drive=str(tmp_path / "drive.csv"))
+    key = "insulator.base_strain"
+    assert played.report["accuracy"][key]["rms_error_pct"] < \
+        0.75 * base.report["accuracy"][key]["rms_error_pct"]
+
+
+@pytest.mark.slow
+def test_berkeley_another_ieee693_record_too():
+    res = iterate("berkeley-insulator", seed=2, iterations=4,
+                  motion="synthetic:ieee693?level=high&damping=0.02&f_min=1&seed=2")
+    best = _best(res)
+    assert res["iterations"][0]["band_tracking"]["rms_error_pct"] > 4.0
+    assert best["band_tracking"]["rms_error_pct"] <= 1.5
+    assert 0.95 <= best["spectrum_ratio"]["min"] and best["spectrum_ratio"]["max"] <= 1.05
+    assert 1.0 <= best["ieee693"]["trs_over_rrs_min"] and best["ieee693"]["trs_over_rrs_max"] <= 1.5
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("motion", [None, "synthetic:kanai-tajimi?duration=15&seed=3"])
+def test_ub_iterates_against_its_online_reference_with_the_loop_running(motion):
+    res = iterate("ub-3story", motion=motion, iterations=4)
+    assert res["mode"] == "online" and 0.0 < res["drive_weight"] < 1.0
+    first, best = res["iterations"][0], _best(res)
+    assert res["best_iteration"] >= 1
+    assert best["band_tracking"]["rms_error_pct"] <= 0.85 * first["band_tracking"]["rms_error_pct"]
+    for row in res["iterations"]:
+        assert row["status"] == "completed" and "floor2.disp" in row["accuracy"]
+        assert set(row["plan"]) == {"table.stroke", "table.velocity", "table.force",
+                                    "table.oil_flow"}

@@ -1,9 +1,38 @@
 """Offline drive iteration of a shake table (``vlab iterate``), as labs do it before the test.
 
+How the table is played depends on what it follows (:data:`MODES`):
+
+* ``reference`` (jhu-4story, the shake-table kind without a substructure):
+  the table follows the displacement reference of the motion; every play is
+  the lab's own rehearsal, the hybrid loop running where the specimen's
+  response couples back; the target is the reference's acceleration.
+* ``table-alone`` (berkeley-insulator: a table under a computed support,
+  :class:`~vlab.hybrid.displacement_partition.DisplacementPartition`): the
+  IEEE 693 practice — the table with the specimen bolted on reproduces the
+  motion, the computed support is not run (a conventional shake-table test
+  on the lab's own table, controller and compensator). The drive is then
+  played in the hybrid test as the ground part of the table's command
+  (``vlab rehearse LAB --drive``, :mod:`vlab.drive`), the support's computed
+  displacement added online. With an ``synthetic:ieee693`` motion each play
+  also states the table's test response spectrum over the RRS
+  (:func:`ieee693_envelope`) and the correction reaches 33 Hz.
+* ``online`` (ub-3story: the unified partition computes the table's
+  reference during the test): the hybrid loop runs in every play; the drive
+  is the ground part of the table's command (``x_ref = w·drive +`` the
+  computed state, ``w`` = :func:`vlab.drive.ground_weight`) and the error is
+  the table accelerometer against the reference it was asked to follow in
+  that play (``table.target``, computed online). The identification plays
+  the motion plus the noise (the loop cannot run without the motion): the
+  FRF is the one from the noise's acceleration to the change of the error
+  from the first play (the measured change less the online target's), so the
+  loop's reaction to the table's motion is part of it.
+
+Each iteration:
+
 1. **Play the motion** as the lab would: the table follows the displacement
    reference of the motion (iteration 0).
 2. **Identify** the table with the specimen on (and the hybrid loop running
-   where the specimen's response couples back: the force-partition labs):
+   in ``reference`` and ``online`` modes):
    band-limited white noise as the drive's acceleration, from the motion
    band's bottom to twice its top (:mod:`vlab.table_fidelity`), RMS that of
    the target, scaled down so that its displacement stays within half the
@@ -15,13 +44,15 @@
    ``ΔA = β · H*/(|H|² + ε·max|H|²) · E`` over the correction band (the
    motion band's bottom to twice its top, where the identification's
    coherence is at least 0.5; zero elsewhere), ``β`` = :data:`RELAXATION`,
-   ``ε`` = :data:`REGULARISATION`; the drive gains ``ΔA`` integrated twice
-   (:func:`vlab.loading.table.displacement_reference` with its high-pass at
-   half the band's bottom: drift-free, at rest at t = 0).
+   ``ε`` = :data:`REGULARISATION`; the table's command gains ``ΔA``
+   integrated twice (:func:`vlab.loading.table.displacement_reference` with
+   its high-pass at half the band's bottom: drift-free, at rest at t = 0),
+   the drive that over ``w``.
 4. **Plan** the corrected drive before playing it (:func:`plan_drive`): the
-   table's stroke and velocity from the drive, its force from the last play's
-   plus the moving mass (fitted on the identification run) times the
-   correction's acceleration, the oil flow from both
+   table's stroke and velocity from the last play's table command plus the
+   correction (the drive itself where the table follows it), its force from
+   the last play's plus the moving mass (fitted on the identification run)
+   times the correction's acceleration, the oil flow from both
    (:func:`vlab.demand_plan.actuator_demands`). A drive that would exceed a
    capacity is not played: the iteration stops, naming the limit
    (:class:`DriveLimitExceeded`), and keeps the last drive within limits.
@@ -52,7 +83,7 @@ from vlab.loading.table import displacement_reference
 from vlab.motion.spectrum import response_spectrum
 from vlab.table_fidelity import band_tracking, motion_band, spectrum_ratio
 
-__all__ = ["iterate", "plan_drive", "DriveLimitExceeded", "ITERATIONS", "RELAXATION",
+__all__ = ["iterate", "plan_drive", "reference_drive", "ieee693_envelope", "DriveLimitExceeded", "ITERATIONS", "RELAXATION",
            "REGULARISATION"]
 
 #: corrections by default
@@ -246,6 +277,19 @@ class _Bench:
         return _Play(out.status, out.abort_reason, _padded(rec[meas]), self.target[: k + 1],
                      _padded(rec["table.force"]), _padded(rec["table.acc_true"]), drive[: k + 1],
                      acc[: k + 1])
+
+
+def reference_drive(lab: str, motion: Any = None, pga_g: Optional[float] = None,
+                    overrides: Optional[Mapping[str, Any]] = None,
+                    seed: Optional[int] = None) -> tuple[np.ndarray, float]:
+    """``(drive, dt)``: what the lab's table plays without a drive (its own reference), m, s.
+
+    The ground part of the table's command as the lab builds it; ``vlab
+    rehearse LAB --drive`` of it is ``vlab rehearse LAB``.
+    """
+    from vlab.rehearsal import DEFAULT_SEED
+    bench = _Bench(lab, motion, pga_g, overrides, None, DEFAULT_SEED if seed is None else seed)
+    return bench.d0, bench.dt
 
 
 def iterate(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float] = None,
