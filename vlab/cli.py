@@ -97,6 +97,13 @@ def _iterate(args) -> int:
     print(f"vlab iterate {res['lab']}: table acceleration RMS error {b0['rms_error_pct']:.2f} % -> "
           f"{b1['rms_error_pct']:.2f} % (iteration {res['best_iteration']}) over "
           f"{res['band_hz'][0]:g}-{res['band_hz'][1]:g} Hz")
+    print(f"  mode        {res['mode']}: {res['mode_meaning']}")
+    e0, e1 = rows[0].get("ieee693"), rows[res["best_iteration"]].get("ieee693")
+    if e0 and e1:
+        print(f"  IEEE 693    TRS/RRS ({100 * e1['damping']:g} %, {e1['band_hz'][0]:g}-"
+              f"{e1['band_hz'][1]:g} Hz) {e0['trs_over_rrs_min']:.3f}-{e0['trs_over_rrs_max']:.3f}"
+              f" -> {e1['trs_over_rrs_min']:.3f}-{e1['trs_over_rrs_max']:.3f} (envelops the RRS "
+              f"when the minimum is at least 1)")
     print("  wrote       " + ", ".join(str(p) for p in paths))
     print(f"  rehearse it: vlab rehearse {args.lab} --drive {paths[0]}"
           + (f" --motion {shlex.quote(args.motion)}" if args.motion else "")
