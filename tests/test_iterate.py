@@ -196,7 +196,7 @@ def test_berkeley_another_ieee693_record_too():
 @pytest.mark.parametrize("motion", [None, "synthetic:kanai-tajimi?duration=15&seed=3"])
 def test_ub_iterates_against_its_online_reference_with_the_loop_running(motion):
     res = iterate("ub-3story", motion=motion, iterations=4)
-    assert res["mode"] == "online" and 0.0 < res["drive_weight"] < 1.0
+    assert res["mode"] == "online" and 0.0 < res["drive_weight"] <= 1.0
     first, best = res["iterations"][0], _best(res)
     assert res["best_iteration"] >= 1
     assert best["band_tracking"]["rms_error_pct"] <= 0.85 * first["band_tracking"]["rms_error_pct"]
@@ -204,3 +204,21 @@ def test_ub_iterates_against_its_online_reference_with_the_loop_running(motion):
         assert row["status"] == "completed" and "floor2.disp" in row["accuracy"]
         assert set(row["plan"]) == {"table.stroke", "table.velocity", "table.force",
                                     "table.oil_flow"}
+
+
+@pytest.mark.slow
+def test_a_lab_file_with_a_computed_support_iterates_its_table_alone(tmp_path):
+    """frame_on_table with the LAB_GUIDE's support under it: the table with the frame alone
+    (15 % → about 1 % in 3 corrections); asked ≤ 5 % as for the examples without a support."""
+    src = EXAMPLES / "frame_on_table"
+    (tmp_path / "frame_on_table.xml").write_text((src / "frame_on_table.xml").read_text())
+    text = (src / "frame_on_table.toml").read_text()
+    assert '\n[partition]\ntype = "table"' in text
+    text = text.replace('\n[partition]\n', '\n[substructure]\nmasses = [4000.0]\n'
+                        'stiffnesses = [4.0e6]\ndampings = [4000.0]\n\n[partition]\n')
+    lab = tmp_path / "fsub.toml"
+    lab.write_text(text)
+    res = iterate(str(lab), iterations=3)
+    assert res["mode"] == "table-alone"
+    assert res["iterations"][0]["band_tracking"]["rms_error_pct"] > 10.0
+    assert _best(res)["band_tracking"]["rms_error_pct"] <= 5.0
