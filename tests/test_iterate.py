@@ -83,6 +83,16 @@ def test_a_computed_support_table_too_short_stops_before_the_first_play(lab, str
     assert exc.value.limit == "table.stroke" and f"capacity {stroke:g} m" in str(exc.value)
 
 
+def test_ub_the_identification_drive_is_planned_with_the_loop_running():
+    """ub-3story's first play needs 43.4 mm of its table (the ground part and the computed
+    state); the identification adds noise of half that displacement, planned on top of the
+    first play's command: 48.2 mm. With 46 mm the first play runs, then the iteration stops
+    before the identification, naming the stroke."""
+    with pytest.raises(DriveLimitExceeded) as exc:
+        iterate("ub-3story", overrides={"table.stroke": 0.046}, iterations=1)
+    assert exc.value.limit == "table.stroke" and "the identification drive" in str(exc.value)
+
+
 def test_ub_without_a_ground_part_is_refused_before_any_play():
     with pytest.raises(InputError, match="no ground part"):
         iterate("ub-3story", overrides={"alpha_l": 0.0, "alpha_p": 0.0})
