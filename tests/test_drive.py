@@ -104,6 +104,23 @@ def test_a_computed_support_the_ground_part_as_a_drive_changes_nothing(lab):
     assert same.report["drive"]["peak_m"] == pytest.approx(float(np.max(np.abs(d0))))
 
 
+def test_berkeley_a_drive_moves_the_ground_part_of_the_table_target_in_the_compiled_loop():
+    """berkeley-insulator: table target = drive + the computed support's displacement. A slow
+    1 mm bump (half a sine over 2 s: the insulator's inertial force on the support, and so the
+    support's reaction, is quasi-static, 5e-5 of it measured) added to the drive moves the
+    table target by the bump (within 0.5 %), with the compiled blocks running."""
+    from vlab.iterate import reference_drive
+    base = rehearse("berkeley-insulator", duration=2.0)
+    n = base.record.n + 1
+    d0, _ = reference_drive("berkeley-insulator", duration=2.0)
+    assert len(d0) == n
+    bump = 1e-3 * np.sin(np.linspace(0, np.pi, n))
+    moved = rehearse("berkeley-insulator", duration=2.0, drive=d0 + bump)
+    assert moved.report["timing"]["compiled_steps"] == n - 1
+    dx = moved.record["table.target"] - base.record["table.target"]
+    assert float(np.dot(dx, bump[1:]) / np.dot(bump[1:], bump[1:])) == pytest.approx(1.0, rel=5e-3)
+
+
 def _ub_ground_weight(overrides):
     from vlab.labs import get_preset
     from vlab.params import ParamSet

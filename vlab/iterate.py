@@ -170,7 +170,7 @@ class _Play:
 class _Bench:
     """What every play of one iteration shares: the lab, its parameters, the motion, the mode."""
 
-    def __init__(self, lab, motion, pga_g, overrides, compensator, seed):
+    def __init__(self, lab, motion, pga_g, overrides, compensator, seed, duration=None):
         from vlab.labs import get_preset
         from vlab.params import ParamSet
         from vlab.rehearsal import loop_motion, make_compensators, neutral_lab_factors
@@ -182,7 +182,7 @@ class _Bench:
             raise InputError(f"vlab iterate: {lab} has no shake table that reproduces a motion (its "
                              f"channels: {', '.join(preset.actuators)})")
         self.dt = dt = preset.kind.loop_steps(p)[0]
-        self.applied = loop_motion(preset, motion, pga_g, None, None, seed, dt, overrides)[1]
+        self.applied = loop_motion(preset, motion, pga_g, None, duration, seed, dt, overrides)[1]
         self.motion_acc = np.asarray(self.applied.acc, float)
         comps = make_compensators(preset, compensator)
         comp = comps[preset.primary_channel] if set(comps) == {preset.primary_channel} else comps
@@ -280,15 +280,17 @@ class _Bench:
 
 
 def reference_drive(lab: str, motion: Any = None, pga_g: Optional[float] = None,
-                    overrides: Optional[Mapping[str, Any]] = None,
-                    seed: Optional[int] = None) -> tuple[np.ndarray, float]:
+                    overrides: Optional[Mapping[str, Any]] = None, seed: Optional[int] = None,
+                    duration: Optional[float] = None) -> tuple[np.ndarray, float]:
     """``(drive, dt)``: what the lab's table plays without a drive (its own reference), m, s.
 
     The ground part of the table's command as the lab builds it; ``vlab
-    rehearse LAB --drive`` of it is ``vlab rehearse LAB``.
+    rehearse LAB --drive`` of it is ``vlab rehearse LAB`` (the same
+    ``motion``, ``pga_g``, ``overrides``, ``seed`` and ``duration``).
     """
     from vlab.rehearsal import DEFAULT_SEED
-    bench = _Bench(lab, motion, pga_g, overrides, None, DEFAULT_SEED if seed is None else seed)
+    bench = _Bench(lab, motion, pga_g, overrides, None, DEFAULT_SEED if seed is None else seed,
+                   duration)
     return bench.d0, bench.dt
 
 
