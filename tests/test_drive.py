@@ -95,12 +95,12 @@ def test_a_computed_support_the_ground_part_as_a_drive_changes_nothing(lab):
     """The drive replaces the ground part of the table's command (the computed part is added
     online): the lab's own ground part played as a drive gives the same run to round-off."""
     from vlab.iterate import reference_drive
-    d0, dt = reference_drive(lab)
-    base = rehearse(lab)
-    same = rehearse(lab, drive=d0)
+    d0, dt = reference_drive(lab, duration=2.0)
+    base = rehearse(lab, duration=2.0)
+    same = rehearse(lab, duration=2.0, drive=d0)
     assert len(d0) == base.record.n + 1 and dt == base.report["timing"]["dt_control_s"]
-    assert np.allclose(same.record["table.command"], base.record["table.command"], atol=1e-9)
-    assert np.allclose(same.record["table.acc_true"], base.record["table.acc_true"], atol=1e-6)
+    assert np.allclose(same.record["table.command"], base.record["table.command"], atol=1e-12)
+    assert np.allclose(same.record["table.acc_true"], base.record["table.acc_true"], atol=1e-9)
     assert same.report["drive"]["peak_m"] == pytest.approx(float(np.max(np.abs(d0))))
 
 
