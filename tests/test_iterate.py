@@ -93,6 +93,13 @@ def test_ub_the_identification_drive_is_planned_with_the_loop_running():
     assert exc.value.limit == "table.stroke" and "the identification drive" in str(exc.value)
 
 
+@pytest.mark.parametrize("lab, key", [("berkeley-insulator", "table.model"),
+                                      ("ub-3story", "loading.model")])
+def test_a_pure_delay_table_is_refused(lab, key):
+    with pytest.raises(InputError, match="pure-delay"):
+        iterate(lab, overrides={key: "pure-delay"})
+
+
 def test_ub_without_a_ground_part_is_refused_before_any_play():
     with pytest.raises(InputError, match="no ground part"):
         iterate("ub-3story", overrides={"alpha_l": 0.0, "alpha_p": 0.0})

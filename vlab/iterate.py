@@ -144,7 +144,7 @@ def _padded(x: np.ndarray) -> np.ndarray:
     return np.r_[0.0, np.asarray(x, float)]
 
 
-#: how a lab's table is iterated (:func:`_bench`)
+#: how a lab's table is iterated (:class:`_Bench`)
 MODES = {
     "reference": "the table reproduces the motion's displacement reference; each play with the "
                  "hybrid loop running (the lab's own rehearsal)",
@@ -181,6 +181,11 @@ class _Bench:
         if "table" not in preset.actuators or "table.highpass_hz" not in p.values:
             raise InputError(f"vlab iterate: {lab} has no shake table that reproduces a motion (its "
                              f"channels: {', '.join(preset.actuators)})")
+        for key in ("table.model", "loading.model"):
+            if p.values.get(key) == "pure-delay":
+                raise InputError(f"vlab iterate: {key} = pure-delay is an ideal table a delay "
+                                 f"late, with no servo to iterate: iterate the servo-hydraulic "
+                                 f"table (its default)")
         self.dt = dt = preset.kind.loop_steps(p)[0]
         self.applied = loop_motion(preset, motion, pga_g, None, duration, seed, dt, overrides)[1]
         self.motion_acc = np.asarray(self.applied.acc, float)
