@@ -191,11 +191,13 @@ def test_berkeley_ieee693_table_alone_reaches_the_rrs_envelope_and_the_drive_hel
     assert env["band_hz"] == [1.0, 33.0] and env["damping"] == 0.02
     assert 1.0 <= env["trs_over_rrs_min"] and env["trs_over_rrs_max"] <= 1.5
     assert set(best["plan"]) == {"table.stroke", "table.velocity", "table.force", "table.oil_flow"}
-    base = rehearse("berkeley-insulator")
-    played = rehearse("berkeley-insulator", drive=str(tmp_path / "drive.csv"))
     key = "insulator.base_strain"
-    assert played.report["accuracy"][key]["rms_error_pct"] < \
-        0.75 * base.report["accuracy"][key]["rms_error_pct"]
+    hyb = res["hybrid_test"]
+    before = hyb["without_drive"]["accuracy"][key]["rms_error_pct"]
+    assert hyb["with_drive"]["accuracy"][key]["rms_error_pct"] < 0.75 * before
+    played = rehearse("berkeley-insulator", drive=str(tmp_path / "drive.csv"))
+    assert played.report["accuracy"][key]["rms_error_pct"] == pytest.approx(
+        hyb["with_drive"]["accuracy"][key]["rms_error_pct"], rel=1e-6)    # the file is the drive
 
 
 @pytest.mark.slow

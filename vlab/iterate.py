@@ -249,6 +249,26 @@ class _Bench:
                      _padded(r["table.force"]), _padded(r["table.acc_true"]), disp,
                      _padded(r["ground_acc"]), res.report)
 
+    def hybrid_test(self, drive: np.ndarray, seed: int, say) -> dict:
+        """The hybrid test without and with ``drive`` (its ground part): what the drive buys it.
+
+        Both on the seed ``vlab rehearse`` uses by default (its sensor noise is
+        not one the iteration played).
+        """
+        from vlab.rehearsal import rehearse
+        out = {}
+        for key, d in (("without_drive", None), ("with_drive", drive)):
+            r = rehearse(self.lab, seed=seed, motion=self.motion, pga_g=self.pga_g,
+                         overrides=self.overrides, compensator=self.compensator, drive=d).report
+            out[key] = {"status": r["status"], "accuracy": r.get("accuracy", {}),
+                        "accuracy_vs_target_motion": r.get("accuracy_vs_target_motion", {}),
+                        "tracking_table": r["tracking"].get("table", {})}
+        a0, a1 = out["without_drive"]["accuracy"], out["with_drive"]["accuracy"]
+        say("  the hybrid test with the drive as the ground part of its table command: "
+            + ", ".join(f"{k} {a0[k]['rms_error_pct']:.1f} -> {a1[k]['rms_error_pct']:.1f} %"
+                        for k in a0 if k in a1) + " RMS against the reference")
+        return out
+
     def _play_alone(self, drive: np.ndarray, seed: int) -> _Play:
         """The table with the specimen, no computed support: the conventional shake-table test.
 
@@ -464,6 +484,8 @@ def iterate(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float] 
               "wall_s": round(time.perf_counter() - t0, 3)}
     if first.report.get("motion") is not None:
         result["motion"] = first.report["motion"]
+    if bench.mode == "table-alone":
+        result["hybrid_test"] = bench.hybrid_test(best[1], seed, say)
     result["drive"] = best[1]
     if out is not None:
         write_outputs(result, out)
@@ -525,8 +547,10 @@ def _plot(body: dict, path: Path) -> Path:
     from matplotlib.figure import Figure
     rows = body["iterations"]
     it = [r["iteration"] for r in rows]
-    fig = Figure(figsize=(9, 3.6))
-    ax1, ax2 = fig.subplots(1, 2)
+    ieee = all("ieee693" in r for r in rows)
+    fig = Figure(figsize=(13.5 if ieee else 9, 3.6))
+    axes = fig.subplots(1, 3 if ieee else 2)
+    ax1, ax2 = axes[0], axes[1]
     ax1.plot(it, [r["band_tracking"]["rms_error_pct"] for r in rows], "o-", label="RMS error")
     ax1.plot(it, [abs(r["band_tracking"]["peak_error_pct"]) for r in rows], "s--",
              label="|peak error|")
@@ -542,6 +566,18 @@ def _plot(body: dict, path: Path) -> Path:
     ax2.set_ylabel("5 %-damped spectrum ratio")
     ax2.legend()
     ax2.grid(alpha=0.3)
+    if ieee:
+        e = rows[0]["ieee693"]
+        ax3 = axes[2]
+        ax3.plot(it, [r["ieee693"]["trs_over_rrs_min"] for r in rows], "v-", label="min")
+        ax3.plot(it, [r["ieee693"]["trs_over_rrs_max"] for r in rows], "^-", label="max")
+        ax3.axhline(1.0, color="k", lw=0.8)
+        ax3.set_xlabel("iteration")
+        ax3.set_ylabel(f"TRS / RRS ({100 * e['damping']:g} %, {e['band_hz'][0]:g}-"
+                       f"{e['band_hz'][1]:g} Hz)")
+        ax3.set_title(f"IEEE 693 {e['level']}")
+        ax3.legend()
+        ax3.grid(alpha=0.3)
     fig.tight_layout()
     FigureCanvasAgg(fig).print_png(str(path))
     return path
