@@ -100,6 +100,20 @@ def test_a_pure_delay_table_is_refused(lab, key):
         iterate(lab, overrides={key: "pure-delay"})
 
 
+def test_duration_cuts_the_motion_and_the_drive_plays_with_the_same_duration(tmp_path):
+    """`--duration T`: the drive has the cut motion's samples; `rehearse --duration T --drive`
+    plays it, the full motion refuses it (exit 2 at the CLI: test_drive.py)."""
+    res = iterate("ub-3story", duration=4.0, iterations=1, out=tmp_path)
+    assert len(res["drive"]) == 4001
+    row = res["iterations"][1]
+    assert row["table_rms_error_pct"] == row["band_tracking"]["rms_error_pct"]
+    assert {"table_peak_error_pct", "delay_ms", "spectrum_ratio"} <= set(row)
+    played = rehearse("ub-3story", duration=4.0, drive=str(tmp_path / "drive.csv"))
+    assert played.status == "completed" and played.report["drive"]["path"]
+    with pytest.raises(InputError, match="4001 samples"):
+        rehearse("ub-3story", drive=str(tmp_path / "drive.csv"))
+
+
 def test_ub_without_a_ground_part_is_refused_before_any_play():
     with pytest.raises(InputError, match="no ground part"):
         iterate("ub-3story", overrides={"alpha_l": 0.0, "alpha_p": 0.0})

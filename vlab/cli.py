@@ -86,6 +86,7 @@ def _iterate(args) -> int:
     out = args.out or "iterate-out"
     try:
         res = iterate(args.lab, motion=args.motion, pga_g=args.pga, iterations=args.iterations,
+                      duration=args.duration,
                       overrides=overrides, compensator=args.compensator, seed=args.seed,
                       log=lambda line: print(line, flush=True))
     except DriveLimitExceeded as exc:
@@ -108,6 +109,7 @@ def _iterate(args) -> int:
     print(f"  rehearse it: vlab rehearse {args.lab} --drive {paths[0]}"
           + (f" --motion {shlex.quote(args.motion)}" if args.motion else "")
           + (f" --pga {args.pga}" if args.pga else "")
+          + (f" --duration {args.duration:g}" if args.duration else "")
           + (f" --seed {args.seed}" if args.seed is not None else "")
           + "".join(f" --set {shlex.quote(a)}" for a in (args.set or [])))
     if res["stopped"]:
@@ -433,10 +435,12 @@ def build_parser() -> argparse.ArgumentParser:
                         "flow): one that would exceed a capacity is not played (exit 3, the limit "
                         "named). Writes drive.csv (play it: vlab rehearse LAB --drive "
                         "DIR/drive.csv), iterate.json and iterate.png.")
-    sp.add_argument("lab", help="preset id or lab file with a shake table (jhu-4story, a "
-                    "shake-table lab file)")
+    sp.add_argument("lab", help="preset id or lab file with a shake table (jhu-4story, "
+                    "berkeley-insulator: the table with the insulator alone, ub-3story: the loop "
+                    "running against the table's online reference, a shake-table lab file)")
     sp.add_argument("--motion", metavar="SPEC", help="ground motion (as for rehearse)")
     sp.add_argument("--pga", type=float, metavar="G", help="the PGA the test applies, in g")
+    sp.add_argument("--duration", type=float, metavar="T", help="only the first T s of the motion")
     sp.add_argument("--iterations", type=int, default=5, metavar="N",
                     help="most corrections (default 5)")
     sp.add_argument("--set", action="append", metavar="KEY=VALUE",

@@ -174,7 +174,7 @@ class _Bench:
         from vlab.labs import get_preset
         from vlab.params import ParamSet
         from vlab.rehearsal import loop_motion, make_compensators, neutral_lab_factors
-        self.lab, self.motion, self.pga_g = lab, motion, pga_g
+        self.lab, self.motion, self.pga_g, self.duration = lab, motion, pga_g, duration
         self.overrides, self.compensator = overrides, compensator
         preset = self.preset = get_preset(lab)
         p = self.p = ParamSet(preset.params, neutral_lab_factors(preset, overrides))
@@ -237,7 +237,8 @@ class _Bench:
         if self.mode == "table-alone":
             return self._play_alone(drive, seed)
         from vlab.rehearsal import rehearse
-        kw = dict(motion=self.motion, pga_g=self.pga_g) if first else dict(motion=self.applied)
+        kw = (dict(motion=self.motion, pga_g=self.pga_g, duration=self.duration) if first
+              else dict(motion=self.applied))
         res = rehearse(self.lab, seed=seed, overrides=self.overrides,
                        compensator=self.compensator, drive=None if first else drive, **kw)
         r = res.record
@@ -259,7 +260,8 @@ class _Bench:
         out = {}
         for key, d in (("without_drive", None), ("with_drive", drive)):
             r = rehearse(self.lab, seed=seed, motion=self.motion, pga_g=self.pga_g,
-                         overrides=self.overrides, compensator=self.compensator, drive=d).report
+                         duration=self.duration, overrides=self.overrides,
+                         compensator=self.compensator, drive=d).report
             out[key] = {"status": r["status"], "accuracy": r.get("accuracy", {}),
                         "accuracy_vs_target_motion": r.get("accuracy_vs_target_motion", {}),
                         "tracking_table": r["tracking"].get("table", {})}
@@ -322,14 +324,15 @@ def reference_drive(lab: str, motion: Any = None, pga_g: Optional[float] = None,
 def iterate(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float] = None,
             iterations: int = ITERATIONS, overrides: Optional[Mapping[str, Any]] = None,
             compensator: Any = None, seed: Optional[int] = None, out=None,
-            log: Optional[Callable[[str], None]] = None) -> dict:
+            log: Optional[Callable[[str], None]] = None,
+            duration: Optional[float] = None) -> dict:
     """Iterate a shake table's drive offline (module docstring); write drive.csv, iterate.json/png.
 
     Parameters
     ----------
     lab : str
         A lab with a shake table (jhu-4story, berkeley-insulator, ub-3story, a shake-table lab file).
-    motion, pga_g, overrides, compensator, seed
+    motion, pga_g, overrides, compensator, seed, duration
         As :func:`vlab.rehearsal.rehearse`.
     iterations : int
         Most corrections (1 … 20).
@@ -349,7 +352,10 @@ def iterate(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float] 
     seed = DEFAULT_SEED if seed is None else int(seed)
     say = log or (lambda s: None)
     t0 = time.perf_counter()
-    bench = _Bench(lab, motion, pga_g, overrides, compensator, seed)
+    if duration is not None and duration > 0:
+        from vlab import bounds
+        bounds.check_duration(duration, "--duration")
+    bench = _Bench(lab, motion, pga_g, overrides, compensator, seed, duration)
     dt, w, online = bench.dt, bench.weight, bench.mode == "online"
     # every play gets this motion as drawn with ``seed`` (a synthetic motion without a seed of
     # its own would be drawn again with each play's seed); the first play is `vlab rehearse`'s
@@ -369,7 +375,10 @@ def iterate(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float] 
     def figures(play: _Play, drive) -> dict:
         extra = {} if rrs is None else {"ieee693": ieee693_envelope(play.measured, dt, band[0],
                                                                       *rrs)}
-        return {**extra, "band_tracking": band_tracking(play.measured, play.target, dt, band[1]),
+        bt = band_tracking(play.measured, play.target, dt, band[1])
+        return {**extra, "table_rms_error_pct": bt["rms_error_pct"],
+                "table_peak_error_pct": bt["peak_error_pct"], "delay_ms": bt["delay_ms"],
+                "band_tracking": bt,
                 "spectrum_ratio": spectrum_ratio(play.measured, play.target if online
                                                  else bench.motion_acc[: len(play.measured)], dt,
                                                  band),
