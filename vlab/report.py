@@ -81,7 +81,8 @@ def format_report(report: dict) -> str:
         d = report["drive"]
         src = f"{d['path']} (sha256 {d['sha256'][:12]}…), " if d.get("path") else ""
         lines.append(f"  drive       {src}RMS {d['rms_m']:.4g} m, peak {d['peak_m']:.4g} m: "
-                     f"played in place of the motion's displacement reference")
+                     f"played in place of the motion's displacement reference (of the ground "
+                     f"part of the table's command where it follows a computed support)")
     if report.get("table_fidelity"):
         tf = report["table_fidelity"]
         a, b, sr = tf["vs_table_target"], tf["vs_target_motion"], tf["spectrum_ratio"]
