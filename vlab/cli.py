@@ -86,6 +86,7 @@ def _iterate(args) -> int:
     out = args.out or "iterate-out"
     try:
         res = iterate(args.lab, motion=args.motion, pga_g=args.pga, iterations=args.iterations,
+                      duration=args.duration,
                       overrides=overrides, compensator=args.compensator, seed=args.seed,
                       log=lambda line: print(line, flush=True))
     except DriveLimitExceeded as exc:
@@ -97,10 +98,18 @@ def _iterate(args) -> int:
     print(f"vlab iterate {res['lab']}: table acceleration RMS error {b0['rms_error_pct']:.2f} % -> "
           f"{b1['rms_error_pct']:.2f} % (iteration {res['best_iteration']}) over "
           f"{res['band_hz'][0]:g}-{res['band_hz'][1]:g} Hz")
+    print(f"  mode        {res['mode']}: {res['mode_meaning']}")
+    e0, e1 = rows[0].get("ieee693"), rows[res["best_iteration"]].get("ieee693")
+    if e0 and e1:
+        print(f"  IEEE 693    TRS/RRS ({100 * e1['damping']:g} %, {e1['band_hz'][0]:g}-"
+              f"{e1['band_hz'][1]:g} Hz) {e0['trs_over_rrs_min']:.3f}-{e0['trs_over_rrs_max']:.3f}"
+              f" -> {e1['trs_over_rrs_min']:.3f}-{e1['trs_over_rrs_max']:.3f} (envelops the RRS "
+              f"when the minimum is at least 1)")
     print("  wrote       " + ", ".join(str(p) for p in paths))
     print(f"  rehearse it: vlab rehearse {args.lab} --drive {paths[0]}"
           + (f" --motion {shlex.quote(args.motion)}" if args.motion else "")
           + (f" --pga {args.pga}" if args.pga else "")
+          + (f" --duration {args.duration:g}" if args.duration else "")
           + (f" --seed {args.seed}" if args.seed is not None else "")
           + "".join(f" --set {shlex.quote(a)}" for a in (args.set or [])))
     if res["stopped"]:
@@ -426,10 +435,12 @@ def build_parser() -> argparse.ArgumentParser:
                         "flow): one that would exceed a capacity is not played (exit 3, the limit "
                         "named). Writes drive.csv (play it: vlab rehearse LAB --drive "
                         "DIR/drive.csv), iterate.json and iterate.png.")
-    sp.add_argument("lab", help="preset id or lab file with a shake table (jhu-4story, a "
-                    "shake-table lab file)")
+    sp.add_argument("lab", help="preset id or lab file with a shake table (jhu-4story, "
+                    "berkeley-insulator: the table with the insulator alone, ub-3story: the loop "
+                    "running against the table's online reference, a shake-table lab file)")
     sp.add_argument("--motion", metavar="SPEC", help="ground motion (as for rehearse)")
     sp.add_argument("--pga", type=float, metavar="G", help="the PGA the test applies, in g")
+    sp.add_argument("--duration", type=float, metavar="T", help="only the first T s of the motion")
     sp.add_argument("--iterations", type=int, default=5, metavar="N",
                     help="most corrections (default 5)")
     sp.add_argument("--set", action="append", metavar="KEY=VALUE",
