@@ -74,3 +74,33 @@ def test_a_run_stopped_in_its_first_steps_reports_no_table_fidelity():
     assert r.status == "aborted" and r.record.n < 64
     assert "table_fidelity" not in r.report
     assert table_fidelity(np.zeros(10), np.zeros(10), np.zeros(10), 1e-3) is None
+
+
+def test_a_computed_support_target_is_differentiated_without_lag():
+    """following_support of a displacement target x = A sin(ωt): its central second difference is
+    −ω²x to O((ωΔt)²) (here 4e-4 relative), with no shift (it is centred)."""
+    from vlab.table_fidelity import following_support
+    t = np.arange(1, 2001) * DT
+    w = 2 * np.pi * 3.0
+    x = 0.01 * np.sin(w * t)
+    measured, target, follows_motion = following_support(np.zeros_like(t), x, DT,
+                                                         target_is_displacement=True)
+    assert not follows_motion and len(target) == len(t) + 1
+    exact = -w ** 2 * np.r_[0.0, x]
+    assert np.max(np.abs(target[1:-1] - exact[1:-1])) < 4e-4 * w ** 2 * 0.01 + 1e-12
+
+
+@pytest.mark.parametrize("lab", ["berkeley-insulator", "ub-3story"])
+def test_a_table_under_a_computed_support_is_judged_against_that_support(lab):
+    """berkeley's and ub's tables follow the computed support (not the ground motion): the
+    report's table fidelity says so and compares the accelerometer with that target, so its
+    figures are those of a working table (berkeley ~19 %, ub ~2 % RMS over the band; asked
+    under 40 %: before, the ground-motion reference and berkeley's LVDT read 101 % and 202 %)."""
+    import vlab
+    r = vlab.load_lab(lab).rehearse(duration=4, seed=1)
+    tf = r.report["table_fidelity"]
+    assert tf["target"] == "the computed support" and "vs_target_motion" not in tf
+    assert tf["vs_table_target"]["rms_error_pct"] < 40
+    assert 0.7 < tf["spectrum_ratio"]["min"] <= tf["spectrum_ratio"]["max"] < 1.4
+    from vlab.report import format_report
+    assert "vs the computed support;" in format_report(r.report)

@@ -297,15 +297,13 @@ def _accuracy(record: Record, prefix: str, outputs) -> dict:
 
 
 def _table_fidelity(preset, p, rec, ground, dt, ideal) -> Optional[dict]:
-    """A table that reproduces the motion: its tracking and spectrum ratio (:mod:`vlab.table_fidelity`)."""
-    if ideal or "table" not in preset.actuators or "table.highpass_hz" not in p.values \
-            or "table.measured" not in rec.columns:
+    """A shake table's tracking and spectrum ratio (:mod:`vlab.table_fidelity`), as the lab states them."""
+    signals = None if ideal else preset.kind.table_acceleration(p, rec, ground, dt)
+    if signals is None:
         return None
-    from vlab.loading.table import displacement_reference
     from vlab.table_fidelity import table_fidelity
-    target = displacement_reference(ground, dt, float(p["table.highpass_hz"]))[2]
-    measured = np.r_[0.0, rec["table.measured"]]
-    return table_fidelity(measured, target, ground, dt)
+    measured, target, follows_motion = signals
+    return table_fidelity(measured, target, ground if follows_motion else None, dt)
 
 
 def _play_drive(drive, preset, partition, loading, ground, dt, ideal) -> Optional[dict]:

@@ -85,11 +85,13 @@ def format_report(report: dict) -> str:
                      f"part of the table's command where it follows a computed support)")
     if report.get("table_fidelity"):
         tf = report["table_fidelity"]
-        a, b, sr = tf["vs_table_target"], tf["vs_target_motion"], tf["spectrum_ratio"]
+        a, sr = tf["vs_table_target"], tf["spectrum_ratio"]
+        b = tf.get("vs_target_motion")
+        vs_motion = f", {b['rms_error_pct']:.2f} % vs the target motion" if b else ""
         lines.append(f"  table       over {tf['band_hz'][0]:g}-{tf['band_hz'][1]:g} Hz: acceleration "
                      f"RMS err {a['rms_error_pct']:.2f} % (peak {a['peak_error_pct']:+.2f} %, "
-                     f"delay {a['delay_ms']:.2f} ms) vs its reference, {b['rms_error_pct']:.2f} % "
-                     f"vs the target motion; 5 %-damped spectrum ratio {sr['min']:.3f}-{sr['max']:.3f}")
+                     f"delay {a['delay_ms']:.2f} ms) vs {tf.get('target', 'its reference')}"
+                     f"{vs_motion}; 5 %-damped spectrum ratio {sr['min']:.3f}-{sr['max']:.3f}")
     if report["accuracy"]:
         tgt = report.get("accuracy_vs_target_motion", {})
         lines.append("  accuracy    output            RMS err %  peak err %   (vs target-motion ref: RMS %)")

@@ -30,7 +30,8 @@ from scipy import signal
 from vlab import metrics
 from vlab.motion.spectrum import response_spectrum
 
-__all__ = ["motion_band", "band_tracking", "spectrum_ratio", "table_fidelity"]
+__all__ = ["motion_band", "band_tracking", "spectrum_ratio", "table_fidelity",
+           "following_motion", "following_support"]
 
 #: the fractions of the target's energy that bound the motion's band
 BAND_ENERGY = (0.01, 0.95)
@@ -83,7 +84,7 @@ def spectrum_ratio(measured: np.ndarray, target: np.ndarray, dt: float,
 MIN_SAMPLES = 64
 
 
-def table_fidelity(measured: np.ndarray, target: np.ndarray, motion: np.ndarray,
+def table_fidelity(measured: np.ndarray, target: np.ndarray, motion: np.ndarray | None,
                    dt: float) -> dict | None:
     """The report's ``table_fidelity`` entry (None for a record under :data:`MIN_SAMPLES`).
 
@@ -92,16 +93,52 @@ def table_fidelity(measured: np.ndarray, target: np.ndarray, motion: np.ndarray,
     measured : ndarray
         Table accelerometer, m/s², at the loop samples.
     target : ndarray
-        The table's target acceleration (its displacement reference's), m/s².
-    motion : ndarray
-        The target motion itself (not high-passed), m/s².
+        The table's target acceleration, m/s²: its displacement reference's, or
+        the computed support's where the table follows one.
+    motion : ndarray or None
+        The target motion itself (not high-passed), m/s²; None where the table
+        follows a computed support (the ground motion is then not what the
+        table should reproduce: the spectrum ratio is taken on ``target``).
     dt : float
         Loop step, s.
     """
     if len(measured) < MIN_SAMPLES:
         return None
     band = motion_band(target, dt)
-    return {"band_hz": [round(band[0], 4), round(band[1], 3)],
-            "vs_table_target": band_tracking(measured, target, dt, band[1]),
-            "vs_target_motion": band_tracking(measured, motion, dt, band[1]),
-            "spectrum_ratio": spectrum_ratio(measured, motion, dt, band)}
+    out = {"band_hz": [round(band[0], 4), round(band[1], 3)],
+           "target": "the motion's reference" if motion is not None else "the computed support",
+           "vs_table_target": band_tracking(measured, target, dt, band[1])}
+    if motion is not None:
+        out["vs_target_motion"] = band_tracking(measured, motion, dt, band[1])
+    out["spectrum_ratio"] = spectrum_ratio(measured, target if motion is None else motion, dt, band)
+    return out
+
+
+def _samples(column) -> np.ndarray:
+    """A record column at the loop samples, t = 0 (at rest) first."""
+    return np.r_[0.0, np.asarray(column, float)]
+
+
+def following_motion(measured, ground_acc: np.ndarray, dt: float, highpass_hz: float) -> tuple:
+    """``table_acceleration`` of a table that reproduces the motion (its high-passed reference).
+
+    ``measured``: the accelerometer's record column, m/s².
+    """
+    from vlab.loading.table import displacement_reference
+    return _samples(measured), displacement_reference(ground_acc, dt, highpass_hz)[2], True
+
+
+def following_support(measured, target, dt: float, target_is_displacement: bool = False) -> tuple:
+    """``table_acceleration`` of a table that follows a computed support.
+
+    ``measured``: the accelerometer's record column, m/s²; ``target``: the
+    table's target column, m/s² (or m with ``target_is_displacement``: its
+    central second difference, no lag).
+    """
+    x = _samples(target)
+    if target_is_displacement:
+        a = np.zeros_like(x)
+        a[1:-1] = (x[2:] - 2.0 * x[1:-1] + x[:-2]) / dt ** 2
+        a[-1] = a[-2] if len(a) > 2 else 0.0
+        x = a
+    return _samples(measured), x, False

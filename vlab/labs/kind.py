@@ -150,6 +150,30 @@ class LabKind(abc.ABC):
         """The lab's own report sections (benchmark criteria, strains …); default none."""
         return {}
 
+    def table_acceleration(self, p, record, ground_acc: np.ndarray, dt: float):
+        """The shake table's acceleration and the acceleration it was asked for (report's table fidelity).
+
+        Parameters
+        ----------
+        p : ParamSet
+        record : Record
+            The run's record (its table columns).
+        ground_acc : ndarray
+            The target ground acceleration at the loop samples, m/s².
+        dt : float
+            Loop step, s.
+
+        Returns
+        -------
+        tuple or None
+            ``(measured, target, follows_motion)``: the table accelerometer and
+            its target acceleration at the loop samples (t = 0 first), m/s², and
+            whether that target is the motion's own reference (False: the table
+            follows a computed support, whose motion is not the ground's).
+            None (the default) for a lab without a table.
+        """
+        return None
+
     # ------------------------------------------------------------------ sweep
     def sweep_defaults(self, p) -> dict:
         """Defaults of a sweep of this lab (e.g. ``{"pga_g": …}``); default none."""

@@ -89,6 +89,7 @@ from .structure import assemble, outputs
 from .planning import identify, insulator_impedance, plan_demands, stability
 from .analysis import (SWEEP_PGA_G, SWEEP_SUMMARY, extra_report, free_vibration, identify_sdof,
                        sweep_defaults, sweep_metrics, sweep_plot, table_spectra)
+from vlab.table_fidelity import following_support
 
 
 class BerkeleyInsulatorKind(LabKind):
@@ -112,6 +113,12 @@ class BerkeleyInsulatorKind(LabKind):
     plan_demands = staticmethod(plan_demands)
     identify = staticmethod(identify)
     stability = staticmethod(stability)
+
+    @staticmethod
+    def table_acceleration(p, record, ground_acc, dt):
+        """The table accelerometer against the computed support top's motion (``table.target``, m)."""
+        return following_support(record["table.acc_measured"], record["table.target"], dt,
+                                 target_is_displacement=True)
 
 
 def preset():

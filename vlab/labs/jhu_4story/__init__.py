@@ -31,6 +31,7 @@ from .structure import assemble, outputs, whole_structure
 from .planning import jhu_identify, jhu_interface_impedance, jhu_stability, plan_demands
 
 from vlab.labs.kind import LabKind
+from vlab.table_fidelity import following_motion
 
 
 class Jhu4StoryKind(LabKind):
@@ -48,6 +49,11 @@ class Jhu4StoryKind(LabKind):
     identify = staticmethod(jhu_identify)
     stability = staticmethod(jhu_stability)
     plan_demands = staticmethod(plan_demands)
+
+    @staticmethod
+    def table_acceleration(p, record, ground_acc, dt):
+        """The table accelerometer against its displacement reference's acceleration."""
+        return following_motion(record["table.measured"], ground_acc, dt, float(p["table.highpass_hz"]))
 
 
 def preset():

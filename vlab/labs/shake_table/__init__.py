@@ -40,6 +40,7 @@ from vlab.hybrid.partition import ForceBasedPartition
 from vlab.hybrid.structure import LinearStructure
 from vlab.labs.kind import LabKind
 from vlab.params import Param, ParamSet
+from vlab.table_fidelity import following_motion, following_support
 
 from .loading import IdealLoading, TableLoading, force_loop
 from .partitions import (ConventionalTablePartition, SupportTablePartition, add_outputs,
@@ -283,6 +284,16 @@ class ShakeTableLab(LabKind):
             Target ground acceleration, samples at t = 0 … the last step.
         """
         add_outputs(self.cfg, self.whole_structure(p), record, ground_acc, self.loop_steps(p)[0])
+
+    def table_acceleration(self, p: ParamSet, record, ground_acc: np.ndarray, dt: float):
+        """The table accelerometer against the motion's reference, or the computed support's.
+
+        The table follows a computed support with a ``[substructure]`` under a
+        table partition; otherwise it reproduces the motion.
+        """
+        if self.cfg.substructure is not None and self.cfg.partition == "table":
+            return following_support(record["table.measured"], record["table.target"], dt)
+        return following_motion(record["table.measured"], ground_acc, dt, float(p["table.highpass_hz"]))
 
     # ------------------------------------------------------------------ capabilities
     def plan_demands(self, p: ParamSet, ground: np.ndarray, dt: float):

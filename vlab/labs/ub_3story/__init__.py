@@ -66,6 +66,7 @@ from .analysis import (acceleration_frf, extra_report, frequency_response_figure
                        plot_frequency_responses, seed_comparison, whole_structure_frf, _FIG_KEYS,
                        _peak)
 from .planning import PLAN_ASSUMPTIONS, identify, plan_demands, specimen_load, stability
+from vlab.table_fidelity import following_support
 
 
 class Ub3StoryKind(LabKind):
@@ -86,6 +87,11 @@ class Ub3StoryKind(LabKind):
     plan_assumptions = PLAN_ASSUMPTIONS
     identify = staticmethod(identify)
     stability = staticmethod(stability)
+
+    @staticmethod
+    def table_acceleration(p, record, ground_acc, dt):
+        """The table accelerometer against the acceleration the unified partition asked of it."""
+        return following_support(record["table.measured"], record["table.target"], dt)
 
 
 def preset():
