@@ -311,6 +311,12 @@ def _stability(args) -> int:
     print(f"  expected delay {res['expected_delay_ms']:.2f} ms; margin {res['margin_ms']:.2f} ms")
     if res.get("assumptions"):
         print(f"  assumes     {res['assumptions']}")
+    if res.get("critical_delay_dampers_removed_ms") is not None:
+        print(f"  without the dampers: critical delay {res['critical_delay_dampers_removed_ms']:.2f} ms")
+    if res.get("splitting_region"):
+        region = res["splitting_region"]
+        print(f"  splitting   {region['summary']}")
+        print("\n".join("              " + line for line in region["table"].splitlines()))
     if mc:
         c = mc["critical_delay_ms"]
         pu = mc["probability_unstable"]
