@@ -190,7 +190,7 @@ STABILITY_ASSUMPTIONS = ("linear partition (the unified formulation with equilib
                          "inertia and displacement coupling of the top, computed parts exact in "
                          "continuous time); critical_delay_ms: the same pure delay on the "
                          "table's acceleration and the actuator's force; identified_delays and "
-                         "splitting_region (--json): the identified table and actuator delays "
+                         "splitting_region: the identified table and actuator delays "
                          "scaled by one factor, over a grid of alpha_m, alpha_l, alpha_p; the "
                          "built storey as the specimen file says")
 
