@@ -54,10 +54,14 @@ from vlab.loading.hydraulics import HydraulicActuatorSpec
 from vlab.loading.sensors import Sensor
 from vlab.params import ParamSet
 
-from .loading import PrescribedLoading, ServoLoading, controller_set
+from vlab.loading.hydraulics import ServoValve
+
+from .interlock import instability_monitor
+from .loading import PrescribedLoading, ServoLoading, ServoRig, controller_set
 from .schema import Channel, channel_value, numerical_substructure, read_lab_file
-from .specimen import (SpecimenAtInterface, check_specimen, interface_model, load_cell_sensor,
-                       load_physical, lvdt_sensor)
+from .servo import servo_row
+from .specimen import (SpecimenAtInterface, check_specimen, integrator_name, interface_model,
+                       load_cell_sensor, load_physical, lvdt_sensor)
 
 __all__ = ["DisplacementLab", "GenericDisplacementLab", "preset_from_lab_file",
            "numerical_substructure"]
@@ -320,9 +324,27 @@ class DisplacementLab(LabKind):
         if ideal:
             loading = PrescribedLoading(self, p, dt, n_steps)
         else:
-            loading = ServoLoading(self, p, dt, dtp, n_steps, controller_set(self, p, compensator),
-                                   rng)
+            loading = ServoLoading(self.servo_rig(p), n_steps, controller_set(self, p, compensator),
+                                   rng, instability_monitor(p, partition))
         return partition, loading, {"structure": self.structure_info(p)}
+
+    def servo_rig(self, p: ParamSet) -> ServoRig:
+        """What the realistic loading system is built from: the file, each channel's servo.
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        dt, dtp = self.loop_steps(p)
+        spec = self.build_physical(p)
+        if not p["loop.dt_physics_s"]:
+            mjcf.check_option(spec, dtp, integrator_name(spec), str(self.specimen_path))
+        specs = self.actuator_specs(p)
+        rows = np.array([servo_row("proportional", float(channel_value(p, ch, "kp")))
+                         for ch in self.channels])
+        return ServoRig(spec, dt, dtp, integrator_name(spec), self.ACTUATORS,
+                        tuple(ch.actuator for ch in self.channels), specs,
+                        self.sensors(p, ideal=False), rows, [ServoValve(s, dt) for s in specs])
 
     def structure_info(self, p: ParamSet) -> dict:
         """The report's ``structure``: modes, the specimen as read from its MJCF, the channels.

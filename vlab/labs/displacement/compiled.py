@@ -28,11 +28,13 @@ from vlab.hybrid.loop import STEP_CONTROLLER, STEP_DIVERGED, STEP_OK, end_of_ste
 from vlab.hybrid.multi_actuator_partition import (MultiActuatorPartition, multi_partition_commit,
                                                   multi_partition_propose, multi_partition_record)
 from vlab.jit import njit
-from vlab.loading.hydraulics import servo_valve_flow
 from vlab.loading.interlocks import actuators_within
 from vlab.loading.sensors import sensors_read
 from vlab.specimen import advance_kernel, advance_sensed_kernel, sense_kernel
 from vlab.watchdogs import watchdogs_kernel
+
+from .interlock import monitor_update, monitor_within
+from .servo import servo_step
 
 
 def _passes_targets(controllers) -> bool:
@@ -67,25 +69,32 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     slot = -1 if python is None else python.slot
     dt = float(loading.dt)
     n = len(loading.channels)
-    state = (loading.targets, loading.command, loading.x_meas, loading.f_meas, loading.interface)
-    actuators = (np.array(loading.kp, dtype=float), np.array(loading._ia, dtype=np.int64),
+    state = (loading.targets, loading.command, loading.x_meas, loading.f_meas, loading.interface,
+             loading.voltage)
+    actuators = (loading.servos, np.array(loading._ia, dtype=np.int64),
                  tuple(v.kernel for v in loading.valves), loading._ctrl, loading._force,
                  loading._length, loading._velocity)
     daq = (loading.sensors.kernel, loading.sensors.values, np.array(loading._il, dtype=np.int64),
            np.array(loading._ic, dtype=np.int64))
     specimen, interlocks = loading.specimen.kernel, loading.interlocks.kernel
-    lcols, targets = loading._record_columns, np.zeros(n)
+    monitor = loading.monitor.kernel if loading.monitor is not None else None
+    if monitor is not None and (single is None or monitor[2] is not partition.energy_state):
+        return None
+    energy_col, const_cols = loading.tail_columns
+    columns = (loading._record_columns, np.ascontiguousarray(loading.voltage_columns),
+               energy_col, np.ascontiguousarray(const_cols), loading._constant_values)
+    targets = np.zeros(n)
 
     def run(start: int, stop: int) -> tuple[int, int]:
         return steps(start, stop, single, multi, pcols, slot, dt, state, actuators, daq,
-                     specimen, lcols, interlocks, wd, targets, rows, qpos)
+                     specimen, columns, interlocks, monitor, wd, targets, rows, qpos)
     run.compensator = python          # keeps the slot registered while the block lives
     return run
 
 
 @njit
-def steps(start, stop, single, multi, pcols, slot, dt, state, actuators, daq, specimen, lcols,
-          interlocks, watchdogs, targets, rows, qpos):
+def steps(start, stop, single, multi, pcols, slot, dt, state, actuators, daq, specimen, columns,
+          interlocks, monitor, watchdogs, targets, rows, qpos):
     """Steps ``start … stop − 1``; ``(n_done, status)`` (:mod:`vlab.hybrid.loop`).
 
     Parameters
@@ -101,20 +110,28 @@ def steps(start, stop, single, multi, pcols, slot, dt, state, actuators, daq, sp
         Control step, s.
     state : tuple of ndarray
         The loading system's targets, commands, LVDT and load-cell readings,
-        interface forces (its own arrays).
+        interface forces, valve commands (its own arrays).
     actuators : tuple
-        Servo gains (V/m), MJCF actuator indices, valve kernels, MuJoCo's
-        ``ctrl``, ``actuator_force``, ``actuator_length``, ``actuator_velocity``.
+        Servo rows (:data:`.servo.SERVO_ROW`), MJCF actuator indices, valve
+        kernels, MuJoCo's ``ctrl``, ``actuator_force``, ``actuator_length``,
+        ``actuator_velocity``.
     daq : tuple
         :attr:`SensorArray.kernel`, its values, the LVDTs' and load cells'
         positions in them.
+    columns : tuple
+        The loading system's record columns: its own, the valve commands', the
+        spurious energy's (−1: none), the constants' and their values.
+    monitor : tuple or None
+        :attr:`.interlock.InstabilityMonitor.kernel` (one channel), or None.
     """
-    loading_targets, command, x_meas, f_meas, interface = state
-    kp, act_index, valves, ctrl, force, length, velocity = actuators
+    loading_targets, command, x_meas, f_meas, interface, voltage = state
+    servos, act_index, valves, ctrl, force, length, velocity = actuators
     sensors, values, i_lvdt, i_load_cell = daq
+    lcols, vcols, ecol, ccols, cvals = columns
     data_qpos = specimen[4]
     n_ch = targets.size
     for n in range(start, stop):
+        t = (n + 1) * dt
         # 1–3 targets (numba keeps the branch of the partition given, the argument not None)
         if single is not None:
             interface_propose(single, targets)
@@ -125,11 +142,12 @@ def steps(start, stop, single, multi, pcols, slot, dt, state, actuators, daq, sp
         if slot < 0:
             for i in range(n_ch):
                 command[i] = targets[i]
-        elif not python_step_arrays(slot, (n + 1) * dt):
+        elif not python_step_arrays(slot, t):
             return n, STEP_CONTROLLER
-        for i in range(n_ch):                                        # 5 servo-valves
+        for i in range(n_ch):                                        # 5 servos, valves
             ia = act_index[i]
-            ctrl[ia] = servo_valve_flow(valves[i], kp[i] * (command[i] - x_meas[i]), force[ia])
+            voltage[i], ctrl[ia] = servo_step(servos[i], valves[i], command[i], x_meas[i],
+                                              force[ia])
         ok = advance_sensed_kernel(specimen) if n > start else advance_kernel(specimen)
         if not ok:                                                   # 6 physics
             return n, STEP_DIVERGED
@@ -138,6 +156,8 @@ def steps(start, stop, single, multi, pcols, slot, dt, state, actuators, daq, sp
         for i in range(n_ch):
             x_meas[i] = values[i_lvdt[i]]
             f_meas[i] = interface[i] = values[i_load_cell[i]]
+        if monitor is not None:
+            monitor_update(monitor, loading_targets[0], x_meas[0], f_meas[0])
         row = rows[n]                                                # 8 commit, 9 record
         if single is not None:
             interface_commit(single, n, interface[0])
@@ -151,8 +171,16 @@ def steps(start, stop, single, multi, pcols, slot, dt, state, actuators, daq, sp
             row[lcols[j + 2]], row[lcols[j + 3]] = x_meas[i], f_meas[i]
             row[lcols[j + 4]], row[lcols[j + 5]] = length[ia], velocity[ia]
             row[lcols[j + 6]] = force[ia]
+        for i in range(vcols.size):
+            row[vcols[i]] = voltage[i]
+        within = actuators_within(interlocks)
+        if monitor is not None:
+            row[ecol] = monitor[1][0]
+            within = within and monitor_within(monitor, t)
+        for i in range(ccols.size):
+            row[ccols[i]] = cvals[i]
         qpos[n, :] = data_qpos
-        status = end_of_step(n, actuators_within(interlocks), targets, interface, watchdogs)
+        status = end_of_step(n, within, targets, interface, watchdogs)
         if status != STEP_OK:
             return n + 1, status
     return stop, STEP_OK

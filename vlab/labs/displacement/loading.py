@@ -21,25 +21,25 @@ Record columns per channel ``CH``: ``CH.target``, ``CH.command``,
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from vlab import mjcf
 from vlab.controllers.mimo import is_mimo
-from vlab.loading.hydraulics import ServoValve
 from vlab.loading.interlocks import ActuatorInterlocks
 from vlab.loading.sensors import SensorArray
 from vlab.params import ParamSet
 from vlab.record import WritesColumns
 
-from .schema import channel_value
-from .specimen import ChannelSpecimen, PrescribedSpecimen, integrator_name
+from .interlock import InstabilityMonitor
+from .servo import servo_step
+from .specimen import ChannelSpecimen, PrescribedSpecimen
 
 if TYPE_CHECKING:
     from . import DisplacementLab
 
-__all__ = ["ControllerSet", "PrescribedLoading", "ServoLoading"]
+__all__ = ["ControllerSet", "PrescribedLoading", "ServoLoading", "ServoRig"]
 
 
 class ControllerSet:
@@ -202,60 +202,128 @@ class PrescribedLoading(WritesColumns):
         return None
 
 
+@dataclass
+class ServoRig:
+    """What a realistic run's loading system is built from (:meth:`DisplacementLab.servo_rig`).
+
+    Attributes
+    ----------
+    spec : mujoco.MjSpec
+        The physical half, with each channel's LVDT and load cell.
+    dt, dtp : float
+        Control and physics steps, s.
+    integrator : str
+        MuJoCo's integrator (:class:`vlab.specimen.Specimen`).
+    channels : tuple of str
+        The channels, in order.
+    actuators : tuple of str
+        Each channel's MJCF oil column.
+    specs : tuple of HydraulicActuatorSpec
+        Each channel's actuator (capacities, interlocks).
+    sensors : list of Sensor
+        ``CH.lvdt`` and ``CH.load_cell`` of every channel (one SensorArray).
+    servos : ndarray, shape (n, 5)
+        Each channel's servo row (:data:`.servo.SERVO_ROW`).
+    valves : list
+        Each channel's valve (its ``kernel`` is what :func:`.servo.servo_step` takes).
+    constants : dict
+        Record columns holding one value for the whole run (e.g. the specimen as built).
+    """
+
+    spec: object
+    dt: float
+    dtp: float
+    integrator: str
+    channels: tuple
+    actuators: tuple
+    specs: tuple
+    sensors: list
+    servos: np.ndarray
+    valves: list
+    constants: dict = field(default_factory=dict)
+
+    @property
+    def records_voltage(self) -> bool:
+        """Whether a channel has the benchmark servo (its D/A output is recorded)."""
+        return bool(np.any(self.servos[:, 0] != 0.0))
+
+
 class ServoLoading(WritesColumns):
-    """The realistic loading system: P servo-controllers, servo-valves, the file's oil columns.
+    """The realistic loading system: servo-controllers, servo-valves, the file's oil columns.
 
     Parameters
     ----------
-    lab : DisplacementLab
-    p : ParamSet
-    dt, dtp : float
-        Control and physics steps, s.
+    rig : ServoRig
     n_steps : int
     controllers : ControllerSet
         On the command path (targets → commands).
     rng : numpy.random.Generator
         Sensor noise.
+    monitor : InstabilityMonitor, optional
+        The energy-ratio interlock (:mod:`.interlock`).
     """
 
-    def __init__(self, lab: "DisplacementLab", p: ParamSet, dt: float, dtp: float,
-                 n_steps: int, controllers: ControllerSet, rng: np.random.Generator):
-        spec = lab.build_physical(p)
-        if not p["loop.dt_physics_s"]:
-            mjcf.check_option(spec, dtp, integrator_name(spec), str(lab.specimen_path))
-        chans = lab.channels
-        self.channels = tuple(ch.name for ch in chans)
-        self.dt = dt
-        self.specimen = ChannelSpecimen(spec, dt, dtp, integrator_name(spec),
-                                        {ch.name: ch.actuator for ch in chans})
-        self.specs = lab.actuator_specs(p)
-        self.valves = [ServoValve(s, dt) for s in self.specs]
+    def __init__(self, rig: ServoRig, n_steps: int, controllers: ControllerSet,
+                 rng: np.random.Generator, monitor: InstabilityMonitor | None = None):
+        self.channels = tuple(rig.channels)
+        self.dt = rig.dt
+        self.specimen = ChannelSpecimen(rig.spec, rig.dt, rig.dtp, rig.integrator,
+                                        dict(zip(rig.channels, rig.actuators)))
+        self.specs = tuple(rig.specs)
+        self.valves = list(rig.valves)
+        self.servos = np.ascontiguousarray(rig.servos, dtype=float)
         sp = self.specimen
-        self.sensors = SensorArray(lab.sensors(p, ideal=False), sp, n_steps, rng)
+        self.sensors = SensorArray(rig.sensors, sp, n_steps, rng)
         self._il = [self.sensors.index(f"{ch}.lvdt") for ch in self.channels]
         self._ic = [self.sensors.index(f"{ch}.load_cell") for ch in self.channels]
-        self._ia = [sp.actuator_index(ch.actuator) for ch in chans]
-        self.kp = [float(channel_value(p, ch, "kp")) for ch in chans]
+        self._ia = [sp.actuator_index(a) for a in rig.actuators]
         self.controllers = controllers
+        self.monitor = monitor
         self.interlocks = ActuatorInterlocks(sp, self.channels, self.specs)
-        n = len(chans)
+        n = len(self.channels)
         self.interface = np.zeros(n)
         self.targets = np.zeros(n)
         self.command = np.zeros(n)
         self.x_meas = np.zeros(n)
         self.f_meas = np.zeros(n)
+        #: each channel's servo-valve command of the last step, V
+        self.voltage = np.zeros(n)
+        self.records_voltage = rig.records_voltage
+        self.constants = dict(rig.constants)
+        self._constant_values = np.array(list(self.constants.values()), dtype=float)
         self._ctrl, self._force = sp.ctrl, sp.actuator_force
         d = sp.data
         self._length, self._velocity = d.actuator_length, d.actuator_velocity
 
     def columns(self) -> list[str]:
         """Record columns written by this loading system."""
-        return [f"{ch}.{q}" for ch in self.channels
-                for q in ("target", "command", "measured", "force_measured", "stroke",
-                          "velocity", "force")]
+        out = [f"{ch}.{q}" for ch in self.channels
+               for q in ("target", "command", "measured", "force_measured", "stroke",
+                         "velocity", "force")]
+        if self.records_voltage:
+            out += [f"{ch}.valve_v" for ch in self.channels]
+        if self.monitor is not None:
+            out.append("interface.spurious_energy")
+        return out + list(self.constants)
+
+    @property
+    def voltage_columns(self) -> np.ndarray:
+        """The record columns of the valve commands (none when not recorded)."""
+        n = len(self.channels)
+        return self._record_columns[7 * n:8 * n] if self.records_voltage else \
+            np.zeros(0, dtype=np.int64)
+
+    @property
+    def tail_columns(self) -> tuple[int, np.ndarray]:
+        """The spurious-energy column (−1: none) and the constants' columns."""
+        j = 7 * len(self.channels) + (len(self.channels) if self.records_voltage else 0)
+        c = self._record_columns
+        if self.monitor is not None:
+            return int(c[j]), c[j + 1:]
+        return -1, c[j:]
 
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
-        """Compensate the targets, run the P servo-controllers and the valves.
+        """Compensate the targets, run the servo-controllers and the valves.
 
         Parameters
         ----------
@@ -267,8 +335,8 @@ class ServoLoading(WritesColumns):
         self.controllers.step(t, self.targets, self.x_meas, self.command)
         ctrl, force, cmd, xm = self._ctrl, self._force, self.command, self.x_meas
         for i, ia in enumerate(self._ia):
-            u = self.kp[i] * (float(cmd[i]) - float(xm[i]))
-            ctrl[ia] = self.valves[i].flow_rate(u, force[ia])
+            self.voltage[i], ctrl[ia] = servo_step(self.servos[i], self.valves[i].kernel,
+                                                   float(cmd[i]), float(xm[i]), float(force[ia]))
 
     def measure(self, n: int) -> np.ndarray:
         """LVDTs and load cells with noise and quantisation; return the forces, N.
@@ -282,6 +350,8 @@ class ServoLoading(WritesColumns):
         for i in range(len(self._il)):
             self.x_meas[i] = v[self._il[i]]
             self.f_meas[i] = self.interface[i] = v[self._ic[i]]
+        if self.monitor is not None:
+            self.monitor.update(self.targets[0], self.x_meas[0], self.f_meas[0])
         return self.interface
 
     def record(self, n: int, row: np.ndarray) -> None:
@@ -299,6 +369,13 @@ class ServoLoading(WritesColumns):
             row[c[j + 2]], row[c[j + 3]] = self.x_meas[i], self.f_meas[i]
             row[c[j + 4]], row[c[j + 5]] = self._length[ia], self._velocity[ia]
             row[c[j + 6]] = self._force[ia]
+        for j, u in zip(self.voltage_columns, self.voltage):
+            row[j] = u
+        je, jc = self.tail_columns
+        if je >= 0:
+            row[je] = self.monitor.spurious
+        for j, v in zip(jc, self._constant_values):
+            row[j] = v
 
     def compiled_steps(self, partition, rows, qpos, watchdogs):
         """Compiled blocks of steps (:mod:`.compiled`), or None (:mod:`vlab.hybrid.loop`)."""
@@ -306,10 +383,11 @@ class ServoLoading(WritesColumns):
         return block(self, partition, rows, qpos, watchdogs)
 
     def check(self, t: float):
-        """Stroke, velocity and force interlocks.
+        """Stroke, velocity and force interlocks, then the instability monitor.
 
         Parameters
         ----------
         t : float
         """
-        return self.interlocks.check(t)
+        return self.interlocks.check(t) or (self.monitor.check(t) if self.monitor is not None
+                                            else None)
