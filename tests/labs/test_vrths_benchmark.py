@@ -92,8 +92,8 @@ def test_physical_mapping_of_the_benchmark_blocks():
 def test_servo_valve_step_is_the_exact_second_order_response():
     pp = vb.nominal_plant(params())
     dt = 1 / 4096
-    valve = vb.BenchmarkServoValve(pp, dt, u_max=3.8, v_max=0.5, force_capacity=8900.0)
-    valve.leak = 0.0
+    valve = vb.BenchmarkServoValve(pp.b1, pp.b2, 0.0, dt, u_max=3.8, v_max=0.5,
+                                   force_capacity=8900.0)
     n = 200
     spool = np.empty(n)
     for k in range(n):

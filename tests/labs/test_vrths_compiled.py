@@ -1,4 +1,4 @@
-"""vrths-benchmark's compiled steps (``vlab/labs/vrths_benchmark/compiled.py``) against its plain loop.
+"""vrths-benchmark's compiled steps (the displacement kind's block, ``vlab/labs/displacement/compiled.py``) against its plain loop.
 
 The default rehearsal (ATS, central difference, servo-hydraulic actuator), a run
 stopped by a capacity interlock and one stopped by the instability monitor:
@@ -20,7 +20,7 @@ from vlab import jit
 from vlab.controllers.ats import AdaptiveTimeSeries, ats_step
 from vlab.controllers.base import PlantModel
 from vlab.controllers.kernel import KernelController, kernel
-from vlab.labs.vrths_benchmark.specimen import benchmark_valve_rate, setup_command
+from vlab.labs.displacement.servo import benchmark_valve_rate, servo_row, servo_step
 from vlab.rehearsal import rehearse
 
 LAB = "vrths-benchmark"
@@ -204,14 +204,13 @@ def test_ats_kernel_compiled_equals_plain_python():
 def test_servo_controller_quantises_half_steps_to_even_like_python_round():
     """The D/A rounds u/q = k + ½ to the even k, as the plain ``q·round(u/q)`` did."""
     valve = (np.array([1.0, 0.0, 0.0, 1.0, 0.1, 0.0, 0.5, 0.0, 0.2, 1.0, 0.0, 0.0, 0.0]), np.zeros(2))
-    for kernel in (setup_command, setup_command.py_func):
+    row = servo_row("benchmark", 1.0, 1.0, 3.0, 0.5)    # K_p, gain, u_max V, D/A step V
+    for kernel in (servo_step, servo_step.py_func):
         for x_c, want in ((0.25, 0.0), (0.75, 1.0), (-0.25, 0.0), (-0.75, -1.0), (1.25, 1.0),
                           (9.0, 3.0)):       # 3.0: the D/A range
-            io, ctrl, af = np.zeros(3), np.zeros(1), np.zeros(1)
-            par = np.array([1.0, 1.0, 3.0, 0.5])    # K_p, gain, u_max V, D/A step V
-            kernel((par, io, valve, ctrl, af, 0, None, None), x_c)
-            assert io[2] == want == 0.5 * round(min(x_c, 3.0) / 0.5)
-            assert math.copysign(1.0, io[2]) == math.copysign(1.0, want)   # no −0.0
+            u, _rate = kernel(row, (valve[0], np.zeros(2)), x_c, 0.0, 0.0)
+            assert u == want == 0.5 * round(min(x_c, 3.0) / 0.5)
+            assert math.copysign(1.0, u) == math.copysign(1.0, want)   # no −0.0
     c = np.array([0.9, 1e-4, -50.0, 0.8, 1e-3, 2.0, 0.95, 5e-5, 5e-4, 0.5, 1e-7, 1e-4, 1.0])
     for u, f in ((1.0, 2000.0), (-2.0, 8000.0), (0.5, -12000.0)):
         a, b = (c, np.array([0.2, -3.0])), (c, np.array([0.2, -3.0]))

@@ -74,14 +74,15 @@ from .parameters import (ACTUATORS, CASES, DEFAULT_INTENSITY, DOF, EL_CENTRO_PGA
                          N_DOF, OUTPUTS, PARAMS, SPECIMEN_FILE, loop_steps)
 from .plant import (PlantParameters, draw_plant, nominal_plant, plant_tf, _plant_for_run,
                     _plant_for_seed, _seed_given)
-from .specimen import (BenchmarkServoValve, ServoHydraulicSetup, actuator_specs, build_physical,
-                       built_specimen, design_physical, servo_gain, _hydraulic_spec)
+from .specimen import (ServoHydraulicSetup, actuator_specs, build_physical, built_specimen,
+                       design_physical, servo_gain, servo_rig, _hydraulic_spec)
+from vlab.labs.displacement.interlock import InstabilityMonitor
+from vlab.labs.displacement.servo import BenchmarkServoValve
 from .commissioning import (DELAY_BAND_HZ, FIT_BAND_HZ, IDENTIFICATION_BAND_HZ,
                             IDENTIFICATION_RMS_M, IDENTIFICATION_S, IdentifiedPlant,
                             identified_plant, plant_model, _BareSetupRun, _NOT_HARDWARE,
                             _hardware_items, _identify, _identify_cached)
-from .loading import (DelayedActuatorLoading, InstabilityMonitor, ServoHydraulicLoading,
-                      _LOADING_COLUMNS, _monitor)
+from .loading import DelayedActuatorLoading, _LOADING_COLUMNS
 from .structure import (assemble, numerical_structure, outputs, tested_structure, whole_structure,
                         _case)
 from .analysis import benchmark_criteria, extra_report, identify
@@ -96,7 +97,7 @@ __all__ = [
     "servo_gain", "whole_structure",
     "numerical_structure", "tested_structure", "loop_steps", "actuator_specs", "build_physical",
     "BenchmarkServoValve", "ServoHydraulicSetup", "InstabilityMonitor",
-    "ServoHydraulicLoading", "DelayedActuatorLoading", "identified_plant", "plant_model",
+    "DelayedActuatorLoading", "servo_rig", "identified_plant", "plant_model",
     "compensated_loop", "assemble",
     "outputs", "benchmark_criteria", "extra_report", "identify", "stability", "preset",
     "VrthsBenchmarkKind",

@@ -5,21 +5,18 @@ The specimen on its actuator (MJCF), the servo valve and the bare set-up.
 
 from __future__ import annotations
 
-import math
-
 import mujoco
 import numpy as np
-from scipy import linalg
 
+from vlab import mjcf
+from vlab.labs.displacement.loading import ControllerSet, ServoLoading, ServoRig
+from vlab.labs.displacement.servo import BenchmarkServoValve, benchmark_gain, servo_row
 from vlab.linearisation import linearise
 from vlab.loading.hydraulics import HydraulicActuatorSpec
-from vlab.loading.sensors import Sensor, SensorArray, sensors_read
-from vlab import mjcf
+from vlab.loading.sensors import Sensor
 from vlab.params import ParamSet
-from vlab.jit import njit
-from vlab.specimen import Specimen, sense_kernel
 
-from .parameters import PARAMS, SPECIMEN_FILE, loop_steps
+from .parameters import ACTUATORS, PARAMS, SPECIMEN_FILE, loop_steps
 from .plant import PlantParameters, nominal_plant
 
 
@@ -59,7 +56,7 @@ def servo_gain(p: ParamSet, pp: PlantParameters) -> float:
     pp : PlantParameters
         The plant.
     """
-    return pp.a1b0 * p["daq.dac_limit_v"] / (pp.a2 * p["actuator.velocity_limit"] * pp.b2)
+    return benchmark_gain(pp.a1b0, pp.a2, pp.b2, p["daq.dac_limit_v"], p["actuator.velocity_limit"])
 
 
 def build_physical(p: ParamSet, ideal: bool = False, plant: PlantParameters | None = None
@@ -137,120 +134,6 @@ def design_physical(p: ParamSet, ideal: bool = False, plant: PlantParameters | N
     return spec
 
 
-class BenchmarkServoValve:
-    """Second-order servo-valve spool and its flow, stepped once per control step.
-
-    ``ẍ_v + β1 ẋ_v + β2 x_v = β2·u/u_max`` (spool normalised to ±1 at
-    ``u = ±u_max``), solved exactly over the step with ``u`` held (zero-order
-    hold, matrix exponential computed once). :meth:`rate` returns ``ṡ`` for
-    the step: ``v_max·x̄_v`` (times ``√(1 − sign(x̄_v)·P_L/P_s)`` with the
-    orifice law) ``− (a3/a2)·F``, ``x̄_v`` the spool's mean over the step.
-    The arithmetic is the kernel :func:`benchmark_valve_rate`; :attr:`kernel`
-    is what it takes (coefficients and the spool state, in arrays).
-
-    Parameters
-    ----------
-    pp : PlantParameters
-        Uses ``β1``, ``β2``, ``a2``, ``a3``.
-    dt : float
-        Control step, s.
-    u_max : float
-        Command giving full spool opening, V (the D/A range).
-    v_max : float
-        Piston speed at full opening and no load, m/s.
-    force_capacity : float
-        ``A·P_s``, N (orifice law).
-    orifice : bool
-        Use the pressure-drop flow law.
-    """
-
-    def __init__(self, pp: PlantParameters, dt: float, u_max: float, v_max: float,
-                 force_capacity: float, orifice: bool = False):
-        a = np.zeros((4, 4))
-        a[0, 1] = 1.0
-        a[1, 0], a[1, 1], a[1, 3] = -pp.b2, -pp.b1, pp.b2 / u_max
-        a[2, 0] = 1.0
-        e = linalg.expm(a * dt)
-        self.v_max = float(v_max)
-        self.leak = float(pp.a3 / pp.a2)
-        self.inv_cap = 1.0 / float(force_capacity)
-        self.orifice = bool(orifice)
-        # [transition p00 p01 p10 p11, input g0 g1, step mean m0 m1 m2, v_max, a3/a2, 1/(A·P_s),
-        #  orifice law (1) or linear (0)]
-        self._coef = np.array([e[0, 0], e[0, 1], e[1, 0], e[1, 1], e[0, 3], e[1, 3],
-                               e[2, 0] / dt, e[2, 1] / dt, e[2, 3] / dt, self.v_max, self.leak,
-                               self.inv_cap, 1.0 if self.orifice else 0.0], dtype=float)
-        #: spool position (element 0, for the watchdogs) and its rate, 1/s
-        self.spool_state = self._state = np.zeros(2)
-        #: what :func:`benchmark_valve_rate` takes
-        self.kernel = (self._coef, self._state)
-
-    @property
-    def x(self) -> float:
-        """Spool position, fraction of full opening."""
-        return float(self._state[0])
-
-    @x.setter
-    def x(self, value: float) -> None:
-        self._state[0] = value
-
-    @property
-    def xd(self) -> float:
-        """Spool velocity, fraction of full opening per s."""
-        return float(self._state[1])
-
-    @xd.setter
-    def xd(self, value: float) -> None:
-        self._state[1] = value
-
-    def reset(self) -> None:
-        """Spool centred, at rest."""
-        self._state[:] = 0.0
-
-    def rate(self, u: float, force: float) -> float:
-        """Advance the spool over one step under ``u`` (V); return ``ṡ`` for the step, m/s.
-
-        Parameters
-        ----------
-        u : float
-            D/A output held over the step, V.
-        force : float
-            Oil-column force at the start of the step, N.
-        """
-        return benchmark_valve_rate(self.kernel, float(u), float(force))
-
-
-@njit
-def benchmark_valve_rate(valve, u: float, force: float) -> float:
-    """:meth:`BenchmarkServoValve.rate` (a kernel): the spool over one step, then the flow.
-
-    Parameters
-    ----------
-    valve : tuple
-        :attr:`BenchmarkServoValve.kernel`; its spool state is advanced.
-    u : float
-        D/A output held over the step, V.
-    force : float
-        Oil-column force at the start of the step, N.
-
-    Returns
-    -------
-    float
-        ``ṡ`` for the step, m/s.
-    """
-    c, state = valve
-    x, xd = state[0], state[1]
-    mean = c[6] * x + c[7] * xd + c[8] * u
-    state[0] = c[0] * x + c[1] * xd + c[4] * u
-    state[1] = c[2] * x + c[3] * xd + c[5] * u
-    q = c[9] * mean
-    if c[12] != 0.0:
-        r = force * c[11]
-        drop = 1.0 - (r if mean >= 0.0 else -r)
-        q *= math.sqrt(drop) if drop > 0.0 else 0.0
-    return q - c[10] * force
-
-
 def built_specimen(model: mujoco.MjModel) -> tuple[float, float, float]:
     """Mass (kg), damping (N·s/m) and stiffness (N/m) of the specimen as built.
 
@@ -268,13 +151,48 @@ def built_specimen(model: mujoco.MjModel) -> tuple[float, float, float]:
     return float(m[0, 0]), float(c[0, 0]), float(k[0, 0])
 
 
-class ServoHydraulicSetup:
-    """The benchmark's actuator with the specimen attached, one control step at a time.
+def servo_rig(p: ParamSet, pp: PlantParameters) -> ServoRig:
+    """The benchmark's actuator as a displacement-kind channel (:class:`~vlab.labs.displacement.loading.ServoRig`).
 
-    :meth:`command` runs the servo-controller (``u = K_p(gain·x_c − x_m)``),
-    the D/A converter (saturation and quantisation) and the valve, and sets
-    the oil-column rate in MuJoCo; after ``specimen.advance()``, :meth:`read`
-    samples the LVDT and the load cell.
+    One channel ``actuator``: the benchmark servo (:mod:`vlab.labs.displacement.servo`:
+    ``K_p`` of :func:`servo_gain`, the reference gain, the D/A range and
+    ``daq.bits``), the second-order spool of ``β1, β2`` and the leakage
+    ``a3/a2``, LVDT and load cell quantised to ``daq.bits`` over the stroke and
+    the force capacity; the specimen as built is recorded
+    (``specimen.stiffness`` N/m, ``specimen.damping`` N·s/m, ``specimen.mass`` kg).
+
+    Parameters
+    ----------
+    p : ParamSet
+    pp : PlantParameters
+        The plant built (nominal or drawn).
+    """
+    dt, dtp = loop_steps(p)
+    spec = build_physical(p, False, pp)
+    m_e, c_e, k_e = built_specimen(spec.compile())
+    hyd = _hydraulic_spec(p, pp)
+    bits = int(p["daq.bits"])
+    stroke, fcap = p["actuator.stroke"], hyd.force_capacity_n
+    sensors = [Sensor("actuator.lvdt", "lvdt", unit="m", noise_rms=p["sensors.lvdt_noise"],
+                      resolution=2 * stroke / 2 ** bits),
+               Sensor("actuator.load_cell", "load_cell", unit="N",
+                      noise_rms=p["sensors.force_noise"], resolution=2 * fcap / 2 ** bits)]
+    u_max = float(p["daq.dac_limit_v"])
+    row = servo_row("benchmark", servo_gain(p, pp), pp.gain, u_max, 2 * u_max / 2 ** bits)
+    valve = BenchmarkServoValve(pp.b1, pp.b2, pp.a3 / pp.a2, dt, u_max,
+                                p["actuator.velocity_limit"], fcap,
+                                orifice=p["hydraulics.flow_law"] == "orifice")
+    return ServoRig(spec, dt, dtp, "implicitfast", ACTUATORS, ("actuator",), (hyd,), sensors,
+                    row[None, :], [valve],
+                    {"specimen.stiffness": k_e, "specimen.damping": c_e, "specimen.mass": m_e})
+
+
+class ServoHydraulicSetup:
+    """The benchmark's actuator with the specimen attached, driven open loop (commissioning).
+
+    The displacement kind's loading system of :func:`servo_rig` without a
+    compensator: :meth:`command` runs the servo-controller, D/A and valve,
+    after ``specimen.advance()`` :meth:`read` samples the LVDT and load cell.
 
     Parameters
     ----------
@@ -285,55 +203,20 @@ class ServoHydraulicSetup:
         Steps of the run (sensor noise is drawn for all of them).
     rng : numpy.random.Generator
         Sensor noise.
-    exact_sensors : bool
-        Noise-free, unquantised sensors.
     """
 
     def __init__(self, p: ParamSet, pp: PlantParameters, n_steps: int,
-                 rng: np.random.Generator, exact_sensors: bool = False):
-        dt, dtp = loop_steps(p)
-        self.dt = dt
-        self.plant = pp
-        self.spec = _hydraulic_spec(p, pp)
-        self.specimen = Specimen(build_physical(p, False, pp), dt, dtp)
-        self.m_e, self.c_e, self.k_e = built_specimen(self.specimen.model)
-        bits = int(p["daq.bits"])
-        stroke, fcap = p["actuator.stroke"], self.spec.force_capacity_n
-        sensors = (Sensor("actuator.lvdt", "lvdt", unit="m", noise_rms=p["sensors.lvdt_noise"],
-                          resolution=2 * stroke / 2 ** bits),
-                   Sensor("actuator.load_cell", "load_cell", unit="N",
-                          noise_rms=p["sensors.force_noise"], resolution=2 * fcap / 2 ** bits))
-        self.sensors = SensorArray(sensors, self.specimen, n_steps, rng, ideal=exact_sensors)
-        self.u_max = float(p["daq.dac_limit_v"])
-        self.u_res = 2 * self.u_max / 2 ** bits
-        self.kp = servo_gain(p, pp)
-        self.gain = pp.gain
-        self.valve = BenchmarkServoValve(pp, dt, self.u_max, p["actuator.velocity_limit"], fcap,
-                                         orifice=p["hydraulics.flow_law"] == "orifice")
-        self.i_act = self.specimen.actuator_index("actuator")
-        self._ctrl = self.specimen.ctrl
-        self._af = self.specimen.actuator_force
-        # the DAQ's last readings and output: [x_meas m, f_meas N, u V]
-        self._io = np.zeros(3)
-        #: what :func:`setup_command` and :func:`setup_read` take
-        self.kernel = (np.array([self.kp, self.gain, self.u_max, self.u_res]), self._io,
-                       self.valve.kernel, self._ctrl, self._af, self.i_act,
-                       self.specimen.kernel, self.sensors.kernel)
+                 rng: np.random.Generator):
+        from vlab.controllers.base import Compensator
+        self.loading = ServoLoading(servo_rig(p, pp), n_steps,
+                                    ControllerSet(ACTUATORS, siso=[Compensator()]), rng)
+        self.specimen = self.loading.specimen
+        self._command = np.zeros(1)
 
     @property
     def x_meas(self) -> float:
         """Last LVDT reading, m."""
-        return float(self._io[0])
-
-    @property
-    def f_meas(self) -> float:
-        """Last load-cell reading, N."""
-        return float(self._io[1])
-
-    @property
-    def u(self) -> float:
-        """Last D/A output to the servo-valve, V."""
-        return float(self._io[2])
+        return float(self.loading.x_meas[0])
 
     def command(self, x_c: float) -> None:
         """Servo-controller, D/A and valve for one step.
@@ -343,7 +226,8 @@ class ServoHydraulicSetup:
         x_c : float
             Command displacement due at the end of the step, m.
         """
-        setup_command(self.kernel, float(x_c))
+        self._command[0] = x_c
+        self.loading.drive(0, 0.0, self._command)
 
     def read(self, n: int) -> None:
         """Sample the sensors at the end of a step (after ``specimen.advance()``).
@@ -353,11 +237,7 @@ class ServoHydraulicSetup:
         n : int
             The step (0-based); the noise sample ``n + 1`` is used.
         """
-        self.specimen.sense()
-        v = self.sensors.read(n + 1)    # the Python method: a sensor fault replaces it
-        io = self._io
-        io[0] = v[0]
-        io[1] = v[1]
+        self.loading.measure(n)
 
     def run(self, command: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Drive the set-up open loop (no numerical substructure) by a command history.
@@ -375,58 +255,11 @@ class ServoHydraulicSetup:
         n = len(command)
         xm = np.empty(n)
         fm = np.empty(n)
-        sp = self.specimen
+        sp, ld = self.specimen, self.loading
         for k in range(n):
             self.command(float(command[k]))
             sp.advance()
-            self.read(k)
-            xm[k] = self.x_meas
-            fm[k] = self.f_meas
+            ld.measure(k)
+            xm[k] = ld.x_meas[0]
+            fm[k] = ld.f_meas[0]
         return xm, fm
-
-
-@njit
-def setup_command(setup, x_c: float) -> None:
-    """:meth:`ServoHydraulicSetup.command` (a kernel): servo-controller, D/A, valve, oil-column rate.
-
-    ``u = K_p (gain·x_c − x_m)``, saturated to the D/A range and quantised
-    (round half to even, as Python's ``round``); the valve's ``ṡ`` goes to
-    MuJoCo's ``ctrl``.
-
-    Parameters
-    ----------
-    setup : tuple
-        :attr:`ServoHydraulicSetup.kernel`.
-    x_c : float
-        Command displacement due at the end of the step, m.
-    """
-    par, io, valve, ctrl, af, i, _specimen, _sensors = setup
-    u = par[0] * (par[1] * x_c - io[0])
-    lim = par[2]
-    if u > lim:
-        u = lim
-    elif u < -lim:
-        u = -lim
-    q = par[3]
-    u = q * (np.rint(u / q) + 0.0)
-    io[2] = u
-    ctrl[i] = benchmark_valve_rate(valve, u, af[i])
-
-
-@njit
-def setup_read(setup, n: int) -> None:
-    """:meth:`ServoHydraulicSetup.read` in compiled steps: ``mj_forward``, then the LVDT and the load cell.
-
-    Parameters
-    ----------
-    setup : tuple
-        :attr:`ServoHydraulicSetup.kernel`.
-    n : int
-        The step (0-based); the noise sample ``n + 1`` is used.
-    """
-    _par, io, _valve, _ctrl, _af, _i, specimen, sensors = setup
-    sense_kernel(specimen)
-    sensors_read(sensors, n + 1)
-    values = sensors[6]
-    io[0] = values[0]
-    io[1] = values[1]

@@ -15,7 +15,11 @@ from vlab.hybrid.structure import LinearStructure
 from vlab.params import ParamSet
 
 from .parameters import ACTUATORS, CASES, DOF, K_REFERENCE, N_DOF, loop_steps
-from .loading import DelayedActuatorLoading, ServoHydraulicLoading, _monitor
+from vlab.labs.displacement.interlock import instability_monitor
+from vlab.labs.displacement.loading import ControllerSet, ServoLoading
+
+from .loading import DelayedActuatorLoading
+from .specimen import servo_rig
 from .plant import _plant_for_run, nominal_plant
 from .commissioning import identified_plant, plant_model
 
@@ -89,7 +93,7 @@ def assemble(p: ParamSet, ground_acc: np.ndarray, compensator: Compensator, idea
         return partition, loading, info
     pp, sampled = _plant_for_run(p, rng)
     info["plant"] = {"sampled": sampled, **{k: round(v, 6) for k, v in pp.as_dict().items()}}
-    monitor = _monitor(p, partition)
+    monitor = instability_monitor(p, partition)
     if p["actuator.model"] == "pure-delay":
         tau = p["actuator.delay_ms"] * 1e-3
         compensator.reset(PlantModel(dt=dt, tf=None, delay_s=tau))
@@ -98,7 +102,8 @@ def assemble(p: ParamSet, ground_acc: np.ndarray, compensator: Compensator, idea
         return partition, loading, info
     model = plant_model(p, pp)
     compensator.reset(model)
-    loading = ServoHydraulicLoading(p, pp, compensator, n_steps, rng, monitor)
+    loading = ServoLoading(servo_rig(p, pp), n_steps, ControllerSet(ACTUATORS, siso=[compensator]),
+                           rng, monitor)
     ident = identified_plant(p, pp)
     info["identified_plant"] = {"delay_ms": round(ident.delay_s * 1e3, 3),
                                 "equivalent_delay_ms": round(ident.equivalent_delay_s * 1e3, 3),
