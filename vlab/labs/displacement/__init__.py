@@ -322,7 +322,9 @@ class DisplacementLab(LabKind):
         n_steps = len(ground_acc) - 1
         partition = self.partition(p, ground_acc)
         if ideal:
-            loading = PrescribedLoading(self, p, dt, n_steps)
+            model = self.interface_model(p)
+            loading = PrescribedLoading(self.build_physical(p, ideal=True), dt, model.joints,
+                                        model.T, self.ACTUATORS, n_steps)
         else:
             loading = ServoLoading(self.servo_rig(p), n_steps, controller_set(self, p, compensator),
                                    rng, instability_monitor(p, partition))

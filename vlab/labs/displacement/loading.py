@@ -132,31 +132,69 @@ def controller_set(lab: "DisplacementLab", p: ParamSet, compensator) -> Controll
 
 
 class PrescribedLoading(WritesColumns):
-    """The ideal loading system: the targets exactly, the forces by inverse dynamics.
+    """Ideal or pure-delay actuators: the commands imposed exactly, the forces by inverse dynamics.
+
+    ``--ideal``: no compensator, no delay, exact sensors. ``actuator.model =
+    pure-delay``: the compensators' commands imposed ``delay_s`` late
+    (:class:`~.specimen.PrescribedSpecimen`), LVDT and load-cell noise, the
+    stroke interlock and the instability monitor.
 
     Parameters
     ----------
-    lab : DisplacementLab
-    p : ParamSet
+    spec : mujoco.MjSpec
+        The specimen alone (no oil columns needed).
     dt : float
         Control step, s.
+    joints, T : sequence of str, ndarray
+        The specimen's joints and ``x = T q`` (:class:`~.specimen.SpecimenAtInterface`).
+    channels : tuple of str
     n_steps : int
+    controllers : ControllerSet, optional
+        On the command path (None: the command is the target).
+    delay_s : float
+        The actuators' pure delay, s.
+    rng : numpy.random.Generator, optional
+        Sensor noise (drawn for every step and channel: LVDT, load cell).
+    noise_rms : ndarray, shape (n, 2), optional
+        Each channel's LVDT (m) and load-cell (N) noise RMS (None: exact sensors).
+    strokes : sequence of float, optional
+        Each channel's stroke ±, m (None: no limit).
+    monitor : InstabilityMonitor, optional
+    constants : dict, optional
+        Record columns holding one value for the run.
     """
 
-    def __init__(self, lab: "DisplacementLab", p: ParamSet, dt: float, n_steps: int):
-        model = lab.interface_model(p)
-        self.channels = tuple(ch.name for ch in lab.channels)
-        self.specimen = PrescribedSpecimen(lab.build_physical(p, ideal=True), dt, model.joints,
-                                           model.T)
-        self.interface = self.specimen.force
+    def __init__(self, spec, dt: float, joints, T, channels: tuple, n_steps: int,
+                 controllers: ControllerSet | None = None, delay_s: float = 0.0,
+                 rng: np.random.Generator | None = None, noise_rms=None, strokes=None,
+                 monitor: InstabilityMonitor | None = None, constants: dict | None = None):
+        self.channels = tuple(channels)
+        n = len(self.channels)
+        self.specimen = PrescribedSpecimen(spec, dt, joints, T, n_steps, delay_s)
+        self.controllers = controllers
+        self.monitor = monitor
+        self.strokes = None if strokes is None else [float(s) for s in strokes]
+        sig = np.zeros((n, 2)) if noise_rms is None else np.asarray(noise_rms, float)
+        self._noise = (rng.standard_normal((n_steps + 1, n, 2)) * sig if rng is not None
+                       else np.zeros((n_steps + 1, n, 2)))
+        self.constants = dict(constants or {})
+        self.targets = np.zeros(n)
+        self.command = np.zeros(n)
+        self.x_meas = np.zeros(n)
+        self.f_meas = np.zeros(n)
+        self.interface = np.zeros(n)
 
     def columns(self) -> list[str]:
         """Record columns written by this loading system."""
-        return [f"{ch}.{q}" for ch in self.channels
-                for q in ("target", "command", "measured", "force_measured")]
+        out = [f"{ch}.{q}" for ch in self.channels
+               for q in ("target", "command", "measured", "force_measured", "stroke", "velocity",
+                         "force")]
+        if self.monitor is not None:
+            out.append("interface.spurious_energy")
+        return out + list(self.constants)
 
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
-        """Take the target displacements (m).
+        """Take the targets and the commands the compensators make of them (m).
 
         Parameters
         ----------
@@ -164,42 +202,62 @@ class PrescribedLoading(WritesColumns):
         t : float
         targets : ndarray
         """
-        h = self.specimen.history
-        h[0] = h[1]
-        h[1] = h[2]
-        h[2] = targets
+        self.targets[:] = targets
+        if self.controllers is None:
+            self.command[:] = targets
+        else:
+            self.controllers.step(t, self.targets, self.x_meas, self.command)
+        self.specimen.push(self.command)
 
     def measure(self, n: int) -> np.ndarray:
-        """The forces the specimen took at its interface coordinates, N.
+        """The forces the specimen took at its interface coordinates (with sensor noise), N.
 
         Parameters
         ----------
         n : int
         """
+        sp, nz = self.specimen, self._noise[n + 1]
+        for i in range(len(self.channels)):
+            self.x_meas[i] = sp.x[i] + nz[i, 0]
+            self.f_meas[i] = self.interface[i] = sp.force[i] + nz[i, 1]
+        if self.monitor is not None:
+            self.monitor.update(self.targets[0], self.x_meas[0], self.f_meas[0])
         return self.interface
 
     def record(self, n: int, row: np.ndarray) -> None:
-        """Target, command and measured displacement are equal.
+        """Targets, commands, measurements and the imposed motions.
 
         Parameters
         ----------
         n : int
         row : ndarray
         """
-        c, x, f = self._cols, self.specimen.history[2], self.interface
-        for i in range(x.size):
-            j = 4 * i
-            row[c[j]] = row[c[j + 1]] = row[c[j + 2]] = x[i]
-            row[c[j + 3]] = f[i]
+        c, sp = self._cols, self.specimen
+        for i in range(len(self.channels)):
+            j = 7 * i
+            row[c[j]], row[c[j + 1]] = self.targets[i], self.command[i]
+            row[c[j + 2]], row[c[j + 3]] = self.x_meas[i], self.f_meas[i]
+            row[c[j + 4]], row[c[j + 5]], row[c[j + 6]] = sp.x[i], sp.v[i], sp.force[i]
+        j = 7 * len(self.channels)
+        if self.monitor is not None:
+            row[c[j]] = self.monitor.spurious
+            j += 1
+        for k, v in enumerate(self.constants.values()):
+            row[c[j + k]] = v
 
     def check(self, t: float):
-        """An ideal loading system has no limits.
+        """The stroke of every channel, then the instability monitor (none for ``--ideal``).
 
         Parameters
         ----------
         t : float
         """
-        return None
+        if self.strokes is not None:
+            for ch, x, s in zip(self.channels, self.specimen.x, self.strokes):
+                if abs(x) > s:
+                    return (f"actuator '{ch}' stroke limit {s:g} m exceeded at t={t:.3f} s "
+                            f"(x={x:.4g} m)")
+        return self.monitor.check(t) if self.monitor is not None else None
 
 
 @dataclass

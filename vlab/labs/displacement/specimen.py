@@ -267,11 +267,15 @@ class ChannelSpecimen(Specimen):
 class PrescribedSpecimen(Specimen):
     """The specimen with its interface coordinates following prescribed motions (ideal actuators).
 
-    :meth:`advance` puts the joints where the last targets put the interface
-    coordinates (``q = T⁻¹ x``), with the velocities and accelerations of the
-    target histories (second-order backward differences), and computes the
-    forces the actuators must apply with MuJoCo's inverse dynamics
-    (``qfrc_inverse``: inertia, springs and dampers), back in the interface
+    The commands of every step are kept (:meth:`push`); :meth:`advance` puts
+    each interface coordinate where its command was ``delay`` steps ago (a
+    pure delay; linear interpolation between samples for a fraction of a
+    step; rest before the first), with velocity and acceleration from the
+    command history: central differences when the delay is a step or more,
+    one-sided second-order ones otherwise (``v = (3x₀ − 4x₁ + x₂)/2Δt``,
+    ``a = (2x₀ − 5x₁ + 4x₂ − x₃)/Δt²``). The joints go to ``q = T⁻¹ x`` and
+    MuJoCo's inverse dynamics (``qfrc_inverse``: inertia, springs and
+    dampers) gives the forces the actuators must apply, back in the interface
     coordinates (``f = T⁻ᵀ f_q``).
 
     Parameters
@@ -283,42 +287,88 @@ class PrescribedSpecimen(Specimen):
         The specimen's joints, in the order of ``T``'s columns.
     T : ndarray
         ``x = T q``.
+    n_steps : int
+        Steps of the run (the command history's length).
+    delay_s : float
+        The pure delay, s (0: ideal).
     """
 
-    def __init__(self, spec: mujoco.MjSpec, dt: float, joints: Sequence[str], T: np.ndarray):
+    def __init__(self, spec: mujoco.MjSpec, dt: float, joints: Sequence[str], T: np.ndarray,
+                 n_steps: int, delay_s: float = 0.0):
         super().__init__(spec, dt, dt, integrator="rk4")
         m = self.model
-        ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints]
+        ids = [mj_id(m, j) for j in joints]
         self.qadr = np.array([int(m.jnt_qposadr[j]) for j in ids], dtype=np.int64)
         self.dofs = np.array([int(m.jnt_dofadr[j]) for j in ids], dtype=np.int64)
         n = len(ids)
         identity = np.array_equal(T, np.eye(n))
         self._tinv = None if identity else np.linalg.inv(T)
-        self._tinv_t = None if identity else np.ascontiguousarray(self._tinv.T)
         self.dt = dt
-        #: target histories: rows x_{k-2}, x_{k-1}, x_k of the interface coordinates, m
-        self.history = np.zeros((3, n))
+        self.delay_steps = float(delay_s) / dt
+        #: row k + 1: the commands of step k (row 0: at rest), m
+        self.history = np.zeros((n_steps + 2, n))
+        self.last = 0
+        #: the interface coordinates' displacement (m), velocity (m/s) of the last step
+        self.x = np.zeros(n)
+        self.v = np.zeros(n)
         self.force = np.zeros(n)
+        self._a = np.zeros(n)
         self._q = np.zeros((3, n))
         self._qfrc = np.zeros(n)
 
+    def push(self, command: np.ndarray) -> None:
+        """The commands of the next step (m, one per interface coordinate)."""
+        self.last += 1
+        self.history[self.last] = command
+
+    def _at(self, c: int, j: float) -> float:
+        """Command of coordinate ``c`` at (fractional) sample ``j``; rest before 0."""
+        if j <= 0.0:
+            return 0.0
+        last = self.last
+        i = int(j)
+        fr = j - i
+        h = self.history
+        if fr == 0.0 or i >= last:
+            return float(h[min(i, last), c])
+        return float(h[i, c] + fr * (h[i + 1, c] - h[i, c]))
+
     def advance(self) -> None:
-        """Move the joints to the last targets and compute the forces they take."""
-        h, q, dt, d = self.history, self._q, self.dt, self.data
+        """Move the joints to the delayed commands and compute the forces they take."""
+        dt, d = self.dt, self.data
+        j = self.last - self.delay_steps
+        centred = j + 1.0 <= self.last
+        x, v, a = self.x, self.v, self._a
+        for c in range(x.size):
+            x[c] = x0 = self._at(c, j)
+            if centred:
+                xp, xm = self._at(c, j + 1.0), self._at(c, j - 1.0)
+                v[c] = (xp - xm) / (2 * dt)
+                a[c] = (xp - 2 * x0 + xm) / (dt * dt)
+            else:
+                x1, x2, x3 = self._at(c, j - 1.0), self._at(c, j - 2.0), self._at(c, j - 3.0)
+                v[c] = (3 * x0 - 4 * x1 + x2) / (2 * dt)
+                a[c] = (2 * x0 - 5 * x1 + 4 * x2 - x3) / (dt * dt)
         if self._tinv is None:
-            q[:] = h
+            q = (x, v, a)
         else:
-            np.dot(h, self._tinv_t, out=q)
+            q = self._q
+            for r, src in enumerate((x, v, a)):
+                np.dot(self._tinv, src, out=q[r])
         for k in range(self.qadr.size):
-            x0, x1, x2 = float(q[0, k]), float(q[1, k]), float(q[2, k])
-            d.qpos[self.qadr[k]] = x2
-            d.qvel[self.dofs[k]] = (3 * x2 - 4 * x1 + x0) / (2 * dt)
-            d.qacc[self.dofs[k]] = (x2 - 2 * x1 + x0) / (dt * dt)
+            d.qpos[self.qadr[k]] = q[0][k]
+            d.qvel[self.dofs[k]] = q[1][k]
+            d.qacc[self.dofs[k]] = q[2][k]
         d.time += dt
         mujoco.mj_inverse(self.model, d)
-        if self._tinv_t is None:
+        if self._tinv is None:
             for k in range(self.dofs.size):
                 self.force[k] = d.qfrc_inverse[self.dofs[k]]
         else:
             np.take(d.qfrc_inverse, self.dofs, out=self._qfrc)
-            np.dot(self._tinv_t, self._qfrc, out=self.force)
+            np.dot(self._tinv.T, self._qfrc, out=self.force)
+
+
+def mj_id(model: mujoco.MjModel, joint: str) -> int:
+    """The index of joint ``joint``."""
+    return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, joint)

@@ -82,7 +82,6 @@ from .commissioning import (DELAY_BAND_HZ, FIT_BAND_HZ, IDENTIFICATION_BAND_HZ,
                             IDENTIFICATION_RMS_M, IDENTIFICATION_S, IdentifiedPlant,
                             identified_plant, plant_model, _BareSetupRun, _NOT_HARDWARE,
                             _hardware_items, _identify, _identify_cached)
-from .loading import DelayedActuatorLoading, _LOADING_COLUMNS
 from .structure import (assemble, numerical_structure, outputs, tested_structure, whole_structure,
                         _case)
 from .analysis import benchmark_criteria, extra_report, identify
@@ -97,7 +96,7 @@ __all__ = [
     "servo_gain", "whole_structure",
     "numerical_structure", "tested_structure", "loop_steps", "actuator_specs", "build_physical",
     "BenchmarkServoValve", "ServoHydraulicSetup", "InstabilityMonitor",
-    "DelayedActuatorLoading", "servo_rig", "identified_plant", "plant_model",
+    "servo_rig", "identified_plant", "plant_model",
     "compensated_loop", "assemble",
     "outputs", "benchmark_criteria", "extra_report", "identify", "stability", "preset",
     "VrthsBenchmarkKind",

@@ -16,10 +16,9 @@ from vlab.params import ParamSet
 
 from .parameters import ACTUATORS, CASES, DOF, K_REFERENCE, N_DOF, loop_steps
 from vlab.labs.displacement.interlock import instability_monitor
-from vlab.labs.displacement.loading import ControllerSet, ServoLoading
+from vlab.labs.displacement.loading import ControllerSet, PrescribedLoading, ServoLoading
 
-from .loading import DelayedActuatorLoading
-from .specimen import servo_rig
+from .specimen import build_physical, built_specimen, servo_rig
 from .plant import _plant_for_run, nominal_plant
 from .commissioning import identified_plant, plant_model
 
@@ -88,8 +87,7 @@ def assemble(p: ParamSet, ground_acc: np.ndarray, compensator: Compensator, idea
                                                DOF, ACTUATORS[0], dissipation=whole.C)
     info: dict = {"case": int(p["case"])}
     if ideal:
-        pp = nominal_plant(p)
-        loading = DelayedActuatorLoading(p, pp, None, n_steps, rng, 0.0, True, None)
+        loading = _prescribed(p, nominal_plant(p), n_steps, strokes=True)
         return partition, loading, info
     pp, sampled = _plant_for_run(p, rng)
     info["plant"] = {"sampled": sampled, **{k: round(v, 6) for k, v in pp.as_dict().items()}}
@@ -97,7 +95,8 @@ def assemble(p: ParamSet, ground_acc: np.ndarray, compensator: Compensator, idea
     if p["actuator.model"] == "pure-delay":
         tau = p["actuator.delay_ms"] * 1e-3
         compensator.reset(PlantModel(dt=dt, tf=None, delay_s=tau))
-        loading = DelayedActuatorLoading(p, pp, compensator, n_steps, rng, tau, False, monitor)
+        loading = _prescribed(p, pp, n_steps, True, ControllerSet(ACTUATORS, siso=[compensator]),
+                              tau, rng, monitor)
         info["actuator_model"] = {"kind": "pure-delay", "delay_ms": p["actuator.delay_ms"]}
         return partition, loading, info
     model = plant_model(p, pp)
@@ -109,6 +108,19 @@ def assemble(p: ParamSet, ground_acc: np.ndarray, compensator: Compensator, idea
                                 "equivalent_delay_ms": round(ident.equivalent_delay_s * 1e3, 3),
                                 "fit_error_pct": round(ident.fit_error_pct, 3)}
     return partition, loading, info
+
+
+def _prescribed(p: ParamSet, pp, n_steps: int, strokes: bool, controllers=None,
+                delay_s: float = 0.0, rng=None, monitor=None) -> PrescribedLoading:
+    """The kind's prescribed-motion loading on the specimen alone: ideal, or a pure delay."""
+    spec = build_physical(p, True, pp)
+    m_e, c_e, k_e = built_specimen(spec.compile())
+    noise = None if rng is None else [[p["sensors.lvdt_noise"], p["sensors.force_noise"]]]
+    return PrescribedLoading(spec, loop_steps(p)[0], ("specimen",), np.eye(1), ACTUATORS,
+                             n_steps, controllers, delay_s, rng, noise,
+                             [p["actuator.stroke"]] if strokes else None, monitor,
+                             {"specimen.stiffness": k_e, "specimen.damping": c_e,
+                              "specimen.mass": m_e})
 
 
 def tested_structure(p: ParamSet, k_e: float | None = None, c_e: float | None = None,
