@@ -119,7 +119,7 @@ def servo_run(lab, p, commands: np.ndarray, compensator=None, seed: int = 1) -> 
     from .loading import ServoLoading, controller_set
     dt, dtp = lab.loop_steps(p)
     n = len(commands)
-    loading = ServoLoading(lab, p, dt, dtp, n, controller_set(lab, p, compensator),
+    loading = ServoLoading(lab.servo_rig(p), n, controller_set(lab, p, compensator),
                            np.random.default_rng(seed))
     out = np.empty_like(commands)
     sp = loading.specimen
