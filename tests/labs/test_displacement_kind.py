@@ -274,7 +274,7 @@ def _variant(tmp_path, old, new):
     (r'^tendon = "floor2"', 'tendon = "roof"', r"no tendon named 'roof' \(\[\[channel\]\] act2 tendon\)"),
     (r'^tendon = "floor2"', 'tendon = "floor2"\njoint = "storey2"', r"\[\[channel\]\] act2: give joint .* or tendon"),
     (r"^force_noise = 8.0", "force_noise = 'low'", r"\[\[channel\]\] act2 force_noise = 'low': expected a number in N"),
-    (r"^force_noise = 8.0", "gain = 1.0", r"\[\[channel\]\] act2 gain: unknown key; allowed: name, joint, tendon"),
+    (r"^force_noise = 8.0", "loop_gain = 1.0", r"\[\[channel\]\] act2 loop_gain: unknown key; allowed: name, joint, tendon"),
     (r'^actuator = "act2"', 'actuator = "act1"', r"actuator 'act1' does not act on tendon 'floor2'"),
     (r"^dof = 1 .*\n", "", r"\[\[channel\]\] act1 dof is missing: the DOF \(1..4\)"),
 ])

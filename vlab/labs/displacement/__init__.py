@@ -44,6 +44,7 @@ from scipy import linalg
 
 from vlab import mjcf
 from vlab.controllers.base import PlantModel
+from vlab.errors import InputError
 from vlab.hybrid.benchmark_partition import DisplacementInterfacePartition
 from vlab.hybrid.integrators import make_integrator
 from vlab.hybrid.multi_actuator_partition import MultiActuatorPartition
@@ -59,7 +60,7 @@ from vlab.loading.hydraulics import ServoValve
 from .interlock import instability_monitor
 from .loading import PrescribedLoading, ServoLoading, ServoRig, controller_set
 from .schema import Channel, channel_value, numerical_substructure, read_lab_file
-from .servo import servo_row
+from .servo import BenchmarkServoValve, benchmark_gain, benchmark_plant_tf, servo_row
 from .specimen import (SpecimenAtInterface, check_specimen, integrator_name, interface_model,
                        load_cell_sensor, load_physical, lvdt_sensor)
 
@@ -209,7 +210,7 @@ class DisplacementLab(LabKind):
                 rated_flow_m3_s=channel_value(p, ch, "rated_flow"),
                 valve_time_constant_s=channel_value(p, ch, "valve_time_constant"),
                 leakage_m3_s_pa=channel_value(p, ch, "leakage"),
-                stroke_m=channel_value(p, ch, "stroke")))
+                stroke_m=channel_value(p, ch, "stroke"), voltage_limit_v=p["daq.dac_limit_v"]))
         return tuple(out)
 
     def sensors(self, p: ParamSet, ideal: bool = False) -> list[Sensor]:
@@ -253,8 +254,18 @@ class DisplacementLab(LabKind):
         ch : Channel
         """
         import control as ct
+        dt = self.loop_steps(p)[0]
+        if channel_value(p, ch, "model") == "pure-delay":
+            return PlantModel(dt=dt, tf=None, delay_s=channel_value(p, ch, "delay_ms") * 1e-3)
+        if channel_value(p, ch, "servo") == "benchmark":
+            i = self.channels.index(ch)
+            sm = self.interface_model(p)
+            b = self.benchmark_servo(p, ch, self.oil_column_stiffness(p)[i])
+            tf = benchmark_plant_tf(b, float(sm.M[i, i]), float(sm.C[i, i]), float(sm.K[i, i]))
+            den = np.asarray(tf.den[0][0], float)
+            return PlantModel(dt=dt, tf=tf, delay_s=float(den[-2] / den[-1]))
         w = self.channel_bandwidth(p, ch)
-        return PlantModel(dt=self.loop_steps(p)[0], tf=ct.tf([w], [1.0, w]), delay_s=1.0 / w)
+        return PlantModel(dt=dt, tf=ct.tf([w], [1.0, w]), delay_s=1.0 / w)
 
     def plant_model(self, p: ParamSet):
         """The channels' model: a PlantModel (one channel) or a MimoPlantModel (several).
@@ -321,13 +332,18 @@ class DisplacementLab(LabKind):
         dt, dtp = self.loop_steps(p)
         n_steps = len(ground_acc) - 1
         partition = self.partition(p, ground_acc)
+        models = {channel_value(p, ch, "model") for ch in self.channels}
         if ideal:
-            model = self.interface_model(p)
-            loading = PrescribedLoading(self.build_physical(p, ideal=True), dt, model.joints,
-                                        model.T, self.ACTUATORS, n_steps)
-        else:
+            loading = self.prescribed(p, n_steps)
+        elif models == {"pure-delay"}:
+            loading = self.prescribed(p, n_steps, controller_set(self, p, compensator), rng,
+                                      instability_monitor(p, partition))
+        elif models == {"servo-hydraulic"}:
             loading = ServoLoading(self.servo_rig(p), n_steps, controller_set(self, p, compensator),
                                    rng, instability_monitor(p, partition))
+        else:
+            raise InputError("actuator.model: the channels mix servo-hydraulic and pure-delay "
+                             "actuators; allowed: one model for all channels")
         return partition, loading, {"structure": self.structure_info(p)}
 
     def servo_rig(self, p: ParamSet) -> ServoRig:
@@ -342,11 +358,73 @@ class DisplacementLab(LabKind):
         if not p["loop.dt_physics_s"]:
             mjcf.check_option(spec, dtp, integrator_name(spec), str(self.specimen_path))
         specs = self.actuator_specs(p)
-        rows = np.array([servo_row("proportional", float(channel_value(p, ch, "kp")))
-                         for ch in self.channels])
+        rows, valves = [], []
+        for ch, hyd, k_h in zip(self.channels, specs, self.oil_column_stiffness(p)):
+            if channel_value(p, ch, "servo") == "proportional":
+                rows.append(servo_row("proportional", float(channel_value(p, ch, "kp"))))
+                valves.append(ServoValve(hyd, dt))
+                continue
+            b = self.benchmark_servo(p, ch, k_h)
+            u_max, bits = float(p["daq.dac_limit_v"]), int(p["daq.dac_bits"])
+            v_max = hyd.velocity_capacity_m_s
+            rows.append(servo_row("benchmark", benchmark_gain(b["a1b0"], b["a2"], b["b2"], u_max,
+                                                              v_max),
+                                  b["gain"], u_max, 2 * u_max / 2 ** bits if bits else 0.0))
+            valves.append(BenchmarkServoValve(b["b1"], b["b2"], b["a3"] / b["a2"], dt, u_max,
+                                              v_max, hyd.force_capacity_n,
+                                              orifice=p["servo.flow_law"] == "orifice"))
         return ServoRig(spec, dt, dtp, integrator_name(spec), self.ACTUATORS,
                         tuple(ch.actuator for ch in self.channels), specs,
-                        self.sensors(p, ideal=False), rows, [ServoValve(s, dt) for s in specs])
+                        self.sensors(p, ideal=False), np.array(rows), valves)
+
+    def benchmark_servo(self, p: ParamSet, ch: Channel, k_h: float) -> dict:
+        """A benchmark-servo channel's ``gain, a1b0, a2, a3, b1, b2`` (``a2``: the file's ``k_h``).
+
+        Parameters
+        ----------
+        p : ParamSet
+        ch : Channel
+        k_h : float
+            The channel's oil-column stiffness in the specimen file, N/m.
+        """
+        out = {k: float(channel_value(p, ch, k)) for k in ("gain", "a1b0", "a2", "a3", "b1", "b2")}
+        if out["a2"] == 0.0:
+            out["a2"] = k_h
+        elif abs(out["a2"] - k_h) > 1e-9 * k_h:
+            raise InputError(f"{ch.key('a2')}={out['a2']:g} N/m: the benchmark servo's a2 is the "
+                             f"oil column's stiffness; the specimen file's actuator "
+                             f"{ch.actuator!r} has k_h = {k_h:g} N/m (allowed: 0 or {k_h:g})")
+        return out
+
+    def prescribed(self, p: ParamSet, n_steps: int, controllers=None, rng=None, monitor=None
+                   ) -> PrescribedLoading:
+        """Ideal (no ``controllers``) or pure-delay actuators on the specimen (:class:`PrescribedLoading`).
+
+        Parameters
+        ----------
+        p : ParamSet
+        n_steps : int
+        controllers : ControllerSet, optional
+            Pure delay: the channels' compensation (None: ``--ideal``).
+        rng : numpy.random.Generator, optional
+            Pure delay: sensor noise.
+        monitor : InstabilityMonitor, optional
+        """
+        dt = self.loop_steps(p)[0]
+        model = self.interface_model(p)
+        spec = self.build_physical(p, ideal=True)
+        if controllers is None:
+            return PrescribedLoading(spec, dt, model.joints, model.T, self.ACTUATORS, n_steps)
+        noise = [[channel_value(p, ch, "lvdt_noise"), channel_value(p, ch, "force_noise")]
+                 for ch in self.channels]
+        delays = {channel_value(p, ch, "delay_ms") for ch in self.channels}
+        if len(delays) > 1:
+            raise InputError(f"actuator.delay_ms: the pure-delay channels have different delays "
+                             f"({', '.join(f'{d:g}' for d in sorted(delays))} ms); allowed: one "
+                             f"delay for all channels")
+        return PrescribedLoading(spec, dt, model.joints, model.T, self.ACTUATORS, n_steps,
+                                 controllers, delays.pop() * 1e-3, rng, noise,
+                                 [channel_value(p, ch, "stroke") for ch in self.channels], monitor)
 
     def structure_info(self, p: ParamSet) -> dict:
         """The report's ``structure``: modes, the specimen as read from its MJCF, the channels.

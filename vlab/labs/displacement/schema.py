@@ -36,6 +36,9 @@ from vlab.hybrid.integrators import INTEGRATORS
 from vlab.hybrid.structure import LinearStructure, shear_building
 from vlab.params import Param
 
+from .interlock import INTERLOCK_PARAMS
+from .servo import SERVO_MODELS
+
 __all__ = ["TABLES", "CHANNEL_KEYS", "CHANNEL_OVERRIDES", "Channel", "LabFile", "base_params",
            "read_lab_file", "numerical_substructure", "channel_value"]
 
@@ -63,6 +66,15 @@ CHANNEL_OVERRIDES = {
     "force_noise": "sensors.force_noise",
     "lvdt_range": "sensors.lvdt_range",
     "force_range": "sensors.force_range",
+    "model": "actuator.model",
+    "delay_ms": "actuator.delay_ms",
+    "servo": "actuator.servo",
+    "gain": "servo.gain",
+    "a1b0": "servo.a1b0",
+    "a2": "servo.a2",
+    "a3": "servo.a3",
+    "b1": "servo.b1",
+    "b2": "servo.b2",
 }
 
 #: the keys of a ``[[channel]]`` table
@@ -93,6 +105,33 @@ def base_params() -> tuple[Param, ...]:
         Param("sensors.force_range", 1.0e5, "N", "load-cell range (±)", minimum=1.0),
         Param("sensors.adc_bits", 16, "bit", "A/D resolution over each sensor's range",
               minimum=8, maximum=32),
+        Param("actuator.model", "servo-hydraulic", "-", "servo-hydraulic (servo-controller, "
+              "valve and the file's oil column) or pure-delay (the command imposed exactly, "
+              "actuator.delay_ms late; the force by inverse dynamics)",
+              choices=("servo-hydraulic", "pure-delay")),
+        Param("actuator.delay_ms", 0.0, "ms", "delay of the pure-delay actuator", minimum=0.0,
+              maximum=200.0),
+        Param("actuator.servo", "proportional", "-", "servo model: proportional (k_p on the "
+              "LVDT, first-order valve) or benchmark (the vRTHS benchmark's: reference gain, "
+              "D/A, second-order spool; servo.*)", choices=SERVO_MODELS),
+        Param("servo.gain", 1.0, "-", "benchmark servo: reference gain on the command",
+              minimum=1e-3),
+        Param("servo.a1b0", 2.1283e13, "N/(s·m)", "benchmark servo: servo-valve gain a1·β0",
+              minimum=1.0),
+        Param("servo.a2", 0.0, "N/m", "benchmark servo: oil-column stiffness a2 (0: the "
+              "file's oil column k_h; otherwise it must equal it)", minimum=0.0),
+        Param("servo.a3", 3.3, "1/s", "benchmark servo: actuator pole a3 (leakage a3/a2)",
+              minimum=0.0),
+        Param("servo.b1", 425.0, "1/s", "benchmark servo: spool β1", minimum=0.0),
+        Param("servo.b2", 9.9976e4, "1/s²", "benchmark servo: spool β2", minimum=1.0),
+        Param("servo.flow_law", "linear", "-", "benchmark servo's valve flow: linear (the "
+              "benchmark's) or orifice (Q ∝ x_v·√(1 − sign(x_v)·P_L/P_s))",
+              choices=("linear", "orifice")),
+        Param("daq.dac_limit_v", 10.0, "V", "D/A output range (±): the servo-valve command's "
+              "saturation", minimum=0.01),
+        Param("daq.dac_bits", 0, "bit", "D/A resolution over its range (0: not quantised; "
+              "benchmark servo)", minimum=0, maximum=32),
+        *INTERLOCK_PARAMS,
         Param("specimen.file", "", "-", "the specimen's MJCF file"),
     )
 
@@ -331,7 +370,11 @@ def _channels(path: Path, fail, doc: dict, tables: dict, n_dof: int):
             if what in t:
                 q = declared[lab_key]
                 v = t[what]
-                if isinstance(v, bool) or not isinstance(v, (int, float)):
+                if q.choices:
+                    if v not in q.choices:
+                        raise fail(f"{where} {what} = {v!r}: unknown; allowed: "
+                                   f"{', '.join(q.choices)}")
+                elif isinstance(v, bool) or not isinstance(v, (int, float)):
                     raise fail(f"{where} {what} = {v!r}: expected a number in {q.unit} "
                                f"({q.meaning})")
                 try:

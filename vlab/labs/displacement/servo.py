@@ -35,7 +35,7 @@ from scipy import linalg
 from vlab.jit import njit
 from vlab.loading.hydraulics import servo_valve_flow
 
-__all__ = ["SERVO_MODELS", "SERVO_ROW", "BenchmarkServoValve", "benchmark_gain",
+__all__ = ["SERVO_MODELS", "SERVO_ROW", "BenchmarkServoValve", "benchmark_gain", "benchmark_plant_tf",
            "benchmark_valve_rate", "servo_row", "servo_step"]
 
 #: the servo models of a channel (``[[channel]] servo``), by their code in :data:`SERVO_ROW`
@@ -83,6 +83,31 @@ def benchmark_gain(a1b0: float, a2: float, b2: float, u_max: float, v_max: float
         Piston speed at full opening, m/s.
     """
     return a1b0 * u_max / (a2 * v_max * b2)
+
+
+def benchmark_plant_tf(b: dict, m: float, c: float, k: float):
+    """The benchmark's closed form ``G(s)``, command → measured displacement (linear flow law).
+
+    ``gain·feedback(Gs·feedback(Ga·Gest, a2·s), 1)`` with ``Gs = a1β0/(s² + β1 s +
+    β2)``, ``Ga = 1/(s + a3)``, ``Gest = 1/(m s² + c s + k)``: all-pole, fifth order.
+
+    Parameters
+    ----------
+    b : dict
+        ``gain, a1b0, a2, a3, b1, b2``.
+    m, c, k : float
+        The specimen at the channel: kg, N·s/m, N/m.
+
+    Returns
+    -------
+    control.TransferFunction
+    """
+    import control as ct
+    # den = (s² + β1 s + β2)[(s + a3)(m s² + c s + k) + a2 s] + a1β0
+    dv = np.array([1.0, b["b1"], b["b2"]])
+    da = np.polymul([1.0, b["a3"]], [m, c, k]) + np.array([0.0, 0.0, b["a2"], 0.0])
+    den = np.polyadd(np.polymul(dv, da), [b["a1b0"]])
+    return ct.tf([b["gain"] * b["a1b0"]], den)
 
 
 @njit

@@ -109,12 +109,8 @@ def plant_tf(pp: PlantParameters):
         ``gain·feedback(Gs·feedback(Ga·Gest, a2·s), 1)``, expanded: all-pole,
         fifth order.
     """
-    import control as ct
-    # den = (s² + β1 s + β2)[(s + a3)(m s² + c s + k) + a2 s] + a1β0
-    dv = np.array([1.0, pp.b1, pp.b2])
-    da = np.polymul([1.0, pp.a3], [pp.m_e, pp.c_e, pp.k_e]) + np.array([0.0, 0.0, pp.a2, 0.0])
-    den = np.polyadd(np.polymul(dv, da), [pp.a1b0])
-    return ct.tf([pp.gain * pp.a1b0], den)
+    from vlab.labs.displacement.servo import benchmark_plant_tf
+    return benchmark_plant_tf(pp.as_dict(), pp.m_e, pp.c_e, pp.k_e)
 
 
 def _plant_for_run(p: ParamSet, rng: np.random.Generator) -> tuple[PlantParameters, bool]:
