@@ -92,8 +92,9 @@ def test_ideal_follows_the_independent_exact_response(ideal_run):
 
     The error is the RMS difference over the RMS of the exact response (stricter than the
     peak). 1 % leaves room for the central-difference integration of the numerical part at
-    1 kHz (period error ~ (ωΔt)²/24 at the 8.2 Hz top mode) and the backward differences of
-    the prescribed motion; measured ≈ 0.07 % (displacements) and ≈ 0.23 % (accelerations).
+    1 kHz (period error ~ (ωΔt)²/24 at the 8.2 Hz top mode) and the second-order backward
+    differences of the prescribed motion; measured ≈ 0.009 % (displacements) and ≤ 0.06 %
+    (accelerations); 0.07 % and 0.23 % with the first-order differences it had before.
     """
     errs = _errors(ideal_run)
     print({k: round(v, 4) for k, v in errs.items()})

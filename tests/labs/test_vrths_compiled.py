@@ -234,3 +234,17 @@ def test_a_keyboard_interrupt_inside_a_called_compensator_propagates(monkeypatch
             m.setattr(loop, "COMPILED_STEPS", compiled)
             with pytest.raises(KeyboardInterrupt):
                 rehearse(LAB, seed=1, duration=0.2, compensator=CtrlC())
+
+
+@needs_numba
+def test_every_compensator_vrths_accepts_runs_every_step_in_the_kinds_block(monkeypatch):
+    """The displacement kind's compiled block runs each of the lab's compensators for every step,
+    and equals the plain loop."""
+    from vlab.labs import get_preset
+    names = list(get_preset(LAB).compensators)
+    assert len(names) == 8
+    for name in names:
+        compiled, plain = run_both(monkeypatch, LAB, seed=1, duration=0.1, compensator=name)
+        assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == 409, name
+        assert plain.report["timing"]["compiled_steps"] == 0
+        assert_same_run(compiled, plain)
