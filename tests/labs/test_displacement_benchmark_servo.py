@@ -175,3 +175,18 @@ def test_bad_benchmark_channel_entries_are_one_line_errors(tmp_path, capsys, ext
     assert main(["rehearse", lab, "--duration", "0.05", "--compensator", "none"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and re.search(message, err), err
+
+
+def test_a_benchmark_channel_compensated_from_its_closed_form_compiled_equals_plain(tmp_path,
+                                                                                  monkeypatch):
+    """``model-based`` designed from the kind's ``G(s)``: every step compiled, the plain loop's run,
+    and the compensation cuts the benchmark plant's ≈ 24 ms lag."""
+    from tests.compiled_harness import assert_same_run, run_both
+    lab = _lab_file(tmp_path)
+    compiled, plain = run_both(monkeypatch, lab, seed=1, duration=1.0, compensator="model-based")
+    assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == 4096
+    assert_same_run(compiled, plain)
+    bare = rehearse(lab, seed=1, duration=1.0, compensator="none")
+    lag = bare.report["tracking"]["actuator"]["delay_ms"]
+    assert lag > 15.0
+    assert abs(compiled.report["tracking"]["actuator"]["delay_ms"]) < 0.2 * lag
