@@ -248,3 +248,18 @@ def test_every_compensator_vrths_accepts_runs_every_step_in_the_kinds_block(monk
         assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == 409, name
         assert plain.report["timing"]["compiled_steps"] == 0
         assert_same_run(compiled, plain)
+
+
+def test_the_served_sites_trial_path_runs_the_kinds_loading_in_plain_steps():
+    """``vlab serve``: the partition is the client's trial path, not the kind's; the block declines."""
+    from vlab.serve.site import ExperimentalSite
+    site = ExperimentalSite(LAB, None, None, False, None, 1.0, "nominal", None, None)
+    dt = 1 / 1024
+    for k in range(1, 101):
+        site.trial(np.array([1e-4 * math.sin(2 * math.pi * 2 * k * dt)]), k * dt)
+        site.force()
+        site.commit()
+    assert not site.stopped and site.n_done == 400
+    assert site.test.compiled_steps == 0
+    xm = site.record.data[:400, site.record.col("actuator.measured")]
+    assert np.max(np.abs(xm)) > 5e-5                          # the actuator followed the trials

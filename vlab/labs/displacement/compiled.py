@@ -55,14 +55,14 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
         The loop's joint-position history.
     watchdogs : vlab.watchdogs.Watchdogs or None
     """
-    wd = watchdogs_kernel(watchdogs)
-    if wd is None or not is_matrix_integrator(partition.integrator):
-        return None
     if type(partition) is DisplacementInterfacePartition:
         single, multi, pcols = partition.kernel, None, partition._record_columns
     elif type(partition) is MultiActuatorPartition:
         single, multi, pcols = None, partition.kernel, partition._record_columns
-    else:
+    else:                   # e.g. vlab serve's trial path: plain steps
+        return None
+    wd = watchdogs_kernel(watchdogs)
+    if wd is None or not is_matrix_integrator(partition.integrator):
         return None
     python = None if _passes_targets(loading.controllers) else PythonCompensator(
         loading.controllers, (loading.targets, loading.x_meas, loading.command))
