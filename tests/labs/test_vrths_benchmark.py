@@ -272,3 +272,15 @@ def _undocumented(module):
 def test_public_names_are_documented():
     from vlab.hybrid import benchmark_partition
     assert _undocumented(vb) == [] and _undocumented(benchmark_partition) == []
+
+
+@pytest.mark.slow
+def test_an_init_lab_copy_rehearses_as_the_preset_to_the_pinned_fixtures(tmp_path):
+    """``vlab init-lab --from vrths-benchmark`` + rehearse: the preset's report fixtures, 1e-9."""
+    import reports_baseline as rb
+    from test_reports_unchanged import FIXTURE, PINNED, _compare_case
+    from vlab.labfile import init_lab
+    lab = str(init_lab("vrths-benchmark", tmp_path / "copy")[0])
+    _compare_case("copy --ideal", FIXTURE["cases"]["vrths-benchmark --ideal"],
+                  rb.run_case(lab, True))
+    _compare_case("copy", PINNED["cases"]["vrths-benchmark"], rb.run_pinned([lab])[lab])
