@@ -8,8 +8,10 @@ several: :class:`~vlab.hybrid.multi_actuator_partition.MultiActuatorPartition`)
 and a matrix integrator. The actuator control (:class:`~.loading.ControllerSet`:
 the library's compensators, one per channel, or one MIMO controller, a user's
 included) is called from the block once per step on the block's arrays
-(:mod:`vlab.controllers.kernel`); ``none`` on every channel is the target
-itself. The ideal loading system runs the plain loop.
+(:mod:`vlab.controllers.kernel`); with one channel its compensator runs as
+its kernel when it has one (``ats``, a :class:`~vlab.controllers.kernel.
+KernelController`), no Python in the step; ``none`` on every channel is the
+target itself. The ideal loading system runs the plain loop.
 
 The loading system's state is handed over by name (:func:`block`); the block
 is the plain :meth:`ServoLoading.drive` / ``measure`` / ``record`` in one loop.
@@ -20,7 +22,9 @@ from __future__ import annotations
 import numpy as np
 
 from vlab.controllers.base import Compensator
-from vlab.controllers.kernel import PythonCompensator, python_step_arrays
+from vlab.controllers.ats import AdaptiveTimeSeries, ats_step
+from vlab.controllers.kernel import (NO_CALL, CompiledCompensator, PythonCompensator, compensate,
+                                     python_step_arrays)
 from vlab.hybrid.benchmark_partition import (DisplacementInterfacePartition, interface_commit,
                                              interface_propose, interface_record)
 from vlab.hybrid.integrators import is_matrix_integrator
@@ -64,9 +68,21 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     wd = watchdogs_kernel(watchdogs)
     if wd is None or not is_matrix_integrator(partition.integrator):
         return None
-    python = None if _passes_targets(loading.controllers) else PythonCompensator(
-        loading.controllers, (loading.targets, loading.x_meas, loading.command))
-    slot = -1 if python is None else python.slot
+    ctl = loading.controllers
+    python, call, ats, slot = None, NO_CALL, None, -1
+    if _passes_targets(ctl):
+        pass                                            # the commands are the targets
+    elif ctl.mimo is None and len(ctl.siso) == 1:       # one channel: its kernel, if it has one
+        comp = ctl.siso[0]
+        if type(comp) is AdaptiveTimeSeries and comp.kernel is not None:
+            ats = comp.kernel
+        else:
+            python = CompiledCompensator(comp)
+            call = python.call
+        slot = -2
+    else:                                               # several: the set on the block's arrays
+        python = PythonCompensator(ctl, (loading.targets, loading.x_meas, loading.command))
+        slot = python.slot
     dt = float(loading.dt)
     n = len(loading.channels)
     state = (loading.targets, loading.command, loading.x_meas, loading.f_meas, loading.interface,
@@ -86,15 +102,15 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     targets = np.zeros(n)
 
     def run(start: int, stop: int) -> tuple[int, int]:
-        return steps(start, stop, single, multi, pcols, slot, dt, state, actuators, daq,
-                     specimen, columns, interlocks, monitor, wd, targets, rows, qpos)
+        return steps(start, stop, single, multi, pcols, slot, call, ats, dt, state, actuators,
+                     daq, specimen, columns, interlocks, monitor, wd, targets, rows, qpos)
     run.compensator = python          # keeps the slot registered while the block lives
     return run
 
 
 @njit
-def steps(start, stop, single, multi, pcols, slot, dt, state, actuators, daq, specimen, columns,
-          interlocks, monitor, watchdogs, targets, rows, qpos):
+def steps(start, stop, single, multi, pcols, slot, call, ats, dt, state, actuators, daq, specimen,
+          columns, interlocks, monitor, watchdogs, targets, rows, qpos):
     """Steps ``start … stop − 1``; ``(n_done, status)`` (:mod:`vlab.hybrid.loop`).
 
     Parameters
@@ -104,8 +120,14 @@ def steps(start, stop, single, multi, pcols, slot, dt, state, actuators, daq, sp
     pcols : ndarray
         The partition's record columns.
     slot : int
-        The actuator control's slot (:mod:`vlab.controllers.kernel`); −1: the
-        commands are the targets.
+        The actuator control's slot (:mod:`vlab.controllers.kernel`: the
+        channels' set on the block's arrays); −1: the commands are the
+        targets; −2: one channel's compensator, ``ats`` or ``call``.
+    call : tuple
+        :attr:`vlab.controllers.kernel.CompiledCompensator.call` of the one
+        channel's compensator (its kernel, or its Python ``step``).
+    ats : tuple or None
+        :attr:`vlab.controllers.ats.AdaptiveTimeSeries.kernel`: ``ats`` run as its kernel.
     dt : float
         Control step, s.
     state : tuple of ndarray
@@ -139,9 +161,16 @@ def steps(start, stop, single, multi, pcols, slot, dt, state, actuators, daq, sp
             multi_partition_propose(multi, targets)
         for i in range(n_ch):                                        # 4 compensation
             loading_targets[i] = targets[i]
-        if slot < 0:
+        if slot == -1:
             for i in range(n_ch):
                 command[i] = targets[i]
+        elif slot == -2:
+            if ats is not None:
+                command[0] = ats_step(ats, targets[0], x_meas[0])
+            else:
+                command[0] = compensate(call, t, targets[0], x_meas[0])
+                if command[0] != command[0]:
+                    return n, STEP_CONTROLLER
         elif not python_step_arrays(slot, t):
             return n, STEP_CONTROLLER
         for i in range(n_ch):                                        # 5 servos, valves
