@@ -103,7 +103,6 @@ def _same(a, b, columns=COLUMNS):
                                    err_msg=c)
 
 
-@pytest.mark.slow
 def test_the_benchmark_as_a_lab_file_runs_vrths_benchmark(tmp_path):
     """Realistic, no compensation: the kind's benchmark servo is vrths-benchmark's plant, to 1e-9."""
     lab = _lab_file(tmp_path)
