@@ -92,8 +92,9 @@ def test_ideal_follows_the_independent_exact_response(ideal_run):
 
     The error is the RMS difference over the RMS of the exact response (stricter than the
     peak). 1 % leaves room for the central-difference integration of the numerical part at
-    1 kHz (period error ~ (ωΔt)²/24 at the 8.2 Hz top mode) and the backward differences of
-    the prescribed motion; measured ≈ 0.07 % (displacements) and ≈ 0.23 % (accelerations).
+    1 kHz (period error ~ (ωΔt)²/24 at the 8.2 Hz top mode) and the second-order backward
+    differences of the prescribed motion; measured ≈ 0.009 % (displacements) and ≤ 0.06 %
+    (accelerations); 0.07 % and 0.23 % with the first-order differences it had before.
     """
     errs = _errors(ideal_run)
     print({k: round(v, 4) for k, v in errs.items()})
@@ -274,7 +275,7 @@ def _variant(tmp_path, old, new):
     (r'^tendon = "floor2"', 'tendon = "roof"', r"no tendon named 'roof' \(\[\[channel\]\] act2 tendon\)"),
     (r'^tendon = "floor2"', 'tendon = "floor2"\njoint = "storey2"', r"\[\[channel\]\] act2: give joint .* or tendon"),
     (r"^force_noise = 8.0", "force_noise = 'low'", r"\[\[channel\]\] act2 force_noise = 'low': expected a number in N"),
-    (r"^force_noise = 8.0", "gain = 1.0", r"\[\[channel\]\] act2 gain: unknown key; allowed: name, joint, tendon"),
+    (r"^force_noise = 8.0", "loop_gain = 1.0", r"\[\[channel\]\] act2 loop_gain: unknown key; allowed: name, joint, tendon"),
     (r'^actuator = "act2"', 'actuator = "act1"', r"actuator 'act1' does not act on tendon 'floor2'"),
     (r"^dof = 1 .*\n", "", r"\[\[channel\]\] act1 dof is missing: the DOF \(1..4\)"),
 ])

@@ -1,4 +1,4 @@
-"""vrths-benchmark's compiled steps (``vlab/labs/vrths_benchmark/compiled.py``) against its plain loop.
+"""vrths-benchmark's compiled steps (the displacement kind's block, ``vlab/labs/displacement/compiled.py``) against its plain loop.
 
 The default rehearsal (ATS, central difference, servo-hydraulic actuator), a run
 stopped by a capacity interlock and one stopped by the instability monitor:
@@ -20,7 +20,7 @@ from vlab import jit
 from vlab.controllers.ats import AdaptiveTimeSeries, ats_step
 from vlab.controllers.base import PlantModel
 from vlab.controllers.kernel import KernelController, kernel
-from vlab.labs.vrths_benchmark.specimen import benchmark_valve_rate, setup_command
+from vlab.labs.displacement.servo import benchmark_valve_rate, servo_row, servo_step
 from vlab.rehearsal import rehearse
 
 LAB = "vrths-benchmark"
@@ -204,14 +204,13 @@ def test_ats_kernel_compiled_equals_plain_python():
 def test_servo_controller_quantises_half_steps_to_even_like_python_round():
     """The D/A rounds u/q = k + ½ to the even k, as the plain ``q·round(u/q)`` did."""
     valve = (np.array([1.0, 0.0, 0.0, 1.0, 0.1, 0.0, 0.5, 0.0, 0.2, 1.0, 0.0, 0.0, 0.0]), np.zeros(2))
-    for kernel in (setup_command, setup_command.py_func):
+    row = servo_row("benchmark", 1.0, 1.0, 3.0, 0.5)    # K_p, gain, u_max V, D/A step V
+    for kernel in (servo_step, servo_step.py_func):
         for x_c, want in ((0.25, 0.0), (0.75, 1.0), (-0.25, 0.0), (-0.75, -1.0), (1.25, 1.0),
                           (9.0, 3.0)):       # 3.0: the D/A range
-            io, ctrl, af = np.zeros(3), np.zeros(1), np.zeros(1)
-            par = np.array([1.0, 1.0, 3.0, 0.5])    # K_p, gain, u_max V, D/A step V
-            kernel((par, io, valve, ctrl, af, 0, None, None), x_c)
-            assert io[2] == want == 0.5 * round(min(x_c, 3.0) / 0.5)
-            assert math.copysign(1.0, io[2]) == math.copysign(1.0, want)   # no −0.0
+            u, _rate = kernel(row, (valve[0], np.zeros(2)), x_c, 0.0, 0.0)
+            assert u == want == 0.5 * round(min(x_c, 3.0) / 0.5)
+            assert math.copysign(1.0, u) == math.copysign(1.0, want)   # no −0.0
     c = np.array([0.9, 1e-4, -50.0, 0.8, 1e-3, 2.0, 0.95, 5e-5, 5e-4, 0.5, 1e-7, 1e-4, 1.0])
     for u, f in ((1.0, 2000.0), (-2.0, 8000.0), (0.5, -12000.0)):
         a, b = (c, np.array([0.2, -3.0])), (c, np.array([0.2, -3.0]))
@@ -235,3 +234,32 @@ def test_a_keyboard_interrupt_inside_a_called_compensator_propagates(monkeypatch
             m.setattr(loop, "COMPILED_STEPS", compiled)
             with pytest.raises(KeyboardInterrupt):
                 rehearse(LAB, seed=1, duration=0.2, compensator=CtrlC())
+
+
+@needs_numba
+def test_every_compensator_vrths_accepts_runs_every_step_in_the_kinds_block(monkeypatch):
+    """The displacement kind's compiled block runs each of the lab's compensators for every step,
+    and equals the plain loop."""
+    from vlab.labs import get_preset
+    names = list(get_preset(LAB).compensators)
+    assert len(names) == 8
+    for name in names:
+        compiled, plain = run_both(monkeypatch, LAB, seed=1, duration=0.1, compensator=name)
+        assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == 409, name
+        assert plain.report["timing"]["compiled_steps"] == 0
+        assert_same_run(compiled, plain)
+
+
+def test_the_served_sites_trial_path_runs_the_kinds_loading_in_plain_steps():
+    """``vlab serve``: the partition is the client's trial path, not the kind's; the block declines."""
+    from vlab.serve.site import ExperimentalSite
+    site = ExperimentalSite(LAB, None, None, False, None, 1.0, "nominal", None, None)
+    dt = 1 / 1024
+    for k in range(1, 101):
+        site.trial(np.array([1e-4 * math.sin(2 * math.pi * 2 * k * dt)]), k * dt)
+        site.force()
+        site.commit()
+    assert not site.stopped and site.n_done == 400
+    assert site.test.compiled_steps == 0
+    xm = site.record.data[:400, site.record.col("actuator.measured")]
+    assert np.max(np.abs(xm)) > 5e-5                          # the actuator followed the trials
