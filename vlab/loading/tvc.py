@@ -23,7 +23,14 @@ feed-forward.) The pieces:
   table accelerometer (high frequencies);
 * :class:`ThreeVariableController` — the control law above, clipped to the
   D/A range; the differential-pressure term damps the oil-column resonance
-  like in :class:`vlab.loading.servo.TableServo`.
+  like in :class:`vlab.loading.servo.TableServo`;
+* :class:`TableController` — a lab's table controller, ``table.control =
+  pid|tvc``: the PID servo or TVC behind one kernel
+  (:func:`table_control_step`), so that a compiled block's types do not
+  depend on the choice.
+
+How the gains are chosen at commissioning, from the identified table:
+:mod:`vlab.loading.tvc_tuning`.
 
 Feed-forward gains follow from the actuator: the valve's velocity gain is
 ``K_q = v_cap / u_max`` (m/s per V), so ``K_vf = 1/K_q`` makes the valve pass
@@ -44,9 +51,13 @@ import numpy as np
 from vlab.controllers.linear import DigitalFilter, filter_step
 from vlab.jit import njit
 from vlab.loading.hydraulics import HydraulicActuatorSpec
+from vlab.loading.servo import TableServo, TableServoSettings, table_servo_step
 
-__all__ = ["TVCSettings", "ReferenceGenerator", "ThreeVariableController", "reference_step",
-           "tvc_step"]
+__all__ = ["TVCSettings", "ReferenceGenerator", "ThreeVariableController", "TableController",
+           "reference_step", "tvc_step", "table_control_step", "CONTROL_MODES"]
+
+#: ``table.control`` values: the displacement PID servo, three-variable control
+CONTROL_MODES = ("pid", "tvc")
 
 
 @dataclass(frozen=True)
@@ -331,3 +342,70 @@ def tvc_step(tvc, x_cmd: float, x_meas: float, a_meas: float, f_oil: float) -> f
          + g[3] * v_r + g[4] * a_r - g[5] * filter_step(dp_filter, f_oil))
     lim = g[6]
     return lim if u > lim else (-lim if u < -lim else u)
+
+
+class TableController:
+    """A table's servo-controller: the displacement PID servo or three-variable control.
+
+    One kernel for both (:func:`table_control_step`): the controller not in use
+    is an inert one with every gain zero, never stepped.
+
+    Parameters
+    ----------
+    mode : str
+        ``"pid"`` (:class:`~vlab.loading.servo.TableServo`) or ``"tvc"``
+        (:class:`ThreeVariableController`).
+    servo : TableServoSettings
+        The PID servo's gains (used with ``mode="pid"``).
+    tvc : TVCSettings or None
+        TVC's gains (needed with ``mode="tvc"``).
+    spec : HydraulicActuatorSpec
+        The table actuator.
+    dt : float
+        Loop step, s.
+    """
+
+    def __init__(self, mode: str, servo: TableServoSettings, tvc: TVCSettings | None,
+                 spec: HydraulicActuatorSpec, dt: float):
+        if mode not in CONTROL_MODES:
+            raise ValueError(f"table.control = {mode!r}: expected one of {', '.join(CONTROL_MODES)}")
+        if mode == "tvc" and tvc is None:
+            raise ValueError("table.control = 'tvc' needs TVC settings")
+        self.mode = mode
+        self.servo = TableServo(servo if mode == "pid" else TableServoSettings(kp=0.0), spec, dt)
+        self.tvc = ThreeVariableController(tvc if mode == "tvc" else TVCSettings(kd=0.0), spec, dt)
+        #: what :func:`table_control_step` takes
+        self.kernel = (1 if mode == "tvc" else 0, self.servo.kernel, self.tvc.kernel)
+
+    def reset(self) -> None:
+        """Zero the controllers' states (the PID servo's through its filters)."""
+        self.tvc.reset()
+        self.servo.pid.reset()
+        self.servo.dp_filter.reset()
+
+    def step(self, x_cmd: float, v_ref: float, x_meas: float, a_meas: float,
+             f_oil: float) -> float:
+        """Valve command, V (:func:`table_control_step`)."""
+        return table_control_step(self.kernel, x_cmd, v_ref, x_meas, a_meas, f_oil)
+
+
+@njit
+def table_control_step(ctl, x_cmd: float, v_ref: float, x_meas: float, a_meas: float,
+                       f_oil: float) -> float:
+    """:meth:`TableController.step` (a kernel): the valve command, V.
+
+    Parameters
+    ----------
+    ctl : tuple
+        :attr:`TableController.kernel`.
+    x_cmd : float
+        Displacement command due at the end of the step, m.
+    v_ref : float
+        Its velocity, m/s (the PID servo's feed-forward; TVC differentiates the
+        command stream itself).
+    x_meas, a_meas, f_oil : float
+        Latest LVDT (m), accelerometer (m/s²) and differential-pressure force (N) readings.
+    """
+    if ctl[0] == 1:
+        return tvc_step(ctl[2], x_cmd, x_meas, a_meas, f_oil)
+    return table_servo_step(ctl[1], x_cmd, v_ref, x_meas, f_oil)

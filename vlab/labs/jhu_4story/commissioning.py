@@ -18,6 +18,8 @@ from vlab.controllers.force_control import (ForceControlDesign, design_force_con
 from vlab.loading.hydraulics import ServoValve
 from vlab.loading.sensors import SensorArray
 from vlab.loading.servo import TableServo
+from vlab.loading.tvc_tuning import (TUNING_KEYS, TVCTuning, manual_settings, table_frf, tune,
+                                     tuning_band)
 from vlab import identification
 from vlab.params import ParamSet
 from vlab.specimen import Specimen
@@ -57,8 +59,8 @@ def _identification_experiment(p: ParamSet, excited: int, rms_v: float, period: 
         Table valve signal u_d (V), its modelled flow q̂ (m/s,
         :func:`~vlab.controllers.force_control.table_flow_model`), force valve
         signal u_f (V).
-    outputs : ndarray, shape (n, 2)
-        Table LVDT (m) and load cell (N).
+    outputs : ndarray, shape (n, 3)
+        Table LVDT (m), load cell (N) and table accelerometer (m/s²).
     """
     dt, dtp = loop_steps(p)
     n = period * (IDENTIFICATION_PERIODS + 1)
@@ -66,6 +68,7 @@ def _identification_experiment(p: ParamSet, excited: int, rms_v: float, period: 
     sp = Specimen(build_physical(p), dt, dtp)
     arr = SensorArray(sensors(p, False), sp, n, np.random.default_rng(seed))
     i_x, i_f, i_dp = arr.index("table.lvdt"), arr.index("force.load_cell"), arr.index("table.dp_force")
+    i_a = arr.index("table.acc")
     valves = (ServoValve(table_spec, dt), ServoValve(force_spec, dt))
     flow_model = table_flow_model(table_spec, dt)
     excitation = np.zeros((n, 2))
@@ -76,7 +79,7 @@ def _identification_experiment(p: ParamSet, excited: int, rms_v: float, period: 
                                            ki=0.0, kd=0.0), table_spec, dt)
     kf = 0.2 / max(force_spec.force_capacity_n, 1.0)
     u = np.zeros((n, 3))
-    y = np.zeros((n, 2))
+    y = np.zeros((n, 3))
     ctrl, af = sp.ctrl, sp.actuator_force
     it, jf = sp.actuator_index("table"), sp.actuator_index("force")
     x_m = f_m = dp = 0.0
@@ -90,7 +93,7 @@ def _identification_experiment(p: ParamSet, excited: int, rms_v: float, period: 
         sp.sense()
         vals = arr.read(k + 1)
         x_m, f_m, dp = vals[i_x], vals[i_f], vals[i_dp]
-        y[k] = x_m, f_m
+        y[k] = x_m, f_m, vals[i_a]
     return u, y
 
 
@@ -106,7 +109,7 @@ def _identify_and_design(p: ParamSet) -> tuple[ForceControlDesign, tuple]:
     table, small, large = [_identification_experiment(p, excited, rms, period, seed=12345 + i)
                            for i, (excited, rms) in enumerate(IDENTIFICATION_EXPERIMENTS)]
     f, h_exp = identification.periodic_frf([table[0][:, [0, 2]], large[0][:, [0, 2]]],
-                                           [table[1], large[1]], period, dt)
+                                           [table[1][:, :2], large[1][:, :2]], period, dt)
     _, h_flow = identification.periodic_frf([table[0][:, [1, 2]], small[0][:, [1, 2]]],
                                             [table[1][:, [1]], small[1][:, [1]]], period, dt)
     flow_ratio = h_flow[:, 0, 0] / h_flow[:, 0, 1]
@@ -114,7 +117,11 @@ def _identify_and_design(p: ParamSet) -> tuple[ForceControlDesign, tuple]:
                                gain_margin_db=p["force.gain_margin_db"],
                                phase_margin_deg=p["force.phase_margin_deg"],
                                crossover_hz=p["force.crossover_hz"])
-    return dsg, (f, h_exp, flow_ratio)
+    # the table's own response (valve V → LVDT, accelerometer), for its TVC: the table
+    # experiment with the specimen on and the force actuator holding near zero force
+    frf = table_frf(table[0][:, 0], table[1][:, 0], table[1][:, 2], period, dt,
+                    min(200.0, 0.4 / dt))
+    return dsg, (f, h_exp, flow_ratio, frf)
 
 
 def design(p: ParamSet) -> tuple[ForceControlDesign, tuple]:
@@ -127,9 +134,47 @@ def design(p: ParamSet) -> tuple[ForceControlDesign, tuple]:
     -------
     design : ForceControlDesign
     identified : tuple
-        ``(freq_hz, H_EXP (nf, 2, 2), Ĥ_fe,q/Ĥ_fe,uf (nf,))``.
+        ``(freq_hz, H_EXP (nf, 2, 2), Ĥ_fe,q/Ĥ_fe,uf (nf,), TableFRF)``.
+
+    The table's controller choice and TVC gains (:data:`~vlab.loading.tvc_tuning.TUNING_KEYS`)
+    are not part of the key: the experiments run under fixed commissioning gains.
     """
-    return _design_cached(tuple(sorted(p.values.items())))
+    return _design_cached(tuple(sorted((k, v) for k, v in p.values.items()
+                                       if not k.startswith(TUNING_KEYS))))
+
+
+def table_control(p: ParamSet):
+    """jhu's table controller settings: ``(TVCSettings or None, report entry)``.
+
+    ``table.control = pid``: None and the PID gains; ``tvc`` with
+    ``table.tvc_tuning = auto``: tuned on the table FRF identified at
+    commissioning (:func:`design`; :func:`vlab.loading.tvc_tuning.tune`);
+    ``manual``: the ``table.tvc_*`` values.
+    """
+    return _table_control_cached(tuple(sorted(p.values.items())))
+
+
+@functools.lru_cache(maxsize=8)
+def _table_control_cached(items: tuple):
+    p = ParamSet(PARAMS, dict(items))
+    if p["table.control"] == "pid":
+        s = table_servo_settings(p)
+        return None, {"control": "pid", "gains": {"kp_v_m": s.kp, "ki_v_m_s": s.ki,
+                                                  "kd_v_s_m": s.kd,
+                                                  "velocity_feedforward": s.velocity_feedforward,
+                                                  "dp_gain_v_n": s.dp_gain},
+                      "source": "the lab's parameters"}
+    table_spec, _ = actuator_specs(p)
+    if p["table.tvc_tuning"] == "manual":
+        s = manual_settings(p, table_spec)
+        return s, {"control": "tvc", "tuning": "manual",
+                   "gains": TVCTuning.gains(s), "source": "the lab's table.tvc_* parameters"}
+    _, identified = design(p)
+    tuning = tune(identified[3], tuning_band(p), p["table.tvc_velocity_crossover_hz"])
+    return tuning.settings, {"control": "tvc", "tuning": "auto", **tuning.report(),
+                             "source": "tuned at commissioning on the table FRF identified with "
+                                       "the specimen on (valve noise, "
+                                       f"{IDENTIFICATION_PERIODS} × {IDENTIFICATION_PERIOD_S} s)"}
 
 
 def force_plant_model(p: ParamSet, dsg: ForceControlDesign) -> PlantModel:

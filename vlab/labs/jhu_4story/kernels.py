@@ -4,7 +4,8 @@
 :mod:`.compiled` runs them in compiled blocks of steps. Both work on
 ``TableForceLoading.kernel``: the servo, valves, force-loop filters, sensors
 and the step's signals (``signals``: x_meas, f_meas, dp_meas, x_command,
-f_command, u_d, u_f, force target).
+f_command, u_d, u_f, force target, the table accelerometer); the table's
+controller is :class:`~vlab.loading.tvc.TableController` (PID or TVC).
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from vlab.controllers.linear import filter_step
 from vlab.jit import njit
 from vlab.loading.hydraulics import servo_valve_flow
 from vlab.loading.sensors import sensors_read
-from vlab.loading.servo import table_servo_step
+from vlab.loading.tvc import table_control_step
 
 
 @njit
@@ -34,9 +35,9 @@ def drive_valves(loading, n: int, x_ref: float, f_command: float, targets) -> No
         The partition's targets (table acceleration, force), for the record.
     """
     (servo, table_valve, force_valve, cf, cd_filter, cd_valve, decoupling, _sensors, idx,
-     _disp_ref, vel_ref, _ground, sig, ctrl, _length, _velocity, force, _interface) = loading
+     _disp_ref, vel_ref, _acc_ref, sig, ctrl, _length, _velocity, force, _interface) = loading
     x_meas, f_meas, dp_meas = sig[0], sig[1], sig[2]
-    u_d = table_servo_step(servo, x_ref, vel_ref[n + 1], x_meas, dp_meas)
+    u_d = table_control_step(servo, x_ref, vel_ref[n + 1], x_meas, sig[8], dp_meas)
     u_f = filter_step(cf, f_command - f_meas)
     if decoupling:
         u_f += filter_step(cd_filter, servo_valve_flow(cd_valve, u_d, dp_meas))
@@ -72,6 +73,7 @@ def take_measurements(loading) -> None:
     sensors, idx, sig, interface = loading[7], loading[8], loading[12], loading[17]
     v = sensors[6]
     sig[0], sig[1], sig[2] = v[idx[1]], v[idx[0]], v[idx[2]]
+    sig[8] = v[idx[4]]
     interface[0] = v[idx[3]]
 
 
@@ -88,11 +90,11 @@ def record_row(loading, cols, n: int, row) -> None:
     n : int
     row : ndarray
     """
-    sensors, idx, ground, sig = loading[7], loading[8], loading[11], loading[12]
+    sensors, idx, acc_ref, sig = loading[7], loading[8], loading[11], loading[12]
     length, velocity, force = loading[14], loading[15], loading[16]
     v, tv = sensors[6], sensors[5]
     it, jf = idx[6], idx[7]
-    row[cols[0]] = ground[n + 1]
+    row[cols[0]] = acc_ref[n + 1]
     row[cols[1]] = sig[3]
     row[cols[2]] = v[idx[4]]
     row[cols[3]] = v[idx[1]]

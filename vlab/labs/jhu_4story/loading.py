@@ -16,8 +16,8 @@ from vlab.controllers.linear import DigitalFilter
 from vlab.loading.hydraulics import ServoValve
 from vlab.loading.interlocks import ActuatorInterlocks
 from vlab.loading.sensors import SensorArray
-from vlab.loading.servo import TableServo
 from vlab.loading.table import displacement_reference
+from vlab.loading.tvc import TableController
 from vlab.params import ParamSet
 from vlab.specimen import Specimen
 from vlab.record import WritesColumns
@@ -26,11 +26,16 @@ from .kernels import drive_valves, record_row, take_measurements
 
 from .parameters import ACTUATORS, PARAMS, actuator_specs, loop_steps
 from .specimen import build_physical, physical_storey, sensors, table_servo_settings
-from .commissioning import design
+from .commissioning import design, table_control
 
 
 class TableForceLoading(WritesColumns):
-    """The realistic loading system: table under PID, force actuator under C_f + C_D.
+    """The realistic loading system: table under PID or TVC, force actuator under C_f + C_D.
+
+    ``table.target`` is the acceleration of the table's displacement reference
+    (the motion high-passed at ``table.highpass_hz``: what the table is asked
+    to follow, as in the shake-table kind); the target motion itself is the
+    report's ``table_fidelity.vs_target_motion``.
 
     Parameters
     ----------
@@ -61,8 +66,11 @@ class TableForceLoading(WritesColumns):
         self._i_table_lvdt, self._i_table_acc = s.index("table.lvdt"), s.index("table.acc")
         self._i_force = s.index("force.load_cell")
         self.ground_acc = ground_acc
-        self.disp_ref, self.vel_ref, _ = displacement_reference(ground_acc, dt, p["table.highpass_hz"])
-        self.servo = TableServo(table_servo_settings(p), self.table_spec, dt)
+        self.disp_ref, self.vel_ref, self.acc_ref = displacement_reference(
+            ground_acc, dt, p["table.highpass_hz"])
+        tvc, self.table_control = table_control(p)
+        self.servo = TableController(p["table.control"], table_servo_settings(p), tvc,
+                                     self.table_spec, dt)
         self._i_dp = s.index("table.dp_force")
         self.cf = DigitalFilter.from_tf(design.cf, dt)
         self.cd = (DecouplingController(design.decoupling, self.table_spec, dt)
@@ -74,8 +82,8 @@ class TableForceLoading(WritesColumns):
         self.i_force = self.specimen.actuator_index("force")
         self.interface = np.zeros(1)
         #: the step's signals: x_meas, f_meas, dp_meas (m, N, N), x_command (m), f_command (N),
-        #: u_d, u_f (V), the force target (N)
-        self.signals = np.zeros(8)
+        #: u_d, u_f (V), the force target (N), a_meas (table accelerometer, m/s²)
+        self.signals = np.zeros(9)
         self._cols: list[int] = []
         cd = self.cd or DecouplingController.inert(self.table_spec, dt)
         d = self.specimen.data
@@ -85,7 +93,7 @@ class TableForceLoading(WritesColumns):
                        self.sensors.kernel,
                        np.array([self._i_force, self._i_table_lvdt, self._i_dp, self._i_floor_acc,
                                  self._i_table_acc, self._i_floor_lvdt, self.i_table, self.i_force]),
-                       self.disp_ref, self.vel_ref, self.ground_acc, self.signals,
+                       self.disp_ref, self.vel_ref, self.acc_ref, self.signals,
                        d.ctrl, d.actuator_length, d.actuator_velocity, d.actuator_force,
                        self.interface)
 
@@ -225,6 +233,8 @@ def interaction_step_test(p: ParamSet, decoupling: bool, step_m: float = 0.005,
     q = ParamSet(PARAMS, {**p.values, "force.decoupling": decoupling})
     dsg, _ = design(p)
     comp = Compensator()
+    # the seed's test: the table under its PID servo
+    q = ParamSet(PARAMS, {**q.values, "table.control": "pid"})
     comp.reset(PlantModel(dt=dt))
     loading = TableForceLoading(q, np.zeros(n + 1), comp, dsg, n, np.random.default_rng(0))
     start = int(round(0.1 / dt))

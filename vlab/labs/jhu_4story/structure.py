@@ -82,7 +82,8 @@ def assemble(p: ParamSet, ground_acc: np.ndarray, compensator, ideal: bool,
                                "crossover_hz": round(dsg.crossover_hz, 2),
                                "predicted_delay_ms": round(plant.delay_s * 1e3, 2),
                                "plant_fit_error_pct": round(dsg.plant_fit_error_pct, 1),
-                               "decoupling_fit_error_pct": round(dsg.decoupling_fit_error_pct, 1)}}
+                               "decoupling_fit_error_pct": round(dsg.decoupling_fit_error_pct, 1)},
+                "table_control": loading.table_control}
     return partition, loading, info
 
 
