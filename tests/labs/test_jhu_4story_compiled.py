@@ -42,3 +42,13 @@ def test_a_users_controller_runs_in_the_compiled_block(monkeypatch):
     assert compiled.status == plain.status == "completed"
     assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == plain.record.n
     assert_same_run(compiled, plain)
+
+
+def test_the_pid_table_and_manual_tvc_compiled_equal_plain(monkeypatch):
+    """Both table controllers (table.control) run in the block: the default TVC above, PID here."""
+    for overrides in ({"table.control": "pid"},
+                      {"table.tvc_tuning": "manual", "table.tvc_ka": 0.01}):
+        compiled, plain = run_both(monkeypatch, "jhu-4story", seed=3, duration=0.5,
+                                   overrides=overrides)
+        assert compiled.report["timing"]["compiled_steps"] == compiled.record.n
+        assert_same_run(compiled, plain)

@@ -9,9 +9,10 @@ gains of :class:`~vlab.loading.tvc.ThreeVariableController` on that measured
 response (:func:`tune`):
 
 1. **the table model** — the velocity response ``H_v = H_a/(jω)`` fitted by
-   ``K_q e^{−sτ} ω_h²/(s² + 2ζ_h ω_h s + ω_h²)`` (valve velocity gain ``K_q``,
-   m/s per V; the valve's lag and the D/A hold as a delay ``τ``; the oil
-   column ``ω_h``, ``ζ_h``), for the report and the stability check;
+   ``K_q e^{−sτ}/(1 + sτ_v) · ω_h²/(s² + 2ζ_h ω_h s + ω_h²)`` (valve velocity
+   gain ``K_q``, m/s per V; the D/A hold and computation as a delay ``τ``; the
+   spool's lag ``τ_v``; the oil column ``ω_h``, ``ζ_h``), for the report and
+   the stability check;
 2. **feedback** — on a small grid: displacement gain ``K_d`` for a loop
    crossover ``K_q K_d`` of 1–8 Hz, velocity gain ``K_v`` a fraction of
    ``1/K_q``, acceleration gain ``K_a`` adding ``Δζ = K_q K_a ω_h/2`` of
@@ -86,9 +87,19 @@ class TableFRF:
     dt: float
 
 
+#: below this the table's motion is taken from the LVDT, above it from the accelerometer, Hz
+#: (each where its signal stands above its noise: displacement falls as 1/f² against acceleration)
+SENSOR_CROSSOVER_HZ = 10.0
+
+
 def table_frf(u: np.ndarray, x: np.ndarray, a: np.ndarray, period: int, dt: float,
               f_max: float) -> TableFRF:
     """The periodic FRF of a commissioning record (valve V, LVDT m, accelerometer m/s²).
+
+    The LVDT and the accelerometer see the same rigid platform: the table's
+    motion is read from the LVDT below :data:`SENSOR_CROSSOVER_HZ` and from
+    the accelerometer above, and ``H_x``, ``H_a`` are that one motion
+    (``H_a = (jω)² H_x``).
 
     Parameters
     ----------
@@ -105,17 +116,25 @@ def table_frf(u: np.ndarray, x: np.ndarray, a: np.ndarray, period: int, dt: floa
     f, h = identification.periodic_frf([np.asarray(u, float)[:, None]],
                                        [np.column_stack([x, a])], period, dt)
     keep = f <= f_max
-    return TableFRF(f[keep], h[keep, 0, 0], h[keep, 1, 0], float(dt))
+    f, hx, ha = f[keep], h[keep, 0, 0], h[keep, 1, 0]
+    s2 = (2j * math.pi * f) ** 2
+    low = f < SENSOR_CROSSOVER_HZ
+    hx = np.where(low, hx, ha / s2)
+    return TableFRF(f, hx, hx * s2, float(dt))
 
 
 def _model_v(p, s):
-    k, tau, fh, zeta = p
+    k, tau, tv, fh, zeta = p
     w = 2 * math.pi * fh
-    return k * np.exp(-s * tau) * w * w / (s * s + 2 * zeta * w * s + w * w)
+    return k * np.exp(-s * tau) / (1 + s * tv) * w * w / (s * s + 2 * zeta * w * s + w * w)
 
 
-def fit_table_model(frf: TableFRF, fmin: float = 1.0) -> tuple[float, float, float, float, float]:
-    """``(K_q m/s/V, τ s, f_h Hz, ζ_h, fit error %)``: the velocity response fitted (module docstring).
+def fit_table_model(frf: TableFRF, fmin: float = 1.0) -> tuple:
+    """``(K_q m/s/V, τ s, τ_v s, f_h Hz, ζ_h, fit error %)``: the velocity response fitted.
+
+    ``H_v = K_q e^{−sτ}/(1 + sτ_v) · ω_h²/(s² + 2ζ_h ω_h s + ω_h²)``: the valve's
+    velocity gain, the D/A hold and computation as a delay, the spool's lag, the
+    oil column.
 
     Parameters
     ----------
@@ -128,23 +147,26 @@ def fit_table_model(frf: TableFRF, fmin: float = 1.0) -> tuple[float, float, flo
     s = 2j * math.pi * f
     hv = frf.h_a[sel] / s
     scale = np.abs(hv)
+    # the oil column: the peak of the response; the valve's velocity gain: the response well below it
+    peak = float(f[int(np.argmax(scale))])
+    low = f <= max(0.2 * peak, f[min(8, f.size - 1)])
+    k = float(np.median(scale[low]))
 
-    def resid(p):
-        e = (_model_v(p, s) - hv) / scale
+    def resid(q):
+        e = (_model_v((k, *q), s) - hv) / scale
         return np.concatenate([e.real, e.imag])
 
-    k0 = float(np.median(np.abs(hv[f <= max(fmin * 5, f[min(10, f.size - 1)])])))
     best = None
-    for fh0 in (10.0, 20.0, 40.0, 80.0, 160.0):
-        if fh0 > f[-1] * 2:
-            continue
-        r = optimize.least_squares(resid, [k0, 0.002, fh0, 0.2],
-                                   bounds=([0.0, 0.0, 1.0, 0.0], [np.inf, 0.05, 5 * f[-1], 3.0]))
-        if best is None or r.cost < best.cost:
-            best = r
-    k, tau, fh, zeta = (float(v) for v in best.x)
-    err = float(100 * np.sqrt(np.mean(np.abs(_model_v(best.x, s) - hv) ** 2 / scale ** 2)))
-    return k, tau, fh, zeta, err
+    for z0 in (0.02, 0.1, 0.3):
+        for tv0 in (0.0005, 0.002, 0.005):
+            r = optimize.least_squares(resid, [0.0005, tv0, peak, z0],
+                                       bounds=([0.0, 0.0, 0.5 * peak, 0.0],
+                                               [0.05, 0.05, 2.0 * peak, 3.0]))
+            if best is None or r.cost < best.cost:
+                best = r
+    tau, tv, fh, zeta = (float(v) for v in best.x)
+    err = float(100 * np.sqrt(np.mean(np.abs(_model_v((k, *best.x), s) - hv) ** 2 / scale ** 2)))
+    return k, tau, tv, fh, zeta, err
 
 
 def _paths(frf: TableFRF, settings: TVCSettings):
@@ -176,26 +198,29 @@ def closed_loop(frf: TableFRF, settings: TVCSettings) -> tuple[np.ndarray, np.nd
     return frf.h_a * u / w2, zi * m
 
 
-def _feedforward(frf: TableFRF, fb: TVCSettings, band: np.ndarray) -> tuple[float, float]:
-    """``K_vf, K_af`` minimising Σ|T_a − 1|² over the band (linear least squares)."""
+def _feedforward(frf: TableFRF, fb: TVCSettings, w: np.ndarray) -> tuple[float, float]:
+    """``K_vf, K_af`` minimising Σ w|T_a − 1|² (weighted linear least squares)."""
     zi, d1, d2, m = _paths(frf, fb)
     w2 = -(2 * math.pi * frf.freq_hz) ** 2
     g = frf.h_a / ((1 + zi * m) * w2)
     a0 = g * zi * (fb.kd + fb.kv * d1 + fb.ka * d2) - 1
-    b = np.column_stack([g * d1, g * d2])[band]
+    sw = np.sqrt(w)[:, None]
+    b = np.column_stack([g * d1, g * d2]) * sw
     lhs = np.vstack([b.real, b.imag])
-    rhs = -np.concatenate([a0[band].real, a0[band].imag])
+    a0 = a0 * sw[:, 0]
+    rhs = -np.concatenate([a0.real, a0.imag])
     sol, *_ = np.linalg.lstsq(lhs, rhs, rcond=None)
     return float(sol[0]), float(sol[1])
 
 
 def _model_stable(model, settings: TVCSettings, dt: float) -> bool:
     """The closed loop of the fitted table (its delay as whole and Padé-fractional steps) is stable."""
-    k, tau, fh, zeta = model
+    k, tau, tv, fh, zeta = model
     w = 2 * math.pi * fh
     n_whole = int(tau // dt)
     frac = tau - n_whole * dt
     pade = ct.tf(*ct.pade(frac, 2)) if frac > 1e-9 else ct.tf([1.0], [1.0])
+    pade = pade * ct.tf([1.0], [tv, 1.0])
     pa = ct.tf([k * w * w, 0.0], [1.0, 2 * zeta * w, w * w]) * pade
     px = ct.tf([k * w * w], [1.0, 2 * zeta * w, w * w, 0.0]) * pade
     pa_d, px_d = ct.c2d(pa, dt, "zoh"), ct.c2d(px, dt, "zoh")
@@ -216,14 +241,16 @@ class TVCTuning:
     ----------
     settings : TVCSettings
         The tuned gains.
-    velocity_gain_m_s_v, delay_ms, oil_column_hz, oil_column_damping, model_fit_error_pct : float
+    velocity_gain_m_s_v, delay_ms, valve_lag_ms, oil_column_hz, oil_column_damping, model_fit_error_pct : float
         The identified table model (module docstring, step 1).
     band_hz : (float, float)
         The band the feed-forward was fitted over.
-    predicted_rms_error_pct, predicted_pid_rms_error_pct : float
+    predicted_rms_error_pct : float
         Predicted RMS error of the table acceleration over the band, flat
-        weighting (on the measured response): tuned TVC, and the lab's PID servo
-        when given.
+        weighting (on the measured response).
+    predicted_peak_gain_above_band : float
+        ``max|T_a|`` above the band (how much the table amplifies what the
+        reference holds there).
     peak_sensitivity : float
         ``max|1/(1 + L)|`` over the excited band.
     gain_margin_db, phase_margin_deg : float
@@ -235,12 +262,13 @@ class TVCTuning:
     settings: TVCSettings
     velocity_gain_m_s_v: float
     delay_ms: float
+    valve_lag_ms: float
     oil_column_hz: float
     oil_column_damping: float
     model_fit_error_pct: float
     band_hz: tuple
     predicted_rms_error_pct: float
-    predicted_pid_rms_error_pct: float
+    predicted_peak_gain_above_band: float
     peak_sensitivity: float
     gain_margin_db: float
     phase_margin_deg: float
@@ -259,12 +287,14 @@ class TVCTuning:
         return {"gains": self.gains(self.settings),
                 "identified": {"velocity_gain_m_s_v": r(self.velocity_gain_m_s_v),
                                "delay_ms": r(self.delay_ms),
+                               "valve_lag_ms": r(self.valve_lag_ms),
                                "oil_column_hz": r(self.oil_column_hz),
                                "oil_column_damping": r(self.oil_column_damping),
                                "model_fit_error_pct": r(self.model_fit_error_pct, 3)},
                 "band_hz": [r(self.band_hz[0]), r(self.band_hz[1])],
                 "predicted_rms_error_pct": r(self.predicted_rms_error_pct, 3),
-                "predicted_pid_rms_error_pct": r(self.predicted_pid_rms_error_pct, 3),
+                "predicted_peak_gain_above_band": r(self.predicted_peak_gain_above_band, 3),
+
                 "peak_sensitivity": r(self.peak_sensitivity, 3),
                 "gain_margin_db": r(self.gain_margin_db, 3),
                 "phase_margin_deg": r(self.phase_margin_deg, 3),
@@ -294,8 +324,8 @@ def _margins(loop: np.ndarray, f: np.ndarray) -> tuple[float, float]:
     return gm, pm
 
 
-def tune(frf: TableFRF, band_hz: tuple[float, float], velocity_crossover_hz: float = 5.0,
-         pid=None) -> TVCTuning:
+def tune(frf: TableFRF, band_hz: tuple[float, float], velocity_crossover_hz: float = 5.0
+         ) -> TVCTuning:
     """TVC gains for a table from its measured response (module docstring).
 
     Parameters
@@ -306,9 +336,6 @@ def tune(frf: TableFRF, band_hz: tuple[float, float], velocity_crossover_hz: flo
         The band the table should reproduce flat, Hz.
     velocity_crossover_hz : float
         Crossover of TVC's complementary velocity estimate, Hz.
-    pid : callable or None
-        ``pid(frf) -> T_a``: the lab's PID servo's predicted tracking, for the
-        report's comparison.
 
     Raises
     ------
@@ -318,11 +345,13 @@ def tune(frf: TableFRF, band_hz: tuple[float, float], velocity_crossover_hz: flo
     """
     f = frf.freq_hz
     band = (f >= band_hz[0]) & (f <= band_hz[1])
+    weights = band.astype(float)
+    above = f > band_hz[1]
     if band.sum() < 4:
         raise ValueError(f"the tuning band {band_hz[0]}–{band_hz[1]} Hz holds {int(band.sum())} "
                          f"identified frequencies; need 4")
-    k, tau, fh, zeta, fit_err = fit_table_model(frf)
-    model = (k, tau, fh, zeta)
+    k, tau, tv, fh, zeta, fit_err = fit_table_model(frf)
+    model = (k, tau, tv, fh, zeta)
     best, kept = None, 0
     for fc in CROSSOVERS_HZ:
         for fv in VELOCITY_FRACTIONS:
@@ -335,21 +364,22 @@ def tune(frf: TableFRF, band_hz: tuple[float, float], velocity_crossover_hz: flo
                 if ms > MAX_SENSITIVITY or not _model_stable(model, fb, frf.dt):
                     continue
                 kept += 1
-                kvf, kaf = _feedforward(frf, fb, band)
+                kvf, kaf = _feedforward(frf, fb, weights)
                 cand = TVCSettings(kd=fb.kd, kv=fb.kv, ka=fb.ka, kvf=kvf, kaf=kaf,
                                    velocity_crossover_hz=velocity_crossover_hz)
-                err = _rms_error(closed_loop(frf, cand)[0], band)
+                t = closed_loop(frf, cand)[0]
+                err = _rms_error(t, band)
                 if best is None or err < best[0]:
-                    best = (err, cand, ms, loop)
+                    best = (err, cand, ms, loop,
+                            float(np.max(np.abs(t[above]))) if above.any() else math.nan)
     if best is None:
         raise ValueError(f"no TVC gains hold the identified table (K_q {k:.3g} m/s/V, oil "
                          f"column {fh:.3g} Hz, ζ {zeta:.2g}, delay {1e3 * tau:.2g} ms) with a "
                          f"peak sensitivity ≤ {MAX_SENSITIVITY}")
-    err, cand, ms, loop = best
+    err, cand, ms, loop, high = best
     gm, pm = _margins(loop, f)
-    pid_err = _rms_error(pid(frf), band) if pid is not None else math.nan
-    return TVCTuning(cand, k, 1e3 * tau, fh, zeta, fit_err, (float(band_hz[0]), float(band_hz[1])),
-                     err, pid_err, ms, gm, pm, kept)
+    return TVCTuning(cand, k, 1e3 * tau, 1e3 * tv, fh, zeta, fit_err,
+                     (float(band_hz[0]), float(band_hz[1])), err, high, ms, gm, pm, kept)
 
 
 #: the parameters that only choose or tune the controller (a commissioning's identification,

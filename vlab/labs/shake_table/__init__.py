@@ -22,7 +22,11 @@ examples: ``docs/LAB_GUIDE.md`` (Route 3), ``examples/frame_on_table*/``.
 
 Not offered (yet): ``identify``, ``stability``, ``serve`` (a table moves the
 specimen's base: the genericClient protocol carries displacements relative to
-the ground), ``iterate``, TVC (``table.control``), compiled steps.
+the ground), ``iterate``.
+
+The table's controller is three-variable control tuned at commissioning
+(``table.control = tvc``, ``table.tvc_tuning = auto``: :mod:`.commissioning`),
+or the PID servo (``table.control = pid``).
 """
 
 from __future__ import annotations
@@ -264,6 +268,7 @@ class ShakeTableLab(LabKind):
                                                       / (2 * np.pi)), 2),
                          "servo_crossover_hz": round(1.0 / (2 * np.pi * self.table_plant(p).delay_s), 2),
                          "chamber_volume_l": round(1e3 * specs[0].oil_volume_m3, 4)}
+        info["table_control"] = loading.table_control
         if self.force_channel:
             loop = force_loop(self, p)
             info["force_loop"] = {"bandwidth_hz": p[f"{self.force_channel}.bandwidth_hz"],

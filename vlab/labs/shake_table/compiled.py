@@ -1,8 +1,9 @@
 """A shake-table lab's RTHS step in compiled blocks (the nine steps of :mod:`vlab.hybrid.loop`).
 
 The realistic loading system (:class:`~.loading.TableLoading`) of any
-shake-table lab file — the table's servo (PID, velocity feed-forward,
-Δp stabilisation) and servo-valve, and with ``partition.type = "force"`` the
+shake-table lab file — the table's controller (``table.control``: the PID
+servo with velocity feed-forward and Δp stabilisation, or three-variable
+control, :func:`vlab.loading.tvc.table_control_step`) and servo-valve, and with ``partition.type = "force"`` the
 force actuator's loop (:class:`~vlab.controllers.effective_force.EffectiveForceControl`)
 and valve — with each of the kind's partitions: the conventional test
 (:class:`~.partitions.ConventionalTablePartition`), the table under a
@@ -32,7 +33,7 @@ from vlab.jit import njit
 from vlab.loading.hydraulics import servo_valve_flow
 from vlab.loading.interlocks import actuators_within
 from vlab.loading.sensors import sensors_read
-from vlab.loading.servo import table_servo_step
+from vlab.loading.tvc import table_control_step
 from vlab.specimen import advance_kernel, advance_sensed_kernel, sense_kernel
 from vlab.watchdogs import watchdogs_kernel
 
@@ -116,7 +117,7 @@ def steps(start, stop, conventional, support, force_based, table, force, calls, 
     conventional, support, force_based : tuple or None
         The partition's state, in the slot of its type (the others None).
     table : tuple
-        Table servo kernel, the two valve kernels (table, force), the table's
+        Table controller kernel (:class:`~vlab.loading.tvc.TableController`), the two valve kernels (table, force), the table's
         MJCF actuator, the DAQ positions of table LVDT, Δp force and
         accelerometer, the support load cell's (−1: none).
     force : tuple or None
@@ -158,7 +159,7 @@ def steps(start, stop, conventional, support, force_based, table, force, calls, 
             x_c = compensate(table_call, t, x_t, s[0])
             if x_c != x_c:
                 return n, STEP_CONTROLLER
-        u_d = table_servo_step(servo, x_c, v_t, s[0], s[1])
+        u_d = table_control_step(servo, x_c, v_t, s[0], s[2], s[1])
         s[6], s[7], s[8], s[9] = a_t, x_t, x_c, u_d
         if force is not None:
             f_t = targets[1]

@@ -1,9 +1,11 @@
 """The loading systems of a shake-table lab: the realistic table (and force actuator), the ideal one.
 
 Realistic (:class:`TableLoading`): the file's table oil column driven by a
-servo-valve (:class:`~vlab.loading.hydraulics.ServoValve`) under
-:class:`~vlab.loading.servo.TableServo` — PID on the table LVDT, velocity
-feed-forward of the reference, differential-pressure stabilisation; the
+servo-valve (:class:`~vlab.loading.hydraulics.ServoValve`) under its
+controller (:class:`~vlab.loading.tvc.TableController`, ``table.control``):
+three-variable control tuned at commissioning (:mod:`.commissioning`; the
+default), or :class:`~vlab.loading.servo.TableServo` — PID on the table LVDT,
+velocity feed-forward of the reference, differential-pressure stabilisation; the
 force actuator (``partition.type = "force"``) under
 :class:`~vlab.controllers.effective_force.EffectiveForceControl`: a P+I loop
 on its load cell whose integral cancels the leakage pole, plus the flow the
@@ -44,12 +46,14 @@ from vlab.controllers.effective_force import EffectiveForceControl
 from vlab.loading.hydraulics import ServoValve
 from vlab.loading.interlocks import ActuatorInterlocks
 from vlab.loading.sensors import SensorArray
-from vlab.loading.servo import TableServo, TableServoSettings
+from vlab.loading.servo import TableServoSettings
 from vlab.loading.table import displacement_reference
+from vlab.loading.tvc import TableController
 from vlab.params import ParamSet
 from vlab.record import WritesColumns
 from vlab.specimen import Specimen
 
+from .commissioning import table_control
 from .specimen import (actuator_specs, build_physical, highest_mode_rad_s, integrator_name,
                        sensors)
 
@@ -135,7 +139,8 @@ class TableLoading(WritesColumns):
         specs = actuator_specs(cfg, p)
         self.sensors = arr = SensorArray(sensors(cfg, p, False), sp, n_steps, rng)
         self.floors = _Floors(cfg, sp, arr)
-        self.servo = TableServo(table_servo_settings(p), specs[0], dt)
+        tvc, self.table_control = table_control(lab, p)
+        self.servo = TableController(p["table.control"], table_servo_settings(p), tvc, specs[0], dt)
         self.partition = partition
         self.table_compensator = table_compensator
         self.force = cfg.channel is not None
@@ -195,7 +200,7 @@ class TableLoading(WritesColumns):
             part = self.partition
             x_t, v_t, a_t = targets[0], part.target_vel, part.target_acc
         x_c = x_t if self.table_compensator is None else self.table_compensator.step(t, x_t, s[0])
-        u_d = self.servo.step(x_c, v_t, s[0], s[1])
+        u_d = self.servo.step(x_c, v_t, s[0], s[2], s[1])
         s[6], s[7], s[8], s[9] = a_t, x_t, x_c, u_d
         af, ctrl = sp.actuator_force, sp.ctrl
         if self.force:

@@ -46,6 +46,7 @@ import numpy as np
 from vlab.hybrid.integrators import INTEGRATORS
 from vlab.hybrid.structure import LinearStructure
 from vlab.labs.displacement.schema import numerical_substructure
+from vlab.loading.tvc_tuning import control_params
 from vlab.params import Param
 
 __all__ = ["TABLES", "TABLE_NAMES", "CHANNEL_NAMES", "ShakeTableConfig", "read_config", "params"]
@@ -58,7 +59,9 @@ CHANNEL_NAMES = {"actuator": "force", "tendon": "", "joint": "", "load_cell": "f
                  "velocity": "force_vel"}
 #: numeric settings of the table: ``[table] KEY`` → parameter ``table.KEY``
 TABLE_SETTINGS = ("piston_area", "rated_flow", "stroke", "leakage", "kp", "ki", "kd",
-                  "velocity_feedforward", "dp_gain", "dp_highpass_hz", "highpass_hz")
+                  "velocity_feedforward", "dp_gain", "dp_highpass_hz", "highpass_hz", "control",
+                  "tvc_tuning", "tvc_band_hz", "tvc_kd", "tvc_kv", "tvc_ka",
+                  "tvc_velocity_feedforward", "tvc_lead_s", "tvc_velocity_crossover_hz")
 #: numeric settings of the force channel: ``[[channel]] KEY`` → parameter ``CHANNEL.KEY``
 CHANNEL_SETTINGS = ("piston_area", "rated_flow", "stroke", "leakage", "bandwidth_hz",
                     "velocity_compensation", "valve_lead")
@@ -98,12 +101,14 @@ def params(force_channel: Optional[str]) -> tuple[Param, ...]:
         Param("table.stroke", 0.15, "m", "table actuator stroke (±)", minimum=1e-4),
         Param("table.leakage", 2.0e-12, "m³/(s·Pa)", "table actuator leakage coefficient",
               minimum=0.0),
-        Param("table.kp", 1000.0, "V/m", "table servo-controller proportional gain", minimum=0.0),
-        Param("table.ki", 0.0, "V/(m·s)", "table servo-controller integral gain", minimum=0.0),
-        Param("table.kd", 0.0, "V·s/m", "table servo-controller derivative gain", minimum=0.0),
-        Param("table.velocity_feedforward", 0.0, "-", "fraction of the reference velocity fed "
-              "forward to the table valve (0: PID only, 1: the flow the velocity needs)",
-              minimum=0.0, maximum=1.5),
+        *control_params("tvc", kd=1000.0, band_hz=30.0),
+        Param("table.kp", 1000.0, "V/m", "table PID servo (table.control = pid): proportional "
+              "gain (the commissioning's identification runs at 0.3 of it)", minimum=0.0),
+        Param("table.ki", 0.0, "V/(m·s)", "table PID servo: integral gain", minimum=0.0),
+        Param("table.kd", 0.0, "V·s/m", "table PID servo: derivative gain", minimum=0.0),
+        Param("table.velocity_feedforward", 0.0, "-", "table PID servo: fraction of the "
+              "reference velocity fed forward to the valve (0: PID only, 1: the flow the "
+              "velocity needs)", minimum=0.0, maximum=1.5),
         Param("table.dp_gain", 0.0, "V/N", "differential-pressure (oil-column force) feedback "
               "that damps the oil-column resonance", minimum=0.0),
         Param("table.dp_highpass_hz", 0.5, "Hz", "high-pass on the differential-pressure "
