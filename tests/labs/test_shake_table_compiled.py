@@ -5,8 +5,10 @@ Each of the kind's partitions with the realistic table — the conventional test
 with a ``[substructure]``) and the force-based partition
 (examples/frame_on_table_force) — compiled and one step at a time through the
 Python methods: every report number, history sample and joint position equal
-to 1e-9 relative (tests/compiled_harness.py); also with a user's Python
-compensator on the force channel and for a run stopped by an interlock.
+to 1e-9 relative (tests/compiled_harness.py), with the table under its tuned
+TVC (the default) and under the PID servo (``table.control = pid``); also with
+a user's Python compensator on the force channel and for a run stopped by an
+interlock.
 """
 
 from __future__ import annotations
@@ -66,9 +68,12 @@ def _lab(name, support):
     return {"table": str(TABLE), "support": support, "force": FORCE}[name]
 
 
+@pytest.mark.parametrize("control", ["tvc", "pid"])
 @pytest.mark.parametrize("name", ["table", "support", "force"])
-def test_compiled_equals_plain(monkeypatch, support, name):
-    compiled, plain = run_both(monkeypatch, _lab(name, support), seed=1, duration=0.5)
+def test_compiled_equals_plain(monkeypatch, support, name, control):
+    compiled, plain = run_both(monkeypatch, _lab(name, support), seed=1, duration=0.5,
+                               overrides={"table.control": control})
+    assert compiled.report["table_control"]["control"] == control
     assert compiled.status == plain.status == "completed"
     assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == plain.record.n
     assert np.max(np.abs(plain.record["table.measured"])) > 0          # the table moved

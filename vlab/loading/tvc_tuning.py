@@ -25,7 +25,9 @@ response (:func:`tune`):
    feedback's path through the measured table and one step of computation)
    has a peak sensitivity ``max|1/(1 + L)|`` ≤ :data:`MAX_SENSITIVITY` over
    the excited band, and the closed loop of the *fitted* model, discretised
-   with its delay, has every pole inside the unit circle.
+   with its delay, has every pole inside the unit circle. A table the model
+   does not describe (fit error over :data:`MAX_FIT_ERROR_PCT`), one that
+   moves against its valve signal, or one no candidate holds is refused.
 
 The kept candidate with the least predicted RMS error of the acceleration
 over the band wins; its figures (identified model, margins, predicted error
@@ -57,6 +59,9 @@ __all__ = ["TableFRF", "TVCTuning", "table_frf", "fit_table_model", "closed_loop
 
 #: the peak sensitivity a tuned loop may have (6 dB: gain margin ≥ 6 dB, phase margin ≥ 29°)
 MAX_SENSITIVITY = 2.0
+#: the table model's largest fit error (RMS, relative) for which its stability check is trusted;
+#: the specimens' own modes leave 25–40 % on the shipped labs
+MAX_FIT_ERROR_PCT = 60.0
 #: displacement-loop crossovers K_q·K_d tried, Hz
 CROSSOVERS_HZ = (1.0, 2.0, 4.0, 8.0)
 #: velocity feedback tried, as a fraction of 1/K_q
@@ -132,15 +137,12 @@ def _model_v(p, s):
 def fit_table_model(frf: TableFRF, fmin: float = 1.0) -> tuple:
     """``(K_q m/s/V, τ s, τ_v s, f_h Hz, ζ_h, fit error %)``: the velocity response fitted.
 
-    ``H_v = K_q e^{−sτ}/(1 + sτ_v) · ω_h²/(s² + 2ζ_h ω_h s + ω_h²)``: the valve's
-    velocity gain, the D/A hold and computation as a delay, the spool's lag, the
-    oil column.
-
-    Parameters
-    ----------
-    frf : TableFRF
-    fmin : float
-        Lowest frequency fitted, Hz (below it the specimen's own modes dominate).
+    ``H_v = K_q e^{−sτ}/(1 + sτ_v) · ω_h²/(s² + 2ζ_h ω_h s + ω_h²)`` is the
+    continuous table: the valve's velocity gain, a delay, the spool's lag, the
+    oil column. The recorded response (``y`` read at the end of the step that
+    ``u`` was held over) is that table sampled with a zero-order hold, about
+    ``e^{+sΔt/2}`` times it: the fit books that half step, and ``τ`` is the
+    continuous table's (≥ 0 when the table has no lead).
     """
     sel = frf.freq_hz >= fmin
     f = frf.freq_hz[sel]
@@ -150,23 +152,29 @@ def fit_table_model(frf: TableFRF, fmin: float = 1.0) -> tuple:
     # the oil column: the peak of the response; the valve's velocity gain: the response well below it
     peak = float(f[int(np.argmax(scale))])
     low = f <= max(0.2 * peak, f[min(8, f.size - 1)])
-    k = float(np.median(scale[low]))
+    # its sign from the lowest frequencies (where a delay has not yet turned the phase)
+    k = float(np.median(scale[low])) * (1.0 if np.median(hv[:8].real) >= 0 else -1.0)
+    half = 0.5 * frf.dt
+
+    def model(q):
+        tau, tv, fh, zeta = q
+        return _model_v((k, tau - half, tv, fh, zeta), s)
 
     def resid(q):
-        e = (_model_v((k, *q), s) - hv) / scale
+        e = (model(q) - hv) / scale
         return np.concatenate([e.real, e.imag])
 
     best = None
     for z0 in (0.02, 0.1, 0.3):
         for tv0 in (0.0005, 0.002, 0.005):
-            r = optimize.least_squares(resid, [0.0005, tv0, peak, z0],
-                                       bounds=([0.0, 0.0, 0.5 * peak, 0.0],
+            r = optimize.least_squares(resid, [half, tv0, peak, z0],
+                                       bounds=([-half, 0.0, 0.5 * peak, -0.5],
                                                [0.05, 0.05, 2.0 * peak, 3.0]))
             if best is None or r.cost < best.cost:
                 best = r
     tau, tv, fh, zeta = (float(v) for v in best.x)
-    err = float(100 * np.sqrt(np.mean(np.abs(_model_v((k, *best.x), s) - hv) ** 2 / scale ** 2)))
-    return k, tau, tv, fh, zeta, err
+    err = float(100 * np.sqrt(np.mean(np.abs(model(best.x) - hv) ** 2 / scale ** 2)))
+    return k, max(tau, 0.0), tv, fh, zeta, err
 
 
 def _paths(frf: TableFRF, settings: TVCSettings):
@@ -228,7 +236,9 @@ def _model_stable(model, settings: TVCSettings, dt: float) -> bool:
     al = math.exp(-2 * math.pi * settings.velocity_crossover_hz * dt)
     pv_d = (al * dt * z * pa_d + (1 - al) / dt * (z - 1) * px_d) / (z - al)
     m = settings.kd * px_d + settings.kv * pv_d + settings.ka * pa_d
-    loop = ct.minreal(m / z ** (1 + n_whole), verbose=False)
+    # the loop reads the measurement of the step before: with the ZOH model's own step of
+    # delay (u_k acts on y_{k+1}) that is the whole loop's delay, plus the fitted delay
+    loop = m if n_whole == 0 else ct.minreal(m / z ** n_whole, verbose=False)
     poles = ct.poles(ct.feedback(loop, 1))
     return bool(np.all(np.abs(poles) < 1.0 - 1e-9))
 
@@ -351,6 +361,13 @@ def tune(frf: TableFRF, band_hz: tuple[float, float], velocity_crossover_hz: flo
         raise ValueError(f"the tuning band {band_hz[0]}–{band_hz[1]} Hz holds {int(band.sum())} "
                          f"identified frequencies; need 4")
     k, tau, tv, fh, zeta, fit_err = fit_table_model(frf)
+    if k <= 0:
+        raise ValueError(f"the table moves against its valve signal (velocity gain {k:.3g} m/s "
+                         f"per V below the oil column): check the valve's polarity")
+    if not fit_err <= MAX_FIT_ERROR_PCT:
+        raise ValueError(f"the identified table is not one a valve on an oil column describes: "
+                         f"the model fits its response within {fit_err:.0f} % (limit "
+                         f"{MAX_FIT_ERROR_PCT:.0f} %), so its stability cannot be checked")
     model = (k, tau, tv, fh, zeta)
     best, kept = None, 0
     for fc in CROSSOVERS_HZ:

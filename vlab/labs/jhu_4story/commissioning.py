@@ -13,6 +13,7 @@ import numpy as np
 
 
 from vlab.cache import cached_design
+from vlab.errors import InputError
 from vlab.controllers.base import PlantModel
 from vlab.controllers.force_control import (ForceControlDesign, design_force_control, table_flow_model)
 from vlab.loading.hydraulics import ServoValve
@@ -170,7 +171,11 @@ def _table_control_cached(items: tuple):
         return s, {"control": "tvc", "tuning": "manual",
                    "gains": TVCTuning.gains(s), "source": "the lab's table.tvc_* parameters"}
     _, identified = design(p)
-    tuning = tune(identified[3], tuning_band(p), p["table.tvc_velocity_crossover_hz"])
+    try:
+        tuning = tune(identified[3], tuning_band(p), p["table.tvc_velocity_crossover_hz"])
+    except ValueError as exc:
+        raise InputError(f"table.tvc_tuning = auto: {exc}; set table.control=pid or "
+                         f"table.tvc_tuning=manual") from None
     return tuning.settings, {"control": "tvc", "tuning": "auto", **tuning.report(),
                              "source": "tuned at commissioning on the table FRF identified with "
                                        "the specimen on (valve noise, "
