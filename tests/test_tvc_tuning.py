@@ -156,7 +156,12 @@ def test_a_table_no_gains_hold_is_refused():
 
 
 def test_table_frf_is_the_periodic_estimate_of_one_motion():
-    """Noise-free periodic records: the estimate equals the exact response (LVDT low, accelerometer high)."""
+    """Noise-free periodic records: the estimate equals the exact response (LVDT low, accelerometer high).
+
+    Each sensor's own band exactly (1e-6); the other derived by (jω)² within 1e-3 up to
+    100 Hz, 2 % at 200 Hz (the held input's harmonics above Nyquist alias differently into
+    the sampled displacement and acceleration: 1e-4 at 10 Hz, 1.2 % at 200 Hz here).
+    """
     ad, bd, cd = _table()
     period = 2048
     from vlab import identification
@@ -167,8 +172,13 @@ def test_table_frf_is_the_periodic_estimate_of_one_motion():
         y[k] = cd @ s
     frf = tt.table_frf(u, y[:, 0], y[:, 1], period, DT, 200.0)
     exact = _frf(frf.freq_hz)
-    assert np.allclose(frf.h_a, exact.h_a, rtol=1e-6, atol=1e-9)
-    assert np.allclose(frf.h_x, exact.h_x, rtol=1e-6, atol=1e-12)
+    low = frf.freq_hz < tt.SENSOR_CROSSOVER_HZ
+    assert np.allclose(frf.h_x[low], exact.h_x[low], rtol=1e-6, atol=0)
+    assert np.allclose(frf.h_a[~low], exact.h_a[~low], rtol=1e-6, atol=0)
+    mid = frf.freq_hz <= 100.0
+    assert np.allclose(frf.h_a[mid], exact.h_a[mid], rtol=1e-3, atol=0)
+    assert np.allclose(frf.h_x[mid], exact.h_x[mid], rtol=1e-3, atol=0)
+    assert np.allclose(frf.h_x, exact.h_x, rtol=2e-2, atol=0)
 
 
 def test_the_table_controller_runs_pid_as_the_servo_and_tvc_as_tvc():
