@@ -56,6 +56,25 @@ def _jsonable(obj):
     return obj
 
 
+def table_control_line(tc: dict) -> str:
+    """The report's line on the table's controller (``table_control``: PID or TVC, its gains, their source)."""
+    g = tc["gains"]
+    if tc["control"] == "pid":
+        return (f"PID servo kp {g['kp_v_m']:.4g} V/m, velocity feed-forward "
+                f"{g['velocity_feedforward']:.3g}, Δp {g['dp_gain_v_n']:.3g} V/N ({tc['source']})")
+    line = (f"TVC ({tc['tuning']}) K_d {g['kd_v_m']:.4g} V/m, K_v {g['kv_v_s_m']:.4g} V·s/m, "
+            f"K_a {g['ka_v_s2_m']:.4g} V·s²/m, K_vf {g['kvf_v_s_m']:.4g} V·s/m, "
+            f"K_af {g['kaf_v_s2_m']:.4g} V·s²/m; {tc['source']}")
+    if tc.get("identified"):
+        i = tc["identified"]
+        line += (f": valve {i['velocity_gain_m_s_v']:.3g} m/s/V, lag {i['valve_lag_ms']:.3g} ms, "
+                 f"oil column {i['oil_column_hz']:.3g} Hz ζ {i['oil_column_damping']:.2g}; "
+                 f"predicted {tc['predicted_rms_error_pct']:.3g} % RMS over "
+                 f"{tc['band_hz'][0]:g}-{tc['band_hz'][1]:g} Hz, peak sensitivity "
+                 f"{tc['peak_sensitivity']:.3g}")
+    return line
+
+
 def format_report(report: dict) -> str:
     """The compact human report printed by ``vlab rehearse``."""
     t = report["timing"]
@@ -82,12 +101,15 @@ def format_report(report: dict) -> str:
         src = f"{d['path']} (sha256 {d['sha256'][:12]}…), " if d.get("path") else ""
         lines.append(f"  drive       {src}RMS {d['rms_m']:.4g} m, peak {d['peak_m']:.4g} m: "
                      f"played in place of the motion's displacement reference")
+    if report.get("table_control"):
+        lines.append("  table ctrl  " + table_control_line(report["table_control"]))
     if report.get("table_fidelity"):
         tf = report["table_fidelity"]
         a, b, sr = tf["vs_table_target"], tf["vs_target_motion"], tf["spectrum_ratio"]
         lines.append(f"  table       over {tf['band_hz'][0]:g}-{tf['band_hz'][1]:g} Hz: acceleration "
                      f"RMS err {a['rms_error_pct']:.2f} % (peak {a['peak_error_pct']:+.2f} %, "
-                     f"delay {a['delay_ms']:.2f} ms) vs its reference, {b['rms_error_pct']:.2f} % "
+                     f"delay {a['delay_ms']:.2f} ms) vs its reference (the high-passed motion, as "
+                     f"tracking.table), {b['rms_error_pct']:.2f} % "
                      f"vs the target motion; 5 %-damped spectrum ratio {sr['min']:.3f}-{sr['max']:.3f}")
     if report["accuracy"]:
         tgt = report.get("accuracy_vs_target_motion", {})
