@@ -59,6 +59,14 @@ def run_case(lab: str, ideal: bool) -> dict:
     return {k: v for k, v in report.items() if k not in IGNORED}
 
 
+def realistic_case_with(lab: str, overrides: dict) -> dict:
+    """One realistic case's report entries with more parameters set (for a pinned child)."""
+    from vlab.rehearsal import rehearse
+    report = rehearse(lab, duration=DURATION_S, seed=SEED, ideal=False,
+                      overrides={**(RECORDED_WITH.get(lab) or {}), **overrides}).report
+    return {k: v for k, v in report.items() if k not in IGNORED}
+
+
 def realistic_cases(labs: list[str]) -> dict:
     """``{case key: report entries}`` of the realistic cases of ``labs``."""
     return {case_key(lab, False): run_case(lab, False) for lab in labs}

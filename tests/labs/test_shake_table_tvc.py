@@ -104,9 +104,9 @@ def test_manual_takes_the_lab_files_gains_and_pid_the_servo():
 
 
 @pytest.mark.parametrize("old, new, message", [
-    ("kp = 1000.0", 'kp = 1000.0\ncontrol = "mpc"',
+    ('control = "tvc"', 'control = "mpc"',
      r"\[table\] control = 'mpc': unknown; allowed: pid, tvc"),
-    ("kp = 1000.0", 'kp = 1000.0\ntvc_tuning = "magic"',
+    ('tvc_tuning = "auto"', 'tvc_tuning = "magic"',
      r"\[table\] tvc_tuning = 'magic': unknown; allowed: auto, manual"),
     ("kp = 1000.0", "kp = 1000.0\ntvc_band_hz = 0.1", r"\[table\] tvc_band_hz"),
 ])
@@ -114,6 +114,7 @@ def test_bad_control_keys_exit_2_with_one_line(tmp_path, capsys, old, new, messa
     d = tmp_path / "lab"
     shutil.copytree(TABLE_ONLY.parent, d)
     f = d / TABLE_ONLY.name
+    assert old in f.read_text()
     f.write_text(f.read_text().replace(old, new, 1))
     assert main(["rehearse", str(f), "--duration", "0.1"]) == 2
     err = capsys.readouterr().err.strip()
