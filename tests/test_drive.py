@@ -54,8 +54,9 @@ def test_a_lab_without_a_table_reference_is_refused():
 
 
 def test_jhu_the_reference_as_a_drive_changes_nothing_and_half_of_it_halves_the_table(tmp_path):
-    """Played drive = the lab's own reference: the same run to round-off (the velocity
-    feed-forward is the same central difference); half of it: the table's stroke halves
+    """Played drive = the lab's own reference: the same run to round-off (the PID's velocity
+    feed-forward is the same central difference; TVC's reference generator differentiates
+    the command stream, whatever it is); half of it: the table's stroke halves
     (within 3 %: the servo is linear but the valve's square-root law is not quite)."""
     base = rehearse("jhu-4story", duration=2.0)
     dt = base.report["timing"]["dt_control_s"]
@@ -63,8 +64,14 @@ def test_jhu_the_reference_as_a_drive_changes_nothing_and_half_of_it_halves_the_
     ref = displacement_reference(ground, dt, base.params["table.highpass_hz"])[0]
     path = drives.write_drive(tmp_path / "drive.csv", ref, dt)
     same = rehearse("jhu-4story", duration=2.0, drive=str(path))
-    assert np.allclose(same.record["table.disp_measured"], base.record["table.disp_measured"],
-                       atol=1e-8)
+    # TVC (the default) differentiates the command twice: the file's 9 digits reach the
+    # table's true stroke at 1e-9 m, and now and then one LVDT quantum (3 µm) flips
+    assert np.allclose(same.record["table.stroke"], base.record["table.stroke"], atol=1e-8)
+    pid = {"table.control": "pid"}
+    base_pid = rehearse("jhu-4story", duration=2.0, overrides=pid)
+    same_pid = rehearse("jhu-4story", duration=2.0, drive=str(path), overrides=pid)
+    assert np.allclose(same_pid.record["table.disp_measured"],
+                       base_pid.record["table.disp_measured"], atol=1e-8)
     assert same.report["drive"]["path"] == str(path) and len(same.report["drive"]["sha256"]) == 64
     json.dumps(same.report)
     half = rehearse("jhu-4story", duration=2.0, drive=0.5 * ref)

@@ -47,7 +47,7 @@ def test_a_users_controller_runs_in_the_compiled_block(monkeypatch):
 def test_the_pid_table_and_manual_tvc_compiled_equal_plain(monkeypatch):
     """Both table controllers (table.control) run in the block: the default TVC above, PID here."""
     for overrides in ({"table.control": "pid"},
-                      {"table.tvc_tuning": "manual", "table.tvc_ka": 0.01}):
+                      {"table.tvc_tuning": "manual"}):
         compiled, plain = run_both(monkeypatch, "jhu-4story", seed=3, duration=0.5,
                                    overrides=overrides)
         assert compiled.report["timing"]["compiled_steps"] == compiled.record.n

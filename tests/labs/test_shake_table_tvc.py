@@ -91,7 +91,8 @@ def test_manual_takes_the_lab_files_gains_and_pid_the_servo():
     pr = get_preset(str(TABLE_ONLY))
     lab = pr.kind
     p = ParamSet(pr.params, {"table.tvc_tuning": "manual", "table.tvc_kd": 800.0,
-                             "table.tvc_ka": 0.01, "table.tvc_lead_s": 0.002})
+                             "table.tvc_ka": 0.01, "table.tvc_lead_s": 0.002,
+                             "table.tvc_velocity_feedforward": 1.0})
     s, info = commissioning.table_control(lab, p)
     spec = lab.actuator_specs(p)[0]
     kvf = spec.voltage_limit_v / spec.velocity_capacity_m_s

@@ -404,16 +404,18 @@ def tune(frf: TableFRF, band_hz: tuple[float, float], velocity_crossover_hz: flo
 TUNING_KEYS = ("table.control", "table.tvc_")
 
 
-def control_params(control: str = "tvc", kd: float = 1000.0, band_hz: float = 30.0
-                   ) -> tuple[Param, ...]:
+def control_params(control: str = "tvc", kd: float = 600.0, ka: float = 0.025,
+                   velocity_feedforward: float = 0.9, lead_s: float = 0.0015,
+                   band_hz: float = 30.0) -> tuple[Param, ...]:
     """The ``table.control`` and ``table.tvc_*`` parameters of a table lab.
 
     Parameters
     ----------
     control : str
         The lab's default ``table.control``.
-    kd : float
-        The manual displacement gain's default, V/m.
+    kd, ka, velocity_feedforward, lead_s : float
+        The manual gains' defaults (V/m, V·s²/m, fraction, s): about what the
+        auto tuning chooses for the lab's own table.
     band_hz : float
         The top of the tuning band's default, Hz.
     """
@@ -428,12 +430,12 @@ def control_params(control: str = "tvc", kd: float = 1000.0, band_hz: float = 30
               minimum=1.0, maximum=200.0),
         Param("table.tvc_kd", kd, "V/m", "manual TVC displacement gain", minimum=0.0),
         Param("table.tvc_kv", 0.0, "V·s/m", "manual TVC velocity gain", minimum=0.0),
-        Param("table.tvc_ka", 0.0, "V·s²/m", "manual TVC acceleration gain (damps the oil "
+        Param("table.tvc_ka", ka, "V·s²/m", "manual TVC acceleration gain (damps the oil "
               "column)", minimum=0.0),
-        Param("table.tvc_velocity_feedforward", 1.0, "-", "manual TVC velocity feed-forward, "
+        Param("table.tvc_velocity_feedforward", velocity_feedforward, "-", "manual TVC velocity feed-forward, "
               "fraction of the valve's inverse velocity gain u_max/v_cap", minimum=0.0,
               maximum=1.5),
-        Param("table.tvc_lead_s", 0.002, "s", "manual TVC acceleration feed-forward as a lead "
+        Param("table.tvc_lead_s", lead_s, "s", "manual TVC acceleration feed-forward as a lead "
               "time (K_af = lead·K_vf)", minimum=0.0, maximum=0.1),
         Param("table.tvc_velocity_crossover_hz", 5.0, "Hz", "TVC velocity estimate: LVDT below, "
               "accelerometer above", minimum=0.1),

@@ -29,7 +29,7 @@ PARAMS = (
     Param("table.velocity_feedforward", 0.0, "-",
           "fraction of the reference velocity fed forward to the table valve (0: PID only)",
           minimum=0.0, maximum=1.5),
-    *control_params("tvc", kd=1500.0, band_hz=30.0),
+    *control_params("tvc", kd=600.0, ka=0.025, velocity_feedforward=0.93, lead_s=0.0017),
     Param("table.highpass_hz", 0.5, "Hz", "high-pass of the acceleration-to-displacement "
           "conversion of the table reference", minimum=0.01, maximum=2.0),
     Param("table.stroke", 0.1, "m", "table actuator stroke (±)", minimum=1e-3),

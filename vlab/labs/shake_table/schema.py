@@ -101,7 +101,7 @@ def params(force_channel: Optional[str]) -> tuple[Param, ...]:
         Param("table.stroke", 0.15, "m", "table actuator stroke (±)", minimum=1e-4),
         Param("table.leakage", 2.0e-12, "m³/(s·Pa)", "table actuator leakage coefficient",
               minimum=0.0),
-        *control_params("tvc", kd=1000.0, band_hz=30.0),
+        *control_params("tvc", kd=600.0, ka=0.03, velocity_feedforward=0.9, lead_s=0.0015),
         Param("table.kp", 1000.0, "V/m", "table PID servo (table.control = pid): proportional "
               "gain (the commissioning's identification runs at 0.3 of it)", minimum=0.0),
         Param("table.ki", 0.0, "V/(m·s)", "table PID servo: integral gain", minimum=0.0),
