@@ -12,7 +12,9 @@ the Johns Hopkins shake table" (LABS.md): a 150 kg platform on a 25 kN table
 actuator (±0.1 m), and a 5 kN force actuator (±0.1 m) whose ram (3 kg) reaches
 the floor through a 5·10⁷ N/m load cell. The oil column of each actuator is
 the stiffness ``4β_eA²/V_t`` in MuJoCo; valves are stepped in Python
-(:mod:`vlab.loading.hydraulics`).
+(:mod:`vlab.loading.hydraulics`). The table runs three-variable control tuned
+at commissioning on its identified FRF (``table.control = tvc``, the default;
+``pid``: the PID servo with Δp feedback of the seed's set-up).
 """
 
 from __future__ import annotations

@@ -1,6 +1,9 @@
 """Commissioning jhu-4story.
 
-Identifying ``H_EXP`` on the virtual set-up and designing C_f and C_D.
+Identifying ``H_EXP`` on the virtual set-up and designing C_f and C_D; from the
+table experiment (the table valve excited, the specimen on), the table's own
+FRF, on which its three-variable controller is tuned (:func:`table_control`,
+:mod:`vlab.loading.tvc_tuning`).
 """
 
 from __future__ import annotations

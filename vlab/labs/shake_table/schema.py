@@ -14,8 +14,9 @@ The tables and keys (every one is documented in ``docs/LAB_GUIDE.md`` (Route 3))
 ``[table]``
     names in the MJCF — ``joint`` (default ``table``; its actuator must be
     named ``table``), ``lvdt``, ``accelerometer``, ``dp`` (the oil column's
-    ``actuatorfrc``) — and the numeric settings ``table.*`` of :func:`params`
-    (hydraulics and servo).
+    ``actuatorfrc``) — and the settings ``table.*`` of :func:`params`
+    (hydraulics, the controller ``control`` = ``tvc``/``pid``, TVC's tuning
+    and gains, the PID servo).
 ``[[channel]]``
     at most one: the force actuator at the specimen's top —
     ``actuator`` (the MJCF actuator, also the channel's name), optional
@@ -57,7 +58,7 @@ TABLE_NAMES = {"joint": "table", "lvdt": "table_lvdt", "accelerometer": "table_a
 #: names (and the load cell's scale) a ``[[channel]]`` table may give, with their defaults
 CHANNEL_NAMES = {"actuator": "force", "tendon": "", "joint": "", "load_cell": "force_load_cell",
                  "velocity": "force_vel"}
-#: numeric settings of the table: ``[table] KEY`` → parameter ``table.KEY``
+#: settings of the table: ``[table] KEY`` → parameter ``table.KEY``
 TABLE_SETTINGS = ("piston_area", "rated_flow", "stroke", "leakage", "kp", "ki", "kd",
                   "velocity_feedforward", "dp_gain", "dp_highpass_hz", "highpass_hz", "control",
                   "tvc_tuning", "tvc_band_hz", "tvc_kd", "tvc_kv", "tvc_ka",
