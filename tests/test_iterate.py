@@ -84,10 +84,13 @@ def test_cli_help_and_the_stroke_stop_in_one_line(tmp_path):
 
 @pytest.mark.slow
 def test_jhu_default_motion_reaches_5_per_cent_and_the_drive_plays_it(tmp_path):
-    """23.8 % → about 2 % in 2–4 corrections; `rehearse --drive` on the default seed (noise the
-    iteration never saw): ≤ 5 % too, the delay under 1 ms (from 7.2), and floor 4 closer to the
-    target-motion reference than with the plain reference (15.1 % today)."""
-    res = iterate("jhu-4story", iterations=5, out=tmp_path)
+    """From the PID table (``table.control = pid``; TVC, the default, starts at 3.9 %:
+    tests/labs/test_jhu_4story_tvc.py): 23.8 % → about 2 % in 2–4 corrections; `rehearse
+    --drive` on the default seed (noise the iteration never saw): ≤ 5 % too, the delay under
+    1 ms (from 7.2), and floor 4 closer to the target-motion reference than with the plain
+    reference (15.1 %)."""
+    pid = {"table.control": "pid"}
+    res = iterate("jhu-4story", iterations=5, out=tmp_path, overrides=pid)
     rows = res["iterations"]
     assert rows[0]["band_tracking"]["rms_error_pct"] > 15.0
     best = rows[res["best_iteration"]]
@@ -97,7 +100,7 @@ def test_jhu_default_motion_reaches_5_per_cent_and_the_drive_plays_it(tmp_path):
     assert {"rms_error_pct", "peak_error_pct", "delay_ms"} <= set(body["iterations"][1]["band_tracking"])
     assert {"min", "max", "band_hz"} <= set(body["iterations"][1]["spectrum_ratio"])
     assert (tmp_path / "iterate.png").stat().st_size > 1000
-    played = rehearse("jhu-4story", drive=str(tmp_path / "drive.csv"))
+    played = rehearse("jhu-4story", drive=str(tmp_path / "drive.csv"), overrides=pid)
     tf = played.report["table_fidelity"]["vs_table_target"]
     assert tf["rms_error_pct"] <= 5.0 and abs(tf["delay_ms"]) < 1.0
     before = rows[0]["accuracy_vs_target_motion"]["floor4.disp"]["rms_error_pct"]
@@ -107,7 +110,8 @@ def test_jhu_default_motion_reaches_5_per_cent_and_the_drive_plays_it(tmp_path):
 
 @pytest.mark.slow
 def test_jhu_a_synthetic_motion_reaches_5_per_cent():
-    res = iterate("jhu-4story", motion="synthetic:kanai-tajimi?duration=12", seed=3, iterations=5)
+    res = iterate("jhu-4story", motion="synthetic:kanai-tajimi?duration=12", seed=3, iterations=5,
+                  overrides={"table.control": "pid"})
     assert res["iterations"][0]["band_tracking"]["rms_error_pct"] > 10.0
     assert res["iterations"][res["best_iteration"]]["band_tracking"]["rms_error_pct"] <= 5.0
 
@@ -115,7 +119,7 @@ def test_jhu_a_synthetic_motion_reaches_5_per_cent():
 @pytest.mark.slow
 @pytest.mark.parametrize("example", ["frame_on_table", "frame_on_table_force"])
 def test_the_shake_table_kind_iterates_its_table(example):
-    """The example tables: 15 % → about 1 %; the spectrum ratio inside 0.9–1.1 over the band."""
+    """The example tables (TVC): 5 % → about 1 %; the spectrum ratio inside 0.9–1.1 over the band."""
     res = iterate(str(EXAMPLES / example / f"{example}.toml"), iterations=5)
     best = res["iterations"][res["best_iteration"]]
     assert best["band_tracking"]["rms_error_pct"] <= 5.0
