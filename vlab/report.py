@@ -56,6 +56,25 @@ def _jsonable(obj):
     return obj
 
 
+def table_control_line(tc: dict) -> str:
+    """The report's line on the table's controller (``table_control``: PID or TVC, its gains, their source)."""
+    g = tc["gains"]
+    if tc["control"] == "pid":
+        return (f"PID servo kp {g['kp_v_m']:.4g} V/m, velocity feed-forward "
+                f"{g['velocity_feedforward']:.3g}, Δp {g['dp_gain_v_n']:.3g} V/N ({tc['source']})")
+    line = (f"TVC ({tc['tuning']}) K_d {g['kd_v_m']:.4g} V/m, K_v {g['kv_v_s_m']:.4g} V·s/m, "
+            f"K_a {g['ka_v_s2_m']:.4g} V·s²/m, K_vf {g['kvf_v_s_m']:.4g} V·s/m, "
+            f"K_af {g['kaf_v_s2_m']:.4g} V·s²/m; {tc['source']}")
+    if tc.get("identified"):
+        i = tc["identified"]
+        line += (f": valve {i['velocity_gain_m_s_v']:.3g} m/s/V, lag {i['valve_lag_ms']:.3g} ms, "
+                 f"oil column {i['oil_column_hz']:.3g} Hz ζ {i['oil_column_damping']:.2g}; "
+                 f"predicted {tc['predicted_rms_error_pct']:.3g} % RMS over "
+                 f"{tc['band_hz'][0]:g}-{tc['band_hz'][1]:g} Hz, peak sensitivity "
+                 f"{tc['peak_sensitivity']:.3g}")
+    return line
+
+
 def format_report(report: dict) -> str:
     """The compact human report printed by ``vlab rehearse``."""
     t = report["timing"]
@@ -83,6 +102,8 @@ def format_report(report: dict) -> str:
         lines.append(f"  drive       {src}RMS {d['rms_m']:.4g} m, peak {d['peak_m']:.4g} m: "
                      f"played in place of the motion's displacement reference (of the ground "
                      f"part of the table's command where it follows a computed support)")
+    if report.get("table_control"):
+        lines.append("  table ctrl  " + table_control_line(report["table_control"]))
     if report.get("table_fidelity"):
         tf = report["table_fidelity"]
         a, sr = tf["vs_table_target"], tf["spectrum_ratio"]
