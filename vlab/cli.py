@@ -7,10 +7,10 @@ stderr, no traceback), 3 a rehearsal stopped by an interlock.
 from __future__ import annotations
 
 import argparse
-import json
 import shlex
 import sys
 
+from vlab import strict_json
 from vlab.errors import InputError
 
 EXIT_OK, EXIT_INPUT, EXIT_ABORTED = 0, 2, 3
@@ -30,7 +30,7 @@ def _labs(args) -> int:
     from vlab.labs import PRESET_IDS, get_preset
     rows = [get_preset(i) for i in PRESET_IDS]
     if args.json:
-        print(json.dumps([{"id": p.id, "title": p.title, "partition": p.partition,
+        print(strict_json.dumps([{"id": p.id, "title": p.title, "partition": p.partition,
                            "source": p.source} for p in rows], indent=2))
     else:
         w = max(len(p.id) for p in rows)
@@ -44,7 +44,7 @@ def _describe(args) -> int:
     from vlab.labs import get_preset
     p = get_preset(args.lab)
     if args.json:
-        print(json.dumps({
+        print(strict_json.dumps({
             "id": p.id, "title": p.title, "partition": p.partition, "source": p.source,
             "parameters": [{"key": q.key, "value": q.default, "unit": q.unit, "meaning": q.meaning,
                             **({"choices": list(q.choices)} if q.choices else {})}
@@ -232,7 +232,7 @@ def _plan(args) -> int:
                keep_histories=bool(args.out))
     paths = write_plan(res, args.out) + _page(args.out, "vlab plan") if args.out else []
     if args.json:
-        print(json.dumps({k: v for k, v in res.items() if not k.startswith("_")}, indent=2))
+        print(strict_json.dumps({k: v for k, v in res.items() if not k.startswith("_")}, indent=2))
     else:
         print(format_plan(res))
         if paths:
@@ -268,7 +268,7 @@ def _identify(args) -> int:
     res = identify_lab(args.lab, out, overrides=parse_assignments(args.set or []), seed=args.seed)
     res["files"].update({"page": str(p) for p in _page(out, "vlab identify")})
     if args.json:
-        print(json.dumps(res, indent=2))
+        print(strict_json.dumps(res, indent=2))
     else:
         print(f"vlab identify {res['lab']}: channel {res['channel']}")
         print(f"  equivalent delay {res['equivalent_delay_ms']:.2f} ms (phase slope 0.5–10 Hz), mean "
@@ -290,7 +290,7 @@ def _stability(args) -> int:
     n_failed = mc.get("n_failed", 0) if mc else 0
     status = EXIT_SWEEP_FAILED + min(n_failed, 100) if n_failed else EXIT_OK
     if args.json:
-        print(json.dumps(res, indent=2))
+        print(strict_json.dumps(res, indent=2))
         return status
     print(f"vlab stability {res['lab']}  —  {'STABLE' if res['stable'] else 'UNSTABLE'}  "
           f"(compensator {res['compensator']})")

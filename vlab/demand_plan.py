@@ -44,7 +44,6 @@ rehearsal's include the tracking errors of the real loading system
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from dataclasses import dataclass
@@ -53,6 +52,7 @@ from typing import Any, Callable, Mapping, Optional
 
 import numpy as np
 
+from vlab import strict_json
 from vlab.errors import InputError
 
 G = 9.80665
@@ -450,7 +450,7 @@ def write_plan(res: Mapping[str, Any], out_dir) -> list[Path]:
 
     def dump(tmp):
         with open(tmp, "w") as fh:
-            json.dump(doc, fh, indent=2)
+            strict_json.dump(doc, fh, indent=2)
     _atomic(p_json, dump)
     h = res["_histories"]
     fig, ax = plt.subplots(figsize=(9, 4.5))

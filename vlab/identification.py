@@ -21,7 +21,8 @@ hybrid test, and to check afterwards what the loop actually did:
   phase of a measured or modelled response;
 * :func:`identify` — run an excitation through a callable and do all of the
   above;
-* :func:`bode_plot` — a PNG of the estimate, its coherence and the models.
+* :func:`bode_plot` — a PNG of the estimate, its coherence and the models;
+  :func:`bode_grid` — every input–output pair of a matrix estimate, each with its coherence.
 
 Conventions: frequencies are in Hz in every argument and attribute named
 ``*_hz`` or ``f*``; angular frequencies (rad/s) only inside; phases are in
@@ -35,7 +36,7 @@ import csv
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 from scipy import optimize, signal
@@ -61,6 +62,7 @@ __all__ = [
     "band_limited_noise",
     "identify",
     "bode_plot",
+    "bode_grid",
 ]
 
 
@@ -1275,4 +1277,82 @@ def bode_plot(frf: FrequencyResponse | None, model=None, path: str | Path | None
     if title:
         fig.suptitle(title)
     fig.savefig(path, dpi=110)
+    return path
+
+
+def bode_grid(pairs: Mapping[str, FrequencyResponse], path: str | Path, model=None,
+              model_pair: str | None = None, title: str | None = None,
+              fmin: float | None = None, fmax: float | None = None) -> Path:
+    """Write a Bode grid of every input–output pair (magnitude, phase, coherence) as a PNG.
+
+    One cell per pair — rows the outputs, columns the inputs of names
+    ``"INPUT->OUTPUT"`` (a name without ``->`` gets a column of its own) —
+    each cell its magnitude, phase and coherence stacked, the fitted
+    ``model`` over the pair ``model_pair``. Matplotlib's Agg canvas (no
+    display).
+
+    Parameters
+    ----------
+    pairs : mapping
+        ``{"INPUT->OUTPUT": FrequencyResponse}`` (SISO each).
+    path : str or Path
+        PNG file to write.
+    model : model, optional
+        Drawn over ``model_pair`` (``control.TransferFunction``, :class:`DelayModel`, callable).
+    model_pair : str, optional
+        The pair the model was fitted to (default: the first).
+    title : str, optional
+    fmin, fmax : float, optional
+        Frequency range drawn, Hz.
+
+    Returns
+    -------
+    Path
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    if not pairs:
+        raise InputError("bode_grid needs at least one input-output pair")
+    path = Path(path)
+    names = list(pairs)
+    split = [n.split("->", 1) if "->" in n else [n, n] for n in names]
+    inputs = list(dict.fromkeys(s[0] for s in split))
+    outputs = list(dict.fromkeys(s[1] for s in split))
+    fig = Figure(figsize=(4.4 * len(inputs), 5.4 * len(outputs)), layout="constrained")
+    FigureCanvasAgg(fig)
+    grid = fig.add_gridspec(len(outputs), len(inputs))
+    model_pair = names[0] if model_pair is None else model_pair
+    for name, (u, y) in zip(names, split):
+        frf = _siso(pairs[name]).band(fmin, fmax)
+        frf = frf.band(frf.freq_hz[frf.freq_hz > 0].min() if np.any(frf.freq_hz > 0) else None,
+                       None)
+        cell = grid[outputs.index(y), inputs.index(u)].subgridspec(3, 1, height_ratios=(3, 3, 2))
+        ax_m = fig.add_subplot(cell[0])
+        ax_p = fig.add_subplot(cell[1], sharex=ax_m)
+        ax_c = fig.add_subplot(cell[2], sharex=ax_m)
+        f = frf.freq_hz
+        ax_m.loglog(f, np.abs(frf.H), ".", ms=2.0, label="H1 estimate")
+        ax_p.semilogx(f, frf.phase_deg, ".", ms=2.0)
+        ax_c.semilogx(f, frf.coherence, "-", lw=1)
+        if model is not None and name == model_pair and f.size:
+            Hm = _evaluate(model, f)
+            ax_m.loglog(f, np.abs(Hm), "-", lw=1.3, label="fitted model")
+            phm = np.degrees(np.unwrap(np.angle(Hm)))
+            ax_p.semilogx(f, phm - 360 * np.round((phm[0] - frf.phase_deg[0]) / 360), "-", lw=1.3)
+            ax_m.legend(loc="best", fontsize=7)
+        ax_m.set_title(name, fontsize=9)
+        ax_m.set_ylabel("|H|", fontsize=8)
+        ax_p.set_ylabel("phase (deg)", fontsize=8)
+        ax_c.set_ylabel("coherence", fontsize=8)
+        ax_c.set_ylim(0, 1.05)
+        ax_c.set_xlabel("frequency (Hz)", fontsize=8)
+        for ax in (ax_m, ax_p, ax_c):
+            ax.grid(True, which="both", alpha=0.3)
+            ax.tick_params(labelsize=7)
+        for ax in (ax_m, ax_p):
+            ax.tick_params(labelbottom=False)
+    if title:
+        fig.suptitle(title)
+    fig.savefig(path, dpi=100)
     return path

@@ -37,13 +37,13 @@ default seed plays the drive on a realisation it was not iterated on.
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 from typing import Any, Callable, Mapping, Optional
 
 import numpy as np
 
+from vlab import strict_json
 from vlab import drive as drives
 from vlab import identification as ident
 from vlab.demand_plan import actuator_demands, worst
@@ -323,7 +323,7 @@ def write_outputs(result: dict, out) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     paths = [drives.write_drive(out / "drive.csv", result["drive"], result["dt_s"])]
     body = {k: v for k, v in result.items() if k != "drive"}
-    (out / "iterate.json").write_text(json.dumps(body, indent=2))
+    (out / "iterate.json").write_text(strict_json.dumps(body, indent=2))
     paths.append(out / "iterate.json")
     paths.append(_plot(body, out / "iterate.png"))
     return paths

@@ -18,17 +18,17 @@ A lab offers them as :meth:`vlab.labs.kind.LabKind.identify` and
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Any, Mapping, Optional
 
 import numpy as np
 
+from vlab import strict_json
 from vlab.errors import InputError
 
 __all__ = ["identify_lab", "stability_lab", "write_identification", "loop_delay_figures",
-           "summarise_samples", "compensator_factory"]
+           "summarise_samples", "compensator_factory", "with_any_delay_flag"]
 
 
 # ---------------------------------------------------------------------------
@@ -174,7 +174,7 @@ def write_identification(lab_id: str, result: Mapping[str, Any], out_dir) -> dic
     dict
         ``{"frf": path, "model": path, "bode": path}`` (str).
     """
-    from vlab.identification import bode_plot
+    from vlab.identification import bode_grid, bode_plot
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     frf, model = result["frf"], result["model"]
@@ -213,11 +213,19 @@ def write_identification(lab_id: str, result: Mapping[str, Any], out_dir) -> dic
                               "(multiple coherence of the output with every excitation)")
         doc["pairs"] = list(result["pairs"])
     p_json = out / "model.json"
-    p_json.write_text(json.dumps(doc, indent=2))
+    p_json.write_text(strict_json.dumps(doc, indent=2))
     band = result.get("fit_band_hz") or [None, None]
-    p_png = bode_plot(frf, model, out / "bode.png",
-                      title=f"{lab_id}: {result.get('channel')} (H1 and fitted model)",
-                      labels=["fitted model"], fmin=band[0], fmax=band[1])
+    if result.get("pairs") and len(result["pairs"]) > 1:
+        pairs = result["pairs"]
+        fitted = next((k for k, v in pairs.items() if v is frf), None)
+        p_png = bode_grid(pairs, out / "bode.png", model, fitted,
+                          title=f"{lab_id}: every input-output pair (H1, coherence; fitted "
+                                f"model on {fitted or list(pairs)[0]})",
+                          fmin=band[0], fmax=band[1])
+    else:
+        p_png = bode_plot(frf, model, out / "bode.png",
+                          title=f"{lab_id}: {result.get('channel')} (H1 and fitted model)",
+                          labels=["fitted model"], fmin=band[0], fmax=band[1])
     return {"frf": str(p_csv), "model": str(p_json), "bode": str(p_png)}
 
 
@@ -341,10 +349,31 @@ def stability_lab(lab_id: str, overrides: Optional[Mapping[str, Any]] = None,
                          + ", ".join(_offering(LabKind.stability)))
     p = ParamSet(preset.params, overrides)
     if scheduler is None:
-        return preset.kind.stability(p, compensator, seed, int(n_samples))
-    from vlab.cluster import check_address
-    return preset.kind.stability(p, compensator, seed, int(n_samples),
-                                 scheduler=check_address(scheduler))
+        res = preset.kind.stability(p, compensator, seed, int(n_samples))
+    else:
+        from vlab.cluster import check_address
+        res = preset.kind.stability(p, compensator, seed, int(n_samples),
+                                    scheduler=check_address(scheduler))
+    return with_any_delay_flag(res)
+
+
+def with_any_delay_flag(res: dict) -> dict:
+    """``res`` with ``stable_for_any_delay`` stated (a hook may set it with its reason).
+
+    No finite critical delay (``critical_delay_ms`` infinite, ``null`` in
+    JSON: :mod:`vlab.strict_json`) means no delay destabilises the partition,
+    unless the hook says the loop is unstable already at zero delay.
+
+    Parameters
+    ----------
+    res : dict
+        What a lab's ``stability`` hook returned.
+    """
+    if "stable_for_any_delay" not in res:
+        tau = res.get("critical_delay_ms")
+        res["stable_for_any_delay"] = bool(tau is not None and math.isinf(tau) and tau > 0
+                                           and not res.get("note"))
+    return res
 
 
 def _offering(capability) -> list[str]:

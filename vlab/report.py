@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
+from vlab import strict_json
 from vlab import atomic
 from vlab.atomic import atomic_path
 
@@ -37,7 +37,7 @@ def write_outputs(result, out_dir, mat: bool = False) -> list[Path]:
         with atomic_path(out / "histories.mat") as tmp:
             savemat(tmp, data, long_field_names=True)
         paths.append(out / "histories.mat")
-    atomic.write_text(paths[0], json.dumps(_jsonable(result.report), indent=2) + "\n")
+    atomic.write_text(paths[0], strict_json.dumps(result.report, indent=2) + "\n")
     return paths
 
 

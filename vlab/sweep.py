@@ -50,6 +50,7 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Mapping, Optional, Sequence
 
+from vlab import strict_json
 from vlab.errors import InputError
 
 __all__ = ["parse_grid", "expand_grid", "flatten_report", "run_sweep", "generic_plot", "case_seed",
@@ -427,7 +428,7 @@ def run_sweep(lab: str, grid: Mapping[str, Sequence[Any]], workers: Optional[int
 
 
 def _write_json(path: Path, obj) -> None:
-    _atomic_write(path, (json.dumps(obj, indent=2, default=str) + "\n").encode())
+    _atomic_write(path, (strict_json.dumps(obj, indent=2, default=str) + "\n").encode())
 
 
 def _atomic_write(path: Path, data: bytes) -> None:

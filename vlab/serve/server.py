@@ -24,7 +24,6 @@ write the running test's outputs (status ``interrupted``) and exit 130 / 143.
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import socket
@@ -35,6 +34,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from vlab import strict_json
 from vlab.serve import protocol as wire
 from vlab.serve.site import ExperimentalSite
 
@@ -117,7 +117,6 @@ def write_served_outputs(site: ExperimentalSite, result, out_dir, record: Option
     -------
     list of Path
     """
-    from vlab.report import _jsonable
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     report = result.report
@@ -137,7 +136,7 @@ def write_served_outputs(site: ExperimentalSite, result, out_dir, record: Option
         report["recording"] = str(rrd)
         paths.append(rrd)
     rp = out / "report.json"
-    _atomic_write(rp, lambda p: p.write_text(json.dumps(_jsonable(report), indent=2) + "\n"))
+    _atomic_write(rp, lambda p: p.write_text(strict_json.dumps(report, indent=2) + "\n"))
     from vlab.report_html import write_page_or_warn
     page = write_page_or_warn(out, "vlab serve")     # after the results: a failure costs only it
     return [rp] + paths + ([page] if page else [])
