@@ -20,7 +20,11 @@ loading systems), :mod:`.partitions` (partitions, whole structure, outputs),
 :mod:`.planning` (demands for ``vlab plan``). The schema and two worked
 examples: ``docs/LAB_GUIDE.md`` (Route 3), ``examples/frame_on_table*/``.
 
-Not offered (yet): ``identify``, ``stability``, ``serve`` (a table moves the
+``identify`` and ``stability``: :mod:`.identify`, :mod:`.stability`; the
+pure-delay loading system their checks use: :mod:`.pure_delay`
+(``table.model = pure-delay``, ``CH.model = pure-delay``).
+
+Not offered (yet): ``serve`` (a table moves the
 specimen's base: the genericClient protocol carries displacements relative to
 the ground), ``iterate``, TVC (``table.control``), compiled steps.
 """
@@ -45,6 +49,7 @@ from .loading import IdealLoading, TableLoading, force_loop
 from .partitions import (ConventionalTablePartition, SupportTablePartition, add_outputs,
                          whole_structure)
 from .planning import plan_demands
+from .pure_delay import PureDelayLoading, delay_params, pure_delay
 from .schema import ShakeTableConfig, params, read_config
 from .specimen import actuator_specs, build_physical, check_specimen, linear_specimen, rigid_masses
 
@@ -73,9 +78,15 @@ class ShakeTableLab(LabKind):
 
     not_servable_because = ("its shake table moves the specimen's base, and the genericClient "
                             "protocol carries displacements relative to the ground only")
+    plan_assumptions = ("the exact whole-structure response on the motion (the specimen "
+                        "linearised from its MJCF, the computed part as the lab file gives it), "
+                        "an ideal table and force actuator along it; the table's force: rigid "
+                        "mass, rollers and the specimen's base shear; nominal parameters")
 
     def __init__(self, path: Path, doc: dict):
         self.path = Path(path)
+        #: the Preset this lab is the kind of (set by :func:`preset_from_lab_file`)
+        self.preset = None
         self.cfg: ShakeTableConfig = read_config(self.path, doc)
         cfg = self.cfg
         self.force_channel = cfg.channel["actuator"] if cfg.channel else None
@@ -101,7 +112,7 @@ class ShakeTableLab(LabKind):
 
     def _declare(self) -> tuple[Param, ...]:
         from vlab.labfile import _fail
-        base = list(params(self.force_channel))
+        base = list(params(self.force_channel)) + list(delay_params(self.force_channel))
         by_key = {q.key: q for q in base}
         values = dict(self.cfg.values)
         values["specimen.file"] = ("specimen", "file", str(self.cfg.specimen_path))
@@ -241,15 +252,23 @@ class ShakeTableLab(LabKind):
                                            "damping_n_s_m": np.round(mck[1], 6).tolist(),
                                            "rigid_mass_on_table_kg": on_table,
                                            "base_plate_kg": base}}}
-        if ideal:
+        delayed = not ideal and pure_delay(self, p)
+        if ideal or delayed:
             if cfg.partition == "table" and sub is not None:
                 ratio = (float(np.sum(mck[0])) + base) / float(sub.M[cfg.dof, cfg.dof])
                 if ratio >= 1.0 / 3.0:
-                    raise InputError(f"--ideal: the specimen is {ratio:.2f} of the mass of the "
+                    what = "--ideal" if ideal else "table.model=pure-delay"
+                    raise InputError(f"{what}: the specimen is {ratio:.2f} of the mass of the "
                                      f"substructure DOF under it; the ideal table's explicit "
                                      f"coupling needs < 1/3 (raise that mass)")
-            loading = IdealLoading(self, p, partition, ground_acc, n_steps)
-            return partition, loading, info
+            if ideal:
+                return partition, IdealLoading(self, p, partition, ground_acc, n_steps), info
+            info["loading_model"] = {"kind": "pure-delay", "table_delay_ms": p["table.delay_ms"]}
+            if self.force_channel:
+                c = self.force_channel
+                info["loading_model"][f"{c}_delay_ms"] = (p[f"{c}.delay_ms"] if p[f"{c}.model"]
+                                                          == "pure-delay" else 0.0)
+            return partition, PureDelayLoading(self, p, partition, ground_acc, n_steps), info
         comps = compensator if isinstance(compensator, dict) else {self.ACTUATORS[-1]: compensator}
         table_comp = comps.get("table") or (Compensator() if not self.force_channel else None)
         if table_comp is not None:
@@ -298,6 +317,33 @@ class ShakeTableLab(LabKind):
         """
         return plan_demands(self, p, ground, dt)
 
+    def identify(self, p: ParamSet, seed=None) -> dict:
+        """The table (and force actuator) with the specimen on (:func:`.identify.identify`).
+
+        Parameters
+        ----------
+        p : ParamSet
+        seed : int, optional
+            Seed of the excitation.
+        """
+        from .identify import identify
+        return identify(self, p, seed)
+
+    def stability(self, p: ParamSet, compensator=None, seed=None, n_samples: int = 200,
+                  scheduler=None) -> dict:
+        """Critical and expected delay of the partition (:func:`.stability.stability`).
+
+        Parameters
+        ----------
+        p : ParamSet
+        compensator : str, object or None
+        seed : int, optional
+        n_samples, scheduler
+            Unused (no parameter uncertainty).
+        """
+        from .stability import stability
+        return stability(self, p, compensator, seed, n_samples, scheduler)
+
 
 def _parse(path: Path, table: str, key: str, q: Param, raw):
     from vlab.labfile import _fail
@@ -329,10 +375,11 @@ def preset_from_lab_file(path: Path, doc: dict):
     comps = compensators_with(PseudoInverseFeedforward) if lab.force_channel else compensators_with()
     defaults = preset_defaults(path, doc, comps, "a shake-table lab")
     force = lab.force_channel
-    return Preset(
+    lab.preset = Preset(
         partition="force" if force else "displacement",
         source=_string(path, "lab", "source",
                        doc.get("lab", {}).get("source", f"lab file {path}")),
         params=lab.PARAMS, actuators=lab.ACTUATORS, sensors=lab.SENSORS, outputs=lab.OUTPUTS,
         compensators=comps, kind=lab,
         compensated_channels=(force, "table") if force else ("table",), **defaults)
+    return lab.preset

@@ -53,7 +53,7 @@ class _Targets:
 
 
 def rig_run(lab, p: ParamSet, table_cmd: np.ndarray, force_cmd: Optional[np.ndarray] = None,
-            seed: int = 1) -> np.ndarray:
+            seed: int = 1, table_compensator=None, force_compensator=None) -> np.ndarray:
     """The realistic loading system driven by commands, the specimen on; the readings.
 
     Parameters
@@ -67,6 +67,8 @@ def rig_run(lab, p: ParamSet, table_cmd: np.ndarray, force_cmd: Optional[np.ndar
         The force channel's command, N (zero when omitted).
     seed : int
         Seed of the sensor noise.
+    table_compensator, force_compensator : Compensator, optional
+        On the channels' command paths (reset already; then the commands are their targets).
 
     Returns
     -------
@@ -80,8 +82,8 @@ def rig_run(lab, p: ParamSet, table_cmd: np.ndarray, force_cmd: Optional[np.ndar
     n = len(table_cmd)
     vel = np.diff(np.concatenate([[0.0], table_cmd])) / dt
     part = _Targets()
-    loading = TableLoading(lab, p, part, np.zeros(n + 1), None, None, n,
-                           np.random.default_rng(seed))
+    loading = TableLoading(lab, p, part, np.zeros(n + 1), table_compensator, force_compensator,
+                           n, np.random.default_rng(seed))
     force = lab.force_channel is not None
     if force:
         # the force partition's table follows its ground reference: the command instead
