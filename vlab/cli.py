@@ -7,6 +7,7 @@ stderr, no traceback), 3 a rehearsal stopped by an interlock.
 from __future__ import annotations
 
 import argparse
+import math
 import shlex
 import sys
 
@@ -299,7 +300,9 @@ def _stability(args) -> int:
     else:
         print(f"  critical delay {res['critical_delay_ms']:.2f} ms at "
               f"{res['critical_frequency_hz']:.3f} Hz")
-    print(f"  expected delay {res['expected_delay_ms']:.2f} ms; margin {res['margin_ms']:.2f} ms")
+    margin = res["margin_ms"]
+    print(f"  expected delay {res['expected_delay_ms']:.2f} ms; margin "
+          + (f"{margin:.2f} ms" if math.isfinite(margin) else "unlimited (stable for any delay)"))
     if res.get("assumptions"):
         print(f"  assumes     {res['assumptions']}")
     if mc:

@@ -1,0 +1,190 @@
+"""The shake-table kind before lab time (vlab.labs.shake_table.identify, .stability, .pure_delay):
+``vlab identify`` of the table with the specimen on against the table loop's own linearisation,
+and ``vlab stability``'s critical delay against a bisection on the full simulation with the
+pure-delay loading system (tests/bisection.py)."""
+
+import csv
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vlab.errors import InputError
+from vlab.labs import get_preset
+from vlab.labs.shake_table import identify as sid
+from vlab.labs.shake_table.stability import interface_problem
+from vlab.params import ParamSet
+from vlab.planning import identify_lab, stability_lab
+from vlab.rehearsal import rehearse
+from vlab.stability import _quadratic_eigs
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from bisection import bisect_delay, grows, pulse  # noqa: E402
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+TABLE_ONLY = EXAMPLES / "frame_on_table" / "frame_on_table.toml"
+FORCE = EXAMPLES / "frame_on_table_force" / "frame_on_table_force.toml"
+
+
+def _lab(path):
+    pre = get_preset(str(path))
+    return pre.kind, ParamSet(pre.params)
+
+
+def _support_lab(tmp_path):
+    """The frame on a computed SDOF support (4000 kg, 4e6 N/m, 4000 N·s/m): a table partition
+    with a loop (the load cell's force fed back), as in test_shake_table_kind."""
+    d = tmp_path / "lab"
+    shutil.copytree(TABLE_ONLY.parent, d)
+    f = d / TABLE_ONLY.name
+    f.write_text(f.read_text().replace(
+        '[partition]\ntype = "table"',
+        '[substructure]\nmasses = [4000.0]\nstiffnesses = [4.0e6]\ndampings = [4000.0]\n\n'
+        '[partition]\ntype = "table"') + '\n')
+    return f
+
+
+# ---------------------------------------------------------------------------- identify
+def _worst(frf, model, lo, hi):
+    band = frf.band(lo, hi)
+    r = band.H / model(band.freq_hz)
+    return float(np.max(np.abs(np.abs(r) - 1))), float(np.max(np.abs(np.angle(r, deg=True))))
+
+
+@pytest.mark.slow
+def test_identify_table_with_the_frame_on_against_its_linearisation(tmp_path):
+    """frame-on-table: the measured table loop (realistic rig, noise, frame on) against
+    table_loop_frf — the file linearised with the table joint free, the oil column, the valve,
+    the servo-controller with ΔP feedback and velocity feed-forward, the loop's hold — within
+    10 % / 5° over the band the lab uses, 0.5 Hz to 1.25 × the highest mode (16 Hz; modes 3.2,
+    8.9, 12.8 Hz), the acceleration from 1 Hz (below, the accelerometer's 0.02 m/s² noise is not
+    small against a 0.5 mm RMS motion's acceleration). Measured ≈ 7.8 % / 3.5° (displacement)
+    and ≈ 9.1 % / 3.4° (acceleration), both at the frame's first mode, 3.1 Hz, where the table
+    sees the sharp anti-resonance and 16 s Welch segments still smear it (8 s: 12 %)."""
+    lab, p = _lab(TABLE_ONLY)
+    res = identify_lab(str(TABLE_ONLY), tmp_path)
+    ident = lab.identify(p)
+    lo, hi = ident["fit_band_hz"]
+    assert hi == pytest.approx(1.25 * lab.modes_hz(p)[-1], rel=1e-9)
+    disp = _worst(ident["pairs"]["table.command->table.disp"],
+                  lambda f: sid.table_loop_frf(lab, p, f)[0], lo, hi)
+    acc = _worst(ident["pairs"]["table.command->table.acc"],
+                 lambda f: sid.table_loop_frf(lab, p, f)[1], 1.0, hi)
+    print(f"frame-on-table identification vs linearisation: disp {disp}, acc {acc}")
+    for mag, ph in (disp, acc):
+        assert mag < 0.10 and ph < 5.0
+    with open(res["files"]["frf"]) as fh:
+        header = next(csv.reader(fh))
+    assert header == ["freq_hz"] + [f"table.command->table.{q}.{c}" for q in ("disp", "acc")
+                                    for c in ("magnitude", "phase_deg", "coherence")]
+    doc = json.loads((tmp_path / "model.json").read_text())
+    assert doc["fit_error_pct"] < 10.0 and "specimen on the table" in doc["assumptions"]
+    assert (tmp_path / "bode.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.slow
+def test_identify_force_variant_has_every_pair():
+    """frame-on-table-force: the table and the force actuator excited at once, 2 × 3 pairs;
+    the table loop against its linearisation (which leaves the force actuator out) within
+    10 % / 5° over the band away from the physical storeys' first fixed-base mode (4.4 Hz ± 15 %:
+    there the force loop, commanded to zero, still pushes ≈ 270 N per mm of table motion back
+    on the resonating floor, and the measured table loop departs from the model by up to 26 %);
+    the force loop's delay is its model's 1/ω_f (4 ms) within 50 % (the moving reaction)."""
+    from scipy import linalg
+
+    from vlab.labs.shake_table.specimen import linear_specimen
+    lab, p = _lab(FORCE)
+    ident = lab.identify(p)
+    assert set(ident["pairs"]) == {f"{u}->{y}" for u in ("table.command", "force.command")
+                                   for y in ("table.disp", "table.acc", "force.force")}
+    M, _, K = linear_specimen(lab.cfg, p)
+    f1 = float(np.sqrt(linalg.eigvalsh(K, M)[0]) / (2 * np.pi))
+    lo, hi = ident["fit_band_hz"]
+    frf = ident["pairs"]["table.command->table.disp"]
+    for a, b in ((lo, 0.85 * f1), (1.15 * f1, hi)):
+        mag, ph = _worst(frf, lambda f: sid.table_loop_frf(lab, p, f)[0], a, b)
+        print(f"force variant table loop {a:.2f}-{b:.2f} Hz: {mag:.3f}, {ph:.2f} deg")
+        assert mag < 0.10 and ph < 5.0
+    plant = ident["plant"]
+    assert plant["force_equivalent_delay_ms"] == pytest.approx(plant["force_loop_model_delay_ms"],
+                                                               rel=0.5)
+
+
+# ---------------------------------------------------------------------------- pure delay
+def test_zero_pure_delay_is_the_ideal_loading():
+    """table.model=pure-delay with 0 ms (and force.model) reproduces --ideal to the bit."""
+    for lab, extra in ((TABLE_ONLY, {}), (FORCE, {"force.model": "pure-delay"})):
+        ideal = rehearse(str(lab), duration=1.0, seed=1, ideal=True)
+        pure = rehearse(str(lab), duration=1.0, seed=1,
+                        overrides={"table.model": "pure-delay", **extra})
+        assert pure.status == "completed" and "table" in pure.report["limits"]
+        for k in ideal.record.columns:
+            if k.startswith("hybrid."):
+                np.testing.assert_array_equal(pure.record[k], ideal.record[k])
+
+
+def test_pure_delay_force_needs_a_pure_delay_table():
+    with pytest.raises(InputError, match="force.model=pure-delay needs table.model=pure-delay"):
+        rehearse(str(FORCE), duration=0.1, overrides={"force.model": "pure-delay"})
+
+
+# ---------------------------------------------------------------------------- stability
+@pytest.mark.parametrize("which", ["support", "force"])
+def test_zero_delay_roots_are_the_whole_structures(tmp_path, which):
+    """D_N(s) + z(s) e_i e_iᵀ is singular at the whole structure's roots (the Schur complement)."""
+    lab, p = _lab(_support_lab(tmp_path) if which == "support" else FORCE)
+    Mn, Cn, Kn, i, z = interface_problem(lab, p)
+    w = lab.whole_structure(p)
+    roots = _quadratic_eigs(w.M, w.C, w.K)
+    for r in roots:
+        D = (Mn * r + Cn) * r + Kn
+        D[i, i] += z(r)[0]
+        scale = np.max(np.abs(Mn)) * abs(r) ** 2 + np.max(np.abs(Kn))
+        assert abs(np.linalg.det(D / scale)) < 1e-9, r
+
+
+@pytest.mark.slow
+def test_conventional_table_is_stable_for_any_delay_up_to_100_ms(tmp_path):
+    """frame-on-table (no computed part): nothing is fed back, so the prediction is 'stable for
+    any delay' (loop gain 0), and with the pure-delay table the frame's response after a
+    broadband pulse decays at 12.5, 25, 50 and 100 ms (the bisection's first steps over
+    0–100 ms find no unstable delay)."""
+    s = stability_lab(str(TABLE_ONLY), compensator="none")
+    assert s["stable_for_any_delay"] and s["peak_loop_gain"] == 0.0
+    assert "nothing is fed back" in s["critical_delay_note"]
+    motion = pulse(tmp_path / "pulse.csv")
+    lab, p = _lab(TABLE_ONLY)
+    f1 = float(lab.modes_hz(p)[0])
+    for tau in (12.5, 25.0, 50.0, 100.0):
+        assert not grows(str(TABLE_ONLY), motion, {"table.model": "pure-delay",
+                                                   "table.delay_ms": tau},
+                         "hybrid.floor3.disp", f1), tau
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("which", ["support", "force"])
+def test_critical_delay_against_bisection_on_the_full_simulation(tmp_path, which):
+    """Predicted critical delay against the delay at which the rehearsal with the pure-delay
+    loading system (a 10 ms pulse, 5 s) first goes unstable: five bisection steps in [0.5, 1.5] ×
+    the prediction (resolution 3 %), within 10 % (the loop's discrete time and the ideal table's
+    explicit coupling against the continuous-time prediction). Measured: support 17.23 ms
+    predicted (5.23 Hz), 16.96 found; force 5.95 ms (7.13 Hz), 6.05 found."""
+    lab_file = _support_lab(tmp_path) if which == "support" else FORCE
+    s = stability_lab(str(lab_file), compensator="none")
+    assert not s["stable_for_any_delay"] and s["peak_loop_gain"] > 1.0
+    tau, f_cr = s["critical_delay_ms"], s["critical_frequency_hz"]
+    motion = pulse(tmp_path / "pulse.csv")
+    if which == "support":
+        over = {"table.model": "pure-delay"}
+        key, column = "table.delay_ms", "hybrid.floor1.disp"
+    else:
+        over = {"table.model": "pure-delay", "force.model": "pure-delay"}
+        key, column = "force.delay_ms", "hybrid.floor2.disp"
+    found, lo, hi = bisect_delay(
+        lambda d: grows(str(lab_file), motion, {**over, key: d}, column, f_cr), tau, steps=5)
+    print(f"shake-table {which}: critical delay predicted {tau:.3f} ms ({f_cr:.2f} Hz), "
+          f"found {found:.3f} ms [{lo:.3f}, {hi:.3f}]")
+    assert found == pytest.approx(tau, rel=0.10)
