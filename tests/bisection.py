@@ -27,7 +27,8 @@ def pulse(path, duration_s: float = 5.0):
 
 
 def grows(lab: str, motion: str, overrides: dict, column: str, f_hz: float,
-          pga_g: float = 0.05, duration: float = 5.0, window=(1.0, 3.5)) -> bool:
+          pga_g: float = 0.05, duration: float = 5.0, window=(1.0, 3.5),
+          compensator: str = "none") -> bool:
     """Whether ``column`` of the rehearsal grows after the pulse, band-passed at ``f_hz`` ± 30 %.
 
     A test stopped (an interlock or the instability monitor) counts as growing. Growing also
@@ -46,8 +47,16 @@ def grows(lab: str, motion: str, overrides: dict, column: str, f_hz: float,
         A record column (e.g. ``interface.drift``, ``hybrid.floor2.disp``).
     f_hz : float
         The predicted crossing frequency, Hz.
+    pga_g, duration : float
+        The pulse's peak (g) and the run's length (s).
+    window : tuple of float
+        Where the growth is measured, s (after the pulse).
+    compensator : str
+        ``none`` by default: the pure delay is the loop's whole delay (an adaptive
+        compensator would adapt to it).
     """
-    r = rehearse(lab, motion=motion, pga_g=pga_g, duration=duration, seed=1, overrides=overrides)
+    r = rehearse(lab, motion=motion, pga_g=pga_g, duration=duration, seed=1, overrides=overrides,
+                 compensator=compensator)
     if r.status != "completed":
         return True
     dt = r.report["timing"]["dt_control_s"]

@@ -319,6 +319,9 @@ class DisplacementLab(LabKind):
         partition = self.partition(p, ground_acc)
         if ideal:
             loading = PrescribedLoading(self, p, dt, n_steps)
+        elif p["actuator.model"] == "pure-delay":
+            from .pure_delay import PureDelayLoading
+            loading = PureDelayLoading(self, p, dt, n_steps)
         else:
             loading = ServoLoading(self, p, dt, dtp, n_steps, controller_set(self, p, compensator),
                                    rng)

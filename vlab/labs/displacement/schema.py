@@ -82,6 +82,12 @@ def base_params() -> tuple[Param, ...]:
         Param("actuator.stroke", 0.1, "m", "stroke (±)", minimum=1e-4),
         Param("actuator.kp", 2000.0, "V/m", "servo-controller proportional gain", minimum=0.0),
         Param("actuator.leakage", 1.0e-12, "m³/(s·Pa)", "leakage coefficient", minimum=0.0),
+        Param("actuator.model", "servo-hydraulic", "-", "loading model: servo-hydraulic (every "
+              "channel's oil column under its servo-controller) or pure-delay (every channel "
+              "imposes its target exactly, actuator.delay_ms late)",
+              choices=("servo-hydraulic", "pure-delay")),
+        Param("actuator.delay_ms", 0.0, "ms", "delay of the pure-delay actuators", minimum=0.0,
+              maximum=1000.0),
         Param("hydraulics.supply_pressure", 21.0e6, "Pa", "supply pressure", minimum=1e5),
         Param("hydraulics.bulk_modulus", 1.4e9, "Pa", "effective bulk modulus (with the file's "
               "oil-column stiffness k_h it sets the chamber volume 4β_eA²/k_h)", minimum=1e7),

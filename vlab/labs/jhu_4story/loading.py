@@ -6,6 +6,7 @@ interaction step test.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -184,6 +185,72 @@ class IdealTableForceLoading(WritesColumns):
     def check(self, t: float):
         """An ideal loading system has no limits."""
         return None
+
+
+class PureDelayForceLoading(IdealTableForceLoading):
+    """The ideal loading system with the force a pure delay τ late (``force.model = pure-delay``).
+
+    The table imposes ``ü_g`` exactly; the force applied over a step is the
+    target of ``t − τ`` (linear interpolation between steps, zero before 0),
+    its mean over the step while the physics advances and its end value when
+    the sensors are read. What ``vlab stability`` assumes
+    (:func:`.planning.jhu_stability`), for the bisection that checks it.
+    Stroke, velocity and force for the report are the kinematic ones: the
+    table's drift-free reference, floor 1's absolute position, their
+    difference quotients, the platform and storey inertia less the force, and
+    the force applied.
+
+    Parameters
+    ----------
+    p : ParamSet
+    ground_acc : ndarray
+        Target ground acceleration per loop step, m/s².
+    n_steps : int
+    delay_s : float
+        τ, s (≥ 0).
+    """
+
+    def __init__(self, p: ParamSet, ground_acc: np.ndarray, n_steps: int, delay_s: float):
+        super().__init__(p, ground_acc, n_steps)
+        self.dt = loop_steps(p)[0]
+        self.delay_steps = float(delay_s) / self.dt
+        self.hist = np.zeros(n_steps + 2)
+        self.disp_ref, self.vel_ref, _ = displacement_reference(ground_acc, self.dt,
+                                                                p["table.highpass_hz"])
+        self.m_table = p["table.platform_mass"]
+        self.x1 = 0.0
+
+    def columns(self) -> list[str]:
+        """The ideal loading system's columns, then the kinematic stroke, velocity, force."""
+        return super().columns() + [f"{ch}.{q}" for ch in ("table", "force")
+                                    for q in ("stroke", "velocity", "force")]
+
+    def _at(self, j: float) -> float:
+        if j <= 0.0:
+            return 0.0
+        i = int(math.floor(j))
+        w = j - i
+        return (1.0 - w) * self.hist[i] + w * self.hist[min(i + 1, len(self.hist) - 1)]
+
+    def drive(self, n: int, t: float, targets: np.ndarray) -> None:
+        """Store the target force; apply ``−m·ü_g`` and the delayed force (means over the step)."""
+        self.hist[n + 1] = targets[1]
+        j = n + 1 - self.delay_steps
+        ag = 0.5 * (self.ground_acc[n] + self.ground_acc[n + 1])
+        self._force = self._at(j)
+        self.qfrc[0] = -self.mass * ag + 0.5 * (self._at(j - 1.0) + self._force)
+
+    def record(self, n: int, row: np.ndarray) -> None:
+        """The ideal columns; stroke, velocity and force of the table and the force actuator."""
+        super().record(n, row)
+        c = self._cols[9:]
+        x1_prev = self.x1
+        self.x1 = self.disp_ref[n + 1] + self.sensors.values[1]
+        a1 = self.interface[0]
+        row[c[0]], row[c[1]] = abs(self.disp_ref[n + 1]), abs(self.vel_ref[n + 1])
+        row[c[2]] = abs(self.m_table * self.ground_acc[n + 1] + self.mass * a1 - self._force)
+        row[c[3]], row[c[4]] = abs(self.x1), abs((self.x1 - x1_prev) / self.dt)
+        row[c[5]] = abs(self._force)
 
 
 class InteractionStep(NamedTuple):

@@ -45,6 +45,12 @@ PARAMS = (
     Param("force.phase_margin_deg", 50.0, "deg", "required phase margin of the force loop",
           minimum=10.0, maximum=89.0),
     Param("force.decoupling", True, "-", "use the decoupling controller C_D"),
+    Param("force.model", "servo-hydraulic", "-",
+          "loading model: servo-hydraulic (the table and force actuator as built) or pure-delay "
+          "(an ideal table, the force applied exactly force.delay_ms late)",
+          choices=("servo-hydraulic", "pure-delay")),
+    Param("force.delay_ms", 0.0, "ms", "delay of the pure-delay force actuator", minimum=0.0,
+          maximum=1000.0),
     Param("hydraulics.supply_pressure", 21.0e6, "Pa", "supply pressure of both actuators",
           minimum=1e5),
     Param("hydraulics.bulk_modulus", 1.4e9, "Pa", "effective bulk modulus of the oil", minimum=1e7),

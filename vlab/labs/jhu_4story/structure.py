@@ -14,7 +14,7 @@ from vlab.hybrid.reference import simulate_linear
 from vlab.hybrid.structure import LinearStructure, shear_building
 from vlab.params import ParamSet
 
-from .loading import IdealTableForceLoading, TableForceLoading
+from .loading import IdealTableForceLoading, PureDelayForceLoading, TableForceLoading
 from .parameters import N_STOREYS, loop_steps
 from .commissioning import design, force_plant_model, table_plant_model
 from .specimen import physical_storey
@@ -67,6 +67,9 @@ def assemble(p: ParamSet, ground_acc: np.ndarray, compensator, ideal: bool,
     info: dict = {}
     if ideal:
         loading = IdealTableForceLoading(p, ground_acc, n_steps)
+    elif p["force.model"] == "pure-delay":
+        loading = PureDelayForceLoading(p, ground_acc, n_steps, 1e-3 * p["force.delay_ms"])
+        info = {"loading_model": {"kind": "pure-delay", "force_delay_ms": p["force.delay_ms"]}}
     else:
         comps = compensator if isinstance(compensator, dict) else {"force": compensator}
         force_comp = comps.get("force") or Compensator()
