@@ -168,10 +168,10 @@ def test_conventional_table_is_stable_for_any_delay_up_to_100_ms(tmp_path):
 @pytest.mark.parametrize("which", ["support", "force"])
 def test_critical_delay_against_bisection_on_the_full_simulation(tmp_path, which):
     """Predicted critical delay against the delay at which the rehearsal with the pure-delay
-    loading system (a 10 ms pulse, 5 s) first goes unstable: five bisection steps in [0.5, 1.5] ×
-    the prediction (resolution 3 %), within 10 % (the loop's discrete time and the ideal table's
+    loading system (a 10 ms pulse, 5 s) first goes unstable: six bisection steps in [0.5, 1.5] ×
+    the prediction (resolution 1.6 %), within 10 % (the loop's discrete time and the ideal table's
     explicit coupling against the continuous-time prediction). Measured: support 17.23 ms
-    predicted (5.23 Hz), 16.96 found; force 5.95 ms (7.13 Hz), 6.05 found."""
+    predicted (5.23 Hz), 17.10 found (−0.8 %); force 5.95 ms (7.13 Hz), 6.00 found (+0.8 %)."""
     lab_file = _support_lab(tmp_path) if which == "support" else FORCE
     s = stability_lab(str(lab_file), compensator="none")
     assert not s["stable_for_any_delay"] and s["peak_loop_gain"] > 1.0
@@ -184,7 +184,7 @@ def test_critical_delay_against_bisection_on_the_full_simulation(tmp_path, which
         over = {"table.model": "pure-delay", "force.model": "pure-delay"}
         key, column = "force.delay_ms", "hybrid.floor2.disp"
     found, lo, hi = bisect_delay(
-        lambda d: grows(str(lab_file), motion, {**over, key: d}, column, f_cr), tau, steps=5)
+        lambda d: grows(str(lab_file), motion, {**over, key: d}, column, f_cr), tau, steps=6)
     print(f"shake-table {which}: critical delay predicted {tau:.3f} ms ({f_cr:.2f} Hz), "
           f"found {found:.3f} ms [{lo:.3f}, {hi:.3f}]")
     assert found == pytest.approx(tau, rel=0.10)

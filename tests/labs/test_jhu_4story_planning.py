@@ -1,0 +1,52 @@
+"""jhu-4story before lab time (vlab.labs.jhu_4story.planning): the predicted critical delay of
+the force-based partition against a bisection on the full simulation with the pure-delay force
+actuator (``force.model=pure-delay``, an ideal table; tests/bisection.py)."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vlab.rehearsal import rehearse
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from bisection import bisect_delay, grows, pulse  # noqa: E402
+
+
+def test_zero_pure_delay_is_the_ideal_loading():
+    """force.model=pure-delay with 0 ms reproduces --ideal to the bit, and reports its limits."""
+    ideal = rehearse("jhu-4story", duration=1.0, seed=1, ideal=True)
+    pure = rehearse("jhu-4story", duration=1.0, seed=1, overrides={"force.model": "pure-delay"})
+    assert pure.status == "completed" and set(pure.report["limits"]) == {"table", "force"}
+    assert pure.report["loading_model"] == {"kind": "pure-delay", "force_delay_ms": 0.0}
+    for k in ideal.record.columns:
+        if k.startswith("hybrid."):
+            np.testing.assert_array_equal(pure.record[k], ideal.record[k])
+
+
+@pytest.mark.slow
+def test_critical_delay_against_bisection_on_the_full_simulation(tmp_path):
+    """Predicted 13.77 ms (6.55 Hz) against the delay at which the rehearsal with the pure-delay
+    force actuator (a 10 ms pulse, 5 s) first grows: six bisection steps in [0.5, 1.5] × the
+    prediction (resolution 1.6 %), within 10 % (the loop's discrete time, the trapezoidal force
+    hold and the explicit integrator against the continuous-time prediction). Measured: 13.87 ms,
+    +0.8 %. The prediction is the one ``vlab stability`` reports (its critical-delay part, without
+    the 40 s identification and loop measurement it also runs; tests/test_planning.py checks that
+    figure)."""
+    from vlab.labs import jhu_4story as jhu
+    from vlab.labs.jhu_4story.planning import jhu_interface_impedance
+    from vlab.params import ParamSet
+    from vlab.stability import critical_delay_interface
+    p = ParamSet(jhu.PARAMS)
+    m, k, c = (p["structure.storey_mass"], p["structure.storey_stiffness"],
+               p["structure.storey_damping"])
+    tau_s, f_cr = critical_delay_interface([[m]], [[c]], [[k]], 0, jhu_interface_impedance(p))
+    tau = 1e3 * tau_s
+    motion = pulse(tmp_path / "pulse.csv")
+    found, lo, hi = bisect_delay(
+        lambda d: grows("jhu-4story", motion, {"force.model": "pure-delay", "force.delay_ms": d},
+                        "hybrid.floor1.disp", f_cr), tau)
+    print(f"jhu-4story: critical delay predicted {tau:.3f} ms ({f_cr:.2f} Hz), found "
+          f"{found:.3f} ms [{lo:.3f}, {hi:.3f}]")
+    assert found == pytest.approx(tau, rel=0.10)
