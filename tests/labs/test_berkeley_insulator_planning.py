@@ -16,6 +16,8 @@ from line to line there, the Welch estimate does not.
 
 import csv
 import json
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -28,6 +30,9 @@ from vlab.labs.berkeley_insulator import planning as bi_planning
 from vlab.labs.berkeley_insulator.planning import identification_command, rig_run
 from vlab.params import ParamSet
 from vlab.planning import identify_lab
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from bisection import pulse  # noqa: E402
 
 PERIOD_S = 4.096
 PERIODS = 3
@@ -101,12 +106,9 @@ def test_no_delay_destabilises_the_partition_up_to_100_ms(tmp_path):
     s = stability_lab("berkeley-insulator", compensator="none")
     assert s["stable_for_any_delay"] and s["critical_delay_ms"] == float("inf")
     assert s["peak_loop_gain"] < 1.0 and "no delay destabilises" in s["critical_delay_note"]
-    t = np.arange(0.0, 5.0 + 1e-9, 0.005)
-    pulse = tmp_path / "pulse.csv"
-    acc = np.exp(-((t - 0.2) / 0.01) ** 2)
-    pulse.write_text("".join(f"{a:.4f},{b:.6f}\n" for a, b in zip(t, acc)))
+    motion = pulse(tmp_path / "pulse.csv")
     for tau in (12.5, 25.0, 50.0, 100.0):
-        r = rehearse("berkeley-insulator", motion=str(pulse), pga_g=0.1, duration=5, seed=1,
+        r = rehearse("berkeley-insulator", motion=motion, pga_g=0.1, duration=5, seed=1,
                      overrides={"table.model": "pure-delay", "table.delay_ms": tau})
         assert r.status == "completed", (tau, r.abort_reason)
         x = r.record["hybrid.support.disp"]

@@ -42,3 +42,39 @@ def test_critical_delay_against_bisection_on_the_full_simulation(tmp_path):
     print(f"two-actuator-frame: critical delay predicted {tau:.3f} ms ({f_cr:.2f} Hz), found "
           f"{found:.3f} ms [{lo:.3f}, {hi:.3f}]")
     assert found == pytest.approx(tau, rel=0.10)
+
+
+@pytest.mark.slow
+def test_identify_against_the_servo_loops_linearisation(tmp_path):
+    """Both channels excited at once (independent noise, specimen on): each channel's measured
+    loop, command → its LVDT, against servo_loop_frf — the specimen linearised at the channels'
+    coordinates, the oil columns, the valves' flow linearised at zero load, the spool lag, the P
+    controllers and the loop's hold — within 10 % / 5° over 0.5–40 Hz (the band of the fit; the
+    whole structure's modes are 1.6–8.3 Hz). Measured: act1 7.2 % / 3.0° (at 39 Hz; 2.5–3 % low
+    already at 1 Hz), act2 2.6 % / 2.1°. The cross terms (coupling through the specimen, gain
+    < 0.18) are written (frf.csv, the Bode grid) but not checked against the model: at low
+    frequency, where they are ≈ 0.003, the measured ones are up to 5 × the model's — the
+    valves' pressure–flow term, zero in the zero-load linearisation, is not zero while the spool
+    moves under load."""
+    import csv
+
+    from vlab.labs import get_preset
+    from vlab.labs.displacement.planning import servo_loop_frf
+    from vlab.params import ParamSet
+    from vlab.planning import identify_lab
+    pre = get_preset(str(LAB))
+    lab, p = pre.kind, ParamSet(pre.params)
+    res = lab.identify(p)
+    lo, hi = res["fit_band_hz"]
+    assert (lo, hi) == (0.5, 40.0)
+    for i, ch in enumerate(lab.ACTUATORS):
+        band = res["pairs"][f"{ch}.command->{ch}.lvdt"].band(lo, hi)
+        r = band.H / servo_loop_frf(lab, p, band.freq_hz)[:, i, i]
+        mag, ph = np.max(np.abs(np.abs(r) - 1)), np.max(np.abs(np.angle(r, deg=True)))
+        print(f"two-actuator-frame {ch}: |H| within {100 * mag:.2f} %, phase {ph:.2f} deg")
+        assert mag < 0.10 and ph < 5.0
+    out = identify_lab(str(LAB), tmp_path)
+    with open(out["files"]["frf"]) as fh:
+        header = next(csv.reader(fh))
+    assert len(header) == 1 + 3 * 4 and "act1.command->act2.lvdt.magnitude" in header
+    assert "specimen on" in out["assumptions"]

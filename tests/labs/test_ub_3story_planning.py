@@ -5,10 +5,16 @@ Tolerance 5 % on the governing limit's peak: the plan assumes ideal tracking; th
 table and actuator track within a few tenths of a millimetre of a ~45 mm stroke.
 """
 
+import sys
+from pathlib import Path
+
 import pytest
 
 from vlab.demand_plan import format_plan, plan
 from vlab.rehearsal import rehearse
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from bisection import bisect_delay, grows, pulse  # noqa: E402
 
 DURATION = 8.0
 
@@ -128,37 +134,13 @@ def test_stability_states_its_figures_and_assumptions():
     assert by["0"] == pytest.approx(s["critical_delay_ms"], rel=1e-9) and by["0.77"] > 3 * by["0"]
 
 
-def _pulse(path):
-    """A 10 ms Gaussian ground pulse (broadband to ≈ 30 Hz), then 5 s of rest."""
-    import numpy as np
-    t = np.arange(0.0, 5.0 + 1e-9, 0.005)
-    acc = np.exp(-((t - 0.2) / 0.01) ** 2)
-    path.write_text("".join(f"{a:.4f},{b:.6f}\n" for a, b in zip(t, acc)))
-    return str(path)
-
-
 def _grows(motion, overrides, tau_ms, f_cr_hz):
     """Whether the storey's drift near the crossing frequency grows after the pulse, with a
     pure-delay loading system of ``tau_ms`` (the full simulation: the unified partition, its
-    extrapolations and integrators, MuJoCo's storey)."""
-    import numpy as np
-    from scipy import signal
-
-    from vlab.stability import growth_rate
-    r = rehearse("ub-3story", motion=motion, pga_g=0.05, duration=5, seed=1,
-                 overrides={**overrides, "loading.model": "pure-delay", "loading.delay_ms": tau_ms})
-    if r.status != "completed":
-        return True
-    dt = r.report["timing"]["dt_control_s"]
-    drift = r.record["interface.drift"]
-    sos = signal.butter(4, [0.7 * f_cr_hz, 1.3 * f_cr_hz], btype="band", fs=1 / dt, output="sos")
-    x = signal.sosfiltfilt(sos, drift)
-    t = dt * np.arange(len(x))
-    sel = (t >= 1.0) & (t <= 3.5)
-    # growing, and not the floor a well-damped mode decays to (the ≈ 1e-7 m ripple the motion's
-    # processing leaves later in the record)
-    late = np.max(np.abs(x[(t >= 2.5) & (t <= 3.5)]))
-    return growth_rate(t[sel], x[sel], 0.2) > 0 and late > 1e-3 * np.max(np.abs(drift))
+    extrapolations and integrators, MuJoCo's storey; tests/bisection.py)."""
+    return grows("ub-3story", motion, {**overrides, "loading.model": "pure-delay",
+                                       "loading.delay_ms": tau_ms},
+                 "interface.drift", f_cr_hz, compensator=None)
 
 
 @pytest.mark.slow
@@ -172,13 +154,8 @@ def test_critical_delay_against_bisection_on_the_full_simulation(tmp_path, case)
     from vlab.planning import stability_lab
     s = stability_lab("ub-3story", overrides=case)
     tau, f_cr = s["critical_delay_ms"], s["critical_frequency_hz"]
-    motion = _pulse(tmp_path / "pulse.csv")
-    lo, hi = 0.5 * tau, 1.5 * tau
-    assert not _grows(motion, case, lo, f_cr) and _grows(motion, case, hi, f_cr)
-    for _ in range(6):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if _grows(motion, case, mid, f_cr) else (mid, hi)
-    found = 0.5 * (lo + hi)
+    motion = pulse(tmp_path / "pulse.csv")
+    found, lo, hi = bisect_delay(lambda d: _grows(motion, case, d, f_cr), tau, steps=6)
     print(f"ub-3story {case or 'default'}: critical delay predicted {tau:.3f} ms "
           f"({f_cr:.2f} Hz), found {found:.3f} ms [{lo:.3f}, {hi:.3f}]")
     assert found == pytest.approx(tau, rel=0.10)

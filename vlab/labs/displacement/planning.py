@@ -30,7 +30,21 @@ import numpy as np
 from vlab.demand_plan import Demand, actuator_demands
 from vlab.serve.interface import SiteInterface
 
-__all__ = ["plan_demands", "site_interface", "identify", "stability", "servo_run"]
+__all__ = ["plan_demands", "site_interface", "identify", "stability", "servo_run", "servo_loop_frf",
+           "IDENTIFY_ASSUMPTIONS", "STABILITY_ASSUMPTIONS", "PLAN_ASSUMPTIONS"]
+
+IDENTIFY_ASSUMPTIONS = ("the specimen on, the realistic loading system of the lab file (P "
+                        "servo-controllers, servo-valves, the file's oil columns, sensor noise), "
+                        "no compensator; every channel excited at once by independent noise, H1 "
+                        "of every command -> LVDT pair")
+STABILITY_ASSUMPTIONS = ("linearised specimen (its MJCF's joint-space mass, springs and dampers "
+                         "at rest, at the channels' coordinates), the nominal lab-file "
+                         "parameters, one pure delay on every channel alike; the expected delay "
+                         "measured on the realistic loading system with the chosen compensator "
+                         "(specimen on)")
+PLAN_ASSUMPTIONS = ("the reference simulation (the numerical part and the specimen linearised "
+                    "from its MJCF) with ideal actuators along it: each channel's force is the "
+                    "specimen's M_s x'' + C_s x' + K_s x at its coordinate; nominal parameters")
 
 #: identification: band of the command noise (Hz), its RMS (m), length (s), fit band (Hz)
 IDENT_BAND_HZ = (0.0, 50.0)
@@ -131,6 +145,57 @@ def servo_run(lab, p, commands: np.ndarray, compensator=None, seed: int = 1) -> 
     return out
 
 
+def servo_loop_frf(lab, p, freq_hz: np.ndarray) -> np.ndarray:
+    """The servo loops' own linearisation with the specimen on: command → LVDT, every pair.
+
+    The specimen linearised at the channels' coordinates (``G = (M s² + C s +
+    K)⁻¹``), each channel's oil column ``F = k_h (s_p − x)`` with the piston
+    rate ``s_p s = (Q_r x_v − C_l F/A)/A`` (the flow's pressure drop
+    linearised at zero load), the spool lag ``τ_v``, the P servo-controller
+    ``k_p (r − x)``, a zero-order hold on the valve command, and the reading at
+    the end of the step (the alignment of :func:`servo_run`):
+    ``H = z (I + T B)⁻¹ T B`` with ``T`` the spool → displacement matrix and
+    ``B`` the diagonal controller, valve and hold.
+
+    Parameters
+    ----------
+    lab : DisplacementLab
+    p : ParamSet
+    freq_hz : ndarray
+        Frequencies, Hz (> 0).
+
+    Returns
+    -------
+    ndarray, shape (nf, n, n), complex
+        ``H[:, out, in]``, m/m.
+    """
+    from .schema import channel_value
+    dt, _ = lab.loop_steps(p)
+    sm = lab.interface_model(p)
+    specs = lab.actuator_specs(p)
+    n = lab.n_channels
+    s = 2j * np.pi * np.asarray(freq_hz, float)
+    z = np.exp(s * dt)
+    eye = np.eye(n)[None]
+    D = (sm.M[None] * s[:, None, None] + sm.C[None]) * s[:, None, None] + sm.K[None]
+    G = np.linalg.inv(D)
+    kh = np.array([sp.oil_stiffness_n_m for sp in specs])
+    area = np.array([sp.piston_area_m2 for sp in specs])
+    c_l = np.array([sp.leakage_m3_s_pa for sp in specs]) / area ** 2
+    qa = np.array([sp.rated_flow_m3_s for sp in specs]) / area
+    W = np.linalg.solve(eye + kh[None, :, None] * G, np.broadcast_to(np.diag(kh), D.shape))
+    P = np.linalg.solve(s[:, None, None] * eye + c_l[None, :, None] * W,
+                        np.broadcast_to(np.diag(qa), D.shape))
+    T = G @ W @ P                                     # spool → displacement
+    kp = np.array([channel_value(p, ch, "kp") for ch in lab.channels])
+    tau_v = np.array([sp.valve_time_constant_s for sp in specs])
+    umax = np.array([sp.voltage_limit_v for sp in specs])
+    hold = (1.0 - 1.0 / z) / (s * dt)
+    b = kp[None] * hold[:, None] / ((tau_v[None] * s[:, None] + 1.0) * umax[None])
+    TB = T * b[:, None, :]
+    return z[:, None, None] * np.linalg.solve(eye + TB, TB)
+
+
 def _noise(n: int, dt: float, m: int, f_hi: float, rms: float, f_lo: float, seed: int) -> np.ndarray:
     from vlab.identification import band_limited_noise
     return np.column_stack([band_limited_noise(n, dt, f_hi, rms=rms, f_lo=f_lo, seed=seed + 97 * i)
@@ -194,6 +259,9 @@ def identify(lab, p, seed: Optional[int] = None) -> dict:
         off = np.abs(h[band]) * (1 - np.eye(m))[None]
         coupling = float(np.max(off))
     frf = frfs[0]
+    pairs = {f"{a}.command->{b}.lvdt": (frfs[i] if i == j else
+                                       ident.FrequencyResponse(f, h[:, j, i], coh[:, j]))
+             for i, a in enumerate(lab.ACTUATORS) for j, b in enumerate(lab.ACTUATORS)}
     tf, err = ident.best_fit(frf, ((0, 2), (1, 3), (0, 1)), lo, hi, 5.0, skip_failures=True)
     first = channels[lab.ACTUATORS[0]]
     return {"frf": frf, "model": tf, "delay_s": 1e-3 * first["mean_phase_delay_ms"],
@@ -203,6 +271,8 @@ def identify(lab, p, seed: Optional[int] = None) -> dict:
             "output": "LVDT displacement x_m, m",
             "plant": {"channels": channels, "max_coupling_gain": coupling,
                       "coupling_band_hz": [lo, hi]},
+            "pairs": pairs,
+            "assumptions": IDENTIFY_ASSUMPTIONS + f"; fit band {lo:g}-{hi:g} Hz",
             "excitation": {"kind": "band-limited white noise, independent per channel",
                            "band_hz": [IDENT_BAND_HZ[0], f_hi], "rms_m": IDENT_RMS_M,
                            "duration_s": IDENT_DURATION_S, "seed": s}}
@@ -270,6 +340,8 @@ def stability(lab, p, compensator=None, seed: Optional[int] = None, n_samples: i
                     + ": critical pure delay (the same on every channel) of M_N s² + C_N s + K_N "
                       "coupled to the specimen's M_s s² + C_s s + K_s linearised from its MJCF "
                       "(vlab.stability.critical_delay_interface)",
+        "assumptions": STABILITY_ASSUMPTIONS.replace("chosen compensator",
+                                                     f"compensator '{name}'"),
         "compensator": name,
         **delay_verdict(tau, f_cr, figs[worst], "servo loop"),
         "governing_channel": worst,
