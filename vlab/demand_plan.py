@@ -338,6 +338,7 @@ def plan(lab: str, motion: Any = None, pga_g: Optional[float] = None,
                     "critical_delay_ms": float(s["critical_delay_ms"]),
                     "expected_delay_ms": float(s["expected_delay_ms"]),
                     "compensator": s.get("compensator"),
+                    "stable_for_any_delay": bool(s.get("stable_for_any_delay", False)),
                     "note": "linear partition: the margin does not depend on the scale"}
         else:
             stab_note = f"no stability prediction for {preset.id} (vlab stability)"
@@ -410,9 +411,14 @@ def format_plan(res: Mapping[str, Any]) -> str:
                  f"run{'s' if s['reference_runs'] != 1 else ''})")
     st = res.get("stability")
     if st:
-        lines.append(f"  stability   {'stable' if st['stable'] else 'UNSTABLE'}: margin "
-                     f"{st['margin_ms']:.2f} ms (critical {st['critical_delay_ms']:.2f} ms, expected "
-                     f"{st['expected_delay_ms']:.2f} ms with {st['compensator']}); {st['note']}")
+        if st.get("stable_for_any_delay"):
+            lines.append(f"  stability   stable for any delay (no critical delay; expected "
+                         f"{st['expected_delay_ms']:.2f} ms with {st['compensator']}); {st['note']}")
+        else:
+            lines.append(f"  stability   {'stable' if st['stable'] else 'UNSTABLE'}: margin "
+                         f"{st['margin_ms']:.2f} ms (critical {st['critical_delay_ms']:.2f} ms, "
+                         f"expected {st['expected_delay_ms']:.2f} ms with {st['compensator']}); "
+                         f"{st['note']}")
     elif res.get("stability_note"):
         lines.append(f"  stability   {res['stability_note']}")
     if res.get("assumptions"):

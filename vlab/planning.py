@@ -286,6 +286,8 @@ def identify_lab(lab_id: str, out_dir, overrides: Optional[Mapping[str, Any]] = 
                          + ", ".join(_offering(LabKind.identify)))
     p = ParamSet(preset.params, overrides)
     res = preset.kind.identify(p, seed)
+    if not res.get("assumptions") and preset.kind.identify_assumptions:
+        res["assumptions"] = preset.kind.identify_assumptions
     lab_id = preset.id
     files = write_identification(lab_id, res, out_dir)
     num, den = _tf_lists(res["model"])
@@ -354,6 +356,8 @@ def stability_lab(lab_id: str, overrides: Optional[Mapping[str, Any]] = None,
         from vlab.cluster import check_address
         res = preset.kind.stability(p, compensator, seed, int(n_samples),
                                     scheduler=check_address(scheduler))
+    if not res.get("assumptions") and preset.kind.stability_assumptions:
+        res["assumptions"] = preset.kind.stability_assumptions
     return with_any_delay_flag(res)
 
 

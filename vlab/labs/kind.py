@@ -62,6 +62,10 @@ class LabKind(abc.ABC):
         :meth:`site_interface` (one clause).
     plan_assumptions : str
         What :meth:`plan_demands` assumes (``vlab plan`` prints it).
+    identify_assumptions, stability_assumptions : str or None
+        What :meth:`identify` and :meth:`stability` assume, when their result
+        does not say it itself (``assumptions``; ``vlab identify`` and ``vlab
+        stability`` print it).
     """
 
     output_meanings: Mapping[str, str] = {}
@@ -72,6 +76,8 @@ class LabKind(abc.ABC):
                                  "fixed reaction")
     plan_assumptions: str = ("reference simulation with an ideal loading system (the specimen "
                              "follows the computed response exactly); nominal parameters")
+    identify_assumptions: Optional[str] = None
+    stability_assumptions: Optional[str] = None
 
     # ------------------------------------------------------------------ every lab
     @abc.abstractmethod

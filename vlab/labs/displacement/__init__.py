@@ -55,6 +55,7 @@ from vlab.loading.sensors import Sensor
 from vlab.params import ParamSet
 
 from .loading import PrescribedLoading, ServoLoading, controller_set
+from .planning import PLAN_ASSUMPTIONS
 from .schema import Channel, channel_value, numerical_substructure, read_lab_file
 from .specimen import (SpecimenAtInterface, check_specimen, interface_model, load_cell_sensor,
                        load_physical, lvdt_sensor)
@@ -80,6 +81,8 @@ class DisplacementLab(LabKind):
     numerical : LinearStructure
         The numerical substructure.
     """
+
+    plan_assumptions = PLAN_ASSUMPTIONS
 
     def __init__(self, path: Path, doc: dict):
         lf = read_lab_file(path, doc)

@@ -28,7 +28,8 @@ from .commissioning import (IDENTIFICATION_EXPERIMENTS, IDENTIFICATION_PERIODS,
 from .loading import (IdealTableForceLoading, InteractionStep, TableForceLoading,
                       interaction_step_test)
 from .structure import assemble, outputs, whole_structure
-from .planning import jhu_identify, jhu_interface_impedance, jhu_stability, plan_demands
+from .planning import (PLAN_ASSUMPTIONS, jhu_identify, jhu_interface_impedance, jhu_stability,
+                       plan_demands)
 
 from vlab.labs.kind import LabKind
 
@@ -45,6 +46,7 @@ class Jhu4StoryKind(LabKind):
     actuator_specs = staticmethod(actuator_specs)
     assemble = staticmethod(assemble)
     add_outputs = staticmethod(outputs)
+    plan_assumptions = PLAN_ASSUMPTIONS
     identify = staticmethod(jhu_identify)
     stability = staticmethod(jhu_stability)
     plan_demands = staticmethod(plan_demands)

@@ -32,7 +32,23 @@ import numpy as np
 
 from vlab.planning import compensator_factory, delay_verdict, loop_delay_figures
 
-__all__ = ["jhu_identify", "jhu_stability", "jhu_interface_impedance", "plan_demands"]
+__all__ = ["jhu_identify", "jhu_stability", "jhu_interface_impedance", "plan_demands",
+           "PLAN_ASSUMPTIONS"]
+
+IDENTIFY_ASSUMPTIONS = ("the physical storey on the table (the specimen on), the table servo "
+                        "holding the table at rest, the force actuator under its designed force "
+                        "controller C_f and decoupling C_D, sensor noise, no compensator; H1 of "
+                        "force command -> load cell")
+STABILITY_ASSUMPTIONS = ("linear force-based partition: the physical storey (linearised from its "
+                         "MJCF) against the computed storeys, one pure delay on the interface "
+                         "force, the table ideal (the control-structure interaction the "
+                         "decoupling controller removes is ignored), nominal parameters; the "
+                         "expected delay measured on the virtual set-up with the compensator "
+                         "'{}'; delay_margin_with_plant_ms with the identified force loop")
+PLAN_ASSUMPTIONS = ("the reference simulation (the whole 4-storey building, linear) with an "
+                    "ideal table and force actuator along it: the force target is the first "
+                    "computed storey's restoring force, the table carries the platform, storey "
+                    "1 and the ram; nominal parameters")
 
 
 JHU_IDENTIFICATION_S = 40.0
@@ -106,7 +122,8 @@ def jhu_identify(p, seed: Optional[int] = None) -> dict:
             "input": "force command f_c, N", "output": "load-cell force f_m, N",
             "excitation": {"kind": "band-limited white noise", "band_hz": [0.0, f_hi],
                            "rms_n": JHU_FORCE_RMS_N, "duration_s": JHU_IDENTIFICATION_S,
-                           "seed": s}}
+                           "seed": s},
+            "assumptions": IDENTIFY_ASSUMPTIONS + f"; fit band {lo:g}-{hi:g} Hz"}
 
 
 def jhu_interface_impedance(p):
@@ -204,6 +221,7 @@ def jhu_stability(p, compensator=None, seed: Optional[int] = None,
                     "physical storey, Q(s) = s^2 (k + c s) [D_c^-1 M_c iota]_1 the computed "
                     "storeys driven by floor 1's acceleration; pure delay on the interface "
                     "force (vlab.stability.critical_delay_interface, callable impedance)",
+        "assumptions": STABILITY_ASSUMPTIONS.format(name),
         "compensator": name,
         **delay_verdict(tau, f_cr, fig, "force loop"),
         "delay_margin_with_plant_ms": 0.0 if unstable0 else 1e3 * extra,

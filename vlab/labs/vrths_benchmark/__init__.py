@@ -85,7 +85,8 @@ from .loading import (DelayedActuatorLoading, InstabilityMonitor, ServoHydraulic
 from .structure import (assemble, numerical_structure, outputs, tested_structure, whole_structure,
                         _case)
 from .analysis import benchmark_criteria, extra_report, identify
-from .planning import plan_demands
+from .planning import (IDENTIFY_ASSUMPTIONS, PLAN_ASSUMPTIONS, STABILITY_ASSUMPTIONS,
+                       plan_demands)
 from .interface import site_interface
 from .monte_carlo import (MONTE_CARLO_CHUNK, compensated_loop, monte_carlo_case, stability,
                           _DiscretePlant, _loop_target)
@@ -107,6 +108,9 @@ class VrthsBenchmarkKind(LabKind):
     """vrths-benchmark's code as a :class:`~vlab.labs.kind.LabKind`."""
 
     specimen_files = {"specimen.file": SPECIMEN_FILE}
+    plan_assumptions = PLAN_ASSUMPTIONS
+    identify_assumptions = IDENTIFY_ASSUMPTIONS
+    stability_assumptions = STABILITY_ASSUMPTIONS
     loop_steps = staticmethod(loop_steps)
     build_physical = staticmethod(build_physical)
     actuator_specs = staticmethod(actuator_specs)
