@@ -31,6 +31,7 @@ def test_vrths_case1_predicted_unstable_uncompensated(vrths_none):
     assert s["critical_frequency_hz"] == pytest.approx(3.587, abs=0.01)
     assert s["expected_delay_ms"] == pytest.approx(23.7, abs=1.0)
     assert s["stable"] is False and s["margin_ms"] < -7.0
+    assert "pure delay" in s["assumptions"] and "Monte Carlo" in s["assumptions"]
     assert s["stable_with_plant_model"] is False and s["delay_margin_with_plant_ms"] == 0.0
     mc = s["monte_carlo"]
     assert mc["n_samples"] == 40 and mc["probability_unstable"] == 1.0
@@ -92,6 +93,7 @@ def test_identify_vrths_writes_frf_model_and_bode(tmp_path):
     assert model["equivalent_delay_ms"] > 10
     assert model["static_gain"] == pytest.approx(1.0, abs=0.02)
     assert model["closed_form_error_pct"] < 5.0
+    assert "benchmark plant" in model["assumptions"] and res["assumptions"] == model["assumptions"]
     assert (tmp_path / "bode.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert res["files"]["model"].endswith("model.json")
 
@@ -164,6 +166,7 @@ def test_jhu_force_partition_critical_delay(jhu_none):
     # loop agrees with the delay comparison within the loop's non-delay dynamics
     assert s["stable"] is True and s["stable_with_plant_model"] is True
     assert s["delay_margin_with_plant_ms"] == pytest.approx(s["margin_ms"], abs=1.0)
+    assert "pure delay on the interface force" in s["assumptions"] and "'none'" in s["assumptions"]
 
 
 @pytest.mark.parametrize("factor, grows", [(0.8, False), (1.2, True)])
@@ -187,6 +190,23 @@ def test_identify_jhu_force_loop_writes_the_three_files(tmp_path):
     assert model["equivalent_delay_ms"] == pytest.approx(model["mean_phase_delay_ms"], abs=1.0)
     assert model["static_gain"] == pytest.approx(1.0, abs=0.05)
     assert model["fit_error_pct"] < 5.0
+    assert "force command -> load cell" in model["assumptions"] and res["assumptions"]
+
+
+@pytest.mark.parametrize("lab, words", [
+    ("jhu-4story", "first computed storey's restoring force"),
+    ("vrths-benchmark", "m_e a + c_e v + k_e x"),
+    ("examples/two_actuator_frame/two_actuator_frame.toml", "M_s x'' + C_s x' + K_s x"),
+])
+def test_plan_states_the_labs_own_assumptions(lab, words, capsys):
+    """``vlab plan`` prints what the lab's demand prediction assumes (not the protocol's default)."""
+    from pathlib import Path
+
+    from vlab.cli import main
+    path = Path(__file__).resolve().parents[1] / lab if lab.endswith(".toml") else lab
+    assert main(["plan", str(path), "--duration", "2", "--no-stability"]) == 0
+    out = capsys.readouterr().out
+    assert "assumes     " in out and words in out
 
 
 # --- errors --------------------------------------------------------------------
