@@ -50,3 +50,28 @@ def test_critical_delay_against_bisection_on_the_full_simulation(tmp_path):
     print(f"jhu-4story: critical delay predicted {tau:.3f} ms ({f_cr:.2f} Hz), found "
           f"{found:.3f} ms [{lo:.3f}, {hi:.3f}]")
     assert found == pytest.approx(tau, rel=0.10)
+
+
+@pytest.mark.slow
+def test_identified_force_loop_against_its_linearisation():
+    """``vlab identify``'s force loop (force command → load cell, the table held at rest, the
+    storey on, sensor noise) against force_loop_frf — the file linearised over its joints (table,
+    storey 1, load cell), both oil columns on their transmissions, the valves, the table's PID
+    with ΔP feedback, C_f and the decoupling C_D, the loop's hold — within 10 % / 5° from 0.5 Hz
+    to twice the whole building's highest mode (16 Hz; the critical frequency is 6.55 Hz).
+    Measured 1.6 % / 0.55° there (1.1 % / 1.3° at 20 Hz; above 25 Hz the model departs, 5° at
+    30 Hz, 14 % at 40 Hz: the digital elements are taken as continuous)."""
+    from scipy import linalg
+
+    from vlab.labs import jhu_4story as jhu
+    from vlab.labs.jhu_4story.planning import force_loop_frf, jhu_identify
+    from vlab.params import ParamSet
+    p = ParamSet(jhu.PARAMS)
+    w = jhu.whole_structure(p)
+    f_top = float(np.sqrt(linalg.eigvalsh(w.K, w.M)[-1]) / (2 * np.pi))
+    band = jhu_identify(p)["frf"].band(0.5, 2 * f_top)
+    r = band.H / force_loop_frf(p, band.freq_hz)
+    mag, ph = np.max(np.abs(np.abs(r) - 1)), np.max(np.abs(np.angle(r, deg=True)))
+    print(f"jhu-4story force loop vs linearisation 0.5-{2 * f_top:.1f} Hz: {100 * mag:.2f} %, "
+          f"{ph:.2f} deg")
+    assert mag < 0.10 and ph < 5.0

@@ -33,7 +33,7 @@ import numpy as np
 from vlab.planning import compensator_factory, delay_verdict, loop_delay_figures
 
 __all__ = ["jhu_identify", "jhu_stability", "jhu_interface_impedance", "plan_demands",
-           "PLAN_ASSUMPTIONS"]
+           "force_loop_frf", "PLAN_ASSUMPTIONS"]
 
 IDENTIFY_ASSUMPTIONS = ("the physical storey on the table (the specimen on), the table servo "
                         "holding the table at rest, the force actuator under its designed force "
@@ -124,6 +124,115 @@ def jhu_identify(p, seed: Optional[int] = None) -> dict:
                            "rms_n": JHU_FORCE_RMS_N, "duration_s": JHU_IDENTIFICATION_S,
                            "seed": s},
             "assumptions": IDENTIFY_ASSUMPTIONS + f"; fit band {lo:g}-{hi:g} Hz"}
+
+
+def _actuator_moments(model) -> np.ndarray:
+    """``L`` (nu × nv): the actuators' lengths per unit joint position (their transmissions, linear)."""
+    import mujoco
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    L = np.zeros((model.nu, model.nv))
+    h = 1e-6
+    for j in range(model.nv):
+        data.qpos[j] = h
+        mujoco.mj_forward(model, data)
+        plus = data.actuator_length.copy()
+        data.qpos[j] = -h
+        mujoco.mj_forward(model, data)
+        L[:, j] = (plus - data.actuator_length) / (2 * h)
+        data.qpos[j] = 0.0
+    return L
+
+
+def force_loop_frf(p, freq_hz: np.ndarray) -> np.ndarray:
+    """jhu-4story's closed force loop's own linearisation: force command → load cell.
+
+    The rig as :func:`_jhu_force_loop_run` runs it (the table servo holding the
+    table at rest, no compensator): the specimen file linearised over every
+    joint (table, storey 1, load cell: :func:`vlab.linearisation.linearise`), both
+    oil columns ``F = k_h (s_p − L q)`` on their transmissions ``L`` (the
+    force actuator's tendon), each piston driven by its valve's flow (rated
+    flow × spool, leakage; the pressure drop linearised at zero load) through
+    the spool lag and a zero-order hold; the table's PID with the high-passed
+    ΔP feedback, the force controller ``C_f`` (its Tustin discretisation) on
+    the load-cell error plus the decoupling ``C_D`` of the table valve's model
+    flow; the load cell read at the end of the step (the run's alignment).
+
+    Parameters
+    ----------
+    p : ParamSet
+        jhu-4story parameters.
+    freq_hz : ndarray
+        Frequencies, Hz (> 0).
+
+    Returns
+    -------
+    ndarray (complex)
+        N/N.
+    """
+    from vlab.linearisation import linearise
+    from vlab.labs import jhu_4story as jhu
+    from vlab.identification import _evaluate
+    dt, _ = jhu.loop_steps(p)
+    model = jhu.build_physical(p).compile()
+    joints = [model.joint(j).name for j in range(model.njnt)]
+    M, C, K = linearise(model, joints)
+    L = _actuator_moments(model)
+    specs = jhu.actuator_specs(p)              # table, force (the order of the actuators)
+    names = [model.actuator(a).name for a in range(model.nu)]
+    it, jf = names.index("table"), names.index("force")
+    order = [specs[0] if n == "table" else specs[1] for n in names]
+    kh = np.array([float(model.actuator_gainprm[a, 0]) for a in range(model.nu)])
+    area = np.array([sp.piston_area_m2 for sp in order])
+    qa = np.array([sp.rated_flow_m3_s for sp in order]) / area
+    cl = np.array([sp.leakage_m3_s_pa for sp in order]) / area ** 2
+    tv = np.array([sp.valve_time_constant_s for sp in order])
+    umax = np.array([sp.voltage_limit_v for sp in order])
+    lc = [x for x in jhu.sensors(p, False) if x.name == "force.load_cell"][0]
+    i_lc = int(model.jnt_dofadr[int(model.sensor_objid[model.sensor(lc.mujoco_sensor).id])])
+    i_tab = joints.index("table")
+    st = jhu.table_servo_settings(p)
+    dsg, _ = jhu.design(p)
+    nv, nu = M.shape[0], model.nu
+    s = 2j * np.pi * np.asarray(freq_hz, float)
+    z = np.exp(s * dt)
+    s_t = (2.0 / dt) * (1.0 - 1.0 / z) / (1.0 + 1.0 / z)      # Tustin: the digital filters
+    f_t = np.imag(s_t) / (2 * np.pi)                           # (s_t is imaginary)
+    cf = _evaluate(dsg.cf, f_t)
+    cd = _evaluate(dsg.decoupling, np.asarray(freq_hz, float)) if p["force.decoupling"] else 0 * s
+    w_hp = 2 * np.pi * st.dp_highpass_hz
+    hp = s_t / (s_t + w_hp)
+    hold = (1.0 - 1.0 / z) / (s * dt)
+    out = np.empty(s.size, complex)
+    # unknowns: q (nv), F (nu), s_p (nu), x_v (nu), u (nu: table, force)
+    n = nv + 4 * nu
+    iq, iF, isp, ixv, iu = 0, nv, nv + nu, nv + 2 * nu, nv + 3 * nu
+    for k, sk in enumerate(s):
+        A = np.zeros((n, n), complex)
+        b = np.zeros(n, complex)
+        A[iq:iq + nv, iq:iq + nv] = (M * sk + C) * sk + K
+        A[iq:iq + nv, iF:iF + nu] = -L.T
+        for a in range(nu):
+            A[iF + a, iF + a] = 1.0
+            A[iF + a, isp + a] = -kh[a]
+            A[iF + a, iq:iq + nv] = kh[a] * L[a]
+            A[isp + a, isp + a] = sk
+            A[isp + a, ixv + a] = -qa[a]
+            A[isp + a, iF + a] = cl[a]
+            A[ixv + a, ixv + a] = 1.0
+            A[ixv + a, iu + a] = -hold[k] / ((tv[a] * sk + 1.0) * umax[a])
+        # table: u_d = −kp·x_table − k_dp·HP(F_table)  (reference at rest)
+        A[iu + it, iu + it] = 1.0
+        A[iu + it, iq + i_tab] = st.kp + st.ki / sk
+        A[iu + it, iF + it] = st.dp_gain * hp[k]
+        # force: u_f = C_f (f_c − f_m) + C_D · (model flow of u_d), f_m = scale·q_lc
+        A[iu + jf, iu + jf] = 1.0
+        A[iu + jf, iq + i_lc] = cf[k] * lc.scale
+        A[iu + jf, iu + it] = -cd[k] * qa[it] / ((tv[it] * sk + 1.0) * umax[it])
+        b[iu + jf] = cf[k]
+        w = np.linalg.solve(A, b)
+        out[k] = z[k] * lc.scale * w[iq + i_lc]
+    return out
 
 
 def jhu_interface_impedance(p):
