@@ -31,11 +31,11 @@ import numpy as np
 
 from vlab.params import ParamSet
 
-__all__ = ["rig_run", "identify", "table_loop_frf", "IDENT_BAND_HZ", "FIT_BAND_HZ"]
+__all__ = ["rig_run", "identify", "rig_frf", "table_loop_frf", "IDENT_BAND_HZ", "FIT_BAND_HZ"]
 
 #: excitation: length (s), Welch segment (s), white noise band (Hz), RMS of the table's
 #: displacement command (m) and of the force command (fraction of the force capacity)
-IDENT_S = 131.072
+IDENT_S = 262.144
 IDENT_SEGMENT_S = 16.384
 IDENT_BAND_HZ = (0.0, 30.0)
 IDENT_TABLE_RMS_M = 0.5e-3
@@ -116,12 +116,117 @@ def _band(lab, p: ParamSet) -> tuple[float, float]:
     return FIT_BAND_HZ[0], hi
 
 
-def table_loop_frf(lab, p: ParamSet, freq_hz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The table loop's own linearisation: command → LVDT and → accelerometer (module docstring).
+def _actuator_moments(model) -> np.ndarray:
+    """``L`` (nu × nv): each actuator's length per unit joint position (linear transmissions)."""
+    import mujoco
+    data = mujoco.MjData(model)
+    L = np.zeros((model.nu, model.nv))
+    h = 1e-6
+    for j in range(model.nv):
+        for sign in (1.0, -1.0):
+            data.qpos[:] = 0.0
+            data.qpos[j] = sign * h
+            mujoco.mj_forward(model, data)
+            L[:, j] += sign * data.actuator_length / (2 * h)
+    return L
 
-    In the alignment of :func:`rig_run` (the reading at the end of the step
-    the command is given in). The force actuator (a force channel) is left
-    out: under force control at a zero command it carries next to no force.
+
+def rig_frf(lab, p: ParamSet, freq_hz: np.ndarray) -> np.ndarray:
+    """The loading system's own linearisation, specimen on: every command → reading pair.
+
+    Inputs: the table's displacement command (and the force channel's
+    command); outputs: the table's LVDT, its accelerometer (and the force
+    channel's load cell) — :func:`rig_run`'s, in its alignment (the reading
+    at the end of the step the command is given in). Module docstring; with a
+    force channel also its oil column on its transmission, its valve and the
+    force loop (:class:`~vlab.controllers.effective_force.EffectiveForceControl`:
+    P + I on the load cell, the measured piston velocity and ``τ_v`` × the top
+    floor's acceleration fed forward).
+
+    Parameters
+    ----------
+    lab : ShakeTableLab
+    p : ParamSet
+    freq_hz : ndarray
+        Frequencies, Hz (> 0).
+
+    Returns
+    -------
+    ndarray, shape (nf, 2 or 3, 1 or 2), complex
+        ``H[:, output, input]``: m/m, (m/s²)/m, N/m; m/N, (m/s²)/N, N/N.
+    """
+    from vlab.controllers.linear import PID
+    from vlab.linearisation import linearise
+
+    from .loading import force_loop, table_servo_settings
+    from .specimen import actuator_specs, build_physical
+    cfg = lab.cfg
+    dt, _ = lab.loop_steps(p)
+    model = build_physical(cfg, p).compile()
+    joints = [cfg.table["joint"], *cfg.joints]
+    M, C, K = linearise(model, joints)
+    dof = [int(model.jnt_dofadr[model.joint(j).id]) for j in joints]
+    L = _actuator_moments(model)[:, dof]
+    force = lab.force_channel is not None
+    acts = ["table"] + ([lab.force_channel] if force else [])
+    L = L[[model.actuator(a).id for a in acts]]
+    specs = actuator_specs(cfg, p)
+    kh = np.array([float(model.actuator_gainprm[model.actuator(a).id, 0]) for a in acts])
+    area = np.array([sp.piston_area_m2 for sp in specs])
+    qa = np.array([sp.rated_flow_m3_s for sp in specs]) / area
+    cl = np.array([sp.leakage_m3_s_pa for sp in specs]) / area ** 2
+    tv = np.array([sp.valve_time_constant_s for sp in specs])
+    umax = np.array([sp.voltage_limit_v for sp in specs])
+    st = table_servo_settings(p)
+    pid = PID(st.kp, st.ki, st.kd, dt, limit=umax[0])
+    wd = -math.log(pid._a) / dt
+    k_vf = st.velocity_feedforward / specs[0].velocity_capacity_m_s * umax[0]
+    if force:
+        fl = force_loop(lab, p)
+    nv, nu = M.shape[0], len(acts)
+    n = nv + 4 * nu
+    iq, iF, isp, ixv, iu = 0, nv, nv + nu, nv + 2 * nu, nv + 3 * nu
+    freq = np.asarray(freq_hz, float)
+    out = np.empty((freq.size, 3 if force else 2, nu), complex)
+    for k, f in enumerate(freq):
+        sk = 2j * np.pi * f
+        z = np.exp(sk * dt)
+        hold = (1.0 - 1.0 / z) / (sk * dt)
+        A = np.zeros((n, n), complex)
+        B = np.zeros((n, nu), complex)
+        A[iq:iq + nv, iq:iq + nv] = (M * sk + C) * sk + K
+        A[iq:iq + nv, iF:iF + nu] = -L.T
+        for a in range(nu):                  # oil column, piston, spool (held command)
+            A[iF + a, iF + a] = 1.0
+            A[iF + a, isp + a] = -kh[a]
+            A[iF + a, iq:iq + nv] = kh[a] * L[a]
+            A[isp + a, isp + a] = sk
+            A[isp + a, ixv + a] = -qa[a]
+            A[isp + a, iF + a] = cl[a]
+            A[ixv + a, ixv + a] = 1.0
+            A[ixv + a, iu + a] = -hold / ((tv[a] * sk + 1.0) * umax[a])
+        # table: u = PID (r − x) + k_vf (backward-difference velocity of r) − k_dp HP(F)
+        c_pid = st.kp + st.ki / sk + st.kd * sk * wd / (sk + wd)
+        A[iu, iu] = 1.0
+        A[iu, iq] = c_pid
+        A[iu, iF] = st.dp_gain * sk / (sk + 2 * np.pi * st.dp_highpass_hz)
+        B[iu, 0] = c_pid + k_vf * (1.0 - 1.0 / z) / dt
+        if force:                            # u = K_p (1 + ω_l/s)(f_c − F) + K_v (v_p + τ a_top)
+            pi = fl.kp * (1.0 + fl.omega_leak / sk)
+            A[iu + 1, iu + 1] = 1.0
+            A[iu + 1, iF + 1] = pi
+            A[iu + 1, iq:iq + nv] = -fl.kv * (sk * L[1] + fl.tau_v * sk * sk * np.ones(nv))
+            B[iu + 1, 1] = pi
+        w = np.linalg.solve(A, B)
+        out[k, 0] = z * w[iq]
+        out[k, 1] = z * sk * sk * w[iq]
+        if force:
+            out[k, 2] = z * w[iF + 1]
+    return out
+
+
+def table_loop_frf(lab, p: ParamSet, freq_hz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The table loop's own linearisation: command → LVDT and → accelerometer (:func:`rig_frf`).
 
     Parameters
     ----------
@@ -135,43 +240,8 @@ def table_loop_frf(lab, p: ParamSet, freq_hz: np.ndarray) -> tuple[np.ndarray, n
     H_disp, H_acc : ndarray (complex)
         m/m and (m/s²)/m.
     """
-    from vlab.controllers.linear import PID
-    from vlab.linearisation import linearise
-
-    from .loading import table_servo_settings
-    from .specimen import actuator_specs, build_physical
-    cfg = lab.cfg
-    dt, _ = lab.loop_steps(p)
-    model = build_physical(cfg, p).compile()
-    M, C, K = linearise(model, [cfg.table["joint"], *cfg.joints])
-    spec = actuator_specs(cfg, p)[0]
-    st = table_servo_settings(p)
-    s = 2j * np.pi * np.asarray(freq_hz, float)
-    z = np.exp(s * dt)
-    D = (M[None] * s[:, None, None] + C[None]) * s[:, None, None] + K[None]
-    e0 = np.zeros(len(M))
-    e0[0] = 1.0
-    g = np.linalg.solve(D, np.broadcast_to(e0, (s.size, len(M)))[..., None])[:, 0, 0]  # x/F
-    area, k_h = spec.piston_area_m2, spec.oil_stiffness_n_m
-    c_l = spec.leakage_m3_s_pa / area ** 2
-    # piston rate s·s_p = (Q_r x_v − C_l F/A)/A, F = k_h (s_p − x), x = g F
-    s_p = (spec.rated_flow_m3_s / area) / (s + c_l * k_h / (1.0 + k_h * g))   # per unit spool
-    f_oil = k_h * s_p / (1.0 + k_h * g)
-    x_t = g * f_oil
-    umax = spec.voltage_limit_v
-    valve = 1.0 / (spec.valve_time_constant_s * s + 1.0) / umax
-    hold = (1.0 - 1.0 / z) / (s * dt)
-    pid = PID(st.kp, st.ki, st.kd, dt, limit=umax)
-    wd = -math.log(pid._a) / dt
-    c_pid = st.kp + st.ki / s + st.kd * s * wd / (s + wd)
-    w_hp = 2 * math.pi * st.dp_highpass_hz
-    hp = s / (s + w_hp)
-    k_vf = st.velocity_feedforward / spec.velocity_capacity_m_s * umax
-    dv = (1.0 - 1.0 / z) / dt
-    loop = valve * hold
-    x_v = loop * (c_pid + k_vf * dv) / (1.0 + loop * (c_pid * x_t + st.dp_gain * hp * f_oil))
-    h_disp = x_t * x_v * z                  # read at the end of the step: one step later
-    return h_disp, s * s * h_disp
+    h = rig_frf(lab, p, freq_hz)
+    return h[:, 0, 0], h[:, 1, 0]
 
 
 def identify(lab, p: ParamSet, seed: Optional[int] = None) -> dict:
