@@ -93,8 +93,10 @@ def test_identify_force_variant_against_the_rigs_linearisation():
     acceleration (from 1 Hz) within 10 % / 5° over 0.5–16.7 Hz (measured 5.7 % / 2.8° and
     7.7 % / 2.8°). The force loop (force command → load cell) within 15 % / 10° (measured
     10.9 % / 6.5°, at the physical storeys' 4.4 Hz mode, where the force actuator pushes the
-    resonating floor: the linearisation misses something there; 2 % elsewhere); the cross terms
-    are not checked (the model has them 180° out at their small gains: an unresolved sign)."""
+    resonating floor; 3–4 % low over 5–15 Hz: the valve's pressure–flow term, zero in the
+    zero-load linearisation). The cross terms follow the model within ≈ 20 % / 10° over
+    2–10 Hz but are not asserted (at the band's ends, where they are tiny, they are not
+    resolved)."""
     lab, p = _lab(FORCE)
     ident = lab.identify(p)
     assert set(ident["pairs"]) == {f"{u}->{y}" for u in ("table.command", "force.command")
