@@ -347,3 +347,22 @@ def test_input_errors():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         fit_transfer_function(frf, 1, 2)         # a clean fit raises no warning
+
+
+def test_bode_grid_draws_every_pair_with_its_coherence(tmp_path):
+    """vlab identify's bode.png for several pairs: one cell (magnitude, phase, coherence) per
+    input–output pair, rows the outputs and columns the inputs: a 3 × 2 grid is twice as wide
+    and three times as tall as one cell."""
+    from matplotlib.image import imread
+
+    from vlab import identification as ident
+    f = np.linspace(0.0, 50.0, 201)
+    g = ct.tf([100.0], [1.0, 100.0])
+    pairs = {f"u{i}->y{j}": ident.FrequencyResponse(f, ident._evaluate(g, f) * (1 + i + j),
+                                                     np.full(f.size, 0.9))
+             for i in range(2) for j in range(3)}
+    one = ident.bode_grid({"u0->y0": pairs["u0->y0"]}, tmp_path / "one.png", g)
+    grid = ident.bode_grid(pairs, tmp_path / "grid.png", g, "u0->y0", fmin=0.5, fmax=40.0)
+    h1, w1 = imread(one).shape[:2]
+    h, w = imread(grid).shape[:2]
+    assert (w, h) == (2 * w1, 3 * h1)

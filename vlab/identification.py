@@ -1353,6 +1353,6 @@ def bode_grid(pairs: Mapping[str, FrequencyResponse], path: str | Path, model=No
         for ax in (ax_m, ax_p):
             ax.tick_params(labelbottom=False)
     if title:
-        fig.suptitle(title)
+        fig.suptitle(title, fontsize=10)
     fig.savefig(path, dpi=100)
     return path

@@ -219,8 +219,8 @@ def write_identification(lab_id: str, result: Mapping[str, Any], out_dir) -> dic
         pairs = result["pairs"]
         fitted = next((k for k, v in pairs.items() if v is frf), None)
         p_png = bode_grid(pairs, out / "bode.png", model, fitted,
-                          title=f"{lab_id}: every input-output pair (H1, coherence; fitted "
-                                f"model on {fitted or list(pairs)[0]})",
+                          title=f"{lab_id}: H1 and coherence of every pair\n(model fitted "
+                                f"to {fitted or list(pairs)[0]})",
                           fmin=band[0], fmax=band[1])
     else:
         p_png = bode_plot(frf, model, out / "bode.png",
