@@ -8,15 +8,19 @@ nonlinear dampers, the semi-active law and the discrete loop.
 """
 
 import math
+import sys
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-import delay_bisection as db
 from vlab.labs import get_preset
 from vlab.params import ParamSet
 from vlab.rehearsal import rehearse
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import bisection as db  # noqa: E402
 
 #: the pulse test's peak ground acceleration, g (damper strokes ≈ 0.02–1 mm: pre-yield)
 PGA_G = 0.05

@@ -5,12 +5,17 @@ Tolerance 5 % on the governing limit's peak: the plan assumes ideal tracking; th
 table and actuator track within a few tenths of a millimetre of a ~45 mm stroke.
 """
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-import delay_bisection as db
 from vlab.demand_plan import format_plan, plan
 from vlab.rehearsal import rehearse
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import bisection as db  # noqa: E402
 
 DURATION = 8.0
 

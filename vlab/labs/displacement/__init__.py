@@ -59,6 +59,7 @@ from vlab.loading.hydraulics import ServoValve
 
 from .interlock import instability_monitor
 from .loading import PrescribedLoading, ServoLoading, ServoRig, controller_set
+from .planning import PLAN_ASSUMPTIONS
 from .schema import Channel, channel_value, numerical_substructure, read_lab_file
 from .servo import BenchmarkServoValve, benchmark_gain, benchmark_plant_tf, servo_row
 from .specimen import (SpecimenAtInterface, check_specimen, integrator_name, interface_model,
@@ -85,6 +86,8 @@ class DisplacementLab(LabKind):
     numerical : LinearStructure
         The numerical substructure.
     """
+
+    plan_assumptions = PLAN_ASSUMPTIONS
 
     def __init__(self, path: Path, doc: dict):
         lf = read_lab_file(path, doc)
