@@ -19,9 +19,12 @@ LAB = Path(__file__).resolve().parents[2] / "examples" / "two_actuator_frame" / 
 
 
 def test_zero_pure_delay_is_the_ideal_loading():
-    """actuator.model=pure-delay with 0 ms reproduces --ideal to the bit, and reports limits."""
+    """actuator.model=pure-delay with 0 ms and noiseless sensors reproduces --ideal to the bit,
+    and reports limits (its sensors are the channels' own: noisy by default)."""
     ideal = rehearse(str(LAB), duration=1.0, seed=1, ideal=True)
-    pure = rehearse(str(LAB), duration=1.0, seed=1, overrides={"actuator.model": "pure-delay"})
+    pure = rehearse(str(LAB), duration=1.0, seed=1, compensator="none",
+                    overrides={"actuator.model": "pure-delay", "sensors.lvdt_noise": 0.0,
+                               "sensors.force_noise": 0.0, "channel.act2.force_noise": 0.0})
     assert pure.status == "completed" and set(pure.report["limits"]) == {"act1", "act2"}
     for k in ideal.record.columns:
         if k.startswith("hybrid."):
