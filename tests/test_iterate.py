@@ -256,7 +256,7 @@ def test_a_lab_file_with_a_computed_support_iterates_its_table_alone(tmp_path):
                         'stiffnesses = [4.0e6]\ndampings = [4000.0]\n\n[partition]\n')
     lab = tmp_path / "fsub.toml"
     lab.write_text(text)
-    res = iterate(str(lab), iterations=3)
+    res = iterate(str(lab), iterations=3, overrides={"table.control": "pid"})   # from PID's 15 %
     assert res["mode"] == "table-alone"
     assert res["iterations"][0]["band_tracking"]["rms_error_pct"] > 10.0
     assert _best(res)["band_tracking"]["rms_error_pct"] <= 5.0

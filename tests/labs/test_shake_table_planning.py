@@ -29,9 +29,13 @@ TABLE_ONLY = EXAMPLES / "frame_on_table" / "frame_on_table.toml"
 FORCE = EXAMPLES / "frame_on_table_force" / "frame_on_table_force.toml"
 
 
-def _lab(path):
+#: the table servo rig_frf linearises (three-variable control, the default, has no linearisation)
+PID = {"table.control": "pid"}
+
+
+def _lab(path, overrides=None):
     pre = get_preset(str(path))
-    return pre.kind, ParamSet(pre.params)
+    return pre.kind, ParamSet(pre.params, overrides)
 
 
 def _support_lab(tmp_path):
@@ -64,8 +68,8 @@ def test_identify_table_with_the_frame_on_against_its_linearisation(tmp_path):
     small against a 0.5 mm RMS motion's acceleration). Measured 4.2 % / 2.2° (displacement) and
     5.1 % / 2.2° (acceleration), both near the frame's first mode, 3.1 Hz, where the table sees
     a sharp anti-resonance (with half the run, 131 s: 7.8 %)."""
-    lab, p = _lab(TABLE_ONLY)
-    res = identify_lab(str(TABLE_ONLY), tmp_path)
+    lab, p = _lab(TABLE_ONLY, PID)
+    res = identify_lab(str(TABLE_ONLY), tmp_path, overrides=PID)
     ident = lab.identify(p)
     lo, hi = ident["fit_band_hz"]
     assert hi == pytest.approx(1.25 * lab.modes_hz(p)[-1], rel=1e-9)
@@ -97,7 +101,7 @@ def test_identify_force_variant_against_the_rigs_linearisation():
     zero-load linearisation). The cross terms follow the model within ≈ 20 % / 10° over
     2–10 Hz but are not asserted (at the band's ends, where they are tiny, they are not
     resolved)."""
-    lab, p = _lab(FORCE)
+    lab, p = _lab(FORCE, PID)
     ident = lab.identify(p)
     assert set(ident["pairs"]) == {f"{u}->{y}" for u in ("table.command", "force.command")
                                    for y in ("table.disp", "table.acc", "force.force")}
@@ -189,3 +193,14 @@ def test_critical_delay_against_bisection_on_the_full_simulation(tmp_path, which
     print(f"shake-table {which}: critical delay predicted {tau:.3f} ms ({f_cr:.2f} Hz), "
           f"found {found:.3f} ms [{lo:.3f}, {hi:.3f}]")
     assert found == pytest.approx(tau, rel=0.10)
+
+
+def test_the_rigs_linearisation_is_of_the_pid_servo_only():
+    """rig_frf linearises the PID table servo; with three-variable control (the default) it
+    refuses in one line rather than answer for another loop."""
+    from vlab.errors import InputError
+    lab, p = _lab(TABLE_ONLY)
+    assert p["table.control"] == "tvc"
+    with pytest.raises(InputError, match="table.control=tvc: the rig's linearisation"):
+        sid.rig_frf(lab, p, np.array([1.0]))
+    assert sid.rig_frf(*_lab(TABLE_ONLY, PID), np.array([1.0])).shape == (1, 2, 1)

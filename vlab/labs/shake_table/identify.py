@@ -156,9 +156,14 @@ def rig_frf(lab, p: ParamSet, freq_hz: np.ndarray) -> np.ndarray:
         ``H[:, output, input]``: m/m, (m/s²)/m, N/m; m/N, (m/s²)/N, N/N.
     """
     from vlab.controllers.linear import PID
+    from vlab.errors import InputError
     from vlab.linearisation import linearise
 
     from .loading import force_loop, table_servo_settings
+    if p["table.control"] != "pid":
+        raise InputError(f"table.control={p['table.control']}: the rig's linearisation models "
+                         f"the PID table servo only (allowed: pid); three-variable control's "
+                         f"is not built")
     from .specimen import actuator_specs, build_physical
     cfg = lab.cfg
     dt, _ = lab.loop_steps(p)
