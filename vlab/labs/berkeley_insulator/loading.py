@@ -5,10 +5,10 @@ The table rig (servo, three-variable control), its bare-table run, and the ideal
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
+from vlab.loading.delay import delayed
 from vlab.controllers.base import Compensator
 from vlab.controllers.linear import DigitalFilter
 from vlab.hybrid.displacement_partition import DisplacementPartition
@@ -474,23 +474,16 @@ class PureDelayTableLoading(IdealTableLoading):
         """Record columns written by this loading system."""
         return super().columns() + ["table.stroke", "table.velocity", "table.force"]
 
-    def _at(self, j: float, col: int) -> float:
-        if j <= 0.0:
-            return 0.0
-        i = int(math.floor(j))
-        w = j - i
-        return (1.0 - w) * self.hist[i, col] + w * self.hist[min(i + 1, len(self.hist) - 1), col]
-
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
         """The ideal table's step, stored; the delayed one imposed."""
         super().drive(n, t, targets)
         sig = self.signals
         self.hist[n + 1] = sig[1], sig[2], sig[0]
         j = n + 1 - self.delay_steps
-        sig[1], sig[2] = self._at(j, 0), self._at(j, 1)
+        sig[1], sig[2] = delayed(self.hist, j, 0), delayed(self.hist, j, 1)
         self.gravity[0] = -sig[1]
         x_prev = self.x
-        self.x = self._at(j, 2)
+        self.x = delayed(self.hist, j, 2)
         self.v = (self.x - x_prev) / self.dt
 
     def record(self, n: int, row: np.ndarray) -> None:

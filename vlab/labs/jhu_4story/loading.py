@@ -6,11 +6,11 @@ interaction step test.
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
 
+from vlab.loading.delay import delayed
 from vlab.controllers.base import Compensator, PlantModel
 from vlab.controllers.force_control import DecouplingController, ForceControlDesign
 from vlab.controllers.linear import DigitalFilter
@@ -233,20 +233,13 @@ class PureDelayForceLoading(IdealTableForceLoading):
         return super().columns() + [f"{ch}.{q}" for ch in ("table", "force")
                                     for q in ("stroke", "velocity", "force")]
 
-    def _at(self, j: float) -> float:
-        if j <= 0.0:
-            return 0.0
-        i = int(math.floor(j))
-        w = j - i
-        return (1.0 - w) * self.hist[i] + w * self.hist[min(i + 1, len(self.hist) - 1)]
-
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
         """Store the target force; apply ``−m·ü_g`` and the delayed force (means over the step)."""
         self.hist[n + 1] = targets[1]
         j = n + 1 - self.delay_steps
         ag = 0.5 * (self.ground_acc[n] + self.ground_acc[n + 1])
-        self._force = self._at(j)
-        self.qfrc[0] = -self.mass * ag + 0.5 * (self._at(j - 1.0) + self._force)
+        self._force = delayed(self.hist, j)
+        self.qfrc[0] = -self.mass * ag + 0.5 * (delayed(self.hist, j - 1.0) + self._force)
 
     def record(self, n: int, row: np.ndarray) -> None:
         """The ideal columns; stroke, velocity and force of the table and the force actuator."""

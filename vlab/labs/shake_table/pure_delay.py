@@ -18,10 +18,10 @@ top floor's absolute position and the force it applies).
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
+from vlab.loading.delay import delayed
 from vlab.errors import InputError
 from vlab.params import Param, ParamSet
 
@@ -137,13 +137,6 @@ class PureDelayLoading(IdealLoading):
             row[c[base + 3]], row[c[base + 4]] = abs(top), abs((top - top_prev) / self.dt)
             row[c[base + 5]] = abs(s[4])
 
-    def _at(self, j: float, col: int) -> float:
-        if j <= 0.0:
-            return 0.0
-        i = int(math.floor(j))
-        w = j - i
-        return (1.0 - w) * self.hist[i, col] + w * self.hist[min(i + 1, len(self.hist) - 1), col]
-
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
         """The ideal step, stored; the delayed one imposed.
 
@@ -157,13 +150,13 @@ class PureDelayLoading(IdealLoading):
         s, h = self.sig, self.hist
         h[n + 1, :3] = s[0], s[1], s[2]
         jt = n + 1 - self.d_table
-        s[0], s[1], s[2] = self._at(jt, 0), self._at(jt, 1), self._at(jt, 2)
+        s[0], s[1], s[2] = delayed(self.hist, jt, 0), delayed(self.hist, jt, 1), delayed(self.hist, jt, 2)
         self.gravity[0] = -s[0]
         if self.force:
             h[n + 1, 3] = targets[1]
             jf = n + 1 - self.d_force
-            s[4] = self._at(jf, 3)
-            s[3] = self._at(jf - 1.0, 3)
+            s[4] = delayed(self.hist, jf, 3)
+            s[3] = delayed(self.hist, jf - 1.0, 3)
             self.xfrc[0] = 0.5 * (s[3] + s[4])
 
     def compiled_steps(self, partition, rows, qpos, watchdogs):

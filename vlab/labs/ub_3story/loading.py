@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from vlab.loading.delay import delayed
 from vlab.controllers.base import Compensator
 from vlab.controllers.cross_compensation import CrossCompensation
 from vlab.controllers.effective_force import EffectiveForceControl
@@ -343,23 +344,16 @@ class PureDelayLoading(IdealTableActuatorLoading):
         return super().columns() + ["table.stroke", "table.velocity", "table.force",
                                     "actuator.stroke", "actuator.velocity", "actuator.force"]
 
-    def _at(self, j: float, col: int) -> float:
-        if j <= 0.0:
-            return 0.0
-        i = int(math.floor(j))
-        w = j - i
-        return (1.0 - w) * self.hist[i, col] + w * self.hist[min(i + 1, len(self.hist) - 1), col]
-
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
         """Store the targets due at ``t``; apply those of ``t − τ``."""
         self.targets[0], self.targets[1] = targets[0], targets[1]
         self.hist[n + 1, 0], self.hist[n + 1, 1] = targets[0], targets[1]
         self.hist[n + 1, 2] = self.partition.table_disp
         j = n + 1 - self.delay_steps
-        self.delayed[0] = self._at(j, 0)
-        self.delayed[1] = self._at(n + 1 - self.actuator_delay_steps, 1)
+        self.delayed[0] = delayed(self.hist, j, 0)
+        self.delayed[1] = delayed(self.hist, n + 1 - self.actuator_delay_steps, 1)
         x_prev = self.x_t
-        self.x_t = self._at(j, 2)
+        self.x_t = delayed(self.hist, j, 2)
         self.v_t = (self.x_t - x_prev) / self.dt
         super().drive(n, t, self.delayed)
 
