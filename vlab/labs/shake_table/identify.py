@@ -253,9 +253,9 @@ def identify(lab, p: ParamSet, seed: Optional[int] = None) -> dict:
     """Identify the table (and force actuator) with the specimen on (``vlab identify``).
 
     Independent band-limited white noises (0–30 Hz; the table's displacement
-    command 0.5 mm RMS, the force command 1 % of its capacity RMS; 41 s) on
+    command 0.5 mm RMS, the force command 1 % of its capacity RMS; 262 s, :data:`IDENT_S`) on
     every channel at once, the realistic loading system with the specimen on
-    (:func:`rig_run`); the matrix H1 (4 s segments, the first second left
+    (:func:`rig_run`); the matrix H1 (16 s segments, :data:`IDENT_SEGMENT_S`; the first second left
     out) of command → table LVDT and accelerometer (and → the force load
     cell); the table's displacement loop fitted by a rational model over the
     band the lab uses (0.5 Hz to 1.25 × the whole structure's highest mode,
