@@ -24,9 +24,10 @@ examples: ``docs/LAB_GUIDE.md`` (Route 3), ``examples/frame_on_table*/``.
 pure-delay loading system their checks use: :mod:`.pure_delay`
 (``table.model = pure-delay``, ``CH.model = pure-delay``).
 
-Not offered (yet): ``serve`` (a table moves the
-specimen's base: the genericClient protocol carries displacements relative to
-the ground), ``iterate``.
+``vlab iterate`` (:mod:`vlab.iterate`) plays the hybrid test, or with a
+computed support the table with the specimen alone. Not offered (yet):
+``serve`` (a table moves the specimen's base: the genericClient protocol
+carries displacements relative to the ground).
 
 The table's controller is three-variable control tuned at commissioning
 (``table.control = tvc``, ``table.tvc_tuning = auto``: :mod:`.commissioning`),
