@@ -27,7 +27,7 @@ import numpy as np
 
 from vlab.errors import InputError
 
-__all__ = ["linearise", "chain_transform"]
+__all__ = ["linearise", "chain_transform", "actuator_moments", "hydraulic_rig_matrix"]
 
 
 def chain_transform(n: int) -> np.ndarray:
@@ -101,3 +101,73 @@ def linearise(model: mujoco.MjModel, joints, transform: np.ndarray | None = None
         t_inv = np.linalg.inv(np.asarray(transform, float))
         mass, damping, stiffness = (t_inv.T @ a @ t_inv for a in (mass, damping, stiffness))
     return tuple(0.5 * (a + a.T) for a in (mass, damping, stiffness))
+
+
+def actuator_moments(model: mujoco.MjModel) -> np.ndarray:
+    """``L`` (nu × nv): each actuator's length per unit joint position, at rest (central differences).
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        A model whose actuators have linear transmissions (joints or tendons).
+    """
+    data = mujoco.MjData(model)
+    data.qpos[:] = 0.0
+    L = np.zeros((model.nu, model.nv))
+    h = 1e-6
+    for j in range(model.nv):
+        data.qpos[j] = h
+        mujoco.mj_forward(model, data)
+        plus = data.actuator_length.copy()
+        data.qpos[j] = -h
+        mujoco.mj_forward(model, data)
+        L[:, j] = (plus - data.actuator_length) / (2 * h)
+        data.qpos[j] = 0.0
+    return L
+
+
+def hydraulic_rig_matrix(sk: complex, hold: complex, M, C, K, L, kh, specs) -> np.ndarray:
+    """The plant rows of a servo-hydraulic rig's linear equations at ``s = sk``.
+
+    Unknowns, in order: the joint positions ``q`` (nv), the oil-column forces
+    ``F``, the piston positions ``s_p``, the spools ``x_v`` and the valve
+    commands ``u`` (nu each). Rows: the specimen ``(M s² + C s + K) q = Lᵀ F``;
+    each oil column ``F = k_h (s_p − L q)``; each piston ``s s_p = q_a x_v −
+    c_l F`` (rated flow per piston area times the spool, leakage; the
+    pressure drop linearised at zero load); each spool ``x_v = hold·u /
+    ((τ_v s + 1) u_max)`` (a zero-order hold, the spool lag). The ``nu`` rows
+    of ``u`` are left zero for the caller's controllers.
+
+    Parameters
+    ----------
+    sk : complex
+        The Laplace variable, 1/s.
+    hold : complex
+        The zero-order hold at ``sk``, ``(1 − z⁻¹)/(s Δt)``.
+    M, C, K : ndarray (nv × nv)
+        The linearised specimen (:func:`linearise`).
+    L : ndarray (nu × nv)
+        The actuators' transmissions (:func:`actuator_moments`).
+    kh : array_like (nu)
+        The oil columns' stiffnesses, N/m.
+    specs : sequence of HydraulicActuatorSpec
+        The actuators, in the order of ``L``'s rows.
+    """
+    nv, nu = M.shape[0], len(specs)
+    area = np.array([sp.piston_area_m2 for sp in specs])
+    qa = np.array([sp.rated_flow_m3_s for sp in specs]) / area
+    cl = np.array([sp.leakage_m3_s_pa for sp in specs]) / area ** 2
+    iq, iF, isp, ixv, iu = 0, nv, nv + nu, nv + 2 * nu, nv + 3 * nu
+    A = np.zeros((nv + 4 * nu, nv + 4 * nu), complex)
+    A[iq:iq + nv, iq:iq + nv] = (M * sk + C) * sk + K
+    A[iq:iq + nv, iF:iF + nu] = -L.T
+    for a, sp in enumerate(specs):
+        A[iF + a, iF + a] = 1.0
+        A[iF + a, isp + a] = -kh[a]
+        A[iF + a, iq:iq + nv] = kh[a] * L[a]
+        A[isp + a, isp + a] = sk
+        A[isp + a, ixv + a] = -qa[a]
+        A[isp + a, iF + a] = cl[a]
+        A[ixv + a, ixv + a] = 1.0
+        A[ixv + a, iu + a] = -hold / ((sp.valve_time_constant_s * sk + 1.0) * sp.voltage_limit_v)
+    return A

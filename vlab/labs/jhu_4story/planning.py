@@ -126,24 +126,6 @@ def jhu_identify(p, seed: Optional[int] = None) -> dict:
             "assumptions": IDENTIFY_ASSUMPTIONS + f"; fit band {lo:g}-{hi:g} Hz"}
 
 
-def _actuator_moments(model) -> np.ndarray:
-    """``L`` (nu × nv): the actuators' lengths per unit joint position (their transmissions, linear)."""
-    import mujoco
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    L = np.zeros((model.nu, model.nv))
-    h = 1e-6
-    for j in range(model.nv):
-        data.qpos[j] = h
-        mujoco.mj_forward(model, data)
-        plus = data.actuator_length.copy()
-        data.qpos[j] = -h
-        mujoco.mj_forward(model, data)
-        L[:, j] = (plus - data.actuator_length) / (2 * h)
-        data.qpos[j] = 0.0
-    return L
-
-
 def force_loop_frf(p, freq_hz: np.ndarray) -> np.ndarray:
     """jhu-4story's closed force loop's own linearisation: force command → load cell.
 
@@ -170,22 +152,20 @@ def force_loop_frf(p, freq_hz: np.ndarray) -> np.ndarray:
     ndarray (complex)
         N/N.
     """
-    from vlab.linearisation import linearise
+    from vlab.linearisation import actuator_moments, hydraulic_rig_matrix, linearise
     from vlab.labs import jhu_4story as jhu
     from vlab.identification import _evaluate
     dt, _ = jhu.loop_steps(p)
     model = jhu.build_physical(p).compile()
     joints = [model.joint(j).name for j in range(model.njnt)]
     M, C, K = linearise(model, joints)
-    L = _actuator_moments(model)
+    L = actuator_moments(model)
     specs = jhu.actuator_specs(p)              # table, force (the order of the actuators)
     names = [model.actuator(a).name for a in range(model.nu)]
     it, jf = names.index("table"), names.index("force")
     order = [specs[0] if n == "table" else specs[1] for n in names]
     kh = np.array([float(model.actuator_gainprm[a, 0]) for a in range(model.nu)])
-    area = np.array([sp.piston_area_m2 for sp in order])
-    qa = np.array([sp.rated_flow_m3_s for sp in order]) / area
-    cl = np.array([sp.leakage_m3_s_pa for sp in order]) / area ** 2
+    qa = np.array([sp.rated_flow_m3_s / sp.piston_area_m2 for sp in order])
     tv = np.array([sp.valve_time_constant_s for sp in order])
     umax = np.array([sp.voltage_limit_v for sp in order])
     lc = [x for x in jhu.sensors(p, False) if x.name == "force.load_cell"][0]
@@ -206,21 +186,10 @@ def force_loop_frf(p, freq_hz: np.ndarray) -> np.ndarray:
     out = np.empty(s.size, complex)
     # unknowns: q (nv), F (nu), s_p (nu), x_v (nu), u (nu: table, force)
     n = nv + 4 * nu
-    iq, iF, isp, ixv, iu = 0, nv, nv + nu, nv + 2 * nu, nv + 3 * nu
+    iq, iF, iu = 0, nv, nv + 3 * nu
     for k, sk in enumerate(s):
-        A = np.zeros((n, n), complex)
+        A = hydraulic_rig_matrix(sk, hold[k], M, C, K, L, kh, order)
         b = np.zeros(n, complex)
-        A[iq:iq + nv, iq:iq + nv] = (M * sk + C) * sk + K
-        A[iq:iq + nv, iF:iF + nu] = -L.T
-        for a in range(nu):
-            A[iF + a, iF + a] = 1.0
-            A[iF + a, isp + a] = -kh[a]
-            A[iF + a, iq:iq + nv] = kh[a] * L[a]
-            A[isp + a, isp + a] = sk
-            A[isp + a, ixv + a] = -qa[a]
-            A[isp + a, iF + a] = cl[a]
-            A[ixv + a, ixv + a] = 1.0
-            A[ixv + a, iu + a] = -hold[k] / ((tv[a] * sk + 1.0) * umax[a])
         # table: u_d = −kp·x_table − k_dp·HP(F_table)  (reference at rest)
         A[iu + it, iu + it] = 1.0
         A[iu + it, iq + i_tab] = st.kp + st.ki / sk

@@ -116,21 +116,6 @@ def _band(lab, p: ParamSet) -> tuple[float, float]:
     return FIT_BAND_HZ[0], hi
 
 
-def _actuator_moments(model) -> np.ndarray:
-    """``L`` (nu × nv): each actuator's length per unit joint position (linear transmissions)."""
-    import mujoco
-    data = mujoco.MjData(model)
-    L = np.zeros((model.nu, model.nv))
-    h = 1e-6
-    for j in range(model.nv):
-        for sign in (1.0, -1.0):
-            data.qpos[:] = 0.0
-            data.qpos[j] = sign * h
-            mujoco.mj_forward(model, data)
-            L[:, j] += sign * data.actuator_length / (2 * h)
-    return L
-
-
 def rig_frf(lab, p: ParamSet, freq_hz: np.ndarray) -> np.ndarray:
     """The loading system's own linearisation, specimen on: every command → reading pair.
 
@@ -157,7 +142,7 @@ def rig_frf(lab, p: ParamSet, freq_hz: np.ndarray) -> np.ndarray:
     """
     from vlab.controllers.linear import PID
     from vlab.errors import InputError
-    from vlab.linearisation import linearise
+    from vlab.linearisation import actuator_moments, hydraulic_rig_matrix, linearise
 
     from .loading import force_loop, table_servo_settings
     if p["table.control"] != "pid":
@@ -171,45 +156,28 @@ def rig_frf(lab, p: ParamSet, freq_hz: np.ndarray) -> np.ndarray:
     joints = [cfg.table["joint"], *cfg.joints]
     M, C, K = linearise(model, joints)
     dof = [int(model.jnt_dofadr[model.joint(j).id]) for j in joints]
-    L = _actuator_moments(model)[:, dof]
+    L = actuator_moments(model)[:, dof]
     force = lab.force_channel is not None
     acts = ["table"] + ([lab.force_channel] if force else [])
     L = L[[model.actuator(a).id for a in acts]]
     specs = actuator_specs(cfg, p)
     kh = np.array([float(model.actuator_gainprm[model.actuator(a).id, 0]) for a in acts])
-    area = np.array([sp.piston_area_m2 for sp in specs])
-    qa = np.array([sp.rated_flow_m3_s for sp in specs]) / area
-    cl = np.array([sp.leakage_m3_s_pa for sp in specs]) / area ** 2
-    tv = np.array([sp.valve_time_constant_s for sp in specs])
-    umax = np.array([sp.voltage_limit_v for sp in specs])
+    umax0 = specs[0].voltage_limit_v
     st = table_servo_settings(p)
-    pid = PID(st.kp, st.ki, st.kd, dt, limit=umax[0])
+    pid = PID(st.kp, st.ki, st.kd, dt, limit=umax0)
     wd = -math.log(pid._a) / dt
-    k_vf = st.velocity_feedforward / specs[0].velocity_capacity_m_s * umax[0]
+    k_vf = st.velocity_feedforward / specs[0].velocity_capacity_m_s * umax0
     if force:
         fl = force_loop(lab, p)
     nv, nu = M.shape[0], len(acts)
-    n = nv + 4 * nu
-    iq, iF, isp, ixv, iu = 0, nv, nv + nu, nv + 2 * nu, nv + 3 * nu
+    iq, iF, iu = 0, nv, nv + 3 * nu
     freq = np.asarray(freq_hz, float)
     out = np.empty((freq.size, 3 if force else 2, nu), complex)
     for k, f in enumerate(freq):
         sk = 2j * np.pi * f
         z = np.exp(sk * dt)
-        hold = (1.0 - 1.0 / z) / (sk * dt)
-        A = np.zeros((n, n), complex)
-        B = np.zeros((n, nu), complex)
-        A[iq:iq + nv, iq:iq + nv] = (M * sk + C) * sk + K
-        A[iq:iq + nv, iF:iF + nu] = -L.T
-        for a in range(nu):                  # oil column, piston, spool (held command)
-            A[iF + a, iF + a] = 1.0
-            A[iF + a, isp + a] = -kh[a]
-            A[iF + a, iq:iq + nv] = kh[a] * L[a]
-            A[isp + a, isp + a] = sk
-            A[isp + a, ixv + a] = -qa[a]
-            A[isp + a, iF + a] = cl[a]
-            A[ixv + a, ixv + a] = 1.0
-            A[ixv + a, iu + a] = -hold / ((tv[a] * sk + 1.0) * umax[a])
+        A = hydraulic_rig_matrix(sk, (1.0 - 1.0 / z) / (sk * dt), M, C, K, L, kh, specs)
+        B = np.zeros((A.shape[0], nu), complex)
         # table: u = PID (r − x) + k_vf (backward-difference velocity of r) − k_dp HP(F)
         c_pid = st.kp + st.ki / sk + st.kd * sk * wd / (sk + wd)
         A[iu, iu] = 1.0
