@@ -38,6 +38,8 @@ from vlab.labs import jhu_4story as jhu
 from vlab.params import ParamSet
 from vlab.rehearsal import rehearse
 
+from tests.support_lab import support_lab
+
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
@@ -248,14 +250,7 @@ def test_ub_iterates_against_its_online_reference_with_the_loop_running(motion):
 def test_a_lab_file_with_a_computed_support_iterates_its_table_alone(tmp_path):
     """frame_on_table with the LAB_GUIDE's support under it: the table with the frame alone
     (15 % → about 1 % in 3 corrections); asked ≤ 5 % as for the examples without a support."""
-    src = EXAMPLES / "frame_on_table"
-    (tmp_path / "frame_on_table.xml").write_text((src / "frame_on_table.xml").read_text())
-    text = (src / "frame_on_table.toml").read_text()
-    assert '\n[partition]\ntype = "table"' in text
-    text = text.replace('\n[partition]\n', '\n[substructure]\nmasses = [4000.0]\n'
-                        'stiffnesses = [4.0e6]\ndampings = [4000.0]\n\n[partition]\n')
-    lab = tmp_path / "fsub.toml"
-    lab.write_text(text)
+    lab = support_lab(tmp_path)
     res = iterate(str(lab), iterations=3, overrides={"table.control": "pid"})   # from PID's 15 %
     assert res["mode"] == "table-alone"
     assert res["iterations"][0]["band_tracking"]["rms_error_pct"] > 10.0

@@ -22,6 +22,8 @@ from scipy import signal
 from vlab.cli import main
 from vlab.rehearsal import rehearse
 
+from tests.support_lab import support_lab
+
 ROOT = Path(__file__).resolve().parents[2] / "examples"
 TABLE_ONLY = ROOT / "frame_on_table" / "frame_on_table.toml"
 FORCE = ROOT / "frame_on_table_force" / "frame_on_table_force.toml"
@@ -195,14 +197,7 @@ def test_table_partition_with_a_computed_support(tmp_path):
     the ideal table extrapolates the support's acceleration over the step
     (explicit coupling, second order), measured ≈ 0.1 %.
     """
-    d = tmp_path / "lab"
-    shutil.copytree(TABLE_ONLY.parent, d)
-    f = d / TABLE_ONLY.name
-    f.write_text(f.read_text().replace(
-        '[partition]\ntype = "table"',
-        '[substructure]\nmasses = [4000.0]\nstiffnesses = [4.0e6]\ndampings = [4000.0]\n\n'
-        '[partition]\ntype = "table"') + '\n')
-    res = rehearse(str(f), duration=6.0, ideal=True, seed=1)
+    res = rehearse(str(support_lab(tmp_path)), duration=6.0, ideal=True, seed=1)
     assert res.report["status"] == "completed"
     rec = res.record
     dt = res.report["timing"]["dt_control_s"]

@@ -5,7 +5,6 @@ pure-delay loading system (tests/bisection.py)."""
 
 import csv
 import json
-import shutil
 import sys
 from pathlib import Path
 
@@ -20,6 +19,8 @@ from vlab.params import ParamSet
 from vlab.planning import identify_lab, stability_lab
 from vlab.rehearsal import rehearse
 from vlab.stability import _quadratic_eigs
+
+from tests.support_lab import support_lab
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from bisection import bisect_delay, grows, pulse  # noqa: E402
@@ -36,19 +37,6 @@ PID = {"table.control": "pid"}
 def _lab(path, overrides=None):
     pre = get_preset(str(path))
     return pre.kind, ParamSet(pre.params, overrides)
-
-
-def _support_lab(tmp_path):
-    """The frame on a computed SDOF support (4000 kg, 4e6 N/m, 4000 N·s/m): a table partition
-    with a loop (the load cell's force fed back), as in test_shake_table_kind."""
-    d = tmp_path / "lab"
-    shutil.copytree(TABLE_ONLY.parent, d)
-    f = d / TABLE_ONLY.name
-    f.write_text(f.read_text().replace(
-        '[partition]\ntype = "table"',
-        '[substructure]\nmasses = [4000.0]\nstiffnesses = [4.0e6]\ndampings = [4000.0]\n\n'
-        '[partition]\ntype = "table"') + '\n')
-    return f
 
 
 # ---------------------------------------------------------------------------- identify
@@ -140,7 +128,7 @@ def test_pure_delay_force_needs_a_pure_delay_table():
 @pytest.mark.parametrize("which", ["support", "force"])
 def test_zero_delay_roots_are_the_whole_structures(tmp_path, which):
     """D_N(s) + z(s) e_i e_iᵀ is singular at the whole structure's roots (the Schur complement)."""
-    lab, p = _lab(_support_lab(tmp_path) if which == "support" else FORCE)
+    lab, p = _lab(support_lab(tmp_path) if which == "support" else FORCE)
     Mn, Cn, Kn, i, z = interface_problem(lab, p)
     w = lab.whole_structure(p)
     roots = _quadratic_eigs(w.M, w.C, w.K)
@@ -177,7 +165,7 @@ def test_critical_delay_against_bisection_on_the_full_simulation(tmp_path, which
     the prediction (resolution 1.6 %), within 10 % (the loop's discrete time and the ideal table's
     explicit coupling against the continuous-time prediction). Measured: support 17.23 ms
     predicted (5.23 Hz), 17.10 found (−0.8 %); force 5.95 ms (7.13 Hz), 6.00 found (+0.8 %)."""
-    lab_file = _support_lab(tmp_path) if which == "support" else FORCE
+    lab_file = support_lab(tmp_path) if which == "support" else FORCE
     s = stability_lab(str(lab_file), compensator="none")
     assert not s["stable_for_any_delay"] and s["peak_loop_gain"] > 1.0
     tau, f_cr = s["critical_delay_ms"], s["critical_frequency_hz"]
