@@ -296,13 +296,12 @@ def _accuracy(record: Record, prefix: str, outputs) -> dict:
     return out
 
 
-def _table_fidelity(preset, p, rec, ground, dt, ideal) -> Optional[dict]:
+def _table_fidelity(table_acc, ground, dt) -> Optional[dict]:
     """A shake table's tracking and spectrum ratio (:mod:`vlab.table_fidelity`), as the lab states them."""
-    signals = None if ideal else preset.kind.table_acceleration(p, rec, ground, dt)
-    if signals is None:
+    if table_acc is None:
         return None
     from vlab.table_fidelity import table_fidelity
-    measured, target, follows_motion = signals
+    measured, target, follows_motion = table_acc
     return table_fidelity(measured, target, ground if follows_motion else None, dt)
 
 
@@ -429,10 +428,15 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     kind.add_outputs(p, rec, ground[: n + 1])
     # a lab whose outputs depend on its parameters (e.g. the number of storeys) lists them
     outputs = kind.output_names(p) or preset.outputs
+    # a realistic table's acceleration and its target (the report's tracking.table and fidelity)
+    table_acc = None if ideal or n <= 1 else kind.table_acceleration(p, rec, ground[: n + 1], dt)
     tracking = {}
     if n > 1:
         for ch in preset.actuators:
-            tracking[ch] = _track(rec[f"{ch}.target"], rec[f"{ch}.measured"], dt)
+            if ch == "table" and table_acc is not None:
+                tracking[ch] = _track(table_acc[1][1:], table_acc[0][1:], dt)
+            else:
+                tracking[ch] = _track(rec[f"{ch}.target"], rec[f"{ch}.measured"], dt)
     def peak(column: str) -> float:
         return float(np.max(np.abs(rec[column]))) if n else 0.0
 
@@ -473,7 +477,7 @@ def rehearse(lab: str = "jhu-4story", motion: Any = None, pga_g: Optional[float]
     report.update(guards.report_entries(outcome, schedule, dt))
     if n > 1:
         report.update(kind.extra_report(p, rec, ideal))
-        fidelity = _table_fidelity(preset, p, rec, ground[: n + 1], dt, ideal)
+        fidelity = _table_fidelity(table_acc, ground[: n + 1], dt)
         if fidelity is not None:
             report["table_fidelity"] = fidelity
     result = Result(report=report, record=rec, status=outcome.status,

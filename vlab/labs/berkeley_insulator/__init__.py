@@ -35,7 +35,7 @@ rollers with 2 kN·s/m viscous and 1 kN Coulomb friction, piston area
 ``111.2 kN / 21 MPa``, rated flow ``0.889 m/s × area``, 2.5 l oil column
 (≈ 42 Hz with the insulator), 1.6 ms servo-valve. Two table controllers:
 
-* ``table.control=displacement`` — PID on the LVDT with differential-pressure
+* ``table.control=pid`` — PID on the LVDT with differential-pressure
   stabilisation (:class:`vlab.loading.servo.TableServo`), the seed's set-up;
   its delay is compensated by the feed-forward error compensator identified
   on the bare table (``--compensator feedforward-error``, the default);

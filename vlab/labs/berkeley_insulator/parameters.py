@@ -48,8 +48,8 @@ PARAMS = (
           choices=("servo-hydraulic", "pure-delay")),
     Param("table.delay_ms", 0.0, "ms", "delay of the pure-delay table", minimum=0.0,
           maximum=1000.0),
-    Param("table.control", "displacement", "-", "table servo-controller: PID on displacement "
-          "(seed) or three-variable control", choices=("displacement", "tvc")),
+    Param("table.control", "pid", "-", "table servo-controller: PID on displacement with "
+          "ΔP stabilisation (seed) or three-variable control", choices=("pid", "tvc")),
     Param("table.platform_mass", 700.0, "kg", "platform mass (1.22 m × 1.22 m steel)", minimum=1.0),
     Param("table.roller_damping", 2000.0, "N·s/m", "viscous friction of the rollers", minimum=0.0),
     Param("table.friction", 1000.0, "N", "Coulomb friction of rollers and actuator seals",
