@@ -45,7 +45,8 @@ def _specimen_digests(key: Any) -> tuple:
     if isinstance(key, tuple):
         for item in key:
             if (isinstance(item, tuple) and len(item) == 2 and isinstance(item[0], str)
-                    and item[0].startswith("specimen.") and item[1]):
+                    and item[0].startswith("specimen.") and isinstance(item[1], str)
+                    and item[1]):
                 try:
                     out.append(hashlib.sha256(Path(item[1]).read_bytes()).hexdigest())
                 except OSError:

@@ -1,35 +1,97 @@
 """Commissioning ub-3story.
 
-The channels' delays identified on the virtual set-up, the plant the compensators are
-given, and the lab's Smith predictor.
+The table's controller (PID, or TVC tuned on the table FRF identified with the
+specimen on), the channels' delays identified on the virtual set-up, the plant
+the compensators are given, and the lab's Smith predictor.
 """
 
 from __future__ import annotations
 
 import functools
+from typing import Optional
 
 import numpy as np
 
 from vlab.controllers.base import PlantModel
 from vlab.controllers.series_spring import SeriesSpringForceControl
 from vlab.controllers.smith import SmithPredictor
+from vlab.cache import cached_design
+from vlab.loading import table_commissioning
 from vlab.loading.hydraulics import ServoValve
 from vlab.loading.sensors import SensorArray
-from vlab.loading.servo import TableServo
+from vlab.loading.tvc import TVCSettings
+from vlab.loading.tvc_tuning import TUNING_KEYS, TableFRF, tuning_band
 from vlab.params import ParamSet
 from vlab.specimen import Specimen
 
 from .parameters import PARAMS, actuator_specs, loop_steps
 from .specimen import build_physical, sensors
-from .loading import (inner_controller, table_closed_loop_tf, table_feedforward,
-                      table_servo_settings)
+from .loading import (inner_controller, table_closed_loop_tf, table_controller,
+                      table_feedforward, table_servo_settings)
 
 
-def model_delays(p: ParamSet) -> tuple[float, float]:
-    """Equivalent delays (phase slope, 0.5–10 Hz) of the table and actuator loop models, s."""
+def model_delays(p: ParamSet) -> tuple[Optional[float], float]:
+    """Equivalent delays (phase slope, 0.5–10 Hz) of the table and actuator loop models, s.
+
+    The table's model is its PID loop's (:func:`.loading.table_closed_loop_tf`):
+    None under three-variable control, which has no closed-form model here.
+    """
     from vlab.identification import equivalent_delay
-    return (equivalent_delay(table_closed_loop_tf(p), 0.5, 10.0),
-            equivalent_delay(inner_controller(p).closed_loop_tf(), 0.5, 10.0))
+    table = (equivalent_delay(table_closed_loop_tf(p), 0.5, 10.0)
+             if p["table.control"] == "pid" else None)
+    return table, equivalent_delay(inner_controller(p).closed_loop_tf(), 0.5, 10.0)
+
+
+def _hardware_key(p: ParamSet) -> tuple:
+    """The parameters a table identification depends on (not the controller's own)."""
+    return tuple(sorted((k, v) for k, v in p.values.items() if not k.startswith(TUNING_KEYS)))
+
+
+@functools.lru_cache(maxsize=8)
+def _table_frf(items: tuple) -> TableFRF:
+    p = ParamSet(PARAMS, dict(items))
+    tc = table_commissioning
+
+    def run() -> TableFRF:
+        dt, dtp = loop_steps(p)
+        n = int(round(tc.IDENTIFICATION_PERIOD_S / dt)) * (tc.IDENTIFICATION_PERIODS + 1)
+        sp = Specimen(build_physical(p), dt, dtp)
+        arr = SensorArray(sensors(p, False), sp, n,
+                          np.random.default_rng(tc.IDENTIFICATION_SEED + 1))
+        table_spec, act_spec = actuator_specs(p)
+        return tc.identification_run(sp, arr, table_spec, table_servo_settings(p), dt,
+                                     ("actuator", act_spec))
+    return cached_design("ub-3story-table-frf", items, run)
+
+
+def identify_table(p: ParamSet) -> TableFRF:
+    """The table's FRF (valve V → LVDT, accelerometer) with the specimen on, at commissioning.
+
+    :func:`vlab.loading.table_commissioning.identification_run` on the rig:
+    the table under 0.3·kp with periodic valve noise, the actuator holding
+    near zero force. Deterministic, cached in the process and on disk.
+    """
+    return _table_frf(_hardware_key(p))
+
+
+@functools.lru_cache(maxsize=8)
+def _table_control(items: tuple):
+    p = ParamSet(PARAMS, dict(items))
+    table_spec, _ = actuator_specs(p)
+    return table_commissioning.table_control(
+        p, table_spec,
+        lambda: table_commissioning.tuned(identify_table(p), tuning_band(p),
+                                          p["table.tvc_velocity_crossover_hz"]))
+
+
+def table_control(p: ParamSet) -> tuple[Optional[TVCSettings], dict]:
+    """The table controller's settings and the report's ``table_control`` entry.
+
+    ``table.control = pid`` (the default): the lab's PID servo; ``tvc``:
+    three-variable control, tuned on :func:`identify_table` (``table.tvc_tuning
+    = auto``) or the ``table.tvc_*`` values (``manual``).
+    """
+    return _table_control(tuple(sorted(p.values.items())))
 
 
 IDENTIFICATION_S = 8.0
@@ -62,7 +124,7 @@ def _identification_run(p: ParamSet, duration_s: float, seed: int = 2024,
     i = {nm: arr.index(nm) for nm in arr.names}
     table_spec, act_spec = actuator_specs(p)
     valves = (ServoValve(table_spec, dt), ServoValve(act_spec, dt))
-    servo = TableServo(table_servo_settings(p), table_spec, dt)
+    servo = table_controller(p, table_control(p)[0])
     feed = table_feedforward(p)
     inner = inner_controller(p)
     series = isinstance(inner, SeriesSpringForceControl)
@@ -71,7 +133,7 @@ def _identification_run(p: ParamSet, duration_s: float, seed: int = 2024,
     v = np.zeros(len(arr.names))
     xm, fm, am = np.zeros(n), np.zeros(n), np.zeros(n)
     for k in range(n):
-        u_t = servo.step(r[k + 1, 0], feed(r[k + 1, 0]), v[i["table.lvdt"]],
+        u_t = servo.step(r[k + 1, 0], feed(r[k + 1, 0]), v[i["table.lvdt"]], v[i["table.acc"]],
                          v[i["table.dp_force"]])
         if series:
             u_a = inner.step(r[k + 1, 1], v[i["table.lvdt"]] + v[i["storey2.lvdt"]],

@@ -2,7 +2,7 @@
 
 :class:`~.loading.TableActuatorLoading` calls them one by one from Python;
 :mod:`.compiled` runs them in compiled blocks of steps. Both work on
-``TableActuatorLoading.kernel``: the table's servo, feed-forward and valve,
+``TableActuatorLoading.kernel``: the table's controller (PID or TVC), feed-forward and valve,
 the actuator's valve, the sensors, the indices of the channels the loop reads
 (:data:`CHANNELS`) and the step's signals (:data:`SIGNALS`).
 """
@@ -14,7 +14,7 @@ from vlab.controllers.series_spring import series_spring_step
 from vlab.jit import njit
 from vlab.loading.hydraulics import servo_valve_flow
 from vlab.loading.sensors import sensors_read
-from vlab.loading.servo import table_servo_step
+from vlab.loading.tvc import table_control_step
 
 #: sensor channels the loop reads, then the table's and the actuator's MuJoCo actuator indices
 CHANNELS = ("table.lvdt", "table.dp_force", "table.acc", "actuator.load_cell", "actuator.lvdt",
@@ -65,8 +65,8 @@ def drive_table(loading, x_ref: float) -> None:
     """
     servo, feed, valve, _act_valve, sensors, idx, sig, ctrl, force = loading[:9]
     v = sensors[6]
-    u_t = table_servo_step(servo, x_ref, table_feedforward_step(feed, x_ref), v[idx[_TABLE_LVDT]],
-                           v[idx[_TABLE_DP]])
+    u_t = table_control_step(servo, x_ref, table_feedforward_step(feed, x_ref),
+                             v[idx[_TABLE_LVDT]], v[idx[_TABLE_ACC]], v[idx[_TABLE_DP]])
     sig[X_REF] = x_ref
     sig[U_TABLE] = u_t
     it = idx[_I_TABLE]

@@ -7,6 +7,7 @@ velocity-feedback test.
 from __future__ import annotations
 
 import math
+from typing import Optional
 
 import numpy as np
 
@@ -20,6 +21,7 @@ from vlab.loading.hydraulics import ServoValve
 from vlab.loading.interlocks import ActuatorInterlocks
 from vlab.loading.sensors import SensorArray
 from vlab.loading.servo import TableServo, TableServoSettings
+from vlab.loading.tvc import TVCSettings, TableController
 from vlab.params import ParamSet
 from vlab.specimen import Specimen
 from vlab.record import WritesColumns
@@ -46,6 +48,13 @@ def table_servo_settings(p: ParamSet) -> TableServoSettings:
     return TableServoSettings(kp=p["table.kp"], ki=p["table.ki"], kd=p["table.kd"],
                               velocity_feedforward=p["table.velocity_feedforward"] - lead,
                               dp_gain=p["table.dp_gain"], dp_highpass_hz=p["table.dp_highpass_hz"])
+
+
+def table_controller(p: ParamSet, tvc: Optional[TVCSettings]) -> TableController:
+    """The table's servo-controller from ``table.control`` (TVC's settings from commissioning)."""
+    table, _ = actuator_specs(p)
+    return TableController(p["table.control"], table_servo_settings(p), tvc, table,
+                           loop_steps(p)[0])
 
 
 def inner_controller(p: ParamSet):
@@ -121,7 +130,7 @@ def table_closed_loop_tf(p: ParamSet):
 
 
 class TableActuatorLoading(WritesColumns):
-    """The realistic loading system: table in displacement control, actuator in force control.
+    """The realistic loading system: the table under PID or TVC, the actuator in force control.
 
     Parameters
     ----------
@@ -135,10 +144,13 @@ class TableActuatorLoading(WritesColumns):
         leads the table.
     n_steps : int
     rng : numpy.random.Generator
+    tvc : TVCSettings, optional
+        The table's three-variable control (``table.control = tvc``; commissioning's).
     """
 
     def __init__(self, p: ParamSet, partition: UnifiedPartition, ground_disp: np.ndarray,
-                 compensator: Compensator, n_steps: int, rng: np.random.Generator):
+                 compensator: Compensator, n_steps: int, rng: np.random.Generator,
+                 tvc: Optional[TVCSettings] = None):
         dt, dtp = loop_steps(p)
         self.dt = dt
         self.partition = partition
@@ -148,7 +160,7 @@ class TableActuatorLoading(WritesColumns):
         self.sensors = SensorArray(sensors(p, False), self.specimen, n_steps, rng)
         s = self.sensors
         self._i = {name: s.index(name) for name in s.names}
-        self.servo = TableServo(table_servo_settings(p), self.table_spec, dt)
+        self.servo = table_controller(p, tvc)
         self.feed = table_feedforward(p)
         self.inner = inner_controller(p)
         self.series = isinstance(self.inner, SeriesSpringForceControl)

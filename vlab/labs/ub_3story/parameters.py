@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from vlab.loading.hydraulics import HydraulicActuatorSpec
+from vlab.loading.tvc_tuning import control_params
 from vlab import params
 from vlab.params import Param, ParamSet
 
@@ -57,6 +58,7 @@ PARAMS = (
     Param("table.stroke", 0.15, "m", "table actuator stroke (±)", minimum=1e-3),
     Param("table.piston_area", 1.2e-3, "m²", "table actuator piston area", minimum=1e-6),
     Param("table.rated_flow", 1.0e-3, "m³/s", "table servo-valve rated flow", minimum=1e-7),
+    *control_params("pid", kd=610.0, ka=0.014, velocity_feedforward=0.97, lead_s=0.0016),
     Param("loading.model", "servo-hydraulic", "-", "servo-hydraulic (the table and the actuator "
           "as built) or pure-delay (both impose their targets exactly, loading.delay_ms late)",
           choices=("servo-hydraulic", "pure-delay")),

@@ -20,7 +20,7 @@ from vlab.params import ParamSet
 
 from .loading import IdealTableActuatorLoading, PureDelayLoading, TableActuatorLoading
 from .parameters import N_BASE, loop_steps, n_floors
-from .commissioning import actuator_plant, channel_delays, model_delays
+from .commissioning import actuator_plant, channel_delays, model_delays, table_control
 from .specimen import built_mass, experimental_storey
 
 
@@ -125,6 +125,7 @@ def assemble(p: ParamSet, ground_acc: np.ndarray, compensator: Compensator, idea
         info["loading"] = {"model": "pure-delay", "delay_ms": p["loading.delay_ms"],
                            "table_delay_ms": tau_t, "actuator_delay_ms": tau_a}
         return partition, loading, info
+    tvc, table_entry = table_control(p)
     tau_t, tau_a = channel_delays(p)
     model_t, model_a = model_delays(p)
     plant = actuator_plant(p)
@@ -132,12 +133,13 @@ def assemble(p: ParamSet, ground_acc: np.ndarray, compensator: Compensator, idea
         compensator.mode = p["cross.mode"]
         compensator.table_delay_s = tau_t
     compensator.reset(plant)
-    loading = TableActuatorLoading(p, partition, u_g, compensator, n_steps, rng)
+    loading = TableActuatorLoading(p, partition, u_g, compensator, n_steps, rng, tvc)
     info["loading"] = {"control": p["actuator.control"],
                        "table_delay_ms": round(tau_t * 1e3, 3),
                        "actuator_delay_ms": round(tau_a * 1e3, 3),
-                       "table_model_delay_ms": round(model_t * 1e3, 3),
+                       "table_model_delay_ms": None if model_t is None else round(model_t * 1e3, 3),
                        "actuator_model_delay_ms": round(model_a * 1e3, 3)}
+    info["table_control"] = table_entry
     if not loading.series:
         info["loading"]["natural_velocity_damping_ns_m"] = round(
             loading.inner.natural_velocity_damping, 2)
