@@ -17,7 +17,11 @@ Storey and hardware parameters are a documented *(choice)* at pilot scale:
   response);
 * a 100 kg platform on a 25 kN table actuator (1.2·10⁻³ m², 21 MPa, ±0.15 m,
   oil column 2.7·10⁷ N/m) in displacement control: P on the LVDT, velocity
-  and spool-lag (``τ_v ẍ``) feed-forward of the reference, ΔP stabilisation;
+  and spool-lag (``τ_v ẍ``) feed-forward of the reference, ΔP stabilisation
+  (``table.control = pid``, the default), or three-variable control tuned at
+  commissioning on the table identified with the storey on (``tvc``; it halves
+  the unfiltered acceleration error but not the error over the motion's band,
+  so PID stays the default);
 * a 3.15 kN actuator (1.5·10⁻⁴ m², ±0.15 m, oil column 2.5·10⁶ N/m) on a
   reaction frame, its 2 kg ram pushing on the specimen's floor through a
   2·10⁴ N/m series spring (dynamic force control, the default) or a
