@@ -91,3 +91,9 @@ def test_bad_parameters(kw):
 def test_fit_band_above_nyquist_is_refused():
     with pytest.raises(InputError, match="Nyquist"):
         ModelBased(fit_hz=600.0).reset(PlantModel(dt=1e-3, tf=G3, delay_s=0.02))
+
+
+def test_a_channel_without_dynamics_is_refused_with_its_cause():
+    # a pure delay of 0 ms (a unit gain): nothing to invert, and the message says so
+    with pytest.raises(InputError, match="static gain 1 .*no lag.*--compensator none"):
+        ModelBased().reset(PlantModel(dt=1e-3, tf=ct.tf([1.0], [1.0]), delay_s=0.0))

@@ -116,6 +116,10 @@ def fit_all_pole(plant: PlantModel, order: int, fit_hz: float) -> np.ndarray:
         raise InputError(f"model-based compensator: the channel's static gain {h0!r} must be "
                          "real and nonzero")
     c0 = 1.0 / h0.real
+    if np.max(np.abs(h - h0)) <= 1e-9 * abs(h0):
+        raise InputError(f"model-based compensator: the channel's response is its static gain "
+                         f"{h0.real:g} up to fit_hz = {fit_hz:g} Hz (no lag, e.g. a pure delay of "
+                         f"0 ms): there is no model to invert; use --compensator none")
     inv = 1.0 / h
     weight = np.abs(h)
     s_hat = 1j * omega / w_top
