@@ -127,3 +127,15 @@ def test_the_seeds_parametric_study_on_the_virtual_lab(tmp_path):
     assert spread[band].max() == spread.max()
     assert abs(spread[np.array(fs) > 9]).max() < 0.1 * peaks[0.03][-1]
     assert (tmp_path / "sweep.png").read_bytes()[:8] == PNG
+
+
+def test_resume_compares_a_request_as_sweep_json_stored_it(tmp_path):
+    # sweep.json is strict JSON (a NaN is stored as null): the same request must match it,
+    # a different one must not
+    from vlab.sweep import _check_resume, _write_json
+    request = {"lab": "vrths-benchmark", "pga_g": float("nan"), "grid": {"a": [1, 2]}}
+    (tmp_path / "results.csv").write_text("a\n1\n")
+    _write_json(tmp_path / "sweep.json", {"request": request})
+    _check_resume(tmp_path, request)
+    with pytest.raises(InputError, match="--resume: pga_g is 0.1 now but None"):
+        _check_resume(tmp_path, {**request, "pga_g": 0.1})

@@ -456,7 +456,7 @@ def _check_resume(path: Path, request: Mapping) -> None:
     if not isinstance(before, dict):
         raise InputError(f"--resume: {meta_path} does not record the sweep's settings "
                          "(written by an older vlab); use another --out")
-    now = json.loads(json.dumps(request, default=str))
+    now = json.loads(strict_json.dumps(request, default=str))   # as sweep.json stores it
     for k, v in now.items():
         if before.get(k) != v:
             raise InputError(f"--resume: {k} is {v!r} now but {before.get(k)!r} in the sweep "
