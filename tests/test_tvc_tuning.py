@@ -57,8 +57,10 @@ def _spec() -> HydraulicActuatorSpec:
                                  stroke_m=0.15, valve_time_constant_s=TV, leakage_m3_s_pa=0.0)
 
 
-def _simulate(settings: TVCSettings, f: float, amplitude: float = 1e-4) -> complex:
-    """The controller on the table, a sine command: the table acceleration over the reference's."""
+def _simulate(settings: TVCSettings, f: float, amplitude: float = 1e-4,
+              displacement: bool = False) -> complex:
+    """The controller on the table, a sine command: the table acceleration over the reference's
+    (``displacement``: the table displacement over the reference)."""
     ad, bd, cd = _table()
     ctl = ThreeVariableController(settings, _spec(), DT)
     n_period = int(round(1.0 / DT))
@@ -72,7 +74,7 @@ def _simulate(settings: TVCSettings, f: float, amplitude: float = 1e-4) -> compl
         u = ctl.step(r, y[0], y[1], 0.0)
         x_state = ad @ x_state + bd[:, 0] * u
         y = cd @ x_state
-        acc[k], ref[k] = y[1], -w * w * r
+        acc[k], ref[k] = (y[0], r) if displacement else (y[1], -w * w * r)
     a, r = acc[-n_period:], ref[-n_period:]
     return np.fft.rfft(a)[int(round(f))] / np.fft.rfft(r)[int(round(f))]
 
@@ -87,6 +89,16 @@ def test_closed_loop_is_the_controller_on_the_table(settings):
     predicted, _ = tt.closed_loop(_frf(freqs), settings)
     for f, t in zip(freqs, predicted):
         got = _simulate(settings, f)
+        assert abs(got - t) <= 1e-6 * abs(t), (f, got, t)
+
+
+def test_the_displacement_loop_is_the_controller_on_the_table():
+    # what a table compensator is given under TVC: x/x_ref, the same linear identity
+    settings = TVCSettings(kd=600.0, ka=0.03, kvf=1 / K, kaf=0.016)
+    freqs = [3.0, 17.0, 41.0]
+    predicted = tt.displacement_loop(_frf(freqs), settings).H
+    for f, t in zip(freqs, predicted):
+        got = _simulate(settings, f, displacement=True)
         assert abs(got - t) <= 1e-6 * abs(t), (f, got, t)
 
 

@@ -135,3 +135,26 @@ def test_tvc_tracks_the_band_better_than_pid_on_two_motions(motion):
     assert fid["tvc"]["rms_error_pct"] <= 0.5 * fid["pid"]["rms_error_pct"]
     assert fid["tvc"]["rms_error_pct"] < 8.0
     assert abs(fid["tvc"]["delay_ms"]) < 2.0
+
+
+@pytest.mark.slow
+def test_a_table_compensator_is_given_the_tuned_loop_not_the_pid_one():
+    """Under TVC the table compensator's model is the tuned loop on the identified FRF.
+
+    Given the PID loop's first-order model (delay 1/(k_p K_v)), model-based led the
+    table by 6.5 ms (22 % RMS over the band) and the Smith predictor tripped the
+    table's force limit in 34 ms; with the tuned loop (a 0.86 ms delay, the phase
+    slope over 0.5–10 Hz) model-based tracks better than no compensation
+    (measured 3.0 % vs 5.2 %, delay 0.66 ms) and Smith completes.
+    """
+    lab = get_preset(str(TABLE_ONLY)).kind
+    p = ParamSet(get_preset(str(TABLE_ONLY)).params, {})
+    plant = lab.table_plant(p)
+    assert 0.0 < plant.delay_s < 2e-3
+    figures = {}
+    for comp in ("none", "model-based", "smith"):
+        rep = rehearse(str(TABLE_ONLY), duration=10.0, seed=1, compensator=comp).report
+        assert rep["status"] == "completed", (comp, rep["abort_reason"])
+        figures[comp] = rep["table_fidelity"]["vs_table_target"]
+    assert figures["model-based"]["rms_error_pct"] < figures["none"]["rms_error_pct"], figures
+    assert abs(figures["model-based"]["delay_ms"]) < 1.5, figures

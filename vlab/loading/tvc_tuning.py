@@ -54,7 +54,8 @@ from vlab.loading.hydraulics import HydraulicActuatorSpec
 from vlab.loading.tvc import CONTROL_MODES, TVCSettings
 from vlab.params import Param, ParamSet
 
-__all__ = ["TableFRF", "TVCTuning", "table_frf", "fit_table_model", "closed_loop", "tune",
+__all__ = ["TableFRF", "TVCTuning", "table_frf", "fit_table_model", "closed_loop",
+           "displacement_loop", "tune",
            "MAX_SENSITIVITY", "control_params", "manual_settings", "TUNING_KEYS"]
 
 #: the peak sensitivity a tuned loop may have (6 dB: gain margin ≥ 6 dB, phase margin ≥ 29°)
@@ -204,6 +205,24 @@ def closed_loop(frf: TableFRF, settings: TVCSettings) -> tuple[np.ndarray, np.nd
     w2 = -(2 * math.pi * frf.freq_hz) ** 2
     u = (zi * cr + s.kvf * d1 + s.kaf * d2) / (1 + zi * m)
     return frf.h_a * u / w2, zi * m
+
+
+def displacement_loop(frf: TableFRF, settings: TVCSettings) -> identification.FrequencyResponse:
+    """The table's displacement loop ``x/x_ref`` under TVC, predicted on the measured response.
+
+    ``T_x = H_x U/R`` (module docstring): what a compensator on the table's
+    command path sees, in place of a PID loop's closed form.
+
+    Parameters
+    ----------
+    frf : TableFRF
+    settings : TVCSettings
+    """
+    s = settings
+    zi, d1, d2, m = _paths(frf, s)
+    u = (zi * (s.kd + s.kv * d1 + s.ka * d2) + s.kvf * d1 + s.kaf * d2) / (1 + zi * m)
+    t_x = frf.h_x * u
+    return identification.FrequencyResponse(frf.freq_hz, t_x, np.ones(len(t_x)))
 
 
 def _feedforward(frf: TableFRF, fb: TVCSettings, w: np.ndarray) -> tuple[float, float]:

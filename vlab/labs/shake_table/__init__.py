@@ -188,13 +188,25 @@ class ShakeTableLab(LabKind):
 
     # ------------------------------------------------------------------ channels
     def table_plant(self, p: ParamSet) -> PlantModel:
-        """The table's displacement loop as its compensator sees it: first order, ``ω = k_p·K_v``.
+        """The table's displacement loop as its compensator sees it.
+
+        Under PID: first order, ``ω = k_p·K_v`` (delay ``1/ω``). Under TVC: the
+        tuned loop predicted on the table FRF identified at commissioning
+        (:func:`vlab.loading.tvc_tuning.displacement_loop`), its delay the
+        phase slope over 0.5–10 Hz.
 
         Parameters
         ----------
         p : ParamSet
         """
         import control as ct
+        if p["table.control"] == "tvc":
+            from vlab.identification import equivalent_delay
+            from vlab.loading.tvc_tuning import displacement_loop
+            from .commissioning import identify_table, table_control
+            loop = displacement_loop(identify_table(self, p), table_control(self, p)[0])
+            return PlantModel(dt=self.loop_steps(p)[0], tf=None,
+                              delay_s=max(0.0, equivalent_delay(loop, 0.5, 10.0)))
         spec = actuator_specs(self.cfg, p)[0]
         w = max(p["table.kp"] * spec.velocity_capacity_m_s / spec.voltage_limit_v, 1e-6)
         return PlantModel(dt=self.loop_steps(p)[0], tf=ct.tf([w], [1.0, w]), delay_s=1.0 / w)
