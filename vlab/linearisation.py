@@ -22,12 +22,15 @@ chain, ``T`` is lower triangular of ones), and the matrices are returned in
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
 from vlab.errors import InputError
 
-__all__ = ["linearise", "chain_transform", "actuator_moments", "hydraulic_rig_matrix"]
+__all__ = ["linearise", "chain_transform", "actuator_moments", "hydraulic_rig_matrix",
+           "valve_operating_gains"]
 
 
 def chain_transform(n: int) -> np.ndarray:
@@ -126,17 +129,21 @@ def actuator_moments(model: mujoco.MjModel) -> np.ndarray:
     return L
 
 
-def hydraulic_rig_matrix(sk: complex, hold: complex, M, C, K, L, kh, specs) -> np.ndarray:
+def hydraulic_rig_matrix(sk: complex, hold: complex, M, C, K, L, kh, specs,
+                         valve_gains=None) -> np.ndarray:
     """The plant rows of a servo-hydraulic rig's linear equations at ``s = sk``.
 
     Unknowns, in order: the joint positions ``q`` (nv), the oil-column forces
     ``F``, the piston positions ``s_p``, the spools ``x_v`` and the valve
     commands ``u`` (nu each). Rows: the specimen ``(M s² + C s + K) q = Lᵀ F``;
-    each oil column ``F = k_h (s_p − L q)``; each piston ``s s_p = q_a x_v −
-    c_l F`` (rated flow per piston area times the spool, leakage; the
-    pressure drop linearised at zero load); each spool ``x_v = hold·u /
-    ((τ_v s + 1) u_max)`` (a zero-order hold, the spool lag). The ``nu`` rows
-    of ``u`` are left zero for the caller's controllers.
+    each oil column ``F = k_h (s_p − L q)``; each piston ``s s_p = k_q q_a x_v −
+    (c_l + K_c/A²) F`` (rated flow per piston area times the spool, leakage, and
+    the valve's pressure–flow coefficient ``K_c = −∂Q/∂P_L`` with its flow-gain
+    factor ``k_q``: the orifice's ``sqrt(1 − sgn(x_v) P_L/P_s)`` linearised about
+    the operating point, :func:`valve_operating_gains`; at zero load and a
+    closed spool ``K_c = 0``, ``k_q = 1``, the default); each spool ``x_v =
+    hold·u / ((τ_v s + 1) u_max)`` (a zero-order hold, the spool lag). The
+    ``nu`` rows of ``u`` are left zero for the caller's controllers.
 
     Parameters
     ----------
@@ -152,11 +159,17 @@ def hydraulic_rig_matrix(sk: complex, hold: complex, M, C, K, L, kh, specs) -> n
         The oil columns' stiffnesses, N/m.
     specs : sequence of HydraulicActuatorSpec
         The actuators, in the order of ``L``'s rows.
+    valve_gains : tuple of array_like (nu), optional
+        ``(k_q, K_c)``: flow-gain factor (1) and pressure–flow coefficient, m³/(s·Pa),
+        per actuator (default: the zero-load linearisation, ``(1, 0)``).
     """
     nv, nu = M.shape[0], len(specs)
     area = np.array([sp.piston_area_m2 for sp in specs])
     qa = np.array([sp.rated_flow_m3_s for sp in specs]) / area
     cl = np.array([sp.leakage_m3_s_pa for sp in specs]) / area ** 2
+    if valve_gains is not None:
+        qa = qa * np.asarray(valve_gains[0], float)
+        cl = cl + np.asarray(valve_gains[1], float) / area ** 2
     iq, iF, isp, ixv, iu = 0, nv, nv + nu, nv + 2 * nu, nv + 3 * nu
     A = np.zeros((nv + 4 * nu, nv + 4 * nu), complex)
     A[iq:iq + nv, iq:iq + nv] = (M * sk + C) * sk + K
@@ -171,3 +184,42 @@ def hydraulic_rig_matrix(sk: complex, hold: complex, M, C, K, L, kh, specs) -> n
         A[ixv + a, ixv + a] = 1.0
         A[ixv + a, iu + a] = -hold / ((sp.valve_time_constant_s * sk + 1.0) * sp.voltage_limit_v)
     return A
+
+
+def valve_operating_gains(specs, spool_rms, spool_load_cov) -> tuple[np.ndarray, np.ndarray]:
+    """``(k_q, K_c)`` of each valve's orifice about a zero-mean Gaussian operating point.
+
+    The valve's flow ``Q = Q_max x_v sqrt(1 − sgn(x_v) P_L/P_s)``
+    (:mod:`vlab.loading.hydraulics`) has, at a closed spool and zero load, no
+    pressure–flow term; driven by noise it has one. For zero-mean jointly
+    Gaussian ``x_v`` and ``P_L`` the least-squares linear model ``Q ≈ k_q Q_max
+    x_v − K_c P_L`` (statistical linearisation, Booton) has the expected
+    partial derivatives as its gains (Stein's lemma), to first order in
+    ``P_L/P_s``::
+
+        K_c = Q_max E|x_v| / (2 P_s)              = Q_max σ_x sqrt(2/π) / (2 P_s)
+        k_q = 1 − E[sgn(x_v) P_L] / (2 P_s)       = 1 − sqrt(2/π) E[x_v P_L] / (2 σ_x P_s)
+
+    (the next terms are of order ``(σ_p/P_s)²``).
+
+    Parameters
+    ----------
+    specs : sequence of HydraulicActuatorSpec
+    spool_rms : array_like
+        ``σ_x``, RMS of each spool, fraction of full opening.
+    spool_load_cov : array_like
+        ``E[x_v P_L]``, Pa.
+
+    Returns
+    -------
+    k_q, K_c : ndarray
+        Flow-gain factor and pressure–flow coefficient, m³/(s·Pa).
+    """
+    sx = np.asarray(spool_rms, float)
+    ps = np.array([sp.supply_pressure_pa for sp in specs])
+    qmax = np.array([sp.rated_flow_m3_s for sp in specs])
+    c = math.sqrt(2.0 / math.pi)
+    kc = qmax * sx * c / (2.0 * ps)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        kq = 1.0 - np.where(sx > 0, c * np.asarray(spool_load_cov, float) / (2.0 * sx * ps), 0.0)
+    return kq, kc

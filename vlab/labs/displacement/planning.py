@@ -145,17 +145,25 @@ def servo_run(lab, p, commands: np.ndarray, compensator=None, seed: int = 1) -> 
     return out
 
 
-def servo_loop_frf(lab, p, freq_hz: np.ndarray) -> np.ndarray:
+def servo_loop_frf(lab, p, freq_hz: np.ndarray, excitation=None,
+                   operating_point: Optional[dict] = None) -> np.ndarray:
     """The servo loops' own linearisation with the specimen on: command → LVDT, every pair.
 
     The specimen linearised at the channels' coordinates (``G = (M s² + C s +
     K)⁻¹``), each channel's oil column ``F = k_h (s_p − x)`` with the piston
-    rate ``s_p s = (Q_r x_v − C_l F/A)/A`` (the flow's pressure drop
-    linearised at zero load), the spool lag ``τ_v``, the P servo-controller
-    ``k_p (r − x)``, a zero-order hold on the valve command, and the reading at
-    the end of the step (the alignment of :func:`servo_run`):
-    ``H = z (I + T B)⁻¹ T B`` with ``T`` the spool → displacement matrix and
-    ``B`` the diagonal controller, valve and hold.
+    rate ``s_p s = (k_q Q_r x_v − (C_l + K_c) F/A)/A``, the spool lag ``τ_v``,
+    the P servo-controller ``k_p (r − x)``, a zero-order hold on the valve
+    command, and the reading at the end of the step (the alignment of
+    :func:`servo_run`): ``H = z (I + T B)⁻¹ T B`` with ``T`` the spool →
+    displacement matrix and ``B`` the diagonal controller, valve and hold.
+
+    The valves' orifices (``Q = Q_r x_v sqrt(1 − sgn(x_v) P_L/P_s)``) are
+    linearised at rest by default (``k_q = 1``, ``K_c = 0``); with
+    ``excitation`` about the spool and load statistics that excitation gives:
+    the spools' variances and their covariances with the load pressures
+    integrated over the excitation's band, the gains from them
+    (:func:`vlab.linearisation.valve_operating_gains`), iterated to a fixed
+    point (statistical linearisation).
 
     Parameters
     ----------
@@ -163,36 +171,69 @@ def servo_loop_frf(lab, p, freq_hz: np.ndarray) -> np.ndarray:
     p : ParamSet
     freq_hz : ndarray
         Frequencies, Hz (> 0).
+    excitation : tuple (rms, f_lo, f_hi), optional
+        Independent flat-spectrum noises on every channel's command: RMS (m) and band (Hz),
+        as :func:`identify` drives them (``(IDENT_RMS_M, *IDENT_BAND_HZ)`` clipped).
+    operating_point : dict, optional
+        Filled with ``valve_gains``, ``spool_rms`` when ``excitation`` is given.
 
     Returns
     -------
     ndarray, shape (nf, n, n), complex
         ``H[:, out, in]``, m/m.
     """
+    from vlab.linearisation import valve_operating_gains
+
     from .schema import channel_value
     dt, _ = lab.loop_steps(p)
     sm = lab.interface_model(p)
     specs = lab.actuator_specs(p)
     n = lab.n_channels
-    s = 2j * np.pi * np.asarray(freq_hz, float)
-    z = np.exp(s * dt)
-    eye = np.eye(n)[None]
-    D = (sm.M[None] * s[:, None, None] + sm.C[None]) * s[:, None, None] + sm.K[None]
-    G = np.linalg.inv(D)
     kh = np.array([sp.oil_stiffness_n_m for sp in specs])
     area = np.array([sp.piston_area_m2 for sp in specs])
-    c_l = np.array([sp.leakage_m3_s_pa for sp in specs]) / area ** 2
-    qa = np.array([sp.rated_flow_m3_s for sp in specs]) / area
-    W = np.linalg.solve(eye + kh[None, :, None] * G, np.broadcast_to(np.diag(kh), D.shape))
-    P = np.linalg.solve(s[:, None, None] * eye + c_l[None, :, None] * W,
-                        np.broadcast_to(np.diag(qa), D.shape))
-    T = G @ W @ P                                     # spool → displacement
     kp = np.array([channel_value(p, ch, "kp") for ch in lab.channels])
     tau_v = np.array([sp.valve_time_constant_s for sp in specs])
     umax = np.array([sp.voltage_limit_v for sp in specs])
-    hold = (1.0 - 1.0 / z) / (s * dt)
-    b = kp[None] * hold[:, None] / ((tau_v[None] * s[:, None] + 1.0) * umax[None])
-    TB = T * b[:, None, :]
+    eye = np.eye(n)[None]
+
+    def loops(freq, kq, kc):
+        """``z``, ``T B``, ``B (I + T B)⁻¹`` (command → spool), ``W P`` (spool → oil force)."""
+        s = 2j * np.pi * np.asarray(freq, float)
+        z = np.exp(s * dt)
+        D = (sm.M[None] * s[:, None, None] + sm.C[None]) * s[:, None, None] + sm.K[None]
+        G = np.linalg.inv(D)
+        c_l = (np.array([sp.leakage_m3_s_pa for sp in specs]) + kc) / area ** 2
+        qa = kq * np.array([sp.rated_flow_m3_s for sp in specs]) / area
+        W = np.linalg.solve(eye + kh[None, :, None] * G, np.broadcast_to(np.diag(kh), D.shape))
+        P = np.linalg.solve(s[:, None, None] * eye + c_l[None, :, None] * W,
+                            np.broadcast_to(np.diag(qa), D.shape))
+        T = G @ W @ P                                     # spool → displacement
+        hold = (1.0 - 1.0 / z) / (s * dt)
+        b = kp[None] * hold[:, None] / ((tau_v[None] * s[:, None] + 1.0) * umax[None])
+        TB = T * b[:, None, :]
+        spool = b[:, :, None] * np.linalg.solve(eye + TB, np.broadcast_to(np.eye(n), D.shape))
+        return z, TB, spool, W @ P
+
+    kq, kc = np.ones(n), np.zeros(n)
+    if excitation is not None:
+        rms, f_lo, f_hi = excitation
+        points = 4000
+        grid = f_lo + (np.arange(points) + 0.5) * (f_hi - f_lo) / points
+        dens = rms ** 2 / points                          # per channel, per grid step
+        for _ in range(30):
+            _, _, hx, wp = loops(grid, kq, kc)
+            hp = (wp @ hx) / area[None, :, None]          # command → load pressure
+            sx = np.sqrt(dens * np.sum(np.abs(hx) ** 2, axis=(0, 2)))
+            cov = dens * np.sum(np.real(hx * np.conj(hp)), axis=(0, 2))
+            new_kq, new_kc = valve_operating_gains(specs, sx, cov)
+            done = np.allclose(new_kc, kc, rtol=1e-4, atol=0) and np.allclose(new_kq, kq,
+                                                                                rtol=1e-6, atol=0)
+            kq, kc = new_kq, new_kc
+            if done:
+                break
+        if operating_point is not None:
+            operating_point.update({"valve_gains": (kq, kc), "spool_rms": sx})
+    z, TB, _, _ = loops(freq_hz, kq, kc)
     return z[:, None, None] * np.linalg.solve(eye + TB, TB)
 
 

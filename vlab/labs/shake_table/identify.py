@@ -15,11 +15,15 @@ identification is checked against: the specimen file linearised with the
 table's joint free (:func:`vlab.linearisation.linearise` over the table and
 storey joints: platform, rollers, storeys), the oil column ``k_h (s_p − x)``
 with the piston ``s_p`` driven by the valve's flow (rated flow × spool,
-leakage ``C_l``; the flow's pressure drop linearised at zero load), the spool
+leakage ``C_l``; the orifice's pressure drop linearised at rest, or — what the
+identification is checked against — about the spool and load statistics the
+identification's own excitation gives, :func:`rig_frf`), the spool
 lag ``τ_v``, the servo-controller (PID with its derivative filter, velocity
 feed-forward of the backward-difference command velocity, the high-passed
 oil-column force fed back) and the loop's sample-and-hold (a zero-order hold
-on the valve command; the sampled measurement at the end of the step).
+on the valve command; the sampled measurement at the end of the step; a
+velocity transducer reads the last physics step's mean velocity, as MuJoCo's
+Euler and implicitfast integrators give it).
 """
 
 from __future__ import annotations
@@ -31,7 +35,8 @@ import numpy as np
 
 from vlab.params import ParamSet
 
-__all__ = ["rig_run", "identify", "rig_frf", "table_loop_frf", "IDENT_BAND_HZ", "FIT_BAND_HZ"]
+__all__ = ["rig_run", "identify", "rig_frf", "table_loop_frf", "identification_excitation",
+           "IDENT_BAND_HZ", "FIT_BAND_HZ"]
 
 #: excitation: length (s), Welch segment (s), white noise band (Hz), RMS of the table's
 #: displacement command (m) and of the force command (fraction of the force capacity)
@@ -116,7 +121,133 @@ def _band(lab, p: ParamSet) -> tuple[float, float]:
     return FIT_BAND_HZ[0], hi
 
 
-def rig_frf(lab, p: ParamSet, freq_hz: np.ndarray) -> np.ndarray:
+def identification_excitation(lab, p: ParamSet) -> tuple[np.ndarray, float]:
+    """What :func:`identify` drives each input with: RMS per input and the noise's upper edge.
+
+    Parameters
+    ----------
+    lab : ShakeTableLab
+    p : ParamSet
+
+    Returns
+    -------
+    rms : ndarray (1 or 2)
+        The table's displacement command (m) and the force command (N), RMS.
+    f_hi : float
+        The flat band's upper edge, Hz (from 0).
+    """
+    from .specimen import actuator_specs
+    dt, _ = lab.loop_steps(p)
+    rms = [IDENT_TABLE_RMS_M]
+    if lab.force_channel is not None:
+        rms.append(IDENT_FORCE_RMS * actuator_specs(lab.cfg, p)[1].force_capacity_n)
+    return np.array(rms), min(IDENT_BAND_HZ[1], 0.45 / dt)
+
+
+class _Rig:
+    """The rig's linear equations (:func:`rig_frf`): solved per frequency for every input."""
+
+    def __init__(self, lab, p: ParamSet):
+        from vlab.controllers.linear import PID
+        from vlab.errors import InputError
+        from vlab.linearisation import actuator_moments, linearise
+
+        from .loading import force_loop, table_servo_settings
+        if p["table.control"] != "pid":
+            raise InputError(f"table.control={p['table.control']}: the rig's linearisation models "
+                             f"the PID table servo only (allowed: pid); three-variable control's "
+                             f"is not built")
+        from .specimen import actuator_specs, build_physical, integrator_name
+        cfg = lab.cfg
+        self.dt, self.dtp = lab.loop_steps(p)
+        spec = build_physical(cfg, p)
+        #: MuJoCo's Euler and implicitfast update the position with the new velocity,
+        #: x_{n+1} = x_n + h v_{n+1}: the velocity a sensor reads is the last physics step's
+        #: mean, (1 − e^{−sh})/(sh) × the true one (half a step late); RK4's is the state's
+        self.mean_velocity = integrator_name(cfg, spec) != "rk4"
+        model = spec.compile()
+        joints = [cfg.table["joint"], *cfg.joints]
+        self.M, self.C, self.K = linearise(model, joints)
+        dof = [int(model.jnt_dofadr[model.joint(j).id]) for j in joints]
+        L = actuator_moments(model)[:, dof]
+        self.force = lab.force_channel is not None
+        acts = ["table"] + ([lab.force_channel] if self.force else [])
+        self.L = L[[model.actuator(a).id for a in acts]]
+        self.specs = actuator_specs(cfg, p)[:len(acts)]
+        self.kh = np.array([float(model.actuator_gainprm[model.actuator(a).id, 0]) for a in acts])
+        umax0 = self.specs[0].voltage_limit_v
+        self.st = st = table_servo_settings(p)
+        self.wd = -math.log(PID(st.kp, st.ki, st.kd, self.dt, limit=umax0)._a) / self.dt
+        self.k_vf = st.velocity_feedforward / self.specs[0].velocity_capacity_m_s * umax0
+        self.fl = force_loop(lab, p) if self.force else None
+        self.nv, self.nu = self.M.shape[0], len(acts)
+
+    def solve(self, freq_hz: np.ndarray, valve_gains=None) -> np.ndarray:
+        """Every unknown (:func:`~vlab.linearisation.hydraulic_rig_matrix`'s) per input, (nf, n, nu)."""
+        from vlab.linearisation import hydraulic_rig_matrix
+        st, dt, nv, nu, L = self.st, self.dt, self.nv, self.nu, self.L
+        iq, iF, iu = 0, nv, nv + 3 * nu
+        freq = np.asarray(freq_hz, float)
+        out = np.empty((freq.size, nv + 4 * nu, nu), complex)
+        for k, f in enumerate(freq):
+            sk = 2j * np.pi * f
+            z = np.exp(sk * dt)
+            A = hydraulic_rig_matrix(sk, (1.0 - 1.0 / z) / (sk * dt), self.M, self.C, self.K, L,
+                                     self.kh, self.specs, valve_gains)
+            B = np.zeros((A.shape[0], nu), complex)
+            # table: u = PID (r − x) + k_vf (backward-difference velocity of r) − k_dp HP(F)
+            c_pid = st.kp + st.ki / sk + st.kd * sk * self.wd / (sk + self.wd)
+            A[iu, iu] = 1.0
+            A[iu, iq] = c_pid
+            A[iu, iF] = st.dp_gain * sk / (sk + 2 * np.pi * st.dp_highpass_hz)
+            B[iu, 0] = c_pid + self.k_vf * (1.0 - 1.0 / z) / dt
+            if self.force:                   # u = K_p (1 + ω_l/s)(f_c − F) + K_v (v_p + τ a_top)
+                fl = self.fl
+                pi = fl.kp * (1.0 + fl.omega_leak / sk)
+                v_read = sk * ((1.0 - np.exp(-sk * self.dtp)) / (sk * self.dtp)
+                               if self.mean_velocity else 1.0)
+                A[iu + 1, iu + 1] = 1.0
+                A[iu + 1, iF + 1] = pi
+                A[iu + 1, iq:iq + nv] = -fl.kv * (v_read * L[1] + fl.tau_v * sk * sk * np.ones(nv))
+                B[iu + 1, 1] = pi
+            out[k] = np.linalg.solve(A, B)
+        return out
+
+    def operating_point(self, rms: np.ndarray, f_hi: float, points: int = 3000,
+                        iterations: int = 30) -> dict:
+        """The valves' ``(k_q, K_c)`` at the statistics the excitation itself gives them.
+
+        Independent flat-spectrum noises (0 … ``f_hi``, one-sided density ``rms²/f_hi``) on
+        the inputs; each spool's variance and its covariance with its load pressure are the
+        integrals of the linear responses over the band, the gains follow from them
+        (:func:`~vlab.linearisation.valve_operating_gains`), and the two are iterated to a fixed
+        point (statistical linearisation).
+        """
+        from vlab.linearisation import valve_operating_gains
+        nv, nu = self.nv, self.nu
+        df = f_hi / points
+        grid = (np.arange(points) + 0.5) * df
+        dens = np.asarray(rms, float) ** 2 / f_hi * df           # per input, per grid step
+        area = np.array([sp.piston_area_m2 for sp in self.specs])
+        gains = (np.ones(nu), np.zeros(nu))
+        for _ in range(iterations):
+            w = self.solve(grid, gains)
+            hx = w[:, nv + 2 * nu:nv + 3 * nu, :]                 # spools (nf, nu, inputs)
+            hp = w[:, nv:nv + nu, :] / area[None, :, None]        # load pressures
+            sx = np.sqrt(np.einsum("fai,i->a", np.abs(hx) ** 2, dens))
+            cov = np.einsum("fai,i->a", np.real(hx * np.conj(hp)), dens)
+            new = valve_operating_gains(self.specs, sx, cov)
+            done = np.allclose(new[1], gains[1], rtol=1e-4, atol=0) and np.allclose(
+                new[0], gains[0], rtol=1e-6, atol=0)
+            gains = new
+            if done:
+                break
+        sp_ = np.sqrt(np.einsum("fai,i->a", np.abs(hp) ** 2, dens))
+        return {"valve_gains": gains, "spool_rms": sx, "load_pressure_rms_pa": sp_}
+
+
+def rig_frf(lab, p: ParamSet, freq_hz: np.ndarray, excitation=None,
+            operating_point: Optional[dict] = None) -> np.ndarray:
     """The loading system's own linearisation, specimen on: every command → reading pair.
 
     Inputs: the table's displacement command (and the force channel's
@@ -128,73 +259,47 @@ def rig_frf(lab, p: ParamSet, freq_hz: np.ndarray) -> np.ndarray:
     P + I on the load cell, the measured piston velocity and ``τ_v`` × the top
     floor's acceleration fed forward).
 
+    The valves' orifices are linearised about an operating point: at rest (a
+    closed spool, no load: no pressure–flow term) by default; with
+    ``excitation`` about the spool and load statistics that excitation gives
+    (:meth:`_Rig.operating_point`) — a spool that moves sees the load's
+    pressure drop, ``K_c = Q_max E|x_v|/(2P_s)``, an extra leakage the force
+    loop's integral does not cancel.
+
     Parameters
     ----------
     lab : ShakeTableLab
     p : ParamSet
     freq_hz : ndarray
         Frequencies, Hz (> 0).
+    excitation : tuple (rms, f_hi), optional
+        Independent flat-spectrum noises on the inputs (:func:`identification_excitation`).
+    operating_point : dict, optional
+        Filled with the operating point (``valve_gains``, ``spool_rms``,
+        ``load_pressure_rms_pa``) when ``excitation`` is given.
 
     Returns
     -------
     ndarray, shape (nf, 2 or 3, 1 or 2), complex
         ``H[:, output, input]``: m/m, (m/s²)/m, N/m; m/N, (m/s²)/N, N/N.
     """
-    from vlab.controllers.linear import PID
-    from vlab.errors import InputError
-    from vlab.linearisation import actuator_moments, hydraulic_rig_matrix, linearise
-
-    from .loading import force_loop, table_servo_settings
-    if p["table.control"] != "pid":
-        raise InputError(f"table.control={p['table.control']}: the rig's linearisation models "
-                         f"the PID table servo only (allowed: pid); three-variable control's "
-                         f"is not built")
-    from .specimen import actuator_specs, build_physical
-    cfg = lab.cfg
-    dt, _ = lab.loop_steps(p)
-    model = build_physical(cfg, p).compile()
-    joints = [cfg.table["joint"], *cfg.joints]
-    M, C, K = linearise(model, joints)
-    dof = [int(model.jnt_dofadr[model.joint(j).id]) for j in joints]
-    L = actuator_moments(model)[:, dof]
-    force = lab.force_channel is not None
-    acts = ["table"] + ([lab.force_channel] if force else [])
-    L = L[[model.actuator(a).id for a in acts]]
-    specs = actuator_specs(cfg, p)
-    kh = np.array([float(model.actuator_gainprm[model.actuator(a).id, 0]) for a in acts])
-    umax0 = specs[0].voltage_limit_v
-    st = table_servo_settings(p)
-    pid = PID(st.kp, st.ki, st.kd, dt, limit=umax0)
-    wd = -math.log(pid._a) / dt
-    k_vf = st.velocity_feedforward / specs[0].velocity_capacity_m_s * umax0
-    if force:
-        fl = force_loop(lab, p)
-    nv, nu = M.shape[0], len(acts)
-    iq, iF, iu = 0, nv, nv + 3 * nu
+    rig = _Rig(lab, p)
+    gains = None
+    if excitation is not None:
+        op = rig.operating_point(*excitation)
+        gains = op["valve_gains"]
+        if operating_point is not None:
+            operating_point.update(op)
     freq = np.asarray(freq_hz, float)
-    out = np.empty((freq.size, 3 if force else 2, nu), complex)
-    for k, f in enumerate(freq):
-        sk = 2j * np.pi * f
-        z = np.exp(sk * dt)
-        A = hydraulic_rig_matrix(sk, (1.0 - 1.0 / z) / (sk * dt), M, C, K, L, kh, specs)
-        B = np.zeros((A.shape[0], nu), complex)
-        # table: u = PID (r − x) + k_vf (backward-difference velocity of r) − k_dp HP(F)
-        c_pid = st.kp + st.ki / sk + st.kd * sk * wd / (sk + wd)
-        A[iu, iu] = 1.0
-        A[iu, iq] = c_pid
-        A[iu, iF] = st.dp_gain * sk / (sk + 2 * np.pi * st.dp_highpass_hz)
-        B[iu, 0] = c_pid + k_vf * (1.0 - 1.0 / z) / dt
-        if force:                            # u = K_p (1 + ω_l/s)(f_c − F) + K_v (v_p + τ a_top)
-            pi = fl.kp * (1.0 + fl.omega_leak / sk)
-            A[iu + 1, iu + 1] = 1.0
-            A[iu + 1, iF + 1] = pi
-            A[iu + 1, iq:iq + nv] = -fl.kv * (sk * L[1] + fl.tau_v * sk * sk * np.ones(nv))
-            B[iu + 1, 1] = pi
-        w = np.linalg.solve(A, B)
-        out[k, 0] = z * w[iq]
-        out[k, 1] = z * sk * sk * w[iq]
-        if force:
-            out[k, 2] = z * w[iF + 1]
+    w = rig.solve(freq, gains)
+    z = np.exp(2j * np.pi * freq * rig.dt)[:, None]
+    s2 = (2j * np.pi * freq[:, None]) ** 2
+    nv = rig.nv
+    out = np.empty((freq.size, 3 if rig.force else 2, rig.nu), complex)
+    out[:, 0] = z * w[:, 0]
+    out[:, 1] = z * s2 * w[:, 0]
+    if rig.force:
+        out[:, 2] = z * w[:, nv + 1]
     return out
 
 
@@ -243,17 +348,13 @@ def identify(lab, p: ParamSet, seed: Optional[int] = None) -> dict:
     """
     from vlab import identification as ident
 
-    from .specimen import actuator_specs
     dt, _ = lab.loop_steps(p)
     s = 11 if seed is None else int(seed)
     n = int(round(IDENT_S / dt))
-    f_hi = min(IDENT_BAND_HZ[1], 0.45 / dt)
+    rms, f_hi = identification_excitation(lab, p)
     force = lab.force_channel is not None
-    u = [ident.band_limited_noise(n, dt, f_hi, rms=IDENT_TABLE_RMS_M, seed=s)]
-    if force:
-        cap = actuator_specs(lab.cfg, p)[1].force_capacity_n
-        u.append(ident.band_limited_noise(n, dt, f_hi, rms=IDENT_FORCE_RMS * cap, seed=s + 97))
-    u = np.column_stack(u)
+    u = np.column_stack([ident.band_limited_noise(n, dt, f_hi, rms=r, seed=s + 97 * i)
+                         for i, r in enumerate(rms)])
     y = rig_run(lab, p, u[:, 0], u[:, 1] if force else None, s + 1)
     skip = int(round(1.0 / dt))
     nper = 1 << int(round(math.log2(IDENT_SEGMENT_S / dt)))
@@ -279,7 +380,7 @@ def identify(lab, p: ParamSet, seed: Optional[int] = None) -> dict:
            "excitation": {"kind": "band-limited white noise, independent per channel",
                           "band_hz": [IDENT_BAND_HZ[0], f_hi], "table_rms_m": IDENT_TABLE_RMS_M,
                           "duration_s": IDENT_S, "seed": s,
-                          **({"force_rms_n": IDENT_FORCE_RMS * cap} if force else {})},
+                          **({"force_rms_n": float(rms[1])} if force else {})},
            "assumptions": ("the specimen on the table, the realistic loading system of the lab "
                            "file (servo-controller, valve, oil column" + (
                                ", the force loop" if force else "") + ", sensor noise), no "
