@@ -186,7 +186,7 @@ def hydraulic_rig_matrix(sk: complex, hold: complex, M, C, K, L, kh, specs,
     return A
 
 
-def valve_operating_gains(specs, spool_rms, spool_load_cov) -> tuple[np.ndarray, np.ndarray]:
+def valve_operating_gains(specs, spool_rms, load_rms, spool_load_cov) -> tuple[np.ndarray, np.ndarray]:
     """``(k_q, K_c)`` of each valve's orifice about a zero-mean Gaussian operating point.
 
     The valve's flow ``Q = Q_max x_v sqrt(1 − sgn(x_v) P_L/P_s)``
@@ -194,19 +194,19 @@ def valve_operating_gains(specs, spool_rms, spool_load_cov) -> tuple[np.ndarray,
     pressure–flow term; driven by noise it has one. For zero-mean jointly
     Gaussian ``x_v`` and ``P_L`` the least-squares linear model ``Q ≈ k_q Q_max
     x_v − K_c P_L`` (statistical linearisation, Booton) has the expected
-    partial derivatives as its gains (Stein's lemma), to first order in
+    partial derivatives as its gains (Stein's lemma); to second order in
     ``P_L/P_s``::
 
-        K_c = Q_max E|x_v| / (2 P_s)              = Q_max σ_x sqrt(2/π) / (2 P_s)
-        k_q = 1 − E[sgn(x_v) P_L] / (2 P_s)       = 1 − sqrt(2/π) E[x_v P_L] / (2 σ_x P_s)
-
-    (the next terms are of order ``(σ_p/P_s)²``).
+        K_c = Q_max/(2 P_s) · (E|x_v| + E[x_v P_L]/(2 P_s)),   E|x_v| = σ_x sqrt(2/π)
+        k_q = 1 − E[sgn(x_v) P_L]/(2 P_s) − σ_p²/(8 P_s²),   E[sgn(x_v) P_L] = sqrt(2/π) E[x_v P_L]/σ_x
 
     Parameters
     ----------
     specs : sequence of HydraulicActuatorSpec
     spool_rms : array_like
         ``σ_x``, RMS of each spool, fraction of full opening.
+    load_rms : array_like
+        ``σ_p``, RMS of each load pressure, Pa.
     spool_load_cov : array_like
         ``E[x_v P_L]``, Pa.
 
@@ -216,10 +216,12 @@ def valve_operating_gains(specs, spool_rms, spool_load_cov) -> tuple[np.ndarray,
         Flow-gain factor and pressure–flow coefficient, m³/(s·Pa).
     """
     sx = np.asarray(spool_rms, float)
-    ps = np.array([sp.supply_pressure_pa for sp in specs])
-    qmax = np.array([sp.rated_flow_m3_s for sp in specs])
+    sp = np.asarray(load_rms, float)
+    cov = np.asarray(spool_load_cov, float)
+    ps = np.array([s.supply_pressure_pa for s in specs])
+    qmax = np.array([s.rated_flow_m3_s for s in specs])
     c = math.sqrt(2.0 / math.pi)
-    kc = qmax * sx * c / (2.0 * ps)
+    kc = qmax / (2.0 * ps) * (c * sx + cov / (2.0 * ps))
     with np.errstate(invalid="ignore", divide="ignore"):
-        kq = 1.0 - np.where(sx > 0, c * np.asarray(spool_load_cov, float) / (2.0 * sx * ps), 0.0)
+        kq = 1.0 - np.where(sx > 0, c * cov / (2.0 * sx * ps), 0.0) - sp ** 2 / (8.0 * ps ** 2)
     return kq, kc

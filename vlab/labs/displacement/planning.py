@@ -175,7 +175,8 @@ def servo_loop_frf(lab, p, freq_hz: np.ndarray, excitation=None,
         Independent flat-spectrum noises on every channel's command: RMS (m) and band (Hz),
         as :func:`identify` drives them (``(IDENT_RMS_M, *IDENT_BAND_HZ)`` clipped).
     operating_point : dict, optional
-        Filled with ``valve_gains``, ``spool_rms`` when ``excitation`` is given.
+        Filled with ``valve_gains``, ``spool_rms``, ``load_pressure_rms_pa`` when
+        ``excitation`` is given.
 
     Returns
     -------
@@ -224,15 +225,17 @@ def servo_loop_frf(lab, p, freq_hz: np.ndarray, excitation=None,
             _, _, hx, wp = loops(grid, kq, kc)
             hp = (wp @ hx) / area[None, :, None]          # command → load pressure
             sx = np.sqrt(dens * np.sum(np.abs(hx) ** 2, axis=(0, 2)))
+            sp_ = np.sqrt(dens * np.sum(np.abs(hp) ** 2, axis=(0, 2)))
             cov = dens * np.sum(np.real(hx * np.conj(hp)), axis=(0, 2))
-            new_kq, new_kc = valve_operating_gains(specs, sx, cov)
+            new_kq, new_kc = valve_operating_gains(specs, sx, sp_, cov)
             done = np.allclose(new_kc, kc, rtol=1e-4, atol=0) and np.allclose(new_kq, kq,
                                                                                 rtol=1e-6, atol=0)
             kq, kc = new_kq, new_kc
             if done:
                 break
         if operating_point is not None:
-            operating_point.update({"valve_gains": (kq, kc), "spool_rms": sx})
+            operating_point.update({"valve_gains": (kq, kc), "spool_rms": sx,
+                                    "load_pressure_rms_pa": sp_})
     z, TB, _, _ = loops(freq_hz, kq, kc)
     return z[:, None, None] * np.linalg.solve(eye + TB, TB)
 

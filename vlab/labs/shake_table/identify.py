@@ -235,14 +235,14 @@ class _Rig:
             hx = w[:, nv + 2 * nu:nv + 3 * nu, :]                 # spools (nf, nu, inputs)
             hp = w[:, nv:nv + nu, :] / area[None, :, None]        # load pressures
             sx = np.sqrt(np.einsum("fai,i->a", np.abs(hx) ** 2, dens))
+            sp_ = np.sqrt(np.einsum("fai,i->a", np.abs(hp) ** 2, dens))
             cov = np.einsum("fai,i->a", np.real(hx * np.conj(hp)), dens)
-            new = valve_operating_gains(self.specs, sx, cov)
+            new = valve_operating_gains(self.specs, sx, sp_, cov)
             done = np.allclose(new[1], gains[1], rtol=1e-4, atol=0) and np.allclose(
                 new[0], gains[0], rtol=1e-6, atol=0)
             gains = new
             if done:
                 break
-        sp_ = np.sqrt(np.einsum("fai,i->a", np.abs(hp) ** 2, dens))
         return {"valve_gains": gains, "spool_rms": sx, "load_pressure_rms_pa": sp_}
 
 
@@ -303,7 +303,8 @@ def rig_frf(lab, p: ParamSet, freq_hz: np.ndarray, excitation=None,
     return out
 
 
-def table_loop_frf(lab, p: ParamSet, freq_hz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def table_loop_frf(lab, p: ParamSet, freq_hz: np.ndarray,
+                   excitation=None) -> tuple[np.ndarray, np.ndarray]:
     """The table loop's own linearisation: command → LVDT and → accelerometer (:func:`rig_frf`).
 
     Parameters
@@ -312,13 +313,15 @@ def table_loop_frf(lab, p: ParamSet, freq_hz: np.ndarray) -> tuple[np.ndarray, n
     p : ParamSet
     freq_hz : ndarray
         Frequencies, Hz (> 0).
+    excitation : tuple (rms, f_hi), optional
+        As :func:`rig_frf`'s: the operating point of the valves' orifices.
 
     Returns
     -------
     H_disp, H_acc : ndarray (complex)
         m/m and (m/s²)/m.
     """
-    h = rig_frf(lab, p, freq_hz)
+    h = rig_frf(lab, p, freq_hz, excitation)
     return h[:, 0, 0], h[:, 1, 0]
 
 
