@@ -49,20 +49,30 @@ def test_critical_delay_against_bisection_on_the_full_simulation(tmp_path):
 
 @pytest.mark.slow
 def test_identify_against_the_servo_loops_linearisation(tmp_path):
-    """Both channels excited at once (independent noise, specimen on): each channel's measured
-    loop, command → its LVDT, against servo_loop_frf — the specimen linearised at the channels'
-    coordinates, the oil columns, the valves' flow linearised at zero load, the spool lag, the P
-    controllers and the loop's hold — within 10 % / 5° over 0.5–40 Hz (the band of the fit; the
-    whole structure's modes are 1.6–8.3 Hz). Measured: act1 7.2 % / 3.0° (at 39 Hz; 2.5–3 % low
-    already at 1 Hz), act2 2.6 % / 2.1°. The cross terms (coupling through the specimen, gain
-    < 0.18) are written (frf.csv, the Bode grid) but not checked against the model: at low
-    frequency, where they are ≈ 0.003, the measured ones are up to 5 × the model's — the
-    valves' pressure–flow term, zero in the zero-load linearisation, is not zero while the spool
-    moves under load."""
+    """Both channels excited at once (independent noise, 1 mm RMS, 0–50 Hz, specimen on): the
+    measured 2 × 2 matrix, command → LVDT, against servo_loop_frf at the identification's
+    operating point — the specimen linearised at the channels' coordinates, the oil columns, the
+    valves' orifices linearised about the spool and load statistics this excitation gives (spool
+    RMS 0.19 and 0.17: K_c 7.4e-12 and 6.7e-12 m³/(s·Pa) against a leakage of 1e-12, flow
+    gains 0.967 and 0.982), the spool lag, the P controllers and the loop's hold — over the band
+    of the fit, 0.5–40 Hz (the whole structure's modes are 1.6–8.3 Hz).
+
+    Diagonal: each channel within 10 % / 5°. Measured: act1 1.0 % / 0.6°, act2 0.5 % / 0.3°
+    (at rest, the orifice without its pressure–flow term: 7.2 % / 3.0° and 2.6 % / 2.1°, 2.5–3 %
+    low already at 1 Hz).
+
+    Cross terms (the coupling through the specimen), judged as MIMO identification is: the error
+    of each off-diagonal term against the geometric mean of the two diagonal ones,
+    ``|H_ij − M_ij| ≤ 0.1 sqrt(|M_ii| |M_jj|)`` (both channels in m/m, excited alike) — a relative
+    error of a term that is ~0 means nothing. Measured: 0.011 and 0.012 (at rest: 0.046 and
+    0.045). At 1 Hz, where the coupling is small (0.017 and 0.015 measured), the rest linearisation gave
+    0.0026, "5 × off": the pressure–flow term is what couples the channels at low frequency (a
+    valve whose flow gives way under load lets the other actuator push its piston through the
+    specimen); at the operating point the model gives 0.014 and 0.013."""
     import csv
 
     from vlab.labs import get_preset
-    from vlab.labs.displacement.planning import servo_loop_frf
+    from vlab.labs.displacement.planning import IDENT_BAND_HZ, IDENT_RMS_M, servo_loop_frf
     from vlab.params import ParamSet
     from vlab.planning import identify_lab
     pre = get_preset(str(LAB))
@@ -70,12 +80,28 @@ def test_identify_against_the_servo_loops_linearisation(tmp_path):
     res = lab.identify(p)
     lo, hi = res["fit_band_hz"]
     assert (lo, hi) == (0.5, 40.0)
-    for i, ch in enumerate(lab.ACTUATORS):
-        band = res["pairs"][f"{ch}.command->{ch}.lvdt"].band(lo, hi)
-        r = band.H / servo_loop_frf(lab, p, band.freq_hz)[:, i, i]
-        mag, ph = np.max(np.abs(np.abs(r) - 1)), np.max(np.abs(np.angle(r, deg=True)))
-        print(f"two-actuator-frame {ch}: |H| within {100 * mag:.2f} %, phase {ph:.2f} deg")
-        assert mag < 0.10 and ph < 5.0
+    assert res["excitation"]["rms_m"] == IDENT_RMS_M
+    exc = (IDENT_RMS_M, *res["excitation"]["band_hz"])
+    assert exc[1:] == IDENT_BAND_HZ
+    chans = lab.ACTUATORS
+    f = res["pairs"][f"{chans[0]}.command->{chans[0]}.lvdt"].band(lo, hi).freq_hz
+    op = {}
+    model = servo_loop_frf(lab, p, f, exc, op)
+    ref = np.sqrt(np.abs(model[:, 0, 0]) * np.abs(model[:, 1, 1]))
+    for i, a in enumerate(chans):
+        for j, b in enumerate(chans):
+            h = res["pairs"][f"{a}.command->{b}.lvdt"].band(lo, hi).H
+            if i == j:
+                r = h / model[:, i, i]
+                mag, ph = np.max(np.abs(np.abs(r) - 1)), np.max(np.abs(np.angle(r, deg=True)))
+                print(f"two-actuator-frame {a}: |H| within {100 * mag:.2f} %, phase {ph:.2f} deg")
+                assert mag < 0.10 and ph < 5.0
+            else:
+                e = float(np.max(np.abs(h - model[:, j, i]) / ref))
+                print(f"two-actuator-frame {a} -> {b}: error / geometric mean of the diagonal "
+                      f"{e:.4f}")
+                assert e < 0.10
+    print(f"operating point: {op}")
     out = identify_lab(str(LAB), tmp_path)
     with open(out["files"]["frf"]) as fh:
         header = next(csv.reader(fh))
