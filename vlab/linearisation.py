@@ -30,7 +30,7 @@ import numpy as np
 from vlab.errors import InputError
 
 __all__ = ["linearise", "chain_transform", "actuator_moments", "hydraulic_rig_matrix",
-           "valve_operating_gains"]
+           "valve_operating_gains", "valve_operating_point"]
 
 
 def chain_transform(n: int) -> np.ndarray:
@@ -225,3 +225,59 @@ def valve_operating_gains(specs, spool_rms, load_rms, spool_load_cov) -> tuple[n
     with np.errstate(invalid="ignore", divide="ignore"):
         kq = 1.0 - np.where(sx > 0, c * cov / (2.0 * sx * ps), 0.0) - sp ** 2 / (8.0 * ps ** 2)
     return kq, kc
+
+
+def valve_operating_point(solve, specs, rms, band_hz, nv: int, points: int = 3000,
+                          iterations: int = 30) -> dict:
+    """The valves' ``(k_q, K_c)`` at the statistics a noise excitation itself gives them.
+
+    Independent flat-spectrum noises (one-sided density ``rms²/(f_hi − f_lo)``
+    over ``band_hz``) on the rig's inputs; each spool's variance, its load
+    pressure's and their covariance are the integrals of the linear responses
+    over the band; the gains follow from them (:func:`valve_operating_gains`)
+    and the two are iterated to a fixed point (statistical linearisation).
+
+    Parameters
+    ----------
+    solve : callable
+        ``solve(freq_hz, valve_gains) -> (nf, n, n_inputs)``: every unknown of
+        :func:`hydraulic_rig_matrix`'s system per input.
+    specs : sequence of HydraulicActuatorSpec
+        The actuators, in the system's order.
+    rms : array_like (n_inputs)
+        Each input's RMS, in its unit.
+    band_hz : (f_lo, f_hi)
+        The noises' flat band, Hz.
+    nv : int
+        Joints in the system (the oil forces' rows start at ``nv``).
+    points : int
+        Midpoints over the band for the integrals.
+    iterations : int
+        At most.
+
+    Returns
+    -------
+    dict
+        ``valve_gains`` ``(k_q, K_c)``, ``spool_rms``, ``load_pressure_rms_pa``.
+    """
+    nu = len(specs)
+    f_lo, f_hi = band_hz
+    df = (f_hi - f_lo) / points
+    grid = f_lo + (np.arange(points) + 0.5) * df
+    dens = np.asarray(rms, float) ** 2 / (f_hi - f_lo) * df       # per input, per grid step
+    area = np.array([sp.piston_area_m2 for sp in specs])
+    gains = (np.ones(nu), np.zeros(nu))
+    for _ in range(iterations):
+        w = solve(grid, gains)
+        hx = w[:, nv + 2 * nu:nv + 3 * nu, :]                     # spools (nf, nu, inputs)
+        hp = w[:, nv:nv + nu, :] / area[None, :, None]            # load pressures
+        sx = np.sqrt(np.einsum("fai,i->a", np.abs(hx) ** 2, dens))
+        sp = np.sqrt(np.einsum("fai,i->a", np.abs(hp) ** 2, dens))
+        cov = np.einsum("fai,i->a", np.real(hx * np.conj(hp)), dens)
+        new = valve_operating_gains(specs, sx, sp, cov)
+        done = (np.allclose(new[1], gains[1], rtol=1e-4, atol=0)
+                and np.allclose(new[0], gains[0], rtol=1e-6, atol=0))
+        gains = new
+        if done:
+            break
+    return {"valve_gains": gains, "spool_rms": sx, "load_pressure_rms_pa": sp}

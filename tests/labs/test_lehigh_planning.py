@@ -10,6 +10,13 @@ identification's estimate is the system's response at the test's level. Toleranc
 diagonal's magnitude (on every element, the couplings included) and 5° on the diagonal, over
 0.5–20 Hz, the band the lab's compensators are fitted on (tracking.fit_hz) holding the frame's
 modes.
+
+An independent *model* as well: the servo loops' own linearisation
+(vlab.labs.lehigh.servo_model.servo_matrix_frf, built with vlab.linearisation from the specimen
+file as the shake-table kind's rig_frf is), the MR dampers in it as their own describing
+functions at the identification's command and stroke, the valves' orifices about the
+excitation's operating point; 10 % / 5° on the diagonal, and each coupling's error within 10 %
+of the geometric mean of its two diagonal terms.
 """
 
 import csv
@@ -78,6 +85,50 @@ def test_identify_lehigh_3story_matrix_against_periodic_experiments(tmp_path):
     doc = json.loads((tmp_path / "model.json").read_text())
     assert doc["fit_error_pct"] < 5.0 and doc["plant"]["matrix_model_fit_error_pct"] < 5.0
     assert "specimen on" in doc["assumptions"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("preset", ["lehigh-3story", "lehigh-9story"])
+def test_identify_matrix_against_the_servo_loops_linearisation(preset):
+    """The measured 3 × 3 matrix against servo_matrix_frf at the identification's operating
+    point over 0.5–20 Hz: the DBF linearised over all its joints from the specimen file, the
+    oil columns on their transmissions, the valves (orifices at the noise's spool and load
+    statistics: spool RMS ≈ 0.10, K_c ≈ 1.3e-10 m³/(s·Pa), 65 × the leakage), the spool lags,
+    the P + differential-pressure servos, the hold; the MR dampers at 2.5 V as their describing
+    functions at each frequency (pre-yield: ≈ 3.5e7 N/m and 1.3e7 N·s/m at 1 Hz, 2e8 N/m at 20
+    Hz; stroke amplitude 0.21 and 0.25 mm from the model). Diagonal within 10 % / 5°; each coupling
+    |H_ij − M_ij| ≤ 0.1 sqrt(|M_ii| |M_jj|) (all in m/m, every command excited alike).
+
+    Measured: 3-story 1.6 % / 0.9°, 0.8 % / 0.6°, 1.0 % / 0.3°, couplings 0.018; 9-story 1.7 % /
+    1.1°, 0.9 % / 0.7°, 1.2 % / 0.4°, couplings 0.021. Without the dampers in the model act1's
+    loop is 8.1 % off (3-story; 12.6 % on the 9-story), so the check does see them."""
+    from vlab.labs.lehigh import servo_model as sm
+    pre = get_preset(preset)
+    lab, p = pre.kind, ParamSet(pre.params)
+    res = lab.identify(p)
+    names = ("act1", "act2", "act3")
+    band = res["pairs"]["act1.command->act1.lvdt"].band(0.5, 20.0)
+    f = band.freq_hz
+    H = np.empty((f.size, 3, 3), complex)
+    for j, a_in in enumerate(names):
+        for i, a_out in enumerate(names):
+            H[:, i, j] = res["pairs"][f"{a_in}.command->{a_out}.lvdt"].band(0.5, 20.0).H
+    op = {}
+    M = sm.servo_matrix_frf(lab, p, f, True, sm.identification_excitation(lab, p), op)
+    diag = np.abs(np.einsum("fii->fi", M))
+    worst = []
+    for i in range(3):
+        r = H[:, i, i] / M[:, i, i]
+        worst.append((float(np.max(np.abs(np.abs(r) - 1))),
+                      float(np.max(np.abs(np.angle(r, deg=True))))))
+    coupling = np.abs(H - M) / np.sqrt(diag[:, :, None] * diag[:, None, :])
+    coupling[:, range(3), range(3)] = 0.0
+    print(f"{preset} vs the servo loops' linearisation: diagonal {worst}, couplings "
+          f"{float(coupling.max()):.4f}, operating point {op}")
+    for mag, ph in worst:
+        assert mag < 0.10 and ph < 5.0
+    assert float(coupling.max()) < 0.10
+    assert 0.0 < op["damper_amplitude_m"] < 1e-3        # in the dampers' pre-yield range
 
 
 # ---------------------------------------------------------------------------- stability

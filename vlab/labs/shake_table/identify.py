@@ -213,37 +213,15 @@ class _Rig:
             out[k] = np.linalg.solve(A, B)
         return out
 
-    def operating_point(self, rms: np.ndarray, f_hi: float, points: int = 3000,
-                        iterations: int = 30) -> dict:
+    def operating_point(self, rms: np.ndarray, f_hi: float) -> dict:
         """The valves' ``(k_q, K_c)`` at the statistics the excitation itself gives them.
 
-        Independent flat-spectrum noises (0 … ``f_hi``, one-sided density ``rms²/f_hi``) on
-        the inputs; each spool's variance and its covariance with its load pressure are the
-        integrals of the linear responses over the band, the gains follow from them
-        (:func:`~vlab.linearisation.valve_operating_gains`), and the two are iterated to a fixed
-        point (statistical linearisation).
+        Independent flat-spectrum noises (0 … ``f_hi``) on the inputs
+        (:func:`vlab.linearisation.valve_operating_point`: the spools' and load pressures'
+        variances and covariances integrated over the band, iterated to a fixed point).
         """
-        from vlab.linearisation import valve_operating_gains
-        nv, nu = self.nv, self.nu
-        df = f_hi / points
-        grid = (np.arange(points) + 0.5) * df
-        dens = np.asarray(rms, float) ** 2 / f_hi * df           # per input, per grid step
-        area = np.array([sp.piston_area_m2 for sp in self.specs])
-        gains = (np.ones(nu), np.zeros(nu))
-        for _ in range(iterations):
-            w = self.solve(grid, gains)
-            hx = w[:, nv + 2 * nu:nv + 3 * nu, :]                 # spools (nf, nu, inputs)
-            hp = w[:, nv:nv + nu, :] / area[None, :, None]        # load pressures
-            sx = np.sqrt(np.einsum("fai,i->a", np.abs(hx) ** 2, dens))
-            sp_ = np.sqrt(np.einsum("fai,i->a", np.abs(hp) ** 2, dens))
-            cov = np.einsum("fai,i->a", np.real(hx * np.conj(hp)), dens)
-            new = valve_operating_gains(self.specs, sx, sp_, cov)
-            done = np.allclose(new[1], gains[1], rtol=1e-4, atol=0) and np.allclose(
-                new[0], gains[0], rtol=1e-6, atol=0)
-            gains = new
-            if done:
-                break
-        return {"valve_gains": gains, "spool_rms": sx, "load_pressure_rms_pa": sp_}
+        from vlab.linearisation import valve_operating_point
+        return valve_operating_point(self.solve, self.specs, rms, (0.0, f_hi), self.nv)
 
 
 def rig_frf(lab, p: ParamSet, freq_hz: np.ndarray, excitation=None,
