@@ -159,11 +159,10 @@ def servo_loop_frf(lab, p, freq_hz: np.ndarray, excitation=None,
 
     The valves' orifices (``Q = Q_r x_v sqrt(1 − sgn(x_v) P_L/P_s)``) are
     linearised at rest by default (``k_q = 1``, ``K_c = 0``); with
-    ``excitation`` about the spool and load statistics that excitation gives:
-    the spools' variances and their covariances with the load pressures
-    integrated over the excitation's band, the gains from them
-    (:func:`vlab.linearisation.valve_operating_gains`), iterated to a fixed
-    point (statistical linearisation).
+    ``excitation`` about the spool and load statistics that excitation gives
+    (:func:`vlab.linearisation.valve_operating_point`: the spools' and load
+    pressures' variances and covariances integrated over the excitation's band,
+    iterated to a fixed point — statistical linearisation).
 
     Parameters
     ----------
@@ -183,7 +182,7 @@ def servo_loop_frf(lab, p, freq_hz: np.ndarray, excitation=None,
     ndarray, shape (nf, n, n), complex
         ``H[:, out, in]``, m/m.
     """
-    from vlab.linearisation import valve_operating_gains
+    from vlab.linearisation import valve_operating_point
 
     from .schema import channel_value
     dt, _ = lab.loop_steps(p)
@@ -218,24 +217,15 @@ def servo_loop_frf(lab, p, freq_hz: np.ndarray, excitation=None,
     kq, kc = np.ones(n), np.zeros(n)
     if excitation is not None:
         rms, f_lo, f_hi = excitation
-        points = 4000
-        grid = f_lo + (np.arange(points) + 0.5) * (f_hi - f_lo) / points
-        dens = rms ** 2 / points                          # per channel, per grid step
-        for _ in range(30):
-            _, _, hx, wp = loops(grid, kq, kc)
-            hp = (wp @ hx) / area[None, :, None]          # command → load pressure
-            sx = np.sqrt(dens * np.sum(np.abs(hx) ** 2, axis=(0, 2)))
-            sp_ = np.sqrt(dens * np.sum(np.abs(hp) ** 2, axis=(0, 2)))
-            cov = dens * np.sum(np.real(hx * np.conj(hp)), axis=(0, 2))
-            new_kq, new_kc = valve_operating_gains(specs, sx, sp_, cov)
-            done = np.allclose(new_kc, kc, rtol=1e-4, atol=0) and np.allclose(new_kq, kq,
-                                                                                rtol=1e-6, atol=0)
-            kq, kc = new_kq, new_kc
-            if done:
-                break
+
+        def unknowns(freq, gains):
+            """Oil forces, (pistons: unused), spools per command, as valve_operating_point reads."""
+            _, _, hx, wp = loops(freq, *gains)
+            return np.concatenate([wp @ hx, np.zeros_like(hx), hx], axis=1)
+        op = valve_operating_point(unknowns, specs, np.full(n, rms), (f_lo, f_hi), 0)
+        kq, kc = op["valve_gains"]
         if operating_point is not None:
-            operating_point.update({"valve_gains": (kq, kc), "spool_rms": sx,
-                                    "load_pressure_rms_pa": sp_})
+            operating_point.update(op)
     z, TB, _, _ = loops(freq_hz, kq, kc)
     return z[:, None, None] * np.linalg.solve(eye + TB, TB)
 
