@@ -82,7 +82,8 @@ def test_mujoco_semi_implicit_velocity_is_the_last_steps_mean():
     over the last physics step, (1 − e^{−sh})/(sh) of the true one (half a step late)."""
     for integrator in ("Euler", "implicitfast"):
         model = mujoco.MjModel.from_xml_string(XML.replace(
-            '<option timestep="0.0005"/>', f'<option timestep="0.0005" integrator="{integrator}"/>'))
+            '<option timestep="0.0005"/>',
+            f'<option timestep="0.0005" integrator="{integrator}"/>'))
         data = mujoco.MjData(model)
         data.qpos[:] = [1e-3, -2e-3]
         for _ in range(50):

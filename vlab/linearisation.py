@@ -186,7 +186,8 @@ def hydraulic_rig_matrix(sk: complex, hold: complex, M, C, K, L, kh, specs,
     return A
 
 
-def valve_operating_gains(specs, spool_rms, load_rms, spool_load_cov) -> tuple[np.ndarray, np.ndarray]:
+def valve_operating_gains(specs, spool_rms, load_rms,
+                          spool_load_cov) -> tuple[np.ndarray, np.ndarray]:
     """``(k_q, K_c)`` of each valve's orifice about a zero-mean Gaussian operating point.
 
     The valve's flow ``Q = Q_max x_v sqrt(1 − sgn(x_v) P_L/P_s)``
@@ -198,7 +199,8 @@ def valve_operating_gains(specs, spool_rms, load_rms, spool_load_cov) -> tuple[n
     ``P_L/P_s``::
 
         K_c = Q_max/(2 P_s) · (E|x_v| + E[x_v P_L]/(2 P_s)),   E|x_v| = σ_x sqrt(2/π)
-        k_q = 1 − E[sgn(x_v) P_L]/(2 P_s) − σ_p²/(8 P_s²),   E[sgn(x_v) P_L] = sqrt(2/π) E[x_v P_L]/σ_x
+        k_q = 1 − E[sgn(x_v) P_L]/(2 P_s) − σ_p²/(8 P_s²)
+        E[sgn(x_v) P_L] = sqrt(2/π) E[x_v P_L]/σ_x
 
     Parameters
     ----------

@@ -58,17 +58,17 @@ def test_identify_against_the_servo_loops_linearisation(tmp_path):
     of the fit, 0.5–40 Hz (the whole structure's modes are 1.6–8.3 Hz).
 
     Diagonal: each channel within 10 % / 5°. Measured: act1 1.0 % / 0.6°, act2 0.5 % / 0.3°
-    (at rest, the orifice without its pressure–flow term: 7.2 % / 3.0° and 2.6 % / 2.1°, 2.5–3 %
-    low already at 1 Hz).
+    (at rest, the orifice without its pressure–flow term: 7.2 % / 3.0° and 2.6 % / 2.1°,
+    2.5–3 % low already at 1 Hz).
 
-    Cross terms (the coupling through the specimen), judged as MIMO identification is: the error
-    of each off-diagonal term against the geometric mean of the two diagonal ones,
-    ``|H_ij − M_ij| ≤ 0.1 sqrt(|M_ii| |M_jj|)`` (both channels in m/m, excited alike) — a relative
-    error of a term that is ~0 means nothing. Measured: 0.011 and 0.012 (at rest: 0.046 and
-    0.045). At 1 Hz, where the coupling is small (0.017 and 0.015 measured), the rest linearisation gave
-    0.0026, "5 × off": the pressure–flow term is what couples the channels at low frequency (a
-    valve whose flow gives way under load lets the other actuator push its piston through the
-    specimen); at the operating point the model gives 0.014 and 0.013."""
+    Cross terms (the coupling through the specimen), judged as MIMO identification is: the
+    error of each off-diagonal term against the geometric mean of the two diagonal ones,
+    ``|H_ij − M_ij| ≤ 0.1 sqrt(|M_ii| |M_jj|)`` (both channels in m/m, excited alike) — a
+    relative error of a term that is ~0 means nothing. Measured: 0.011 and 0.012 (at rest:
+    0.046 and 0.045). At 1 Hz, where the coupling is small (0.017 and 0.015 measured), the rest
+    linearisation gave 0.0026, "5 × off": the pressure–flow term is what couples the channels
+    at low frequency (a valve whose flow gives way under load lets the other actuator push its
+    piston through the specimen); at the operating point the model gives 0.014 and 0.013."""
     import csv
 
     from vlab.labs import get_preset

@@ -197,7 +197,7 @@ def servo_loop_frf(lab, p, freq_hz: np.ndarray, excitation=None,
     eye = np.eye(n)[None]
 
     def loops(freq, kq, kc):
-        """``z``, ``T B``, ``B (I + T B)⁻¹`` (command → spool), ``W P`` (spool → oil force)."""
+        """``z``, ``T B``, ``B (I + T B)⁻¹`` (command → spool), ``W P`` (spool → oil)."""
         s = 2j * np.pi * np.asarray(freq, float)
         z = np.exp(s * dt)
         D = (sm.M[None] * s[:, None, None] + sm.C[None]) * s[:, None, None] + sm.K[None]

@@ -1,4 +1,4 @@
-"""The Lehigh rig's three servo loops, linearised with the specimen on: what ``vlab identify`` is checked against.
+"""The Lehigh rig's three servo loops linearised with the specimen on (``vlab identify``'s check).
 
 :func:`servo_matrix_frf` builds the loops from the specimen file itself, as
 the shake-table kind's ``rig_frf`` does: the DBF linearised over all its
@@ -27,13 +27,13 @@ __all__ = ["servo_matrix_frf", "damper_impedance", "identification_excitation"]
 
 
 def identification_excitation(lab, p: ParamSet) -> tuple[float, float, float]:
-    """``(rms_m, f_lo, f_hi)``: the noise :func:`.commissioning.servo_identification_run` drives each command with."""
+    """``(rms_m, f_lo, f_hi)``: each command's noise in :func:`.commissioning.servo_identification_run`."""
     dt, _ = lab.loop_steps(p)
     return float(p["identification.rms_m"]), 0.1, min(50.0, 0.4 / dt)
 
 
 class _Loops:
-    """The rig's linear equations (:func:`~vlab.linearisation.hydraulic_rig_matrix` and the servos)."""
+    """The rig's linear equations (:func:`~vlab.linearisation.hydraulic_rig_matrix`, the servos)."""
 
     def __init__(self, lab, p: ParamSet):
         from vlab.linearisation import actuator_moments, linearise

@@ -183,7 +183,7 @@ class _Rig:
         self.nv, self.nu = self.M.shape[0], len(acts)
 
     def solve(self, freq_hz: np.ndarray, valve_gains=None) -> np.ndarray:
-        """Every unknown (:func:`~vlab.linearisation.hydraulic_rig_matrix`'s) per input, (nf, n, nu)."""
+        """Every unknown of :func:`~vlab.linearisation.hydraulic_rig_matrix` per input, (nf, n, nu)."""
         from vlab.linearisation import hydraulic_rig_matrix
         st, dt, nv, nu, L = self.st, self.dt, self.nv, self.nu, self.L
         iq, iF, iu = 0, nv, nv + 3 * nu
@@ -201,7 +201,7 @@ class _Rig:
             A[iu, iq] = c_pid
             A[iu, iF] = st.dp_gain * sk / (sk + 2 * np.pi * st.dp_highpass_hz)
             B[iu, 0] = c_pid + self.k_vf * (1.0 - 1.0 / z) / dt
-            if self.force:                   # u = K_p (1 + ω_l/s)(f_c − F) + K_v (v_p + τ a_top)
+            if self.force:           # u = K_p (1 + ω_l/s)(f_c − F) + K_v (v_p + τ a_top)
                 fl = self.fl
                 pi = fl.kp * (1.0 + fl.omega_leak / sk)
                 v_read = sk * ((1.0 - np.exp(-sk * self.dtp)) / (sk * self.dtp)
