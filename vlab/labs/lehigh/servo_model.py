@@ -27,7 +27,13 @@ __all__ = ["servo_matrix_frf", "damper_impedance", "identification_excitation"]
 
 
 def identification_excitation(lab, p: ParamSet) -> tuple[float, float, float]:
-    """``(rms_m, f_lo, f_hi)``: each command's noise in :func:`.commissioning.servo_identification_run`."""
+    """``(rms_m, f_lo, f_hi)``: each command's noise in :func:`.commissioning.servo_identification_run`.
+
+    Parameters
+    ----------
+    lab : LehighLab
+    p : ParamSet
+    """
     dt, _ = lab.loop_steps(p)
     return float(p["identification.rms_m"]), 0.1, min(50.0, 0.4 / dt)
 
@@ -95,6 +101,17 @@ def damper_impedance(lab, p: ParamSet, freq_hz, amplitude_m: float, volts: float
     (:func:`vlab.labs.lehigh.planning.damper_equivalent`: its law driven through
     ``X sin ωt`` with ``volts`` held), ``k_eq + jω c_eq``, at each frequency; the
     dampers are identical.
+
+    Parameters
+    ----------
+    lab : LehighLab
+    p : ParamSet
+    freq_hz : array_like
+        Frequencies, Hz (> 0).
+    amplitude_m : float
+        Stroke amplitude, m.
+    volts : float
+        Command held on the dampers' current drivers, V.
     """
     from vlab.labs.lehigh.planning import damper_equivalent
     out = []
