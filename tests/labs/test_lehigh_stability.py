@@ -235,3 +235,74 @@ def test_default_motion_prediction_against_the_interlock():
     assert 3.0 < tau < 5.0
     assert runs[0.9][0] == "completed", runs
     assert runs[1.1][0] == "aborted" and "drift limit" in runs[1.1][1], runs
+
+
+# ------------------------------------------------- the semi-active law at the critical mode
+#: the burst's peak ground acceleration, g (damper strokes ≈ 0.05–0.3 mm: pre-yield) and cycles
+BURST_PGA_G = 0.05
+BURST_CYCLES = 4
+#: where the band-passed mode's growth rate is measured, s (the burst is over by 0.7 s)
+GROWTH_WINDOW_S = (1.5, 4.5)
+
+
+def _burst(path, f_hz, duration_s=5.0):
+    """A Hann-windowed sine burst of ``BURST_CYCLES`` periods at ``f_hz`` from 0.1 s, then rest."""
+    t = np.arange(0.0, duration_s + 1e-9, 0.001)
+    span = BURST_CYCLES / f_hz
+    on = (t >= 0.1) & (t <= 0.1 + span)
+    acc = np.where(on, np.sin(np.pi * (t - 0.1) / span) ** 2 * np.sin(2 * np.pi * f_hz * (t - 0.1)),
+                   0.0)
+    path.write_text("".join(f"{a:.4f},{b:.6f}\n" for a, b in zip(t, acc)))
+    return str(path)
+
+
+def _mode_growth(lab_id, motion, tau_ms, f_cr):
+    """The largest growth rate (1/s) of the three floors' motion band-passed at the crossing
+    (0.7–1.3 × ``f_cr``) over ``GROWTH_WINDOW_S``; ``inf`` when the test stopped."""
+    from scipy import signal
+    from vlab.stability import growth_rate
+    r = rehearse(lab_id, motion=motion, pga_g=BURST_PGA_G, duration=5, seed=1,
+                 overrides={"actuator.model": "pure-delay", "actuator.delay_ms": tau_ms})
+    if r.status != "completed":
+        return math.inf
+    dt = r.report["timing"]["dt_control_s"]
+    sos = signal.butter(4, [0.7 * f_cr, 1.3 * f_cr], btype="band", fs=1 / dt, output="sos")
+    t = dt * np.arange(len(r.record["act1.measured"]))
+    sel = (t >= GROWTH_WINDOW_S[0]) & (t <= GROWTH_WINDOW_S[1])
+    return max(growth_rate(t[sel], signal.sosfiltfilt(sos, r.record[f"act{i}.measured"])[sel], 0.2)
+               for i in (1, 2, 3))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("lab_id", ["lehigh-9story", "lehigh-3story"])
+def test_critical_delay_under_the_law_against_bisection_on_the_mode(tmp_path, lab_id):
+    """The default (overdriven clipped-optimal) law: the prediction with the dampers described
+    under the law at the critical mode (:func:`.law_function.predicted_under_law`) against the
+    delay at which the pure-delay rehearsal's critical mode grows once it dominates the motion —
+    the test seeded by a sine burst at the predicted crossing frequency, so that the mode drives
+    the law from the start (a ground pulse leaves the structure's slow modes driving the law,
+    and its switching a noise floor at the crossing on 9 storeys), the growth rate of the
+    band-passed floors over 1.5–4.5 s; six bisection steps in [0.5, 1.5] × the prediction,
+    within 10 %. The currents-held prediction is printed beside it."""
+    from vlab.labs.lehigh import law_function as lf
+    pre = get_preset(lab_id)
+    lab, p = pre.kind, ParamSet(pre.params)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        pred = lf.predicted_under_law(lab, p)
+    tau, f_cr = 1e3 * pred["critical_delay_s"], pred["critical_frequency_hz"]
+    motion = _burst(tmp_path / "burst.csv", f_cr)
+    rates = {}
+
+    def unstable(t):
+        rates[t] = _mode_growth(lab_id, motion, t, f_cr)
+        return rates[t] > 0.0
+    found, lo, hi = db.bisect(unstable, 0.5 * tau, 1.5 * tau)
+    d = pred["dampers"]
+    print(f"{lab_id} default law: found {found:.3f} ms [{lo:.3f}, {hi:.3f}]; predicted under the "
+          f"law {tau:.3f} ms at {f_cr:.3f} Hz ({100 * (tau / found - 1):+.1f} %; "
+          + ", ".join(f"on {x['on_fraction']:.2f} of the time, {x['switches_per_cycle']:.1f} "
+                      f"switches a cycle, k={x['k_eq_n_m'] / 1e6:.1f} MN/m "
+                      f"c={x['c_eq_n_s_m'] / 1e6:.3f} MN·s/m" for x in d)
+          + "); growth rates " + ", ".join(f"{t:.3f} ms: {g:+.3f}/s" for t, g in sorted(rates.items())))
+    assert found == pytest.approx(tau, rel=0.10)

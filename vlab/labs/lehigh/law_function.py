@@ -239,7 +239,7 @@ def law_describing_function(lab, p, x_n, strokes, freq_hz: float, tau_s: float =
     return out
 
 
-def predicted_under_law(lab, p, start=None, iterations: int = 8, stroke_m: float = 2.0e-4,
+def predicted_under_law(lab, p, start=None, iterations: int = 8, stroke_m: float = 1.0e-4,
                         tol_hz: float = 0.01, tol_s: float = 2.0e-5) -> dict:
     """The critical delay with the dampers described under their law at the critical mode.
 

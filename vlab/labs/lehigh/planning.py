@@ -470,7 +470,12 @@ def stability(lab, p, compensator=None, seed: Optional[int] = None, n_samples: i
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         removed = predicted_critical_delay(lab, p)
-        pred = predicted_critical_delay(lab, p, operating)
+        held = pred = predicted_critical_delay(lab, p, operating)
+        law = p["damper.control"]
+        semi_active = law in ("clipped-optimal", "overdriven-clipped-optimal")
+        if semi_active:
+            from vlab.labs.lehigh.law_function import predicted_under_law
+            pred = predicted_under_law(lab, p)
     note = "; ".join(sorted({str(w.message) for w in caught
                              if issubclass(w.category, RuntimeWarning)}))
     tau, f_cr = pred["critical_delay_s"], pred["critical_frequency_hz"]
@@ -484,14 +489,20 @@ def stability(lab, p, compensator=None, seed: Optional[int] = None, n_samples: i
     expected = max(per.values()) * 1e-3
     name = r.report["compensator"]
     ms = (lambda x: 1e3 * x if math.isfinite(x) else float("inf"))
-    law = p["damper.control"]
-    semi_active = law in ("clipped-optimal", "overdriven-clipped-optimal")
     dampers = [{"damper": f"damper{j + 1}", "floor": fl, "stroke_amplitude_mm": 1e3 * d["amplitude_m"],
                 "slow_stroke_amplitude_mm": 1e3 * d["slow_amplitude_m"],
                 "slow_stroke_frequency_hz": d["slow_frequency_hz"],
                 "current_levels_a": d["currents_a"], "k_eq_kn_m": 1e-3 * d["k_eq_n_m"],
                 "c_eq_kn_s_m": 1e-3 * d["c_eq_n_s_m"]}
-               for j, (fl, d) in enumerate(zip(lab.case.damper_floors, pred["dampers"]))]
+               for j, (fl, d) in enumerate(zip(lab.case.damper_floors, held["dampers"]))]
+    under_law = None
+    if semi_active:
+        under_law = [{"damper": f"damper{j + 1}", "floor": fl,
+                      "stroke_amplitude_mm": 1e3 * d["stroke_amplitude_m"],
+                      "on_fraction": d["on_fraction"], "switches_per_cycle": d["switches_per_cycle"],
+                      "mean_current_a": d["mean_current_a"], "k_eq_kn_m": 1e-3 * d["k_eq_n_m"],
+                      "c_eq_kn_s_m": 1e-3 * d["c_eq_n_s_m"]}
+                     for j, (fl, d) in enumerate(zip(lab.case.damper_floors, pred["dampers"]))]
     return {
         "lab": lab.case.id,
         "analysis": "three actuators, the same pure delay: det(I + Z(s) H_I(s) e^{-s tau}) = 0, "
@@ -500,8 +511,11 @@ def stability(lab, p, compensator=None, seed: Optional[int] = None, n_samples: i
                     "(eigenvalues of Z H_I crossing the unit circle, "
                     "vlab.stability.critical_delay_interface), less the partition integrator's "
                     "own lag",
-        "assumptions": ("linearised DBF from the specimen file; the MR dampers linearised at the "
-                        "test's operating point (incremental describing function of the damper "
+        "assumptions": ("linearised DBF from the specimen file; the MR dampers linearised "
+                        + ("under their law at the critical mode (law_function: the law's "
+                           "describing function, see dampers_assumption); for the "
+                           "currents-held figure, " if semi_active else "")
+                        + "at the test's operating point (incremental describing function of the damper "
                         "model: the stiffness and viscous damping a small stroke at the crossing "
                         "frequency sees along each damper's slow stroke, its part below half "
                         "that frequency, sqrt(2) x RMS at its dominant frequency, averaged over "
@@ -511,13 +525,23 @@ def stability(lab, p, compensator=None, seed: Optional[int] = None, n_samples: i
                         f"integrator ({p['substructure.integrator']}) adds its own lag; the "
                         "expected delay measured on the same rehearsal (the loops' phase delay "
                         "at the critical frequency, the largest of the three)"),
-        "dampers_assumption": ("linearised along the test's strokes (dampers_linearised)"
-                               + (f"; the {law} law's feedback through the coil current is not "
-                                  "linearised: its currents are held at the levels the test shows "
-                                  "(checked on 3 storeys; on 9 the law delays the instability: "
-                                  "see docs/LAB_GUIDE.md)" if semi_active else "")),
+        "dampers_assumption": (
+            (f"the {law} law's dampers described under the law at the critical mode "
+             "(dampers_under_law): the critical mode alone drives the law (no ground motion, "
+             "no other mode), the law's commands and the coils' currents computed from that "
+             "harmonic motion, each damper in its bracing, its force's first harmonic per its "
+             "stroke's, iterated with the crossing; strokes of 0.1 mm (pre-yield; the law and the damper barely depend on it there); the delay at "
+             "which the mode, once it dominates the motion, grows. With the currents held at "
+             "the levels the short rehearsal shows instead (dampers_linearised): "
+             "critical_delay_currents_held_ms, the delay at which the mode grows out of a "
+             "motion dominated by the structure's slow modes (see docs/LAB_GUIDE.md)")
+            if semi_active else "linearised along the test's strokes (dampers_linearised)"),
         "damper_control": law,
         "dampers_linearised": dampers,
+        **({"dampers_under_law": under_law,
+            "critical_delay_currents_held_ms": ms(held["critical_delay_s"]),
+            "critical_frequency_currents_held_hz": held["critical_frequency_hz"]}
+           if semi_active else {}),
         "critical_delay_dampers_removed_ms": ms(removed["critical_delay_s"]),
         "critical_frequency_dampers_removed_hz": removed["critical_frequency_hz"],
         "integrator_lag_ms": 1e3 * pred["integrator_lag_s"],
