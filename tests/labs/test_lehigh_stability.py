@@ -306,3 +306,32 @@ def test_critical_delay_under_the_law_against_bisection_on_the_mode(tmp_path, la
                       f"c={x['c_eq_n_s_m'] / 1e6:.3f} MN·s/m" for x in d)
           + "); growth rates " + ", ".join(f"{t:.3f} ms: {g:+.3f}/s" for t, g in sorted(rates.items())))
     assert found == pytest.approx(tau, rel=0.10)
+
+
+def test_law_describing_function_of_a_held_command_is_the_dampers_own():
+    """Under a passive law (the command held) the law's describing function with prescribed
+    strokes is the damper's own (:func:`.planning.damper_equivalent`) at the same stroke and
+    frequency, within 1 % (the two step the damper differently: 8 substeps of the loop step
+    against 256 points a period and 4 substeps; 0.01 % measured); in its bracing the stroke is the bracing DOF
+    less the floor below, and the describing function's stiffness stays within 3 % of the
+    prescribed one (the bracing's own response at the damper's harmonics is small then)."""
+    from vlab.labs.lehigh import law_function as lf
+    from vlab.labs.lehigh.planning import critical_delay, damper_equivalent
+    pre = get_preset("lehigh-9story")
+    lab, p = pre.kind, ParamSet(pre.params, {"damper.control": "passive-on"})
+    pairs = [damper_equivalent(lab, p, 1e-4, 7.0, 2.5)] * 2
+    tau, f = critical_delay(lab, p, pairs)
+    x_n, strokes = lf.critical_mode(lab, p, pairs, tau, f)
+    assert np.max(np.abs(strokes)) == pytest.approx(1.0)
+    free = lf.law_describing_function(lab, p, x_n, strokes, f, tau, pairs, bracing=False)
+    braced = lf.law_describing_function(lab, p, x_n, strokes, f, tau, pairs)
+    for j, (a, b) in enumerate(zip(free, braced)):
+        k0, c0 = damper_equivalent(lab, p, a["stroke_amplitude_m"], f, 2.5)
+        print(f"damper{j + 1} passive-on at {f:.2f} Hz, X={1e3 * a['stroke_amplitude_m']:.4f} mm: "
+              f"k {a['k_eq_n_m'] / 1e6:.2f} / {b['k_eq_n_m'] / 1e6:.2f} (braced) / "
+              f"{k0 / 1e6:.2f} MN/m, c {a['c_eq_n_s_m'] / 1e3:.1f} / {b['c_eq_n_s_m'] / 1e3:.1f} / "
+              f"{c0 / 1e3:.1f} kN·s/m")
+        assert a["on_fraction"] == 1.0 and a["switches_per_cycle"] == 0.0
+        assert a["k_eq_n_m"] == pytest.approx(k0, rel=0.01)
+        assert a["c_eq_n_s_m"] == pytest.approx(c0, rel=0.01)
+        assert b["k_eq_n_m"] == pytest.approx(a["k_eq_n_m"], rel=0.03)

@@ -180,7 +180,7 @@ def drive_law_in_bracing(lab, p, acc, u, ud, udd, b0, bd0, substeps: int = 8):
 
 
 def law_describing_function(lab, p, x_n, strokes, freq_hz: float, tau_s: float = 0.0,
-                            dampers=None, stroke_m: float = 2.0e-4, cycles: int = 30,
+                            dampers=None, stroke_m: float = 1.0e-4, cycles: int = 30,
                             substeps: int = 8, bracing: bool = True) -> list[dict]:
     """Each damper's equivalent stiffness and damping under the law in a harmonic motion.
 
