@@ -216,7 +216,9 @@ def test_default_motion_prediction_against_the_interlock():
     where the incremental linearisation gives ≈ 3.9 ms against 3.3 ms at the pulse's 0.1 mm):
     the default motion with pure-delay actuators 10 % under the prediction runs its 10 s, 10 %
     over it the growing oscillation at the crossing trips the frame's drift interlock (at zero
-    delay the same test runs through)."""
+    delay the same test runs through). Within the first 10 s only: over the whole 23 s motion
+    the mode, once the ground has calmed, grows already at 3.2 ms — the law's own critical
+    delay (:func:`test_whole_default_motion_against_the_law_prediction`)."""
     from vlab.labs.lehigh import planning as pl
     pre = get_preset("lehigh-3story")
     lab, p = pre.kind, ParamSet(pre.params)
@@ -335,3 +337,37 @@ def test_law_describing_function_of_a_held_command_is_the_dampers_own():
         assert a["k_eq_n_m"] == pytest.approx(k0, rel=0.01)
         assert a["c_eq_n_s_m"] == pytest.approx(c0, rel=0.01)
         assert b["k_eq_n_m"] == pytest.approx(a["k_eq_n_m"], rel=0.03)
+
+
+@pytest.mark.slow
+def test_whole_default_motion_against_the_law_prediction():
+    """lehigh-3story's whole default motion (23 s, then rest to 30 s) with pure-delay actuators:
+    10 % under the prediction under the law (:func:`.law_function.predicted_under_law`, ≈ 3.0
+    ms) the motion at the crossing (band-passed 0.7–1.3 × the crossing frequency) decays over
+    the last 10 s, 10 % over it it grows (as the ground calms, the critical mode takes over the
+    law and grows; the currents-held figure of the same test's rehearsal, ≈ 3.9 ms, does not
+    see it)."""
+    from scipy import signal
+    from vlab.labs.lehigh import law_function as lf
+    from vlab.stability import growth_rate
+    pre = get_preset("lehigh-3story")
+    lab, p = pre.kind, ParamSet(pre.params)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        pred = lf.predicted_under_law(lab, p)
+    tau, f_cr = 1e3 * pred["critical_delay_s"], pred["critical_frequency_hz"]
+    rates = {}
+    for factor in (0.9, 1.1):
+        q = rehearse("lehigh-3story", duration=30, seed=1,
+                     overrides={"actuator.model": "pure-delay", "actuator.delay_ms": factor * tau})
+        assert q.status == "completed", q.abort_reason
+        dt = q.report["timing"]["dt_control_s"]
+        x = np.asarray(q.record["act1.measured"])
+        t = dt * np.arange(x.size)
+        sos = signal.butter(4, [0.7 * f_cr, 1.3 * f_cr], btype="band", fs=1 / dt, output="sos")
+        sel = t >= 20.0
+        rates[factor] = growth_rate(t[sel], signal.sosfiltfilt(sos, x)[sel], 0.2)
+    print(f"lehigh-3story whole default motion: predicted under the law {tau:.3f} ms at "
+          f"{f_cr:.2f} Hz; growth over 20-30 s {rates}")
+    assert 2.5 < tau < 3.5
+    assert rates[0.9] < 0.0 < rates[1.1], rates
