@@ -28,6 +28,10 @@ import math
 
 import numpy as np
 
+from vlab.devices.damper_control import damper_law_step
+from vlab.devices.mr_damper import CURRENT, damper_advance, damper_force, damper_set_command
+from vlab.jit import njit
+
 __all__ = ["critical_mode", "drive_law", "drive_law_in_bracing", "law_describing_function", "predicted_under_law"]
 
 
@@ -119,64 +123,88 @@ def drive_law_in_bracing(lab, p, acc, u, ud, udd, b0, bd0, substeps: int = 8):
 
     As :func:`drive_law`, but each damper's stroke is not prescribed: the bracing DOFs
     (:meth:`LehighLab.specimen_matrices`: the brace's mass, the brace spring and dashpot to
-    its floor) move under the floors' motion ``u, ud, udd`` (DBF floors, m, m/s, m/s², one row
-    per loop step, linear in between) and the dampers' forces, semi-implicit Euler at
-    ``dt/substeps`` (as the specimen is stepped); a damper's stroke is its bracing DOF less
-    the floor below it. ``b0, bd0``: the bracing DOFs' initial state.
+    its floor) move under the floors' motion ``u, ud`` (DBF floors, m, m/s, one row per loop
+    step, linear in between) and the dampers' forces, semi-implicit Euler at ``dt/substeps``
+    (as the specimen is stepped); a damper's stroke is its bracing DOF less the floor below
+    it. ``b0, bd0``: the bracing DOFs' initial state. ``udd`` is not used (the bracing DOFs'
+    mass matrix is diagonal: the floors' acceleration does not load them). Compiled
+    (:func:`_bracing_steps`).
 
     Returns
     -------
     force (n + 1, nd), command (n, nd), current (n + 1, nd), stroke (n + 1, nd) : ndarray
     """
+    from vlab.devices.mr_damper import N_STATE
     dt, _ = lab.loop_steps(p)
     M, C, K = (np.array(m_, float) for m_ in lab.specimen_matrices(p))
     nf = 3
+    if np.any(M[nf:, :nf] != 0.0):
+        raise ValueError("the bracing DOFs' mass couples to the floors: not modelled here")
     floors = lab.case.damper_floors
     nd = len(floors)
-    m_b = np.diag(M)[nf:]
     n = u.shape[0] - 1
     law = lab.damper_law(p)
     law.reset()
     ds = [lab.damper(p) for _ in range(nd)]
-    for d in ds:
+    states = np.zeros((nd, N_STATE))
+    for j, d in enumerate(ds):
         d.reset()
-    below = np.array([fl - 2 for fl in floors])
-    def stroke_of(b, uu):
-        return np.array([b[j] - (uu[below[j]] if floors[j] > 1 else 0.0) for j in range(nd)])
-    ctrl, cur, volts = np.zeros(nd), np.zeros(nd), np.zeros(nd)
+        d.bind_state(states[j])
+    consts = np.ascontiguousarray(np.array([d.const for d in ds]).reshape(nd, -1))
+    below = np.array([fl - 2 for fl in floors], dtype=np.int64)     # −1: the ground
     force = np.zeros((n + 1, nd))
     cmd = np.zeros((n, nd))
     current = np.zeros((n + 1, nd))
     stroke = np.zeros((n + 1, nd))
-    b, bd = np.array(b0, float), np.array(bd0, float)
-    fd = np.zeros(nd)
-    stroke[0] = stroke_of(b, u[0])
-    h = dt / substeps
-    for k in range(n):
-        law.step(np.ascontiguousarray(acc[k]), ctrl, cur, volts)
-        cmd[k] = volts
-        for j, d in enumerate(ds):
-            d.set_command(volts[j])
-        for q in range(substeps):
-            w1 = (q + 1) / substeps
-            w0 = q / substeps
-            ua, va = u[k] + (u[k + 1] - u[k]) * w0, ud[k] + (ud[k + 1] - ud[k]) * w0
-            ub, vb = u[k] + (u[k + 1] - u[k]) * w1, ud[k] + (ud[k + 1] - ud[k]) * w1
-            sv0 = stroke_of(bd, va)
-            rhs = -(C[nf:, nf:] @ bd + C[nf:, :nf] @ va + K[nf:, nf:] @ b + K[nf:, :nf] @ ua) - fd
-            bd = bd + h * rhs / m_b
-            b = b + h * bd
-            sv1 = stroke_of(bd, vb)
-            sx1 = stroke_of(b, ub)
-            for j, d in enumerate(ds):
-                d.advance(sv0[j], sv1[j], h)
-                fd[j] = d.force(sx1[j], sv1[j])
-        force[k + 1] = fd
-        stroke[k + 1] = stroke_of(b, u[k + 1])
-        current[k + 1] = [d.current for d in ds]
-        ctrl[:] = -fd
-        cur[:] = current[k + 1]
+    c = lambda m_: np.ascontiguousarray(m_)
+    _bracing_steps(law.kernel, c(acc), c(u), c(ud), below, c(C[nf:, nf:]), c(C[nf:, :nf]),
+                   c(K[nf:, nf:]), c(K[nf:, :nf]), c(np.diag(M)[nf:]), states, consts,
+                   np.array(b0, float), np.array(bd0, float), int(substeps), dt / substeps,
+                   force, cmd, current, stroke, np.zeros((4, nd)))
     return force, cmd, current, stroke
+
+
+@njit
+def _bracing_steps(law, acc, u, ud, below, cbb, cbf, kbb, kbf, m_b, states, consts, b, bd,
+                   substeps: int, h: float, force, cmd, current, stroke, work) -> None:
+    """The loop of :func:`drive_law_in_bracing` (a kernel)."""
+    n, nd, nf = u.shape[0] - 1, b.size, u.shape[1]
+    ctrl, cur, volts, fd = work[0], work[1], work[2], work[3]
+    for j in range(nd):
+        stroke[0, j] = b[j] - (u[0, below[j]] if below[j] >= 0 else 0.0)
+    for k in range(n):
+        damper_law_step(law, acc[k], ctrl, cur, volts)
+        for j in range(nd):
+            cmd[k, j] = volts[j]
+            damper_set_command(states[j], consts[j], volts[j])
+        for q in range(substeps):
+            w0, w1 = q / substeps, (q + 1) / substeps
+            for j in range(nd):
+                r = -fd[j]
+                for i in range(nd):
+                    r -= cbb[j, i] * bd[i] + kbb[j, i] * b[i]
+                for i in range(nf):
+                    ua = u[k, i] + (u[k + 1, i] - u[k, i]) * w0
+                    va = ud[k, i] + (ud[k + 1, i] - ud[k, i]) * w0
+                    r -= cbf[j, i] * va + kbf[j, i] * ua
+                work[0, j] = r        # ctrl is rebuilt below: a scratch row here
+            for j in range(nd):
+                vb0 = bd[j] - (ud[k, below[j]] + (ud[k + 1, below[j]] - ud[k, below[j]]) * w0
+                               if below[j] >= 0 else 0.0)
+                bd[j] += h * work[0, j] / m_b[j]
+                b[j] += h * bd[j]
+                i = below[j]
+                ub = u[k, i] + (u[k + 1, i] - u[k, i]) * w1 if i >= 0 else 0.0
+                vb = ud[k, i] + (ud[k + 1, i] - ud[k, i]) * w1 if i >= 0 else 0.0
+                damper_advance(states[j], consts[j], vb0, bd[j] - vb, h)
+                fd[j] = damper_force(states[j], consts[j], b[j] - ub, bd[j] - vb)
+        for j in range(nd):
+            force[k + 1, j] = fd[j]
+            i = below[j]
+            stroke[k + 1, j] = b[j] - (u[k + 1, i] if i >= 0 else 0.0)
+            current[k + 1, j] = states[j, CURRENT]
+            ctrl[j] = -fd[j]
+            cur[j] = states[j, CURRENT]
 
 
 def law_describing_function(lab, p, x_n, strokes, freq_hz: float, tau_s: float = 0.0,

@@ -531,10 +531,11 @@ def stability(lab, p, compensator=None, seed: Optional[int] = None, n_samples: i
              "no other mode), the law's commands and the coils' currents computed from that "
              "harmonic motion, each damper in its bracing, its force's first harmonic per its "
              "stroke's, iterated with the crossing; strokes of 0.1 mm (pre-yield; the law and the damper barely depend on it there); the delay at "
-             "which the mode, once it dominates the motion, grows. With the currents held at "
-             "the levels the short rehearsal shows instead (dampers_linearised): "
-             "critical_delay_currents_held_ms, the delay at which the mode grows out of a "
-             "motion dominated by the structure's slow modes (see docs/LAB_GUIDE.md)")
+             "which the mode, once it dominates the motion, grows (while the structure's slow "
+             "modes dominate, they drive the law, and the test can stay stable longer: on 9 "
+             "storeys to about 5 ms; see docs/LAB_GUIDE.md). With the currents held instead at "
+             "the levels the short rehearsal shows (dampers_linearised): "
+             "critical_delay_currents_held_ms")
             if semi_active else "linearised along the test's strokes (dampers_linearised)"),
         "damper_control": law,
         "dampers_linearised": dampers,
