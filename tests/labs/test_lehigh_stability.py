@@ -3,8 +3,9 @@ simulation: the pure-delay actuators (``actuator.model=pure-delay``), bisection 
 which the rehearsal first goes unstable after a ground pulse.
 
 Tolerance 10 % (the issue's): the prediction linearises the MR dampers (a describing function
-at the test's stroke amplitude and currents) and the frame; the simulation integrates the
-nonlinear dampers, the semi-active law and the discrete loop.
+at the test's stroke amplitude and currents, or under the semi-active law at the critical mode)
+and the frame; the simulation integrates the nonlinear dampers, the semi-active law and the
+discrete loop.
 """
 
 import math
@@ -58,8 +59,6 @@ def _predictions(lab_id, motion, overrides):
         return pl.predicted_critical_delay(lab, p), pl.predicted_critical_delay(lab, p, op)
 
 
-#: the default (overdriven clipped-optimal) and passive-off dampers on 3 storeys; passive-off and
-#: passive-on on 9 (its default law is not covered: see the module's closing note)
 # ------------------------------------------------------------------ the pure-delay actuators
 def test_pure_delay_actuators_impose_the_target_delay_late():
     """``actuator.model=pure-delay``: each floor sits at its target of 2 steps before (the
@@ -178,6 +177,9 @@ def test_zero_delay_with_linearised_dampers_is_the_whole_structure_with_them(lab
         assert sv[-1] < 1e-8 * sv[0], (s, sv[-1] / sv[0])
 
 
+#: the held-current prediction against a ground pulse: the default (overdriven clipped-optimal)
+#: and passive-off dampers on 3 storeys, passive-off and passive-on on 9 (the default law on both
+#: is covered under the law, at the critical mode: test_critical_delay_under_the_law_...)
 CASES = [("lehigh-3story", {}), ("lehigh-3story", {"damper.control": "passive-off"}),
          ("lehigh-9story", {"damper.control": "passive-on"}),
          ("lehigh-9story", {"damper.control": "passive-off"})]
