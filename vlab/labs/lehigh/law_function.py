@@ -10,9 +10,11 @@ to the mode, not by a held current.
 :func:`law_describing_function` is that force's first harmonic per stroke: the whole structure
 moves in the loop's critical mode (:func:`critical_mode`, the null vector of the return
 difference at the crossing), the law is stepped at the loop step on the mode's absolute floor
-accelerations and on the dampers' own forces (the damper model driven through the mode's
-strokes, its coil through the lab's current driver), and over the last half of the run the
-first harmonic of each damper's force per that of its stroke is ``k_eq + jω c_eq``.
+accelerations and on the dampers' own forces (each damper — the lab's damper model, its coil
+through the lab's current driver — working in its bracing, whose DOF the DBF's floors, moving
+the mode's motion a delay late, and the damper's whole force drive: :func:`drive_law_in_bracing`),
+and over the last half of the run the first harmonic of each damper's force per that of its
+stroke is ``k_eq + jω c_eq``.
 :func:`predicted_under_law` iterates it with the crossing (the mode, its frequency and the
 critical delay move with the dampers' equivalents) to a fixed point.
 
@@ -32,7 +34,8 @@ from vlab.devices.damper_control import damper_law_step
 from vlab.devices.mr_damper import CURRENT, damper_advance, damper_force, damper_set_command
 from vlab.jit import njit
 
-__all__ = ["critical_mode", "drive_law", "drive_law_in_bracing", "law_describing_function", "predicted_under_law"]
+__all__ = ["critical_mode", "drive_law", "drive_law_in_bracing", "law_describing_function",
+           "predicted_under_law"]
 
 
 def _dbf_dynamic(lab, p, dampers, s):
@@ -275,14 +278,14 @@ def predicted_under_law(lab, p, start=None, iterations: int = 8, stroke_m: float
     repeat: the crossing (:func:`.planning.critical_delay`), its mode (:func:`critical_mode`),
     the law's describing function there (:func:`law_describing_function`); until the crossing
     frequency moves less than ``tol_hz`` and its delay less than ``tol_s`` (at most
-    ``iterations`` times). The loop's critical
-    delay less the partition's own lag (:func:`.planning.integrator_lag`).
+    ``iterations`` times). The loop's critical delay less the partition's own lag
+    (:func:`.planning.integrator_lag`).
 
     Returns
     -------
     dict
         As :func:`.planning.predicted_critical_delay`, ``dampers`` the law's describing
-        function, and ``history`` (per iteration: tau_ms, f_hz).
+        function, ``history`` (per iteration: the loop's tau_ms, f_hz) and ``converged``.
     """
     from vlab.labs.lehigh.planning import critical_delay, damper_equivalent, integrator_lag
     if start is None:
@@ -292,6 +295,7 @@ def predicted_under_law(lab, p, start=None, iterations: int = 8, stroke_m: float
     tau, f = critical_delay(lab, p, pairs)
     history = [(1e3 * tau, f)]
     lin = None
+    done = False
     for _ in range(iterations):
         x_n, strokes = critical_mode(lab, p, pairs, tau, f)
         lin = law_describing_function(lab, p, x_n, strokes, f, tau, pairs, stroke_m)
@@ -307,4 +311,4 @@ def predicted_under_law(lab, p, start=None, iterations: int = 8, stroke_m: float
     return {"critical_delay_s": tau - lag if finite else float("inf"),
             "loop_critical_delay_s": tau, "integrator_lag_s": lag,
             "critical_frequency_hz": f if finite else float("nan"),
-            "dampers": lin, "history": history}
+            "dampers": lin, "history": history, "converged": bool(done)}

@@ -539,7 +539,7 @@ def stability(lab, p, compensator=None, seed: Optional[int] = None, n_samples: i
             if semi_active else "linearised along the test's strokes (dampers_linearised)"),
         "damper_control": law,
         "dampers_linearised": dampers,
-        **({"dampers_under_law": under_law,
+        **({"dampers_under_law": under_law, "under_law_converged": pred["converged"],
             "critical_delay_currents_held_ms": ms(held["critical_delay_s"]),
             "critical_frequency_currents_held_hz": held["critical_frequency_hz"]}
            if semi_active else {}),
