@@ -3,8 +3,9 @@ simulation: the pure-delay actuators (``actuator.model=pure-delay``), bisection 
 which the rehearsal first goes unstable after a ground pulse.
 
 Tolerance 10 % (the issue's): the prediction linearises the MR dampers (a describing function
-at the test's stroke amplitude and currents) and the frame; the simulation integrates the
-nonlinear dampers, the semi-active law and the discrete loop.
+at the test's stroke amplitude and currents, or under the semi-active law at the critical mode)
+and the frame; the simulation integrates the nonlinear dampers, the semi-active law and the
+discrete loop.
 """
 
 import math
@@ -58,8 +59,6 @@ def _predictions(lab_id, motion, overrides):
         return pl.predicted_critical_delay(lab, p), pl.predicted_critical_delay(lab, p, op)
 
 
-#: the default (overdriven clipped-optimal) and passive-off dampers on 3 storeys; passive-off and
-#: passive-on on 9 (its default law is not covered: see the module's closing note)
 # ------------------------------------------------------------------ the pure-delay actuators
 def test_pure_delay_actuators_impose_the_target_delay_late():
     """``actuator.model=pure-delay``: each floor sits at its target of 2 steps before (the
@@ -178,6 +177,9 @@ def test_zero_delay_with_linearised_dampers_is_the_whole_structure_with_them(lab
         assert sv[-1] < 1e-8 * sv[0], (s, sv[-1] / sv[0])
 
 
+#: the held-current prediction against a ground pulse: the default (overdriven clipped-optimal)
+#: and passive-off dampers on 3 storeys, passive-off and passive-on on 9 (the default law on both
+#: is covered under the law, at the critical mode: test_critical_delay_under_the_law_...)
 CASES = [("lehigh-3story", {}), ("lehigh-3story", {"damper.control": "passive-off"}),
          ("lehigh-9story", {"damper.control": "passive-on"}),
          ("lehigh-9story", {"damper.control": "passive-off"})]
@@ -216,7 +218,9 @@ def test_default_motion_prediction_against_the_interlock():
     where the incremental linearisation gives ≈ 3.9 ms against 3.3 ms at the pulse's 0.1 mm):
     the default motion with pure-delay actuators 10 % under the prediction runs its 10 s, 10 %
     over it the growing oscillation at the crossing trips the frame's drift interlock (at zero
-    delay the same test runs through)."""
+    delay the same test runs through). Within the first 10 s only: over the whole 23 s motion
+    the mode, once the ground has calmed, grows already at 3.2 ms — the law's own critical
+    delay (:func:`test_whole_default_motion_against_the_law_prediction`)."""
     from vlab.labs.lehigh import planning as pl
     pre = get_preset("lehigh-3story")
     lab, p = pre.kind, ParamSet(pre.params)
@@ -235,3 +239,137 @@ def test_default_motion_prediction_against_the_interlock():
     assert 3.0 < tau < 5.0
     assert runs[0.9][0] == "completed", runs
     assert runs[1.1][0] == "aborted" and "drift limit" in runs[1.1][1], runs
+
+
+# ------------------------------------------------- the semi-active law at the critical mode
+#: the burst's peak ground acceleration, g (damper strokes ≈ 0.05–0.3 mm: pre-yield) and cycles
+BURST_PGA_G = 0.05
+BURST_CYCLES = 4
+#: where the band-passed mode's growth rate is measured, s (the burst is over by 0.7 s)
+GROWTH_WINDOW_S = (1.5, 4.5)
+
+
+def _burst(path, f_hz, duration_s=5.0):
+    """A Hann-windowed sine burst of ``BURST_CYCLES`` periods at ``f_hz`` from 0.1 s, then rest."""
+    t = np.arange(0.0, duration_s + 1e-9, 0.001)
+    span = BURST_CYCLES / f_hz
+    on = (t >= 0.1) & (t <= 0.1 + span)
+    acc = np.where(on, np.sin(np.pi * (t - 0.1) / span) ** 2 * np.sin(2 * np.pi * f_hz * (t - 0.1)),
+                   0.0)
+    path.write_text("".join(f"{a:.4f},{b:.6f}\n" for a, b in zip(t, acc)))
+    return str(path)
+
+
+def _mode_growth(lab_id, motion, tau_ms, f_cr):
+    """The largest growth rate (1/s) of the three floors' motion band-passed at the crossing
+    (0.7–1.3 × ``f_cr``) over ``GROWTH_WINDOW_S``; ``inf`` when the test stopped."""
+    from scipy import signal
+    from vlab.stability import growth_rate
+    r = rehearse(lab_id, motion=motion, pga_g=BURST_PGA_G, duration=5, seed=1,
+                 overrides={"actuator.model": "pure-delay", "actuator.delay_ms": tau_ms})
+    if r.status != "completed":
+        return math.inf
+    dt = r.report["timing"]["dt_control_s"]
+    sos = signal.butter(4, [0.7 * f_cr, 1.3 * f_cr], btype="band", fs=1 / dt, output="sos")
+    t = dt * np.arange(len(r.record["act1.measured"]))
+    sel = (t >= GROWTH_WINDOW_S[0]) & (t <= GROWTH_WINDOW_S[1])
+    return max(growth_rate(t[sel], signal.sosfiltfilt(sos, r.record[f"act{i}.measured"])[sel], 0.2)
+               for i in (1, 2, 3))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("lab_id", ["lehigh-9story", "lehigh-3story"])
+def test_critical_delay_under_the_law_against_bisection_on_the_mode(tmp_path, lab_id):
+    """The default (overdriven clipped-optimal) law: the prediction with the dampers described
+    under the law at the critical mode (:func:`.law_function.predicted_under_law`) against the
+    delay at which the pure-delay rehearsal's critical mode grows once it dominates the motion —
+    the test seeded by a sine burst at the predicted crossing frequency, so that the mode drives
+    the law from the start (a ground pulse leaves the structure's slow modes driving the law,
+    and its switching a noise floor at the crossing on 9 storeys), the growth rate of the
+    band-passed floors over 1.5–4.5 s; six bisection steps in [0.5, 1.5] × the prediction,
+    within 10 %. The currents-held prediction is printed beside it."""
+    from vlab.labs.lehigh import law_function as lf
+    pre = get_preset(lab_id)
+    lab, p = pre.kind, ParamSet(pre.params)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        pred = lf.predicted_under_law(lab, p)
+    tau, f_cr = 1e3 * pred["critical_delay_s"], pred["critical_frequency_hz"]
+    motion = _burst(tmp_path / "burst.csv", f_cr)
+    rates = {}
+
+    def unstable(t):
+        rates[t] = _mode_growth(lab_id, motion, t, f_cr)
+        return rates[t] > 0.0
+    found, lo, hi = db.bisect(unstable, 0.5 * tau, 1.5 * tau)
+    d = pred["dampers"]
+    print(f"{lab_id} default law: found {found:.3f} ms [{lo:.3f}, {hi:.3f}]; predicted under the "
+          f"law {tau:.3f} ms at {f_cr:.3f} Hz ({100 * (tau / found - 1):+.1f} %; "
+          + ", ".join(f"on {x['on_fraction']:.2f} of the time, {x['switches_per_cycle']:.1f} "
+                      f"switches a cycle, k={x['k_eq_n_m'] / 1e6:.1f} MN/m "
+                      f"c={x['c_eq_n_s_m'] / 1e6:.3f} MN·s/m" for x in d)
+          + "); growth rates " + ", ".join(f"{t:.3f} ms: {g:+.3f}/s" for t, g in sorted(rates.items())))
+    assert found == pytest.approx(tau, rel=0.10)
+
+
+def test_law_describing_function_of_a_held_command_is_the_dampers_own():
+    """Under a passive law (the command held) the law's describing function with prescribed
+    strokes is the damper's own (:func:`.planning.damper_equivalent`) at the same stroke and
+    frequency, within 1 % (the two step the damper differently: 8 substeps of the loop step
+    against 256 points a period and 4 substeps; 0.01 % measured); in its bracing the stroke is the bracing DOF
+    less the floor below, and the describing function's stiffness stays within 3 % of the
+    prescribed one (the bracing's own response at the damper's harmonics is small then)."""
+    from vlab.labs.lehigh import law_function as lf
+    from vlab.labs.lehigh.planning import critical_delay, damper_equivalent
+    pre = get_preset("lehigh-9story")
+    lab, p = pre.kind, ParamSet(pre.params, {"damper.control": "passive-on"})
+    pairs = [damper_equivalent(lab, p, 1e-4, 7.0, 2.5)] * 2
+    tau, f = critical_delay(lab, p, pairs)
+    x_n, strokes = lf.critical_mode(lab, p, pairs, tau, f)
+    assert np.max(np.abs(strokes)) == pytest.approx(1.0)
+    free = lf.law_describing_function(lab, p, x_n, strokes, f, tau, pairs, bracing=False)
+    braced = lf.law_describing_function(lab, p, x_n, strokes, f, tau, pairs)
+    for j, (a, b) in enumerate(zip(free, braced)):
+        k0, c0 = damper_equivalent(lab, p, a["stroke_amplitude_m"], f, 2.5)
+        print(f"damper{j + 1} passive-on at {f:.2f} Hz, X={1e3 * a['stroke_amplitude_m']:.4f} mm: "
+              f"k {a['k_eq_n_m'] / 1e6:.2f} / {b['k_eq_n_m'] / 1e6:.2f} (braced) / "
+              f"{k0 / 1e6:.2f} MN/m, c {a['c_eq_n_s_m'] / 1e3:.1f} / {b['c_eq_n_s_m'] / 1e3:.1f} / "
+              f"{c0 / 1e3:.1f} kN·s/m")
+        assert a["on_fraction"] == 1.0 and a["switches_per_cycle"] == 0.0
+        assert a["k_eq_n_m"] == pytest.approx(k0, rel=0.01)
+        assert a["c_eq_n_s_m"] == pytest.approx(c0, rel=0.01)
+        assert b["k_eq_n_m"] == pytest.approx(a["k_eq_n_m"], rel=0.03)
+
+
+@pytest.mark.slow
+def test_whole_default_motion_against_the_law_prediction():
+    """lehigh-3story's whole default motion (23 s, then rest to 30 s) with pure-delay actuators:
+    10 % under the prediction under the law (:func:`.law_function.predicted_under_law`, ≈ 3.0
+    ms) the motion at the crossing (band-passed 0.7–1.3 × the crossing frequency) decays over
+    the last 10 s, 10 % over it it grows (as the ground calms, the critical mode takes over the
+    law and grows; the currents-held figure of the same test's rehearsal, ≈ 3.9 ms, does not
+    see it)."""
+    from scipy import signal
+    from vlab.labs.lehigh import law_function as lf
+    from vlab.stability import growth_rate
+    pre = get_preset("lehigh-3story")
+    lab, p = pre.kind, ParamSet(pre.params)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        pred = lf.predicted_under_law(lab, p)
+    tau, f_cr = 1e3 * pred["critical_delay_s"], pred["critical_frequency_hz"]
+    rates = {}
+    for factor in (0.9, 1.1):
+        q = rehearse("lehigh-3story", duration=30, seed=1,
+                     overrides={"actuator.model": "pure-delay", "actuator.delay_ms": factor * tau})
+        assert q.status == "completed", q.abort_reason
+        dt = q.report["timing"]["dt_control_s"]
+        x = np.asarray(q.record["act1.measured"])
+        t = dt * np.arange(x.size)
+        sos = signal.butter(4, [0.7 * f_cr, 1.3 * f_cr], btype="band", fs=1 / dt, output="sos")
+        sel = t >= 20.0
+        rates[factor] = growth_rate(t[sel], signal.sosfiltfilt(sos, x)[sel], 0.2)
+    print(f"lehigh-3story whole default motion: predicted under the law {tau:.3f} ms at "
+          f"{f_cr:.2f} Hz; growth over 20-30 s {rates}")
+    assert 2.5 < tau < 3.5
+    assert rates[0.9] < 0.0 < rates[1.1], rates
