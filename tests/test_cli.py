@@ -92,3 +92,19 @@ def test_export_mjcf_round_trips(tmp_path):
     assert main(["export-mjcf", "jhu-4story", str(f)]) == 0
     m = mujoco.MjModel.from_xml_path(str(f))
     assert m.nu == 2 and m.nq == 3
+
+
+def test_stability_prints_every_figure_a_lab_states(monkeypatch, capsys):
+    """The text output names the currents-held and dampers-removed figures a Lehigh result has."""
+    import vlab.planning as planning
+    res = {"lab": "lehigh-9story", "stable": True, "compensator": "mimo-model-based",
+           "critical_delay_ms": 2.77, "critical_frequency_hz": 7.06, "expected_delay_ms": 0.33,
+           "margin_ms": 2.44, "assumptions": "the dampers under their law",
+           "critical_delay_currents_held_ms": 2.19, "critical_delay_dampers_removed_ms": 3.12,
+           "monte_carlo": None}
+    monkeypatch.setattr(planning, "stability_lab", lambda *a, **k: res)
+    assert main(["stability", "lehigh-9story"]) == 0
+    out = capsys.readouterr().out
+    assert "critical delay 2.77 ms" in out
+    assert "currents held at the rehearsal's levels: critical delay 2.19 ms" in out
+    assert "without the dampers: critical delay 3.12 ms" in out

@@ -314,6 +314,9 @@ def _stability(args) -> int:
           + (f"{margin:.2f} ms" if math.isfinite(margin) else "unlimited (stable for any delay)"))
     if res.get("assumptions"):
         print(f"  assumes     {res['assumptions']}")
+    if res.get("critical_delay_currents_held_ms") is not None:
+        print(f"  currents held at the rehearsal's levels: critical delay "
+              f"{res['critical_delay_currents_held_ms']:.2f} ms")
     if res.get("critical_delay_dampers_removed_ms") is not None:
         print(f"  without the dampers: critical delay {res['critical_delay_dampers_removed_ms']:.2f} ms")
     if res.get("splitting_region"):
