@@ -61,6 +61,7 @@ from .interlock import instability_monitor
 from .loading import PrescribedLoading, ServoLoading, ServoRig, controller_set
 from .planning import PLAN_ASSUMPTIONS
 from .schema import Channel, channel_value, numerical_substructure, read_lab_file
+from .seed import NOMINAL, RunPlant, SeedAnalysis, load_analysis
 from .servo import BenchmarkServoValve, benchmark_gain, benchmark_plant_tf, servo_row
 from .specimen import (SpecimenAtInterface, check_specimen, integrator_name, interface_model,
                        load_cell_sensor, load_physical, lvdt_sensor)
@@ -90,13 +91,28 @@ class DisplacementLab(LabKind):
     plan_assumptions = PLAN_ASSUMPTIONS
 
     def __init__(self, path: Path, doc: dict):
-        lf = read_lab_file(path, doc)
+        from vlab.labfile import _fail
+        head = doc.get("lab", {}) if isinstance(doc.get("lab", {}), dict) else {}
+        #: the seed's own analysis (``[lab] analysis``; :mod:`.seed`), or the kind alone
+        self.analysis: SeedAnalysis = (load_analysis(lambda what: _fail(path, what),
+                                                     head["analysis"])
+                                       if "analysis" in head else SeedAnalysis())
+        lf = read_lab_file(path, doc, self.analysis.params())
+        for_analysis = self.analysis
+        if for_analysis.plan_assumptions:
+            self.plan_assumptions = for_analysis.plan_assumptions
+        if for_analysis.identify_assumptions:
+            self.identify_assumptions = for_analysis.identify_assumptions
+        if for_analysis.stability_assumptions:
+            self.stability_assumptions = for_analysis.stability_assumptions
         self.path = path
         self.specimen_path = lf.specimen_path
         self.channels: tuple[Channel, ...] = lf.channels
         self.numerical = lf.numerical
         self.shorthand = lf.shorthand
         self.PARAMS = lf.params
+        if self.specimen_path.parent == mjcf.asset_path(self.specimen_path.name).parent:
+            self.specimen_files = {"specimen.file": self.specimen_path.name}  # a shipped asset
         self.ACTUATORS = tuple(ch.name for ch in self.channels)
         n = self.numerical.n_dof
         self.OUTPUTS = tuple(f"floor{i + 1}.{q}" for i in range(n) for q in ("disp", "abs_acc"))
@@ -113,7 +129,8 @@ class DisplacementLab(LabKind):
         return len(self.channels)
 
     # ------------------------------------------------------------------ the specimen
-    def build_physical(self, p: ParamSet, ideal: bool = False) -> mujoco.MjSpec:
+    def build_physical(self, p: ParamSet, ideal: bool = False, run: RunPlant = NOMINAL
+                       ) -> mujoco.MjSpec:
         """The specimen file with each channel's LVDT and load cell (and the loop's physics step).
 
         Parameters
@@ -121,27 +138,47 @@ class DisplacementLab(LabKind):
         p : ParamSet
         ideal : bool
             Unused: the ideal loading system prescribes the motion on the same model.
+        run : RunPlant
+            The run's edits of the file's joints (:meth:`SeedAnalysis.run_plant`).
         """
-        return load_physical(mjcf.specimen_file(p, ""), self.channels, p["loop.dt_physics_s"])
+        spec = load_physical(mjcf.specimen_file(p, ""), self.channels, p["loop.dt_physics_s"])
+        for name, edits in run.specimen.items():
+            joint = spec.joint(name)
+            for attr, value in edits.items():
+                getattr(joint, attr)[0] = value      # stiffness, damping: MjSpec arrays
+        return spec
 
-    def interface_model(self, p: ParamSet) -> SpecimenAtInterface:
+    def interface_model(self, p: ParamSet, run: RunPlant = NOMINAL) -> SpecimenAtInterface:
         """The specimen linearised from its MJCF at the channels' coordinates (:mod:`.specimen`).
 
         Parameters
         ----------
         p : ParamSet
+        run : RunPlant
+            The run's edits of the file.
         """
-        return interface_model(self.build_physical(p), self.channels)
+        return interface_model(self.build_physical(p, run=run), self.channels)
 
-    def specimen_linear(self, p: ParamSet) -> tuple[float, float, float]:
+    def specimen_linear(self, p: ParamSet, run: RunPlant = NOMINAL) -> tuple[float, float, float]:
         """One channel: the specimen's mass (kg), damping (N·s/m), stiffness (N/m) at its DOF.
 
         Parameters
         ----------
         p : ParamSet
+        run : RunPlant
+            The run's edits of the file.
         """
-        s = self.interface_model(p)
+        s = self.interface_model(p, run)
         return float(s.M[0, 0]), float(s.C[0, 0]), float(s.K[0, 0])
+
+    def numerical_structure(self, p: ParamSet) -> LinearStructure:
+        """The numerical substructure of these parameters (the file's, or its seed analysis's).
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        return self.analysis.numerical(self, p)
 
     @property
     def dofs(self) -> list[int]:
@@ -156,7 +193,7 @@ class DisplacementLab(LabKind):
         p : ParamSet
         """
         sm = self.interface_model(p)
-        s = self.numerical
+        s = self.numerical_structure(p)
         M, C, K = (np.array(a, dtype=float) for a in (s.M, s.C, s.K))
         ix = np.ix_(self.dofs, self.dofs)
         M[ix] += sm.M
@@ -248,13 +285,28 @@ class DisplacementLab(LabKind):
         return max(channel_value(p, ch, "kp") * spec.velocity_capacity_m_s / spec.voltage_limit_v,
                    1e-6)
 
-    def channel_plant(self, p: ParamSet, ch: Channel) -> PlantModel:
-        """One channel's loop as a compensator sees it: first order, ``ω/(s + ω)``.
+    def channel_plant(self, p: ParamSet, ch: Channel, run: RunPlant = NOMINAL) -> PlantModel:
+        """The model a channel's compensator is reset with (:meth:`SeedAnalysis.channel_plant`).
+
+        Parameters
+        ----------
+        p : ParamSet
+            The run's values.
+        ch : Channel
+        run : RunPlant
+        """
+        return self.analysis.channel_plant(self, p, ch, run)
+
+    def closed_form_plant(self, p: ParamSet, ch: Channel, run: RunPlant = NOMINAL) -> PlantModel:
+        """One channel's loop from its parameters: the pure delay, the benchmark servo's
+        closed form ``G(s)``, or first order ``ω/(s + ω)`` (proportional servo).
 
         Parameters
         ----------
         p : ParamSet
         ch : Channel
+        run : RunPlant
+            The run's edits of the specimen file.
         """
         import control as ct
         dt = self.loop_steps(p)[0]
@@ -262,7 +314,7 @@ class DisplacementLab(LabKind):
             return PlantModel(dt=dt, tf=None, delay_s=channel_value(p, ch, "delay_ms") * 1e-3)
         if channel_value(p, ch, "servo") == "benchmark":
             i = self.channels.index(ch)
-            sm = self.interface_model(p)
+            sm = self.interface_model(p, run)
             b = self.benchmark_servo(p, ch, self.oil_column_stiffness(p)[i])
             tf = benchmark_plant_tf(b, float(sm.M[i, i]), float(sm.C[i, i]), float(sm.K[i, i]))
             den = np.asarray(tf.den[0][0], float)
@@ -308,7 +360,7 @@ class DisplacementLab(LabKind):
         """
         dt, _ = self.loop_steps(p)
         whole = self.whole_structure(p)
-        s = self.numerical
+        s = self.numerical_structure(p)
         integ = make_integrator(p["partition.integrator"], s.M, s.C, s.K, dt)
         if self.n_channels == 1:
             ch = self.channels[0]
@@ -332,32 +384,51 @@ class DisplacementLab(LabKind):
         ideal : bool
         rng : numpy.random.Generator
         """
-        dt, dtp = self.loop_steps(p)
         n_steps = len(ground_acc) - 1
         partition = self.partition(p, ground_acc)
         models = {channel_value(p, ch, "model") for ch in self.channels}
-        if ideal:
-            loading = self.prescribed(p, n_steps)
-        elif models == {"pure-delay"}:
-            loading = self.prescribed(p, n_steps, controller_set(self, p, compensator), rng,
-                                      instability_monitor(p, partition))
-        elif models == {"servo-hydraulic"}:
-            loading = ServoLoading(self.servo_rig(p), n_steps, controller_set(self, p, compensator),
-                                   rng, instability_monitor(p, partition))
-        else:
+        if len(models) > 1:
             raise InputError("actuator.model: the channels mix servo-hydraulic and pure-delay "
                              "actuators; allowed: one model for all channels")
-        return partition, loading, {"structure": self.structure_info(p)}
+        run = self.analysis.run_plant(self, p, ideal, rng)     # drawn before the sensor noise
+        q = self.run_params(p, run)
+        if ideal:
+            loading = self.prescribed(q, n_steps, run=run)
+        elif models == {"pure-delay"}:
+            loading = self.prescribed(q, n_steps, controller_set(self, q, compensator, run), rng,
+                                      instability_monitor(p, partition), run)
+        else:
+            loading = ServoLoading(self.servo_rig(q, run), n_steps,
+                                   controller_set(self, q, compensator, run), rng,
+                                   instability_monitor(p, partition))
+        return partition, loading, self.analysis.run_report(self, p, run, ideal)
 
-    def servo_rig(self, p: ParamSet) -> ServoRig:
+    def run_params(self, p: ParamSet, run: RunPlant) -> ParamSet:
+        """``p`` with a run's values (:attr:`RunPlant.params`) applied.
+
+        Parameters
+        ----------
+        p : ParamSet
+        run : RunPlant
+        """
+        if not run.params:
+            return p
+        q = ParamSet(self.PARAMS)
+        q.values = {**p.values, **run.params}
+        return q
+
+    def servo_rig(self, p: ParamSet, run: RunPlant = NOMINAL) -> ServoRig:
         """What the realistic loading system is built from: the file, each channel's servo.
 
         Parameters
         ----------
         p : ParamSet
+            The run's values.
+        run : RunPlant
+            The run's edits of the specimen file and its recorded constants.
         """
         dt, dtp = self.loop_steps(p)
-        spec = self.build_physical(p)
+        spec = self.build_physical(p, run=run)
         if not p["loop.dt_physics_s"]:
             mjcf.check_option(spec, dtp, integrator_name(spec), str(self.specimen_path))
         specs = self.actuator_specs(p)
@@ -378,7 +449,7 @@ class DisplacementLab(LabKind):
                                               orifice=p["servo.flow_law"] == "orifice"))
         return ServoRig(spec, dt, dtp, integrator_name(spec), self.ACTUATORS,
                         tuple(ch.actuator for ch in self.channels), specs,
-                        self.sensors(p, ideal=False), np.array(rows), valves)
+                        self.sensors(p, ideal=False), np.array(rows), valves, dict(run.record))
 
     def benchmark_servo(self, p: ParamSet, ch: Channel, k_h: float) -> dict:
         """A benchmark-servo channel's ``gain, a1b0, a2, a3, b1, b2`` (``a2``: the file's ``k_h``).
@@ -399,8 +470,8 @@ class DisplacementLab(LabKind):
                              f"{ch.actuator!r} has k_h = {k_h:g} N/m (allowed: 0 or {k_h:g})")
         return out
 
-    def prescribed(self, p: ParamSet, n_steps: int, controllers=None, rng=None, monitor=None
-                   ) -> PrescribedLoading:
+    def prescribed(self, p: ParamSet, n_steps: int, controllers=None, rng=None, monitor=None,
+                   run: RunPlant = NOMINAL) -> PrescribedLoading:
         """Ideal (no ``controllers``) or pure-delay actuators on the specimen (:class:`PrescribedLoading`).
 
         Parameters
@@ -412,12 +483,17 @@ class DisplacementLab(LabKind):
         rng : numpy.random.Generator, optional
             Pure delay: sensor noise.
         monitor : InstabilityMonitor, optional
+        run : RunPlant
+            The run's edits of the specimen file and its recorded constants.
         """
         dt = self.loop_steps(p)[0]
-        model = self.interface_model(p)
-        spec = self.build_physical(p, ideal=True)
+        model = self.interface_model(p, run)
+        spec = self.build_physical(p, ideal=True, run=run)
+        strokes = [channel_value(p, ch, "stroke") for ch in self.channels]
         if controllers is None:
-            return PrescribedLoading(spec, dt, model.joints, model.T, self.ACTUATORS, n_steps)
+            return PrescribedLoading(spec, dt, model.joints, model.T, self.ACTUATORS, n_steps,
+                                     strokes=strokes if run.ideal_strokes else None,
+                                     constants=dict(run.record))
         noise = [[channel_value(p, ch, "lvdt_noise"), channel_value(p, ch, "force_noise")]
                  for ch in self.channels]
         delays = {channel_value(p, ch, "delay_ms") for ch in self.channels}
@@ -426,8 +502,8 @@ class DisplacementLab(LabKind):
                              f"({', '.join(f'{d:g}' for d in sorted(delays))} ms); allowed: one "
                              f"delay for all channels")
         return PrescribedLoading(spec, dt, model.joints, model.T, self.ACTUATORS, n_steps,
-                                 controllers, delays.pop() * 1e-3, rng, noise,
-                                 [channel_value(p, ch, "stroke") for ch in self.channels], monitor)
+                                 controllers, delays.pop() * 1e-3, rng, noise, strokes, monitor,
+                                 dict(run.record))
 
     def structure_info(self, p: ParamSet) -> dict:
         """The report's ``structure``: modes, the specimen as read from its MJCF, the channels.
@@ -467,41 +543,49 @@ class DisplacementLab(LabKind):
         """
         a_g = record["ground_acc"]
         disp = "rel_disp" if self.n_channels == 1 else "disp"
-        for i in range(self.numerical.n_dof):
+        num = self.numerical_structure(p)
+        for i in range(num.n_dof):
             record.add(f"hybrid.floor{i + 1}.disp", record[f"comp.floor{i + 1}.{disp}"])
             record.add(f"hybrid.floor{i + 1}.abs_acc",
-                       record[f"comp.floor{i + 1}.rel_acc"] + self.numerical.iota[i] * a_g)
-        x, _v, a_abs = simulate_linear(self.whole_structure(p), ground_acc, self.loop_steps(p)[0])
+                       record[f"comp.floor{i + 1}.rel_acc"] + num.iota[i] * a_g)
+        x, _v, a_abs = simulate_linear(self.analysis.reference_structure(self, p, record),
+                                       ground_acc, self.loop_steps(p)[0])
         for prefix in ("reference", "reference_target"):  # the numerical side applies ü_g exactly
-            for i in range(self.numerical.n_dof):
+            for i in range(num.n_dof):
                 record.add(f"{prefix}.floor{i + 1}.disp", x[1:, i])
                 record.add(f"{prefix}.floor{i + 1}.abs_acc", a_abs[1:, i])
+
+    def extra_report(self, p: ParamSet, record, ideal: bool) -> dict:
+        """The seed analysis's report sections (:meth:`SeedAnalysis.extra_report`; default none)."""
+        return self.analysis.extra_report(self, p, record, ideal)
 
     # ------------------------------------------------------------------ before lab time
     def plan_demands(self, p: ParamSet, ground: np.ndarray, dt: float):
         """Stroke, velocity, force and oil-flow demands per channel (:mod:`.planning`)."""
-        from .planning import plan_demands
-        return plan_demands(self, p, ground, dt)
+        return self.analysis.plan_demands(self, p, ground, dt)
 
     def site_interface(self, p: ParamSet):
         """The channels' DOFs as ``vlab serve`` exposes them (:mod:`.planning`)."""
-        from .planning import site_interface
-        return site_interface(self, p)
+        return self.analysis.site_interface(self, p)
 
     def identify(self, p: ParamSet, seed=None) -> dict:
         """Virtual identification of the closed servo loops with the specimen on (:mod:`.planning`)."""
-        from .planning import identify
-        return identify(self, p, seed)
+        return self.analysis.identify(self, p, seed)
 
     def stability(self, p: ParamSet, compensator=None, seed=None, n_samples: int = 200,
                   scheduler=None) -> dict:
         """Critical delay of the partition against the loop's measured delay (:mod:`.planning`)."""
-        from .planning import stability
-        return stability(self, p, compensator, seed, n_samples, scheduler)
+        return self.analysis.stability(self, p, compensator, seed, n_samples, scheduler)
 
 
 #: the name of the first version's class
 GenericDisplacementLab = DisplacementLab
+
+
+def _source(path: Path, doc: dict) -> str:
+    head = doc.get("lab", {})
+    given = head.get("source") if isinstance(head, dict) else None
+    return given if isinstance(given, str) and given.strip() else f"lab file {path}"
 
 
 def preset_from_lab_file(path: Path, doc: dict):
@@ -523,7 +607,7 @@ def preset_from_lab_file(path: Path, doc: dict):
     lab.default_compensator = defaults["default_compensator"]
     names = lab.ACTUATORS
     lab.preset = Preset(
-        partition="displacement", source=f"lab file {path}",
+        partition="displacement", source=_source(path, doc),
         params=lab.PARAMS, actuators=names,
         sensors=tuple(f"{ch}.{s}" for ch in names for s in ("lvdt", "load_cell")),
         outputs=lab.OUTPUTS, compensators=comps, kind=lab, compensated_channels=names,

@@ -99,7 +99,7 @@ class ControllerSet:
         return {ch: getattr(c, "name", type(c).__name__) for ch, c in zip(self.channels, self.siso)}
 
 
-def controller_set(lab: "DisplacementLab", p: ParamSet, compensator) -> ControllerSet:
+def controller_set(lab: "DisplacementLab", p: ParamSet, compensator, run=None) -> ControllerSet:
     """The run's :class:`ControllerSet` from what ``assemble`` was given, reset on the plant.
 
     A MIMO controller is reset with :meth:`DisplacementLab.plant_model`; one
@@ -112,6 +112,8 @@ def controller_set(lab: "DisplacementLab", p: ParamSet, compensator) -> Controll
     lab : DisplacementLab
     p : ParamSet
     compensator : object, dict or None
+    run : RunPlant, optional
+        The set-up the run builds (:meth:`.seed.SeedAnalysis.run_plant`; default nominal).
     """
     import copy
 
@@ -127,7 +129,7 @@ def controller_set(lab: "DisplacementLab", p: ParamSet, compensator) -> Controll
         one = compensator if compensator is not None else Compensator()
         comps = [one] + [copy.deepcopy(one) for _ in names[1:]]
     for ch, c in zip(lab.channels, comps):
-        c.reset(lab.channel_plant(p, ch))
+        c.reset(lab.channel_plant(p, ch) if run is None else lab.channel_plant(p, ch, run))
     return ControllerSet(names, siso=comps)
 
 

@@ -43,7 +43,7 @@ __all__ = ["TABLES", "CHANNEL_KEYS", "CHANNEL_OVERRIDES", "Channel", "LabFile", 
            "read_lab_file", "numerical_substructure", "channel_value"]
 
 #: the tables of a displacement lab file and the keys each may hold (None: parameters)
-TABLES = {"lab": {"kind", "name", "title", "source"},
+TABLES = {"lab": {"kind", "name", "title", "source", "analysis"},
           "specimen": {"file", "joint", "actuator"},
           "channel": None,
           "substructure": {"masses", "stiffnesses", "dampings", "mass", "damping", "stiffness",
@@ -388,7 +388,7 @@ def _channels(path: Path, fail, doc: dict, tables: dict, n_dof: int):
     return tuple(channels), overrides, False
 
 
-def read_lab_file(path: Path, doc: dict) -> LabFile:
+def read_lab_file(path: Path, doc: dict, extra: tuple = ()) -> LabFile:
     """Read and check a displacement lab file (all but its MJCF).
 
     Parameters
@@ -397,6 +397,8 @@ def read_lab_file(path: Path, doc: dict) -> LabFile:
         The lab file.
     doc : dict
         Its parsed TOML.
+    extra : tuple of Param
+        Parameters of the file's seed analysis (:mod:`.seed`), after the kind's.
     """
     from vlab.labfile import _fail, _parse_param, flatten_parameters
     fail = lambda what: _fail(path, what)  # noqa: E731
@@ -412,7 +414,7 @@ def read_lab_file(path: Path, doc: dict) -> LabFile:
     numerical = numerical_substructure(fail, tables["substructure"])
     channels, overrides, shorthand = _channels(path, fail, doc, tables, numerical.n_dof)
     # lab-wide parameters: the file's [parameters] values replace the defaults
-    base = list(base_params())
+    base = list(base_params()) + list(extra)
     values = flatten_parameters(path, tables["parameters"])
     part = tables["partition"]
     if "integrator" in part:
@@ -431,5 +433,5 @@ def read_lab_file(path: Path, doc: dict) -> LabFile:
         key = sorted(values)[0]
         table, _, k = key.rpartition(".")
         raise fail(f"[parameters{'.' + table if table else ''}] {k}: not a parameter of a "
-                   f"displacement lab; allowed: {', '.join(q.key for q in base[:-1])}")
+                   f"displacement lab; allowed: {', '.join(q.key for q in base if q.key != 'specimen.file')}")
     return LabFile(path, specimen_path, channels, numerical, tuple(out), shorthand)

@@ -12,10 +12,14 @@ The plant (actuator + specimen, Maghareh, Silva & Dyke 2018) is published as
     G = gain · feedback(Gs · feedback(Ga·Gest, a2·s), 1),
     Gs = a1β0/(s² + β1 s + β2),  Ga = 1/(s + a3),  Gest = 1/(m_e s² + c_e s + k_e).
 
-It is built as the physical actuator it describes (the mapping is exact for
-the linear flow law), with the displacement kind's loading system
-(:mod:`vlab.labs.displacement`: :func:`servo_rig`, one channel of
-``servo = "benchmark"``, run by the kind's plain and compiled steps):
+The preset is a lab file of the displacement kind, ``lab.toml`` (one
+``[[channel]]`` of ``servo = "benchmark"`` on the MJCF's joint ``specimen``,
+the numerical part of case 1 as matrices), plus this package: the seed's own
+analysis, :class:`VrthsAnalysis` (``[lab] analysis``, the kind's
+:class:`~vlab.labs.displacement.seed.SeedAnalysis` hooks). The benchmark is
+built as the physical actuator it describes (the mapping is exact for the
+linear flow law), with the kind's loading system and its plain and compiled
+steps:
 
 * **servo-controller**: ``u = K_p (gain·x_c − x_m)``, the inner unity
   displacement loop on the LVDT, through the D/A converter (±3.8 V, 18 bit);
@@ -35,12 +39,15 @@ the linear flow law), with the displacement kind's loading system
 With ``q = a2 Q/A`` the benchmark's ``Gs`` is ``K_p (Q_max/u_max)(a2/A)
 β2/(s² + β1 s + β2)``, so the servo-controller gain follows from the rest:
 ``K_p = a1β0 u_max / (a2 v_max β2)`` with ``v_max = Q_max/A``. Area and
-volume are *(choice)*: ``A = F_max/P_s`` (8900 N at 20.7 MPa), ``V_t =
-4β_eA²/a2``; they fix the capacities and nothing of ``G``.
+volume are *(choice)*: ``actuator.piston_area = F_max/P_s`` (8900 N at
+20.7 MPa), ``actuator.rated_flow = 0.5 m/s · A``, ``V_t = 4β_eA²/a2``; they
+fix the capacities and nothing of ``G``.
 
 Uncertainty: ``a3, β1, β2, k_e`` normal with the published σ, drawn from the
 run's generator when a seed is given (``uncertainty.mode=auto``), nominal
-otherwise. The numerical part is planned with the nominal specimen; the
+otherwise; the drawn ``a3, β1, β2`` are the run's ``servo.*`` values and the
+drawn ``k_e`` (with ``c_e`` at the file's damping ratio) an edit of the
+MJCF's joint. The numerical part is planned with the nominal specimen; the
 reference structure of a run is that numerical part plus the specimen
 actually built (:func:`tested_structure`).
 
@@ -70,30 +77,24 @@ are the kind's prescribed-motion loading system.
 
 What stays here is what the seed's own analysis needs: the four cases and the
 partition planned on the nominal specimen (:mod:`.structure`), the plant and
-its uncertainty (:mod:`.plant`), the MJCF edited by the parameters and the
-draw (:mod:`.specimen`), the plant identified for the compensators
+its uncertainty (:mod:`.plant`), the plant identified for the compensators
 (:mod:`.commissioning`), the Monte Carlo stability study (:mod:`.monte_carlo`)
 and the criteria J1–J9 (:mod:`.analysis`).
 """
 
 from __future__ import annotations
 
-from vlab.labs.kind import LabKind
+from vlab.labs.displacement.seed import RunPlant, SeedAnalysis
 
-from .parameters import (ACTUATORS, CASES, DEFAULT_INTENSITY, DOF, EL_CENTRO_PGA_G, K_REFERENCE,
-                         N_DOF, OUTPUTS, PARAMS, SPECIMEN_FILE, loop_steps)
-from .plant import (PlantParameters, draw_plant, nominal_plant, plant_tf, _plant_for_run,
-                    _plant_for_seed, _seed_given)
-from .specimen import (ServoHydraulicSetup, actuator_specs, build_physical, built_specimen,
-                       design_physical, servo_gain, servo_rig, _hydraulic_spec)
-from vlab.labs.displacement.interlock import InstabilityMonitor
-from vlab.labs.displacement.servo import BenchmarkServoValve
+from .parameters import (ACTUATORS, ANALYSIS_PARAMS, CASES, DEFAULT_INTENSITY, DOF,
+                         EL_CENTRO_PGA_G, K_REFERENCE, N_DOF, OUTPUTS, loop_steps, shipped_lab)
+from .plant import (PlantParameters, draw_plant, nominal_plant, plant_tf, run_plant,
+                    _plant_for_run, _plant_for_seed, _seed_given)
 from .commissioning import (DELAY_BAND_HZ, FIT_BAND_HZ, IDENTIFICATION_BAND_HZ,
                             IDENTIFICATION_RMS_M, IDENTIFICATION_S, IdentifiedPlant,
-                            identified_plant, plant_model, _BareSetupRun, _NOT_HARDWARE,
-                            _hardware_items, _identify, _identify_cached)
-from .structure import (assemble, numerical_structure, outputs, tested_structure, whole_structure,
-                        _case)
+                            ServoHydraulicSetup, identified_plant, plant_model, _BareSetupRun,
+                            _NOT_HARDWARE, _hardware_items, _identify, _identify_cached)
+from .structure import numerical_structure, tested_structure, whole_structure, _case
 from .analysis import benchmark_criteria, extra_report, identify
 from .planning import (IDENTIFY_ASSUMPTIONS, PLAN_ASSUMPTIONS, STABILITY_ASSUMPTIONS,
                        plan_demands)
@@ -102,55 +103,93 @@ from .monte_carlo import (MONTE_CARLO_CHUNK, compensated_loop, monte_carlo_case,
                           _DiscretePlant, _loop_target)
 
 __all__ = [
-    "PARAMS", "OUTPUTS", "ACTUATORS", "CASES", "K_REFERENCE",
+    "ANALYSIS_PARAMS", "OUTPUTS", "ACTUATORS", "CASES", "K_REFERENCE",
     "PlantParameters", "IdentifiedPlant", "nominal_plant", "draw_plant", "plant_tf",
-    "servo_gain", "whole_structure",
-    "numerical_structure", "tested_structure", "loop_steps", "actuator_specs", "build_physical",
-    "BenchmarkServoValve", "ServoHydraulicSetup", "InstabilityMonitor",
-    "servo_rig", "identified_plant", "plant_model",
-    "compensated_loop", "assemble",
-    "outputs", "benchmark_criteria", "extra_report", "identify", "stability", "preset",
-    "VrthsBenchmarkKind",
+    "whole_structure", "numerical_structure", "tested_structure", "loop_steps",
+    "ServoHydraulicSetup", "identified_plant", "plant_model", "compensated_loop",
+    "benchmark_criteria", "extra_report", "identify", "stability", "preset", "VrthsAnalysis",
 ]
 
 
-class VrthsBenchmarkKind(LabKind):
-    """vrths-benchmark's code as a :class:`~vlab.labs.kind.LabKind`."""
+class VrthsAnalysis(SeedAnalysis):
+    """vrths-benchmark's analysis on its lab file (the displacement kind's seed hooks).
 
-    specimen_files = {"specimen.file": SPECIMEN_FILE}
+    The cases (:func:`numerical_structure`), the plant drawn per seed
+    (:func:`run_plant`), the identified plant for the compensators
+    (:func:`plant_model`), the report's ``case``, ``plant``,
+    ``identified_plant`` and ``benchmark`` (J1–J9), and the seed's
+    ``identify``, Monte Carlo ``stability``, ``plan`` and ``serve``.
+    """
+
     plan_assumptions = PLAN_ASSUMPTIONS
     identify_assumptions = IDENTIFY_ASSUMPTIONS
     stability_assumptions = STABILITY_ASSUMPTIONS
-    loop_steps = staticmethod(loop_steps)
-    build_physical = staticmethod(build_physical)
-    actuator_specs = staticmethod(actuator_specs)
-    assemble = staticmethod(assemble)
-    add_outputs = staticmethod(outputs)
-    extra_report = staticmethod(extra_report)
-    plant_model = staticmethod(plant_model)
-    identify = staticmethod(identify)
-    stability = staticmethod(stability)
-    plan_demands = staticmethod(plan_demands)
-    site_interface = staticmethod(site_interface)
+
+    def params(self) -> tuple:
+        """``case`` and the plant uncertainty (:data:`ANALYSIS_PARAMS`)."""
+        return ANALYSIS_PARAMS
+
+    def numerical(self, lab, p):
+        """The case's numerical part: its reference frame less the nominal specimen."""
+        return numerical_structure(p, lab)
+
+    def run_plant(self, lab, p, ideal, rng) -> RunPlant:
+        """The plant the run builds: nominal, or drawn from ``rng`` (``uncertainty.mode``)."""
+        report = {"case": int(p["case"])}
+        if ideal:
+            return run_plant(p, nominal_plant(p, lab), lab, report)
+        pp, sampled = _plant_for_run(p, rng, lab)
+        report["plant"] = {"sampled": sampled, **{k: round(v, 6) for k, v in pp.as_dict().items()}}
+        if p["actuator.model"] == "pure-delay":
+            report["actuator_model"] = {"kind": "pure-delay", "delay_ms": p["actuator.delay_ms"]}
+        return run_plant(p, pp, lab, report)
+
+    def channel_plant(self, lab, p, ch, run: RunPlant):
+        """Servo-hydraulic: the plant identified on the virtual set-up (the pure delay otherwise)."""
+        if p["actuator.model"] == "pure-delay":
+            return lab.closed_form_plant(p, ch, run)
+        return plant_model(p, run.data, lab)
+
+    def run_report(self, lab, p, run: RunPlant, ideal: bool) -> dict:
+        """``case``, ``plant`` (the drawn or nominal one) and ``identified_plant``."""
+        out = dict(run.report)
+        if not ideal and p["actuator.model"] != "pure-delay":
+            ident = identified_plant(p, run.data, lab=lab)
+            out["identified_plant"] = {"delay_ms": round(ident.delay_s * 1e3, 3),
+                                       "equivalent_delay_ms": round(ident.equivalent_delay_s * 1e3,
+                                                                    3),
+                                       "fit_error_pct": round(ident.fit_error_pct, 3)}
+        return out
+
+    def reference_structure(self, lab, p, record):
+        """The structure the run tests: the numerical part plus the specimen as built."""
+        ke, ce, me = (record[f"specimen.{q}"] for q in ("stiffness", "damping", "mass"))
+        return tested_structure(p, ke[0], ce[0], me[0], lab)
+
+    def extra_report(self, lab, p, record, ideal: bool) -> dict:
+        """``benchmark``: the criteria J1–J9."""
+        return extra_report(p, record, ideal, lab)
+
+    def identify(self, lab, p, seed=None) -> dict:
+        """The plant identified on the virtual set-up against the benchmark's closed form."""
+        return identify(p, seed, lab)
+
+    def stability(self, lab, p, compensator=None, seed=None, n_samples: int = 200,
+                  scheduler=None) -> dict:
+        """Critical delay against the measured loop delay, and the Monte Carlo over the plant."""
+        return stability(p, compensator, seed, n_samples, scheduler, lab)
+
+    def plan_demands(self, lab, p, ground, dt: float):
+        """Demands of the reference frame with the nominal specimen."""
+        return plan_demands(lab, p, ground, dt)
+
+    def site_interface(self, lab, p):
+        """The frame's DOF 1 and the nominal specimen."""
+        return site_interface(lab, p)
 
 
 def preset():
-    """The vrths-benchmark :class:`~vlab.labs.Preset`."""
-    from vlab.labs import Preset, compensators_with
-    return Preset(
-        id="vrths-benchmark",
-        title="vRTHS benchmark: spring specimen on a servo-hydraulic actuator, 3-DOF frame "
-              "computed (cases 1–4)",
-        partition="benchmark",
-        source="Silva, Gomez, Maghareh, Dyke & Spencer, MSSP 135 (2020) 106381; plant after "
-               "Maghareh, Silva & Dyke (2018)",
-        params=PARAMS,
-        actuators=ACTUATORS,
-        sensors=("actuator.lvdt", "actuator.load_cell"),
-        outputs=OUTPUTS,
-        compensators=compensators_with(),
-        default_compensator="ats",
-        default_motion="synthetic:clough-penzien?duration=20&seed=1",
-        default_pga_g=round(DEFAULT_INTENSITY * EL_CENTRO_PGA_G, 3),
-        kind=VrthsBenchmarkKind(),
-    )
+    """The vrths-benchmark :class:`~vlab.labs.Preset`: its lab file (``lab.toml``)."""
+    from vlab.labfile import load_lab_file
+    from vlab.labs import shipped_lab_file
+    return load_lab_file(shipped_lab_file("vrths-benchmark"))

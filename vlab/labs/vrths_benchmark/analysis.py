@@ -8,7 +8,7 @@ import numpy as np
 
 from vlab.params import ParamSet
 
-from .parameters import ACTUATORS, loop_steps
+from .parameters import ACTUATORS, shipped_lab
 from .plant import _plant_for_seed, plant_tf
 from .commissioning import identified_plant
 
@@ -45,7 +45,7 @@ def benchmark_criteria(record, dt: float) -> dict:
     return {k: round(float(v), 4) for k, v in out.items()}
 
 
-def extra_report(p: ParamSet, record, ideal: bool) -> dict:
+def extra_report(p: ParamSet, record, ideal: bool, lab=None) -> dict:
     """``{"benchmark": {"J1": …, …, "J9": …}}`` for report.json.
 
     Parameters
@@ -56,12 +56,14 @@ def extra_report(p: ParamSet, record, ideal: bool) -> dict:
         The finished run, with :func:`outputs` added.
     ideal : bool
         Whether the run was ideal (the criteria are the same).
+    lab : DisplacementLab, optional
+        Default: the preset's.
     """
-    dt, _ = loop_steps(p)
+    dt, _ = (lab or shipped_lab()).loop_steps(p)
     return {"benchmark": benchmark_criteria(record, dt)}
 
 
-def identify(p: ParamSet, seed: int | None = None) -> dict:
+def identify(p: ParamSet, seed: int | None = None, lab=None) -> dict:
     """Identify the loading system with the specimen attached (``vlab identify``).
 
     Parameters
@@ -71,6 +73,8 @@ def identify(p: ParamSet, seed: int | None = None) -> dict:
         With a seed the identified set-up is the plant ``rehearse --seed`` draws
         from the published uncertainty (and the excitation is seeded by it);
         nominal otherwise (``uncertainty.mode`` is honoured).
+    lab : DisplacementLab, optional
+        Default: the preset's.
 
     Returns
     -------
@@ -83,9 +87,9 @@ def identify(p: ParamSet, seed: int | None = None) -> dict:
         the estimate from the benchmark's ``G(s)`` of that plant, 0.5–30 Hz).
     """
     from vlab.identification import _evaluate
-    pp = _plant_for_seed(p, seed)
+    pp = _plant_for_seed(p, seed, lab)
     s = 4096 if seed is None else int(seed)
-    ident = identified_plant(p, pp, s)
+    ident = identified_plant(p, pp, s, lab)
     band = ident.frf.band(0.5, 30.0)
     g = _evaluate(plant_tf(pp), band.freq_hz)
     dev = float(np.max(np.abs(band.H - g) / np.abs(g))) * 100

@@ -9,11 +9,10 @@ import numpy as np
 from vlab.controllers.base import Compensator, PlantModel
 from vlab.params import ParamSet
 
-from .parameters import DOF, loop_steps
+from .parameters import DOF, shipped_lab
 from .plant import PlantParameters, _plant_for_seed, draw_plant, nominal_plant, plant_tf
-from .specimen import ServoHydraulicSetup
 from .structure import numerical_structure
-from .commissioning import plant_model
+from .commissioning import ServoHydraulicSetup, plant_model
 
 
 class _DiscretePlant:
@@ -43,7 +42,7 @@ def _loop_target(dt: float, duration_s: float, seed: int) -> np.ndarray:
 
 def compensated_loop(p: ParamSet, pp: PlantParameters, compensator: Compensator,
                      target: np.ndarray, model: PlantModel | None = None,
-                     closed_form: bool = False) -> np.ndarray:
+                     closed_form: bool = False, lab=None) -> np.ndarray:
     """Run a compensator on the loading channel alone; return the measured history.
 
     Parameters
@@ -61,18 +60,21 @@ def compensated_loop(p: ParamSet, pp: PlantParameters, compensator: Compensator,
     closed_form : bool
         Run the benchmark's closed form ``G(s)`` of ``pp`` (zero-order hold)
         instead of the MuJoCo set-up (fast, for Monte Carlo draws).
+    lab : DisplacementLab, optional
+        Default: the preset's.
 
     Returns
     -------
     ndarray
         Measured displacement at the end of each step, m.
     """
-    dt, _ = loop_steps(p)
+    lab = lab or shipped_lab()
+    dt, _ = lab.loop_steps(p)
     n = len(target)
     pure = p["actuator.model"] == "pure-delay"
     if model is None:
         model = (PlantModel(dt=dt, tf=None, delay_s=p["actuator.delay_ms"] * 1e-3) if pure
-                 else plant_model(p, pp))
+                 else plant_model(p, pp, lab))
     compensator.reset(model)
     out = np.empty(n)
     step = compensator.step
@@ -97,7 +99,7 @@ def compensated_loop(p: ParamSet, pp: PlantParameters, compensator: Compensator,
             y = plant.step(step((k + 1) * dt, float(target[k]), y))
             out[k] = y
         return out
-    setup = ServoHydraulicSetup(p, pp, n, np.random.default_rng(11))
+    setup = ServoHydraulicSetup(lab, p, pp, n, np.random.default_rng(11))
     sp = setup.specimen
     for k in range(n):
         setup.command(step((k + 1) * dt, float(target[k]), setup.x_meas))
@@ -121,12 +123,13 @@ def monte_carlo_case(case: tuple) -> list[tuple[float, float, float, str | None]
     Parameters
     ----------
     case : tuple
-        ``(p, compensator, draws, mode, model)``: the ParamSet, the
+        ``(p, compensator, draws, mode, model, lab)``: the ParamSet, the
         compensator spec, a list of :class:`PlantParameters`, and what the
         expected delay of each draw is — ``"plant"`` the phase delay of its
         closed form (uncompensated), ``"pure"`` the pure delay parameter,
         ``"time"`` a time-domain run of the compensator (designed from
-        ``model``) on its closed form, ``"critical"`` not evaluated (NaN).
+        ``model``) on its closed form, ``"critical"`` not evaluated (NaN);
+        and the :class:`~vlab.labs.displacement.DisplacementLab`.
 
     Returns
     -------
@@ -137,24 +140,23 @@ def monte_carlo_case(case: tuple) -> list[tuple[float, float, float, str | None]
         delay) has no critical frequency and a NaN expected delay.
     """
     from vlab.cases import _error_text
-    p, compensator, draws, mode, model = case
+    p, compensator, draws, mode, model, lab = case
     out = []
     for d in draws:
         try:
-            out.append((*_draw_figures(p, compensator, d, mode, model), None))
+            out.append((*_draw_figures(lab, p, compensator, d, mode, model), None))
         except Exception as exc:  # noqa: BLE001 - a failed draw is a row, not a crash
             out.append((math.nan, math.nan, math.nan, _error_text(exc)))
     return out
 
 
-def _draw_figures(p: ParamSet, compensator, d: PlantParameters, mode: str,
+def _draw_figures(lab, p: ParamSet, compensator, d: PlantParameters, mode: str,
                   model) -> tuple[float, float, float]:
     """(critical delay s, critical frequency Hz, expected delay s) of one draw."""
     from vlab.identification import phase_delay
-    from vlab.labs import get_preset
     from vlab.planning import compensator_factory, loop_delay_figures
     from vlab.stability import critical_delay_interface
-    num = numerical_structure(p)
+    num = numerical_structure(p, lab)
     tau, fc = critical_delay_interface(num.M, num.C, num.K, DOF, (d.m_e, d.c_e, d.k_e),
                                        n_grid=4000)
     if mode == "pure":
@@ -164,16 +166,16 @@ def _draw_figures(p: ParamSet, compensator, d: PlantParameters, mode: str,
     elif mode == "plant":
         expected = phase_delay(plant_tf(d), fc)
     else:
-        dt, _ = loop_steps(p)
-        make = compensator_factory(get_preset("vrths-benchmark"), compensator)
+        dt, _ = lab.loop_steps(p)
+        make = compensator_factory(lab.preset, compensator)
         tgt = _loop_target(dt, 12.0, 5)
-        y = compensated_loop(p, d, make(), tgt, model, closed_form=True)
+        y = compensated_loop(p, d, make(), tgt, model, closed_form=True, lab=lab)
         expected = loop_delay_figures(tgt, y, dt, fc, skip_s=4.0)["phase_delay_at_critical_s"]
     return float(tau), float(fc), float(expected)
 
 
 def stability(p: ParamSet, compensator=None, seed: int | None = None,
-              n_samples: int = 200, scheduler: str | None = None) -> dict:
+              n_samples: int = 200, scheduler: str | None = None, lab=None) -> dict:
     """Predicted stability of the planned test (``vlab stability vrths-benchmark``).
 
     Single-interface analysis (:func:`vlab.stability.critical_delay_interface`):
@@ -210,6 +212,8 @@ def stability(p: ParamSet, compensator=None, seed: int | None = None,
     scheduler : str, optional
         ``tcp://HOST:PORT`` of a Dask scheduler: evaluate the draws on its
         workers (:func:`monte_carlo_case`); the figures are the same.
+    lab : DisplacementLab, optional
+        Default: the preset's.
 
     Returns
     -------
@@ -219,19 +223,18 @@ def stability(p: ParamSet, compensator=None, seed: int | None = None,
     import warnings
 
     from vlab.identification import phase_delay
-    from vlab.labs import get_preset
     from vlab.planning import (compensator_factory, delay_verdict, loop_delay_figures,
                                summarise_samples)
     from vlab.stability import critical_delay_interface, impedance
 
-    preset = get_preset("vrths-benchmark")
-    make = compensator_factory(preset, compensator)
+    lab = lab or shipped_lab()
+    make = compensator_factory(lab.preset, compensator)
     comp = make()
     name = getattr(comp, "name", type(comp).__name__)
-    dt, _ = loop_steps(p)
-    num = numerical_structure(p)
-    nom = nominal_plant(p)
-    pp = _plant_for_seed(p, seed)
+    dt, _ = lab.loop_steps(p)
+    num = numerical_structure(p, lab)
+    nom = nominal_plant(p, lab)
+    pp = _plant_for_seed(p, seed, lab)
     pure = p["actuator.model"] == "pure-delay"
 
     def tau_cr(plant: PlantParameters, n_grid: int = 20000):
@@ -240,10 +243,10 @@ def stability(p: ParamSet, compensator=None, seed: int | None = None,
 
     tau, f_cr = tau_cr(pp)
     target = _loop_target(dt, 16.0, 3)
-    measured = compensated_loop(p, pp, comp, target)
+    measured = compensated_loop(p, pp, comp, target, lab=lab)
     fig = loop_delay_figures(target, measured, dt, f_cr, skip_s=4.0)
     out = {
-        "lab": "vrths-benchmark",
+        "lab": lab.preset.id,
         "analysis": "displacement partition, one interface DOF (DOF 1): critical pure delay of "
                     "M_N s² + C_N s + K_N coupled to m_e s² + c_e s + k_e "
                     "(vlab.stability.critical_delay_interface)",
@@ -267,17 +270,17 @@ def stability(p: ParamSet, compensator=None, seed: int | None = None,
     # Monte Carlo under the published uncertainty: the draws here, in order, from the seed;
     # their evaluation as independent cases (vlab.cases: local processes or a Dask cluster)
     rng = np.random.default_rng([0 if seed is None else int(seed), 1])
-    draws = [draw_plant(p, rng) for _ in range(int(n_samples))]
+    draws = [draw_plant(p, rng, lab) for _ in range(int(n_samples))]
     if name == "none":
         mode, m = ("pure" if pure else "plant"), len(draws)
     else:
         mode, m = "time", min(len(draws), 10)
-    model = None if pure or mode != "time" else plant_model(p, pp)
-    cases = [(p, compensator, [d], mode, model) for d in draws[:m]] if mode == "time" else []
+    model = None if pure or mode != "time" else plant_model(p, pp, lab)
+    cases = [(p, compensator, [d], mode, model, lab) for d in draws[:m]] if mode == "time" else []
     rest = draws[len(cases):]
     chunk = MONTE_CARLO_CHUNK
-    cases += [(p, compensator, rest[i:i + chunk], "critical" if mode == "time" else mode, None)
-              for i in range(0, len(rest), chunk)]
+    cases += [(p, compensator, rest[i:i + chunk], "critical" if mode == "time" else mode, None,
+               lab) for i in range(0, len(rest), chunk)]
     from vlab.cases import run_cases
     outcomes = run_cases(monte_carlo_case, cases, scheduler=scheduler,
                          workers=1 if scheduler is None and mode != "time" else None,

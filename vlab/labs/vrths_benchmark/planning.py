@@ -23,17 +23,19 @@ STABILITY_ASSUMPTIONS = ("linear partition: the numerical 3-DOF frame against th
                          "a3, beta1, beta2, k_e")
 
 
-def plan_demands(p, ground: np.ndarray, dt: float):
+def plan_demands(lab, p, ground: np.ndarray, dt: float):
     """vrths-benchmark's demands for ``vlab plan`` (:meth:`vlab.labs.kind.LabKind.plan_demands`)."""
     from vlab.hybrid.reference import simulate_linear
-    from vlab.labs import vrths_benchmark as vb
-    x, v, a_abs = simulate_linear(vb.whole_structure(p), ground, dt)
-    nom = vb.nominal_plant(p)
-    i = vb.DOF
+    from .parameters import ACTUATORS, DOF
+    from .plant import nominal_plant
+    from .structure import whole_structure
+    x, v, a_abs = simulate_linear(whole_structure(p), ground, dt)
+    nom = nominal_plant(p, lab)
+    i = DOF
     a_rel = a_abs[:, i] - ground
     f = nom.m_e * a_rel + nom.c_e * v[:, i] + nom.k_e * x[:, i]
-    (spec,) = vb.actuator_specs(p)
-    ch = vb.ACTUATORS[0]
+    (spec,) = lab.actuator_specs(p)
+    ch = ACTUATORS[0]
 
     def demands(scale: float) -> list[Demand]:
         return actuator_demands(ch, spec, scale * x[:, i], scale * v[:, i], scale * f)

@@ -49,17 +49,33 @@ class PlantParameters:
                 ("gain", "a1b0", "a2", "a3", "b1", "b2", "m_e", "c_e", "k_e")}
 
 
-def nominal_plant(p: ParamSet) -> PlantParameters:
-    """The nominal plant of the parameters.
+def _channel(lab):
+    return lab.channels[0]
+
+
+def servo_key(p: ParamSet, lab, what: str) -> str:
+    """The parameter holding the benchmark channel's ``what`` (its own override, or the lab's)."""
+    from vlab.labs.displacement.schema import CHANNEL_OVERRIDES
+    own = _channel(lab).key(what)
+    return own if own in p.declared else CHANNEL_OVERRIDES[what]
+
+
+def nominal_plant(p: ParamSet, lab=None) -> PlantParameters:
+    """The nominal plant: the channel's benchmark servo and the specimen read from the MJCF.
 
     Parameters
     ----------
     p : ParamSet
         The lab's parameters.
+    lab : DisplacementLab, optional
+        Default: the preset's.
     """
-    m, k, z = p["specimen.mass"], p["specimen.stiffness"], p["specimen.damping_ratio"]
-    return PlantParameters(p["plant.gain"], p["plant.a1b0"], p["plant.a2"], p["plant.a3"],
-                           p["plant.b1"], p["plant.b2"], m, 2 * z * math.sqrt(k * m), k)
+    from .parameters import shipped_lab
+    lab = lab or shipped_lab()
+    ch = _channel(lab)
+    b = lab.benchmark_servo(p, ch, lab.oil_column_stiffness(p)[0])
+    m, c, k = lab.specimen_linear(p)
+    return PlantParameters(b["gain"], b["a1b0"], b["a2"], b["a3"], b["b1"], b["b2"], m, c, k)
 
 
 def _seed_given(rng: np.random.Generator) -> bool:
@@ -73,26 +89,29 @@ def _seed_given(rng: np.random.Generator) -> bool:
     return isinstance(ent, (int, np.integer)) and 0 <= int(ent) < 2 ** 64
 
 
-def draw_plant(p: ParamSet, rng: np.random.Generator) -> PlantParameters:
+def draw_plant(p: ParamSet, rng: np.random.Generator, lab=None) -> PlantParameters:
     """One plant drawn from the published uncertainty (normal; a3 kept ≥ 0).
 
     Parameters
     ----------
     p : ParamSet
     rng : numpy.random.Generator
+    lab : DisplacementLab, optional
+        Default: the preset's.
 
     Returns
     -------
     PlantParameters
         ``a3, β1, β2, k_e`` drawn in this order; ``c_e`` follows ``k_e`` at
-        the nominal damping ratio.
+        the nominal damping ratio (the specimen file's ``c/(2√(k m))``).
     """
-    nom = nominal_plant(p)
+    nom = nominal_plant(p, lab)
+    zeta = nom.c_e / (2 * math.sqrt(nom.k_e * nom.m_e))
     a3 = max(0.0, nom.a3 + p["uncertainty.a3_std"] * rng.standard_normal())
     b1 = max(0.0, nom.b1 + p["uncertainty.b1_std"] * rng.standard_normal())
     b2 = max(1.0, nom.b2 + p["uncertainty.b2_std"] * rng.standard_normal())
     ke = max(1.0, nom.k_e + p["uncertainty.ke_std"] * rng.standard_normal())
-    ce = 2 * p["specimen.damping_ratio"] * math.sqrt(ke * nom.m_e)
+    ce = 2 * zeta * math.sqrt(ke * nom.m_e)
     return replace(nom, a3=float(a3), b1=float(b1), b2=float(b2), k_e=float(ke), c_e=float(ce))
 
 
@@ -113,13 +132,44 @@ def plant_tf(pp: PlantParameters):
     return benchmark_plant_tf(pp.as_dict(), pp.m_e, pp.c_e, pp.k_e)
 
 
-def _plant_for_run(p: ParamSet, rng: np.random.Generator) -> tuple[PlantParameters, bool]:
+def _plant_for_run(p: ParamSet, rng: np.random.Generator, lab=None
+                   ) -> tuple[PlantParameters, bool]:
     mode = p["uncertainty.mode"]
     sampled = mode == "sampled" or (mode == "auto" and _seed_given(rng))
-    return (draw_plant(p, rng) if sampled else nominal_plant(p)), sampled
+    return (draw_plant(p, rng, lab) if sampled else nominal_plant(p, lab)), sampled
 
 
-def _plant_for_seed(p: ParamSet, seed: int | None) -> PlantParameters:
+def _plant_for_seed(p: ParamSet, seed: int | None, lab=None) -> PlantParameters:
     """The plant ``rehearse --seed seed`` builds (its generator's first draws)."""
-    return _plant_for_run(p, np.random.default_rng(seed))[0] if seed is not None or \
-        p["uncertainty.mode"] == "sampled" else nominal_plant(p)
+    return _plant_for_run(p, np.random.default_rng(seed), lab)[0] if seed is not None or \
+        p["uncertainty.mode"] == "sampled" else nominal_plant(p, lab)
+
+
+def run_plant(p: ParamSet, pp: PlantParameters, lab=None, report: dict | None = None):
+    """The :class:`~vlab.labs.displacement.seed.RunPlant` that builds ``pp`` on the lab file.
+
+    The servo's ``a3, β1, β2`` as the run's parameter values, the specimen
+    joint's stiffness and damping as edits of the MJCF (when they are not the
+    file's), and the specimen as built recorded (``specimen.stiffness`` N/m,
+    ``specimen.damping`` N·s/m, ``specimen.mass`` kg: the run's reference).
+
+    Parameters
+    ----------
+    p : ParamSet
+    pp : PlantParameters
+    lab : DisplacementLab, optional
+        Default: the preset's.
+    report : dict, optional
+        The run's report sections.
+    """
+    from vlab.labs.displacement.seed import RunPlant
+    from .parameters import shipped_lab
+    lab = lab or shipped_lab()
+    nom = nominal_plant(p, lab)
+    values = {servo_key(p, lab, k): pp.as_dict()[k] for k in ("a3", "b1", "b2")}
+    edits = ({} if (pp.k_e, pp.c_e) == (nom.k_e, nom.c_e) else
+             {_channel(lab).coordinate: {"stiffness": pp.k_e, "damping": pp.c_e}})
+    m, c, k = lab.specimen_linear(p, RunPlant(specimen=edits))
+    return RunPlant(params=values, specimen=edits,
+                    record={"specimen.stiffness": k, "specimen.damping": c, "specimen.mass": m},
+                    report=report or {}, data=pp, ideal_strokes=True)
