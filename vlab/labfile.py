@@ -378,6 +378,44 @@ def shipped_lab_text(preset) -> str:
                                   specimen_files(preset).items()}, SHIPPED_HEADER)
 
 
+def is_generic_preset(preset_id: str) -> bool:
+    """Whether a preset's shipped lab file is of a generic kind (:data:`GENERIC_KINDS`).
+
+    Such a file is the preset's source, written by hand, not generated from
+    code (``python -m vlab.labfile`` leaves it alone).
+
+    Parameters
+    ----------
+    preset_id : str
+        A preset id.
+    """
+    from vlab.labs import shipped_lab_file
+    kind = read_toml(shipped_lab_file(preset_id)).get("lab", {}).get("kind")
+    return kind in GENERIC_KINDS
+
+
+def copied_lab_text(preset_id: str, specimen: dict[str, str]) -> str:
+    """The text ``init-lab`` writes for a preset whose lab file is of a generic kind.
+
+    The shipped file itself, with the ``init-lab`` header and its specimen
+    files named beside the copy.
+
+    Parameters
+    ----------
+    preset_id : str
+        A preset id.
+    specimen : dict
+        ``{parameter key: shipped asset name}`` of its specimen files.
+    """
+    from vlab.labs import shipped_lab_file
+    text = shipped_lab_file(preset_id).read_text()
+    text = text.replace("\n".join(f"# {h}" for h in SHIPPED_HEADER),
+                        "\n".join(f"# {h}" for h in INIT_HEADER), 1)
+    for name in specimen.values():
+        text = text.replace(f'"../../assets/{name}"', json.dumps(name))
+    return text
+
+
 def init_lab(preset_id: str, out_dir: str | Path) -> list[Path]:
     """Write ``DIR/<preset>.toml``, a copy of the preset's lab file, and its specimen files.
 
@@ -409,7 +447,8 @@ def init_lab(preset_id: str, out_dir: str | Path) -> list[Path]:
             raise InputError(f"init-lab: {str(t)!r} exists; choose an empty folder")
     out.mkdir(parents=True, exist_ok=True)
     tmp = lab_path.with_suffix(".toml.tmp")
-    tmp.write_text(lab_file_text(preset, files, INIT_HEADER))
+    tmp.write_text(copied_lab_text(preset.id, files) if is_generic_preset(preset.id)
+                   else lab_file_text(preset, files, INIT_HEADER))
     tmp.replace(lab_path)
     for name in files.values():
         shutil.copyfile(mjcf.asset_path(name), out / name)
@@ -419,6 +458,8 @@ def init_lab(preset_id: str, out_dir: str | Path) -> list[Path]:
 def write_shipped_lab_files() -> list[Path]:
     """Rewrite every preset's ``vlab/labs/<preset>/lab.toml`` from its code's declaration.
 
+    A preset whose file is of a generic kind (:func:`is_generic_preset`) is skipped.
+
     Returns
     -------
     list of Path
@@ -427,6 +468,8 @@ def write_shipped_lab_files() -> list[Path]:
     from vlab.labs import PRESET_IDS, code_preset, shipped_lab_file
     out = []
     for lab_id in PRESET_IDS:
+        if is_generic_preset(lab_id):           # the file is the preset's source
+            continue
         path = shipped_lab_file(lab_id)
         path.parent.mkdir(exist_ok=True)
         path.write_text(shipped_lab_text(code_preset(lab_id)))

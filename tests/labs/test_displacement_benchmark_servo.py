@@ -27,7 +27,7 @@ AREA = 8900.0 / 20.7e6
 
 def _lab_file(tmp_path, extra: str = "") -> str:
     from vlab import mjcf
-    num = vb.numerical_structure(ParamSet(vb.PARAMS))
+    num = vb.numerical_structure(ParamSet(vb.shipped_lab().PARAMS))
     shutil.copyfile(mjcf.asset_path("vrths-benchmark.xml"), tmp_path / "specimen.xml")
 
     def rows(a):
@@ -149,7 +149,7 @@ def test_the_compensators_model_of_a_benchmark_channel_is_the_published_plant(tm
     lab = get_preset(_lab_file(tmp_path)).kind
     p = ParamSet(lab.PARAMS)
     model = lab.channel_plant(p, lab.channels[0])
-    want = vb.plant_tf(vb.nominal_plant(ParamSet(vb.PARAMS)))
+    want = vb.plant_tf(vb.nominal_plant(ParamSet(vb.shipped_lab().PARAMS)))
     np.testing.assert_allclose(model.tf.num[0][0], want.num[0][0], rtol=1e-12)
     np.testing.assert_allclose(model.tf.den[0][0], want.den[0][0], rtol=1e-9)
     # delay: the low-frequency phase slope −dφ/dω at 0 of an all-pole G

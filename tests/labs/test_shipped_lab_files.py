@@ -7,7 +7,7 @@ import tomllib
 
 import pytest
 
-from vlab.labfile import shipped_lab_text
+from vlab.labfile import GENERIC_KINDS, is_generic_preset, shipped_lab_text
 from vlab.labs import PRESET_IDS, code_preset, get_preset, shipped_lab_file
 
 
@@ -18,7 +18,24 @@ def test_the_shipped_lab_file_is_the_code_declaration(lab_id):
     Byte equality with the text generated from the declaration: a changed default in the
     code without ``python -m vlab.labfile`` (which rewrites the files) fails here.
     """
+    if is_generic_preset(lab_id):       # a lab file of a generic kind is itself the declaration
+        assert code_preset(lab_id).kind.path == shipped_lab_file(lab_id)
+        return
     assert shipped_lab_file(lab_id).read_text() == shipped_lab_text(code_preset(lab_id))
+
+
+def test_a_preset_of_a_generic_kind_is_left_alone_by_the_rewrite(monkeypatch, tmp_path):
+    """``python -m vlab.labfile`` rewrites the generated files, never vrths-benchmark's own."""
+    import vlab.labs as labs
+    from vlab.labfile import write_shipped_lab_files
+    real = labs.shipped_lab_file
+    for lab_id in PRESET_IDS:
+        (tmp_path / lab_id).mkdir()
+        (tmp_path / lab_id / "lab.toml").write_text(real(lab_id).read_text())
+    monkeypatch.setattr(labs, "shipped_lab_file", lambda i: tmp_path / i / "lab.toml")
+    written = write_shipped_lab_files()
+    assert tmp_path / "vrths-benchmark" / "lab.toml" not in written
+    assert len(written) == len(PRESET_IDS) - 1
 
 
 @pytest.mark.parametrize("lab_id", PRESET_IDS)
@@ -31,7 +48,8 @@ def test_the_preset_is_read_from_its_lab_file(lab_id, tmp_path, monkeypatch):
     import vlab.labs as labs
     text = shipped_lab_file(lab_id).read_text()
     doc = tomllib.loads(text)
-    assert doc["lab"]["kind"] == lab_id
+    assert doc["lab"]["kind"] == lab_id or (doc["lab"]["kind"] in GENERIC_KINDS and
+                                            doc["lab"]["name"] == lab_id)
     rate = doc["parameters"]["loop"]["rate_hz"]
     edited = text.replace(f"rate_hz = {rate!r}", f"rate_hz = {2 * rate!r}", 1)
     assert edited != text
@@ -58,4 +76,7 @@ def test_the_preset_names_its_shipped_specimen_files(lab_id):
     values = {q.key: q.default for q in preset.params}
     for key, name in files.items():
         assert values[key].endswith(f"/assets/{name}")
+    if is_generic_preset(lab_id):       # the same file read twice: all but the kind's instance
+        assert dataclasses.replace(preset, params=code.params, kind=code.kind) == code
+        return
     assert dataclasses.replace(preset, params=code.params) == code

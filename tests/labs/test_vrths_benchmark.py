@@ -31,7 +31,7 @@ def benchmark_g(a3=A3, b1=B1, b2=B2, ke=KE):
 
 
 def params(**kw):
-    return ParamSet(vb.PARAMS, kw)
+    return ParamSet(vb.shipped_lab().PARAMS, kw)
 
 
 # --- structure and partition ------------------------------------------------
@@ -67,9 +67,11 @@ def test_plant_tf_is_the_benchmark_composition_and_lags_24_ms():
 
 
 def test_physical_mapping_of_the_benchmark_blocks():
+    from vlab.labs.displacement.servo import benchmark_gain
     p = params()
+    lab = vb.shipped_lab()
     pp = vb.nominal_plant(p)
-    spec = vb.actuator_specs(p)[0]
+    spec = lab.actuator_specs(p)[0]
     # oil column stiffness 4β_eA²/V_t is the natural velocity feedback a2
     assert spec.oil_stiffness_n_m == pytest.approx(A2, rel=1e-12)
     # leakage pole 4β_e K_c/V_t = a3
@@ -77,11 +79,11 @@ def test_physical_mapping_of_the_benchmark_blocks():
         pytest.approx(A3, rel=1e-12)
     # force capacity A·P_s is the 8900 N limit; Gs DC gain = K_p (Q_max/u_max)(a2/A)
     assert spec.force_capacity_n == pytest.approx(8900.0)
-    kp = vb.servo_gain(p, pp)
+    kp = benchmark_gain(pp.a1b0, pp.a2, pp.b2, p["daq.dac_limit_v"], spec.velocity_capacity_m_s)
     assert kp * spec.rated_flow_m3_s / 3.8 * A2 / spec.piston_area_m2 == \
         pytest.approx(A1B0 / B2, rel=1e-12)
     # the compiled model: the oil column is an integrator actuator with force k_h(s − x)
-    m = mujoco.MjSpec.compile(vb.build_physical(p))
+    m = mujoco.MjSpec.compile(lab.build_physical(p))
     a = m.actuator("actuator")
     assert a.dyntype[0] == mujoco.mjtDyn.mjDYN_INTEGRATOR
     assert a.gainprm[0] == pytest.approx(A2) and a.biasprm[1] == pytest.approx(-A2)
@@ -92,7 +94,8 @@ def test_physical_mapping_of_the_benchmark_blocks():
 def test_servo_valve_step_is_the_exact_second_order_response():
     pp = vb.nominal_plant(params())
     dt = 1 / 4096
-    valve = vb.BenchmarkServoValve(pp.b1, pp.b2, 0.0, dt, u_max=3.8, v_max=0.5,
+    from vlab.labs.displacement.servo import BenchmarkServoValve
+    valve = BenchmarkServoValve(pp.b1, pp.b2, 0.0, dt, u_max=3.8, v_max=0.5,
                                    force_capacity=8900.0)
     n = 200
     spool = np.empty(n)
@@ -150,7 +153,7 @@ def test_uncertainty_draws_follow_the_published_distributions():
 # --- rehearsals ---------------------------------------------------------------
 def test_preset_is_registered_with_its_contract():
     pre = get_preset("vrths-benchmark")
-    assert pre.partition == "benchmark" and pre.actuators == ("actuator",)
+    assert pre.partition == "displacement" and pre.actuators == ("actuator",)
     assert pre.default_compensator in pre.compensators
     assert pre.default_pga_g == pytest.approx(0.4 * 0.34, abs=1e-3)
     assert vb.loop_steps(params())[0] == pytest.approx(1 / 4096)

@@ -73,7 +73,7 @@ def test_a_fault_switches_to_plain_steps_with_the_state_the_blocks_left(monkeypa
 
 @needs_numba
 def test_orifice_law_and_another_integrator_compiled_equal_plain(monkeypatch):
-    ov = {"hydraulics.flow_law": "orifice", "substructure.integrator": "cr"}
+    ov = {"servo.flow_law": "orifice", "partition.integrator": "cr"}
     compiled, plain = run_both(monkeypatch, LAB, seed=2, duration=0.4, overrides=ov)
     assert_same_run(compiled, plain)
 

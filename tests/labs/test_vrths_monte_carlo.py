@@ -43,11 +43,11 @@ def faulty(monkeypatch):
     bad = {i: draws[i] for i in FAULTY}
     real = mc._draw_figures
 
-    def figures(p, compensator, d, mode, model):
+    def figures(lab, p, compensator, d, mode, model):
         for i, b in bad.items():
             if d == b:
                 raise ValueError(f"injected fault in draw {i}")
-        return real(p, compensator, d, mode, model)
+        return real(lab, p, compensator, d, mode, model)
     monkeypatch.setattr(mc, "_draw_figures", figures)
     return draws
 
@@ -61,7 +61,7 @@ def test_a_failed_draw_is_a_row_and_the_summary_is_over_the_others(faulty):
     # the same draws, evaluated one by one without a fault
     p, draws = _draws(N)
     good = [i for i in range(N) if i not in FAULTY]
-    rows = np.array([mc._draw_figures(p, None, draws[i], "plant", None) for i in good])
+    rows = np.array([mc._draw_figures(get_preset(LAB).kind, p, None, draws[i], "plant", None) for i in good])
     assert m["critical_delay_ms"] == summarise_samples(1e3 * rows[:, 0])
     assert m["critical_delay_ms"]["n_finite"] == N - len(FAULTY)
     assert m["expected_delay_ms"] == summarise_samples(1e3 * rows[:, 2])
@@ -108,10 +108,10 @@ def test_a_draw_whose_process_dies_twice_is_a_row(monkeypatch):
     _, draws = _draws(4)
     real = mc._draw_figures
 
-    def figures(p, compensator, d, mode, model):
+    def figures(lab, p, compensator, d, mode, model):
         if d == draws[1]:
             os.kill(os.getpid(), signal.SIGKILL)
-        return real(p, compensator, d, mode, model)
+        return real(lab, p, compensator, d, mode, model)
     monkeypatch.setattr(mc, "_draw_figures", figures)
     res = stability_lab(LAB, n_samples=4)
     m = res["monte_carlo"]

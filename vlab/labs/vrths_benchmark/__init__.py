@@ -130,11 +130,23 @@ class VrthsAnalysis(SeedAnalysis):
         return ANALYSIS_PARAMS
 
     def numerical(self, lab, p):
-        """The case's numerical part: its reference frame less the nominal specimen."""
+        """The case's numerical part: its reference frame less the nominal specimen.
+
+        Parameters
+        ----------
+        lab, p :
+            As :class:`~vlab.labs.displacement.seed.SeedAnalysis`.
+        """
         return numerical_structure(p, lab)
 
     def run_plant(self, lab, p, ideal, rng) -> RunPlant:
-        """The plant the run builds: nominal, or drawn from ``rng`` (``uncertainty.mode``)."""
+        """The plant the run builds: nominal, or drawn from ``rng`` (``uncertainty.mode``).
+
+        Parameters
+        ----------
+        lab, p, ideal, rng :
+            As :class:`~vlab.labs.displacement.seed.SeedAnalysis`.
+        """
         report = {"case": int(p["case"])}
         if ideal:
             return run_plant(p, nominal_plant(p, lab), lab, report)
@@ -145,13 +157,25 @@ class VrthsAnalysis(SeedAnalysis):
         return run_plant(p, pp, lab, report)
 
     def channel_plant(self, lab, p, ch, run: RunPlant):
-        """Servo-hydraulic: the plant identified on the virtual set-up (the pure delay otherwise)."""
+        """Servo-hydraulic: the plant identified on the virtual set-up (the pure delay otherwise).
+
+        Parameters
+        ----------
+        lab, p, ch, run :
+            As :class:`~vlab.labs.displacement.seed.SeedAnalysis`.
+        """
         if p["actuator.model"] == "pure-delay":
             return lab.closed_form_plant(p, ch, run)
         return plant_model(p, run.data, lab)
 
     def run_report(self, lab, p, run: RunPlant, ideal: bool) -> dict:
-        """``case``, ``plant`` (the drawn or nominal one) and ``identified_plant``."""
+        """``case``, ``plant`` (the drawn or nominal one) and ``identified_plant``.
+
+        Parameters
+        ----------
+        lab, p, run, ideal :
+            As :class:`~vlab.labs.displacement.seed.SeedAnalysis`.
+        """
         out = dict(run.report)
         if not ideal and p["actuator.model"] != "pure-delay":
             ident = identified_plant(p, run.data, lab=lab)
@@ -162,29 +186,65 @@ class VrthsAnalysis(SeedAnalysis):
         return out
 
     def reference_structure(self, lab, p, record):
-        """The structure the run tests: the numerical part plus the specimen as built."""
+        """The structure the run tests: the numerical part plus the specimen as built.
+
+        Parameters
+        ----------
+        lab, p, record :
+            As :class:`~vlab.labs.displacement.seed.SeedAnalysis`.
+        """
         ke, ce, me = (record[f"specimen.{q}"] for q in ("stiffness", "damping", "mass"))
         return tested_structure(p, ke[0], ce[0], me[0], lab)
 
     def extra_report(self, lab, p, record, ideal: bool) -> dict:
-        """``benchmark``: the criteria J1–J9."""
+        """``benchmark``: the criteria J1–J9.
+
+        Parameters
+        ----------
+        lab, p, record, ideal :
+            As :class:`~vlab.labs.displacement.seed.SeedAnalysis`.
+        """
         return extra_report(p, record, ideal, lab)
 
     def identify(self, lab, p, seed=None) -> dict:
-        """The plant identified on the virtual set-up against the benchmark's closed form."""
+        """The plant identified on the virtual set-up against the benchmark's closed form.
+
+        Parameters
+        ----------
+        lab, p, seed :
+            As :class:`~vlab.labs.displacement.seed.SeedAnalysis`.
+        """
         return identify(p, seed, lab)
 
     def stability(self, lab, p, compensator=None, seed=None, n_samples: int = 200,
                   scheduler=None) -> dict:
-        """Critical delay against the measured loop delay, and the Monte Carlo over the plant."""
+        """Critical delay against the measured loop delay, and the Monte Carlo over the plant.
+
+        Parameters
+        ----------
+        lab, p, compensator, seed, n_samples, scheduler :
+            As :class:`~vlab.labs.displacement.seed.SeedAnalysis`.
+        """
         return stability(p, compensator, seed, n_samples, scheduler, lab)
 
     def plan_demands(self, lab, p, ground, dt: float):
-        """Demands of the reference frame with the nominal specimen."""
+        """Demands of the reference frame with the nominal specimen.
+
+        Parameters
+        ----------
+        lab, p, ground, dt :
+            As :class:`~vlab.labs.displacement.seed.SeedAnalysis`.
+        """
         return plan_demands(lab, p, ground, dt)
 
     def site_interface(self, lab, p):
-        """The frame's DOF 1 and the nominal specimen."""
+        """The frame's DOF 1 and the nominal specimen.
+
+        Parameters
+        ----------
+        lab, p :
+            As :class:`~vlab.labs.displacement.seed.SeedAnalysis`.
+        """
         return site_interface(lab, p)
 
 

@@ -19,6 +19,9 @@ CASES = {1: (1000.0, 0.05), 2: (1100.0, 0.04), 3: (1300.0, 0.03), 4: (1000.0, 0.
 #: El Centro 1940 N–S peak ground acceleration, g (the intensity's unit)
 EL_CENTRO_PGA_G = 0.34
 DEFAULT_INTENSITY = 0.4
+#: the benchmark's nominal specimen (LABS.md): mass kg, stiffness N/m, damping ratio — what the
+#: partition subtracts from the frame (the MJCF is the specimen built)
+NOMINAL_SPECIMEN = (29.13, 1190e3, 0.0097)
 
 #: the analysis's ``--set`` parameters, after the displacement kind's
 ANALYSIS_PARAMS = (

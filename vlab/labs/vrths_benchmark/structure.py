@@ -8,7 +8,9 @@ from vlab.hybrid.benchmark_partition import split_at_dof
 from vlab.hybrid.structure import LinearStructure
 from vlab.params import ParamSet
 
-from .parameters import CASES, DOF, K_REFERENCE, N_DOF
+import math
+
+from .parameters import CASES, DOF, K_REFERENCE, N_DOF, NOMINAL_SPECIMEN
 from .plant import nominal_plant
 
 
@@ -33,22 +35,23 @@ def whole_structure(p: ParamSet) -> LinearStructure:
 
 
 def numerical_structure(p: ParamSet, lab=None) -> LinearStructure:
-    """``M_N, C_N, K_N``: the case's reference structure less the nominal specimen at DOF 1.
+    """``M_N, C_N, K_N``: the case's reference structure less the benchmark's nominal specimen.
 
-    The partition is planned with the nominal specimen read from the MJCF (a
-    lab subtracts what it believes the specimen to be); a drawn ``k_e``
-    changes the physical half only. For case 1 this is the lab file's
-    ``[substructure]``.
+    The partition is planned with the published nominal specimen
+    (:data:`~.parameters.NOMINAL_SPECIMEN`: a lab subtracts what it believes
+    the specimen to be); the MJCF is the specimen built, so an edit of the
+    file, or a drawn ``k_e``, changes the physical half only. For case 1 this
+    is the lab file's ``[substructure]``.
 
     Parameters
     ----------
     p : ParamSet
         The lab's parameters.
     lab : DisplacementLab, optional
-        Default: the preset's.
+        Unused (the same for every lab file of this analysis).
     """
-    nom = nominal_plant(p, lab)
-    return split_at_dof(whole_structure(p), DOF, nom.m_e, nom.c_e, nom.k_e)
+    m, k, zeta = NOMINAL_SPECIMEN
+    return split_at_dof(whole_structure(p), DOF, m, 2 * zeta * math.sqrt(k * m), k)
 
 
 def tested_structure(p: ParamSet, k_e: float | None = None, c_e: float | None = None,
