@@ -24,7 +24,8 @@ the values of the kind's parameters, grouped in tables by their prefix::
     storey_mass = 70.0
 
 ``vlab init-lab --from PRESET DIR`` writes one (every parameter with its
-value, unit and meaning) and copies of the preset's specimen files.
+value, unit and meaning) and copies of the preset's specimen files; a preset
+whose own lab file is of a generic kind (vrths-benchmark) is copied as it is.
 Errors name the file, the key, the value and what is allowed.
 """
 
