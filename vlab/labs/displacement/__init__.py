@@ -144,8 +144,10 @@ class DisplacementLab(LabKind):
         spec = load_physical(mjcf.specimen_file(p, ""), self.channels, p["loop.dt_physics_s"])
         for name, edits in run.specimen.items():
             joint = spec.joint(name)
-            for attr, value in edits.items():
-                getattr(joint, attr)[0] = value      # stiffness, damping: MjSpec arrays
+            if "stiffness" in edits:
+                joint.stiffness[0] = edits["stiffness"]
+            if "damping" in edits:
+                joint.damping[0] = edits["damping"]
         return spec
 
     def interface_model(self, p: ParamSet, run: RunPlant = NOMINAL) -> SpecimenAtInterface:
