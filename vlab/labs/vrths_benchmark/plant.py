@@ -5,6 +5,7 @@ Its parameters, nominal values, random draws and transfer function.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 
@@ -71,7 +72,14 @@ def nominal_plant(p: ParamSet, lab=None) -> PlantParameters:
         Default: the preset's.
     """
     from .parameters import shipped_lab
-    lab = lab or shipped_lab()
+    return _nominal(lab or shipped_lab(), tuple(sorted(p.values.items())))
+
+
+@functools.lru_cache(maxsize=64)
+def _nominal(lab, items: tuple) -> PlantParameters:
+    """:func:`nominal_plant` per lab and parameter values (the MJCF compiled once, not per draw)."""
+    p = ParamSet(lab.PARAMS)
+    p.values.update(dict(items))
     ch = _channel(lab)
     b = lab.benchmark_servo(p, ch, lab.oil_column_stiffness(p)[0])
     m, c, k = lab.specimen_linear(p)
