@@ -34,12 +34,62 @@ _COMMON = ["Opens in MuJoCo's viewer as it is: python -m mujoco.viewer, option m
            "overrides it."]
 
 
+def vrths_design() -> mujoco.MjSpec:
+    """vrths-benchmark's specimen at the benchmark's nominal values (LABS.md), built with MjSpec.
+
+    The record of how ``vlab/assets/vrths-benchmark.xml`` was made: since the
+    preset is a lab file of the displacement kind, the file is the specimen and
+    vlab has no builder of it. A reaction wall, the actuator's cylinder, the
+    specimen (one body on a slide joint with the spring ``k_e`` and dashpot
+    ``c_e``, mass ``m_e``, the rod fixed to it), the oil column as an
+    integrator actuator on the joint (``k_h = a2``), ``lvdt`` and ``load_cell``.
+    """
+    import math
+
+    from vlab.loading.hydraulics import HydraulicActuatorSpec
+    m_e, k_e = 29.13, 1190e3
+    c_e = 2 * 0.0097 * math.sqrt(k_e * m_e)
+    spec = mujoco.MjSpec()
+    spec.modelname = "vrths-benchmark"
+    box, cyl = mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_CYLINDER
+    S, OBJ = mujoco.mjtSensor, mujoco.mjtObj
+    world = spec.worldbody
+    world.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1.5, 1.0, 0.1],
+                   rgba=[0.85, 0.85, 0.85, 1], contype=0, conaffinity=0)
+    world.add_geom(name="reaction_wall", type=box, size=[0.05, 0.3, 0.35], pos=[-0.75, 0, 0.35],
+                   rgba=[0.4, 0.4, 0.4, 1], contype=0, conaffinity=0)
+    world.add_geom(name="specimen_support", type=box, size=[0.05, 0.3, 0.35], pos=[0.55, 0, 0.35],
+                   rgba=[0.4, 0.4, 0.4, 1], contype=0, conaffinity=0)
+    world.add_geom(name="cylinder", type=cyl, size=[0.06, 0, 0], fromto=[-0.7, 0, 0.3, -0.3, 0, 0.3],
+                   rgba=[0.25, 0.35, 0.55, 1], contype=0, conaffinity=0)
+    body = world.add_body(name="specimen", pos=[0.0, 0, 0.3])
+    body.add_joint(name="specimen", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0],
+                   stiffness=k_e, damping=c_e)
+    body.add_geom(name="specimen_block", type=box, size=[0.08, 0.08, 0.08], mass=m_e,
+                  rgba=[0.75, 0.55, 0.3, 1], contype=0, conaffinity=0)
+    body.add_geom(name="rod", type=cyl, size=[0.015, 0, 0], fromto=[-0.4, 0, 0, -0.08, 0, 0],
+                  mass=0.0, rgba=[0.7, 0.7, 0.75, 1], contype=0, conaffinity=0)
+    body.add_geom(name="spring", type=cyl, size=[0.02, 0, 0], fromto=[0.08, 0, 0, 0.5, 0, 0],
+                  mass=0.0, rgba=[0.2, 0.6, 0.3, 1], contype=0, conaffinity=0)
+    spec.add_sensor(name="lvdt", type=S.mjSENS_JOINTPOS, objtype=OBJ.mjOBJ_JOINT,
+                    objname="specimen")
+    area = 8900.0 / 20.7e6                  # A = F_max/P_s; V_t = 4β_eA²/a2
+    HydraulicActuatorSpec(piston_area_m2=area, oil_volume_m3=4.0 * 1.4e9 * area * area / 4.2297e6,
+                          bulk_modulus_pa=1.4e9, supply_pressure_pa=20.7e6,
+                          rated_flow_m3_s=0.5 * area, valve_time_constant_s=425.0 / 9.9976e4,
+                          leakage_m3_s_pa=3.3 * area * area / 4.2297e6, stroke_m=0.05,
+                          voltage_limit_v=3.8).add_to_spec(spec, "actuator", "specimen",
+                                                          on_tendon=False)
+    spec.add_sensor(name="load_cell", type=S.mjSENS_ACTUATORFRC, objtype=OBJ.mjOBJ_ACTUATOR,
+                    objname="actuator")
+    return spec
+
+
 def asset_designs() -> dict:
     """``{file name: (design(), (dt_physics, integrator), comment lines)}`` of every asset."""
     from vlab.labs import berkeley_insulator as bi, jhu_4story as jhu, ub_3story as ub
-    from vlab.labs import vrths_benchmark as vr
     from vlab.labs.lehigh import LEHIGH_3STORY, LEHIGH_9STORY
-    pj, pu, pv, pb = (ParamSet(m.PARAMS) for m in (jhu, ub, vr, bi))
+    pj, pu, pb = (ParamSet(m.PARAMS) for m in (jhu, ub, bi))
     out = {
         "jhu-4story.xml": (lambda: jhu.design_physical(pj), (jhu.loop_steps(pj)[1], "implicitfast"), [
             "jhu-4story (seed 001): storey 1 of a 4-storey shear building on a uniaxial",
@@ -53,7 +103,7 @@ def asset_designs() -> dict:
             "on a reaction frame at floor 2 through a load cell (or series spring). The",
             "columns are the spring-dashpot actuator 'columns' (biasprm = 0 -k -c), whose",
             "force is the measured storey shear; slab 'floor2_slab'."]),
-        "vrths-benchmark.xml": (lambda: vr.design_physical(pv), (vr.loop_steps(pv)[1], "implicitfast"), [
+        "vrths-benchmark.xml": (vrths_design, (1 / 4096 / 4, "implicitfast"), [
             "vrths-benchmark (seed 003): the benchmark's physical specimen — mass, spring",
             "and dashpot on joint 'specimen' — driven by the servo-hydraulic actuator",
             "'actuator' from a reaction wall; sensors 'lvdt' and 'load_cell'."]),

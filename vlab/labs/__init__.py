@@ -11,6 +11,11 @@ module: ``parameters``, ``specimen``, ``loading``, ``commissioning``,
 declaration (:func:`code_preset`). :func:`get_preset` reads the shipped lab
 file over that declaration — the file's values are the preset's — or any other
 lab file (:mod:`vlab.labfile`).
+
+A preset may instead be a lab file of a generic kind (vrths-benchmark:
+``kind = "displacement"`` plus its seed's analysis,
+:mod:`vlab.labs.displacement.seed`): then the file itself is the declaration,
+and its package holds only that analysis.
 """
 
 from __future__ import annotations
