@@ -113,7 +113,8 @@ def test_a_bad_analysis_entry_is_a_one_line_error(tmp_path, capsys, value, messa
     from vlab.cli import main
     shutil.copyfile(mjcf.asset_path("vrths-benchmark.xml"), tmp_path / "vrths-benchmark.xml")
     text = shipped_lab_file("vrths-benchmark").read_text()
-    text = text.replace('analysis = "vlab.labs.vrths_benchmark:VrthsAnalysis"', f"analysis = {value}")
+    text = text.replace('analysis = "vlab.labs.vrths_benchmark:VrthsAnalysis"',
+                        f"analysis = {value}")
     text = text.replace('"../../assets/vrths-benchmark.xml"', '"vrths-benchmark.xml"')
     (tmp_path / "lab.toml").write_text(text)
     assert main(["rehearse", str(tmp_path / "lab.toml"), "--duration", "0.05"]) == 2

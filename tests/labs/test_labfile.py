@@ -181,7 +181,7 @@ def test_doubled_specimen_stiffness_in_the_copied_vrths_mjcf(tmp_path):
     rec = res.record
     dt = res.report["timing"]["dt_control_s"]
     ground = np.concatenate([[0.0], rec["ground_acc"]])
-    whole = vb.whole_structure(ParamSet(vb.shipped_lab().PARAMS))       # the shipped benchmark structure …
+    whole = vb.whole_structure(ParamSet(vb.shipped_lab().PARAMS))  # the shipped benchmark frame …
     K = np.array(whole.K, float)
     K[0, 0] += 1190e3                                       # … with the edit: k_e doubled
     exact = _exact_linear(np.asarray(whole.M, float), np.asarray(whole.C, float), K,

@@ -61,7 +61,8 @@ def test_a_failed_draw_is_a_row_and_the_summary_is_over_the_others(faulty):
     # the same draws, evaluated one by one without a fault
     p, draws = _draws(N)
     good = [i for i in range(N) if i not in FAULTY]
-    rows = np.array([mc._draw_figures(get_preset(LAB).kind, p, None, draws[i], "plant", None) for i in good])
+    lab = get_preset(LAB).kind
+    rows = np.array([mc._draw_figures(lab, p, None, draws[i], "plant", None) for i in good])
     assert m["critical_delay_ms"] == summarise_samples(1e3 * rows[:, 0])
     assert m["critical_delay_ms"]["n_finite"] == N - len(FAULTY)
     assert m["expected_delay_ms"] == summarise_samples(1e3 * rows[:, 2])

@@ -433,5 +433,6 @@ def read_lab_file(path: Path, doc: dict, extra: tuple = ()) -> LabFile:
         key = sorted(values)[0]
         table, _, k = key.rpartition(".")
         raise fail(f"[parameters{'.' + table if table else ''}] {k}: not a parameter of a "
-                   f"displacement lab; allowed: {', '.join(q.key for q in base if q.key != 'specimen.file')}")
+                   f"displacement lab; allowed: "
+                   f"{', '.join(q.key for q in base if q.key != 'specimen.file')}")
     return LabFile(path, specimen_path, channels, numerical, tuple(out), shorthand)

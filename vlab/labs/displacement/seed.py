@@ -85,11 +85,11 @@ class SeedAnalysis:
     stability_assumptions: Optional[str] = None
 
     def params(self) -> tuple:
-        """The analysis's own ``--set`` parameters (:class:`~vlab.params.Param`), after the kind's."""
+        """The analysis's own ``--set`` parameters (:class:`~vlab.params.Param`)."""
         return ()
 
     def numerical(self, lab: "DisplacementLab", p):
-        """The numerical substructure of these parameters (default: the file's ``[substructure]``)."""
+        """The numerical substructure of these parameters (default: ``[substructure]``)."""
         return lab.numerical
 
     def run_plant(self, lab: "DisplacementLab", p, ideal: bool,
@@ -123,7 +123,7 @@ class SeedAnalysis:
         return {"structure": lab.structure_info(p)}
 
     def reference_structure(self, lab: "DisplacementLab", p, record):
-        """The structure whose exact response is the run's reference (default: the whole, nominal)."""
+        """The structure whose exact response is the run's reference (default: nominal whole)."""
         return lab.whole_structure(p)
 
     def extra_report(self, lab: "DisplacementLab", p, record, ideal: bool) -> dict:

@@ -1,4 +1,4 @@
-"""The vrths-benchmark analysis's own parameters, its four cases and the reference frame's stiffness.
+"""vrths-benchmark's own parameters, its four cases and the reference frame's stiffness.
 
 Everything else the preset runs with is a key of the displacement kind
 (:mod:`vlab.labs.displacement.schema`) given in ``lab.toml``.
@@ -45,7 +45,7 @@ DOF = 0
 
 
 def shipped_lab():
-    """The preset's :class:`~vlab.labs.displacement.DisplacementLab` (``vlab/labs/vrths_benchmark/lab.toml``)."""
+    """The preset's :class:`~vlab.labs.displacement.DisplacementLab` (its ``lab.toml``)."""
     from vlab.labs import get_preset
     return get_preset("vrths-benchmark").kind
 
