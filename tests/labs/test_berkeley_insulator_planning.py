@@ -1,17 +1,25 @@
 """berkeley-insulator before lab time (vlab.labs.berkeley_insulator.planning): ``vlab identify``
 of the table with the insulator on.
 
-Truth for the noise-driven H1 is an independent experiment on the same set-up: a periodic
-random-phase multisine (six realisations averaged, the robust method of Pintelon &
-Schoukens) with the noise's own amplitude spectrum and displacement RMS, whose DFT is exact
-at the excited lines (vlab.identification.periodic_frf).
-The table's Coulomb friction and valve law make the loop amplitude-dependent, and no
-linearisation of the table, its controller and the insulator is in vlab to compare with; this
-checks that the estimate is the set-up's response at the test's level. Tolerance 10 % / 5° over
-0.5–12 Hz: the band of the lab's test (support 1.9–10 Hz, insulator ≈ 5 Hz). Above it the
-motion's displacement spectrum (flat acceleration) leaves each multisine line a few µm, near
-the LVDT's noise and the friction's stick band: the periodic estimate scatters by ±10–20 %
-from line to line there, the Welch estimate does not.
+Two truths for the noise-driven H1:
+
+* the table's own linearisation at the identification's operating point
+  (vlab.labs.berkeley_insulator.table_model: the platform and insulator linearised from the
+  specimen file, the rollers' Coulomb friction as its random-input describing function
+  ``c_eq = F_c sqrt(2/π)/σ_v`` with ``σ_v`` the table velocity's RMS under the identification's
+  own command, the valve's orifice about its spool and load statistics, oil column, PID with ΔP
+  feedback, hold and sample). Tolerance 10 % / 5° (the issue's) over 0.5–12 Hz, the band the
+  lab uses: 1.25 × the whole structure's second mode (5.1 and 9.6 Hz). The estimate scatters
+  line to line by the friction's distortion (coherence 0.98–0.99 above 10 Hz); the band means
+  stay within 2.5 % / 2.6° up to 25 Hz.
+* an independent experiment on the same set-up: a periodic random-phase multisine (six
+  realisations averaged, the robust method of Pintelon & Schoukens) with the noise's own
+  amplitude spectrum and displacement RMS, whose DFT is exact at the excited lines
+  (vlab.identification.periodic_frf) — that the estimate is the set-up's response at the test's
+  level, whatever the model. Tolerance 10 % / 5° over 0.5–12 Hz. Above it the motion's
+  displacement spectrum (flat acceleration) leaves each multisine line a few µm, near the LVDT's
+  noise and the friction's stick band: the periodic estimate scatters by ±10–20 % from line to
+  line there, the Welch estimate does not.
 """
 
 import csv
@@ -39,11 +47,47 @@ PERIODS = 3
 REALISATIONS = 6
 
 
+@pytest.fixture(scope="module")
+def identified():
+    """``bi.identify`` of the preset (262 s of the rig: ≈ 15 s)."""
+    return bi.identify(ParamSet(get_preset("berkeley-insulator").params))
+
+
 @pytest.mark.slow
-def test_identify_table_with_insulator_against_a_periodic_experiment(tmp_path):
+def test_identify_table_against_its_linearisation(identified):
+    from vlab.labs.berkeley_insulator.table_model import table_frf
+    p = ParamSet(get_preset("berkeley-insulator").params)
+    lo, hi = bi_planning.CHECK_BAND_HZ
+    disp = identified["pairs"]["table.command->table.disp"]
+    acc = identified["pairs"]["table.command->table.acc"]
+    f = disp.freq_hz
+    sel = (f >= lo) & (f <= hi)
+    op = {}
+    h_disp, h_acc = table_frf(p, f[sel], op)
+    assert op["converged"]
+    # the describing function at its fixed point: c_eq = F_c sqrt(2/pi) / sigma_v
+    assert op["c_eq_n_s_m"] == pytest.approx(
+        p["table.friction"] * np.sqrt(2 / np.pi) / op["velocity_rms_m_s"], rel=1e-4)
+    worst = {}
+    for name, meas, model in (("disp", disp, h_disp), ("acc", acc, h_acc)):
+        ratio = meas.H[sel] / model
+        worst[name] = (float(np.max(np.abs(np.abs(ratio) - 1))),
+                       float(np.max(np.abs(np.degrees(np.angle(ratio))))))
+    print(f"berkeley-insulator table vs its linearisation {lo:g}-{hi:g} Hz, worst |mag err|, "
+          f"|phase| deg: {worst}; sigma_v {op['velocity_rms_m_s']:.4g} m/s, c_eq "
+          f"{op['c_eq_n_s_m']:.4g} N s/m, K_c {op['valve_gains'][1][0]:.3g} m^3/(s Pa)")
+    for name, (mag, ph) in worst.items():
+        assert mag < 0.10 and ph < 5.0, (name, mag, ph)
+    # at the identification's level the friction dominates the table joint's damping
+    # (c_eq ≈ 6 × the rollers' viscous 2 kN s/m)
+    assert op["c_eq_n_s_m"] > 5 * p["table.roller_damping"]
+
+
+@pytest.mark.slow
+def test_identify_table_with_insulator_against_a_periodic_experiment(tmp_path, identified):
     p = ParamSet(get_preset("berkeley-insulator").params)
     out = identify_lab("berkeley-insulator", tmp_path)
-    res = bi.identify(p)
+    res = identified
     dt, _ = bi.loop_steps(p)
     n_per = int(round(PERIOD_S / dt))
     noise = identification_command(p, int(round(bi_planning.IDENT_S / dt)), 7)

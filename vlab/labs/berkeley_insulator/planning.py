@@ -38,11 +38,15 @@ def plan_demands(p, ground: np.ndarray, dt: float):
 
 
 # ---------------------------------------------------------------------------------- identify
-#: identification: length (s), Welch segment (s), the band the lab uses (Hz: the support's
+#: identification: length (s), Welch segment (s), the fit band (Hz: the support's
 #: 1.9–10 Hz and the insulator's ≈ 5 Hz inside it, as the commissioning's fit)
-IDENT_S = 65.536
-IDENT_SEGMENT_S = 8.192
+IDENT_S = 262.144
+IDENT_SEGMENT_S = 16.384
 IDENT_BAND_HZ = (0.5, 20.0)
+#: the band the lab uses, what the identification is checked over (tests): 0.5 Hz to 1.25 ×
+#: the whole structure's second mode (table, support and insulator: 5.1 and 9.6 Hz), as the
+#: shake-table kind's rule
+CHECK_BAND_HZ = (0.5, 12.0)
 
 
 def identification_command(p, n: int, seed: int) -> np.ndarray:
@@ -89,9 +93,13 @@ def identify(p, seed: Optional[int] = None) -> dict:
     The commissioning's excitation (:func:`identification_command`) on the
     table command, the table under its controller (``table.control``) with
     the insulator mounted (:class:`.loading.TableRig`), sensors with noise;
-    H1 of command → LVDT and command → table accelerometer (8 s segments: the
-    insulator's resonance near 5 Hz is sharp; 4 s segments bias it by ≈ 7 %, 5°),
-    the displacement loop fitted by a rational model over 0.5–20 Hz.
+    H1 of command → LVDT and command → table accelerometer (262 s, 16 s segments:
+    the insulator's resonance near 5 Hz is sharp, 4 s segments bias it by ≈ 7 %, 5°;
+    and below 1 Hz, where the command's displacement spectrum falls steeply, 8 s
+    segments' leakage biases the accelerometer's response low, by 9 % at 0.85 Hz;
+    the friction's distortion needs the averages), the displacement loop fitted by a
+    rational model over 0.5–20 Hz. Checked (tests) against the table's own
+    linearisation (:mod:`.table_model`) over :data:`CHECK_BAND_HZ`.
 
     Parameters
     ----------
