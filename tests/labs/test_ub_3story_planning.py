@@ -58,7 +58,66 @@ def test_plan_dynamic_substructure_case_matches_the_rehearsal():
 
 
 # ----------------------------------------------------------------------------- identify
-def test_identify_table_against_its_loop_model(tmp_path):
+@pytest.fixture(scope="module")
+def identified():
+    """``ub.identify`` of the preset (the 24 s commissioning run: ≈ 3 s)."""
+    from vlab.labs import get_preset
+    from vlab.labs import ub_3story as ub
+    from vlab.params import ParamSet
+    return ub.identify(ParamSet(get_preset("ub-3story").params))
+
+
+def test_identify_actuator_against_the_rigs_linearisation(identified):
+    """The actuator's loop (series-spring force control, the default) and the couplings
+    against the loading system's own linearisation, planning.rig_frf: the specimen file on its
+    slide joints (platform and rollers, the built floor and its columns, the ram on the series
+    spring), both oil columns, both valves with their orifices about the spool and load
+    statistics the identification's own references give (spool RMS 0.051 / 0.072), the
+    table's PID servo with its feed-forward and ΔP feedback, the series-spring loop with its
+    filters, hold and sample. Over 0.5–10 Hz, the band the lab uses (its modes 2.2, 6.3,
+    9.1 Hz; the 2 s segments' lines from 0.98 Hz): actuator.target → actuator.force within
+    10 % / 5° (measured 2.1 % / 1.3°, both at the resonance near 5 Hz where the segments'
+    resolution tells); the table's displacement too (0.4 % / 0.06°), its acceleration from
+    1.5 Hz as the loop-model test says (8.5 % / 2.1°: the accelerometer's noise at 2 Hz). The couplings as MIMO identification is judged: on the plant scaled by the
+    excitation (1 mm, 20 N RMS), each off-diagonal error within 0.1 × the geometric mean of
+    the two diagonal terms (measured: load cell ← table 0.045, table LVDT ← actuator 0.002).
+    The actuator's own closed_loop_tf (a still specimen) misses by 9.6 % / 2.1° at 5.4 Hz:
+    the specimen's motion, which the series spring lets through as ``k_s (x_p/x_c − 1) x_s``."""
+    from vlab.labs import get_preset
+    from vlab.labs.ub_3story import planning as ub_planning
+    from vlab.params import ParamSet
+    p = ParamSet(get_preset("ub-3story").params)
+    pairs = identified["pairs"]
+    f = pairs["table.target->table.disp"].freq_hz
+    sel = (f >= 0.5) & (f <= 10.0)
+    ff = f[sel]
+    op = {}
+    model = ub_planning.rig_frf(p, ff, op)
+    worst = {}
+    for pair, (j, i), lo in (("actuator.target->actuator.force", (1, 1), 0.5),
+                             ("table.target->table.disp", (0, 0), 0.5),
+                             ("table.target->table.acc", (2, 0), 1.5)):
+        keep = ff >= lo
+        r = pairs[pair].H[sel][keep] / model[keep, j, i]
+        worst[pair] = (float(np.max(np.abs(np.abs(r) - 1))),
+                       float(np.max(np.abs(np.angle(r, deg=True)))))
+    rms = ub_planning.IDENT_RMS
+    ref = np.sqrt(np.abs(model[:, 0, 0]) * np.abs(model[:, 1, 1]))
+    cross = {"table.target->actuator.force": float(np.max(
+                 np.abs(pairs["table.target->actuator.force"].H[sel] - model[:, 1, 0])
+                 * rms[0] / rms[1] / ref)),
+             "actuator.target->table.disp": float(np.max(
+                 np.abs(pairs["actuator.target->table.disp"].H[sel] - model[:, 0, 1])
+                 * rms[1] / rms[0] / ref))}
+    print(f"ub-3story identification vs rig_frf 0.5-10 Hz: {worst}, cross terms {cross}, "
+          f"operating point {op}")
+    for pair, (mag, ph) in worst.items():
+        assert mag < 0.10 and ph < 5.0, (pair, mag, ph)
+    for pair, e in cross.items():
+        assert e < 0.10, (pair, e)
+
+
+def test_identify_table_against_its_loop_model(tmp_path, identified):
     """The measured table loop (specimen on, actuator excited at once) against the table's own
     linearisation, table_closed_loop_tf (kinematic piston, spool lag, feed-forward): within
     10 % / 5° over 0.5–10 Hz — the band the lab uses, its three modes 2.2, 6.3, 9.1 Hz. The
@@ -75,7 +134,7 @@ def test_identify_table_against_its_loop_model(tmp_path):
     from vlab.params import ParamSet
     from vlab.planning import identify_lab
     p = ParamSet(get_preset("ub-3story").params)
-    res = ub.identify(p)
+    res = identified
     model = ub.table_closed_loop_tf(p)
     worst = {}
     for pair, lo, power in (("table.target->table.disp", 0.5, 0),

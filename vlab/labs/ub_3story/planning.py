@@ -123,6 +123,180 @@ IDENT_ASSUMPTIONS = ("both channels excited at once by independent band-limited 
                      "H = S_ry S_ru^-1 over the 2 x 2 loop; fit band 0.5-10 Hz")
 
 
+#: the identification's references: band-limited noise (4th-order Butterworth band-pass run
+#: forward and back) over this band, Hz, at these RMS (table m, actuator N) — what
+#: :func:`.commissioning._identification_run` draws
+IDENT_NOISE_BAND_HZ = (0.3, 12.0)
+IDENT_RMS = (1e-3, 20.0)
+
+
+class _Rig:
+    """ub-3story's loading system with the specimen on, as linear equations (:func:`rig_frf`).
+
+    The specimen file linearised on its slide joints (:func:`vlab.linearisation.linearise`:
+    the platform with the rollers' damping, the built floor on the table, the ram on its
+    series-spring joint; the columns' spring–dashpot actuator added from its bias), both oil
+    columns on their transmissions, both valves (spool lag, the orifice about its operating
+    point), the table's PID servo (discrete PID, the backward-difference velocity and spool-lead
+    feed-forward, the ΔP force through its Tustin high-pass) and the series-spring inner loop
+    (``u = K_d (x_c − x_p) + k_ff Δ(LP x_c)/Δt + K_acc ẍ_floor − K_dp HP(F)``, ``x_c = x_floor
+    + f_c/k_s``, the low-pass and high-pass by Tustin, as the controller's filters); a
+    zero-order hold on the valve commands, the readings of the step's end used the next step.
+    """
+
+    def __init__(self, p):
+        from vlab.controllers.linear import PID
+        from vlab.controllers.series_spring import SeriesSpringForceControl
+        from vlab.errors import InputError
+        from vlab.linearisation import actuator_moments, linearise
+        from vlab.labs import ub_3story as ub
+        from vlab.labs.ub_3story.loading import (inner_controller, table_feedforward,
+                                                 table_servo_settings)
+        if p["table.control"] != "pid":
+            raise InputError(f"table.control={p['table.control']}: the rig's linearisation "
+                             f"models the PID table servo only (allowed: pid)")
+        self.inner = inner_controller(p)
+        if not isinstance(self.inner, SeriesSpringForceControl):
+            raise InputError(f"actuator.control={p['actuator.control']}: the rig's "
+                             f"linearisation models the series-spring inner loop only "
+                             f"(allowed: series-spring)")
+        self.dt, _ = ub.loop_steps(p)
+        model = ub.build_physical(p).compile()
+        joints = [model.joint(j).name for j in range(model.njnt)]
+        self.M, self.C, self.K = linearise(model, joints)
+        Lall = actuator_moments(model)
+        col = model.actuator("columns").id
+        bias = model.actuator_biasprm[col]
+        lc = Lall[col]
+        self.K = self.K - bias[1] * np.outer(lc, lc)
+        self.C = self.C - bias[2] * np.outer(lc, lc)
+        ids = [model.actuator(a).id for a in ("table", "actuator")]
+        self.L = Lall[ids]
+        self.kh = np.array([float(model.actuator_gainprm[i, 0]) for i in ids])
+        self.specs = ub.actuator_specs(p)
+        self.i_table, self.i_floor, self.i_cell = (joints.index(j) for j in
+                                                   ("table", "storey2", "load_cell"))
+        self.k_s = ub.coupling_stiffness(p)
+        st = table_servo_settings(p)
+        tspec = self.specs[0]
+        self.st = st
+        self.k_vf = st.velocity_feedforward / tspec.velocity_capacity_m_s * tspec.voltage_limit_v
+        self.pid_a = PID(st.kp, st.ki, st.kd, self.dt, limit=tspec.voltage_limit_v)._a
+        self.lead = table_feedforward(p).lead
+        self.dp_hz_a = p["actuator.dp_highpass_hz"]
+        self.nv = self.M.shape[0]
+
+    def solve(self, freq_hz, valve_gains=None) -> np.ndarray:
+        """Every unknown of :func:`~vlab.linearisation.hydraulic_rig_matrix` per input, (nf, n, 2)."""
+        from vlab.linearisation import hydraulic_rig_matrix
+        st, dt, nv, ss = self.st, self.dt, self.nv, self.inner
+        iF, iu = nv, nv + 6
+        it, jf, jc = self.i_table, self.i_floor, self.i_cell
+        freq = np.atleast_1d(np.asarray(freq_hz, float))
+        out = np.empty((freq.size, nv + 8, 2), complex)
+        w_t = 2 * math.pi * st.dp_highpass_hz
+        a = self.pid_a
+        for k, f in enumerate(freq):
+            sk = 2j * np.pi * f
+            zi = np.exp(-sk * dt)
+            diff = (1.0 - zi) / dt
+            sw = 2.0 / dt * (1.0 - zi) / (1.0 + zi)                 # Tustin's s
+            A = hydraulic_rig_matrix(sk, (1.0 - zi) / (sk * dt), self.M, self.C, self.K, self.L,
+                                     self.kh, self.specs, valve_gains)
+            B = np.zeros((A.shape[0], 2), complex)
+            # table: u = PID(r − x) + k_vf (v + τ_lead a)(r) − k_dp HP(F_table)
+            c_pid = st.kp + st.ki * dt / (1.0 - zi) + st.kd * (1.0 - a) * diff / (1.0 - a * zi)
+            A[iu, iu] = 1.0
+            A[iu, it] = c_pid
+            A[iu, iF] = st.dp_gain * sw / (sw + w_t)
+            B[iu, 0] = c_pid + self.k_vf * diff * (1.0 + self.lead * diff)
+            # actuator: u = G x_c − K_d x_p + K_acc s² x_floor − K_dp HP(F_act), x_c = x_floor + f_c/k_s
+            if ss.ff_filter_hz:
+                wl = 2 * math.pi * ss.ff_filter_hz
+                lp = wl * wl / (sw * sw + math.sqrt(2.0) * wl * sw + wl * wl)
+            else:
+                lp = 1.0
+            g = ss.kd + ss.kff * diff * lp
+            hp = ss.k_dp * sw / (sw + 2 * math.pi * self.dp_hz_a)
+            row = iu + 1
+            A[row, row] = 1.0
+            for j in (it, jf):
+                A[row, j] += -g - ss.k_acc * sk * sk + ss.kd
+            A[row, jc] += ss.kd
+            A[row, iF + 1] = hp
+            B[row, 1] = g / self.k_s
+            out[k] = np.linalg.solve(A, B)
+        return out
+
+    def readings(self, freq_hz, w) -> np.ndarray:
+        """``(nf, 3, 2)``: table LVDT (m), load cell (N), table accelerometer (m/s²) per input."""
+        freq = np.asarray(freq_hz, float)
+        z = np.exp(2j * np.pi * freq * self.dt)[:, None]
+        s2 = (2j * np.pi * freq[:, None]) ** 2
+        out = np.empty((freq.size, 3, 2), complex)
+        out[:, 0] = z * w[:, self.i_table]
+        out[:, 1] = z * self.k_s * w[:, self.i_cell]
+        out[:, 2] = z * s2 * w[:, self.i_table]
+        return out
+
+
+def identification_spectra(freq_hz) -> np.ndarray:
+    """The one-sided spectral densities of the identification's two references, ``(nf, 2)``.
+
+    m²/Hz and N²/Hz: the band-pass run forward and back (``|H_bp|⁴``), scaled to
+    :data:`IDENT_RMS` (the ramp of the first half second left out).
+    """
+    from scipy import signal
+    lo, hi = IDENT_NOISE_BAND_HZ
+    sos = signal.butter(4, [lo, hi], btype="bandpass", fs=1000.0, output="sos")
+    fine = np.linspace(0.0, 100.0, 200001)[1:]
+    _, h = signal.sosfreqz(sos, worN=fine, fs=1000.0)
+    total = np.sum(np.abs(h) ** 4) * (fine[1] - fine[0])
+    _, h = signal.sosfreqz(sos, worN=np.asarray(freq_hz, float), fs=1000.0)
+    shape = np.abs(h) ** 4 / total
+    return shape[:, None] * np.asarray(IDENT_RMS) ** 2
+
+
+def rig_frf(p, freq_hz, operating_point: Optional[dict] = None) -> np.ndarray:
+    """ub-3story's loading system linearised at the identification's operating point.
+
+    Every reference → reading pair of :func:`identify` (inputs: the table's displacement
+    reference, the actuator's force reference; outputs: the table LVDT, the load cell, the
+    table accelerometer), in its alignment (the reading at the end of the step the reference
+    is due at). The valves' orifices linearised about the spool and load statistics the
+    identification's own references give (:func:`vlab.linearisation.valve_operating_point`,
+    the flat noises reshaped to the references' spectra, :func:`identification_spectra`).
+
+    Parameters
+    ----------
+    p : ParamSet
+    freq_hz : ndarray
+        Frequencies, Hz (> 0).
+    operating_point : dict, optional
+        Filled with the operating point (``valve_gains``, ``spool_rms``,
+        ``load_pressure_rms_pa``).
+
+    Returns
+    -------
+    ndarray, shape (nf, 3, 2), complex
+        ``H[:, output, input]``: m/m, N/m, (m/s²)/m; m/N, N/N, (m/s²)/N.
+    """
+    from vlab.linearisation import valve_operating_point
+    rig = _Rig(p)
+    band = (0.02, 60.0)
+    rms = np.asarray(IDENT_RMS, float)
+
+    def shaped(grid, gains):
+        # flat densities rms²/(f_hi − f_lo) reweighted to the references' own spectra
+        weight = np.sqrt(identification_spectra(grid) * (band[1] - band[0]) / rms ** 2)
+        return rig.solve(grid, gains) * weight[:, None, :]
+
+    op = valve_operating_point(shaped, rig.specs, rms, band, rig.nv, points=6000)
+    if operating_point is not None:
+        operating_point.update(op)
+    return rig.readings(freq_hz, rig.solve(freq_hz, op["valve_gains"]))
+
+
 def identify(p, seed: Optional[int] = None) -> dict:
     """Identify ub-3story's table and actuator loops with the specimen on (``vlab identify``).
 
