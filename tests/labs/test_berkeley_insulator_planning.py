@@ -81,6 +81,19 @@ def test_identify_table_against_its_linearisation(identified):
     # at the identification's level the friction dominates the table joint's damping
     # (c_eq ≈ 6 × the rollers' viscous 2 kN s/m)
     assert op["c_eq_n_s_m"] > 5 * p["table.roller_damping"]
+    # the fixed point's sigma_v against the rig's own table velocity under the same command
+    # (its first 65 s; the LVDT differenced, its 5 um noise adds 0.5 %): measured 0.5 % apart,
+    # and the velocity is Gaussian as the describing function assumes (kurtosis 2.94)
+    dt, _ = bi.loop_steps(p)
+    n = int(round(65.536 / dt))
+    cmd = identification_command(p, int(round(bi_planning.IDENT_S / dt)), 7)[:n]
+    x, _ = rig_run(p, cmd, 8)
+    v = np.gradient(x, dt)[int(round(1.0 / dt)):]
+    v = v - v.mean()
+    print(f"table velocity RMS: rig {np.std(v):.4g} m/s, fixed point "
+          f"{op['velocity_rms_m_s']:.4g} m/s; kurtosis {np.mean(v ** 4) / np.var(v) ** 2:.3g}")
+    assert np.std(v) == pytest.approx(op["velocity_rms_m_s"], rel=0.03)
+    assert abs(np.mean(v ** 4) / np.var(v) ** 2 - 3.0) < 0.3
 
 
 @pytest.mark.slow

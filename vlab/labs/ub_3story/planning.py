@@ -32,7 +32,8 @@ import numpy as np
 
 from vlab.demand_plan import Demand, actuator_demands
 
-__all__ = ["plan_demands", "target_histories", "identify", "specimen_load", "specimen_loads",
+__all__ = ["plan_demands", "target_histories", "identify", "rig_frf", "identification_spectra",
+           "specimen_load", "specimen_loads",
            "critical_delay_scale", "splitting_region", "format_splitting_region", "stability",
            "PLAN_ASSUMPTIONS"]
 
