@@ -9,7 +9,9 @@ Two truths for the noise-driven H1:
   ``c_eq = F_c sqrt(2/π)/σ_v`` with ``σ_v`` the table velocity's RMS under the identification's
   own command, the valve's orifice about its spool and load statistics, oil column, PID with ΔP
   feedback, hold and sample). Tolerance 10 % / 5° (the issue's) over 0.5–12 Hz, the band the
-  lab uses: 1.25 × the whole structure's second mode (5.1 and 9.6 Hz). The estimate scatters
+  lab uses: 1.25 × the whole structure's second mode (5.1 and 9.6 Hz). Measured: LVDT
+  4.8 % / 1.5°, accelerometer 4.1 % / 1.8°, at σ_v = 0.067 m/s, c_eq = 12.0 kN·s/m; without
+  the describing function 4.1 % / 4.1° (the insulator's mode too sharp). The estimate scatters
   line to line by the friction's distortion (coherence 0.98–0.99 above 10 Hz); the band means
   stay within 2.5 % / 2.6° up to 25 Hz.
 * an independent experiment on the same set-up: a periodic random-phase multisine (six
@@ -55,7 +57,7 @@ def identified():
 
 @pytest.mark.slow
 def test_identify_table_against_its_linearisation(identified):
-    from vlab.labs.berkeley_insulator.table_model import table_frf
+    from vlab.labs.berkeley_insulator.table_model import TableLoopModel, table_frf
     p = ParamSet(get_preset("berkeley-insulator").params)
     lo, hi = bi_planning.CHECK_BAND_HZ
     disp = identified["pairs"]["table.command->table.disp"]
@@ -78,6 +80,13 @@ def test_identify_table_against_its_linearisation(identified):
           f"{op['c_eq_n_s_m']:.4g} N s/m, K_c {op['valve_gains'][1][0]:.3g} m^3/(s Pa)")
     for name, (mag, ph) in worst.items():
         assert mag < 0.10 and ph < 5.0, (name, mag, ph)
+    # without the describing function (the rollers' viscous damping only) the insulator's
+    # 5 Hz mode is too sharp: 4.1 % / 4.1° on the LVDT, against 4.8 % / 1.5° with it
+    m = TableLoopModel(p)
+    bare = np.exp(2j * np.pi * f[sel] * m.dt) * m.solve(f[sel], 0.0, op["valve_gains"])[:, 0]
+    bare_phase = float(np.max(np.abs(np.angle(disp.H[sel] / bare, deg=True))))
+    print(f"without the friction's describing function: LVDT phase {bare_phase:.2f} deg")
+    assert worst["disp"][1] < 0.5 * bare_phase
     # at the identification's level the friction dominates the table joint's damping
     # (c_eq ≈ 6 × the rollers' viscous 2 kN s/m)
     assert op["c_eq_n_s_m"] > 5 * p["table.roller_damping"]
