@@ -174,6 +174,17 @@ def identification_spectrum(p: ParamSet, seed: int = 7) -> tuple[np.ndarray, np.
 
     The command itself (the same seed and length), 16 s segments; the grid from its
     first line above 0 Hz.
+
+    Parameters
+    ----------
+    p : ParamSet
+    seed : int
+        The identification's seed.
+
+    Returns
+    -------
+    freq_hz, psd : ndarray
+        Hz and m²/Hz.
     """
     from scipy import signal
 

@@ -246,6 +246,11 @@ def identification_spectra(freq_hz) -> np.ndarray:
 
     m²/Hz and N²/Hz: the band-pass run forward and back (``|H_bp|⁴``), scaled to
     :data:`IDENT_RMS` (the ramp of the first half second left out).
+
+    Parameters
+    ----------
+    freq_hz : ndarray
+        Frequencies, Hz (> 0).
     """
     from scipy import signal
     lo, hi = IDENT_NOISE_BAND_HZ
