@@ -112,8 +112,9 @@ def tuned(frf: TableFRF, band_hz: tuple[float, float], crossover_hz: float) -> T
                          f"table.tvc_tuning=manual") from None
 
 
-def table_control(p: ParamSet, spec: HydraulicActuatorSpec,
-                  auto: Callable[[], TVCTuning]) -> tuple[Optional[TVCSettings], dict]:
+def table_control(p: ParamSet, spec: HydraulicActuatorSpec, auto: Callable[[], TVCTuning],
+                  manual: Optional[Callable[[], TVCSettings]] = None
+                  ) -> tuple[Optional[TVCSettings], dict]:
     """The table controller's settings and the report's ``table_control`` entry.
 
     ``table.control = pid``: None and the PID gains; ``tvc`` with
@@ -128,11 +129,13 @@ def table_control(p: ParamSet, spec: HydraulicActuatorSpec,
         The table actuator.
     auto : callable
         The auto tuning, called only with ``table.tvc_tuning = auto``.
+    manual : callable, optional
+        The manual settings (default :func:`vlab.loading.tvc_tuning.manual_settings`).
     """
     if p["table.control"] == "pid":
         return None, {"control": "pid", "gains": pid_gains(p), "source": "the lab's parameters"}
     if p["table.tvc_tuning"] == "manual":
-        s = manual_settings(p, spec)
+        s = manual() if manual is not None else manual_settings(p, spec)
         return s, {"control": "tvc", "tuning": "manual", "gains": TVCTuning.gains(s),
                    "source": "the lab's table.tvc_* parameters"}
     tuning = auto()

@@ -425,30 +425,33 @@ TUNING_KEYS = ("table.control", "table.tvc_")
 
 def control_params(control: str = "tvc", kd: float = 600.0, ka: float = 0.025,
                    velocity_feedforward: float = 0.9, lead_s: float = 0.0015,
-                   band_hz: float = 30.0) -> tuple[Param, ...]:
+                   band_hz: float = 30.0, kv: float = 0.0,
+                   tuning: str = "auto") -> tuple[Param, ...]:
     """The ``table.control`` and ``table.tvc_*`` parameters of a table lab.
 
     Parameters
     ----------
     control : str
         The lab's default ``table.control``.
-    kd, ka, velocity_feedforward, lead_s : float
-        The manual gains' defaults (V/m, V·s²/m, fraction, s): about what the
-        auto tuning chooses for the lab's own table.
+    kd, ka, velocity_feedforward, lead_s, kv : float
+        The manual gains' defaults (V/m, V·s²/m, fraction, s, V·s/m): about
+        what the auto tuning chooses for the lab's own table.
     band_hz : float
         The top of the tuning band's default, Hz.
+    tuning : str
+        The lab's default ``table.tvc_tuning`` (``auto`` or ``manual``).
     """
     return (
         Param("table.control", control, "-", "table servo-controller: PID on displacement "
               "(table.kp …) or three-variable control (table.tvc_*)", choices=CONTROL_MODES),
-        Param("table.tvc_tuning", "auto", "-", "TVC gains: tuned at commissioning from the "
+        Param("table.tvc_tuning", tuning, "-", "TVC gains: tuned at commissioning from the "
               "identified table FRF with the specimen on (auto; the report's table_control "
               "states them), or the table.tvc_* values (manual)", choices=("auto", "manual")),
         Param("table.tvc_band_hz", band_hz, "Hz", "auto tuning: top of the band (from 0.5 Hz) "
               "over which the feed-forward makes the predicted table acceleration flat",
               minimum=1.0, maximum=200.0),
         Param("table.tvc_kd", kd, "V/m", "manual TVC displacement gain", minimum=0.0),
-        Param("table.tvc_kv", 0.0, "V·s/m", "manual TVC velocity gain", minimum=0.0),
+        Param("table.tvc_kv", kv, "V·s/m", "manual TVC velocity gain", minimum=0.0),
         Param("table.tvc_ka", ka, "V·s²/m", "manual TVC acceleration gain (damps the oil "
               "column)", minimum=0.0),
         Param("table.tvc_velocity_feedforward", velocity_feedforward, "-", "manual TVC velocity feed-forward, "

@@ -25,45 +25,9 @@ from .parameters import ACTUATORS, _NO_SENSORS, actuator_specs, loop_steps
 from .specimen import _check_physics_step, build_physical, sensors
 from .insulator import insulator_design
 from .reference import rk4_physics_step
+from .table_control import table_servo_settings, table_tvc, tvc_settings  # noqa: F401 (re-exported)
 from .kernels import (SERVO, TVC, bare_table_steps, disableflags_view, ideal_drive, ideal_record,
                       ideal_sense, rig_drive, rig_readings, rig_sense, table_record)
-
-
-def table_servo_settings(p: ParamSet) -> TableServoSettings:
-    """Gains of the displacement (PID) table controller.
-
-    Parameters
-    ----------
-    p : ParamSet
-        The preset's parameter values.
-
-    Returns
-    -------
-    TableServoSettings
-    """
-    return TableServoSettings(kp=p["table.kp"], ki=p["table.ki"], kd=p["table.kd"],
-                              velocity_feedforward=p["table.velocity_feedforward"],
-                              dp_gain=p["table.dp_gain"], dp_highpass_hz=p["table.dp_highpass_hz"])
-
-
-def tvc_settings(p: ParamSet) -> TVCSettings:
-    """Gains of the three-variable table controller.
-
-    Parameters
-    ----------
-    p : ParamSet
-        The preset's parameter values.
-
-    Returns
-    -------
-    TVCSettings
-    """
-    (act,) = actuator_specs(p)
-    return TVCSettings.from_actuator(
-        act, kd=p["table.tvc_kd"], kv=p["table.tvc_kv"], ka=p["table.tvc_ka"],
-        velocity_feedforward=p["table.tvc_velocity_feedforward"], lead_s=p["table.tvc_lead_s"],
-        dp_gain=p["table.tvc_dp_gain"], dp_highpass_hz=p["table.dp_highpass_hz"],
-        velocity_crossover_hz=p["table.tvc_velocity_crossover_hz"])
 
 
 class TableRig:
@@ -104,7 +68,7 @@ class TableRig:
         self.mode = p["table.control"]
         self._tvc = self._servo = self._ref = None
         if self.mode == "tvc":
-            self._tvc = ThreeVariableController(tvc_settings(p), self.act_spec, dt)
+            self._tvc = ThreeVariableController(table_tvc(p), self.act_spec, dt)
         else:
             self._servo = TableServo(table_servo_settings(p), self.act_spec, dt)
             self._ref = ReferenceGenerator(dt)

@@ -8,6 +8,7 @@ import mujoco
 
 from vlab.loading.hydraulics import HydraulicActuatorSpec
 from vlab import params
+from vlab.loading.tvc_tuning import control_params
 from vlab.params import Param, ParamSet
 
 G = 9.80665
@@ -48,8 +49,6 @@ PARAMS = (
           choices=("servo-hydraulic", "pure-delay")),
     Param("table.delay_ms", 0.0, "ms", "delay of the pure-delay table", minimum=0.0,
           maximum=1000.0),
-    Param("table.control", "pid", "-", "table servo-controller: PID on displacement with "
-          "ΔP stabilisation (seed) or three-variable control", choices=("pid", "tvc")),
     Param("table.platform_mass", 700.0, "kg", "platform mass (1.22 m × 1.22 m steel)", minimum=1.0),
     Param("table.roller_damping", 2000.0, "N·s/m", "viscous friction of the rollers", minimum=0.0),
     Param("table.friction", 1000.0, "N", "Coulomb friction of rollers and actuator seals",
@@ -71,19 +70,13 @@ PARAMS = (
           "feedback (damps the oil column)", minimum=0.0),
     Param("table.dp_highpass_hz", 0.5, "Hz", "high-pass of the differential-pressure feedback "
           "(both controllers)", minimum=0.0),
-    Param("table.tvc_kd", 1000.0, "V/m", "TVC displacement gain", minimum=0.0),
-    Param("table.tvc_kv", 10.0, "V·s/m", "TVC velocity gain", minimum=0.0),
-    Param("table.tvc_ka", 0.12, "V·s²/m", "TVC acceleration gain (damps the oil column)",
-          minimum=0.0),
-    Param("table.tvc_velocity_feedforward", 1.0, "-", "TVC velocity feed-forward, fraction of "
-          "the valve's inverse velocity gain", minimum=0.0, maximum=1.5),
-    Param("table.tvc_lead_s", 0.0011, "s", "TVC acceleration feed-forward as a lead time "
-          "(valve time constant − half a step, + dp_gain·m/K_vf with ΔP feedback)",
-          minimum=0.0, maximum=0.1),
-    Param("table.tvc_dp_gain", 0.0, "V/N", "TVC differential-pressure feedback (0: the "
+    # TVC's manual gains by default: the rollers' Coulomb friction makes the table's small-signal
+    # FRF (commissioning's) unrepresentative of the test, and auto tuning on it does worse
+    # (table_control.py)
+    *control_params("pid", kd=1000.0, kv=10.0, ka=0.12, velocity_feedforward=1.0, lead_s=0.0011,
+                    tuning="manual"),
+    Param("table.tvc_dp_gain", 0.0, "V/N", "manual TVC differential-pressure feedback (0: the "
           "acceleration feedback damps the oil column)", minimum=0.0),
-    Param("table.tvc_velocity_crossover_hz", 5.0, "Hz", "TVC velocity estimate: LVDT below, "
-          "accelerometer above", minimum=0.1),
     Param("hydraulics.supply_pressure", 21.0e6, "Pa", "supply pressure", minimum=1e5),
     Param("hydraulics.bulk_modulus", 1.4e9, "Pa", "effective bulk modulus of the oil", minimum=1e7),
     Param("hydraulics.valve_time_constant", 0.0016, "s", "servo-valve time constant",

@@ -21,6 +21,7 @@ from .parameters import OUTPUTS, actuator_specs, loop_steps
 from .reference import conventional_test, coupled_frequencies, linear_reference
 from .insulator import insulator_design
 from .specimen import support_structure
+from .table_control import table_control
 from .commissioning import table_plant_model
 
 
@@ -85,6 +86,7 @@ def assemble(p: ParamSet, ground_acc: np.ndarray, compensator: Compensator, idea
         info["table"] = {"control": p["table.control"],
                          "oil_column_hz": round(math.sqrt(act.oil_stiffness_n_m / m_move) / (2 * math.pi), 2),
                          "valve_velocity_gain_m_s_per_v": round(act.velocity_capacity_m_s / act.voltage_limit_v, 5)}
+        info["table_control"] = table_control(p)[1]
         if isinstance(compensator, FeedforwardError) and compensator.poly is None:
             tv, te = compensator.table_v, compensator.table_e
             slope = float(te[-1] / tv[-1]) if tv[-1] > 0 else 0.0
