@@ -43,6 +43,8 @@ IDENTIFICATION_EXPERIMENTS = ((0, 0.3), (1, 0.01), (1, 0.2))
 #: table P gain during identification, V/m: a low commissioning gain leaves the excitation
 #: its low-frequency power (a stiff loop suppresses it and ill-conditions the MIMO estimate)
 IDENTIFICATION_TABLE_KP = 300.0
+#: parameters that do not change the commissioning experiments or the design
+NOT_DESIGN_KEYS = ("force.compensator_model",)
 
 
 def _identification_experiment(p: ParamSet, excited: int, rms_v: float, period: int,
@@ -141,10 +143,11 @@ def design(p: ParamSet) -> tuple[ForceControlDesign, tuple]:
         ``(freq_hz, H_EXP (nf, 2, 2), Ĥ_fe,q/Ĥ_fe,uf (nf,), TableFRF)``.
 
     The table's controller choice and TVC gains (:data:`~vlab.loading.tvc_tuning.TUNING_KEYS`)
-    are not part of the key: the experiments run under fixed commissioning gains.
+    are not part of the key: the experiments run under fixed commissioning gains; nor is
+    what the compensator is built on (:data:`NOT_DESIGN_KEYS`).
     """
     return _design_cached(tuple(sorted((k, v) for k, v in p.values.items()
-                                       if not k.startswith(TUNING_KEYS))))
+                                       if not k.startswith(TUNING_KEYS + NOT_DESIGN_KEYS))))
 
 
 def table_control(p: ParamSet):
@@ -186,11 +189,28 @@ def _table_control_cached(items: tuple):
 
 
 def force_plant_model(p: ParamSet, dsg: ForceControlDesign) -> PlantModel:
-    """What the force channel's compensator is given: the predicted closed force loop."""
+    """What the force channel's compensator is given: the closed force loop, force command → load cell.
+
+    ``force.compensator_model = linearised`` (the default): the rig's own
+    linearisation (:func:`.planning.force_loop_frf`: the specimen file over
+    every joint, both oil columns, valves, C_f, C_D, the loop's sampling) on the
+    design's frequency grid. On the default motion its equivalent delay at the
+    structure's first mode (1.48 Hz) is 3.83 ms, the uncompensated loop as run
+    3.84 ms. ``design``: the loop-shaping design's prediction
+    ``C_f Ĥ/(1 + C_f Ĥ)`` on the identified ``Ĥ_fe,uf`` (continuous ``C_f``),
+    4.85 ms there: a pseudo-inverse built on it leads the force by about half a
+    millisecond, which the lightly damped building turns into 6.7 % RMS error at
+    floor 4 (2.9 % on the linearisation).
+    """
     dt, _ = loop_steps(p)
-    from vlab.identification import equivalent_delay
-    delay = equivalent_delay(dsg.closed_loop, 0.5, 10.0)
-    return PlantModel(dt=dt, tf=dsg.closed_loop, delay_s=max(delay, 0.0))
+    from vlab.identification import FrequencyResponse, equivalent_delay
+    loop = dsg.closed_loop
+    if p["force.compensator_model"] == "linearised":
+        from .planning import force_loop_frf
+        f = loop.freq_hz
+        loop = FrequencyResponse(f, force_loop_frf(p, f), np.ones(len(f)))
+    delay = equivalent_delay(loop, 0.5, 10.0)
+    return PlantModel(dt=dt, tf=loop, delay_s=max(delay, 0.0))
 
 
 def table_plant_model(p: ParamSet) -> PlantModel:

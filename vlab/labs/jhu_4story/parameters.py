@@ -53,6 +53,12 @@ PARAMS = (
           choices=("servo-hydraulic", "pure-delay")),
     Param("force.delay_ms", 0.0, "ms", "delay of the pure-delay force actuator", minimum=0.0,
           maximum=1000.0),
+    Param("force.compensator_model", "linearised", "-",
+          "closed force loop the force channel's compensator is built on: the rig's "
+          "linearisation (planning.force_loop_frf, within 0.1 ms of the loop as run at the "
+          "structure's first mode) or the loop-shaping design's prediction on the identified "
+          "plant (about 1 ms too slow there; vlab before issue 27's force-loop fix)",
+          choices=("linearised", "design")),
     Param("hydraulics.supply_pressure", 21.0e6, "Pa", "supply pressure of both actuators",
           minimum=1e5),
     Param("hydraulics.bulk_modulus", 1.4e9, "Pa", "effective bulk modulus of the oil", minimum=1e7),
