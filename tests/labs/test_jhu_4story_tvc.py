@@ -1,8 +1,10 @@
 """jhu-4story's table under TVC tuned at commissioning, and its one reference definition.
 
-* ``table.control = pid`` reproduces the report jhu had before TVC became its
-  default (``data/jhu_pid_before_tvc_pinned_cpu.json``, recorded on the pinned
-  CPU paths like ``data/reports_pinned_cpu.json``) to 1e-9, but for
+* ``table.control = pid`` with ``force.compensator_model = design`` (the force
+  channel's compensator on the design's closed-loop prediction, as before the
+  force-loop fix: ``test_jhu_4story_force_model.py``) reproduces the report jhu
+  had before TVC became its default (``data/jhu_pid_before_tvc_pinned_cpu.json``,
+  recorded on the pinned CPU paths like ``data/reports_pinned_cpu.json``) to 1e-9, but for
   ``tracking.table``, whose reference changed on purpose, and the new
   ``table_control`` entry.
 * ``table.target`` is the acceleration of the displacement reference the table
@@ -57,7 +59,7 @@ def _compare(path, want, got, errors):
 def test_pid_reproduces_the_report_before_tvc():
     assert BEFORE["duration_s"] == rb.DURATION_S and BEFORE["seed"] == rb.SEED
     got = call_pinned(Path(__file__).parent, "reports_baseline", "realistic_case_with",
-                      "jhu-4story", {"table.control": "pid"})
+                      "jhu-4story", {"table.control": "pid", "force.compensator_model": "design"})
     assert got["table_control"]["control"] == "pid"
     want = dict(BEFORE["case"])
     want["tracking"] = {k: v for k, v in want["tracking"].items() if k != "table"}
