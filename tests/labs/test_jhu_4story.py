@@ -119,6 +119,18 @@ def test_decoupling_controller_removes_99_percent_of_the_table_force_interaction
     assert np.abs(without.physical_n[-100:]).max() < 0.02 * without.peak_physical_n
 
 
+@pytest.mark.slow
+def test_decoupling_controller_works_with_the_table_under_tvc():
+    # C_D models the table valve's flow from its signal u_d, whichever controller makes it:
+    # TVC (the default) moves the table by the same valve, so the same decoupler applies.
+    # Measured: 90.6 N without C_D, 0.69 N with it (0.76 %; PID: 0.34 %). Bound 2 %.
+    p = ParamSet(jhu.PARAMS)
+    without = jhu.interaction_step_test(p, decoupling=False, step_m=0.005, control="tvc")
+    with_cd = jhu.interaction_step_test(p, decoupling=True, step_m=0.005, control="tvc")
+    assert without.peak_physical_n > 50.0
+    assert with_cd.peak_physical_n < 0.02 * without.peak_physical_n
+
+
 def test_interlock_stops_and_keeps_histories(tmp_path):
     from vlab.report import write_outputs
     r = rehearse("jhu-4story", seed=1, overrides={"table.stroke": 0.004})

@@ -264,7 +264,7 @@ class InteractionStep(NamedTuple):
 
 
 def interaction_step_test(p: ParamSet, decoupling: bool, step_m: float = 0.005,
-                          duration_s: float = 1.0) -> InteractionStep:
+                          duration_s: float = 1.0, control: str = "pid") -> InteractionStep:
     """Seed 001, Fig. 3: a table displacement step with a zero force reference.
 
     The force actuator should hold zero force while the table moves the
@@ -280,6 +280,11 @@ def interaction_step_test(p: ParamSet, decoupling: bool, step_m: float = 0.005,
         Table displacement step, m.
     duration_s : float
         Length of the test, s.
+    control : {"pid", "tvc"}
+        The table's controller: the seed's PID servo (its test), or the lab's
+        TVC (with ``p``'s tuning; the step has no velocity or acceleration
+        reference, so its feed-forward is idle). C_D acts on the table valve's
+        signal, whichever controller makes it.
 
     Returns
     -------
@@ -293,8 +298,8 @@ def interaction_step_test(p: ParamSet, decoupling: bool, step_m: float = 0.005,
     q = ParamSet(PARAMS, {**p.values, "force.decoupling": decoupling})
     dsg, _ = design(p)
     comp = Compensator()
-    # the seed's test: the table under its PID servo
-    q = ParamSet(PARAMS, {**q.values, "table.control": "pid"})
+    # the seed's test: the table under its PID servo (or the lab's TVC)
+    q = ParamSet(PARAMS, {**q.values, "table.control": control})
     comp.reset(PlantModel(dt=dt))
     loading = TableForceLoading(q, np.zeros(n + 1), comp, dsg, n, np.random.default_rng(0))
     start = int(round(0.1 / dt))
