@@ -122,7 +122,10 @@ def test_an_iterated_drive_at_a_quarter_hertz_meets_five_percent_against_the_tar
 
     Measured: 3.80 % (default), 3.71 % (Kanai-Tajimi seed 3); table band RMS error
     1.24 % and 0.85 %; 0.077 m and 0.061 m of stroke. At the default 0.5 Hz the same
-    drive gives 6.8 % and 3.98 %: the high-pass, not the loop, is what remains.
+    drive gives 6.8 % and 3.98 %: the high-pass, not the loop, is what remains. Not the
+    default: the stroke it costs cuts the plan's largest safe PGA on the default record
+    from 0.50 g to 0.21 g (the force actuator's ±0.1 m stroke governs), a 6 % margin over
+    the test's 0.2 g.
     """
     from vlab.iterate import iterate
     sets = {"table.highpass_hz": 0.25}
