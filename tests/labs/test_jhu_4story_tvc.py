@@ -93,3 +93,26 @@ def test_tvc_tracks_the_band_well_within_the_issue_and_better_than_pid(motion):
     assert fid["tvc"]["rms_error_pct"] < 8.0
     assert fid["tvc"]["rms_error_pct"] <= fid["pid"]["rms_error_pct"] / 3
     assert abs(fid["tvc"]["delay_ms"]) < 2.0
+
+
+@pytest.mark.slow
+def test_a_table_compensator_is_given_the_tuned_loop_not_the_pid_one():
+    """Under TVC the table channel's compensator is given the tuned loop (identified FRF).
+
+    With the PID loop's first-order model (delay 1/(k_p K_v) = 8 ms) model-based led
+    the table by 14.5 ms (232 % RMS over the band) and inverse by 5.6 ms (21 %); with
+    the tuned loop (0.52 ms, the phase slope of x/x_ref over 0.5–10 Hz) model-based
+    tracks better than no table compensation (measured 2.9 % vs 3.9 %, 0.52 ms).
+    """
+    from vlab.labs.jhu_4story.commissioning import table_plant_model
+    from vlab.labs import get_preset
+    from vlab.params import ParamSet
+    assert 0.0 < table_plant_model(ParamSet(get_preset("jhu-4story").params, {})).delay_s < 2e-3
+    figures = {}
+    for comp in ("none", "model-based"):
+        rep = rehearse("jhu-4story", duration=20.0,
+                       compensator={"force": "pseudo-inverse", "table": comp}).report
+        assert rep["status"] == "completed", rep["abort_reason"]
+        figures[comp] = rep["table_fidelity"]["vs_table_target"]
+    assert figures["model-based"]["rms_error_pct"] < figures["none"]["rms_error_pct"], figures
+    assert abs(figures["model-based"]["delay_ms"]) < 1.5, figures

@@ -216,11 +216,19 @@ def force_plant_model(p: ParamSet, dsg: ForceControlDesign) -> PlantModel:
 def table_plant_model(p: ParamSet) -> PlantModel:
     """The table's displacement loop as its compensator sees it.
 
-    Not identified: the first-order loop of a proportional servo on a valve of
-    velocity gain ``K_v`` (crossover ``ω = k_p·K_v``, delay ``1/ω``).
+    Under PID, not identified: the first-order loop of a proportional servo on
+    a valve of velocity gain ``K_v`` (crossover ``ω = k_p·K_v``, delay ``1/ω``).
+    Under TVC: the tuned loop predicted on the table FRF identified at
+    commissioning (:func:`vlab.loading.tvc_tuning.displacement_loop`), as a
+    pure delay, its phase slope over 0.5–10 Hz.
     """
     import control as ct
     dt, _ = loop_steps(p)
+    if p["table.control"] == "tvc":
+        from vlab.identification import equivalent_delay
+        from vlab.loading.tvc_tuning import displacement_loop
+        loop = displacement_loop(design(p)[1][3], table_control(p)[0])
+        return PlantModel(dt=dt, tf=None, delay_s=max(0.0, equivalent_delay(loop, 0.5, 10.0)))
     table, _ = actuator_specs(p)
     w = p["table.kp"] * table.velocity_capacity_m_s / table.voltage_limit_v
     return PlantModel(dt=dt, tf=ct.tf([w], [1.0, w]), delay_s=1.0 / w)
