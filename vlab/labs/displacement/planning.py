@@ -96,7 +96,7 @@ def site_interface(lab, p) -> SiteInterface:
     lab : DisplacementLab
     p : ParamSet
     """
-    s = lab.numerical
+    s = lab.numerical_structure(p)
     sm = lab.interface_model(p)
     names = tuple(s.dof_names)
     n = lab.n_channels
@@ -349,7 +349,7 @@ def stability(lab, p, compensator=None, seed: Optional[int] = None, n_samples: i
     preset = lab.preset
     comp = compensator_factory(preset, compensator)()
     name = getattr(comp, "name", type(comp).__name__)
-    num, sm = lab.numerical, lab.interface_model(p)
+    num, sm = lab.numerical_structure(p), lab.interface_model(p)
     d = lab.dofs
     Ms, Cs, Ks = sm.M, sm.C, sm.K
 
