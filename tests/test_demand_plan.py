@@ -9,6 +9,8 @@ import json
 import subprocess
 import sys
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -88,6 +90,24 @@ def test_predicted_governing_demand_matches_the_rehearsal(lab):
     predicted = r["demands"][gov][0]
     print(f"{lab}: {gov} predicted {predicted:.5g}, rehearsed {measured:.5g}")
     assert predicted == pytest.approx(measured, rel=0.10)
+
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("lab", ["two_actuator_frame/two_actuator_frame.toml",
+                                 "frame_on_table/frame_on_table.toml"])
+def test_a_lab_files_governing_demand_matches_the_realistic_rehearsal(lab):
+    """Issue 32: a plan of a lab file (both kinds) within 5 % of the realistic rehearsal's peak
+    of its governing limit (measured: act2.force −0.5 %, table.stroke +0.06 %)."""
+    path = str(EXAMPLES / lab)
+    r = plan(path, duration=8, stability=False)
+    channel, kind = r["governing"].rsplit(".", 1)
+    reh = rehearse(path, duration=8, seed=1)
+    assert reh.status == "completed"
+    measured = reh.report["limits"][channel][kind][0]
+    assert r["demands"][r["governing"]][0] == pytest.approx(measured, rel=0.05)
 
 
 # ------------------------------------------------------------------------- lehigh
