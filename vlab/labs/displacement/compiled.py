@@ -11,7 +11,8 @@ included) is called from the block once per step on the block's arrays
 (:mod:`vlab.controllers.kernel`); with one channel its compensator runs as
 its kernel when it has one (``ats``, a :class:`~vlab.controllers.kernel.
 KernelController`), no Python in the step; ``none`` on every channel is the
-target itself. The ideal loading system runs the plain loop.
+target itself. The ideal and pure-delay loading system (:class:`~.loading.PrescribedLoading`)
+has its own block (:mod:`.prescribed_compiled`).
 
 The loading system's state is handed over by name (:func:`block`); the block
 is the plain :meth:`ServoLoading.drive` / ``measure`` / ``record`` in one loop.
@@ -46,6 +47,71 @@ def _passes_targets(controllers) -> bool:
     return controllers.mimo is None and all(type(c) is Compensator for c in controllers.siso)
 
 
+def actuator_control(loading):
+    """``(python, slot, call, ats)``: how a block computes a loading system's commands.
+
+    See :func:`commands`; ``python`` (a :class:`~vlab.controllers.kernel.CompiledCompensator`
+    or :class:`~vlab.controllers.kernel.PythonCompensator`, or None) must live as long as the
+    block. ``loading.controllers`` None (``--ideal``): the commands are the targets.
+
+    Parameters
+    ----------
+    loading : ServoLoading or PrescribedLoading
+        Its ``controllers`` (:class:`~.loading.ControllerSet`) and its arrays
+        ``targets``, ``x_meas``, ``command``.
+    """
+    ctl = loading.controllers
+    python, call, ats, slot = None, NO_CALL, None, -1
+    if ctl is None or _passes_targets(ctl):
+        pass                                            # the commands are the targets
+    elif ctl.mimo is None and len(ctl.siso) == 1:       # one channel: its kernel, if it has one
+        comp = ctl.siso[0]
+        if type(comp) is AdaptiveTimeSeries and comp.kernel is not None:
+            ats = comp.kernel
+        else:
+            python = CompiledCompensator(comp)
+            call = python.call
+        slot = -2
+    else:                                               # several: the set on the block's arrays
+        python = PythonCompensator(ctl, (loading.targets, loading.x_meas, loading.command))
+        slot = python.slot
+    return python, slot, call, ats
+
+
+@njit
+def commands(slot, call, ats, t, targets, command, x_meas) -> bool:
+    """Step 4 in a block: ``command`` from ``targets`` (False: the compensator failed).
+
+    Parameters
+    ----------
+    slot : int
+        −1: the commands are the targets; −2: one channel's compensator, ``ats``
+        or ``call``; else the slot of the channels' set on the block's arrays
+        (:mod:`vlab.controllers.kernel`).
+    call : tuple
+        :attr:`vlab.controllers.kernel.CompiledCompensator.call`.
+    ats : tuple or None
+        :attr:`vlab.controllers.ats.AdaptiveTimeSeries.kernel`.
+    t : float
+        Time at the end of the step, s.
+    targets, command, x_meas : ndarray
+        Per channel, m.
+    """
+    if slot == -1:
+        for i in range(targets.size):
+            command[i] = targets[i]
+    elif slot == -2:
+        if ats is not None:
+            command[0] = ats_step(ats, targets[0], x_meas[0])
+        else:
+            command[0] = compensate(call, t, targets[0], x_meas[0])
+            if command[0] != command[0]:
+                return False
+    elif not python_step_arrays(slot, t):
+        return False
+    return True
+
+
 def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     """``run(start, stop) -> (n_done, status)`` for a :class:`~.loading.ServoLoading`, or None.
 
@@ -68,21 +134,7 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     wd = watchdogs_kernel(watchdogs)
     if wd is None or not is_matrix_integrator(partition.integrator):
         return None
-    ctl = loading.controllers
-    python, call, ats, slot = None, NO_CALL, None, -1
-    if _passes_targets(ctl):
-        pass                                            # the commands are the targets
-    elif ctl.mimo is None and len(ctl.siso) == 1:       # one channel: its kernel, if it has one
-        comp = ctl.siso[0]
-        if type(comp) is AdaptiveTimeSeries and comp.kernel is not None:
-            ats = comp.kernel
-        else:
-            python = CompiledCompensator(comp)
-            call = python.call
-        slot = -2
-    else:                                               # several: the set on the block's arrays
-        python = PythonCompensator(ctl, (loading.targets, loading.x_meas, loading.command))
-        slot = python.slot
+    python, slot, call, ats = actuator_control(loading)
     dt = float(loading.dt)
     n = len(loading.channels)
     state = (loading.targets, loading.command, loading.x_meas, loading.f_meas, loading.interface,
@@ -161,17 +213,7 @@ def steps(start, stop, single, multi, pcols, slot, call, ats, dt, state, actuato
             multi_partition_propose(multi, targets)
         for i in range(n_ch):                                        # 4 compensation
             loading_targets[i] = targets[i]
-        if slot == -1:
-            for i in range(n_ch):
-                command[i] = targets[i]
-        elif slot == -2:
-            if ats is not None:
-                command[0] = ats_step(ats, targets[0], x_meas[0])
-            else:
-                command[0] = compensate(call, t, targets[0], x_meas[0])
-                if command[0] != command[0]:
-                    return n, STEP_CONTROLLER
-        elif not python_step_arrays(slot, t):
+        if not commands(slot, call, ats, t, targets, command, x_meas):
             return n, STEP_CONTROLLER
         for i in range(n_ch):                                        # 5 servos, valves
             ia = act_index[i]

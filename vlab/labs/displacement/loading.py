@@ -247,6 +247,11 @@ class PrescribedLoading(WritesColumns):
         for k, v in enumerate(self.constants.values()):
             row[c[j + k]] = v
 
+    def compiled_steps(self, partition, rows, qpos, watchdogs):
+        """Compiled blocks of steps (:mod:`.prescribed_compiled`), or None (:mod:`vlab.hybrid.loop`)."""
+        from .prescribed_compiled import block
+        return block(self, partition, rows, qpos, watchdogs)
+
     def check(self, t: float):
         """The stroke of every channel, then the instability monitor (none for ``--ideal``).
 

@@ -11,7 +11,8 @@ computed support (:class:`~.partitions.SupportTablePartition`) and the
 force-based partition (:class:`~vlab.hybrid.partition.ForceBasedPartition`), on
 a matrix integrator. A table or force compensator, the library's or a user's,
 is called from the block (:mod:`vlab.controllers.kernel`); none is the target
-itself. The ideal loading system runs the plain loop.
+itself. The ideal and pure-delay loading systems have their own block
+(:mod:`.ideal_compiled`).
 
 The block is :meth:`TableLoading.drive` / ``measure`` / ``record`` in one
 loop; the loading system's arrays are handed over by name (:func:`block`).

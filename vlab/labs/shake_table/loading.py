@@ -379,6 +379,11 @@ class IdealLoading(WritesColumns):
             k = 6 + 2 * len(self.floors.qadr)
             row[c[k]] = row[c[k + 1]] = row[c[k + 2]] = s[4]
 
+    def compiled_steps(self, partition, rows, qpos, watchdogs):
+        """Compiled blocks of steps (:mod:`.ideal_compiled`), or None (:mod:`vlab.hybrid.loop`)."""
+        from .ideal_compiled import block
+        return block(self, partition, rows, qpos, watchdogs, delay=False)
+
     def check(self, t: float):
         """An ideal loading system has no limits.
 

@@ -160,6 +160,7 @@ class PureDelayLoading(IdealLoading):
             self.xfrc[0] = 0.5 * (s[3] + s[4])
 
     def compiled_steps(self, partition, rows, qpos, watchdogs):
-        """None: the delay is applied step by step in Python."""
-        return None
+        """Compiled blocks of steps (:mod:`.ideal_compiled`), or None (:mod:`vlab.hybrid.loop`)."""
+        from .ideal_compiled import block
+        return block(self, partition, rows, qpos, watchdogs, delay=True)
 
