@@ -6,7 +6,12 @@ position equal to 1e-9 relative whether the steps run as compiled blocks or
 one by one through the Python methods (tests/compiled_harness.py), with the
 lab's default compensators, with ``none`` (the command is the target, no call
 out of the block), with a user's Python MIMO controller, and for a run stopped
-by an interlock or by a controller that raises.
+by an interlock or by a controller that raises. The ideal loading system
+(``--ideal``) and the pure-delay one (``actuator.model = pure-delay``:
+:class:`~vlab.labs.displacement.loading.PrescribedLoading`, its block
+``vlab/labs/displacement/prescribed_compiled.py``) of those two files and of
+vrths-benchmark (a matrix substructure) likewise, every step compiled; the
+pure delay also with a user's MIMO controller and stopped by its stroke check.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ pytestmark = pytest.mark.skipif(not ENABLED, reason="kernels not compiled (VLAB_
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 ONE = str(EXAMPLES / "two_storey_frame" / "two_storey_frame.toml")
 TWO = str(EXAMPLES / "two_actuator_frame" / "two_actuator_frame.toml")
+VRTHS = "vrths-benchmark"
 
 
 class ScaledTargets:
@@ -75,3 +81,50 @@ def test_an_interlock_stops_both_at_the_same_step(monkeypatch):
     assert plain.status == "aborted" and "stroke limit" in plain.abort_reason
     assert compiled.abort_reason == plain.abort_reason
     assert_same_run(compiled, plain)
+
+
+def _all_compiled(compiled, plain) -> None:
+    assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == plain.record.n
+    assert_same_run(compiled, plain)
+
+
+@pytest.mark.parametrize("lab", [ONE, TWO, VRTHS], ids=["one-channel", "two-channel", "vrths"])
+def test_ideal_compiled_equals_plain(monkeypatch, lab):
+    compiled, plain = run_both(monkeypatch, lab, seed=1, duration=0.5, ideal=True)
+    assert compiled.status == plain.status == "completed"
+    force = next(c for c in plain.record.columns if c.endswith(".force_measured"))
+    assert np.max(np.abs(plain.record[force])) > 0                   # the specimen was loaded
+    _all_compiled(compiled, plain)
+
+
+# a fraction of a step, several steps; vrths with no compensator (its default ATS on the
+# pure delay runs away, and the delay estimate of that run is a tie the rounding decides)
+PURE_DELAY = [(ONE, 8.0, None), (TWO, 1.0, None), (TWO, 0.3, None), (VRTHS, 1.0, "none")]
+
+
+@pytest.mark.parametrize("lab, delay_ms, compensator", PURE_DELAY,
+                         ids=["one-channel", "two-channel", "two-channel-subsample", "vrths"])
+def test_pure_delay_compiled_equals_plain(monkeypatch, lab, delay_ms, compensator):
+    kwargs = {} if compensator is None else {"compensator": compensator}
+    compiled, plain = run_both(monkeypatch, lab, seed=1, duration=0.5,
+                               overrides={"actuator.model": "pure-delay",
+                                          "actuator.delay_ms": delay_ms}, **kwargs)
+    assert compiled.status == plain.status == "completed"
+    measured = next(c for c in plain.record.columns if c.endswith(".measured"))
+    assert np.max(np.abs(plain.record[measured])) > 0
+    _all_compiled(compiled, plain)
+
+
+def test_pure_delay_with_a_users_mimo_controller(monkeypatch):
+    compiled, plain = run_both(monkeypatch, TWO, seed=2, duration=0.4, compensator=ScaledTargets(),
+                               overrides={"actuator.model": "pure-delay", "actuator.delay_ms": 1.0})
+    _all_compiled(compiled, plain)
+
+
+def test_pure_delay_stroke_stops_both_at_the_same_step(monkeypatch):
+    compiled, plain = run_both(monkeypatch, TWO, seed=1, duration=1.0,
+                               overrides={"actuator.model": "pure-delay", "actuator.delay_ms": 1.0,
+                                          "actuator.stroke": 2e-4})
+    assert plain.status == "aborted" and "stroke limit" in plain.abort_reason
+    assert compiled.abort_reason == plain.abort_reason
+    _all_compiled(compiled, plain)

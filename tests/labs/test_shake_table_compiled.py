@@ -8,7 +8,12 @@ Python methods: every report number, history sample and joint position equal
 to 1e-9 relative (tests/compiled_harness.py), with the table under its tuned
 TVC (the default) and under the PID servo (``table.control = pid``); also with
 a user's Python compensator on the force channel and for a run stopped by an
-interlock.
+interlock. The ideal loading system (``--ideal``,
+:class:`~vlab.labs.shake_table.loading.IdealLoading`) and the pure-delay one
+(``table.model = pure-delay``, with the force channel also ``force.model =
+pure-delay``: :class:`~vlab.labs.shake_table.pure_delay.PureDelayLoading`;
+their block ``vlab/labs/shake_table/ideal_compiled.py``) with each partition
+likewise, every step compiled.
 """
 
 from __future__ import annotations
@@ -93,4 +98,32 @@ def test_an_interlock_stops_both_at_the_same_step(monkeypatch):
                                overrides={"table.stroke": 1e-3})
     assert plain.status == "aborted" and "stroke limit" in plain.abort_reason
     assert compiled.abort_reason == plain.abort_reason
+    assert_same_run(compiled, plain)
+
+
+@pytest.mark.parametrize("name", ["table", "support", "force"])
+def test_ideal_compiled_equals_plain(monkeypatch, support, name):
+    compiled, plain = run_both(monkeypatch, _lab(name, support), seed=1, duration=0.5, ideal=True)
+    assert compiled.status == plain.status == "completed"
+    assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == plain.record.n
+    assert np.max(np.abs(plain.record["table.measured"])) > 0
+    assert_same_run(compiled, plain)
+
+
+# whole and fractional steps of delay; the force channel delayed apart from the table
+PURE_DELAY = [("table", {"table.delay_ms": 7.3}), ("support", {"table.delay_ms": 3.0}),
+              ("force", {"table.delay_ms": 2.2, "force.model": "pure-delay",
+                         "force.delay_ms": 4.6}),
+              ("force", {"table.delay_ms": 0.0})]
+
+
+@pytest.mark.parametrize("name, overrides", PURE_DELAY,
+                         ids=["table", "support", "force", "force-ideal-actuator"])
+def test_pure_delay_compiled_equals_plain(monkeypatch, support, name, overrides):
+    compiled, plain = run_both(monkeypatch, _lab(name, support), seed=1, duration=0.5,
+                               overrides={"table.model": "pure-delay", **overrides})
+    assert compiled.report["loading_model"]["kind"] == "pure-delay"
+    assert compiled.status == plain.status == "completed"
+    assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == plain.record.n
+    assert np.max(np.abs(plain.record["table.stroke"])) > 0
     assert_same_run(compiled, plain)

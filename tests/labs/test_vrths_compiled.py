@@ -171,12 +171,14 @@ def test_a_user_controller_that_raises_stops_both_paths_alike(monkeypatch):
     assert_same_run(compiled, plain)
 
 
-def test_the_pure_delay_actuator_and_ideal_run_the_plain_steps():
+@needs_numba
+def test_the_pure_delay_actuator_and_ideal_run_every_step_compiled():
+    """The kind's prescribed block (tests/labs/test_displacement_compiled.py compares it with the plain loop)."""
     r = rehearse(LAB, seed=1, duration=0.1, compensator="none",
                  overrides={"actuator.model": "pure-delay", "actuator.delay_ms": 1.0})
-    assert r.report["timing"]["compiled_steps"] == 0 and r.status == "completed"
+    assert r.report["timing"]["compiled_steps"] == r.record.n == 409 and r.status == "completed"
     r = rehearse(LAB, seed=1, duration=0.1, ideal=True)
-    assert r.report["timing"]["compiled_steps"] == 0 and r.status == "completed"
+    assert r.report["timing"]["compiled_steps"] == r.record.n == 409 and r.status == "completed"
 
 
 @needs_numba
