@@ -26,6 +26,7 @@ import numpy as np
 from vlab import identification
 from vlab.errors import InputError
 from vlab.loading.hydraulics import HydraulicActuatorSpec, ServoValve
+from vlab.loading.sensors import SensorArray
 from vlab.loading.servo import TableServo, TableServoSettings
 from vlab.loading.tvc import TVCSettings
 from vlab.loading.tvc_tuning import TVCTuning, TableFRF, manual_settings, table_frf, tune
@@ -48,7 +49,7 @@ IDENTIFICATION_SEED = 12345
 HOLD_GAIN_V = 0.2
 
 
-def identification_run(specimen, sensors, table_spec: HydraulicActuatorSpec,
+def identification_run(specimen, sensor_list, table_spec: HydraulicActuatorSpec,
                        servo: TableServoSettings, dt: float,
                        hold: Optional[tuple[str, HydraulicActuatorSpec]] = None) -> TableFRF:
     """The commissioning experiment (module docstring); the table's FRF.
@@ -57,10 +58,10 @@ def identification_run(specimen, sensors, table_spec: HydraulicActuatorSpec,
     ----------
     specimen : vlab.specimen.Specimen
         The rig with the specimen on, at rest; its table actuator is ``"table"``.
-    sensors : vlab.loading.sensors.SensorArray
-        Its sensors (``table.lvdt``, ``table.acc``, ``table.dp_force``, and
-        ``<actuator>.load_cell`` with ``hold``), for
-        ``period × (IDENTIFICATION_PERIODS + 1)`` steps.
+    sensor_list : list of vlab.loading.sensors.Sensor
+        Its sensors with their noise (``table.lvdt``, ``table.acc``,
+        ``table.dp_force``, and ``<actuator>.load_cell`` with ``hold``); the
+        noise is seeded (:data:`IDENTIFICATION_SEED` + 1).
     table_spec : HydraulicActuatorSpec
     servo : TableServoSettings
         The lab's table servo (its ``kp`` scaled, its Δp feedback kept).
@@ -71,6 +72,7 @@ def identification_run(specimen, sensors, table_spec: HydraulicActuatorSpec,
     """
     period = int(round(IDENTIFICATION_PERIOD_S / dt))
     n = period * (IDENTIFICATION_PERIODS + 1)
+    sensors = SensorArray(sensor_list, specimen, n, np.random.default_rng(IDENTIFICATION_SEED + 1))
     i_x, i_a, i_dp = (sensors.index(c) for c in ("table.lvdt", "table.acc", "table.dp_force"))
     f_max = min(200.0, 0.4 / dt)
     excitation = np.tile(identification.band_limited_noise(period, dt, f_max, IDENTIFICATION_RMS_V,

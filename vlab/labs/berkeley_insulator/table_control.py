@@ -20,11 +20,8 @@ from __future__ import annotations
 import functools
 from typing import Optional
 
-import numpy as np
-
 from vlab.cache import cached_design
 from vlab.loading import table_commissioning
-from vlab.loading.sensors import SensorArray
 from vlab.loading.servo import TableServoSettings
 from vlab.loading.tvc import TVCSettings
 from vlab.loading.tvc_tuning import TUNING_KEYS, TableFRF, tuning_band
@@ -77,16 +74,13 @@ def tvc_settings(p: ParamSet) -> TVCSettings:
 @functools.lru_cache(maxsize=8)
 def _table_frf(items: tuple) -> TableFRF:
     p = ParamSet(PARAMS, dict(items))
-    tc = table_commissioning
 
     def run() -> TableFRF:
         dt, dtp = loop_steps(p)
-        n = int(round(tc.IDENTIFICATION_PERIOD_S / dt)) * (tc.IDENTIFICATION_PERIODS + 1)
-        sp = Specimen(build_physical(p, specimen=True), dt, dtp)
-        arr = SensorArray(sensors(p, False, True), sp, n,
-                          np.random.default_rng(tc.IDENTIFICATION_SEED + 1))
         (spec,) = actuator_specs(p)
-        return tc.identification_run(sp, arr, spec, table_servo_settings(p), dt)
+        return table_commissioning.identification_run(
+            Specimen(build_physical(p, specimen=True), dt, dtp), sensors(p, False, True), spec,
+            table_servo_settings(p), dt)
     return cached_design("berkeley-insulator-table-frf", items, run)
 
 

@@ -17,11 +17,8 @@ from __future__ import annotations
 import functools
 import hashlib
 
-import numpy as np
-
 from vlab.cache import cached_design
 from vlab.loading import table_commissioning
-from vlab.loading.sensors import SensorArray
 from vlab.loading.tvc import TVCSettings
 from vlab.loading.tvc_tuning import TUNING_KEYS, TVCTuning, TableFRF
 from vlab.params import ParamSet
@@ -41,17 +38,14 @@ def identification_run(lab, p: ParamSet) -> TableFRF:
     p : ParamSet
     """
     from .loading import table_servo_settings
-    tc = table_commissioning
     cfg = lab.cfg
     dt, dtp = lab.loop_steps(p)
-    n = int(round(tc.IDENTIFICATION_PERIOD_S / dt)) * (tc.IDENTIFICATION_PERIODS + 1)
     spec = build_physical(cfg, p)
     sp = Specimen(spec, dt, dtp, integrator=integrator_name(cfg, spec))
     specs = actuator_specs(cfg, p)
-    arr = SensorArray(sensors(cfg, p, False), sp, n,
-                      np.random.default_rng(tc.IDENTIFICATION_SEED + 1))
     hold = (cfg.channel["actuator"], specs[1]) if cfg.channel is not None else None
-    return tc.identification_run(sp, arr, specs[0], table_servo_settings(p), dt, hold)
+    return table_commissioning.identification_run(sp, sensors(cfg, p, False), specs[0],
+                                                  table_servo_settings(p), dt, hold)
 
 
 def _key(lab, p: ParamSet) -> tuple:

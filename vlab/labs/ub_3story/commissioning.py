@@ -50,17 +50,13 @@ def _hardware_key(p: ParamSet) -> tuple:
 @functools.lru_cache(maxsize=8)
 def _table_frf(items: tuple) -> TableFRF:
     p = ParamSet(PARAMS, dict(items))
-    tc = table_commissioning
 
     def run() -> TableFRF:
         dt, dtp = loop_steps(p)
-        n = int(round(tc.IDENTIFICATION_PERIOD_S / dt)) * (tc.IDENTIFICATION_PERIODS + 1)
-        sp = Specimen(build_physical(p), dt, dtp)
-        arr = SensorArray(sensors(p, False), sp, n,
-                          np.random.default_rng(tc.IDENTIFICATION_SEED + 1))
         table_spec, act_spec = actuator_specs(p)
-        return tc.identification_run(sp, arr, table_spec, table_servo_settings(p), dt,
-                                     ("actuator", act_spec))
+        return table_commissioning.identification_run(
+            Specimen(build_physical(p), dt, dtp), sensors(p, False), table_spec,
+            table_servo_settings(p), dt, ("actuator", act_spec))
     return cached_design("ub-3story-table-frf", items, run)
 
 
