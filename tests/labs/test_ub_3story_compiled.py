@@ -63,10 +63,9 @@ def test_a_compensator_without_a_kernel_runs_in_the_compiled_block(monkeypatch):
     assert_same_run(compiled, plain)
 
 
-def test_configurations_without_kernels_run_the_plain_loop():
-    for kwargs in ({"compensator": "cross"}, {"ideal": True}):
-        r = rehearse("ub-3story", seed=3, duration=0.2, **kwargs)
-        assert r.report["timing"]["compiled_steps"] == 0, kwargs
+def test_the_ideal_loading_system_runs_the_plain_loop():
+    r = rehearse("ub-3story", seed=3, duration=0.2, ideal=True)
+    assert r.report["timing"]["compiled_steps"] == 0
 
 
 def _close(a, b):
@@ -131,4 +130,13 @@ def test_a_fault_switches_to_plain_steps_on_the_same_state(monkeypatch):
                                faults=["sensor-dropout:storey2.lvdt@0.3"])
     assert compiled.report["timing"]["compiled_steps"] == 300
     assert compiled.status == plain.status and compiled.abort_reason == plain.abort_reason
+    assert_same_run(compiled, plain)
+
+
+@pytest.mark.parametrize("mode", ["lead", "align"])
+def test_cross_compensation_compiled_equals_plain(monkeypatch, mode):
+    # the cross-compensation's rings and the table's lead of the ground run in the block
+    compiled, plain = run_both(monkeypatch, "ub-3story", seed=3, duration=1.0, compensator="cross",
+                               overrides={"cross.mode": mode})
+    assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == 1000
     assert_same_run(compiled, plain)

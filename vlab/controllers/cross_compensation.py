@@ -29,8 +29,9 @@ import numpy as np
 
 from vlab.controllers.base import Compensator, PlantModel
 from vlab.errors import InputError
+from vlab.jit import njit
 
-__all__ = ["prediction_weights", "CrossCompensation"]
+__all__ = ["prediction_weights", "CrossCompensation", "cross_step", "cross_table_step"]
 
 
 def prediction_weights(order: int, window: int, lead_steps: float) -> np.ndarray:
@@ -65,30 +66,47 @@ def prediction_weights(order: int, window: int, lead_steps: float) -> np.ndarray
     return np.linalg.lstsq(V, np.eye(window), rcond=None)[0].T @ v
 
 
-class _Shift:
-    """A ring of past samples giving a led (prediction weights) or delayed value."""
+@njit
+def shift_step(buf: np.ndarray, state: np.ndarray, w: np.ndarray, x: float) -> float:
+    """Push ``x`` into a ring of past samples; its led or delayed value ``Σ w[j] s[j]`` (a kernel).
 
-    def __init__(self, size: int):
-        self.buf = [0.0] * max(size, 2)
-        self.head = 0
-        self.started = False
+    Parameters
+    ----------
+    buf : ndarray
+        The ring (its first push fills it with ``x``).
+    state : ndarray
+        ``[head, started]``.
+    w : ndarray
+        Weights, newest sample first.
+    x : float
+        The new sample.
+    """
+    n = buf.size
+    if state[1] == 0.0:
+        buf[:] = x
+        state[1] = 1.0
+    h = int(state[0]) + 1
+    if h >= n:
+        h = 0
+    state[0] = h
+    buf[h] = x
+    acc = 0.0
+    for j in range(w.size):
+        i = h - j
+        acc += w[j] * buf[i if i >= 0 else i + n]
+    return acc
 
-    def push(self, x: float) -> None:
-        buf = self.buf
-        if not self.started:
-            for j in range(len(buf)):
-                buf[j] = x
-            self.started = True
-        self.head = self.head + 1 if self.head + 1 < len(buf) else 0
-        buf[self.head] = x
 
-    def weighted(self, w) -> float:
-        buf, n, h = self.buf, len(self.buf), self.head
-        acc = 0.0
-        for j, wj in enumerate(w):
-            i = h - j
-            acc += wj * buf[i if i >= 0 else i + n]
-        return acc
+@njit
+def cross_step(kernel, target: float) -> float:
+    """:meth:`CrossCompensation.step` (a kernel): the actuator's command."""
+    return shift_step(kernel[0], kernel[1], kernel[2], target)
+
+
+@njit
+def cross_table_step(kernel, value: float) -> float:
+    """:meth:`CrossCompensation.table_step` (a kernel): the table reference's led part."""
+    return shift_step(kernel[3], kernel[4], kernel[5], value)
 
 
 class CrossCompensation(Compensator):
@@ -154,8 +172,10 @@ class CrossCompensation(Compensator):
             self._wt = self._delay_weights(dtab)
             self.table_lead_s = 0.0
             size = max(len(self._wa), len(self._wt))
-        self._act = _Shift(size)
-        self._tab = _Shift(size)
+        #: what :func:`cross_step` and :func:`cross_table_step` take: each ring, its
+        #: ``[head, started]`` and its weights (actuator, then table)
+        self.kernel = (np.zeros(max(size, 2)), np.zeros(2), np.asarray(self._wa, float),
+                       np.zeros(max(size, 2)), np.zeros(2), np.asarray(self._wt, float))
 
     @staticmethod
     def _delay_weights(steps: float) -> list[float]:
@@ -168,10 +188,8 @@ class CrossCompensation(Compensator):
 
     def step(self, t: float, target: float, measured: float) -> float:
         """Actuator command: the target led by ``τ_A`` (lead) or delayed (align)."""
-        self._act.push(target)
-        return self._act.weighted(self._wa)
+        return cross_step(self.kernel, target)
 
     def table_step(self, value: float) -> float:
         """Table reference (state-dependent part): led by ``τ_T`` or delayed."""
-        self._tab.push(value)
-        return self._tab.weighted(self._wt)
+        return cross_table_step(self.kernel, value)

@@ -821,8 +821,9 @@ _SIGNALS = ("rel_acc", "base_acc", "floor_acc", "floor_disp", "top_force", "shea
             "table_target", "force_target", "table_disp", "table_disp_state")
 (_REL_ACC, _BASE_ACC, _FLOOR_ACC, _FLOOR_DISP, _TOP_FORCE, _SHEAR_PRED, _TABLE_TARGET,
  _FORCE_TARGET, _TABLE_DISP, _TABLE_DISP_STATE) = range(len(_SIGNALS))
-#: index of the table displacement reference in the partition's signals (for compiled steps)
-TABLE_DISP = _TABLE_DISP
+#: indices of the table displacement reference and of its state-dependent part in the
+#: partition's signals (for compiled steps)
+TABLE_DISP, TABLE_DISP_STATE = _TABLE_DISP, _TABLE_DISP_STATE
 
 
 @njit

@@ -5,8 +5,9 @@ Compiled: the realistic loading system with any of its inner loops
 compensator (none, the preset's default, inside the block; any other — a
 user's controller — called from it, :mod:`vlab.controllers.kernel`) and the
 unified partition with any of its options (every integrator shares one
-kernel). Cross-compensation of the table and the ideal loading system run the
-plain loop (:func:`block` returns None).
+kernel), and the cross-compensation of the table and the actuator
+(:mod:`vlab.controllers.cross_compensation`, its kernels). The ideal loading
+system runs the plain loop.
 """
 
 from __future__ import annotations
@@ -19,8 +20,9 @@ from vlab.controllers.linear import DigitalFilter
 from vlab.controllers.series_spring import SeriesSpringForceControl
 from vlab.controllers.kernel import CompiledCompensator, compensate
 from vlab.hybrid.loop import STEP_CONTROLLER, STEP_DIVERGED, STEP_OK, end_of_step
-from vlab.hybrid.unified import (TABLE_DISP, UnifiedPartition, unified_commit, unified_propose,
-                                 unified_record)
+from vlab.controllers.cross_compensation import cross_step, cross_table_step
+from vlab.hybrid.unified import (TABLE_DISP, TABLE_DISP_STATE, UnifiedPartition, unified_commit,
+                                 unified_propose, unified_record)
 from vlab.jit import njit
 from vlab.loading.interlocks import actuators_within
 from vlab.specimen import advance_kernel, advance_sensed_kernel, sense_kernel
@@ -58,8 +60,7 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     watchdogs : vlab.watchdogs.Watchdogs or None
     """
     wd = watchdogs_kernel(watchdogs)
-    if (loading.cross is not None
-            or type(loading.inner) not in (SeriesSpringForceControl, EffectiveForceControl)
+    if (type(loading.inner) not in (SeriesSpringForceControl, EffectiveForceControl)
             or wd is None or type(partition) is not UnifiedPartition
             or partition.ground_disp is None):
         return None
@@ -67,35 +68,54 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     series, series_inner, force_inner = _inner_kernels(loading.inner)
     lcols, pcols = loading._record_columns, partition._record_columns
     interlocks, targets = loading.interlocks.kernel, np.zeros(2)
-    none = type(loading.compensator) is Compensator           # the command is the target
+    cross = loading.cross is not None
+    none = cross or type(loading.compensator) is Compensator  # in the block, or the target itself
     other = CompiledCompensator(None if none else loading.compensator)
     call = other.call
     values, i_load_cell = loading.vals, loading._i["actuator.load_cell"]
+    # the cross-compensation's kernel and the table's lead of the ground (inert without it)
+    ck = loading.cross.kernel if cross else (np.zeros(2), np.zeros(2), np.zeros(1),
+                                              np.zeros(2), np.zeros(2), np.zeros(1))
+    lead = (loading.ground_disp, loading._lead_i, loading._lead_f,
+            float(partition.table_ground_weight))
 
     def run(start: int, stop: int) -> tuple[int, int]:
         return steps(start, stop, specimen, pk, pcols, lk, lcols, series, series_inner,
                      force_inner, call, values, i_load_cell, float(loading.dt), interlocks, wd, targets,
-                     rows, qpos)
+                     rows, qpos, cross, ck, lead)
     run.compensator = other           # keeps the slot registered while the block lives
     return run
 
 
 @njit
 def steps(start, stop, specimen, partition, pcols, loading, lcols, series, series_inner,
-          force_inner, call, values, i_load_cell, dt, interlocks, watchdogs, targets, rows, qpos):
+          force_inner, call, values, i_load_cell, dt, interlocks, watchdogs, targets, rows, qpos,
+          cross, ck, lead):
     """Steps ``start … stop − 1`` of the test; ``(n_done, status)`` (:mod:`vlab.hybrid.loop`).
 
     ``call``: the force compensator (:mod:`vlab.controllers.kernel`), called
     with the load cell's reading ``values[i_load_cell]``; slot −1: none (the
-    command is the target).
+    command is the target). ``cross``: the cross-compensation ``ck`` leads (or
+    delays) both channels instead, the table's ground part read ahead by
+    ``lead`` = ``(ground displacement, whole steps, fraction, its weight)``.
     """
     part_signals, signals, interface = partition[4], loading[6], loading[11]
     data_qpos = specimen[4]
+    ground, lead_i, lead_f, ground_weight = lead
+    last = ground.size - 1
     for n in range(start, stop):
         unified_propose(partition, n, targets)                       # 2–3 targets
-        drive_table(loading, part_signals[TABLE_DISP])               # 4–5 table servo-valve
+        if cross:                                                    # 4–5 table servo-valve
+            j = min(n + 1 + lead_i, last)
+            ahead = (1.0 - lead_f) * ground[j] + lead_f * ground[min(j + 1, last)]
+            x_ref = ground_weight * ahead + cross_table_step(ck, part_signals[TABLE_DISP_STATE])
+        else:
+            x_ref = part_signals[TABLE_DISP]
+        drive_table(loading, x_ref)
         f_command = targets[1]                                       # 4 compensation
-        if call[2] >= 0:
+        if cross:
+            f_command = cross_step(ck, f_command)
+        elif call[2] >= 0:
             f_command = compensate(call, (n + 1) * dt, f_command, values[i_load_cell])
             if f_command != f_command:
                 return n, STEP_CONTROLLER
