@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 import vlab.hybrid.loop as loop
+from vlab.hybrid.loop import HybridTest
 from vlab.rehearsal import rehearse
 from vlab.sweep import TIMING_COLUMNS, flatten_report
 
@@ -49,3 +50,17 @@ def assert_same_run(compiled, plain) -> None:
         scale = max(float(np.max(np.abs(ref), initial=0.0)), 1e-300)
         assert np.allclose(x, ref, rtol=RTOL, atol=RTOL * scale, equal_nan=True), name
     assert np.allclose(compiled.qpos, plain.qpos, rtol=RTOL, atol=1e-15)
+
+
+def switch_to_plain_at(monkeypatch, step: int) -> None:
+    """Rehearsals run compiled blocks up to ``step``, then plain steps (as from a fault's step on)."""
+    import vlab.rehearsal
+
+    class SwitchesToPlain(HybridTest):
+        def run_steps(self, start, stop, progress=None):
+            self.prepare()
+            if not self._compiled:
+                return self._run_plain(start, stop, progress)
+            n, reason, go_on = self._run_compiled(start, min(step, stop), progress)
+            return (n, reason) if not go_on else self._run_plain(n, stop, progress)
+    monkeypatch.setattr(vlab.rehearsal, "HybridTest", SwitchesToPlain)

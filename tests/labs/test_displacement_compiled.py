@@ -21,8 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.compiled_harness import assert_same_run, run_both
-from vlab.hybrid.loop import HybridTest
+from tests.compiled_harness import assert_same_run, run_both, switch_to_plain_at
 from vlab.jit import ENABLED
 
 pytestmark = pytest.mark.skipif(not ENABLED, reason="kernels not compiled (VLAB_JIT=0 or no numba)")
@@ -129,20 +128,6 @@ def test_pure_delay_stroke_stops_both_at_the_same_step(monkeypatch):
     assert plain.status == "aborted" and "stroke limit" in plain.abort_reason
     assert compiled.abort_reason == plain.abort_reason
     _all_compiled(compiled, plain)
-
-
-def switch_to_plain_at(monkeypatch, step: int) -> None:
-    """Rehearsals run compiled blocks up to ``step``, then plain steps (as from a fault's step on)."""
-    import vlab.rehearsal
-
-    class SwitchesToPlain(HybridTest):
-        def run_steps(self, start, stop, progress=None):
-            self.prepare()
-            if not self._compiled:
-                return self._run_plain(start, stop, progress)
-            n, reason, go_on = self._run_compiled(start, min(step, stop), progress)
-            return (n, reason) if not go_on else self._run_plain(n, stop, progress)
-    monkeypatch.setattr(vlab.rehearsal, "HybridTest", SwitchesToPlain)
 
 
 @pytest.mark.parametrize("lab, delay_ms", [(ONE, 2.6), (TWO, 0.3)], ids=["one-channel", "two-channel"])

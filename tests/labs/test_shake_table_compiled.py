@@ -24,8 +24,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.compiled_harness import assert_same_run, run_both
-from vlab.hybrid.loop import HybridTest
+from tests.compiled_harness import assert_same_run, run_both, switch_to_plain_at
 from vlab.controllers.kernel import KernelController, kernel
 from vlab.jit import ENABLED
 
@@ -128,20 +127,6 @@ def test_pure_delay_compiled_equals_plain(monkeypatch, support, name, overrides)
     assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == plain.record.n
     assert np.max(np.abs(plain.record["table.stroke"])) > 0
     assert_same_run(compiled, plain)
-
-
-def switch_to_plain_at(monkeypatch, step: int) -> None:
-    """Rehearsals run compiled blocks up to ``step``, then plain steps (as from a fault's step on)."""
-    import vlab.rehearsal
-
-    class SwitchesToPlain(HybridTest):
-        def run_steps(self, start, stop, progress=None):
-            self.prepare()
-            if not self._compiled:
-                return self._run_plain(start, stop, progress)
-            n, reason, go_on = self._run_compiled(start, min(step, stop), progress)
-            return (n, reason) if not go_on else self._run_plain(n, stop, progress)
-    monkeypatch.setattr(vlab.rehearsal, "HybridTest", SwitchesToPlain)
 
 
 def test_plain_steps_take_over_the_state_a_pure_delay_block_left(monkeypatch):

@@ -29,10 +29,12 @@ from vlab.loading.hydraulics import HydraulicActuatorSpec, ServoValve
 from vlab.loading.sensors import SensorArray
 from vlab.loading.servo import TableServo, TableServoSettings
 from vlab.loading.tvc import TVCSettings
-from vlab.loading.tvc_tuning import TVCTuning, TableFRF, manual_settings, table_frf, tune
+from vlab.loading.tvc_tuning import (TUNING_KEYS, TVCTuning, TableFRF, displacement_loop,
+                                     manual_settings, table_frf, tune)
 from vlab.params import ParamSet
 
-__all__ = ["identification_run", "table_control", "tuned", "pid_gains",
+__all__ = ["identification_run", "table_control", "tuned", "pid_gains", "hardware_key",
+           "tvc_plant_model",
            "IDENTIFICATION_PERIOD_S", "IDENTIFICATION_PERIODS"]
 
 #: one excitation period, s, and the periods averaged after a transient one
@@ -105,6 +107,13 @@ def identification_run(specimen, sensor_list, table_spec: HydraulicActuatorSpec,
     return table_frf(u, x, a, period, dt, f_max)
 
 
+def hardware_key(p: ParamSet) -> tuple:
+    """The sorted parameter items a table identification depends on: all but the controller's
+    own (:data:`~vlab.loading.tvc_tuning.TUNING_KEYS`; the experiment runs under fixed
+    commissioning gains), for a cache key."""
+    return tuple(sorted((k, v) for k, v in p.values.items() if not k.startswith(TUNING_KEYS)))
+
+
 def tuned(frf: TableFRF, band_hz: tuple[float, float], crossover_hz: float) -> TVCTuning:
     """:func:`vlab.loading.tvc_tuning.tune`, its refusal as a one-line input error."""
     try:
@@ -152,3 +161,17 @@ def pid_gains(p: ParamSet) -> dict:
     return {"kp_v_m": p["table.kp"], "ki_v_m_s": p["table.ki"], "kd_v_s_m": p["table.kd"],
             "velocity_feedforward": p["table.velocity_feedforward"],
             "dp_gain_v_n": p["table.dp_gain"]}
+
+
+def tvc_plant_model(frf: TableFRF, settings: TVCSettings, dt: float):
+    """What a compensator on a TVC table's command path is given: the tuned loop as a delay.
+
+    The displacement loop ``x/x_ref`` predicted on the identified FRF
+    (:func:`vlab.loading.tvc_tuning.displacement_loop`) is near 1 with a
+    small lag, not a PID loop's first order: a pure delay, its phase slope
+    over 0.5–10 Hz (≥ 0).
+    """
+    from vlab.controllers.base import PlantModel
+    loop = displacement_loop(frf, settings)
+    return PlantModel(dt=dt, tf=None,
+                      delay_s=max(0.0, identification.equivalent_delay(loop, 0.5, 10.0)))

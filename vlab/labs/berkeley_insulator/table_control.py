@@ -24,7 +24,7 @@ from vlab.cache import cached_design
 from vlab.loading import table_commissioning
 from vlab.loading.servo import TableServoSettings
 from vlab.loading.tvc import TVCSettings
-from vlab.loading.tvc_tuning import TUNING_KEYS, TableFRF, tuning_band
+from vlab.loading.tvc_tuning import TableFRF, tuning_band
 from vlab.params import ParamSet
 from vlab.specimen import Specimen
 
@@ -90,8 +90,7 @@ def identify_table(p: ParamSet) -> TableFRF:
     Deterministic (seeded), cached in the process and on disk; the
     controller's own parameters are not part of the key.
     """
-    return _table_frf(tuple(sorted((k, v) for k, v in p.values.items()
-                                   if not k.startswith(TUNING_KEYS))))
+    return _table_frf(table_commissioning.hardware_key(p))
 
 
 @functools.lru_cache(maxsize=8)

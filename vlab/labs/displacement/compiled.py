@@ -112,6 +112,30 @@ def commands(slot, call, ats, t, targets, command, x_meas) -> bool:
     return True
 
 
+def partition_kernels(loading, partition, watchdogs):
+    """What a displacement block takes of the run, or None when the run has plain steps only.
+
+    ``(single, multi, pcols, watchdogs, monitor)``: the one-channel or the
+    several-channel partition's kernel (the other None), its record columns,
+    the watchdogs' kernel and the instability monitor's (or None). None for
+    another partition (e.g. ``vlab serve``'s trial path), no watchdogs, an
+    integrator without a matrix kernel, or a monitor not on this partition.
+    """
+    if type(partition) is DisplacementInterfacePartition:
+        single, multi = partition.kernel, None
+    elif type(partition) is MultiActuatorPartition:
+        single, multi = None, partition.kernel
+    else:
+        return None
+    wd = watchdogs_kernel(watchdogs)
+    if wd is None or not is_matrix_integrator(partition.integrator):
+        return None
+    monitor = loading.monitor.kernel if loading.monitor is not None else None
+    if monitor is not None and (single is None or monitor[2] is not partition.energy_state):
+        return None
+    return single, multi, partition._record_columns, wd, monitor
+
+
 def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     """``run(start, stop) -> (n_done, status)`` for a :class:`~.loading.ServoLoading`, or None.
 
@@ -125,15 +149,10 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
         The loop's joint-position history.
     watchdogs : vlab.watchdogs.Watchdogs or None
     """
-    if type(partition) is DisplacementInterfacePartition:
-        single, multi, pcols = partition.kernel, None, partition._record_columns
-    elif type(partition) is MultiActuatorPartition:
-        single, multi, pcols = None, partition.kernel, partition._record_columns
-    else:                   # e.g. vlab serve's trial path: plain steps
+    run_kernels = partition_kernels(loading, partition, watchdogs)
+    if run_kernels is None:
         return None
-    wd = watchdogs_kernel(watchdogs)
-    if wd is None or not is_matrix_integrator(partition.integrator):
-        return None
+    single, multi, pcols, wd, monitor = run_kernels
     python, slot, call, ats = actuator_control(loading)
     dt = float(loading.dt)
     n = len(loading.channels)
@@ -145,9 +164,6 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     daq = (loading.sensors.kernel, loading.sensors.values, np.array(loading._il, dtype=np.int64),
            np.array(loading._ic, dtype=np.int64))
     specimen, interlocks = loading.specimen.kernel, loading.interlocks.kernel
-    monitor = loading.monitor.kernel if loading.monitor is not None else None
-    if monitor is not None and (single is None or monitor[2] is not partition.energy_state):
-        return None
     energy_col, const_cols = loading.tail_columns
     columns = (loading._record_columns, np.ascontiguousarray(loading.voltage_columns),
                energy_col, np.ascontiguousarray(const_cols), loading._constant_values)

@@ -23,16 +23,13 @@ import mujoco
 import numpy as np
 
 from vlab import jit
-from vlab.hybrid.benchmark_partition import (DisplacementInterfacePartition, interface_commit,
-                                             interface_propose, interface_record)
-from vlab.hybrid.integrators import is_matrix_integrator
+from vlab.hybrid.benchmark_partition import interface_commit, interface_propose, interface_record
 from vlab.hybrid.loop import STEP_CONTROLLER, STEP_OK, end_of_step
-from vlab.hybrid.multi_actuator_partition import (MultiActuatorPartition, multi_partition_commit,
-                                                  multi_partition_propose, multi_partition_record)
+from vlab.hybrid.multi_actuator_partition import (multi_partition_commit, multi_partition_propose,
+                                                  multi_partition_record)
 from vlab.jit import njit
-from vlab.watchdogs import watchdogs_kernel
 
-from .compiled import actuator_control, commands
+from .compiled import actuator_control, commands, partition_kernels
 from .interlock import monitor_update, monitor_within
 
 #: ``mj_inverse(m, d)`` on :func:`vlab.jit.address` values (MuJoCo's C function when compiled)
@@ -168,18 +165,10 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
         The loop's joint-position history.
     watchdogs : vlab.watchdogs.Watchdogs or None
     """
-    if type(partition) is DisplacementInterfacePartition:
-        single, multi, pcols = partition.kernel, None, partition._record_columns
-    elif type(partition) is MultiActuatorPartition:
-        single, multi, pcols = None, partition.kernel, partition._record_columns
-    else:
+    run_kernels = partition_kernels(loading, partition, watchdogs)
+    if run_kernels is None:
         return None
-    wd = watchdogs_kernel(watchdogs)
-    if wd is None or not is_matrix_integrator(partition.integrator):
-        return None
-    monitor = loading.monitor.kernel if loading.monitor is not None else None
-    if monitor is not None and (single is None or monitor[2] is not partition.energy_state):
-        return None
+    single, multi, pcols, wd, monitor = run_kernels
     python, slot, call, ats = actuator_control(loading)
     sp = loading.specimen
     n_ch = len(loading.channels)

@@ -225,10 +225,8 @@ def table_plant_model(p: ParamSet) -> PlantModel:
     import control as ct
     dt, _ = loop_steps(p)
     if p["table.control"] == "tvc":
-        from vlab.identification import equivalent_delay
-        from vlab.loading.tvc_tuning import displacement_loop
-        loop = displacement_loop(design(p)[1][3], table_control(p)[0])
-        return PlantModel(dt=dt, tf=None, delay_s=max(0.0, equivalent_delay(loop, 0.5, 10.0)))
+        from vlab.loading.table_commissioning import tvc_plant_model
+        return tvc_plant_model(design(p)[1][3], table_control(p)[0], dt)
     table, _ = actuator_specs(p)
     w = p["table.kp"] * table.velocity_capacity_m_s / table.voltage_limit_v
     return PlantModel(dt=dt, tf=ct.tf([w], [1.0, w]), delay_s=1.0 / w)

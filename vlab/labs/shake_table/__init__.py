@@ -201,12 +201,10 @@ class ShakeTableLab(LabKind):
         """
         import control as ct
         if p["table.control"] == "tvc":
-            from vlab.identification import equivalent_delay
-            from vlab.loading.tvc_tuning import displacement_loop
+            from vlab.loading.table_commissioning import tvc_plant_model
             from .commissioning import identify_table, table_control
-            loop = displacement_loop(identify_table(self, p), table_control(self, p)[0])
-            return PlantModel(dt=self.loop_steps(p)[0], tf=None,
-                              delay_s=max(0.0, equivalent_delay(loop, 0.5, 10.0)))
+            return tvc_plant_model(identify_table(self, p), table_control(self, p)[0],
+                                   self.loop_steps(p)[0])
         spec = actuator_specs(self.cfg, p)[0]
         w = max(p["table.kp"] * spec.velocity_capacity_m_s / spec.voltage_limit_v, 1e-6)
         return PlantModel(dt=self.loop_steps(p)[0], tf=ct.tf([w], [1.0, w]), delay_s=1.0 / w)

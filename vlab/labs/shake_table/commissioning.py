@@ -20,7 +20,7 @@ import hashlib
 from vlab.cache import cached_design
 from vlab.loading import table_commissioning
 from vlab.loading.tvc import TVCSettings
-from vlab.loading.tvc_tuning import TUNING_KEYS, TVCTuning, TableFRF
+from vlab.loading.tvc_tuning import TVCTuning, TableFRF
 from vlab.params import ParamSet
 from vlab.specimen import Specimen
 
@@ -50,8 +50,7 @@ def identification_run(lab, p: ParamSet) -> TableFRF:
 
 def _key(lab, p: ParamSet) -> tuple:
     text = hashlib.sha256(lab.path.read_bytes()).hexdigest() if lab.path.exists() else ""
-    return (str(lab.path), text) + tuple(sorted((k, v) for k, v in p.values.items()
-                                                if not k.startswith(TUNING_KEYS)))
+    return (str(lab.path), text) + table_commissioning.hardware_key(p)
 
 
 @functools.lru_cache(maxsize=8)

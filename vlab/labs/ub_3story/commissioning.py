@@ -20,7 +20,7 @@ from vlab.loading import table_commissioning
 from vlab.loading.hydraulics import ServoValve
 from vlab.loading.sensors import SensorArray
 from vlab.loading.tvc import TVCSettings
-from vlab.loading.tvc_tuning import TUNING_KEYS, TableFRF, tuning_band
+from vlab.loading.tvc_tuning import TableFRF, tuning_band
 from vlab.params import ParamSet
 from vlab.specimen import Specimen
 
@@ -40,11 +40,6 @@ def model_delays(p: ParamSet) -> tuple[Optional[float], float]:
     table = (equivalent_delay(table_closed_loop_tf(p), 0.5, 10.0)
              if p["table.control"] == "pid" else None)
     return table, equivalent_delay(inner_controller(p).closed_loop_tf(), 0.5, 10.0)
-
-
-def _hardware_key(p: ParamSet) -> tuple:
-    """The parameters a table identification depends on (not the controller's own)."""
-    return tuple(sorted((k, v) for k, v in p.values.items() if not k.startswith(TUNING_KEYS)))
 
 
 @functools.lru_cache(maxsize=8)
@@ -67,7 +62,7 @@ def identify_table(p: ParamSet) -> TableFRF:
     the table under 0.3·kp with periodic valve noise, the actuator holding
     near zero force. Deterministic, cached in the process and on disk.
     """
-    return _table_frf(_hardware_key(p))
+    return _table_frf(table_commissioning.hardware_key(p))
 
 
 @functools.lru_cache(maxsize=8)
