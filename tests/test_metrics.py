@@ -25,6 +25,19 @@ def test_subsample_delay_is_interpolated():
     assert metrics.delay_by_xcorr(x, y, 1e-3) == pytest.approx(2.5e-3, abs=1e-4)
 
 
+@pytest.mark.parametrize("scale", [1.0, 1.0 + 1e-13, 1.0 - 1e-13])
+def test_a_tie_between_two_lags_goes_to_the_positive_one_whatever_the_rounding(scale):
+    # measured = −target of a cosine of whole periods: its correlation at ±half a period is the
+    # same sum term by term, so only rounding (here a 1e-13 change of scale) could decide it
+    period = 20
+    t = np.arange(50 * period)
+    x = np.cos(2 * np.pi * t / period)
+    y = -scale * x
+    for a, b in ((x, y), (y, x)):
+        assert metrics.delay_by_xcorr(a, b, 1e-3, max_delay_s=0.015) == pytest.approx(10e-3,
+                                                                                       abs=1e-5)
+
+
 def test_rms_and_peak_errors_follow_their_definitions():
     ref = np.array([1.0, -2.0, 1.0, 0.0])
     res = 1.1 * ref

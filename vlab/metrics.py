@@ -22,7 +22,11 @@ def delay_by_xcorr(target: np.ndarray, measured: np.ndarray, dt: float,
     -------
     float
         The delay in s (positive when ``measured`` lags), refined below one
-        sample by a parabola through the peak and its neighbours.
+        sample by a parabola through the peak and its neighbours. Peaks
+        equal to 1e-9 relative (a tie that rounding would decide, e.g. the
+        two lags ±L of a response that grows the same way in both) go to the
+        smallest lag, and between ±L to the positive one, so that the same
+        histories give the same figure however they were computed.
 
     Notes
     -----
@@ -47,7 +51,9 @@ def delay_by_xcorr(target: np.ndarray, measured: np.ndarray, dt: float,
     e_t = ct2[n - pos] - ct2[neg]            # target samples overlapping at each lag
     e_m = cm2[n - neg] - cm2[pos]            # measured samples overlapping
     c = xc[lags % nfft] / np.sqrt(np.maximum(e_t * e_m, 1e-300))
-    i = int(np.argmax(c))
+    cmax = float(np.max(c))
+    ties = np.flatnonzero(c >= cmax - 1e-9 * abs(cmax))
+    i = int(ties[np.lexsort((-lags[ties], np.abs(lags[ties])))[0]])
     frac = 0.0
     if 0 < i < len(c) - 1:
         denom = c[i - 1] - 2 * c[i] + c[i + 1]
