@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Iterable, Mapping
+from typing import Any, Iterable, Mapping, Optional
 
 from vlab.errors import InputError
 
@@ -165,7 +165,8 @@ def loop_params(rate_hz: float, automatic_physics_step: str) -> tuple[Param, Par
                   f"step (0: {automatic_physics_step})", minimum=0.0))
 
 
-def loop_steps(p: ParamSet, substeps: int = 5) -> tuple[float, float]:
+def loop_steps(p: ParamSet, substeps: int = 5,
+               automatic_s: Optional[float] = None) -> tuple[float, float]:
     """Control step and physics step, s, from ``loop.rate_hz`` and ``loop.dt_physics_s``.
 
     Parameters
@@ -174,6 +175,9 @@ def loop_steps(p: ParamSet, substeps: int = 5) -> tuple[float, float]:
         A preset's values (declaring both keys).
     substeps : int
         Physics steps per control step when ``loop.dt_physics_s`` is 0 (automatic).
+    automatic_s : float, optional
+        The automatic physics step itself, s (e.g. a specimen file's own
+        timestep), in place of control step / ``substeps``.
     """
     dt = 1.0 / p["loop.rate_hz"]
-    return dt, p["loop.dt_physics_s"] or dt / substeps
+    return dt, p["loop.dt_physics_s"] or (dt / substeps if automatic_s is None else automatic_s)

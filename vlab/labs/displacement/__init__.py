@@ -53,7 +53,7 @@ from vlab.hybrid.structure import LinearStructure
 from vlab.labs.kind import LabKind
 from vlab.loading.hydraulics import HydraulicActuatorSpec
 from vlab.loading.sensors import Sensor
-from vlab.params import ParamSet
+from vlab.params import ParamSet, loop_steps
 
 from vlab.loading.hydraulics import ServoValve
 
@@ -221,9 +221,7 @@ class DisplacementLab(LabKind):
         ----------
         p : ParamSet
         """
-        dt = 1.0 / p["loop.rate_hz"]
-        dtp = p["loop.dt_physics_s"] or float(mjcf.load_spec(mjcf.specimen_file(p, "")).option.timestep)
-        return dt, dtp
+        return loop_steps(p, automatic_s=float(mjcf.load_spec(mjcf.specimen_file(p, "")).option.timestep))
 
     def oil_column_stiffness(self, p: ParamSet) -> list[float]:
         """Each channel's oil-column stiffness ``k_h`` from the specimen file, N/m.

@@ -34,7 +34,7 @@ import numpy as np
 from vlab.errors import InputError
 from vlab.hybrid.integrators import INTEGRATORS
 from vlab.hybrid.structure import LinearStructure, shear_building
-from vlab.params import Param
+from vlab.params import Param, loop_params
 
 from .interlock import INTERLOCK_PARAMS
 from .servo import SERVO_MODELS
@@ -84,9 +84,7 @@ CHANNEL_KEYS = ("name", "joint", "tendon", "actuator", "dof") + tuple(CHANNEL_OV
 def base_params() -> tuple[Param, ...]:
     """The lab-wide ``--set`` parameters of a displacement lab (every channel's defaults)."""
     return (
-        Param("loop.rate_hz", 1000.0, "Hz", "control (loop) rate", minimum=100.0, maximum=20000.0),
-        Param("loop.dt_physics_s", 0.0, "s", "MuJoCo physics step; must divide the control step "
-              "(0: the specimen file's <option timestep>)", minimum=0.0),
+        *loop_params(1000.0, "the specimen file's <option timestep>"),
         Param("partition.integrator", "central-difference", "-",
               "integrator of the numerical substructure", choices=tuple(INTEGRATORS)),
         Param("actuator.piston_area", 1.0e-3, "m²", "piston area", minimum=1e-7),

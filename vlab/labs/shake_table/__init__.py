@@ -48,7 +48,7 @@ from vlab.hybrid.integrators import make_integrator
 from vlab.hybrid.partition import ForceBasedPartition
 from vlab.hybrid.structure import LinearStructure
 from vlab.labs.kind import LabKind
-from vlab.params import Param, ParamSet
+from vlab.params import Param, ParamSet, loop_steps
 from vlab.table_fidelity import following_motion, following_support
 
 from .loading import IdealLoading, TableLoading, force_loop
@@ -145,8 +145,7 @@ class ShakeTableLab(LabKind):
         ----------
         p : ParamSet
         """
-        dt = 1.0 / p["loop.rate_hz"]
-        return dt, p["loop.dt_physics_s"] or float(mjcf.load_spec(mjcf.specimen_file(p, "")).option.timestep)
+        return loop_steps(p, automatic_s=float(mjcf.load_spec(mjcf.specimen_file(p, "")).option.timestep))
 
     def build_physical(self, p: ParamSet, ideal: bool = False):
         """The specimen file (ideal: with the table welded, :func:`.specimen.build_physical`).

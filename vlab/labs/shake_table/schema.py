@@ -48,7 +48,7 @@ from vlab.hybrid.integrators import INTEGRATORS
 from vlab.hybrid.structure import LinearStructure
 from vlab.labs.displacement.schema import numerical_substructure
 from vlab.loading.tvc_tuning import control_params
-from vlab.params import Param
+from vlab.params import Param, loop_params
 
 __all__ = ["TABLES", "TABLE_NAMES", "CHANNEL_NAMES", "ShakeTableConfig", "read_config", "params"]
 
@@ -90,9 +90,7 @@ def params(force_channel: Optional[str]) -> tuple[Param, ...]:
         without one.
     """
     out = [
-        Param("loop.rate_hz", 1000.0, "Hz", "control (loop) rate", minimum=100.0, maximum=20000.0),
-        Param("loop.dt_physics_s", 0.0, "s", "MuJoCo physics step; must divide the control step "
-              "(0: the specimen file's <option timestep>)", minimum=0.0),
+        *loop_params(1000.0, "the specimen file's <option timestep>"),
         Param("partition.integrator", "central-difference", "-",
               "integrator of the computed substructure", choices=tuple(INTEGRATORS)),
         Param("table.piston_area", 7.0e-3, "m²", "table actuator piston area (with the file's "
