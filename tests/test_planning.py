@@ -78,6 +78,25 @@ def test_vrths_default_compensator_predicted_stable():
     assert s["margin_ms"] == pytest.approx(14.0, abs=1.0)
     assert s["monte_carlo"]["n_expected"] == 3
     assert s["monte_carlo"]["probability_unstable"] == 0.0
+    assert s["closed_loop_check"] == {"duration_s": 2.0, "status": "completed",
+                                      "abort_reason": None, "predicted_stable": True}
+
+
+@pytest.mark.parametrize("order, runs", [(1, True), (2, False)])
+def test_the_closed_loop_check_overrules_a_stable_prediction_the_run_refutes(order, runs):
+    """A pure 2-ms delay at 4096 Hz: extrapolating 8.2 samples ahead, order 2 multiplies the
+    Nyquist component by |(x+1)(x+2)/2 + x(x+2) + x(x+1)/2| = 168 (x = 8.19) and the specimen's
+    inertia feeds it back to the explicit integrator; order 1 by 2x+1 = 17. The linear
+    prediction (one pure delay, the compensator measured over the motion's band) calls both
+    stable; the run of the planned test decides."""
+    from vlab.controllers.polynomial import PolynomialExtrapolation
+    s = stability_lab("vrths-benchmark", n_samples=2, compensator=PolynomialExtrapolation(order),
+                      overrides={"actuator.model": "pure-delay", "actuator.delay_ms": 2.0})
+    check = s["closed_loop_check"]
+    assert check["predicted_stable"] is True and s["margin_ms"] > 10.0
+    assert s["stable"] is runs and (check["status"] == "completed") is runs
+    if not runs:
+        assert "stroke limit" in check["abort_reason"] and "t=0.0" in check["abort_reason"]
 
 
 def test_identify_vrths_writes_frf_model_and_bode(tmp_path):
@@ -215,6 +234,8 @@ def test_bad_inputs_are_input_errors(tmp_path):
         stability_lab("nope")
     with pytest.raises(InputError, match="n_samples"):
         stability_lab("vrths-benchmark", n_samples=1)
+    with pytest.raises(InputError, match=r"closed-loop check -1 s: expected a duration >= 0 s"):
+        stability_lab("vrths-benchmark", closed_loop_s=-1)
     with pytest.raises(InputError, match="unknown compensator"):
         stability_lab("vrths-benchmark", compensator="magic")
     with pytest.raises(InputError, match="unknown parameter"):

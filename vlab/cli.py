@@ -13,6 +13,7 @@ import sys
 
 from vlab import strict_json
 from vlab.errors import InputError
+from vlab.planning import CLOSED_LOOP_CHECK_S
 
 EXIT_OK, EXIT_INPUT, EXIT_ABORTED = 0, 2, 3
 EXIT_SWEEP_FAILED = 10      # vlab sweep: 10 + the number of cases that failed (at most 110);
@@ -295,7 +296,7 @@ def _stability(args) -> int:
     from vlab.planning import stability_lab
     res = stability_lab(args.lab, overrides=parse_assignments(args.set or []),
                         compensator=args.compensator, seed=args.seed, n_samples=args.samples,
-                        scheduler=args.scheduler)
+                        scheduler=args.scheduler, closed_loop_s=args.check_s)
     mc = res.get("monte_carlo")
     n_failed = mc.get("n_failed", 0) if mc else 0
     status = EXIT_SWEEP_FAILED + min(n_failed, 100) if n_failed else EXIT_OK
@@ -314,6 +315,14 @@ def _stability(args) -> int:
           + (f"{margin:.2f} ms" if math.isfinite(margin) else "unlimited (stable for any delay)"))
     if res.get("assumptions"):
         print(f"  assumes     {res['assumptions']}")
+    check = res.get("closed_loop_check")
+    if check:
+        line = f"  closed loop {check['duration_s']:g} s of the planned test: {check['status']}"
+        if check["status"] != "completed":
+            line += f" — {check['abort_reason']}"
+            if check["predicted_stable"]:
+                line += " (the prediction above misses what stops this run)"
+        print(line)
     if res.get("critical_delay_currents_held_ms") is not None:
         print(f"  currents held at the rehearsal's levels: critical delay "
               f"{res['critical_delay_currents_held_ms']:.2f} ms")
@@ -510,7 +519,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("stability", help="predicted critical delay and stability margin",
                         description="The critical pure delay of the planned partition, the "
                         "expected delay of the loading system with the chosen compensator, the "
-                        "margin, and its spread under the preset's parameter uncertainty.",
+                        "margin, and its spread under the preset's parameter uncertainty; then "
+                        "the planned test's first seconds rehearsed in closed loop, which "
+                        "overrules a 'stable' the linear prediction cannot back.",
                         epilog="Exit status: 0 done; 10+N: N Monte Carlo draws failed (each "
                         "listed with its reason, 'failed' in --json; the summary is over the "
                         "others; 110 for 100 or more); 2 bad input.")
@@ -523,6 +534,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="Monte Carlo draws (default 200)")
     sp.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run the Monte Carlo "
                     "draws on this Dask scheduler's workers (vlab[cluster])")
+    sp.add_argument("--check-s", type=float, default=CLOSED_LOOP_CHECK_S, metavar="S",
+                    help="seconds of the planned test (default motion) rehearsed after the "
+                    "prediction, as its closed-loop check: a run that stops makes the verdict "
+                    f"UNSTABLE (default {CLOSED_LOOP_CHECK_S:g}; 0: no check)")
     sp.add_argument("--json", action="store_true", help="machine-readable output")
     sp.set_defaults(func=_stability)
     sp = sub.add_parser("sweep", help="parametric study over preset parameters (parallel)",

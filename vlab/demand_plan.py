@@ -339,6 +339,7 @@ def plan(lab: str, motion: Any = None, pga_g: Optional[float] = None,
                     "expected_delay_ms": float(s["expected_delay_ms"]),
                     "compensator": s.get("compensator"),
                     "stable_for_any_delay": bool(s.get("stable_for_any_delay", False)),
+                    "closed_loop_check": s.get("closed_loop_check"),
                     "note": "linear partition: the margin does not depend on the scale"}
         else:
             stab_note = f"no stability prediction for {preset.id} (vlab stability)"

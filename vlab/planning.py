@@ -34,6 +34,10 @@ __all__ = ["identify_lab", "stability_lab", "write_identification", "loop_delay_
 # ---------------------------------------------------------------------------
 # Shared helpers
 # ---------------------------------------------------------------------------
+#: seconds of the planned test ``vlab stability`` rehearses after its prediction
+CLOSED_LOOP_CHECK_S = 2.0
+
+
 def summarise_samples(values) -> dict:
     """Mean, standard deviation and 5/95 % percentiles of finite samples.
 
@@ -303,8 +307,19 @@ def identify_lab(lab_id: str, out_dir, overrides: Optional[Mapping[str, Any]] = 
 
 def stability_lab(lab_id: str, overrides: Optional[Mapping[str, Any]] = None,
                   compensator: Any = None, seed: Optional[int] = None,
-                  n_samples: int = 200, scheduler: Optional[str] = None) -> dict:
-    """Predicted stability of a preset's partition with its loading system.
+                  n_samples: int = 200, scheduler: Optional[str] = None,
+                  closed_loop_s: float = CLOSED_LOOP_CHECK_S) -> dict:
+    """Predicted stability of a preset's partition with its loading system, then checked.
+
+    The prediction is the lab's (a linear partition with one pure delay, the
+    compensator measured on the loading system over the motion's band). What
+    it cannot see — a compensator's gain near the Nyquist frequency fed back
+    through the specimen's inertia, the integrator's own discretisation, a
+    nonlinearity — the closed-loop check does: the planned test itself
+    (default motion, these parameters and compensator, the seed's noise) is
+    rehearsed for ``closed_loop_s`` seconds. If that run stops (an interlock
+    or a divergence), the verdict is unstable whatever the prediction said,
+    and ``closed_loop_check`` says when and why.
 
     Parameters
     ----------
@@ -321,6 +336,8 @@ def stability_lab(lab_id: str, overrides: Optional[Mapping[str, Any]] = None,
     scheduler : str, optional
         ``tcp://HOST:PORT`` of a Dask scheduler: the Monte Carlo draws run
         on its workers (:func:`vlab.cases.run_cases`), with the same figures.
+    closed_loop_s : float
+        Seconds of the planned test rehearsed as the closed-loop check (0: none).
 
     Returns
     -------
@@ -334,7 +351,9 @@ def stability_lab(lab_id: str, overrides: Optional[Mapping[str, Any]] = None,
         probability of instability over the draws evaluated, ``n_failed`` and
         ``failed``: ``[{"draw": i, "reason": ...}]`` for draws that could not be
         evaluated; None when the preset declares no uncertainty), plus
-        ``analysis`` describing the method.
+        ``analysis`` describing the method, and ``closed_loop_check``
+        (``duration_s``, ``status``, ``abort_reason``, ``predicted_stable``:
+        the prediction's own verdict; None when ``closed_loop_s`` is 0).
 
     Raises
     ------
@@ -345,6 +364,9 @@ def stability_lab(lab_id: str, overrides: Optional[Mapping[str, Any]] = None,
     from vlab.params import ParamSet
     if int(n_samples) != n_samples or n_samples < 2:
         raise InputError(f"n_samples={n_samples!r}: expected a whole number >= 2")
+    if not (math.isfinite(closed_loop_s) and closed_loop_s >= 0):
+        raise InputError(f"closed-loop check {closed_loop_s!r} s: expected a duration >= 0 s "
+                         "(0: no check)")
     preset = get_preset(lab_id)
     if not preset.kind.offers(LabKind.stability):
         raise InputError(f"lab {preset.id!r} has no stability prediction yet; available for: "
@@ -358,7 +380,34 @@ def stability_lab(lab_id: str, overrides: Optional[Mapping[str, Any]] = None,
                                     scheduler=check_address(scheduler))
     if not res.get("assumptions") and preset.kind.stability_assumptions:
         res["assumptions"] = preset.kind.stability_assumptions
+    res["closed_loop_check"] = (closed_loop_check(preset, overrides, compensator, seed,
+                                                  closed_loop_s, bool(res["stable"]))
+                                if closed_loop_s > 0 else None)
+    if res["closed_loop_check"] and res["closed_loop_check"]["status"] != "completed":
+        res["stable"] = False
     return with_any_delay_flag(res)
+
+
+def closed_loop_check(preset, overrides, compensator, seed, duration_s: float,
+                      predicted_stable: bool) -> dict:
+    """The planned test rehearsed for ``duration_s`` (default motion): did it run?
+
+    Parameters
+    ----------
+    preset : Preset
+    overrides : mapping or None
+    compensator : str, Compensator or None
+    seed : int or None
+    duration_s : float
+        Seconds rehearsed (the default motion's first seconds, at its PGA).
+    predicted_stable : bool
+        The linear prediction's verdict (recorded beside the check's).
+    """
+    from vlab.rehearsal import rehearse
+    run = rehearse(preset, duration=duration_s, compensator=compensator, seed=seed,
+                   overrides=overrides).report
+    return {"duration_s": float(duration_s), "status": run["status"],
+            "abort_reason": run.get("abort_reason"), "predicted_stable": predicted_stable}
 
 
 def with_any_delay_flag(res: dict) -> dict:
