@@ -57,6 +57,7 @@ from vlab.params import ParamSet
 
 from vlab.loading.hydraulics import ServoValve
 
+from .devices import check_devices
 from .interlock import instability_monitor
 from .loading import PrescribedLoading, ServoLoading, ServoRig, controller_set
 from .planning import PLAN_ASSUMPTIONS
@@ -108,6 +109,8 @@ class DisplacementLab(LabKind):
         self.path = path
         self.specimen_path = lf.specimen_path
         self.channels: tuple[Channel, ...] = lf.channels
+        #: the specimen's control devices (``[[device]]``, :mod:`.devices`)
+        self.devices = lf.devices
         self.numerical = lf.numerical
         self.shorthand = lf.shorthand
         self.PARAMS = lf.params
@@ -122,6 +125,9 @@ class DisplacementLab(LabKind):
         self.preset = None
         # the specimen must be usable: its coordinates and oil columns exist
         check_specimen(self.specimen_path, self.channels)
+        if self.devices:
+            check_devices(mjcf.load_spec(self.specimen_path).compile(), self.devices,
+                          f"specimen file {str(self.specimen_path)!r}")
 
     @property
     def n_channels(self) -> int:
@@ -451,7 +457,8 @@ class DisplacementLab(LabKind):
                                               orifice=p["servo.flow_law"] == "orifice"))
         return ServoRig(spec, dt, dtp, integrator_name(spec), self.ACTUATORS,
                         tuple(ch.actuator for ch in self.channels), specs,
-                        self.sensors(p, ideal=False), np.array(rows), valves, dict(run.record))
+                        self.sensors(p, ideal=False), np.array(rows), valves, dict(run.record),
+                        self.devices, self.interface_model(p, run) if self.devices else None)
 
     def benchmark_servo(self, p: ParamSet, ch: Channel, k_h: float) -> dict:
         """A benchmark-servo channel's ``gain, a1b0, a2, a3, b1, b2`` (``a2``: the file's ``k_h``).
@@ -495,7 +502,7 @@ class DisplacementLab(LabKind):
         if controllers is None:
             return PrescribedLoading(spec, dt, model.joints, model.T, self.ACTUATORS, n_steps,
                                      strokes=strokes if run.ideal_strokes else None,
-                                     constants=dict(run.record))
+                                     constants=dict(run.record), devices=self.devices)
         noise = [[channel_value(p, ch, "lvdt_noise"), channel_value(p, ch, "force_noise")]
                  for ch in self.channels]
         delays = {channel_value(p, ch, "delay_ms") for ch in self.channels}
@@ -505,7 +512,7 @@ class DisplacementLab(LabKind):
                              f"delay for all channels")
         return PrescribedLoading(spec, dt, model.joints, model.T, self.ACTUATORS, n_steps,
                                  controllers, delays.pop() * 1e-3, rng, noise, strokes, monitor,
-                                 dict(run.record))
+                                 dict(run.record), self.devices)
 
     def structure_info(self, p: ParamSet) -> dict:
         """The report's ``structure``: modes, the specimen as read from its MJCF, the channels.
@@ -531,6 +538,13 @@ class DisplacementLab(LabKind):
             out["reference"] = ("linearised: the specimen file is not linear (hinge joints, "
                                 "joint limits or equality constraints); the reference is its "
                                 "tangent model at rest")
+        if self.devices:
+            out["devices"] = {d.name: {"type": "mr-damper",
+                                       "tendon" if d.is_tendon else "joint": d.coordinate,
+                                       "law": d.law} for d in self.devices}
+            out["reference"] = ("without devices: the reference is the linear whole structure; "
+                                "the devices' forces (" + ", ".join(d.name for d in self.devices)
+                                + ") are left out of it")
         return out
 
     def add_outputs(self, p: ParamSet, record, ground_acc: np.ndarray) -> None:

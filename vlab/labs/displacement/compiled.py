@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from vlab.controllers.base import Compensator
+from vlab.devices.kernel import devices_command, devices_measure, devices_record, devices_substeps
 from vlab.controllers.ats import AdaptiveTimeSeries, ats_step
 from vlab.controllers.kernel import (NO_CALL, CompiledCompensator, PythonCompensator, compensate,
                                      python_step_arrays)
@@ -168,17 +169,20 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     columns = (loading._record_columns, np.ascontiguousarray(loading.voltage_columns),
                energy_col, np.ascontiguousarray(const_cols), loading._constant_values)
     targets = np.zeros(n)
+    devices = loading.devices.kernel if loading.devices else None
+    qfrc = loading.specimen.data.qfrc_applied
 
     def run(start: int, stop: int) -> tuple[int, int]:
         return steps(start, stop, single, multi, pcols, slot, call, ats, dt, state, actuators,
-                     daq, specimen, columns, interlocks, monitor, wd, targets, rows, qpos)
+                     daq, specimen, columns, interlocks, monitor, wd, targets, rows, qpos,
+                     devices, qfrc)
     run.compensator = python          # keeps the slot registered while the block lives
     return run
 
 
 @njit
 def steps(start, stop, single, multi, pcols, slot, call, ats, dt, state, actuators, daq, specimen,
-          columns, interlocks, monitor, watchdogs, targets, rows, qpos):
+          columns, interlocks, monitor, watchdogs, targets, rows, qpos, devices, qfrc):
     """Steps ``start … stop − 1``; ``(n_done, status)`` (:mod:`vlab.hybrid.loop`).
 
     Parameters
@@ -213,12 +217,16 @@ def steps(start, stop, single, multi, pcols, slot, call, ats, dt, state, actuato
         spurious energy's (−1: none), the constants' and their values.
     monitor : tuple or None
         :attr:`.interlock.InstabilityMonitor.kernel` (one channel), or None.
+    devices : DeviceSet or None
+        The specimen's devices (:mod:`vlab.devices.kernel`), or None.
+    qfrc : ndarray
+        MuJoCo's ``qfrc_applied`` (the devices' forces).
     """
     loading_targets, command, x_meas, f_meas, interface, voltage = state
     servos, act_index, valves, ctrl, force, length, velocity = actuators
     sensors, values, i_lvdt, i_load_cell = daq
     lcols, vcols, ecol, ccols, cvals = columns
-    data_qpos = specimen[4]
+    data_qpos, data_qvel = specimen[4], specimen[5]
     n_ch = targets.size
     for n in range(start, stop):
         t = (n + 1) * dt
@@ -235,10 +243,17 @@ def steps(start, stop, single, multi, pcols, slot, call, ats, dt, state, actuato
             ia = act_index[i]
             voltage[i], ctrl[ia] = servo_step(servos[i], valves[i], command[i], x_meas[i],
                                               force[ia])
-        ok = advance_sensed_kernel(specimen) if n > start else advance_kernel(specimen)
-        if not ok:                                                   # 6 physics
+        if devices is not None:                                      # 6 physics
+            if not devices_command(devices, t):
+                return n, STEP_CONTROLLER
+            ok = devices_substeps(specimen, devices, qfrc)
+        else:
+            ok = advance_sensed_kernel(specimen) if n > start else advance_kernel(specimen)
+        if not ok:
             return n, STEP_DIVERGED
         sense_kernel(specimen)                                       # 7 sensors
+        if devices is not None:
+            devices_measure(devices, data_qpos, data_qvel)
         sensors_read(sensors, n + 1)
         for i in range(n_ch):
             x_meas[i] = values[i_lvdt[i]]
@@ -266,6 +281,8 @@ def steps(start, stop, single, multi, pcols, slot, call, ats, dt, state, actuato
             within = within and monitor_within(monitor, t)
         for i in range(ccols.size):
             row[ccols[i]] = cvals[i]
+        if devices is not None:
+            devices_record(devices, row)
         qpos[n, :] = data_qpos
         status = end_of_step(n, within, targets, interface, watchdogs)
         if status != STEP_OK:

@@ -34,6 +34,7 @@ from vlab.record import WritesColumns
 
 from .interlock import InstabilityMonitor
 from .servo import servo_step
+from .devices import DeviceChannelSpecimen, DevicePrescribedSpecimen
 from .specimen import ChannelSpecimen, PrescribedSpecimen
 
 if TYPE_CHECKING:
@@ -164,15 +165,23 @@ class PrescribedLoading(WritesColumns):
     monitor : InstabilityMonitor, optional
     constants : dict, optional
         Record columns holding one value for the run.
+    devices : sequence of DeviceSpec, optional
+        The specimen's devices (:mod:`.devices`): their forces added to the interface's.
     """
 
     def __init__(self, spec, dt: float, joints, T, channels: tuple, n_steps: int,
                  controllers: ControllerSet | None = None, delay_s: float = 0.0,
                  rng: np.random.Generator | None = None, noise_rms=None, strokes=None,
-                 monitor: InstabilityMonitor | None = None, constants: dict | None = None):
+                 monitor: InstabilityMonitor | None = None, constants: dict | None = None,
+                 devices=()):
         self.channels = tuple(channels)
         n = len(self.channels)
-        self.specimen = PrescribedSpecimen(spec, dt, joints, T, n_steps, delay_s)
+        if devices:
+            self.specimen = DevicePrescribedSpecimen(spec, dt, joints, T, n_steps, delay_s, devices)
+            self.devices = self.specimen.devices
+        else:
+            self.specimen = PrescribedSpecimen(spec, dt, joints, T, n_steps, delay_s)
+            self.devices = None
         self.controllers = controllers
         self.monitor = monitor
         self.strokes = None if strokes is None else [float(s) for s in strokes]
@@ -193,7 +202,13 @@ class PrescribedLoading(WritesColumns):
                          "force")]
         if self.monitor is not None:
             out.append("interface.spurious_energy")
-        return out + list(self.constants)
+        return out + list(self.constants) + (self.devices.columns() if self.devices else [])
+
+    def bind(self, record) -> None:
+        """Look up the record's columns (:class:`~vlab.record.WritesColumns`), the devices' too."""
+        super().bind(record)
+        if self.devices:
+            self.devices.bind(self._record_columns[-len(self.devices.columns()):])
 
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
         """Take the targets and the commands the compensators make of them (m).
@@ -209,6 +224,8 @@ class PrescribedLoading(WritesColumns):
             self.command[:] = targets
         else:
             self.controllers.step(t, self.targets, self.x_meas, self.command)
+        if self.devices:
+            self.devices.command(t)
         self.specimen.push(self.command)
 
     def measure(self, n: int) -> np.ndarray:
@@ -246,6 +263,8 @@ class PrescribedLoading(WritesColumns):
             j += 1
         for k, v in enumerate(self.constants.values()):
             row[c[j + k]] = v
+        if self.devices:
+            self.devices.record(row)
 
     def compiled_steps(self, partition, rows, qpos, watchdogs):
         """Compiled blocks of steps (:mod:`.prescribed_compiled`), or None (:mod:`vlab.hybrid.loop`)."""
@@ -293,6 +312,10 @@ class ServoRig:
         Each channel's valve (its ``kernel`` is what :func:`.servo.servo_step` takes).
     constants : dict
         Record columns holding one value for the whole run (e.g. the specimen as built).
+    devices : tuple of DeviceSpec
+        The specimen's devices (:mod:`.devices`; none: empty).
+    interface : SpecimenAtInterface or None
+        With devices: the interface transform (the specimen's joints and ``T``).
     """
 
     spec: object
@@ -306,6 +329,8 @@ class ServoRig:
     servos: np.ndarray
     valves: list
     constants: dict = field(default_factory=dict)
+    devices: tuple = ()
+    interface: object = None
 
     @property
     def records_voltage(self) -> bool:
@@ -332,8 +357,15 @@ class ServoLoading(WritesColumns):
                  rng: np.random.Generator, monitor: InstabilityMonitor | None = None):
         self.channels = tuple(rig.channels)
         self.dt = rig.dt
-        self.specimen = ChannelSpecimen(rig.spec, rig.dt, rig.dtp, rig.integrator,
-                                        dict(zip(rig.channels, rig.actuators)))
+        aliases = dict(zip(rig.channels, rig.actuators))
+        if rig.devices:
+            self.specimen = DeviceChannelSpecimen(rig.spec, rig.dt, rig.dtp, rig.integrator,
+                                                  aliases, rig.devices, rig.interface.joints,
+                                                  rig.interface.T)
+            self.devices = self.specimen.devices
+        else:
+            self.specimen = ChannelSpecimen(rig.spec, rig.dt, rig.dtp, rig.integrator, aliases)
+            self.devices = None
         self.specs = tuple(rig.specs)
         self.valves = list(rig.valves)
         self.servos = np.ascontiguousarray(rig.servos, dtype=float)
@@ -369,7 +401,13 @@ class ServoLoading(WritesColumns):
             out += [f"{ch}.valve_v" for ch in self.channels]
         if self.monitor is not None:
             out.append("interface.spurious_energy")
-        return out + list(self.constants)
+        return out + list(self.constants) + (self.devices.columns() if self.devices else [])
+
+    def bind(self, record) -> None:
+        """Look up the record's columns (:class:`~vlab.record.WritesColumns`), the devices' too."""
+        super().bind(record)
+        if self.devices:
+            self.devices.bind(self._record_columns[-len(self.devices.columns()):])
 
     @property
     def voltage_columns(self) -> np.ndarray:
@@ -382,10 +420,10 @@ class ServoLoading(WritesColumns):
     def tail_columns(self) -> tuple[int, np.ndarray]:
         """The spurious-energy column (−1: none) and the constants' columns."""
         j = 7 * len(self.channels) + (len(self.channels) if self.records_voltage else 0)
-        c = self._record_columns
+        c, nc = self._record_columns, len(self.constants)
         if self.monitor is not None:
-            return int(c[j]), c[j + 1:]
-        return -1, c[j:]
+            return int(c[j]), c[j + 1:j + 1 + nc]
+        return -1, c[j:j + nc]
 
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
         """Compensate the targets, run the servo-controllers and the valves.
@@ -402,6 +440,8 @@ class ServoLoading(WritesColumns):
         for i, ia in enumerate(self._ia):
             self.voltage[i], ctrl[ia] = servo_step(self.servos[i], self.valves[i].kernel,
                                                    float(cmd[i]), float(xm[i]), float(force[ia]))
+        if self.devices:
+            self.devices.command(t)
 
     def measure(self, n: int) -> np.ndarray:
         """LVDTs and load cells with noise and quantisation; return the forces, N.
@@ -441,6 +481,8 @@ class ServoLoading(WritesColumns):
             row[je] = self.monitor.spurious
         for j, v in zip(jc, self._constant_values):
             row[j] = v
+        if self.devices:
+            self.devices.record(row)
 
     def compiled_steps(self, partition, rows, qpos, watchdogs):
         """Compiled blocks of steps (:mod:`.compiled`), or None (:mod:`vlab.hybrid.loop`)."""

@@ -29,6 +29,8 @@ from vlab.hybrid.multi_actuator_partition import (multi_partition_commit, multi_
                                                   multi_partition_record)
 from vlab.jit import njit
 
+from vlab.devices.kernel import devices_command, devices_prescribed, devices_record
+
 from .compiled import actuator_control, commands, partition_kernels
 from .interlock import monitor_update, monitor_within
 
@@ -182,10 +184,11 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     dt = float(sp.dt)
     targets = np.zeros(n_ch)
     data = sp.data
+    devices = loading.devices.kernel if loading.devices else None
 
     def run(start: int, stop: int) -> tuple[int, int]:
         n_done, status = steps(start, stop, single, multi, pcols, slot, call, ats, dt, io, state,
-                               monitor, wd, targets, rows, qpos)
+                               monitor, wd, targets, rows, qpos, devices)
         sp.last = n_done                # the commands pushed (one per step begun and not failed)
         for _ in range(n_done - start):
             data.time += dt             # as PrescribedSpecimen.advance adds it, step by step
@@ -196,7 +199,7 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
 
 @njit
 def steps(start, stop, single, multi, pcols, slot, call, ats, dt, io, sp, monitor, watchdogs,
-          targets, rows, qpos):
+          targets, rows, qpos, devices):
     """Steps ``start … stop − 1``; ``(n_done, status)`` (:mod:`vlab.hybrid.loop`).
 
     Parameters
@@ -213,6 +216,8 @@ def steps(start, stop, single, multi, pcols, slot, call, ats, dt, io, sp, monito
     sp : PrescribedState
     monitor : tuple or None
         :attr:`.interlock.InstabilityMonitor.kernel` (one channel), or None.
+    devices : DeviceSet or None
+        The specimen's devices (:mod:`vlab.devices.kernel`), or None.
     """
     n_ch = targets.size
     c, data_qpos = io.columns, sp.qpos
@@ -227,10 +232,14 @@ def steps(start, stop, single, multi, pcols, slot, call, ats, dt, io, sp, monito
             io.targets[i] = targets[i]
         if not commands(slot, call, ats, t, io.targets, io.command, io.x_meas):
             return n, STEP_CONTROLLER
+        if devices is not None and not devices_command(devices, t):
+            return n, STEP_CONTROLLER
         last = n + 1                                                # 5 the commands pushed
         for i in range(n_ch):
             sp.history[last, i] = io.command[i]
         prescribed_advance(sp, last)                                # 6 the imposed motion
+        if devices is not None:
+            devices_prescribed(devices, sp.x, sp.v, sp.force, dt)
         noise = io.noise[n + 1]                                     # 7 sensors
         for i in range(n_ch):
             io.x_meas[i] = sp.x[i] + noise[i, 0]
@@ -255,6 +264,8 @@ def steps(start, stop, single, multi, pcols, slot, call, ats, dt, io, sp, monito
             j += 1
         for k in range(io.constants.size):
             row[c[j + k]] = io.constants[k]
+        if devices is not None:
+            devices_record(devices, row)
         within = True
         for i in range(io.strokes.size):
             if abs(sp.x[i]) > io.strokes[i]:

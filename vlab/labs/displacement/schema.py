@@ -12,6 +12,7 @@ A displacement lab file holds
   it imposes) and optional overrides of the channel's loading-system
   parameters (:data:`CHANNEL_OVERRIDES`);
 * ``[substructure]`` — the numerical part (:func:`numerical_substructure`);
+* ``[[device]]`` tables — control devices on the specimen (MR dampers, :mod:`.devices`);
 * ``[partition]`` — ``integrator``;
 * ``[motion]``, ``[compensation]``, ``[parameters.*]`` (the ``--set`` keys of
   :func:`base_params`).
@@ -46,6 +47,7 @@ __all__ = ["TABLES", "CHANNEL_KEYS", "CHANNEL_OVERRIDES", "Channel", "LabFile", 
 TABLES = {"lab": {"kind", "name", "title", "source", "analysis"},
           "specimen": {"file", "joint", "actuator"},
           "channel": None,
+          "device": None,
           "substructure": {"masses", "stiffnesses", "dampings", "mass", "damping", "stiffness",
                            "ground_influence"},
           "partition": {"dof", "integrator"},
@@ -198,6 +200,8 @@ class LabFile:
         Every ``--set`` parameter (lab-wide, then the channels' overrides).
     shorthand : bool
         The lab file uses the one-channel form (``[specimen] joint``).
+    devices : tuple of DeviceSpec
+        The ``[[device]]`` tables (:mod:`.devices`).
     """
 
     path: Path
@@ -206,6 +210,7 @@ class LabFile:
     numerical: LinearStructure
     params: tuple
     shorthand: bool
+    devices: tuple = ()
 
 
 def _matrix(fail, key: str, value, n: Optional[int]) -> np.ndarray:
@@ -285,10 +290,10 @@ def _tables(fail, doc: dict) -> dict:
     for name in doc:
         if name not in TABLES:
             raise fail(f"[{name}]: unknown table for kind = \"displacement\"; allowed: "
-                       f"{', '.join('[[channel]]' if t == 'channel' else t for t in TABLES)}")
+                       f"{', '.join(f'[[{t}]]' if t in ('channel', 'device') else t for t in TABLES)}")
     tables = {}
     for name, allowed in TABLES.items():
-        if name == "channel":
+        if name in ("channel", "device"):
             continue
         t = doc.get(name, {})
         if not isinstance(t, dict):
@@ -435,4 +440,6 @@ def read_lab_file(path: Path, doc: dict, extra: tuple = ()) -> LabFile:
         raise fail(f"[parameters{'.' + table if table else ''}] {k}: not a parameter of a "
                    f"displacement lab; allowed: "
                    f"{', '.join(q.key for q in base if q.key != 'specimen.file')}")
-    return LabFile(path, specimen_path, channels, numerical, tuple(out), shorthand)
+    from .devices import read_devices
+    return LabFile(path, specimen_path, channels, numerical, tuple(out), shorthand,
+                   read_devices(fail, doc))
