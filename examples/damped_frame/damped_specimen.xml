@@ -3,7 +3,7 @@
     The physical specimen of examples/damped_frame: the lower two storeys of a four-storey frame
     (the specimen of examples/two_actuator_frame), pushed by two servo-hydraulic actuators on a
     reaction wall, one at each floor. The lab file puts two MR dampers on it ([[device]] tables):
-    one across storey 1 (joint "storey1"), one from the wall to floor 2 (tendon "floor2").
+    one across each storey (joints "storey1" and "storey2"; a fixed tendon would do as well).
     vlab applies their forces as generalised forces on the joints; nothing in this file models
     them.
 
