@@ -7,9 +7,10 @@ along the same stroke history — the passive-off damper (no current) and the
 passive-on one (its current rising through the two lags from rest); and the
 forces the actuators apply equal the specimen's own (``M a + C v + K x`` from
 its MJCF) plus the dampers' mapped to the interface coordinates (``T⁻ᵀ c F``).
-Compiled steps equal the plain loop at 1e-9 (realistic and ideal, with a
-Python law called from the block); bad ``[[device]]`` tables give one-line
-errors.
+The clipped-optimal laws decide on a regulator designed on the whole
+structure (Γ from the devices' coordinates). Compiled steps equal the plain
+loop at 1e-9 (realistic and ideal, passive, clipped-optimal and a Python law
+called from the block); bad ``[[device]]`` tables give one-line errors.
 """
 
 from __future__ import annotations
@@ -171,7 +172,12 @@ def test_tendon_device_maps_through_the_interface(tmp_path):
                          'joint = "storey9"                 # its'),
      "no joint named 'storey9' ([[device]] damper2 joint)"),
     (lambda s: s.replace('law = "passive-off"', 'law = "off"'),
-     "[[device]] damper2 law = 'off': unknown; allowed: passive-off, passive-on or MODULE:NAME"),
+     "[[device]] damper2 law = 'off': unknown; allowed: passive-off, passive-on, clipped-optimal, "
+     "overdriven-clipped-optimal or MODULE:NAME"),
+    (lambda s: s.replace('law = "passive-off"', 'law = "clipped-optimal"'),
+     "[[device]] law: clipped-optimal commands every device"),
+    (lambda s: s + "\n[device_law]\nq = 1.0\n",
+     "[device_law] q: unknown key; allowed: q_acc, force_unit_n"),
     (lambda s: s.replace('command_v = 2.5 ', 'command_v = -1.0'),
      "[[device]] damper1 command_v = -1.0: expected a number of volts >= 0"),
     (lambda s: s.replace('c1_b = 150000.0                   #', 'c1_z = 150000.0                   #'),
@@ -194,3 +200,66 @@ def test_cli_exits_2_on_a_bad_device(tmp_path, capsys):
     assert main(["rehearse", lab, "--duration", "0.1", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "tuned-mass" in err and "Traceback" not in err
+
+
+def _clipped(s: str, law: str = "clipped-optimal") -> str:
+    return (s.replace('law = "passive-on"', f'law = "{law}"')
+            .replace('law = "passive-off"', f'law = "{law}"')
+            + "\n[device_law]\nq_acc = 1.0e5\nforce_unit_n = 10.0\n")
+
+
+@pytest.mark.parametrize("law", ["clipped-optimal", "overdriven-clipped-optimal"])
+def test_clipped_optimal_law_decides_on_the_regulator_of_the_whole_structure(tmp_path, law):
+    """The commands follow the clipped-optimal rule on the recorded desired and measured forces
+    (``v = V_max`` when ``(f_c − f)·f > 0``, f = −F the force on the structure: the decision of
+    step n on the forces of step n − 1), the regulator is designed on the whole structure with the
+    devices placed through their coordinates, and the law lowers floor 4's RMS absolute
+    acceleration below 95 % of the passive-off dampers' (measured 79 % COC, 78 % ODCOC, 2 s)."""
+    from vlab.devices.damper_control import design_lqg_regulator
+    lab = _lab_copy(tmp_path, lambda s: _clipped(s, law))
+    res = rehearse(lab, duration=2.0, ideal=True, seed=7)
+    rec = res.record
+    for d in ("damper1", "damper2"):
+        f_prev = -np.concatenate([[0.0], rec[f"{d}.force"][:-1]])      # on the structure
+        fc = -rec[f"{d}.desired"]
+        on = (fc - f_prev) * f_prev > 0.0
+        cmd = rec[f"{d}.command_v"]
+        if law == "clipped-optimal":
+            np.testing.assert_array_equal(cmd, np.where(on, 2.5, 0.0))
+        else:
+            assert np.all(cmd[on] >= 2.5) and np.all(cmd[~on] <= 0.0)
+            assert cmd.max() == 7.5 and cmd.min() == -7.5      # over- and backdriven
+        assert 0.05 < on.mean() < 0.95
+    (tmp_path / "off").mkdir()
+    off = rehearse(_lab_copy(tmp_path / "off", lambda s: s.replace('law = "passive-on"',
+                                                                   'law = "passive-off"')),
+                   duration=2.0, ideal=True, seed=7)
+    rms = lambda r, q: float(np.sqrt(np.mean(r.record[q] ** 2)))  # noqa: E731
+    ratio = rms(res, "hybrid.floor4.abs_acc") / rms(off, "hybrid.floor4.abs_acc")
+    assert ratio < 0.95, ratio
+    # the design: Γ's columns are the devices on the channels' DOFs (damper1 on storey1 = x₁:
+    # (1, 0, 0, 0); damper2 on storey2 = x₂ − x₁: (−1, 1, 0, 0)), the whole structure's M, C, K
+    from vlab.devices.damper_control import ControlledStructure
+    from vlab.labs import get_preset
+    from vlab.labs.displacement.devices import _regulated_law
+    from vlab.params import ParamSet
+    kind = get_preset(lab).kind
+    p = ParamSet(kind.PARAMS)
+    design = kind.law_design(p)
+    w = kind.whole_structure(p)
+    gamma = np.array([[1.0, -1.0], [0.0, 1.0], [0.0, 0.0], [0.0, 0.0]])
+    expected = design_lqg_regulator(ControlledStructure(w.M, w.C, w.K, w.iota, gamma,
+                                                        (0, 1, 2, 3)), 1e-3, 1e5,
+                                    force_unit_n=10.0, ground_rms=1.0, sensor_noise=0.05)
+    got = _regulated_law(law, np.array([[1.0, 0.0], [-1.0, 1.0]]), design).regulator
+    np.testing.assert_allclose(got.gain, expected.gain, rtol=1e-9)
+    np.testing.assert_allclose(got.bd, expected.bd, rtol=1e-9)
+
+
+@pytest.mark.skipif(not ENABLED, reason="kernels not compiled (VLAB_JIT=0 or no numba)")
+@pytest.mark.parametrize("ideal_run", [False, True], ids=["realistic", "ideal"])
+def test_overdriven_clipped_optimal_compiled_equals_plain(monkeypatch, tmp_path, ideal_run):
+    lab = _lab_copy(tmp_path, lambda s: _clipped(s, "overdriven-clipped-optimal"))
+    compiled, plain = run_both(monkeypatch, lab, duration=1.0, ideal=ideal_run, seed=7)
+    assert compiled.report["timing"]["compiled_steps"] == 1000
+    assert_same_run(compiled, plain)

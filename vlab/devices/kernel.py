@@ -10,8 +10,9 @@ and writes. A kind runs it with the kernels of this module, in its plain
 steps and in its compiled blocks alike (numba; the same source):
 
 * :func:`devices_command` — step 4: the command law's voltages held on the
-  drivers (a constant law in the kernel; a Python law, ``MODULE:NAME``, called
-  from the block through :mod:`vlab.controllers.kernel`'s slots);
+  drivers (a constant law, or a clipped-optimal one on the computed floor
+  accelerations, in the kernel; a Python law, ``MODULE:NAME``, called from the
+  block through :mod:`vlab.controllers.kernel`'s slots);
 * :func:`devices_substeps` — step 6 on MuJoCo's forward dynamics: per physics
   substep, the devices' forces into ``qfrc_applied``, ``mj_step``, the devices'
   states over the substep (stroke velocity linear in between);
@@ -36,6 +37,7 @@ from typing import NamedTuple
 import numpy as np
 
 from vlab.controllers.kernel import python_step_arrays
+from vlab.devices.damper_control import damper_law_step
 from vlab.jit import mj_step, njit
 
 from .mr_damper import CURRENT, damper_advance, damper_force, damper_set_command
@@ -44,8 +46,9 @@ __all__ = ["DeviceSet", "devices_command", "devices_substeps", "devices_measure"
            "devices_prescribed", "devices_forces", "devices_record", "DEVICE_COLUMNS"]
 
 #: record columns of a device ``D``: ``D.stroke`` (m), ``D.velocity`` (m/s), ``D.force`` (N,
-#: resisting positive velocity), ``D.command_v`` (V), ``D.current`` (A)
-DEVICE_COLUMNS = ("stroke", "velocity", "force", "command_v", "current")
+#: resisting positive velocity), ``D.command_v`` (V), ``D.current`` (A), ``D.desired`` (N: the
+#: damper force a clipped-optimal law's regulator asks for, ``−f_c``; 0 for the other laws)
+DEVICE_COLUMNS = ("stroke", "velocity", "force", "command_v", "current", "desired")
 
 
 class DeviceSet(NamedTuple):
@@ -63,30 +66,50 @@ class DeviceSet(NamedTuple):
     coef: np.ndarray            # their coefficients
     rows: np.ndarray            # (n, n_interface): the coordinate over the interface coordinates
     law_volts: np.ndarray       # (n,): a constant law's command, V
-    law_slot: int               # the Python law's slot (vlab.controllers.kernel); −1: constant
+    law_slot: int               # the Python law's slot (vlab.controllers.kernel); −1: none
+    regulated: bool             # a clipped-optimal law (``law``) commands the devices
+    law: tuple                  # its kernel (vlab.devices.damper_control.damper_law_step)
+    integ_a: np.ndarray         # the numerical substructure's accelerations (its integrator's)
+    ground: np.ndarray          # the ground acceleration of every step, m/s²
+    iota: np.ndarray            # the ground influence of the floors the law regulates
+    acc_abs: np.ndarray         # the absolute floor accelerations the law sees, m/s²
+    control_force: np.ndarray   # (n,): the forces on the structure, −force, N
     command_v: np.ndarray       # (n,): the commands of the step, V
     stroke: np.ndarray          # (n,): strokes, m
     velocity: np.ndarray        # (n,): stroke velocities, m/s
     force: np.ndarray           # (n,): forces, N
     velocity_before: np.ndarray  # (n,): stroke velocities at the start of the (sub)step, m/s
     current: np.ndarray         # (n,): coil currents, A (copied from the states)
-    columns: np.ndarray         # (n·5,) int64: record columns (DEVICE_COLUMNS per device)
+    columns: np.ndarray         # (n·6,) int64: record columns (DEVICE_COLUMNS per device)
     substep_s: float            # the physics substep of devices_substeps, s
 
 
 @njit
-def devices_command(dev, t: float) -> bool:
+def devices_command(dev, n: int, t: float) -> bool:
     """Step 4: the law's commands, held on the drivers (False: a Python law raised).
+
+    A clipped-optimal law sees the computed absolute floor accelerations of
+    step ``n`` (``a + ι ü_g[n]``, the committed state), the devices' forces on
+    the structure and their currents (exact).
 
     Parameters
     ----------
     dev : DeviceSet
+    n : int
+        The step.
     t : float
         Time at the end of the step, s.
     """
     if dev.law_slot >= 0:
         if not python_step_arrays(dev.law_slot, t):
             return False
+    elif dev.regulated:
+        ug = dev.ground[n]
+        for i in range(dev.acc_abs.size):
+            dev.acc_abs[i] = dev.integ_a[i] + dev.iota[i] * ug
+        for j in range(dev.force.size):
+            dev.control_force[j] = -dev.force[j]
+        damper_law_step(dev.law, dev.acc_abs, dev.control_force, dev.current, dev.command_v)
     else:
         for j in range(dev.command_v.size):
             dev.command_v[j] = dev.law_volts[j]
@@ -212,8 +235,10 @@ def devices_record(dev, row: np.ndarray) -> None:
     row : ndarray
     """
     c = dev.columns
+    desired = dev.law[3][12]
     for j in range(dev.stroke.size):
-        k = 5 * j
+        k = 6 * j
         row[c[k]], row[c[k + 1]], row[c[k + 2]] = dev.stroke[j], dev.velocity[j], dev.force[j]
         row[c[k + 3]], row[c[k + 4]] = dev.command_v[j], dev.current[j]
+        row[c[k + 5]] = -desired[j] if dev.regulated else 0.0
 

@@ -57,7 +57,7 @@ from vlab.params import ParamSet
 
 from vlab.loading.hydraulics import ServoValve
 
-from .devices import check_devices
+from .devices import LawDesign, check_devices, read_device_law
 from .interlock import instability_monitor
 from .loading import PrescribedLoading, ServoLoading, ServoRig, controller_set
 from .planning import PLAN_ASSUMPTIONS
@@ -111,6 +111,8 @@ class DisplacementLab(LabKind):
         self.channels: tuple[Channel, ...] = lf.channels
         #: the specimen's control devices (``[[device]]``, :mod:`.devices`)
         self.devices = lf.devices
+        #: the regulated device laws' settings (``[device_law]``)
+        self.device_law = read_device_law(lambda what: _fail(path, what), doc)
         self.numerical = lf.numerical
         self.shorthand = lf.shorthand
         self.PARAMS = lf.params
@@ -409,6 +411,8 @@ class DisplacementLab(LabKind):
             loading = ServoLoading(self.servo_rig(q, run), n_steps,
                                    controller_set(self, q, compensator, run), rng,
                                    instability_monitor(p, partition))
+        if getattr(loading, "devices", None):
+            loading.devices.connect(partition)
         return partition, loading, self.analysis.run_report(self, p, run, ideal)
 
     def run_params(self, p: ParamSet, run: RunPlant) -> ParamSet:
@@ -458,7 +462,20 @@ class DisplacementLab(LabKind):
         return ServoRig(spec, dt, dtp, integrator_name(spec), self.ACTUATORS,
                         tuple(ch.actuator for ch in self.channels), specs,
                         self.sensors(p, ideal=False), np.array(rows), valves, dict(run.record),
-                        self.devices, self.interface_model(p, run) if self.devices else None)
+                        self.devices, self.interface_model(p, run) if self.devices else None,
+                        self.law_design(p))
+
+    def law_design(self, p: ParamSet):
+        """What a regulated device law is designed on (:class:`.devices.LawDesign`), or None.
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        if not self.devices:
+            return None
+        return LawDesign(self.whole_structure(p), tuple(self.dofs), self.loop_steps(p)[0],
+                         dict(self.device_law))
 
     def benchmark_servo(self, p: ParamSet, ch: Channel, k_h: float) -> dict:
         """A benchmark-servo channel's ``gain, a1b0, a2, a3, b1, b2`` (``a2``: the file's ``k_h``).
@@ -502,7 +519,8 @@ class DisplacementLab(LabKind):
         if controllers is None:
             return PrescribedLoading(spec, dt, model.joints, model.T, self.ACTUATORS, n_steps,
                                      strokes=strokes if run.ideal_strokes else None,
-                                     constants=dict(run.record), devices=self.devices)
+                                     constants=dict(run.record), devices=self.devices,
+                                     design=self.law_design(p))
         noise = [[channel_value(p, ch, "lvdt_noise"), channel_value(p, ch, "force_noise")]
                  for ch in self.channels]
         delays = {channel_value(p, ch, "delay_ms") for ch in self.channels}
@@ -512,7 +530,7 @@ class DisplacementLab(LabKind):
                              f"delay for all channels")
         return PrescribedLoading(spec, dt, model.joints, model.T, self.ACTUATORS, n_steps,
                                  controllers, delays.pop() * 1e-3, rng, noise, strokes, monitor,
-                                 dict(run.record), self.devices)
+                                 dict(run.record), self.devices, self.law_design(p))
 
     def structure_info(self, p: ParamSet) -> dict:
         """The report's ``structure``: modes, the specimen as read from its MJCF, the channels.

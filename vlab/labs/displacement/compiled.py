@@ -244,7 +244,7 @@ def steps(start, stop, single, multi, pcols, slot, call, ats, dt, state, actuato
             voltage[i], ctrl[ia] = servo_step(servos[i], valves[i], command[i], x_meas[i],
                                               force[ia])
         if devices is not None:                                      # 6 physics
-            if not devices_command(devices, t):
+            if not devices_command(devices, n, t):
                 return n, STEP_CONTROLLER
             ok = devices_substeps(specimen, devices, qfrc)
         else:

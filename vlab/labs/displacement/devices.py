@@ -8,7 +8,8 @@ each::
     type = "mr-damper"            # the device (vlab.devices.mr_damper; the only type so far)
     joint = "storey1"             # its stroke: a slide joint of the MJCF, or
     # tendon = "drift2"           # a fixed tendon (e.g. floor 2 − floor 1: a brace between floors)
-    law = "passive-on"            # passive-off (0 V), passive-on (command_v held) or MODULE:NAME
+    law = "passive-on"            # passive-off (0 V), passive-on (command_v held),
+                                  # clipped-optimal, overdriven-clipped-optimal, or MODULE:NAME
     command_v = 2.5               # V: passive-on's command (default 2.5, the seed's maximum)
     [device.model]                # optional: Spencer's parameters (SpencerParameters, SI units)
     c1_b = 15.0e6
@@ -22,6 +23,16 @@ inverse dynamics plus the devices' forces (``--ideal``, pure delay). The
 record gets ``D.stroke``, ``D.velocity``, ``D.force``, ``D.command_v`` and
 ``D.current`` per device (exact transducers). The kind's linear reference
 leaves the devices out (the report says so).
+
+The clipped-optimal laws (:mod:`vlab.devices.damper_control`; one commands
+every device) decide on an LQG regulator designed on the kind's whole
+structure (numerical substructure plus the specimen's linear model, devices
+removed; the devices' forces placed through their coordinates), fed each step
+with the computed absolute floor accelerations (the numerical substructure's
+committed ``a + ι ü_g``), the devices' forces and currents; its settings are
+the ``[device_law]`` table (:data:`DEVICE_LAW_KEYS`: ``q_acc`` per (m/s²)²
+with forces in ``force_unit_n``, ``v_max``, ``v_overdrive``, ``v_backdrive``
+V, ``ground_rms`` m/s², ``sensor_noise`` m/s², ``acc_filter_hz``).
 
 A law ``MODULE:NAME`` is a class on the Python path, made with no arguments;
 ``reset(names)`` (optional) gets the devices' names, and each control step
@@ -44,6 +55,8 @@ import numpy as np
 
 from vlab.controllers.kernel import PythonCompensator, take_failure
 from vlab.controllers.user import ControllerError
+from vlab.devices.damper_control import (AccelerationPrefilter, ControlledStructure, PassiveLaw,
+                                         design_lqg_regulator, make_damper_law)
 from vlab.devices.kernel import (DEVICE_COLUMNS, DeviceSet, devices_command, devices_measure,
                                  devices_prescribed, devices_record, devices_substeps)
 from vlab.devices.mr_damper import N_STATE, CurrentDriver, MRDamper, SpencerParameters
@@ -59,8 +72,14 @@ __all__ = ["DEVICE_KEYS", "DEVICE_TYPES", "DEVICE_LAWS", "DeviceSpec", "read_dev
 DEVICE_KEYS = ("name", "type", "joint", "tendon", "law", "command_v", "model", "driver")
 #: device types
 DEVICE_TYPES = ("mr-damper",)
-#: the built-in laws (or MODULE:NAME)
+#: the built-in constant laws
 DEVICE_LAWS = ("passive-off", "passive-on")
+#: the built-in laws on a regulator of the whole structure (one commands every device)
+REGULATED_LAWS = ("clipped-optimal", "overdriven-clipped-optimal")
+#: the keys of ``[device_law]`` (the regulated laws' settings) and their defaults
+DEVICE_LAW_KEYS = {"q_acc": 1.0e5, "force_unit_n": 1.0e3, "v_max": 2.5, "v_overdrive": 7.5,
+                   "v_backdrive": -7.5, "ground_rms": 1.0, "sensor_noise": 0.05,
+                   "acc_filter_hz": 0.0}
 
 
 @dataclass(frozen=True)
@@ -150,10 +169,11 @@ def read_devices(fail, doc: dict) -> tuple[DeviceSpec, ...]:
             raise fail(f"{where} {kind} = {coord!r}: expected a non-empty string (a {kind} of "
                        f"the specimen file)")
         law = t.get("law", "passive-off")
-        if not isinstance(law, str) or (law not in DEVICE_LAWS and (
+        if not isinstance(law, str) or (law not in DEVICE_LAWS + REGULATED_LAWS and (
                 law.count(":") != 1 or not all(law.split(":")))):
-            raise fail(f"{where} law = {law!r}: unknown; allowed: {', '.join(DEVICE_LAWS)} or "
-                       f"MODULE:NAME (a law class on the Python path)")
+            raise fail(f"{where} law = {law!r}: unknown; allowed: "
+                       f"{', '.join(DEVICE_LAWS + REGULATED_LAWS)} or MODULE:NAME (a law class "
+                       f"on the Python path)")
         volts = t.get("command_v", 2.5)
         if isinstance(volts, bool) or not isinstance(volts, (int, float)) or not volts >= 0:
             raise fail(f"{where} command_v = {volts!r}: expected a number of volts >= 0 "
@@ -162,7 +182,63 @@ def read_devices(fail, doc: dict) -> tuple[DeviceSpec, ...]:
         driver = _number_table(fail, where, "driver", t.get("driver", {}), CurrentDriver)
         out.append(DeviceSpec(name, coord, kind == "tendon", law, float(volts), params, driver,
                               where))
+    laws = {d.law for d in out}
+    shared = laws - set(DEVICE_LAWS)
+    if shared and len(laws) > 1:
+        raise fail(f"[[device]] law: {', '.join(sorted(shared))} commands every device (one "
+                   f"regulator or Python law for all); found {', '.join(sorted(laws))}")
     return tuple(out)
+
+
+def read_device_law(fail, doc: dict) -> dict:
+    """The ``[device_law]`` settings of the regulated laws (defaults: :data:`DEVICE_LAW_KEYS`).
+
+    Parameters
+    ----------
+    fail : callable
+        ``fail(message) -> InputError`` naming the lab file.
+    doc : dict
+        The parsed lab file.
+    """
+    t = doc.get("device_law", {})
+    if not isinstance(t, dict):
+        raise fail(f"device_law = {t!r}: expected a table [device_law]")
+    out = dict(DEVICE_LAW_KEYS)
+    for k, v in t.items():
+        if k not in DEVICE_LAW_KEYS:
+            raise fail(f"[device_law] {k}: unknown key; allowed: {', '.join(DEVICE_LAW_KEYS)}")
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise fail(f"[device_law] {k} = {v!r}: expected a number (SI units)")
+        out[k] = float(v)
+    for k in ("q_acc", "force_unit_n", "ground_rms", "sensor_noise"):
+        if not out[k] > 0:
+            raise fail(f"[device_law] {k} = {out[k]!r}: expected a number > 0")
+    if out["acc_filter_hz"] < 0:
+        raise fail(f"[device_law] acc_filter_hz = {out['acc_filter_hz']!r} Hz: expected >= 0 "
+                   f"(0: no filter)")
+    return out
+
+
+@dataclass(frozen=True)
+class LawDesign:
+    """What a regulated law is designed on: the whole structure, devices removed.
+
+    Attributes
+    ----------
+    whole : LinearStructure
+        Numerical substructure plus the specimen at the interface DOFs.
+    dofs : tuple of int
+        Each interface coordinate's DOF of the numerical substructure.
+    dt : float
+        Loop step, s.
+    settings : dict
+        ``[device_law]`` (:func:`read_device_law`).
+    """
+
+    whole: object
+    dofs: tuple
+    dt: float
+    settings: dict
 
 
 def _terms(model: mujoco.MjModel, d: DeviceSpec, src: str) -> list[tuple[int, float]]:
@@ -250,9 +326,12 @@ class LabDevices:
         ``x = T q`` (interface coordinates from joint coordinates).
     substep_s : float
         MuJoCo's physics step (the forward-dynamics path), s.
+    design : LawDesign, optional
+        Needed by the regulated laws (clipped-optimal, overdriven clipped-optimal).
     """
 
-    def __init__(self, specs, model: mujoco.MjModel, joints, T: np.ndarray, substep_s: float):
+    def __init__(self, specs, model: mujoco.MjModel, joints, T: np.ndarray, substep_s: float,
+                 design: "LawDesign | None" = None):
         self.specs = tuple(specs)
         self.names = tuple(d.name for d in self.specs)
         n = len(self.specs)
@@ -280,7 +359,20 @@ class LabDevices:
         slot = -1
         command_v = z()
         stroke, velocity, force = z(), z(), z()
-        python_laws = {d.law for d in self.specs if d.law not in DEVICE_LAWS}
+        python_laws = {d.law for d in self.specs
+                       if d.law not in DEVICE_LAWS and d.law not in REGULATED_LAWS}
+        regulated = self.specs[0].law if self.specs[0].law in REGULATED_LAWS else None
+        law_kernel, n_floors = PassiveLaw(0.0).kernel, 0
+        if regulated:
+            if design is None:
+                raise InputError(f"[[device]] law = {regulated!r}: needs the whole structure "
+                                 f"(this loading system has none)")
+            self.law = _regulated_law(regulated, rows, design)
+            law_kernel = self.law.kernel
+            n_floors = design.whole.n_dof
+        #: the floors' ground influence and accelerations the regulated law sees
+        self._iota = (np.asarray(design.whole.iota, float).copy() if regulated
+                      else np.zeros(0))
         if python_laws:
             if len(python_laws) > 1 or any(d.law in DEVICE_LAWS for d in self.specs):
                 raise InputError(f"[[device]] law: one Python law commands every device; found "
@@ -296,8 +388,22 @@ class LabDevices:
         self.kernel = DeviceSet(states, consts, np.array(ptr, dtype=np.int64),
                                 np.array(qadr, dtype=np.int64), np.array(dofadr, dtype=np.int64),
                                 np.array(coef, dtype=float), np.ascontiguousarray(rows),
-                                law_volts, int(slot), command_v, stroke, velocity, force, z(), z(),
-                                np.zeros(5 * n, dtype=np.int64), float(substep_s))
+                                law_volts, int(slot), bool(regulated), law_kernel,
+                                np.zeros(n_floors), np.zeros(1), self._iota, np.zeros(n_floors),
+                                z(), command_v, stroke, velocity, force, z(), z(),
+                                np.zeros(len(DEVICE_COLUMNS) * n, dtype=np.int64),
+                                float(substep_s))
+
+    def connect(self, partition) -> None:
+        """A regulated law's inputs: the partition's integrator accelerations and ground motion.
+
+        Parameters
+        ----------
+        partition : DisplacementInterfacePartition or MultiActuatorPartition
+        """
+        if self.kernel.regulated:
+            self.kernel = self.kernel._replace(integ_a=partition.integrator.a,
+                                               ground=partition.ground_acc)
 
     def columns(self) -> list[str]:
         """The devices' record columns (:data:`~vlab.devices.kernel.DEVICE_COLUMNS` per device)."""
@@ -307,14 +413,39 @@ class LabDevices:
         """The record columns of :meth:`columns`, looked up by the loading system."""
         self.kernel.columns[:] = columns
 
-    def command(self, t: float) -> None:
+    def command(self, n: int, t: float) -> None:
         """Step 4: the law's commands held on the drivers (ControllerError: a Python law failed)."""
-        if not devices_command(self.kernel, t):
+        if not devices_command(self.kernel, n, t):
             raise ControllerError(take_failure(t))
 
     def record(self, row: np.ndarray) -> None:
         """Step 9: the devices' columns."""
         devices_record(self.kernel, row)
+
+
+def _regulated_law(name: str, rows: np.ndarray, design: LawDesign):
+    """The clipped-optimal law ``name`` on an LQG regulator of the whole structure.
+
+    The control force of device ``j`` on the structure is ``−F_j`` along its
+    coordinate: on the DOF of interface coordinate ``i``, ``rows[j, i]`` per
+    unit (``Γ``); the regulated and measured outputs are every floor's
+    absolute acceleration (:func:`vlab.devices.damper_control.design_lqg_regulator`).
+    """
+    w, st = design.whole, design.settings
+    gamma = np.zeros((w.n_dof, rows.shape[0]))
+    for i, dof in enumerate(design.dofs):
+        gamma[dof] += rows[:, i]
+    model = ControlledStructure(np.asarray(w.M, float), np.asarray(w.C, float),
+                                np.asarray(w.K, float), np.asarray(w.iota, float), gamma,
+                                tuple(range(w.n_dof)))
+    reg = design_lqg_regulator(model, design.dt, st["q_acc"], force_unit_n=st["force_unit_n"],
+                               ground_rms=st["ground_rms"], sensor_noise=st["sensor_noise"])
+    pre = (AccelerationPrefilter(w.n_dof, st["acc_filter_hz"], design.dt)
+           if st["acc_filter_hz"] > 0 else None)
+    law = make_damper_law(name, reg, st["v_max"], st["v_overdrive"], st["v_backdrive"],
+                          prefilter=pre)
+    law.reset()
+    return law
 
 
 class DeviceChannelSpecimen(ChannelSpecimen):
@@ -327,12 +458,14 @@ class DeviceChannelSpecimen(ChannelSpecimen):
     devices : sequence of DeviceSpec
     joints, T
         The interface transform (:func:`~.specimen.interface_transform`).
+    design : LawDesign, optional
+        For a regulated law.
     """
 
     def __init__(self, spec, dt: float, dtp: float, integrator: str, aliases: dict, devices,
-                 joints, T):
+                 joints, T, design=None):
         super().__init__(spec, dt, dtp, integrator, aliases)
-        self.devices = LabDevices(devices, self.model, joints, T, dt / self.nsub)
+        self.devices = LabDevices(devices, self.model, joints, T, dt / self.nsub, design)
         self.qfrc = self.data.qfrc_applied
 
     def advance(self) -> None:
@@ -354,11 +487,14 @@ class DevicePrescribedSpecimen(PrescribedSpecimen):
     spec, dt, joints, T, n_steps, delay_s
         As for :class:`~.specimen.PrescribedSpecimen`.
     devices : sequence of DeviceSpec
+    design : LawDesign, optional
+        For a regulated law.
     """
 
-    def __init__(self, spec, dt: float, joints, T, n_steps: int, delay_s: float, devices):
+    def __init__(self, spec, dt: float, joints, T, n_steps: int, delay_s: float, devices,
+                 design=None):
         super().__init__(spec, dt, joints, T, n_steps, delay_s)
-        self.devices = LabDevices(devices, self.model, joints, T, dt)
+        self.devices = LabDevices(devices, self.model, joints, T, dt, design)
 
     def advance(self) -> None:
         """The imposed motion and inverse dynamics, then the devices over the step."""

@@ -167,17 +167,20 @@ class PrescribedLoading(WritesColumns):
         Record columns holding one value for the run.
     devices : sequence of DeviceSpec, optional
         The specimen's devices (:mod:`.devices`): their forces added to the interface's.
+    design : LawDesign, optional
+        For a regulated device law.
     """
 
     def __init__(self, spec, dt: float, joints, T, channels: tuple, n_steps: int,
                  controllers: ControllerSet | None = None, delay_s: float = 0.0,
                  rng: np.random.Generator | None = None, noise_rms=None, strokes=None,
                  monitor: InstabilityMonitor | None = None, constants: dict | None = None,
-                 devices=()):
+                 devices=(), design=None):
         self.channels = tuple(channels)
         n = len(self.channels)
         if devices:
-            self.specimen = DevicePrescribedSpecimen(spec, dt, joints, T, n_steps, delay_s, devices)
+            self.specimen = DevicePrescribedSpecimen(spec, dt, joints, T, n_steps, delay_s, devices,
+                                                     design)
             self.devices = self.specimen.devices
         else:
             self.specimen = PrescribedSpecimen(spec, dt, joints, T, n_steps, delay_s)
@@ -225,7 +228,7 @@ class PrescribedLoading(WritesColumns):
         else:
             self.controllers.step(t, self.targets, self.x_meas, self.command)
         if self.devices:
-            self.devices.command(t)
+            self.devices.command(n, t)
         self.specimen.push(self.command)
 
     def measure(self, n: int) -> np.ndarray:
@@ -316,6 +319,8 @@ class ServoRig:
         The specimen's devices (:mod:`.devices`; none: empty).
     interface : SpecimenAtInterface or None
         With devices: the interface transform (the specimen's joints and ``T``).
+    design : LawDesign or None
+        With devices: what a regulated law is designed on.
     """
 
     spec: object
@@ -331,6 +336,7 @@ class ServoRig:
     constants: dict = field(default_factory=dict)
     devices: tuple = ()
     interface: object = None
+    design: object = None
 
     @property
     def records_voltage(self) -> bool:
@@ -361,7 +367,7 @@ class ServoLoading(WritesColumns):
         if rig.devices:
             self.specimen = DeviceChannelSpecimen(rig.spec, rig.dt, rig.dtp, rig.integrator,
                                                   aliases, rig.devices, rig.interface.joints,
-                                                  rig.interface.T)
+                                                  rig.interface.T, rig.design)
             self.devices = self.specimen.devices
         else:
             self.specimen = ChannelSpecimen(rig.spec, rig.dt, rig.dtp, rig.integrator, aliases)
@@ -441,7 +447,7 @@ class ServoLoading(WritesColumns):
             self.voltage[i], ctrl[ia] = servo_step(self.servos[i], self.valves[i].kernel,
                                                    float(cmd[i]), float(xm[i]), float(force[ia]))
         if self.devices:
-            self.devices.command(t)
+            self.devices.command(n, t)
 
     def measure(self, n: int) -> np.ndarray:
         """LVDTs and load cells with noise and quantisation; return the forces, N.

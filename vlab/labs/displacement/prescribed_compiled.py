@@ -232,7 +232,7 @@ def steps(start, stop, single, multi, pcols, slot, call, ats, dt, io, sp, monito
             io.targets[i] = targets[i]
         if not commands(slot, call, ats, t, io.targets, io.command, io.x_meas):
             return n, STEP_CONTROLLER
-        if devices is not None and not devices_command(devices, t):
+        if devices is not None and not devices_command(devices, n, t):
             return n, STEP_CONTROLLER
         last = n + 1                                                # 5 the commands pushed
         for i in range(n_ch):
