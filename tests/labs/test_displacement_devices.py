@@ -68,6 +68,7 @@ def ideal():
     return rehearse(LAB, duration=2.0, ideal=True, seed=7)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name, volts", [("damper1", 2.5), ("damper2", 0.0)])
 def test_ideal_damper_force_equals_spencer_model_integrated_by_radau(ideal, name, volts):
     """Tolerance 0.1 % of the peak force (RMS) and 0.2 % (worst sample): the kernel is exact in
