@@ -15,7 +15,6 @@ called from the block); bad ``[[device]]`` tables give one-line errors.
 
 from __future__ import annotations
 
-import math
 import shutil
 from pathlib import Path
 
@@ -264,3 +263,16 @@ def test_overdriven_clipped_optimal_compiled_equals_plain(monkeypatch, tmp_path,
     compiled, plain = run_both(monkeypatch, lab, duration=1.0, ideal=ideal_run, seed=7)
     assert compiled.report["timing"]["compiled_steps"] == 1000
     assert_same_run(compiled, plain)
+
+
+def test_identify_and_stability_say_what_they_assume_of_the_devices(tmp_path):
+    """Loop measurements run the specimen with its dampers (a regulated law, with no numerical
+    substructure to regulate, at 0 V); the stability model leaves them out."""
+    from vlab.planning import identify_lab, stability_lab
+    lab = _lab_copy(tmp_path, _clipped)
+    ident = identify_lab(lab, tmp_path / "ident", seed=1)
+    assert "MR dampers (damper1, damper2) on" in ident["assumptions"]
+    assert "regulated laws at 0 V" in ident["assumptions"]
+    stab = stability_lab(lab, seed=1)
+    assert "MR dampers (damper1, damper2) left out of the linear model" in stab["assumptions"]
+    assert stab["critical_delay_ms"] > 1.0

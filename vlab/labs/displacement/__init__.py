@@ -57,7 +57,7 @@ from vlab.params import ParamSet
 
 from vlab.loading.hydraulics import ServoValve
 
-from .devices import LawDesign, check_devices, read_device_law
+from .devices import LawDesign, check_devices, devices_note, read_device_law
 from .interlock import instability_monitor
 from .loading import PrescribedLoading, ServoLoading, ServoRig, controller_set
 from .planning import PLAN_ASSUMPTIONS
@@ -128,6 +128,7 @@ class DisplacementLab(LabKind):
         # the specimen must be usable: its coordinates and oil columns exist
         check_specimen(self.specimen_path, self.channels)
         if self.devices:
+            self.plan_assumptions = self.plan_assumptions + devices_note(self.devices, on=False)
             check_devices(mjcf.load_spec(self.specimen_path).compile(), self.devices,
                           f"specimen file {str(self.specimen_path)!r}")
 

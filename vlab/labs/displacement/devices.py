@@ -294,6 +294,26 @@ def _law(spec: str):
     return cls()
 
 
+def devices_note(devices, on: bool) -> str:
+    """What an analysis of a lab with devices assumes of them ("" without devices).
+
+    Parameters
+    ----------
+    devices : sequence of DeviceSpec
+    on : bool
+        The analysis runs the specimen with its devices (loop measurements:
+        passive and Python laws as given, regulated laws at 0 V) rather than
+        its linear model without them.
+    """
+    if not devices:
+        return ""
+    names = ", ".join(d.name for d in devices)
+    if on:
+        return (f"; the specimen's MR dampers ({names}) on, passive and Python laws as given, "
+                f"regulated laws at 0 V (no numerical substructure)")
+    return f"; the specimen's MR dampers ({names}) left out of the linear model"
+
+
 class _GuardedLaw:
     """A Python law called on the devices' arrays; its failures name the law and the time."""
 
@@ -370,6 +390,9 @@ class LabDevices:
             self.law = _regulated_law(regulated, rows, design)
             law_kernel = self.law.kernel
             n_floors = design.whole.n_dof
+        #: the regulated law's name (None: none); it commands the devices once connected to a
+        #: partition (:meth:`connect`), 0 V until then (a loop measurement without the test)
+        self.regulated = regulated
         #: the floors' ground influence and accelerations the regulated law sees
         self._iota = (np.asarray(design.whole.iota, float).copy() if regulated
                       else np.zeros(0))
@@ -388,7 +411,7 @@ class LabDevices:
         self.kernel = DeviceSet(states, consts, np.array(ptr, dtype=np.int64),
                                 np.array(qadr, dtype=np.int64), np.array(dofadr, dtype=np.int64),
                                 np.array(coef, dtype=float), np.ascontiguousarray(rows),
-                                law_volts, int(slot), bool(regulated), law_kernel,
+                                law_volts, int(slot), False, law_kernel,
                                 np.zeros(n_floors), np.zeros(1), self._iota, np.zeros(n_floors),
                                 z(), command_v, stroke, velocity, force, z(), z(),
                                 np.zeros(len(DEVICE_COLUMNS) * n, dtype=np.int64),
@@ -397,12 +420,15 @@ class LabDevices:
     def connect(self, partition) -> None:
         """A regulated law's inputs: the partition's integrator accelerations and ground motion.
 
+        Until connected (``vlab identify``'s and ``vlab stability``'s loop runs, no
+        numerical substructure) a regulated law's devices hold 0 V.
+
         Parameters
         ----------
         partition : DisplacementInterfacePartition or MultiActuatorPartition
         """
-        if self.kernel.regulated:
-            self.kernel = self.kernel._replace(integ_a=partition.integrator.a,
+        if self.regulated:
+            self.kernel = self.kernel._replace(regulated=True, integ_a=partition.integrator.a,
                                                ground=partition.ground_acc)
 
     def columns(self) -> list[str]:

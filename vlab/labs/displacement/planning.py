@@ -30,6 +30,8 @@ import numpy as np
 from vlab.demand_plan import Demand, actuator_demands
 from vlab.serve.interface import SiteInterface
 
+from .devices import devices_note
+
 __all__ = ["plan_demands", "site_interface", "identify", "stability", "servo_run", "servo_loop_frf",
            "IDENTIFY_ASSUMPTIONS", "STABILITY_ASSUMPTIONS", "PLAN_ASSUMPTIONS"]
 
@@ -306,7 +308,8 @@ def identify(lab, p, seed: Optional[int] = None) -> dict:
             "plant": {"channels": channels, "max_coupling_gain": coupling,
                       "coupling_band_hz": [lo, hi]},
             "pairs": pairs,
-            "assumptions": IDENTIFY_ASSUMPTIONS + f"; fit band {lo:g}-{hi:g} Hz",
+            "assumptions": IDENTIFY_ASSUMPTIONS + f"; fit band {lo:g}-{hi:g} Hz"
+                           + devices_note(getattr(lab, "devices", ()), on=True),
             "excitation": {"kind": "band-limited white noise, independent per channel",
                            "band_hz": [IDENT_BAND_HZ[0], f_hi], "rms_m": IDENT_RMS_M,
                            "duration_s": IDENT_DURATION_S, "seed": s}}
@@ -375,7 +378,8 @@ def stability(lab, p, compensator=None, seed: Optional[int] = None, n_samples: i
                       "coupled to the specimen's M_s s² + C_s s + K_s linearised from its MJCF "
                       "(vlab.stability.critical_delay_interface)",
         "assumptions": STABILITY_ASSUMPTIONS.replace("chosen compensator",
-                                                     f"compensator '{name}'"),
+                                                     f"compensator '{name}'")
+                       + devices_note(getattr(lab, "devices", ()), on=False),
         "compensator": name,
         **delay_verdict(tau, f_cr, figs[worst], "servo loop"),
         "governing_channel": worst,
