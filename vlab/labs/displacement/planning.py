@@ -109,7 +109,22 @@ def site_interface(lab, p) -> SiteInterface:
         specimen_damping=np.array(sm.C), specimen_stiffness=np.array(sm.K),
         ideal_inertia=np.zeros((n, n)),
         stiffness_source="the specimen file linearised at the channels' coordinates (nominal)",
-        notes=(f"channels {', '.join(lab.ACTUATORS)} drive the interface DOFs in this order",))
+        notes=(f"channels {', '.join(lab.ACTUATORS)} drive the interface DOFs in this order",)
+        + _serve_device_notes(lab))
+
+
+def _serve_device_notes(lab) -> tuple:
+    """What a client must know of the specimen's devices under ``vlab serve``."""
+    from .devices import REGULATED_LAWS
+    devices = getattr(lab, "devices", ())
+    if not devices:
+        return ()
+    out = (f"the specimen carries MR dampers ({', '.join(d.name for d in devices)}): the "
+           f"measured forces include theirs; the stiffness above leaves them out",)
+    if any(d.law in REGULATED_LAWS for d in devices):
+        out += (f"the dampers' {devices[0].law} law sees no computed floor accelerations here "
+                f"(the client's structure): its regulator's input is zero",)
+    return out
 
 
 def servo_run(lab, p, commands: np.ndarray, compensator=None, seed: int = 1) -> np.ndarray:
