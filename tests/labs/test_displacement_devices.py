@@ -276,3 +276,17 @@ def test_identify_and_stability_say_what_they_assume_of_the_devices(tmp_path):
     stab = stability_lab(lab, seed=1)
     assert "MR dampers (damper1, damper2) left out of the linear model" in stab["assumptions"]
     assert stab["critical_delay_ms"] > 1.0
+
+
+def test_set_keys_change_a_device_law_and_command():
+    res = rehearse(LAB, duration=0.3, ideal=True, seed=7,
+                   overrides={"device.damper1.command_v": 1.0, "device.damper2.law": "passive-on"})
+    assert np.all(res.record["damper1.command_v"] == 1.0)
+    assert np.all(res.record["damper2.command_v"] == 2.5)
+    assert res.report["structure"]["devices"]["damper2"]["law"] == "passive-on"
+    with pytest.raises(InputError) as err:
+        rehearse(LAB, duration=0.1, ideal=True, overrides={"device.damper1.law": "clipped-optimal"})
+    assert "device.*.law: clipped-optimal commands every device" in str(err.value)
+    with pytest.raises(InputError) as err:
+        rehearse(LAB, duration=0.1, ideal=True, overrides={"device.damper1.law": "full"})
+    assert "device.damper1.law" in str(err.value) and "\n" not in str(err.value)

@@ -57,7 +57,7 @@ from vlab.params import ParamSet
 
 from vlab.loading.hydraulics import ServoValve
 
-from .devices import LawDesign, check_devices, devices_note, read_device_law
+from .devices import LawDesign, check_devices, devices_note, read_device_law, run_devices
 from .interlock import instability_monitor
 from .loading import PrescribedLoading, ServoLoading, ServoRig, controller_set
 from .planning import PLAN_ASSUMPTIONS
@@ -463,7 +463,8 @@ class DisplacementLab(LabKind):
         return ServoRig(spec, dt, dtp, integrator_name(spec), self.ACTUATORS,
                         tuple(ch.actuator for ch in self.channels), specs,
                         self.sensors(p, ideal=False), np.array(rows), valves, dict(run.record),
-                        self.devices, self.interface_model(p, run) if self.devices else None,
+                        run_devices(self.devices, p),
+                        self.interface_model(p, run) if self.devices else None,
                         self.law_design(p))
 
     def law_design(self, p: ParamSet):
@@ -520,7 +521,8 @@ class DisplacementLab(LabKind):
         if controllers is None:
             return PrescribedLoading(spec, dt, model.joints, model.T, self.ACTUATORS, n_steps,
                                      strokes=strokes if run.ideal_strokes else None,
-                                     constants=dict(run.record), devices=self.devices,
+                                     constants=dict(run.record),
+                                     devices=run_devices(self.devices, p),
                                      design=self.law_design(p))
         noise = [[channel_value(p, ch, "lvdt_noise"), channel_value(p, ch, "force_noise")]
                  for ch in self.channels]
@@ -531,7 +533,8 @@ class DisplacementLab(LabKind):
                              f"delay for all channels")
         return PrescribedLoading(spec, dt, model.joints, model.T, self.ACTUATORS, n_steps,
                                  controllers, delays.pop() * 1e-3, rng, noise, strokes, monitor,
-                                 dict(run.record), self.devices, self.law_design(p))
+                                 dict(run.record), run_devices(self.devices, p),
+                                 self.law_design(p))
 
     def structure_info(self, p: ParamSet) -> dict:
         """The report's ``structure``: modes, the specimen as read from its MJCF, the channels.
@@ -560,7 +563,7 @@ class DisplacementLab(LabKind):
         if self.devices:
             out["devices"] = {d.name: {"type": "mr-damper",
                                        "tendon" if d.is_tendon else "joint": d.coordinate,
-                                       "law": d.law} for d in self.devices}
+                                       "law": d.law} for d in run_devices(self.devices, p)}
             out["reference"] = ("without devices: the reference is the linear whole structure; "
                                 "the devices' forces (" + ", ".join(d.name for d in self.devices)
                                 + ") are left out of it")

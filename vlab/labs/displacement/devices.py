@@ -190,6 +190,44 @@ def read_devices(fail, doc: dict) -> tuple[DeviceSpec, ...]:
     return tuple(out)
 
 
+def device_params(devices) -> tuple:
+    """The ``--set`` parameters of the devices: ``device.NAME.law`` and ``device.NAME.command_v``.
+
+    Parameters
+    ----------
+    devices : sequence of DeviceSpec
+    """
+    from vlab.params import Param
+    out = []
+    for d in devices:
+        laws = DEVICE_LAWS + REGULATED_LAWS + ((d.law,) if d.law not in DEVICE_LAWS + REGULATED_LAWS
+                                               else ())
+        out += [Param(f"device.{d.name}.law", d.law, "-", f"command law of MR damper {d.name}",
+                      choices=laws),
+                Param(f"device.{d.name}.command_v", d.command_v, "V",
+                      f"passive-on command of MR damper {d.name}", minimum=0.0, maximum=10.0)]
+    return tuple(out)
+
+
+def run_devices(devices, p) -> tuple:
+    """The devices with a run's ``--set`` values (:func:`device_params`); InputError if the laws mix.
+
+    Parameters
+    ----------
+    devices : sequence of DeviceSpec
+    p : ParamSet
+    """
+    out = tuple(dataclasses.replace(d, law=p[f"device.{d.name}.law"],
+                                    command_v=float(p[f"device.{d.name}.command_v"]))
+                for d in devices)
+    laws = {d.law for d in out}
+    shared = laws - set(DEVICE_LAWS)
+    if shared and len(laws) > 1:
+        raise InputError(f"device.*.law: {', '.join(sorted(shared))} commands every device (one "
+                         f"regulator or Python law for all); found {', '.join(sorted(laws))}")
+    return out
+
+
 def read_device_law(fail, doc: dict) -> dict:
     """The ``[device_law]`` settings of the regulated laws (defaults: :data:`DEVICE_LAW_KEYS`).
 

@@ -441,6 +441,7 @@ def read_lab_file(path: Path, doc: dict, extra: tuple = ()) -> LabFile:
         raise fail(f"[parameters{'.' + table if table else ''}] {k}: not a parameter of a "
                    f"displacement lab; allowed: "
                    f"{', '.join(q.key for q in base if q.key != 'specimen.file')}")
-    from .devices import read_devices
-    return LabFile(path, specimen_path, channels, numerical, tuple(out), shorthand,
-                   read_devices(fail, doc))
+    from .devices import device_params, read_devices
+    devices = read_devices(fail, doc)
+    return LabFile(path, specimen_path, channels, numerical, tuple(out) + device_params(devices),
+                   shorthand, devices)
