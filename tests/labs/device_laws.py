@@ -23,3 +23,10 @@ class FailsAt:
         if t > 0.1:
             raise RuntimeError("lost its current driver")
         volts[:] = 1.0
+
+
+class CommandsNaN:
+    """A law that answers NaN after 0.05 s."""
+
+    def step(self, t, stroke, velocity, force, volts):
+        volts[:] = float("nan") if t > 0.05 else 0.0

@@ -290,3 +290,13 @@ def test_set_keys_change_a_device_law_and_command():
     with pytest.raises(InputError) as err:
         rehearse(LAB, duration=0.1, ideal=True, overrides={"device.damper1.law": "full"})
     assert "device.damper1.law" in str(err.value) and "\n" not in str(err.value)
+
+
+def test_python_law_commanding_nan_stops_the_run_naming_it(tmp_path):
+    lab = _lab_copy(tmp_path, lambda s: s.replace('law = "passive-on"',
+                                                  'law = "tests.labs.device_laws:CommandsNaN"')
+                    .replace('law = "passive-off"', 'law = "tests.labs.device_laws:CommandsNaN"'))
+    res = rehearse(lab, duration=0.3, seed=7)
+    assert res.report["status"] == "aborted"
+    assert ("device law 'tests.labs.device_laws:CommandsNaN' commanded [nan, nan] V at t=0.051 s"
+            in res.report["abort_reason"])

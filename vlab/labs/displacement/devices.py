@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -365,7 +366,7 @@ class _GuardedLaw:
         except Exception as exc:  # noqa: BLE001 - reported as the loop's reason
             raise ControllerError(f"device law {self.spec!r} raised at t={t:.3f} s: "
                                   f"{type(exc).__name__}: {exc}") from exc
-        if not np.all(np.isfinite(self.volts)):
+        if not math.isfinite(float(self.volts.sum())):     # NaN or ±inf in any (no allocation)
             raise ControllerError(f"device law {self.spec!r} commanded {self.volts.tolist()} V "
                                   f"at t={t:.3f} s; expected finite volts")
 
