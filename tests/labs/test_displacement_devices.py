@@ -300,3 +300,22 @@ def test_python_law_commanding_nan_stops_the_run_naming_it(tmp_path):
     assert res.report["status"] == "aborted"
     assert ("device law 'tests.labs.device_laws:CommandsNaN' commanded [nan, nan] V at t=0.051 s"
             in res.report["abort_reason"])
+
+
+def test_device_noise_is_drawn_after_the_channels_and_seen_only_by_the_laws():
+    """damper1's load cell (5 N RMS) and current monitor (0.01 A): under passive laws the noise
+    changes nothing but the measured columns (drawn after the channels' sensors: their noise,
+    and so the whole run, is the same as without it)."""
+    noisy = rehearse(LAB, duration=1.0, seed=7)
+    quiet = rehearse(LAB, duration=1.0, seed=7, overrides={"device.damper1.force_noise": 0.0,
+                                                           "device.damper1.current_noise": 0.0})
+    a, b = noisy.record, quiet.record
+    for name in b.columns:
+        if name.startswith("damper1.") and name.endswith("_measured"):
+            continue
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+    e_f = a["damper1.force_measured"] - a["damper1.force"]
+    e_i = a["damper1.current_measured"] - a["damper1.current"]
+    assert 4.5 < float(np.std(e_f)) < 5.5 and 0.009 < float(np.std(e_i)) < 0.011
+    np.testing.assert_array_equal(a["damper2.force_measured"], a["damper2.force"])
+    np.testing.assert_array_equal(b["damper1.force_measured"], b["damper1.force"])

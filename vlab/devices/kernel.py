@@ -17,7 +17,8 @@ steps and in its compiled blocks alike (numba; the same source):
   substep, the devices' forces into ``qfrc_applied``, ``mj_step``, the devices'
   states over the substep (stroke velocity linear in between);
 * :func:`devices_measure` — step 7: strokes, velocities and forces at the end
-  of the step (the devices' load cells);
+  of the step; :func:`devices_sense`: the devices' load cells and current
+  monitors (with their noise, drawn before the run);
 * :func:`devices_prescribed` — step 6 of a prescribed (ideal or pure-delay)
   loading system, in the interface coordinates ``x``: the stroke ``r·x``, the
   states over the control step, and the force the actuators must add,
@@ -43,12 +44,15 @@ from vlab.jit import mj_step, njit
 from .mr_damper import CURRENT, damper_advance, damper_force, damper_set_command
 
 __all__ = ["DeviceSet", "devices_command", "devices_substeps", "devices_measure",
-           "devices_prescribed", "devices_forces", "devices_record", "DEVICE_COLUMNS"]
+           "devices_prescribed", "devices_forces", "devices_sense", "devices_record",
+           "DEVICE_COLUMNS"]
 
 #: record columns of a device ``D``: ``D.stroke`` (m), ``D.velocity`` (m/s), ``D.force`` (N,
 #: resisting positive velocity), ``D.command_v`` (V), ``D.current`` (A), ``D.desired`` (N: the
-#: damper force a clipped-optimal law's regulator asks for, ``−f_c``; 0 for the other laws)
-DEVICE_COLUMNS = ("stroke", "velocity", "force", "command_v", "current", "desired")
+#: damper force a clipped-optimal law's regulator asks for, ``−f_c``; 0 for the other laws),
+#: ``D.force_measured`` (N) and ``D.current_measured`` (A): its load cell and current monitor
+DEVICE_COLUMNS = ("stroke", "velocity", "force", "command_v", "current", "desired",
+                  "force_measured", "current_measured")
 
 
 class DeviceSet(NamedTuple):
@@ -80,8 +84,11 @@ class DeviceSet(NamedTuple):
     force: np.ndarray           # (n,): forces, N
     velocity_before: np.ndarray  # (n,): stroke velocities at the start of the (sub)step, m/s
     current: np.ndarray         # (n,): coil currents, A (copied from the states)
-    columns: np.ndarray         # (n·6,) int64: record columns (DEVICE_COLUMNS per device)
+    columns: np.ndarray         # (n·8,) int64: record columns (DEVICE_COLUMNS per device)
     substep_s: float            # the physics substep of devices_substeps, s
+    force_measured: np.ndarray  # (n,): the load cells' readings, N (what the laws see)
+    current_measured: np.ndarray  # (n,): the current monitors' readings, A
+    noise: np.ndarray           # (n_steps + 2, n, 2): their noise per step (shape (0, n, 2): none)
 
 
 @njit
@@ -108,8 +115,9 @@ def devices_command(dev, n: int, t: float) -> bool:
         for i in range(dev.acc_abs.size):
             dev.acc_abs[i] = dev.integ_a[i] + dev.iota[i] * ug
         for j in range(dev.force.size):
-            dev.control_force[j] = -dev.force[j]
-        damper_law_step(dev.law, dev.acc_abs, dev.control_force, dev.current, dev.command_v)
+            dev.control_force[j] = -dev.force_measured[j]
+        damper_law_step(dev.law, dev.acc_abs, dev.control_force, dev.current_measured,
+                        dev.command_v)
     else:
         for j in range(dev.command_v.size):
             dev.command_v[j] = dev.law_volts[j]
@@ -226,6 +234,28 @@ def devices_prescribed(dev, x: np.ndarray, v: np.ndarray, force: np.ndarray, dt:
 
 
 @njit
+def devices_sense(dev, n: int) -> None:
+    """Step 7: the devices' load cells and current monitors at the end of step ``n``.
+
+    Parameters
+    ----------
+    dev : DeviceSet
+        Its forces and currents of the step set (:func:`devices_measure`, :func:`devices_prescribed`).
+    n : int
+        The step.
+    """
+    if dev.noise.shape[0] > 0:
+        nz = dev.noise[n + 1]
+        for j in range(dev.force.size):
+            dev.force_measured[j] = dev.force[j] + nz[j, 0]
+            dev.current_measured[j] = dev.current[j] + nz[j, 1]
+    else:
+        for j in range(dev.force.size):
+            dev.force_measured[j] = dev.force[j]
+            dev.current_measured[j] = dev.current[j]
+
+
+@njit
 def devices_record(dev, row: np.ndarray) -> None:
     """Step 9: the devices' columns of a record row.
 
@@ -237,8 +267,9 @@ def devices_record(dev, row: np.ndarray) -> None:
     c = dev.columns
     desired = dev.law[3][12]
     for j in range(dev.stroke.size):
-        k = 6 * j
+        k = 8 * j
         row[c[k]], row[c[k + 1]], row[c[k + 2]] = dev.stroke[j], dev.velocity[j], dev.force[j]
         row[c[k + 3]], row[c[k + 4]] = dev.command_v[j], dev.current[j]
         row[c[k + 5]] = -desired[j] if dev.regulated else 0.0
+        row[c[k + 6]], row[c[k + 7]] = dev.force_measured[j], dev.current_measured[j]
 

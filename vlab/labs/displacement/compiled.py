@@ -23,7 +23,8 @@ from __future__ import annotations
 import numpy as np
 
 from vlab.controllers.base import Compensator
-from vlab.devices.kernel import devices_command, devices_measure, devices_record, devices_substeps
+from vlab.devices.kernel import (devices_command, devices_measure, devices_record, devices_sense,
+                                 devices_substeps)
 from vlab.controllers.ats import AdaptiveTimeSeries, ats_step
 from vlab.controllers.kernel import (NO_CALL, CompiledCompensator, PythonCompensator, compensate,
                                      python_step_arrays)
@@ -254,6 +255,7 @@ def steps(start, stop, single, multi, pcols, slot, call, ats, dt, state, actuato
         sense_kernel(specimen)                                       # 7 sensors
         if devices is not None:
             devices_measure(devices, data_qpos, data_qvel)
+            devices_sense(devices, n)
         sensors_read(sensors, n + 1)
         for i in range(n_ch):
             x_meas[i] = values[i_lvdt[i]]

@@ -11,6 +11,8 @@ each::
     law = "passive-on"            # passive-off (0 V), passive-on (command_v held),
                                   # clipped-optimal, overdriven-clipped-optimal, or MODULE:NAME
     command_v = 2.5               # V: passive-on's command (default 2.5, the seed's maximum)
+    force_noise = 5.0             # N: RMS noise of its load cell (default 0), and of its
+    current_noise = 0.01          # A: current monitor: what the laws see
     [device.model]                # optional: Spencer's parameters (SpencerParameters, SI units)
     c1_b = 15.0e6
     [device.driver]               # optional: the current driver and coil (CurrentDriver)
@@ -20,8 +22,10 @@ The device's force ``F`` resists the velocity of its coordinate (generalised
 force ``−cᵢ F`` on the joints of the coordinate ``Σ cᵢ qᵢ``). The actuators
 feel it through the specimen: the oil columns' load cells (realistic) or the
 inverse dynamics plus the devices' forces (``--ideal``, pure delay). The
-record gets ``D.stroke``, ``D.velocity``, ``D.force``, ``D.command_v`` and
-``D.current`` per device (exact transducers). The kind's linear reference
+record gets ``D.stroke``, ``D.velocity``, ``D.force``, ``D.command_v``,
+``D.current``, ``D.desired`` and the transducers' ``D.force_measured`` and
+``D.current_measured`` per device (their noise drawn after the loading
+system's own sensors'; none with ``--ideal``). The kind's linear reference
 leaves the devices out (the report says so).
 
 The clipped-optimal laws (:mod:`vlab.devices.damper_control`; one commands
@@ -37,7 +41,7 @@ V, ``ground_rms`` m/s², ``sensor_noise`` m/s², ``acc_filter_hz``).
 A law ``MODULE:NAME`` is a class on the Python path, made with no arguments;
 ``reset(names)`` (optional) gets the devices' names, and each control step
 ``step(t, stroke, velocity, force, volts)`` reads the devices' last strokes
-(m), velocities (m/s) and forces (N) and writes their commands (V) into
+(m), velocities (m/s) and measured forces (N) and writes their commands (V) into
 ``volts``, in place. It is called from the compiled blocks too (once per
 step, :mod:`vlab.controllers.kernel`).
 
@@ -59,7 +63,8 @@ from vlab.controllers.user import ControllerError
 from vlab.devices.damper_control import (AccelerationPrefilter, ControlledStructure, PassiveLaw,
                                          design_lqg_regulator, make_damper_law)
 from vlab.devices.kernel import (DEVICE_COLUMNS, DeviceSet, devices_command, devices_measure,
-                                 devices_prescribed, devices_record, devices_substeps)
+                                 devices_prescribed, devices_record, devices_sense,
+                                 devices_substeps)
 from vlab.devices.mr_damper import N_STATE, CurrentDriver, MRDamper, SpencerParameters
 from vlab.errors import InputError
 from vlab.specimen import DivergenceError
@@ -70,7 +75,8 @@ __all__ = ["DEVICE_KEYS", "DEVICE_TYPES", "DEVICE_LAWS", "DeviceSpec", "read_dev
            "check_devices", "LabDevices", "DeviceChannelSpecimen", "DevicePrescribedSpecimen"]
 
 #: the keys of a ``[[device]]`` table
-DEVICE_KEYS = ("name", "type", "joint", "tendon", "law", "command_v", "model", "driver")
+DEVICE_KEYS = ("name", "type", "joint", "tendon", "law", "command_v", "force_noise",
+               "current_noise", "model", "driver")
 #: device types
 DEVICE_TYPES = ("mr-damper",)
 #: the built-in constant laws
@@ -101,6 +107,8 @@ class DeviceSpec:
     driver : CurrentDriver
     table : str
         Where it was declared (for messages).
+    force_noise, current_noise : float
+        RMS noise of its load cell (N) and current monitor (A).
     """
 
     name: str
@@ -111,6 +119,8 @@ class DeviceSpec:
     params: SpencerParameters
     driver: CurrentDriver
     table: str
+    force_noise: float = 0.0
+    current_noise: float = 0.0
 
 
 def _number_table(fail, where: str, key: str, value, cls):
@@ -179,10 +189,17 @@ def read_devices(fail, doc: dict) -> tuple[DeviceSpec, ...]:
         if isinstance(volts, bool) or not isinstance(volts, (int, float)) or not volts >= 0:
             raise fail(f"{where} command_v = {volts!r}: expected a number of volts >= 0 "
                        f"(passive-on's command)")
+        noise = []
+        for key, unit in (("force_noise", "N"), ("current_noise", "A")):
+            v = t.get(key, 0.0)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0:
+                raise fail(f"{where} {key} = {v!r}: expected a number of {unit} >= 0 (the RMS "
+                           f"noise of the damper's {'load cell' if unit == 'N' else 'current monitor'})")
+            noise.append(float(v))
         params = _number_table(fail, where, "model", t.get("model", {}), SpencerParameters)
         driver = _number_table(fail, where, "driver", t.get("driver", {}), CurrentDriver)
         out.append(DeviceSpec(name, coord, kind == "tendon", law, float(volts), params, driver,
-                              where))
+                              where, *noise))
     laws = {d.law for d in out}
     shared = laws - set(DEVICE_LAWS)
     if shared and len(laws) > 1:
@@ -206,7 +223,11 @@ def device_params(devices) -> tuple:
         out += [Param(f"device.{d.name}.law", d.law, "-", f"command law of MR damper {d.name}",
                       choices=laws),
                 Param(f"device.{d.name}.command_v", d.command_v, "V",
-                      f"passive-on command of MR damper {d.name}", minimum=0.0, maximum=10.0)]
+                      f"passive-on command of MR damper {d.name}", minimum=0.0, maximum=10.0),
+                Param(f"device.{d.name}.force_noise", d.force_noise, "N",
+                      f"load-cell noise RMS of MR damper {d.name}", minimum=0.0),
+                Param(f"device.{d.name}.current_noise", d.current_noise, "A",
+                      f"current-monitor noise RMS of MR damper {d.name}", minimum=0.0)]
     return tuple(out)
 
 
@@ -219,7 +240,9 @@ def run_devices(devices, p) -> tuple:
     p : ParamSet
     """
     out = tuple(dataclasses.replace(d, law=p[f"device.{d.name}.law"],
-                                    command_v=float(p[f"device.{d.name}.command_v"]))
+                                    command_v=float(p[f"device.{d.name}.command_v"]),
+                                    force_noise=float(p[f"device.{d.name}.force_noise"]),
+                                    current_noise=float(p[f"device.{d.name}.current_noise"]))
                 for d in devices)
     laws = {d.law for d in out}
     shared = laws - set(DEVICE_LAWS)
@@ -417,7 +440,7 @@ class LabDevices:
         self.law = None
         slot = -1
         command_v = z()
-        stroke, velocity, force = z(), z(), z()
+        stroke, velocity, force, force_measured = z(), z(), z(), z()
         python_laws = {d.law for d in self.specs
                        if d.law not in DEVICE_LAWS and d.law not in REGULATED_LAWS}
         regulated = self.specs[0].law if self.specs[0].law in REGULATED_LAWS else None
@@ -443,7 +466,7 @@ class LabDevices:
             law = _law(spec)
             if callable(getattr(law, "reset", None)):
                 law.reset(self.names)
-            self.law = _GuardedLaw(law, spec, (stroke, velocity, force, command_v))
+            self.law = _GuardedLaw(law, spec, (stroke, velocity, force_measured, command_v))
             self._registered = PythonCompensator(self.law)
             slot = self._registered.slot
         law_volts = np.array([d.command_v if d.law == "passive-on" else 0.0 for d in self.specs])
@@ -454,7 +477,26 @@ class LabDevices:
                                 np.zeros(n_floors), np.zeros(1), self._iota, np.zeros(n_floors),
                                 z(), command_v, stroke, velocity, force, z(), z(),
                                 np.zeros(len(DEVICE_COLUMNS) * n, dtype=np.int64),
-                                float(substep_s))
+                                float(substep_s), force_measured, z(), np.zeros((0, n, 2)))
+
+    def draw_noise(self, rng: np.random.Generator, n_steps: int) -> None:
+        """Draw the load cells' and current monitors' noise of a run (none if every RMS is 0).
+
+        Drawn after the loading system's own sensors (one array, steps × devices × 2).
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+        n_steps : int
+        """
+        sig = np.array([[d.force_noise, d.current_noise] for d in self.specs])
+        if np.any(sig > 0):
+            noise = rng.standard_normal((n_steps + 2, len(self.specs), 2)) * sig
+            self.kernel = self.kernel._replace(noise=noise)
+
+    def sense(self, n: int) -> None:
+        """Step 7: the load cells and current monitors at the end of step ``n``."""
+        devices_sense(self.kernel, n)
 
     def connect(self, partition) -> None:
         """A regulated law's inputs: the partition's integrator accelerations and ground motion.

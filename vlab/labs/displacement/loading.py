@@ -191,6 +191,8 @@ class PrescribedLoading(WritesColumns):
         sig = np.zeros((n, 2)) if noise_rms is None else np.asarray(noise_rms, float)
         self._noise = (rng.standard_normal((n_steps + 1, n, 2)) * sig if rng is not None
                        else np.zeros((n_steps + 1, n, 2)))
+        if self.devices and rng is not None:
+            self.devices.draw_noise(rng, n_steps)       # after the channels' draws
         self.constants = dict(constants or {})
         self.targets = np.zeros(n)
         self.command = np.zeros(n)
@@ -239,6 +241,8 @@ class PrescribedLoading(WritesColumns):
         n : int
         """
         sp, nz = self.specimen, self._noise[n + 1]
+        if self.devices:
+            self.devices.sense(n)
         for i in range(len(self.channels)):
             self.x_meas[i] = sp.x[i] + nz[i, 0]
             self.f_meas[i] = self.interface[i] = sp.force[i] + nz[i, 1]
@@ -377,6 +381,8 @@ class ServoLoading(WritesColumns):
         self.servos = np.ascontiguousarray(rig.servos, dtype=float)
         sp = self.specimen
         self.sensors = SensorArray(rig.sensors, sp, n_steps, rng)
+        if self.devices:
+            self.devices.draw_noise(rng, n_steps)       # after the sensors' draws
         self._il = [self.sensors.index(f"{ch}.lvdt") for ch in self.channels]
         self._ic = [self.sensors.index(f"{ch}.load_cell") for ch in self.channels]
         self._ia = [sp.actuator_index(a) for a in rig.actuators]
@@ -457,6 +463,8 @@ class ServoLoading(WritesColumns):
         n : int
         """
         self.specimen.sense()
+        if self.devices:
+            self.devices.sense(n)
         v = self.sensors.read(n + 1)
         for i in range(len(self._il)):
             self.x_meas[i] = v[self._il[i]]

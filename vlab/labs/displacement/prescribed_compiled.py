@@ -29,7 +29,7 @@ from vlab.hybrid.multi_actuator_partition import (multi_partition_commit, multi_
                                                   multi_partition_record)
 from vlab.jit import njit
 
-from vlab.devices.kernel import devices_command, devices_prescribed, devices_record
+from vlab.devices.kernel import devices_command, devices_prescribed, devices_record, devices_sense
 
 from .compiled import actuator_control, commands, partition_kernels
 from .interlock import monitor_update, monitor_within
@@ -240,6 +240,7 @@ def steps(start, stop, single, multi, pcols, slot, call, ats, dt, io, sp, monito
         prescribed_advance(sp, last)                                # 6 the imposed motion
         if devices is not None:
             devices_prescribed(devices, sp.x, sp.v, sp.force, dt)
+            devices_sense(devices, n)
         noise = io.noise[n + 1]                                     # 7 sensors
         for i in range(n_ch):
             io.x_meas[i] = sp.x[i] + noise[i, 0]
