@@ -11,7 +11,7 @@ from vlab.hybrid.unified import (LoadSplit, UnifiedPartition, partition_shear_bu
                                  unified_commit, unified_propose, unified_record)
 from vlab.jit import ENABLED
 from vlab.labs.ub_3story import PARAMS, TableFeedforward, actuator_specs
-from vlab.labs.ub_3story.kernels import table_feedforward_step
+from vlab.loading.table_actuator_kernels import table_feedforward_step
 from vlab.params import ParamSet
 from vlab.record import Record
 from vlab.rehearsal import rehearse

@@ -1,36 +1,31 @@
 """The loading system of ub-3story.
 
-The table's and the actuator's inner loops (drive, measure, record, check), and the
-velocity-feedback test.
+The table's and the actuator's inner loops from the parameters, the loading
+systems (:mod:`vlab.loading.table_actuator`, shared with the shake-table kind's
+unified partition) built from them, the pure-delay one, and the velocity-feedback test.
 """
 
 from __future__ import annotations
 
-import math
 from typing import Optional
 
 import numpy as np
 
 from vlab.loading.delay import delayed
 from vlab.controllers.base import Compensator
-from vlab.controllers.cross_compensation import CrossCompensation
 from vlab.controllers.effective_force import EffectiveForceControl
 from vlab.controllers.series_spring import SeriesSpringForceControl
 from vlab.hybrid.unified import UnifiedPartition
 from vlab.loading.hydraulics import ServoValve
-from vlab.loading.interlocks import ActuatorInterlocks
 from vlab.loading.sensors import SensorArray
 from vlab.loading.servo import TableServo, TableServoSettings
 from vlab.loading.tvc import TVCSettings, TableController
 from vlab.params import ParamSet
 from vlab.specimen import Specimen
-from vlab.record import WritesColumns
 
-from .kernels import (ACTUATOR_TARGET, CHANNELS, F_COMMAND, SIGNALS, TABLE_TARGET, U_ACTUATOR,
-                      U_TABLE, X_REF, drive_actuator, drive_table, effective_force_command,
-                      measure_interface, record_row, series_spring_command,
-                      table_feedforward_step)
-from .parameters import ACTUATORS, actuator_specs, loop_steps
+from vlab.loading.table_actuator import (IdealTableActuatorLoading, TableActuatorLoading,
+                                         TableFeedforward)
+from .parameters import actuator_specs, loop_steps
 from .specimen import build_physical, built_mass, sensors
 
 
@@ -74,39 +69,6 @@ def inner_controller(p: ParamSet):
                                  valve_lead=p["actuator.valve_lead"] and ctl == "effective-force")
 
 
-class TableFeedforward:
-    """Velocity (plus spool-lead acceleration) feed-forward of a table reference.
-
-    Backward differences of the displacement reference, which is computed
-    (noise-free): ``v(n+1) = (x(n+1) − x(n))/Δt`` (the mean velocity over the
-    step, what an integrating valve needs) and ``v + τ_lead (v(n+1) − v(n))/Δt``.
-
-    Parameters
-    ----------
-    dt : float
-        Loop step, s.
-    lead_s : float
-        ``τ_lead``, s (the spool time constant, or 0).
-    """
-
-    def __init__(self, dt: float, lead_s: float):
-        self.dt = float(dt)
-        self.lead = float(lead_s)
-        #: what :func:`~.kernels.table_feedforward_step` takes: ``[Δt, τ_lead]`` and the
-        #: state ``[previous reference, whether there is one, previous velocity]``
-        self.kernel = (np.array([self.dt, self.lead]), np.zeros(3))
-
-    def __call__(self, x_ref: float) -> float:
-        """The velocity to feed forward for this step's reference, m/s.
-
-        Parameters
-        ----------
-        x_ref : float
-            This step's displacement reference, m.
-        """
-        return table_feedforward_step(self.kernel, x_ref)
-
-
 def table_feedforward(p: ParamSet) -> TableFeedforward:
     """The table's feed-forward from the parameters."""
     table, _ = actuator_specs(p)
@@ -129,8 +91,10 @@ def table_closed_loop_tf(p: ParamSet):
     return ct.tf([kff * lead, kff, w], [table.valve_time_constant_s, 1.0, w])
 
 
-class TableActuatorLoading(WritesColumns):
-    """The realistic loading system: the table under PID or TVC, the actuator in force control.
+def table_actuator_loading(p: ParamSet, partition: UnifiedPartition, ground_disp: np.ndarray,
+                           compensator: Compensator, n_steps: int, rng: np.random.Generator,
+                           tvc: Optional[TVCSettings] = None) -> TableActuatorLoading:
+    """The realistic loading system (:class:`vlab.loading.table_actuator.TableActuatorLoading`).
 
     Parameters
     ----------
@@ -147,169 +111,19 @@ class TableActuatorLoading(WritesColumns):
     tvc : TVCSettings, optional
         The table's three-variable control (``table.control = tvc``; commissioning's).
     """
-
-    def __init__(self, p: ParamSet, partition: UnifiedPartition, ground_disp: np.ndarray,
-                 compensator: Compensator, n_steps: int, rng: np.random.Generator,
-                 tvc: Optional[TVCSettings] = None):
-        dt, dtp = loop_steps(p)
-        self.dt = dt
-        self.partition = partition
-        self.specimen = Specimen(build_physical(p, ideal=False), dt, dtp)
-        self.table_spec, self.act_spec = actuator_specs(p)
-        self.valves = (ServoValve(self.table_spec, dt), ServoValve(self.act_spec, dt))
-        self.sensors = SensorArray(sensors(p, False), self.specimen, n_steps, rng)
-        s = self.sensors
-        self._i = {name: s.index(name) for name in s.names}
-        self.servo = table_controller(p, tvc)
-        self.feed = table_feedforward(p)
-        self.inner = inner_controller(p)
-        self.series = isinstance(self.inner, SeriesSpringForceControl)
-        self.compensator = compensator
-        self.cross = compensator if isinstance(compensator, CrossCompensation) else None
-        self.ground_disp = ground_disp
-        lead = self.cross.table_lead_s / dt if self.cross is not None else 0.0
-        self._lead_i, self._lead_f = int(math.floor(lead)), lead - math.floor(lead)
-        self.interlocks = ActuatorInterlocks(self.specimen, ACTUATORS,
-                                             (self.table_spec, self.act_spec))
-        self.i_table = self.specimen.actuator_index("table")
-        self.i_act = self.specimen.actuator_index("actuator")
-        self.interface = np.zeros(3)
-        self.vals = s.values
-        #: the step's signals, in the order of :data:`.kernels.SIGNALS`
-        self.signals = np.zeros(len(SIGNALS))
-        self._cols: list[int] = []
-        d = self.specimen.data
-        idx = np.array([s.index(name) for name in CHANNELS] + [self.i_table, self.i_act],
-                       dtype=np.int64)
-        #: what the kernels of :mod:`.kernels` take
-        self.kernel = (self.servo.kernel, self.feed.kernel, self.valves[0].kernel,
-                       self.valves[1].kernel, s.kernel, idx, self.signals, d.ctrl,
-                       d.actuator_force, d.actuator_length, d.actuator_velocity, self.interface)
-
-    x_ref = property(lambda self: float(self.signals[X_REF]),
-                     doc="The table's displacement reference of the step, m.")
-    f_command = property(lambda self: float(self.signals[F_COMMAND]),
-                         doc="The actuator's force command of the step, N.")
-    u = property(lambda self: (float(self.signals[U_TABLE]), float(self.signals[U_ACTUATOR])),
-                 doc="The valve commands of the step (table, actuator), V.")
-
-    def columns(self) -> list[str]:
-        """Record columns written by this loading system."""
-        return ["table.target", "table.command", "table.measured", "table.disp_measured",
-                "table.acc_true", "actuator.target", "actuator.command", "actuator.measured",
-                "table.valve_v", "actuator.valve_v", "floor2.acc_measured",
-                "storey2.drift_measured", "storey2.shear_measured",
-                "table.stroke", "table.velocity", "table.force",
-                "actuator.stroke", "actuator.velocity", "actuator.force"]
-
-    def _ground_ahead(self, n: int) -> float:
-        g = self.ground_disp
-        j = min(n + 1 + self._lead_i, len(g) - 1)
-        j2 = min(j + 1, len(g) - 1)
-        return (1.0 - self._lead_f) * g[j] + self._lead_f * g[j2]
-
-    def drive(self, n: int, t: float, targets: np.ndarray) -> None:
-        """Table: servo on the displacement reference; actuator: compensator, then inner loop."""
-        part, v, i = self.partition, self.vals, self._i
-        if self.cross is not None:
-            x_ref = (part.table_ground_weight * self._ground_ahead(n)
-                     + self.cross.table_step(part.table_disp_state))
-        else:
-            x_ref = part.table_disp
-        drive_table(self.kernel, x_ref)
-        f_meas = v[i["actuator.load_cell"]]
-        f_c = self.compensator.step(t, targets[1], f_meas)
-        sig = self.signals
-        sig[F_COMMAND], sig[TABLE_TARGET], sig[ACTUATOR_TARGET] = f_c, targets[0], targets[1]
-        if self.series:
-            u_a = series_spring_command(self.kernel, self.inner.kernel, f_c)
-        else:
-            u_a = effective_force_command(self.kernel, self.inner.kernel, f_c)
-        drive_actuator(self.kernel, u_a)
-
-    def measure(self, n: int) -> np.ndarray:
-        """Read the DAQ; interface: ``[floor acceleration, shear, drift]``."""
-        self.specimen.sense()
-        measure_interface(self.kernel, n)
-        return self.interface
-
-    def record(self, n: int, row: np.ndarray) -> None:
-        """Targets, commands, measurements and actuator states of step ``n``."""
-        record_row(self.kernel, self._record_columns, row)
-
-    def compiled_steps(self, partition, rows, qpos, watchdogs):
-        """Compiled blocks of steps (:mod:`.compiled`), or None for a configuration without kernels.
-
-        Parameters
-        ----------
-        partition : UnifiedPartition
-        rows : ndarray
-            The record's data.
-        qpos : ndarray
-            The loop's joint-position history.
-        watchdogs : vlab.watchdogs.Watchdogs or None
-        """
-        from .compiled import block
-        return block(self, partition, rows, qpos, watchdogs)
-
-    def check(self, t: float):
-        """Stroke, velocity and force capacities."""
-        return self.interlocks.check(t)
+    dt, dtp = loop_steps(p)
+    return TableActuatorLoading(Specimen(build_physical(p, ideal=False), dt, dtp),
+                                sensors(p, False), actuator_specs(p), table_controller(p, tvc),
+                                table_feedforward(p), inner_controller(p), partition,
+                                ground_disp, compensator, n_steps, rng)
 
 
-class IdealTableActuatorLoading(WritesColumns):
-    """The ideal loading system: table and actuator impose their targets exactly.
-
-    The built storey is simulated in the table's frame: the table acceleration
-    acts as the inertial load ``−m^p ü_T`` and the actuator force is applied
-    exactly, both as their mean over the step (trapezoidal hold) while the
-    physics advances, and at their end-of-step values when the sensors are
-    read. Sensors are exact and undelayed.
-    """
-
-    def __init__(self, p: ParamSet, n_steps: int):
-        dt, dtp = loop_steps(p)
-        self.specimen = Specimen(build_physical(p, ideal=True), dt, dtp, integrator="rk4")
-        self.sensors = SensorArray(sensors(p, True), self.specimen, n_steps,
-                                   np.random.default_rng(0), ideal=True)
-        self.m_built = built_mass(p)
-        self.qfrc = self.specimen.data.qfrc_applied
-        self.interface = np.zeros(3)
-        self._acc = 0.0
-        self._force = 0.0
-        self._cols: list[int] = []
-
-    def columns(self) -> list[str]:
-        """Record columns written by this loading system."""
-        return ["table.target", "table.command", "table.measured", "actuator.target",
-                "actuator.command", "actuator.measured", "floor2.acc_measured",
-                "storey2.drift_measured", "storey2.shear_measured"]
-
-    def drive(self, n: int, t: float, targets: np.ndarray) -> None:
-        """Apply ``f_a − m^p ü_T`` (means over the step) to the storey."""
-        a_prev, f_prev = self._acc, self._force
-        self._acc, self._force = targets[0], targets[1]
-        self.qfrc[0] = 0.5 * (f_prev + self._force) - self.m_built * 0.5 * (a_prev + self._acc)
-        
-    def measure(self, n: int) -> np.ndarray:
-        """Exact absolute floor acceleration, shear and drift at the end of the step."""
-        self.qfrc[0] = self._force - self.m_built * self._acc
-        self.specimen.sense()
-        v = self.sensors.read(n + 1)
-        self.interface[0], self.interface[1], self.interface[2] = v[0] + self._acc, v[2], v[1]
-        return self.interface
-
-    def record(self, n: int, row: np.ndarray) -> None:
-        """Targets equal commands equal measurements."""
-        a, f = self._acc, self._force
-        v = self.sensors.values
-        vals = (a, a, a, f, f, f, v[0] + a, v[1], v[2])
-        for j, x in zip(self._cols, vals):
-            row[j] = x
-
-    def check(self, t: float):
-        """An ideal loading system has no limits."""
-        return None
+def ideal_loading(p: ParamSet, n_steps: int) -> IdealTableActuatorLoading:
+    """The ideal loading system (:class:`vlab.loading.table_actuator.IdealTableActuatorLoading`)."""
+    dt, dtp = loop_steps(p)
+    return IdealTableActuatorLoading(Specimen(build_physical(p, ideal=True), dt, dtp,
+                                              integrator="rk4"),
+                                     sensors(p, True), built_mass(p), n_steps)
 
 
 class PureDelayLoading(IdealTableActuatorLoading):
@@ -339,8 +153,10 @@ class PureDelayLoading(IdealTableActuatorLoading):
 
     def __init__(self, p: ParamSet, partition: UnifiedPartition, n_steps: int, delay_s: float,
                  actuator_delay_s: float | None = None):
-        super().__init__(p, n_steps)
-        self.dt = loop_steps(p)[0]
+        dt, dtp = loop_steps(p)
+        super().__init__(Specimen(build_physical(p, ideal=True), dt, dtp, integrator="rk4"),
+                         sensors(p, True), built_mass(p), n_steps)
+        self.dt = dt
         self.partition = partition
         self.delay_steps = float(delay_s) / self.dt
         self.actuator_delay_steps = (self.delay_steps if actuator_delay_s is None

@@ -18,7 +18,7 @@ from vlab.hybrid.unified import (LoadSplit, ThreeWayPartition, UnifiedPartition,
 from vlab.loading.table import displacement_reference
 from vlab.params import ParamSet
 
-from .loading import IdealTableActuatorLoading, PureDelayLoading, TableActuatorLoading
+from .loading import PureDelayLoading, ideal_loading, table_actuator_loading
 from .parameters import N_BASE, loop_steps, n_floors
 from .commissioning import actuator_plant, channel_delays, model_delays, table_control
 from .specimen import built_mass, experimental_storey
@@ -116,7 +116,7 @@ def assemble(p: ParamSet, ground_acc: np.ndarray, compensator: Compensator, idea
                         "virtual_mass_kg": round(partition.m_v, 4),
                         "top_model": top.kind, "top_missing_mass_kg": round(top.missing_mass, 4)}}
     if ideal:
-        loading = IdealTableActuatorLoading(p, n_steps)
+        loading = ideal_loading(p, n_steps)
         return partition, loading, info
     if p["loading.model"] == "pure-delay":
         tau_t = p["loading.delay_ms"] + p["loading.table_extra_delay_ms"]
@@ -133,7 +133,7 @@ def assemble(p: ParamSet, ground_acc: np.ndarray, compensator: Compensator, idea
         compensator.mode = p["cross.mode"]
         compensator.table_delay_s = tau_t
     compensator.reset(plant)
-    loading = TableActuatorLoading(p, partition, u_g, compensator, n_steps, rng, tvc)
+    loading = table_actuator_loading(p, partition, u_g, compensator, n_steps, rng, tvc)
     info["loading"] = {"control": p["actuator.control"],
                        "table_delay_ms": round(tau_t * 1e3, 3),
                        "actuator_delay_ms": round(tau_a * 1e3, 3),

@@ -1,6 +1,8 @@
-"""ub-3story's RTHS step in compiled blocks (the nine steps of :mod:`vlab.hybrid.loop`).
+"""A table-plus-actuator RTHS step in compiled blocks (the nine steps of :mod:`vlab.hybrid.loop`).
 
-Compiled: the realistic loading system with any of its inner loops
+The unified partition (:class:`~vlab.hybrid.unified.UnifiedPartition`) on
+:class:`~vlab.loading.table_actuator.TableActuatorLoading` (ub-3story's, and the
+shake-table kind's ``partition.type = "unified"``). Compiled: the realistic loading system with any of its inner loops
 (``actuator.control``: series-spring, effective-force, force), any force
 compensator (none, the preset's default, inside the block; any other — a
 user's controller — called from it, :mod:`vlab.controllers.kernel`) and the
@@ -28,9 +30,10 @@ from vlab.loading.interlocks import actuators_within
 from vlab.specimen import advance_kernel, advance_sensed_kernel, sense_kernel
 from vlab.watchdogs import watchdogs_kernel
 
-from .kernels import (ACTUATOR_TARGET, F_COMMAND, TABLE_TARGET, drive_actuator, drive_table,
-                      effective_force_command, measure_interface, record_row,
-                      series_spring_command)
+from vlab.loading.table_actuator_kernels import (ACTUATOR_TARGET, F_COMMAND, TABLE_TARGET,
+                                                drive_actuator, drive_table,
+                                                effective_force_command, measure_interface,
+                                                record_row, series_spring_command)
 
 
 def _inner_kernels(inner):
@@ -47,7 +50,7 @@ def _inner_kernels(inner):
 
 
 def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
-    """``run(start, stop) -> (n_done, status)`` for :class:`~.loading.TableActuatorLoading`, or None.
+    """``run(start, stop) -> (n_done, status)`` for :class:`~vlab.loading.table_actuator.TableActuatorLoading`, or None.
 
     Parameters
     ----------
@@ -72,7 +75,7 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     none = cross or type(loading.compensator) is Compensator  # in the block, or the target itself
     other = CompiledCompensator(None if none else loading.compensator)
     call = other.call
-    values, i_load_cell = loading.vals, loading._i["actuator.load_cell"]
+    values, i_load_cell = loading.vals, loading.i_load_cell
     # the cross-compensation's kernel and the table's lead of the ground (inert without it)
     ck = loading.cross.kernel if cross else (np.zeros(2), np.zeros(2), np.zeros(1),
                                               np.zeros(2), np.zeros(2), np.zeros(1))

@@ -1,10 +1,12 @@
-"""The per-step arithmetic of ub-3story's loading system, as kernels.
+"""The per-step arithmetic of a table-plus-actuator loading system, as kernels.
 
-:class:`~.loading.TableActuatorLoading` calls them one by one from Python;
-:mod:`.compiled` runs them in compiled blocks of steps. Both work on
+:class:`~vlab.loading.table_actuator.TableActuatorLoading` (ub-3story's, and the
+shake-table kind's ``partition.type = "unified"``) calls them one by one from Python;
+:mod:`vlab.loading.table_actuator_compiled` runs them in compiled blocks of steps. Both work on
 ``TableActuatorLoading.kernel``: the table's controller (PID or TVC), feed-forward and valve,
-the actuator's valve, the sensors, the indices of the channels the loop reads
-(:data:`CHANNELS`) and the step's signals (:data:`SIGNALS`).
+the actuator's valve, the sensors, the DAQ positions of the channels the loop reads
+(:data:`CHANNELS`: their roles, each lab names its own channels) and the step's signals
+(:data:`SIGNALS`).
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ from vlab.loading.hydraulics import servo_valve_flow
 from vlab.loading.sensors import sensors_read
 from vlab.loading.tvc import table_control_step
 
-#: sensor channels the loop reads, then the table's and the actuator's MuJoCo actuator indices
+#: roles of the sensor channels the loop reads (ub-3story's DAQ names), then the table's and
+#: the actuator's MuJoCo actuator indices
 CHANNELS = ("table.lvdt", "table.dp_force", "table.acc", "actuator.load_cell", "actuator.lvdt",
             "actuator.dp_force", "floor2.acc", "storey2.lvdt", "storey2.shear",
             "actuator.velocity")
@@ -31,7 +34,7 @@ X_REF, F_COMMAND, U_TABLE, U_ACTUATOR, TABLE_TARGET, ACTUATOR_TARGET = range(len
 
 @njit
 def table_feedforward_step(feed, x_ref: float) -> float:
-    """:class:`~.loading.TableFeedforward` (a kernel): the velocity to feed forward, m/s.
+    """:class:`~vlab.loading.table_actuator.TableFeedforward` (a kernel): the velocity to feed forward, m/s.
 
     Parameters
     ----------
