@@ -12,7 +12,11 @@ partition (:mod:`.partitions`):
 * ``partition.type = "force"`` (jhu-4story's family): computed storeys above
   the specimen, driven by the top physical floor's measured acceleration; a
   force-controlled actuator at that floor applies the first computed storey's
-  force.
+  force;
+* ``partition.type = "unified"`` (ub-3story's family): one storey built, the
+  storeys below and above it computed; the table and an actuator at the
+  storey's floor share the loads (mass splitting ``partition.alpha_m``, load
+  splitting ``partition.alpha_l``, ``partition.alpha_p``; :mod:`.unified`).
 
 Modules: :mod:`.schema` (the lab file), :mod:`.specimen` (the MJCF: checks,
 linearisation, hardware, sensors), :mod:`.loading` (realistic and ideal
@@ -56,6 +60,7 @@ from .partitions import (ConventionalTablePartition, SupportTablePartition, add_
                          whole_structure)
 from .planning import plan_demands
 from .pure_delay import PureDelayLoading, delay_params, pure_delay
+from . import unified
 from .schema import ShakeTableConfig, params, read_config
 from .specimen import actuator_specs, build_physical, check_specimen, linear_specimen, rigid_masses
 
@@ -105,6 +110,7 @@ class ShakeTableLab(LabKind):
             self.feedback_sensors[self.force_channel] = f"{self.force_channel}.load_cell"
         n_floors = len(cfg.joints) + (cfg.substructure.n_dof if cfg.substructure else 0)
         self.OUTPUTS = tuple(f"floor{i + 1}.{q}" for i in range(n_floors) for q in ("disp", "abs_acc"))
+        self.unified = cfg.partition == "unified"
         where = "the table" if cfg.substructure is None or cfg.partition == "force" else "the ground"
         self.output_meanings = {}
         for i in range(n_floors):
@@ -115,10 +121,14 @@ class ShakeTableLab(LabKind):
             ("specimen.load_cell",) if cfg.partition == "table" and cfg.substructure else ()) + (
             (f"{self.force_channel}.load_cell", f"{self.force_channel}.velocity")
             if self.force_channel else ())
+        if self.unified:
+            self.SENSORS = tuple(s.name for s in unified.sensors(cfg, p, False))
 
     def _declare(self) -> tuple[Param, ...]:
         from vlab.labfile import _fail
         base = list(params(self.force_channel)) + list(delay_params(self.force_channel))
+        if self.cfg.partition == "unified":
+            base += list(unified.params(self.force_channel))
         by_key = {q.key: q for q in base}
         values = dict(self.cfg.values)
         values["specimen.file"] = ("specimen", "file", str(self.cfg.specimen_path))
@@ -174,6 +184,8 @@ class ShakeTableLab(LabKind):
         ----------
         p : ParamSet
         """
+        if self.unified:
+            return unified.whole_structure(self.cfg, p)
         return whole_structure(self.cfg, linear_specimen(self.cfg, p), rigid_masses(self.cfg, p)[1])
 
     def modes_hz(self, p: ParamSet) -> np.ndarray:
@@ -212,10 +224,14 @@ class ShakeTableLab(LabKind):
     def force_plant(self, p: ParamSet) -> PlantModel:
         """The force loop with a still reaction, ``ω_f/(τ_v s² + s + ω_f)`` (its delay ≈ 1/ω_f).
 
+        ``unified``: the actuator's inner loop (:func:`.unified.actuator_plant`).
+
         Parameters
         ----------
         p : ParamSet
         """
+        if self.unified:
+            return unified.actuator_plant(self, p)
         loop = force_loop(self, p)
         return PlantModel(dt=self.loop_steps(p)[0], tf=loop.closed_loop_tf(),
                           delay_s=1.0 / loop.omega)
@@ -244,6 +260,8 @@ class ShakeTableLab(LabKind):
         ideal : bool
         rng : numpy.random.Generator
         """
+        if self.unified:
+            return unified.assemble(self, p, ground_acc, compensator, ideal, rng)
         cfg = self.cfg
         dt, _ = self.loop_steps(p)
         n_steps = len(ground_acc) - 1
@@ -318,6 +336,8 @@ class ShakeTableLab(LabKind):
         ground_acc : ndarray
             Target ground acceleration, samples at t = 0 … the last step.
         """
+        if self.unified:
+            return unified.add_outputs(self.cfg, p, record, ground_acc, self.loop_steps(p)[0])
         add_outputs(self.cfg, self.whole_structure(p), record, ground_acc, self.loop_steps(p)[0])
 
     def table_acceleration(self, p: ParamSet, record, ground_acc: np.ndarray, dt: float):
@@ -326,7 +346,7 @@ class ShakeTableLab(LabKind):
         The table follows a computed support with a ``[substructure]`` under a
         table partition; otherwise it reproduces the motion.
         """
-        if self.cfg.substructure is not None and self.cfg.partition == "table":
+        if self.cfg.substructure is not None and self.cfg.partition in ("table", "unified"):
             return following_support(record["table.measured"], record["table.target"], dt)
         return following_motion(record["table.measured"], ground_acc, dt, float(p["table.highpass_hz"]))
 
@@ -342,6 +362,8 @@ class ShakeTableLab(LabKind):
         dt : float
             Control step, s.
         """
+        if self.unified:
+            return unified.plan_demands(self, p, ground, dt)
         return plan_demands(self, p, ground, dt)
 
     def identify(self, p: ParamSet, seed=None) -> dict:
@@ -353,6 +375,7 @@ class ShakeTableLab(LabKind):
         seed : int, optional
             Seed of the excitation.
         """
+        self._not_unified("identify")
         from .identify import identify
         return identify(self, p, seed)
 
@@ -368,8 +391,14 @@ class ShakeTableLab(LabKind):
         n_samples, scheduler
             Unused (no parameter uncertainty).
         """
+        self._not_unified("stability")
         from .stability import stability
         return stability(self, p, compensator, seed, n_samples, scheduler)
+
+    def _not_unified(self, command: str) -> None:
+        if self.unified:
+            raise InputError(f"vlab {command}: not offered (yet) for a shake-table lab of "
+                             f"partition type 'unified' ({self.path}); allowed: table, force")
 
 
 def _parse(path: Path, table: str, key: str, q: Param, raw):
@@ -403,10 +432,11 @@ def preset_from_lab_file(path: Path, doc: dict):
     defaults = preset_defaults(path, doc, comps, "a shake-table lab")
     force = lab.force_channel
     lab.preset = Preset(
-        partition="force" if force else "displacement",
+        partition="unified" if lab.unified else "force" if force else "displacement",
         source=_string(path, "lab", "source",
                        doc.get("lab", {}).get("source", f"lab file {path}")),
         params=lab.PARAMS, actuators=lab.ACTUATORS, sensors=lab.SENSORS, outputs=lab.OUTPUTS,
         compensators=comps, kind=lab,
-        compensated_channels=(force, "table") if force else ("table",), **defaults)
+        compensated_channels=((force,) if lab.unified else (force, "table") if force
+                              else ("table",)), **defaults)
     return lab.preset

@@ -28,8 +28,10 @@ The tables and keys (every one is documented in ``docs/LAB_GUIDE.md`` (Route 3))
     the computed storeys, as :func:`vlab.labs.displacement.schema.numerical_substructure`
     reads them (a shear building, or matrices for ``type = "table"``).
 ``[partition]``
-    ``type`` (``table`` or ``force``), ``dof`` (``table``: the substructure
-    DOF under the specimen, default the top), ``integrator``.
+    ``type`` (``table``, ``force`` or ``unified``), ``dof`` (``table``: the substructure
+    DOF under the specimen, default the top), ``integrator``; ``unified``'s
+    keys (mass and load splitting, the base storeys, its options; the
+    ``[specimen]`` and ``[[channel]]`` keys it adds): :mod:`.unified`.
 ``[motion]``, ``[compensation]``, ``[parameters.*]`` (``loop``, ``hydraulics``, ``sensors``).
 
 Every error is an :class:`~vlab.errors.InputError` of one line naming the
@@ -50,6 +52,8 @@ from vlab.labs.displacement.schema import numerical_substructure
 from vlab.loading.tvc_tuning import control_params
 from vlab.params import Param
 
+from . import unified
+
 __all__ = ["TABLES", "TABLE_NAMES", "CHANNEL_NAMES", "ShakeTableConfig", "read_config", "params"]
 
 #: names of MJCF elements a ``[table]`` table may give, with their defaults
@@ -62,22 +66,24 @@ CHANNEL_NAMES = {"actuator": "force", "tendon": "", "joint": "", "load_cell": "f
 TABLE_SETTINGS = ("piston_area", "rated_flow", "stroke", "leakage", "kp", "ki", "kd",
                   "velocity_feedforward", "dp_gain", "dp_highpass_hz", "highpass_hz", "control",
                   "tvc_tuning", "tvc_band_hz", "tvc_kd", "tvc_kv", "tvc_ka",
-                  "tvc_velocity_feedforward", "tvc_lead_s", "tvc_velocity_crossover_hz")
+                  "tvc_velocity_feedforward", "tvc_lead_s", "tvc_velocity_crossover_hz",
+                  "valve_lead")
 #: numeric settings of the force channel: ``[[channel]] KEY`` → parameter ``CHANNEL.KEY``
 CHANNEL_SETTINGS = ("piston_area", "rated_flow", "stroke", "leakage", "bandwidth_hz",
                     "velocity_compensation", "valve_lead")
 #: the tables of a shake-table lab file and the keys each may hold (None: nested parameters)
 TABLES = {"lab": {"kind", "name", "title", "source"},
-          "specimen": {"file", "joints", "accelerometers", "load_cell"},
+          "specimen": {"file", "joints", "accelerometers", "load_cell"} | set(unified.SPECIMEN_KEYS),
           "table": set(TABLE_NAMES) | set(TABLE_SETTINGS),
-          "channel": set(CHANNEL_NAMES) | {"load_cell_scale"} | set(CHANNEL_SETTINGS),
+          "channel": (set(CHANNEL_NAMES) | {"load_cell_scale"} | set(CHANNEL_SETTINGS)
+                      | set(unified.CHANNEL_NAMES) | set(unified.CHANNEL_SETTINGS)),
           "substructure": {"masses", "stiffnesses", "dampings", "mass", "damping", "stiffness",
                            "ground_influence"},
-          "partition": {"type", "dof", "integrator"},
+          "partition": {"type", "dof", "integrator"} | set(unified.PARTITION_KEYS),
           "motion": {"default", "pga_g"},
           "compensation": {"default"},
           "parameters": None}
-PARTITION_TYPES = ("table", "force")
+PARTITION_TYPES = ("table", "force", "unified")
 
 
 def params(force_channel: Optional[str]) -> tuple[Param, ...]:
@@ -179,11 +185,14 @@ class ShakeTableConfig:
     storey_k, storey_c : ndarray or None
         Storey stiffnesses (N/m) and dashpots (N·s/m) of a shear-building substructure.
     partition : str
-        ``table`` or ``force``.
+        ``table``, ``force`` or ``unified``.
     dof : int
         ``table``: the substructure DOF under the specimen (0-based).
     values : dict
         ``{parameter key: value}`` the file sets (raw, parsed by the kind).
+    unified : dict or None
+        ``unified``: the storey's ``drift`` and ``shear`` sensors, ``shear_scale``
+        and ``base_storeys`` (:func:`.unified.read_config`).
     """
 
     path: Path
@@ -199,6 +208,7 @@ class ShakeTableConfig:
     partition: str
     dof: int
     values: dict
+    unified: Optional[dict] = None
 
 
 def _names(fail, where: str, value: Any) -> tuple:
@@ -299,10 +309,21 @@ def read_config(path: Path, doc: dict) -> ShakeTableConfig:
     if kind not in PARTITION_TYPES:
         raise fail(f"[partition] type = {kind!r}: expected one of {', '.join(PARTITION_TYPES)} "
                    f"('table': the table reproduces the ground (and a computed support's) motion; "
-                   f"'force': computed storeys above, a force actuator at the specimen's top)")
+                   f"'force': computed storeys above, a force actuator at the specimen's top; "
+                   f"'unified': one storey built, storeys below and above computed, mass and "
+                   f"load splitting between the table and an actuator at its floor)")
     sub_t = tables["substructure"]
     sub = numerical_substructure(fail, sub_t) if sub_t else None
     k_s = c_s = None
+    uni = None
+    channel_t = tables["channel"][0] if tables["channel"] else {}
+    if kind == "unified":
+        uni = unified.read_config(path, spec_t, part, channel_t, channel, joints, sub_t, sub,
+                                  values)
+        k_s = np.array(sub_t["stiffnesses"], float)
+        c_s = np.array(sub_t.get("dampings", [0.0] * len(k_s)), float)
+    else:
+        unified.reject_keys(fail, spec_t, part, channel_t)
     if kind == "force":
         if sub is None:
             raise fail("[substructure] is missing: partition type 'force' computes the storeys "
@@ -315,7 +336,7 @@ def read_config(path: Path, doc: dict) -> ShakeTableConfig:
                        "the specimen's top")
         k_s = np.array(sub_t["stiffnesses"], float)
         c_s = np.array(sub_t.get("dampings", [0.0] * len(k_s)), float)
-    elif channel is not None:
+    elif channel is not None and kind == "table":
         raise fail("[[channel]]: partition type 'table' drives the table only; remove the channel "
                    "or use type = 'force'")
     dof = 0
@@ -340,4 +361,4 @@ def read_config(path: Path, doc: dict) -> ShakeTableConfig:
     return ShakeTableConfig(path=path, specimen_path=specimen_path, joints=joints,
                             accelerometers=accs, load_cell=load_cell, table=names, channel=channel,
                             substructure=sub, storey_k=k_s, storey_c=c_s, partition=kind, dof=dof,
-                            values=values)
+                            values=values, unified=uni)

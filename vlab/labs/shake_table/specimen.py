@@ -204,6 +204,9 @@ def check_specimen(cfg: ShakeTableConfig, p: ParamSet) -> None:
                                           S.mjSENS_TENDONPOS), "[[channel]] load_cell")
     _sensor(cfg, model, ch["velocity"], (S.mjSENS_ACTUATORVEL, S.mjSENS_TENDONVEL,
                                          S.mjSENS_JOINTVEL), "[[channel]] velocity")
+    if cfg.partition == "unified":
+        from .unified import check_specimen as check_unified
+        check_unified(cfg, model)
 
 
 def linear_specimen(cfg: ShakeTableConfig, p: ParamSet) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -286,6 +289,7 @@ def sensors(cfg: ShakeTableConfig, p: ParamSet, ideal: bool) -> list[Sensor]:
     ``table.acc``, ``floorI.acc`` (one per physical floor), ``specimen.load_cell``
     (table partition with a substructure); realistic also ``table.lvdt``,
     ``table.dp_force`` and the force channel's ``CH.load_cell``, ``CH.velocity``.
+    The unified partition's: :func:`.unified.sensors`.
     Noise RMS and A/D steps from ``sensors.*`` over each channel's range
     (stroke, ``sensors.acc_range_g``, force capacity, rated velocity).
 
@@ -296,6 +300,9 @@ def sensors(cfg: ShakeTableConfig, p: ParamSet, ideal: bool) -> list[Sensor]:
     ideal : bool
         Only what the welded-table model has.
     """
+    if cfg.partition == "unified":
+        from .unified import sensors as unified_sensors
+        return unified_sensors(cfg, p, ideal)
     q = 2.0 ** -(p["sensors.adc_bits"] - 1)
     specs = actuator_specs(cfg, p)
     acc_r, an = p["sensors.acc_range_g"] * G, p["sensors.acc_noise"]
