@@ -395,6 +395,12 @@ class ShakeTableLab(LabKind):
         from .stability import stability
         return stability(self, p, compensator, seed, n_samples, scheduler)
 
+    def offers(self, capability) -> bool:
+        """As :meth:`LabKind.offers`; the unified partition has no identify or stability (yet)."""
+        if self.unified and capability.__name__ in ("identify", "stability"):
+            return False
+        return super().offers(capability)
+
     def _not_unified(self, command: str) -> None:
         if self.unified:
             raise InputError(f"vlab {command}: not offered (yet) for a shake-table lab of "
