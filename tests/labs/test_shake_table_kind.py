@@ -168,7 +168,8 @@ def test_plan_of_the_force_lab_has_both_actuators(capsys):
 @pytest.mark.parametrize("old, new, message", [
     ("kp = 1000.0", "kpp = 1000.0", r"\[table\] kpp: unknown key; allowed: "),
     ("kp = 1000.0", "kp = \"fast\"", r"\[table\] kp"),
-    ('type = "table"', 'type = "unified"', r"\[partition\] type = 'unified': expected one of table, force"),
+    ('type = "table"', 'type = "split"', r"\[partition\] type = 'split': expected one of table, force, unified"),
+    ('type = "table"', 'type = "unified"', r"\[specimen\] joints = .*: partition type 'unified' builds one storey"),
     ('"storey3"]', '"storey9"]', r"no slide joint named 'storey9'"),
     ("rate_hz = 1000.0", "rate_hz = 10.0", r"\[parameters.loop\] rate_hz"),
 ])
