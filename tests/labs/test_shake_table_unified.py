@@ -200,3 +200,62 @@ def test_bad_files_fail_in_one_line(tmp_path, old, new, says):
 
 def test_the_example_mjcf_is_well_formed():
     ET.parse(LAB.parent / "storey_on_table_unified.xml")
+
+
+# ---------------------------------------------------------------- ub-3story as a lab file of the kind
+#: ub-3story's rig as a lab file of this kind (the candidate of issue 26 for the preset)
+UB_CANDIDATE = Path(__file__).parent / "data" / "ub_3story_shake_table.toml"
+#: report entries of ub-3story that are its seed analysis's, not the kind's: ``demands``
+#: (its extra report), ``structure`` (the kind's own entry), and realistic ``loading``
+#: (ub's identified channel delays) and ``table_control`` (ub reports the table's velocity
+#: feed-forward as the total, the P term's one-step lead included)
+SEED_ENTRIES = ("demands", "structure")
+SEED_ENTRIES_REALISTIC = SEED_ENTRIES + ("loading", "table_control")
+
+
+def _physics_entries_equal(recorded: dict, got: dict, leave: tuple) -> None:
+    import json
+    import sys
+    sys.path.insert(0, str(Path(__file__).parent))
+    import reports_baseline as rb
+    import test_reports_unchanged as t
+    errors: list = []
+    want = {k: v for k, v in recorded.items() if k not in rb.IGNORED + leave}
+    have = {k: v for k, v in got.items() if k not in leave}
+    t._compare("ub-3story", want, json.loads(json.dumps(have)), errors)
+    assert not errors, "\n".join(errors[:20])
+
+
+@pytest.mark.slow
+def test_the_kind_reproduces_ub_3story_ideal():
+    """ub-3story's ideal 3-s report fixture at 1e-9 from the kind's unified partition.
+
+    Every entry but the seed analysis's (:data:`SEED_ENTRIES`): accuracy against the
+    reference and the target motion, peaks, tracking, limits, status and the ``unified``
+    entry.
+    """
+    import json
+    import sys
+    sys.path.insert(0, str(Path(__file__).parent))
+    import reports_baseline as rb
+    fixture = json.loads(rb.FIXTURE.read_text())["cases"]["ub-3story --ideal"]
+    _physics_entries_equal(fixture, rb.run_case(str(UB_CANDIDATE), True), SEED_ENTRIES)
+
+
+@pytest.mark.slow
+def test_the_kind_reproduces_ub_3story_realistic():
+    """ub-3story's realistic 3-s report fixture (pinned CPU paths) at 1e-9 from the kind.
+
+    The same sensor noise draws (the DAQ in ub's order, its A/D ranges
+    ``sensors.lvdt_range_m = 0.1``, ``sensors.force_range_n = 5000``), the same table
+    servo (ub's total velocity feed-forward 1 is the kind's explicit 0.875 plus the P
+    term's one-step lead 0.125) and series-spring loop: every entry but the seed
+    analysis's (:data:`SEED_ENTRIES_REALISTIC`).
+    """
+    import json
+    import sys
+    sys.path.insert(0, str(Path(__file__).parent))
+    import reports_baseline as rb
+    fixture = json.loads(rb.PINNED_FIXTURE.read_text())["cases"]["ub-3story"]
+    got = list(rb.run_pinned([str(UB_CANDIDATE)]).values())[0]
+    _physics_entries_equal(fixture, got, SEED_ENTRIES_REALISTIC)

@@ -187,6 +187,10 @@ def params(channel: str) -> tuple[Param, ...]:
         Param("partition.top_coupling", "displacement", "-", "the top substructure is driven by "
               "the specimen floor's displacement and velocity (the seed's) or by its "
               "acceleration", choices=("displacement", "acceleration")),
+        Param("sensors.lvdt_range_m", 0.0, "m", "range (±) of the LVDTs (table, storey drift, "
+              "piston) for the A/D quantisation (0: each actuator's stroke)", minimum=0.0),
+        Param("sensors.force_range_n", 0.0, "N", "range (±) of the storey shear and the load "
+              "cell for the A/D quantisation (0: the actuator's force capacity)", minimum=0.0),
         Param("table.valve_lead", True, "-", "feed the table reference's acceleration forward "
               "too (times the spool time constant)"),
         Param(f"{c}.control", "series-spring", "-", "the actuator's inner loop: displacement "
@@ -361,9 +365,11 @@ def sensors(cfg, p: ParamSet, ideal: bool) -> list[Sensor]:
     """The DAQ: floor accelerometer, storey drift and shear; table's and actuator's channels.
 
     Noise RMS and A/D steps from ``sensors.*`` over each channel's range (the
-    accelerometers' ``sensors.acc_range_g``, the drift the actuator's stroke,
-    the forces its capacity, the table's LVDT its stroke, the piston's velocity
-    its rated velocity).
+    accelerometers' ``sensors.acc_range_g``; the LVDTs ``sensors.lvdt_range_m``,
+    by default the table's stroke for its LVDT and the actuator's for the
+    drift and the piston; the shear and the load cell ``sensors.force_range_n``,
+    by default the actuator's force capacity; the oil-column forces their
+    capacities; the piston's velocity its rated velocity).
 
     Parameters
     ----------
@@ -377,20 +383,21 @@ def sensors(cfg, p: ParamSet, ideal: bool) -> list[Sensor]:
     table, act = actuator_specs(cfg, p)
     acc_r, an, fn = p["sensors.acc_range_g"] * G, p["sensors.acc_noise"], p["sensors.force_noise"]
     xn = p["sensors.lvdt_noise"]
+    lvdt, force = p["sensors.lvdt_range_m"], p["sensors.force_range_n"]
     a, f, s = labels(cfg)
     u, ch, t = cfg.unified, cfg.channel, cfg.table
     out = [Sensor(f"{f}.acc", cfg.accelerometers[0], 0, 1.0, "m/s²", an, acc_r * q),
-           Sensor(f"{s}.drift", u["drift"], 0, 1.0, "m", xn, act.stroke_m * q),
+           Sensor(f"{s}.drift", u["drift"], 0, 1.0, "m", xn, (lvdt or act.stroke_m) * q),
            Sensor(f"{s}.shear", u["shear"], 0, u["shear_scale"], "N", fn,
-                  act.force_capacity_n * q)]
+                  (force or act.force_capacity_n) * q)]
     if ideal:
         return out
-    out += [Sensor("table.lvdt", t["lvdt"], 0, 1.0, "m", xn, table.stroke_m * q),
+    out += [Sensor("table.lvdt", t["lvdt"], 0, 1.0, "m", xn, (lvdt or table.stroke_m) * q),
             Sensor("table.acc", t["accelerometer"], 0, 1.0, "m/s²", an, acc_r * q),
             Sensor("table.dp_force", t["dp"], 0, 1.0, "N", 10 * fn, table.force_capacity_n * q),
             Sensor(f"{a}.load_cell", ch["load_cell"], 0, ch["load_cell_scale"], "N", fn,
-                   act.force_capacity_n * q),
-            Sensor(f"{a}.lvdt", ch["lvdt"], 0, 1.0, "m", xn, act.stroke_m * q),
+                   (force or act.force_capacity_n) * q),
+            Sensor(f"{a}.lvdt", ch["lvdt"], 0, 1.0, "m", xn, (lvdt or act.stroke_m) * q),
             Sensor(f"{a}.velocity", ch["velocity"], 0, 1.0, "m/s", p["sensors.velocity_noise"],
                    act.velocity_capacity_m_s * q),
             Sensor(f"{a}.dp_force", ch["dp"], 0, 1.0, "N", 10 * fn, act.force_capacity_n * q)]
@@ -508,14 +515,18 @@ def assemble(lab, p: ParamSet, ground_acc: np.ndarray, compensator, ideal: bool,
     w = parts.whole
     modes = np.sqrt(np.maximum(np.linalg.eigvals(np.linalg.solve(w.M, w.K)).real, 0.0))
     info = {"structure": {"modes_hz": [round(float(f), 6) for f in np.sort(modes) / (2 * np.pi)],
-                          "partition": "unified"},
+                          "partition": "unified",
+                          "specimen": {"floor_mass_kg": round(m_p, 6),
+                                       "stiffness_n_m": round(parts.stiffness, 6),
+                                       "damping_n_s_m": round(parts.damping, 6)},
+                          "base_storeys": cfg.unified["base_storeys"],
+                          "top_storeys": parts.top.n_dof},
+            # ub-3story's entry, key for key
             "unified": {"alpha_m": sp.alpha_m, "alpha_l": sp.alpha_l, "alpha_p": sp.alpha_p,
                         "kind": sp.kind, "physical_mass_kg": round(m_p, 4),
+                        "built_mass_kg": round(m_p, 4),
                         "virtual_mass_kg": round(partition.m_v, 4),
-                        "storey_stiffness_n_m": round(parts.stiffness, 4),
-                        "storey_damping_n_s_m": round(parts.damping, 4),
-                        "base_storeys": cfg.unified["base_storeys"],
-                        "top_storeys": parts.top.n_dof}}
+                        "top_model": top.kind, "top_missing_mass_kg": round(top.missing_mass, 4)}}
     lab_labels = labels(cfg)
     if ideal:
         spec = ideal_spec(cfg, p)
