@@ -31,7 +31,8 @@ pure-delay loading system their checks use: :mod:`.pure_delay`
 ``vlab iterate`` (:mod:`vlab.iterate`) plays the hybrid test, or with a
 computed support the table with the specimen alone. Not offered (yet):
 ``serve`` (a table moves the specimen's base: the genericClient protocol
-carries displacements relative to the ground).
+carries displacements relative to the ground); ``identify`` and ``stability``
+with the unified partition.
 
 The table's controller is three-variable control tuned at commissioning
 (``table.control = tvc``, ``table.tvc_tuning = auto``: :mod:`.commissioning`),
