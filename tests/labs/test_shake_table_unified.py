@@ -259,3 +259,13 @@ def test_the_kind_reproduces_ub_3story_realistic():
     fixture = json.loads(rb.PINNED_FIXTURE.read_text())["cases"]["ub-3story"]
     got = list(rb.run_pinned([str(UB_CANDIDATE)]).values())[0]
     _physics_entries_equal(fixture, got, SEED_ENTRIES_REALISTIC)
+
+
+@pytest.mark.parametrize("ideal", [True, False], ids=["ideal", "realistic"])
+def test_compiled_equals_plain(monkeypatch, ideal):
+    """Every step compiled (ideal and realistic), and the same run as the plain loop at 1e-9."""
+    from tests.compiled_harness import assert_same_run, run_both
+    compiled, plain = run_both(monkeypatch, str(LAB), duration=1.0, seed=3, ideal=ideal,
+                               overrides={"partition.alpha_m": 0.3})
+    assert compiled.report["timing"]["compiled_steps"] == 1000
+    assert_same_run(compiled, plain)

@@ -264,9 +264,13 @@ class IdealTableActuatorLoading(WritesColumns):
         self.qfrc = self.specimen.data.qfrc_applied
         self.labels = tuple(labels)
         self.interface = np.zeros(3)
-        self._acc = 0.0
-        self._force = 0.0
+        #: the step's table acceleration (m/s²) and force (N) (the compiled block's too)
+        self.state = np.zeros(2)
         self._cols: list[int] = []
+
+    _acc = property(lambda self: float(self.state[0]),
+                    doc="The step's table acceleration, m/s².")
+    _force = property(lambda self: float(self.state[1]), doc="The step's force, N.")
 
     def columns(self) -> list[str]:
         """Record columns written by this loading system."""
@@ -277,25 +281,42 @@ class IdealTableActuatorLoading(WritesColumns):
 
     def drive(self, n: int, t: float, targets: np.ndarray) -> None:
         """Apply ``f_a − m^p ü_T`` (means over the step) to the storey."""
-        a_prev, f_prev = self._acc, self._force
-        self._acc, self._force = targets[0], targets[1]
-        self.qfrc[0] = 0.5 * (f_prev + self._force) - self.m_built * 0.5 * (a_prev + self._acc)
+        st = self.state
+        a_prev, f_prev = st[0], st[1]
+        st[0], st[1] = targets[0], targets[1]
+        self.qfrc[0] = 0.5 * (f_prev + st[1]) - self.m_built * 0.5 * (a_prev + st[0])
 
     def measure(self, n: int) -> np.ndarray:
         """Exact absolute floor acceleration, shear and drift at the end of the step."""
-        self.qfrc[0] = self._force - self.m_built * self._acc
+        st = self.state
+        self.qfrc[0] = st[1] - self.m_built * st[0]
         self.specimen.sense()
         v = self.sensors.read(n + 1)
-        self.interface[0], self.interface[1], self.interface[2] = v[0] + self._acc, v[2], v[1]
+        self.interface[0], self.interface[1], self.interface[2] = v[0] + st[0], v[2], v[1]
         return self.interface
 
     def record(self, n: int, row: np.ndarray) -> None:
         """Targets equal commands equal measurements."""
-        a, f = self._acc, self._force
+        a, f = self.state[0], self.state[1]
         v = self.sensors.values
         vals = (a, a, a, f, f, f, v[0] + a, v[1], v[2])
         for j, x in zip(self._cols, vals):
             row[j] = x
+
+    def compiled_steps(self, partition, rows, qpos, watchdogs):
+        """Compiled blocks of steps (:func:`.table_actuator_compiled.ideal_block`), or None.
+
+        Parameters
+        ----------
+        partition : UnifiedPartition
+        rows : ndarray
+            The record's data.
+        qpos : ndarray
+            The loop's joint-position history.
+        watchdogs : vlab.watchdogs.Watchdogs or None
+        """
+        from .table_actuator_compiled import ideal_block
+        return ideal_block(self, partition, rows, qpos, watchdogs)
 
     def check(self, t: float):
         """An ideal loading system has no limits."""

@@ -8,8 +8,8 @@ compensator (none, the preset's default, inside the block; any other — a
 user's controller — called from it, :mod:`vlab.controllers.kernel`) and the
 unified partition with any of its options (every integrator shares one
 kernel), and the cross-compensation of the table and the actuator
-(:mod:`vlab.controllers.cross_compensation`, its kernels). The ideal loading
-system runs the plain loop.
+(:mod:`vlab.controllers.cross_compensation`, its kernels); and the ideal
+loading system (:func:`ideal_block`).
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ from vlab.hybrid.unified import (TABLE_DISP, TABLE_DISP_STATE, UnifiedPartition,
                                  unified_propose, unified_record)
 from vlab.jit import njit
 from vlab.loading.interlocks import actuators_within
+from vlab.loading.sensors import sensors_read
 from vlab.specimen import advance_kernel, advance_sensed_kernel, sense_kernel
 from vlab.watchdogs import watchdogs_kernel
 
@@ -141,6 +142,81 @@ def steps(start, stop, specimen, partition, pcols, loading, lcols, series, serie
         record_row(loading, lcols, row)
         qpos[n, :] = data_qpos
         status = end_of_step(n, actuators_within(interlocks), targets, interface, watchdogs)
+        if status != STEP_OK:
+            return n + 1, status
+    return stop, STEP_OK
+
+
+def ideal_block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
+    """``run(start, stop) -> (n_done, status)`` for an :class:`~vlab.loading.table_actuator.IdealTableActuatorLoading`, or None.
+
+    Its ``drive`` / ``measure`` / ``record`` in one compiled loop with the
+    unified partition's kernels (a subclass, such as ub-3story's pure-delay
+    loading system, runs the plain loop).
+
+    Parameters
+    ----------
+    loading : IdealTableActuatorLoading
+    partition : UnifiedPartition
+    rows : ndarray
+        The record's data.
+    qpos : ndarray
+        The loop's joint-position history.
+    watchdogs : vlab.watchdogs.Watchdogs or None
+    """
+    from vlab.loading.table_actuator import IdealTableActuatorLoading
+    wd = watchdogs_kernel(watchdogs)
+    if (wd is None or type(loading) is not IdealTableActuatorLoading
+            or type(partition) is not UnifiedPartition):
+        return None
+    arr = loading.sensors
+    io = (arr.kernel, arr.values, loading.qfrc, loading.interface, loading.state,
+          np.asarray(loading._record_columns, dtype=np.int64), float(loading.m_built))
+    specimen, pk, pcols = loading.specimen.kernel, partition.kernel, partition._record_columns
+    data_qpos, targets = loading.specimen.data.qpos, np.zeros(2)
+
+    def run(start: int, stop: int) -> tuple[int, int]:
+        return ideal_steps(start, stop, specimen, pk, pcols, io, data_qpos, wd, targets, rows,
+                           qpos)
+    return run
+
+
+@njit
+def ideal_steps(start, stop, specimen, partition, pcols, io, data_qpos, watchdogs, targets, rows,
+                qpos):
+    """Steps ``start … stop − 1`` of the ideal loading system; ``(n_done, status)``.
+
+    ``io``: the DAQ's kernel and values, MuJoCo's ``qfrc_applied``, the interface,
+    the loading system's ``state`` (the table acceleration and the force of the
+    step, m/s², N), its record columns and the built mass ``m^p`` (kg).
+    """
+    sensors, values, qfrc, interface, state, cols, m_built = io
+    for n in range(start, stop):
+        unified_propose(partition, n, targets)                       # 2–3 targets
+        a_prev, f_prev = state[0], state[1]                          # 4–5 exact loads
+        state[0], state[1] = targets[0], targets[1]
+        qfrc[0] = 0.5 * (f_prev + state[1]) - m_built * 0.5 * (a_prev + state[0])
+        if not advance_kernel(specimen):                             # 6 physics
+            return n, STEP_DIVERGED
+        qfrc[0] = state[1] - m_built * state[0]                      # 7 exact readings
+        sense_kernel(specimen)
+        sensors_read(sensors, n + 1)
+        a, f = state[0], state[1]
+        interface[0], interface[1], interface[2] = values[0] + a, values[2], values[1]
+        unified_commit(partition, n, interface)                      # 8 commit
+        row = rows[n]                                                # 9 record
+        unified_record(partition, pcols, n, row)
+        row[cols[0]] = a
+        row[cols[1]] = a
+        row[cols[2]] = a
+        row[cols[3]] = f
+        row[cols[4]] = f
+        row[cols[5]] = f
+        row[cols[6]] = values[0] + a
+        row[cols[7]] = values[1]
+        row[cols[8]] = values[2]
+        qpos[n, :] = data_qpos
+        status = end_of_step(n, True, targets, interface, watchdogs)
         if status != STEP_OK:
             return n + 1, status
     return stop, STEP_OK
