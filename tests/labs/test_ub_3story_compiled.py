@@ -63,8 +63,16 @@ def test_a_compensator_without_a_kernel_runs_in_the_compiled_block(monkeypatch):
     assert_same_run(compiled, plain)
 
 
-def test_the_ideal_loading_system_runs_the_plain_loop():
-    r = rehearse("ub-3story", seed=3, duration=0.2, ideal=True)
+def test_the_ideal_loading_system_runs_compiled(monkeypatch):
+    """The ideal loading system (vlab.loading.table_actuator's) compiled equals its plain loop."""
+    compiled, plain = run_both(monkeypatch, "ub-3story", seed=3, duration=0.2, ideal=True)
+    assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == 200
+    assert_same_run(compiled, plain)
+
+
+def test_the_pure_delay_loading_system_runs_the_plain_loop():
+    r = rehearse("ub-3story", seed=3, duration=0.2,
+                 overrides={"loading.model": "pure-delay", "loading.delay_ms": 2.0})
     assert r.report["timing"]["compiled_steps"] == 0
 
 
