@@ -269,3 +269,23 @@ def test_compiled_equals_plain(monkeypatch, ideal):
                                overrides={"partition.alpha_m": 0.3})
     assert compiled.report["timing"]["compiled_steps"] == 1000
     assert_same_run(compiled, plain)
+
+
+def test_reduced_top_models():
+    """``top_model``: modal with every mode is the full top (1 % of exact); Guyan onto one
+    master (floor 3) runs and reports the reduction (the missing mass 0 for a shear chain)."""
+    res = rehearse(str(LAB), duration=2.0, ideal=True, seed=1,
+                   overrides={"partition.top_model": "modal", "partition.top_reduced_dofs": 2})
+    rec = res.record
+    x, _ = _exact(np.concatenate([[0.0], rec["ground_acc"]]), res.report["timing"]["dt_control_s"])
+    for i in range(N):
+        assert _rms_pct(rec[f"hybrid.floor{i + 1}.disp"], x[1:, i]) < 1.0
+    assert res.report["unified"]["top_model"] == "modal"
+    res = rehearse(str(LAB), duration=2.0, ideal=True, seed=1,
+                   overrides={"partition.top_model": "guyan", "partition.top_reduced_dofs": 1})
+    assert res.status == "completed"
+    assert res.report["unified"]["top_model"] == "guyan"
+    assert res.report["unified"]["top_missing_mass_kg"] == 0.0
+    err = _rms_pct(res.record["hybrid.floor4.disp"], res.record["reference.floor4.disp"])
+    print(f"guyan onto floor 3: floor 4 {err:.2f} % RMS")
+    assert 0.0 < err < 50.0

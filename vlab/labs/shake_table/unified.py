@@ -28,7 +28,8 @@ What the lab file says (``docs/LAB_GUIDE.md``, Route 3):
   dampings), of which ``[partition] base_storeys`` stand below the specimen;
 * ``[partition]`` — ``alpha_m``, ``alpha_l``, ``alpha_p``, ``base_storeys``
   and the formulation's options (``virtual_inertia``, ``top_coupling``,
-  ``force_extrapolation``, ``history_window``), all ``partition.*`` parameters.
+  ``force_extrapolation``, ``history_window``, ``top_model``,
+  ``top_reduced_dofs``), all ``partition.*`` parameters but ``base_storeys``.
 
 The MJCF's floor is the **built** mass ``m^p``; the whole structure's floor is
 ``m^p/(1 − α_m)``. The storey's ``k`` and ``c`` are the file's: its joint's
@@ -74,7 +75,8 @@ __all__ = ["PARTITION_KEYS", "SPECIMEN_KEYS", "CHANNEL_NAMES", "CHANNEL_SETTINGS
 #: ``[partition]`` keys of the unified partition (each the parameter ``partition.KEY`` but
 #: ``base_storeys``)
 PARTITION_KEYS = ("alpha_m", "alpha_l", "alpha_p", "base_storeys", "virtual_inertia",
-                  "top_coupling", "force_extrapolation", "history_window")
+                  "top_coupling", "force_extrapolation", "history_window", "top_model",
+                  "top_reduced_dofs")
 #: ``[specimen]`` keys of the unified partition, with their defaults
 SPECIMEN_KEYS = {"drift": "", "shear": "", "shear_scale": 1.0}
 #: ``[[channel]]`` MJCF names of the unified partition, their defaults from the actuator's name
@@ -187,6 +189,12 @@ def params(channel: str) -> tuple[Param, ...]:
         Param("partition.top_coupling", "displacement", "-", "the top substructure is driven by "
               "the specimen floor's displacement and velocity (the seed's) or by its "
               "acceleration", choices=("displacement", "acceleration")),
+        Param("partition.top_model", "full", "-", "model of the top substructure integrated in "
+              "the loop: full, Guyan-condensed onto master floors, or its first modes "
+              "(vlab.hybrid.unified.reduce_top)", choices=("full", "guyan", "modal")),
+        Param("partition.top_reduced_dofs", 2, "-", "retained DOFs of a guyan (master floors, "
+              "the interface floor always one) or modal (modes) top model", minimum=1,
+              maximum=200),
         Param("sensors.lvdt_range_m", 0.0, "m", "range (±) of the LVDTs (table, storey drift, "
               "piston) for the A/D quantisation (0: each actuator's stroke)", minimum=0.0),
         Param("sensors.force_range_n", 0.0, "N", "range (±) of the storey shear and the load "
@@ -497,7 +505,9 @@ def assemble(lab, p: ParamSet, ground_acc: np.ndarray, compensator, ideal: bool,
         raise InputError("table.model / CHANNEL.model = pure-delay: not offered with partition "
                          "type 'unified' (allowed: servo-hydraulic, force-control)")
     parts = three_way(cfg, p)
-    top = reduce_top(parts.top)
+    kind = p["partition.top_model"]
+    top = reduce_top(parts.top, kind, None if kind == "full"
+                     else min(int(p["partition.top_reduced_dofs"]), parts.top.n_dof))
     sp = split(p)
     integ = p["partition.integrator"]
     top_int = make_integrator(integ, top.structure.M, top.structure.C, top.structure.K, dt)
