@@ -289,3 +289,23 @@ def test_reduced_top_models():
     err = _rms_pct(res.record["hybrid.floor4.disp"], res.record["reference.floor4.disp"])
     print(f"guyan onto floor 3: floor 4 {err:.2f} % RMS")
     assert 0.0 < err < 50.0
+
+
+def test_pure_delay_loading():
+    """``table.model = actuator.model = pure-delay``: zero delay is the ideal run (1e-9); 3 ms
+    delays change the response and the report says so; one channel alone is refused."""
+    ideal = rehearse(str(LAB), duration=1.0, ideal=True, seed=1)
+    zero = rehearse(str(LAB), duration=1.0, seed=1, overrides={
+        "table.model": "pure-delay", "actuator.model": "pure-delay"})
+    for i in range(N):
+        key = f"hybrid.floor{i + 1}.disp"
+        assert np.allclose(zero.record[key], ideal.record[key], rtol=1e-9, atol=1e-15)
+    late = rehearse(str(LAB), duration=1.0, seed=1, overrides={
+        "table.model": "pure-delay", "actuator.model": "pure-delay", "table.delay_ms": 3.0,
+        "actuator.delay_ms": 3.0})
+    assert late.report["loading_model"]["table_delay_ms"] == 3.0
+    err = _rms_pct(late.record["hybrid.floor4.disp"], late.record["reference.floor4.disp"])
+    print(f"3 ms on both channels: floor 4 {err:.2f} % RMS")
+    assert err > 1.0
+    with pytest.raises(InputError, match="actuator.model=pure-delay too"):
+        rehearse(str(LAB), duration=0.1, seed=1, overrides={"table.model": "pure-delay"})

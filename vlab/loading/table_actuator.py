@@ -16,7 +16,8 @@ and drift.
 
 The ideal loading system (:class:`IdealTableActuatorLoading`) runs the storey
 alone in the table's frame, the table's acceleration and the actuator's force
-imposed exactly.
+imposed exactly; the pure-delay one (:class:`PureDelayLoading`) the same, each a
+pure delay late.
 
 The per-step arithmetic is in :mod:`.table_actuator_kernels`; compiled blocks
 of steps in :mod:`.table_actuator_compiled`. Each lab names its own DAQ channels
@@ -33,6 +34,7 @@ import numpy as np
 from vlab.controllers.base import Compensator
 from vlab.controllers.cross_compensation import CrossCompensation
 from vlab.controllers.series_spring import SeriesSpringForceControl
+from vlab.loading.delay import delayed
 from vlab.loading.hydraulics import ServoValve
 from vlab.loading.interlocks import ActuatorInterlocks
 from vlab.loading.sensors import Sensor, SensorArray
@@ -44,7 +46,8 @@ from .table_actuator_kernels import (ACTUATOR_TARGET, CHANNELS, F_COMMAND, SIGNA
                                      effective_force_command, measure_interface, record_row,
                                      series_spring_command, table_feedforward_step)
 
-__all__ = ["TableFeedforward", "TableActuatorLoading", "IdealTableActuatorLoading", "CHANNELS"]
+__all__ = ["TableFeedforward", "TableActuatorLoading", "IdealTableActuatorLoading",
+           "PureDelayLoading", "CHANNELS"]
 
 #: ub-3story's record labels: the actuator's channel, the specimen's floor and storey
 UB_LABELS = ("actuator", "floor2", "storey2")
@@ -321,3 +324,81 @@ class IdealTableActuatorLoading(WritesColumns):
     def check(self, t: float):
         """An ideal loading system has no limits."""
         return None
+
+
+class PureDelayLoading(IdealTableActuatorLoading):
+    """Ideal table and actuator that impose their targets exactly, a pure delay τ late.
+
+    ``loading.model = pure-delay``: the table acceleration and the actuator
+    force applied to the storey at ``t`` are the partition's targets of
+    ``t − τ_T`` and ``t − τ_A`` (linear interpolation between steps, rest
+    before 0; ``τ_A = τ_T`` unless given); sensors
+    exact. What the stability prediction assumes, to find the critical
+    delay on the full simulation. The stroke, velocity and force columns
+    are the kinematic ones of ideal actuators: the table's displacement
+    reference, delayed; the actuator's piston at the floor (table plus drift);
+    the table pushing its platform and the storey's shear back; the actuator
+    its force.
+
+    Parameters
+    ----------
+    specimen, sensors, built_mass, n_steps, labels
+        As :class:`IdealTableActuatorLoading`.
+    partition : UnifiedPartition
+    dt : float
+        Loop step, s.
+    table_mass : float
+        The mass the table moves besides the specimen (platform), kg: its force column.
+    delay_s : float
+        τ_T, the table's delay, s (≥ 0).
+    actuator_delay_s : float, optional
+        τ_A, the actuator's, s (default: τ_T).
+    """
+
+    def __init__(self, specimen: Specimen, sensors: list[Sensor], built_mass: float,
+                 n_steps: int, partition, dt: float, table_mass: float, delay_s: float,
+                 actuator_delay_s: float | None = None, labels: tuple = UB_LABELS):
+        super().__init__(specimen, sensors, built_mass, n_steps, labels)
+        self.dt = float(dt)
+        self.partition = partition
+        self.delay_steps = float(delay_s) / self.dt
+        self.actuator_delay_steps = (self.delay_steps if actuator_delay_s is None
+                                     else float(actuator_delay_s) / self.dt)
+        self.hist = np.zeros((n_steps + 2, 3))          # ü_T, f_a, table displacement
+        self.delayed = np.zeros(2)
+        self.m_platform = float(table_mass)
+        self.targets = np.zeros(2)
+        self.x_t = self.v_t = self.x_a = self.v_a = 0.0
+
+    def columns(self) -> list[str]:
+        """Record columns written by this loading system."""
+        a = self.labels[0]
+        return super().columns() + ["table.stroke", "table.velocity", "table.force",
+                                    f"{a}.stroke", f"{a}.velocity", f"{a}.force"]
+
+    def drive(self, n: int, t: float, targets: np.ndarray) -> None:
+        """Store the targets due at ``t``; apply those of ``t − τ``."""
+        self.targets[0], self.targets[1] = targets[0], targets[1]
+        self.hist[n + 1, 0], self.hist[n + 1, 1] = targets[0], targets[1]
+        self.hist[n + 1, 2] = self.partition.table_disp
+        j = n + 1 - self.delay_steps
+        self.delayed[0] = delayed(self.hist, j, 0)
+        self.delayed[1] = delayed(self.hist, n + 1 - self.actuator_delay_steps, 1)
+        x_prev = self.x_t
+        self.x_t = delayed(self.hist, j, 2)
+        self.v_t = (self.x_t - x_prev) / self.dt
+        super().drive(n, t, self.delayed)
+
+    def record(self, n: int, row: np.ndarray) -> None:
+        """Targets as proposed, commands and measurements as applied, kinematic actuators."""
+        super().record(n, row)
+        c = self._cols
+        row[c[0]], row[c[3]] = self.targets[0], self.targets[1]
+        drift, shear = self.sensors.values[1], self.sensors.values[2]
+        x_prev = self.x_a
+        self.x_a = self.x_t + drift
+        self.v_a = (self.x_a - x_prev) / self.dt
+        f_t = self.m_platform * self._acc - shear
+        for j, x in zip(c[9:], (abs(self.x_t), abs(self.v_t), abs(f_t), abs(self.x_a),
+                                abs(self.v_a), abs(self._force))):
+            row[j] = x

@@ -42,7 +42,8 @@ The loading systems are :mod:`vlab.loading.table_actuator` (ub-3story's):
 realistic — the table under its controller on the partition's displacement
 reference, the actuator under its inner loop; ideal — the storey alone in the
 table's frame (:func:`ideal_spec`), the table's acceleration and the force
-imposed exactly.
+imposed exactly; pure-delay (``table.model = CHANNEL.model = pure-delay``) —
+the same, ``table.delay_ms`` and ``CHANNEL.delay_ms`` late.
 """
 
 from __future__ import annotations
@@ -62,8 +63,8 @@ from vlab.hybrid.unified import (LoadSplit, ThreeWayPartition, UnifiedPartition,
 from vlab.linearisation import linearise
 from vlab.loading.sensors import Sensor
 from vlab.loading.table import displacement_reference
-from vlab.loading.table_actuator import (IdealTableActuatorLoading, TableActuatorLoading,
-                                         TableFeedforward)
+from vlab.loading.table_actuator import (IdealTableActuatorLoading, PureDelayLoading,
+                                         TableActuatorLoading, TableFeedforward)
 from vlab.loading.tvc import TableController
 from vlab.params import Param, ParamSet
 from vlab.specimen import Specimen
@@ -501,9 +502,12 @@ def assemble(lab, p: ParamSet, ground_acc: np.ndarray, compensator, ideal: bool,
     cfg = lab.cfg
     dt, dtp = lab.loop_steps(p)
     n_steps = len(ground_acc) - 1
-    if not ideal and pure_delay(lab, p):
-        raise InputError("table.model / CHANNEL.model = pure-delay: not offered with partition "
-                         "type 'unified' (allowed: servo-hydraulic, force-control)")
+    delayed = not ideal and pure_delay(lab, p)
+    c = lab.force_channel
+    if delayed and p[f"{c}.model"] != "pure-delay":
+        raise InputError(f"table.model=pure-delay with {c}.model={p[f'{c}.model']}: the unified "
+                         f"partition's pure-delay loading system delays both channels; set "
+                         f"{c}.model=pure-delay too (and {c}.delay_ms)")
     parts = three_way(cfg, p)
     kind = p["partition.top_model"]
     top = reduce_top(parts.top, kind, None if kind == "full"
@@ -547,6 +551,15 @@ def assemble(lab, p: ParamSet, ground_acc: np.ndarray, compensator, ideal: bool,
                              f"needs the storey alone (one joint)")
         return partition, IdealTableActuatorLoading(specimen, sensors(cfg, p, True), m_p,
                                                     n_steps, lab_labels), info
+    if delayed:
+        from .specimen import rigid_masses
+        specimen = Specimen(ideal_spec(cfg, p), dt, dtp, integrator="rk4")
+        tau_t, tau_a = 1e-3 * p["table.delay_ms"], 1e-3 * p[f"{c}.delay_ms"]
+        info["loading_model"] = {"kind": "pure-delay", "table_delay_ms": p["table.delay_ms"],
+                                 f"{c}_delay_ms": p[f"{c}.delay_ms"]}
+        return partition, PureDelayLoading(specimen, sensors(cfg, p, True), m_p, n_steps,
+                                           partition, dt, rigid_masses(cfg, p)[0], tau_t, tau_a,
+                                           lab_labels), info
     comps = compensator if isinstance(compensator, dict) else {lab.force_channel: compensator}
     if comps.get("table") is not None:
         raise InputError("a table compensator: the unified partition's table follows the "

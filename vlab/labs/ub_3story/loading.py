@@ -11,7 +11,6 @@ from typing import Optional
 
 import numpy as np
 
-from vlab.loading.delay import delayed
 from vlab.controllers.base import Compensator
 from vlab.controllers.effective_force import EffectiveForceControl
 from vlab.controllers.series_spring import SeriesSpringForceControl
@@ -23,8 +22,8 @@ from vlab.loading.tvc import TVCSettings, TableController
 from vlab.params import ParamSet
 from vlab.specimen import Specimen
 
-from vlab.loading.table_actuator import (IdealTableActuatorLoading, TableActuatorLoading,
-                                         TableFeedforward)
+from vlab.loading.table_actuator import (IdealTableActuatorLoading, PureDelayLoading,
+                                         TableActuatorLoading, TableFeedforward)
 from .parameters import actuator_specs, loop_steps
 from .specimen import build_physical, built_mass, sensors
 
@@ -126,19 +125,9 @@ def ideal_loading(p: ParamSet, n_steps: int) -> IdealTableActuatorLoading:
                                      sensors(p, True), built_mass(p), n_steps)
 
 
-class PureDelayLoading(IdealTableActuatorLoading):
-    """Ideal table and actuator that impose their targets exactly, a pure delay τ late.
-
-    ``loading.model = pure-delay``: the table acceleration and the actuator
-    force applied to the storey at ``t`` are the partition's targets of
-    ``t − τ_T`` and ``t − τ_A`` (linear interpolation between steps, rest
-    before 0; ``τ_A = τ_T`` unless given); sensors
-    exact. What the stability prediction assumes, to find the critical
-    delay on the full simulation. The stroke, velocity and force columns
-    are the kinematic ones of ideal actuators: the table's displacement
-    reference, delayed; the actuator's piston at the floor (table plus drift);
-    the table pushing its platform and the storey's shear back; the actuator
-    its force.
+def pure_delay_loading(p: ParamSet, partition: UnifiedPartition, n_steps: int, delay_s: float,
+                       actuator_delay_s: float | None = None) -> PureDelayLoading:
+    """The pure-delay loading system (:class:`vlab.loading.table_actuator.PureDelayLoading`).
 
     Parameters
     ----------
@@ -150,54 +139,10 @@ class PureDelayLoading(IdealTableActuatorLoading):
     actuator_delay_s : float, optional
         τ_A, the actuator's, s (default: τ_T).
     """
-
-    def __init__(self, p: ParamSet, partition: UnifiedPartition, n_steps: int, delay_s: float,
-                 actuator_delay_s: float | None = None):
-        dt, dtp = loop_steps(p)
-        super().__init__(Specimen(build_physical(p, ideal=True), dt, dtp, integrator="rk4"),
-                         sensors(p, True), built_mass(p), n_steps)
-        self.dt = dt
-        self.partition = partition
-        self.delay_steps = float(delay_s) / self.dt
-        self.actuator_delay_steps = (self.delay_steps if actuator_delay_s is None
-                                     else float(actuator_delay_s) / self.dt)
-        self.hist = np.zeros((n_steps + 2, 3))          # ü_T, f_a, table displacement
-        self.delayed = np.zeros(2)
-        self.m_platform = p["table.platform_mass"]
-        self.targets = np.zeros(2)
-        self.x_t = self.v_t = self.x_a = self.v_a = 0.0
-
-    def columns(self) -> list[str]:
-        """Record columns written by this loading system."""
-        return super().columns() + ["table.stroke", "table.velocity", "table.force",
-                                    "actuator.stroke", "actuator.velocity", "actuator.force"]
-
-    def drive(self, n: int, t: float, targets: np.ndarray) -> None:
-        """Store the targets due at ``t``; apply those of ``t − τ``."""
-        self.targets[0], self.targets[1] = targets[0], targets[1]
-        self.hist[n + 1, 0], self.hist[n + 1, 1] = targets[0], targets[1]
-        self.hist[n + 1, 2] = self.partition.table_disp
-        j = n + 1 - self.delay_steps
-        self.delayed[0] = delayed(self.hist, j, 0)
-        self.delayed[1] = delayed(self.hist, n + 1 - self.actuator_delay_steps, 1)
-        x_prev = self.x_t
-        self.x_t = delayed(self.hist, j, 2)
-        self.v_t = (self.x_t - x_prev) / self.dt
-        super().drive(n, t, self.delayed)
-
-    def record(self, n: int, row: np.ndarray) -> None:
-        """Targets as proposed, commands and measurements as applied, kinematic actuators."""
-        super().record(n, row)
-        c = self._cols
-        row[c[0]], row[c[3]] = self.targets[0], self.targets[1]
-        drift, shear = self.sensors.values[1], self.sensors.values[2]
-        x_prev = self.x_a
-        self.x_a = self.x_t + drift
-        self.v_a = (self.x_a - x_prev) / self.dt
-        f_t = self.m_platform * self._acc - shear
-        for j, x in zip(c[9:], (abs(self.x_t), abs(self.v_t), abs(f_t), abs(self.x_a),
-                                abs(self.v_a), abs(self._force))):
-            row[j] = x
+    dt, dtp = loop_steps(p)
+    return PureDelayLoading(Specimen(build_physical(p, ideal=True), dt, dtp, integrator="rk4"),
+                            sensors(p, True), built_mass(p), n_steps, partition, dt,
+                            p["table.platform_mass"], delay_s, actuator_delay_s)
 
 
 def velocity_feedback_test(p: ParamSet, freq_hz: float = 2.0, amplitude_m: float = 0.005,

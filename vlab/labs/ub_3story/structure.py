@@ -18,7 +18,7 @@ from vlab.hybrid.unified import (LoadSplit, ThreeWayPartition, UnifiedPartition,
 from vlab.loading.table import displacement_reference
 from vlab.params import ParamSet
 
-from .loading import PureDelayLoading, ideal_loading, table_actuator_loading
+from .loading import ideal_loading, pure_delay_loading, table_actuator_loading
 from .parameters import N_BASE, loop_steps, n_floors
 from .commissioning import actuator_plant, channel_delays, model_delays, table_control
 from .specimen import built_mass, experimental_storey
@@ -121,7 +121,7 @@ def assemble(p: ParamSet, ground_acc: np.ndarray, compensator: Compensator, idea
     if p["loading.model"] == "pure-delay":
         tau_t = p["loading.delay_ms"] + p["loading.table_extra_delay_ms"]
         tau_a = p["loading.delay_ms"] + p["loading.actuator_extra_delay_ms"]
-        loading = PureDelayLoading(p, partition, n_steps, 1e-3 * tau_t, 1e-3 * tau_a)
+        loading = pure_delay_loading(p, partition, n_steps, 1e-3 * tau_t, 1e-3 * tau_a)
         info["loading"] = {"model": "pure-delay", "delay_ms": p["loading.delay_ms"],
                            "table_delay_ms": tau_t, "actuator_delay_ms": tau_a}
         return partition, loading, info
