@@ -261,12 +261,17 @@ def test_the_kind_reproduces_ub_3story_realistic():
     _physics_entries_equal(fixture, got, SEED_ENTRIES_REALISTIC)
 
 
-@pytest.mark.parametrize("ideal", [True, False], ids=["ideal", "realistic"])
-def test_compiled_equals_plain(monkeypatch, ideal):
-    """Every step compiled (ideal and realistic), and the same run as the plain loop at 1e-9."""
+@pytest.mark.parametrize("ideal, delays", [(True, {}), (False, {}),
+                                            (False, {"table.model": "pure-delay",
+                                                     "actuator.model": "pure-delay",
+                                                     "table.delay_ms": 2.5,
+                                                     "actuator.delay_ms": 1.3})],
+                         ids=["ideal", "realistic", "pure-delay"])
+def test_compiled_equals_plain(monkeypatch, ideal, delays):
+    """Every step compiled (ideal, realistic, pure-delay), the same run as the plain loop at 1e-9."""
     from tests.compiled_harness import assert_same_run, run_both
     compiled, plain = run_both(monkeypatch, str(LAB), duration=1.0, seed=3, ideal=ideal,
-                               overrides={"partition.alpha_m": 0.3})
+                               overrides={"partition.alpha_m": 0.3, **delays})
     assert compiled.report["timing"]["compiled_steps"] == 1000
     assert_same_run(compiled, plain)
 

@@ -70,10 +70,13 @@ def test_the_ideal_loading_system_runs_compiled(monkeypatch):
     assert_same_run(compiled, plain)
 
 
-def test_the_pure_delay_loading_system_runs_the_plain_loop():
-    r = rehearse("ub-3story", seed=3, duration=0.2,
-                 overrides={"loading.model": "pure-delay", "loading.delay_ms": 2.0})
-    assert r.report["timing"]["compiled_steps"] == 0
+def test_the_pure_delay_loading_system_runs_compiled(monkeypatch):
+    """Different table and actuator delays, fractional steps: compiled equals plain."""
+    compiled, plain = run_both(monkeypatch, "ub-3story", seed=3, duration=0.3, overrides={
+        "loading.model": "pure-delay", "loading.delay_ms": 2.3,
+        "loading.actuator_extra_delay_ms": 1.4})
+    assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == 300
+    assert_same_run(compiled, plain)
 
 
 def _close(a, b):

@@ -368,7 +368,8 @@ class PureDelayLoading(IdealTableActuatorLoading):
         self.delayed = np.zeros(2)
         self.m_platform = float(table_mass)
         self.targets = np.zeros(2)
-        self.x_t = self.v_t = self.x_a = self.v_a = 0.0
+        #: the kinematic actuators: table position and velocity, piston position and velocity
+        self.kin = np.zeros(4)
 
     def columns(self) -> list[str]:
         """Record columns written by this loading system."""
@@ -384,9 +385,10 @@ class PureDelayLoading(IdealTableActuatorLoading):
         j = n + 1 - self.delay_steps
         self.delayed[0] = delayed(self.hist, j, 0)
         self.delayed[1] = delayed(self.hist, n + 1 - self.actuator_delay_steps, 1)
-        x_prev = self.x_t
-        self.x_t = delayed(self.hist, j, 2)
-        self.v_t = (self.x_t - x_prev) / self.dt
+        k = self.kin
+        x_prev = k[0]
+        k[0] = delayed(self.hist, j, 2)
+        k[1] = (k[0] - x_prev) / self.dt
         super().drive(n, t, self.delayed)
 
     def record(self, n: int, row: np.ndarray) -> None:
@@ -395,10 +397,11 @@ class PureDelayLoading(IdealTableActuatorLoading):
         c = self._cols
         row[c[0]], row[c[3]] = self.targets[0], self.targets[1]
         drift, shear = self.sensors.values[1], self.sensors.values[2]
-        x_prev = self.x_a
-        self.x_a = self.x_t + drift
-        self.v_a = (self.x_a - x_prev) / self.dt
-        f_t = self.m_platform * self._acc - shear
-        for j, x in zip(c[9:], (abs(self.x_t), abs(self.v_t), abs(f_t), abs(self.x_a),
-                                abs(self.v_a), abs(self._force))):
+        k = self.kin
+        x_prev = k[2]
+        k[2] = k[0] + drift
+        k[3] = (k[2] - x_prev) / self.dt
+        f_t = self.m_platform * self.state[0] - shear
+        for j, x in zip(c[9:], (abs(k[0]), abs(k[1]), abs(f_t), abs(k[2]), abs(k[3]),
+                                abs(self.state[1]))):
             row[j] = x

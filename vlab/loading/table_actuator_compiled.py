@@ -14,6 +14,8 @@ loading system (:func:`ideal_block`).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from vlab.controllers.base import Compensator
@@ -151,12 +153,12 @@ def ideal_block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdog
     """``run(start, stop) -> (n_done, status)`` for an :class:`~vlab.loading.table_actuator.IdealTableActuatorLoading`, or None.
 
     Its ``drive`` / ``measure`` / ``record`` in one compiled loop with the
-    unified partition's kernels (a subclass, such as ub-3story's pure-delay
-    loading system, runs the plain loop).
+    unified partition's kernels; also for the pure-delay one
+    (:class:`~vlab.loading.table_actuator.PureDelayLoading`).
 
     Parameters
     ----------
-    loading : IdealTableActuatorLoading
+    loading : IdealTableActuatorLoading or PureDelayLoading
     partition : UnifiedPartition
     rows : ndarray
         The record's data.
@@ -164,37 +166,70 @@ def ideal_block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdog
         The loop's joint-position history.
     watchdogs : vlab.watchdogs.Watchdogs or None
     """
-    from vlab.loading.table_actuator import IdealTableActuatorLoading
+    from vlab.loading.table_actuator import IdealTableActuatorLoading, PureDelayLoading
     wd = watchdogs_kernel(watchdogs)
-    if (wd is None or type(loading) is not IdealTableActuatorLoading
+    if (wd is None or type(loading) not in (IdealTableActuatorLoading, PureDelayLoading)
             or type(partition) is not UnifiedPartition):
         return None
     arr = loading.sensors
     io = (arr.kernel, arr.values, loading.qfrc, loading.interface, loading.state,
           np.asarray(loading._record_columns, dtype=np.int64), float(loading.m_built))
+    delay = type(loading) is PureDelayLoading
+    # the pure-delay system's history, delays (steps), step, table mass, kinematics and targets
+    late = ((loading.hist, float(loading.delay_steps), float(loading.actuator_delay_steps),
+             float(loading.dt), float(loading.m_platform), loading.kin, loading.targets,
+             loading.delayed) if delay else
+            (np.zeros((1, 3)), 0.0, 0.0, 1.0, 0.0, np.zeros(4), np.zeros(2), np.zeros(2)))
     specimen, pk, pcols = loading.specimen.kernel, partition.kernel, partition._record_columns
     data_qpos, targets = loading.specimen.data.qpos, np.zeros(2)
 
     def run(start: int, stop: int) -> tuple[int, int]:
-        return ideal_steps(start, stop, specimen, pk, pcols, io, data_qpos, wd, targets, rows,
-                           qpos)
+        return ideal_steps(start, stop, specimen, pk, pcols, io, delay, late, data_qpos, wd,
+                           targets, rows, qpos)
     return run
 
 
 @njit
-def ideal_steps(start, stop, specimen, partition, pcols, io, data_qpos, watchdogs, targets, rows,
-                qpos):
-    """Steps ``start … stop − 1`` of the ideal loading system; ``(n_done, status)``.
+def _delayed(history, j: float, col: int) -> float:
+    """:func:`vlab.loading.delay.delayed` of a 2-D history (a kernel)."""
+    if j <= 0.0:
+        return 0.0
+    i = int(math.floor(j))
+    w = j - i
+    k = min(i + 1, history.shape[0] - 1)
+    return (1.0 - w) * history[i, col] + w * history[k, col]
+
+
+@njit
+def ideal_steps(start, stop, specimen, partition, pcols, io, delay, late, data_qpos, watchdogs,
+                targets, rows, qpos):
+    """Steps ``start … stop − 1`` of the ideal (or pure-delay) loading system; ``(n_done, status)``.
 
     ``io``: the DAQ's kernel and values, MuJoCo's ``qfrc_applied``, the interface,
     the loading system's ``state`` (the table acceleration and the force of the
     step, m/s², N), its record columns and the built mass ``m^p`` (kg).
+    ``delay``: the pure-delay system, ``late`` its history, delays, step, table
+    mass, kinematics, targets as proposed and as applied.
     """
     sensors, values, qfrc, interface, state, cols, m_built = io
+    hist, d_table, d_act, dt, m_table, kin, proposed, applied = late
+    p_sig = partition[4]
     for n in range(start, stop):
         unified_propose(partition, n, targets)                       # 2–3 targets
+        a_new, f_new = targets[0], targets[1]
+        if delay:                                                    # PureDelayLoading.drive
+            proposed[0], proposed[1] = targets[0], targets[1]
+            hist[n + 1, 0], hist[n + 1, 1] = targets[0], targets[1]
+            hist[n + 1, 2] = p_sig[TABLE_DISP]
+            j = n + 1 - d_table
+            applied[0] = _delayed(hist, j, 0)
+            applied[1] = _delayed(hist, n + 1 - d_act, 1)
+            x_prev = kin[0]
+            kin[0] = _delayed(hist, j, 2)
+            kin[1] = (kin[0] - x_prev) / dt
+            a_new, f_new = applied[0], applied[1]
         a_prev, f_prev = state[0], state[1]                          # 4–5 exact loads
-        state[0], state[1] = targets[0], targets[1]
+        state[0], state[1] = a_new, f_new
         qfrc[0] = 0.5 * (f_prev + state[1]) - m_built * 0.5 * (a_prev + state[0])
         if not advance_kernel(specimen):                             # 6 physics
             return n, STEP_DIVERGED
@@ -215,6 +250,14 @@ def ideal_steps(start, stop, specimen, partition, pcols, io, data_qpos, watchdog
         row[cols[6]] = values[0] + a
         row[cols[7]] = values[1]
         row[cols[8]] = values[2]
+        if delay:                                                    # PureDelayLoading.record
+            row[cols[0]], row[cols[3]] = proposed[0], proposed[1]
+            x_prev = kin[2]
+            kin[2] = kin[0] + values[1]
+            kin[3] = (kin[2] - x_prev) / dt
+            f_t = m_table * state[0] - values[2]
+            row[cols[9]], row[cols[10]], row[cols[11]] = abs(kin[0]), abs(kin[1]), abs(f_t)
+            row[cols[12]], row[cols[13]], row[cols[14]] = abs(kin[2]), abs(kin[3]), abs(state[1])
         qpos[n, :] = data_qpos
         status = end_of_step(n, True, targets, interface, watchdogs)
         if status != STEP_OK:
