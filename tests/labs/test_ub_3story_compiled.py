@@ -11,7 +11,7 @@ from vlab.hybrid.unified import (LoadSplit, UnifiedPartition, partition_shear_bu
                                  unified_commit, unified_propose, unified_record)
 from vlab.jit import ENABLED
 from vlab.labs.ub_3story import PARAMS, TableFeedforward, actuator_specs
-from vlab.labs.ub_3story.kernels import table_feedforward_step
+from vlab.loading.table_actuator_kernels import table_feedforward_step
 from vlab.params import ParamSet
 from vlab.record import Record
 from vlab.rehearsal import rehearse
@@ -63,9 +63,20 @@ def test_a_compensator_without_a_kernel_runs_in_the_compiled_block(monkeypatch):
     assert_same_run(compiled, plain)
 
 
-def test_the_ideal_loading_system_runs_the_plain_loop():
-    r = rehearse("ub-3story", seed=3, duration=0.2, ideal=True)
-    assert r.report["timing"]["compiled_steps"] == 0
+def test_the_ideal_loading_system_runs_compiled(monkeypatch):
+    """The ideal loading system (vlab.loading.table_actuator's) compiled equals its plain loop."""
+    compiled, plain = run_both(monkeypatch, "ub-3story", seed=3, duration=0.2, ideal=True)
+    assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == 200
+    assert_same_run(compiled, plain)
+
+
+def test_the_pure_delay_loading_system_runs_compiled(monkeypatch):
+    """Different table and actuator delays, fractional steps: compiled equals plain."""
+    compiled, plain = run_both(monkeypatch, "ub-3story", seed=3, duration=0.3, overrides={
+        "loading.model": "pure-delay", "loading.delay_ms": 2.3,
+        "loading.actuator_extra_delay_ms": 1.4})
+    assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == 300
+    assert_same_run(compiled, plain)
 
 
 def _close(a, b):
