@@ -1,0 +1,163 @@
+"""The ideal loading system's path rule: driven joints on a path inside the physics substeps.
+
+The displacement kind's default ideal actuators (:class:`~.specimen.PrescribedSpecimen`)
+impose every interface coordinate at the control samples and take the forces
+from MuJoCo's inverse dynamics: every joint of the specimen is driven. A
+specimen with joints no channel drives (a bracing DOF behind a damper, an
+internal mass) needs the other rule, Lehigh's ideal loading system (seed 002):
+
+* per physics substep, the devices' forces into ``qfrc_applied``, one forward
+  ``mj_step`` of the whole specimen, then the **driven** joints put back on a
+  cubic Hermite path from the committed state to the control step's end state
+  (position ``x₁``, velocity ``v₁``), the devices' states over the substep;
+  the undriven joints and the devices respond dynamically;
+* after the step the force that holds each driven joint on its path without
+  accelerating it: ``−(qfrc_passive + qfrc_applied)`` at its DOF (restoring,
+  damping and device forces). The driven joints' inertia is therefore not in
+  the measured force: the numerical substructure carries it.
+
+:class:`PathSet` names what the kernels take (no positional tuple);
+:func:`path_substeps` and :func:`path_holding_forces` run in plain and
+compiled code alike (numba; :mod:`vlab.jit`). The devices are the kind's
+(:class:`~vlab.devices.kernel.DeviceSet`), stepped exactly as
+:func:`~vlab.devices.kernel.devices_substeps` does between the path's
+corrections.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from vlab.devices.kernel import _kinematics, devices_forces
+from vlab.devices.mr_damper import damper_advance
+from vlab.jit import mj_forward, mj_step, njit
+
+__all__ = ["PathSet", "path_set", "path_substeps", "path_holding_forces", "set_path"]
+
+
+class PathSet(NamedTuple):
+    """The driven joints of a path-rule specimen and their path over the control step."""
+
+    qadr: np.ndarray        # int64: each driven joint's qpos address
+    dofadr: np.ndarray      # int64: its DOF address (qvel, qfrc_*)
+    hermite_pos: np.ndarray  # (nsub, 4): cubic Hermite weights of position at each substep's end
+    hermite_vel: np.ndarray  # (nsub, 4): of velocity (times the control step)
+    ends: np.ndarray        # (4, n): start position, start velocity, end position, end velocity
+    control_s: float        # the control step, s (substep · nsub)
+    qfrc_passive: np.ndarray  # MuJoCo's qfrc_passive (a view)
+    holding: np.ndarray     # (n,): the forces holding the driven joints after the step, N
+
+
+def path_set(model, data, joints, nsub: int, substep_s: float) -> PathSet:
+    """The :class:`PathSet` of the driven ``joints`` (names) of a compiled specimen.
+
+    Parameters
+    ----------
+    model, data : mujoco.MjModel, mujoco.MjData
+    joints : sequence of str
+        The driven joints (slide or hinge), in the channels' order.
+    nsub : int
+        Physics substeps per control step.
+    substep_s : float
+        The physics substep, s.
+    """
+    import mujoco
+    ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints]
+    th = np.arange(1, nsub + 1) / nsub
+    hp = np.column_stack([2 * th ** 3 - 3 * th ** 2 + 1, th ** 3 - 2 * th ** 2 + th,
+                          -2 * th ** 3 + 3 * th ** 2, th ** 3 - th ** 2])
+    hv = np.column_stack([6 * th ** 2 - 6 * th, 3 * th ** 2 - 4 * th + 1,
+                          -6 * th ** 2 + 6 * th, 3 * th ** 2 - 2 * th])
+    n = len(ids)
+    return PathSet(np.array([int(model.jnt_qposadr[i]) for i in ids], dtype=np.int64),
+                   np.array([int(model.jnt_dofadr[i]) for i in ids], dtype=np.int64),
+                   np.ascontiguousarray(hp), np.ascontiguousarray(hv), np.zeros((4, n)),
+                   float(substep_s * nsub), data.qfrc_passive, np.zeros(n))
+
+
+@njit
+def set_path(path, x0: np.ndarray, v0: np.ndarray, x1: np.ndarray, v1: np.ndarray) -> None:
+    """The path of the next control step of the driven joints: from ``x0``, ``v0`` to ``x1``, ``v1``.
+
+    Parameters
+    ----------
+    path : PathSet
+    x0, v0 : ndarray
+        Start position (m or rad) and velocity of each driven joint (an ideal
+        partition's committed state).
+    x1, v1 : ndarray
+        End position and velocity (its targets and predicted velocities).
+    """
+    e = path.ends
+    for i in range(path.qadr.size):
+        e[0, i] = x0[i]
+        e[1, i] = v0[i]
+        e[2, i] = x1[i]
+        e[3, i] = v1[i]
+
+
+@njit
+def path_substeps(specimen, dev, path, qfrc: np.ndarray) -> bool:
+    """One control step: per substep the devices' forces, ``mj_step``, the path, the devices' states.
+
+    Parameters
+    ----------
+    specimen : tuple
+        :attr:`vlab.specimen.Specimen.kernel`.
+    dev : DeviceSet
+    path : PathSet
+        Its ends set (:func:`set_path`).
+    qfrc : ndarray
+        MuJoCo's ``qfrc_applied``.
+
+    Returns
+    -------
+    bool
+        False if MuJoCo diverged.
+    """
+    m, d, nsub, badqacc, qpos, qvel = specimen
+    h = dev.substep_s
+    dtc = path.control_s
+    e = path.ends
+    before = badqacc[0]
+    for k in range(nsub):
+        devices_forces(dev, qpos, qvel, qfrc)
+        for j in range(dev.velocity.size):
+            dev.velocity_before[j] = dev.velocity[j]
+        mj_step(m, d)
+        cp, cv = path.hermite_pos[k], path.hermite_vel[k]
+        for i in range(path.qadr.size):
+            x0, v0, x1, v1 = e[0, i], e[1, i], e[2, i], e[3, i]
+            qpos[path.qadr[i]] = cp[0] * x0 + cp[1] * dtc * v0 + cp[2] * x1 + cp[3] * dtc * v1
+            qvel[path.dofadr[i]] = (cv[0] * x0 + cv[1] * dtc * v0 + cv[2] * x1
+                                    + cv[3] * dtc * v1) / dtc
+        _kinematics(dev, qpos, qvel)
+        for j in range(dev.velocity.size):
+            damper_advance(dev.states[j], dev.consts[j], dev.velocity_before[j], dev.velocity[j], h)
+    return badqacc[0] == before and math.isfinite(qpos[0] + qvel[0])
+
+
+@njit
+def path_holding_forces(specimen, dev, path, qfrc: np.ndarray) -> None:
+    """After the step: the devices' forces of the end state, ``mj_forward``, the holding forces.
+
+    ``path.holding[i] = −(qfrc_passive + qfrc_applied)`` at driven joint ``i``'s DOF.
+
+    Parameters
+    ----------
+    specimen : tuple
+        :attr:`vlab.specimen.Specimen.kernel`.
+    dev : DeviceSet
+    path : PathSet
+    qfrc : ndarray
+        MuJoCo's ``qfrc_applied``.
+    """
+    m, d, _nsub, _badqacc, qpos, qvel = specimen
+    devices_forces(dev, qpos, qvel, qfrc)
+    mj_forward(m, d)
+    for i in range(path.dofadr.size):
+        k = path.dofadr[i]
+        path.holding[i] = -(path.qfrc_passive[k] + qfrc[k])
