@@ -111,6 +111,8 @@ class DisplacementLab(LabKind):
         self.channels: tuple[Channel, ...] = lf.channels
         #: the specimen's control devices (``[[device]]``, :mod:`.devices`)
         self.devices = lf.devices
+        #: joints of the specimen no channel drives (``[specimen] undriven``; :mod:`.path`)
+        self.undriven = lf.undriven
         #: the regulated device laws' settings (``[device_law]``)
         self.device_law = read_device_law(lambda what: _fail(path, what), doc)
         self.numerical = lf.numerical
@@ -120,13 +122,14 @@ class DisplacementLab(LabKind):
             self.specimen_files = {"specimen.file": self.specimen_path.name}  # a shipped asset
         self.ACTUATORS = tuple(ch.name for ch in self.channels)
         n = self.numerical.n_dof
-        self.OUTPUTS = tuple(f"floor{i + 1}.{q}" for i in range(n) for q in ("disp", "abs_acc"))
+        self.OUTPUTS = (self.analysis.outputs(self) or
+                        tuple(f"floor{i + 1}.{q}" for i in range(n) for q in ("disp", "abs_acc")))
         self.feedback_sensors = {ch.name: f"{ch.name}.lvdt" for ch in self.channels}
         self.default_compensator = "none"
         #: the Preset this lab is the kind of (set by :func:`preset_from_lab_file`)
         self.preset = None
         # the specimen must be usable: its coordinates and oil columns exist
-        check_specimen(self.specimen_path, self.channels)
+        check_specimen(self.specimen_path, self.channels, self.undriven)
         if self.devices:
             self.plan_assumptions = self.plan_assumptions + devices_note(self.devices, on=False)
             check_devices(mjcf.load_spec(self.specimen_path).compile(), self.devices,
@@ -168,7 +171,7 @@ class DisplacementLab(LabKind):
         run : RunPlant
             The run's edits of the file.
         """
-        return interface_model(self.build_physical(p, run=run), self.channels)
+        return interface_model(self.build_physical(p, run=run), self.channels, self.undriven)
 
     def specimen_linear(self, p: ParamSet, run: RunPlant = NOMINAL) -> tuple[float, float, float]:
         """One channel: the specimen's mass (kg), damping (N·s/m), stiffness (N/m) at its DOF.
@@ -360,7 +363,7 @@ class DisplacementLab(LabKind):
         return COMPENSATORS[self.default_compensator]()
 
     # ------------------------------------------------------------------ the loop
-    def partition(self, p: ParamSet, ground_acc: np.ndarray):
+    def partition(self, p: ParamSet, ground_acc: np.ndarray, ideal: bool = False):
         """The partition of one run: numerical substructure, measured forces back.
 
         Parameters
@@ -368,10 +371,18 @@ class DisplacementLab(LabKind):
         p : ParamSet
         ground_acc : ndarray
             Ground acceleration at the loop rate, m/s² (n_steps + 1 samples).
+        ideal : bool
+            An ``--ideal`` run: with ``loading.ideal = "path"`` the numerical
+            substructure carries the driven joints' mass (the holding forces
+            leave their inertia out).
         """
         dt, _ = self.loop_steps(p)
         whole = self.whole_structure(p)
         s = self.numerical_structure(p)
+        if ideal and p["loading.ideal"] == "path":
+            M = np.array(s.M, dtype=float)
+            M[np.ix_(self.dofs, self.dofs)] += self.interface_model(p).M
+            s = LinearStructure(M, s.C, s.K, s.iota, s.dof_names)
         integ = make_integrator(p["partition.integrator"], s.M, s.C, s.K, dt)
         if self.n_channels == 1:
             ch = self.channels[0]
@@ -396,13 +407,18 @@ class DisplacementLab(LabKind):
         rng : numpy.random.Generator
         """
         n_steps = len(ground_acc) - 1
-        partition = self.partition(p, ground_acc)
+        ground_acc = self.analysis.applied_ground(self, p, ground_acc)
+        partition = self.analysis.partition(self, p, ground_acc, ideal)
         models = {channel_value(p, ch, "model") for ch in self.channels}
         if len(models) > 1:
             raise InputError("actuator.model: the channels mix servo-hydraulic and pure-delay "
                              "actuators; allowed: one model for all channels")
         run = self.analysis.run_plant(self, p, ideal, rng)     # drawn before the sensor noise
         q = self.run_params(p, run)
+        if ideal and p["loading.ideal"] == "path":
+            loading = self.path_loading(q, run)
+            loading.connect(partition)
+            return partition, loading, self.analysis.run_report(self, p, run, ideal)
         if ideal:
             loading = self.prescribed(q, n_steps, run=run)
         elif models == {"pure-delay"}:
@@ -498,6 +514,28 @@ class DisplacementLab(LabKind):
                              f"{ch.actuator!r} has k_h = {k_h:g} N/m (allowed: 0 or {k_h:g})")
         return out
 
+    def path_loading(self, p: ParamSet, run: RunPlant = NOMINAL):
+        """Ideal actuators by the path rule (``loading.ideal = "path"``, :class:`.path.PathLoading`).
+
+        Parameters
+        ----------
+        p : ParamSet
+        run : RunPlant
+            The run's edits of the specimen file.
+        """
+        from .path import PathLoading, PathSpecimen
+        if any(ch.is_tendon for ch in self.channels):
+            raise InputError("loading.ideal=path: every channel must be on a joint (the path "
+                             "drives joints); allowed with tendon channels: inverse")
+        dt, dtp = self.loop_steps(p)
+        spec = self.build_physical(p, ideal=True, run=run)
+        devices = run_devices(self.devices, p)
+        law = self.analysis.device_law(self, p) if devices else None
+        sp = PathSpecimen(spec, dt, dtp, integrator_name(spec),
+                          [ch.coordinate for ch in self.channels], devices,
+                          None if law is not None or not devices else self.law_design(p), law)
+        return PathLoading(sp, self.ACTUATORS)
+
     def prescribed(self, p: ParamSet, n_steps: int, controllers=None, rng=None, monitor=None,
                    run: RunPlant = NOMINAL) -> PrescribedLoading:
         """Ideal (no ``controllers``) or pure-delay actuators on the specimen (:class:`PrescribedLoading`).
@@ -570,6 +608,18 @@ class DisplacementLab(LabKind):
         return out
 
     def add_outputs(self, p: ParamSet, record, ground_acc: np.ndarray) -> None:
+        """The outputs of the run (:meth:`SeedAnalysis.add_outputs`; default :meth:`kind_add_outputs`).
+
+        Parameters
+        ----------
+        p : ParamSet
+        record : Record
+        ground_acc : ndarray
+            Target ground acceleration, samples at t = 0 … the last step.
+        """
+        self.analysis.add_outputs(self, p, record, ground_acc)
+
+    def kind_add_outputs(self, p: ParamSet, record, ground_acc: np.ndarray) -> None:
         """Hybrid floors (numerical DOFs) and the exact reference of the whole structure.
 
         Parameters

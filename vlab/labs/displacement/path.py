@@ -31,11 +31,14 @@ from typing import NamedTuple
 
 import numpy as np
 
-from vlab.devices.kernel import _kinematics, devices_forces
-from vlab.devices.mr_damper import damper_advance
+from vlab.devices.kernel import DeviceSet, _kinematics, devices_forces
+from vlab.devices.mr_damper import CURRENT, damper_advance
 from vlab.jit import mj_forward, mj_step, njit
+from vlab.record import WritesColumns
+from vlab.specimen import DivergenceError, Specimen
 
-__all__ = ["PathSet", "path_set", "path_substeps", "path_holding_forces", "set_path"]
+__all__ = ["PathSet", "path_set", "path_substeps", "path_holding_forces", "set_path",
+           "PathSpecimen", "PathLoading", "no_devices"]
 
 
 class PathSet(NamedTuple):
@@ -161,3 +164,165 @@ def path_holding_forces(specimen, dev, path, qfrc: np.ndarray) -> None:
     for i in range(path.dofadr.size):
         k = path.dofadr[i]
         path.holding[i] = -(path.qfrc_passive[k] + qfrc[k])
+
+
+
+def no_devices() -> DeviceSet:
+    """An empty :class:`~vlab.devices.kernel.DeviceSet` (a path specimen without devices)."""
+    from vlab.devices.damper_control import PassiveLaw
+    from vlab.devices.mr_damper import N_CONST, N_STATE
+    z = np.zeros(0)
+    zi = np.zeros(0, dtype=np.int64)
+    return DeviceSet(np.zeros((0, N_STATE)), np.zeros((0, N_CONST)), np.zeros(1, dtype=np.int64),
+                     zi, zi, z, np.zeros((0, 0)), z, -1, False, PassiveLaw(0.0).kernel, z,
+                     np.zeros(1), z, z, z, z, z, z, z, z, z, zi, 1.0, z, z, np.zeros((0, 0, 2)))
+
+
+class PathSpecimen(Specimen):
+    """The specimen stepped by the path rule: driven joints on their path, the rest dynamic.
+
+    Parameters
+    ----------
+    spec : mujoco.MjSpec
+    dt, dtp : float
+        Control and physics steps, s.
+    integrator : str
+        The specimen file's (:func:`~.specimen.integrator_name`).
+    joints : sequence of str
+        The driven joints, in channel order.
+    devices : sequence of DeviceSpec
+        The run's devices (may be empty).
+    design : LawDesign, optional
+        For a regulated device law designed by the kind.
+    law : object, optional
+        A regulated law made by the seed's analysis (its ``kernel`` and ``reset``),
+        replacing the kind's design.
+    """
+
+    def __init__(self, spec, dt: float, dtp: float, integrator: str, joints, devices=(),
+                 design=None, law=None):
+        import dataclasses
+        from .devices import LabDevices
+        super().__init__(spec, dt, dtp, integrator=integrator)
+        m = self.model
+        names = [m.joint(j).name for j in range(m.njnt)]
+        h = dt / self.nsub
+        self.path = path_set(m, self.data, joints, self.nsub, h)
+        self.devices = None
+        self.seed_law = law
+        if devices:
+            specs = (tuple(dataclasses.replace(d, law="passive-off") for d in devices)
+                     if law is not None else tuple(devices))
+            self.devices = LabDevices(specs, m, names, np.eye(len(names)), h, design)
+            if law is not None:
+                law.reset()
+                self.devices.law = law
+                self.devices.kernel = self.devices.kernel._replace(law=law.kernel)
+        self.dev = self.devices.kernel if self.devices else no_devices()
+
+    def advance(self) -> None:
+        """The physics substeps of one control step (DivergenceError if MuJoCo diverged)."""
+        if self.devices:
+            self.dev = self.devices.kernel
+        if not path_substeps(self.kernel, self.dev, self.path, self.data.qfrc_applied):
+            raise DivergenceError(self.divergence_message())
+
+    def sense(self) -> None:
+        """The devices' forces of the end state, ``mj_forward``, the holding forces."""
+        path_holding_forces(self.kernel, self.dev, self.path, self.data.qfrc_applied)
+        for j in range(self.dev.current.size):
+            self.dev.current[j] = self.dev.states[j][CURRENT]
+
+
+class PathLoading(WritesColumns):
+    """The ideal loading system of ``loading.ideal = "path"`` (plain loop).
+
+    Per step: the devices' law on the committed state (step 4); the driven
+    joints' path from the partition's committed interface state to its
+    targets and predicted velocities; the physics substeps
+    (:class:`PathSpecimen`); the holding forces are the measured interface
+    forces (exact). The partition carries the driven joints' mass.
+
+    Parameters
+    ----------
+    specimen : PathSpecimen
+    channels : tuple of str
+    """
+
+    def __init__(self, specimen: PathSpecimen, channels: tuple):
+        self.channels = tuple(channels)
+        self.specimen = specimen
+        self.devices = specimen.devices
+        n = len(self.channels)
+        self.targets = np.zeros(n)
+        self.interface = np.zeros(n)
+        self._x0, self._v0, self._v1 = np.zeros(n), np.zeros(n), np.zeros(n)
+        self._integ = None
+        self._iface = np.arange(n, dtype=np.int64)
+
+    def connect(self, partition, iota=None) -> None:
+        """The partition whose committed state starts each step's path (and a regulated law's inputs).
+
+        Parameters
+        ----------
+        partition : MultiActuatorPartition or DisplacementInterfacePartition
+        iota : ndarray, optional
+            The ground influence of the floors a regulated law sees (default: ones).
+        """
+        self._integ = partition.integrator
+        self._iface = np.asarray(getattr(partition, "iface", None) if hasattr(partition, "iface")
+                                 else [partition.dof], dtype=np.int64)
+        dv = self.devices
+        if dv is not None and (dv.regulated or self.specimen.seed_law is not None):
+            n_floors = self._integ.a.size
+            io = np.ones(n_floors) if iota is None else np.asarray(iota, float)
+            dv.kernel = dv.kernel._replace(regulated=True, integ_a=self._integ.a,
+                                           ground=partition.ground_acc, iota=io,
+                                           acc_abs=np.zeros(n_floors))
+            self.specimen.dev = dv.kernel
+
+    def columns(self) -> list[str]:
+        """Record columns written by this loading system."""
+        out = [f"{ch}.{q}" for ch in self.channels
+               for q in ("target", "command", "measured", "force_measured")]
+        return out + (self.devices.columns() if self.devices else [])
+
+    def bind(self, record) -> None:
+        """Look up the record's columns, the devices' too."""
+        super().bind(record)
+        if self.devices:
+            self.devices.bind(self._record_columns[-len(self.devices.columns()):])
+
+    def drive(self, n: int, t: float, targets: np.ndarray) -> None:
+        """The devices' law; the driven joints' path to the targets."""
+        if self.devices:
+            self.devices.command(n, t)
+        integ, k = self._integ, self._iface
+        for i in range(k.size):
+            self.targets[i] = targets[i]
+            self._x0[i] = integ.x[k[i]]
+            self._v0[i] = integ.v[k[i]]
+            self._v1[i] = integ.v_pred[k[i]]
+        set_path(self.specimen.path, self._x0, self._v0, self.targets, self._v1)
+
+    def measure(self, n: int) -> np.ndarray:
+        """The holding forces of the driven joints (the interface forces, exact), N."""
+        self.specimen.sense()
+        if self.devices:
+            self.devices.sense(n)
+        self.interface[:] = self.specimen.path.holding
+        return self.interface
+
+    def record(self, n: int, row: np.ndarray) -> None:
+        """Targets (= commands), the driven joints' positions, the holding forces; devices."""
+        c, q, path = self._cols, self.specimen.data.qpos, self.specimen.path
+        for i in range(len(self.channels)):
+            j = 4 * i
+            row[c[j]], row[c[j + 1]] = self.targets[i], self.targets[i]
+            row[c[j + 2]], row[c[j + 3]] = q[path.qadr[i]], self.interface[i]
+        if self.devices:
+            self.devices.record(row)
+
+    def check(self, t: float):
+        """No limits (ideal actuators)."""
+        return None

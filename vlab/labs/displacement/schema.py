@@ -45,7 +45,7 @@ __all__ = ["TABLES", "CHANNEL_KEYS", "CHANNEL_OVERRIDES", "Channel", "LabFile", 
 
 #: the tables of a displacement lab file and the keys each may hold (None: parameters)
 TABLES = {"lab": {"kind", "name", "title", "source", "analysis"},
-          "specimen": {"file", "joint", "actuator"},
+          "specimen": {"file", "joint", "actuator", "undriven"},
           "channel": None,
           "device": None,
           "device_law": None,
@@ -114,6 +114,12 @@ def base_params() -> tuple[Param, ...]:
               choices=("servo-hydraulic", "pure-delay")),
         Param("actuator.delay_ms", 0.0, "ms", "delay of the pure-delay actuator", minimum=0.0,
               maximum=200.0),
+        Param("loading.ideal", "inverse", "-", "ideal actuators (--ideal): inverse (the "
+              "coordinates imposed at the control samples, the forces by inverse dynamics) or "
+              "path (the driven joints on a cubic Hermite path inside the physics substeps, "
+              "[specimen] undriven joints and the devices dynamic, the holding forces measured; "
+              "the numerical substructure carries the driven joints' mass)",
+              choices=("inverse", "path")),
         Param("actuator.servo", "proportional", "-", "servo model: proportional (k_p on the "
               "LVDT, first-order valve) or benchmark (the vRTHS benchmark's: reference gain, "
               "D/A, second-order spool; servo.*)", choices=SERVO_MODELS),
@@ -203,6 +209,9 @@ class LabFile:
         The lab file uses the one-channel form (``[specimen] joint``).
     devices : tuple of DeviceSpec
         The ``[[device]]`` tables (:mod:`.devices`).
+    undriven : tuple of str
+        ``[specimen] undriven``: joints of the specimen no channel drives (with
+        ``loading.ideal = "path"``, :mod:`.path`).
     """
 
     path: Path
@@ -212,6 +221,7 @@ class LabFile:
     params: tuple
     shorthand: bool
     devices: tuple = ()
+    undriven: tuple = ()
 
 
 def _matrix(fail, key: str, value, n: Optional[int]) -> np.ndarray:
@@ -443,5 +453,10 @@ def read_lab_file(path: Path, doc: dict, extra: tuple = ()) -> LabFile:
                    f"{', '.join(q.key for q in base if q.key != 'specimen.file')}")
     from .devices import device_params, read_devices
     devices = read_devices(fail, doc)
+    undriven = spec_t.get("undriven", [])
+    if not isinstance(undriven, list) or not all(isinstance(j, str) and j.strip()
+                                                 for j in undriven):
+        raise fail(f"[specimen] undriven = {undriven!r}: expected a list of joint names of the "
+                   f"specimen file (joints no channel drives)")
     return LabFile(path, specimen_path, channels, numerical, tuple(out) + device_params(devices),
-                   shorthand, devices)
+                   shorthand, devices, tuple(undriven))

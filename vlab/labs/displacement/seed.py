@@ -88,6 +88,37 @@ class SeedAnalysis:
         """The analysis's own ``--set`` parameters (:class:`~vlab.params.Param`)."""
         return ()
 
+    def outputs(self, lab: "DisplacementLab"):
+        """The lab's output names, or None for the kind's ``floorI.disp`` / ``floorI.abs_acc``."""
+        return None
+
+    def applied_ground(self, lab: "DisplacementLab", p, ground_acc: np.ndarray) -> np.ndarray:
+        """The ground acceleration the run applies (default: the motion as given), m/s².
+
+        A seed whose test scales its motion (an intensity, a similitude time
+        scale on the loop grid) does it here; the partition, the devices' law
+        and the outputs see the result.
+        """
+        return ground_acc
+
+    def partition(self, lab: "DisplacementLab", p, ground_acc: np.ndarray, ideal: bool):
+        """The run's partition (default: the kind's, :meth:`DisplacementLab.partition`).
+
+        ``ground_acc`` is :meth:`applied_ground`'s.
+        """
+        return lab.partition(p, ground_acc, ideal)
+
+    def device_law(self, lab: "DisplacementLab", p):
+        """A regulated law made by the seed (its ``kernel``, ``reset``), or None for the kind's.
+
+        Used by ``loading.ideal = "path"``'s devices (:mod:`.path`).
+        """
+        return None
+
+    def add_outputs(self, lab: "DisplacementLab", p, record, ground_acc: np.ndarray) -> None:
+        """The run's outputs (default: the kind's floors and reference, :meth:`DisplacementLab.kind_add_outputs`)."""
+        lab.kind_add_outputs(p, record, ground_acc)
+
     def numerical(self, lab: "DisplacementLab", p):
         """The numerical substructure of these parameters (default: ``[substructure]``)."""
         return lab.numerical

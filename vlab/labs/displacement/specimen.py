@@ -82,7 +82,7 @@ def _raw_model(path) -> mujoco.MjModel:
         raise InputError(f"specimen file {str(path)!r} does not compile: {exc}") from None
 
 
-def check_specimen(path, channels: Sequence) -> None:
+def check_specimen(path, channels: Sequence, undriven: Sequence[str] = ()) -> None:
     """Raise InputError unless every channel's coordinate and oil-column actuator are in the file.
 
     Parameters
@@ -90,6 +90,8 @@ def check_specimen(path, channels: Sequence) -> None:
     path : str or Path
         The MJCF file.
     channels : sequence of Channel
+    undriven : sequence of str
+        Joints no channel drives (``[specimen] undriven``).
     """
     model = _raw_model(path)
     src = f"specimen file {str(path)!r}"
@@ -129,11 +131,11 @@ def check_specimen(path, channels: Sequence) -> None:
             if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, s) >= 0:
                 raise InputError(f"{src}: sensor name {s!r} is vlab's for channel {ch.name}'s "
                                  f"transducers; rename that sensor")
-    interface_transform(model, channels, src)
+    interface_transform(model, channels, src, undriven)
 
 
-def interface_transform(model: mujoco.MjModel, channels: Sequence, src: str = "specimen file"
-                        ) -> tuple[list[str], np.ndarray]:
+def interface_transform(model: mujoco.MjModel, channels: Sequence, src: str = "specimen file",
+                        undriven: Sequence[str] = ()) -> tuple[list[str], np.ndarray]:
     """The specimen's joints and ``T`` (``x = T q``: interface coordinates from joint coordinates).
 
     Parameters
@@ -143,21 +145,34 @@ def interface_transform(model: mujoco.MjModel, channels: Sequence, src: str = "s
     channels : sequence of Channel
     src : str
         The file, for messages.
+    undriven : sequence of str
+        Joints no channel drives (``[specimen] undriven``): left out of ``joints``
+        and ``T``; each channel is then a joint (the path rule, :mod:`.path`).
 
     Returns
     -------
     joints : list of str
-        The specimen's joints, in MuJoCo's order.
+        The specimen's driven joints, in MuJoCo's order.
     T : ndarray, shape (n, n)
         Row ``i``: the coefficients of channel ``i``'s coordinate over ``joints``.
     """
-    joints = []
+    joints, driven = [], []
+    names = [model.joint(j).name for j in range(model.njnt)]
+    for name in undriven:
+        if name not in names:
+            raise InputError(f"{src}: no joint named {name!r} ([specimen] undriven); joints: "
+                             f"{', '.join(names)}")
+    if undriven and any(ch.is_tendon for ch in channels):
+        raise InputError(f"{src}: [specimen] undriven needs every channel on a joint (a tendon "
+                         f"channel with undriven joints is not supported)")
     for j in range(model.njnt):
         if int(model.jnt_type[j]) not in _SLIDE_HINGE:
             raise InputError(f"{src}: joint {model.joint(j).name or j!r} is not a slide or hinge "
                              f"joint; a displacement specimen has one-DOF joints only")
-        joints.append(model.joint(j).name)
-    col = {int(model.jnt_dofadr[j]): k for k, j in enumerate(range(model.njnt))}
+        if names[j] not in undriven:
+            joints.append(names[j])
+            driven.append(j)
+    col = {int(model.jnt_dofadr[j]): k for k, j in enumerate(driven)}
     n = len(channels)
     T = np.zeros((n, len(joints)))
     for r, ch in enumerate(channels):
@@ -168,11 +183,14 @@ def interface_transform(model: mujoco.MjModel, channels: Sequence, src: str = "s
                 T[r, col[int(model.jnt_dofadr[model.wrap_objid[w]])]] += float(model.wrap_prm[w])
         else:
             j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, ch.coordinate)
+            if ch.coordinate in undriven:
+                raise InputError(f"{src}: joint {ch.coordinate!r} is driven by {ch.table} and "
+                                 f"listed in [specimen] undriven; allowed: one or the other")
             T[r, col[int(model.jnt_dofadr[j])]] = 1.0
     if len(joints) != n:
         raise InputError(f"{src}: the specimen has {len(joints)} joint(s) ({', '.join(joints)}) "
                          f"and {n} channel(s); every joint must be driven: one channel (joint or "
-                         f"tendon) per joint")
+                         f"tendon) per joint, or the joint listed in [specimen] undriven")
     if abs(np.linalg.det(T)) < 1e-9:
         raise InputError(f"{src}: the channels' coordinates "
                          f"({', '.join(c.coordinate for c in channels)}) are not independent "
@@ -205,7 +223,8 @@ class SpecimenAtInterface:
     linear: bool
 
 
-def interface_model(spec: mujoco.MjSpec, channels: Sequence) -> SpecimenAtInterface:
+def interface_model(spec: mujoco.MjSpec, channels: Sequence,
+                    undriven: Sequence[str] = ()) -> SpecimenAtInterface:
     """The specimen's ``M, C, K`` at the channels' coordinates (linearised from its MJCF).
 
     Parameters
@@ -213,9 +232,11 @@ def interface_model(spec: mujoco.MjSpec, channels: Sequence) -> SpecimenAtInterf
     spec : mujoco.MjSpec
         The specimen as the lab loads it.
     channels : sequence of Channel
+    undriven : sequence of str
+        Joints no channel drives: held at rest in this model (``[specimen] undriven``).
     """
     model = spec.compile()
-    joints, T = interface_transform(model, channels)
+    joints, T = interface_transform(model, channels, undriven=undriven)
     identity = np.array_equal(T, np.eye(len(joints)))
     M, C, K = linearise(model, joints, None if identity else T)
     linear = (all(int(t) == int(mujoco.mjtJoint.mjJNT_SLIDE) for t in model.jnt_type)

@@ -1,0 +1,76 @@
+"""lehigh-3story as a lab file of the displacement kind reproduces the preset (issue 26, Stage 1).
+
+``data/lehigh_3story_displacement.toml`` is lehigh-3story written as a
+``kind = "displacement"`` lab file on the shipped MJCF: the DBF's three floors
+as joint channels, the bracing DOF ``brace1`` undriven (``[specimen]
+undriven``), the MR damper a ``[[device]]`` on it, the ideal actuators by the
+kind's path rule (``loading.ideal = "path"``: :mod:`vlab.labs.displacement.path`),
+and ``[lab] analysis = "vlab.labs.lehigh.seed_analysis:LehighAnalysis"`` for
+what seed 002 defines beyond the kind (the partition of the analytical floors,
+the motion's intensity and time scale, the damper regulator designed on the
+identified DBF, J1–J8 and the reference with the damper). Its ideal 3-s report
+(seed 7, the fixture's case and its recorded ``motion.time_scale``) equals the
+preset's fixture entry at 1e-9 relative, with no entry more or less.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+import reports_baseline as rb
+from test_reports_unchanged import FIXTURE, _compare
+
+from vlab.errors import InputError
+
+LAB = str(Path(__file__).parent / "data" / "lehigh_3story_displacement.toml")
+
+
+def _run(ideal: bool) -> dict:
+    from vlab.rehearsal import rehearse
+    report = rehearse(LAB, duration=rb.DURATION_S, seed=rb.SEED, ideal=ideal,
+                      overrides=rb.RECORDED_WITH["lehigh-3story"]).report
+    return {k: v for k, v in report.items() if k not in rb.IGNORED}
+
+
+def _compare_with_fixture(recorded: dict, got: dict) -> None:
+    got = json.loads(json.dumps(got))
+    want = {k: v for k, v in recorded.items() if k not in rb.IGNORED}
+    errors: list = []
+    _compare("lehigh-3story", want, got, errors)
+    assert not errors, "\n".join(errors[:20])
+
+
+@pytest.mark.slow
+def test_ideal_report_equals_the_presets_fixture():
+    _compare_with_fixture(FIXTURE["cases"]["lehigh-3story --ideal"], _run(True))
+
+
+def test_the_seeds_outputs_and_parameters():
+    from vlab.labfile import load_lab_file
+    preset = load_lab_file(LAB)
+    assert preset.outputs[-1] == "damper1.force"
+    keys = {q.key for q in preset.params}
+    assert {"motion.intensity", "damper.control", "dbf.brace_mass", "loading.ideal",
+            "partition.integrator", "actuator.kp", "device.damper1.law"} <= keys
+    assert not {"substructure.integrator", "servo.kp", "actuator.valve_time_constant"} & keys
+    assert {q.key: q.default for q in preset.params}["loading.ideal"] == "path"
+
+
+def test_undriven_joint_errors_name_the_joint(tmp_path):
+    from vlab.labfile import load_lab_file
+    asset = json.dumps(str(Path(rb.__file__).parents[2] / "vlab" / "assets" / "lehigh-3story.xml"))
+    text = Path(LAB).read_text().replace('"../../../vlab/assets/lehigh-3story.xml"', asset)
+    f = tmp_path / "lab.toml"
+    f.write_text(text.replace('undriven = ["brace1"]', 'undriven = ["brace9"]'))
+    with pytest.raises(InputError) as exc:
+        load_lab_file(f)
+    assert "brace9" in str(exc.value) and "[specimen] undriven" in str(exc.value)
+    assert "\n" not in str(exc.value)
+    f.write_text(text.replace('undriven = ["brace1"]\n', ""))
+    with pytest.raises(InputError) as exc:
+        load_lab_file(f)
+    assert "[specimen] undriven" in str(exc.value) and "brace1" in str(exc.value)
