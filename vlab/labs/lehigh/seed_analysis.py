@@ -39,7 +39,7 @@ from vlab.params import ParamSet
 
 from .parameters import ACTUATORS, N_DBF_FLOORS
 
-__all__ = ["LehighAnalysis", "RENAMED"]
+__all__ = ["LehighAnalysis", "Lehigh9Analysis", "RENAMED"]
 
 #: Lehigh key → the displacement kind's key holding the same value
 RENAMED = {"substructure.integrator": "partition.integrator", "servo.kp": "actuator.kp",
@@ -97,7 +97,8 @@ class LehighAnalysis(SeedAnalysis):
         if ideal:
             m_comp[:N_DBF_FLOORS, :N_DBF_FLOORS] += np.eye(N_DBF_FLOORS) * mp
         comp = LinearStructure(m_comp, ca, ka, np.ones(nf),
-                               tuple(f"floor{i + 1}" for i in range(nf)))
+                               tuple(f"floor{i + 1}" for i in range(nf)),
+                               supported=not (nf == 9 and lp["structure.model"] == "seed-matrices"))
         name = lp["substructure.integrator"]
         opts = {"hold": "linear"} if name == "exact-linear" else {}
         integ = make_integrator("exact" if name == "exact-linear" else name, comp.M, comp.C,
@@ -144,3 +145,13 @@ class LehighAnalysis(SeedAnalysis):
     def extra_report(self, lab, p, record, ideal):
         """J1–J8 of the run and of its reference, the drift and the damper's peaks."""
         return self.seed_lab.extra_report(self.lehigh_params(p), record, ideal)
+
+
+class Lehigh9Analysis(LehighAnalysis):
+    """lehigh-9story's analysis on a displacement lab (two dampers; the 9-storey benchmark's floors)."""
+
+    @property
+    def seed_lab(self):
+        """:data:`~vlab.labs.lehigh.lab.LEHIGH_9STORY`."""
+        from .lab import LEHIGH_9STORY
+        return LEHIGH_9STORY

@@ -10,7 +10,9 @@ what seed 002 defines beyond the kind (the partition of the analytical floors,
 the motion's intensity and time scale, the damper regulator designed on the
 identified DBF, J1–J8 and the reference with the damper). Its ideal 3-s report
 (seed 7, the fixture's case and its recorded ``motion.time_scale``) equals the
-preset's fixture entry at 1e-9 relative, with no entry more or less.
+preset's fixture entry at 1e-9 relative, with no entry more or less; so does
+lehigh-9story's (``data/lehigh_9story_displacement.toml``: two bracing DOFs
+undriven, damper2 on the fixed tendon ``damper2_stroke``).
 """
 
 from __future__ import annotations
@@ -27,12 +29,13 @@ from test_reports_unchanged import FIXTURE, _compare
 from vlab.errors import InputError
 
 LAB = str(Path(__file__).parent / "data" / "lehigh_3story_displacement.toml")
+LAB9 = str(Path(__file__).parent / "data" / "lehigh_9story_displacement.toml")
 
 
-def _run(ideal: bool) -> dict:
+def _run(ideal: bool, lab: str = LAB, preset: str = "lehigh-3story") -> dict:
     from vlab.rehearsal import rehearse
-    report = rehearse(LAB, duration=rb.DURATION_S, seed=rb.SEED, ideal=ideal,
-                      overrides=rb.RECORDED_WITH["lehigh-3story"]).report
+    report = rehearse(lab, duration=rb.DURATION_S, seed=rb.SEED, ideal=ideal,
+                      overrides=rb.RECORDED_WITH[preset]).report
     return {k: v for k, v in report.items() if k not in rb.IGNORED}
 
 
@@ -47,6 +50,13 @@ def _compare_with_fixture(recorded: dict, got: dict) -> None:
 @pytest.mark.slow
 def test_ideal_report_equals_the_presets_fixture():
     _compare_with_fixture(FIXTURE["cases"]["lehigh-3story --ideal"], _run(True))
+
+
+@pytest.mark.slow
+def test_9story_ideal_report_equals_the_presets_fixture():
+    # two dampers: damper2 on the fixed tendon brace2 - floor1; the fixture's shear idealisation
+    _compare_with_fixture(FIXTURE["cases"]["lehigh-9story --ideal"],
+                          _run(True, LAB9, "lehigh-9story"))
 
 
 def test_the_seeds_outputs_and_parameters():
