@@ -8,9 +8,13 @@ kind's path rule (``loading.ideal = "path"``: :mod:`vlab.labs.displacement.path`
 and ``[lab] analysis = "vlab.labs.lehigh.seed_analysis:LehighAnalysis"`` for
 what seed 002 defines beyond the kind (the partition of the analytical floors,
 the motion's intensity and time scale, the damper regulator designed on the
-identified DBF, J1–J8 and the reference with the damper). Its ideal 3-s report
-(seed 7, the fixture's case and its recorded ``motion.time_scale``) equals the
-preset's fixture entry at 1e-9 relative, with no entry more or less; so does
+identified DBF, J1–J8 and the reference with the damper; realistic: the
+seed's DAQ order, damper-noise draws, MIMO model-based control identified on
+the set-up and storey-drift interlock) with the kind's ``actuator.servo =
+"pid-dp"`` servo. Its ideal 3-s report (seed 7, the fixture's case and its
+recorded ``motion.time_scale``) equals the preset's fixture entry at 1e-9
+relative, with no entry more or less, and its realistic one the pinned
+fixture's (on the pinned CPU paths, in a child process); so does
 lehigh-9story's (``data/lehigh_9story_displacement.toml``: two bracing DOFs
 undriven, damper2 on the fixed tendon ``damper2_stroke``).
 """
@@ -24,7 +28,7 @@ from pathlib import Path
 import pytest
 
 import reports_baseline as rb
-from test_reports_unchanged import FIXTURE, _compare
+from test_reports_unchanged import FIXTURE, PINNED, _compare
 
 from vlab.errors import InputError
 
@@ -53,10 +57,25 @@ def test_ideal_report_equals_the_presets_fixture():
 
 
 @pytest.mark.slow
+def test_realistic_report_equals_the_presets_pinned_fixture():
+    # the pid-dp servo, the seed's DAQ order and damper noise, its MIMO model-based control
+    got = rb.call_pinned(Path(rb.__file__).parent, "reports_baseline", "realistic_case_with",
+                         LAB, rb.RECORDED_WITH["lehigh-3story"])
+    _compare_with_fixture(PINNED["cases"]["lehigh-3story"], got)
+
+
+@pytest.mark.slow
 def test_9story_ideal_report_equals_the_presets_fixture():
     # two dampers: damper2 on the fixed tendon brace2 - floor1; the fixture's shear idealisation
     _compare_with_fixture(FIXTURE["cases"]["lehigh-9story --ideal"],
                           _run(True, LAB9, "lehigh-9story"))
+
+
+@pytest.mark.slow
+def test_9story_realistic_report_equals_the_presets_pinned_fixture():
+    got = rb.call_pinned(Path(rb.__file__).parent, "reports_baseline", "realistic_case_with",
+                         LAB9, rb.RECORDED_WITH["lehigh-9story"])
+    _compare_with_fixture(PINNED["cases"]["lehigh-9story"], got)
 
 
 def test_the_seeds_outputs_and_parameters():

@@ -426,7 +426,7 @@ class DisplacementLab(LabKind):
                                       instability_monitor(p, partition), run)
         else:
             loading = ServoLoading(self.servo_rig(q, run), n_steps,
-                                   controller_set(self, q, compensator, run), rng,
+                                   self.analysis.controllers(self, q, compensator, run), rng,
                                    instability_monitor(p, partition))
         if getattr(loading, "devices", None):
             loading.devices.connect(partition)
@@ -461,11 +461,18 @@ class DisplacementLab(LabKind):
         if not p["loop.dt_physics_s"]:
             mjcf.check_option(spec, dtp, integrator_name(spec), str(self.specimen_path))
         specs = self.actuator_specs(p)
-        rows, valves = [], []
+        rows, valves, table_servos = [], [], []
         for ch, hyd, k_h in zip(self.channels, specs, self.oil_column_stiffness(p)):
-            if channel_value(p, ch, "servo") == "proportional":
+            servo = channel_value(p, ch, "servo")
+            table_servos.append(None)
+            if servo in ("proportional", "pid-dp"):
                 rows.append(servo_row("proportional", float(channel_value(p, ch, "kp"))))
                 valves.append(ServoValve(hyd, dt))
+                if servo == "pid-dp":
+                    from vlab.loading.servo import TableServo, TableServoSettings
+                    table_servos[-1] = TableServo(TableServoSettings(
+                        kp=float(channel_value(p, ch, "kp")), dp_gain=p["servo.dp_gain"],
+                        dp_highpass_hz=p["servo.dp_highpass_hz"]), hyd, dt)
                 continue
             b = self.benchmark_servo(p, ch, k_h)
             u_max, bits = float(p["daq.dac_limit_v"]), int(p["daq.dac_bits"])
@@ -476,12 +483,24 @@ class DisplacementLab(LabKind):
             valves.append(BenchmarkServoValve(b["b1"], b["b2"], b["a3"] / b["a2"], dt, u_max,
                                               v_max, hyd.force_capacity_n,
                                               orifice=p["servo.flow_law"] == "orifice"))
+        devices = run_devices(self.devices, p)
+        interface = self.interface_model(p, run) if self.devices else None
+        if interface is not None and self.undriven:     # the devices act on every joint
+            m = spec.compile()
+            joints = tuple(m.joint(j).name for j in range(m.njnt))
+            interface = SpecimenAtInterface(interface.M, interface.C, interface.K, joints,
+                                            np.eye(len(joints)), interface.linear)
+        seed_law = self.analysis.device_law(self, p) if devices else None
+        a = self.analysis
         return ServoRig(spec, dt, dtp, integrator_name(spec), self.ACTUATORS,
                         tuple(ch.actuator for ch in self.channels), specs,
-                        self.sensors(p, ideal=False), np.array(rows), valves, dict(run.record),
-                        run_devices(self.devices, p),
-                        self.interface_model(p, run) if self.devices else None,
-                        self.law_design(p))
+                        a.sensors(self, p, False), np.array(rows), valves, dict(run.record),
+                        devices, interface,
+                        None if seed_law is not None else self.law_design(p),
+                        table_servos if any(t is not None for t in table_servos) else None,
+                        seed_law, self.numerical_structure(p).n_dof,
+                        lambda rng, n: a.device_noise(self, p, rng, n),
+                        lambda sp: a.interlock(self, p, sp))
 
     def law_design(self, p: ParamSet):
         """What a regulated device law is designed on (:class:`.devices.LawDesign`), or None.
@@ -691,6 +710,7 @@ def preset_from_lab_file(path: Path, doc: dict):
     from vlab.labs import Preset
     lab = DisplacementLab(path, doc)
     comps = dict(COMPENSATORS)
+    comps.update({c.name: c for c in lab.analysis.compensators(lab)})
     defaults = preset_defaults(path, doc, comps, "a displacement-partition lab")
     lab.default_compensator = defaults["default_compensator"]
     names = lab.ACTUATORS

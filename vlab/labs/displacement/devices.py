@@ -479,6 +479,25 @@ class LabDevices:
                                 np.zeros(len(DEVICE_COLUMNS) * n, dtype=np.int64),
                                 float(substep_s), force_measured, z(), np.zeros((0, n, 2)))
 
+    def use_law(self, law, n_floors: int) -> None:
+        """Command every device by a regulated law a seed analysis made (its ``kernel``, ``reset``).
+
+        The law sees the computed absolute accelerations of ``n_floors`` floors
+        (ground influence 1) once connected to a partition (:meth:`connect`).
+
+        Parameters
+        ----------
+        law : object
+            E.g. :func:`vlab.devices.damper_control.make_damper_law`'s.
+        n_floors : int
+        """
+        law.reset()
+        self.law = law
+        self.regulated = getattr(law, "name", "seed")
+        self._iota = np.ones(n_floors)
+        self.kernel = self.kernel._replace(law=law.kernel, iota=self._iota,
+                                           integ_a=np.zeros(n_floors), acc_abs=np.zeros(n_floors))
+
     def draw_noise(self, rng: np.random.Generator, n_steps: int) -> None:
         """Draw the load cells' and current monitors' noise of a run (none if every RMS is 0).
 
@@ -570,9 +589,14 @@ class DeviceChannelSpecimen(ChannelSpecimen):
     """
 
     def __init__(self, spec, dt: float, dtp: float, integrator: str, aliases: dict, devices,
-                 joints, T, design=None):
+                 joints, T, design=None, law=None, n_floors: int = 0):
         super().__init__(spec, dt, dtp, integrator, aliases)
-        self.devices = LabDevices(devices, self.model, joints, T, dt / self.nsub, design)
+        if law is not None:
+            devices = tuple(dataclasses.replace(d, law="passive-off") for d in devices)
+        self.devices = LabDevices(devices, self.model, joints, T, dt / self.nsub,
+                                  None if law is not None else design)
+        if law is not None:
+            self.devices.use_law(law, n_floors)
         self.qfrc = self.data.qfrc_applied
 
     def advance(self) -> None:

@@ -33,6 +33,9 @@ from vlab.params import ParamSet
 from vlab.record import WritesColumns
 
 from .interlock import InstabilityMonitor
+from vlab.loading.hydraulics import servo_valve_flow
+from vlab.loading.servo import table_servo_step
+
 from .servo import servo_step
 from .devices import DeviceChannelSpecimen, DevicePrescribedSpecimen
 from .specimen import ChannelSpecimen, PrescribedSpecimen
@@ -325,6 +328,17 @@ class ServoRig:
         With devices: the interface transform (the specimen's joints and ``T``).
     design : LawDesign or None
         With devices: what a regulated law is designed on.
+    table_servos : list or None
+        Per channel a :class:`~vlab.loading.servo.TableServo` (``actuator.servo =
+        "pid-dp"``) or None (the row's servo).
+    seed_law : object or None
+        A regulated device law of the seed analysis (:meth:`.devices.LabDevices.use_law`).
+    n_floors : int
+        The floors the seed's law sees.
+    device_noise : callable or None
+        ``(rng, n_steps) -> ndarray or None``: the seed's device noise (:meth:`.seed.SeedAnalysis.device_noise`).
+    interlock : callable or None
+        ``(specimen) -> object with check(t) or None``: the seed's interlock.
     """
 
     spec: object
@@ -341,6 +355,11 @@ class ServoRig:
     devices: tuple = ()
     interface: object = None
     design: object = None
+    table_servos: object = None
+    seed_law: object = None
+    n_floors: int = 0
+    device_noise: object = None
+    interlock: object = None
 
     @property
     def records_voltage(self) -> bool:
@@ -371,7 +390,8 @@ class ServoLoading(WritesColumns):
         if rig.devices:
             self.specimen = DeviceChannelSpecimen(rig.spec, rig.dt, rig.dtp, rig.integrator,
                                                   aliases, rig.devices, rig.interface.joints,
-                                                  rig.interface.T, rig.design)
+                                                  rig.interface.T, rig.design, rig.seed_law,
+                                                  rig.n_floors)
             self.devices = self.specimen.devices
         else:
             self.specimen = ChannelSpecimen(rig.spec, rig.dt, rig.dtp, rig.integrator, aliases)
@@ -382,7 +402,14 @@ class ServoLoading(WritesColumns):
         sp = self.specimen
         self.sensors = SensorArray(rig.sensors, sp, n_steps, rng)
         if self.devices:
-            self.devices.draw_noise(rng, n_steps)       # after the sensors' draws
+            noise = rig.device_noise(rng, n_steps) if rig.device_noise is not None else None
+            if noise is None:
+                self.devices.draw_noise(rng, n_steps)       # after the sensors' draws
+            else:
+                self.devices.kernel = self.devices.kernel._replace(noise=noise)
+        #: per channel the pid-dp servo-controller (None: the row's)
+        self.table_servos = list(rig.table_servos) if rig.table_servos else None
+        self.extra_interlock = rig.interlock(sp) if rig.interlock is not None else None
         self._il = [self.sensors.index(f"{ch}.lvdt") for ch in self.channels]
         self._ic = [self.sensors.index(f"{ch}.load_cell") for ch in self.channels]
         self._ia = [sp.actuator_index(a) for a in rig.actuators]
@@ -449,7 +476,14 @@ class ServoLoading(WritesColumns):
         self.targets[:] = targets
         self.controllers.step(t, self.targets, self.x_meas, self.command)
         ctrl, force, cmd, xm = self._ctrl, self._force, self.command, self.x_meas
+        ts = self.table_servos
         for i, ia in enumerate(self._ia):
+            if ts is not None and ts[i] is not None:
+                u = table_servo_step(ts[i].kernel, float(cmd[i]), 0.0, float(xm[i]),
+                                     float(self.f_meas[i]))
+                self.voltage[i], ctrl[ia] = u, servo_valve_flow(self.valves[i].kernel, u,
+                                                                float(force[ia]))
+                continue
             self.voltage[i], ctrl[ia] = servo_step(self.servos[i], self.valves[i].kernel,
                                                    float(cmd[i]), float(xm[i]), float(force[ia]))
         if self.devices:
@@ -500,15 +534,18 @@ class ServoLoading(WritesColumns):
 
     def compiled_steps(self, partition, rows, qpos, watchdogs):
         """Compiled blocks of steps (:mod:`.compiled`), or None (:mod:`vlab.hybrid.loop`)."""
+        if self.table_servos is not None or not isinstance(self.controllers, ControllerSet):
+            return None          # pid-dp servos and a seed's controllers: the plain loop
         from .compiled import block
         return block(self, partition, rows, qpos, watchdogs)
 
     def check(self, t: float):
-        """Stroke, velocity and force interlocks, then the instability monitor.
+        """Stroke, velocity and force interlocks, the seed's interlock, the instability monitor.
 
         Parameters
         ----------
         t : float
         """
-        return self.interlocks.check(t) or (self.monitor.check(t) if self.monitor is not None
-                                            else None)
+        return (self.interlocks.check(t)
+                or (self.extra_interlock.check(t) if self.extra_interlock is not None else None)
+                or (self.monitor.check(t) if self.monitor is not None else None))

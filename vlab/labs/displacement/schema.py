@@ -121,8 +121,14 @@ def base_params() -> tuple[Param, ...]:
               "the numerical substructure carries the driven joints' mass)",
               choices=("inverse", "path")),
         Param("actuator.servo", "proportional", "-", "servo model: proportional (k_p on the "
-              "LVDT, first-order valve) or benchmark (the vRTHS benchmark's: reference gain, "
-              "D/A, second-order spool; servo.*)", choices=SERVO_MODELS),
+              "LVDT, first-order valve), benchmark (the vRTHS benchmark's: reference gain, "
+              "D/A, second-order spool; servo.*) or pid-dp (k_p on the LVDT minus "
+              "servo.dp_gain times the high-passed load cell, first-order valve)",
+              choices=SERVO_MODELS + ("pid-dp",)),
+        Param("servo.dp_gain", 0.0, "V/N", "pid-dp servo: differential-pressure (load-cell) "
+              "stabilisation gain", minimum=0.0),
+        Param("servo.dp_highpass_hz", 1.0, "Hz", "pid-dp servo: high-pass of the "
+              "differential-pressure feedback", minimum=0.0),
         Param("servo.gain", 1.0, "-", "benchmark servo: reference gain on the command",
               minimum=1e-3),
         Param("servo.a1b0", 2.1283e13, "N/(s·m)", "benchmark servo: servo-valve gain a1·β0",

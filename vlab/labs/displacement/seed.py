@@ -115,6 +115,38 @@ class SeedAnalysis:
         """
         return None
 
+    def compensators(self, lab: "DisplacementLab") -> tuple:
+        """The seed's own compensators offered besides the library's (``name`` each; default none)."""
+        return ()
+
+    def sensors(self, lab: "DisplacementLab", p, ideal: bool) -> list:
+        """The realistic DAQ channels in their order (noise is drawn in it; default the kind's).
+
+        A seed's list keeps the kind's names ``CH.lvdt`` and ``CH.load_cell``.
+        """
+        return lab.sensors(p, ideal)
+
+    def device_noise(self, lab: "DisplacementLab", p, rng: np.random.Generator, n_steps: int):
+        """The devices' load-cell and current-monitor noise, shape (n_steps + 2, n, 2), or None.
+
+        None (default): the kind's draw (:meth:`~.devices.LabDevices.draw_noise`),
+        after the sensors'. A seed whose test drew them otherwise (their order) does it here.
+        """
+        return None
+
+    def controllers(self, lab: "DisplacementLab", p, compensator, run: RunPlant):
+        """The command path of a realistic run (default the kind's, :func:`.loading.controller_set`).
+
+        Whatever it returns has ``step(t, targets, measured, out)``; anything
+        but a :class:`~.loading.ControllerSet` runs the plain loop.
+        """
+        from .loading import controller_set
+        return controller_set(lab, p, compensator, run)
+
+    def interlock(self, lab: "DisplacementLab", p, specimen):
+        """An interlock of the seed's checked after the actuators' (``check(t)``), or None."""
+        return None
+
     def add_outputs(self, lab: "DisplacementLab", p, record, ground_acc: np.ndarray) -> None:
         """The run's outputs (default: the kind's floors and reference, :meth:`DisplacementLab.kind_add_outputs`)."""
         lab.kind_add_outputs(p, record, ground_acc)

@@ -50,6 +50,7 @@ class LehighAnalysis(SeedAnalysis):
     """lehigh-3story's analysis on a displacement lab (see the module)."""
 
     identify_assumptions = None
+    _control = None
 
     @property
     def seed_lab(self):
@@ -110,10 +111,14 @@ class LehighAnalysis(SeedAnalysis):
         return self.seed_lab.damper_law(self.lehigh_params(p))
 
     def run_report(self, lab, p, run, ideal):
-        """The seed's identification summary and the damper law's name."""
+        """The seed's identification summary and the damper law's name (realistic: the control's)."""
         L, lp = self.seed_lab, self.lehigh_params(p)
-        return {"damper_control": lp["damper.control"],
-                "identification": L.identification(lp)["summary"]}
+        out = {"damper_control": lp["damper.control"],
+               "identification": L.identification(lp)["summary"]}
+        if not ideal and self._control is not None:
+            out["actuator_control"] = self._control.describe()
+        self._control = None
+        return out
 
     def add_outputs(self, lab, p, record, ground_acc):
         """Hybrid, reference (whole structure + damper + the same law) and uncontrolled outputs."""
@@ -141,6 +146,40 @@ class LehighAnalysis(SeedAnalysis):
         for i in range(nf):
             record.add(f"uncontrolled.floor{i + 1}.disp", unc[0][1:, i])
             record.add(f"uncontrolled.floor{i + 1}.abs_acc", unc[2][1:, i])
+
+    def compensators(self, lab):
+        """The seed's MIMO model-based controllers (``mimo-model-based``, ``diagonal-model-based``)."""
+        from vlab.controllers.mimo import BoundController
+        from vlab.controllers.mimo_model_based import DiagonalModelBased, MimoModelBased
+        return (BoundController(MimoModelBased, ACTUATORS),
+                BoundController(DiagonalModelBased, ACTUATORS))
+
+    def sensors(self, lab, p, ideal):
+        """The seed's DAQ: three LVDTs, three load cells, the dampers' LVDTs (in that order)."""
+        return self.seed_lab.sensors(self.lehigh_params(p), ideal)
+
+    def device_noise(self, lab, p, rng, n_steps):
+        """The dampers' load-cell noise for every step, then their current monitors' (the seed's order)."""
+        L, lp = self.seed_lab, self.lehigh_params(p)
+        nd = L.n_dampers
+        f = rng.standard_normal((n_steps + 2, nd)) * lp["sensors.damper_force_noise"]
+        i = rng.standard_normal((n_steps + 2, nd)) * 0.01
+        return np.ascontiguousarray(np.stack([f, i], axis=2))
+
+    def controllers(self, lab, p, compensator, run):
+        """The actuators' control reset with the MIMO servo model identified on the set-up."""
+        from .compensation import _configure_compensators
+        L, lp = self.seed_lab, self.lehigh_params(p)
+        f, h, coh = L.servo_identification(lp)
+        #: the run's control, described by :meth:`run_report` (called next by the kind's assemble)
+        self._control = _configure_compensators(L, lp, compensator, f, h, coh, L.loop_steps(lp)[0])
+        return self._control
+
+    def interlock(self, lab, p, specimen):
+        """The DBF's storey-drift interlock (``limits.drift``)."""
+        from vlab.loading.interlocks import StoreyDriftInterlock
+        return StoreyDriftInterlock(specimen, [f"floor{i}" for i in range(1, N_DBF_FLOORS + 1)],
+                                    self.lehigh_params(p)["limits.drift"])
 
     def extra_report(self, lab, p, record, ideal):
         """J1–J8 of the run and of its reference, the drift and the damper's peaks."""
