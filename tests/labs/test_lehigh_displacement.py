@@ -103,3 +103,14 @@ def test_undriven_joint_errors_name_the_joint(tmp_path):
     with pytest.raises(InputError) as exc:
         load_lab_file(f)
     assert "[specimen] undriven" in str(exc.value) and "brace1" in str(exc.value)
+
+
+@pytest.mark.slow
+def test_plan_equals_the_presets():
+    # vlab plan on the lab file gives the preset's demands, governing limit and safe scale
+    from vlab.demand_plan import plan
+    kw = dict(duration=3.0, overrides=rb.RECORDED_WITH["lehigh-3story"], stability=False)
+    a, b = plan("lehigh-3story", **kw), plan(LAB, **kw)
+    for key in ("demands", "governing", "max_safe_scale", "max_safe_pga_g", "ratios",
+                "assumptions"):
+        assert a[key] == b[key], key

@@ -130,7 +130,7 @@ class DisplacementLab(LabKind):
         self.preset = None
         # the specimen must be usable: its coordinates and oil columns exist
         check_specimen(self.specimen_path, self.channels, self.undriven)
-        if self.devices:
+        if self.devices and not for_analysis.plan_assumptions:
             self.plan_assumptions = self.plan_assumptions + devices_note(self.devices, on=False)
             check_devices(mjcf.load_spec(self.specimen_path).compile(), self.devices,
                           f"specimen file {str(self.specimen_path)!r}")

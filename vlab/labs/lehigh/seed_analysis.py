@@ -49,7 +49,9 @@ RENAMED = {"substructure.integrator": "partition.integrator", "servo.kp": "actua
 class LehighAnalysis(SeedAnalysis):
     """lehigh-3story's analysis on a displacement lab (see the module)."""
 
-    identify_assumptions = None
+    #: the seed's plan: its reference with the dampers and their law (not the kind's linear one)
+    plan_assumptions = ("reference simulation with an ideal loading system (the specimen follows "
+                        "the computed response exactly); nominal parameters")
     _control = None
 
     @property
@@ -180,6 +182,24 @@ class LehighAnalysis(SeedAnalysis):
         from vlab.loading.interlocks import StoreyDriftInterlock
         return StoreyDriftInterlock(specimen, [f"floor{i}" for i in range(1, N_DBF_FLOORS + 1)],
                                     self.lehigh_params(p)["limits.drift"])
+
+    def identify(self, lab, p, seed=None) -> dict:
+        """``vlab identify``: the seed's 3 × 3 servo transfer matrix with the specimen on."""
+        return self.seed_lab.identify(self.lehigh_params(p), seed)
+
+    def stability(self, lab, p, compensator=None, seed=None, n_samples: int = 200,
+                  scheduler=None) -> dict:
+        """``vlab stability``: the seed's critical delay of the three-actuator partition."""
+        return self.seed_lab.stability(self.lehigh_params(p), compensator, seed, n_samples,
+                                       scheduler)
+
+    def plan_demands(self, lab, p, ground, dt):
+        """``vlab plan``: the seed's actuator and storey-drift demands."""
+        return self.seed_lab.plan_demands(self.lehigh_params(p), ground, dt)
+
+    def site_interface(self, lab, p):
+        """``vlab serve``: the three DBF floors as the seed's lab exposes them."""
+        return self.seed_lab.site_interface(self.lehigh_params(p))
 
     def extra_report(self, lab, p, record, ideal):
         """J1–J8 of the run and of its reference, the drift and the damper's peaks."""
