@@ -30,7 +30,9 @@ import pytest
 import reports_baseline as rb
 from test_reports_unchanged import FIXTURE, PINNED, _compare
 
+from tests.compiled_harness import assert_same_run, run_both
 from vlab.errors import InputError
+from vlab.jit import ENABLED
 
 LAB = str(Path(__file__).parent / "data" / "lehigh_3story_displacement.toml")
 LAB9 = str(Path(__file__).parent / "data" / "lehigh_9story_displacement.toml")
@@ -54,6 +56,16 @@ def _compare_with_fixture(recorded: dict, got: dict) -> None:
 @pytest.mark.slow
 def test_ideal_report_equals_the_presets_fixture():
     _compare_with_fixture(FIXTURE["cases"]["lehigh-3story --ideal"], _run(True))
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not ENABLED, reason="kernels not compiled (VLAB_JIT=0 or no numba)")
+@pytest.mark.parametrize("lab", [LAB, LAB9], ids=["3story", "9story"])
+def test_ideal_path_compiled_equals_plain(monkeypatch, lab):
+    # the path rule's compiled block (displacement.path_compiled): every step, as the plain ones
+    compiled, plain = run_both(monkeypatch, lab, seed=3, duration=0.4, ideal=True)
+    assert compiled.report["timing"]["compiled_steps"] == compiled.record.n > 400
+    assert_same_run(compiled, plain)
 
 
 @pytest.mark.slow

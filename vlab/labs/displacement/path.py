@@ -204,6 +204,7 @@ class PathSpecimen(Specimen):
         import dataclasses
         from .devices import LabDevices
         super().__init__(spec, dt, dtp, integrator=integrator)
+        self.dt_control = float(dt)
         m = self.model
         names = [m.joint(j).name for j in range(m.njnt)]
         h = dt / self.nsub
@@ -259,6 +260,8 @@ class PathLoading(WritesColumns):
         self._x0, self._v0, self._v1 = np.zeros(n), np.zeros(n), np.zeros(n)
         self._integ = None
         self._iface = np.arange(n, dtype=np.int64)
+        self.monitor = None             # no instability monitor (ideal)
+        self.dt = specimen.dt_control
 
     def connect(self, partition, iota=None) -> None:
         """The partition whose committed state starts each step's path (and a regulated law's inputs).
@@ -322,6 +325,11 @@ class PathLoading(WritesColumns):
             row[c[j + 2]], row[c[j + 3]] = q[path.qadr[i]], self.interface[i]
         if self.devices:
             self.devices.record(row)
+
+    def compiled_steps(self, partition, rows, qpos, watchdogs):
+        """Compiled blocks of steps (:mod:`.path_compiled`), or None (:mod:`vlab.hybrid.loop`)."""
+        from .path_compiled import block
+        return block(self, partition, rows, qpos, watchdogs)
 
     def check(self, t: float):
         """No limits (ideal actuators)."""
