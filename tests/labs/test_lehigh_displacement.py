@@ -69,6 +69,18 @@ def test_ideal_path_compiled_equals_plain(monkeypatch, lab):
 
 
 @pytest.mark.slow
+@pytest.mark.skipif(not ENABLED, reason="kernels not compiled (VLAB_JIT=0 or no numba)")
+@pytest.mark.parametrize("compensator", ["mimo-model-based", "diagonal-model-based", "none",
+                                         "polynomial"])
+def test_realistic_compiled_equals_plain(monkeypatch, compensator):
+    # the kind's servo block with the pid-dp servos, the seed's control and its drift interlock
+    compiled, plain = run_both(monkeypatch, LAB, seed=3, duration=0.4, compensator=compensator,
+                               overrides=rb.RECORDED_WITH["lehigh-3story"])
+    assert compiled.report["timing"]["compiled_steps"] == compiled.record.n > 400
+    assert_same_run(compiled, plain)
+
+
+@pytest.mark.slow
 def test_realistic_report_equals_the_presets_pinned_fixture():
     # the pid-dp servo, the seed's DAQ order and damper noise, its MIMO model-based control
     got = rb.call_pinned(Path(rb.__file__).parent, "reports_baseline", "realistic_case_with",

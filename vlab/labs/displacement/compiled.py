@@ -35,7 +35,9 @@ from vlab.hybrid.loop import STEP_CONTROLLER, STEP_DIVERGED, STEP_OK, end_of_ste
 from vlab.hybrid.multi_actuator_partition import (MultiActuatorPartition, multi_partition_commit,
                                                   multi_partition_propose, multi_partition_record)
 from vlab.jit import njit
-from vlab.loading.interlocks import actuators_within
+from vlab.loading.hydraulics import servo_valve_flow
+from vlab.loading.interlocks import StoreyDriftInterlock, actuators_within, drifts_within
+from vlab.loading.servo import table_servo_step
 from vlab.loading.sensors import sensors_read
 from vlab.specimen import advance_kernel, advance_sensed_kernel, sense_kernel
 from vlab.watchdogs import watchdogs_kernel
@@ -172,18 +174,27 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     targets = np.zeros(n)
     devices = loading.devices.kernel if loading.devices else None
     qfrc = loading.specimen.data.qfrc_applied
+    ts = getattr(loading, "table_servos", None)
+    if ts is not None and any(t is None for t in ts):
+        return None                     # pid-dp on some channels only: the plain steps
+    tservos = tuple(t.kernel for t in ts) if ts is not None else None
+    extra = getattr(loading, "extra_interlock", None)
+    if extra is not None and type(extra) is not StoreyDriftInterlock:
+        return None                     # a seed's interlock without a kernel: the plain steps
+    drift = extra.kernel if extra is not None else None
 
     def run(start: int, stop: int) -> tuple[int, int]:
         return steps(start, stop, single, multi, pcols, slot, call, ats, dt, state, actuators,
                      daq, specimen, columns, interlocks, monitor, wd, targets, rows, qpos,
-                     devices, qfrc)
+                     devices, qfrc, tservos, drift)
     run.compensator = python          # keeps the slot registered while the block lives
     return run
 
 
 @njit
 def steps(start, stop, single, multi, pcols, slot, call, ats, dt, state, actuators, daq, specimen,
-          columns, interlocks, monitor, watchdogs, targets, rows, qpos, devices, qfrc):
+          columns, interlocks, monitor, watchdogs, targets, rows, qpos, devices, qfrc,
+          tservos=None, drift=None):
     """Steps ``start … stop − 1``; ``(n_done, status)`` (:mod:`vlab.hybrid.loop`).
 
     Parameters
@@ -222,6 +233,11 @@ def steps(start, stop, single, multi, pcols, slot, call, ats, dt, state, actuato
         The specimen's devices (:mod:`vlab.devices.kernel`), or None.
     qfrc : ndarray
         MuJoCo's ``qfrc_applied`` (the devices' forces).
+    tservos : tuple or None
+        Every channel's pid-dp servo-controller (:attr:`vlab.loading.servo.TableServo.kernel`),
+        or None (the servo rows).
+    drift : tuple or None
+        A storey-drift interlock's kernel (:class:`~vlab.loading.interlocks.StoreyDriftInterlock`).
     """
     loading_targets, command, x_meas, f_meas, interface, voltage = state
     servos, act_index, valves, ctrl, force, length, velocity = actuators
@@ -242,8 +258,13 @@ def steps(start, stop, single, multi, pcols, slot, call, ats, dt, state, actuato
             return n, STEP_CONTROLLER
         for i in range(n_ch):                                        # 5 servos, valves
             ia = act_index[i]
-            voltage[i], ctrl[ia] = servo_step(servos[i], valves[i], command[i], x_meas[i],
-                                              force[ia])
+            if tservos is not None:
+                u = table_servo_step(tservos[i], command[i], 0.0, x_meas[i], f_meas[i])
+                voltage[i] = u
+                ctrl[ia] = servo_valve_flow(valves[i], u, force[ia])
+            else:
+                voltage[i], ctrl[ia] = servo_step(servos[i], valves[i], command[i], x_meas[i],
+                                                  force[ia])
         if devices is not None:                                      # 6 physics
             if not devices_command(devices, n, t):
                 return n, STEP_CONTROLLER
@@ -278,6 +299,8 @@ def steps(start, stop, single, multi, pcols, slot, call, ats, dt, state, actuato
         for i in range(vcols.size):
             row[vcols[i]] = voltage[i]
         within = actuators_within(interlocks)
+        if drift is not None:
+            within = within and drifts_within(drift)
         if monitor is not None:
             row[ecol] = monitor[1][0]
             within = within and monitor_within(monitor, t)

@@ -534,8 +534,6 @@ class ServoLoading(WritesColumns):
 
     def compiled_steps(self, partition, rows, qpos, watchdogs):
         """Compiled blocks of steps (:mod:`.compiled`), or None (:mod:`vlab.hybrid.loop`)."""
-        if self.table_servos is not None or not isinstance(self.controllers, ControllerSet):
-            return None          # pid-dp servos and a seed's controllers: the plain loop
         from .compiled import block
         return block(self, partition, rows, qpos, watchdogs)
 
