@@ -111,6 +111,8 @@ class DisplacementLab(LabKind):
         self.channels: tuple[Channel, ...] = lf.channels
         #: the specimen's control devices (``[[device]]``, :mod:`.devices`)
         self.devices = lf.devices
+        #: joints of the specimen no channel drives (``[specimen] undriven``; :mod:`.path`)
+        self.undriven = lf.undriven
         #: the regulated device laws' settings (``[device_law]``)
         self.device_law = read_device_law(lambda what: _fail(path, what), doc)
         self.numerical = lf.numerical
@@ -120,14 +122,15 @@ class DisplacementLab(LabKind):
             self.specimen_files = {"specimen.file": self.specimen_path.name}  # a shipped asset
         self.ACTUATORS = tuple(ch.name for ch in self.channels)
         n = self.numerical.n_dof
-        self.OUTPUTS = tuple(f"floor{i + 1}.{q}" for i in range(n) for q in ("disp", "abs_acc"))
+        self.OUTPUTS = (self.analysis.outputs(self) or
+                        tuple(f"floor{i + 1}.{q}" for i in range(n) for q in ("disp", "abs_acc")))
         self.feedback_sensors = {ch.name: f"{ch.name}.lvdt" for ch in self.channels}
         self.default_compensator = "none"
         #: the Preset this lab is the kind of (set by :func:`preset_from_lab_file`)
         self.preset = None
         # the specimen must be usable: its coordinates and oil columns exist
-        check_specimen(self.specimen_path, self.channels)
-        if self.devices:
+        check_specimen(self.specimen_path, self.channels, self.undriven)
+        if self.devices and not for_analysis.plan_assumptions:
             self.plan_assumptions = self.plan_assumptions + devices_note(self.devices, on=False)
             check_devices(mjcf.load_spec(self.specimen_path).compile(), self.devices,
                           f"specimen file {str(self.specimen_path)!r}")
@@ -168,7 +171,7 @@ class DisplacementLab(LabKind):
         run : RunPlant
             The run's edits of the file.
         """
-        return interface_model(self.build_physical(p, run=run), self.channels)
+        return interface_model(self.build_physical(p, run=run), self.channels, self.undriven)
 
     def specimen_linear(self, p: ParamSet, run: RunPlant = NOMINAL) -> tuple[float, float, float]:
         """One channel: the specimen's mass (kg), damping (N·s/m), stiffness (N/m) at its DOF.
@@ -358,7 +361,7 @@ class DisplacementLab(LabKind):
         return COMPENSATORS[self.default_compensator]()
 
     # ------------------------------------------------------------------ the loop
-    def partition(self, p: ParamSet, ground_acc: np.ndarray):
+    def partition(self, p: ParamSet, ground_acc: np.ndarray, ideal: bool = False):
         """The partition of one run: numerical substructure, measured forces back.
 
         Parameters
@@ -366,10 +369,18 @@ class DisplacementLab(LabKind):
         p : ParamSet
         ground_acc : ndarray
             Ground acceleration at the loop rate, m/s² (n_steps + 1 samples).
+        ideal : bool
+            An ``--ideal`` run: with ``loading.ideal = "path"`` the numerical
+            substructure carries the driven joints' mass (the holding forces
+            leave their inertia out).
         """
         dt, _ = self.loop_steps(p)
         whole = self.whole_structure(p)
         s = self.numerical_structure(p)
+        if ideal and p["loading.ideal"] == "path":
+            M = np.array(s.M, dtype=float)
+            M[np.ix_(self.dofs, self.dofs)] += self.interface_model(p).M
+            s = LinearStructure(M, s.C, s.K, s.iota, s.dof_names)
         integ = make_integrator(p["partition.integrator"], s.M, s.C, s.K, dt)
         if self.n_channels == 1:
             ch = self.channels[0]
@@ -394,13 +405,18 @@ class DisplacementLab(LabKind):
         rng : numpy.random.Generator
         """
         n_steps = len(ground_acc) - 1
-        partition = self.partition(p, ground_acc)
+        ground_acc = self.analysis.applied_ground(self, p, ground_acc)
+        partition = self.analysis.partition(self, p, ground_acc, ideal)
         models = {channel_value(p, ch, "model") for ch in self.channels}
         if len(models) > 1:
             raise InputError("actuator.model: the channels mix servo-hydraulic and pure-delay "
                              "actuators; allowed: one model for all channels")
         run = self.analysis.run_plant(self, p, ideal, rng)     # drawn before the sensor noise
         q = self.run_params(p, run)
+        if ideal and p["loading.ideal"] == "path":
+            loading = self.path_loading(q, run)
+            loading.connect(partition)
+            return partition, loading, self.analysis.run_report(self, p, run, ideal)
         if ideal:
             loading = self.prescribed(q, n_steps, run=run)
         elif models == {"pure-delay"}:
@@ -408,7 +424,7 @@ class DisplacementLab(LabKind):
                                       instability_monitor(p, partition), run)
         else:
             loading = ServoLoading(self.servo_rig(q, run), n_steps,
-                                   controller_set(self, q, compensator, run), rng,
+                                   self.analysis.controllers(self, q, compensator, run), rng,
                                    instability_monitor(p, partition))
         if getattr(loading, "devices", None):
             loading.devices.connect(partition)
@@ -443,11 +459,18 @@ class DisplacementLab(LabKind):
         if not p["loop.dt_physics_s"]:
             mjcf.check_option(spec, dtp, integrator_name(spec), str(self.specimen_path))
         specs = self.actuator_specs(p)
-        rows, valves = [], []
+        rows, valves, table_servos = [], [], []
         for ch, hyd, k_h in zip(self.channels, specs, self.oil_column_stiffness(p)):
-            if channel_value(p, ch, "servo") == "proportional":
+            servo = channel_value(p, ch, "servo")
+            table_servos.append(None)
+            if servo in ("proportional", "pid-dp"):
                 rows.append(servo_row("proportional", float(channel_value(p, ch, "kp"))))
                 valves.append(ServoValve(hyd, dt))
+                if servo == "pid-dp":
+                    from vlab.loading.servo import TableServo, TableServoSettings
+                    table_servos[-1] = TableServo(TableServoSettings(
+                        kp=float(channel_value(p, ch, "kp")), dp_gain=p["servo.dp_gain"],
+                        dp_highpass_hz=p["servo.dp_highpass_hz"]), hyd, dt)
                 continue
             b = self.benchmark_servo(p, ch, k_h)
             u_max, bits = float(p["daq.dac_limit_v"]), int(p["daq.dac_bits"])
@@ -458,12 +481,24 @@ class DisplacementLab(LabKind):
             valves.append(BenchmarkServoValve(b["b1"], b["b2"], b["a3"] / b["a2"], dt, u_max,
                                               v_max, hyd.force_capacity_n,
                                               orifice=p["servo.flow_law"] == "orifice"))
+        devices = run_devices(self.devices, p)
+        interface = self.interface_model(p, run) if self.devices else None
+        if interface is not None and self.undriven:     # the devices act on every joint
+            m = spec.compile()
+            joints = tuple(m.joint(j).name for j in range(m.njnt))
+            interface = SpecimenAtInterface(interface.M, interface.C, interface.K, joints,
+                                            np.eye(len(joints)), interface.linear)
+        seed_law = self.analysis.device_law(self, p) if devices else None
+        a = self.analysis
         return ServoRig(spec, dt, dtp, integrator_name(spec), self.ACTUATORS,
                         tuple(ch.actuator for ch in self.channels), specs,
-                        self.sensors(p, ideal=False), np.array(rows), valves, dict(run.record),
-                        run_devices(self.devices, p),
-                        self.interface_model(p, run) if self.devices else None,
-                        self.law_design(p))
+                        a.sensors(self, p, False), np.array(rows), valves, dict(run.record),
+                        devices, interface,
+                        None if seed_law is not None else self.law_design(p),
+                        table_servos if any(t is not None for t in table_servos) else None,
+                        seed_law, self.numerical_structure(p).n_dof,
+                        lambda rng, n: a.device_noise(self, p, rng, n),
+                        lambda sp: a.interlock(self, p, sp))
 
     def law_design(self, p: ParamSet):
         """What a regulated device law is designed on (:class:`.devices.LawDesign`), or None.
@@ -495,6 +530,28 @@ class DisplacementLab(LabKind):
                              f"oil column's stiffness; the specimen file's actuator "
                              f"{ch.actuator!r} has k_h = {k_h:g} N/m (allowed: 0 or {k_h:g})")
         return out
+
+    def path_loading(self, p: ParamSet, run: RunPlant = NOMINAL):
+        """Ideal actuators by the path rule (``loading.ideal = "path"``, :class:`.path.PathLoading`).
+
+        Parameters
+        ----------
+        p : ParamSet
+        run : RunPlant
+            The run's edits of the specimen file.
+        """
+        from .path import PathLoading, PathSpecimen
+        if any(ch.is_tendon for ch in self.channels):
+            raise InputError("loading.ideal=path: every channel must be on a joint (the path "
+                             "drives joints); allowed with tendon channels: inverse")
+        dt, dtp = self.loop_steps(p)
+        spec = self.build_physical(p, ideal=True, run=run)
+        devices = run_devices(self.devices, p)
+        law = self.analysis.device_law(self, p) if devices else None
+        sp = PathSpecimen(spec, dt, dtp, integrator_name(spec),
+                          [ch.coordinate for ch in self.channels], devices,
+                          None if law is not None or not devices else self.law_design(p), law)
+        return PathLoading(sp, self.ACTUATORS)
 
     def prescribed(self, p: ParamSet, n_steps: int, controllers=None, rng=None, monitor=None,
                    run: RunPlant = NOMINAL) -> PrescribedLoading:
@@ -568,6 +625,18 @@ class DisplacementLab(LabKind):
         return out
 
     def add_outputs(self, p: ParamSet, record, ground_acc: np.ndarray) -> None:
+        """The outputs of the run (:meth:`SeedAnalysis.add_outputs`; default :meth:`kind_add_outputs`).
+
+        Parameters
+        ----------
+        p : ParamSet
+        record : Record
+        ground_acc : ndarray
+            Target ground acceleration, samples at t = 0 … the last step.
+        """
+        self.analysis.add_outputs(self, p, record, ground_acc)
+
+    def kind_add_outputs(self, p: ParamSet, record, ground_acc: np.ndarray) -> None:
         """Hybrid floors (numerical DOFs) and the exact reference of the whole structure.
 
         Parameters
@@ -639,6 +708,7 @@ def preset_from_lab_file(path: Path, doc: dict):
     from vlab.labs import Preset
     lab = DisplacementLab(path, doc)
     comps = dict(COMPENSATORS)
+    comps.update({c.name: c for c in lab.analysis.compensators(lab)})
     defaults = preset_defaults(path, doc, comps, "a displacement-partition lab")
     lab.default_compensator = defaults["default_compensator"]
     names = lab.ACTUATORS
