@@ -152,8 +152,11 @@ class SeedAnalysis:
         return site_interface(lab, p)
 
 
-def load_analysis(fail, value) -> SeedAnalysis:
-    """The :class:`SeedAnalysis` that ``[lab] analysis = "MODULE:NAME"`` names (a new instance).
+def load_analysis(fail, value, base: type = SeedAnalysis):
+    """The ``base`` subclass that ``[lab] analysis = "MODULE:NAME"`` names (a new instance).
+
+    Shared by every kind that takes a seed analysis (this module's
+    :class:`SeedAnalysis`, :class:`vlab.labs.shake_table.seed.SeedAnalysis`).
 
     Parameters
     ----------
@@ -161,8 +164,10 @@ def load_analysis(fail, value) -> SeedAnalysis:
         ``fail(message) -> InputError`` naming the lab file.
     value : Any
         The key's value.
+    base : type, optional
+        The kind's analysis class; the named class must derive from it.
     """
-    allowed = "MODULE:NAME of a SeedAnalysis class (vlab.labs.displacement.seed)"
+    allowed = f"MODULE:NAME of a {base.__name__} class ({base.__module__})"
     if not isinstance(value, str) or value.count(":") != 1 or not all(value.split(":")):
         raise fail(f"[lab] analysis = {value!r}: expected {allowed}")
     module, name = value.split(":")
@@ -171,7 +176,7 @@ def load_analysis(fail, value) -> SeedAnalysis:
     except ImportError as exc:
         raise fail(f"[lab] analysis = {value!r}: cannot import {module!r} ({exc}); expected "
                    f"{allowed}") from None
-    if not (isinstance(cls, type) and issubclass(cls, SeedAnalysis)):
-        raise fail(f"[lab] analysis = {value!r}: {name!r} is not a SeedAnalysis class in "
+    if not (isinstance(cls, type) and issubclass(cls, base)):
+        raise fail(f"[lab] analysis = {value!r}: {name!r} is not a {base.__name__} class in "
                    f"{module!r}; expected {allowed}")
     return cls()

@@ -20,6 +20,10 @@ loading systems), :mod:`.partitions` (partitions, whole structure, outputs),
 :mod:`.planning` (demands for ``vlab plan``). The schema and two worked
 examples: ``docs/LAB_GUIDE.md`` (Route 3), ``examples/frame_on_table*/``.
 
+A seed's own analysis (``[lab] analysis = "MODULE:NAME"``, :mod:`.seed`)
+adds parameters, report sections, its reference structure and its own
+``identify``, ``stability`` and ``plan``; every hook defaults to the kind's.
+
 ``identify`` and ``stability``: :mod:`.identify`, :mod:`.stability`; the
 pure-delay loading system their checks use: :mod:`.pure_delay`
 (``table.model = pure-delay``, ``CH.model = pure-delay``).
@@ -54,9 +58,9 @@ from vlab.table_fidelity import following_motion, following_support
 from .loading import IdealLoading, TableLoading, force_loop
 from .partitions import (ConventionalTablePartition, SupportTablePartition, add_outputs,
                          whole_structure)
-from .planning import plan_demands
 from .pure_delay import PureDelayLoading, delay_params, pure_delay
 from .schema import ShakeTableConfig, params, read_config
+from .seed import SeedAnalysis, load_analysis
 from .specimen import actuator_specs, build_physical, check_specimen, linear_specimen, rigid_masses
 
 __all__ = ["ShakeTableLab", "preset_from_lab_file"]
@@ -76,6 +80,8 @@ class ShakeTableLab(LabKind):
     ----------
     cfg : ShakeTableConfig
         What the file says.
+    analysis : SeedAnalysis
+        The seed's own analysis (``[lab] analysis``; :mod:`.seed`), or the kind alone.
     force_channel : str or None
         The force actuator's name.
     PARAMS, ACTUATORS, SENSORS, OUTPUTS : tuple
@@ -95,6 +101,14 @@ class ShakeTableLab(LabKind):
         self.preset = None
         self.cfg: ShakeTableConfig = read_config(self.path, doc)
         cfg = self.cfg
+        from vlab.labfile import _fail
+        head = doc.get("lab", {})
+        self.analysis: SeedAnalysis = (load_analysis(lambda what: _fail(self.path, what),
+                                                     head["analysis"])
+                                       if "analysis" in head else SeedAnalysis())
+        for what in ("plan_assumptions", "identify_assumptions", "stability_assumptions"):
+            if getattr(self.analysis, what):
+                setattr(self, what, getattr(self.analysis, what))
         self.force_channel = cfg.channel["actuator"] if cfg.channel else None
         self.PARAMS = self._declare()
         p = ParamSet(self.PARAMS)
@@ -118,7 +132,8 @@ class ShakeTableLab(LabKind):
 
     def _declare(self) -> tuple[Param, ...]:
         from vlab.labfile import _fail
-        base = list(params(self.force_channel)) + list(delay_params(self.force_channel))
+        base = (list(params(self.force_channel)) + list(delay_params(self.force_channel))
+                + list(self.analysis.params()))
         by_key = {q.key: q for q in base}
         values = dict(self.cfg.values)
         values["specimen.file"] = ("specimen", "file", str(self.cfg.specimen_path))
@@ -261,13 +276,7 @@ class ShakeTableLab(LabKind):
             partition = SupportTablePartition(sub, integ, ground_acc, dt, cfg.dof,
                                               highpass_hz=p["table.highpass_hz"], channel="table")
         specs = actuator_specs(cfg, p)
-        info = {"structure": {"modes_hz": [round(float(f), 6) for f in self.modes_hz(p)],
-                              "partition": cfg.partition,
-                              "specimen": {"floor_masses_kg": [round(float(m), 6) for m in np.diag(mck[0])],
-                                           "stiffness_n_m": np.round(mck[2], 6).tolist(),
-                                           "damping_n_s_m": np.round(mck[1], 6).tolist(),
-                                           "rigid_mass_on_table_kg": on_table,
-                                           "base_plate_kg": base}}}
+        info = dict(self.analysis.run_report(self, p, ideal))
         delayed = not ideal and pure_delay(self, p)
         if ideal or delayed:
             if cfg.partition == "table" and sub is not None:
@@ -308,6 +317,23 @@ class ShakeTableLab(LabKind):
                                   "chamber_volume_l": round(1e3 * specs[1].oil_volume_m3, 4)}
         return partition, loading, info
 
+    def structure_info(self, p: ParamSet) -> dict:
+        """The report's ``structure`` section: modes, partition, the specimen as linearised.
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        mck = linear_specimen(self.cfg, p)
+        on_table, base = rigid_masses(self.cfg, p)
+        return {"modes_hz": [round(float(f), 6) for f in self.modes_hz(p)],
+                "partition": self.cfg.partition,
+                "specimen": {"floor_masses_kg": [round(float(m), 6) for m in np.diag(mck[0])],
+                             "stiffness_n_m": np.round(mck[2], 6).tolist(),
+                             "damping_n_s_m": np.round(mck[1], 6).tolist(),
+                             "rigid_mass_on_table_kg": on_table,
+                             "base_plate_kg": base}}
+
     def add_outputs(self, p: ParamSet, record, ground_acc: np.ndarray) -> None:
         """Hybrid floors and the exact whole-structure references (:func:`.partitions.add_outputs`).
 
@@ -318,7 +344,19 @@ class ShakeTableLab(LabKind):
         ground_acc : ndarray
             Target ground acceleration, samples at t = 0 … the last step.
         """
-        add_outputs(self.cfg, self.whole_structure(p), record, ground_acc, self.loop_steps(p)[0])
+        add_outputs(self.cfg, self.analysis.reference_structure(self, p, record), record,
+                    ground_acc, self.loop_steps(p)[0])
+
+    def extra_report(self, p: ParamSet, record, ideal: bool) -> dict:
+        """The seed analysis's report sections (:meth:`.seed.SeedAnalysis.extra_report`; default none).
+
+        Parameters
+        ----------
+        p : ParamSet
+        record : Record
+        ideal : bool
+        """
+        return self.analysis.extra_report(self, p, record, ideal)
 
     def table_acceleration(self, p: ParamSet, record, ground_acc: np.ndarray, dt: float):
         """The table accelerometer against the motion's reference, or the computed support's.
@@ -342,7 +380,7 @@ class ShakeTableLab(LabKind):
         dt : float
             Control step, s.
         """
-        return plan_demands(self, p, ground, dt)
+        return self.analysis.plan_demands(self, p, ground, dt)
 
     def identify(self, p: ParamSet, seed=None) -> dict:
         """The table (and force actuator) with the specimen on (:func:`.identify.identify`).
@@ -353,8 +391,7 @@ class ShakeTableLab(LabKind):
         seed : int, optional
             Seed of the excitation.
         """
-        from .identify import identify
-        return identify(self, p, seed)
+        return self.analysis.identify(self, p, seed)
 
     def stability(self, p: ParamSet, compensator=None, seed=None, n_samples: int = 200,
                   scheduler=None) -> dict:
@@ -368,8 +405,7 @@ class ShakeTableLab(LabKind):
         n_samples, scheduler
             Unused (no parameter uncertainty).
         """
-        from .stability import stability
-        return stability(self, p, compensator, seed, n_samples, scheduler)
+        return self.analysis.stability(self, p, compensator, seed, n_samples, scheduler)
 
 
 def _parse(path: Path, table: str, key: str, q: Param, raw):

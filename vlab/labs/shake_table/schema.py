@@ -3,7 +3,8 @@
 The tables and keys (every one is documented in ``docs/LAB_GUIDE.md`` (Route 3)):
 
 ``[lab]``
-    ``kind = "shake-table"``, ``name``, ``title``, ``source``.
+    ``kind = "shake-table"``, ``name``, ``title``, ``source``, ``analysis``
+    (``MODULE:NAME`` of a seed's :class:`~.seed.SeedAnalysis`).
 ``[specimen]``
     ``file`` (MJCF, relative to the lab file); ``joints`` — the physical
     storeys' slide joints, bottom up, each relative to the floor below (the
@@ -67,7 +68,7 @@ TABLE_SETTINGS = ("piston_area", "rated_flow", "stroke", "leakage", "kp", "ki", 
 CHANNEL_SETTINGS = ("piston_area", "rated_flow", "stroke", "leakage", "bandwidth_hz",
                     "velocity_compensation", "valve_lead")
 #: the tables of a shake-table lab file and the keys each may hold (None: nested parameters)
-TABLES = {"lab": {"kind", "name", "title", "source"},
+TABLES = {"lab": {"kind", "name", "title", "source", "analysis"},
           "specimen": {"file", "joints", "accelerometers", "load_cell"},
           "table": set(TABLE_NAMES) | set(TABLE_SETTINGS),
           "channel": set(CHANNEL_NAMES) | {"load_cell_scale"} | set(CHANNEL_SETTINGS),
