@@ -17,7 +17,8 @@ partition (:mod:`.partitions`):
 Modules: :mod:`.schema` (the lab file), :mod:`.specimen` (the MJCF: checks,
 linearisation, hardware, sensors), :mod:`.loading` (realistic and ideal
 loading systems), :mod:`.partitions` (partitions, whole structure, outputs),
-:mod:`.planning` (demands for ``vlab plan``). The schema and two worked
+:mod:`.planning` (demands for ``vlab plan``), :mod:`.rig` (the rollers' friction
+and damping, the physics-step rule, manual TVC's ΔP feedback). The schema and two worked
 examples: ``docs/LAB_GUIDE.md`` (Route 3), ``examples/frame_on_table*/``.
 
 A seed's own analysis (``[lab] analysis = "MODULE:NAME"``, :mod:`.seed`)
@@ -59,6 +60,7 @@ from .loading import IdealLoading, TableLoading, force_loop
 from .partitions import (ConventionalTablePartition, SupportTablePartition, add_outputs,
                          whole_structure)
 from .pure_delay import PureDelayLoading, delay_params, pure_delay
+from .rig import physics_step, rig_params
 from .schema import ShakeTableConfig, params, read_config
 from .seed import SeedAnalysis, load_analysis
 from .specimen import actuator_specs, build_physical, check_specimen, linear_specimen, rigid_masses
@@ -133,7 +135,7 @@ class ShakeTableLab(LabKind):
     def _declare(self) -> tuple[Param, ...]:
         from vlab.labfile import _fail
         base = (list(params(self.force_channel)) + list(delay_params(self.force_channel))
-                + list(self.analysis.params()))
+                + list(rig_params(self.cfg)) + list(self.analysis.params()))
         by_key = {q.key: q for q in base}
         values = dict(self.cfg.values)
         values["specimen.file"] = ("specimen", "file", str(self.cfg.specimen_path))
@@ -154,14 +156,14 @@ class ShakeTableLab(LabKind):
 
     # ------------------------------------------------------------------ the physical half
     def loop_steps(self, p: ParamSet) -> tuple[float, float]:
-        """Control step and physics step (by default the file's own timestep), s.
+        """Control step and physics step (:func:`.rig.physics_step`; by default the file's timestep), s.
 
         Parameters
         ----------
         p : ParamSet
         """
         dt = 1.0 / p["loop.rate_hz"]
-        return dt, p["loop.dt_physics_s"] or float(mjcf.load_spec(mjcf.specimen_file(p, "")).option.timestep)
+        return dt, physics_step(p, mjcf.load_spec(mjcf.specimen_file(p, "")).option.timestep)
 
     def build_physical(self, p: ParamSet, ideal: bool = False):
         """The specimen file (ideal: with the table welded, :func:`.specimen.build_physical`).

@@ -81,10 +81,13 @@ def table_control(lab, p: ParamSet) -> tuple[TVCSettings | None, dict]:
     lab : ShakeTableLab
     p : ParamSet
     """
+    from .rig import manual_tvc
+    spec = actuator_specs(lab.cfg, p)[0]
     return table_commissioning.table_control(
-        p, actuator_specs(lab.cfg, p)[0],
+        p, spec,
         lambda: _tuned(lab, _key(lab, p), float(p["table.tvc_band_hz"]),
-                       float(p["table.tvc_velocity_crossover_hz"])))
+                       float(p["table.tvc_velocity_crossover_hz"])),
+        manual=lambda: manual_tvc(p, spec))
 
 
 @functools.lru_cache(maxsize=8)

@@ -4,8 +4,9 @@ From the exact whole-structure response on the motion (no loading-system
 dynamics): the table's displacement target (the drift-free reference of the
 ground, plus the computed support's top when there is one), its velocity,
 and the force its actuator must deliver — the rigid mass on the table times
-the table's acceleration, the rollers' damping times its velocity, the
-specimen's base shear ``1ᵀM_s ẍ_abs`` and, for ``force``, minus the force
+the table's acceleration, the rollers' damping times its velocity, their
+Coulomb friction ``F_c·sign(v)`` (``table.friction``: not proportional to the
+motion's scale), the specimen's base shear ``1ᵀM_s ẍ_abs`` and, for ``force``, minus the force
 actuator's push (it reacts on the ground, not on the table). The force
 actuator's target is the first computed storey's restoring force; its piston
 follows the top physical floor's absolute position. Stroke, velocity, force
@@ -60,7 +61,9 @@ def plan_demands(lab, p, ground: np.ndarray, dt: float):
     else:
         xt, vt, at = xg, vg, ag
     model = build_physical(cfg, p).compile()
-    c_roll = float(model.dof_damping[model.joint(cfg.table["joint"]).dofadr[0]])
+    dof = model.joint(cfg.table["joint"]).dofadr[0]
+    c_roll, f_dry = float(model.dof_damping[dof]), float(model.dof_frictionloss[dof])
+    dry = f_dry * np.sign(vt)                          # the rollers' Coulomb friction
     shear = a_abs[:, spec_dofs] @ mck[0].sum(axis=0)   # 1ᵀ M_s ẍ_abs (M_s symmetric)
     f_table = on_table * at + c_roll * vt + shear
     specs = actuator_specs(cfg, p)
@@ -73,7 +76,8 @@ def plan_demands(lab, p, ground: np.ndarray, dt: float):
         x_f, v_f = xt + x[:, top], vt + v[:, top]
 
     def demands(scale: float) -> list[Demand]:
-        out = actuator_demands("table", specs[0], scale * xt, scale * vt, scale * f_table)
+        out = actuator_demands("table", specs[0], scale * xt, scale * vt,
+                               scale * f_table + (dry if scale > 0 else -dry))
         if f_force is not None:
             out += actuator_demands(lab.force_channel, specs[1], scale * x_f, scale * v_f,
                                     scale * f_force)

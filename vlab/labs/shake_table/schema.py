@@ -17,7 +17,8 @@ The tables and keys (every one is documented in ``docs/LAB_GUIDE.md`` (Route 3))
     named ``table``), ``lvdt``, ``accelerometer``, ``dp`` (the oil column's
     ``actuatorfrc``) — and the settings ``table.*`` of :func:`params`
     (hydraulics, the controller ``control`` = ``tvc``/``pid``, TVC's tuning
-    and gains, the PID servo).
+    and gains, the PID servo), the rollers' ``friction`` (Coulomb, N) and
+    ``roller_damping`` (N·s/m) written into the table joint (:mod:`.rig`).
 ``[[channel]]``
     at most one: the force actuator at the specimen's top —
     ``actuator`` (the MJCF actuator, also the channel's name), optional
@@ -63,7 +64,8 @@ CHANNEL_NAMES = {"actuator": "force", "tendon": "", "joint": "", "load_cell": "f
 TABLE_SETTINGS = ("piston_area", "rated_flow", "stroke", "leakage", "kp", "ki", "kd",
                   "velocity_feedforward", "dp_gain", "dp_highpass_hz", "highpass_hz", "control",
                   "tvc_tuning", "tvc_band_hz", "tvc_kd", "tvc_kv", "tvc_ka",
-                  "tvc_velocity_feedforward", "tvc_lead_s", "tvc_velocity_crossover_hz")
+                  "tvc_velocity_feedforward", "tvc_lead_s", "tvc_velocity_crossover_hz",
+                  "friction", "roller_damping", "tvc_dp_gain")
 #: numeric settings of the force channel: ``[[channel]] KEY`` → parameter ``CHANNEL.KEY``
 CHANNEL_SETTINGS = ("piston_area", "rated_flow", "stroke", "leakage", "bandwidth_hz",
                     "velocity_compensation", "valve_lead")

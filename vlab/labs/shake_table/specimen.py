@@ -64,7 +64,7 @@ def integrator_name(cfg: ShakeTableConfig, spec: mujoco.MjSpec) -> str:
 
 
 def build_physical(cfg: ShakeTableConfig, p: ParamSet, ideal: bool = False) -> mujoco.MjSpec:
-    """The specimen file (with ``loop.dt_physics_s`` when set); ideal: the table welded.
+    """The specimen file (its step and rollers as the parameters say, :mod:`.rig`); ideal: the table welded.
 
     Parameters
     ----------
@@ -74,9 +74,10 @@ def build_physical(cfg: ShakeTableConfig, p: ParamSet, ideal: bool = False) -> m
         Remove the table joint, every actuator and the sensors and tendons that
         refer to them: the specimen in the table's frame.
     """
+    from .rig import apply_rollers, physics_step
     spec = mjcf.load_spec(mjcf.specimen_file(p, ""))
-    if p["loop.dt_physics_s"]:
-        spec.option.timestep = p["loop.dt_physics_s"]
+    spec.option.timestep = physics_step(p, spec.option.timestep)
+    apply_rollers(cfg, p, spec)
     if not ideal:
         return spec
     model = spec.compile()
