@@ -145,3 +145,49 @@ def test_a_bad_rig_value_is_a_one_line_error(tmp_path, capsys, old, new, message
     assert main(["describe", str(tmp_path / "lab.toml")]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "lab.toml" in err and re.search(message, err), err
+
+
+def test_the_ideal_tables_stable_rk4_rule(tmp_path):
+    """``loop.ideal_physics = stable``: the divisor from the whole structure's eigenvalues, by hand.
+
+    The frame on a stiff computed support (4000 kg, 4e8 N/m, 4000 N·s/m) at
+    100 Hz (the support integrated exactly): the support mode (≈ 49 Hz,
+    |λ|·dt ≈ 3.1) needs k = 2 for |λh| ≤ 2.5; the accurate rule's k is
+    ceil(ω_max·dt/0.2) on the frame alone.
+    """
+    from tests.support_lab import support_lab
+    from vlab.labs.shake_table.rig import rk4_stable_divisor
+    f = support_lab(tmp_path)
+    f.write_text(f.read_text().replace("stiffnesses = [4.0e6]", "stiffnesses = [4.0e8]"))
+    preset = load_lab_file(f)
+    lab = preset.kind
+    dt = 0.01
+    # the whole structure by hand: support (its 4000 kg + the 50 kg base plate), three storeys
+    M = np.diag([4050.0, M_FLOOR, M_FLOOR, M_FLOOR])
+    k = np.array([4.0e8, 6.0e5, 6.0e5, 6.0e5])
+    c = np.array([4000.0, 1200.0, 1200.0, 1200.0])
+
+    def storeys(v):
+        out = np.diag(v + np.append(v[1:], 0.0))
+        return out - np.diag(v[1:], 1) - np.diag(v[1:], -1)
+    K, C = storeys(k), storeys(c)
+    lam = np.linalg.eigvals(np.block([[np.zeros((4, 4)), np.eye(4)],
+                                      [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]]))
+
+    def ok(kk):
+        z = lam * dt / kk
+        return bool(np.all(np.abs(1 + z + z ** 2 / 2 + z ** 3 / 6 + z ** 4 / 24) <= 1.0)
+                    and np.all(np.abs(z) <= 2.5))
+    want = next(kk for kk in range(1, 100) if ok(kk))
+    assert want == 2 and not ok(1)
+    assert rk4_stable_divisor(lab.whole_structure(ParamSet(preset.params)), dt) == want
+    w_frame = np.sqrt(np.max(np.linalg.eigvals(np.linalg.solve(M[1:, 1:], storeys(k[1:]).copy()))))
+    for rule, n_sub in (("stable", want), ("accurate", int(np.ceil(w_frame * dt / 0.2)))):
+        res = rehearse(str(f), duration=0.2, ideal=True, seed=1,
+                       overrides={"loop.rate_hz": 100.0, "loop.ideal_physics": rule,
+                                  "partition.integrator": "exact"})
+        assert res.report["timing"]["dt_physics_s"] == pytest.approx(dt / n_sub, rel=1e-12), rule
+    res = rehearse(str(f), duration=0.2, ideal=True, seed=1,
+                   overrides={"loop.rate_hz": 100.0, "loop.ideal_physics": "stable",
+                              "partition.integrator": "exact", "loop.dt_physics_s": 0.001})
+    assert res.report["timing"]["dt_physics_s"] == pytest.approx(0.001, rel=1e-12)

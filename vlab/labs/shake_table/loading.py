@@ -37,8 +37,6 @@ a force channel ``CH.target``/``CH.command``/``CH.measured`` (N).
 
 from __future__ import annotations
 
-import math
-
 import mujoco
 import numpy as np
 
@@ -54,7 +52,7 @@ from vlab.record import WritesColumns
 from vlab.specimen import Specimen
 
 from .commissioning import table_control
-from .specimen import (actuator_specs, build_physical, highest_mode_rad_s, integrator_name,
+from .specimen import (actuator_specs, build_physical, integrator_name,
                        sensors)
 
 __all__ = ["TableLoading", "IdealLoading", "table_servo_settings", "force_loop"]
@@ -290,10 +288,9 @@ class IdealLoading(WritesColumns):
     def __init__(self, lab, p: ParamSet, partition, ground_acc: np.ndarray, n_steps: int):
         cfg = lab.cfg
         dt, _ = lab.loop_steps(p)
-        # RK4 substeps: ω_max·h ≤ 0.2 (RK4's amplitude and phase errors ~1e-5 per step there)
-        nsub = max(1, math.ceil(highest_mode_rad_s(cfg, p) * dt / 0.2))
-        self.specimen = sp = Specimen(build_physical(cfg, p, ideal=True), dt, dt / nsub,
-                                      integrator="rk4")
+        from .rig import ideal_physics_step     # RK4's step (loop.ideal_physics)
+        self.specimen = sp = Specimen(build_physical(cfg, p, ideal=True), dt,
+                                      ideal_physics_step(lab, p, dt), integrator="rk4")
         self.sensors = arr = SensorArray(sensors(cfg, p, True), sp, n_steps,
                                          np.random.default_rng(0), ideal=True)
         self.floors = _Floors(cfg, sp, arr)

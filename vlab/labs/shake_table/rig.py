@@ -24,15 +24,28 @@ commissioning, ``plan``), so the MJCF stays the one description of the rig.
     steps per control step (the step follows ``loop.rate_hz``), or 0 — the
     specimen file's own ``<option timestep>``. ``loop.dt_physics_s``, when set,
     wins.
+``loop.ideal_physics`` (``[parameters.loop] ideal_physics``)
+    The RK4 step of the ideal (and pure-delay) table's model: ``accurate``
+    (the default) — the control step over the smallest whole number with
+    ``ω_max·h ≤ 0.2`` on the specimen's modes (RK4's amplitude and phase
+    errors ≈ 1e-5 per step); ``stable`` (berkeley-insulator's rule) —
+    ``loop.dt_physics_s`` when set, else the control step over the smallest
+    whole number ``k`` that keeps RK4 stable with margin on every mode of the
+    whole structure: ``|R(λh)| ≤ 1`` and ``|λh| ≤ 2.5``,
+    ``R(z) = 1 + z + z²/2 + z³/6 + z⁴/24``.
 """
 
 from __future__ import annotations
 
+import math
+
 import mujoco
+import numpy as np
 
 from vlab.params import Param, ParamSet
 
-__all__ = ["ROLLER_KEYS", "rig_params", "apply_rollers", "physics_step", "manual_tvc"]
+__all__ = ["ROLLER_KEYS", "rig_params", "apply_rollers", "physics_step", "manual_tvc",
+           "ideal_physics_step", "rk4_stable_divisor"]
 
 #: parameter → the table joint's attribute it writes
 ROLLER_KEYS = {"table.friction": "frictionloss", "table.roller_damping": "damping"}
@@ -65,6 +78,10 @@ def rig_params(cfg) -> tuple[Param, ...]:
         Param("loop.physics_substeps", 0, "-",
               "MuJoCo steps per control step when loop.dt_physics_s = 0 (0: the specimen "
               "file's <option timestep>)", minimum=0, maximum=1000),
+        Param("loop.ideal_physics", "accurate", "-",
+              "RK4 step of the ideal (and pure-delay) table: accurate (ω_max·h ≤ 0.2 on the "
+              "specimen) or stable (loop.dt_physics_s, else the longest RK4-stable step dt/k "
+              "on the whole structure's modes)", choices=("accurate", "stable")),
     )
 
 
@@ -124,3 +141,48 @@ def physics_step(p: ParamSet, file_timestep: float) -> float:
         return float(p["loop.dt_physics_s"])
     n = int(p["loop.physics_substeps"])
     return 1.0 / p["loop.rate_hz"] / n if n else float(file_timestep)
+
+
+def rk4_stable_divisor(structure, dt: float, max_k: int = 1000) -> int:
+    """The smallest ``k`` with MuJoCo's RK4 stable, with margin, at ``h = dt/k`` on every mode.
+
+    ``|R(λh)| ≤ 1`` and ``|λh| ≤ 2.5`` for every eigenvalue ``λ`` of the state
+    matrix ``[[0, I], [−M⁻¹K, −M⁻¹C]]``, ``R(z) = 1 + z + z²/2 + z³/6 + z⁴/24``.
+
+    Parameters
+    ----------
+    structure : LinearStructure
+    dt : float
+        Control step, s.
+    max_k : int
+        The answer when none smaller is found.
+    """
+    n = structure.n_dof
+    m_inv = np.linalg.inv(structure.M)
+    a = np.block([[np.zeros((n, n)), np.eye(n)],
+                  [-m_inv @ structure.K, -m_inv @ structure.C]])
+    lam = np.linalg.eigvals(a)
+    for k in range(1, max_k):
+        z = lam * dt / k
+        r = 1 + z + z ** 2 / 2 + z ** 3 / 6 + z ** 4 / 24
+        if np.all(np.abs(r) <= 1.0) and np.all(np.abs(z) <= 2.5):
+            return k
+    return max_k
+
+
+def ideal_physics_step(lab, p: ParamSet, dt: float) -> float:
+    """The ideal table's RK4 step, s (``loop.ideal_physics``).
+
+    Parameters
+    ----------
+    lab : ShakeTableLab
+    p : ParamSet
+    dt : float
+        Control step, s.
+    """
+    if p["loop.ideal_physics"] == "stable":
+        if p["loop.dt_physics_s"]:
+            return float(p["loop.dt_physics_s"])
+        return dt / rk4_stable_divisor(lab.whole_structure(p), dt)
+    from .specimen import highest_mode_rad_s
+    return dt / max(1, math.ceil(highest_mode_rad_s(lab.cfg, p) * dt / 0.2))
