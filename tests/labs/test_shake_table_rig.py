@@ -191,3 +191,13 @@ def test_the_ideal_tables_stable_rk4_rule(tmp_path):
                    overrides={"loop.rate_hz": 100.0, "loop.ideal_physics": "stable",
                               "partition.integrator": "exact", "loop.dt_physics_s": 0.001})
     assert res.report["timing"]["dt_physics_s"] == pytest.approx(0.001, rel=1e-12)
+
+
+def test_export_mjcf_writes_the_rollers_set(tmp_path):
+    import xml.etree.ElementTree as ET
+    from vlab.cli import main
+    out = tmp_path / "rig.xml"
+    assert main(["export-mjcf", str(LAB), str(out), "--set", "table.friction=500",
+                 "--set", "table.roller_damping=300"]) == 0
+    (joint,) = [j for j in ET.parse(out).getroot().iter("joint") if j.get("name") == "table"]
+    assert (float(joint.get("frictionloss")), float(joint.get("damping"))) == (500.0, 300.0)
