@@ -90,6 +90,7 @@ from .planning import identify, insulator_impedance, plan_demands, stability
 from .analysis import (SWEEP_PGA_G, SWEEP_SUMMARY, extra_report, free_vibration, identify_sdof,
                        sweep_defaults, sweep_metrics, sweep_plot, table_spectra)
 from vlab.table_fidelity import following_support
+from .seed_analysis import BerkeleyAnalysis, seed_params  # noqa: F401 (the lab file's analysis)
 
 
 class BerkeleyInsulatorKind(LabKind):

@@ -151,7 +151,7 @@ def table_spectra(record, dt: float, periods_s=None, damping: float = 0.05) -> d
             "short_period_error_pct": float(100 * np.mean(np.abs(ratio[short] - 1)))}
 
 
-def extra_report(p: ParamSet, record, ideal: bool) -> dict:
+def extra_report(p: ParamSet, record, ideal: bool, table_acc: str = "table.acc_measured") -> dict:
     """Insulator frequency (RTHS and CST), peak base strain, table spectra, hold-down.
 
     The insulator's frequency and damping are identified from each test's
@@ -167,6 +167,8 @@ def extra_report(p: ParamSet, record, ideal: bool) -> dict:
         The run's histories, with the outputs.
     ideal : bool
         The run had the ideal loading system.
+    table_acc : str, optional
+        The record's column of the table accelerometer.
 
     Returns
     -------
@@ -174,7 +176,7 @@ def extra_report(p: ParamSet, record, ideal: bool) -> dict:
     """
     dt, _ = loop_steps(p)
     d = insulator_design(p)
-    f_rths, z_rths = identify_sdof(record["table.acc_measured"],
+    f_rths, z_rths = identify_sdof(record[table_acc],
                                    record["hybrid.insulator.top_abs_acc"], dt)
     f_cst, z_cst = identify_sdof(record["reference.support.abs_acc"],
                                  record["reference.insulator.top_abs_acc"], dt)

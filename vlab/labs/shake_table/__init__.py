@@ -57,13 +57,12 @@ from vlab.params import Param, ParamSet
 from vlab.table_fidelity import following_motion, following_support
 
 from .loading import IdealLoading, TableLoading, force_loop
-from .partitions import (ConventionalTablePartition, SupportTablePartition, add_outputs,
-                         whole_structure)
+from .partitions import ConventionalTablePartition, SupportTablePartition, whole_structure
 from .pure_delay import PureDelayLoading, delay_params, pure_delay
 from .rig import physics_step, rig_params
 from .schema import ShakeTableConfig, params, read_config
 from .seed import SeedAnalysis, load_analysis
-from .specimen import actuator_specs, build_physical, check_specimen, linear_specimen, rigid_masses
+from .specimen import actuator_specs, linear_specimen, rigid_masses
 
 __all__ = ["ShakeTableLab", "preset_from_lab_file"]
 
@@ -114,7 +113,7 @@ class ShakeTableLab(LabKind):
         self.force_channel = cfg.channel["actuator"] if cfg.channel else None
         self.PARAMS = self._declare()
         p = ParamSet(self.PARAMS)
-        check_specimen(cfg, p)
+        self.analysis.check_specimen(self, p)
         self.ACTUATORS = ("table",) + ((self.force_channel,) if self.force_channel else ())
         self.feedback_sensors = {"table": "table.lvdt"}
         if self.force_channel:
@@ -126,11 +125,19 @@ class ShakeTableLab(LabKind):
         for i in range(n_floors):
             self.output_meanings[f"floor{i + 1}.disp"] = f"floor {i + 1} displacement relative to {where}, m"
             self.output_meanings[f"floor{i + 1}.abs_acc"] = f"floor {i + 1} absolute acceleration, m/s²"
+        own = self.analysis.outputs(self)
+        if own is not None:
+            self.OUTPUTS, self.output_meanings = tuple(own[0]), dict(own[1])
+        elif not cfg.joints:
+            raise _fail(self.path, "[specimen] joints = []: only with a seed analysis that names "
+                                   "the outputs ([lab] analysis); list the storeys' slide joints")
         self.SENSORS = tuple(f"floor{j + 1}.acc" for j in range(len(cfg.joints))) + (
             "table.lvdt", "table.acc", "table.dp_force") + (
             ("specimen.load_cell",) if cfg.partition == "table" and cfg.substructure else ()) + (
             (f"{self.force_channel}.load_cell", f"{self.force_channel}.velocity")
             if self.force_channel else ())
+        if own is not None:
+            self.SENSORS = tuple(s.name for s in self.analysis.sensors(self, p, False))
 
     def _declare(self) -> tuple[Param, ...]:
         from vlab.labfile import _fail
@@ -173,7 +180,7 @@ class ShakeTableLab(LabKind):
         p : ParamSet
         ideal : bool
         """
-        return build_physical(self.cfg, p, ideal)
+        return self.analysis.physical_model(self, p, ideal)
 
     def actuator_specs(self, p: ParamSet) -> tuple:
         """The table's (and force actuator's) :class:`~vlab.loading.hydraulics.HydraulicActuatorSpec`.
@@ -185,7 +192,16 @@ class ShakeTableLab(LabKind):
         return actuator_specs(self.cfg, p)
 
     def whole_structure(self, p: ParamSet) -> LinearStructure:
-        """The whole structure, floors numbered as the outputs (:func:`.partitions.whole_structure`).
+        """The whole structure (the seed analysis's, :meth:`.seed.SeedAnalysis.whole_structure`).
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        return self.analysis.whole_structure(self, p)
+
+    def kind_whole_structure(self, p: ParamSet) -> LinearStructure:
+        """The kind's whole structure, floors numbered as the outputs (:func:`.partitions.whole_structure`).
 
         Parameters
         ----------
@@ -264,9 +280,7 @@ class ShakeTableLab(LabKind):
         cfg = self.cfg
         dt, _ = self.loop_steps(p)
         n_steps = len(ground_acc) - 1
-        mck = linear_specimen(cfg, p)
-        on_table, base = rigid_masses(cfg, p)
-        sub = cfg.substructure
+        sub = self.analysis.substructure(self, p)
         integ = make_integrator(p["partition.integrator"], sub.M, sub.C, sub.K, dt) if sub else None
         if cfg.partition == "force":
             partition = ForceBasedPartition(sub, integ, float(cfg.storey_k[0]), float(cfg.storey_c[0]),
@@ -282,7 +296,7 @@ class ShakeTableLab(LabKind):
         delayed = not ideal and pure_delay(self, p)
         if ideal or delayed:
             if cfg.partition == "table" and sub is not None:
-                ratio = (float(np.sum(mck[0])) + base) / float(sub.M[cfg.dof, cfg.dof])
+                ratio = self.analysis.specimen_mass(self, p) / float(sub.M[cfg.dof, cfg.dof])
                 if ratio >= 1.0 / 3.0:
                     what = "--ideal" if ideal else "table.model=pure-delay"
                     raise InputError(f"{what}: the specimen is {ratio:.2f} of the mass of the "
@@ -305,7 +319,8 @@ class ShakeTableLab(LabKind):
             force_comp = comps.get(self.force_channel) or Compensator()
             force_comp.reset(self.force_plant(p))
         loading = TableLoading(self, p, partition, ground_acc, table_comp, force_comp, n_steps, rng)
-        m_move = on_table + float(np.sum(mck[0]))
+        mck = linear_specimen(cfg, p)
+        m_move = rigid_masses(cfg, p)[0] + float(np.sum(mck[0]))
         info["table"] = {"oil_column_hz": round(float(np.sqrt(specs[0].oil_stiffness_n_m / m_move)
                                                       / (2 * np.pi)), 2),
                          "servo_crossover_hz": round(1.0 / (2 * np.pi * self.table_plant(p).delay_s), 2),
@@ -346,8 +361,7 @@ class ShakeTableLab(LabKind):
         ground_acc : ndarray
             Target ground acceleration, samples at t = 0 … the last step.
         """
-        add_outputs(self.cfg, self.analysis.reference_structure(self, p, record), record,
-                    ground_acc, self.loop_steps(p)[0])
+        self.analysis.add_outputs(self, p, record, ground_acc)
 
     def extra_report(self, p: ParamSet, record, ideal: bool) -> dict:
         """The seed analysis's report sections (:meth:`.seed.SeedAnalysis.extra_report`; default none).

@@ -51,6 +51,7 @@ class IdealIO(NamedTuple):
     values: np.ndarray          # its values
     qadr: np.ndarray            # the storey joints' qpos addresses
     iacc: np.ndarray            # the floor accelerometers' DAQ positions
+    irec: np.ndarray            # the DAQ positions a seed analysis records (daq.* columns)
     data_qpos: np.ndarray
     columns: np.ndarray         # its record columns (:meth:`IdealLoading.columns` order)
 
@@ -80,6 +81,7 @@ def ideal_io(loading) -> IdealIO:
                    loading.disp_ref if loading.force else np.zeros(1), bool(loading.force),
                    int(loading._i_lc), int(loading._i_top), arr.kernel, arr.values,
                    np.array(floors.qadr, dtype=np.int64), np.array(floors.iacc, dtype=np.int64),
+                   np.array(loading.daq.index, dtype=np.int64),
                    loading.specimen.data.qpos, np.asarray(loading._record_columns, dtype=np.int64))
 
 
@@ -230,8 +232,10 @@ def steps(start, stop, conventional, support, force_based, io, delay, specimen, 
             x_floor += io.data_qpos[io.qadr[j]]
             row[c[6 + 2 * j]] = x_floor
             row[c[7 + 2 * j]] = values[io.iacc[j]]
+        for j in range(io.irec.size):
+            row[c[6 + 2 * n_floors + j]] = values[io.irec[j]]
         if io.force:
-            k = 6 + 2 * n_floors
+            k = 6 + 2 * n_floors + io.irec.size
             row[c[k]] = row[c[k + 1]] = row[c[k + 2]] = s[4]
         if delay is not None:                       # PureDelayLoading.record: the kinematics
             kin, dt = delay.kin, delay.dt

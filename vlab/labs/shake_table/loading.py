@@ -52,7 +52,7 @@ from vlab.record import WritesColumns
 from vlab.specimen import Specimen
 
 from .commissioning import table_control
-from .specimen import (actuator_specs, build_physical, integrator_name,
+from .specimen import (actuator_specs, integrator_name,
                        sensors)
 
 __all__ = ["TableLoading", "IdealLoading", "table_servo_settings", "force_loop"]
@@ -107,6 +107,21 @@ class _Floors:
             row[cols[start + 2 * j + 1]] = v[i]
 
 
+class _Recorded:
+    """The DAQ channels a seed analysis records as ``daq.NAME`` (:meth:`.seed.SeedAnalysis.recorded_sensors`)."""
+
+    def __init__(self, lab, arr: SensorArray):
+        names = lab.analysis.recorded_sensors(lab)
+        self.columns = [f"daq.{n}" for n in names]
+        self.index = [arr.index(n) for n in names]
+        self.values = arr.values
+
+    def record(self, row: np.ndarray, cols: list, start: int) -> None:
+        """The channels' latest readings into ``row``."""
+        for j, i in enumerate(self.index):
+            row[cols[start + j]] = self.values[i]
+
+
 class TableLoading(WritesColumns):
     """The realistic loading system (module docstring).
 
@@ -132,11 +147,12 @@ class TableLoading(WritesColumns):
         cfg = lab.cfg
         dt, dtp = lab.loop_steps(p)
         self.dt = dt
-        spec = build_physical(cfg, p)
+        spec = lab.analysis.physical_model(lab, p)
         self.specimen = sp = Specimen(spec, dt, dtp, integrator=integrator_name(cfg, spec))
         specs = actuator_specs(cfg, p)
-        self.sensors = arr = SensorArray(sensors(cfg, p, False), sp, n_steps, rng)
+        self.sensors = arr = SensorArray(lab.analysis.sensors(lab, p, False), sp, n_steps, rng)
         self.floors = _Floors(cfg, sp, arr)
+        self.daq = _Recorded(lab, arr)
         tvc, self.table_control = table_control(lab, p)
         self.servo = TableController(p["table.control"], table_servo_settings(p), tvc, specs[0], dt)
         self.partition = partition
@@ -172,7 +188,7 @@ class TableLoading(WritesColumns):
         """Record columns written by this loading system."""
         cols = ["table.target", "table.command", "table.measured", "table.disp_target",
                 "table.disp_measured", "table.acc_true", "table.valve_v", "table.stroke",
-                "table.velocity", "table.force"] + _storey_columns(self._cfg)
+                "table.velocity", "table.force"] + _storey_columns(self._cfg) + self.daq.columns
         if self.force:
             c = self.channel_names[1]
             cols += [f"{c}.target", f"{c}.command", f"{c}.measured", f"{c}.valve_v",
@@ -248,8 +264,9 @@ class TableLoading(WritesColumns):
         row[c[6]], row[c[7]], row[c[8]], row[c[9]] = (s[9], d.actuator_length[it],
                                                       d.actuator_velocity[it], d.actuator_force[it])
         self.floors.record(row, c, 10)
+        self.daq.record(row, c, 10 + 2 * len(self.floors.qadr))
         if self.force:
-            k, jf = 10 + 2 * len(self.floors.qadr), self.i_force
+            k, jf = 10 + 2 * len(self.floors.qadr) + len(self.daq.index), self.i_force
             row[c[k]], row[c[k + 1]], row[c[k + 2]], row[c[k + 3]] = s[10], s[11], s[3], s[12]
             row[c[k + 4]], row[c[k + 5]], row[c[k + 6]] = (d.actuator_length[jf],
                                                            d.actuator_velocity[jf],
@@ -289,18 +306,18 @@ class IdealLoading(WritesColumns):
         cfg = lab.cfg
         dt, _ = lab.loop_steps(p)
         from .rig import ideal_physics_step     # RK4's step (loop.ideal_physics)
-        self.specimen = sp = Specimen(build_physical(cfg, p, ideal=True), dt,
+        self.specimen = sp = Specimen(lab.analysis.physical_model(lab, p, ideal=True), dt,
                                       ideal_physics_step(lab, p, dt), integrator="rk4")
-        self.sensors = arr = SensorArray(sensors(cfg, p, True), sp, n_steps,
+        self.sensors = arr = SensorArray(lab.analysis.sensors(lab, p, True), sp, n_steps,
                                          np.random.default_rng(0), ideal=True)
         self.floors = _Floors(cfg, sp, arr)
+        self.daq = _Recorded(lab, arr)
         self.partition = partition
         self.gravity = sp.model.opt.gravity
         self.ground_acc = ground_acc
         self.force = cfg.channel is not None
         self._i_lc = arr.index("specimen.load_cell") if "specimen.load_cell" in arr.names else -1
-        self._i_top = self.floors.iacc[-1]
-        self._i_table = arr.index("table.acc")
+        self._i_top = self.floors.iacc[-1] if self.floors.iacc else -1
         if self.force:
             top = sp.model.jnt_bodyid[sp.model.joint(cfg.joints[-1]).id]
             self.xfrc = sp.data.xfrc_applied[top]
@@ -315,7 +332,7 @@ class IdealLoading(WritesColumns):
     def columns(self) -> list[str]:
         """Record columns written by this loading system."""
         cols = ["table.target", "table.command", "table.measured", "table.disp_target",
-                "table.disp_measured", "table.acc_true"] + _storey_columns(self._cfg)
+                "table.disp_measured", "table.acc_true"] + _storey_columns(self._cfg) + self.daq.columns
         if self.force:
             c = self.channel
             cols += [f"{c}.target", f"{c}.command", f"{c}.measured"]
@@ -372,8 +389,9 @@ class IdealLoading(WritesColumns):
         row[c[0]] = row[c[2]] = row[c[5]] = s[1]
         row[c[1]] = row[c[3]] = row[c[4]] = s[2]
         self.floors.record(row, c, 6)
+        self.daq.record(row, c, 6 + 2 * len(self.floors.qadr))
         if self.force:
-            k = 6 + 2 * len(self.floors.qadr)
+            k = 6 + 2 * len(self.floors.qadr) + len(self.daq.index)
             row[c[k]] = row[c[k + 1]] = row[c[k + 2]] = s[4]
 
     def compiled_steps(self, partition, rows, qpos, watchdogs):

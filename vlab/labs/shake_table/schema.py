@@ -262,9 +262,11 @@ def read_config(path: Path, doc: dict) -> ShakeTableConfig:
                        f"slide joints bottom up)")
     from vlab.labfile import specimen_path as checked_path
     specimen_path = checked_path(path, "file", spec_t["file"])
-    joints = _names(fail, "[specimen] joints", spec_t["joints"])
+    # [] : a specimen whose outputs a seed analysis names (its own MJCF body tree on the table)
+    joints = (() if spec_t["joints"] == [] else
+              _names(fail, "[specimen] joints", spec_t["joints"]))
     accs = (_names(fail, "[specimen] accelerometers", spec_t["accelerometers"])
-            if "accelerometers" in spec_t else tuple(f"floor{i + 1}_acc" for i in range(len(joints))))
+            if spec_t.get("accelerometers", []) else tuple(f"floor{i + 1}_acc" for i in range(len(joints))))
     if len(accs) != len(joints):
         raise fail(f"[specimen] accelerometers: {len(accs)} names; expected {len(joints)} (one per "
                    f"physical floor, as [specimen] joints)")

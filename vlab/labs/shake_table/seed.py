@@ -85,6 +85,88 @@ class SeedAnalysis:
         """
         return lab.whole_structure(p)
 
+    # ------------------------------------------------------------- the physical half (the seed's own)
+    def check_specimen(self, lab: "ShakeTableLab", p) -> None:
+        """Check the specimen file (default: the kind's storeys on chained slide joints).
+
+        A seed whose specimen is another MJCF body tree on the table joint
+        checks it here (and supplies :meth:`physical_model`, :meth:`sensors`,
+        :meth:`whole_structure`, :meth:`outputs` and :meth:`add_outputs`).
+        """
+        from .specimen import check_specimen
+        check_specimen(lab.cfg, p)
+
+    def physical_model(self, lab: "ShakeTableLab", p, ideal: bool = False):
+        """The ``mujoco.MjSpec`` of the physical half (default: the file, :func:`.specimen.build_physical`).
+
+        Parameters
+        ----------
+        lab, p
+        ideal : bool
+            The ideal loading system's model: the specimen in the table's
+            frame (the table welded or absent), the table's acceleration
+            imposed as the apparent gravity along x.
+        """
+        from .specimen import build_physical
+        return build_physical(lab.cfg, p, ideal)
+
+    def sensors(self, lab: "ShakeTableLab", p, ideal: bool) -> list:
+        """The DAQ channels in their order (noise is drawn in it; default :func:`.specimen.sensors`).
+
+        A seed's list keeps the kind's channel names where the kind reads
+        them: ``table.lvdt``, ``table.acc``, ``table.dp_force`` (realistic)
+        and ``specimen.load_cell`` (the base force of a computed support).
+        """
+        from .specimen import sensors
+        return sensors(lab.cfg, p, ideal)
+
+    def recorded_sensors(self, lab: "ShakeTableLab") -> tuple:
+        """DAQ channels recorded each step as column ``daq.NAME`` (default none; the kind's are its own).
+
+        Parameters
+        ----------
+        lab
+        """
+        return ()
+
+    def substructure(self, lab: "ShakeTableLab", p):
+        """The computed structure under the specimen (default: the lab file's ``[substructure]``).
+
+        A seed that defines its support by figures of its own (parameters)
+        builds it here; it has the file's number of DOFs.
+        """
+        return lab.cfg.substructure
+
+    def whole_structure(self, lab: "ShakeTableLab", p):
+        """The linear whole structure (default the kind's, :func:`.partitions.whole_structure`).
+
+        What the ideal table's ``loop.ideal_physics = stable`` step rule and
+        the default reference use.
+        """
+        return lab.kind_whole_structure(p)
+
+    def specimen_mass(self, lab: "ShakeTableLab", p) -> float:
+        """The specimen's mass on the computed DOF, kg (the ideal table's explicit-coupling check).
+
+        Default: the storeys linearised from the MJCF plus the base plate under the load cell.
+        """
+        from .specimen import linear_specimen, rigid_masses
+        return float(np.sum(linear_specimen(lab.cfg, p)[0])) + rigid_masses(lab.cfg, p)[1]
+
+    def outputs(self, lab: "ShakeTableLab"):
+        """``(names, {name: meaning})`` of the lab's outputs, or None for the kind's ``floorI.*``."""
+        return None
+
+    def add_outputs(self, lab: "ShakeTableLab", p, record, ground_acc: np.ndarray) -> None:
+        """Add ``hybrid.*``, ``reference.*`` (and ``reference_target.*``) of the outputs.
+
+        Default: the kind's floors against the exact response of
+        :meth:`reference_structure` (:func:`.partitions.add_outputs`).
+        """
+        from .partitions import add_outputs
+        add_outputs(lab.cfg, self.reference_structure(lab, p, record), record, ground_acc,
+                    lab.loop_steps(p)[0])
+
     def extra_report(self, lab: "ShakeTableLab", p, record, ideal: bool) -> dict:
         """The seed's own report sections after the run (criteria …); default none.
 

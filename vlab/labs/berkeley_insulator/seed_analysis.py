@@ -1,0 +1,152 @@
+"""berkeley-insulator as a lab file of the shake-table kind: the seed's own analysis.
+
+``[lab] kind = "shake-table"``, ``analysis =
+"vlab.labs.berkeley_insulator:BerkeleyAnalysis"``: the kind runs the table,
+its controller, the partition (the SDOF support computed under the
+insulator, ``partition.type = "table"``), the DAQ and the compiled loop; the
+seed's analysis (:class:`BerkeleyAnalysis`, hooks of
+:class:`vlab.labs.shake_table.seed.SeedAnalysis`) supplies what seed 003
+defines beyond a lab file:
+
+* the insulator post and the support by their figures (``insulator.*``,
+  ``support.*``): the physical model is the specimen file regenerated from
+  them (:func:`.specimen.build_physical`), the support is
+  ``m, c = 2ζ√(km), k = m(2πf)²`` (:func:`.specimen.support_structure`);
+* the DAQ in the seed's order (its noise is drawn in it): the table's LVDT,
+  accelerometer and ΔP, the base load cell (``specimen.load_cell``, the
+  kind's name of the force fed back), the top accelerometer and the two
+  base strain gauges (from the torque at the flange hinge);
+* the outputs ``support.*`` and ``insulator.*``, against the virtual
+  conventional shake-table test (``reference.*``, :func:`.reference.conventional_test`)
+  and the linearised whole model (``reference_target.*``);
+* its report sections (insulator and support design figures, the whole
+  structure's modes; after the run: identified insulator frequency, peak base
+  strain against the failure strain, :func:`.analysis.extra_report`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vlab.labs.shake_table.seed import SeedAnalysis
+from vlab.params import ParamSet
+
+from .parameters import OUTPUT_MEANINGS, OUTPUTS, PARAMS
+
+__all__ = ["BerkeleyAnalysis", "seed_params"]
+
+#: the seed's own parameters (the kind has the table, loop, hydraulics and sensors)
+_OWN = ("support.", "insulator.", "sensors.strain_noise", "specimen.rig_file")
+#: the kind's names of what berkeley's parameters call otherwise
+_RENAMED = {"substructure.integrator": "partition.integrator"}
+
+
+def seed_params(p: ParamSet) -> ParamSet:
+    """berkeley's parameter set with the values of the lab's ``p`` (its own design functions take it).
+
+    Parameters
+    ----------
+    p : ParamSet
+        The shake-table lab's parameters.
+    """
+    bp = ParamSet(PARAMS)
+    for key in bp.values:
+        src = _RENAMED.get(key, key)
+        if src in p.values:
+            bp.values[key] = p.values[src]
+    return bp
+
+
+class BerkeleyAnalysis(SeedAnalysis):
+    """Seed 003's own parts on the shake-table kind (module docstring)."""
+
+    def params(self) -> tuple:
+        """``support.*``, ``insulator.*``, ``sensors.strain_noise``, ``specimen.rig_file``."""
+        return tuple(q for q in PARAMS if q.key.startswith(_OWN))
+
+    # ------------------------------------------------------------------ the physical half
+    def check_specimen(self, lab, p) -> None:
+        """The insulator chain against the physics step (:func:`.specimen._check_physics_step`)."""
+        from .insulator import insulator_design
+        from .specimen import _check_physics_step
+        bp = seed_params(p)
+        _check_physics_step(bp, insulator_design(bp))
+
+    def physical_model(self, lab, p, ideal: bool = False):
+        """The specimen file regenerated from ``insulator.*`` (ideal: the post alone, fixed base)."""
+        from .specimen import build_physical
+        return build_physical(seed_params(p), ideal=ideal)
+
+    def sensors(self, lab, p, ideal: bool) -> list:
+        """The seed's DAQ (:func:`.specimen.sensors`), the base load cell as ``specimen.load_cell``."""
+        from dataclasses import replace
+        from .specimen import sensors
+        return [replace(s, name="specimen.load_cell") if s.name == "insulator.load_cell" else s
+                for s in sensors(seed_params(p), ideal)]
+
+    def recorded_sensors(self, lab) -> tuple:
+        """The insulator's channels: load cell, top accelerometer, both strain gauges."""
+        return ("specimen.load_cell", "insulator.top_acc", "insulator.strain_a",
+                "insulator.strain_b")
+
+    def substructure(self, lab, p):
+        """The SDOF support of ``support.*`` (:func:`.specimen.support_structure`)."""
+        from .specimen import support_structure
+        return support_structure(seed_params(p))
+
+    def whole_structure(self, lab, p):
+        """The linearised conventional test: support + insulator chain (:func:`.reference.linearised_conventional`)."""
+        from .reference import linearised_conventional
+        return linearised_conventional(seed_params(p)).structure
+
+    def specimen_mass(self, lab, p) -> float:
+        """The insulator's mass (post, fitting and flange), kg."""
+        from .insulator import insulator_design
+        return insulator_design(seed_params(p)).total_mass
+
+    # ------------------------------------------------------------------ outputs and reports
+    def outputs(self, lab):
+        """``support.disp``, ``support.abs_acc``, ``insulator.top_abs_acc``, ``.base_strain``, ``.base_force``."""
+        return OUTPUTS, OUTPUT_MEANINGS
+
+    def add_outputs(self, lab, p, record, ground_acc: np.ndarray) -> None:
+        """Hybrid, the virtual conventional test (``reference``) and the linear model (``reference_target``)."""
+        from .reference import conventional_test, linear_reference
+        bp = seed_params(p)
+        n = record.n
+        record.add("hybrid.support.disp", record["comp.support.rel_disp"])
+        record.add("hybrid.support.abs_acc", record["comp.support.abs_acc"])
+        record.add("hybrid.insulator.top_abs_acc", record["daq.insulator.top_acc"])
+        record.add("hybrid.insulator.base_strain", record["daq.insulator.strain_a"])
+        record.add("hybrid.insulator.base_force", record["interface.force"])
+        cst = conventional_test(bp, ground_acc)
+        lin = linear_reference(bp, ground_acc)
+        for name in OUTPUTS:
+            record.add(f"reference.{name}", cst[name][1:n + 1])
+            record.add(f"reference_target.{name}", lin[name][1:n + 1])
+
+    def run_report(self, lab, p, ideal: bool) -> dict:
+        """The insulator's and the support's design figures, the whole structure's modes."""
+        from .reference import coupled_frequencies
+        from .insulator import insulator_design
+        from .specimen import support_structure
+        bp = seed_params(p)
+        d, s = insulator_design(bp), support_structure(bp)
+        f_c, z_c = coupled_frequencies(bp)
+        return {"insulator": {"height_m": d.height, "mass_kg": round(d.total_mass, 2),
+                              "frequency_hz": round(d.frequency_hz, 4),
+                              "damping_pct": round(100 * d.damping_ratio, 3),
+                              "porcelain_alone_hz": round(d.rod_frequency_hz, 3),
+                              "flange_stiffness_Nm_rad": round(d.flange_stiffness, 1),
+                              "failure_strain": bp["insulator.failure_strain"]},
+                "support": {"mass_kg": float(s.M[0, 0]), "stiffness_N_m": round(float(s.K[0, 0]), 1),
+                            "damping_N_s_m": round(float(s.C[0, 0]), 2),
+                            "frequency_hz": bp["support.frequency_hz"],
+                            "f_ss_over_f_ins": round(bp["support.frequency_hz"] / d.frequency_hz, 4)},
+                "whole_structure_modes": {"frequency_hz": [round(float(x), 4) for x in f_c[:2]],
+                                          "damping_pct": [round(100 * float(x), 3) for x in z_c[:2]]}}
+
+    def extra_report(self, lab, p, record, ideal: bool) -> dict:
+        """Identified insulator frequency (RTHS, CST), peak base strain (:func:`.analysis.extra_report`)."""
+        from .analysis import extra_report
+        return extra_report(seed_params(p), record, ideal, table_acc="table.measured")
