@@ -113,7 +113,8 @@ def free_vibration(p: ParamSet, duration_s: float = 6.0, pulse_s: float = 0.01,
     return float(f), zeta, x
 
 
-def table_spectra(record, dt: float, periods_s=None, damping: float = 0.05) -> dict:
+def table_spectra(record, dt: float, periods_s=None, damping: float = 0.05,
+                  target: str = "table.target") -> dict:
     """Spectral acceleration of the achieved table motion against its target.
 
     The target acceleration is the second difference of the table's
@@ -129,6 +130,8 @@ def table_spectra(record, dt: float, periods_s=None, damping: float = 0.05) -> d
         Periods, s (default: 0.02–1 s, 40 values).
     damping : float, optional
         Oscillator damping ratio.
+    target : str, optional
+        The record's column of the table's displacement target, m.
 
     Returns
     -------
@@ -139,7 +142,7 @@ def table_spectra(record, dt: float, periods_s=None, damping: float = 0.05) -> d
     """
     from vlab.motion import response_spectrum
     per = np.geomspace(0.02, 1.0, 40) if periods_s is None else np.asarray(periods_s, float)
-    x = np.concatenate([[0.0], record["table.target"]])
+    x = np.concatenate([[0.0], record[target]])
     a_t = np.zeros_like(x)
     a_t[1:-1] = (x[2:] - 2 * x[1:-1] + x[:-2]) / dt ** 2
     a_m = np.concatenate([[0.0], record["table.acc_true"]])
@@ -151,7 +154,8 @@ def table_spectra(record, dt: float, periods_s=None, damping: float = 0.05) -> d
             "short_period_error_pct": float(100 * np.mean(np.abs(ratio[short] - 1)))}
 
 
-def extra_report(p: ParamSet, record, ideal: bool, table_acc: str = "table.acc_measured") -> dict:
+def extra_report(p: ParamSet, record, ideal: bool, table_acc: str = "table.acc_measured",
+                 table_target: str = "table.target") -> dict:
     """Insulator frequency (RTHS and CST), peak base strain, table spectra, hold-down.
 
     The insulator's frequency and damping are identified from each test's
@@ -167,8 +171,8 @@ def extra_report(p: ParamSet, record, ideal: bool, table_acc: str = "table.acc_m
         The run's histories, with the outputs.
     ideal : bool
         The run had the ideal loading system.
-    table_acc : str, optional
-        The record's column of the table accelerometer.
+    table_acc, table_target : str, optional
+        The record's columns of the table accelerometer and displacement target.
 
     Returns
     -------
@@ -193,7 +197,7 @@ def extra_report(p: ParamSet, record, ideal: bool, table_acc: str = "table.acc_m
                            "failure_strain": fail, "peak_ratio_rths": round(eps_h / fail, 4),
                            "peak_ratio_cst": round(eps_r / fail, 4)}}
     if not ideal and "table.holddown_moment" in record:      # (not the pure-delay table)
-        sp = table_spectra(record, dt)
+        sp = table_spectra(record, dt, target=table_target)
         out["table_spectrum"] = {"periods_s": [round(float(x), 4) for x in sp["periods_s"]],
                                  "ratio_achieved_to_target": [round(float(x), 4) for x in sp["ratio"]],
                                  "short_period_error_pct": round(sp["short_period_error_pct"], 3)}

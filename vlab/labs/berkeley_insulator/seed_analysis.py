@@ -36,7 +36,8 @@ from .parameters import OUTPUT_MEANINGS, OUTPUTS, PARAMS
 __all__ = ["BerkeleyAnalysis", "seed_params"]
 
 #: the seed's own parameters (the kind has the table, loop, hydraulics and sensors)
-_OWN = ("support.", "insulator.", "sensors.strain_noise", "specimen.rig_file")
+_OWN = ("support.", "insulator.", "sensors.strain_noise", "specimen.rig_file",
+        "table.platform_mass")
 #: the kind's names of what berkeley's parameters call otherwise
 _RENAMED = {"substructure.integrator": "partition.integrator"}
 
@@ -54,7 +55,22 @@ def seed_params(p: ParamSet) -> ParamSet:
         src = _RENAMED.get(key, key)
         if src in p.values:
             bp.values[key] = p.values[src]
+    # the table actuator: the kind's piston area and rated flow (berkeley's design writes
+    # force capacity / supply pressure and velocity capacity × area); written only where they
+    # differ from what berkeley's figures give, so that the shipped file is regenerated bit for bit
+    if "table.piston_area" in p.values:
+        from .parameters import actuator_specs
+        spec = actuator_specs(bp)[0]
+        area, flow = p["table.piston_area"], p["table.rated_flow"]
+        if not _close(area, spec.piston_area_m2):
+            bp.values["table.force_capacity"] = area * bp["hydraulics.supply_pressure"]
+        if not _close(flow, spec.rated_flow_m3_s) or not _close(area, spec.piston_area_m2):
+            bp.values["table.velocity_capacity"] = flow / area
     return bp
+
+
+def _close(a: float, b: float) -> bool:
+    return abs(a - b) <= 1e-12 * max(abs(a), abs(b))
 
 
 class BerkeleyAnalysis(SeedAnalysis):
@@ -89,6 +105,58 @@ class BerkeleyAnalysis(SeedAnalysis):
         return ("specimen.load_cell", "insulator.top_acc", "insulator.strain_a",
                 "insulator.strain_b")
 
+    def recorded_mujoco(self, lab) -> tuple:
+        """The hold-down's overturning moment (torque sensor at the platform, about y), N·m."""
+        return (("table.holddown_moment", "holddown", 1),)
+
+    # ------------------------------------------------------------------ the table channel
+    def compensators(self) -> tuple:
+        """Seed 003's feed-forward error compensator (:class:`.commissioning.TableFeedforwardError`)."""
+        from .commissioning import TableFeedforwardError
+        return (TableFeedforwardError,)
+
+    def table_plant(self, lab, p, compensator):
+        """The bare table, identified (:func:`.commissioning.table_plant_model`).
+
+        ``simulate`` runs the bare table; the two-pole-plus-delay model is
+        identified only for a compensator that uses it (not the feed-forward
+        error compensator, not none).
+        """
+        from vlab.controllers.base import Compensator
+        from vlab.controllers.feedforward_error import FeedforwardError
+        from .commissioning import table_plant_model
+        needs_model = not isinstance(compensator, FeedforwardError) and \
+            type(compensator) is not Compensator
+        return table_plant_model(seed_params(p), with_model=needs_model)
+
+    def realistic_report(self, lab, p, info: dict, compensator) -> dict:
+        """berkeley's ``table`` section (controller, oil column, valve gain) and ``feedforward_error``."""
+        import math
+        from vlab.controllers.feedforward_error import FeedforwardError
+        from .insulator import insulator_design
+        from .parameters import actuator_specs
+        bp = seed_params(p)
+        (act,) = actuator_specs(bp)
+        m_move = bp["table.platform_mass"] + insulator_design(bp).total_mass
+        info["table"] = {"control": p["table.control"],
+                         "oil_column_hz": round(math.sqrt(act.oil_stiffness_n_m / m_move)
+                                                / (2 * math.pi), 2),
+                         "valve_velocity_gain_m_s_per_v": round(act.velocity_capacity_m_s /
+                                                                act.voltage_limit_v, 5)}
+        if isinstance(compensator, FeedforwardError) and compensator.poly is None:
+            tv, te = compensator.table_v, compensator.table_e
+            slope = float(te[-1] / tv[-1]) if tv[-1] > 0 else 0.0
+            info["feedforward_error"] = {"v_max_m_s": round(float(tv[-1]), 4),
+                                         "error_at_v_max_mm": round(1e3 * float(te[-1]), 3),
+                                         "equivalent_delay_ms": round(1e3 * slope, 3)}
+        return info
+
+    def table_acceleration(self, lab, p, record, ground_acc, dt: float):
+        """The table accelerometer against the computed support top's motion (its displacement target)."""
+        from vlab.table_fidelity import following_support
+        return following_support(record["table.measured"], record["table.disp_target"], dt,
+                                 target_is_displacement=True)
+
     def substructure(self, lab, p):
         """The SDOF support of ``support.*`` (:func:`.specimen.support_structure`)."""
         from .specimen import support_structure
@@ -103,6 +171,12 @@ class BerkeleyAnalysis(SeedAnalysis):
         """The insulator's mass (post, fitting and flange), kg."""
         from .insulator import insulator_design
         return insulator_design(seed_params(p)).total_mass
+
+    def moving_mass(self, lab, p) -> float:
+        """The platform and the insulator, kg."""
+        from .insulator import insulator_design
+        bp = seed_params(p)
+        return bp["table.platform_mass"] + insulator_design(bp).total_mass
 
     # ------------------------------------------------------------------ outputs and reports
     def outputs(self, lab):
@@ -149,4 +223,5 @@ class BerkeleyAnalysis(SeedAnalysis):
     def extra_report(self, lab, p, record, ideal: bool) -> dict:
         """Identified insulator frequency (RTHS, CST), peak base strain (:func:`.analysis.extra_report`)."""
         from .analysis import extra_report
-        return extra_report(seed_params(p), record, ideal, table_acc="table.measured")
+        return extra_report(seed_params(p), record, ideal, table_acc="table.measured",
+                            table_target="table.disp_target")

@@ -313,14 +313,13 @@ class ShakeTableLab(LabKind):
         comps = compensator if isinstance(compensator, dict) else {self.ACTUATORS[-1]: compensator}
         table_comp = comps.get("table") or (Compensator() if not self.force_channel else None)
         if table_comp is not None:
-            table_comp.reset(self.table_plant(p))
+            table_comp.reset(self.analysis.table_plant(self, p, table_comp))
         force_comp = None
         if self.force_channel:
             force_comp = comps.get(self.force_channel) or Compensator()
             force_comp.reset(self.force_plant(p))
         loading = TableLoading(self, p, partition, ground_acc, table_comp, force_comp, n_steps, rng)
-        mck = linear_specimen(cfg, p)
-        m_move = rigid_masses(cfg, p)[0] + float(np.sum(mck[0]))
+        m_move = self.analysis.moving_mass(self, p)
         info["table"] = {"oil_column_hz": round(float(np.sqrt(specs[0].oil_stiffness_n_m / m_move)
                                                       / (2 * np.pi)), 2),
                          "servo_crossover_hz": round(1.0 / (2 * np.pi * self.table_plant(p).delay_s), 2),
@@ -332,7 +331,7 @@ class ShakeTableLab(LabKind):
                                   "velocity_compensation": loop.kappa,
                                   "predicted_delay_ms": round(1e3 / loop.omega, 3),
                                   "chamber_volume_l": round(1e3 * specs[1].oil_volume_m3, 4)}
-        return partition, loading, info
+        return partition, loading, self.analysis.realistic_report(self, p, info, table_comp)
 
     def structure_info(self, p: ParamSet) -> dict:
         """The report's ``structure`` section: modes, partition, the specimen as linearised.
@@ -375,6 +374,10 @@ class ShakeTableLab(LabKind):
         return self.analysis.extra_report(self, p, record, ideal)
 
     def table_acceleration(self, p: ParamSet, record, ground_acc: np.ndarray, dt: float):
+        """The table's acceleration tracking (the seed analysis's; by default :meth:`kind_table_acceleration`)."""
+        return self.analysis.table_acceleration(self, p, record, ground_acc, dt)
+
+    def kind_table_acceleration(self, p: ParamSet, record, ground_acc: np.ndarray, dt: float):
         """The table accelerometer against the motion's reference, or the computed support's.
 
         The table follows a computed support with a ``[substructure]`` under a
@@ -451,7 +454,9 @@ def preset_from_lab_file(path: Path, doc: dict):
     from vlab.labfile import _string, preset_defaults
     from vlab.labs import Preset, compensators_with
     lab = ShakeTableLab(path, doc)
-    comps = compensators_with(PseudoInverseFeedforward) if lab.force_channel else compensators_with()
+    own = tuple(lab.analysis.compensators())
+    comps = (compensators_with(PseudoInverseFeedforward, *own) if lab.force_channel
+             else compensators_with(*own))
     defaults = preset_defaults(path, doc, comps, "a shake-table lab")
     force = lab.force_channel
     lab.preset = Preset(

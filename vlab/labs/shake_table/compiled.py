@@ -94,7 +94,8 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     daq = (arr.kernel, arr.values, arr.true_values)
     floors = (np.array(loading.floors.qadr, dtype=np.int64),
               np.array(loading.floors.iacc, dtype=np.int64), d.qpos,
-              np.array(loading.daq.index, dtype=np.int64))
+              np.array(loading.daq.index, dtype=np.int64),
+              np.array(loading.daq.raw_adr, dtype=np.int64), d.sensordata)
     calls, dt = (tcomp.call, fcomp.call), float(loading.dt)
     signals, interface, lcols = loading.sig, loading.interface, loading._record_columns
     specimen, interlocks = sp.kernel, loading.interlocks.kernel
@@ -135,7 +136,7 @@ def steps(start, stop, conventional, support, force_based, table, force, calls, 
     servo, valves, i_table, i_daq, i_load_cell = table
     ctrl, actuator_force, length, velocity = mujoco_io
     sensors, values, true_values = daq
-    qadr, iacc, data_qpos, irec = floors
+    qadr, iacc, data_qpos, irec, raw_adr, sensordata = floors
     table_call, force_call = calls
     s = signals
     n_floors = qadr.size
@@ -216,10 +217,12 @@ def steps(start, stop, conventional, support, force_based, table, force, calls, 
             x_floor += data_qpos[qadr[j]]
             row[c[10 + 2 * j]] = x_floor
             row[c[11 + 2 * j]] = values[iacc[j]]
-        for j in range(irec.size):                  # a seed analysis's daq.* columns
+        for j in range(irec.size):                  # a seed analysis's daq.* and raw columns
             row[c[10 + 2 * n_floors + j]] = values[irec[j]]
+        for j in range(raw_adr.size):
+            row[c[10 + 2 * n_floors + irec.size + j]] = sensordata[raw_adr[j]]
         if force is not None:
-            k, i_force = 10 + 2 * n_floors + irec.size, force[5]
+            k, i_force = 10 + 2 * n_floors + irec.size + raw_adr.size, force[5]
             row[c[k]], row[c[k + 1]], row[c[k + 2]], row[c[k + 3]] = s[10], s[11], s[3], s[12]
             row[c[k + 4]], row[c[k + 5]] = length[i_force], velocity[i_force]
             row[c[k + 6]] = actuator_force[i_force]

@@ -52,8 +52,7 @@ from vlab.record import WritesColumns
 from vlab.specimen import Specimen
 
 from .commissioning import table_control
-from .specimen import (actuator_specs, integrator_name,
-                       sensors)
+from .specimen import actuator_specs, integrator_name
 
 __all__ = ["TableLoading", "IdealLoading", "table_servo_settings", "force_loop"]
 
@@ -108,18 +107,30 @@ class _Floors:
 
 
 class _Recorded:
-    """The DAQ channels a seed analysis records as ``daq.NAME`` (:meth:`.seed.SeedAnalysis.recorded_sensors`)."""
+    """What a seed analysis records: DAQ channels as ``daq.NAME``, MJCF sensors raw.
 
-    def __init__(self, lab, arr: SensorArray):
+    (:meth:`.seed.SeedAnalysis.recorded_sensors`, and on the realistic rig
+    :meth:`~.seed.SeedAnalysis.recorded_mujoco`.)
+    """
+
+    def __init__(self, lab, arr: SensorArray, specimen: Specimen, raw: bool):
         names = lab.analysis.recorded_sensors(lab)
-        self.columns = [f"daq.{n}" for n in names]
+        pairs = lab.analysis.recorded_mujoco(lab) if raw else ()
+        m = specimen.model
+        self.columns = [f"daq.{n}" for n in names] + [c for c, _, _ in pairs]
         self.index = [arr.index(n) for n in names]
+        self.raw_adr = [int(m.sensor_adr[m.sensor(name).id]) + int(k) for _, name, k in pairs]
+        self.n = len(self.index) + len(self.raw_adr)
         self.values = arr.values
+        self.sensordata = specimen.data.sensordata
 
     def record(self, row: np.ndarray, cols: list, start: int) -> None:
         """The channels' latest readings into ``row``."""
         for j, i in enumerate(self.index):
             row[cols[start + j]] = self.values[i]
+        start += len(self.index)
+        for j, a in enumerate(self.raw_adr):
+            row[cols[start + j]] = self.sensordata[a]
 
 
 class TableLoading(WritesColumns):
@@ -152,7 +163,7 @@ class TableLoading(WritesColumns):
         specs = actuator_specs(cfg, p)
         self.sensors = arr = SensorArray(lab.analysis.sensors(lab, p, False), sp, n_steps, rng)
         self.floors = _Floors(cfg, sp, arr)
-        self.daq = _Recorded(lab, arr)
+        self.daq = _Recorded(lab, arr, sp, raw=True)
         tvc, self.table_control = table_control(lab, p)
         self.servo = TableController(p["table.control"], table_servo_settings(p), tvc, specs[0], dt)
         self.partition = partition
@@ -266,7 +277,7 @@ class TableLoading(WritesColumns):
         self.floors.record(row, c, 10)
         self.daq.record(row, c, 10 + 2 * len(self.floors.qadr))
         if self.force:
-            k, jf = 10 + 2 * len(self.floors.qadr) + len(self.daq.index), self.i_force
+            k, jf = 10 + 2 * len(self.floors.qadr) + self.daq.n, self.i_force
             row[c[k]], row[c[k + 1]], row[c[k + 2]], row[c[k + 3]] = s[10], s[11], s[3], s[12]
             row[c[k + 4]], row[c[k + 5]], row[c[k + 6]] = (d.actuator_length[jf],
                                                            d.actuator_velocity[jf],
@@ -311,7 +322,7 @@ class IdealLoading(WritesColumns):
         self.sensors = arr = SensorArray(lab.analysis.sensors(lab, p, True), sp, n_steps,
                                          np.random.default_rng(0), ideal=True)
         self.floors = _Floors(cfg, sp, arr)
-        self.daq = _Recorded(lab, arr)
+        self.daq = _Recorded(lab, arr, sp, raw=False)
         self.partition = partition
         self.gravity = sp.model.opt.gravity
         self.ground_acc = ground_acc
@@ -391,7 +402,7 @@ class IdealLoading(WritesColumns):
         self.floors.record(row, c, 6)
         self.daq.record(row, c, 6 + 2 * len(self.floors.qadr))
         if self.force:
-            k = 6 + 2 * len(self.floors.qadr) + len(self.daq.index)
+            k = 6 + 2 * len(self.floors.qadr) + self.daq.n
             row[c[k]] = row[c[k + 1]] = row[c[k + 2]] = s[4]
 
     def compiled_steps(self, partition, rows, qpos, watchdogs):

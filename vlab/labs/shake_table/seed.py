@@ -153,6 +153,14 @@ class SeedAnalysis:
         from .specimen import linear_specimen, rigid_masses
         return float(np.sum(linear_specimen(lab.cfg, p)[0])) + rigid_masses(lab.cfg, p)[1]
 
+    def moving_mass(self, lab: "ShakeTableLab", p) -> float:
+        """The mass the table's oil column moves, kg (the report's ``table.oil_column_hz``).
+
+        Default: the rigid mass on the table plus the storeys linearised from the MJCF.
+        """
+        from .specimen import linear_specimen, rigid_masses
+        return rigid_masses(lab.cfg, p)[0] + float(np.sum(linear_specimen(lab.cfg, p)[0]))
+
     def outputs(self, lab: "ShakeTableLab"):
         """``(names, {name: meaning})`` of the lab's outputs, or None for the kind's ``floorI.*``."""
         return None
@@ -166,6 +174,40 @@ class SeedAnalysis:
         from .partitions import add_outputs
         add_outputs(lab.cfg, self.reference_structure(lab, p, record), record, ground_acc,
                     lab.loop_steps(p)[0])
+
+    def recorded_mujoco(self, lab: "ShakeTableLab") -> tuple:
+        """``(column, MJCF sensor, component)`` recorded raw (no noise) each realistic step.
+
+        For what the analysis reports and no controller reads (e.g. a
+        hold-down's moment); default none.
+        """
+        return ()
+
+    # ------------------------------------------------------------- the table channel
+    def compensators(self) -> tuple:
+        """The seed's own compensator classes, offered besides the library's (default none)."""
+        return ()
+
+    def table_plant(self, lab: "ShakeTableLab", p, compensator):
+        """The :class:`~vlab.controllers.base.PlantModel` the table's compensator is reset with.
+
+        Default: the kind's (:meth:`~vlab.labs.shake_table.ShakeTableLab.table_plant`).
+        A seed that identifies its compensators' model otherwise (e.g. on the
+        bare table) gives it here; ``compensator`` is the one to be reset.
+        """
+        return lab.table_plant(p)
+
+    def realistic_report(self, lab: "ShakeTableLab", p, info: dict, compensator) -> dict:
+        """The report's sections of a realistic run, after the kind's ``table``/``table_control``.
+
+        Default: ``info`` as the kind made it. ``compensator`` is the table's, reset.
+        """
+        return info
+
+    def table_acceleration(self, lab: "ShakeTableLab", p, record, ground_acc: np.ndarray,
+                           dt: float):
+        """The table's acceleration tracking (default the kind's, the accelerometer against its target)."""
+        return lab.kind_table_acceleration(p, record, ground_acc, dt)
 
     def extra_report(self, lab: "ShakeTableLab", p, record, ideal: bool) -> dict:
         """The seed's own report sections after the run (criteria …); default none.
