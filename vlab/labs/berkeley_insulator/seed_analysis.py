@@ -178,6 +178,10 @@ class BerkeleyAnalysis(SeedAnalysis):
         bp = seed_params(p)
         return bp["table.platform_mass"] + insulator_design(bp).total_mass
 
+    def table_inertia(self, lab, p) -> tuple:
+        """The pure-delay table's force: the platform's inertia plus the load cell."""
+        return seed_params(p)["table.platform_mass"], (("specimen.load_cell", 1.0),)
+
     # ------------------------------------------------------------------ outputs and reports
     def outputs(self, lab):
         """``support.disp``, ``support.abs_acc``, ``insulator.top_abs_acc``, ``.base_strain``, ``.base_force``."""

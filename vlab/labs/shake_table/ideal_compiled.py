@@ -64,7 +64,8 @@ class DelayIO(NamedTuple):
     d_force: float              # the force actuator's, steps
     dt: float
     m_table: float              # rigid mass on the table, kg
-    m_floors: np.ndarray        # the storeys' masses, kg
+    m_floors: np.ndarray        # the factors of the table's inertia terms (the storeys' masses, kg)
+    i_inertia: np.ndarray       # … their DAQ positions (the floor accelerometers)
     kin: np.ndarray             # stroke, velocity, force of the table; the force channel's
 
 
@@ -94,7 +95,8 @@ def delay_io(loading) -> DelayIO:
     """
     return DelayIO(loading.hist, float(loading.d_table), float(loading.d_force),
                    float(loading.dt), float(loading.m_table),
-                   np.ascontiguousarray(loading.m_floors, dtype=float), loading.kin)
+                   np.ascontiguousarray(loading.m_floors, dtype=float), loading.i_inertia,
+                   loading.kin)
 
 
 def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs, delay: bool):
@@ -244,8 +246,8 @@ def steps(start, stop, conventional, support, force_based, io, delay, specimen, 
             kin[0] = s[2]
             row[c[base]], row[c[base + 1]] = abs(kin[0]), abs((kin[0] - x_prev) / dt)
             f = 0.0
-            for j in range(n_floors):
-                f += delay.m_floors[j] * values[io.iacc[j]]
+            for j in range(delay.m_floors.size):
+                f += delay.m_floors[j] * values[delay.i_inertia[j]]
             row[c[base + 2]] = abs(delay.m_table * s[1] + f)
             if io.force:
                 top = 0.0

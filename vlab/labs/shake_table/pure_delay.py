@@ -101,10 +101,12 @@ class PureDelayLoading(IdealLoading):
         self.d_force = (1e-3 * p[f"{c}.delay_ms"] / dt
                         if c and p[f"{c}.model"] == "pure-delay" else 0.0)
         self.hist = np.zeros((n_steps + 2, 4))        # mean acc, end acc, disp target, force
-        from .specimen import linear_specimen, rigid_masses
         self.dt = dt
-        self.m_table = rigid_masses(lab.cfg, p)[0]
-        self.m_floors = np.diag(linear_specimen(lab.cfg, p)[0]).copy()
+        # the table's force: m_table·a + Σ factor·(DAQ channel) (:meth:`.seed.SeedAnalysis.table_inertia`)
+        m_table, terms = lab.analysis.table_inertia(lab, p)
+        self.m_table = float(m_table)
+        self.m_floors = np.array([float(f) for _, f in terms])
+        self.i_inertia = np.array([self.sensors.index(name) for name, _ in terms], dtype=np.int64)
         #: stroke, velocity, force of the table; the force channel's
         self.kin = np.zeros(6)
 
@@ -128,7 +130,7 @@ class PureDelayLoading(IdealLoading):
         base = len(self._cols) - (6 if self.force else 3)
         x_prev = k[0]
         k[0] = s[2]
-        acc = self.sensors.values[self.floors.iacc]
+        acc = self.sensors.values[self.i_inertia]
         row[c[base]], row[c[base + 1]] = abs(k[0]), abs((k[0] - x_prev) / self.dt)
         row[c[base + 2]] = abs(self.m_table * s[1] + float(self.m_floors @ acc))
         if self.force:

@@ -161,6 +161,17 @@ class SeedAnalysis:
         from .specimen import linear_specimen, rigid_masses
         return rigid_masses(lab.cfg, p)[0] + float(np.sum(linear_specimen(lab.cfg, p)[0]))
 
+    def table_inertia(self, lab: "ShakeTableLab", p) -> tuple:
+        """``(m_table, ((DAQ channel, factor), …))``: the pure-delay table's force ``m_table·a + Σ factor·reading``.
+
+        Default: the rigid mass on the table and each floor's accelerometer
+        times the floor's mass (the storeys linearised from the MJCF).
+        """
+        from .specimen import linear_specimen, rigid_masses
+        m = np.diag(linear_specimen(lab.cfg, p)[0])
+        return rigid_masses(lab.cfg, p)[0], tuple((f"floor{j + 1}.acc", float(m[j]))
+                                                   for j in range(len(lab.cfg.joints)))
+
     def outputs(self, lab: "ShakeTableLab"):
         """``(names, {name: meaning})`` of the lab's outputs, or None for the kind's ``floorI.*``."""
         return None
