@@ -231,7 +231,7 @@ def test_tvc_reproduces_short_period_spectral_acceleration(realistic):
 
 
 def test_ideal_rejects_a_support_lighter_than_three_insulators():
-    with pytest.raises(InputError, match="support mass"):
+    with pytest.raises(InputError, match="of the mass of the substructure DOF under it"):
         rehearse("berkeley-insulator", ideal=True, duration=1,
                  overrides={"support.mass": 400.0})
 

@@ -57,8 +57,8 @@ def test_a_sensor_fault_acts_on_the_plain_steps_after_the_compiled_ones(monkeypa
     # the DAQ is read through SensorArray.read after the fault (where the fault is installed):
     # the frozen load cell trips the stale-sensor watchdog 128 ms later
     compiled, plain = run_both(monkeypatch, LAB, seed=1, duration=0.6,
-                               faults=["sensor-dropout:insulator.load_cell@0.2"])
-    assert plain.status == "aborted" and "load cell 'insulator.load_cell'" in plain.abort_reason
+                               faults=["sensor-dropout:specimen.load_cell@0.2"])
+    assert plain.status == "aborted" and "load cell 'specimen.load_cell'" in plain.abort_reason
     assert "no new sample" in plain.abort_reason and plain.record.n == 328
     assert compiled.abort_reason == plain.abort_reason
     assert_same_run(compiled, plain)

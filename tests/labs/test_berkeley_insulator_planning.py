@@ -52,13 +52,13 @@ REALISATIONS = 6
 @pytest.fixture(scope="module")
 def identified():
     """``bi.identify`` of the preset (262 s of the rig: ≈ 15 s)."""
-    return bi.identify(ParamSet(get_preset("berkeley-insulator").params))
+    return bi.identify(bi.seed_params(ParamSet(get_preset("berkeley-insulator").params)))
 
 
 @pytest.mark.slow
 def test_identify_table_against_its_linearisation(identified):
     from vlab.labs.berkeley_insulator.table_model import TableLoopModel, table_frf
-    p = ParamSet(get_preset("berkeley-insulator").params)
+    p = bi.seed_params(ParamSet(get_preset("berkeley-insulator").params))
     lo, hi = bi_planning.CHECK_BAND_HZ
     disp = identified["pairs"]["table.command->table.disp"]
     acc = identified["pairs"]["table.command->table.acc"]
@@ -107,7 +107,7 @@ def test_identify_table_against_its_linearisation(identified):
 
 @pytest.mark.slow
 def test_identify_table_with_insulator_against_a_periodic_experiment(tmp_path, identified):
-    p = ParamSet(get_preset("berkeley-insulator").params)
+    p = bi.seed_params(ParamSet(get_preset("berkeley-insulator").params))
     out = identify_lab("berkeley-insulator", tmp_path)
     res = identified
     dt, _ = bi.loop_steps(p)
@@ -151,7 +151,7 @@ def test_identify_table_with_insulator_against_a_periodic_experiment(tmp_path, i
 def test_zero_delay_loop_is_the_conventional_test():
     """D_s(s) + z(s) = 0 at the linearised conventional test's roots (support + insulator)."""
     from vlab.stability import _quadratic_eigs
-    p = ParamSet(get_preset("berkeley-insulator").params)
+    p = bi.seed_params(ParamSet(get_preset("berkeley-insulator").params))
     lin = bi.linearised_conventional(p).structure
     sup = bi.support_structure(p)
     z = bi.insulator_impedance(p)

@@ -25,7 +25,7 @@ def test_the_shipped_lab_file_is_the_code_declaration(lab_id):
 
 
 def test_a_preset_of_a_generic_kind_is_left_alone_by_the_rewrite(monkeypatch, tmp_path):
-    """``python -m vlab.labfile`` rewrites the generated files, never vrths-benchmark's own."""
+    """``python -m vlab.labfile`` rewrites the generated files, never a generic kind's (vrths, berkeley)."""
     import vlab.labs as labs
     from vlab.labfile import write_shipped_lab_files
     real = labs.shipped_lab_file
@@ -34,8 +34,10 @@ def test_a_preset_of_a_generic_kind_is_left_alone_by_the_rewrite(monkeypatch, tm
         (tmp_path / lab_id / "lab.toml").write_text(real(lab_id).read_text())
     monkeypatch.setattr(labs, "shipped_lab_file", lambda i: tmp_path / i / "lab.toml")
     written = write_shipped_lab_files()
-    assert tmp_path / "vrths-benchmark" / "lab.toml" not in written
-    assert len(written) == len(PRESET_IDS) - 1
+    generic = [lab_id for lab_id in PRESET_IDS if is_generic_preset(lab_id)]
+    assert {"vrths-benchmark", "berkeley-insulator"} <= set(generic)
+    assert not {tmp_path / lab_id / "lab.toml" for lab_id in generic} & set(written)
+    assert len(written) == len(PRESET_IDS) - len(generic)
 
 
 @pytest.mark.parametrize("lab_id", PRESET_IDS)

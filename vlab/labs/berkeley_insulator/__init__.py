@@ -123,21 +123,7 @@ class BerkeleyInsulatorKind(LabKind):
 
 
 def preset():
-    """The berkeley-insulator :class:`~vlab.labs.Preset`."""
-    from vlab.labs import Preset, compensators_with
-    return Preset(
-        id="berkeley-insulator",
-        title="230-kV porcelain insulator post on a 1.22 m shake table, SDOF support structure "
-              "computed",
-        partition="displacement",
-        source="seed 003: Günay, Mosalam & Takhirov, RTHS on a shaking table for IEEE 693",
-        params=PARAMS,
-        actuators=ACTUATORS,
-        sensors=SENSORS,
-        outputs=OUTPUTS,
-        compensators=compensators_with(TableFeedforwardError),
-        default_compensator="feedforward-error",
-        default_motion="synthetic:ieee693?level=high&damping=0.02&f_min=1&seed=1",
-        default_pga_g=0.5,
-        kind=BerkeleyInsulatorKind(),
-    )
+    """The berkeley-insulator :class:`~vlab.labs.Preset`: its lab file (``lab.toml``, the shake-table kind)."""
+    from vlab.labfile import load_lab_file
+    from vlab.labs import shipped_lab_file
+    return load_lab_file(shipped_lab_file("berkeley-insulator"))

@@ -208,7 +208,8 @@ def extra_report(p: ParamSet, record, ideal: bool, table_acc: str = "table.acc_m
     return out
 
 
-def sweep_metrics(p: ParamSet, result) -> dict:
+def sweep_metrics(p: ParamSet, result,
+                  strains: tuple = ("insulator.strain_a", "insulator.strain_b")) -> dict:
     """Lab metrics of one case of a parametric study.
 
     Parameters
@@ -236,8 +237,7 @@ def sweep_metrics(p: ParamSet, result) -> dict:
            "f_ss_over_f_ins": round(p["support.frequency_hz"] / d.frequency_hz, 4)}
     if n == 0:
         return out
-    eps = max(float(np.max(np.abs(rec["insulator.strain_a"]))),
-              float(np.max(np.abs(rec["insulator.strain_b"]))))
+    eps = max(float(np.max(np.abs(rec[strains[0]]))), float(np.max(np.abs(rec[strains[1]]))))
     eps_c = float(np.max(np.abs(rec["reference.insulator.base_strain"])))
     out.update({"peak_base_strain": eps, "peak_base_strain_ratio": eps / fail,
                 "cst_peak_base_strain": eps_c, "cst_peak_base_strain_ratio": eps_c / fail,

@@ -76,6 +76,12 @@ def _close(a: float, b: float) -> bool:
 class BerkeleyAnalysis(SeedAnalysis):
     """Seed 003's own parts on the shake-table kind (module docstring)."""
 
+    from vlab.labs.kind import LabKind as _LabKind
+    plan_assumptions = _LabKind.plan_assumptions
+    del _LabKind
+    sweep_summary = ("f_ss_over_f_ins", "peak_base_strain", "peak_base_strain_ratio",
+                     "cst_peak_base_strain", "stroke_demand_m")     # analysis.SWEEP_SUMMARY
+
     def params(self) -> tuple:
         """``support.*``, ``insulator.*``, ``sensors.strain_noise``, ``specimen.rig_file``."""
         return tuple(q for q in PARAMS if q.key.startswith(_OWN))
@@ -87,6 +93,11 @@ class BerkeleyAnalysis(SeedAnalysis):
         from .specimen import _check_physics_step
         bp = seed_params(p)
         _check_physics_step(bp, insulator_design(bp))
+
+    def specimen_files(self, lab) -> dict:
+        """The conventional-test rig (``specimen.rig_file``)."""
+        from .parameters import RIG_FILE
+        return {"specimen.rig_file": RIG_FILE}
 
     def physical_model(self, lab, p, ideal: bool = False):
         """The specimen file regenerated from ``insulator.*`` (ideal: the post alone, fixed base)."""
@@ -223,6 +234,39 @@ class BerkeleyAnalysis(SeedAnalysis):
                             "f_ss_over_f_ins": round(bp["support.frequency_hz"] / d.frequency_hz, 4)},
                 "whole_structure_modes": {"frequency_hz": [round(float(x), 4) for x in f_c[:2]],
                                           "damping_pct": [round(100 * float(x), 3) for x in z_c[:2]]}}
+
+    # ------------------------------------------------------------------ capabilities
+    def identify(self, lab, p, seed=None) -> dict:
+        """The table with the insulator on, identified (:func:`.planning.identify`)."""
+        from .planning import identify
+        return identify(seed_params(p), seed)
+
+    def stability(self, lab, p, compensator=None, seed=None, n_samples: int = 200,
+                  scheduler=None) -> dict:
+        """The partition's delay stability (:func:`.planning.stability`)."""
+        from .planning import stability
+        return stability(seed_params(p), compensator, seed, n_samples, scheduler)
+
+    def plan_demands(self, lab, p, ground, dt: float):
+        """Table and base-strain demands from the linear reference (:func:`.planning.plan_demands`)."""
+        from .planning import plan_demands
+        return plan_demands(seed_params(p), ground, dt)
+
+    def sweep_defaults(self, lab, p) -> dict:
+        """:func:`.analysis.sweep_defaults`."""
+        from .analysis import sweep_defaults
+        return sweep_defaults(seed_params(p))
+
+    def sweep_metrics(self, lab, p, result) -> dict:
+        """:func:`.analysis.sweep_metrics` (the strain gauges' ``daq.*`` columns)."""
+        from .analysis import sweep_metrics
+        return sweep_metrics(seed_params(p), result,
+                             strains=("daq.insulator.strain_a", "daq.insulator.strain_b"))
+
+    def sweep_plot(self, lab, rows: list, path) -> None:
+        """Peak base strain against f_ss/f_ins (:func:`.analysis.sweep_plot`)."""
+        from .analysis import sweep_plot
+        sweep_plot(rows, path)
 
     def extra_report(self, lab, p, record, ideal: bool) -> dict:
         """Identified insulator frequency (RTHS, CST), peak base strain (:func:`.analysis.extra_report`)."""

@@ -107,10 +107,14 @@ class ShakeTableLab(LabKind):
         self.analysis: SeedAnalysis = (load_analysis(lambda what: _fail(self.path, what),
                                                      head["analysis"])
                                        if "analysis" in head else SeedAnalysis())
-        for what in ("plan_assumptions", "identify_assumptions", "stability_assumptions"):
+        for what in ("plan_assumptions", "identify_assumptions", "stability_assumptions",
+                     "sweep_summary"):
             if getattr(self.analysis, what):
                 setattr(self, what, getattr(self.analysis, what))
         self.force_channel = cfg.channel["actuator"] if cfg.channel else None
+        if cfg.specimen_path.parent == mjcf.asset_path(cfg.specimen_path.name).parent:
+            self.specimen_files = {"specimen.file": cfg.specimen_path.name,  # a shipped asset
+                                   **self.analysis.specimen_files(self)}
         self.PARAMS = self._declare()
         p = ParamSet(self.PARAMS)
         self.analysis.check_specimen(self, p)
@@ -150,7 +154,14 @@ class ShakeTableLab(LabKind):
         for q in base:
             if q.key in values:
                 table, key, raw = values.pop(q.key)
-                q = Param(q.key, raw if q.key == "specimen.file" else _parse(self.path, table, key, q, raw),
+                if q.key == "specimen.file":
+                    pass
+                elif q.key.startswith("specimen.") and isinstance(raw, str) and raw:
+                    from vlab.labfile import specimen_path
+                    raw = str(specimen_path(self.path, key, raw))   # a file beside the lab file
+                else:
+                    raw = _parse(self.path, table, key, q, raw)
+                q = Param(q.key, raw,
                           q.unit, q.meaning, q.choices, q.minimum, q.maximum)
             out.append(q)
         if values:
@@ -386,6 +397,19 @@ class ShakeTableLab(LabKind):
         if self.cfg.substructure is not None and self.cfg.partition == "table":
             return following_support(record["table.measured"], record["table.target"], dt)
         return following_motion(record["table.measured"], ground_acc, dt, float(p["table.highpass_hz"]))
+
+    # ------------------------------------------------------------------ sweeps (the seed analysis's)
+    def sweep_defaults(self, p) -> dict:
+        """:meth:`.seed.SeedAnalysis.sweep_defaults`."""
+        return self.analysis.sweep_defaults(self, p)
+
+    def sweep_metrics(self, p, result) -> dict:
+        """:meth:`.seed.SeedAnalysis.sweep_metrics`."""
+        return self.analysis.sweep_metrics(self, p, result)
+
+    def sweep_plot(self, rows: list, path) -> None:
+        """:meth:`.seed.SeedAnalysis.sweep_plot`."""
+        return self.analysis.sweep_plot(self, rows, path)
 
     # ------------------------------------------------------------------ capabilities
     def plan_demands(self, p: ParamSet, ground: np.ndarray, dt: float):

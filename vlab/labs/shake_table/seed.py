@@ -96,6 +96,14 @@ class SeedAnalysis:
         from .specimen import check_specimen
         check_specimen(lab.cfg, p)
 
+    def specimen_files(self, lab: "ShakeTableLab") -> dict:
+        """``{parameter key: shipped asset}`` of the seed's further MJCF files (``init-lab`` copies them).
+
+        Each is a parameter ``specimen.NAME`` set in ``[parameters.specimen]``,
+        a path relative to the lab file; default none.
+        """
+        return {}
+
     def physical_model(self, lab: "ShakeTableLab", p, ideal: bool = False):
         """The ``mujoco.MjSpec`` of the physical half (default: the file, :func:`.specimen.build_physical`).
 
@@ -231,6 +239,23 @@ class SeedAnalysis:
         ideal : bool
         """
         return {}
+
+    # ------------------------------------------------------------- sweeps
+    #: the sweep summary's columns of the analysis's own (``LabKind.sweep_summary``)
+    sweep_summary: tuple = ()
+
+    def sweep_defaults(self, lab: "ShakeTableLab", p) -> dict:
+        """Defaults of a sweep of this lab (``LabKind.sweep_defaults``); default none."""
+        return {}
+
+    def sweep_metrics(self, lab: "ShakeTableLab", p, result) -> dict:
+        """The lab's own columns of a sweep case's row (``LabKind.sweep_metrics``); default none."""
+        return {}
+
+    def sweep_plot(self, lab: "ShakeTableLab", rows: list, path) -> None:
+        """``sweep.png`` the seed's way (``LabKind.sweep_plot``); default: not offered."""
+        from vlab.labs.kind import NotOffered
+        raise NotOffered("no sweep plot of its own")
 
     def identify(self, lab: "ShakeTableLab", p, seed=None) -> dict:
         """``vlab identify`` (default: the kind's, :func:`.identify.identify`)."""
