@@ -51,6 +51,7 @@ class IdealIO(NamedTuple):
     values: np.ndarray          # its values
     qadr: np.ndarray            # the storey joints' qpos addresses
     iacc: np.ndarray            # the floor accelerometers' DAQ positions
+    irec: np.ndarray            # the DAQ positions a seed analysis records (daq.* columns)
     data_qpos: np.ndarray
     columns: np.ndarray         # its record columns (:meth:`IdealLoading.columns` order)
 
@@ -63,7 +64,8 @@ class DelayIO(NamedTuple):
     d_force: float              # the force actuator's, steps
     dt: float
     m_table: float              # rigid mass on the table, kg
-    m_floors: np.ndarray        # the storeys' masses, kg
+    m_floors: np.ndarray        # the factors of the table's inertia terms (the storeys' masses, kg)
+    i_inertia: np.ndarray       # … their DAQ positions (the floor accelerometers)
     kin: np.ndarray             # stroke, velocity, force of the table; the force channel's
 
 
@@ -80,6 +82,7 @@ def ideal_io(loading) -> IdealIO:
                    loading.disp_ref if loading.force else np.zeros(1), bool(loading.force),
                    int(loading._i_lc), int(loading._i_top), arr.kernel, arr.values,
                    np.array(floors.qadr, dtype=np.int64), np.array(floors.iacc, dtype=np.int64),
+                   np.array(loading.daq.index, dtype=np.int64),
                    loading.specimen.data.qpos, np.asarray(loading._record_columns, dtype=np.int64))
 
 
@@ -92,7 +95,8 @@ def delay_io(loading) -> DelayIO:
     """
     return DelayIO(loading.hist, float(loading.d_table), float(loading.d_force),
                    float(loading.dt), float(loading.m_table),
-                   np.ascontiguousarray(loading.m_floors, dtype=float), loading.kin)
+                   np.ascontiguousarray(loading.m_floors, dtype=float), loading.i_inertia,
+                   loading.kin)
 
 
 def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs, delay: bool):
@@ -230,8 +234,10 @@ def steps(start, stop, conventional, support, force_based, io, delay, specimen, 
             x_floor += io.data_qpos[io.qadr[j]]
             row[c[6 + 2 * j]] = x_floor
             row[c[7 + 2 * j]] = values[io.iacc[j]]
+        for j in range(io.irec.size):
+            row[c[6 + 2 * n_floors + j]] = values[io.irec[j]]
         if io.force:
-            k = 6 + 2 * n_floors
+            k = 6 + 2 * n_floors + io.irec.size
             row[c[k]] = row[c[k + 1]] = row[c[k + 2]] = s[4]
         if delay is not None:                       # PureDelayLoading.record: the kinematics
             kin, dt = delay.kin, delay.dt
@@ -240,8 +246,8 @@ def steps(start, stop, conventional, support, force_based, io, delay, specimen, 
             kin[0] = s[2]
             row[c[base]], row[c[base + 1]] = abs(kin[0]), abs((kin[0] - x_prev) / dt)
             f = 0.0
-            for j in range(n_floors):
-                f += delay.m_floors[j] * values[io.iacc[j]]
+            for j in range(delay.m_floors.size):
+                f += delay.m_floors[j] * values[delay.i_inertia[j]]
             row[c[base + 2]] = abs(delay.m_table * s[1] + f)
             if io.force:
                 top = 0.0

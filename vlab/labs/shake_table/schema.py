@@ -3,7 +3,8 @@
 The tables and keys (every one is documented in ``docs/LAB_GUIDE.md`` (Route 3)):
 
 ``[lab]``
-    ``kind = "shake-table"``, ``name``, ``title``, ``source``.
+    ``kind = "shake-table"``, ``name``, ``title``, ``source``, ``analysis``
+    (``MODULE:NAME`` of a seed's :class:`~.seed.SeedAnalysis`).
 ``[specimen]``
     ``file`` (MJCF, relative to the lab file); ``joints`` — the physical
     storeys' slide joints, bottom up, each relative to the floor below (the
@@ -16,7 +17,8 @@ The tables and keys (every one is documented in ``docs/LAB_GUIDE.md`` (Route 3))
     named ``table``), ``lvdt``, ``accelerometer``, ``dp`` (the oil column's
     ``actuatorfrc``) — and the settings ``table.*`` of :func:`params`
     (hydraulics, the controller ``control`` = ``tvc``/``pid``, TVC's tuning
-    and gains, the PID servo).
+    and gains, the PID servo), the rollers' ``friction`` (Coulomb, N) and
+    ``roller_damping`` (N·s/m) written into the table joint (:mod:`.rig`).
 ``[[channel]]``
     at most one: the force actuator at the specimen's top —
     ``actuator`` (the MJCF actuator, also the channel's name), optional
@@ -67,12 +69,12 @@ TABLE_SETTINGS = ("piston_area", "rated_flow", "stroke", "leakage", "kp", "ki", 
                   "velocity_feedforward", "dp_gain", "dp_highpass_hz", "highpass_hz", "control",
                   "tvc_tuning", "tvc_band_hz", "tvc_kd", "tvc_kv", "tvc_ka",
                   "tvc_velocity_feedforward", "tvc_lead_s", "tvc_velocity_crossover_hz",
-                  "valve_lead")
+                  "valve_lead", "friction", "roller_damping", "tvc_dp_gain")
 #: numeric settings of the force channel: ``[[channel]] KEY`` → parameter ``CHANNEL.KEY``
 CHANNEL_SETTINGS = ("piston_area", "rated_flow", "stroke", "leakage", "bandwidth_hz",
                     "velocity_compensation", "valve_lead")
 #: the tables of a shake-table lab file and the keys each may hold (None: nested parameters)
-TABLES = {"lab": {"kind", "name", "title", "source"},
+TABLES = {"lab": {"kind", "name", "title", "source", "analysis"},
           "specimen": {"file", "joints", "accelerometers", "load_cell"} | set(unified.SPECIMEN_KEYS),
           "table": set(TABLE_NAMES) | set(TABLE_SETTINGS),
           "channel": (set(CHANNEL_NAMES) | {"load_cell_scale"} | set(CHANNEL_SETTINGS)
@@ -267,9 +269,11 @@ def read_config(path: Path, doc: dict) -> ShakeTableConfig:
                        f"slide joints bottom up)")
     from vlab.labfile import specimen_path as checked_path
     specimen_path = checked_path(path, "file", spec_t["file"])
-    joints = _names(fail, "[specimen] joints", spec_t["joints"])
+    # [] : a specimen whose outputs a seed analysis names (its own MJCF body tree on the table)
+    joints = (() if spec_t["joints"] == [] else
+              _names(fail, "[specimen] joints", spec_t["joints"]))
     accs = (_names(fail, "[specimen] accelerometers", spec_t["accelerometers"])
-            if "accelerometers" in spec_t else tuple(f"floor{i + 1}_acc" for i in range(len(joints))))
+            if spec_t.get("accelerometers", []) else tuple(f"floor{i + 1}_acc" for i in range(len(joints))))
     if len(accs) != len(joints):
         raise fail(f"[specimen] accelerometers: {len(accs)} names; expected {len(joints)} (one per "
                    f"physical floor, as [specimen] joints)")
