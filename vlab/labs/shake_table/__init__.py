@@ -227,7 +227,7 @@ class ShakeTableLab(LabKind):
         p : ParamSet
         """
         if self.unified:
-            return unified.whole_structure(self.cfg, p)
+            return unified.whole_structure(self, p)
         return whole_structure(self.cfg, linear_specimen(self.cfg, p), rigid_masses(self.cfg, p)[1])
 
     def modes_hz(self, p: ParamSet) -> np.ndarray:
@@ -367,6 +367,8 @@ class ShakeTableLab(LabKind):
         ----------
         p : ParamSet
         """
+        if self.unified:
+            return unified.structure_info(self, p)
         mck = linear_specimen(self.cfg, p)
         on_table, base = rigid_masses(self.cfg, p)
         return {"modes_hz": [round(float(f), 6) for f in self.modes_hz(p)],

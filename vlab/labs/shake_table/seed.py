@@ -192,7 +192,7 @@ class SeedAnalysis:
         """
         if lab.unified:
             from .unified import add_outputs as unified_outputs
-            unified_outputs(lab.cfg, p, record, ground_acc, lab.loop_steps(p)[0])
+            unified_outputs(lab, p, record, ground_acc, lab.loop_steps(p)[0])
             return
         from .partitions import add_outputs
         add_outputs(lab.cfg, self.reference_structure(lab, p, record), record, ground_acc,
@@ -219,6 +219,18 @@ class SeedAnalysis:
         bare table) gives it here; ``compensator`` is the one to be reset.
         """
         return lab.table_plant(p)
+
+    def force_plant(self, lab: "ShakeTableLab", p, compensator):
+        """The :class:`~vlab.controllers.base.PlantModel` the force channel's compensator is reset with.
+
+        Used by the unified partition (its compensated channel is the
+        actuator). Default: the kind's
+        (:meth:`~vlab.labs.shake_table.ShakeTableLab.force_plant`). A seed that
+        identifies the channels' delays on its rig gives its model here (and
+        may set the compensator's own figures, e.g. the table's delay of a
+        cross-compensation); ``compensator`` is the one to be reset.
+        """
+        return lab.force_plant(p)
 
     def realistic_report(self, lab: "ShakeTableLab", p, info: dict, compensator) -> dict:
         """The report's sections of a realistic run, after the kind's ``table``/``table_control``.

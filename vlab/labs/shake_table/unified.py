@@ -248,7 +248,7 @@ def check_specimen(cfg, model: mujoco.MjModel) -> None:
                              f"of {', '.join(k.name for k in kinds)}")
 
 
-def ideal_spec(cfg, p: ParamSet) -> mujoco.MjSpec:
+def ideal_spec(lab, p: ParamSet) -> mujoco.MjSpec:
     """The storey alone in the table's frame: what the ideal loading system runs.
 
     The file without the table's joint, the table's and the channel's
@@ -259,11 +259,13 @@ def ideal_spec(cfg, p: ParamSet) -> mujoco.MjSpec:
 
     Parameters
     ----------
-    cfg : ShakeTableConfig
+    lab : ShakeTableLab
+        Its physical model (:meth:`~vlab.labs.shake_table.ShakeTableLab.build_physical`:
+        the file, or a seed analysis's edit of it).
     p : ParamSet
     """
-    from .specimen import build_physical
-    spec = build_physical(cfg, p)
+    cfg = lab.cfg
+    spec = lab.build_physical(p)
     model = spec.compile()
     table_j, ch = cfg.table["joint"], cfg.channel["actuator"]
     keep = {table_j} | set(cfg.joints)
@@ -304,7 +306,7 @@ def ideal_spec(cfg, p: ParamSet) -> mujoco.MjSpec:
     return spec
 
 
-def storey(cfg, p: ParamSet) -> tuple[float, float, float]:
+def storey(lab, p: ParamSet) -> tuple[float, float, float]:
     """The built storey's floor mass ``m^p`` (kg), dashpot ``c`` (N·s/m) and spring ``k`` (N/m).
 
     From :func:`ideal_spec`: the joint-space mass and passive springs and
@@ -314,10 +316,11 @@ def storey(cfg, p: ParamSet) -> tuple[float, float, float]:
 
     Parameters
     ----------
-    cfg : ShakeTableConfig
+    lab : ShakeTableLab
     p : ParamSet
     """
-    model = ideal_spec(cfg, p).compile()
+    cfg = lab.cfg
+    model = ideal_spec(lab, p).compile()
     M, C, K = linearise(model, list(cfg.joints))
     m, c, k = float(M[0, 0]), float(C[0, 0]), float(K[0, 0])
     j = model.joint(cfg.joints[0]).id
@@ -336,15 +339,16 @@ def split(p: ParamSet) -> LoadSplit:
     return LoadSplit(p["partition.alpha_m"], p["partition.alpha_l"], p["partition.alpha_p"])
 
 
-def three_way(cfg, p: ParamSet) -> ThreeWayPartition:
+def three_way(lab, p: ParamSet) -> ThreeWayPartition:
     """The whole shear building split at the built storey (floor ``m^p/(1 − α_m)``).
 
     Parameters
     ----------
-    cfg : ShakeTableConfig
+    lab : ShakeTableLab
     p : ParamSet
     """
-    m_p, c, k = storey(cfg, p)
+    cfg = lab.cfg
+    m_p, c, k = storey(lab, p)
     sub, nb = cfg.substructure, cfg.unified["base_storeys"]
     ms, ks, cs = np.diag(sub.M), cfg.storey_k, cfg.storey_c
     masses = list(ms[:nb]) + [m_p / (1.0 - p["partition.alpha_m"])] + list(ms[nb:])
@@ -353,15 +357,15 @@ def three_way(cfg, p: ParamSet) -> ThreeWayPartition:
     return partition_shear_building(masses, stiff, damp, nb + 1)
 
 
-def whole_structure(cfg, p: ParamSet) -> LinearStructure:
+def whole_structure(lab, p: ParamSet) -> LinearStructure:
     """The whole shear building, floors bottom up, relative to the ground.
 
     Parameters
     ----------
-    cfg : ShakeTableConfig
+    lab : ShakeTableLab
     p : ParamSet
     """
-    return three_way(cfg, p).whole
+    return three_way(lab, p).whole
 
 
 def labels(cfg) -> tuple[str, str, str]:
@@ -498,7 +502,7 @@ def assemble(lab, p: ParamSet, ground_acc: np.ndarray, compensator, ideal: bool,
     rng : numpy.random.Generator
     """
     from .pure_delay import pure_delay
-    from .specimen import actuator_specs, build_physical, integrator_name
+    from .specimen import actuator_specs, integrator_name
     cfg = lab.cfg
     dt, dtp = lab.loop_steps(p)
     n_steps = len(ground_acc) - 1
@@ -508,7 +512,7 @@ def assemble(lab, p: ParamSet, ground_acc: np.ndarray, compensator, ideal: bool,
         raise InputError(f"table.model=pure-delay with {c}.model={p[f'{c}.model']}: the unified "
                          f"partition's pure-delay loading system delays both channels; set "
                          f"{c}.model=pure-delay too (and {c}.delay_ms)")
-    parts = three_way(cfg, p)
+    parts = three_way(lab, p)
     kind = p["partition.top_model"]
     top = reduce_top(parts.top, kind, None if kind == "full"
                      else min(int(p["partition.top_reduced_dofs"]), parts.top.n_dof))
@@ -526,15 +530,7 @@ def assemble(lab, p: ParamSet, ground_acc: np.ndarray, compensator, ideal: bool,
                                  history_window=int(p["partition.history_window"]))
     partition.channels = lab.ACTUATORS
     m_p, m_v = sp.masses(parts.mass)
-    w = parts.whole
-    modes = np.sqrt(np.maximum(np.linalg.eigvals(np.linalg.solve(w.M, w.K)).real, 0.0))
-    info = {"structure": {"modes_hz": [round(float(f), 6) for f in np.sort(modes) / (2 * np.pi)],
-                          "partition": "unified",
-                          "specimen": {"floor_mass_kg": round(m_p, 6),
-                                       "stiffness_n_m": round(parts.stiffness, 6),
-                                       "damping_n_s_m": round(parts.damping, 6)},
-                          "base_storeys": cfg.unified["base_storeys"],
-                          "top_storeys": parts.top.n_dof},
+    info = {**lab.analysis.run_report(lab, p, ideal),   # by default the structure entry
             # ub-3story's entry, key for key
             "unified": {"alpha_m": sp.alpha_m, "alpha_l": sp.alpha_l, "alpha_p": sp.alpha_p,
                         "kind": sp.kind, "physical_mass_kg": round(m_p, 4),
@@ -543,7 +539,7 @@ def assemble(lab, p: ParamSet, ground_acc: np.ndarray, compensator, ideal: bool,
                         "top_model": top.kind, "top_missing_mass_kg": round(top.missing_mass, 4)}}
     lab_labels = labels(cfg)
     if ideal:
-        spec = ideal_spec(cfg, p)
+        spec = ideal_spec(lab, p)
         specimen = Specimen(spec, dt, dtp, integrator="rk4")
         if specimen.model.nv != 1:
             raise InputError(f"{_src(cfg)}: with the table welded and the actuator removed the "
@@ -553,7 +549,7 @@ def assemble(lab, p: ParamSet, ground_acc: np.ndarray, compensator, ideal: bool,
                                                     n_steps, lab_labels), info
     if delayed:
         from .specimen import rigid_masses
-        specimen = Specimen(ideal_spec(cfg, p), dt, dtp, integrator="rk4")
+        specimen = Specimen(ideal_spec(lab, p), dt, dtp, integrator="rk4")
         tau_t, tau_a = 1e-3 * p["table.delay_ms"], 1e-3 * p[f"{c}.delay_ms"]
         info["loading_model"] = {"kind": "pure-delay", "table_delay_ms": p["table.delay_ms"],
                                  f"{c}_delay_ms": p[f"{c}.delay_ms"]}
@@ -566,8 +562,8 @@ def assemble(lab, p: ParamSet, ground_acc: np.ndarray, compensator, ideal: bool,
                          "partition's displacement reference (compensate the actuator channel, "
                          f"{lab.force_channel!r})")
     comp = comps.get(lab.force_channel) or Compensator()
-    comp.reset(actuator_plant(lab, p))
-    spec = build_physical(cfg, p)
+    comp.reset(lab.analysis.force_plant(lab, p, comp))
+    spec = lab.build_physical(p)
     specimen = Specimen(spec, dt, dtp, integrator=integrator_name(cfg, spec))
     specs = actuator_specs(cfg, p)
     servo, entry = _table_controller(lab, p)
@@ -579,10 +575,31 @@ def assemble(lab, p: ParamSet, ground_acc: np.ndarray, compensator, ideal: bool,
     info["loading"] = {"control": p[f"{lab.force_channel}.control"],
                        "actuator_model_delay_ms": round(1e3 * actuator_plant(lab, p).delay_s, 3)}
     info["table_control"] = entry
-    return partition, loading, info
+    return partition, loading, lab.analysis.realistic_report(lab, p, info, comp)
 
 
-def add_outputs(cfg, p: ParamSet, record, ground_acc: np.ndarray, dt: float) -> None:
+def structure_info(lab, p: ParamSet) -> dict:
+    """The report's ``structure`` entry: the whole structure's modes, the built storey's figures.
+
+    Parameters
+    ----------
+    lab : ShakeTableLab
+    p : ParamSet
+    """
+    parts = three_way(lab, p)
+    m_p, _ = split(p).masses(parts.mass)
+    w = parts.whole
+    modes = np.sqrt(np.maximum(np.linalg.eigvals(np.linalg.solve(w.M, w.K)).real, 0.0))
+    return {"modes_hz": [round(float(f), 6) for f in np.sort(modes) / (2 * np.pi)],
+            "partition": "unified",
+            "specimen": {"floor_mass_kg": round(m_p, 6),
+                         "stiffness_n_m": round(parts.stiffness, 6),
+                         "damping_n_s_m": round(parts.damping, 6)},
+            "base_storeys": lab.cfg.unified["base_storeys"],
+            "top_storeys": parts.top.n_dof}
+
+
+def add_outputs(lab, p: ParamSet, record, ground_acc: np.ndarray, dt: float) -> None:
     """``hybrid.floorI.*``, ``reference.floorI.*`` and ``reference_target.floorI.*``.
 
     Hybrid: the base floors computed; the specimen's floor from the base's top
@@ -594,7 +611,7 @@ def add_outputs(cfg, p: ParamSet, record, ground_acc: np.ndarray, dt: float) -> 
 
     Parameters
     ----------
-    cfg : ShakeTableConfig
+    lab : ShakeTableLab
     p : ParamSet
     record : Record
     ground_acc : ndarray
@@ -602,8 +619,8 @@ def add_outputs(cfg, p: ParamSet, record, ground_acc: np.ndarray, dt: float) -> 
     dt : float
         Loop step, s.
     """
-    nb = cfg.unified["base_storeys"]
-    whole = whole_structure(cfg, p)
+    nb = lab.cfg.unified["base_storeys"]
+    whole = whole_structure(lab, p)
     d_below = record[f"base.floor{nb}.disp"] if nb else 0.0 * record["interface.drift"]
     for f in range(1, nb + 1):
         record.add(f"hybrid.floor{f}.disp", record[f"base.floor{f}.disp"])
@@ -648,9 +665,9 @@ def plan_demands(lab, p: ParamSet, ground: np.ndarray, dt: float):
         Control step, s.
     """
     from vlab.demand_plan import actuator_demands
-    from .specimen import actuator_specs, build_physical, rigid_masses
+    from .specimen import actuator_specs, rigid_masses
     cfg = lab.cfg
-    parts = three_way(cfg, p)
+    parts = three_way(lab, p)
     sp = split(p)
     m_p, m_v = sp.masses(parts.mass)
     xg, vg, ag = displacement_reference(np.asarray(ground, float), dt, p["table.highpass_hz"])
@@ -669,7 +686,7 @@ def plan_demands(lab, p: ParamSet, ground: np.ndarray, dt: float):
     a_t = sp.alpha_l * a1 - sp.alpha_p * f_t / m_p
     f_a = -(1.0 - sp.alpha_l) * m_p * a1 - m_v * a_abs[:, nb] + (1.0 - sp.alpha_p) * f_t
     on_table, _ = rigid_masses(cfg, p)
-    model = build_physical(cfg, p).compile()
+    model = lab.build_physical(p).compile()
     c_roll = float(model.dof_damping[model.joint(cfg.table["joint"]).dofadr[0]])
     f_table = on_table * a_t + c_roll * v_t - f21
     specs = actuator_specs(cfg, p)

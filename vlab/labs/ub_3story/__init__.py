@@ -1,5 +1,8 @@
 """ub-3story: unified force-based real-time dynamic hybrid simulation (seed 000).
 
+A lab file of the shake-table kind (``lab.toml``, ``partition.type = "unified"``) plus
+the seed's own analysis (:class:`UbAnalysis`, :mod:`.seed_analysis`).
+
 The whole structure is a 3-storey linear shear building (LABS.md, ub-3story);
 the middle storey is built on a small shake table with a hydraulic actuator
 at its top, the base storey and the top storey are computed
@@ -52,69 +55,15 @@ the delays identified on the virtual set-up before the test
 
 from __future__ import annotations
 
-from vlab.controllers.cross_compensation import CrossCompensation
-from vlab.labs.kind import LabKind
-from vlab.params import ParamSet
+from .seed_analysis import (IDENTIFICATION_S, UbAnalysis, UnifiedSmith, channel_delays,
+                            identification_run, identify_channels, model_delays)
 
-from .parameters import (ACTUATORS, FRF_MOTION, G, N_BASE, OUTPUTS, PARAMS, SPECIMEN_FILE,
-                         actuator_specs, loop_steps, n_floors, outputs_for)
-from .specimen import (build_physical, built_mass, coupling_stiffness, design_physical,
-                       experimental_storey, sensors)
-from .loading import (IdealTableActuatorLoading, PureDelayLoading, TableActuatorLoading, TableFeedforward,
-                      inner_controller, table_closed_loop_tf, table_feedforward,
-                      table_servo_settings, velocity_feedback_test)
-from .commissioning import (IDENTIFICATION_S, UnifiedSmith, actuator_plant, channel_delays,
-                            identify_channels, model_delays, _identification_run, _identified)
-from .structure import assemble, outputs, split, test_motion, three_way, top_model, whole_structure
-from .analysis import (acceleration_frf, extra_report, frequency_response_figures,
-                       plot_frequency_responses, seed_comparison, whole_structure_frf, _FIG_KEYS,
-                       _peak)
-from .planning import PLAN_ASSUMPTIONS, identify, plan_demands, specimen_load, stability
-from vlab.table_fidelity import following_support
-
-
-class Ub3StoryKind(LabKind):
-    """ub-3story's code as a :class:`~vlab.labs.kind.LabKind`."""
-
-    specimen_files = {"specimen.file": SPECIMEN_FILE}
-    feedback_sensors = {"table": "table.lvdt", "actuator": "actuator.load_cell"}
-    not_servable_because = ("its partition is unified force-based (the site imposes "
-                            "displacements on a specimen on a fixed reaction)")
-    loop_steps = staticmethod(loop_steps)
-    build_physical = staticmethod(build_physical)
-    actuator_specs = staticmethod(actuator_specs)
-    assemble = staticmethod(assemble)
-    add_outputs = staticmethod(outputs)
-    output_names = staticmethod(outputs_for)
-    extra_report = staticmethod(extra_report)
-    plan_demands = staticmethod(plan_demands)
-    plan_assumptions = PLAN_ASSUMPTIONS
-    identify = staticmethod(identify)
-    stability = staticmethod(stability)
-
-    @staticmethod
-    def table_acceleration(p, record, ground_acc, dt):
-        """The table accelerometer against the acceleration the unified partition asked of it."""
-        return following_support(record["table.measured"], record["table.target"], dt)
+__all__ = ["UbAnalysis", "UnifiedSmith", "preset", "identify_channels", "channel_delays",
+           "model_delays", "identification_run", "IDENTIFICATION_S"]
 
 
 def preset():
-    """The ub-3story :class:`~vlab.labs.Preset`."""
-    from vlab.labs import Preset, compensators_with
-    return Preset(
-        id="ub-3story",
-        title="middle storey of a 3-storey model on a shake table with an actuator; unified "
-              "force-based partition with mass and load splitting",
-        partition="unified",
-        source="seed 000: Shao & Reinhorn, unified force-based real-time dynamic hybrid "
-               "simulation (UB)",
-        params=PARAMS,
-        actuators=ACTUATORS,
-        sensors=tuple(s.name for s in sensors(ParamSet(PARAMS), False)),
-        outputs=OUTPUTS,
-        compensators=compensators_with(CrossCompensation, UnifiedSmith),
-        default_compensator="none",
-        default_motion="synthetic:clough-penzien?duration=20&seed=1",
-        default_pga_g=0.1,
-        kind=Ub3StoryKind(),
-    )
+    """The ub-3story :class:`~vlab.labs.Preset`: its lab file (``lab.toml``, the shake-table kind)."""
+    from vlab.labfile import load_lab_file
+    from vlab.labs import shipped_lab_file
+    return load_lab_file(shipped_lab_file("ub-3story"))
