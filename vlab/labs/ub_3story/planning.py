@@ -37,13 +37,91 @@ __all__ = ["plan_demands", "target_histories", "identify", "rig_frf", "identific
            "critical_delay_scale", "splitting_region", "format_splitting_region", "stability",
            "PLAN_ASSUMPTIONS"]
 
+class _Rigs:
+    """ub-3story's figures from its lab file (the shake-table kind's unified partition)."""
+
+    def __init__(self, lab):
+        self.lab = lab
+        self.N_BASE = lab.cfg.unified["base_storeys"]
+
+    def test_motion(self, p, ground):
+        """The record high-passed at ``table.highpass_hz``: ``(u_g, v_g, a_g)``."""
+        from vlab.loading.table import displacement_reference
+        return displacement_reference(np.asarray(ground, float), self.lab.loop_steps(p)[0],
+                                      p["table.highpass_hz"])
+
+    def three_way(self, p):
+        from vlab.labs.shake_table.unified import three_way
+        return three_way(self.lab, p)
+
+    def whole_structure(self, p):
+        return self.three_way(p).whole
+
+    def split(self, p):
+        from vlab.labs.shake_table.unified import split
+        return split(p)
+
+    def top_model(self, p):
+        from vlab.hybrid.unified import reduce_top
+        kind, top = p["partition.top_model"], self.three_way(p).top
+        return reduce_top(top, kind, None if kind == "full"
+                          else min(int(p["partition.top_reduced_dofs"]), top.n_dof))
+
+    def storey(self, p):
+        """``(m_b, k2, c2)``: the built floor's mass and the storey as the specimen file says."""
+        from vlab.labs.shake_table.unified import storey
+        m, c, k = storey(self.lab, p)
+        return m, k, c
+
+    def experimental_storey(self, p):
+        return self.storey(p)[1:]
+
+    def built_mass(self, p):
+        return self.storey(p)[0]
+
+    def build_physical(self, p):
+        return self.lab.build_physical(p)
+
+    def loop_steps(self, p):
+        return self.lab.loop_steps(p)
+
+    def actuator_specs(self, p):
+        from vlab.labs.shake_table.specimen import actuator_specs
+        return actuator_specs(self.lab.cfg, p)
+
+    def platform_mass(self, p):
+        from vlab.labs.shake_table.specimen import rigid_masses
+        return rigid_masses(self.lab.cfg, p)[0]
+
+    def coupling_stiffness(self, p):
+        """The series spring's (or load cell's) stiffness: the load cell's scale, N/m."""
+        return abs(float(self.lab.cfg.channel["load_cell_scale"]))
+
+    def ram_mass(self, p):
+        """The mass on the load cell's (series spring's) joint: the actuator's ram, kg."""
+        model = self.build_physical(p).compile()
+        s = model.sensor(self.lab.cfg.channel["load_cell"]).id
+        return float(model.body_subtreemass[model.jnt_bodyid[model.sensor_objid[s]]])
+
+    def channel_delays(self, p):
+        from .seed_analysis import channel_delays
+        return channel_delays(self.lab, p)
+
+
+def _with(p, **values):
+    """``p`` with more parameters set (``partition.alpha_m`` … as ``alpha_m=…``)."""
+    from vlab.params import ParamSet
+    return ParamSet(list(p.declared.values()),
+                    {**p.changed(), **{f"partition.{k}": v for k, v in values.items()}})
+
+
 PLAN_ASSUMPTIONS = ("reference: the whole shear building under the test's motion (the record "
                     "high-passed at table.highpass_hz); ideal tracking (the built floor moves as "
                     "the whole structure's floor 2); the unified partition's targets in closed "
                     "form; nominal parameters")
 
 
-def target_histories(p, ground: np.ndarray, dt: float) -> dict:
+def target_histories(lab, p, ground: np.ndarray, dt: float) -> dict:
     """The table's and the actuator's motion and force histories from the reference.
 
     Parameters
@@ -63,7 +141,7 @@ def target_histories(p, ground: np.ndarray, dt: float) -> dict:
         ``force_target`` (``f_a``), ``drift`` (m, m/s, m/s², N).
     """
     from vlab.hybrid.reference import simulate_linear
-    from vlab.labs import ub_3story as ub
+    ub = _Rigs(lab)
     u_g, v_g, a_g = ub.test_motion(p, ground)
     parts = ub.three_way(p)
     whole = ub.whole_structure(p)
@@ -84,25 +162,25 @@ def target_histories(p, ground: np.ndarray, dt: float) -> dict:
     a_t = sp.alpha_l * a1 - sp.alpha_p * f_t / m_p
     f_a = -(1.0 - sp.alpha_l) * m_p * a1 - m_v * a2 + (1.0 - sp.alpha_p) * f_t
     model = ub.build_physical(p).compile()
-    c_roll = float(model.dof_damping[model.joint("table").dofadr[0]])
+    c_roll = float(model.dof_damping[model.joint(lab.cfg.table["joint"]).dofadr[0]])
     shear = k2 * x21 + c2 * v21
-    f_table = p["table.platform_mass"] * a_t + c_roll * v_t - shear
+    f_table = ub.platform_mass(p) * a_t + c_roll * v_t - shear
     k_c = ub.coupling_stiffness(p)
     x_a = u_t + x21 + f_a / k_c
     v_a = np.gradient(x_a, dt)
-    f_piston = f_a + p["actuator.ram_mass"] * np.gradient(v_a, dt)
+    f_piston = f_a + ub.ram_mass(p) * np.gradient(v_a, dt)
     return {"table_disp": u_t, "table_vel": v_t, "table_acc": a_t, "table_force": f_table,
             "actuator_disp": x_a, "actuator_vel": v_a, "actuator_force": f_piston,
             "force_target": f_a, "drift": x21}
 
 
-def plan_demands(p, ground: np.ndarray, dt: float):
+def plan_demands(lab, p, ground: np.ndarray, dt: float):
     """ub-3story's demands for ``vlab plan`` (:meth:`vlab.labs.kind.LabKind.plan_demands`).
 
     Linear: the responses scale with the motion (one reference simulation).
     """
-    from vlab.labs import ub_3story as ub
-    h = target_histories(p, ground, dt)
+    ub = _Rigs(lab)
+    h = target_histories(lab, p, ground, dt)
     table, act = ub.actuator_specs(p)
 
     def demands(scale: float) -> list[Demand]:
@@ -145,20 +223,20 @@ class _Rig:
     zero-order hold on the valve commands, the readings of the step's end used the next step.
     """
 
-    def __init__(self, p):
+    def __init__(self, lab, p):
         from vlab.controllers.linear import PID
         from vlab.controllers.series_spring import SeriesSpringForceControl
         from vlab.errors import InputError
         from vlab.linearisation import actuator_moments, linearise
-        from vlab.labs import ub_3story as ub
-        from vlab.labs.ub_3story.loading import (inner_controller, table_feedforward,
-                                                 table_servo_settings)
+        ub = _Rigs(lab)
+        from vlab.labs.shake_table.loading import table_servo_settings
+        from vlab.labs.shake_table.unified import inner_controller
         if p["table.control"] != "pid":
             raise InputError(f"table.control={p['table.control']}: the rig's linearisation "
                              f"models the PID table servo only (allowed: pid)")
-        self.inner = inner_controller(p)
+        self.inner = inner_controller(lab, p)
         if not isinstance(self.inner, SeriesSpringForceControl):
-            raise InputError(f"actuator.control={p['actuator.control']}: the rig's "
+            raise InputError(f"actuator.control={p[f'{lab.force_channel}.control']}: the rig's "
                              f"linearisation models the series-spring inner loop only "
                              f"(allowed: series-spring)")
         self.dt, _ = ub.loop_steps(p)
@@ -171,20 +249,22 @@ class _Rig:
         lc = Lall[col]
         self.K = self.K - bias[1] * np.outer(lc, lc)
         self.C = self.C - bias[2] * np.outer(lc, lc)
-        ids = [model.actuator(a).id for a in ("table", "actuator")]
+        cfg = lab.cfg
+        ids = [model.actuator(a).id for a in ("table", lab.force_channel)]
         self.L = Lall[ids]
         self.kh = np.array([float(model.actuator_gainprm[i, 0]) for i in ids])
         self.specs = ub.actuator_specs(p)
+        cell = model.joint(int(model.sensor_objid[model.sensor(cfg.channel["load_cell"]).id])).name
         self.i_table, self.i_floor, self.i_cell = (joints.index(j) for j in
-                                                   ("table", "storey2", "load_cell"))
+                                                   (cfg.table["joint"], cfg.joints[0], cell))
         self.k_s = ub.coupling_stiffness(p)
         st = table_servo_settings(p)
         tspec = self.specs[0]
         self.st = st
         self.k_vf = st.velocity_feedforward / tspec.velocity_capacity_m_s * tspec.voltage_limit_v
         self.pid_a = PID(st.kp, st.ki, st.kd, self.dt, limit=tspec.voltage_limit_v)._a
-        self.lead = table_feedforward(p).lead
-        self.dp_hz_a = p["actuator.dp_highpass_hz"]
+        self.lead = self.specs[0].valve_time_constant_s if p["table.valve_lead"] else 0.0
+        self.dp_hz_a = p[f"{lab.force_channel}.dp_highpass_hz"]
         self.nv = self.M.shape[0]
 
     def solve(self, freq_hz, valve_gains=None) -> np.ndarray:
@@ -263,7 +343,7 @@ def identification_spectra(freq_hz) -> np.ndarray:
     return shape[:, None] * np.asarray(IDENT_RMS) ** 2
 
 
-def rig_frf(p, freq_hz, operating_point: Optional[dict] = None) -> np.ndarray:
+def rig_frf(lab, p, freq_hz, operating_point: Optional[dict] = None) -> np.ndarray:
     """ub-3story's loading system linearised at the identification's operating point.
 
     Every reference → reading pair of :func:`identify` (inputs: the table's displacement
@@ -288,7 +368,7 @@ def rig_frf(p, freq_hz, operating_point: Optional[dict] = None) -> np.ndarray:
         ``H[:, output, input]``: m/m, N/m, (m/s²)/m; m/N, N/N, (m/s²)/N.
     """
     from vlab.linearisation import valve_operating_point
-    rig = _Rig(p)
+    rig = _Rig(lab, p)
     band = (0.02, 60.0)
     rms = np.asarray(IDENT_RMS, float)
 
@@ -303,7 +383,7 @@ def rig_frf(p, freq_hz, operating_point: Optional[dict] = None) -> np.ndarray:
     return rig.readings(freq_hz, rig.solve(freq_hz, op["valve_gains"]))
 
 
-def identify(p, seed: Optional[int] = None) -> dict:
+def identify(lab, p, seed: Optional[int] = None) -> dict:
     """Identify ub-3story's table and actuator loops with the specimen on (``vlab identify``).
 
     The commissioning run (:func:`.commissioning._identification_run`) for
@@ -328,9 +408,9 @@ def identify(p, seed: Optional[int] = None) -> dict:
         input–output response, written as column groups of ``frf.csv``).
     """
     from vlab import identification as ident
-    from vlab.labs.ub_3story.commissioning import _identification_run
+    from .seed_analysis import identification_run
     s = 2024 if seed is None else int(seed)
-    xr, xm, fr, fm, dt, am = _identification_run(p, IDENT_S, s, table_acc=True)
+    xr, xm, fr, fm, dt, am = identification_run(lab, p, IDENT_S, s, table_acc=True)
     skip = int(round(1.0 / dt))
     nper = int(round(IDENT_SEGMENT_S / dt))
     r = np.column_stack([xr, fr])[skip:]
@@ -358,7 +438,7 @@ def identify(p, seed: Optional[int] = None) -> dict:
             "pairs": pairs,
             "plant": {"actuator_equivalent_delay_ms": 1e3 * ident.equivalent_delay(act, 0.5, 10.0),
                       "actuator_gain_at_1hz": float(np.interp(1.0, f, np.abs(act.H))),
-                      "control": p["actuator.control"]},
+                      "control": p[f"{lab.force_channel}.control"]},
             "excitation": {"kind": "band-limited white noise on both references",
                            "band_hz": [0.3, 12.0], "rms": {"table_m": 1e-3, "actuator_n": 20.0},
                            "duration_s": IDENT_S, "seed": s},
@@ -375,7 +455,7 @@ STABILITY_ASSUMPTIONS = ("linear partition (the unified formulation with equilib
                          "built storey as the specimen file says")
 
 
-def specimen_loads(p, storey=None):
+def specimen_loads(lab, p, storey=None):
     """``(L_T(s), L_A(s))``: the table's and the actuator's parts of the load on the built
     storey per unit drift, N/m (:func:`specimen_load` is their sum).
 
@@ -387,14 +467,14 @@ def specimen_loads(p, storey=None):
     ``storey``: ``(m_b, k2, c2)`` if already known (:func:`_storey`; they
     depend on ``alpha_m`` only, and building them compiles the specimen).
     """
-    from vlab.labs import ub_3story as ub
+    ub = _Rigs(lab)
     parts = ub.three_way(p)
     top = ub.top_model(p)
     sp = ub.split(p)
     m_p, m_v = sp.masses(parts.mass)
     m_v += top.missing_mass
     m_total = parts.mass + top.missing_mass
-    m_b, k2, c2 = _storey(p) if storey is None else storey
+    m_b, k2, c2 = _storey(lab, p) if storey is None else storey
     st = top.structure
     mi = st.M @ st.iota
     kf, cf = np.asarray(top.force_stiffness, float), np.asarray(top.force_damping, float)
@@ -424,14 +504,12 @@ def specimen_loads(p, storey=None):
     return (lambda s: targets(s)[0]), (lambda s: targets(s)[1])
 
 
-def _storey(p):
+def _storey(lab, p):
     """``(m_b, k2, c2)``: the built mass and the experimental storey as the specimen file says."""
-    from vlab.labs import ub_3story as ub
-    k2, c2 = ub.experimental_storey(p)
-    return ub.built_mass(p), k2, c2
+    return _Rigs(lab).storey(p)
 
 
-def specimen_load(p):
+def specimen_load(lab, p):
     """``L(s)``: the load the partition puts on the built storey per unit drift, N/m.
 
     The built storey obeys ``D_p(s) x21 = −m_b ü_T + f_a``
@@ -448,7 +526,7 @@ def specimen_load(p):
     callable
         ``L(s)`` for complex ``s`` (array), N/m.
     """
-    l_t, l_a = specimen_loads(p)
+    l_t, l_a = specimen_loads(lab, p)
     return lambda s: l_t(s) + l_a(s)
 
 
@@ -472,7 +550,7 @@ def _unstable_roots(d_p, l_t, l_a, w, tau_t, tau_a) -> int:
     return int(round(-(ph[-1] - ph[0]) / np.pi))
 
 
-def critical_delay_scale(p, tau_t: float, tau_a: float, kappa_max: float = 100.0,
+def critical_delay_scale(lab, p, tau_t: float, tau_a: float, kappa_max: float = 100.0,
                          rel_tol: float = 1e-3, storey=None):
     """The smallest factor κ on both delays at which the unified partition goes unstable.
 
@@ -500,10 +578,10 @@ def critical_delay_scale(p, tau_t: float, tau_a: float, kappa_max: float = 100.0
     lo_hz, hi_hz, n = TWO_DELAY_GRID_HZ
     w = 2 * np.pi * np.geomspace(lo_hz, hi_hz, int(n))
     s = 1j * w
-    storey = _storey(p) if storey is None else storey
+    storey = _storey(lab, p) if storey is None else storey
     m_b, k2, c2 = storey
     d_p = m_b * s * s + c2 * s + k2
-    lt_f, la_f = specimen_loads(p, storey)
+    lt_f, la_f = specimen_loads(lab, p, storey)
     l_t, l_a = lt_f(s), la_f(s)
 
     def unstable(kappa):
@@ -532,7 +610,7 @@ REGION_ALPHA_L = (0.0, 0.25, 0.5, 0.75, 1.0)
 REGION_ALPHA_P = (0.0, 0.25, 0.5, 0.75, 1.0)
 
 
-def splitting_region(p, tau_t: float, tau_a: float, alpha_m=REGION_ALPHA_M,
+def splitting_region(lab, p, tau_t: float, tau_a: float, alpha_m=REGION_ALPHA_M,
                      alpha_l=REGION_ALPHA_L, alpha_p=REGION_ALPHA_P) -> list[dict]:
     """The critical delay factor over a grid of splitting factors, the delays ``τ_T``, ``τ_A``.
 
@@ -550,12 +628,11 @@ def splitting_region(p, tau_t: float, tau_a: float, alpha_m=REGION_ALPHA_M,
     from vlab.params import ParamSet
     out = []
     for am in alpha_m:
-        storey = _storey(ParamSet(list(p.declared.values()), {**p.changed(), "alpha_m": am}))
+        storey = _storey(lab, _with(p, alpha_m=am))
         for al in alpha_l:
             for ap in alpha_p:
-                q = ParamSet(list(p.declared.values()),
-                             {**p.changed(), "alpha_m": am, "alpha_l": al, "alpha_p": ap})
-                k, f = critical_delay_scale(q, tau_t, tau_a, storey=storey)
+                q = _with(p, alpha_m=am, alpha_l=al, alpha_p=ap)
+                k, f = critical_delay_scale(lab, q, tau_t, tau_a, storey=storey)
                 out.append({"alpha_m": am, "alpha_l": al, "alpha_p": ap,
                             "critical_scale": k, "critical_frequency_hz": f,
                             "stable": bool(k > 1.0)})
@@ -581,16 +658,16 @@ def format_splitting_region(region: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def _by_alpha_m(p, values=(0.0, 0.25, 0.5, 0.77, 0.9)) -> dict:
+def _by_alpha_m(lab, p, values=(0.0, 0.25, 0.5, 0.77, 0.9)) -> dict:
     """Critical delay (ms; inf: none) for mass splittings ``alpha_m`` (the rest of ``p`` kept)."""
-    from vlab.labs import ub_3story as ub
+    ub = _Rigs(lab)
     from vlab.params import ParamSet
     from vlab.stability import critical_delay_interface
     out = {}
     for a in values:
-        q = ParamSet(list(p.declared.values()), {**p.changed(), "alpha_m": a})
+        q = _with(p, alpha_m=a)
         k2, c2 = ub.experimental_storey(q)
-        L = specimen_load(q)
+        L = specimen_load(lab, q)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             tau, _ = critical_delay_interface([[ub.built_mass(q)]], [[c2]], [[k2]], 0,
@@ -599,7 +676,7 @@ def _by_alpha_m(p, values=(0.0, 0.25, 0.5, 0.77, 0.9)) -> dict:
     return out
 
 
-def stability(p, compensator=None, seed: Optional[int] = None, n_samples: int = 200,
+def stability(lab, p, compensator=None, seed: Optional[int] = None, n_samples: int = 200,
               scheduler: Optional[str] = None) -> dict:
     """Delay stability of ub-3story's unified partition (``vlab stability``).
 
@@ -626,16 +703,14 @@ def stability(p, compensator=None, seed: Optional[int] = None, n_samples: int = 
     dict
         See :func:`vlab.planning.stability_lab`.
     """
-    from vlab.labs import get_preset
-    from vlab.labs import ub_3story as ub
+    ub = _Rigs(lab)
     from vlab.planning import compensator_factory
     from vlab.stability import critical_delay_interface
-    preset = get_preset("ub-3story")
-    comp = compensator_factory(preset, compensator)()
+    comp = compensator_factory(lab.preset, compensator)()
     name = getattr(comp, "name", type(comp).__name__)
     m_b = ub.built_mass(p)
     k2, c2 = ub.experimental_storey(p)
-    L = specimen_load(p)
+    L = specimen_load(lab, p)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         tau, f_cr, crossings = critical_delay_interface([[m_b]], [[c2]], [[k2]], 0,
@@ -675,15 +750,15 @@ def stability(p, compensator=None, seed: Optional[int] = None, n_samples: int = 
         "monte_carlo": None,
         "monte_carlo_note": "ub-3story declares no parameter uncertainty",
     }
-    out["critical_delay_by_alpha_m_ms"] = _by_alpha_m(p)
+    out["critical_delay_by_alpha_m_ms"] = _by_alpha_m(lab, p)
     out["splitting_note"] = ("with the same delay on both channels and the built mass m^p, the "
                              "load on the storey is -m^p u1'' - m^v u2'' + f_t whatever alpha_l "
                              "and alpha_p: only alpha_m moves the critical delay "
                              "(critical_delay_by_alpha_m_ms, the other parameters as given); "
                              "with the identified, different delays all three do "
                              "(splitting_region)")
-    kappa, f_k = critical_delay_scale(p, tau_t, tau_a)
-    region = splitting_region(p, tau_t, tau_a)
+    kappa, f_k = critical_delay_scale(lab, p, tau_t, tau_a)
+    region = splitting_region(lab, p, tau_t, tau_a)
     stable = [r for r in region if r["stable"]]
     least = min(region, key=lambda r: r["critical_scale"])
     out["identified_delays"] = {

@@ -210,6 +210,27 @@ class UnifiedSmith(SmithPredictor):
 class UbAnalysis(SeedAnalysis):
     """ub-3story's additions to the shake-table kind (see the module)."""
 
+    from .planning import IDENT_ASSUMPTIONS as identify_assumptions
+    from .planning import PLAN_ASSUMPTIONS as plan_assumptions
+    from .planning import STABILITY_ASSUMPTIONS as stability_assumptions
+
+    def identify(self, lab, p, seed=None) -> dict:
+        """Both channels identified at once with the specimen on (:func:`.planning.identify`)."""
+        from .planning import identify
+        return identify(lab, p, seed)
+
+    def stability(self, lab, p, compensator=None, seed=None, n_samples: int = 200,
+                  scheduler=None) -> dict:
+        """The unified partition's critical delay and splitting region (:func:`.planning.stability`)."""
+        from .planning import stability
+        return stability(lab, p, compensator, seed, n_samples, scheduler)
+
+    def plan_demands(self, lab, p, ground, dt: float):
+        """Table and actuator demands, the ram's inertia and the series spring's extension
+        included (:func:`.planning.plan_demands`)."""
+        from .planning import plan_demands
+        return plan_demands(lab, p, ground, dt)
+
     def params(self) -> tuple:
         """``cross.mode``: the cross-compensation leads both channels or delays the faster."""
         return (Param("cross.mode", "lead", "-", "cross-compensation: lead both channels by "
