@@ -545,7 +545,8 @@ def assemble(lab, p: ParamSet, ground_acc: np.ndarray, compensator, ideal: bool,
             raise InputError(f"{_src(cfg)}: with the table welded and the actuator removed the "
                              f"model has {specimen.model.nv} DOFs; partition type 'unified' "
                              f"needs the storey alone (one joint)")
-        return partition, IdealTableActuatorLoading(specimen, sensors(cfg, p, True), m_p,
+        daq = lab.analysis.sensors(lab, p, True)
+        return partition, IdealTableActuatorLoading(specimen, daq, m_p,
                                                     n_steps, lab_labels), info
     if delayed:
         from .specimen import rigid_masses
@@ -553,7 +554,8 @@ def assemble(lab, p: ParamSet, ground_acc: np.ndarray, compensator, ideal: bool,
         tau_t, tau_a = 1e-3 * p["table.delay_ms"], 1e-3 * p[f"{c}.delay_ms"]
         info["loading_model"] = {"kind": "pure-delay", "table_delay_ms": p["table.delay_ms"],
                                  f"{c}_delay_ms": p[f"{c}.delay_ms"]}
-        return partition, PureDelayLoading(specimen, sensors(cfg, p, True), m_p, n_steps,
+        daq = lab.analysis.sensors(lab, p, True)
+        return partition, PureDelayLoading(specimen, daq, m_p, n_steps,
                                            partition, dt, rigid_masses(cfg, p)[0], tau_t, tau_a,
                                            lab_labels), info
     comps = compensator if isinstance(compensator, dict) else {lab.force_channel: compensator}
@@ -569,7 +571,8 @@ def assemble(lab, p: ParamSet, ground_acc: np.ndarray, compensator, ideal: bool,
     servo, entry = _table_controller(lab, p)
     feed = TableFeedforward(dt, specs[0].valve_time_constant_s if p["table.valve_lead"] else 0.0)
     inner = inner_controller(lab, p)
-    loading = TableActuatorLoading(specimen, sensors(cfg, p, False), specs, servo, feed, inner,
+    daq = lab.analysis.sensors(lab, p, False)
+    loading = TableActuatorLoading(specimen, daq, specs, servo, feed, inner,
                                    partition, u_g, comp, n_steps, rng, channels(cfg),
                                    ("table", lab.force_channel), lab_labels)
     info["loading"] = {"control": p[f"{lab.force_channel}.control"],

@@ -8,7 +8,8 @@ the middle storey is built on a small shake table with a hydraulic actuator
 at its top, the base storey and the top storey are computed
 (:mod:`vlab.hybrid.unified`). Mass splitting ``alpha_m`` and load splitting
 ``alpha_l``, ``alpha_p`` decide who applies what: the five cases of the seed's
-proof-of-concept are ``--set alpha_m=… --set alpha_l=… --set alpha_p=…`` with
+proof-of-concept are ``--set partition.alpha_m=… --set partition.alpha_l=… --set
+partition.alpha_p=…`` with
 (0.77, 0, 0), (0, 0.5, 0.5), (0, 1, 1), (0, 0, 0), (0, 1, 0).
 
 Storey and hardware parameters are a documented *(choice)* at pilot scale:
@@ -29,8 +30,8 @@ Storey and hardware parameters are a documented *(choice)* at pilot scale:
   reaction frame, its 2 kg ram pushing on the specimen's floor through a
   2·10⁴ N/m series spring (dynamic force control, the default) or a
   5·10⁷ N/m load cell (force and effective-force control);
-* the reduced-mass specimen carries ``specimen.mass_fraction`` of the floor
-  mass (default ``1 − alpha_m``: 11.5 kg in case 1); the storey's columns
+* the reduced-mass specimen carries ``1 − alpha_m`` of the file's floor
+  mass (11.5 kg in case 1; :meth:`UbAnalysis.physical_model`); the storey's columns
   are instrumented for shear (the restoring force the base needs).
 
 The test's ground motion is the record high-passed at ``table.highpass_hz``
@@ -38,11 +39,11 @@ The test's ground motion is the record high-passed at ``table.highpass_hz``
 base substructure, the table's displacement reference and the reference
 simulation all use it, ``reference_target`` keeps the raw record.
 
-Computational side: base storey and top substructure (``structure.top_storeys``
-storeys; ``structure.top_model`` = full, guyan or modal with
-``structure.top_reduced_dofs`` retained DOFs) integrated explicitly at the
+Computational side: base storey and top substructure (the lab file's
+``[substructure]``; ``partition.top_model`` = full, guyan or modal with
+``partition.top_reduced_dofs`` retained DOFs) integrated explicitly at the
 loop rate, the top driven by the experimental floor's displacement and
-velocity (``unified.top_coupling``). Compensation (seed 000):
+velocity (``partition.top_coupling``). Compensation (seed 000):
 ``actuator.control`` = ``series-spring`` (displacement control through a
 series spring with displacement feedback), ``effective-force`` (force loop
 with natural-velocity-feedback compensation) or ``force`` (the same loop
@@ -55,11 +56,15 @@ the delays identified on the virtual set-up before the test
 
 from __future__ import annotations
 
+from .analysis import (FRF_MOTION, acceleration_frf, frequency_response_figures,
+                       plot_frequency_responses, seed_comparison, whole_structure_frf)
 from .seed_analysis import (IDENTIFICATION_S, UbAnalysis, UnifiedSmith, channel_delays,
-                            identification_run, identify_channels, model_delays)
+                            identification_run, identify_channels, model_delays,
+                            velocity_feedback_test)
 
-__all__ = ["UbAnalysis", "UnifiedSmith", "preset", "identify_channels", "channel_delays",
-           "model_delays", "identification_run", "IDENTIFICATION_S"]
+__all__ = ["FRF_MOTION", "acceleration_frf", "frequency_response_figures",
+           "plot_frequency_responses", "seed_comparison", "whole_structure_frf", "UbAnalysis", "UnifiedSmith", "preset", "identify_channels", "channel_delays",
+           "model_delays", "identification_run", "velocity_feedback_test", "IDENTIFICATION_S"]
 
 
 def preset():

@@ -1,4 +1,4 @@
-"""The lab's report entries and the seed's frequency-response comparison (figures and plots)."""
+"""The seed's frequency-response comparison (figures and plots) of ub-3story's five cases."""
 
 from __future__ import annotations
 
@@ -8,37 +8,18 @@ import numpy as np
 
 from vlab.params import ParamSet
 
-from .parameters import FRF_MOTION, PARAMS
-from .structure import whole_structure
+#: the broadband excitation of the seed's comparison: band-limited white noise, 120 s, 0.03 g RMS
+FRF_MOTION = "synthetic:white-noise?duration=120&f_low=0.3&f_high=20&rms_g=0.03&seed=7"
 
 
-def _peak(record, col) -> float:
-    return float(np.max(np.abs(record[col]))) if col in record and record.n else 0.0
+def _preset():
+    from vlab.labs import get_preset
+    return get_preset("ub-3story")
 
 
-def extra_report(p: ParamSet, record, ideal: bool) -> dict:
-    """Table and actuator demands (peak force, stroke) of the run.
-
-    Ideal runs report the targets (table: acceleration, displacement reference;
-    actuator: force; its stroke = table displacement + drift + force/coupling
-    stiffness); realistic runs the MuJoCo actuator states.
-    """
-    if ideal:
-        stroke = np.abs(record["unified.table_disp"] + record["interface.drift"])
-        table_force = np.abs(p["table.platform_mass"] * record["table.target"]
-                             - record["interface.shear"])
-        dem = {"table": {"peak_acc_m_s2": _peak(record, "table.target"),
-                         "peak_stroke_m": _peak(record, "unified.table_disp"),
-                         "peak_force_n": float(np.max(table_force)) if record.n else 0.0},
-               "actuator": {"peak_force_n": _peak(record, "actuator.target"),
-                            "peak_stroke_m": float(np.max(stroke)) if record.n else 0.0}}
-    else:
-        dem = {"table": {"peak_acc_m_s2": _peak(record, "table.measured"),
-                         "peak_stroke_m": _peak(record, "table.stroke"),
-                         "peak_force_n": _peak(record, "table.force")},
-               "actuator": {"peak_force_n": _peak(record, "actuator.force"),
-                            "peak_stroke_m": _peak(record, "actuator.stroke")}}
-    return {"demands": dem}
+def whole_structure(p: ParamSet):
+    """The whole shear building of the shipped lab file at ``p`` (its parameters)."""
+    return _preset().kind.whole_structure(p)
 
 
 def whole_structure_frf(p: ParamSet, freq_hz: np.ndarray) -> np.ndarray:
@@ -261,11 +242,12 @@ def seed_comparison(ideal: bool = False, motion: str = FRF_MOTION, duration: Opt
     results = {}
     for case, s in SEED_CASES.items():
         ov = dict(overrides or {})
-        ov.update({"alpha_m": s.alpha_m, "alpha_l": s.alpha_l, "alpha_p": s.alpha_p})
+        ov.update({"partition.alpha_m": s.alpha_m, "partition.alpha_l": s.alpha_l,
+                   "partition.alpha_p": s.alpha_p})
         results[f"case {case}"] = rehearse("ub-3story", motion=motion, duration=duration,
                                            overrides=ov, ideal=ideal, seed=seed,
                                            compensator=compensator)
-    p = ParamSet(PARAMS, overrides)
+    p = ParamSet(_preset().params, overrides)
     figs = frequency_response_figures(results, p, floor, nperseg=nperseg)
     if png is not None:
         plot_frequency_responses(figs, png, "ub-3story: the seed's five cases, "

@@ -42,7 +42,7 @@ from vlab.params import Param, ParamSet
 from vlab.specimen import Specimen
 
 __all__ = ["UbAnalysis", "UnifiedSmith", "identify_channels", "channel_delays", "model_delays",
-           "identification_run", "IDENTIFICATION_S"]
+           "identification_run", "velocity_feedback_test", "IDENTIFICATION_S"]
 
 #: length of the commissioning run that identifies the channels' delays, s
 IDENTIFICATION_S = 8.0
@@ -108,7 +108,7 @@ def identification_run(lab, p: ParamSet, duration_s: float, seed: int = 2024,
     r *= ramp * np.array([1e-3, 20.0])
     spec = lab.build_physical(p)
     sp = Specimen(spec, dt, dtp, integrator=integrator_name(cfg, spec))
-    arr = SensorArray(unified.sensors(cfg, p, False), sp, n, rng)
+    arr = SensorArray(lab.analysis.sensors(lab, p, False), sp, n, rng)
     i = {nm: arr.index(nm) for nm in arr.names}
     a, f, s = unified.labels(cfg)
     table_spec, act_spec = actuator_specs(cfg, p)
@@ -232,9 +232,28 @@ class UbAnalysis(SeedAnalysis):
         return plan_demands(lab, p, ground, dt)
 
     def params(self) -> tuple:
-        """``cross.mode``: the cross-compensation leads both channels or delays the faster."""
+        """``cross.mode`` (the cross-compensation leads both channels or delays the faster) and
+        ``actuator.load_cell_stiffness`` (the stiff load cell of force control)."""
         return (Param("cross.mode", "lead", "-", "cross-compensation: lead both channels by "
-                      "their identified delays, or delay the faster", choices=("lead", "align")),)
+                      "their identified delays, or delay the faster", choices=("lead", "align")),
+                Param("actuator.load_cell_stiffness", 5.0e7, "N/m", "the load cell the ram "
+                      "pushes through under force and effective-force control (actuator.control; "
+                      "series-spring control: the specimen file's spring)", minimum=1.0))
+
+    def _load_cell(self, lab, p) -> Optional[float]:
+        """The load cell's stiffness when it replaces the file's series spring (force loops), N/m."""
+        return (None if p[f"{lab.force_channel}.control"] == "series-spring"
+                else float(p[f"{lab.force_channel}.load_cell_stiffness"]))
+
+    def sensors(self, lab, p, ideal: bool) -> list:
+        """The kind's DAQ; under a force loop the load cell reads the stiff cell's force."""
+        out = super().sensors(lab, p, ideal)
+        k = self._load_cell(lab, p)
+        if k is not None:
+            import dataclasses
+            name = f"{lab.force_channel}.load_cell"
+            out = [dataclasses.replace(s, scale=k) if s.name == name else s for s in out]
+        return out
 
     def run_report(self, lab, p, ideal: bool) -> dict:
         """None before the run (the seed's report has no ``structure`` entry)."""
@@ -243,6 +262,8 @@ class UbAnalysis(SeedAnalysis):
     def physical_model(self, lab, p, ideal: bool = False):
         """The specimen file with the storey's floor built at ``1 − alpha_m`` of its mass.
 
+        Under a force loop (``actuator.control`` not ``series-spring``) the
+        file's series spring becomes the stiff load cell ``actuator.load_cell_stiffness``.
         Every geom of the body of the storey's joint (``[specimen] joints``)
         is scaled; MuJoCo derives the body's inertia from them.
         """
@@ -252,6 +273,17 @@ class UbAnalysis(SeedAnalysis):
             body = spec.joint(lab.cfg.joints[0]).parent
             for g in body.geoms:
                 g.mass = g.mass * frac
+        k = self._load_cell(lab, p)
+        if k is not None and not ideal:
+            # the ram on a stiff load cell (its damping 2 % of critical with the ram, as the
+            # file's spring: vlab.loading.hydraulics.add_ram_through_load_cell)
+            import math
+            model = spec.compile()
+            sensor = model.sensor(lab.cfg.channel["load_cell"])
+            joint = spec.joint(model.joint(int(sensor.objid[0])).name)
+            ram = float(model.body_subtreemass[model.jnt_bodyid[int(sensor.objid[0])]])
+            joint.stiffness[0] = k
+            joint.damping[0] = 2 * 0.02 * math.sqrt(k * ram)
         return spec
 
     def compensators(self) -> tuple:
@@ -316,3 +348,75 @@ class UbAnalysis(SeedAnalysis):
                    a: {"peak_force_n": _peak(record, f"{a}.force"),
                        "peak_stroke_m": _peak(record, f"{a}.stroke")}}
         return {"demands": dem}
+
+
+def velocity_feedback_test(lab, p: ParamSet, freq_hz: float = 2.0, amplitude_m: float = 0.005,
+                           duration_s: float = 3.0) -> dict:
+    """Move the table sinusoidally with a zero force target; measure the actuator's reaction.
+
+    The specimen rides on the table (storey locked by its own stiffness); the
+    actuator, pushing on the moving floor with a zero force target, resists
+    the motion through its natural velocity feedback: ``f ≈ −c_a ẋ_p``.
+
+    Parameters
+    ----------
+    lab : ShakeTableLab
+        The ub-3story lab (its DAQ names).
+    p : ParamSet
+    freq_hz, amplitude_m : float
+        Table motion.
+    duration_s : float
+        Length; the last two periods are evaluated.
+
+    Returns
+    -------
+    dict
+        ``damping_n_s_m``: the in-phase force per piston velocity (least
+        squares on ``f = −c ẋ_p − m ẍ_p``), ``mass_kg``: the in-quadrature part
+        as a mass, ``predicted_n_s_m``: the controller's closed form,
+        ``peak_force_n``.
+    """
+    from vlab.labs.shake_table.loading import table_servo_settings
+    from vlab.labs.shake_table.specimen import actuator_specs, integrator_name
+    from vlab.loading.servo import TableServo
+    cfg = lab.cfg
+    dt, dtp = lab.loop_steps(p)
+    n = int(round(duration_s / dt))
+    t = dt * np.arange(n + 1)
+    w = 2 * np.pi * freq_hz
+    x_ref = amplitude_m * np.minimum(1.0, t / 0.5) * np.sin(w * t)
+    spec = lab.build_physical(p)
+    sp = Specimen(spec, dt, dtp, integrator=integrator_name(cfg, spec))
+    arr = SensorArray(lab.analysis.sensors(lab, p, False), sp, n, np.random.default_rng(0),
+                      ideal=True)
+    i = {nm: arr.index(nm) for nm in arr.names}
+    a, fl, s = unified.labels(cfg)
+    table_spec, act_spec = actuator_specs(cfg, p)
+    valves = (ServoValve(table_spec, dt), ServoValve(act_spec, dt))
+    servo = TableServo(table_servo_settings(p), table_spec, dt)
+    feed = TableFeedforward(dt, table_spec.valve_time_constant_s if p["table.valve_lead"] else 0.0)
+    inner = unified.inner_controller(lab, p)
+    ctrl, af = sp.ctrl, sp.actuator_force
+    it, ja = sp.actuator_index("table"), sp.actuator_index(a)
+    v = np.zeros(len(arr.names))
+    f, xv, xa = np.zeros(n), np.zeros(n), np.zeros(n)
+    for k in range(n):
+        u_t = servo.step(x_ref[k + 1], feed(x_ref[k + 1]), v[i["table.lvdt"]],
+                         v[i["table.dp_force"]])
+        if isinstance(inner, SeriesSpringForceControl):
+            u_a = inner.step(0.0, v[i["table.lvdt"]] + v[i[f"{s}.drift"]], v[i[f"{a}.lvdt"]],
+                             v[i[f"{fl}.acc"]], v[i[f"{a}.dp_force"]])
+        else:
+            u_a = inner.step(0.0, v[i[f"{a}.load_cell"]], v[i[f"{a}.velocity"]],
+                             v[i[f"{fl}.acc"]])
+        ctrl[it] = valves[0].flow_rate(u_t, af[it])
+        ctrl[ja] = valves[1].flow_rate(u_a, af[ja])
+        sp.advance()
+        sp.sense()
+        v = arr.read(k + 1).copy()
+        f[k], xv[k], xa[k] = v[i[f"{a}.load_cell"]], v[i[f"{a}.velocity"]], v[i[f"{fl}.acc"]]
+    sel = slice(n - int(round(2 / freq_hz / dt)), n)
+    coef = np.linalg.lstsq(np.column_stack([-xv[sel], -xa[sel]]), f[sel], rcond=None)[0]
+    pred = inner.natural_velocity_damping if hasattr(inner, "natural_velocity_damping") else 0.0
+    return {"damping_n_s_m": float(coef[0]), "mass_kg": float(coef[1]), "predicted_n_s_m": pred,
+            "peak_force_n": float(np.max(np.abs(f[sel])))}
