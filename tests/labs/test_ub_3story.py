@@ -1,4 +1,5 @@
-"""ub-3story against closed forms, the exact whole structure and the seed's comparison."""
+"""ub-3story (its lab file of the shake-table kind + UbAnalysis) against closed forms, the
+exact whole structure and the seed's comparison."""
 
 import math
 
@@ -11,7 +12,10 @@ from vlab.controllers.cross_compensation import CrossCompensation, prediction_we
 from vlab.hybrid.reference import simulate_linear
 from vlab.hybrid.structure import damped_modes, modal_analysis
 from vlab.hybrid.unified import SEED_CASES
+from vlab.labs import get_preset
 from vlab.labs import ub_3story as ub
+from vlab.labs.shake_table import unified
+from vlab.labs.shake_table.specimen import actuator_specs
 from vlab.params import ParamSet
 from vlab.rehearsal import rehearse
 
@@ -21,16 +25,25 @@ REALISTIC_BOUND_PCT = 20.0
 SHORT_FRF = "synthetic:white-noise?duration=30&f_low=0.3&f_high=20&rms_g=0.03&seed=7"
 
 
+UB = get_preset("ub-3story")
+LAB = UB.kind
+
+
+def params(overrides=None) -> ParamSet:
+    return ParamSet(UB.params, overrides)
+
+
 def case_overrides(case, **extra):
     s = SEED_CASES[case]
-    return {"alpha_m": s.alpha_m, "alpha_l": s.alpha_l, "alpha_p": s.alpha_p, **extra}
+    return {"partition.alpha_m": s.alpha_m, "partition.alpha_l": s.alpha_l,
+            "partition.alpha_p": s.alpha_p, **extra}
 
 
 def test_whole_structure_modes_closed_form():
     # uniform 3-storey shear building: ω_j = 2√(k/m) sin((2j−1)π/14); storey dashpots are
     # stiffness-proportional (C = (c/k) K), so ζ_j = (c/k) ω_j / 2
-    p = ParamSet(ub.PARAMS)
-    s = ub.whole_structure(p)
+    p = params()
+    s = LAB.whole_structure(p)
     f, z = damped_modes(s.M, s.C, s.K)
     for j in range(3):
         w = 2 * math.sqrt(5e4 / 50) * math.sin((2 * j + 1) * math.pi / 14)
@@ -41,11 +54,11 @@ def test_whole_structure_modes_closed_form():
 
 def test_whole_structure_frf_against_a_steady_state_simulation():
     # H(ω) = ι + ω² (K − ω²M + jωC)⁻¹ M ι: amplitude of the steady response to a sine
-    p = ParamSet(ub.PARAMS)
+    p = params()
     dt = 1e-3
     for f in (1.7, 6.0):
         t = dt * np.arange(int(30 / dt))
-        _, _, a = simulate_linear(ub.whole_structure(p), np.sin(2 * np.pi * f * t), dt)
+        _, _, a = simulate_linear(LAB.whole_structure(p), np.sin(2 * np.pi * f * t), dt)
         tail = slice(len(t) - int(round(5 / f / dt)), len(t))
         h = ub.whole_structure_frf(p, [f])[0]
         for i in range(3):
@@ -99,7 +112,7 @@ def test_seed_comparison_ideal_frequency_responses():
 
 
 def test_plot_frequency_responses_writes_a_png(tmp_path):
-    p = ParamSet(ub.PARAMS)
+    p = params()
     r = rehearse("ub-3story", ideal=True, motion=SHORT_FRF, duration=10, seed=1)
     figs = ub.frequency_response_figures({"case 2": r}, p, 3, nperseg=4096)
     out = tmp_path / "frf.png"
@@ -110,57 +123,63 @@ def test_plot_frequency_responses_writes_a_png(tmp_path):
 def test_natural_velocity_feedback_closed_form():
     # a force loop on a moving specimen acts as Z(jω) = −f/ẋ_p (EffectiveForceControl);
     # κ = 0: the mid-band dashpot k_h/ω_f plus the integral's mass; κ = 1 cancels it
-    p = ParamSet(ub.PARAMS, {"actuator.control": "force"})
-    meas = ub.velocity_feedback_test(p, 1.0, 0.005)
-    z = ub.inner_controller(p).velocity_impedance(1.0)
+    p = params({"actuator.control": "force"})
+    meas = ub.velocity_feedback_test(LAB, p, 1.0, 0.005)
+    z = unified.inner_controller(LAB, p).velocity_impedance(1.0)
     # measured 4.4 % and 1.1 % off at 1 Hz: the closed form is the continuous linearised loop,
     # the loop runs sampled (hold and a step's delay: 0.4 % at 0.5 Hz, 7 % at 2 Hz)
     assert meas["damping_n_s_m"] == pytest.approx(z.real, rel=0.10)
     assert meas["mass_kg"] == pytest.approx(z.imag / (2 * math.pi), rel=0.03)
-    assert ub.inner_controller(p).natural_velocity_damping == pytest.approx(
-        ub.actuator_specs(p)[1].oil_stiffness_n_m / (2 * math.pi * 30.0))
-    eff = ub.velocity_feedback_test(ParamSet(ub.PARAMS, {"actuator.control": "effective-force"}),
+    assert unified.inner_controller(LAB, p).natural_velocity_damping == pytest.approx(
+        actuator_specs(LAB.cfg, p)[1].oil_stiffness_n_m / (2 * math.pi * 30.0))
+    eff = ub.velocity_feedback_test(LAB, params({"actuator.control": "effective-force"}),
                                     1.0, 0.005)
     assert abs(complex(eff["damping_n_s_m"], 2 * math.pi * eff["mass_kg"])) < 0.05 * abs(z)
     assert eff["peak_force_n"] < 0.05 * meas["peak_force_n"]
 
 
 def test_series_spring_is_forgiving_of_the_specimens_motion():
-    force = ub.velocity_feedback_test(ParamSet(ub.PARAMS, {"actuator.control": "force"}), 2.0)
-    series = ub.velocity_feedback_test(ParamSet(ub.PARAMS), 2.0)
+    force = ub.velocity_feedback_test(LAB, params({"actuator.control": "force"}), 2.0)
+    series = ub.velocity_feedback_test(LAB, params(), 2.0)
     assert series["peak_force_n"] < 0.02 * force["peak_force_n"]
 
 
 @pytest.mark.parametrize("control", ["effective-force", "series-spring"])
 def test_identified_loop_delays_match_their_models(control):
-    p = ParamSet(ub.PARAMS, {"actuator.control": control})
-    ident = ub.identify_channels(p)
-    model_t, model_a = ub.model_delays(p)
+    p = params({"actuator.control": control})
+    ident = ub.identify_channels(LAB, p)
+    model_t, model_a = ub.model_delays(LAB, p)
     assert ident["actuator"]["delay_s"] == pytest.approx(model_a, abs=5e-4)
     assert ident["table"]["delay_s"] == pytest.approx(model_t, abs=5e-4)
     assert ident["table"]["gain"] == pytest.approx(1.0, abs=0.03)
-    # without feed-forward the table lags 1/(kp g_v) = 8 ms
-    q = ParamSet(ub.PARAMS, {"table.velocity_feedforward": 0.0, "table.valve_lead": False})
-    assert ub.model_delays(q)[0] == pytest.approx(1 / (1500 * 1e-3 / (1.2e-3 * 10)), rel=0.05)
+    # without explicit feed-forward the table lags (1 − kp g_v Δt)/(kp g_v) = 7 ms (the P
+    # term's one-step lead kp g_v Δt = 0.125 of the velocity is all that is fed forward)
+    q = params({"table.velocity_feedforward": 0.0, "table.valve_lead": False})
+    w = 1500 * 1e-3 / (1.2e-3 * 10)
+    assert ub.model_delays(LAB, q)[0] == pytest.approx((1 - w * 1e-3) / w, rel=0.05)
 
 
 def test_physical_half_compiles_and_exports():
     for ideal in (False, True):
-        spec = ub.build_physical(ParamSet(ub.PARAMS), ideal=ideal)
+        spec = unified.ideal_spec(LAB, params()) if ideal else LAB.build_physical(params())
         model = spec.compile()
         again = mujoco.MjModel.from_xml_string(spec.to_xml())
         assert again.nq == model.nq == (1 if ideal else 3)
-    p = ParamSet(ub.PARAMS, case_overrides(1))
-    m = ub.build_physical(p).compile()
+    p = params(case_overrides(1))
+    m = LAB.build_physical(p).compile()
     body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "floor2")
     assert m.body_mass[body] == pytest.approx(0.23 * 50.0)          # the reduced-mass specimen
-    q = ParamSet(ub.PARAMS, case_overrides(1, **{"specimen.mass_fraction": 1.0}))
-    assert ub.built_mass(q) == 50.0
+    assert LAB.whole_structure(p).M[1, 1] == pytest.approx(50.0, rel=1e-12)   # the whole floor
+    # force loops push through the stiff load cell, series-spring control the file's spring
+    j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "load_cell")
+    assert m.jnt_stiffness[j] == 2e4
+    m = LAB.build_physical(params({"actuator.control": "effective-force"})).compile()
+    assert m.jnt_stiffness[j] == 5e7
 
 
 def test_storey_shear_sensor_reads_the_restoring_force():
-    p = ParamSet(ub.PARAMS)
-    spec = ub.build_physical(p, ideal=True)
+    p = params()
+    spec = unified.ideal_spec(LAB, p)
     m = spec.compile()
     d = mujoco.MjData(m)
     d.qpos[0], d.qvel[0] = 0.002, 0.05
@@ -169,23 +188,22 @@ def test_storey_shear_sensor_reads_the_restoring_force():
     assert -d.sensordata[adr] == pytest.approx(5e4 * 0.002 + 350 * 0.05)
 
 
-def test_wrongly_built_specimen_is_flagged_by_the_ideal_rehearsal():
-    r = rehearse("ub-3story", ideal=True, seed=3, duration=10,
-                 overrides=case_overrides(1, **{"specimen.mass_fraction": 0.25}))
-    assert max(a["rms_error_pct"] for a in r.accuracy.values()) > 5.0
-
-
-def test_condensed_top_model_against_the_full_low_modes_and_in_the_loop():
-    ov = {"structure.top_storeys": 6, "alpha_m": 0.0, "alpha_l": 1.0, "alpha_p": 0.0}
-    full = ub.top_model(ParamSet(ub.PARAMS, ov))
+def test_condensed_top_model_against_the_full_low_modes_and_in_the_loop(tmp_path):
+    from ub_variants import lab_with_top
+    from vlab.labs import get_preset as load
+    from vlab.labs.ub_3story.planning import _Rigs
+    path = lab_with_top(tmp_path, 6)
+    six = load(path)
+    ov = {"partition.alpha_m": 0.0, "partition.alpha_l": 1.0, "partition.alpha_p": 0.0}
+    full = _Rigs(six.kind).top_model(ParamSet(six.params, ov))
     f_full, _ = modal_analysis(full.full.M, full.full.K)
     errs = {}
     for kind, n in (("modal", 3), ("guyan", 4)):
-        q = {**ov, "structure.top_model": kind, "structure.top_reduced_dofs": n}
-        top = ub.top_model(ParamSet(ub.PARAMS, q))
+        q = {**ov, "partition.top_model": kind, "partition.top_reduced_dofs": n}
+        top = _Rigs(six.kind).top_model(ParamSet(six.params, q))
         f_red, _ = modal_analysis(top.structure.M, top.structure.K)
         assert f_red[0] == pytest.approx(f_full[0], rel=5e-3 if kind == "guyan" else 1e-9)
-        r = rehearse("ub-3story", ideal=True, seed=3, duration=8, overrides=q)
+        r = rehearse(path, ideal=True, seed=3, duration=8, overrides=q)
         errs[kind] = r.accuracy["floor3.disp"]["rms_error_pct"]
         assert r.report["unified"]["top_missing_mass_kg"] == pytest.approx(top.missing_mass, abs=1e-3)
     assert errs["modal"] < 0.5 and errs["guyan"] < 10.0

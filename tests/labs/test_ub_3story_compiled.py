@@ -10,7 +10,9 @@ from vlab.hybrid.integrators import make_integrator
 from vlab.hybrid.unified import (LoadSplit, UnifiedPartition, partition_shear_building, reduce_top,
                                  unified_commit, unified_propose, unified_record)
 from vlab.jit import ENABLED
-from vlab.labs.ub_3story import PARAMS, TableFeedforward, actuator_specs
+from vlab.labs import get_preset
+from vlab.labs.shake_table.specimen import actuator_specs
+from vlab.loading.table_actuator import TableFeedforward
 from vlab.loading.table_actuator_kernels import table_feedforward_step
 from vlab.params import ParamSet
 from vlab.record import Record
@@ -25,16 +27,17 @@ def test_default_rehearsal_compiled_equals_plain(monkeypatch):
     assert_same_run(compiled, plain)
 
 
-def test_partition_options_compiled_equal_plain(monkeypatch):
+def test_partition_options_compiled_equal_plain(monkeypatch, tmp_path):
     # a condensed three-storey top driven by the floor's acceleration, the measured virtual
     # inertia of a mass-split case, order-1 extrapolation and another integrator: the
     # partition's kernel covers every option
-    overrides = {"structure.top_storeys": 3, "structure.top_model": "guyan",
-                 "structure.top_reduced_dofs": 2, "unified.top_coupling": "acceleration",
-                 "unified.virtual_inertia": "measured", "unified.force_extrapolation": 1,
-                 "unified.history_window": 4, "substructure.integrator": "cr",
-                 "alpha_m": 0.3, "alpha_l": 1.0, "alpha_p": 0.0}
-    compiled, plain = run_both(monkeypatch, "ub-3story", seed=3, duration=0.5,
+    from ub_variants import lab_with_top
+    overrides = {"partition.top_model": "guyan",
+                 "partition.top_reduced_dofs": 2, "partition.top_coupling": "acceleration",
+                 "partition.virtual_inertia": "measured", "partition.force_extrapolation": 1,
+                 "partition.history_window": 4, "partition.integrator": "cr",
+                 "partition.alpha_m": 0.3, "partition.alpha_l": 1.0, "partition.alpha_p": 0.0}
+    compiled, plain = run_both(monkeypatch, lab_with_top(tmp_path, 3), seed=3, duration=0.5,
                                overrides=overrides)
     assert compiled.report["timing"]["compiled_steps"] == 500
     assert_same_run(compiled, plain)
@@ -73,8 +76,8 @@ def test_the_ideal_loading_system_runs_compiled(monkeypatch):
 def test_the_pure_delay_loading_system_runs_compiled(monkeypatch):
     """Different table and actuator delays, fractional steps: compiled equals plain."""
     compiled, plain = run_both(monkeypatch, "ub-3story", seed=3, duration=0.3, overrides={
-        "loading.model": "pure-delay", "loading.delay_ms": 2.3,
-        "loading.actuator_extra_delay_ms": 1.4})
+        "table.model": "pure-delay", "actuator.model": "pure-delay", "table.delay_ms": 2.3,
+        "actuator.delay_ms": 3.7})
     assert compiled.report["timing"]["compiled_steps"] == compiled.record.n == 300
     assert_same_run(compiled, plain)
 
@@ -118,7 +121,8 @@ def test_partition_kernels_compiled_equal_their_python_source(coupling):
 
 
 def test_inner_loop_and_feedforward_kernels_compiled_equal_their_python_source():
-    _, spec = actuator_specs(ParamSet(PARAMS))
+    ub = get_preset("ub-3story")
+    _, spec = actuator_specs(ub.kind.cfg, ParamSet(ub.params))
     rng = np.random.default_rng(8)
     x = rng.normal(size=(80, 5)) * [100.0, 1e-3, 1e-3, 1.0, 50.0]
     runs = []
@@ -138,7 +142,7 @@ def test_a_fault_switches_to_plain_steps_on_the_same_state(monkeypatch):
     # compiled up to the fault, plain from there (the loop's rule): the Python methods carry
     # on from the state the compiled block left, so the run equals an all-plain one
     compiled, plain = run_both(monkeypatch, "ub-3story", seed=3, duration=0.6,
-                               faults=["sensor-dropout:storey2.lvdt@0.3"])
+                               faults=["sensor-dropout:storey2.drift@0.3"])
     assert compiled.report["timing"]["compiled_steps"] == 300
     assert compiled.status == plain.status and compiled.abort_reason == plain.abort_reason
     assert_same_run(compiled, plain)

@@ -54,7 +54,7 @@ def test_plan_default_split_matches_the_rehearsal():
 def test_plan_dynamic_substructure_case_matches_the_rehearsal():
     """Case 5 of the seed (α_l = 1, α_p = 0: the table reproduces floor 1, the actuator the
     top force)."""
-    _compare({"alpha_m": 0.0, "alpha_l": 1.0, "alpha_p": 0.0})
+    _compare({"partition.alpha_m": 0.0, "partition.alpha_l": 1.0, "partition.alpha_p": 0.0})
 
 
 # ----------------------------------------------------------------------------- identify
@@ -64,7 +64,9 @@ def identified():
     from vlab.labs import get_preset
     from vlab.labs import ub_3story as ub
     from vlab.params import ParamSet
-    return ub.identify(ParamSet(get_preset("ub-3story").params))
+    from vlab.labs.ub_3story.planning import identify
+    ub3 = get_preset("ub-3story")
+    return identify(ub3.kind, ParamSet(ub3.params))
 
 
 def test_identify_actuator_against_the_rigs_linearisation(identified):
@@ -92,7 +94,7 @@ def test_identify_actuator_against_the_rigs_linearisation(identified):
     sel = (f >= 0.5) & (f <= 10.0)
     ff = f[sel]
     op = {}
-    model = ub_planning.rig_frf(p, ff, op)
+    model = ub_planning.rig_frf(get_preset("ub-3story").kind, p, ff, op)
     worst = {}
     for pair, (j, i), lo in (("actuator.target->actuator.force", (1, 1), 0.5),
                              ("table.target->table.disp", (0, 0), 0.5),
@@ -135,7 +137,7 @@ def test_identify_table_against_its_loop_model(tmp_path, identified):
     from vlab.planning import identify_lab
     p = ParamSet(get_preset("ub-3story").params)
     res = identified
-    model = ub.table_closed_loop_tf(p)
+    model = ub.table_closed_loop_tf(get_preset("ub-3story").kind, p)
     worst = {}
     for pair, lo, power in (("table.target->table.disp", 0.5, 0),
                             ("table.target->table.acc", 1.5, 2)):
@@ -166,16 +168,17 @@ def test_zero_delay_loop_is_the_whole_structure():
     import numpy as np
 
     from vlab.labs import get_preset
-    from vlab.labs import ub_3story as ub
+    from vlab.labs.ub_3story.planning import _Rigs, specimen_load
     from vlab.params import ParamSet
     from vlab.stability import _quadratic_eigs
-    for case in ({}, {"alpha_m": 0.77, "alpha_l": 0.0, "alpha_p": 0.0},
-                 {"alpha_l": 1.0, "alpha_p": 1.0}):
+    for case in ({}, {"partition.alpha_m": 0.77, "partition.alpha_l": 0.0,
+                      "partition.alpha_p": 0.0},
+                 {"partition.alpha_l": 1.0, "partition.alpha_p": 1.0}):
         p = ParamSet(get_preset("ub-3story").params, case)
-        load = ub.specimen_load(p)
-        k2, c2 = ub.experimental_storey(p)
-        m_b = ub.built_mass(p)
-        w = ub.whole_structure(p)
+        lab = get_preset("ub-3story").kind
+        load = specimen_load(lab, p)
+        m_b, k2, c2 = _Rigs(lab).storey(p)
+        w = lab.whole_structure(p)
         roots = _quadratic_eigs(w.M, w.C, w.K)
         res = np.abs(m_b * roots ** 2 + c2 * roots + k2 - load(roots)) / k2
         assert np.max(res) < 1e-9, (case, res)
@@ -188,7 +191,7 @@ def test_stability_states_its_figures_and_assumptions():
     assert s["margin_ms"] == pytest.approx(s["critical_delay_ms"] - s["expected_delay_ms"])
     assert "pure delay" in s["assumptions"] and s["splitting"]["alpha_l"] == 0.5
     # a common delay: alpha_l and alpha_p do not move it, alpha_m does (seed case 1: 0.77)
-    other = stability_lab("ub-3story", overrides={"alpha_l": 1.0, "alpha_p": 0.0})
+    other = stability_lab("ub-3story", overrides={"partition.alpha_l": 1.0, "partition.alpha_p": 0.0})
     assert other["critical_delay_ms"] == pytest.approx(s["critical_delay_ms"], rel=1e-9)
     by = s["critical_delay_by_alpha_m_ms"]
     assert by["0"] == pytest.approx(s["critical_delay_ms"], rel=1e-9) and by["0.77"] > 3 * by["0"]
@@ -199,15 +202,16 @@ def _grows(motion, overrides, tau_ms, f_cr_hz, actuator_extra_ms=0.0):
     pure-delay loading system of ``tau_ms`` (the actuator ``actuator_extra_ms`` later; the full
     simulation: the unified partition, its extrapolations and integrators, MuJoCo's storey)."""
     r = rehearse("ub-3story", motion=motion, pga_g=0.05, duration=5, seed=1,
-                 overrides={**overrides, "loading.model": "pure-delay", "loading.delay_ms": tau_ms,
-                            "loading.actuator_extra_delay_ms": actuator_extra_ms})
+                 overrides={**overrides, "table.model": "pure-delay",
+                            "actuator.model": "pure-delay", "table.delay_ms": tau_ms,
+                            "actuator.delay_ms": tau_ms + actuator_extra_ms})
     if r.status != "completed":
         return True
     return db.grows_near(r.record["interface.drift"], r.report["timing"]["dt_control_s"], f_cr_hz)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("case", [{}, {"alpha_m": 0.77, "alpha_l": 0.0, "alpha_p": 0.0}],
+@pytest.mark.parametrize("case", [{}, {"partition.alpha_m": 0.77, "partition.alpha_l": 0.0, "partition.alpha_p": 0.0}],
                          ids=["default-split", "seed-case-1"])
 def test_critical_delay_against_bisection_on_the_full_simulation(tmp_path, case):
     """Predicted critical delay against the delay at which the rehearsal with a pure-delay
@@ -234,20 +238,21 @@ def test_two_delay_criterion_with_equal_delays_is_the_phase_crossover():
 
     from vlab.labs import get_preset
     from vlab.labs import ub_3story as ub
-    from vlab.labs.ub_3story.planning import critical_delay_scale, specimen_load
+    from vlab.labs.ub_3story.planning import _Rigs, critical_delay_scale, specimen_load
     from vlab.params import ParamSet
     from vlab.planning import stability_lab
     from vlab.stability import critical_delay_interface
-    for case in ({}, {"alpha_m": 0.77, "alpha_l": 0.0, "alpha_p": 0.0},
-                 {"alpha_l": 1.0, "alpha_p": 0.0}):
+    for case in ({}, {"partition.alpha_m": 0.77, "partition.alpha_l": 0.0, "partition.alpha_p": 0.0},
+                 {"partition.alpha_l": 1.0, "partition.alpha_p": 0.0}):
+        lab = get_preset("ub-3story").kind
         p = ParamSet(get_preset("ub-3story").params, case)
-        k2, c2 = ub.experimental_storey(p)
-        L = specimen_load(p)
+        m_b, k2, c2 = _Rigs(lab).storey(p)
+        L = specimen_load(lab, p)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            tau, f_cr = critical_delay_interface([[ub.built_mass(p)]], [[c2]], [[k2]], 0,
+            tau, f_cr = critical_delay_interface([[m_b]], [[c2]], [[k2]], 0,
                                                  lambda s: -L(s))
-        kappa, f = critical_delay_scale(p, 1e-3, 1e-3)
+        kappa, f = critical_delay_scale(lab, p, 1e-3, 1e-3)
         assert kappa == pytest.approx(1e3 * tau, rel=2e-3), case
         assert f == pytest.approx(f_cr, rel=0.02), case
     # the output: stable at the identified delays, the split's factor the grid's entry
@@ -268,9 +273,10 @@ def test_splitting_region_moves_with_every_factor():
     from vlab.labs import ub_3story as ub
     from vlab.labs.ub_3story.planning import format_splitting_region, splitting_region
     from vlab.params import ParamSet
+    lab = get_preset("ub-3story").kind
     p = ParamSet(get_preset("ub-3story").params)
-    tau_t, tau_a = ub.channel_delays(p)
-    region = splitting_region(p, tau_t, tau_a, alpha_m=(0.0,))
+    tau_t, tau_a = ub.channel_delays(lab, p)
+    region = splitting_region(lab, p, tau_t, tau_a, alpha_m=(0.0,))
     k = {(r["alpha_l"], r["alpha_p"]): r["critical_scale"] for r in region}
     assert len(k) == 25 and all(r["stable"] for r in region)
     assert k[(0.0, 1.0)] > 1.2 * k[(0.0, 0.0)] and k[(1.0, 0.0)] > 1.2 * k[(0.0, 0.0)]
@@ -281,7 +287,7 @@ def test_splitting_region_moves_with_every_factor():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("case", [{}, {"alpha_m": 0.0, "alpha_l": 1.0, "alpha_p": 0.0}],
+@pytest.mark.parametrize("case", [{}, {"partition.alpha_m": 0.0, "partition.alpha_l": 1.0, "partition.alpha_p": 0.0}],
                          ids=["default-split", "seed-case-5"])
 def test_two_delay_boundary_against_bisection_on_the_full_simulation(tmp_path, case):
     """A point of the boundary with the identified delays' ratio (the table's ≈ 0.19 ms, the
@@ -292,9 +298,10 @@ def test_two_delay_boundary_against_bisection_on_the_full_simulation(tmp_path, c
     from vlab.labs import ub_3story as ub
     from vlab.labs.ub_3story.planning import critical_delay_scale
     from vlab.params import ParamSet
+    lab = get_preset("ub-3story").kind
     p = ParamSet(get_preset("ub-3story").params, case)
-    tau_t, tau_a = (1e3 * t for t in ub.channel_delays(p))
-    kappa, f_cr = critical_delay_scale(p, 1e-3 * tau_t, 1e-3 * tau_a)
+    tau_t, tau_a = (1e3 * t for t in ub.channel_delays(lab, p))
+    kappa, f_cr = critical_delay_scale(lab, p, 1e-3 * tau_t, 1e-3 * tau_a)
     motion = db.pulse(tmp_path / "pulse.csv")
     found, lo, hi = db.bisect(
         lambda k: _grows(motion, case, k * tau_t, f_cr, k * (tau_a - tau_t)), 0.5 * kappa, 1.5 * kappa)
@@ -305,12 +312,12 @@ def test_two_delay_boundary_against_bisection_on_the_full_simulation(tmp_path, c
 
 
 def test_pure_delay_loading_delays_table_and_actuator_separately():
-    """``loading.table_extra_delay_ms`` / ``loading.actuator_extra_delay_ms``: the table applies
-    its target of 2 steps before, the actuator its target of 5 (whole steps: no interpolation)."""
+    """``table.delay_ms`` / ``actuator.delay_ms`` of the pure-delay loading system: the table
+    applies its target of 2 steps before, the actuator its target of 5 (whole steps: no
+    interpolation)."""
     r = rehearse("ub-3story", duration=2, seed=1,
-                 overrides={"loading.model": "pure-delay", "loading.delay_ms": 1.0,
-                            "loading.table_extra_delay_ms": 1.0,
-                            "loading.actuator_extra_delay_ms": 4.0})
+                 overrides={"table.model": "pure-delay", "actuator.model": "pure-delay",
+                            "table.delay_ms": 2.0, "actuator.delay_ms": 5.0})
     assert r.status == "completed", r.abort_reason
     for ch, k in (("table", 2), ("actuator", 5)):
         tgt, cmd = r.record[f"{ch}.target"], r.record[f"{ch}.command"]

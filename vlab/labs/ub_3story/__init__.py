@@ -60,11 +60,12 @@ from .analysis import (FRF_MOTION, acceleration_frf, frequency_response_figures,
                        plot_frequency_responses, seed_comparison, whole_structure_frf)
 from .seed_analysis import (IDENTIFICATION_S, UbAnalysis, UnifiedSmith, channel_delays,
                             identification_run, identify_channels, model_delays,
-                            velocity_feedback_test)
+                            table_closed_loop_tf, velocity_feedback_test)
 
 __all__ = ["FRF_MOTION", "acceleration_frf", "frequency_response_figures",
            "plot_frequency_responses", "seed_comparison", "whole_structure_frf", "UbAnalysis", "UnifiedSmith", "preset", "identify_channels", "channel_delays",
-           "model_delays", "identification_run", "velocity_feedback_test", "IDENTIFICATION_S"]
+           "model_delays", "identification_run", "velocity_feedback_test",
+           "table_closed_loop_tf", "IDENTIFICATION_S"]
 
 
 def preset():

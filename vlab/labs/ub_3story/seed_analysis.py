@@ -42,7 +42,7 @@ from vlab.params import Param, ParamSet
 from vlab.specimen import Specimen
 
 __all__ = ["UbAnalysis", "UnifiedSmith", "identify_channels", "channel_delays", "model_delays",
-           "identification_run", "velocity_feedback_test", "IDENTIFICATION_S"]
+           "identification_run", "velocity_feedback_test", "table_closed_loop_tf", "IDENTIFICATION_S"]
 
 #: length of the commissioning run that identifies the channels' delays, s
 IDENTIFICATION_S = 8.0
@@ -61,25 +61,33 @@ def velocity_lead(lab, p: ParamSet) -> float:
     return p["table.kp"] * valve_velocity_gain(table) * lab.loop_steps(p)[0]
 
 
-def model_delays(lab, p: ParamSet) -> tuple[Optional[float], float]:
-    """Equivalent delays (phase slope, 0.5–10 Hz) of the table and actuator loop models, s.
+def table_closed_loop_tf(lab, p: ParamSet):
+    """Model of the table's PID displacement loop ``x/x_ref`` (kinematic piston, spool lag).
 
-    The table's: its PID loop's model ``(κ (1 + τ_lead s) s + ω_t)/(τ_v s² + s + ω_t)``
-    (``ω_t = kp·g_v``, ``κ`` the total feed-forward); None under three-variable control.
+    ``(κ (1 + τ_lead s) s + ω_t)/(τ_v s² + s + ω_t)`` with ``ω_t = kp·g_v`` and
+    ``κ`` the total velocity feed-forward (``table.velocity_feedforward`` plus
+    the P term's one-step lead, :func:`velocity_lead`).
     """
     import control as ct
     from vlab.controllers.effective_force import valve_velocity_gain
-    from vlab.identification import equivalent_delay
     from vlab.labs.shake_table.specimen import actuator_specs
     table = actuator_specs(lab.cfg, p)[0]
-    inner = equivalent_delay(unified.inner_controller(lab, p).closed_loop_tf(), 0.5, 10.0)
-    if p["table.control"] != "pid":
-        return None, inner
     w = valve_velocity_gain(table) * p["table.kp"]
     kff = p["table.velocity_feedforward"] + velocity_lead(lab, p)
     lead = table.valve_time_constant_s if p["table.valve_lead"] else 0.0
-    tf = ct.tf([kff * lead, kff, w], [table.valve_time_constant_s, 1.0, w])
-    return equivalent_delay(tf, 0.5, 10.0), inner
+    return ct.tf([kff * lead, kff, w], [table.valve_time_constant_s, 1.0, w])
+
+
+def model_delays(lab, p: ParamSet) -> tuple[Optional[float], float]:
+    """Equivalent delays (phase slope, 0.5–10 Hz) of the table and actuator loop models, s.
+
+    The table's: :func:`table_closed_loop_tf`; None under three-variable control.
+    """
+    from vlab.identification import equivalent_delay
+    inner = equivalent_delay(unified.inner_controller(lab, p).closed_loop_tf(), 0.5, 10.0)
+    if p["table.control"] != "pid":
+        return None, inner
+    return equivalent_delay(table_closed_loop_tf(lab, p), 0.5, 10.0), inner
 
 
 def identification_run(lab, p: ParamSet, duration_s: float, seed: int = 2024,
