@@ -213,7 +213,9 @@ def test_plan_bad_input_is_one_line(capsys):
     class NoPlan(type(ub.kind)):
         plan_demands = LabKind.plan_demands
 
-    bare = dataclasses.replace(ub, kind=NoPlan())
+    import tomllib
+    bare = dataclasses.replace(ub, kind=NoPlan(ub.kind.path,
+                                               tomllib.loads(ub.kind.path.read_text())))
     with pytest.raises(InputError, match="no demand prediction"):
         plan(bare)
     assert predict_exceedance(bare) is None

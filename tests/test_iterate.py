@@ -96,7 +96,7 @@ def test_ub_the_identification_drive_is_planned_with_the_loop_running():
 
 
 @pytest.mark.parametrize("lab, key", [("berkeley-insulator", "table.model"),
-                                      ("ub-3story", "loading.model")])
+                                      ("ub-3story", "table.model")])
 def test_a_pure_delay_table_is_refused(lab, key):
     with pytest.raises(InputError, match="pure-delay"):
         iterate(lab, overrides={key: "pure-delay"})

@@ -264,7 +264,6 @@ def test_softer_insulator_in_the_copied_berkeley_mjcf_changes_both_halves(tmp_pa
 
 def test_stiffer_storey_in_the_copied_ub_mjcf_changes_both_halves(tmp_path):
     """ub-3story: the built storey's columns (spring and dashpot) are the reference's storey 2."""
-    from vlab.labs import ub_3story as ub
     paths = init_lab("ub-3story", tmp_path / "ub")
     text = paths[1].read_text()
     edited, count = re.subn(r'(name="columns"[^>]*biasprm="0 )-50000( -350")', r"\g<1>-100000\2", text)
@@ -272,7 +271,7 @@ def test_stiffer_storey_in_the_copied_ub_mjcf_changes_both_halves(tmp_path):
     paths[1].write_text(edited)
     lab = load_lab_file(paths[0])
     from vlab.params import ParamSet
-    k = ub.whole_structure(ParamSet(lab.params)).K
+    k = lab.kind.whole_structure(ParamSet(lab.params)).K
     # the closed form: storeys of 5e4, 1e5, 5e4 N/m
     np.testing.assert_allclose(k, [[1.5e5, -1e5, 0], [-1e5, 1.5e5, -5e4], [0, -5e4, 5e4]])
     r = rehearse(str(paths[0]), ideal=True, seed=3, duration=6)
