@@ -124,7 +124,7 @@ def test_berkeley_a_drive_moves_the_ground_part_of_the_table_target_in_the_compi
     bump = 1e-3 * np.sin(np.linspace(0, np.pi, n))
     moved = rehearse("berkeley-insulator", duration=2.0, drive=d0 + bump)
     assert moved.report["timing"]["compiled_steps"] == n - 1
-    dx = moved.record["table.target"] - base.record["table.target"]
+    dx = moved.record["table.disp_target"] - base.record["table.disp_target"]
     assert float(np.dot(dx, bump[1:]) / np.dot(bump[1:], bump[1:])) == pytest.approx(1.0, rel=5e-3)
 
 
