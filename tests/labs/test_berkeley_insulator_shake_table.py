@@ -1,15 +1,15 @@
-"""berkeley-insulator as a lab file of the shake-table kind reproduces the preset (issue 26, Stage 1).
+"""berkeley-insulator as a lab file of the shake-table kind reproduces the preset (issue 26).
 
-``data/berkeley_insulator_shake_table.toml`` is berkeley-insulator written as a
-``kind = "shake-table"`` lab file (table partition on a computed support) on
-the shipped MJCF, with ``[lab] analysis =
+The shipped ``vlab/labs/berkeley_insulator/lab.toml`` is a ``kind =
+"shake-table"`` lab file (table partition on a computed support) on the
+shipped MJCF, with ``[lab] analysis =
 "vlab.labs.berkeley_insulator:BerkeleyAnalysis"`` for what seed 003 defines
 beyond the kind (the insulator regenerated from ``insulator.*``, the support
 from ``support.*``, the DAQ in the seed's order, the outputs ``support.*`` /
 ``insulator.*`` against the conventional shake-table test, the bare-table
 feed-forward error compensator, the seed's report sections). Its 3-s reports
-(seed 7, the report fixtures' cases) equal the preset's fixture entries at
-1e-9 relative, with no entry more or less: the ideal case on any machine,
+(seed 7, the report fixtures' cases, recorded from the preset's former code)
+equal the fixture entries at 1e-9 relative, with no entry more or less: the ideal case on any machine,
 the realistic one on the pinned CPU paths in a child process (the fixture's
 conditions, ``reports_baseline.py``).
 """
@@ -27,8 +27,10 @@ from test_reports_unchanged import FIXTURE, PINNED, _compare
 from tests.compiled_harness import assert_same_run, run_both
 from vlab.errors import InputError
 from vlab.jit import ENABLED
+from vlab.labs import shipped_lab_file
 
-LAB = str(Path(__file__).parent / "data" / "berkeley_insulator_shake_table.toml")
+LAB = str(shipped_lab_file("berkeley-insulator"))
+ASSETS = Path(LAB).parents[2] / "assets"
 
 
 def _compare_with_fixture(recorded: dict, got: dict) -> None:
@@ -84,9 +86,8 @@ def test_the_seeds_outputs_sensors_and_parameters():
 def test_empty_joints_need_an_analysis_that_names_the_outputs(tmp_path):
     from vlab.labfile import load_lab_file
     text = Path(LAB).read_text().replace('analysis = "vlab.labs.berkeley_insulator:BerkeleyAnalysis"\n', "")
-    text = text.replace('"../../../vlab/assets/berkeley-insulator.xml"',
-                        json.dumps(str(Path(rb.__file__).parents[2] / "vlab" / "assets" /
-                                       "berkeley-insulator.xml")))
+    text = text.replace('"../../assets/', json.dumps(str(ASSETS))[:-1] + '/')
+    text = text[:text.index("[parameters.specimen]")]     # the seed's own parameter
     f = tmp_path / "lab.toml"
     f.write_text(text)
     with pytest.raises(InputError) as exc:

@@ -1,5 +1,15 @@
 """berkeley-insulator: RTHS of a 230-kV porcelain insulator post on a shake table (seed 003).
 
+A lab file of the shake-table kind (``lab.toml``: ``kind = "shake-table"``,
+``analysis = "vlab.labs.berkeley_insulator:BerkeleyAnalysis"``): the kind runs
+the table, its controller, the partition, the DAQ and the compiled loop; this
+package holds the seed's own parts (:mod:`.seed_analysis`): the insulator's
+design (:mod:`.insulator`), its MJCF and the conventional-test rig
+(:mod:`.specimen`), the conventional test and the linear reference
+(:mod:`.reference`), the bare-table feed-forward error compensator
+(:mod:`.commissioning`, on the table rig of :mod:`.loading`), the report
+sections and sweep (:mod:`.analysis`), identify/stability/plan (:mod:`.planning`).
+
 The physical half is one insulator post (the jaw post of a vertical-break
 disconnect switch, open blade) bolted through a load cell to the 1.22 m ×
 1.22 m UC-Berkeley table: a steel platform on rollers, held down against
@@ -69,8 +79,6 @@ that matters here (support 1.9–10 Hz, insulator 5 Hz) is still matched.
 
 from __future__ import annotations
 
-from vlab.labs.kind import LabKind
-
 from .parameters import (ACTUATORS, FLANGE_THICKNESS, F_SUPPORT, G, HOLDDOWN_ARM, OUTPUTS,
                          OUTPUT_MEANINGS, PARAMS, PLATFORM_HALF, RIG_FILE, SENSORS, SPECIMEN_FILE,
                          SPECIMEN_FILES, SUPPORT_HEIGHT, actuator_specs, loop_steps, _NO_SENSORS)
@@ -82,44 +90,13 @@ from .specimen import (build_conventional, build_physical, design_conventional, 
 from .reference import (LinearModel, conventional_test, coupled_frequencies, linear_reference,
                         linearised_conventional, rk4_physics_step, _linear_cached, _linearise,
                         _loop_acc)
-from .loading import (IdealTableLoading, TableLoading, TableRig, bare_table_simulate,
-                      table_servo_settings, tvc_settings, _BARE_CACHE, _BARE_KEYS)
+from .loading import (TableRig, bare_table_simulate, table_servo_settings, tvc_settings,
+                      _BARE_CACHE, _BARE_KEYS)
 from .commissioning import TableFeedforwardError, table_plant_model, _table_identification
-from .structure import assemble, outputs
 from .planning import identify, insulator_impedance, plan_demands, stability
 from .analysis import (SWEEP_PGA_G, SWEEP_SUMMARY, extra_report, free_vibration, identify_sdof,
                        sweep_defaults, sweep_metrics, sweep_plot, table_spectra)
-from vlab.table_fidelity import following_support
 from .seed_analysis import BerkeleyAnalysis, seed_params  # noqa: F401 (the lab file's analysis)
-
-
-class BerkeleyInsulatorKind(LabKind):
-    """berkeley-insulator's code as a :class:`~vlab.labs.kind.LabKind`."""
-
-    specimen_files = SPECIMEN_FILES
-    output_meanings = OUTPUT_MEANINGS
-    sweep_summary = SWEEP_SUMMARY
-    not_servable_because = ("its shake table reproduces the absolute motion x_g + u of the "
-                            "interface, and the genericClient protocol carries displacements "
-                            "relative to the ground only")
-    loop_steps = staticmethod(loop_steps)
-    build_physical = staticmethod(build_physical)
-    actuator_specs = staticmethod(actuator_specs)
-    assemble = staticmethod(assemble)
-    add_outputs = staticmethod(outputs)
-    extra_report = staticmethod(extra_report)
-    sweep_defaults = staticmethod(sweep_defaults)
-    sweep_metrics = staticmethod(sweep_metrics)
-    sweep_plot = staticmethod(sweep_plot)
-    plan_demands = staticmethod(plan_demands)
-    identify = staticmethod(identify)
-    stability = staticmethod(stability)
-
-    @staticmethod
-    def table_acceleration(p, record, ground_acc, dt):
-        """The table accelerometer against the computed support top's motion (``table.target``, m)."""
-        return following_support(record["table.acc_measured"], record["table.target"], dt,
-                                 target_is_displacement=True)
 
 
 def preset():

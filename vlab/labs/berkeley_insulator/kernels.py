@@ -1,8 +1,8 @@
 """The per-step arithmetic of berkeley-insulator's table, as kernels.
 
-:class:`~.loading.TableRig` and :class:`~.loading.TableLoading` call them one
-by one from Python; :mod:`.compiled` runs them in compiled blocks of steps.
-Both work on ``TableRig.kernel``::
+:class:`~.loading.TableRig` calls them one by one from Python, and
+:func:`bare_table_steps` in one compiled loop (the rehearsal itself runs on
+the shake-table kind's blocks). They work on ``TableRig.kernel``::
 
     (servo, reference, tvc, valve, sensors, specimen, mode, idx, disableflags,
      no_sensors, ctrl, actuator_force, signals, actuator_length, actuator_velocity)
@@ -13,10 +13,6 @@ servo-valve, the DAQ, the specimen, the DAQ positions ``idx`` (LVDT,
 accelerometer, ΔP force, then the actuator's index), the model's
 ``disableflags`` (:func:`disableflags_view`) and the rig's ``signals``:
 x_meas, a_meas, dp_meas (m, m/s², N) and the valve command u (V).
-
-The ideal table (:class:`~.loading.IdealTableLoading`) has its own:
-``IdealTableLoading.kernel`` = (partition, sensors, specimen, gravity,
-disableflags, no_sensors, channels, signals).
 """
 
 from __future__ import annotations
@@ -25,7 +21,6 @@ import mujoco
 import numpy as np
 
 from vlab import jit
-from vlab.hybrid.displacement_partition import displacement_interface_acceleration
 from vlab.jit import njit
 from vlab.loading.hydraulics import servo_valve_flow
 from vlab.loading.sensors import sensors_read
@@ -143,66 +138,6 @@ def rig_measure(rig, k: int) -> None:
 
 
 @njit
-def table_measure(rig, channels, n: int, interface) -> None:
-    """:meth:`TableLoading.measure` in compiled steps: the DAQ after step ``n``; ``f = −(load cell)``.
-
-    Parameters
-    ----------
-    rig : tuple
-        ``TableRig.kernel``.
-    channels : ndarray of int
-        ``TableLoading.channels``: load cell, top accelerometer, strain gauges a and b
-        (positions in the DAQ's values), then the hold-down moment's ``sensordata`` index.
-    n : int
-        Step index.
-    interface : ndarray
-        ``[f]``, N; filled.
-    """
-    rig_measure(rig, n + 1)
-    interface[0] = -rig[4][6][channels[0]]
-
-
-@njit
-def table_record(rig, channels, signals, cols, row) -> None:
-    """:meth:`TableLoading.record` (a kernel): targets, commands, measurements, actuator state.
-
-    Parameters
-    ----------
-    rig : tuple
-        ``TableRig.kernel``.
-    channels : ndarray of int
-        ``TableLoading.channels`` (see :func:`table_measure`).
-    signals : ndarray
-        ``TableLoading.signals``: the table target and command, m.
-    cols : ndarray of int
-        The record columns of :meth:`TableLoading.columns`.
-    row : ndarray
-        The record's row of the step.
-    """
-    sensors, idx, sig = rig[4], rig[7], rig[12]
-    tv, v = sensors[5], sensors[6]
-    i = idx[3]
-    ilc, itop, isa, isb, ihold = channels[0], channels[1], channels[2], channels[3], channels[4]
-    force, length, velocity, sensordata = rig[11], rig[13], rig[14], sensors[0]
-    row[cols[0]] = signals[0]
-    row[cols[1]] = signals[1]
-    row[cols[2]] = sig[0]
-    row[cols[3]] = sig[1]
-    row[cols[4]] = tv[idx[1]]
-    row[cols[5]] = sig[3]
-    row[cols[6]] = v[ilc]
-    row[cols[7]] = v[itop]
-    row[cols[8]] = v[isa]
-    row[cols[9]] = v[isb]
-    row[cols[10]] = tv[itop]
-    row[cols[11]] = tv[isa]
-    row[cols[12]] = sensordata[ihold]
-    row[cols[13]] = length[i]
-    row[cols[14]] = velocity[i]
-    row[cols[15]] = force[i]
-
-
-@njit
 def bare_table_steps(rig, command, out) -> int:
     """The bare table on a displacement command history (a kernel; :func:`.loading.bare_table_simulate`).
 
@@ -230,85 +165,6 @@ def bare_table_steps(rig, command, out) -> int:
         rig_measure(rig, k + 1)
         out[k] = sig[0]
     return command.size
-
-
-@njit
-def ideal_drive(ideal, n: int, target: float) -> None:
-    """:meth:`IdealTableLoading.drive` (a kernel): the table's mean acceleration over the step.
-
-    Parameters
-    ----------
-    ideal : tuple
-        ``IdealTableLoading.kernel``.
-    n : int
-        Step index.
-    target : float
-        The table's displacement target, m (recorded only).
-    """
-    partition, gravity, flags, no_sensors, sig = ideal[0], ideal[3], ideal[4], ideal[5], ideal[7]
-    sig[0] = target
-    acc = sig[1:]
-    displacement_interface_acceleration(partition, n, acc)
-    gravity[0] = -acc[0]
-    flags[0] |= no_sensors                  # sensors are read after the step only
-
-
-@njit
-def ideal_sense(ideal) -> None:
-    """The ideal table's sensors refreshed at the end of the step, its end acceleration imposed (a kernel).
-
-    Parameters
-    ----------
-    ideal : tuple
-        ``IdealTableLoading.kernel``.
-    """
-    specimen, gravity, flags, no_sensors, sig = ideal[2], ideal[3], ideal[4], ideal[5], ideal[7]
-    gravity[0] = -sig[2]
-    flags[0] &= ~no_sensors
-    sense_kernel(specimen)
-
-
-@njit
-def ideal_measure(ideal, n: int, interface) -> None:
-    """:meth:`IdealTableLoading.measure` in compiled steps: exact readings at the end of the step.
-
-    Parameters
-    ----------
-    ideal : tuple
-        ``IdealTableLoading.kernel``.
-    n : int
-        Step index.
-    interface : ndarray
-        ``[f]`` = −(load cell), N; filled.
-    """
-    ideal_sense(ideal)
-    sensors_read(ideal[1], n + 1)
-    interface[0] = -ideal[1][6][ideal[6][0]]
-
-
-@njit
-def ideal_record(ideal, cols, row) -> None:
-    """:meth:`IdealTableLoading.record` (a kernel): target = command = measured, acceleration, sensors.
-
-    Parameters
-    ----------
-    ideal : tuple
-        ``IdealTableLoading.kernel``.
-    cols : ndarray of int
-        The record columns of :meth:`IdealTableLoading.columns`.
-    row : ndarray
-        The record's row of the step.
-    """
-    v, i, sig = ideal[1][6], ideal[6], ideal[7]
-    row[cols[0]] = sig[0]
-    row[cols[1]] = sig[0]
-    row[cols[2]] = sig[0]
-    row[cols[3]] = sig[2]
-    row[cols[4]] = sig[2]
-    row[cols[5]] = v[i[0]]
-    row[cols[6]] = v[i[1]]
-    row[cols[7]] = v[i[2]]
-    row[cols[8]] = v[i[3]]
 
 
 @njit
