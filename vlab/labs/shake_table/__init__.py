@@ -37,7 +37,10 @@ pure-delay loading system their checks use: :mod:`.pure_delay`
 computed support the table with the specimen alone. Not offered (yet):
 ``serve`` (a table moves the specimen's base: the genericClient protocol
 carries displacements relative to the ground); ``identify`` and ``stability``
-with the unified partition.
+with the unified partition, unless a seed analysis offers its own (ub-3story's
+``UbAnalysis``; the unified partition asks the analysis for the physical model,
+the DAQ, the report's sections and the actuator compensator's plant,
+:meth:`.seed.SeedAnalysis.force_plant`).
 
 The table's controller is three-variable control tuned at commissioning
 (``table.control = tvc``, ``table.tvc_tuning = auto``: :mod:`.commissioning`),
