@@ -60,9 +60,8 @@ def test_plan_dynamic_substructure_case_matches_the_rehearsal():
 # ----------------------------------------------------------------------------- identify
 @pytest.fixture(scope="module")
 def identified():
-    """``ub.identify`` of the preset (the 24 s commissioning run: ≈ 3 s)."""
+    """ub-3story's ``identify`` of the preset (the 24 s commissioning run: ≈ 3 s)."""
     from vlab.labs import get_preset
-    from vlab.labs import ub_3story as ub
     from vlab.params import ParamSet
     from vlab.labs.ub_3story.planning import identify
     ub3 = get_preset("ub-3story")
@@ -237,7 +236,6 @@ def test_two_delay_criterion_with_equal_delays_is_the_phase_crossover():
     import warnings
 
     from vlab.labs import get_preset
-    from vlab.labs import ub_3story as ub
     from vlab.labs.ub_3story.planning import _Rigs, critical_delay_scale, specimen_load
     from vlab.params import ParamSet
     from vlab.planning import stability_lab

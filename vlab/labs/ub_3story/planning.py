@@ -625,7 +625,6 @@ def splitting_region(lab, p, tau_t: float, tau_a: float, alpha_m=REGION_ALPHA_M,
         ``alpha_m``, ``alpha_l``, ``alpha_p``, ``critical_scale`` (inf: none up
         to 100), ``critical_frequency_hz``, ``stable`` (κ > 1).
     """
-    from vlab.params import ParamSet
     out = []
     for am in alpha_m:
         storey = _storey(lab, _with(p, alpha_m=am))
@@ -661,7 +660,6 @@ def format_splitting_region(region: list[dict]) -> str:
 def _by_alpha_m(lab, p, values=(0.0, 0.25, 0.5, 0.77, 0.9)) -> dict:
     """Critical delay (ms; inf: none) for mass splittings ``alpha_m`` (the rest of ``p`` kept)."""
     ub = _Rigs(lab)
-    from vlab.params import ParamSet
     from vlab.stability import critical_delay_interface
     out = {}
     for a in values:
