@@ -21,8 +21,13 @@ partition (:mod:`.partitions`):
 Modules: :mod:`.schema` (the lab file), :mod:`.specimen` (the MJCF: checks,
 linearisation, hardware, sensors), :mod:`.loading` (realistic and ideal
 loading systems), :mod:`.partitions` (partitions, whole structure, outputs),
-:mod:`.planning` (demands for ``vlab plan``). The schema and two worked
+:mod:`.planning` (demands for ``vlab plan``), :mod:`.rig` (the rollers' friction
+and damping, the physics-step rule, manual TVC's ΔP feedback). The schema and two worked
 examples: ``docs/LAB_GUIDE.md`` (Route 3), ``examples/frame_on_table*/``.
+
+A seed's own analysis (``[lab] analysis = "MODULE:NAME"``, :mod:`.seed`)
+adds parameters, report sections, its reference structure and its own
+``identify``, ``stability`` and ``plan``; every hook defaults to the kind's.
 
 ``identify`` and ``stability``: :mod:`.identify`, :mod:`.stability`; the
 pure-delay loading system their checks use: :mod:`.pure_delay`
@@ -32,7 +37,10 @@ pure-delay loading system their checks use: :mod:`.pure_delay`
 computed support the table with the specimen alone. Not offered (yet):
 ``serve`` (a table moves the specimen's base: the genericClient protocol
 carries displacements relative to the ground); ``identify`` and ``stability``
-with the unified partition.
+with the unified partition, unless a seed analysis offers its own (ub-3story's
+``UbAnalysis``; the unified partition asks the analysis for the physical model,
+the DAQ, the report's sections and the actuator compensator's plant,
+:meth:`.seed.SeedAnalysis.force_plant`).
 
 The table's controller is three-variable control tuned at commissioning
 (``table.control = tvc``, ``table.tvc_tuning = auto``: :mod:`.commissioning`),
@@ -53,17 +61,17 @@ from vlab.hybrid.integrators import make_integrator
 from vlab.hybrid.partition import ForceBasedPartition
 from vlab.hybrid.structure import LinearStructure
 from vlab.labs.kind import LabKind
-from vlab.params import Param, ParamSet, loop_steps
+from vlab.params import Param, ParamSet
 from vlab.table_fidelity import following_motion, following_support
 
 from .loading import IdealLoading, TableLoading, force_loop
-from .partitions import (ConventionalTablePartition, SupportTablePartition, add_outputs,
-                         whole_structure)
-from .planning import plan_demands
+from .partitions import ConventionalTablePartition, SupportTablePartition, whole_structure
 from .pure_delay import PureDelayLoading, delay_params, pure_delay
 from . import unified
+from .rig import physics_step, rig_params
 from .schema import ShakeTableConfig, params, read_config
-from .specimen import actuator_specs, build_physical, check_specimen, linear_specimen, rigid_masses
+from .seed import SeedAnalysis, load_analysis
+from .specimen import actuator_specs, linear_specimen, rigid_masses
 
 __all__ = ["ShakeTableLab", "preset_from_lab_file"]
 
@@ -82,6 +90,8 @@ class ShakeTableLab(LabKind):
     ----------
     cfg : ShakeTableConfig
         What the file says.
+    analysis : SeedAnalysis
+        The seed's own analysis (``[lab] analysis``; :mod:`.seed`), or the kind alone.
     force_channel : str or None
         The force actuator's name.
     PARAMS, ACTUATORS, SENSORS, OUTPUTS : tuple
@@ -101,35 +111,53 @@ class ShakeTableLab(LabKind):
         self.preset = None
         self.cfg: ShakeTableConfig = read_config(self.path, doc)
         cfg = self.cfg
+        self.unified = cfg.partition == "unified"
+        from vlab.labfile import _fail
+        head = doc.get("lab", {})
+        self.analysis: SeedAnalysis = (load_analysis(lambda what: _fail(self.path, what),
+                                                     head["analysis"])
+                                       if "analysis" in head else SeedAnalysis())
+        for what in ("plan_assumptions", "identify_assumptions", "stability_assumptions",
+                     "sweep_summary"):
+            if getattr(self.analysis, what):
+                setattr(self, what, getattr(self.analysis, what))
         self.force_channel = cfg.channel["actuator"] if cfg.channel else None
+        if cfg.specimen_path.parent == mjcf.asset_path(cfg.specimen_path.name).parent:
+            self.specimen_files = {"specimen.file": cfg.specimen_path.name,  # a shipped asset
+                                   **self.analysis.specimen_files(self)}
         self.PARAMS = self._declare()
         p = ParamSet(self.PARAMS)
-        check_specimen(cfg, p)
+        self.analysis.check_specimen(self, p)
         self.ACTUATORS = ("table",) + ((self.force_channel,) if self.force_channel else ())
         self.feedback_sensors = {"table": "table.lvdt"}
         if self.force_channel:
             self.feedback_sensors[self.force_channel] = f"{self.force_channel}.load_cell"
         n_floors = len(cfg.joints) + (cfg.substructure.n_dof if cfg.substructure else 0)
         self.OUTPUTS = tuple(f"floor{i + 1}.{q}" for i in range(n_floors) for q in ("disp", "abs_acc"))
-        self.unified = cfg.partition == "unified"
         where = "the table" if cfg.substructure is None or cfg.partition == "force" else "the ground"
         self.output_meanings = {}
         for i in range(n_floors):
             self.output_meanings[f"floor{i + 1}.disp"] = f"floor {i + 1} displacement relative to {where}, m"
             self.output_meanings[f"floor{i + 1}.abs_acc"] = f"floor {i + 1} absolute acceleration, m/s²"
+        own = self.analysis.outputs(self)
+        if own is not None:
+            self.OUTPUTS, self.output_meanings = tuple(own[0]), dict(own[1])
+        elif not cfg.joints:
+            raise _fail(self.path, "[specimen] joints = []: only with a seed analysis that names "
+                                   "the outputs ([lab] analysis); list the storeys' slide joints")
         self.SENSORS = tuple(f"floor{j + 1}.acc" for j in range(len(cfg.joints))) + (
             "table.lvdt", "table.acc", "table.dp_force") + (
             ("specimen.load_cell",) if cfg.partition == "table" and cfg.substructure else ()) + (
             (f"{self.force_channel}.load_cell", f"{self.force_channel}.velocity")
             if self.force_channel else ())
-        if self.unified:
-            self.SENSORS = tuple(s.name for s in unified.sensors(cfg, p, False))
+        if own is not None or self.unified:
+            self.SENSORS = tuple(s.name for s in self.analysis.sensors(self, p, False))
 
     def _declare(self) -> tuple[Param, ...]:
         from vlab.labfile import _fail
-        base = list(params(self.force_channel)) + list(delay_params(self.force_channel))
-        if self.cfg.partition == "unified":
-            base += list(unified.params(self.force_channel))
+        base = (list(params(self.force_channel)) + list(delay_params(self.force_channel))
+                + (list(unified.params(self.force_channel)) if self.cfg.partition == "unified" else [])
+                + list(rig_params(self.cfg)) + list(self.analysis.params()))
         by_key = {q.key: q for q in base}
         values = dict(self.cfg.values)
         values["specimen.file"] = ("specimen", "file", str(self.cfg.specimen_path))
@@ -137,7 +165,14 @@ class ShakeTableLab(LabKind):
         for q in base:
             if q.key in values:
                 table, key, raw = values.pop(q.key)
-                q = Param(q.key, raw if q.key == "specimen.file" else _parse(self.path, table, key, q, raw),
+                if q.key == "specimen.file":
+                    pass
+                elif q.key.startswith("specimen.") and isinstance(raw, str) and raw:
+                    from vlab.labfile import specimen_path
+                    raw = str(specimen_path(self.path, key, raw))   # a file beside the lab file
+                else:
+                    raw = _parse(self.path, table, key, q, raw)
+                q = Param(q.key, raw,
                           q.unit, q.meaning, q.choices, q.minimum, q.maximum)
             out.append(q)
         if values:
@@ -150,13 +185,14 @@ class ShakeTableLab(LabKind):
 
     # ------------------------------------------------------------------ the physical half
     def loop_steps(self, p: ParamSet) -> tuple[float, float]:
-        """Control step and physics step (by default the file's own timestep), s.
+        """Control step and physics step (:func:`.rig.physics_step`; by default the file's timestep), s.
 
         Parameters
         ----------
         p : ParamSet
         """
-        return loop_steps(p, automatic_s=float(mjcf.load_spec(mjcf.specimen_file(p, "")).option.timestep))
+        dt = 1.0 / p["loop.rate_hz"]
+        return dt, physics_step(p, mjcf.load_spec(mjcf.specimen_file(p, "")).option.timestep)
 
     def build_physical(self, p: ParamSet, ideal: bool = False):
         """The specimen file (ideal: with the table welded, :func:`.specimen.build_physical`).
@@ -166,7 +202,7 @@ class ShakeTableLab(LabKind):
         p : ParamSet
         ideal : bool
         """
-        return build_physical(self.cfg, p, ideal)
+        return self.analysis.physical_model(self, p, ideal)
 
     def actuator_specs(self, p: ParamSet) -> tuple:
         """The table's (and force actuator's) :class:`~vlab.loading.hydraulics.HydraulicActuatorSpec`.
@@ -178,14 +214,23 @@ class ShakeTableLab(LabKind):
         return actuator_specs(self.cfg, p)
 
     def whole_structure(self, p: ParamSet) -> LinearStructure:
-        """The whole structure, floors numbered as the outputs (:func:`.partitions.whole_structure`).
+        """The whole structure (the seed analysis's, :meth:`.seed.SeedAnalysis.whole_structure`).
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        return self.analysis.whole_structure(self, p)
+
+    def kind_whole_structure(self, p: ParamSet) -> LinearStructure:
+        """The kind's whole structure, floors numbered as the outputs (:func:`.partitions.whole_structure`).
 
         Parameters
         ----------
         p : ParamSet
         """
         if self.unified:
-            return unified.whole_structure(self.cfg, p)
+            return unified.whole_structure(self, p)
         return whole_structure(self.cfg, linear_specimen(self.cfg, p), rigid_masses(self.cfg, p)[1])
 
     def modes_hz(self, p: ParamSet) -> np.ndarray:
@@ -265,9 +310,7 @@ class ShakeTableLab(LabKind):
         cfg = self.cfg
         dt, _ = self.loop_steps(p)
         n_steps = len(ground_acc) - 1
-        mck = linear_specimen(cfg, p)
-        on_table, base = rigid_masses(cfg, p)
-        sub = cfg.substructure
+        sub = self.analysis.substructure(self, p)
         integ = make_integrator(p["partition.integrator"], sub.M, sub.C, sub.K, dt) if sub else None
         if cfg.partition == "force":
             partition = ForceBasedPartition(sub, integ, float(cfg.storey_k[0]), float(cfg.storey_c[0]),
@@ -279,17 +322,11 @@ class ShakeTableLab(LabKind):
             partition = SupportTablePartition(sub, integ, ground_acc, dt, cfg.dof,
                                               highpass_hz=p["table.highpass_hz"], channel="table")
         specs = actuator_specs(cfg, p)
-        info = {"structure": {"modes_hz": [round(float(f), 6) for f in self.modes_hz(p)],
-                              "partition": cfg.partition,
-                              "specimen": {"floor_masses_kg": [round(float(m), 6) for m in np.diag(mck[0])],
-                                           "stiffness_n_m": np.round(mck[2], 6).tolist(),
-                                           "damping_n_s_m": np.round(mck[1], 6).tolist(),
-                                           "rigid_mass_on_table_kg": on_table,
-                                           "base_plate_kg": base}}}
+        info = dict(self.analysis.run_report(self, p, ideal))
         delayed = not ideal and pure_delay(self, p)
         if ideal or delayed:
             if cfg.partition == "table" and sub is not None:
-                ratio = (float(np.sum(mck[0])) + base) / float(sub.M[cfg.dof, cfg.dof])
+                ratio = self.analysis.specimen_mass(self, p) / float(sub.M[cfg.dof, cfg.dof])
                 if ratio >= 1.0 / 3.0:
                     what = "--ideal" if ideal else "table.model=pure-delay"
                     raise InputError(f"{what}: the specimen is {ratio:.2f} of the mass of the "
@@ -306,13 +343,13 @@ class ShakeTableLab(LabKind):
         comps = compensator if isinstance(compensator, dict) else {self.ACTUATORS[-1]: compensator}
         table_comp = comps.get("table") or (Compensator() if not self.force_channel else None)
         if table_comp is not None:
-            table_comp.reset(self.table_plant(p))
+            table_comp.reset(self.analysis.table_plant(self, p, table_comp))
         force_comp = None
         if self.force_channel:
             force_comp = comps.get(self.force_channel) or Compensator()
             force_comp.reset(self.force_plant(p))
         loading = TableLoading(self, p, partition, ground_acc, table_comp, force_comp, n_steps, rng)
-        m_move = on_table + float(np.sum(mck[0]))
+        m_move = self.analysis.moving_mass(self, p)
         info["table"] = {"oil_column_hz": round(float(np.sqrt(specs[0].oil_stiffness_n_m / m_move)
                                                       / (2 * np.pi)), 2),
                          "servo_crossover_hz": round(1.0 / (2 * np.pi * self.table_plant(p).delay_s), 2),
@@ -324,7 +361,26 @@ class ShakeTableLab(LabKind):
                                   "velocity_compensation": loop.kappa,
                                   "predicted_delay_ms": round(1e3 / loop.omega, 3),
                                   "chamber_volume_l": round(1e3 * specs[1].oil_volume_m3, 4)}
-        return partition, loading, info
+        return partition, loading, self.analysis.realistic_report(self, p, info, table_comp)
+
+    def structure_info(self, p: ParamSet) -> dict:
+        """The report's ``structure`` section: modes, partition, the specimen as linearised.
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        if self.unified:
+            return unified.structure_info(self, p)
+        mck = linear_specimen(self.cfg, p)
+        on_table, base = rigid_masses(self.cfg, p)
+        return {"modes_hz": [round(float(f), 6) for f in self.modes_hz(p)],
+                "partition": self.cfg.partition,
+                "specimen": {"floor_masses_kg": [round(float(m), 6) for m in np.diag(mck[0])],
+                             "stiffness_n_m": np.round(mck[2], 6).tolist(),
+                             "damping_n_s_m": np.round(mck[1], 6).tolist(),
+                             "rigid_mass_on_table_kg": on_table,
+                             "base_plate_kg": base}}
 
     def add_outputs(self, p: ParamSet, record, ground_acc: np.ndarray) -> None:
         """Hybrid floors and the exact whole-structure references (:func:`.partitions.add_outputs`).
@@ -336,11 +392,24 @@ class ShakeTableLab(LabKind):
         ground_acc : ndarray
             Target ground acceleration, samples at t = 0 … the last step.
         """
-        if self.unified:
-            return unified.add_outputs(self.cfg, p, record, ground_acc, self.loop_steps(p)[0])
-        add_outputs(self.cfg, self.whole_structure(p), record, ground_acc, self.loop_steps(p)[0])
+        self.analysis.add_outputs(self, p, record, ground_acc)
+
+    def extra_report(self, p: ParamSet, record, ideal: bool) -> dict:
+        """The seed analysis's report sections (:meth:`.seed.SeedAnalysis.extra_report`; default none).
+
+        Parameters
+        ----------
+        p : ParamSet
+        record : Record
+        ideal : bool
+        """
+        return self.analysis.extra_report(self, p, record, ideal)
 
     def table_acceleration(self, p: ParamSet, record, ground_acc: np.ndarray, dt: float):
+        """The table's acceleration tracking (the seed analysis's; by default :meth:`kind_table_acceleration`)."""
+        return self.analysis.table_acceleration(self, p, record, ground_acc, dt)
+
+    def kind_table_acceleration(self, p: ParamSet, record, ground_acc: np.ndarray, dt: float):
         """The table accelerometer against the motion's reference, or the computed support's.
 
         The table follows a computed support with a ``[substructure]`` under a
@@ -349,6 +418,19 @@ class ShakeTableLab(LabKind):
         if self.cfg.substructure is not None and self.cfg.partition in ("table", "unified"):
             return following_support(record["table.measured"], record["table.target"], dt)
         return following_motion(record["table.measured"], ground_acc, dt, float(p["table.highpass_hz"]))
+
+    # ------------------------------------------------------------------ sweeps (the seed analysis's)
+    def sweep_defaults(self, p) -> dict:
+        """:meth:`.seed.SeedAnalysis.sweep_defaults`."""
+        return self.analysis.sweep_defaults(self, p)
+
+    def sweep_metrics(self, p, result) -> dict:
+        """:meth:`.seed.SeedAnalysis.sweep_metrics`."""
+        return self.analysis.sweep_metrics(self, p, result)
+
+    def sweep_plot(self, rows: list, path) -> None:
+        """:meth:`.seed.SeedAnalysis.sweep_plot`."""
+        return self.analysis.sweep_plot(self, rows, path)
 
     # ------------------------------------------------------------------ capabilities
     def plan_demands(self, p: ParamSet, ground: np.ndarray, dt: float):
@@ -362,9 +444,7 @@ class ShakeTableLab(LabKind):
         dt : float
             Control step, s.
         """
-        if self.unified:
-            return unified.plan_demands(self, p, ground, dt)
-        return plan_demands(self, p, ground, dt)
+        return self.analysis.plan_demands(self, p, ground, dt)
 
     def identify(self, p: ParamSet, seed=None) -> dict:
         """The table (and force actuator) with the specimen on (:func:`.identify.identify`).
@@ -375,9 +455,7 @@ class ShakeTableLab(LabKind):
         seed : int, optional
             Seed of the excitation.
         """
-        self._not_unified("identify")
-        from .identify import identify
-        return identify(self, p, seed)
+        return self.analysis.identify(self, p, seed)
 
     def stability(self, p: ParamSet, compensator=None, seed=None, n_samples: int = 200,
                   scheduler=None) -> dict:
@@ -391,14 +469,14 @@ class ShakeTableLab(LabKind):
         n_samples, scheduler
             Unused (no parameter uncertainty).
         """
-        self._not_unified("stability")
-        from .stability import stability
-        return stability(self, p, compensator, seed, n_samples, scheduler)
+        return self.analysis.stability(self, p, compensator, seed, n_samples, scheduler)
 
     def offers(self, capability) -> bool:
-        """As :meth:`LabKind.offers`; the unified partition has no identify or stability (yet)."""
+        """As :meth:`LabKind.offers`; the unified partition has no identify or stability of the
+        kind's, only a seed analysis's own."""
         if self.unified and capability.__name__ in ("identify", "stability"):
-            return False
+            name = capability.__name__
+            return getattr(type(self.analysis), name) is not getattr(SeedAnalysis, name)
         return super().offers(capability)
 
     def _not_unified(self, command: str) -> None:
@@ -434,7 +512,9 @@ def preset_from_lab_file(path: Path, doc: dict):
     from vlab.labfile import _string, preset_defaults
     from vlab.labs import Preset, compensators_with
     lab = ShakeTableLab(path, doc)
-    comps = compensators_with(PseudoInverseFeedforward) if lab.force_channel else compensators_with()
+    own = tuple(lab.analysis.compensators())
+    comps = (compensators_with(PseudoInverseFeedforward, *own) if lab.force_channel
+             else compensators_with(*own))
     defaults = preset_defaults(path, doc, comps, "a shake-table lab")
     force = lab.force_channel
     lab.preset = Preset(
