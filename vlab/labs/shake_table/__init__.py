@@ -52,6 +52,7 @@ from vlab.params import Param, ParamSet
 from vlab.table_fidelity import following_motion, following_support
 
 from .loading import IdealLoading, TableLoading, force_loop
+from .loop_shaping import controller_params, is_loop_shaping
 from .partitions import (ConventionalTablePartition, SupportTablePartition, add_outputs,
                          whole_structure)
 from .planning import plan_demands
@@ -110,15 +111,21 @@ class ShakeTableLab(LabKind):
         for i in range(n_floors):
             self.output_meanings[f"floor{i + 1}.disp"] = f"floor {i + 1} displacement relative to {where}, m"
             self.output_meanings[f"floor{i + 1}.abs_acc"] = f"floor {i + 1} absolute acceleration, m/s²"
-        self.SENSORS = tuple(f"floor{j + 1}.acc" for j in range(len(cfg.joints))) + (
+        self.SENSORS = tuple(f"floor{j + 1}.acc" for j in range(len(cfg.joints))) + tuple(
+            f"floor{j + 1}.lvdt" for j in range(len(cfg.lvdts))) + (
             "table.lvdt", "table.acc", "table.dp_force") + (
             ("specimen.load_cell",) if cfg.partition == "table" and cfg.substructure else ()) + (
-            (f"{self.force_channel}.load_cell", f"{self.force_channel}.velocity")
-            if self.force_channel else ())
+            (f"{self.force_channel}.load_cell",) if self.force_channel else ()) + (
+            (f"{self.force_channel}.velocity",) if self.force_channel and cfg.channel["velocity"]
+            else ())
+        if cfg.daq:
+            self.SENSORS = cfg.daq
 
     def _declare(self) -> tuple[Param, ...]:
         from vlab.labfile import _fail
         base = list(params(self.force_channel)) + list(delay_params(self.force_channel))
+        if self.force_channel:
+            base += list(controller_params(self.force_channel))
         by_key = {q.key: q for q in base}
         values = dict(self.cfg.values)
         values["specimen.file"] = ("specimen", "file", str(self.cfg.specimen_path))
@@ -212,10 +219,16 @@ class ShakeTableLab(LabKind):
     def force_plant(self, p: ParamSet) -> PlantModel:
         """The force loop with a still reaction, ``ω_f/(τ_v s² + s + ω_f)`` (its delay ≈ 1/ω_f).
 
+        With ``CH.controller = loop-shaping``: the closed loop of the design
+        (:func:`.loop_shaping.force_plant_model`, ``CH.compensator_model``).
+
         Parameters
         ----------
         p : ParamSet
         """
+        if is_loop_shaping(self, p):
+            from .loop_shaping import design, force_plant_model
+            return force_plant_model(self, p, design(self, p)[0])
         loop = force_loop(self, p)
         return PlantModel(dt=self.loop_steps(p)[0], tf=loop.closed_loop_tf(),
                           delay_s=1.0 / loop.omega)
@@ -292,7 +305,8 @@ class ShakeTableLab(LabKind):
         force_comp = None
         if self.force_channel:
             force_comp = comps.get(self.force_channel) or Compensator()
-            force_comp.reset(self.force_plant(p))
+            force_plant = self.force_plant(p)
+            force_comp.reset(force_plant)
         loading = TableLoading(self, p, partition, ground_acc, table_comp, force_comp, n_steps, rng)
         m_move = on_table + float(np.sum(mck[0]))
         info["table"] = {"oil_column_hz": round(float(np.sqrt(specs[0].oil_stiffness_n_m / m_move)
@@ -300,7 +314,10 @@ class ShakeTableLab(LabKind):
                          "servo_crossover_hz": round(1.0 / (2 * np.pi * self.table_plant(p).delay_s), 2),
                          "chamber_volume_l": round(1e3 * specs[0].oil_volume_m3, 4)}
         info["table_control"] = loading.table_control
-        if self.force_channel:
+        if self.force_channel and is_loop_shaping(self, p):
+            from .loop_shaping import design, force_loop_entry
+            info["force_loop"] = force_loop_entry(design(self, p)[0], force_plant)
+        elif self.force_channel:
             loop = force_loop(self, p)
             info["force_loop"] = {"bandwidth_hz": p[f"{self.force_channel}.bandwidth_hz"],
                                   "velocity_compensation": loop.kappa,

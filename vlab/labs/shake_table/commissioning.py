@@ -67,7 +67,13 @@ def identify_table(lab, p: ParamSet) -> TableFRF:
     ----------
     lab : ShakeTableLab
     p : ParamSet
+
+    With a loop-shaping force channel: the table FRF of its commissioning
+    (:func:`.loop_shaping.design`).
     """
+    from . import loop_shaping
+    if loop_shaping.is_loop_shaping(lab, p):
+        return loop_shaping.design(lab, p)[1][3]
     return _identified(lab, _key(lab, p))
 
 
@@ -80,7 +86,13 @@ def table_control(lab, p: ParamSet) -> tuple[TVCSettings | None, dict]:
     ----------
     lab : ShakeTableLab
     p : ParamSet
+
+    With a loop-shaping force channel: tuned on its commissioning's table FRF
+    (:func:`.loop_shaping.table_control`).
     """
+    from . import loop_shaping
+    if loop_shaping.is_loop_shaping(lab, p):
+        return loop_shaping.table_control(lab, p)
     return table_commissioning.table_control(
         p, actuator_specs(lab.cfg, p)[0],
         lambda: _tuned(lab, _key(lab, p), float(p["table.tvc_band_hz"]),

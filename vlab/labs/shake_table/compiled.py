@@ -38,6 +38,7 @@ from vlab.loading.tvc import table_control_step
 from vlab.specimen import advance_kernel, advance_sensed_kernel, sense_kernel
 from vlab.watchdogs import watchdogs_kernel
 
+from .loop_shaping import loop_shaping_step
 from .partitions import ConventionalTablePartition, SupportTablePartition
 
 
@@ -82,7 +83,9 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     fcomp = CompiledCompensator(loading.force_compensator if loading.force else None)
     if loading.force:
         valves = (loading.valves[0].kernel, loading.valves[1].kernel)
-        force = (loading.force_loop.kernel, loading.disp_ref, loading.vel_ref, loading.acc_ref,
+        # the effective-force loop's kernel, or (loop shaping, run as ``shaped``) one of its shape
+        effective = ((np.zeros(5), np.zeros(1)) if loading.shaped else loading.force_loop.kernel)
+        force = (effective, loading.disp_ref, loading.vel_ref, loading.acc_ref,
                  np.array(loading._i_f, dtype=np.int64), int(loading.i_force))
     else:
         valves = (loading.valve.kernel, loading.valve.kernel)        # the second unused
@@ -98,11 +101,13 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
     signals, interface, lcols = loading.sig, loading.interface, loading._record_columns
     specimen, interlocks = sp.kernel, loading.interlocks.kernel
     targets = np.zeros(2 if loading.force else 1)
+    shaped = loading.force_loop.kernel if loading.force and loading.shaped else None
+    lvdts = np.array(loading.floors.ilvdt, dtype=np.int64)
 
     def run(start: int, stop: int) -> tuple[int, int]:
         return steps(start, stop, conventional, support, force_based, table, force, calls, dt,
                      mujoco_io, daq, floors, signals, interface, lcols, specimen, interlocks, wd,
-                     targets, rows, qpos)
+                     targets, rows, qpos, shaped, lvdts)
     run.compensators = (tcomp, fcomp)     # keeps their slots registered while the block lives
     return run
 
@@ -110,7 +115,7 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs):
 @njit
 def steps(start, stop, conventional, support, force_based, table, force, calls, dt, mujoco_io,
           daq, floors, signals, interface, lcols, specimen, interlocks, watchdogs, targets, rows,
-          qpos):
+          qpos, shaped, lvdts):
     """Steps ``start … stop − 1``; ``(n_done, status)`` (:mod:`vlab.hybrid.loop`).
 
     Parameters
@@ -130,6 +135,11 @@ def steps(start, stop, conventional, support, force_based, table, force, calls, 
         slot −1: none.
     signals : ndarray
         :attr:`TableLoading.sig`.
+    shaped : tuple or None
+        The loop-shaping force loop's kernel (:func:`.loop_shaping.loop_shaping_step`),
+        or None: the effective-force loop of ``force``.
+    lvdts : ndarray of int
+        DAQ positions of the storeys' LVDTs (empty: the floors from the joints).
     """
     servo, valves, i_table, i_daq, i_load_cell = table
     ctrl, actuator_force, length, velocity = mujoco_io
@@ -169,7 +179,10 @@ def steps(start, stop, conventional, support, force_based, table, force, calls, 
                 f_c = compensate(force_call, t, f_t, s[3])
                 if f_c != f_c:
                     return n, STEP_CONTROLLER
-            u_f = effective_force_step(force[0], f_c, s[3], s[4], s[5])
+            if shaped is not None:
+                u_f = loop_shaping_step(shaped, f_c, s[3], u_d, s[1])
+            else:
+                u_f = effective_force_step(force[0], f_c, s[3], s[4], s[5])
             s[10], s[11], s[12] = f_t, f_c, u_f
             i_force = force[5]
             ctrl[i_table] = servo_valve_flow(valves[0], u_d, actuator_force[i_table])
@@ -186,7 +199,8 @@ def steps(start, stop, conventional, support, force_based, table, force, calls, 
         s[0], s[1], s[2] = values[i_daq[0]], values[i_daq[1]], values[i_daq[2]]
         if force is not None:
             j = force[4]
-            s[3], s[4], s[5] = values[j[0]], values[j[1]], values[j[2]]
+            s[3], s[5] = values[j[0]], values[j[2]]
+            s[4] = values[j[1]] if j[1] >= 0 else 0.0
             interface[0] = s[5]
         elif i_load_cell >= 0:
             interface[0] = -values[i_load_cell]
@@ -212,7 +226,7 @@ def steps(start, stop, conventional, support, force_based, table, force, calls, 
         row[c[8]], row[c[9]] = velocity[i_table], actuator_force[i_table]
         x_floor = 0.0
         for j in range(n_floors):
-            x_floor += data_qpos[qadr[j]]
+            x_floor += values[lvdts[j]] if lvdts.size else data_qpos[qadr[j]]
             row[c[10 + 2 * j]] = x_floor
             row[c[11 + 2 * j]] = values[iacc[j]]
         if force is not None:

@@ -54,6 +54,7 @@ from vlab.record import WritesColumns
 from vlab.specimen import Specimen
 
 from .commissioning import table_control
+from .loop_shaping import LoopShapingForceLoop, design, is_loop_shaping
 from .specimen import (actuator_specs, build_physical, highest_mode_rad_s, integrator_name,
                        sensors)
 
@@ -97,14 +98,16 @@ class _Floors:
         m = specimen.model
         self.qadr = [int(m.jnt_qposadr[m.joint(j).id]) for j in cfg.joints]
         self.iacc = [arr.index(f"floor{j + 1}.acc") for j in range(len(cfg.joints))]
+        #: the storeys' LVDTs in the DAQ ([specimen] lvdts), empty: the joints' positions
+        self.ilvdt = [arr.index(f"floor{j + 1}.lvdt") for j in range(len(cfg.lvdts))]
         self.qpos = specimen.data.qpos
         self.values = arr.values
 
     def record(self, row: np.ndarray, cols: list, start: int) -> None:
-        """Floor displacements (chained joints) and accelerations into ``row``."""
+        """Floor displacements (chained joints or LVDTs) and accelerations into ``row``."""
         q, v, x = self.qpos, self.values, 0.0
         for j, (a, i) in enumerate(zip(self.qadr, self.iacc)):
-            x += q[a]
+            x += v[self.ilvdt[j]] if self.ilvdt else q[a]
             row[cols[start + 2 * j]] = x
             row[cols[start + 2 * j + 1]] = v[i]
 
@@ -152,10 +155,17 @@ class TableLoading(WritesColumns):
             ch = lab.force_channel
             names = ("table", ch)
             self.valves = (ServoValve(specs[0], dt), ServoValve(specs[1], dt))
-            self.force_loop = force_loop(lab, p)
+            #: the force loop: loop shaping (C_f + C_D) or the effective-force loop
+            self.shaped = is_loop_shaping(lab, p)
+            if self.shaped:
+                self.force_loop = LoopShapingForceLoop(design(lab, p)[0], specs[0], dt,
+                                                       p[f"{ch}.decoupling"])
+            else:
+                self.force_loop = force_loop(lab, p)
             self.force_compensator = force_compensator
             self.i_force = sp.actuator_index(ch)
-            self._i_f = [arr.index(f"{ch}.load_cell"), arr.index(f"{ch}.velocity"),
+            self._i_f = [arr.index(f"{ch}.load_cell"),
+                         arr.index(f"{ch}.velocity") if cfg.channel["velocity"] else -1,
                          self.floors.iacc[-1]]
             self.disp_ref, self.vel_ref, self.acc_ref = displacement_reference(
                 ground_acc, dt, p["table.highpass_hz"])
@@ -206,7 +216,10 @@ class TableLoading(WritesColumns):
         if self.force:
             f_t = targets[1]
             f_c = f_t if self.force_compensator is None else self.force_compensator.step(t, f_t, s[3])
-            u_f = self.force_loop.step(f_c, s[3], s[4], s[5])
+            if self.shaped:
+                u_f = self.force_loop.step(f_c, s[3], u_d, s[1])
+            else:
+                u_f = self.force_loop.step(f_c, s[3], s[4], s[5])
             s[10], s[11], s[12] = f_t, f_c, u_f
             ctrl[self.i_table] = self.valves[0].flow_rate(u_d, af[self.i_table])
             ctrl[self.i_force] = self.valves[1].flow_rate(u_f, af[self.i_force])
@@ -230,7 +243,7 @@ class TableLoading(WritesColumns):
         s[0], s[1], s[2] = v[i[0]], v[i[1]], v[i[2]]
         if self.force:
             j = self._i_f
-            s[3], s[4], s[5] = v[j[0]], v[j[1]], v[j[2]]
+            s[3], s[4], s[5] = v[j[0]], v[j[1]] if j[1] >= 0 else 0.0, v[j[2]]
             self.interface[0] = s[5]
         elif self._i_lc >= 0:
             self.interface[0] = -v[self._i_lc]

@@ -10,20 +10,32 @@ The tables and keys (every one is documented in ``docs/LAB_GUIDE.md`` (Route 3))
     first relative to the table); ``accelerometers`` — one MJCF accelerometer
     per physical floor (default ``floor1_acc`` …); ``load_cell`` — the MJCF
     ``force`` sensor under the specimen (needed by ``partition.type = "table"``
-    with a computed substructure; default ``load_cell``).
+    with a computed substructure; default ``load_cell``); ``lvdts`` — optional,
+    one MJCF ``jointpos`` sensor per physical storey joint: the floors'
+    displacements as measured (``floorI.lvdt``, noise and A/D like the table's
+    LVDT) instead of the joints' own; ``daq`` — optional, the DAQ's channel
+    order (each channel's noise is drawn in it, step by step).
 ``[table]``
     names in the MJCF — ``joint`` (default ``table``; its actuator must be
     named ``table``), ``lvdt``, ``accelerometer``, ``dp`` (the oil column's
     ``actuatorfrc``) — and the settings ``table.*`` of :func:`params`
     (hydraulics, the controller ``control`` = ``tvc``/``pid``, TVC's tuning
-    and gains, the PID servo).
+    and gains, the PID servo); ``achieved`` — the table acceleration the
+    ``reference`` runs on: ``velocity`` (central differences of the table's
+    velocity, the default) or ``sampled`` (its true acceleration sampled each
+    step).
 ``[[channel]]``
     at most one: the force actuator at the specimen's top —
     ``actuator`` (the MJCF actuator, also the channel's name), optional
     ``tendon`` or ``joint`` (checked against the actuator's transmission),
     ``load_cell`` (MJCF sensor), ``load_cell_scale`` (its factor to N),
-    ``velocity`` (MJCF sensor of the piston velocity) and the numeric
-    settings ``CHANNEL.*`` of :func:`params`.
+    ``velocity`` (MJCF sensor of the piston velocity; ``""``: none, only with
+    ``controller = "loop-shaping"``), ``load_cell_range`` (N, the load cell's
+    A/D range; default the actuator's force capacity), ``ram_joint`` (a
+    load-cell joint carrying the ram on the floor: the ideal model removes it
+    and the ram) and the settings ``CHANNEL.*`` of :func:`params` and
+    :func:`.loop_shaping.controller_params` (``controller`` = ``effective-force``
+    or ``loop-shaping``).
 ``[substructure]``
     the computed storeys, as :func:`vlab.labs.displacement.schema.numerical_substructure`
     reads them (a shear building, or matrices for ``type = "table"``).
@@ -57,7 +69,9 @@ TABLE_NAMES = {"joint": "table", "lvdt": "table_lvdt", "accelerometer": "table_a
                "dp": "table_dp"}
 #: names (and the load cell's scale) a ``[[channel]]`` table may give, with their defaults
 CHANNEL_NAMES = {"actuator": "force", "tendon": "", "joint": "", "load_cell": "force_load_cell",
-                 "velocity": "force_vel"}
+                 "velocity": "force_vel", "ram_joint": ""}
+#: the table's reference inputs (``[table] achieved``)
+ACHIEVED = ("velocity", "sampled")
 #: settings of the table: ``[table] KEY`` → parameter ``table.KEY``
 TABLE_SETTINGS = ("piston_area", "rated_flow", "stroke", "leakage", "kp", "ki", "kd",
                   "velocity_feedforward", "dp_gain", "dp_highpass_hz", "highpass_hz", "control",
@@ -65,12 +79,14 @@ TABLE_SETTINGS = ("piston_area", "rated_flow", "stroke", "leakage", "kp", "ki", 
                   "tvc_velocity_feedforward", "tvc_lead_s", "tvc_velocity_crossover_hz")
 #: numeric settings of the force channel: ``[[channel]] KEY`` → parameter ``CHANNEL.KEY``
 CHANNEL_SETTINGS = ("piston_area", "rated_flow", "stroke", "leakage", "bandwidth_hz",
-                    "velocity_compensation", "valve_lead")
+                    "velocity_compensation", "valve_lead", "controller", "crossover_hz",
+                    "gain_margin_db", "phase_margin_deg", "decoupling", "compensator_model")
 #: the tables of a shake-table lab file and the keys each may hold (None: nested parameters)
 TABLES = {"lab": {"kind", "name", "title", "source"},
-          "specimen": {"file", "joints", "accelerometers", "load_cell"},
-          "table": set(TABLE_NAMES) | set(TABLE_SETTINGS),
-          "channel": set(CHANNEL_NAMES) | {"load_cell_scale"} | set(CHANNEL_SETTINGS),
+          "specimen": {"file", "joints", "accelerometers", "load_cell", "lvdts", "daq"},
+          "table": set(TABLE_NAMES) | set(TABLE_SETTINGS) | {"achieved"},
+          "channel": (set(CHANNEL_NAMES) | {"load_cell_scale", "load_cell_range"}
+                      | set(CHANNEL_SETTINGS)),
           "substructure": {"masses", "stiffnesses", "dampings", "mass", "damping", "stiffness",
                            "ground_influence"},
           "partition": {"type", "dof", "integrator"},
@@ -184,6 +200,12 @@ class ShakeTableConfig:
         ``table``: the substructure DOF under the specimen (0-based).
     values : dict
         ``{parameter key: value}`` the file sets (raw, parsed by the kind).
+    lvdts : tuple of str
+        MJCF jointpos sensors of the storey joints (empty: floors from the joints).
+    daq : tuple of str
+        The DAQ's channel order (empty: the kind's, :func:`.specimen.sensors`).
+    achieved : str
+        ``[table] achieved`` (:data:`ACHIEVED`).
     """
 
     path: Path
@@ -199,6 +221,9 @@ class ShakeTableConfig:
     partition: str
     dof: int
     values: dict
+    lvdts: tuple = ()
+    daq: tuple = ()
+    achieved: str = "velocity"
 
 
 def _names(fail, where: str, value: Any) -> tuple:
@@ -266,6 +291,15 @@ def read_config(path: Path, doc: dict) -> ShakeTableConfig:
         raise fail(f"[specimen] accelerometers: {len(accs)} names; expected {len(joints)} (one per "
                    f"physical floor, as [specimen] joints)")
     load_cell = _string(path, "specimen", "load_cell", spec_t.get("load_cell", "load_cell"))
+    lvdts = _names(fail, "[specimen] lvdts", spec_t["lvdts"]) if "lvdts" in spec_t else ()
+    if lvdts and len(lvdts) != len(joints):
+        raise fail(f"[specimen] lvdts: {len(lvdts)} names; expected {len(joints)} (one per "
+                   f"physical storey joint, as [specimen] joints)")
+    daq = _names(fail, "[specimen] daq", spec_t["daq"]) if "daq" in spec_t else ()
+    achieved = tables["table"].get("achieved", "velocity")
+    if achieved not in ACHIEVED:
+        raise fail(f"[table] achieved = {achieved!r}: expected one of {', '.join(ACHIEVED)} "
+                   f"(the table acceleration the reference runs on)")
     values: dict[str, Any] = {}
     table_t = tables["table"]
     names = {k: _string(path, "table", k, table_t.get(k, v)) for k, v in TABLE_NAMES.items()}
@@ -277,7 +311,9 @@ def read_config(path: Path, doc: dict) -> ShakeTableConfig:
         c = tables["channel"][0]
         channel = {}
         for k, v in CHANNEL_NAMES.items():
-            if k in c or v:
+            if k == "velocity" and c.get(k) == "":
+                channel[k] = ""      # no velocity sensor (checked against the controller)
+            elif k in c or v:
                 channel[k] = _string(path, "[channel]", k, c.get(k, v))
             else:
                 channel[k] = ""
@@ -291,6 +327,11 @@ def read_config(path: Path, doc: dict) -> ShakeTableConfig:
             raise fail(f"[[channel]] load_cell_scale = {scale!r}: expected a non-zero number "
                        f"(N per unit of the MJCF sensor)")
         channel["load_cell_scale"] = float(scale)
+        rng = c.get("load_cell_range", 0.0)
+        if isinstance(rng, bool) or not isinstance(rng, (int, float)) or rng < 0:
+            raise fail(f"[[channel]] load_cell_range = {rng!r}: expected a number ≥ 0 (N; 0: "
+                       f"the actuator's force capacity)")
+        channel["load_cell_range"] = float(rng)
         for key in CHANNEL_SETTINGS:
             if key in c:
                 values[f"{channel['actuator']}.{key}"] = ("[channel]", key, c[key])
@@ -340,4 +381,4 @@ def read_config(path: Path, doc: dict) -> ShakeTableConfig:
     return ShakeTableConfig(path=path, specimen_path=specimen_path, joints=joints,
                             accelerometers=accs, load_cell=load_cell, table=names, channel=channel,
                             substructure=sub, storey_k=k_s, storey_c=c_s, partition=kind, dof=dof,
-                            values=values)
+                            values=values, lvdts=lvdts, daq=daq, achieved=achieved)

@@ -72,7 +72,9 @@ def build_physical(cfg: ShakeTableConfig, p: ParamSet, ideal: bool = False) -> m
     p : ParamSet
     ideal : bool
         Remove the table joint, every actuator and the sensors and tendons that
-        refer to them: the specimen in the table's frame.
+        refer to them: the specimen in the table's frame; with ``[[channel]]
+        ram_joint``, also that joint's body (the ram on its load cell) and
+        what refers to it (the ideal actuator applies its force on the floor).
     """
     spec = mjcf.load_spec(mjcf.specimen_file(p, ""))
     if p["loop.dt_physics_s"]:
@@ -81,12 +83,22 @@ def build_physical(cfg: ShakeTableConfig, p: ParamSet, ideal: bool = False) -> m
         return spec
     model = spec.compile()
     table_j = cfg.table["joint"]
+    ram_j = cfg.channel["ram_joint"] if cfg.channel else ""
     gone = {table_j} | {model.actuator(i).name for i in range(model.nu)}
-    jt = model.joint(table_j).id
+    removed = [model.joint(table_j).id]
+    if ram_j:
+        ram_body = int(model.jnt_bodyid[model.joint(ram_j).id])
+        for j in range(model.njnt):
+            b = int(model.jnt_bodyid[j])
+            while b > 0 and b != ram_body:
+                b = int(model.body_parentid[b])
+            if b == ram_body:
+                gone.add(model.joint(j).name)
+                removed.append(j)
     for t in range(model.ntendon):
         adr, num = model.tendon_adr[t], model.tendon_num[t]
         if any(int(model.wrap_type[w]) == int(mujoco.mjtWrap.mjWRAP_JOINT)
-               and int(model.wrap_objid[w]) == jt for w in range(adr, adr + num)):
+               and int(model.wrap_objid[w]) in removed for w in range(adr, adr + num)):
             gone.add(model.tendon(t).name)
     for s in list(spec.sensors):
         if s.objname in gone:
@@ -96,6 +108,8 @@ def build_physical(cfg: ShakeTableConfig, p: ParamSet, ideal: bool = False) -> m
     for t in list(spec.tendons):
         if t.name in gone:
             spec.delete(t)
+    if ram_j:
+        spec.delete(spec.body(model.body(ram_body).name))
     spec.delete(spec.joint(table_j))
     return spec
 
@@ -170,6 +184,16 @@ def check_specimen(cfg: ShakeTableConfig, p: ParamSet) -> None:
     _sensor(cfg, model, cfg.table["dp"], (S.mjSENS_ACTUATORFRC,), "[table] dp")
     for name in cfg.accelerometers:
         _sensor(cfg, model, name, (S.mjSENS_ACCELEROMETER,), "[specimen] accelerometers")
+    for name, joint in zip(cfg.lvdts, cfg.joints):
+        _sensor(cfg, model, name, (S.mjSENS_JOINTPOS,), "[specimen] lvdts")
+        if int(model.sensor_objid[model.sensor(name).id]) != model.joint(joint).id:
+            raise InputError(f"{src}: sensor {name!r} ([specimen] lvdts) does not measure joint "
+                             f"{joint!r}; give one jointpos per storey joint, in their order")
+    if cfg.daq:
+        have = [s.name for s in sensors(cfg, p, False, ordered=False)]
+        if sorted(cfg.daq) != sorted(have):
+            raise InputError(f"lab file {str(cfg.path)!r}: [specimen] daq = {list(cfg.daq)!r}: "
+                             f"expected each of the lab's DAQ channels once: {', '.join(have)}")
     if cfg.partition == "table" and cfg.substructure is not None:
         _sensor(cfg, model, cfg.load_cell, (S.mjSENS_FORCE,), "[specimen] load_cell, the base "
                 "force fed back to the computed support")
@@ -202,8 +226,18 @@ def check_specimen(cfg: ShakeTableConfig, p: ParamSet) -> None:
                          f"position relative to the reaction frame)")
     _sensor(cfg, model, ch["load_cell"], (S.mjSENS_ACTUATORFRC, S.mjSENS_FORCE, S.mjSENS_JOINTPOS,
                                           S.mjSENS_TENDONPOS), "[[channel]] load_cell")
-    _sensor(cfg, model, ch["velocity"], (S.mjSENS_ACTUATORVEL, S.mjSENS_TENDONVEL,
-                                         S.mjSENS_JOINTVEL), "[[channel]] velocity")
+    if ch["velocity"]:
+        _sensor(cfg, model, ch["velocity"], (S.mjSENS_ACTUATORVEL, S.mjSENS_TENDONVEL,
+                                             S.mjSENS_JOINTVEL), "[[channel]] velocity")
+    elif p[f"{ch['actuator']}.controller"] != "loop-shaping":
+        raise InputError(f"lab file {str(cfg.path)!r}: [[channel]] velocity = '': the "
+                         f"effective-force loop needs the piston velocity sensor; name it, or "
+                         f"set controller = \"loop-shaping\"")
+    if ch["ram_joint"]:
+        j = mujoco.mj_name2id(model, _OBJ.mjOBJ_JOINT, ch["ram_joint"])
+        if j < 0 or ch["ram_joint"] in joints:
+            raise InputError(f"{src}: no joint named {ch['ram_joint']!r} ([[channel]] ram_joint: "
+                             f"the load-cell joint carrying the ram, not a storey's)")
 
 
 def linear_specimen(cfg: ShakeTableConfig, p: ParamSet) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -280,14 +314,17 @@ def actuator_specs(cfg: ShakeTableConfig, p: ParamSet) -> tuple[HydraulicActuato
     return tuple(out)
 
 
-def sensors(cfg: ShakeTableConfig, p: ParamSet, ideal: bool) -> list[Sensor]:
+def sensors(cfg: ShakeTableConfig, p: ParamSet, ideal: bool, ordered: bool = True) -> list[Sensor]:
     """The DAQ channels, in one :class:`~vlab.loading.sensors.SensorArray`.
 
-    ``table.acc``, ``floorI.acc`` (one per physical floor), ``specimen.load_cell``
-    (table partition with a substructure); realistic also ``table.lvdt``,
-    ``table.dp_force`` and the force channel's ``CH.load_cell``, ``CH.velocity``.
+    ``table.acc``, ``floorI.acc`` (one per physical floor), ``floorI.lvdt``
+    (with ``[specimen] lvdts``), ``specimen.load_cell`` (table partition with a
+    substructure); realistic also ``table.lvdt``, ``table.dp_force`` and the
+    force channel's ``CH.load_cell``, ``CH.velocity`` (unless ``velocity = ""``).
     Noise RMS and A/D steps from ``sensors.*`` over each channel's range
-    (stroke, ``sensors.acc_range_g``, force capacity, rated velocity).
+    (stroke — the table's for every LVDT —, ``sensors.acc_range_g``, force
+    capacity or ``load_cell_range``, rated velocity). In the order of
+    ``[specimen] daq`` when given (``ordered``), of the ones the model has.
 
     Parameters
     ----------
@@ -304,21 +341,32 @@ def sensors(cfg: ShakeTableConfig, p: ParamSet, ideal: bool) -> list[Sensor]:
     out = [Sensor("table.acc", t["accelerometer"], 0, 1.0, "m/s²", an, acc_r * q)]
     out += [Sensor(f"floor{i + 1}.acc", name, 0, 1.0, "m/s²", an, acc_r * q)
             for i, name in enumerate(cfg.accelerometers)]
+    out += [Sensor(f"floor{i + 1}.lvdt", name, 0, 1.0, "m", p["sensors.lvdt_noise"],
+                   specs[0].stroke_m * q) for i, name in enumerate(cfg.lvdts)]
     if cfg.partition == "table" and cfg.substructure is not None:
         out.append(Sensor("specimen.load_cell", cfg.load_cell, 0, 1.0, "N", fn,
                           specs[0].force_capacity_n * q))
-    if ideal:
-        return out
+    if not ideal:
+        out += _rig_sensors(cfg, p, specs, q)
+    if ordered and cfg.daq:
+        rank = {name: i for i, name in enumerate(cfg.daq)}
+        out.sort(key=lambda s: rank.get(s.name, len(rank)))
+    return out
+
+
+def _rig_sensors(cfg: ShakeTableConfig, p: ParamSet, specs, q: float) -> list[Sensor]:
+    fn, t, out = p["sensors.force_noise"], cfg.table, []
     out += [Sensor("table.lvdt", t["lvdt"], 0, 1.0, "m", p["sensors.lvdt_noise"],
                    specs[0].stroke_m * q),
             Sensor("table.dp_force", t["dp"], 0, 1.0, "N", 10 * fn, specs[0].force_capacity_n * q)]
     if cfg.channel:
         ch, spec = cfg.channel, specs[1]
         name = ch["actuator"]
-        out += [Sensor(f"{name}.load_cell", ch["load_cell"], 0, ch["load_cell_scale"], "N", fn,
-                       spec.force_capacity_n * q),
-                Sensor(f"{name}.velocity", ch["velocity"], 0, 1.0, "m/s",
-                       p["sensors.velocity_noise"], spec.velocity_capacity_m_s * q)]
+        out.append(Sensor(f"{name}.load_cell", ch["load_cell"], 0, ch["load_cell_scale"], "N", fn,
+                          (ch["load_cell_range"] or spec.force_capacity_n) * q))
+        if ch["velocity"]:
+            out.append(Sensor(f"{name}.velocity", ch["velocity"], 0, 1.0, "m/s",
+                              p["sensors.velocity_noise"], spec.velocity_capacity_m_s * q))
     return out
 
 
