@@ -17,8 +17,13 @@ partition (:mod:`.partitions`):
 Modules: :mod:`.schema` (the lab file), :mod:`.specimen` (the MJCF: checks,
 linearisation, hardware, sensors), :mod:`.loading` (realistic and ideal
 loading systems), :mod:`.partitions` (partitions, whole structure, outputs),
-:mod:`.planning` (demands for ``vlab plan``). The schema and two worked
+:mod:`.planning` (demands for ``vlab plan``), :mod:`.rig` (the rollers' friction
+and damping, the physics-step rule, manual TVC's ΔP feedback). The schema and two worked
 examples: ``docs/LAB_GUIDE.md`` (Route 3), ``examples/frame_on_table*/``.
+
+A seed's own analysis (``[lab] analysis = "MODULE:NAME"``, :mod:`.seed`)
+adds parameters, report sections, its reference structure and its own
+``identify``, ``stability`` and ``plan``; every hook defaults to the kind's.
 
 ``identify`` and ``stability``: :mod:`.identify`, :mod:`.stability`; the
 pure-delay loading system their checks use: :mod:`.pure_delay`
@@ -55,9 +60,10 @@ from .loading import IdealLoading, TableLoading, force_loop
 from .loop_shaping import controller_params, is_loop_shaping
 from .partitions import (ConventionalTablePartition, SupportTablePartition, add_outputs,
                          whole_structure)
-from .planning import plan_demands
 from .pure_delay import PureDelayLoading, delay_params, pure_delay
+from .rig import physics_step, rig_params
 from .schema import ShakeTableConfig, params, read_config
+from .seed import SeedAnalysis, load_analysis
 from .specimen import actuator_specs, build_physical, check_specimen, linear_specimen, rigid_masses
 
 __all__ = ["ShakeTableLab", "preset_from_lab_file"]
@@ -77,6 +83,8 @@ class ShakeTableLab(LabKind):
     ----------
     cfg : ShakeTableConfig
         What the file says.
+    analysis : SeedAnalysis
+        The seed's own analysis (``[lab] analysis``; :mod:`.seed`), or the kind alone.
     force_channel : str or None
         The force actuator's name.
     PARAMS, ACTUATORS, SENSORS, OUTPUTS : tuple
@@ -96,6 +104,14 @@ class ShakeTableLab(LabKind):
         self.preset = None
         self.cfg: ShakeTableConfig = read_config(self.path, doc)
         cfg = self.cfg
+        from vlab.labfile import _fail
+        head = doc.get("lab", {})
+        self.analysis: SeedAnalysis = (load_analysis(lambda what: _fail(self.path, what),
+                                                     head["analysis"])
+                                       if "analysis" in head else SeedAnalysis())
+        for what in ("plan_assumptions", "identify_assumptions", "stability_assumptions"):
+            if getattr(self.analysis, what):
+                setattr(self, what, getattr(self.analysis, what))
         self.force_channel = cfg.channel["actuator"] if cfg.channel else None
         self.PARAMS = self._declare()
         p = ParamSet(self.PARAMS)
@@ -123,9 +139,9 @@ class ShakeTableLab(LabKind):
 
     def _declare(self) -> tuple[Param, ...]:
         from vlab.labfile import _fail
-        base = list(params(self.force_channel)) + list(delay_params(self.force_channel))
-        if self.force_channel:
-            base += list(controller_params(self.force_channel))
+        base = (list(params(self.force_channel)) + list(delay_params(self.force_channel))
+                + (list(controller_params(self.force_channel)) if self.force_channel else [])
+                + list(rig_params(self.cfg)) + list(self.analysis.params()))
         by_key = {q.key: q for q in base}
         values = dict(self.cfg.values)
         values["specimen.file"] = ("specimen", "file", str(self.cfg.specimen_path))
@@ -146,14 +162,14 @@ class ShakeTableLab(LabKind):
 
     # ------------------------------------------------------------------ the physical half
     def loop_steps(self, p: ParamSet) -> tuple[float, float]:
-        """Control step and physics step (by default the file's own timestep), s.
+        """Control step and physics step (:func:`.rig.physics_step`; by default the file's timestep), s.
 
         Parameters
         ----------
         p : ParamSet
         """
         dt = 1.0 / p["loop.rate_hz"]
-        return dt, p["loop.dt_physics_s"] or float(mjcf.load_spec(mjcf.specimen_file(p, "")).option.timestep)
+        return dt, physics_step(p, mjcf.load_spec(mjcf.specimen_file(p, "")).option.timestep)
 
     def build_physical(self, p: ParamSet, ideal: bool = False):
         """The specimen file (ideal: with the table welded, :func:`.specimen.build_physical`).
@@ -274,13 +290,7 @@ class ShakeTableLab(LabKind):
             partition = SupportTablePartition(sub, integ, ground_acc, dt, cfg.dof,
                                               highpass_hz=p["table.highpass_hz"], channel="table")
         specs = actuator_specs(cfg, p)
-        info = {"structure": {"modes_hz": [round(float(f), 6) for f in self.modes_hz(p)],
-                              "partition": cfg.partition,
-                              "specimen": {"floor_masses_kg": [round(float(m), 6) for m in np.diag(mck[0])],
-                                           "stiffness_n_m": np.round(mck[2], 6).tolist(),
-                                           "damping_n_s_m": np.round(mck[1], 6).tolist(),
-                                           "rigid_mass_on_table_kg": on_table,
-                                           "base_plate_kg": base}}}
+        info = dict(self.analysis.run_report(self, p, ideal))
         delayed = not ideal and pure_delay(self, p)
         if ideal or delayed:
             if cfg.partition == "table" and sub is not None:
@@ -325,6 +335,23 @@ class ShakeTableLab(LabKind):
                                   "chamber_volume_l": round(1e3 * specs[1].oil_volume_m3, 4)}
         return partition, loading, info
 
+    def structure_info(self, p: ParamSet) -> dict:
+        """The report's ``structure`` section: modes, partition, the specimen as linearised.
+
+        Parameters
+        ----------
+        p : ParamSet
+        """
+        mck = linear_specimen(self.cfg, p)
+        on_table, base = rigid_masses(self.cfg, p)
+        return {"modes_hz": [round(float(f), 6) for f in self.modes_hz(p)],
+                "partition": self.cfg.partition,
+                "specimen": {"floor_masses_kg": [round(float(m), 6) for m in np.diag(mck[0])],
+                             "stiffness_n_m": np.round(mck[2], 6).tolist(),
+                             "damping_n_s_m": np.round(mck[1], 6).tolist(),
+                             "rigid_mass_on_table_kg": on_table,
+                             "base_plate_kg": base}}
+
     def add_outputs(self, p: ParamSet, record, ground_acc: np.ndarray) -> None:
         """Hybrid floors and the exact whole-structure references (:func:`.partitions.add_outputs`).
 
@@ -335,7 +362,19 @@ class ShakeTableLab(LabKind):
         ground_acc : ndarray
             Target ground acceleration, samples at t = 0 … the last step.
         """
-        add_outputs(self.cfg, self.whole_structure(p), record, ground_acc, self.loop_steps(p)[0])
+        add_outputs(self.cfg, self.analysis.reference_structure(self, p, record), record,
+                    ground_acc, self.loop_steps(p)[0])
+
+    def extra_report(self, p: ParamSet, record, ideal: bool) -> dict:
+        """The seed analysis's report sections (:meth:`.seed.SeedAnalysis.extra_report`; default none).
+
+        Parameters
+        ----------
+        p : ParamSet
+        record : Record
+        ideal : bool
+        """
+        return self.analysis.extra_report(self, p, record, ideal)
 
     def table_acceleration(self, p: ParamSet, record, ground_acc: np.ndarray, dt: float):
         """The table accelerometer against the motion's reference, or the computed support's.
@@ -359,7 +398,7 @@ class ShakeTableLab(LabKind):
         dt : float
             Control step, s.
         """
-        return plan_demands(self, p, ground, dt)
+        return self.analysis.plan_demands(self, p, ground, dt)
 
     def identify(self, p: ParamSet, seed=None) -> dict:
         """The table (and force actuator) with the specimen on (:func:`.identify.identify`).
@@ -370,8 +409,7 @@ class ShakeTableLab(LabKind):
         seed : int, optional
             Seed of the excitation.
         """
-        from .identify import identify
-        return identify(self, p, seed)
+        return self.analysis.identify(self, p, seed)
 
     def stability(self, p: ParamSet, compensator=None, seed=None, n_samples: int = 200,
                   scheduler=None) -> dict:
@@ -385,8 +423,7 @@ class ShakeTableLab(LabKind):
         n_samples, scheduler
             Unused (no parameter uncertainty).
         """
-        from .stability import stability
-        return stability(self, p, compensator, seed, n_samples, scheduler)
+        return self.analysis.stability(self, p, compensator, seed, n_samples, scheduler)
 
 
 def _parse(path: Path, table: str, key: str, q: Param, raw):

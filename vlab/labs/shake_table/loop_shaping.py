@@ -45,7 +45,7 @@ from vlab.jit import njit
 from vlab.loading.hydraulics import ServoValve, servo_valve_flow
 from vlab.loading.sensors import SensorArray
 from vlab.loading.servo import TableServo
-from vlab.loading.tvc_tuning import TUNING_KEYS, TVCTuning, manual_settings, table_frf, tune
+from vlab.loading.tvc_tuning import TUNING_KEYS, TVCTuning, table_frf, tune
 from vlab.params import Param, ParamSet
 from vlab.specimen import Specimen
 
@@ -232,7 +232,8 @@ def _table_control_cached(lab, key: tuple, tuning_items: tuple):
     if p["table.control"] == "pid":
         return None, {"control": "pid", "gains": pid_gains(p), "source": "the lab's parameters"}
     if p["table.tvc_tuning"] == "manual":
-        s = manual_settings(p, actuator_specs(lab.cfg, p)[0])
+        from .rig import manual_tvc
+        s = manual_tvc(p, actuator_specs(lab.cfg, p)[0])
         return s, {"control": "tvc", "tuning": "manual", "gains": TVCTuning.gains(s),
                    "source": "the lab's table.tvc_* parameters"}
     _, identified = design(lab, p)

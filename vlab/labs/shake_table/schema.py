@@ -3,7 +3,8 @@
 The tables and keys (every one is documented in ``docs/LAB_GUIDE.md`` (Route 3)):
 
 ``[lab]``
-    ``kind = "shake-table"``, ``name``, ``title``, ``source``.
+    ``kind = "shake-table"``, ``name``, ``title``, ``source``, ``analysis``
+    (``MODULE:NAME`` of a seed's :class:`~.seed.SeedAnalysis`).
 ``[specimen]``
     ``file`` (MJCF, relative to the lab file); ``joints`` — the physical
     storeys' slide joints, bottom up, each relative to the floor below (the
@@ -20,10 +21,11 @@ The tables and keys (every one is documented in ``docs/LAB_GUIDE.md`` (Route 3))
     named ``table``), ``lvdt``, ``accelerometer``, ``dp`` (the oil column's
     ``actuatorfrc``) — and the settings ``table.*`` of :func:`params`
     (hydraulics, the controller ``control`` = ``tvc``/``pid``, TVC's tuning
-    and gains, the PID servo); ``achieved`` — the table acceleration the
-    ``reference`` runs on: ``velocity`` (central differences of the table's
-    velocity, the default) or ``sampled`` (its true acceleration sampled each
-    step).
+    and gains, the PID servo), the rollers' ``friction`` (Coulomb, N) and
+    ``roller_damping`` (N·s/m) written into the table joint (:mod:`.rig`);
+    ``achieved`` — the table acceleration the ``reference`` runs on:
+    ``velocity`` (central differences of the table's velocity, the default)
+    or ``sampled`` (its true acceleration sampled each step).
 ``[[channel]]``
     at most one: the force actuator at the specimen's top —
     ``actuator`` (the MJCF actuator, also the channel's name), optional
@@ -76,13 +78,14 @@ ACHIEVED = ("velocity", "sampled")
 TABLE_SETTINGS = ("piston_area", "rated_flow", "stroke", "leakage", "kp", "ki", "kd",
                   "velocity_feedforward", "dp_gain", "dp_highpass_hz", "highpass_hz", "control",
                   "tvc_tuning", "tvc_band_hz", "tvc_kd", "tvc_kv", "tvc_ka",
-                  "tvc_velocity_feedforward", "tvc_lead_s", "tvc_velocity_crossover_hz")
+                  "tvc_velocity_feedforward", "tvc_lead_s", "tvc_velocity_crossover_hz",
+                  "friction", "roller_damping", "tvc_dp_gain")
 #: numeric settings of the force channel: ``[[channel]] KEY`` → parameter ``CHANNEL.KEY``
 CHANNEL_SETTINGS = ("piston_area", "rated_flow", "stroke", "leakage", "bandwidth_hz",
                     "velocity_compensation", "valve_lead", "controller", "crossover_hz",
                     "gain_margin_db", "phase_margin_deg", "decoupling", "compensator_model")
 #: the tables of a shake-table lab file and the keys each may hold (None: nested parameters)
-TABLES = {"lab": {"kind", "name", "title", "source"},
+TABLES = {"lab": {"kind", "name", "title", "source", "analysis"},
           "specimen": {"file", "joints", "accelerometers", "load_cell", "lvdts", "daq"},
           "table": set(TABLE_NAMES) | set(TABLE_SETTINGS) | {"achieved"},
           "channel": (set(CHANNEL_NAMES) | {"load_cell_scale", "load_cell_range"}
