@@ -5,11 +5,14 @@
 kind's options for what jhu does differently (``[[channel]] controller =
 "loop-shaping"`` and its design settings, ``load_cell_range``, ``ram_joint``,
 no velocity sensor; ``[specimen] lvdts`` and ``daq``; ``[table] achieved``).
+It names the seed's analysis, :class:`vlab.labs.jhu_4story.analysis.JhuAnalysis`.
 Its 3-s reports (seed 7, the report fixtures' cases) equal the preset's
-fixture entries at 1e-9 relative: the ideal case on any machine, the
+fixture at 1e-9 relative, entry for entry: the ideal case on any machine, the
 realistic one on the pinned CPU paths in a child process (the fixture's
-conditions, ``reports_baseline.py``). The kind's own extra entries
-(``structure``, ``table``) are not in the preset's report; they are listed.
+conditions, ``reports_baseline.py``). The analysis's interaction step test,
+``identify``, ``stability`` and ``plan`` demands equal what the preset's own
+code computed (``data/jhu_analysis_before.json``, ``jhu_analysis_baseline.py``)
+at 1e-9, on the pinned paths too.
 """
 
 from __future__ import annotations
@@ -26,17 +29,15 @@ from tests.compiled_harness import assert_same_run, run_both
 from vlab.errors import InputError
 from vlab.jit import ENABLED
 
+import jhu_analysis_baseline as jb
+
 LAB = str(Path(__file__).parent / "data" / "jhu_4story_shake_table.toml")
-#: the kind's report entries the preset's report does not have
-KIND_ONLY = {"structure", "table"}
 
 
 def _compare_with_fixture(recorded: dict, got: dict) -> None:
-    got = json.loads(json.dumps(got))
     want = {k: v for k, v in recorded.items() if k not in rb.IGNORED}
-    assert set(got) - set(want) <= KIND_ONLY, sorted(set(got) - set(want))
     errors: list = []
-    _compare("jhu-4story", want, {k: v for k, v in got.items() if k in want}, errors)
+    _compare("jhu-4story", want, json.loads(json.dumps(got)), errors)
     assert not errors, "\n".join(errors[:20])
 
 
@@ -50,6 +51,20 @@ def test_realistic_report_equals_the_presets_pinned_fixture():
     got = rb.call_pinned(Path(rb.__file__).parent, "reports_baseline", "realistic_case_with",
                          LAB, {})
     _compare_with_fixture(PINNED["cases"]["jhu-4story"], got)
+
+
+@pytest.mark.slow
+def test_the_seed_analysis_equals_the_presets_own_code():
+    """Interaction step (PID, TVC; with and without C_D), identify, stability, plan at 1e-9."""
+    want = json.loads(jb.FIXTURE.read_text())
+    got = rb.call_pinned(Path(jb.__file__).parent, "jhu_analysis_baseline", "on_the_kind", LAB)
+    errors: list = []
+    _compare("analysis", {k: v for k, v in want.items() if k not in ("commit", "pinned_cpu")},
+             got, errors)
+    assert not errors, "\n".join(errors[:20])
+    # seed 001, Fig. 3: C_D removes more than 99 % of the table's push on the force actuator
+    step = got["interaction"]
+    assert step["pid-cd"][1] < 0.005 * step["pid-no-cd"][1]
 
 
 @pytest.mark.slow

@@ -301,13 +301,15 @@ class ShakeTableLab(LabKind):
                                      f"substructure DOF under it; the ideal table's explicit "
                                      f"coupling needs < 1/3 (raise that mass)")
             if ideal:
-                return partition, IdealLoading(self, p, partition, ground_acc, n_steps), info
+                return (partition, IdealLoading(self, p, partition, ground_acc, n_steps),
+                        self.analysis.loading_report(self, p, ideal, info))
             info["loading_model"] = {"kind": "pure-delay", "table_delay_ms": p["table.delay_ms"]}
             if self.force_channel:
                 c = self.force_channel
                 info["loading_model"][f"{c}_delay_ms"] = (p[f"{c}.delay_ms"] if p[f"{c}.model"]
                                                           == "pure-delay" else 0.0)
-            return partition, PureDelayLoading(self, p, partition, ground_acc, n_steps), info
+            return (partition, PureDelayLoading(self, p, partition, ground_acc, n_steps),
+                    self.analysis.loading_report(self, p, ideal, info))
         comps = compensator if isinstance(compensator, dict) else {self.ACTUATORS[-1]: compensator}
         table_comp = comps.get("table") or (Compensator() if not self.force_channel else None)
         if table_comp is not None:
@@ -333,7 +335,7 @@ class ShakeTableLab(LabKind):
                                   "velocity_compensation": loop.kappa,
                                   "predicted_delay_ms": round(1e3 / loop.omega, 3),
                                   "chamber_volume_l": round(1e3 * specs[1].oil_volume_m3, 4)}
-        return partition, loading, info
+        return partition, loading, self.analysis.loading_report(self, p, ideal, info)
 
     def structure_info(self, p: ParamSet) -> dict:
         """The report's ``structure`` section: modes, partition, the specimen as linearised.

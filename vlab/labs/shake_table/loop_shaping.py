@@ -177,7 +177,8 @@ def _key(lab, p: ParamSet) -> tuple:
     text = hashlib.sha256(lab.path.read_bytes()).hexdigest() if lab.path.exists() else ""
     spec = lab.cfg.specimen_path
     mjcf_text = hashlib.sha256(spec.read_bytes()).hexdigest() if spec.exists() else ""
-    skip = TUNING_KEYS + (f"{lab.force_channel}.compensator_model",)
+    skip = TUNING_KEYS + (f"{lab.force_channel}.compensator_model",
+                          f"{lab.force_channel}.decoupling")
     return (str(lab.path), text, mjcf_text) + tuple(
         sorted((k, v) for k, v in p.values.items() if not k.startswith(skip)))
 
@@ -195,8 +196,9 @@ def design(lab, p: ParamSet) -> tuple[ForceControlDesign, tuple]:
     Deterministic for given parameters, lab file and MJCF (the noise is
     seeded): cached in the process and on disk (:mod:`vlab.cache`). The
     table's controller choice and TVC gains are not part of the key (the
-    experiments run under fixed commissioning gains), nor is
-    ``CH.compensator_model``.
+    experiments run under fixed commissioning gains), nor are
+    ``CH.compensator_model`` and ``CH.decoupling`` (the design is the same;
+    they choose what is used of it).
 
     Parameters
     ----------

@@ -71,6 +71,21 @@ class SeedAnalysis:
         """
         return {"structure": lab.structure_info(p)}
 
+    def loading_report(self, lab: "ShakeTableLab", p, ideal: bool, info: dict) -> dict:
+        """The run's report sections as the report states them (default: as the kind made them).
+
+        ``info`` holds :meth:`run_report`'s sections and the kind's loading
+        sections after them (``table``, ``table_control``, ``force_loop``,
+        ``loading_model``); a seed's report may drop or restate some.
+
+        Parameters
+        ----------
+        lab, p
+        ideal : bool
+        info : dict
+        """
+        return info
+
     def reference_structure(self, lab: "ShakeTableLab", p, record):
         """The structure whose exact response is the run's reference (default: the whole structure).
 
