@@ -23,9 +23,10 @@ def main() -> None:
     ap.add_argument("--step-mm", type=float, default=5.0, help="table displacement step, mm (default 5)")
     ap.add_argument("--plot", metavar="FILE.png", help="also plot both force histories")
     a = ap.parse_args()
-    p = ParamSet(jhu.PARAMS)
+    lab = jhu.shipped_lab()
+    p = ParamSet(lab.PARAMS)
     print("identifying the set-up and designing C_f and C_D (cached after the first run) …")
-    runs = {cd: jhu.interaction_step_test(p, decoupling=cd, step_m=a.step_mm * 1e-3)
+    runs = {cd: jhu.interaction_step_test(lab, p, decoupling=cd, step_m=a.step_mm * 1e-3)
             for cd in (False, True)}
     off, on = runs[False], runs[True]
     print(f"table step {a.step_mm:g} mm, zero force reference: peak load-cell force, N")
@@ -37,7 +38,7 @@ def main() -> None:
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
-        dt, _ = jhu.loop_steps(p)
+        dt, _ = lab.loop_steps(p)
         t = 0.1 + dt * np.arange(len(off.measured_n))
         fig, ax = plt.subplots(figsize=(7, 3.5))
         ax.plot(t, off.measured_n, label="without C_D")

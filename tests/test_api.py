@@ -18,7 +18,7 @@ def test_load_lab_validates_parameters_like_set():
         vlab.load_lab("jhu-4story", {"table.kp": "fast"})
     lab = vlab.load_lab("jhu-4story", {"loop.rate_hz": 2048})
     assert lab.params["loop.rate_hz"] == 2048.0
-    assert lab.describe()["structure.storey_mass"]["unit"] == "kg"
+    assert lab.describe()["table.piston_area"]["unit"] == "m²"
 
 
 def test_result_exposes_report_metrics_and_histories():

@@ -56,7 +56,7 @@ def test_api_and_cli_give_the_same_report_for_an_edited_lab_file(edited_lab, tmp
 def test_other_api_doors_take_the_lab_file(edited_lab):
     from vlab.pytest_plugin import vlab_lab
     lab = vlab.load_lab(edited_lab)                         # a Path works as well as a str
-    again = lab.with_params(**{"structure.storey_damping": 187.0})
+    again = lab.with_params(**{"table.kp": 1500.0})
     assert again.preset is lab.preset                       # the file's lab, not the preset id
     fixture = getattr(vlab_lab, "__wrapped__", None) or vlab_lab.__pytest_wrapped__.obj
 

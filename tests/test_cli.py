@@ -26,7 +26,7 @@ def test_describe_lists_parameters_with_units(capsys):
     assert main(["describe", "jhu-4story", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     keys = {p["key"]: p for p in d["parameters"]}
-    assert keys["structure.storey_mass"]["unit"] == "kg"
+    assert keys["table.piston_area"]["unit"] == "m²"
     assert "pseudo-inverse" in d["compensators"] and "none" in d["compensators"]
     assert d["actuators"] == ["table", "force"]
 

@@ -34,7 +34,8 @@ import pytest
 
 from vlab.errors import InputError
 from vlab.iterate import DriveLimitExceeded, iterate, plan_drive
-from vlab.labs import jhu_4story as jhu
+from vlab.labs import get_preset
+from vlab.labs.shake_table.specimen import actuator_specs
 from vlab.params import ParamSet
 from vlab.rehearsal import rehearse
 
@@ -44,7 +45,8 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 def _spec():
-    return jhu.actuator_specs(ParamSet(jhu.PARAMS, {}))[0]
+    lab = get_preset("jhu-4story").kind
+    return actuator_specs(lab.cfg, ParamSet(lab.PARAMS, {}))[0]
 
 
 def test_plan_drive_names_the_first_limit_a_drive_exceeds():

@@ -10,9 +10,8 @@ from scipy import linalg
 
 from vlab.errors import InputError
 from vlab.hybrid.structure import shear_building
-from vlab.labs import jhu_4story as jhu
 from vlab.params import ParamSet
-from vlab.labs.jhu_4story.planning import jhu_interface_impedance
+from vlab.labs.jhu_4story import interface_impedance, shipped_lab
 from vlab.planning import identify_lab, stability_lab
 from vlab.rehearsal import rehearse
 from vlab.stability import _quadratic_eigs, growth_rate
@@ -99,14 +98,9 @@ def test_identify_vrths_writes_frf_model_and_bode(tmp_path):
 
 
 # --- jhu-4story (force-based partition) --------------------------------------
-def jhu_params():
-    return ParamSet(jhu.PARAMS)
-
-
 def test_jhu_characteristic_equation_at_zero_delay_is_the_whole_building():
-    p = jhu_params()
     m, k, c = 70.0, 5e4, 187.0
-    q = jhu_interface_impedance(p)
+    q = interface_impedance(shipped_lab())
     whole = shear_building([m] * 4, [k] * 4, [c] * 4)
     lam = _quadratic_eigs(whole.M, whole.C, whole.K)
     dp = m * lam ** 2 + c * lam + k

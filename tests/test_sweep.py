@@ -96,9 +96,9 @@ def test_parallel_sweep_writes_results_and_plot(tmp_path):
 
 
 def test_in_process_sweep_with_the_generic_plot(tmp_path):
-    rows = run_sweep("jhu-4story", {"structure.storey_damping": [150, 250]}, workers=1,
+    rows = run_sweep("jhu-4story", {"table.highpass_hz": [0.3, 0.5]}, workers=1,
                      out_dir=tmp_path, duration=1.0, ideal=True)
-    assert [r["structure.storey_damping"] for r in rows] == [150.0, 250.0]
+    assert [r["table.highpass_hz"] for r in rows] == [0.3, 0.5]
     assert all(r["status"] == "completed" for r in rows)
     assert (tmp_path / "sweep.png").read_bytes()[:8] == PNG
 

@@ -34,6 +34,70 @@ _COMMON = ["Opens in MuJoCo's viewer as it is: python -m mujoco.viewer, option m
            "overrides it."]
 
 
+def jhu_design() -> mujoco.MjSpec:
+    """jhu-4story's physical half at the preset's values (seed 001), built with MjSpec.
+
+    The record of how ``vlab/assets/jhu-4story.xml`` was made: since the preset
+    is a lab file of the shake-table kind, the file is the specimen and vlab has
+    no builder of it. Table platform (slide joint, rollers' viscous friction),
+    storey 1 (slide joint relative to the platform with the storey spring and
+    dashpot: 70 kg, 5e4 N/m, 187 N.s/m), the force actuator's 3 kg ram on a
+    5e7 N/m load-cell joint on floor 1, the two oil columns (table: A = 1.2e-3 m²,
+    V = 0.3 l; force: A = 2.5e-4 m², V = 0.05 l) and the sensors.
+    """
+    from vlab.loading.hydraulics import HydraulicActuatorSpec, add_ram_through_load_cell
+    spec = mujoco.MjSpec()
+    spec.modelname = "jhu-4story"
+    slide, box = mujoco.mjtJoint.mjJNT_SLIDE, mujoco.mjtGeom.mjGEOM_BOX
+    S, OBJ = mujoco.mjtSensor, mujoco.mjtObj
+    m, k, c = 70.0, 5.0e4, 187.0
+    world = spec.worldbody
+    world.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[2, 2, 0.1], rgba=[0.85, 0.85, 0.85, 1],
+                   contype=0, conaffinity=0)
+    base = world.add_body(name="table", pos=[0, 0, 0.06])
+    base.add_joint(name="table", type=slide, axis=[1, 0, 0], damping=200.0)
+    base.add_geom(name="platform", type=box, size=[0.45, 0.35, 0.05], mass=150.0,
+                  rgba=[0.3, 0.35, 0.45, 1], contype=0, conaffinity=0)
+    base.add_site(name="table_acc")
+    frame = world.add_body(name="reaction_frame", pos=[0.95, 0, 0.55])
+    frame.add_geom(type=box, size=[0.05, 0.3, 0.55], rgba=[0.4, 0.4, 0.4, 1], contype=0,
+                   conaffinity=0, mass=1.0)
+    floor = base.add_body(name="floor1", pos=[0, 0, 0.6])
+    floor.add_joint(name="storey1", type=slide, axis=[1, 0, 0], stiffness=k, damping=c)
+    floor.add_geom(name="floor1_slab", type=box, size=[0.3, 0.3, 0.03], mass=m,
+                   rgba=[0.75, 0.55, 0.3, 1], contype=0, conaffinity=0)
+    for sx in (-0.27, 0.27):
+        for sy in (-0.27, 0.27):
+            floor.add_geom(type=box, size=[0.01, 0.01, 0.27], pos=[sx, sy, -0.3], mass=0.0,
+                           rgba=[0.2, 0.2, 0.2, 1], contype=0, conaffinity=0)
+    floor.add_site(name="floor1_acc")
+    spec.add_sensor(name="floor1_acc", type=S.mjSENS_ACCELEROMETER, objtype=OBJ.mjOBJ_SITE,
+                    objname="floor1_acc")
+    spec.add_sensor(name="floor1_lvdt", type=S.mjSENS_JOINTPOS, objtype=OBJ.mjOBJ_JOINT,
+                    objname="storey1")
+    hyd = dict(bulk_modulus_pa=1.4e9, supply_pressure_pa=21.0e6, valve_time_constant_s=0.002)
+    table_act = HydraulicActuatorSpec(piston_area_m2=1.2e-3, oil_volume_m3=3e-4,
+                                      rated_flow_m3_s=1.0e-3, leakage_m3_s_pa=2e-12, stroke_m=0.1,
+                                      **hyd)
+    force_act = HydraulicActuatorSpec(piston_area_m2=2.5e-4, oil_volume_m3=5.0e-5,
+                                      rated_flow_m3_s=2.5e-4, leakage_m3_s_pa=1e-12, stroke_m=0.1,
+                                      **hyd)
+    table_act.add_to_spec(spec, "table", "table", on_tendon=False)
+    add_ram_through_load_cell(spec, floor, force_act, "force", ("table", "storey1"), 5.0e7, 3.0,
+                              x=0.32, length=0.58, radius=0.025)
+    spec.add_sensor(name="table_lvdt", type=S.mjSENS_JOINTPOS, objtype=OBJ.mjOBJ_JOINT,
+                    objname="table")
+    spec.add_sensor(name="table_acc", type=S.mjSENS_ACCELEROMETER, objtype=OBJ.mjOBJ_SITE,
+                    objname="table_acc")
+    spec.add_sensor(name="table_dp", type=S.mjSENS_ACTUATORFRC, objtype=OBJ.mjOBJ_ACTUATOR,
+                    objname="table")
+    spec.add_sensor(name="load_cell", type=S.mjSENS_JOINTPOS, objtype=OBJ.mjOBJ_JOINT,
+                    objname="load_cell")
+    spec.add_sensor(name="force_lvdt", type=S.mjSENS_TENDONPOS, objtype=OBJ.mjOBJ_TENDON,
+                    objname="force_piston")
+    return spec
+
+
 def vrths_design() -> mujoco.MjSpec:
     """vrths-benchmark's specimen at the benchmark's nominal values (LABS.md), built with MjSpec.
 
@@ -87,11 +151,11 @@ def vrths_design() -> mujoco.MjSpec:
 
 def asset_designs() -> dict:
     """``{file name: (design(), (dt_physics, integrator), comment lines)}`` of every asset."""
-    from vlab.labs import berkeley_insulator as bi, jhu_4story as jhu, ub_3story as ub
+    from vlab.labs import berkeley_insulator as bi, ub_3story as ub
     from vlab.labs.lehigh import LEHIGH_3STORY, LEHIGH_9STORY
-    pj, pu, pb = (ParamSet(m.PARAMS) for m in (jhu, ub, bi))
+    pu, pb = (ParamSet(m.PARAMS) for m in (ub, bi))
     out = {
-        "jhu-4story.xml": (lambda: jhu.design_physical(pj), (jhu.loop_steps(pj)[1], "implicitfast"), [
+        "jhu-4story.xml": (jhu_design, (2e-4, "implicitfast"), [
             "jhu-4story (seed 001): storey 1 of a 4-storey shear building on a uniaxial",
             "shake table, with a force actuator on a reaction frame pushing on floor 1",
             "through a load cell. Storey: joint 'storey1' (stiffness N/m, damping N.s/m),",

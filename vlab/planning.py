@@ -13,7 +13,7 @@ What ``vlab identify`` and ``vlab stability`` do:
 
 A lab offers them as :meth:`vlab.labs.kind.LabKind.identify` and
 :meth:`~vlab.labs.kind.LabKind.stability` (jhu-4story's, for example, in
-:mod:`vlab.labs.jhu_4story.planning`).
+:mod:`vlab.labs.jhu_4story.analysis`).
 """
 
 from __future__ import annotations

@@ -1,24 +1,23 @@
-"""jhu-4story's seed analysis as the preset's own code computed it, for the move onto the kind.
+"""jhu-4story's seed analysis as the preset's own code computed it, before the move onto the kind.
 
-``python tests/labs/jhu_analysis_baseline.py`` wrote ``data/jhu_analysis_before.json``
-from the preset's code (``vlab.labs.jhu_4story`` before it became a lab file of the
-shake-table kind, commit recorded in the file): the interaction step test (seed 001,
-Fig. 3, PID and TVC, with and without C_D), ``identify``'s force loop, ``stability``
-and ``plan``'s demands on a fixed motion. ``test_jhu_4story_shake_table.py`` computes
-the same with :mod:`vlab.labs.jhu_4story.analysis` on the lab file and compares.
+``data/jhu_analysis_before.json`` was written on top of the commit it names (committed in 1f38cd5), by
+this module's then ``main()``, from the preset's own code (``vlab.labs.jhu_4story``'s
+``interaction_step_test``, ``planning.jhu_identify``, ``jhu_stability`` and
+``planning.plan_demands``, since deleted) on the pinned CPU paths with no disk cache:
+the interaction step test (seed 001, Fig. 3, PID and TVC, with and without C_D),
+``identify``'s force loop, ``stability`` and ``plan``'s demands on a fixed motion.
+:func:`on_the_kind` computes the same with :mod:`vlab.labs.jhu_4story.analysis` on
+the preset's lab file (``test_jhu_4story_shake_table.py`` compares).
 """
 
 from __future__ import annotations
 
 import json
 import os
-import sys
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).parents[2]))  # run as a script: the tests package
-from tests.pinned_cpu import PINNED_CPU, call_pinned, git_commit  # noqa: E402
 
 FIXTURE = Path(__file__).parent / "data" / "jhu_analysis_before.json"
 #: plan's motion: a fixed 3-s record at the loop rate, m/s²
@@ -52,41 +51,16 @@ def _no_disk_cache() -> None:
     os.environ["VLAB_CACHE"] = "off"
 
 
-def before() -> dict:
-    """The figures from the preset's own code (run on the pinned CPU paths: :func:`main`)."""
-    _no_disk_cache()
-    from vlab.labs import jhu_4story as jhu
-    from vlab.labs.jhu_4story.planning import jhu_identify, plan_demands
-    from vlab.params import ParamSet
-    p = ParamSet(jhu.PARAMS)
-    step = {f"{control}-{'cd' if dec else 'no-cd'}": jhu.interaction_step_test(
-        p, decoupling=dec, step_m=0.005, control=control)
-        for control in ("pid", "tvc") for dec in (False, True)}
-    demands, _ = plan_demands(p, plan_motion(), PLAN_DT)
-    return summary(step, jhu_identify(p), jhu.jhu_stability(p), demands(1.0))
-
-
-def on_the_kind(lab_file: str) -> dict:
+def on_the_kind(lab_file: str = "jhu-4story") -> dict:
     """The same figures from :mod:`vlab.labs.jhu_4story.analysis` on a lab file of the kind."""
     _no_disk_cache()
-    from vlab.labfile import load_lab_file
+    from vlab.labs import get_preset
     from vlab.labs.jhu_4story import analysis
     from vlab.params import ParamSet
-    lab = load_lab_file(lab_file).kind
+    lab = get_preset(lab_file).kind
     p = ParamSet(lab.PARAMS)
     step = {f"{control}-{'cd' if dec else 'no-cd'}": analysis.interaction_step_test(
         lab, p, decoupling=dec, step_m=0.005, control=control)
         for control in ("pid", "tvc") for dec in (False, True)}
     demands, _ = analysis.plan_demands(lab, p, plan_motion(), PLAN_DT)
     return summary(step, analysis.identify(lab, p), analysis.stability(lab, p), demands(1.0))
-
-
-def main() -> None:
-    """Record :func:`before` on the pinned CPU paths (the sensors quantise: CPU-dependent)."""
-    out = {"commit": git_commit(), "pinned_cpu": PINNED_CPU,
-           **call_pinned(Path(__file__).parent, "jhu_analysis_baseline", "before")}
-    FIXTURE.write_text(json.dumps(out, indent=1, sort_keys=True) + "\n")
-
-
-if __name__ == "__main__":
-    main()

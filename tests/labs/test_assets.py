@@ -84,21 +84,23 @@ def test_export_mjcf_carries_the_physics_step_and_runs(lab, tmp_path, capsys):
 
 
 def test_set_edits_the_loaded_specimen_and_only_what_it_changes(tmp_path):
-    from vlab.labs import jhu_4story as jhu
+    from vlab.labs import get_preset
     from vlab.params import ParamSet
+    lab = get_preset("jhu-4story").kind
     # a file edit that no parameter touches survives a --set of another attribute
     src = mjcf.asset_path("jhu-4story.xml").read_text()
     edited = tmp_path / "jhu.xml"
-    edited.write_text(src.replace('name="table" type="slide" damping="200"',
-                                  'name="table" type="slide" damping="250"'))
-    p = ParamSet(jhu.PARAMS, {"structure.storey_stiffness": 6e4, "specimen.file": str(edited)})
-    model = jhu.build_physical(p).compile()
+    edited.write_text(src.replace('name="storey1" type="slide" stiffness="50000"',
+                                  'name="storey1" type="slide" stiffness="60000"'))
+    p = ParamSet(lab.PARAMS, {"table.roller_damping": 250.0, "specimen.file": str(edited)})
+    model = lab.build_physical(p).compile()
     j = lambda n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n)  # noqa: E731
     assert model.jnt_stiffness[j("storey1")] == 6e4
     assert model.dof_damping[model.jnt_dofadr[j("table")]] == 250.0
-    # the ideal model takes the file's values of its elements too
-    ideal = jhu.build_physical(ParamSet(jhu.PARAMS, {"specimen.file": str(edited)}), ideal=True)
-    assert ideal.compile().nv == 1
+    # the ideal model takes the file's values of its elements too (the ram removed: storey 1)
+    ideal = lab.build_physical(ParamSet(lab.PARAMS, {"specimen.file": str(edited)}), ideal=True)
+    model = ideal.compile()
+    assert model.nv == 1 and model.jnt_stiffness[0] == 6e4
 
 
 def test_missing_specimen_file_is_an_input_error(tmp_path, capsys):

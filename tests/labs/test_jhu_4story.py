@@ -9,6 +9,7 @@ from scipy import signal
 from vlab.errors import InputError
 from vlab.hybrid.structure import damped_modes
 from vlab.labs import jhu_4story as jhu
+from vlab.labs import get_preset
 from vlab.params import ParamSet
 from vlab.rehearsal import rehearse
 
@@ -16,8 +17,8 @@ from vlab.rehearsal import rehearse
 def test_whole_structure_first_mode_closed_form():
     # Uniform shear building: ω_j = 2√(k/m)·sin((2j−1)π/(2(2n+1))); storey dashpots are
     # stiffness-proportional (C = (c/k)K), so ζ_j = (c/k)·ω_j/2. Seed: 1.48 Hz, 1.75 %.
-    p = ParamSet(jhu.PARAMS)
-    s = jhu.whole_structure(p)
+    lab = get_preset("jhu-4story").kind
+    s = lab.whole_structure(ParamSet(lab.PARAMS))
     f, z = damped_modes(s.M, s.C, s.K)
     w1 = 2 * math.sqrt(5e4 / 70) * math.sin(math.pi / 18)
     assert f[0] == pytest.approx(w1 / (2 * math.pi), rel=1e-9)  # |λ|/2π
@@ -49,7 +50,7 @@ def test_power_of_two_rates_run(rate):
 
 def test_physics_step_must_divide_the_control_step():
     with pytest.raises(InputError, match="does not divide"):
-        rehearse("jhu-4story", ideal=True, duration=1, overrides={"loop.dt_physics_s": 3e-4})
+        rehearse("jhu-4story", duration=1, overrides={"loop.dt_physics_s": 3e-4})
 
 
 @pytest.mark.slow
@@ -72,7 +73,8 @@ def test_accuracy_is_against_the_whole_structure_under_the_achieved_table_motion
     table actually produced; `accuracy_vs_target_motion` with it under the target motion."""
     r = rehearse("jhu-4story", seed=1, duration=5.0)
     rec = r.record
-    s = jhu.whole_structure(ParamSet(jhu.PARAMS))
+    lab = get_preset("jhu-4story").kind
+    s = lab.whole_structure(ParamSet(lab.PARAMS))
     n = s.M.shape[0]
     # the whole structure as a state space, solved by scipy (first-order hold): independent
     # of vlab's own recursion; outputs the relative displacements and absolute accelerations
@@ -109,9 +111,10 @@ def test_decoupling_controller_removes_99_percent_of_the_table_force_interaction
     # 5 mm: the table actuator reaches half its supply pressure (its valve's square-root
     # law matters) and the interaction (≈ 190 N) stands well above the load cell's noise
     # (0.5 N RMS; the measured peak has a floor of ≈ 1.6 N).
-    p = ParamSet(jhu.PARAMS)
-    without = jhu.interaction_step_test(p, decoupling=False, step_m=0.005)
-    with_cd = jhu.interaction_step_test(p, decoupling=True, step_m=0.005)
+    lab = jhu.shipped_lab()
+    p = ParamSet(lab.PARAMS)
+    without = jhu.interaction_step_test(lab, p, decoupling=False, step_m=0.005)
+    with_cd = jhu.interaction_step_test(lab, p, decoupling=True, step_m=0.005)
     assert without.peak_measured_n > 150.0
     assert with_cd.peak_physical_n < 0.005 * without.peak_physical_n   # measured: 0.34 %
     assert with_cd.peak_measured_n < 0.01 * without.peak_measured_n    # measured: 0.87 %
@@ -124,9 +127,10 @@ def test_decoupling_controller_works_with_the_table_under_tvc():
     # C_D models the table valve's flow from its signal u_d, whichever controller makes it:
     # TVC (the default) moves the table by the same valve, so the same decoupler applies.
     # Measured: 90.6 N without C_D, 0.69 N with it (0.76 %; PID: 0.34 %). Bound 2 %.
-    p = ParamSet(jhu.PARAMS)
-    without = jhu.interaction_step_test(p, decoupling=False, step_m=0.005, control="tvc")
-    with_cd = jhu.interaction_step_test(p, decoupling=True, step_m=0.005, control="tvc")
+    lab = jhu.shipped_lab()
+    p = ParamSet(lab.PARAMS)
+    without = jhu.interaction_step_test(lab, p, decoupling=False, step_m=0.005, control="tvc")
+    with_cd = jhu.interaction_step_test(lab, p, decoupling=True, step_m=0.005, control="tvc")
     assert without.peak_physical_n > 50.0
     assert with_cd.peak_physical_n < 0.02 * without.peak_physical_n
 

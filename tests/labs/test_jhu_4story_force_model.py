@@ -32,7 +32,7 @@ from vlab import metrics
 from vlab.hybrid.reference import simulate_linear
 from vlab.identification import equivalent_delay
 from vlab.labs import get_preset
-from vlab.labs.jhu_4story import design, force_plant_model, whole_structure
+from vlab.labs.shake_table.loop_shaping import design, force_plant_model
 from vlab.loading.table import displacement_reference
 from vlab.params import ParamSet
 from vlab.rehearsal import loop_motion, rehearse
@@ -56,7 +56,8 @@ def test_the_compensator_is_built_on_the_loop_as_it_runs():
     delays = {}
     for model in ("linearised", "design"):
         p = _params(**{"force.compensator_model": model})
-        delays[model] = 1e3 * force_plant_model(p, design(p)[0]).delay_s
+        lab = get_preset("jhu-4story").kind
+        delays[model] = 1e3 * force_plant_model(lab, p, design(lab, p)[0]).delay_s
     print(run_ms, delays)
     assert abs(delays["linearised"] - run_ms) < 0.3
     assert delays["design"] - run_ms > 0.6
@@ -102,7 +103,7 @@ def test_the_high_pass_alone_moves_floor4_off_the_target(motion, at_half_hz):
     dt = 1e-3
     _, on_loop = loop_motion(preset, motion, None, None, None, 0, dt, {})
     g = np.asarray(on_loop.acc, float)
-    whole = whole_structure(p)
+    whole = preset.kind.whole_structure(p)
     raw = simulate_linear(whole, g, dt)[2][:, 3]
     err = {}
     for hp in (0.5, 0.25):

@@ -1,6 +1,7 @@
 """jhu-4story before lab time (vlab.labs.jhu_4story.planning): the predicted critical delay of
 the force-based partition against a bisection on the full simulation with the pure-delay force
-actuator (``force.model=pure-delay``, an ideal table; tests/bisection.py)."""
+actuator (``table.model=pure-delay force.model=pure-delay``: the table ideal, ``table.delay_ms``
+0; tests/bisection.py)."""
 
 import sys
 from pathlib import Path
@@ -15,11 +16,12 @@ from bisection import bisect_delay, grows, pulse  # noqa: E402
 
 
 def test_zero_pure_delay_is_the_ideal_loading():
-    """force.model=pure-delay with 0 ms reproduces --ideal to the bit, and reports its limits."""
+    """The pure-delay force actuator at 0 ms reproduces --ideal to the bit, and reports its limits."""
     ideal = rehearse("jhu-4story", duration=1.0, seed=1, ideal=True)
-    pure = rehearse("jhu-4story", duration=1.0, seed=1, overrides={"force.model": "pure-delay"})
+    pure = rehearse("jhu-4story", duration=1.0, seed=1, overrides={"table.model": "pure-delay", "force.model": "pure-delay"})
     assert pure.status == "completed" and set(pure.report["limits"]) == {"table", "force"}
-    assert pure.report["loading_model"] == {"kind": "pure-delay", "force_delay_ms": 0.0}
+    assert pure.report["loading_model"] == {"kind": "pure-delay", "table_delay_ms": 0.0,
+                                            "force_delay_ms": 0.0}
     for k in ideal.record.columns:
         if k.startswith("hybrid."):
             np.testing.assert_array_equal(pure.record[k], ideal.record[k])
@@ -35,17 +37,15 @@ def test_critical_delay_against_bisection_on_the_full_simulation(tmp_path):
     the 40 s identification and loop measurement it also runs; tests/test_planning.py checks that
     figure)."""
     from vlab.labs import jhu_4story as jhu
-    from vlab.labs.jhu_4story.planning import jhu_interface_impedance
-    from vlab.params import ParamSet
     from vlab.stability import critical_delay_interface
-    p = ParamSet(jhu.PARAMS)
-    m, k, c = (p["structure.storey_mass"], p["structure.storey_stiffness"],
-               p["structure.storey_damping"])
-    tau_s, f_cr = critical_delay_interface([[m]], [[c]], [[k]], 0, jhu_interface_impedance(p))
+    m, k, c = 70.0, 5e4, 187.0                      # storey 1 of the MJCF
+    tau_s, f_cr = critical_delay_interface([[m]], [[c]], [[k]], 0,
+                                           jhu.interface_impedance(jhu.shipped_lab()))
     tau = 1e3 * tau_s
     motion = pulse(tmp_path / "pulse.csv")
     found, lo, hi = bisect_delay(
-        lambda d: grows("jhu-4story", motion, {"force.model": "pure-delay", "force.delay_ms": d},
+        lambda d: grows("jhu-4story", motion, {"table.model": "pure-delay",
+                                               "force.model": "pure-delay", "force.delay_ms": d},
                         "hybrid.floor1.disp", f_cr), tau)
     print(f"jhu-4story: critical delay predicted {tau:.3f} ms ({f_cr:.2f} Hz), found "
           f"{found:.3f} ms [{lo:.3f}, {hi:.3f}]")
@@ -64,13 +64,14 @@ def test_identified_force_loop_against_its_linearisation():
     from scipy import linalg
 
     from vlab.labs import jhu_4story as jhu
-    from vlab.labs.jhu_4story.planning import force_loop_frf, jhu_identify
+    from vlab.labs.shake_table.loop_shaping import force_loop_frf
     from vlab.params import ParamSet
-    p = ParamSet(jhu.PARAMS)
-    w = jhu.whole_structure(p)
+    lab = jhu.shipped_lab()
+    p = ParamSet(lab.PARAMS)
+    w = lab.whole_structure(p)
     f_top = float(np.sqrt(linalg.eigvalsh(w.K, w.M)[-1]) / (2 * np.pi))
-    band = jhu_identify(p)["frf"].band(0.5, 2 * f_top)
-    r = band.H / force_loop_frf(p, band.freq_hz)
+    band = jhu.identify(lab, p)["frf"].band(0.5, 2 * f_top)
+    r = band.H / force_loop_frf(lab, p, band.freq_hz)
     mag, ph = np.max(np.abs(np.abs(r) - 1)), np.max(np.abs(np.angle(r, deg=True)))
     print(f"jhu-4story force loop vs linearisation 0.5-{2 * f_top:.1f} Hz: {100 * mag:.2f} %, "
           f"{ph:.2f} deg")

@@ -1,8 +1,8 @@
-"""jhu-4story as a lab file of the shake-table kind reproduces the preset (issue 26, Stage 1).
+"""jhu-4story, a lab file of the shake-table kind, reproduces the preset's own code (issue 26).
 
-``data/jhu_4story_shake_table.toml`` is jhu-4story written as a ``kind =
-"shake-table"`` lab file (force partition) on the shipped MJCF, with the
-kind's options for what jhu does differently (``[[channel]] controller =
+``vlab/labs/jhu_4story/lab.toml`` is a ``kind = "shake-table"`` lab file
+(force partition) on the shipped MJCF, with the kind's options for what jhu
+does differently (``[[channel]] controller =
 "loop-shaping"`` and its design settings, ``load_cell_range``, ``ram_joint``,
 no velocity sensor; ``[specimen] lvdts`` and ``daq``; ``[table] achieved``).
 It names the seed's analysis, :class:`vlab.labs.jhu_4story.analysis.JhuAnalysis`.
@@ -31,7 +31,8 @@ from vlab.jit import ENABLED
 
 import jhu_analysis_baseline as jb
 
-LAB = str(Path(__file__).parent / "data" / "jhu_4story_shake_table.toml")
+LAB = "jhu-4story"
+LAB_FILE = Path(__file__).parents[2] / "vlab" / "labs" / "jhu_4story" / "lab.toml"
 
 
 def _compare_with_fixture(recorded: dict, got: dict) -> None:
@@ -80,9 +81,9 @@ def test_the_loop_shaping_force_loop_runs_compiled_as_plain(monkeypatch):
 
 
 def _lab_file(tmp_path, **changes) -> Path:
-    text = Path(LAB).read_text().replace('"../../../vlab/assets/jhu-4story.xml"',
-                                         repr(str(Path(rb.__file__).parents[2] / "vlab" /
-                                                  "assets" / "jhu-4story.xml")).replace("'", '"'))
+    text = LAB_FILE.read_text().replace('"../../assets/jhu-4story.xml"',
+                                        repr(str(LAB_FILE.parents[2] / "assets" /
+                                                 "jhu-4story.xml")).replace("'", '"'))
     for old, new in changes.items():
         assert old in text
         text = text.replace(old, new)

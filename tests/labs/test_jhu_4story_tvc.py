@@ -104,10 +104,10 @@ def test_a_table_compensator_is_given_the_tuned_loop_not_the_pid_one():
     the tuned loop (0.52 ms, the phase slope of x/x_ref over 0.5–10 Hz) model-based
     tracks better than no table compensation (measured 2.9 % vs 3.9 %, 0.52 ms).
     """
-    from vlab.labs.jhu_4story.commissioning import table_plant_model
     from vlab.labs import get_preset
     from vlab.params import ParamSet
-    assert 0.0 < table_plant_model(ParamSet(get_preset("jhu-4story").params, {})).delay_s < 2e-3
+    lab = get_preset("jhu-4story").kind
+    assert 0.0 < lab.table_plant(ParamSet(lab.PARAMS, {})).delay_s < 2e-3
     figures = {}
     for comp in ("none", "model-based"):
         rep = rehearse("jhu-4story", duration=20.0,

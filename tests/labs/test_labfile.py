@@ -120,12 +120,12 @@ def test_doubled_storey_stiffness_in_the_copied_mjcf(tmp_path):
     ("[lab\nkind = 1", "is not valid TOML"),
     ("[lab]\nname = 'x'\n", r"\[lab\] kind is missing; allowed: jhu-4story"),
     ("[lab]\nkind = 'jhu-5story'\n", r"\[lab\] kind = 'jhu-5story': unknown; allowed: jhu-4story"),
-    ("[lab]\nkind = 'jhu-4story'\n[parameters.structure]\nstorey_mass = 'heavy'\n",
-     r"\[parameters.structure\] storey_mass: structure.storey_mass='heavy': expected a number in kg"),
-    ("[lab]\nkind = 'jhu-4story'\n[parameters.structure]\nstorey_mass = -1.0\n",
-     r"storey_mass=-1.0 kg: allowed range is \[0.001, inf\] kg"),
-    ("[lab]\nkind = 'jhu-4story'\n[parameters.structure]\nstorey_masses = 70.0\n",
-     r"\[parameters.structure\] storey_masses: not a parameter of jhu-4story"),
+    ("[lab]\nkind = 'jhu-4story'\n[parameters.sensors]\nacc_noise = 'heavy'\n",
+     r"\[parameters.sensors\] acc_noise: sensors.acc_noise='heavy': expected a number in m/s²"),
+    ("[lab]\nkind = 'jhu-4story'\n[parameters.sensors]\nacc_noise = -1.0\n",
+     r"acc_noise=-1.0 m/s²: allowed range is \[0(\.0)?, inf\] m/s²"),
+    ("[lab]\nkind = 'jhu-4story'\n[parameters.sensors]\nacc_noises = 0.02\n",
+     r"\[parameters.sensors\] acc_noises: not a parameter of jhu-4story"),
     ("[lab]\nkind = 'jhu-4story'\n[specimen]\nfile = 'missing.xml'\n",
      r"\[specimen\] file = 'missing.xml': no such file"),
     ("[lab]\nkind = 'jhu-4story'\n[specimen]\nrig_file = 'x.xml'\n",
@@ -158,13 +158,18 @@ def test_specimen_file_that_is_not_mjcf(tmp_path, capsys):
     assert "spec.xml" in err and "is not a valid MJCF model" in err and len(err.splitlines()) == 1
 
 
-def test_edited_timestep_is_reported_not_overridden(tmp_path, capsys):
+def test_edited_timestep_is_used_where_the_lab_file_says_so(tmp_path):
+    """jhu-4story's lab file states its physics-step rule (loop.physics_substeps = 5: the
+    control step / 5, whatever the rate); with the rule off the MJCF's own timestep is the
+    physics step — an edited one is used, not overridden."""
+    from vlab.labs import get_preset
+    from vlab.params import ParamSet
     paths = init_lab("jhu-4story", tmp_path / "jhu")
     xml = paths[1]
     xml.write_text(xml.read_text().replace('timestep="0.0002"', 'timestep="0.0001"'))
-    assert main(["rehearse", str(paths[0]), "--duration", "0.1"]) == 2
-    err = capsys.readouterr().err
-    assert "timestep=0.0001" in err and "loop.dt_physics_s=0.0001" in err
+    lab = get_preset(str(paths[0])).kind
+    assert lab.loop_steps(ParamSet(lab.PARAMS)) == (1e-3, 2e-4)
+    assert lab.loop_steps(ParamSet(lab.PARAMS, {"loop.physics_substeps": 0})) == (1e-3, 1e-4)
 
 
 def test_doubled_specimen_stiffness_in_the_copied_vrths_mjcf(tmp_path):

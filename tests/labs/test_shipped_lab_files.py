@@ -25,7 +25,8 @@ def test_the_shipped_lab_file_is_the_code_declaration(lab_id):
 
 
 def test_a_preset_of_a_generic_kind_is_left_alone_by_the_rewrite(monkeypatch, tmp_path):
-    """``python -m vlab.labfile`` rewrites the generated files, never vrths-benchmark's own."""
+    """``python -m vlab.labfile`` rewrites the generated files, never vrths-benchmark's or
+    jhu-4story's own (lab files of the generic kinds)."""
     import vlab.labs as labs
     from vlab.labfile import write_shipped_lab_files
     real = labs.shipped_lab_file
@@ -35,7 +36,8 @@ def test_a_preset_of_a_generic_kind_is_left_alone_by_the_rewrite(monkeypatch, tm
     monkeypatch.setattr(labs, "shipped_lab_file", lambda i: tmp_path / i / "lab.toml")
     written = write_shipped_lab_files()
     assert tmp_path / "vrths-benchmark" / "lab.toml" not in written
-    assert len(written) == len(PRESET_IDS) - 1
+    assert tmp_path / "jhu-4story" / "lab.toml" not in written
+    assert len(written) == len(PRESET_IDS) - 2
 
 
 @pytest.mark.parametrize("lab_id", PRESET_IDS)

@@ -12,10 +12,30 @@ is here, as :class:`JhuAnalysis` (``[lab] analysis``, the kind's
   table held at rest, 40 s of band-limited noise (:func:`identify`);
 * ``stability``: the force-based partition's critical delay, the expected
   delay measured on the virtual set-up, and the margin with the identified
-  force loop (:func:`stability`, :mod:`.planning`'s characteristic equation);
+  force loop (:func:`stability`, the characteristic equation below);
 * ``plan``: the table carries the platform, storey 1 and the ram; the force
   actuator holds the first computed storey's force (:func:`plan_demands`);
 * the interaction step test of the seed's Fig. 3 (:func:`interaction_step_test`).
+
+The stability analysis. Storey 1 is physical, ``D_p(s) = m s² + c s + k``
+relative to the (ideal) table; the computed storeys ``D_c(s) = M_c s² + C_c s
++ K_c``, relative to floor 1, are driven by floor 1's absolute acceleration and
+return the first computed storey's force ``f = (k + c s) y_1``. Eliminating
+``y`` in free vibration, ``f = −Q(s) x_1`` with
+
+    Q(s) = s² (k + c s) [D_c(s)⁻¹ M_c ι]_1,
+
+and a delay τ of the force actuator gives the characteristic equation
+
+    D_p(s) + e^{−sτ} G_f(s) Q(s) = 0
+
+(``G_f`` the closed force loop, 1 for an ideal actuator). At τ = 0 and
+``G_f = 1`` it is the whole 4-storey building's. This is the single-interface
+form of :func:`vlab.stability.critical_delay_interface` with the storey as
+the "numerical" part and ``Q`` (``G_f Q``) as a callable impedance; the
+acceleration feedback has no delay (accelerometer), the table is taken as
+ideal and the control–structure interaction the decoupling controller removes
+is ignored.
 """
 
 from __future__ import annotations
@@ -166,7 +186,7 @@ def _physical_storey(lab, p: ParamSet) -> tuple[float, float, float]:
 
 
 def interface_impedance(lab):
-    """``Q(s)``: the computed storeys seen from floor 1 through the force (:mod:`.planning`).
+    """``Q(s)``: the computed storeys seen from floor 1 through the force (module docstring).
 
     ``f = −Q(s) x_1`` with ``Q(s) = s² (k + c s) [D_c(s)⁻¹ M_c ι]_1``, ``k``,
     ``c`` the first computed storey's.
@@ -191,7 +211,7 @@ def interface_impedance(lab):
 
 
 def stability(lab, p: ParamSet, compensator=None, seed: Optional[int] = None) -> dict:
-    """Delay stability of the force-based partition (:mod:`.planning`'s equation).
+    """Delay stability of the force-based partition (the module docstring's equation).
 
     Critical delay of ``D_p + e^{−sτ} Q = 0`` (an ideal force actuator with a
     pure delay); the expected delay is the phase delay, at the critical

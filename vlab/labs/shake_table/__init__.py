@@ -104,6 +104,8 @@ class ShakeTableLab(LabKind):
         self.preset = None
         self.cfg: ShakeTableConfig = read_config(self.path, doc)
         cfg = self.cfg
+        if cfg.specimen_path.parent == mjcf.asset_path(cfg.specimen_path.name).parent:
+            self.specimen_files = {"specimen.file": cfg.specimen_path.name}  # a shipped asset
         from vlab.labfile import _fail
         head = doc.get("lab", {})
         self.analysis: SeedAnalysis = (load_analysis(lambda what: _fail(self.path, what),

@@ -295,10 +295,10 @@ def add_outputs(cfg, whole: LinearStructure, record, ground_acc: np.ndarray, dt:
         record.add(f"hybrid.floor{i + 1}.disp", d)
         record.add(f"hybrid.floor{i + 1}.abs_acc", a)
     achieved = ground_acc
-    if sub is None or cfg.partition == "force":
+    if (sub is None or cfg.partition == "force") and cfg.achieved == "sampled":
+        achieved = np.concatenate([[0.0], record["table.acc_true"]])   # [table] achieved
+    elif sub is None or cfg.partition == "force":
         achieved = achieved_table_acc(record, dt)
-        if cfg.achieved == "sampled":     # [table] achieved: the sampled true acceleration
-            achieved = np.concatenate([[0.0], record["table.acc_true"]])
     for prefix, acc in (("reference", achieved), ("reference_target", ground_acc)):
         x, _v, a_abs = simulate_linear(whole, acc, dt)
         for i in range(whole.n_dof):
