@@ -107,3 +107,16 @@ def test_the_new_keys_refuse_bad_values_in_one_line(tmp_path, old, new, message)
     with pytest.raises(InputError) as exc:
         load_lab_file(_lab_file(tmp_path, **{old: new}))
     assert message in str(exc.value) and "\n" not in str(exc.value)
+
+
+@pytest.mark.slow
+def test_an_init_lab_copy_rehearses_as_the_preset_to_the_fixtures(tmp_path):
+    """``vlab init-lab --from jhu-4story`` + rehearse: the preset's report fixtures at 1e-9."""
+    from vlab.labfile import init_lab
+    paths = init_lab("jhu-4story", tmp_path / "jhu")
+    assert [p.name for p in paths] == ["jhu-4story.toml", "jhu-4story.xml"]
+    copy = str(paths[0])
+    _compare_with_fixture(FIXTURE["cases"]["jhu-4story --ideal"], rb.run_case(copy, True))
+    got = rb.call_pinned(Path(rb.__file__).parent, "reports_baseline", "realistic_case_with",
+                         copy, {})
+    _compare_with_fixture(PINNED["cases"]["jhu-4story"], got)
