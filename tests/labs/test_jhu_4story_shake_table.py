@@ -120,3 +120,16 @@ def test_an_init_lab_copy_rehearses_as_the_preset_to_the_fixtures(tmp_path):
     got = rb.call_pinned(Path(rb.__file__).parent, "reports_baseline", "realistic_case_with",
                          copy, {})
     _compare_with_fixture(PINNED["cases"]["jhu-4story"], got)
+
+
+@pytest.mark.skipif(not ENABLED, reason="kernels not compiled (VLAB_JIT=0 or no numba)")
+def test_every_built_in_compensator_runs_compiled():
+    """The kind's block runs every library compensator on the force channel: every step compiled."""
+    from vlab.labs import get_preset
+    from vlab.rehearsal import rehearse
+    names = sorted(get_preset(LAB).compensators)
+    assert len(names) == 9 and "pseudo-inverse" in names
+    for name in names:
+        r = rehearse(LAB, duration=0.3, seed=1, compensator=name)
+        assert r.status == "completed", (name, r.abort_reason)
+        assert r.report["timing"]["compiled_steps"] == r.record.n == 300, name
