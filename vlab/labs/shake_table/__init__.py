@@ -65,6 +65,7 @@ from vlab.params import Param, ParamSet
 from vlab.table_fidelity import following_motion, following_support
 
 from .loading import IdealLoading, TableLoading, force_loop
+from .loop_shaping import controller_params, is_loop_shaping
 from .partitions import ConventionalTablePartition, SupportTablePartition, whole_structure
 from .pure_delay import PureDelayLoading, delay_params, pure_delay
 from . import unified
@@ -112,6 +113,8 @@ class ShakeTableLab(LabKind):
         self.cfg: ShakeTableConfig = read_config(self.path, doc)
         cfg = self.cfg
         self.unified = cfg.partition == "unified"
+        if cfg.specimen_path.parent == mjcf.asset_path(cfg.specimen_path.name).parent:
+            self.specimen_files = {"specimen.file": cfg.specimen_path.name}  # a shipped asset
         from vlab.labfile import _fail
         head = doc.get("lab", {})
         self.analysis: SeedAnalysis = (load_analysis(lambda what: _fail(self.path, what),
@@ -145,11 +148,15 @@ class ShakeTableLab(LabKind):
         elif not cfg.joints:
             raise _fail(self.path, "[specimen] joints = []: only with a seed analysis that names "
                                    "the outputs ([lab] analysis); list the storeys' slide joints")
-        self.SENSORS = tuple(f"floor{j + 1}.acc" for j in range(len(cfg.joints))) + (
+        self.SENSORS = tuple(f"floor{j + 1}.acc" for j in range(len(cfg.joints))) + tuple(
+            f"floor{j + 1}.lvdt" for j in range(len(cfg.lvdts))) + (
             "table.lvdt", "table.acc", "table.dp_force") + (
             ("specimen.load_cell",) if cfg.partition == "table" and cfg.substructure else ()) + (
-            (f"{self.force_channel}.load_cell", f"{self.force_channel}.velocity")
-            if self.force_channel else ())
+            (f"{self.force_channel}.load_cell",) if self.force_channel else ()) + (
+            (f"{self.force_channel}.velocity",) if self.force_channel and cfg.channel["velocity"]
+            else ())
+        if cfg.daq:
+            self.SENSORS = cfg.daq
         if own is not None or self.unified:
             self.SENSORS = tuple(s.name for s in self.analysis.sensors(self, p, False))
 
@@ -157,6 +164,7 @@ class ShakeTableLab(LabKind):
         from vlab.labfile import _fail
         base = (list(params(self.force_channel)) + list(delay_params(self.force_channel))
                 + (list(unified.params(self.force_channel)) if self.cfg.partition == "unified" else [])
+                + (list(controller_params(self.force_channel)) if self.force_channel else [])
                 + list(rig_params(self.cfg)) + list(self.analysis.params()))
         by_key = {q.key: q for q in base}
         values = dict(self.cfg.values)
@@ -270,6 +278,8 @@ class ShakeTableLab(LabKind):
         """The force loop with a still reaction, ``ω_f/(τ_v s² + s + ω_f)`` (its delay ≈ 1/ω_f).
 
         ``unified``: the actuator's inner loop (:func:`.unified.actuator_plant`).
+        With ``CH.controller = loop-shaping``: the closed loop of the design
+        (:func:`.loop_shaping.force_plant_model`, ``CH.compensator_model``).
 
         Parameters
         ----------
@@ -277,6 +287,9 @@ class ShakeTableLab(LabKind):
         """
         if self.unified:
             return unified.actuator_plant(self, p)
+        if is_loop_shaping(self, p):
+            from .loop_shaping import design, force_plant_model
+            return force_plant_model(self, p, design(self, p)[0])
         loop = force_loop(self, p)
         return PlantModel(dt=self.loop_steps(p)[0], tf=loop.closed_loop_tf(),
                           delay_s=1.0 / loop.omega)
@@ -333,13 +346,15 @@ class ShakeTableLab(LabKind):
                                      f"substructure DOF under it; the ideal table's explicit "
                                      f"coupling needs < 1/3 (raise that mass)")
             if ideal:
-                return partition, IdealLoading(self, p, partition, ground_acc, n_steps), info
+                return (partition, IdealLoading(self, p, partition, ground_acc, n_steps),
+                        self.analysis.loading_report(self, p, ideal, info))
             info["loading_model"] = {"kind": "pure-delay", "table_delay_ms": p["table.delay_ms"]}
             if self.force_channel:
                 c = self.force_channel
                 info["loading_model"][f"{c}_delay_ms"] = (p[f"{c}.delay_ms"] if p[f"{c}.model"]
                                                           == "pure-delay" else 0.0)
-            return partition, PureDelayLoading(self, p, partition, ground_acc, n_steps), info
+            return (partition, PureDelayLoading(self, p, partition, ground_acc, n_steps),
+                    self.analysis.loading_report(self, p, ideal, info))
         comps = compensator if isinstance(compensator, dict) else {self.ACTUATORS[-1]: compensator}
         table_comp = comps.get("table") or (Compensator() if not self.force_channel else None)
         if table_comp is not None:
@@ -347,7 +362,8 @@ class ShakeTableLab(LabKind):
         force_comp = None
         if self.force_channel:
             force_comp = comps.get(self.force_channel) or Compensator()
-            force_comp.reset(self.force_plant(p))
+            force_plant = self.force_plant(p)
+            force_comp.reset(force_plant)
         loading = TableLoading(self, p, partition, ground_acc, table_comp, force_comp, n_steps, rng)
         m_move = self.analysis.moving_mass(self, p)
         info["table"] = {"oil_column_hz": round(float(np.sqrt(specs[0].oil_stiffness_n_m / m_move)
@@ -355,13 +371,17 @@ class ShakeTableLab(LabKind):
                          "servo_crossover_hz": round(1.0 / (2 * np.pi * self.table_plant(p).delay_s), 2),
                          "chamber_volume_l": round(1e3 * specs[0].oil_volume_m3, 4)}
         info["table_control"] = loading.table_control
-        if self.force_channel:
+        if self.force_channel and is_loop_shaping(self, p):
+            from .loop_shaping import design, force_loop_entry
+            info["force_loop"] = force_loop_entry(design(self, p)[0], force_plant)
+        elif self.force_channel:
             loop = force_loop(self, p)
             info["force_loop"] = {"bandwidth_hz": p[f"{self.force_channel}.bandwidth_hz"],
                                   "velocity_compensation": loop.kappa,
                                   "predicted_delay_ms": round(1e3 / loop.omega, 3),
                                   "chamber_volume_l": round(1e3 * specs[1].oil_volume_m3, 4)}
-        return partition, loading, self.analysis.realistic_report(self, p, info, table_comp)
+        info = self.analysis.realistic_report(self, p, info, table_comp)
+        return partition, loading, self.analysis.loading_report(self, p, ideal, info)
 
     def structure_info(self, p: ParamSet) -> dict:
         """The report's ``structure`` section: modes, partition, the specimen as linearised.
