@@ -149,11 +149,86 @@ def vrths_design() -> mujoco.MjSpec:
     return spec
 
 
+def ub_design() -> mujoco.MjSpec:
+    """ub-3story's physical half at the preset's values (seed 000), built with MjSpec.
+
+    The record of how ``vlab/assets/ub-3story.xml`` was made: since the preset
+    is a lab file of the shake-table kind (partition ``unified``), the file is
+    the specimen and vlab has no builder of it. Table platform (100 kg, slide
+    joint, rollers' viscous friction), the specimen's floor on storey 2 (slide
+    joint relative to the platform, 50 kg slab; the columns are the
+    spring-dashpot actuator 'columns', 5e4 N/m and 350 N.s/m, whose force is the
+    measured storey shear), the actuator's 2 kg ram on the 2e4 N/m series-spring
+    joint on the floor, the two oil columns (table: A = 1.2e-3 m², V = 0.3 l;
+    actuator: A = 1.5e-4 m², V = 0.05 l) and the sensors.
+    """
+    from vlab.loading.hydraulics import HydraulicActuatorSpec, add_ram_through_load_cell
+    spec = mujoco.MjSpec()
+    spec.modelname = "ub-3story"
+    slide, box = mujoco.mjtJoint.mjJNT_SLIDE, mujoco.mjtGeom.mjGEOM_BOX
+    S, OBJ = mujoco.mjtSensor, mujoco.mjtObj
+    k, c = 5.0e4, 350.0
+    world = spec.worldbody
+    world.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[2, 2, 0.1], rgba=[0.85, 0.85, 0.85, 1],
+                   contype=0, conaffinity=0)
+    base = world.add_body(name="table", pos=[0, 0, 0.06])
+    base.add_joint(name="table", type=slide, axis=[1, 0, 0], damping=100.0)
+    base.add_geom(name="platform", type=box, size=[0.4, 0.3, 0.05], mass=100.0,
+                  rgba=[0.3, 0.35, 0.45, 1], contype=0, conaffinity=0)
+    base.add_site(name="table_acc")
+    frame = world.add_body(name="reaction_frame", pos=[0.85, 0, 0.5])
+    frame.add_geom(type=box, size=[0.05, 0.3, 0.5], rgba=[0.4, 0.4, 0.4, 1], contype=0,
+                   conaffinity=0, mass=1.0)
+    floor = base.add_body(name="floor2", pos=[0, 0, 0.55])
+    floor.add_joint(name="storey2", type=slide, axis=[1, 0, 0])
+    floor.add_geom(name="floor2_slab", type=box, size=[0.25, 0.25, 0.03], mass=50.0,
+                   rgba=[0.75, 0.55, 0.3, 1], contype=0, conaffinity=0)
+    for sx in (-0.22, 0.22):
+        for sy in (-0.22, 0.22):
+            floor.add_geom(type=box, size=[0.01, 0.01, 0.25], pos=[sx, sy, -0.27], mass=0.0,
+                           rgba=[0.2, 0.2, 0.2, 1], contype=0, conaffinity=0)
+    floor.add_site(name="floor2_acc")
+    col = spec.add_actuator(name="columns", target="storey2", trntype=mujoco.mjtTrn.mjTRN_JOINT)
+    col.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+    col.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+    col.gainprm = [0.0] * 10
+    bias = [0.0] * 10
+    bias[1], bias[2] = -k, -c
+    col.biasprm = bias
+    col.ctrllimited = False
+    spec.add_sensor(name="floor2_acc", type=S.mjSENS_ACCELEROMETER, objtype=OBJ.mjOBJ_SITE,
+                    objname="floor2_acc")
+    spec.add_sensor(name="storey2_lvdt", type=S.mjSENS_JOINTPOS, objtype=OBJ.mjOBJ_JOINT,
+                    objname="storey2")
+    spec.add_sensor(name="storey2_shear", type=S.mjSENS_ACTUATORFRC, objtype=OBJ.mjOBJ_ACTUATOR,
+                    objname="columns")
+    hyd = dict(bulk_modulus_pa=1.4e9, supply_pressure_pa=21.0e6, valve_time_constant_s=0.002)
+    HydraulicActuatorSpec(piston_area_m2=1.2e-3, oil_volume_m3=3e-4, rated_flow_m3_s=1.0e-3,
+                          leakage_m3_s_pa=2e-12, stroke_m=0.15, **hyd).add_to_spec(
+        spec, "table", "table", on_tendon=False)
+    act = HydraulicActuatorSpec(piston_area_m2=1.5e-4, oil_volume_m3=5.0e-5,
+                                rated_flow_m3_s=1.5e-4, leakage_m3_s_pa=1e-12, stroke_m=0.15, **hyd)
+    add_ram_through_load_cell(spec, floor, act, "actuator", ("table", "storey2"), 2.0e4, 2.0,
+                              x=0.27, length=0.52, radius=0.02)
+    for name, typ, ot, on in (("table_lvdt", S.mjSENS_JOINTPOS, OBJ.mjOBJ_JOINT, "table"),
+                              ("table_acc", S.mjSENS_ACCELEROMETER, OBJ.mjOBJ_SITE, "table_acc"),
+                              ("table_dp", S.mjSENS_ACTUATORFRC, OBJ.mjOBJ_ACTUATOR, "table"),
+                              ("load_cell", S.mjSENS_JOINTPOS, OBJ.mjOBJ_JOINT, "load_cell"),
+                              ("actuator_lvdt", S.mjSENS_TENDONPOS, OBJ.mjOBJ_TENDON,
+                               "actuator_piston"),
+                              ("actuator_vel", S.mjSENS_TENDONVEL, OBJ.mjOBJ_TENDON,
+                               "actuator_piston"),
+                              ("actuator_dp", S.mjSENS_ACTUATORFRC, OBJ.mjOBJ_ACTUATOR,
+                               "actuator")):
+        spec.add_sensor(name=name, type=typ, objtype=ot, objname=on)
+    return spec
+
+
 def asset_designs() -> dict:
     """``{file name: (design(), (dt_physics, integrator), comment lines)}`` of every asset."""
-    from vlab.labs import berkeley_insulator as bi, ub_3story as ub
+    from vlab.labs import berkeley_insulator as bi
     from vlab.labs.lehigh import LEHIGH_3STORY, LEHIGH_9STORY
-    pu, pb = (ParamSet(m.PARAMS) for m in (ub, bi))
+    pb = ParamSet(bi.PARAMS)
     out = {
         "jhu-4story.xml": (jhu_design, (2e-4, "implicitfast"), [
             "jhu-4story (seed 001): storey 1 of a 4-storey shear building on a uniaxial",
@@ -162,7 +237,7 @@ def asset_designs() -> dict:
             "slab 'floor1_slab' (mass kg). Table: joint 'table', platform mass; actuators",
             "'table' (joint) and 'force' (tendon 'force_piston' = table + storey + load cell).",
             "Physics step: the lab's 1 kHz loop with five substeps."]),
-        "ub-3story.xml": (lambda: ub.design_physical(pu), (ub.loop_steps(pu)[1], "implicitfast"), [
+        "ub-3story.xml": (ub_design, (2e-4, "implicitfast"), [
             "ub-3story (seed 004): storey 2 of a 3-storey frame on a shake table, an actuator",
             "on a reaction frame at floor 2 through a load cell (or series spring). The",
             "columns are the spring-dashpot actuator 'columns' (biasprm = 0 -k -c), whose",
