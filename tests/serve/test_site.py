@@ -102,10 +102,9 @@ def test_an_interlock_stops_the_site_and_holds_the_force():
 
 
 def test_labs_that_cannot_be_served_say_why():
-    with pytest.raises(InputError, match="absolute motion"):
-        ExperimentalSite("berkeley-insulator")
-    with pytest.raises(InputError, match="shake table moves the specimen's base"):
-        ExperimentalSite("jhu-4story")
+    for lab in ("berkeley-insulator", "jhu-4story", "ub-3story"):     # the shake-table kind's
+        with pytest.raises(InputError, match="shake table moves the specimen's base"):
+            ExperimentalSite(lab)
     with pytest.raises(InputError, match="passive-on"):
         ExperimentalSite("lehigh-3story", ideal=True)
 
