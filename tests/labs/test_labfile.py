@@ -232,7 +232,7 @@ def test_stiffer_bracing_in_the_copied_lehigh_mjcf_changes_both_halves(tmp_path)
     assert dk[brace, brace] == pytest.approx(24.3e6, rel=1e-9)
     assert dk[0, brace] == pytest.approx(-24.3e6, rel=1e-9)
     assert np.abs(dk).sum() == pytest.approx(4 * 24.3e6, rel=1e-9)
-    over = {"damper.control": "passive-on", "substructure.integrator": "exact-linear"}
+    over = {"damper.control": "passive-on", "partition.integrator": "exact-linear"}
     r = rehearse(str(paths[0]), ideal=True, duration=4, seed=2, overrides=over)
     assert r.status == "completed"
     for name in ("floor1.disp", "floor2.disp", "floor3.disp", "damper1.force"):

@@ -115,7 +115,7 @@ def test_bracing_stiffness_from_the_histogram():
 def test_ideal_loading_reproduces_the_reference_to_integration_error():
     # second-order load hold: the whole structure + dampers to a fraction of a per cent
     r = rehearse("lehigh-3story", ideal=True, duration=8, seed=2,
-                 overrides={"damper.control": "passive-on", "substructure.integrator": "exact-linear"})
+                 overrides={"damper.control": "passive-on", "partition.integrator": "exact-linear"})
     assert r.status == "completed"
     for name in ("floor1.disp", "floor2.disp", "floor3.disp", "damper1.force"):
         assert r.accuracy[name]["rms_error_pct"] < 0.5, name

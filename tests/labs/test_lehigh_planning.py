@@ -34,6 +34,12 @@ from vlab.planning import identify_lab
 PERIOD_S = 2.0
 PERIODS = 4
 
+def _seed(preset, overrides=None):
+    """The seed's Lehigh lab and the run's values as its parameters (LehighAnalysis.lehigh_params)."""
+    analysis = preset.kind.analysis
+    return analysis.seed_lab, analysis.lehigh_params(ParamSet(preset.params, overrides or {}))
+
+
 
 def _multisine(n_period, dt, rms, seed):
     """Schroeder-phased multisine on every DFT line 0.5–40 Hz of one period, ``rms`` m."""
@@ -49,7 +55,7 @@ def _multisine(n_period, dt, rms, seed):
 @pytest.mark.slow
 def test_identify_lehigh_3story_matrix_against_periodic_experiments(tmp_path):
     pre = get_preset("lehigh-3story")
-    lab, p = pre.kind, ParamSet(pre.params)
+    lab, p = _seed(pre)
     out = identify_lab("lehigh-3story", tmp_path)
     res = lab.identify(p)
     dt, _ = lab.loop_steps(p)
@@ -104,7 +110,7 @@ def test_identify_matrix_against_the_servo_loops_linearisation(preset):
     loop is 8.1 % off (3-story; 12.6 % on the 9-story), so the check does see them."""
     from vlab.labs.lehigh import servo_model as sm
     pre = get_preset(preset)
-    lab, p = pre.kind, ParamSet(pre.params)
+    lab, p = _seed(pre)
     res = lab.identify(p)
     names = ("act1", "act2", "act3")
     band = res["pairs"]["act1.command->act1.lvdt"].band(0.5, 20.0)
@@ -139,7 +145,7 @@ def test_zero_delay_return_difference_is_the_whole_structure(lab_id):
     from vlab.labs.lehigh.planning import frame_impedance
     from vlab.stability import _quadratic_eigs
     pre = get_preset(lab_id)
-    lab, p = pre.kind, ParamSet(pre.params)
+    lab, p = _seed(pre)
     w = lab.whole(p)
     roots = _quadratic_eigs(w.M, w.C, w.K)
     roots = roots[(np.abs(roots) < 2 * np.pi * 60) & (roots.imag > 0)]

@@ -29,6 +29,12 @@ PGA_G = 0.05
 PROBE_MS = 1.0
 PROBE_SKIP_S = 0.5
 
+def _seed(preset, overrides=None):
+    """The seed's Lehigh lab and the run's values as its parameters (LehighAnalysis.lehigh_params)."""
+    analysis = preset.kind.analysis
+    return analysis.seed_lab, analysis.lehigh_params(ParamSet(preset.params, overrides or {}))
+
+
 
 def _run(lab_id, motion, overrides, tau_ms):
     return rehearse(lab_id, motion=motion, pga_g=PGA_G, duration=5, seed=1,
@@ -49,7 +55,7 @@ def _predictions(lab_id, motion, overrides):
     """Dampers removed, and linearised at the pulse test's operating point (a probe run)."""
     from vlab.labs.lehigh import planning as pl
     preset = get_preset(lab_id)
-    lab, p = preset.kind, ParamSet(preset.params, overrides)
+    lab, p = _seed(preset, overrides)
     probe = _run(lab_id, motion, overrides, PROBE_MS)
     assert probe.status == "completed", probe.abort_reason
     op = pl.damper_operating_point(lab, probe.record, probe.report["timing"]["dt_control_s"],
@@ -91,11 +97,11 @@ def test_pure_delay_is_not_commissioning_hardware():
     hardware: the frame, the servo loops), so a bisection does not re-identify the frame."""
     from vlab.labs.lehigh.commissioning import _hardware_items
     pre = get_preset("lehigh-3story")
-    a = _hardware_items(pre.kind, ParamSet(pre.params))
-    b = _hardware_items(pre.kind, ParamSet(pre.params, {"actuator.model": "pure-delay",
+    a = _hardware_items(*_seed(pre))
+    b = _hardware_items(*_seed(pre, {"actuator.model": "pure-delay",
                                                        "actuator.delay_ms": 3.0}))
     assert a == b
-    c = _hardware_items(pre.kind, ParamSet(pre.params, {"actuator.stroke": 0.3}))
+    c = _hardware_items(*_seed(pre, {"actuator.stroke": 0.3}))
     assert c != a
 
 
@@ -108,7 +114,7 @@ def test_damper_equivalent_against_the_post_yield_closed_form():
     from vlab.devices.mr_damper import SpencerParameters
     from vlab.labs.lehigh.planning import damper_equivalent
     pre = get_preset("lehigh-3story")
-    lab, p = pre.kind, ParamSet(pre.params)
+    lab, p = _seed(pre)
     sp = SpencerParameters()
     for x, f, volts in ((0.02, 1.0, 2.5), (0.02, 1.0, 0.0), (0.05, 0.5, 1.0)):
         k_eq, c_eq = damper_equivalent(lab, p, x, f, volts)
@@ -129,7 +135,7 @@ def test_damper_increment_without_a_slow_stroke_is_the_describing_function():
     well below the pre-yield one (≈ 190 MN/m at 2.5 V)."""
     from vlab.labs.lehigh.planning import damper_equivalent, damper_increment
     pre = get_preset("lehigh-3story")
-    lab, p = pre.kind, ParamSet(pre.params)
+    lab, p = _seed(pre)
     k0, c0 = damper_equivalent(lab, p, 1e-5, 8.0, 2.5)
     k1, c1 = damper_increment(lab, p, 0.0, 1.25, 8.0, 2.5)
     assert k1 == pytest.approx(k0, rel=0.03) and c1 == pytest.approx(c0, rel=0.03)
@@ -147,7 +153,7 @@ def test_integrator_lag_is_the_load_hold():
         pre = get_preset(lab_id)
         half = 0.5 / 1024
         for name, expected in (("rk4", half), ("exact", half), ("exact-linear", 0.0)):
-            lag = integrator_lag(pre.kind, ParamSet(pre.params, {"substructure.integrator": name}), f)
+            lag = integrator_lag(*_seed(pre, {"partition.integrator": name}), f)
             assert lag == pytest.approx(expected, abs=0.01 * half), (lab_id, name, lag)
 
 
@@ -158,7 +164,7 @@ def test_zero_delay_with_linearised_dampers_is_the_whole_structure_with_them(lab
     from vlab.labs.lehigh.planning import frame_impedance
     from vlab.stability import _quadratic_eigs
     pre = get_preset(lab_id)
-    lab, p = pre.kind, ParamSet(pre.params)
+    lab, p = _seed(pre)
     lin = [(1.5e8, 1.2e6), (-3.0e6, 9.0e4)][: lab.n_dampers]
     w = lab.whole(p)
     C, K = w.C.copy(), w.K.copy()
@@ -223,7 +229,7 @@ def test_default_motion_prediction_against_the_interlock():
     delay (:func:`test_whole_default_motion_against_the_law_prediction`)."""
     from vlab.labs.lehigh import planning as pl
     pre = get_preset("lehigh-3story")
-    lab, p = pre.kind, ParamSet(pre.params)
+    lab, p = _seed(pre)
     r = rehearse("lehigh-3story", duration=pl.LOOP_S, seed=1)
     op = pl.damper_operating_point(lab, r.record, r.report["timing"]["dt_control_s"],
                                    pl.LOOP_SKIP_S)
@@ -290,7 +296,7 @@ def test_critical_delay_under_the_law_against_bisection_on_the_mode(tmp_path, la
     within 10 %. The currents-held prediction is printed beside it."""
     from vlab.labs.lehigh import law_function as lf
     pre = get_preset(lab_id)
-    lab, p = pre.kind, ParamSet(pre.params)
+    lab, p = _seed(pre)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         pred = lf.predicted_under_law(lab, p)
@@ -322,7 +328,7 @@ def test_law_describing_function_of_a_held_command_is_the_dampers_own():
     from vlab.labs.lehigh import law_function as lf
     from vlab.labs.lehigh.planning import critical_delay, damper_equivalent
     pre = get_preset("lehigh-9story")
-    lab, p = pre.kind, ParamSet(pre.params, {"damper.control": "passive-on"})
+    lab, p = _seed(pre, {"damper.control": "passive-on"})
     pairs = [damper_equivalent(lab, p, 1e-4, 7.0, 2.5)] * 2
     tau, f = critical_delay(lab, p, pairs)
     x_n, strokes = lf.critical_mode(lab, p, pairs, tau, f)
@@ -353,7 +359,7 @@ def test_whole_default_motion_against_the_law_prediction():
     from vlab.labs.lehigh import law_function as lf
     from vlab.stability import growth_rate
     pre = get_preset("lehigh-3story")
-    lab, p = pre.kind, ParamSet(pre.params)
+    lab, p = _seed(pre)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         pred = lf.predicted_under_law(lab, p)

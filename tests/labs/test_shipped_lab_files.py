@@ -25,17 +25,20 @@ def test_the_shipped_lab_file_is_the_code_declaration(lab_id):
 
 
 def test_a_preset_of_a_generic_kind_is_left_alone_by_the_rewrite(monkeypatch, tmp_path):
-    """``python -m vlab.labfile`` rewrites the generated files, never vrths-benchmark's own."""
+    """``python -m vlab.labfile`` rewrites the generated files, never a generic-kind preset's own."""
     import vlab.labs as labs
     from vlab.labfile import write_shipped_lab_files
     real = labs.shipped_lab_file
+    generic = [lab_id for lab_id in PRESET_IDS if is_generic_preset(lab_id)]
+    assert {"vrths-benchmark", "lehigh-3story", "lehigh-9story"} <= set(generic)
     for lab_id in PRESET_IDS:
         (tmp_path / lab_id).mkdir()
         (tmp_path / lab_id / "lab.toml").write_text(real(lab_id).read_text())
     monkeypatch.setattr(labs, "shipped_lab_file", lambda i: tmp_path / i / "lab.toml")
     written = write_shipped_lab_files()
-    assert tmp_path / "vrths-benchmark" / "lab.toml" not in written
-    assert len(written) == len(PRESET_IDS) - 1
+    for lab_id in generic:
+        assert tmp_path / lab_id / "lab.toml" not in written
+    assert len(written) == len(PRESET_IDS) - len(generic)
 
 
 @pytest.mark.parametrize("lab_id", PRESET_IDS)

@@ -306,3 +306,12 @@ class BoundController:
     def __call__(self):
         """A new controller on the bound channels."""
         return self.cls(channels=self.channels)
+
+    def __eq__(self, other) -> bool:
+        """The same class on the same channels (two readings of one lab file are equal)."""
+        if not isinstance(other, BoundController):
+            return NotImplemented
+        return (self.cls, self.channels) == (other.cls, other.channels)
+
+    def __hash__(self) -> int:
+        return hash((self.cls, self.channels))

@@ -533,10 +533,14 @@ LEHIGH_9STORY = LehighLab(CASE_9STORY)
 
 
 def preset_3story():
-    """The lehigh-3story :class:`~vlab.labs.Preset`."""
-    return LEHIGH_3STORY.preset()
+    """The lehigh-3story :class:`~vlab.labs.Preset`: its lab file (``lab.toml``, displacement kind)."""
+    from vlab.labfile import load_lab_file
+    from vlab.labs import shipped_lab_file
+    return load_lab_file(shipped_lab_file("lehigh-3story"))
 
 
 def preset_9story():
-    """The lehigh-9story :class:`~vlab.labs.Preset`."""
-    return LEHIGH_9STORY.preset()
+    """The lehigh-9story :class:`~vlab.labs.Preset`: its lab file (``lab.toml``, displacement kind)."""
+    from vlab.labfile import load_lab_file
+    from vlab.labs import shipped_lab_file
+    return load_lab_file(shipped_lab_file("lehigh-9story"))
