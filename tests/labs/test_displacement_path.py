@@ -1,7 +1,7 @@
-"""The displacement kind's path rule (vlab/labs/displacement/path.py) against Lehigh's ideal loading.
+"""The displacement kind's path rule (vlab/labs/displacement/path.py) against Lehigh's ideal specimen.
 
-Lehigh's ideal loading system (seed 002, :class:`vlab.labs.lehigh.loading.IdealDBFLoading`)
-drives the DBF's three floors along a cubic Hermite path inside the physics
+Lehigh's former ideal loading system (seed 002; its DamperSpecimen, vlab.labs.lehigh.specimen, remains)
+drove the DBF's three floors along a cubic Hermite path inside the physics
 substeps while the bracing DOF behind the MR damper responds dynamically, and
 reads the forces holding the floors as ``−(qfrc_passive + qfrc_applied)``. The
 kind's path kernels, with the damper as a kind device (``[[device]]`` on joint

@@ -224,7 +224,7 @@ def test_stiffer_bracing_in_the_copied_lehigh_mjcf_changes_both_halves(tmp_path)
     assert count == 1
     paths[1].write_text(edited)
     lab = load_lab_file(paths[0])
-    p = ParamSet(lab.params)
+    p = lab.kind.analysis.lehigh_params(ParamSet(lab.params))   # the seed's model's values
     shipped = LAB.whole(ParamSet(LAB.PARAMS)).K
     dk = LAB.whole(p).K - shipped                 # the bracing couples floor 1 and its DOF
     brace = LAB.case.n_floors                       # first bracing DOF after the floors

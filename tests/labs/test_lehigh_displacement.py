@@ -1,6 +1,6 @@
-"""lehigh-3story as a lab file of the displacement kind reproduces the preset (issue 26, Stage 1).
+"""lehigh-3story's lab file, of the displacement kind, reproduces the preset's fixtures (issue 26).
 
-``data/lehigh_3story_displacement.toml`` is lehigh-3story written as a
+``vlab/labs/lehigh_3story/lab.toml`` (the shipped preset) is a
 ``kind = "displacement"`` lab file on the shipped MJCF: the DBF's three floors
 as joint channels, the bracing DOF ``brace1`` undriven (``[specimen]
 undriven``), the MR damper a ``[[device]]`` on it, the ideal actuators by the
@@ -15,14 +15,13 @@ the set-up and storey-drift interlock) with the kind's ``actuator.servo =
 recorded ``motion.time_scale``) equals the preset's fixture entry at 1e-9
 relative, with no entry more or less, and its realistic one the pinned
 fixture's (on the pinned CPU paths, in a child process); so does
-lehigh-9story's (``data/lehigh_9story_displacement.toml``: two bracing DOFs
+lehigh-9story's (``vlab/labs/lehigh_9story/lab.toml``: two bracing DOFs
 undriven, damper2 on the fixed tendon ``damper2_stroke``).
 """
 
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import pytest
@@ -33,9 +32,10 @@ from test_reports_unchanged import FIXTURE, PINNED, _compare
 from tests.compiled_harness import assert_same_run, run_both
 from vlab.errors import InputError
 from vlab.jit import ENABLED
+from vlab.labs import shipped_lab_file
 
-LAB = str(Path(__file__).parent / "data" / "lehigh_3story_displacement.toml")
-LAB9 = str(Path(__file__).parent / "data" / "lehigh_9story_displacement.toml")
+LAB = str(shipped_lab_file("lehigh-3story"))
+LAB9 = str(shipped_lab_file("lehigh-9story"))
 
 
 def _run(ideal: bool, lab: str = LAB, preset: str = "lehigh-3story") -> dict:
@@ -116,7 +116,7 @@ def test_the_seeds_outputs_and_parameters():
 def test_undriven_joint_errors_name_the_joint(tmp_path):
     from vlab.labfile import load_lab_file
     asset = json.dumps(str(Path(rb.__file__).parents[2] / "vlab" / "assets" / "lehigh-3story.xml"))
-    text = Path(LAB).read_text().replace('"../../../vlab/assets/lehigh-3story.xml"', asset)
+    text = Path(LAB).read_text().replace('"../../assets/lehigh-3story.xml"', asset)
     f = tmp_path / "lab.toml"
     f.write_text(text.replace('undriven = ["brace1"]', 'undriven = ["brace9"]'))
     with pytest.raises(InputError) as exc:

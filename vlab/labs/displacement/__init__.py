@@ -381,7 +381,11 @@ class DisplacementLab(LabKind):
             M = np.array(s.M, dtype=float)
             M[np.ix_(self.dofs, self.dofs)] += self.interface_model(p).M
             s = LinearStructure(M, s.C, s.K, s.iota, s.dof_names)
-        integ = make_integrator(p["partition.integrator"], s.M, s.C, s.K, dt)
+        name = p["partition.integrator"]
+        if name == "exact-linear":                      # the exact integrator, linear load hold
+            integ = make_integrator("exact", s.M, s.C, s.K, dt, hold="linear")
+        else:
+            integ = make_integrator(name, s.M, s.C, s.K, dt)
         if self.n_channels == 1:
             ch = self.channels[0]
             return DisplacementInterfacePartition(s, whole.M @ whole.iota, integ, ground_acc,
@@ -420,6 +424,12 @@ class DisplacementLab(LabKind):
         if ideal:
             loading = self.prescribed(q, n_steps, run=run)
         elif models == {"pure-delay"}:
+            own = self.analysis.pure_delay_loading(self, q, partition, ground_acc, n_steps)
+            if own is not None:                         # the seed's (e.g. Lehigh's dampers)
+                return partition, own, self.analysis.run_report(self, p, run, ideal)
+            if self.devices and self.undriven:
+                raise InputError("actuator.model=pure-delay: not offered on a lab whose devices act "
+                                 "on [specimen] undriven joints; allowed: servo-hydraulic")
             loading = self.prescribed(q, n_steps, controller_set(self, q, compensator, run), rng,
                                       instability_monitor(p, partition), run)
         else:

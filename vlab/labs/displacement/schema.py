@@ -89,7 +89,8 @@ def base_params() -> tuple[Param, ...]:
     return (
         *loop_params(1000.0, "the specimen file's <option timestep>"),
         Param("partition.integrator", "central-difference", "-",
-              "integrator of the numerical substructure", choices=tuple(INTEGRATORS)),
+              "integrator of the numerical substructure (exact-linear: the exact integrator with "
+              "a linear load hold)", choices=tuple(INTEGRATORS) + ("exact-linear",)),
         Param("actuator.piston_area", 1.0e-3, "m²", "piston area", minimum=1e-7),
         Param("actuator.rated_flow", 1.0e-3, "m³/s", "servo-valve rated flow", minimum=1e-8),
         Param("actuator.stroke", 0.1, "m", "stroke (±)", minimum=1e-4),

@@ -143,6 +143,11 @@ class SeedAnalysis:
         from .loading import controller_set
         return controller_set(lab, p, compensator, run)
 
+    def pure_delay_loading(self, lab: "DisplacementLab", p, partition, ground_acc: np.ndarray,
+                           n_steps: int):
+        """The seed's own loading for ``actuator.model = pure-delay``, or None (the kind's)."""
+        return None
+
     def interlock(self, lab: "DisplacementLab", p, specimen):
         """An interlock of the seed's checked after the actuators' (``check(t)``), or None."""
         return None

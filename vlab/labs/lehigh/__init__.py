@@ -120,9 +120,9 @@ from .parameters import (ACTUATORS, CASE1_C, CASE1_K, CASE1_MASS, CASE2_DAMPING,
                          EL_CENTRO_STANDIN, G, KN, K_FRAME, N_DBF_FLOORS, _params)
 from .structure import WholeStructure, frame_storey_stiffness, simulate_reference, _chain
 from .specimen import DamperSpecimen, _advance_with_extra, _dofs, _make_specimen
-from .loading import DBFLoading, IdealDBFLoading, PureDelayDBFLoading, _DamperChannels, _servo_loops
+
 from .compensation import mimo_plant, _ControllerSet, _channel_delays, _configure_compensators
-from .commissioning import (bracing_stiffness_test, flexibility_test,
+from .commissioning import (_servo_loops, bracing_stiffness_test, flexibility_test,
                             identification_damper_command, identify_frame_stiffness,
                             servo_identification_run, _HARDWARE_PREFIXES, _branch_slopes,
                             _hardware_items, _identification, _regulator, _servo_identification)

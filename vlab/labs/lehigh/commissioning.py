@@ -13,13 +13,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from vlab.devices.damper_control import design_lqg_regulator
+from vlab.loading.hydraulics import ServoValve
 from vlab.loading.sensors import SensorArray
+from vlab.loading.servo import TableServo, TableServoSettings
 from vlab import mjcf
 from vlab.params import ParamSet
 
 from .parameters import ACTUATORS, KN, K_FRAME
 from .specimen import _advance_with_extra, _make_specimen
-from .loading import _servo_loops
 
 if TYPE_CHECKING:
     from .lab import LehighLab
@@ -29,6 +30,16 @@ _HARDWARE_PREFIXES = ("dbf.", "actuator.", "hydraulics.", "servo.", "sensors.", 
 #: parameters under those prefixes that change no commissioning: the rehearsal's stand-in for
 #: the actuators (the commissioning identifies the rig as built)
 _NOT_HARDWARE = ("actuator.model", "actuator.delay_ms")
+
+
+def _servo_loops(lab: LehighLab, p: ParamSet, dt: float):
+    """The three actuators' specs, valves and inner servo-loops (P + differential pressure)."""
+    specs = lab.actuator_specs(p)
+    settings = TableServoSettings(kp=p["servo.kp"], dp_gain=p["servo.dp_gain"],
+                                  dp_highpass_hz=p["servo.dp_highpass_hz"])
+    return (specs, [ServoValve(s, dt) for s in specs],
+            [TableServo(settings, s, dt) for s in specs])
+
 
 
 def identification_damper_command(p: ParamSet) -> float:

@@ -10,35 +10,33 @@ import functools
 import mujoco
 import numpy as np
 
-from vlab.controllers.mimo import BoundController, MimoPlantModel
-from vlab.controllers.mimo_model_based import DiagonalModelBased, MimoModelBased
+from vlab.controllers.mimo import MimoPlantModel
 from vlab.devices.damper_control import AccelerationPrefilter, make_damper_law
 from vlab.devices.mr_damper import CurrentDriver, MRDamper, SpencerParameters
-from vlab.hybrid.integrators import make_integrator
-from vlab.hybrid.multi_actuator_partition import MultiActuatorPartition
-from vlab.hybrid.reference import simulate_linear
-from vlab.hybrid.structure import LinearStructure, modal_damping
+from vlab.hybrid.structure import modal_damping
 from vlab.linearisation import linearise
 from vlab.loading.hydraulics import HydraulicActuatorSpec
 from vlab.loading.sensors import Sensor
 from vlab import mjcf, params
 from vlab.params import Param, ParamSet
-from vlab.labs.kind import LabKind
 
 from . import benchmark9
 from .parameters import (ACTUATORS, CASE1_C, CASE1_K, CASE1_MASS, CASE2_DAMPING, CASE2_DBF_SHARE,
                          CASE2_MASS, CASE2_UPPER_K, CASE_3STORY, CASE_9STORY, Case,
-                         EL_CENTRO_STANDIN, G, KN, K_FRAME, N_DBF_FLOORS, _params)
-from .loading import DBFLoading, IdealDBFLoading, PureDelayDBFLoading
-from .structure import WholeStructure, _chain, frame_storey_stiffness, simulate_reference
-from .compensation import _configure_compensators, mimo_plant
+                         KN, K_FRAME, N_DBF_FLOORS, _params)
+from .structure import WholeStructure, _chain, frame_storey_stiffness
+from .compensation import mimo_plant
 from .commissioning import (_hardware_items, _identification, _params_of, _regulator,
                             _servo_identification, identification_damper_command)
 from .analysis import evaluation_criteria
 
 
-class LehighLab(LabKind):
-    """The lab of seed 002 for one of its two cases (a :class:`~vlab.labs.kind.LabKind`).
+class LehighLab:
+    """The model of seed 002 for one of its two cases (its structure, specimen, commissioning).
+
+    Not a lab kind: the presets are lab files of the displacement kind whose
+    analysis (:class:`~vlab.labs.lehigh.seed_analysis.LehighAnalysis`) calls this
+    code with the run's values (:meth:`~.seed_analysis.LehighAnalysis.lehigh_params`).
 
     Parameters
     ----------
@@ -363,96 +361,6 @@ class LehighLab(LabKind):
             g = np.interp(t / s, t, g, left=0.0, right=0.0)
         return g
 
-    def assemble(self, p: ParamSet, ground_acc: np.ndarray, compensator, ideal: bool,
-                 rng: np.random.Generator):
-        """Partition, loading system and report entries of one run (the lab protocol).
-
-        Parameters
-        ----------
-        p : ParamSet
-        ground_acc : ndarray
-            Ground acceleration at the loop rate, m/s², before the lab's
-            intensity and time scaling (n_steps + 1 samples).
-        compensator : MIMO controller or Compensator
-            Actuator control (unused by pure-delay actuators). A MIMO controller (``channels``: vlab's
-            :class:`MimoModelBased` or a user's, :mod:`vlab.controllers.mimo`)
-            is reset with the identified MIMO model of the actuators
-            (:func:`mimo_plant`); a SISO compensator of the library is copied
-            once per actuator and given its diagonal channel.
-        ideal : bool
-        rng : numpy.random.Generator
-
-        Returns
-        -------
-        (partition, loading, info)
-        """
-        dt, _ = self.loop_steps(p)
-        ug = self.applied_ground(p, ground_acc, dt)
-        n_steps = len(ug) - 1
-        nf = self.case.n_floors
-        ma, ca, ka = self.analytical(p)
-        mp = p["dbf.floor_mass"]
-        gm = np.diag(ma).copy()
-        gm[:N_DBF_FLOORS] += mp
-        for fl in self.case.damper_floors:
-            gm[fl - 1] += p["dbf.brace_mass"]       # bracing mass's ground inertia, lumped
-        m_comp = ma.copy()
-        if ideal:
-            m_comp[:N_DBF_FLOORS, :N_DBF_FLOORS] += np.eye(N_DBF_FLOORS) * mp
-        comp = LinearStructure(m_comp, ca, ka, np.ones(nf), tuple(f"floor{i + 1}" for i in range(nf)),
-                               supported=not (nf == 9 and p["structure.model"] == "seed-matrices"))
-        name = p["substructure.integrator"]
-        opts = {"hold": "linear"} if name == "exact-linear" else {}
-        integ = make_integrator("exact" if name == "exact-linear" else name, comp.M, comp.C, comp.K,
-                                dt, **opts)
-        partition = MultiActuatorPartition(comp, integ, [0, 1, 2], ACTUATORS, gm, ug)
-        law = self.damper_law(p)
-        info: dict = {"applied_motion": {"intensity": p["motion.intensity"],
-                                         "time_scale": p["motion.time_scale"],
-                                         "pga_g": float(np.max(np.abs(ug)) / G)},
-                      "damper_control": law.name}
-        ident = self.identification(p)
-        info["identification"] = ident["summary"]
-        if ideal:
-            loading = IdealDBFLoading(self, p, ug, partition, law, n_steps)
-        elif p["actuator.model"] == "pure-delay":
-            loading = PureDelayDBFLoading(self, p, ug, partition, law, n_steps,
-                                          1e-3 * p["actuator.delay_ms"])
-            info["actuator_model"] = {"kind": "pure-delay", "delay_ms": p["actuator.delay_ms"]}
-        else:
-            f, h, coh = self.servo_identification(p)
-            comps = _configure_compensators(self, p, compensator, f, h, coh, dt)
-            loading = DBFLoading(self, p, ug, partition, law, comps, n_steps, rng)
-            info["actuator_control"] = comps.describe()
-        return partition, loading, info
-
-    def add_outputs(self, p: ParamSet, record, ground_acc: np.ndarray) -> None:
-        """Hybrid, reference (whole structure + dampers + the same law) and uncontrolled outputs."""
-        dt, _ = self.loop_steps(p)
-        ug = self.applied_ground(p, ground_acc, dt)
-        n = record.n
-        nf = self.case.n_floors
-        for i in range(1, nf + 1):
-            record.add(f"hybrid.floor{i}.disp", record[f"comp.floor{i}.disp"])
-            record.add(f"hybrid.floor{i}.abs_acc", record[f"comp.floor{i}.rel_acc"] + ug[1:n + 1])
-        for j in range(1, self.n_dampers + 1):
-            record.add(f"hybrid.damper{j}.force", record[f"damper{j}.force"])
-        ref = simulate_reference(self, p, ug[: n + 1], dt, self.damper_law(p),
-                                 p["reference.substeps"])
-        unc = simulate_linear(self.whole(p).linear(), ug[: n + 1], dt)
-        for prefix in ("reference", "reference_target"):
-            for i in range(nf):
-                record.add(f"{prefix}.floor{i + 1}.disp", ref["x"][1:, i])
-                record.add(f"{prefix}.floor{i + 1}.abs_acc", ref["abs_acc"][1:, i])
-            for j in range(self.n_dampers):
-                record.add(f"{prefix}.damper{j + 1}.force", ref["damper_force"][1:, j])
-        for j in range(self.n_dampers):
-            record.add(f"reference.damper{j + 1}.current", ref["current"][1:, j])
-            record.add(f"reference.damper{j + 1}.command_v", ref["command"][1:, j])
-        for i in range(nf):
-            record.add(f"uncontrolled.floor{i + 1}.disp", unc[0][1:, i])
-            record.add(f"uncontrolled.floor{i + 1}.abs_acc", unc[2][1:, i])
-
     def extra_report(self, p: ParamSet, record, ideal: bool) -> dict:
         """J1–J8 of the hybrid run and of its reference, both against the uncontrolled structure."""
         nf, nd = self.case.n_floors, self.n_dampers
@@ -498,23 +406,6 @@ class LehighLab(LabKind):
         """The three DBF floors as ``vlab serve`` exposes them (:mod:`vlab.labs.lehigh.interface`)."""
         from .interface import site_interface
         return site_interface(self, p)
-
-    # ------------------------------------------------------------------ preset
-    def preset(self):
-        """The :class:`~vlab.labs.Preset` of this case."""
-        from vlab.labs import Preset, compensators_with
-        nd = self.n_dampers
-        sensors = tuple([f"act{i}.lvdt" for i in range(1, 4)] + [f"act{i}.load_cell" for i in range(1, 4)]
-                        + [f"damper{j}.{q}" for j in range(1, nd + 1) for q in ("lvdt", "load_cell",
-                                                                                 "current")])
-        comps = compensators_with(BoundController(MimoModelBased, ACTUATORS),
-                                  BoundController(DiagonalModelBased, ACTUATORS))
-        return Preset(id=self.case.id, title=self.case.title, partition="displacement",
-                      source="seed 002: Friedman et al., J. Struct. Eng. 141(6) 04014150, 2015",
-                      params=self.PARAMS, actuators=ACTUATORS, sensors=sensors, outputs=self.OUTPUTS,
-                      compensators=comps, default_compensator="mimo-model-based",
-                      default_motion=EL_CENTRO_STANDIN, default_pga_g=0.3, kind=self,
-                      mimo_channels=ACTUATORS)
 
 
 @functools.lru_cache(maxsize=8)

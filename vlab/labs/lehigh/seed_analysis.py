@@ -1,8 +1,8 @@
-"""Seed 002's own analysis on the displacement kind: :class:`LehighAnalysis` (issue 26, Stage 1).
+"""Seed 002's own analysis on the displacement kind: :class:`LehighAnalysis` (issue 26).
 
-A lab file of ``kind = "displacement"`` with ``[lab] analysis =
-"vlab.labs.lehigh.seed_analysis:LehighAnalysis"`` (tests/labs/data/
-lehigh_3story_displacement.toml) runs lehigh-3story on the kind: the DBF's three
+The lab file of ``kind = "displacement"`` with ``[lab] analysis =
+"vlab.labs.lehigh.seed_analysis:LehighAnalysis"`` (vlab/labs/lehigh_3story/
+lab.toml, the shipped preset) runs lehigh-3story on the kind: the DBF's three
 floors as joint channels, the bracing DOF ``brace1`` undriven, the MR damper a
 kind device on it, the ideal actuators by the kind's path rule
 (``loading.ideal = "path"``). What seed 002 defines beyond the kind comes from
@@ -108,6 +108,13 @@ class LehighAnalysis(SeedAnalysis):
                                 comp.K, dt, **opts)
         return MultiActuatorPartition(comp, integ, [0, 1, 2], ACTUATORS, gm, ground_acc)
 
+    def pure_delay_loading(self, lab, p, partition, ground_acc, n_steps):
+        """``actuator.model = pure-delay``: the seed's ideal actuators ``actuator.delay_ms`` late."""
+        from .pure_delay import PureDelayDBFLoading
+        L, lp = self.seed_lab, self.lehigh_params(p)
+        return PureDelayDBFLoading(L, lp, ground_acc, partition, L.damper_law(lp), n_steps,
+                                   1e-3 * lp["actuator.delay_ms"])
+
     def device_law(self, lab, p):
         """The seed's damper law (``damper.control``), designed on its identified DBF."""
         return self.seed_lab.damper_law(self.lehigh_params(p))
@@ -115,10 +122,14 @@ class LehighAnalysis(SeedAnalysis):
     def run_report(self, lab, p, run, ideal):
         """The seed's identification summary and the damper law's name (realistic: the control's)."""
         L, lp = self.seed_lab, self.lehigh_params(p)
-        out = {"damper_control": lp["damper.control"],
+        out = {"applied_motion": {"intensity": lp["motion.intensity"],   # as applied: rehearsal
+                                  "time_scale": lp["motion.time_scale"]},
+               "damper_control": lp["damper.control"],
                "identification": L.identification(lp)["summary"]}
         if not ideal and self._control is not None:
             out["actuator_control"] = self._control.describe()
+        if not ideal and lp["actuator.model"] == "pure-delay":
+            out["actuator_model"] = {"kind": "pure-delay", "delay_ms": lp["actuator.delay_ms"]}
         self._control = None
         return out
 
@@ -133,7 +144,9 @@ class LehighAnalysis(SeedAnalysis):
             record.add(f"hybrid.floor{i}.disp", record[f"comp.floor{i}.disp"])
             record.add(f"hybrid.floor{i}.abs_acc", record[f"comp.floor{i}.rel_acc"] + ug[1:n + 1])
         for j in range(1, nd + 1):
-            record.add(f"hybrid.damper{j}.force", record[f"damper{j}.force_measured"])
+            measured = f"damper{j}.force_measured"          # the kind's device (else pure delay's)
+            record.add(f"hybrid.damper{j}.force",
+                       record[measured if measured in record else f"damper{j}.force"])
         ref = simulate_reference(L, lp, ug[: n + 1], dt, L.damper_law(lp), lp["reference.substeps"])
         unc = simulate_linear(L.whole(lp).linear(), ug[: n + 1], dt)
         for prefix in ("reference", "reference_target"):
