@@ -9,6 +9,12 @@ case). The actuators are coupled through the frame. Computational half: the
 rest of the 3-storey prototype (Case I) or of the 9-storey benchmark
 (Case II), a linear state-space model stepped by RK4 at 1/1024 s.
 
+The presets are lab files of the displacement kind (``vlab/labs/lehigh_3story/lab.toml``,
+``lehigh_9story/lab.toml``); this package is the seed's own model and analysis behind them
+(:mod:`.seed_analysis`): the structure and specimen built from the parameters, the
+commissioning, the damper regulator, J1–J8, the reference, ``identify``, ``stability``,
+``plan``, ``serve`` and the pure-delay actuators (:mod:`.pure_delay`).
+
 Data and how the garbled parts of the seed were resolved *(choices)*
 ---------------------------------------------------------------------
 * **DBF stiffness.** The seed's 5×5 ``K_DBF`` reads (kN/m) row 1
