@@ -229,7 +229,7 @@ def test_stiffer_bracing_in_the_copied_lehigh_mjcf_changes_both_halves(tmp_path)
     assert count == 1
     paths[1].write_text(edited)
     lab = load_lab_file(paths[0])
-    p = ParamSet(lab.params)
+    p = lab.kind.analysis.lehigh_params(ParamSet(lab.params))   # the seed's model's values
     shipped = LAB.whole(ParamSet(LAB.PARAMS)).K
     dk = LAB.whole(p).K - shipped                 # the bracing couples floor 1 and its DOF
     brace = LAB.case.n_floors                       # first bracing DOF after the floors
@@ -237,7 +237,7 @@ def test_stiffer_bracing_in_the_copied_lehigh_mjcf_changes_both_halves(tmp_path)
     assert dk[brace, brace] == pytest.approx(24.3e6, rel=1e-9)
     assert dk[0, brace] == pytest.approx(-24.3e6, rel=1e-9)
     assert np.abs(dk).sum() == pytest.approx(4 * 24.3e6, rel=1e-9)
-    over = {"damper.control": "passive-on", "substructure.integrator": "exact-linear"}
+    over = {"damper.control": "passive-on", "partition.integrator": "exact-linear"}
     r = rehearse(str(paths[0]), ideal=True, duration=4, seed=2, overrides=over)
     assert r.status == "completed"
     for name in ("floor1.disp", "floor2.disp", "floor3.disp", "damper1.force"):

@@ -9,6 +9,12 @@ case). The actuators are coupled through the frame. Computational half: the
 rest of the 3-storey prototype (Case I) or of the 9-storey benchmark
 (Case II), a linear state-space model stepped by RK4 at 1/1024 s.
 
+The presets are lab files of the displacement kind (``vlab/labs/lehigh_3story/lab.toml``,
+``lehigh_9story/lab.toml``); this package is the seed's own model and analysis behind them
+(:mod:`.seed_analysis`): the structure and specimen built from the parameters, the
+commissioning, the damper regulator, J1–J8, the reference, ``identify``, ``stability``,
+``plan``, ``serve`` and the pure-delay actuators (:mod:`.pure_delay`).
+
 Data and how the garbled parts of the seed were resolved *(choices)*
 ---------------------------------------------------------------------
 * **DBF stiffness.** The seed's 5×5 ``K_DBF`` reads (kN/m) row 1
@@ -120,9 +126,9 @@ from .parameters import (ACTUATORS, CASE1_C, CASE1_K, CASE1_MASS, CASE2_DAMPING,
                          EL_CENTRO_STANDIN, G, KN, K_FRAME, N_DBF_FLOORS, _params)
 from .structure import WholeStructure, frame_storey_stiffness, simulate_reference, _chain
 from .specimen import DamperSpecimen, _advance_with_extra, _dofs, _make_specimen
-from .loading import DBFLoading, IdealDBFLoading, PureDelayDBFLoading, _DamperChannels, _servo_loops
+
 from .compensation import mimo_plant, _ControllerSet, _channel_delays, _configure_compensators
-from .commissioning import (bracing_stiffness_test, flexibility_test,
+from .commissioning import (_servo_loops, bracing_stiffness_test, flexibility_test,
                             identification_damper_command, identify_frame_stiffness,
                             servo_identification_run, _HARDWARE_PREFIXES, _branch_slopes,
                             _hardware_items, _identification, _regulator, _servo_identification)
