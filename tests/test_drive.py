@@ -145,7 +145,8 @@ def test_ub_a_drive_is_the_ground_part_of_the_tables_reference():
     from vlab.labs import get_preset
     from vlab.params import ParamSet
     preset = get_preset("ub-3story")
-    part, _, _ = preset.kind.assemble(ParamSet(preset.params, {"alpha_p": 0.3}), np.zeros(101),
+    part, _, _ = preset.kind.assemble(ParamSet(preset.params, {"partition.alpha_p": 0.3}),
+                                      np.zeros(101),
                                       None, True, np.random.default_rng(0))
     w = drives.ground_weight(part)
     assert 0.3 < w < 1.0 and w == part.table_ground_weight
@@ -159,7 +160,7 @@ def test_ub_a_drive_is_the_ground_part_of_the_tables_reference():
 
 
 def test_ub_without_a_ground_part_a_drive_is_refused():
-    over = {"alpha_l": 0.0, "alpha_p": 0.0}
+    over = {"partition.alpha_l": 0.0, "partition.alpha_p": 0.0}
     assert _ub_ground_weight(over) == 0.0
     with pytest.raises(InputError, match="no ground part"):
         rehearse("ub-3story", duration=0.5, overrides=over, drive=np.zeros(501))

@@ -120,7 +120,7 @@ def test_duration_cuts_the_motion_and_the_drive_plays_with_the_same_duration(tmp
 
 def test_ub_without_a_ground_part_is_refused_before_any_play():
     with pytest.raises(InputError, match="no ground part"):
-        iterate("ub-3story", overrides={"alpha_l": 0.0, "alpha_p": 0.0})
+        iterate("ub-3story", overrides={"partition.alpha_l": 0.0, "partition.alpha_p": 0.0})
 
 
 def test_iterations_out_of_range_are_refused():

@@ -181,11 +181,10 @@ class _Bench:
         if "table" not in preset.actuators or "table.highpass_hz" not in p.values:
             raise InputError(f"vlab iterate: {lab} has no shake table that reproduces a motion (its "
                              f"channels: {', '.join(preset.actuators)})")
-        for key in ("table.model", "loading.model"):
-            if p.values.get(key) == "pure-delay":
-                raise InputError(f"vlab iterate: {key} = pure-delay is an ideal table a delay "
-                                 f"late, with no servo to iterate: iterate the servo-hydraulic "
-                                 f"table (its default)")
+        if p.values.get("table.model") == "pure-delay":
+            raise InputError("vlab iterate: table.model = pure-delay is an ideal table a delay "
+                             "late, with no servo to iterate: iterate the servo-hydraulic "
+                             "table (its default)")
         self.dt = dt = preset.kind.loop_steps(p)[0]
         self.applied = loop_motion(preset, motion, pga_g, None, duration, seed, dt, overrides)[1]
         self.motion_acc = np.asarray(self.applied.acc, float)

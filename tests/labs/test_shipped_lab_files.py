@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 
 import pytest
@@ -84,3 +85,40 @@ def test_the_preset_names_its_shipped_specimen_files(lab_id):
         assert dataclasses.replace(preset, params=code.params, kind=code.kind) == code
         return
     assert dataclasses.replace(preset, params=code.params) == code
+
+
+def _flat(prefix: str, value, out: dict) -> dict:
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _flat(f"{prefix}.{k}", v, out)
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            _flat(f"{prefix}[{i}]", v, out)
+    else:
+        out[prefix] = value
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("lab_id", PRESET_IDS)
+@pytest.mark.parametrize("ideal", [True, False], ids=["ideal", "realistic"])
+def test_an_init_lab_copy_rehearses_as_the_preset(lab_id, ideal, tmp_path):
+    """``vlab init-lab --from P`` + rehearse equals ``rehearse P`` (0.3 s, one seed), entry by entry.
+
+    The copy's specimen files sit beside it, so every figure the lab computes from them (the
+    commissioning designs, the references) is computed again from the copies: equal at 1e-12.
+    """
+    from vlab.labfile import init_lab
+    from vlab.rehearsal import rehearse
+    copy = str(init_lab(lab_id, tmp_path / "lab")[0])
+    keys = ("status", "tracking", "accuracy", "peaks", "limits")
+    want, got = ({k: rehearse(lab, duration=0.3, seed=7, ideal=ideal).report.get(k) for k in keys}
+                 for lab in (lab_id, copy))
+    want, got = _flat("", want, {}), _flat("", got, {})
+    assert set(want) == set(got)
+    for key, w in want.items():
+        g = got[key]
+        if isinstance(w, float):
+            assert math.isclose(w, g, rel_tol=1e-12, abs_tol=1e-300) or (w != w and g != g), key
+        else:
+            assert w == g, key

@@ -493,9 +493,9 @@ class ShakeTableLab(LabKind):
 
     def offers(self, capability) -> bool:
         """As :meth:`LabKind.offers`; the unified partition has no identify or stability of the
-        kind's, only a seed analysis's own."""
-        if self.unified and capability.__name__ in ("identify", "stability"):
-            name = capability.__name__
+        kind's, only a seed analysis's own, and a sweep plot is only ever the analysis's."""
+        name = capability.__name__
+        if name == "sweep_plot" or (self.unified and name in ("identify", "stability")):
             return getattr(type(self.analysis), name) is not getattr(SeedAnalysis, name)
         return super().offers(capability)
 
