@@ -12,7 +12,9 @@ import math
 
 import numpy as np
 
-__all__ = ["delayed"]
+from vlab.jit import njit
+
+__all__ = ["delayed", "delayed_row"]
 
 
 def delayed(history: np.ndarray, j: float, col: int = 0) -> float:
@@ -34,4 +36,15 @@ def delayed(history: np.ndarray, j: float, col: int = 0) -> float:
     k = min(i + 1, len(history) - 1)
     if history.ndim == 1:
         return (1.0 - w) * history[i] + w * history[k]
+    return (1.0 - w) * history[i, col] + w * history[k, col]
+
+
+@njit
+def delayed_row(history, j: float, col: int) -> float:
+    """:func:`delayed` of a 2-D history as a kernel (the compiled pure-delay blocks): column ``col`` at step ``j``."""
+    if j <= 0.0:
+        return 0.0
+    i = int(math.floor(j))
+    w = j - i
+    k = min(i + 1, history.shape[0] - 1)
     return (1.0 - w) * history[i, col] + w * history[k, col]

@@ -14,7 +14,6 @@ loading system (:func:`ideal_block`).
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
@@ -29,6 +28,7 @@ from vlab.hybrid.unified import (TABLE_DISP, TABLE_DISP_STATE, UnifiedPartition,
                                  unified_propose, unified_record)
 from vlab.jit import njit
 from vlab.loading.interlocks import actuators_within
+from vlab.loading.delay import delayed_row
 from vlab.loading.sensors import sensors_read
 from vlab.specimen import advance_kernel, advance_sensed_kernel, sense_kernel
 from vlab.watchdogs import watchdogs_kernel
@@ -190,17 +190,6 @@ def ideal_block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdog
 
 
 @njit
-def _delayed(history, j: float, col: int) -> float:
-    """:func:`vlab.loading.delay.delayed` of a 2-D history (a kernel)."""
-    if j <= 0.0:
-        return 0.0
-    i = int(math.floor(j))
-    w = j - i
-    k = min(i + 1, history.shape[0] - 1)
-    return (1.0 - w) * history[i, col] + w * history[k, col]
-
-
-@njit
 def ideal_steps(start, stop, specimen, partition, pcols, io, delay, late, data_qpos, watchdogs,
                 targets, rows, qpos):
     """Steps ``start … stop − 1`` of the ideal (or pure-delay) loading system; ``(n_done, status)``.
@@ -222,10 +211,10 @@ def ideal_steps(start, stop, specimen, partition, pcols, io, delay, late, data_q
             hist[n + 1, 0], hist[n + 1, 1] = targets[0], targets[1]
             hist[n + 1, 2] = p_sig[TABLE_DISP]
             j = n + 1 - d_table
-            applied[0] = _delayed(hist, j, 0)
-            applied[1] = _delayed(hist, n + 1 - d_act, 1)
+            applied[0] = delayed_row(hist, j, 0)
+            applied[1] = delayed_row(hist, n + 1 - d_act, 1)
             x_prev = kin[0]
-            kin[0] = _delayed(hist, j, 2)
+            kin[0] = delayed_row(hist, j, 2)
             kin[1] = (kin[0] - x_prev) / dt
             a_new, f_new = applied[0], applied[1]
         a_prev, f_prev = state[0], state[1]                          # 4–5 exact loads

@@ -16,7 +16,6 @@ the same memory as the model's) are handed over by name
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
@@ -28,6 +27,7 @@ from vlab.hybrid.loop import STEP_DIVERGED, STEP_OK, end_of_step
 from vlab.hybrid.partition import (force_partition_commit, force_partition_record,
                                    force_partition_step)
 from vlab.jit import njit
+from vlab.loading.delay import delayed_row
 from vlab.loading.sensors import sensors_read
 from vlab.specimen import advance_kernel, sense_kernel
 from vlab.watchdogs import watchdogs_kernel
@@ -129,17 +129,6 @@ def block(loading, partition, rows: np.ndarray, qpos: np.ndarray, watchdogs, del
         return steps(start, stop, conventional, support, force_based, io, pure_delay, specimen,
                      wd, targets, acc, rows, qpos)
     return run
-
-
-@njit
-def delayed_row(history, j: float, col: int) -> float:
-    """:func:`vlab.loading.delay.delayed` of a 2-D history (a kernel): column ``col`` at step ``j``."""
-    if j <= 0.0:
-        return 0.0
-    i = int(math.floor(j))
-    w = j - i
-    k = min(i + 1, history.shape[0] - 1)
-    return (1.0 - w) * history[i, col] + w * history[k, col]
 
 
 @njit
